@@ -1,0 +1,29 @@
+# Compiler flags shared by the whole tree, and the stricter set for code that runs on the robot.
+
+# Floating point: no FMA contraction anywhere, so host (x86_64) and target (aarch64) builds compute
+# the same roundings and a scenario gives bit-identical logs on both (see the cross-compile docs).
+set(WMR_COMMON_FLAGS -ffp-contract=off)
+
+set(WMR_WARNINGS -Wall -Wextra -Wshadow -Wdouble-promotion -Wconversion -Wno-sign-conversion)
+
+# Firmware rules: no exceptions, no RTTI, no thread-safe statics (no hidden locks/allocations),
+# warnings are errors, Eigen may never allocate.
+set(WMR_FIRMWARE_FLAGS -fno-exceptions -fno-rtti -fno-threadsafe-statics ${WMR_WARNINGS} -Werror)
+set(WMR_FIRMWARE_DEFINES EIGEN_NO_MALLOC EIGEN_MPL2_ONLY)
+
+# wmr_firmware_target(<target>): apply the firmware rules to a target (library or executable).
+function(wmr_firmware_target tgt)
+  target_compile_options(${tgt} PRIVATE ${WMR_COMMON_FLAGS} ${WMR_FIRMWARE_FLAGS})
+  target_compile_definitions(${tgt} PUBLIC ${WMR_FIRMWARE_DEFINES})
+  target_compile_features(${tgt} PUBLIC cxx_std_20)
+endfunction()
+
+# wmr_host_target(<target>): host-only code (sim/, tools/, tests/): strict warnings, exceptions allowed.
+function(wmr_host_target tgt)
+  target_compile_options(${tgt} PRIVATE ${WMR_COMMON_FLAGS} ${WMR_WARNINGS})
+  target_compile_features(${tgt} PUBLIC cxx_std_20)
+endfunction()
+
+if(WMR_STATIC)
+  set(CMAKE_EXE_LINKER_FLAGS "${CMAKE_EXE_LINKER_FLAGS} -static")
+endif()

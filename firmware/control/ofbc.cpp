@@ -1,0 +1,63 @@
+#include "firmware/control/ofbc.hpp"
+
+#include <cmath>
+
+namespace wmr::control {
+
+OfbcState ofbc_initial_state(const OfbcGains& gains, const Measurement& first) {
+  OfbcState s;
+  s.yhat_m = first.y_m;  // y_hat(0) = y(0), y_hat'(0) = 0, as for the SOFBC (Section 3.1)
+  s.theta_hat = gains.adaptive.theta_hat_init;
+  return s;
+}
+
+StepStatus ofbc_step(const OfbcConfig& config, OfbcState& state, const Measurement& meas,
+                     const ReferenceSample& ref, double dt_s, OfbcOutput& out) {
+  if (!(dt_s > 0.0) || !std::isfinite(dt_s)) return StepStatus::kBadDt;
+  if (!meas.finite() || !ref.position_m.allFinite() || !ref.velocity_mps.allFinite() ||
+      !ref.acceleration_mps2.allFinite()) {
+    return StepStatus::kNonFiniteInput;
+  }
+  const OfbcGains& g = config.gains;
+
+  const Vec2 z = meas.y_m - state.yhat_m;            // z := y - y_hat
+  const Vec2 e = meas.y_m - ref.position_m;          // e := y - y_d
+  const Vec2 e_obs = state.yhat_m - ref.position_m;  // y_hat - y_d
+
+  const Vec2 yhat_dot = state.yo_hat_dot_mps + (g.lambda + g.kd) * z;            // Eq. 55
+  const Vec2 yr_dot = ref.velocity_mps - g.lambda * e_obs;                        // Eq. 12 unsaturated
+  const Vec2 yr_ddot = ref.acceleration_mps2 - g.lambda * (yhat_dot - ref.velocity_mps);
+  const Vec2 yo_dot = yhat_dot - g.lambda * z;                                    // Eq. 14 unsaturated
+  const Vec2 r_sum = yhat_dot - ref.velocity_mps + g.lambda * e_obs + g.lambda * z;  // Remark 3
+
+  const Vec4 regressor = bound_regressor(yr_dot, yr_ddot);
+  const double rho_hat = regressor.dot(state.theta_hat);
+  // Robust term of Eq. 54: (r1+r2) rho^2 / (rho ||r1+r2|| + eps_t).
+  const Vec2 robust = r_sum * (rho_hat * rho_hat / (rho_hat * r_sum.norm() + g.eps_t));
+
+  const Vec2 v = -g.k1.cwiseProduct(yo_dot - yr_dot) - g.k2.cwiseProduct(e + z) - robust;  // Eq. 54
+  const Vec2 u = input_matrix_inverse(config.geometry, meas.phi_rad) * v;
+
+  const Vec2 yo_hat_ddot = yr_ddot + g.kd * g.lambda * z;                               // Eq. 56
+  const Vec4 theta_dot = theta_hat_rate(g.adaptive, state.theta_hat, regressor, r_sum);  // Eq. 18
+  OfbcState next;
+  next.yhat_m = state.yhat_m + dt_s * yhat_dot;
+  next.yo_hat_dot_mps = state.yo_hat_dot_mps + dt_s * yo_hat_ddot;
+  next.theta_hat = state.theta_hat + dt_s * theta_dot;
+
+  if (!u.allFinite() || !next.yhat_m.allFinite() || !next.yo_hat_dot_mps.allFinite() ||
+      !next.theta_hat.allFinite() || !std::isfinite(rho_hat)) {
+    return StepStatus::kNonFiniteOutput;
+  }
+  state = next;
+  out.u_V = u;
+  out.e_m = e;
+  out.z_m = z;
+  out.yhat_dot_mps = yhat_dot;
+  out.yr_dot_mps = yr_dot;
+  out.r_sum_mps = r_sum;
+  out.rho_hat = rho_hat;
+  return StepStatus::kOk;
+}
+
+}  // namespace wmr::control

@@ -1,0 +1,51 @@
+// The comparison controller of Section 4.3.1: the unsaturated output-feedback controller (OFBC) of
+// Shojaei and Shahri [24], Eqs. 54-56, with the same adaptive bound (Eq. 18) as the SOFBC.
+// Same interface and the same rules as sofbc.hpp: a pure step, state unchanged on error.
+#pragma once
+
+#include "firmware/control/adaptive_bound.hpp"
+#include "firmware/control/lookahead_output.hpp"
+#include "firmware/control/measurement.hpp"
+#include "firmware/control/reference.hpp"
+#include "firmware/control/step_status.hpp"
+
+namespace wmr::control {
+
+struct OfbcGains {
+  Vec2 k1 = Vec2::Constant(0.5);  // K1, Section 4.3.1 Scenario 1
+  Vec2 k2 = Vec2::Constant(0.5);  // K2
+  double lambda = 0.5;            // Lambda = lambda I (1/s)
+  double kd = 10.0;               // observer gain k_d (1/s)
+  double eps_t = 10.0;            // epsilon_t of the robust term
+  AdaptiveBoundGains adaptive = AdaptiveBoundGains::paper_comparison();
+
+  static OfbcGains paper_scenario1() { return OfbcGains{}; }
+};
+
+struct OfbcConfig {
+  OfbcGains gains{};
+  RobotGeometry geometry{};
+};
+
+struct OfbcState {
+  Vec2 yhat_m = Vec2::Zero();          // y_hat
+  Vec2 yo_hat_dot_mps = Vec2::Zero();  // auxiliary observer state of Eqs. 55-56
+  Vec4 theta_hat = Vec4::Zero();
+};
+
+struct OfbcOutput {
+  Vec2 u_V = Vec2::Zero();
+  Vec2 e_m = Vec2::Zero();
+  Vec2 z_m = Vec2::Zero();
+  Vec2 yhat_dot_mps = Vec2::Zero();
+  Vec2 yr_dot_mps = Vec2::Zero();
+  Vec2 r_sum_mps = Vec2::Zero();
+  double rho_hat = 0.0;
+};
+
+[[nodiscard]] OfbcState ofbc_initial_state(const OfbcGains& gains, const Measurement& first);
+
+[[nodiscard]] StepStatus ofbc_step(const OfbcConfig& config, OfbcState& state, const Measurement& meas,
+                                   const ReferenceSample& ref, double dt_s, OfbcOutput& out);
+
+}  // namespace wmr::control

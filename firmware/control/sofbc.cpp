@@ -1,0 +1,75 @@
+#include "firmware/control/sofbc.hpp"
+
+#include <cmath>
+
+namespace wmr::control {
+
+SofbcState sofbc_initial_state(const SofbcGains& gains, const Measurement& first) {
+  SofbcState s;
+  s.yhat_m = first.y_m;                 // y_hat(0) = y(0)  =>  z(0) = 0
+  s.yo_hat_dot_mps = Vec2::Zero();      // -(Lambda s(z(0)) + k_d s(z(0))) = 0, so y_hat'(0) = 0
+  s.theta_hat = gains.adaptive.theta_hat_init;
+  return s;
+}
+
+StepStatus sofbc_step(const SofbcConfig& config, SofbcState& state, const Measurement& meas,
+                      const ReferenceSample& ref, double dt_s, SofbcOutput& out) {
+  if (!(dt_s > 0.0) || !std::isfinite(dt_s)) return StepStatus::kBadDt;
+  if (!meas.finite() || !ref.position_m.allFinite() || !ref.velocity_mps.allFinite() ||
+      !ref.acceleration_mps2.allFinite()) {
+    return StepStatus::kNonFiniteInput;
+  }
+  const SofbcGains& g = config.gains;
+  const Saturation& sat = g.sat;
+
+  const Vec2 z = meas.y_m - state.yhat_m;             // z := y - y_hat
+  const Vec2 e = meas.y_m - ref.position_m;           // e := y - y_d
+  const Vec2 e_obs = state.yhat_m - ref.position_m;   // y_hat - y_d = e - z
+  const Vec2 s_z = sat.value(z);
+  const Vec2 s_eobs = sat.value(e_obs);
+
+  const Vec2 yhat_dot = state.yo_hat_dot_mps + (g.lambda + g.kd) * s_z;  // Eq. 19
+  const Vec2 yr_dot = ref.velocity_mps - g.lambda * s_eobs;              // Eq. 12
+  const Vec2 yr_ddot =                                                   // Remark 1
+      ref.acceleration_mps2 - g.lambda * sat.derivative(e_obs).cwiseProduct(yhat_dot - ref.velocity_mps);
+  const Vec2 yo_dot = yhat_dot - g.lambda * s_z;                         // Eq. 14
+  const Vec2 r_sum = yhat_dot - ref.velocity_mps + g.lambda * s_eobs + g.lambda * s_z;  // Remark 3
+
+  const Vec4 regressor = bound_regressor(yr_dot, yr_ddot);  // G (Eq. 16)
+  const double rho_hat = regressor.dot(state.theta_hat);    // rho_hat = G theta_hat
+  const Vec2 robust = rho_hat * sat.value((g.nu * rho_hat / g.eps_t) * r_sum);
+
+  const Vec2 v = -g.k1.cwiseProduct(sat.value(yo_dot - yr_dot)) - g.k2.cwiseProduct(s_eobs) -
+                 g.k2.cwiseProduct(s_z) - robust;                          // Eq. 17, bracket
+  const Vec2 u = input_matrix_inverse(config.geometry, meas.phi_rad) * v;  // Eq. 17, u_a = B2^{-1} (...)
+
+  // Advance the observer (Eqs. 19-20) and the adaptive law (Eq. 18) by one period (forward Euler).
+  const Vec2 yo_hat_ddot = yr_ddot + g.kd * g.lambda * sat.derivative(z).cwiseProduct(s_z);  // Eq. 20
+  const Vec4 theta_dot = theta_hat_rate(g.adaptive, state.theta_hat, regressor, r_sum);     // Eq. 18
+  SofbcState next;
+  next.yhat_m = state.yhat_m + dt_s * yhat_dot;
+  next.yo_hat_dot_mps = state.yo_hat_dot_mps + dt_s * yo_hat_ddot;
+  next.theta_hat = state.theta_hat + dt_s * theta_dot;
+
+  if (!u.allFinite() || !next.yhat_m.allFinite() || !next.yo_hat_dot_mps.allFinite() ||
+      !next.theta_hat.allFinite() || !std::isfinite(rho_hat)) {
+    return StepStatus::kNonFiniteOutput;
+  }
+  state = next;
+  out.u_V = u;
+  out.e_m = e;
+  out.z_m = z;
+  out.yhat_dot_mps = yhat_dot;
+  out.yr_dot_mps = yr_dot;
+  out.r_sum_mps = r_sum;
+  out.rho_hat = rho_hat;
+  return StepStatus::kOk;
+}
+
+Vec2 sofbc_command_bound_V(const SofbcConfig& config, double rho_hat, double phi_rad) {
+  const SofbcGains& g = config.gains;
+  const Vec2 v_max = g.sat.bound * (g.k1 + 2.0 * g.k2 + Vec2::Constant(std::abs(rho_hat)));
+  return input_matrix_inverse(config.geometry, phi_rad).cwiseAbs() * v_max;
+}
+
+}  // namespace wmr::control

@@ -1,0 +1,73 @@
+// The paper's saturated output-feedback tracking controller (SOFBC), Eqs. 12-20 with Remarks 1 and 3:
+// a saturated velocity observer (Eqs. 19-20), the saturated control law (Eq. 17) and the adaptive bound
+// with sigma-modification (Eq. 18), discretised with forward Euler at the loop period.
+// Inputs are only the measured output y, the heading phi and the reference: no velocities, no masses,
+// no motor constants. The step is a pure function of (config, state, measurement, reference, dt).
+#pragma once
+
+#include "firmware/control/adaptive_bound.hpp"
+#include "firmware/control/lookahead_output.hpp"
+#include "firmware/control/measurement.hpp"
+#include "firmware/control/reference.hpp"
+#include "firmware/control/saturation.hpp"
+#include "firmware/control/step_status.hpp"
+
+namespace wmr::control {
+
+struct SofbcGains {
+  Vec2 k1 = Vec2::Constant(50.0);   // K1 (diagonal), V-equivalent units of the output-space command
+  Vec2 k2 = Vec2::Constant(100.0);  // K2 (diagonal)
+  double lambda = 2.2;              // Lambda = lambda I (1/s)
+  double kd = 10.0;                 // observer gain k_d (1/s)
+  double eps_t = 1.0;               // epsilon_t of the robust term (constant here)
+  double nu = 1.0;                  // nu of Eq. 17 (not given in the paper)
+  Saturation sat{};                 // s(.) = tanh(.) (Section 4.2)
+  AdaptiveBoundGains adaptive{};
+
+  // Section 4.2 (Fig. 3) defaults.
+  static SofbcGains paper_fig3() { return SofbcGains{}; }
+  // Section 4.3.1 comparison scenarios: the same gains, the comparison's adaptive parameters, eps_t = 10.
+  static SofbcGains paper_comparison() {
+    SofbcGains g;
+    g.eps_t = 10.0;
+    g.adaptive = AdaptiveBoundGains::paper_comparison();
+    return g;
+  }
+};
+
+struct SofbcConfig {
+  SofbcGains gains{};
+  RobotGeometry geometry{};
+};
+
+struct SofbcState {
+  Vec2 yhat_m = Vec2::Zero();        // y_hat, the observer's output estimate
+  Vec2 yo_hat_dot_mps = Vec2::Zero();  // auxiliary observer state of Eqs. 19-20 (written y_hat_o' there)
+  Vec4 theta_hat = Vec4::Zero();     // adaptive bound parameters (Eq. 18)
+};
+
+// What one step produced, besides the command: the internal signals a log or a plot wants.
+struct SofbcOutput {
+  Vec2 u_V = Vec2::Zero();             // commanded wheel voltages [right, left], before driver saturation
+  Vec2 e_m = Vec2::Zero();             // e = y - y_d
+  Vec2 z_m = Vec2::Zero();             // z = y - y_hat
+  Vec2 yhat_dot_mps = Vec2::Zero();    // observer velocity estimate (Eq. 19)
+  Vec2 yr_dot_mps = Vec2::Zero();      // Eq. 12
+  Vec2 r_sum_mps = Vec2::Zero();       // r1_hat + r2_hat (Remark 3)
+  double rho_hat = 0.0;                // rho_hat = G theta_hat
+};
+
+// Initial conditions of Section 3.1: y_hat(0) = y(0), z(0) = 0, y_hat'(0) = 0 (hence the auxiliary
+// observer state starts at -(Lambda + k_d) s(z(0)) = 0), theta_hat(0) from the gains.
+[[nodiscard]] SofbcState sofbc_initial_state(const SofbcGains& gains, const Measurement& first);
+
+// One control period: computes u_a at t_k from the state at t_k, then advances the state to t_k + dt.
+// On any status but kOk, `state` and `out` are left unchanged.
+[[nodiscard]] StepStatus sofbc_step(const SofbcConfig& config, SofbcState& state, const Measurement& meas,
+                                    const ReferenceSample& ref, double dt_s, SofbcOutput& out);
+
+// Analytic bound on |u_a| per wheel for a given rho_hat and heading: every saturated term of Eq. 17 is
+// bounded by M, so |v_j| <= M (K1_j + 2 K2_j + |rho_hat|) and |u_i| <= sum_j |B2^{-1}_ij| |v_j|max.
+[[nodiscard]] Vec2 sofbc_command_bound_V(const SofbcConfig& config, double rho_hat, double phi_rad);
+
+}  // namespace wmr::control

@@ -1,0 +1,56 @@
+// TrackingController: what the runtime and the simulator hold. Selects SOFBC or OFBC, owns the
+// reference trajectory and the controller state, and initialises the observer from the first
+// measurement (Section 3.1). Time is an input: t_s is the trajectory time of this sample.
+#pragma once
+
+#include <cstdint>
+
+#include "firmware/control/ofbc.hpp"
+#include "firmware/control/sofbc.hpp"
+#include "firmware/control/trajectory.hpp"
+
+namespace wmr::control {
+
+enum class ControllerKind : std::uint8_t { kSofbc = 0, kOfbc = 1 };
+
+struct ControllerConfig {
+  ControllerKind kind = ControllerKind::kSofbc;
+  SofbcGains sofbc = SofbcGains::paper_fig3();
+  OfbcGains ofbc = OfbcGains::paper_scenario1();
+  RobotGeometry geometry{};
+  Trajectory trajectory{};
+};
+
+// Everything one step produced (superset of both controllers' outputs), for logs and telemetry.
+struct ControlOutput {
+  Vec2 u_V = Vec2::Zero();          // commanded wheel voltages [right, left], unsaturated
+  Vec2 yd_m = Vec2::Zero();         // y_d(t)
+  Vec2 e_m = Vec2::Zero();          // y - y_d
+  Vec2 yhat_m = Vec2::Zero();       // observer estimate at t (before the update)
+  Vec2 yhat_dot_mps = Vec2::Zero();
+  Vec2 r_sum_mps = Vec2::Zero();
+  Vec4 theta_hat = Vec4::Zero();    // at t (before the update)
+  double rho_hat = 0.0;
+};
+
+class TrackingController {
+ public:
+  explicit TrackingController(const ControllerConfig& config) : config_(config) {}
+
+  // Forget the state; the next step re-initialises the observer from its measurement.
+  void reset() { initialised_ = false; }
+
+  // One control period at trajectory time t_s with period dt_s. On error nothing changes.
+  [[nodiscard]] StepStatus step(double t_s, double dt_s, const Measurement& meas, ControlOutput& out);
+
+  [[nodiscard]] const ControllerConfig& config() const { return config_; }
+  [[nodiscard]] bool initialised() const { return initialised_; }
+
+ private:
+  ControllerConfig config_;
+  SofbcState sofbc_state_{};
+  OfbcState ofbc_state_{};
+  bool initialised_ = false;
+};
+
+}  // namespace wmr::control

@@ -1,0 +1,23 @@
+// Fixed-size linear-algebra types of the control core. Every size is known at compile time, so Eigen
+// never allocates (the firmware is built with EIGEN_NO_MALLOC, which turns any allocation into an abort).
+#pragma once
+
+#include <Eigen/Core>
+
+namespace wmr::control {
+
+inline constexpr int kOutputs = 2;     // n - m: two outputs (look-ahead point x, y), two wheel voltages
+inline constexpr int kBoundTerms = 4;  // terms of the bounding function G = [1, |yr'|, |yr'|^2, |yr''|] (Eq. 16)
+
+using Vec2 = Eigen::Matrix<double, kOutputs, 1>;
+using Mat2 = Eigen::Matrix<double, kOutputs, kOutputs>;
+using Vec4 = Eigen::Matrix<double, kBoundTerms, 1>;
+using Vec3 = Eigen::Matrix<double, 3, 1>;  // generalized coordinates q = [x0_m, y0_m, phi_rad]
+
+// True when every element is finite (no NaN, no Inf).
+template <typename Derived>
+[[nodiscard]] inline bool all_finite(const Eigen::MatrixBase<Derived>& m) {
+  return m.allFinite();
+}
+
+}  // namespace wmr::control

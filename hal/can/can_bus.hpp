@@ -1,0 +1,62 @@
+// CanBus: the narrow interface every CAN backend implements (SocketCAN, UDP multicast, loopback, ...).
+// Modelled on ArduPilot's AP_HAL CAN and libcanard's injected platform boundary:
+//  - send() never blocks; a full queue is back-pressure (kWouldBlock), not failure;
+//  - receive() waits at most the given timeout;
+//  - counters only grow; the bus state is reported, never hidden.
+// Implementations used by the firmware follow the firmware rules: no heap after open, no exceptions.
+#pragma once
+
+#include <cstdint>
+
+#include "hal/can/can_frame.hpp"
+
+namespace wmr::hal {
+
+enum class SendResult : std::uint8_t {
+  kOk = 0,
+  kWouldBlock,  // queue full (ENOBUFS / EAGAIN): try again next cycle, counted as tx_dropped if given up
+  kError,       // the frame is invalid or the bus is down / bus-off
+};
+
+enum class ReceiveResult : std::uint8_t {
+  kOk = 0,     // a frame was written to the out parameter
+  kTimeout,    // nothing arrived within the timeout
+  kRejected,   // a datagram/frame arrived but was malformed; counted in rx_rejected, nothing written
+  kError,      // the bus is down
+};
+
+enum class BusState : std::uint8_t { kActive = 0, kWarning, kPassive, kBusOff };
+
+// Counters that only grow (never reset while the bus object lives).
+struct BusCounters {
+  std::uint64_t tx_ok = 0;
+  std::uint64_t tx_would_block = 0;
+  std::uint64_t tx_dropped = 0;     // frames the caller gave up on (see note_dropped())
+  std::uint64_t tx_error = 0;
+  std::uint64_t rx_ok = 0;
+  std::uint64_t rx_rejected = 0;    // malformed input from the wire
+  std::uint64_t error_frames = 0;   // CAN error frames seen
+  std::uint64_t bus_off_events = 0;
+};
+
+class CanBus {
+ public:
+  CanBus() = default;
+  CanBus(const CanBus&) = delete;
+  CanBus& operator=(const CanBus&) = delete;
+  virtual ~CanBus() = default;
+
+  // Non-blocking send of one frame.
+  [[nodiscard]] virtual SendResult send(const CanFrame& frame) = 0;
+
+  // Wait up to timeout_ns (0 = poll) for one frame.
+  [[nodiscard]] virtual ReceiveResult receive(CanFrame& out, std::int64_t timeout_ns) = 0;
+
+  [[nodiscard]] virtual BusState state() const = 0;
+  [[nodiscard]] virtual const BusCounters& counters() const = 0;
+
+  // The caller abandoned a frame after kWouldBlock: count it as dropped.
+  virtual void note_dropped() = 0;
+};
+
+}  // namespace wmr::hal

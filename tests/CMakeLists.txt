@@ -1,0 +1,8 @@
+# Test suites: one folder per layer, one file per module. Labels: unit, hil, vcan, cross, replay.
+include(WmrTesting)
+
+foreach(dir control hal sim runtime replay vcan cross)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()

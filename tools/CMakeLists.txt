@@ -1,0 +1,1 @@
+# Host-side tools around the system: recording, replay, reports, plots.
