@@ -1,0 +1,64 @@
+#include "firmware/supervisor/supervisor.hpp"
+
+namespace wmr::supervisor {
+
+namespace {
+
+[[nodiscard]] bool stale(std::uint32_t age_cycles, std::uint32_t limit_cycles) {
+  return age_cycles >= limit_cycles;
+}
+
+// Highest-priority active reason: the lowest enum value with its bit set.
+[[nodiscard]] FaultReason highest(std::uint16_t active) {
+  for (unsigned r = static_cast<unsigned>(FaultReason::kEStop); r <= static_cast<unsigned>(FaultReason::kPoseStale);
+       ++r) {
+    if ((active & (1U << r)) != 0U) return static_cast<FaultReason>(r);
+  }
+  return FaultReason::kNone;
+}
+
+}  // namespace
+
+SupervisorDecision Supervisor::update(const SupervisorInputs& in) {
+  // EStop latch: an EStop always wins over a reset in the same cycle.
+  if (in.estop_seen) {
+    if (!estop_latched_) ++estops_seen_;
+    estop_latched_ = true;
+  } else if (in.reset_seen && estop_latched_) {
+    estop_latched_ = false;
+    ++resets_accepted_;
+  }
+
+  std::uint16_t active = 0;
+  if (estop_latched_) active |= reason_bit(FaultReason::kEStop);
+  if (in.non_finite) active |= reason_bit(FaultReason::kNonFinite);
+  if (in.controller_error) active |= reason_bit(FaultReason::kControllerError);
+  for (int d = 0; d < kDrivers; ++d) {
+    const auto i = static_cast<std::size_t>(d);
+    if (stale(in.status_age_cycles[i], config_.status_stale_cycles)) {
+      active |= reason_bit(FaultReason::kDriverStatusStale);
+    } else if (in.driver_fault_bits[i] != 0U) {
+      // Fault bits are only believed while the status they came with is fresh.
+      active |= reason_bit(FaultReason::kDriverFault);
+    }
+    if (stale(in.heartbeat_age_cycles[i], config_.heartbeat_stale_cycles)) {
+      active |= reason_bit(FaultReason::kDriverHeartbeatStale);
+    } else if (!in.driver_operational[i]) {
+      active |= reason_bit(FaultReason::kDriverNotOperational);
+    }
+  }
+  if (stale(in.pose_age_cycles, config_.pose_stale_cycles)) active |= reason_bit(FaultReason::kPoseStale);
+
+  SupervisorDecision d;
+  d.active = active;
+  d.reason = highest(active);
+  d.state = (active == 0U) ? SupervisorState::kOk : SupervisorState::kFault;
+  d.drive_enabled = d.state == SupervisorState::kOk;
+  d.estop_latched = estop_latched_;
+  if (was_ok_ && !d.drive_enabled) ++fault_entries_;
+  was_ok_ = d.drive_enabled;
+  last_ = d;
+  return d;
+}
+
+}  // namespace wmr::supervisor
