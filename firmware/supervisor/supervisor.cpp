@@ -8,11 +8,17 @@ namespace {
   return age_cycles >= limit_cycles;
 }
 
-// Highest-priority active reason: the lowest enum value with its bit set.
+constexpr FaultReason kReasonPriority[] = {
+    FaultReason::kEStop,          FaultReason::kNonFinite,         FaultReason::kControllerError,
+    FaultReason::kBusOff,         FaultReason::kDriverFault,       FaultReason::kDriverNotOperational,
+    FaultReason::kDriverStatusStale, FaultReason::kDriverHeartbeatStale, FaultReason::kPoseQuality,
+    FaultReason::kPoseStale,
+};
+
+// Highest-priority active reason.
 [[nodiscard]] FaultReason highest(std::uint16_t active) {
-  for (unsigned r = static_cast<unsigned>(FaultReason::kEStop); r <= static_cast<unsigned>(FaultReason::kPoseStale);
-       ++r) {
-    if ((active & (1U << r)) != 0U) return static_cast<FaultReason>(r);
+  for (const FaultReason r : kReasonPriority) {
+    if ((active & reason_bit(r)) != 0U) return r;
   }
   return FaultReason::kNone;
 }
@@ -37,7 +43,7 @@ SupervisorDecision Supervisor::update(const SupervisorInputs& in) {
     const auto i = static_cast<std::size_t>(d);
     if (stale(in.status_age_cycles[i], config_.status_stale_cycles)) {
       active |= reason_bit(FaultReason::kDriverStatusStale);
-    } else if (in.driver_fault_bits[i] != 0U) {
+    } else if ((in.driver_fault_bits[i] & kDriverFaultMask) != 0U) {
       // Fault bits are only believed while the status they came with is fresh.
       active |= reason_bit(FaultReason::kDriverFault);
     }
@@ -47,13 +53,25 @@ SupervisorDecision Supervisor::update(const SupervisorInputs& in) {
       active |= reason_bit(FaultReason::kDriverNotOperational);
     }
   }
-  if (stale(in.pose_age_cycles, config_.pose_stale_cycles)) active |= reason_bit(FaultReason::kPoseStale);
+  if (stale(in.pose_age_cycles, config_.pose_stale_cycles)) {
+    active |= reason_bit(FaultReason::kPoseStale);
+  } else if (in.pose_no_fix) {
+    active |= reason_bit(FaultReason::kPoseQuality);
+  }
+  if (in.bus_off) active |= reason_bit(FaultReason::kBusOff);
 
   SupervisorDecision d;
   d.active = active;
   d.reason = highest(active);
-  d.state = (active == 0U) ? SupervisorState::kOk : SupervisorState::kFault;
-  d.drive_enabled = d.state == SupervisorState::kOk;
+  d.drive_enabled = active == 0U;
+  if (d.drive_enabled) ever_ok_ = true;
+  if (estop_latched_) {
+    d.state = SupervisorState::kEStop;
+  } else if (d.drive_enabled) {
+    d.state = SupervisorState::kRun;
+  } else {
+    d.state = ever_ok_ ? SupervisorState::kFault : SupervisorState::kInit;
+  }
   d.estop_latched = estop_latched_;
   if (was_ok_ && !d.drive_enabled) ++fault_entries_;
   was_ok_ = d.drive_enabled;

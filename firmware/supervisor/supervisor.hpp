@@ -17,20 +17,31 @@ namespace wmr::supervisor {
 
 inline constexpr int kDrivers = 2;  // index 0 = right wheel (node 1), 1 = left wheel (node 2)
 
-enum class SupervisorState : std::uint8_t { kOk = 0, kFault = 1 };
+// Values as in hal/protocol/wmr.dbc (ControllerStatus.SupervisorState): they go out in telemetry.
+// kInit: not yet run since start (no complete fresh input set seen); kRun: motors may be driven;
+// kFault: a cause is active; kEStop: an EStop is latched (other causes may be active too).
+enum class SupervisorState : std::uint8_t { kInit = 0, kRun = 1, kFault = 2, kEStop = 3 };
 
-// The reported reason is the highest-priority active cause, in this order (EStop first).
+// Values as in hal/protocol/wmr.dbc (ControllerStatus.FaultReason; 9 and 10 are additions).
+// The reported reason is the highest-priority active cause; see kReasonPriority in supervisor.cpp:
+// EStop, NonFinite, ControllerError, BusOff, DriverFault, DriverNotOperational, DriverStatusStale,
+// HeartbeatStale, PoseQuality, PoseStale.
 enum class FaultReason : std::uint8_t {
   kNone = 0,
-  kEStop = 1,             // EStop frame seen, latched until reset
-  kNonFinite = 2,         // NaN/Inf in a measurement, the controller output or the controller state
-  kControllerError = 3,   // the controller step returned an error status
-  kDriverFault = 4,       // a driver reported a non-zero fault byte
-  kDriverNotOperational = 5,  // a driver's heartbeat state is not "operational"
-  kDriverStatusStale = 6,     // no fresh MotorStatus from a driver for status_stale_cycles
-  kDriverHeartbeatStale = 7,  // no heartbeat from a driver for heartbeat_stale_cycles
-  kPoseStale = 8,             // no fresh pose (XY + heading pair) for pose_stale_cycles
+  kPoseStale = 1,              // no fresh pose (XY + heading pair) for pose_stale_cycles
+  kDriverStatusStale = 2,      // no fresh MotorStatus from a driver for status_stale_cycles
+  kDriverHeartbeatStale = 3,   // no heartbeat from a driver for heartbeat_stale_cycles
+  kDriverFault = 4,            // a driver reported a fault bit (bits 0-6; bit 7 = watchdog, informational)
+  kNonFinite = 5,              // NaN/Inf in a measurement, the controller output or the controller state
+  kEStop = 6,                  // EStop frame seen, latched until an EStopReset frame
+  kBusOff = 7,                 // the bus reports bus-off
+  kPoseQuality = 8,            // the localisation reports "no fix" (quality 0)
+  kControllerError = 9,        // the controller step returned an error status
+  kDriverNotOperational = 10,  // a driver's heartbeat state is not "operational"
 };
+
+// Driver fault bits that stop the motors (bit 7, "watchdog tripped", is informational only).
+inline constexpr std::uint8_t kDriverFaultMask = 0x7FU;
 
 // Bit i of SupervisorDecision::active is set when FaultReason(i) is active (bit 0 unused).
 [[nodiscard]] constexpr std::uint16_t reason_bit(FaultReason r) {
@@ -48,6 +59,8 @@ enum class FaultReason : std::uint8_t {
     case FaultReason::kDriverStatusStale: return "driver_status_stale";
     case FaultReason::kDriverHeartbeatStale: return "driver_heartbeat_stale";
     case FaultReason::kPoseStale: return "pose_stale";
+    case FaultReason::kBusOff: return "bus_off";
+    case FaultReason::kPoseQuality: return "pose_quality";
   }
   return "unknown";
 }
@@ -71,6 +84,8 @@ struct SupervisorInputs {
   std::array<std::uint32_t, kDrivers> heartbeat_age_cycles{kNeverSeen, kNeverSeen};
   std::array<bool, kDrivers> driver_operational{false, false};  // last heartbeat state == operational
   std::array<std::uint8_t, kDrivers> driver_fault_bits{0, 0};   // from the last MotorStatus
+  bool pose_no_fix = false;       // the last pose came with quality 0 ("no fix")
+  bool bus_off = false;           // the bus is bus-off
   bool non_finite = false;        // any NaN/Inf seen this cycle
   bool controller_error = false;  // the controller step failed this cycle
   bool estop_seen = false;        // an EStop frame arrived this cycle
@@ -78,10 +93,10 @@ struct SupervisorInputs {
 };
 
 struct SupervisorDecision {
-  SupervisorState state = SupervisorState::kFault;
+  SupervisorState state = SupervisorState::kInit;
   FaultReason reason = FaultReason::kPoseStale;
   std::uint16_t active = 0;     // every active cause (reason_bit), not only the reported one
-  bool drive_enabled = false;   // true only in kOk: otherwise command 0 V, mode off, to both drivers
+  bool drive_enabled = false;   // true only in kRun: otherwise command 0 V, mode off, to both drivers
   bool estop_latched = false;
 };
 
@@ -96,7 +111,7 @@ class Supervisor {
   [[nodiscard]] const SupervisorDecision& last() const { return last_; }
   [[nodiscard]] const SupervisorConfig& config() const { return config_; }
   [[nodiscard]] bool estop_latched() const { return estop_latched_; }
-  // Counts only grow: transitions OK -> FAULT, EStops seen, resets accepted.
+  // Counts only grow: transitions RUN -> not RUN, EStops seen, resets accepted.
   [[nodiscard]] std::uint32_t fault_entries() const { return fault_entries_; }
   [[nodiscard]] std::uint32_t estops_seen() const { return estops_seen_; }
   [[nodiscard]] std::uint32_t resets_accepted() const { return resets_accepted_; }
@@ -106,6 +121,7 @@ class Supervisor {
   SupervisorDecision last_{};
   bool estop_latched_ = false;
   bool was_ok_ = false;
+  bool ever_ok_ = false;
   std::uint32_t fault_entries_ = 0;
   std::uint32_t estops_seen_ = 0;
   std::uint32_t resets_accepted_ = 0;

@@ -21,7 +21,7 @@ SupervisorInputs healthy() {
 TEST(Supervisor, HealthyInputsAreOk) {
   Supervisor s;
   const SupervisorDecision d = s.update(healthy());
-  EXPECT_EQ(d.state, SupervisorState::kOk);
+  EXPECT_EQ(d.state, SupervisorState::kRun);
   EXPECT_EQ(d.reason, FaultReason::kNone);
   EXPECT_TRUE(d.drive_enabled);
   EXPECT_EQ(d.active, 0U);
@@ -31,7 +31,7 @@ TEST(Supervisor, HealthyInputsAreOk) {
 TEST(Supervisor, DefaultInputsAreFault) {
   Supervisor s;
   const SupervisorDecision d = s.update(SupervisorInputs{});
-  EXPECT_EQ(d.state, SupervisorState::kFault);
+  EXPECT_EQ(d.state, SupervisorState::kInit);
   EXPECT_FALSE(d.drive_enabled);
   EXPECT_NE(d.active & reason_bit(FaultReason::kPoseStale), 0U);
   EXPECT_NE(d.active & reason_bit(FaultReason::kDriverStatusStale), 0U);
@@ -116,6 +116,7 @@ TEST(Supervisor, DriverFaultBitAndRecovery) {
   in.driver_fault_bits[1] = 0x04;
   const SupervisorDecision d = s.update(in);
   EXPECT_FALSE(d.drive_enabled);
+  EXPECT_EQ(d.state, SupervisorState::kFault);
   EXPECT_EQ(d.reason, FaultReason::kDriverFault);
   EXPECT_EQ(s.fault_entries(), 1U);
   in.driver_fault_bits[1] = 0;
@@ -140,7 +141,9 @@ TEST(Supervisor, EStopLatchesUntilReset) {
   Supervisor s;
   SupervisorInputs in = healthy();
   in.estop_seen = true;
-  EXPECT_EQ(s.update(in).reason, FaultReason::kEStop);
+  const SupervisorDecision first = s.update(in);
+  EXPECT_EQ(first.reason, FaultReason::kEStop);
+  EXPECT_EQ(first.state, SupervisorState::kEStop);
   in.estop_seen = false;
   for (int i = 0; i < 100; ++i) {
     const SupervisorDecision d = s.update(in);
@@ -203,6 +206,35 @@ TEST(Supervisor, FaultBitsOfStaleStatusIgnored) {
   const SupervisorDecision d = s.update(in);
   EXPECT_EQ(d.reason, FaultReason::kDriverStatusStale);
   EXPECT_EQ(d.active & reason_bit(FaultReason::kDriverFault), 0U);
+}
+
+}  // namespace
+}  // namespace wmr::supervisor
+
+namespace wmr::supervisor {
+namespace {
+
+// Bit 7 (command watchdog tripped) is informational: it alone does not stop the motors.
+TEST(Supervisor, WatchdogBitIsInformational) {
+  Supervisor s;
+  SupervisorInputs in = healthy();
+  in.driver_fault_bits[0] = 0x80;
+  EXPECT_TRUE(s.update(in).drive_enabled);
+  in.driver_fault_bits[0] = 0x81;
+  EXPECT_EQ(s.update(in).reason, FaultReason::kDriverFault);
+}
+
+// A pose without a fix, and a bus-off bus, are faults that clear when the cause is gone.
+TEST(Supervisor, PoseQualityAndBusOff) {
+  Supervisor s;
+  SupervisorInputs in = healthy();
+  in.pose_no_fix = true;
+  EXPECT_EQ(s.update(in).reason, FaultReason::kPoseQuality);
+  in.pose_no_fix = false;
+  in.bus_off = true;
+  EXPECT_EQ(s.update(in).reason, FaultReason::kBusOff);
+  in.bus_off = false;
+  EXPECT_EQ(s.update(in).state, SupervisorState::kRun);
 }
 
 }  // namespace
