@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/LU>  // 2x2 inverse/determinant (closed form in Eigen, no allocation)
 
 namespace wmr::control {
 
