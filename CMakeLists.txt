@@ -21,6 +21,10 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(WmrFlags)
+# Cross builds (cmake/toolchains/, presets aarch64*): every test in the tree also carries the label `cross`.
+if(CMAKE_CROSSCOMPILING)
+  set_property(DIRECTORY PROPERTY LABELS cross)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
