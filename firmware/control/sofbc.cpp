@@ -1,6 +1,9 @@
 #include "firmware/control/sofbc.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <numbers>
 
 namespace wmr::control {
 
@@ -37,7 +40,8 @@ StepStatus sofbc_step(const SofbcConfig& config, SofbcState& state, const Measur
 
   const Vec4 regressor = bound_regressor(yr_dot, yr_ddot);  // G (Eq. 16)
   const double rho_hat = regressor.dot(state.theta_hat);    // rho_hat = G theta_hat
-  const Vec2 robust = rho_hat * sat.value((g.nu * rho_hat / g.eps_t) * r_sum);
+  const double rho_used = std::min(rho_hat, std::max(0.0, sofbc_rho_cap(config)));  // = rho_hat unless limited
+  const Vec2 robust = rho_used * sat.value((g.nu * rho_used / g.eps_t) * r_sum);
 
   const Vec2 v = -g.k1.cwiseProduct(sat.value(yo_dot - yr_dot)) - g.k2.cwiseProduct(s_eobs) -
                  g.k2.cwiseProduct(s_z) - robust;                          // Eq. 17, bracket
@@ -66,9 +70,22 @@ StepStatus sofbc_step(const SofbcConfig& config, SofbcState& state, const Measur
   return StepStatus::kOk;
 }
 
+double sofbc_rho_cap(const SofbcConfig& config) {
+  const SofbcGains& g = config.gains;
+  if (!(g.command_limit_V > 0.0)) return std::numeric_limits<double>::infinity();
+  // Row i of B2^{-1} is R [cos(phi + d), sin(phi + d)] with R = |row of B1^{-1}| = sqrt((r/2)^2 + (rL/2b)^2),
+  // so sum_j |B2^{-1}_ij| <= sqrt(2) R for every heading.
+  const RobotGeometry& geo = config.geometry;
+  const double a = 0.5 * geo.wheel_radius_m;
+  const double k = 0.5 * geo.wheel_radius_m * geo.lookahead_m / geo.half_track_m;
+  const double row_gain = std::numbers::sqrt2 * std::sqrt(a * a + k * k);
+  return g.command_limit_V / (row_gain * g.sat.bound) - (g.k1 + 2.0 * g.k2).maxCoeff();
+}
+
 Vec2 sofbc_command_bound_V(const SofbcConfig& config, double rho_hat, double phi_rad) {
   const SofbcGains& g = config.gains;
-  const Vec2 v_max = g.sat.bound * (g.k1 + 2.0 * g.k2 + Vec2::Constant(std::abs(rho_hat)));
+  const double rho = std::min(std::abs(rho_hat), std::max(0.0, sofbc_rho_cap(config)));
+  const Vec2 v_max = g.sat.bound * (g.k1 + 2.0 * g.k2 + Vec2::Constant(rho));
   return input_matrix_inverse(config.geometry, phi_rad).cwiseAbs() * v_max;
 }
 

@@ -21,6 +21,11 @@ struct SofbcGains {
   double kd = 10.0;                 // observer gain k_d (1/s)
   double eps_t = 1.0;               // epsilon_t of the robust term (constant here)
   double nu = 1.0;                  // nu of Eq. 17 (not given in the paper)
+  // 0: the paper's law. > 0: a provable limit on |u_a| per wheel (V): rho_hat in the robust term of Eq. 17
+  // is capped at rho_cap = limit / (sqrt(2) |B1^{-1}|_row) - max_j(K1_j + 2 K2_j) (see sofbc_rho_cap()),
+  // so the bound of sofbc_command_bound_V() never exceeds the limit, for every heading. The adaptive
+  // law (Eq. 18) is unchanged. Needs the gains to leave room: rho_cap > 0.
+  double command_limit_V = 0.0;
   Saturation sat{};                 // s(.) = tanh(.) (Section 4.2)
   AdaptiveBoundGains adaptive{};
 
@@ -65,6 +70,10 @@ struct SofbcOutput {
 // On any status but kOk, `state` and `out` are left unchanged.
 [[nodiscard]] StepStatus sofbc_step(const SofbcConfig& config, SofbcState& state, const Measurement& meas,
                                     const ReferenceSample& ref, double dt_s, SofbcOutput& out);
+
+// The cap on rho_hat that command_limit_V implies (+infinity when the limit is off; <= 0 when the gains
+// K1 + 2 K2 alone already exceed the limit, in which case the limit cannot be guaranteed).
+[[nodiscard]] double sofbc_rho_cap(const SofbcConfig& config);
 
 // Analytic bound on |u_a| per wheel for a given rho_hat and heading: every saturated term of Eq. 17 is
 // bounded by M, so |v_j| <= M (K1_j + 2 K2_j + |rho_hat|) and |u_i| <= sum_j |B2^{-1}_ij| |v_j|max.

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -100,6 +101,42 @@ TEST_F(SofbcTest, CommandStaysWithinAnalyticBoundOverManyStates) {
     EXPECT_LE(std::abs(out_.u_V(0)), bound(0) * (1 + 1e-12));
     EXPECT_LE(std::abs(out_.u_V(1)), bound(1) * (1 + 1e-12));
   }
+}
+
+TEST_F(SofbcTest, CommandLimitHoldsForEveryStateAndHeading) {
+  // With command_limit_V = 24, |u_i| <= 24 V however large rho_hat grows (rho_hat up to 1e6 here).
+  config_.gains.command_limit_V = 24.0;
+  ASSERT_GT(sofbc_rho_cap(config_), 0.0);
+  std::uint64_t seed = 99;
+  const auto uniform = [&seed](double lo, double hi) {
+    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+    return lo + (hi - lo) * static_cast<double>(seed >> 11) * 0x1.0p-53;
+  };
+  double worst_V = 0.0;
+  for (int i = 0; i < 5000; ++i) {
+    Measurement m{Vec2{uniform(-500, 500), uniform(-500, 500)}, uniform(-10, 10)};
+    SofbcState s;
+    s.yhat_m = m.y_m + Vec2{uniform(-5, 5), uniform(-5, 5)};
+    s.yo_hat_dot_mps = Vec2{uniform(-50, 50), uniform(-50, 50)};
+    s.theta_hat = Vec4{uniform(0, 1e6), uniform(0, 1e3), uniform(0, 10), uniform(0, 1e3)};
+    ASSERT_EQ(sofbc_step(config_, s, m, Trajectory::paper().sample(uniform(0, 400)), kDt_s, out_), StepStatus::kOk);
+    worst_V = std::max(worst_V, out_.u_V.cwiseAbs().maxCoeff());
+  }
+  EXPECT_LE(worst_V, 24.0);
+  EXPECT_GT(worst_V, 20.0);  // the limit is used, not just trivially met
+}
+
+TEST_F(SofbcTest, CommandLimitOffByDefaultAndIgnoredWhenRhoIsSmall) {
+  // The paper's law by default (no cap); with a cap above rho_hat the command is identical.
+  EXPECT_TRUE(std::isinf(sofbc_rho_cap(config_)));
+  SofbcConfig limited = config_;
+  limited.gains.command_limit_V = 24.0;
+  SofbcState a = state_, b = state_;
+  SofbcOutput oa, ob;
+  ASSERT_EQ(sofbc_step(config_, a, meas_, ref_, kDt_s, oa), StepStatus::kOk);
+  ASSERT_EQ(sofbc_step(limited, b, meas_, ref_, kDt_s, ob), StepStatus::kOk);
+  ASSERT_LT(oa.rho_hat, sofbc_rho_cap(limited));
+  EXPECT_EQ(oa.u_V, ob.u_V);
 }
 
 TEST_F(SofbcTest, ObserverConvergesOnSmoothSignal) {

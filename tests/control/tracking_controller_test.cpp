@@ -50,7 +50,7 @@ TEST_P(TrackingControllerTest, ResetReinitialisesFromNextMeasurement) {
 
 INSTANTIATE_TEST_SUITE_P(BothControllers, TrackingControllerTest,
                          ::testing::Values(ControllerKind::kSofbc, ControllerKind::kOfbc),
-                         [](const auto& info) { return info.param == ControllerKind::kSofbc ? "Sofbc" : "Ofbc"; });
+                         [](const auto& param_info) { return param_info.param == ControllerKind::kSofbc ? "Sofbc" : "Ofbc"; });
 
 }  // namespace
 }  // namespace wmr::control
