@@ -1,0 +1,493 @@
+// canlog: candump -L text format and pcap (LINKTYPE_CAN_SOCKETCAN) writer. See canlog.hpp.
+#include "tools/canlog/canlog.hpp"
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+
+namespace wmr::tools::canlog {
+namespace {
+
+constexpr char kHexUpper[] = "0123456789ABCDEF";
+constexpr std::int64_t kNsPerS = 1'000'000'000;
+constexpr std::int64_t kNsPerUs = 1'000;
+constexpr int kSecondsDigits = 10;   // candump: %010lu
+constexpr std::size_t kMaxSecondsDigits = 19;  // fits int64 nanoseconds only up to ~9.2e9 s; checked below
+
+// 0..15 for a hex digit (either case), 0xFF otherwise.
+constexpr std::uint8_t hex_value(char c) {
+  if (c >= '0' && c <= '9') return static_cast<std::uint8_t>(c - '0');
+  if (c >= 'A' && c <= 'F') return static_cast<std::uint8_t>(c - 'A' + 10);
+  if (c >= 'a' && c <= 'f') return static_cast<std::uint8_t>(c - 'a' + 10);
+  return 0xFF;
+}
+
+constexpr bool is_space(char c) { return c == ' ' || c == '\t'; }
+
+// Writes v in decimal, at least min_digits wide, zero padded. Returns chars written.
+std::size_t put_decimal(char* p, std::uint64_t v, int min_digits) {
+  char tmp[24];
+  int n = 0;
+  do {
+    tmp[n++] = static_cast<char>('0' + v % 10U);
+    v /= 10U;
+  } while (v != 0U);
+  while (n < min_digits) tmp[n++] = '0';
+  for (int i = 0; i < n; ++i) p[i] = tmp[n - 1 - i];
+  return static_cast<std::size_t>(n);
+}
+
+// Parses "ID" of exactly n hex digits.
+bool parse_hex_fixed(const char* p, std::size_t n, std::uint32_t& out) {
+  std::uint32_t v = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint8_t h = hex_value(p[i]);
+    if (h == 0xFF) return false;
+    v = (v << 4U) | h;
+  }
+  out = v;
+  return true;
+}
+
+}  // namespace
+
+const char* to_string(ParseError e) {
+  switch (e) {
+    case ParseError::kOk: return "ok";
+    case ParseError::kNotAFrame: return "not a frame line";
+    case ParseError::kBadTimestamp: return "bad timestamp, expected (SECONDS.FRACTION) with 6 or 9 fraction digits";
+    case ParseError::kMissingIface: return "missing interface name";
+    case ParseError::kIfaceTooLong: return "interface name too long";
+    case ParseError::kBadId: return "bad CAN id, expected 3 (standard) or 8 (extended) hex digits";
+    case ParseError::kMissingHash: return "missing '#' after the CAN id";
+    case ParseError::kCanFdUnsupported: return "CAN FD frame (ID##...) not supported";
+    case ParseError::kBadData: return "bad data, expected hex byte pairs";
+    case ParseError::kDataTooLong: return "more than 8 data bytes";
+    case ParseError::kBadRtrDlc: return "bad remote frame length, expected R or R0..R8";
+    case ParseError::kTrailingGarbage: return "unexpected characters after the frame";
+  }
+  return "unknown error";
+}
+
+std::uint32_t socketcan_id(const hal::CanFrame& f) {
+  if (f.error) return kErrFlag | (f.id & hal::CanFrame::kExtIdMask);
+  std::uint32_t id = f.extended ? (kEffFlag | (f.id & hal::CanFrame::kExtIdMask)) : (f.id & hal::CanFrame::kStdIdMask);
+  if (f.rtr) id |= kRtrFlag;
+  return id;
+}
+
+ParseError parse_candump_line(std::string_view line, LogRecord& out) {
+  const char* p = line.data();
+  const char* end = p + line.size();
+  while (end > p && (end[-1] == '\r' || end[-1] == '\n')) --end;
+  if (p == end || *p != '(') return ParseError::kNotAFrame;
+  ++p;
+
+  // (SECONDS.FRACTION)
+  std::uint64_t sec = 0;
+  std::size_t nsec_digits = 0;
+  const char* s0 = p;
+  while (p < end && *p >= '0' && *p <= '9') {
+    sec = sec * 10U + static_cast<std::uint64_t>(*p - '0');
+    ++p;
+  }
+  const std::size_t sec_digits = static_cast<std::size_t>(p - s0);
+  if (sec_digits == 0 || sec_digits > kMaxSecondsDigits || p == end || *p != '.') return ParseError::kBadTimestamp;
+  if (sec > static_cast<std::uint64_t>(INT64_MAX / kNsPerS) - 1U) return ParseError::kBadTimestamp;
+  ++p;
+  std::uint64_t frac = 0;
+  const char* f0 = p;
+  while (p < end && *p >= '0' && *p <= '9') {
+    frac = frac * 10U + static_cast<std::uint64_t>(*p - '0');
+    ++p;
+    if (p - f0 > 9) return ParseError::kBadTimestamp;
+  }
+  nsec_digits = static_cast<std::size_t>(p - f0);
+  if ((nsec_digits != 6 && nsec_digits != 9) || p == end || *p != ')') return ParseError::kBadTimestamp;
+  ++p;
+  if (nsec_digits == 6) frac *= static_cast<std::uint64_t>(kNsPerUs);
+  out.time_ns = static_cast<std::int64_t>(sec) * kNsPerS + static_cast<std::int64_t>(frac);
+
+  // IFACE
+  if (p == end || !is_space(*p)) return ParseError::kMissingIface;
+  while (p < end && is_space(*p)) ++p;
+  const char* i0 = p;
+  while (p < end && !is_space(*p)) ++p;
+  if (p == i0) return ParseError::kMissingIface;
+  if (static_cast<std::size_t>(p - i0) > kMaxIfaceChars) return ParseError::kIfaceTooLong;
+  out.iface = std::string_view(i0, static_cast<std::size_t>(p - i0));
+
+  // ID#
+  if (p == end) return ParseError::kBadId;
+  while (p < end && is_space(*p)) ++p;
+  const char* id0 = p;
+  while (p < end && *p != '#' && !is_space(*p)) ++p;
+  const std::size_t id_len = static_cast<std::size_t>(p - id0);
+  if (p == end || *p != '#') {
+    if (id_len == 3 || id_len == 8) return ParseError::kMissingHash;
+    return id_len == 0 ? ParseError::kBadId : ParseError::kBadId;
+  }
+  std::uint32_t raw_id = 0;
+  if ((id_len != 3 && id_len != 8) || !parse_hex_fixed(id0, id_len, raw_id)) return ParseError::kBadId;
+  ++p;  // '#'
+  hal::CanFrame& f = out.frame;
+  f = hal::CanFrame{};
+  if (id_len == 3) {
+    if (raw_id > hal::CanFrame::kStdIdMask) return ParseError::kBadId;
+    f.id = raw_id;
+  } else if ((raw_id & kErrFlag) != 0U) {
+    if ((raw_id & (kEffFlag | kRtrFlag)) != 0U) return ParseError::kBadId;
+    f.error = true;
+    f.extended = false;
+    f.id = raw_id & hal::CanFrame::kExtIdMask;
+  } else {
+    if ((raw_id & ~hal::CanFrame::kExtIdMask) != 0U) return ParseError::kBadId;
+    f.extended = true;
+    f.id = raw_id;
+  }
+  if (p < end && *p == '#') return ParseError::kCanFdUnsupported;
+
+  if (p < end && (*p == 'R' || *p == 'r')) {
+    if (f.error) return ParseError::kBadData;
+    ++p;
+    f.rtr = true;
+    if (p < end && !is_space(*p)) {
+      if (*p < '0' || *p > '8') return ParseError::kBadRtrDlc;
+      f.dlc = static_cast<std::uint8_t>(*p - '0');
+      ++p;
+      if (p < end && !is_space(*p)) return ParseError::kBadRtrDlc;
+    }
+  } else {
+    std::uint8_t n = 0;
+    while (p < end && !is_space(*p)) {
+      if (*p == '.') {
+        ++p;
+        continue;
+      }
+      if (p + 1 >= end) return ParseError::kBadData;
+      const std::uint8_t hi = hex_value(p[0]);
+      const std::uint8_t lo = hex_value(p[1]);
+      if (hi == 0xFF || lo == 0xFF) return ParseError::kBadData;
+      if (n == hal::CanFrame::kMaxDlc) return ParseError::kDataTooLong;
+      f.data[n++] = static_cast<std::uint8_t>((hi << 4U) | lo);
+      p += 2;
+    }
+    f.dlc = n;
+  }
+  // Optional trailing direction marker of newer candump versions (" R" / " T"), then nothing.
+  while (p < end && is_space(*p)) ++p;
+  if (p < end && (*p == 'R' || *p == 'T') && (p + 1 == end || is_space(p[1]))) {
+    ++p;
+    while (p < end && is_space(*p)) ++p;
+  }
+  if (p != end) return ParseError::kTrailingGarbage;
+  return ParseError::kOk;
+}
+
+std::size_t format_candump_line(char* buf, std::int64_t time_ns, std::string_view iface,
+                                const hal::CanFrame& frame) {
+  char* p = buf;
+  if (time_ns < 0) time_ns = 0;
+  const auto sec = static_cast<std::uint64_t>(time_ns / kNsPerS);
+  const auto usec = static_cast<std::uint64_t>((time_ns % kNsPerS) / kNsPerUs);
+  *p++ = '(';
+  p += put_decimal(p, sec, kSecondsDigits);
+  *p++ = '.';
+  // six fraction digits, always
+  {
+    std::uint64_t u = usec;
+    for (int i = 5; i >= 0; --i) {
+      p[i] = static_cast<char>('0' + u % 10U);
+      u /= 10U;
+    }
+  }
+  p += 6;
+  *p++ = ')';
+  *p++ = ' ';
+  const std::size_t ilen = iface.size() < kMaxIfaceChars ? iface.size() : kMaxIfaceChars;
+  if (ilen == 0) {
+    *p++ = '-';
+  } else {
+    std::memcpy(p, iface.data(), ilen);
+    p += ilen;
+  }
+  *p++ = ' ';
+  const std::uint32_t id = socketcan_id(frame);
+  if (frame.error || frame.extended) {
+    const std::uint32_t v = frame.error ? id : (id & hal::CanFrame::kExtIdMask);
+    for (int i = 7; i >= 0; --i) {
+      p[i] = kHexUpper[(v >> (4 * (7 - i))) & 0xFU];
+    }
+    p += 8;
+  } else {
+    const std::uint32_t v = id & hal::CanFrame::kStdIdMask;
+    p[0] = kHexUpper[(v >> 8U) & 0xFU];
+    p[1] = kHexUpper[(v >> 4U) & 0xFU];
+    p[2] = kHexUpper[v & 0xFU];
+    p += 3;
+  }
+  *p++ = '#';
+  const std::uint8_t dlc = frame.dlc <= hal::CanFrame::kMaxDlc ? frame.dlc : hal::CanFrame::kMaxDlc;
+  if (frame.rtr && !frame.error) {
+    *p++ = 'R';
+    if (dlc != 0U) *p++ = kHexUpper[dlc];  // lib.c: a non-zero CAN 2.0 DLC is printed after R
+  } else {
+    for (std::uint8_t i = 0; i < dlc; ++i) {
+      *p++ = kHexUpper[frame.data[i] >> 4U];
+      *p++ = kHexUpper[frame.data[i] & 0xFU];
+    }
+  }
+  *p++ = '\n';
+  return static_cast<std::size_t>(p - buf);
+}
+
+// ---------------------------------------------------------------------------------------------
+// LogReader
+
+LogReader::~LogReader() { close(); }
+
+void LogReader::close() {
+  if (mapped_ && data_ != nullptr) {
+    ::munmap(const_cast<char*>(data_), size_);
+  }
+  mapped_ = false;
+  data_ = nullptr;
+  size_ = 0;
+}
+
+bool LogReader::open(const std::string& path, bool lenient) {
+  close();
+  path_ = path;
+  lenient_ = lenient;
+  io_error_.clear();
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    io_error_ = path + ": cannot open: " + std::strerror(errno);
+    return false;
+  }
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    io_error_ = path + ": cannot stat: " + std::strerror(errno);
+    ::close(fd);
+    return false;
+  }
+  size_ = static_cast<std::size_t>(st.st_size);
+  if (size_ > 0) {
+    void* m = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
+    if (m == MAP_FAILED) {
+      io_error_ = path + ": cannot mmap: " + std::strerror(errno);
+      ::close(fd);
+      size_ = 0;
+      return false;
+    }
+    ::madvise(m, size_, MADV_SEQUENTIAL);
+    data_ = static_cast<const char*>(m);
+    mapped_ = true;
+  }
+  ::close(fd);
+  rewind();
+  return true;
+}
+
+void LogReader::open_buffer(std::string_view text, bool lenient) {
+  close();
+  path_ = "<buffer>";
+  lenient_ = lenient;
+  io_error_.clear();
+  data_ = text.data();
+  size_ = text.size();
+  rewind();
+}
+
+void LogReader::rewind() {
+  pos_ = 0;
+  line_no_ = 0;
+  error_ = ParseError::kOk;
+  error_line_ = 0;
+  error_text_.clear();
+  skipped_ = 0;
+  first_skipped_line_ = 0;
+  first_skipped_error_ = ParseError::kOk;
+  ignored_ = 0;
+}
+
+bool LogReader::next(LogRecord& out) {
+  if (error_ != ParseError::kOk) return false;
+  while (pos_ < size_) {
+    const char* begin = data_ + pos_;
+    const std::size_t left = size_ - pos_;
+    const void* nl = std::memchr(begin, '\n', left);
+    const std::size_t len = nl != nullptr ? static_cast<std::size_t>(static_cast<const char*>(nl) - begin) : left;
+    pos_ += len + (nl != nullptr ? 1U : 0U);
+    ++line_no_;
+    const std::string_view line(begin, len);
+    const ParseError e = parse_candump_line(line, out);
+    if (e == ParseError::kOk) {
+      out.line = line_no_;
+      return true;
+    }
+    if (e == ParseError::kNotAFrame) {
+      ++ignored_;
+      continue;
+    }
+    if (lenient_) {
+      if (skipped_ == 0) {
+        first_skipped_line_ = line_no_;
+        first_skipped_error_ = e;
+      }
+      ++skipped_;
+      continue;
+    }
+    error_ = e;
+    error_line_ = line_no_;
+    constexpr std::size_t kShownChars = 120;
+    error_text_.assign(line.substr(0, kShownChars));
+    return false;
+  }
+  return false;
+}
+
+std::string LogReader::error_message() const {
+  if (!io_error_.empty()) return io_error_;
+  if (error_ == ParseError::kOk) return {};
+  std::string m = path_ + ":" + std::to_string(error_line_) + ": " + to_string(error_) + ": '";
+  for (char c : error_text_) {
+    m += (static_cast<unsigned char>(c) < 0x20U || static_cast<unsigned char>(c) >= 0x7FU) ? '?' : c;
+  }
+  m += "'";
+  return m;
+}
+
+// ---------------------------------------------------------------------------------------------
+// FileSink
+
+FileSink::~FileSink() {
+  close();
+  std::free(buf_);
+}
+
+bool FileSink::open(const std::string& path) {
+  close();
+  error_.clear();
+  if (buf_ == nullptr) {
+    buf_ = static_cast<char*>(std::malloc(kBufferBytes));
+    if (buf_ == nullptr) {
+      error_ = "out of memory";
+      return false;
+    }
+  }
+  if (path == "-") {
+    fd_ = STDOUT_FILENO;
+    owns_fd_ = false;
+  } else {
+    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    owns_fd_ = true;
+    if (fd_ < 0) {
+      error_ = path + ": cannot create: " + std::strerror(errno);
+      return false;
+    }
+  }
+  used_ = 0;
+  return true;
+}
+
+char* FileSink::reserve(std::size_t n) {
+  if (used_ + n > kBufferBytes) flush();
+  return buf_ + used_;
+}
+
+void FileSink::append(const void* bytes, std::size_t n) {
+  char* p = reserve(n);
+  std::memcpy(p, bytes, n);
+  used_ += n;
+}
+
+bool FileSink::flush() {
+  std::size_t off = 0;
+  bool ok = true;
+  while (off < used_ && fd_ >= 0) {
+    const ssize_t w = ::write(fd_, buf_ + off, used_ - off);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      error_ = std::string("write failed: ") + std::strerror(errno);
+      ok = false;
+      break;
+    }
+    off += static_cast<std::size_t>(w);
+  }
+  used_ = 0;
+  return ok;
+}
+
+bool FileSink::close() {
+  if (fd_ < 0) return true;
+  bool ok = flush();
+  if (owns_fd_ && ::close(fd_) != 0) {
+    error_ = std::string("close failed: ") + std::strerror(errno);
+    ok = false;
+  }
+  fd_ = -1;
+  return ok;
+}
+
+void CandumpWriter::comment(std::string_view text) {
+  sink_.append("# ", 2);
+  sink_.append(text.data(), text.size());
+  sink_.append("\n", 1);
+}
+
+// ---------------------------------------------------------------------------------------------
+// PcapWriter
+
+namespace {
+void put_u32_native(char* p, std::uint32_t v) { std::memcpy(p, &v, 4); }
+void put_u16_native(char* p, std::uint16_t v) { std::memcpy(p, &v, 2); }
+}  // namespace
+
+bool PcapWriter::open(const std::string& path) {
+  if (!sink_.open(path)) return false;
+  char h[24];
+  constexpr std::uint16_t kVersionMajor = 2;
+  constexpr std::uint16_t kVersionMinor = 4;
+  constexpr std::uint32_t kSnapLen = 65535;
+  put_u32_native(h + 0, kMagicNanoseconds);  // written in host order; readers detect the byte order
+  put_u16_native(h + 4, kVersionMajor);
+  put_u16_native(h + 6, kVersionMinor);
+  put_u32_native(h + 8, 0);   // thiszone
+  put_u32_native(h + 12, 0);  // sigfigs
+  put_u32_native(h + 16, kSnapLen);
+  put_u32_native(h + 20, kLinkTypeCanSocketCan);
+  sink_.append(h, sizeof h);
+  return true;
+}
+
+void PcapWriter::write(std::int64_t time_ns, const hal::CanFrame& frame) {
+  constexpr std::size_t kHeaderBytes = 16;
+  char* p = sink_.reserve(kHeaderBytes + kRecordBytes);
+  if (time_ns < 0) time_ns = 0;
+  put_u32_native(p + 0, static_cast<std::uint32_t>(time_ns / kNsPerS));
+  put_u32_native(p + 4, static_cast<std::uint32_t>(time_ns % kNsPerS));
+  put_u32_native(p + 8, kRecordBytes);
+  put_u32_native(p + 12, kRecordBytes);
+  char* r = p + kHeaderBytes;
+  const std::uint32_t id = socketcan_id(frame);
+  r[0] = static_cast<char>((id >> 24U) & 0xFFU);  // big-endian (network order) in LINKTYPE_CAN_SOCKETCAN
+  r[1] = static_cast<char>((id >> 16U) & 0xFFU);
+  r[2] = static_cast<char>((id >> 8U) & 0xFFU);
+  r[3] = static_cast<char>(id & 0xFFU);
+  const std::uint8_t dlc = frame.dlc <= hal::CanFrame::kMaxDlc ? frame.dlc : hal::CanFrame::kMaxDlc;
+  r[4] = static_cast<char>(dlc);
+  r[5] = 0;  // FD flags
+  r[6] = 0;  // reserved
+  r[7] = 0;  // reserved (len8_dlc)
+  std::memset(r + 8, 0, 8);
+  if (!frame.rtr || frame.error) std::memcpy(r + 8, frame.data.data(), dlc);
+  sink_.commit(kHeaderBytes + kRecordBytes);
+}
+
+}  // namespace wmr::tools::canlog

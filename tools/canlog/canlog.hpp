@@ -1,0 +1,187 @@
+// canlog: CAN log formats for recording and replay (host-only).
+//  - candump -L text logs, exactly as can-utils' candump writes them (lib.c conventions):
+//      (SSSSSSSSSS.UUUUUU) IFACE ID#DATA
+//    10-digit zero-padded seconds, 6 fraction digits (the parser also accepts 9), uppercase hex,
+//    3-digit standard / 8-digit extended ids, `123#R` / `123#R3` remote frames, error frames as an
+//    8-digit id carrying the CAN_ERR_FLAG 0x20000000 (payload always 8 bytes, CAN_ERR_DLC).
+//    Lines not starting with '(' are ignored (comments), like canplayer does.
+//  - pcap files with link type 227 (LINKTYPE_CAN_SOCKETCAN), what Wireshark/tshark decode as CAN.
+// The parser works on a memory-mapped file with hand-rolled scanning: no iostreams, no allocation
+// per frame.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <string_view>
+
+#include "hal/can/can_frame.hpp"
+
+namespace wmr::tools::canlog {
+
+// can-utils / SocketCAN id flag bits (linux/can.h), used on the text and pcap wire formats only.
+inline constexpr std::uint32_t kEffFlag = 0x80000000U;  // extended frame format
+inline constexpr std::uint32_t kRtrFlag = 0x40000000U;  // remote transmission request
+inline constexpr std::uint32_t kErrFlag = 0x20000000U;  // error frame
+inline constexpr std::uint8_t kErrDlc = 8;              // CAN_ERR_DLC: error frames carry 8 bytes
+
+// Longest line format_candump_line() can produce, including the '\n':
+// "(" 20 "." 9 ") " iface(<= kMaxIfaceChars) " " 8 "#" 16 "\n".
+inline constexpr std::size_t kMaxIfaceChars = 31;
+inline constexpr std::size_t kMaxLineChars = 1 + 20 + 1 + 9 + 2 + kMaxIfaceChars + 1 + 8 + 1 + 16 + 1;
+
+// One frame of a log: the frame, the interface it was seen on and its timestamp.
+struct LogRecord {
+  hal::CanFrame frame{};
+  std::string_view iface{};  // points into the parsed buffer; valid while the reader lives
+  std::int64_t time_ns = 0;  // timestamp from the log (seconds since the epoch for candump), ns
+  std::size_t line = 0;      // 1-based line number in the file
+};
+
+enum class ParseError : std::uint8_t {
+  kOk = 0,
+  kNotAFrame,         // the line does not start with '(' (comment / empty): ignored, not an error
+  kBadTimestamp,      // "(SECONDS.FRACTION)" malformed (fraction must have 6 or 9 digits)
+  kMissingIface,      // no interface name after the timestamp
+  kIfaceTooLong,      // interface name longer than kMaxIfaceChars
+  kBadId,             // id is not 3 (standard) or 8 (extended) hex digits, or out of range
+  kMissingHash,       // no '#' after the id
+  kCanFdUnsupported,  // "ID##..." CAN FD frame: classic CAN only here
+  kBadData,           // data is not hex byte pairs (optionally '.'-separated)
+  kDataTooLong,       // more than 8 data bytes
+  kBadRtrDlc,         // "ID#R<dlc>": dlc is not a single digit 0..8
+  kTrailingGarbage,   // unexpected characters after the frame
+};
+
+[[nodiscard]] const char* to_string(ParseError e);
+
+// Parses one line (without its '\n'; a trailing '\r' is tolerated). On kOk `out` is filled
+// (out.line is left untouched). Never reads outside `line`.
+[[nodiscard]] ParseError parse_candump_line(std::string_view line, LogRecord& out);
+
+// Formats one candump -L line (with '\n') into buf, which must hold kMaxLineChars bytes.
+// Returns the number of characters written. time_ns < 0 is clamped to 0. The interface name is
+// cut at kMaxIfaceChars. Invalid frames (dlc > 8, id out of range) are clamped to valid values.
+[[nodiscard]] std::size_t format_candump_line(char* buf, std::int64_t time_ns, std::string_view iface,
+                                              const hal::CanFrame& frame);
+
+// SocketCAN-style 32-bit id with EFF/RTR/ERR flags (what candump and pcap carry).
+[[nodiscard]] std::uint32_t socketcan_id(const hal::CanFrame& frame);
+
+// Memory-mapped candump log reader. Usage:
+//   LogReader r; if (!r.open(path)) { print r.error_message(); }
+//   LogRecord rec; while (r.next(rec)) { ... }   if (r.failed()) { print r.error_message(); }
+class LogReader {
+ public:
+  LogReader() = default;
+  LogReader(const LogReader&) = delete;
+  LogReader& operator=(const LogReader&) = delete;
+  ~LogReader();
+
+  // lenient: malformed lines are skipped and counted instead of stopping the read.
+  [[nodiscard]] bool open(const std::string& path, bool lenient = false);
+  // Reads from a caller-owned buffer (not copied; must outlive the reader).
+  void open_buffer(std::string_view text, bool lenient = false);
+
+  // Next frame; false at the end of the file or on the first error (non-lenient).
+  [[nodiscard]] bool next(LogRecord& out);
+  // Back to the first line (for --loop); counters restart.
+  void rewind();
+
+  [[nodiscard]] bool failed() const { return error_ != ParseError::kOk || !io_error_.empty(); }
+  [[nodiscard]] ParseError error() const { return error_; }
+  [[nodiscard]] std::size_t error_line() const { return error_line_; }
+  // "path:LINE: <reason>: '<line text>'" or the I/O error.
+  [[nodiscard]] std::string error_message() const;
+  [[nodiscard]] std::size_t skipped_lines() const { return skipped_; }      // malformed, lenient mode
+  [[nodiscard]] std::size_t first_skipped_line() const { return first_skipped_line_; }
+  [[nodiscard]] ParseError first_skipped_error() const { return first_skipped_error_; }
+  [[nodiscard]] std::size_t ignored_lines() const { return ignored_; }      // comments / empty
+  [[nodiscard]] std::size_t size_bytes() const { return size_; }
+
+ private:
+  void close();
+
+  const char* data_ = nullptr;
+  std::size_t size_ = 0;
+  std::size_t pos_ = 0;
+  std::size_t line_no_ = 0;
+  bool mapped_ = false;
+  bool lenient_ = false;
+  std::string path_;
+  ParseError error_ = ParseError::kOk;
+  std::size_t error_line_ = 0;
+  std::string error_text_;
+  std::string io_error_;
+  std::size_t skipped_ = 0;
+  std::size_t first_skipped_line_ = 0;
+  ParseError first_skipped_error_ = ParseError::kOk;
+  std::size_t ignored_ = 0;
+};
+
+// Buffered file sink: write(2) in large blocks, flush/close explicitly (and in the destructor).
+class FileSink {
+ public:
+  static constexpr std::size_t kBufferBytes = std::size_t{1} << 20;
+  FileSink() = default;
+  FileSink(const FileSink&) = delete;
+  FileSink& operator=(const FileSink&) = delete;
+  ~FileSink();
+  // path "-" writes to stdout.
+  [[nodiscard]] bool open(const std::string& path);
+  [[nodiscard]] bool is_open() const { return fd_ >= 0; }
+  // Space for at least n bytes at the end of the buffer (n <= kBufferBytes).
+  [[nodiscard]] char* reserve(std::size_t n);
+  void commit(std::size_t n) { used_ += n; }
+  void append(const void* bytes, std::size_t n);
+  bool flush();  // writes the buffer out; false on an I/O error (see error())
+  bool close();  // flush + fsync-free close
+  [[nodiscard]] const std::string& error() const { return error_; }
+
+ private:
+  int fd_ = -1;
+  bool owns_fd_ = false;
+  char* buf_ = nullptr;
+  std::size_t used_ = 0;
+  std::string error_;
+};
+
+// candump -L writer.
+class CandumpWriter {
+ public:
+  [[nodiscard]] bool open(const std::string& path) { return sink_.open(path); }
+  void write(std::int64_t time_ns, std::string_view iface, const hal::CanFrame& frame) {
+    char* p = sink_.reserve(kMaxLineChars);
+    sink_.commit(format_candump_line(p, time_ns, iface, frame));
+  }
+  // Free-form comment line ("# ..."), ignored by every candump log reader.
+  void comment(std::string_view text);
+  bool flush() { return sink_.flush(); }
+  bool close() { return sink_.close(); }
+  [[nodiscard]] const std::string& error() const { return sink_.error(); }
+
+ private:
+  FileSink sink_;
+};
+
+// pcap writer, LINKTYPE_CAN_SOCKETCAN (227), nanosecond timestamps (magic 0xA1B23C4D).
+// Record: can_id with EFF/RTR/ERR flags, big-endian; payload length; FD flags (0); 2 reserved;
+// 8 data bytes (zero padded).
+class PcapWriter {
+ public:
+  static constexpr std::uint32_t kLinkTypeCanSocketCan = 227;
+  static constexpr std::uint32_t kMagicNanoseconds = 0xA1B23C4DU;
+  static constexpr std::uint32_t kRecordBytes = 16;  // struct can_frame
+
+  [[nodiscard]] bool open(const std::string& path);
+  void write(std::int64_t time_ns, const hal::CanFrame& frame);
+  bool flush() { return sink_.flush(); }
+  bool close() { return sink_.close(); }
+  [[nodiscard]] const std::string& error() const { return sink_.error(); }
+
+ private:
+  FileSink sink_;
+};
+
+}  // namespace wmr::tools::canlog
