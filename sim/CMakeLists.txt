@@ -1,1 +1,17 @@
 # Host-side plant emulator (full WMR dynamics, drivers, localisation). Never linked into firmware.
+add_library(wmr_sim STATIC
+  rng.cpp
+  plant_params.cpp
+  wmr_model.cpp
+  plant.cpp
+  config.cpp
+  closed_loop.cpp
+  scenario.cpp)
+target_include_directories(wmr_sim PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(wmr_sim PUBLIC wmr_firmware Eigen3::Eigen)
+wmr_host_target(wmr_sim)
+
+add_executable(wmr-sim wmr_sim_main.cpp)
+target_link_libraries(wmr-sim PRIVATE wmr_sim)
+target_compile_definitions(wmr-sim PRIVATE WMR_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot/plot_run.py")
+wmr_host_target(wmr-sim)

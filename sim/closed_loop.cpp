@@ -1,0 +1,183 @@
+#include "sim/closed_loop.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+
+namespace wmr::sim {
+
+namespace wire {
+
+namespace {
+double quantise(double x, double step, double lo, double hi) {
+  if (!std::isfinite(x)) return x;  // a NaN stays a NaN: the receiver's checks must see it
+  return std::clamp(std::round(x / step), lo / step, hi / step) * step;
+}
+}  // namespace
+
+double quantise_position_m(double x_m) { return quantise(x_m, kPositionStep_m, -kPositionMax_m, kPositionMax_m); }
+
+double quantise_heading_rad(double phi_rad) {
+  if (!std::isfinite(phi_rad)) return phi_rad;
+  double w = std::remainder(phi_rad, 2.0 * std::numbers::pi);  // (-pi, pi]
+  return std::round(w / kHeadingStep_rad) * kHeadingStep_rad;
+}
+
+double quantise_voltage_V(double u_V) { return quantise(u_V, kVoltageStep_V, kVoltageMin_V, kVoltageMax_V); }
+
+control::Measurement quantise_measurement(const control::Measurement& m) {
+  control::Measurement q;
+  q.y_m = Vec2{quantise_position_m(m.y_m(0)), quantise_position_m(m.y_m(1))};
+  q.phi_rad = quantise_heading_rad(m.phi_rad);
+  return q;
+}
+
+Vec2 quantise_command(const Vec2& u_V) { return Vec2{quantise_voltage_V(u_V(0)), quantise_voltage_V(u_V(1))}; }
+
+}  // namespace wire
+
+ClosedLoopResult run_closed_loop(Plant& plant, control::TrackingController& controller,
+                                 const ClosedLoopOptions& options) {
+  ClosedLoopResult res;
+  const double dt = options.control_dt_s;
+  const auto n = static_cast<std::size_t>(std::llround(options.tf_s / dt));
+  res.rows.reserve(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    LogRow row;
+    row.t_s = t;
+    row.q = plant.state().q;
+    row.v = plant.state().v;
+    row.y_true_m = plant.output();
+
+    control::Measurement meas = plant.measure();
+    if (options.wire_quantisation) meas = wire::quantise_measurement(meas);
+    row.y_meas_m = meas.y_m;
+    row.phi_meas_rad = meas.phi_rad;
+
+    control::ControlOutput out;
+    const control::StepStatus st = controller.step(t, dt, meas, out);
+    row.status = static_cast<std::uint8_t>(st);
+    Vec2 cmd = Vec2::Zero();
+    if (st == control::StepStatus::kOk) {
+      cmd = out.u_V;
+      row.u_a_V = out.u_V;
+      row.yd_m = out.yd_m;
+      row.theta_hat = out.theta_hat;
+      row.rho_hat = out.rho_hat;
+      row.yhat_m = out.yhat_m;
+      row.yhat_dot_mps = out.yhat_dot_mps;
+    } else {
+      ++res.failed_steps;
+      row.yd_m = controller.config().trajectory.sample(t).position_m;
+    }
+    row.e_m = row.y_true_m - row.yd_m;
+    if (options.wire_quantisation) cmd = wire::quantise_command(cmd);
+    row.u_as_V = plant.advance(dt, cmd);
+    res.rows.push_back(row);
+  }
+  res.metrics = compute_metrics(res.rows, dt, plant.params().u_max_V);
+  return res;
+}
+
+Metrics compute_metrics(const std::vector<LogRow>& rows, double dt_s, double u_max_V, double final_window_s) {
+  Metrics m;
+  if (rows.empty()) return m;
+  const double tf = static_cast<double>(rows.size()) * dt_s;
+  Vec2 se = Vec2::Zero();
+  Vec2 su = Vec2::Zero();
+  Vec2 sus = Vec2::Zero();
+  std::size_t saturated = 0;
+  for (const LogRow& r : rows) {
+    se += r.e_m.cwiseAbs2();
+    su += r.u_a_V.cwiseAbs2();
+    sus += r.u_as_V.cwiseAbs2();
+    m.e_max = m.e_max.cwiseMax(r.e_m.cwiseAbs());
+    m.u_peak = m.u_peak.cwiseMax(r.u_a_V.cwiseAbs());
+    if (r.u_a_V.cwiseAbs().maxCoeff() > u_max_V) ++saturated;
+    if (r.t_s >= tf - final_window_s - 1e-9) m.e_final = m.e_final.cwiseMax(r.e_m.cwiseAbs());
+  }
+  // Eq. 57/58 with the rectangle rule over the dt samples, and Table III's convention (no dt).
+  m.rms_e = (se * (dt_s / tf)).cwiseSqrt();
+  m.rms_u = (su * (dt_s / tf)).cwiseSqrt();
+  m.rms_u_sat = (sus * (dt_s / tf)).cwiseSqrt();
+  m.rms_e_table3 = (se / tf).cwiseSqrt();
+  m.rms_u_table3 = (su / tf).cwiseSqrt();
+  m.rms_u_sat_table3 = (sus / tf).cwiseSqrt();
+  m.saturated_fraction = static_cast<double>(saturated) / static_cast<double>(rows.size());
+  m.t_final = tf;
+  return m;
+}
+
+namespace {
+
+void append(std::string& s, double x) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.10g", x);
+  s += buf;
+}
+
+void append_pair(std::string& s, const char* key, const Vec2& v, bool last = false) {
+  s += "  \"";
+  s += key;
+  s += "\": [";
+  append(s, v(0));
+  s += ", ";
+  append(s, v(1));
+  s += last ? "]\n" : "],\n";
+}
+
+}  // namespace
+
+std::string format_log_csv(const std::vector<LogRow>& rows) {
+  std::string s =
+      "t_s,x0_m,y0_m,phi_rad,v1_mps,v2_radps,y1_m,y2_m,phi_meas_rad,yd1_m,yd2_m,e1_m,e2_m,"
+      "u_a1_V,u_a2_V,u_as1_V,u_as2_V,theta_hat1,theta_hat2,theta_hat3,theta_hat4,rho_hat,"
+      "yhat1_m,yhat2_m,yhat_dot1_mps,yhat_dot2_mps,status\n";
+  s.reserve(rows.size() * 300 + s.size());
+  for (const LogRow& r : rows) {
+    const double vals[] = {r.t_s,          r.q(0),        r.q(1),          r.q(2),          r.v(0),
+                           r.v(1),         r.y_meas_m(0), r.y_meas_m(1),   r.phi_meas_rad,  r.yd_m(0),
+                           r.yd_m(1),      r.e_m(0),      r.e_m(1),        r.u_a_V(0),      r.u_a_V(1),
+                           r.u_as_V(0),    r.u_as_V(1),   r.theta_hat(0),  r.theta_hat(1),  r.theta_hat(2),
+                           r.theta_hat(3), r.rho_hat,     r.yhat_m(0),     r.yhat_m(1),     r.yhat_dot_mps(0),
+                           r.yhat_dot_mps(1)};
+    for (double v : vals) {
+      append(s, v);
+      s += ',';
+    }
+    s += std::to_string(static_cast<int>(r.status));
+    s += '\n';
+  }
+  return s;
+}
+
+std::string format_metrics_json(const Metrics& m) {
+  std::string s = "{\n";
+  append_pair(s, "rms_e", m.rms_e);
+  append_pair(s, "rms_u", m.rms_u);
+  append_pair(s, "rms_u_sat", m.rms_u_sat);
+  append_pair(s, "rms_e_table3", m.rms_e_table3);
+  append_pair(s, "rms_u_table3", m.rms_u_table3);
+  append_pair(s, "rms_u_sat_table3", m.rms_u_sat_table3);
+  append_pair(s, "e_max", m.e_max);
+  append_pair(s, "e_final", m.e_final);
+  append_pair(s, "u_peak", m.u_peak);
+  s += "  \"saturated_fraction\": ";
+  append(s, m.saturated_fraction);
+  s += ",\n  \"t_final\": ";
+  append(s, m.t_final);
+  s += "\n}\n";
+  return s;
+}
+
+bool write_text_file(const std::string& path, const std::string& text) {
+  std::ofstream f(path, std::ios::binary);
+  if (!f) return false;
+  f << text;
+  return static_cast<bool>(f);
+}
+
+}  // namespace wmr::sim

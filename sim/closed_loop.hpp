@@ -1,0 +1,101 @@
+// In-process closed loop: the control core (firmware/control TrackingController) at a fixed period
+// driving the emulated plant, and the Table III metrics (Eqs. 57-58, e_M, e_f). Used by wmr-sim, the
+// tests and (later) the HIL comparison: a lockstep run over a bus with the same options must give the
+// same rows.
+//
+// One period k (t_k = k dt):  meas = plant.measure()            (y_k, phi_k at t_k)
+//                             [wire quantisation of meas]
+//                             controller.step(t_k, dt, meas) -> u_a,k (unsaturated)
+//                             [wire quantisation of u_a,k]
+//                             plant.advance(dt, u_a,k)          (driver clamps to u_as,k, ZOH)
+// The row logged for k holds the state at t_k and the command of period k.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "firmware/control/tracking_controller.hpp"
+#include "sim/plant.hpp"
+
+namespace wmr::sim {
+
+using control::Vec4;
+
+// Quantisation the CAN frames impose (design.md wire protocol). Applied to both directions when
+// ClosedLoopOptions::wire_quantisation is set.
+namespace wire {
+inline constexpr double kPositionStep_m = 1e-4;   // PoseXY: i28 in 0.1 mm
+inline constexpr double kPositionMax_m = 134217727.0 * kPositionStep_m;  // i28 range, +-13.4 km
+inline constexpr double kHeadingStep_rad = 1e-6;  // PoseHeading: i32 in 1e-6 rad (heading wrapped to (-pi, pi])
+inline constexpr double kVoltageStep_V = 1e-3;    // MotorCommand: i16 in mV
+inline constexpr double kVoltageMax_V = 32.767;   // i16 range
+inline constexpr double kVoltageMin_V = -32.768;
+
+[[nodiscard]] double quantise_position_m(double x_m);
+[[nodiscard]] double quantise_heading_rad(double phi_rad);
+[[nodiscard]] double quantise_voltage_V(double u_V);
+[[nodiscard]] control::Measurement quantise_measurement(const control::Measurement& m);
+[[nodiscard]] Vec2 quantise_command(const Vec2& u_V);
+}  // namespace wire
+
+struct ClosedLoopOptions {
+  double tf_s = 140.0;          // run length T_f; rows at t_k = k dt for k = 0 .. round(tf/dt) - 1
+  double control_dt_s = 0.02;   // controller period (50 Hz)
+  bool wire_quantisation = false;
+};
+
+struct LogRow {
+  double t_s = 0.0;
+  Vec3 q = Vec3::Zero();          // true pose at t_k
+  Vec2 v = Vec2::Zero();          // true pseudo-velocities at t_k
+  Vec2 y_meas_m = Vec2::Zero();   // what the controller got (noisy, maybe quantised)
+  double phi_meas_rad = 0.0;
+  Vec2 y_true_m = Vec2::Zero();   // h(q) at t_k
+  Vec2 yd_m = Vec2::Zero();       // y_d(t_k)
+  Vec2 e_m = Vec2::Zero();        // h(q) - y_d: the true tracking error (metrics use this)
+  Vec2 u_a_V = Vec2::Zero();      // controller command u_a as computed (unsaturated, before the wire)
+  Vec2 u_as_V = Vec2::Zero();     // applied by the drivers
+  Vec4 theta_hat = Vec4::Zero();  // at t_k
+  double rho_hat = 0.0;
+  Vec2 yhat_m = Vec2::Zero();     // observer estimate at t_k
+  Vec2 yhat_dot_mps = Vec2::Zero();
+  std::uint8_t status = 0;        // control::StepStatus of the step (0 = ok; otherwise 0 V was sent)
+};
+
+// Table III indices; each Vec2 is [output/wheel 1, output/wheel 2].
+struct Metrics {
+  Vec2 rms_e{};             // literal Eq. 57: sqrt(1/T_f sum e_k^2 dt)
+  Vec2 rms_u{};             // literal Eq. 58 on u_a
+  Vec2 rms_u_sat{};         // literal Eq. 58 on u_as
+  Vec2 rms_e_table3{};      // Table III convention: sqrt(sum e_k^2 / T_f)  (= sqrt(1/dt) * literal)
+  Vec2 rms_u_table3{};
+  Vec2 rms_u_sat_table3{};
+  Vec2 e_max{};             // e_M = max |e|
+  Vec2 e_final{};           // e_f = max |e| over the last final_window_s
+  Vec2 u_peak{};            // max |u_a| (unsaturated)
+  double saturated_fraction = 0.0;  // share of samples with any |u_a| > u_max
+  double t_final = 0.0;     // T_f = rows * dt
+};
+
+struct ClosedLoopResult {
+  std::vector<LogRow> rows;
+  Metrics metrics{};
+  std::size_t failed_steps = 0;  // controller steps that returned an error (0 V sent)
+};
+
+// Run the loop for options.tf_s. The controller is used as given (reset() it for a fresh run).
+[[nodiscard]] ClosedLoopResult run_closed_loop(Plant& plant, control::TrackingController& controller,
+                                               const ClosedLoopOptions& options);
+
+[[nodiscard]] Metrics compute_metrics(const std::vector<LogRow>& rows, double dt_s, double u_max_V,
+                                      double final_window_s = 5.0);
+
+// CSV with a header line; one line per row. Byte-identical for identical rows.
+[[nodiscard]] std::string format_log_csv(const std::vector<LogRow>& rows);
+[[nodiscard]] std::string format_metrics_json(const Metrics& m);
+// Write text to a file; returns false on failure.
+[[nodiscard]] bool write_text_file(const std::string& path, const std::string& text);
+
+}  // namespace wmr::sim
