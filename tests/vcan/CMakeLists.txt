@@ -1,0 +1,25 @@
+# vcan: SocketCAN on real vcan interfaces, inside a user-mode Linux guest (tools/vcan-vm/), or natively
+# where the host has vcan0. Label vcan. How to add a test: see WmrVcanTest.cmake (wmr_add_vcan_test).
+if(CMAKE_CROSSCOMPILING)
+  message(STATUS "vcan: cross build, the x86_64 user-mode Linux guest cannot run its binaries: tests/vcan skipped")
+  return()
+endif()
+include(${CMAKE_CURRENT_SOURCE_DIR}/WmrVcanTest.cmake)
+
+# Sanitizer runtimes cannot be linked statically; such builds run the dynamic binaries through the
+# host's /usr in the guest.
+string(FIND "${CMAKE_CXX_FLAGS} ${CMAKE_EXE_LINKER_FLAGS}" "-fsanitize" wmr_vcan_sanitized)
+
+add_executable(wmr_vcan_smoke vcan_smoke.cpp)
+wmr_host_target(wmr_vcan_smoke)
+if(wmr_vcan_sanitized EQUAL -1)
+  wmr_vcan_static(wmr_vcan_smoke)
+endif()
+
+# Raw sockets on vcan0: frames in order, kernel filter, vcan1 separate from vcan0.
+wmr_add_vcan_test(NAME smoke COMMAND wmr_vcan_smoke vcan0 vcan1 TIMEOUT 60)
+
+# The SocketCAN backend's own GoogleTest suite (tests/hal), on a real vcan0 in the guest.
+if(TARGET wmr_test_socketcan_vcan)
+  wmr_add_vcan_test(NAME socketcan_vcan COMMAND wmr_test_socketcan_vcan TIMEOUT 120)
+endif()
