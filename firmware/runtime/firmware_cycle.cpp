@@ -1,0 +1,234 @@
+#include "firmware/runtime/firmware_cycle.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include "firmware/runtime/pose_wire.hpp"
+
+namespace wmr::runtime {
+
+namespace proto = hal::protocol;
+
+namespace {
+
+constexpr double kDriverLimit_V = 24.0;         // driver saturation |u_as| <= 24 V (Section 4.2)
+constexpr std::uint64_t kMissedWireMax = 65535;  // ControllerStatus.MissedCycles is u16, saturating
+
+[[nodiscard]] std::uint8_t counter8(std::uint64_t k) { return static_cast<std::uint8_t>(k & 0xFFU); }
+
+[[nodiscard]] double wrap_pi(double a_rad) { return std::remainder(a_rad, 2.0 * std::numbers::pi); }
+
+[[nodiscard]] proto::SupervisorStateWire to_wire(supervisor::SupervisorState s) {
+  return static_cast<proto::SupervisorStateWire>(static_cast<std::uint8_t>(s));
+}
+
+}  // namespace
+
+FirmwareCycle::FirmwareCycle(const CycleConfig& config)
+    : config_(config), controller_(config.controller), supervisor_(config.supervisor) {}
+
+std::uint32_t FirmwareCycle::age(bool seen, std::uint64_t seen_k, std::uint64_t k) {
+  if (!seen) return supervisor::SupervisorInputs::kNeverSeen;
+  const std::uint64_t a = k >= seen_k ? k - seen_k : 0U;
+  return a >= supervisor::SupervisorInputs::kNeverSeen ? supervisor::SupervisorInputs::kNeverSeen - 1U
+                                                      : static_cast<std::uint32_t>(a);
+}
+
+void FirmwareCycle::take(const hal::CanFrame& f, std::uint64_t k, bool& estop, bool& reset) {
+  ++counters_.frames_in;
+  switch (proto::classify(f)) {
+    case proto::MessageKind::kEStop: {
+      proto::EStop m;
+      if (proto::decode(f, m, counters_.decode) == proto::CodecStatus::kOk) {
+        estop = true;
+        ++counters_.estops;
+      }
+      break;
+    }
+    case proto::MessageKind::kEStopReset: {
+      proto::EStopReset m;
+      if (proto::decode(f, m, counters_.decode) == proto::CodecStatus::kOk) {
+        reset = true;
+        ++counters_.resets;
+      }
+      break;
+    }
+    case proto::MessageKind::kMotorStatus: {
+      proto::MotorStatus m;
+      if (proto::decode(f, m, counters_.decode) == proto::CodecStatus::kOk) {
+        DriverView& d = drivers_[m.motor == proto::Motor::kRight ? 0U : 1U];
+        d.status_seen = true;
+        d.status_k = k;
+        d.fault_bits = m.fault_bits;
+        d.applied_V = m.applied_voltage_V;
+      }
+      break;
+    }
+    case proto::MessageKind::kHeartbeat: {
+      proto::Heartbeat m;
+      if (proto::decode(f, m, counters_.decode) == proto::CodecStatus::kOk) {
+        if (m.node == proto::NodeId::kDriverRight || m.node == proto::NodeId::kDriverLeft) {
+          DriverView& d = drivers_[m.node == proto::NodeId::kDriverRight ? 0U : 1U];
+          d.heartbeat_seen = true;
+          d.heartbeat_k = k;
+          d.state = m.state;
+        }
+      }
+      break;
+    }
+    case proto::MessageKind::kPoseXY:
+    case proto::MessageKind::kPoseHeading: {
+      bool completed = false;
+      if (f.id == proto::kIdPoseXY) {
+        proto::PoseXY m;
+        if (proto::decode(f, m, counters_.decode) == proto::CodecStatus::kOk) {
+          xy_ = m;
+          xy_valid_ = true;
+          completed = heading_valid_ && heading_.counter == m.counter;
+        }
+      } else {
+        proto::PoseHeading m;
+        if (proto::decode(f, m, counters_.decode) == proto::CodecStatus::kOk) {
+          heading_ = m;
+          heading_valid_ = true;
+          completed = xy_valid_ && xy_.counter == m.counter;
+        }
+      }
+      if (completed) {
+        // A complete sample: y = h(q) (Eq. 49) from the decoded P_0 and heading.
+        pose_meas_ = measurement_from_pose(config_.controller.geometry, WirePose{xy_.x_m, xy_.y_m, heading_.phi_rad});
+        pose_no_fix_ = heading_.quality_pct == 0U;
+        if (pose_counter_valid_ && counter8(pose_counter_ + 1U) != xy_.counter) ++counters_.pose_counter_gaps;
+        pose_counter_ = xy_.counter;
+        pose_counter_valid_ = true;
+        pose_seen_ = true;
+        pose_k_ = k;
+        record_.pose_fresh = true;
+        ++counters_.pose_pairs;
+        // Each frame pairs once.
+        xy_valid_ = false;
+        heading_valid_ = false;
+      }
+      break;
+    }
+    default:
+      ++counters_.frames_unknown;  // Sync, our own commands/telemetry, foreign ids: not for us
+      break;
+  }
+}
+
+std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFrame> frames_in,
+                                   std::span<hal::CanFrame> frames_out) {
+  ++counters_.cycles;
+  record_ = CycleRecord{};
+  record_.k = k;
+  record_.t_s = static_cast<double>(k) * config_.period_s;
+
+  bool estop = false;
+  bool reset = false;
+  for (const hal::CanFrame& f : frames_in) take(f, k, estop, reset);
+
+  // Freshness, in cycles.
+  supervisor::SupervisorInputs in;
+  in.pose_age_cycles = age(pose_seen_, pose_k_, k);
+  in.pose_no_fix = pose_seen_ && pose_no_fix_;
+  for (std::size_t i = 0; i < 2; ++i) {
+    const DriverView& d = drivers_[i];
+    in.status_age_cycles[i] = age(d.status_seen, d.status_k, k);
+    in.heartbeat_age_cycles[i] = age(d.heartbeat_seen, d.heartbeat_k, k);
+    in.driver_operational[i] = d.state == proto::NodeState::kOperational;
+    in.driver_fault_bits[i] = d.fault_bits;
+    record_.driver_fault_bits[i] = d.fault_bits;
+    record_.applied_voltage_V[i] = d.applied_V;
+  }
+  in.estop_seen = estop;
+  in.reset_seen = reset;
+  record_.pose_age_cycles = in.pose_age_cycles;
+
+  // Controller: restart from a fresh observer after any cycle that did not drive (Section 3.1).
+  if (!prev_enabled_ && controller_.initialised()) {
+    controller_.reset();
+    ++counters_.controller_resets;
+  }
+  const bool usable = pose_seen_ && in.pose_age_cycles < config_.supervisor.pose_stale_cycles && !pose_no_fix_;
+  record_.meas = pose_meas_;
+  if (usable) {
+    record_.step = controller_.step(record_.t_s, config_.period_s, pose_meas_, record_.ctrl);
+    record_.stepped = true;
+    ++counters_.controller_steps;
+    if (record_.step != control::StepStatus::kOk) {
+      ++counters_.controller_errors;
+      if (record_.step == control::StepStatus::kBadDt) {
+        in.controller_error = true;
+      } else {
+        in.non_finite = true;
+      }
+    } else if (!record_.ctrl.u_V.allFinite()) {
+      in.non_finite = true;
+    }
+  }
+  if (!pose_meas_.finite() && pose_seen_) in.non_finite = true;
+
+  record_.decision = supervisor_.update(in);
+  const bool drive =
+      record_.decision.drive_enabled && record_.stepped && record_.step == control::StepStatus::kOk;
+  prev_enabled_ = drive;
+  if (drive) {
+    record_.u_cmd_V = wire_command(record_.ctrl.u_V);
+    record_.mode = proto::MotorMode::kVoltage;
+    ++counters_.commands_enabled;
+  } else {
+    record_.u_cmd_V = control::Vec2::Zero();
+    record_.mode = proto::MotorMode::kOff;
+  }
+
+  // Outgoing frames.
+  std::size_t n = 0;
+  auto emit = [&](const auto& msg) {
+    if (n >= frames_out.size()) {
+      ++counters_.encode_errors;
+      return;
+    }
+    if (proto::encode(msg, frames_out[n]) != proto::CodecStatus::kOk) {
+      ++counters_.encode_errors;
+      return;
+    }
+    ++n;
+  };
+  const std::uint8_t c = counter8(k);
+  emit(proto::MotorCommand{proto::Motor::kRight, record_.u_cmd_V(0), c, record_.mode});
+  emit(proto::MotorCommand{proto::Motor::kLeft, record_.u_cmd_V(1), c, record_.mode});
+
+  if (config_.telemetry) {
+    proto::ControllerStatus st;
+    st.state = to_wire(record_.decision.state);
+    st.reason = static_cast<proto::FaultReasonWire>(static_cast<std::uint8_t>(record_.decision.reason));
+    st.counter = c;
+    st.missed_cycles = static_cast<std::uint16_t>(loop_.missed_cycles > kMissedWireMax ? kMissedWireMax
+                                                                                       : loop_.missed_cycles);
+    st.exec_time_max_s = proto::saturate(proto::spec::kControllerStatus[4], static_cast<double>(loop_.exec_time_max_ns) * 1e-9);
+    st.period_jitter_max_s =
+        proto::saturate(proto::spec::kControllerStatus[5], static_cast<double>(loop_.period_jitter_max_ns) * 1e-9);
+    emit(st);
+
+    proto::ControllerErrors er;
+    er.counter = c;
+    if (record_.stepped && record_.step == control::StepStatus::kOk) {
+      // e = y - y_d (measured), and the heading against the reference's direction of travel.
+      const control::ReferenceSample ref = config_.controller.trajectory.sample(record_.t_s);
+      er.error_x_m = proto::saturate(proto::spec::kControllerErrors[0], record_.ctrl.e_m(0));
+      er.error_y_m = proto::saturate(proto::spec::kControllerErrors[1], record_.ctrl.e_m(1));
+      er.error_phi_rad = proto::saturate(
+          proto::spec::kControllerErrors[2],
+          wrap_pi(pose_meas_.phi_rad - std::atan2(ref.velocity_mps(1), ref.velocity_mps(0))));
+      std::uint8_t flags = 0;
+      if (std::fabs(record_.ctrl.u_V(0)) > kDriverLimit_V) flags |= proto::kSaturatedRight;
+      if (std::fabs(record_.ctrl.u_V(1)) > kDriverLimit_V) flags |= proto::kSaturatedLeft;
+      er.saturation_flags = flags;
+    }
+    emit(er);
+  }
+  return n;
+}
+
+}  // namespace wmr::runtime

@@ -1,0 +1,139 @@
+// FirmwareCycle: one 50 Hz cycle of the firmware as a pure, clock-free function object.
+//
+//   std::size_t n = cycle.process(k, frames_in, frames_out);
+//
+// k is the cycle index (t_k = k * period_s is the trajectory time; in real time, skipped cycles still
+// advance k). frames_in are the frames received since the previous cycle, in arrival order; the
+// outgoing frames are written to frames_out (at most kMaxFramesOut) and their count returned:
+//   [0] MotorCommand right (0x201), [1] MotorCommand left (0x202),
+//   [2] ControllerStatus (0x380), [3] ControllerErrors (0x381)   (telemetry: when config.telemetry)
+// One cycle: decode every frame (rejects counted, never fatal) -> freshness in cycles -> step the
+// controller when a usable pose exists -> the supervisor decides -> encode the two commands
+// (|u| <= 24 V, 1 mV, mode voltage; or 0 V, mode off) and the telemetry.
+//
+// Deterministic: the same (k, frames) sequence gives the same outgoing frames, whatever the clock
+// (real time, lockstep, or wmr-replay --through-firmware). Frame timestamps are ignored. No heap.
+//
+// Controller policy: the controller is stepped only with a usable pose (age below the stale limit: a
+// pose one or two cycles old is held, zero-order); whenever the supervisor did not allow driving in the
+// previous cycle, the controller is reset first, so tracking resumes from a fresh observer
+// (Section 3.1 initial conditions) when a fault clears. The first cycle is such a cycle (kInit).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "firmware/control/tracking_controller.hpp"
+#include "firmware/supervisor/supervisor.hpp"
+#include "hal/can/can_frame.hpp"
+#include "hal/protocol/wmr_protocol.hpp"
+
+namespace wmr::runtime {
+
+inline constexpr std::size_t kMaxFramesOut = 4;
+
+struct CycleConfig {
+  control::ControllerConfig controller{};
+  supervisor::SupervisorConfig supervisor{};
+  double period_s = 0.02;   // 50 Hz
+  bool telemetry = true;    // emit ControllerStatus + ControllerErrors each cycle
+};
+
+// Loop statistics the real-time loop hands to the cycle for the telemetry frame (zero in lockstep/replay).
+struct LoopTelemetry {
+  std::uint64_t missed_cycles = 0;
+  std::int64_t exec_time_max_ns = 0;
+  std::int64_t period_jitter_max_ns = 0;
+};
+
+// Counters that only grow.
+struct CycleCounters {
+  std::uint64_t cycles = 0;
+  std::uint64_t frames_in = 0;
+  std::uint64_t frames_dropped = 0;    // more frames than the caller could hand over (set by the loop)
+  std::uint64_t frames_unknown = 0;    // ids that are not part of the protocol or not for the firmware
+  std::uint64_t pose_pairs = 0;        // complete fresh (PoseXY, PoseHeading) pairs
+  std::uint64_t pose_counter_gaps = 0; // pose counters that skipped values (lost samples)
+  std::uint64_t controller_steps = 0;
+  std::uint64_t controller_errors = 0;
+  std::uint64_t controller_resets = 0;
+  std::uint64_t encode_errors = 0;
+  std::uint64_t commands_enabled = 0;  // cycles with mode voltage
+  std::uint64_t estops = 0;
+  std::uint64_t resets = 0;
+  hal::protocol::DecodeCounters decode{};  // rejects: wrong format / DLC / out of range
+};
+
+// What one cycle saw and did: the firmware's view for logs and tests.
+struct CycleRecord {
+  std::uint64_t k = 0;
+  double t_s = 0.0;
+  bool pose_fresh = false;
+  bool stepped = false;
+  std::uint32_t pose_age_cycles = 0;
+  control::Measurement meas{};          // y rebuilt from the pose (Eq. 49), phi
+  control::ControlOutput ctrl{};        // valid when stepped and step == kOk
+  control::StepStatus step = control::StepStatus::kOk;
+  supervisor::SupervisorDecision decision{};
+  control::Vec2 u_cmd_V = control::Vec2::Zero();  // what went on the wire (after saturation and 1 mV rounding)
+  hal::protocol::MotorMode mode = hal::protocol::MotorMode::kOff;
+  std::array<std::uint8_t, 2> driver_fault_bits{0, 0};
+  std::array<double, 2> applied_voltage_V{0.0, 0.0};  // last MotorStatus
+};
+
+class FirmwareCycle {
+ public:
+  explicit FirmwareCycle(const CycleConfig& config);
+
+  // One cycle (see the file comment). frames_out must hold kMaxFramesOut frames (fewer: truncated,
+  // counted as encode errors).
+  [[nodiscard]] std::size_t process(std::uint64_t k, std::span<const hal::CanFrame> frames_in,
+                                    std::span<hal::CanFrame> frames_out);
+
+  void set_loop_telemetry(const LoopTelemetry& t) { loop_ = t; }
+  void note_frames_dropped(std::uint64_t n) { counters_.frames_dropped += n; }
+
+  [[nodiscard]] const CycleRecord& last() const { return record_; }
+  [[nodiscard]] const CycleCounters& counters() const { return counters_; }
+  [[nodiscard]] const CycleConfig& config() const { return config_; }
+  [[nodiscard]] const supervisor::Supervisor& supervisor() const { return supervisor_; }
+
+ private:
+  struct DriverView {
+    bool status_seen = false;
+    std::uint64_t status_k = 0;
+    std::uint8_t fault_bits = 0;
+    double applied_V = 0.0;
+    bool heartbeat_seen = false;
+    std::uint64_t heartbeat_k = 0;
+    hal::protocol::NodeState state = hal::protocol::NodeState::kBootUp;
+  };
+
+  void take(const hal::CanFrame& f, std::uint64_t k, bool& estop, bool& reset);
+  [[nodiscard]] static std::uint32_t age(bool seen, std::uint64_t seen_k, std::uint64_t k);
+
+  CycleConfig config_;
+  control::TrackingController controller_;
+  supervisor::Supervisor supervisor_;
+  CycleCounters counters_{};
+  CycleRecord record_{};
+  LoopTelemetry loop_{};
+  bool prev_enabled_ = false;
+
+  // Pose assembly: the latest PoseXY and PoseHeading, paired by counter.
+  bool xy_valid_ = false;
+  hal::protocol::PoseXY xy_{};
+  bool heading_valid_ = false;
+  hal::protocol::PoseHeading heading_{};
+  bool pose_seen_ = false;
+  std::uint64_t pose_k_ = 0;
+  bool pose_counter_valid_ = false;
+  std::uint8_t pose_counter_ = 0;
+  bool pose_no_fix_ = false;
+  control::Measurement pose_meas_{};
+  std::array<DriverView, 2> drivers_{};
+};
+
+}  // namespace wmr::runtime
