@@ -1,0 +1,80 @@
+// LoopbackBus: an in-process CAN bus for tests and in-process simulation.
+// A LoopbackHub is the wire: every LoopbackBus attached to it receives the frames the OTHER endpoints send
+// (never its own, like a CAN controller without self-reception). Each endpoint has a fixed-capacity ring
+// (kLoopbackQueueCapacity frames); send() to a full ring is back-pressure (kWouldBlock) and delivers to
+// nobody (all-or-nothing). Thread-safe (one mutex per hub), no heap: the hub holds all rings in place.
+#pragma once
+
+#include <array>
+#include <condition_variable>
+#include <cstddef>
+#include <cstdint>
+#include <mutex>
+
+#include "hal/can/can_bus.hpp"
+#include "hal/can/open_status.hpp"
+
+namespace wmr::hal {
+
+inline constexpr std::size_t kLoopbackQueueCapacity = 256;  // frames per endpoint
+inline constexpr std::size_t kLoopbackMaxEndpoints = 8;
+
+class LoopbackBus;
+
+class LoopbackHub {
+ public:
+  LoopbackHub() = default;
+  LoopbackHub(const LoopbackHub&) = delete;
+  LoopbackHub& operator=(const LoopbackHub&) = delete;
+  ~LoopbackHub() = default;  // endpoints must be destroyed (or closed) first
+
+  [[nodiscard]] std::size_t attached() const;
+
+  // The process-wide hub that open_bus("loopback") attaches to.
+  static LoopbackHub& default_hub();
+
+ private:
+  friend class LoopbackBus;
+  struct Ring {
+    std::array<CanFrame, kLoopbackQueueCapacity> frames{};
+    std::size_t head = 0;   // oldest frame
+    std::size_t count = 0;
+    bool attached = false;
+  };
+  mutable std::mutex mutex_;
+  std::condition_variable arrived_;
+  std::array<Ring, kLoopbackMaxEndpoints> rings_{};
+};
+
+class LoopbackBus final : public CanBus {
+ public:
+  LoopbackBus() = default;
+  explicit LoopbackBus(LoopbackHub& hub) { (void)open(hub); }
+  ~LoopbackBus() override { close(); }
+
+  // Attach to hub (kHubFull if all kLoopbackMaxEndpoints slots are taken, kAlreadyOpen if attached).
+  [[nodiscard]] OpenStatus open(LoopbackHub& hub);
+  void close();
+  [[nodiscard]] bool is_open() const { return hub_ != nullptr; }
+
+  // Invalid frames (CanFrame::valid() false), a closed endpoint or an injected bus-off: kError.
+  [[nodiscard]] SendResult send(const CanFrame& frame) override;
+  [[nodiscard]] ReceiveResult receive(CanFrame& out, std::int64_t timeout_ns) override;
+  [[nodiscard]] BusState state() const override { return state_; }
+  [[nodiscard]] const BusCounters& counters() const override { return counters_; }
+  void note_dropped() override { ++counters_.tx_dropped; }
+
+  // Fault injection for tests: pretend the controller went to this state (kBusOff also counts a bus-off
+  // event and makes send() fail until the state is set back).
+  void inject_state(BusState s);
+  // Frames waiting in this endpoint's ring.
+  [[nodiscard]] std::size_t pending() const;
+
+ private:
+  LoopbackHub* hub_ = nullptr;
+  std::size_t slot_ = 0;
+  BusState state_ = BusState::kActive;
+  BusCounters counters_{};
+};
+
+}  // namespace wmr::hal

@@ -1,0 +1,22 @@
+# tests/hal: the CAN HAL (bus backends, bus factory), the wire protocol and the clocks.
+
+wmr_add_gtest(wmr_test_hal_protocol LABELS unit
+  SOURCES protocol_test.cpp
+  LIBS wmr_hal_protocol)
+
+wmr_add_gtest(wmr_test_hal_loopback LABELS unit
+  SOURCES loopback_bus_test.cpp
+  LIBS wmr_hal_can)
+
+wmr_add_gtest(wmr_test_hal_clock LABELS unit
+  SOURCES clock_test.cpp
+  LIBS wmr_hal_clock)
+
+# The C++ protocol table and encoders against the DBC, decoded by canmatrix (Debian python3-canmatrix).
+add_executable(wmr_protocol_dump protocol_dump.cpp)
+wmr_host_target(wmr_protocol_dump)
+target_link_libraries(wmr_protocol_dump PRIVATE wmr_hal_protocol)
+add_test(NAME wmr_protocol_dbc_canmatrix
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/protocol_dbc_check.py ${WMR_PROTOCOL_DBC}
+          $<TARGET_FILE:wmr_protocol_dump>)
+set_tests_properties(wmr_protocol_dbc_canmatrix PROPERTIES LABELS unit)
