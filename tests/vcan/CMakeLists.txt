@@ -19,6 +19,9 @@ endif()
 # Raw sockets on vcan0: frames in order, kernel filter, vcan1 separate from vcan0.
 wmr_add_vcan_test(NAME smoke COMMAND wmr_vcan_smoke vcan0 vcan1 TIMEOUT 60)
 
+# Two processes over vcan0 in lockstep (ping/echo): the template for firmware + emulator tests.
+wmr_add_vcan_test(NAME two_process COMMAND two_process.sh $<TARGET_FILE:wmr_vcan_smoke> 2000 TIMEOUT 60)
+
 # The SocketCAN backend's own GoogleTest suite (tests/hal), on a real vcan0 in the guest.
 if(TARGET wmr_test_socketcan_vcan)
   wmr_add_vcan_test(NAME socketcan_vcan COMMAND wmr_test_socketcan_vcan TIMEOUT 120)

@@ -3,9 +3,14 @@
 // only the frames it matches; a frame on a second interface does not leak onto the first.
 // Plain POSIX + <linux/can.h>, no GoogleTest: it is linked statically to run in the busybox guest.
 // Usage: wmr_vcan_smoke [IFACE [OTHER_IFACE]]   (default vcan0 vcan1; OTHER_IFACE "-" skips that case)
+//        wmr_vcan_smoke echo IFACE COUNT READY_FILE   answer COUNT frames in lockstep; READY_FILE is
+//                                                     created once the socket is bound
+//        wmr_vcan_smoke ping IFACE COUNT              send COUNT frames, each after the previous answer
+//   (the two-process form, for tests/vcan/two_process.sh: one process per end of the bus)
 // Exit status: 0 all checks passed, 1 a check failed (each failure is printed).
 #include <linux/can.h>
 #include <linux/can/raw.h>
+#include <fcntl.h>
 #include <net/if.h>
 #include <poll.h>
 #include <sys/ioctl.h>
@@ -15,6 +20,7 @@
 #include <cerrno>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 namespace {
@@ -165,9 +171,82 @@ void other_interface_does_not_leak(const char* iface, const char* other) {
   ::close(rx);
 }
 
+// The two-process form is a lockstep exchange, the pattern of firmware and emulator: "ping" sends
+// frame i and waits for its answer before frame i+1; "echo" answers each frame with the same payload
+// on id + kAnswerOffset. Unpaced streaming would be the wrong test: a receiver that falls behind loses
+// frames when its socket queue overflows (a real SocketCAN behaviour, seen with 2000 unpaced frames).
+constexpr canid_t kPingBaseId = 0x400U;
+constexpr canid_t kAnswerOffset = 0x100U;
+
+can_frame ping_frame(int i) {
+  can_frame f = make_frame(kPingBaseId + static_cast<canid_t>(i % 0x100), 8, static_cast<std::uint8_t>(i));
+  f.data[0] = static_cast<std::uint8_t>(i & 0xFF);
+  f.data[1] = static_cast<std::uint8_t>((i >> 8) & 0xFF);
+  return f;
+}
+
+int run_ping(const char* iface, int count) {
+  const int fd = open_raw(iface);
+  if (fd < 0) return 1;
+  int answered = 0;
+  for (int i = 0; i < count; ++i) {
+    const can_frame sent = ping_frame(i);
+    if (!send_frame(fd, sent)) break;
+    can_frame got{};
+    if (!recv_frame(fd, got, 5 * kRecvTimeout_ms)) {
+      std::printf("ping: frame %d: no answer\n", i);
+      break;
+    }
+    can_frame expected = sent;
+    expected.can_id = sent.can_id + kAnswerOffset;
+    if (!same_frame(got, expected)) {
+      std::printf("ping: frame %d: answer id 0x%X data[0..1] %u %u, expected id 0x%X\n", i, got.can_id,
+                  got.data[0], got.data[1], expected.can_id);
+      break;
+    }
+    ++answered;
+  }
+  std::printf("ping: %d of %d frames answered in order on %s\n", answered, count, iface);
+  ::close(fd);
+  return answered == count ? 0 : 1;
+}
+
+int run_echo(const char* iface, int count, const char* ready_file) {
+  const int fd = open_raw(iface);
+  if (fd < 0) return 1;
+  const int ready = ::open(ready_file, O_CREAT | O_WRONLY | O_TRUNC, 0644);
+  if (ready < 0) {
+    std::printf("echo: cannot create %s: %s\n", ready_file, std::strerror(errno));
+    return 1;
+  }
+  ::close(ready);
+  int echoed = 0;
+  for (int i = 0; i < count; ++i) {
+    can_frame got{};
+    if (!recv_frame(fd, got, 5 * kRecvTimeout_ms)) {
+      std::printf("echo: frame %d: nothing received\n", i);
+      break;
+    }
+    if (!same_frame(got, ping_frame(i))) {
+      std::printf("echo: frame %d: got id 0x%X data[0..1] %u %u\n", i, got.can_id, got.data[0], got.data[1]);
+      break;
+    }
+    got.can_id += kAnswerOffset;
+    if (!send_frame(fd, got)) break;
+    ++echoed;
+  }
+  can_frame extra{};
+  const bool silent = !recv_frame(fd, extra, kSilence_ms);
+  std::printf("echo: %d of %d frames in order on %s%s\n", echoed, count, iface, silent ? "" : ", then an extra frame");
+  ::close(fd);
+  return echoed == count && silent ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 4 && std::strcmp(argv[1], "ping") == 0) return run_ping(argv[2], std::atoi(argv[3]));
+  if (argc == 5 && std::strcmp(argv[1], "echo") == 0) return run_echo(argv[2], std::atoi(argv[3]), argv[4]);
   const char* iface = argc > 1 ? argv[1] : "vcan0";
   const char* other = argc > 2 ? argv[2] : "vcan1";
   std::printf("vcan smoke on %s (other: %s)\n", iface, other);
