@@ -1,0 +1,147 @@
+// Closed loop: same seed -> byte-identical logs, wire quantisation (steps, clamps, wrap) and its small
+// effect, metrics conventions (Eqs. 57-58 vs Table III), controller errors send 0 V.
+#include "sim/closed_loop.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "sim/scenario.hpp"
+
+namespace wmr::sim {
+namespace {
+
+ClosedLoopResult run(const std::string& scenario, std::uint64_t seed, double tf, bool wire = false,
+                     control::ControllerKind kind = control::ControllerKind::kSofbc) {
+  const Scenario s = *find_scenario(scenario);
+  PlantOptions o;
+  o.seed = seed;
+  Plant plant(PlantParams{}, o, s.initial_pose);
+  control::TrackingController c(scenario_controller(s, kind, 1.0));
+  ClosedLoopOptions lo;
+  lo.tf_s = tf;
+  lo.wire_quantisation = wire;
+  return run_closed_loop(plant, c, lo);
+}
+
+TEST(ClosedLoop, SameSeedIdenticalLogBytes) {  // determinism: a run is a function of its inputs
+  const std::string a = format_log_csv(run("s1", 7, 20.0).rows);
+  const std::string b = format_log_csv(run("s1", 7, 20.0).rows);
+  EXPECT_EQ(a, b);
+  EXPECT_NE(a, format_log_csv(run("s1", 8, 20.0).rows));  // and the seed matters
+}
+
+TEST(ClosedLoop, RowsAndTimes) {  // one row per 20 ms from t = 0, T_f = rows * dt
+  const ClosedLoopResult r = run("fig3", 1, 3.0);
+  ASSERT_EQ(r.rows.size(), 150u);
+  EXPECT_EQ(r.rows.front().t_s, 0.0);
+  EXPECT_NEAR(r.rows.back().t_s, 2.98, 1e-12);
+  EXPECT_NEAR(r.metrics.t_final, 3.0, 1e-12);
+  EXPECT_EQ(r.failed_steps, 0u);
+  // Row 0: robot at rest at the initial pose, observer at y(0), theta_hat(0) = [1, 0, 0, 0].
+  EXPECT_EQ(r.rows[0].v, Vec2::Zero());
+  EXPECT_EQ(r.rows[0].q, find_scenario("fig3")->initial_pose);
+  EXPECT_EQ(r.rows[0].yhat_m, r.rows[0].y_meas_m);
+  EXPECT_EQ(r.rows[0].theta_hat, Vec4(1.0, 0.0, 0.0, 0.0));
+  // u_as is u_a clamped to 24 V.
+  for (const LogRow& row : r.rows) {
+    for (int j = 0; j < 2; ++j) EXPECT_EQ(row.u_as_V(j), std::clamp(row.u_a_V(j), -24.0, 24.0));
+  }
+}
+
+TEST(ClosedLoop, CsvHeaderAndShape) {  // header names the columns; every line has the same field count
+  const std::string csv = format_log_csv(run("fig3", 1, 0.1).rows);
+  EXPECT_EQ(csv.rfind("t_s,x0_m,y0_m,phi_rad,", 0), 0u);
+  std::size_t lines = 0;
+  std::size_t pos = 0;
+  while ((pos = csv.find('\n', pos)) != std::string::npos) {
+    ++lines;
+    ++pos;
+  }
+  EXPECT_EQ(lines, 6u);
+}
+
+TEST(ClosedLoop, WireQuantisationSteps) {  // 0.1 mm, 1e-6 rad (wrapped), 1 mV with the int16 range clamp
+  EXPECT_DOUBLE_EQ(wire::quantise_position_m(1.23456789), 1.2346);
+  EXPECT_DOUBLE_EQ(wire::quantise_position_m(-0.00004), -0.0);
+  EXPECT_NEAR(wire::quantise_position_m(1e9), wire::kPositionMax_m, 1e-9);
+  EXPECT_NEAR(wire::quantise_heading_rad(0.1234567891), 0.123457, 1e-15);
+  EXPECT_NEAR(wire::quantise_heading_rad(2.0 * std::numbers::pi + 0.5), 0.5, 1e-6);
+  EXPECT_NEAR(wire::quantise_heading_rad(-std::numbers::pi), -3.141593, 1e-12);
+  EXPECT_DOUBLE_EQ(wire::quantise_voltage_V(12.34567), 12.346);
+  EXPECT_DOUBLE_EQ(wire::quantise_voltage_V(1000.0), 32.767);
+  EXPECT_DOUBLE_EQ(wire::quantise_voltage_V(-1000.0), -32.768);
+  EXPECT_TRUE(std::isnan(wire::quantise_voltage_V(std::nan(""))));
+}
+
+TEST(ClosedLoop, WireQuantisationIsApplied) {  // measurements reach the controller on the 0.1 mm grid
+  const ClosedLoopResult r = run("s1", 3, 5.0, true);
+  for (const LogRow& row : r.rows) {
+    for (int j = 0; j < 2; ++j) {
+      const double steps = row.y_meas_m(j) / wire::kPositionStep_m;
+      ASSERT_NEAR(steps, std::round(steps), 1e-6);
+    }
+  }
+}
+
+TEST(ClosedLoop, WireQuantisationBarelyChangesTheRun) {  // 0.1 mm steps are far below the 1 mm noise
+  const Metrics a = run("s1", 3, 140.0, false).metrics;
+  const Metrics b = run("s1", 3, 140.0, true).metrics;
+  for (int j = 0; j < 2; ++j) {
+    EXPECT_NEAR(b.rms_e_table3(j), a.rms_e_table3(j), 0.01 * a.rms_e_table3(j));
+    EXPECT_NEAR(b.rms_u_table3(j), a.rms_u_table3(j), 0.01 * a.rms_u_table3(j));
+    EXPECT_LT(b.e_final(j), 0.1);
+  }
+}
+
+TEST(ClosedLoop, MetricsConventions) {  // Eq. 57 literal vs Table III's sqrt(sum x_k^2 / T_f) = sqrt(1/dt) literal
+  std::vector<LogRow> rows(500);  // 10 s at 20 ms
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    rows[k].t_s = 0.02 * static_cast<double>(k);
+    rows[k].e_m = Vec2{2.0, k < 250 ? -4.0 : 0.5};
+    rows[k].u_a_V = Vec2{k == 10 ? 30.0 : 3.0, -1.0};
+    rows[k].u_as_V = Vec2{k == 10 ? 24.0 : 3.0, -1.0};
+  }
+  const Metrics m = compute_metrics(rows, 0.02, 24.0);
+  EXPECT_NEAR(m.rms_e(0), 2.0, 1e-12);
+  EXPECT_NEAR(m.rms_e(1), std::sqrt(0.5 * 16.0 + 0.5 * 0.25), 1e-12);
+  EXPECT_NEAR(m.rms_e_table3(0), 2.0 * std::sqrt(50.0), 1e-9);
+  EXPECT_NEAR(m.rms_u_sat_table3(1), std::sqrt(50.0), 1e-9);
+  EXPECT_NEAR(m.rms_u(0), std::sqrt((499.0 * 9.0 + 900.0) / 500.0), 1e-12);
+  EXPECT_NEAR(m.rms_u_sat(0), std::sqrt((499.0 * 9.0 + 576.0) / 500.0), 1e-12);
+  EXPECT_EQ(m.e_max, Vec2(2.0, 4.0));
+  EXPECT_EQ(m.e_final, Vec2(2.0, 0.5));  // the last 5 s only
+  EXPECT_EQ(m.u_peak, Vec2(30.0, 1.0));
+  EXPECT_NEAR(m.saturated_fraction, 1.0 / 500.0, 1e-15);
+  EXPECT_NEAR(m.t_final, 10.0, 1e-12);
+}
+
+TEST(ClosedLoop, MetricsJsonHasExactlyTheIssueKeys) {  // metrics.json keys (issue 3)
+  const std::string j = format_metrics_json(Metrics{});
+  for (const char* k : {"rms_e", "rms_u", "rms_u_sat", "rms_e_table3", "rms_u_table3", "rms_u_sat_table3", "e_max",
+                        "e_final", "u_peak", "saturated_fraction", "t_final"}) {
+    EXPECT_NE(j.find(std::string("\"") + k + "\":"), std::string::npos) << k;
+  }
+  std::size_t colons = 0;
+  for (char ch : j) colons += ch == ':' ? 1 : 0;
+  EXPECT_EQ(colons, 11u);
+}
+
+TEST(ClosedLoop, ControllerErrorSendsZeroVolts) {  // a NaN measurement: the step fails, the drivers get 0 V
+  const Scenario s = *find_scenario("fig3");
+  Plant plant(PlantParams{}, PlantOptions{}, Vec3{std::nan(""), 1.0, 0.0});
+  control::TrackingController c(scenario_controller(s, control::ControllerKind::kSofbc, 1.0));
+  ClosedLoopOptions lo;
+  lo.tf_s = 0.2;
+  const ClosedLoopResult r = run_closed_loop(plant, c, lo);
+  EXPECT_EQ(r.failed_steps, 10u);
+  for (const LogRow& row : r.rows) {
+    EXPECT_EQ(row.status, static_cast<std::uint8_t>(control::StepStatus::kNonFiniteInput));
+    EXPECT_EQ(row.u_a_V, Vec2::Zero());
+    EXPECT_EQ(row.u_as_V, Vec2::Zero());
+  }
+}
+
+}  // namespace
+}  // namespace wmr::sim

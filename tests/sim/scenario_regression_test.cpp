@@ -1,0 +1,70 @@
+// Scenario regression against the paper's Table III (Section 4.3.2): SOFBC Scenarios 1 and 2 and the
+// OFBC of Eq. 54 in Scenario 1, RK4 plant at 1 ms, noise 1e-3 m, nu = 1, seed 1.
+// Tolerances from issue 3: SOFBC rms rows and e_M,2 within 5 %, e_f below 0.1 m; OFBC rms rows within 10 %.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sim/closed_loop.hpp"
+#include "sim/scenario.hpp"
+
+namespace wmr::sim {
+namespace {
+
+Metrics run(const std::string& name, control::ControllerKind kind) {
+  const Scenario s = *find_scenario(name);
+  Plant plant(PlantParams{}, PlantOptions{}, s.initial_pose);
+  control::TrackingController c(scenario_controller(s, kind, 1.0));
+  ClosedLoopOptions o;
+  o.tf_s = s.default_tf_s;
+  return run_closed_loop(plant, c, o).metrics;
+}
+
+void expect_within(const Vec2& got, const Vec2& paper, double rel, const char* what) {
+  for (int j = 0; j < 2; ++j) {
+    EXPECT_NEAR(got(j), paper(j), rel * paper(j)) << what << "[" << j << "] got " << got(j) << " paper " << paper(j);
+  }
+}
+
+TEST(ScenarioRegression, SofbcScenario1MatchesTable3) {  // 111/17.8 m, 48/45.8 V, 48/45.8 V, e_M2 12.5 m
+  const Metrics m = run("s1", control::ControllerKind::kSofbc);
+  EXPECT_NEAR(m.t_final, 140.0, 1e-9);
+  expect_within(m.rms_e_table3, Vec2{111.0, 17.8}, 0.05, "rms_e");
+  expect_within(m.rms_u_table3, Vec2{48.0, 45.8}, 0.05, "rms_u");
+  expect_within(m.rms_u_sat_table3, Vec2{48.0, 45.8}, 0.05, "rms_u_sat");
+  EXPECT_NEAR(m.e_max(1), 12.5, 0.05 * 12.5);
+  EXPECT_NEAR(m.e_max(0), 45.3, 0.05 * 45.3);
+  EXPECT_LT(m.e_final(0), 0.1);
+  EXPECT_LT(m.e_final(1), 0.1);
+}
+
+TEST(ScenarioRegression, SofbcScenario2MatchesTable3) {  // 1935.5/189.1 m, 104.5/103.1 V, e_M2 92.5 m
+  const Metrics m = run("s2", control::ControllerKind::kSofbc);
+  EXPECT_NEAR(m.t_final, 400.0, 1e-9);
+  expect_within(m.rms_e_table3, Vec2{1935.5, 189.1}, 0.05, "rms_e");
+  expect_within(m.rms_u_table3, Vec2{104.5, 103.1}, 0.05, "rms_u");
+  expect_within(m.rms_u_sat_table3, Vec2{104.5, 103.1}, 0.05, "rms_u_sat");
+  EXPECT_NEAR(m.e_max(1), 92.5, 0.05 * 92.5);
+  EXPECT_NEAR(m.e_max(0), 495.3, 0.05 * 495.3);
+  EXPECT_LT(m.e_final(0), 0.1);
+  EXPECT_LT(m.e_final(1), 0.1);
+}
+
+TEST(ScenarioRegression, OfbcScenario1MatchesTable3) {  // 65.6/39.9 m, 10946/4694 V, 74.9/72.8 V
+  const Metrics m = run("s1", control::ControllerKind::kOfbc);
+  expect_within(m.rms_e_table3, Vec2{65.6, 39.9}, 0.10, "rms_e");
+  expect_within(m.rms_u_table3, Vec2{10946.0, 4694.0}, 0.10, "rms_u");
+  expect_within(m.rms_u_sat_table3, Vec2{74.9, 72.8}, 0.10, "rms_u_sat");
+  EXPECT_GT(m.saturated_fraction, 0.05);  // the OFBC does saturate (Fig. 4c)
+}
+
+TEST(ScenarioRegression, SofbcFig3ConvergesWithinTheLimit) {  // Section 4.2: tracks without saturation
+  const Metrics m = run("fig3", control::ControllerKind::kSofbc);
+  EXPECT_LT(m.e_final(0), 0.1);
+  EXPECT_LT(m.e_final(1), 0.1);
+  EXPECT_EQ(m.saturated_fraction, 0.0);
+  EXPECT_LE(m.u_peak.maxCoeff(), 24.0);
+}
+
+}  // namespace
+}  // namespace wmr::sim
