@@ -4,17 +4,18 @@ if(CMAKE_CROSSCOMPILING)
   message(STATUS "vcan: cross build, the x86_64 user-mode Linux guest cannot run its binaries: tests/vcan skipped")
   return()
 endif()
-include(${CMAKE_CURRENT_SOURCE_DIR}/WmrVcanTest.cmake)
-
-# Sanitizer runtimes cannot be linked statically; such builds run the dynamic binaries through the
-# host's /usr in the guest.
+# AddressSanitizer reserves more address space than a user-mode Linux process has (it aborts at start
+# in the guest), and sanitizer runtimes cannot be linked statically: the asan preset has no vcan tests.
 string(FIND "${CMAKE_CXX_FLAGS} ${CMAKE_EXE_LINKER_FLAGS}" "-fsanitize" wmr_vcan_sanitized)
+if(NOT wmr_vcan_sanitized EQUAL -1)
+  message(STATUS "vcan: sanitizer build, binaries cannot run in the user-mode Linux guest: tests/vcan skipped")
+  return()
+endif()
+include(${CMAKE_CURRENT_SOURCE_DIR}/WmrVcanTest.cmake)
 
 add_executable(wmr_vcan_smoke vcan_smoke.cpp)
 wmr_host_target(wmr_vcan_smoke)
-if(wmr_vcan_sanitized EQUAL -1)
-  wmr_vcan_static(wmr_vcan_smoke)
-endif()
+wmr_vcan_static(wmr_vcan_smoke)
 
 # Raw sockets on vcan0: frames in order, kernel filter, vcan1 separate from vcan0.
 wmr_add_vcan_test(NAME smoke COMMAND wmr_vcan_smoke vcan0 vcan1 TIMEOUT 60)

@@ -252,7 +252,13 @@ int main(int argc, char** argv) {
   std::printf("vcan smoke on %s (other: %s)\n", iface, other);
   frames_arrive_in_order(iface);
   kernel_filter_passes_only_matches(iface);
-  if (std::strcmp(other, "-") != 0) other_interface_does_not_leak(iface, other);
+  if (std::strcmp(other, "-") == 0) {
+  } else if (::if_nametoindex(other) == 0 && std::getenv("WMR_VCAN_GUEST") == nullptr) {
+    // A developer host may have set up vcan0 only; the guest always has both, so there it is a failure.
+    std::printf("%s absent on this host: interface separation not checked\n", other);
+  } else {
+    other_interface_does_not_leak(iface, other);
+  }
   std::printf("%s: %d failure(s)\n", g_failures == 0 ? "PASS" : "FAILED", g_failures);
   return g_failures == 0 ? 0 : 1;
 }
