@@ -1,40 +1,21 @@
 #include "sim/closed_loop.hpp"
 
+#include "firmware/runtime/pose_wire.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <numbers>
 
 namespace wmr::sim {
 
 namespace wire {
 
-namespace {
-double quantise(double x, double step, double lo, double hi) {
-  if (!std::isfinite(x)) return x;  // a NaN stays a NaN: the receiver's checks must see it
-  return std::clamp(std::round(x / step), lo / step, hi / step) * step;
-}
-}  // namespace
-
-double quantise_position_m(double x_m) { return quantise(x_m, kPositionStep_m, -kPositionMax_m, kPositionMax_m); }
-
-double quantise_heading_rad(double phi_rad) {
-  if (!std::isfinite(phi_rad)) return phi_rad;
-  double w = std::remainder(phi_rad, 2.0 * std::numbers::pi);  // (-pi, pi]
-  return std::round(w / kHeadingStep_rad) * kHeadingStep_rad;
+control::Measurement quantise_measurement(const control::RobotGeometry& g, const control::Measurement& m) {
+  return runtime::wire_measurement(g, m);
 }
 
-double quantise_voltage_V(double u_V) { return quantise(u_V, kVoltageStep_V, kVoltageMin_V, kVoltageMax_V); }
-
-control::Measurement quantise_measurement(const control::Measurement& m) {
-  control::Measurement q;
-  q.y_m = Vec2{quantise_position_m(m.y_m(0)), quantise_position_m(m.y_m(1))};
-  q.phi_rad = quantise_heading_rad(m.phi_rad);
-  return q;
-}
-
-Vec2 quantise_command(const Vec2& u_V) { return Vec2{quantise_voltage_V(u_V(0)), quantise_voltage_V(u_V(1))}; }
+Vec2 quantise_command(const Vec2& u_V) { return runtime::wire_command(u_V); }
 
 }  // namespace wire
 
@@ -53,7 +34,7 @@ ClosedLoopResult run_closed_loop(Plant& plant, control::TrackingController& cont
     row.y_true_m = plant.output();
 
     control::Measurement meas = plant.measure();
-    if (options.wire_quantisation) meas = wire::quantise_measurement(meas);
+    if (options.wire_quantisation) meas = wire::quantise_measurement(controller.config().geometry, meas);
     row.y_meas_m = meas.y_m;
     row.phi_meas_rad = meas.phi_rad;
 

@@ -23,20 +23,13 @@ namespace wmr::sim {
 
 using control::Vec4;
 
-// Quantisation the CAN frames impose (design.md wire protocol). Applied to both directions when
-// ClosedLoopOptions::wire_quantisation is set.
+// Quantisation the CAN frames impose, applied to both directions when ClosedLoopOptions::wire_quantisation
+// is set. These delegate to firmware/runtime/pose_wire.hpp, the single definition of the wire round trip
+// (hal/protocol/wmr.dbc): the localisation node sends P_0 = y - L [cos phi, sin phi] in 0.1 mm steps and
+// phi in 1e-6 rad steps, the firmware rebuilds y (Eq. 49); commands go as 1 mV steps clamped to the DBC
+// range +-24 V. So an in-process run with wire quantisation equals a lockstep run over a bus bit for bit.
 namespace wire {
-inline constexpr double kPositionStep_m = 1e-4;   // PoseXY: i28 in 0.1 mm
-inline constexpr double kPositionMax_m = 134217727.0 * kPositionStep_m;  // i28 range, +-13.4 km
-inline constexpr double kHeadingStep_rad = 1e-6;  // PoseHeading: i32 in 1e-6 rad (heading wrapped to (-pi, pi])
-inline constexpr double kVoltageStep_V = 1e-3;    // MotorCommand: i16 in mV
-inline constexpr double kVoltageMax_V = 32.767;   // i16 range
-inline constexpr double kVoltageMin_V = -32.768;
-
-[[nodiscard]] double quantise_position_m(double x_m);
-[[nodiscard]] double quantise_heading_rad(double phi_rad);
-[[nodiscard]] double quantise_voltage_V(double u_V);
-[[nodiscard]] control::Measurement quantise_measurement(const control::Measurement& m);
+[[nodiscard]] control::Measurement quantise_measurement(const control::RobotGeometry& g, const control::Measurement& m);
 [[nodiscard]] Vec2 quantise_command(const Vec2& u_V);
 }  // namespace wire
 

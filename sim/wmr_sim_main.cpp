@@ -192,6 +192,7 @@ int main(int argc, char** argv) {
                 res.rows.size(), sub, wall_s, steps / wall_s, sub / wall_s);
   }
   if (plots) {
+    std::fflush(stdout);
     const std::string cmd = std::string("/usr/bin/python3 '") + WMR_PLOT_SCRIPT + "' '" + out_dir + "'";
     const int rc = std::system(cmd.c_str());
     if (rc != 0) {

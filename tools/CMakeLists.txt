@@ -1,5 +1,5 @@
 # Host-side tools around the system: recording, replay, reports, plots.
-foreach(dir canlog record replay)  # rec: CAN log formats, wmr-record, wmr-replay
+foreach(dir canlog record replay plot)  # rec: CAN log formats, wmr-record, wmr-replay; plot: wmr-sim plots
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -62,26 +62,32 @@ TEST(ClosedLoop, CsvHeaderAndShape) {  // header names the columns; every line h
   EXPECT_EQ(lines, 6u);
 }
 
-TEST(ClosedLoop, WireQuantisationSteps) {  // 0.1 mm, 1e-6 rad (wrapped), 1 mV with the int16 range clamp
-  EXPECT_DOUBLE_EQ(wire::quantise_position_m(1.23456789), 1.2346);
-  EXPECT_DOUBLE_EQ(wire::quantise_position_m(-0.00004), -0.0);
-  EXPECT_NEAR(wire::quantise_position_m(1e9), wire::kPositionMax_m, 1e-9);
-  EXPECT_NEAR(wire::quantise_heading_rad(0.1234567891), 0.123457, 1e-15);
-  EXPECT_NEAR(wire::quantise_heading_rad(2.0 * std::numbers::pi + 0.5), 0.5, 1e-6);
-  EXPECT_NEAR(wire::quantise_heading_rad(-std::numbers::pi), -3.141593, 1e-12);
-  EXPECT_DOUBLE_EQ(wire::quantise_voltage_V(12.34567), 12.346);
-  EXPECT_DOUBLE_EQ(wire::quantise_voltage_V(1000.0), 32.767);
-  EXPECT_DOUBLE_EQ(wire::quantise_voltage_V(-1000.0), -32.768);
-  EXPECT_TRUE(std::isnan(wire::quantise_voltage_V(std::nan(""))));
+TEST(ClosedLoop, WireQuantisationSteps) {  // P_0 in 0.1 mm, phi in 1e-6 rad, commands in 1 mV within +-24 V
+  const control::RobotGeometry g;
+  control::Measurement m;
+  m.y_m = Vec2{12.3456789, -4.56789012};
+  m.phi_rad = 0.123456789;
+  const control::Measurement q = wire::quantise_measurement(g, m);
+  EXPECT_NEAR(q.phi_rad, 0.123457, 1e-12);
+  const double x0 = q.y_m(0) - g.lookahead_m * std::cos(q.phi_rad);
+  const double y0 = q.y_m(1) - g.lookahead_m * std::sin(q.phi_rad);
+  EXPECT_NEAR(x0 / 1e-4, std::round(x0 / 1e-4), 1e-6);
+  EXPECT_NEAR(y0 / 1e-4, std::round(y0 / 1e-4), 1e-6);
+  EXPECT_LT((q.y_m - m.y_m).norm(), 1e-4);  // rounding of x0, y0 and phi moves y by < 0.1 mm
+  EXPECT_NE(q.y_m, m.y_m);
+  EXPECT_DOUBLE_EQ(wire::quantise_command(Vec2{12.34567, -3.0004})(0), 12.346);
+  EXPECT_DOUBLE_EQ(wire::quantise_command(Vec2{12.34567, -3.0004})(1), -3.0);
+  EXPECT_EQ(wire::quantise_command(Vec2{1000.0, -1000.0}), Vec2(24.0, -24.0));
 }
 
-TEST(ClosedLoop, WireQuantisationIsApplied) {  // measurements reach the controller on the 0.1 mm grid
+TEST(ClosedLoop, WireQuantisationIsApplied) {  // the controller sees the wire's values, the plant the wire's volts
   const ClosedLoopResult r = run("s1", 3, 5.0, true);
+  const control::RobotGeometry g;
   for (const LogRow& row : r.rows) {
-    for (int j = 0; j < 2; ++j) {
-      const double steps = row.y_meas_m(j) / wire::kPositionStep_m;
-      ASSERT_NEAR(steps, std::round(steps), 1e-6);
-    }
+    const double x0 = row.y_meas_m(0) - g.lookahead_m * std::cos(row.phi_meas_rad);
+    ASSERT_NEAR(x0 / 1e-4, std::round(x0 / 1e-4), 1e-5);
+    ASSERT_NEAR(row.phi_meas_rad / 1e-6, std::round(row.phi_meas_rad / 1e-6), 1e-5);
+    for (int j = 0; j < 2; ++j) ASSERT_NEAR(row.u_as_V(j) * 1e3, std::round(row.u_as_V(j) * 1e3), 1e-6);
   }
 }
 

@@ -1,0 +1,121 @@
+#!/usr/bin/python3
+"""Plots of a wmr-sim run, like the paper's Figs. 3 and 4.
+
+usage: plot_run.py RUN_DIR [RUN_DIR ...] [--labels A B ...] [--out DIR]
+
+Reads RUN_DIR/log.csv (written by wmr-sim). With one run it writes, into --out (default: the run dir):
+  xy.png        X-Y path of the output point y with the reference y_d (Fig. 3a)
+  errors.png    output tracking errors e1, e2 (Fig. 3b)
+  controls.png  control signals u_a (dashed) and applied u_as, with the +-24 V limit (Fig. 3c)
+  theta_hat.png estimated bound parameters theta_hat (Fig. 3d)
+  overview.png  the four panels together
+With several runs (e.g. SOFBC and OFBC of one scenario) the same panels overlay them (Fig. 4).
+Uses Debian's python3-matplotlib with the Agg backend (no display needed).
+"""
+import argparse
+import csv
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def read_log(run_dir):
+    path = os.path.join(run_dir, "log.csv")
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        cols = {name: [] for name in header}
+        for row in reader:
+            for name, value in zip(header, row):
+                cols[name].append(float(value))
+    return cols
+
+
+def panel_xy(ax, runs):
+    first = runs[0][1]
+    ax.plot(first["yd1_m"], first["yd2_m"], "k--", lw=1.0, label="desired $y_d$")
+    for label, c in runs:
+        ax.plot(c["y1_m"], c["y2_m"], lw=1.2, label=label)
+        ax.plot(c["y1_m"][0], c["y2_m"][0], "o", ms=4)
+    ax.set_xlabel("X (m)")
+    ax.set_ylabel("Y (m)")
+    ax.set_title("X-Y path of the look-ahead point")
+    ax.axis("equal")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+def panel_errors(ax, runs):
+    for label, c in runs:
+        ax.plot(c["t_s"], c["e1_m"], lw=1.0, label=f"{label} $e_1$")
+        ax.plot(c["t_s"], c["e2_m"], lw=1.0, label=f"{label} $e_2$")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("e (m)")
+    ax.set_title("Output tracking errors")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+def panel_controls(ax, runs, u_max=24.0):
+    for label, c in runs:
+        l1, = ax.plot(c["t_s"], c["u_as1_V"], lw=1.0, label=f"{label} $u_{{as1}}$ (right)")
+        l2, = ax.plot(c["t_s"], c["u_as2_V"], lw=1.0, label=f"{label} $u_{{as2}}$ (left)")
+        ax.plot(c["t_s"], c["u_a1_V"], "--", lw=0.6, color=l1.get_color(), alpha=0.6)
+        ax.plot(c["t_s"], c["u_a2_V"], "--", lw=0.6, color=l2.get_color(), alpha=0.6)
+    ax.axhline(u_max, color="r", lw=0.6, ls=":")
+    ax.axhline(-u_max, color="r", lw=0.6, ls=":")
+    ax.set_ylim(-1.6 * u_max, 1.6 * u_max)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("u (V)")
+    ax.set_title("Control signals (dashed: commanded $u_a$, solid: applied $u_{as}$)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+def panel_theta(ax, runs):
+    for label, c in runs:
+        for i in range(1, 5):
+            ax.plot(c["t_s"], c[f"theta_hat{i}"], lw=1.0, label=f"{label} $\\hat\\theta_{i}$")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(r"$\hat\theta$")
+    ax.set_title("Estimated bound parameters")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("runs", nargs="+", help="wmr-sim output directories")
+    ap.add_argument("--labels", nargs="*", help="one label per run (default: directory names)")
+    ap.add_argument("--out", help="output directory (default: the first run directory)")
+    args = ap.parse_args(argv)
+    labels = args.labels or [os.path.basename(os.path.normpath(r)) for r in args.runs]
+    if len(labels) != len(args.runs):
+        ap.error("need one label per run")
+    runs = [(label, read_log(r)) for label, r in zip(labels, args.runs)]
+    out = args.out or args.runs[0]
+    os.makedirs(out, exist_ok=True)
+
+    panels = [("xy", panel_xy), ("errors", panel_errors), ("controls", panel_controls), ("theta_hat", panel_theta)]
+    for name, fn in panels:
+        fig, ax = plt.subplots(figsize=(7, 5))
+        fn(ax, runs)
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, f"{name}.png"), dpi=110)
+        plt.close(fig)
+    fig, axes = plt.subplots(2, 2, figsize=(13, 9))
+    for ax, (_, fn) in zip(axes.flat, panels):
+        fn(ax, runs)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "overview.png"), dpi=100)
+    plt.close(fig)
+    print(f"plots written to {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
