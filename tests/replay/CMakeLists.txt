@@ -1,2 +1,17 @@
 # Recording and replay: log formats (unit, label replay), third-party readers, bus round trips, fuzzing.
 wmr_add_gtest(wmr_test_canlog LABELS replay SOURCES test_canlog.cpp LIBS wmr_canlog)
+
+# Third-party readers of our files (can-utils log2long/log2asc, python-can, tshark).
+set(WMR_PYTHON3 /usr/bin/python3 CACHE FILEPATH "Python with Debian's python3-can")
+foreach(check log2long log2asc pythoncan tshark)
+  add_test(NAME wmr_replay_thirdparty_${check}
+    COMMAND ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/third_party_check.py ${check}
+            --gen $<TARGET_FILE:wmr-canlog-gen> --work ${CMAKE_CURRENT_BINARY_DIR}/thirdparty_${check})
+  set_tests_properties(wmr_replay_thirdparty_${check} PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 120)
+endforeach()
+
+# libFuzzer on the log parser for a short fixed time (clang build of fuzz/, separate from the g++ tree).
+set(WMR_FUZZ_SECONDS 20 CACHE STRING "Fuzzing time of the CTest wmr_canlog_fuzz")
+add_test(NAME wmr_canlog_fuzz
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz-clang ${WMR_FUZZ_SECONDS})
+set_tests_properties(wmr_canlog_fuzz PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 300)

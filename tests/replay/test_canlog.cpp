@@ -82,6 +82,7 @@ TEST(CandumpParse, RoundTripRandom) {
     } else if (kind == 1U) {
       f.error = true;
       f.extended = false;
+      f.id &= CanFrame::kStdIdMask;  // error class bits (linux/can/error.h) fit in 11 bits
       f.dlc = 8;
     }
     if (!f.rtr) {
@@ -132,6 +133,7 @@ TEST(CandumpParse, MalformedLines) {
   EXPECT_EQ(canlog::parse_candump_line("(1.000000) can0 12#00", rec), E::kBadId);
   EXPECT_EQ(canlog::parse_candump_line("(1.000000) can0 800#00", rec), E::kBadId);
   EXPECT_EQ(canlog::parse_candump_line("(1.000000) can0 C0000000#00", rec), E::kBadId);
+  EXPECT_EQ(canlog::parse_candump_line("(1.000000) can0 2ABCDEF0#B8", rec), E::kBadId);  // error class > 11 bits
   EXPECT_EQ(canlog::parse_candump_line("(1.000000) can0 123", rec), E::kMissingHash);
   EXPECT_EQ(canlog::parse_candump_line("(1.000000) can0 123##0112", rec), E::kCanFdUnsupported);
   EXPECT_EQ(canlog::parse_candump_line("(1.000000) can0 123#1", rec), E::kBadData);

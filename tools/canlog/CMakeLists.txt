@@ -13,3 +13,9 @@ target_link_libraries(wmr-canlog-gen PRIVATE wmr_canlog)
 add_executable(wmr-canlog-bench canlog_bench.cpp)
 wmr_host_target(wmr-canlog-bench)
 target_link_libraries(wmr-canlog-bench PRIVATE wmr_canlog)
+
+# Bus from its one-string spec (hal's factory) for the host tools.
+add_library(wmr_tools_bus STATIC bus_open.cpp)
+wmr_host_target(wmr_tools_bus)
+target_link_libraries(wmr_tools_bus PUBLIC wmr_hal_can)
+target_include_directories(wmr_tools_bus PUBLIC ${PROJECT_SOURCE_DIR})

@@ -142,6 +142,8 @@ ParseError parse_candump_line(std::string_view line, LogRecord& out) {
     f.id = raw_id;
   } else if ((raw_id & kErrFlag) != 0U) {
     if ((raw_id & (kEffFlag | kRtrFlag)) != 0U) return ParseError::kBadId;
+    // Error class bits (linux/can/error.h) all fit in 11 bits; CanFrame::valid() requires it.
+    if ((raw_id & ~kErrFlag) > hal::CanFrame::kStdIdMask) return ParseError::kBadId;
     f.error = true;
     f.extended = false;
     f.id = raw_id & hal::CanFrame::kExtIdMask;

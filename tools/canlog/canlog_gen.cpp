@@ -122,7 +122,7 @@ int main(int argc, char** argv) {
     sink.commit(n);
     if (!pcap_path.empty()) pcap.write(t_ns, f);
     std::int64_t dt_ns = period_us * kNsPerUs;
-    if (jitter_us > 0) dt_ns += static_cast<std::int64_t>(rng() % static_cast<std::uint64_t>(jitter_us * kNsPerUs));
+    if (jitter_us > 0) dt_ns += static_cast<std::int64_t>(rng() % static_cast<std::uint64_t>(jitter_us)) * kNsPerUs;
     if (ns) dt_ns += static_cast<std::int64_t>(rng() % static_cast<std::uint64_t>(kNsPerUs));
     t_ns += dt_ns;
   }

@@ -1,0 +1,25 @@
+// Opening a bus from its one-string spec for the host tools (wmr-record, wmr-replay), on top of
+// hal's factory. Host-only: returns an owning pointer and an error text.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "hal/can/can_bus.hpp"
+
+namespace wmr::tools::canlog {
+
+// "socketcan:IFACE", "udp:GROUP[:PORT]" or "loopback" (in-process only).
+[[nodiscard]] std::unique_ptr<hal::CanBus> open_bus(const std::string& spec, std::string& error);
+
+// The interface name written into candump logs for frames from this bus: the SocketCAN interface,
+// "udp0" for UDP multicast, "lo0" for loopback.
+[[nodiscard]] std::string default_iface_name(const std::string& spec);
+
+// True when frames sent to this bus may reach real motor drivers: SocketCAN (and anything that is
+// not a known simulation transport). Replay withholds actuation frames from such buses by default.
+[[nodiscard]] bool is_actuating_bus(const std::string& spec);
+
+[[nodiscard]] const char* bus_spec_help();
+
+}  // namespace wmr::tools::canlog

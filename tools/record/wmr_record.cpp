@@ -1,0 +1,294 @@
+// wmr-record: records every frame of a bus to a candump -L log and/or a pcap file.
+//   wmr-record --bus SPEC [--candump FILE] [--pcap FILE] [--iface NAME] [--count N] [--duration S]
+//              [--stats FILE] [--ring FRAMES] [--quiet]
+// A receive thread does nothing but bus.receive() into a large lock-free single-producer /
+// single-consumer ring; the main thread formats and writes in big blocks. A full ring drops the frame
+// and counts it (it never blocks the receiver). On SIGINT/SIGTERM, --count or --duration the receiver
+// stops, the ring is drained, the files are flushed and closed, and the counters are printed on stderr
+// and written to the stats file (default: FILE.stats next to the first output). The candump log itself
+// stays pure frame lines: log2long and python-can's reader reject anything else.
+// Timestamps: CLOCK_REALTIME at receive (candump's convention); --bus-timestamps uses the backend's
+// frame.timestamp_ns when it is non-zero.
+#include <pthread.h>
+#include <signal.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "tools/canlog/bus_open.hpp"
+#include "tools/canlog/canlog.hpp"
+
+namespace {
+
+using wmr::hal::CanFrame;
+namespace canlog = wmr::tools::canlog;
+
+constexpr std::int64_t kNsPerS = 1'000'000'000;
+constexpr std::int64_t kReceiveTimeoutNs = 20'000'000;  // how often the receiver looks at the stop flag
+constexpr std::int64_t kIdleSleepNs = 200'000;          // writer back-off when the ring is empty
+
+std::atomic<bool> g_stop{false};
+std::atomic<int> g_signal{0};
+
+extern "C" void on_signal(int sig) {
+  g_signal.store(sig);
+  g_stop.store(true);
+}
+
+std::int64_t now_ns(clockid_t clk) {
+  timespec ts{};
+  clock_gettime(clk, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
+}
+
+// Lock-free SPSC ring of frames (power-of-two capacity).
+class FrameRing {
+ public:
+  explicit FrameRing(std::size_t capacity_pow2) : mask_(capacity_pow2 - 1), slots_(capacity_pow2) {}
+  bool push(const CanFrame& f) {
+    const std::size_t h = head_.load(std::memory_order_relaxed);
+    if (h - tail_.load(std::memory_order_acquire) > mask_) return false;
+    slots_[h & mask_] = f;
+    head_.store(h + 1, std::memory_order_release);
+    return true;
+  }
+  // Pops up to max frames into out; returns how many.
+  std::size_t pop(CanFrame* out, std::size_t max) {
+    const std::size_t t = tail_.load(std::memory_order_relaxed);
+    const std::size_t h = head_.load(std::memory_order_acquire);
+    std::size_t n = h - t;
+    if (n > max) n = max;
+    for (std::size_t i = 0; i < n; ++i) out[i] = slots_[(t + i) & mask_];
+    tail_.store(t + n, std::memory_order_release);
+    return n;
+  }
+  std::size_t high_water() const { return high_water_; }
+  void note_fill() {
+    const std::size_t fill = head_.load(std::memory_order_relaxed) - tail_.load(std::memory_order_relaxed);
+    if (fill > high_water_) high_water_ = fill;
+  }
+
+ private:
+  const std::size_t mask_;
+  std::vector<CanFrame> slots_;
+  alignas(64) std::atomic<std::size_t> head_{0};
+  alignas(64) std::atomic<std::size_t> tail_{0};
+  std::size_t high_water_ = 0;  // receiver-side only
+};
+
+struct Options {
+  std::string bus_spec;
+  std::string candump_path;
+  std::string pcap_path;
+  std::string stats_path;
+  std::string iface;
+  std::uint64_t count = 0;     // 0 = unlimited
+  double duration_s = 0.0;     // 0 = unlimited
+  std::size_t ring_frames = std::size_t{1} << 20;
+  bool bus_timestamps = false;
+  bool quiet = false;
+};
+
+[[noreturn]] void usage(int rc) {
+  std::fprintf(rc == 0 ? stdout : stderr,
+               "usage: wmr-record --bus SPEC [--candump FILE] [--pcap FILE] [--iface NAME]\n"
+               "                  [--count N] [--duration S] [--stats FILE] [--ring FRAMES]\n"
+               "                  [--bus-timestamps] [--quiet]\n"
+               "  SPEC: %s\n"
+               "  FILE '-' writes the candump log to stdout. Stops on SIGINT/SIGTERM, --count or --duration.\n",
+               canlog::bus_spec_help());
+  std::exit(rc);
+}
+
+Options parse_args(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto val = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "wmr-record: %s needs a value\n", a.c_str());
+        usage(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--bus") o.bus_spec = val();
+    else if (a == "--candump") o.candump_path = val();
+    else if (a == "--pcap") o.pcap_path = val();
+    else if (a == "--iface") o.iface = val();
+    else if (a == "--stats") o.stats_path = val();
+    else if (a == "--count") o.count = std::strtoull(val().c_str(), nullptr, 10);
+    else if (a == "--duration") o.duration_s = std::strtod(val().c_str(), nullptr);
+    else if (a == "--ring") o.ring_frames = std::strtoull(val().c_str(), nullptr, 10);
+    else if (a == "--bus-timestamps") o.bus_timestamps = true;
+    else if (a == "--quiet") o.quiet = true;
+    else if (a == "-h" || a == "--help") usage(0);
+    else {
+      std::fprintf(stderr, "wmr-record: unknown argument '%s'\n", a.c_str());
+      usage(2);
+    }
+  }
+  if (o.bus_spec.empty() || (o.candump_path.empty() && o.pcap_path.empty())) usage(2);
+  std::size_t cap = 1024;
+  while (cap < o.ring_frames) cap <<= 1U;
+  o.ring_frames = cap;
+  if (o.iface.empty()) o.iface = canlog::default_iface_name(o.bus_spec);
+  if (o.stats_path.empty()) {
+    const std::string& base = (!o.candump_path.empty() && o.candump_path != "-") ? o.candump_path : o.pcap_path;
+    if (!base.empty() && base != "-") o.stats_path = base + ".stats";
+  }
+  return o;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Options opt = parse_args(argc, argv);
+
+  std::string err;
+  std::unique_ptr<wmr::hal::CanBus> bus = canlog::open_bus(opt.bus_spec, err);
+  if (!bus) {
+    std::fprintf(stderr, "wmr-record: cannot open bus '%s': %s\n", opt.bus_spec.c_str(), err.c_str());
+    return 1;
+  }
+  canlog::CandumpWriter candump;
+  canlog::PcapWriter pcap;
+  const bool want_candump = !opt.candump_path.empty();
+  const bool want_pcap = !opt.pcap_path.empty();
+  if (want_candump && !candump.open(opt.candump_path)) {
+    std::fprintf(stderr, "wmr-record: %s\n", candump.error().c_str());
+    return 1;
+  }
+  if (want_pcap && !pcap.open(opt.pcap_path)) {
+    std::fprintf(stderr, "wmr-record: %s\n", pcap.error().c_str());
+    return 1;
+  }
+
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: a blocking receive returns early
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  FrameRing ring(opt.ring_frames);
+  std::atomic<std::uint64_t> received{0};
+  std::atomic<std::uint64_t> ring_dropped{0};
+  std::atomic<bool> rx_done{false};
+  std::atomic<bool> bus_error{false};
+  const std::int64_t t_start_mono = now_ns(CLOCK_MONOTONIC);
+  const std::int64_t t_end_mono =
+      opt.duration_s > 0.0 ? t_start_mono + static_cast<std::int64_t>(opt.duration_s * 1e9) : INT64_MAX;
+
+  std::thread rx([&] {
+    // Signals go to the main thread only.
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &set, nullptr);
+    CanFrame f{};
+    std::uint64_t n = 0;
+    std::uint64_t dropped = 0;
+    while (!g_stop.load(std::memory_order_relaxed)) {
+      const std::int64_t now_mono = now_ns(CLOCK_MONOTONIC);
+      if (now_mono >= t_end_mono) break;
+      std::int64_t timeout = kReceiveTimeoutNs;
+      if (t_end_mono - now_mono < timeout) timeout = t_end_mono - now_mono;
+      const wmr::hal::ReceiveResult r = bus->receive(f, timeout);
+      if (r == wmr::hal::ReceiveResult::kOk) {
+        if (!opt.bus_timestamps || f.timestamp_ns == 0) f.timestamp_ns = now_ns(CLOCK_REALTIME);
+        if (ring.push(f)) {
+          ring.note_fill();
+        } else {
+          ++dropped;
+          ring_dropped.store(dropped, std::memory_order_relaxed);
+        }
+        ++n;
+        received.store(n, std::memory_order_relaxed);
+        if (opt.count != 0 && n >= opt.count) break;
+      } else if (r == wmr::hal::ReceiveResult::kError) {
+        bus_error.store(true);
+        break;
+      }
+    }
+    rx_done.store(true, std::memory_order_release);
+  });
+
+  constexpr std::size_t kBatch = 4096;
+  std::vector<CanFrame> batch(kBatch);
+  std::uint64_t written = 0;
+  for (;;) {
+    const bool done = rx_done.load(std::memory_order_acquire);
+    const std::size_t n = ring.pop(batch.data(), kBatch);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (want_candump) candump.write(batch[i].timestamp_ns, opt.iface, batch[i]);
+      if (want_pcap) pcap.write(batch[i].timestamp_ns, batch[i]);
+    }
+    written += n;
+    if (n == 0) {
+      if (done) break;  // rx_done was seen before this empty pop: nothing more can arrive
+      // Writing out while idle keeps the file current for `tail -f`.
+      static std::int64_t last_flush = 0;
+      const std::int64_t t = now_ns(CLOCK_MONOTONIC);
+      if (t - last_flush > kNsPerS / 4) {
+        if (want_candump) candump.flush();
+        if (want_pcap) pcap.flush();
+        last_flush = t;
+      }
+      timespec ts{0, kIdleSleepNs};
+      nanosleep(&ts, nullptr);
+    }
+  }
+  rx.join();
+
+  bool ok = true;
+  if (want_candump && !candump.close()) {
+    std::fprintf(stderr, "wmr-record: %s: %s\n", opt.candump_path.c_str(), candump.error().c_str());
+    ok = false;
+  }
+  if (want_pcap && !pcap.close()) {
+    std::fprintf(stderr, "wmr-record: %s: %s\n", opt.pcap_path.c_str(), pcap.error().c_str());
+    ok = false;
+  }
+
+  const wmr::hal::BusCounters& c = bus->counters();
+  const double elapsed_s = static_cast<double>(now_ns(CLOCK_MONOTONIC) - t_start_mono) / 1e9;
+  char stats[512];
+  const int len = std::snprintf(
+      stats, sizeof stats,
+      "frames_received=%llu\nframes_written=%llu\ndropped=%llu\nring_capacity=%zu\nring_high_water=%zu\n"
+      "bus_rx_ok=%llu\nbus_rx_rejected=%llu\nbus_error_frames=%llu\nelapsed_s=%.3f\nstop=%s\n",
+      static_cast<unsigned long long>(received.load()), static_cast<unsigned long long>(written),
+      static_cast<unsigned long long>(ring_dropped.load()), opt.ring_frames, ring.high_water(),
+      static_cast<unsigned long long>(c.rx_ok), static_cast<unsigned long long>(c.rx_rejected),
+      static_cast<unsigned long long>(c.error_frames), elapsed_s,
+      bus_error.load() ? "bus-error" : (g_signal.load() != 0 ? "signal" : "limit"));
+  if (!opt.stats_path.empty()) {
+    FILE* sf = std::fopen(opt.stats_path.c_str(), "w");
+    if (sf == nullptr || std::fwrite(stats, 1, static_cast<std::size_t>(len), sf) != static_cast<std::size_t>(len) ||
+        std::fclose(sf) != 0) {
+      std::fprintf(stderr, "wmr-record: cannot write %s\n", opt.stats_path.c_str());
+      ok = false;
+    }
+  }
+  if (!opt.quiet) {
+    std::fprintf(stderr,
+                 "wmr-record: %llu frames written, %llu dropped (ring), %llu rejected by the bus, %.3f s%s\n",
+                 static_cast<unsigned long long>(written), static_cast<unsigned long long>(ring_dropped.load()),
+                 static_cast<unsigned long long>(c.rx_rejected), elapsed_s,
+                 bus_error.load() ? ", stopped by a bus error" : "");
+  }
+  if (bus_error.load()) return 1;
+  return ok ? 0 : 1;
+}
