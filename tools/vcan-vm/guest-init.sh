@@ -75,7 +75,7 @@ done
 echo ok > "$R/setup"
 
 export WMR_VCAN_GUEST=1
-echo "vcan-guest: kernel $(uname -r), up $(uptime_s) s at /init, interfaces: $(ls /sys/class/net | tr '\n' ' ')" >> "$R/output.log"
+echo "vcan-guest: kernel $(uname -r), /init at $(cat "$R/started") s of guest uptime, vcan ready at $(uptime_s) s, interfaces: $(ls /sys/class/net | tr '\n' ' ')" >> "$R/output.log"
 
 n=1
 while [ "$n" -le "$WMR_NCMDS" ]; do

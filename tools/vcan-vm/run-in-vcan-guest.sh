@@ -236,10 +236,14 @@ for ((i = 0; i < vcan_count; i++)); do ifaces+="vcan$i "; done
 
 # ---------------------------------------------------------------- boot, with a hard timeout
 console=$run/console.log
+# The RAID6 and XOR speed benchmarks (for btrfs and md, which the guest never uses) take ~0.8 s of a
+# ~1.4 s boot; skip them and btrfs. Set WMR_VCAN_FULL_BOOT=1 to boot with every initcall.
+skip_initcalls=(initcall_blacklist=raid6_select_algo,calibrate_xor_blocks,init_btrfs_fs)
+[[ ${WMR_VCAN_FULL_BOOT:-0} == 1 ]] && skip_initcalls=()
 t_start=$(now)
 TMPDIR=$ram_dir TMP=$ram_dir TEMP=$ram_dir setsid "${preload[@]}" "$uml" \
   mem="${mem_mb}M" initrd="$initrd" con0=null,fd:1 con=null ssl=null \
-  umid="$umid" uml_dir="$vm_dir/uml" quiet pty.legacy_count=0 panic=-1 \
+  umid="$umid" uml_dir="$vm_dir/uml" quiet pty.legacy_count=0 panic=-1 "${skip_initcalls[@]}" \
   wmr_run="$run" </dev/null >"$console" 2>&1 &
 pgid=$!
 
