@@ -110,7 +110,7 @@ esac
 uml=${WMR_UML_KERNEL:-/usr/bin/linux}
 [[ -x $uml ]] || die "no guest kernel: $uml is missing (install Debian's user-mode-linux: scripts/install-deps.sh), and the host has no vcan0. Cannot run vcan tests."
 busybox=${WMR_BUSYBOX:-/bin/busybox}
-if ! file -L "$busybox" 2>/dev/null | grep -q 'statically linked'; then
+if [[ ! -x $busybox ]] || readelf -l "$busybox" 2>/dev/null | grep -q INTERP; then
   die "no static busybox at $busybox (install busybox-static: scripts/install-deps.sh). Cannot build the guest."
 fi
 kver=$(timeout 10 "$uml" --version </dev/null 2>/dev/null | head -n1)
