@@ -246,10 +246,16 @@ TMPDIR=$ram_dir TMP=$ram_dir TEMP=$ram_dir setsid "${preload[@]}" "$uml" \
   umid="$umid" uml_dir="$vm_dir/uml" quiet pty.legacy_count=0 panic=-1 "${skip_initcalls[@]}" \
   wmr_run="$run" </dev/null >"$console" 2>&1 &
 pgid=$!
+# Watchdog that outlives this script: if the script itself is killed (ctest's own timeout), the guest
+# is still stopped. It checks that the group is still this guest (its umid) before killing.
+( sleep $((timeout_s + 15))
+  grep -qs "umid=$umid" "/proc/$pgid/cmdline" && kill -KILL -- "-$pgid" ) </dev/null >/dev/null 2>&1 &
+watchdog=$!
 
 stop_guest() {
   kill -KILL -- "-$pgid" 2>/dev/null
   wait "$pgid" 2>/dev/null
+  kill "$watchdog" 2>/dev/null
 }
 trap 'stop_guest; rm -rf "$vm_dir/uml/$umid"; exit 4' INT TERM
 
