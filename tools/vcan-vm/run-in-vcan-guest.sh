@@ -255,7 +255,9 @@ watchdog=$!
 stop_guest() {
   kill -KILL -- "-$pgid" 2>/dev/null
   wait "$pgid" 2>/dev/null
-  kill "$watchdog" 2>/dev/null
+  local sleeper
+  sleeper=$(ps -o pid= --ppid "$watchdog" 2>/dev/null)
+  kill "$watchdog" $sleeper 2>/dev/null
 }
 trap 'stop_guest; rm -rf "$vm_dir/uml/$umid"; exit 4' INT TERM
 
