@@ -97,6 +97,19 @@ TEST(Plant, SubStepsEqualManualSteps) {  // advance(dt) = ceil(dt/step) RK4 step
   EXPECT_LT((x.tail<2>() - plant.state().v).norm(), 1e-15);
 }
 
+TEST(Plant, ChunkedAdvanceMatchesOneAdvance) {  // a node may advance in 1 ms pieces: same trajectory
+  Plant a(PlantParams{}, PlantOptions{}, Vec3{0.0, 0.0, 0.3});
+  Plant b(PlantParams{}, PlantOptions{}, Vec3{0.0, 0.0, 0.3});
+  for (int k = 0; k < 100; ++k) {
+    const Vec2 u{20.0 * std::sin(0.1 * k), 10.0};
+    a.advance(0.02, u);
+    for (int i = 0; i < 20; ++i) b.advance(0.001, u);
+  }
+  EXPECT_LT((a.state().q - b.state().q).norm(), 1e-9);
+  EXPECT_LT((a.state().v - b.state().v).norm(), 1e-9);
+  EXPECT_NEAR(a.state().t_s, b.state().t_s, 1e-12);
+}
+
 TEST(Plant, NoiselessMeasurementIsTheOutput) {  // sigma = 0: y = h(q) exactly, heading exact
   PlantParams p;
   p.noise_sigma_m = 0.0;

@@ -11,9 +11,10 @@
 namespace wmr::sim {
 namespace {
 
-Metrics run(const std::string& name, control::ControllerKind kind) {
+Metrics run(const std::string& name, control::ControllerKind kind, const PlantOptions& po = PlantOptions{},
+            const PlantParams& pp = PlantParams{}) {
   const Scenario s = *find_scenario(name);
-  Plant plant(PlantParams{}, PlantOptions{}, s.initial_pose);
+  Plant plant(pp, po, s.initial_pose);
   control::TrackingController c(scenario_controller(s, kind, 1.0));
   ClosedLoopOptions o;
   o.tf_s = s.default_tf_s;
@@ -64,6 +65,27 @@ TEST(ScenarioRegression, SofbcFig3ConvergesWithinTheLimit) {  // Section 4.2: tr
   EXPECT_LT(m.e_final(1), 0.1);
   EXPECT_EQ(m.saturated_fraction, 0.0);
   EXPECT_LE(m.u_peak.maxCoeff(), 24.0);
+}
+
+TEST(ScenarioRegression, SofbcEuler20msPlantCloseToRk4) {  // the paper's stated method barely changes the SOFBC
+  PlantOptions euler;
+  euler.integrator = Integrator::kEuler;
+  euler.step_s = 0.02;
+  const Metrics a = run("s1", control::ControllerKind::kSofbc);
+  const Metrics b = run("s1", control::ControllerKind::kSofbc, euler);
+  for (int j = 0; j < 2; ++j) {
+    EXPECT_NEAR(b.rms_e_table3(j), a.rms_e_table3(j), 0.01 * a.rms_e_table3(j));
+    EXPECT_NEAR(b.rms_u_table3(j), a.rms_u_table3(j), 0.01 * a.rms_u_table3(j));
+  }
+  EXPECT_NE(a.rms_e_table3, b.rms_e_table3);  // it is a different plant integration
+}
+
+TEST(ScenarioRegression, SofbcToleratesTwentyPercentMismatch) {  // model-free: +-20 % dynamics still converge
+  for (const double pct : {-20.0, 20.0}) {
+    const Metrics m = run("s1", control::ControllerKind::kSofbc, PlantOptions{}, with_mismatch(PlantParams{}, pct));
+    EXPECT_LT(m.e_final.maxCoeff(), 0.15) << pct;
+    EXPECT_NEAR(m.rms_e_table3(0), 111.0, 0.05 * 111.0) << pct;
+  }
 }
 
 }  // namespace
