@@ -39,7 +39,7 @@ if ! mount -t hostfs -o "$wmr_run" none "$wmr_run"; then
   halt_guest
 fi
 R=$wmr_run
-echo "$(uptime_s)" > "$R/started"
+uptime_s > "$R/started"
 
 setup_fail() {
   echo "$1" > "$R/setup"
@@ -79,10 +79,11 @@ echo "vcan-guest: kernel $(uname -r), /init at $(cat "$R/started") s of guest up
 
 n=1
 while [ "$n" -le "$WMR_NCMDS" ]; do
+  desc=""
   eval "desc=\$WMR_DESC_$n"
   echo "=== [$n/$WMR_NCMDS] $desc" >> "$R/output.log"
   t0=$(uptime_s)
-  ( cd "$WMR_CWD" 2>/dev/null || cd /tmp; "wmr_cmd_$n" ) >> "$R/output.log" 2>&1 < /dev/null
+  ( cd "$WMR_CWD" || exit 126; "wmr_cmd_$n" ) >> "$R/output.log" 2>&1 < /dev/null
   rc=$?
   t1=$(uptime_s)
   secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.2f", b - a }')

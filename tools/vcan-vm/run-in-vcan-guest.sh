@@ -238,6 +238,7 @@ for ((i = 0; i < vcan_count; i++)); do ifaces+="vcan$i "; done
 console=$run/console.log
 # The RAID6 and XOR speed benchmarks (for btrfs and md, which the guest never uses) take ~0.8 s of a
 # ~1.4 s boot; skip them and btrfs. Set WMR_VCAN_FULL_BOOT=1 to boot with every initcall.
+# shellcheck disable=SC2054 # one kernel argument, commas included
 skip_initcalls=(initcall_blacklist=raid6_select_algo,calibrate_xor_blocks,init_btrfs_fs)
 [[ ${WMR_VCAN_FULL_BOOT:-0} == 1 ]] && skip_initcalls=()
 t_start=$(now)
@@ -257,6 +258,7 @@ stop_guest() {
   wait "$pgid" 2>/dev/null
   local sleeper
   sleeper=$(ps -o pid= --ppid "$watchdog" 2>/dev/null)
+  # shellcheck disable=SC2086 # none or one pid
   kill "$watchdog" $sleeper 2>/dev/null
 }
 trap 'stop_guest; rm -rf "$vm_dir/uml/$umid"; exit 4' INT TERM
@@ -302,7 +304,7 @@ nres=$(wc -l < "$run/results" 2>/dev/null || echo 0)
 ((nres == ${#cmds[@]})) || fail "the guest reported $nres of ${#cmds[@]} command results" 4
 
 status=0
-while read -r idx rc secs; do
+while read -r idx rc _; do
   if [[ $rc != 0 ]]; then
     echo "vcan-guest: command $idx FAILED with exit $rc (${descs[idx - 1]})" >&2
     if ((status == 0)); then status=$rc; ((status % 256)) || status=1; fi
