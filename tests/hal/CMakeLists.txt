@@ -20,3 +20,15 @@ add_test(NAME wmr_protocol_dbc_canmatrix
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/protocol_dbc_check.py ${WMR_PROTOCOL_DBC}
           $<TARGET_FILE:wmr_protocol_dump>)
 set_tests_properties(wmr_protocol_dbc_canmatrix PROPERTIES LABELS unit)
+
+wmr_add_gtest(wmr_test_hal_udp_wire LABELS unit
+  SOURCES udp_wire_test.cpp
+  LIBS wmr_hal_can)
+
+wmr_add_gtest(wmr_test_hal_socketcan_logic LABELS unit
+  SOURCES socketcan_logic_test.cpp
+  LIBS wmr_hal_can)
+
+wmr_add_gtest(wmr_test_hal_bus_factory LABELS unit
+  SOURCES bus_factory_test.cpp
+  LIBS wmr_hal_can)
