@@ -3,6 +3,13 @@
 # Floating point: no FMA contraction anywhere, so host (x86_64) and target (aarch64) builds compute
 # the same roundings and a scenario gives bit-identical logs on both (see the cross-compile docs).
 set(WMR_COMMON_FLAGS -ffp-contract=off)
+# -ffp-contract=off does not reach explicit intrinsics: on aarch64 Eigen's NEON pmadd() is vfmaq_f64
+# (a fused multiply-add) whenever __ARM_FEATURE_FMA is defined, so 2x2 products like B2^{-1} v round
+# differently from x86_64 (measured: first difference in u_a at step 0). Without the macro Eigen uses
+# vmlaq_f64 = a + b * c, which -ffp-contract=off keeps as separate multiply and add (deploy/README.md).
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+  list(APPEND WMR_COMMON_FLAGS -U__ARM_FEATURE_FMA)
+endif()
 
 set(WMR_WARNINGS -Wall -Wextra -Wshadow -Wdouble-promotion -Wconversion -Wno-sign-conversion)
 
