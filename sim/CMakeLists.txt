@@ -16,3 +16,7 @@ add_executable(wmr-sim wmr_sim_main.cpp)
 target_link_libraries(wmr-sim PRIVATE wmr_sim)
 target_compile_definitions(wmr-sim PRIVATE WMR_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot/plot_run.py")
 wmr_host_target(wmr-sim)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node/CMakeLists.txt)
+  add_subdirectory(node)
+endif()
+

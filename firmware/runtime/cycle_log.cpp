@@ -1,0 +1,44 @@
+#include "firmware/runtime/cycle_log.hpp"
+
+namespace wmr::runtime {
+
+bool CycleCsvLog::open(const char* path) {
+  close();
+  file_ = std::fopen(path, "w");
+  if (file_ == nullptr) return false;
+  std::fputs(
+      "k,t_s,pose_fresh,pose_age,stepped,y1_m,y2_m,phi_meas_rad,yd1_m,yd2_m,e1_m,e2_m,u_a1_V,u_a2_V,u_cmd1_V,"
+      "u_cmd2_V,mode,theta_hat1,theta_hat2,theta_hat3,theta_hat4,rho_hat,yhat1_m,yhat2_m,yhat_dot1_mps,"
+      "yhat_dot2_mps,status,sup_state,reason,active,fault_r,fault_l\n",
+      file_);
+  return true;
+}
+
+void CycleCsvLog::write(const CycleRecord& r) {
+  if (file_ == nullptr) return;
+  const control::ControlOutput& c = r.ctrl;
+  std::fprintf(file_,
+               "%llu,%.17g,%d,%u,%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%u,"
+               "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%u,%u,%u,%u,%u,%u\n",
+               static_cast<unsigned long long>(r.k), r.t_s, r.pose_fresh ? 1 : 0, r.pose_age_cycles,
+               r.stepped ? 1 : 0, r.meas.y_m(0), r.meas.y_m(1), r.meas.phi_rad, c.yd_m(0), c.yd_m(1), c.e_m(0),
+               c.e_m(1), c.u_V(0), c.u_V(1), r.u_cmd_V(0), r.u_cmd_V(1), static_cast<unsigned>(r.mode),
+               c.theta_hat(0), c.theta_hat(1), c.theta_hat(2), c.theta_hat(3), c.rho_hat, c.yhat_m(0),
+               c.yhat_m(1), c.yhat_dot_mps(0), c.yhat_dot_mps(1), static_cast<unsigned>(r.step),
+               static_cast<unsigned>(r.decision.state), static_cast<unsigned>(r.decision.reason),
+               static_cast<unsigned>(r.decision.active), static_cast<unsigned>(r.driver_fault_bits[0]),
+               static_cast<unsigned>(r.driver_fault_bits[1]));
+}
+
+void CycleCsvLog::close() {
+  if (file_ != nullptr) {
+    std::fclose(file_);
+    file_ = nullptr;
+  }
+}
+
+void CycleCsvLog::observe(void* ctx, const CycleRecord& r, const FirmwareCycle& /*cycle*/) {
+  static_cast<CycleCsvLog*>(ctx)->write(r);
+}
+
+}  // namespace wmr::runtime

@@ -1,0 +1,78 @@
+// The loop around FirmwareCycle: real time (50 Hz on a monotonic clock, absolute deadlines, overrun
+// policy "skip and count") or lockstep (Sync(k) -> wait for the emulator's measurements of step k ->
+// cycle -> commands; no sleeping). No heap: the receive buffer and the statistics are fixed-size.
+//
+// Real time, cycle k:  sleep_until(deadline_k) -> send Sync(k) -> drain the bus (non-blocking) ->
+//   cycle.process(k) -> send its frames (+ Heartbeat every kHeartbeatEveryCycles) -> deadline += period;
+//   if the cycle ran past one or more further deadlines they are skipped (k advances by the number
+//   skipped, counted in missed_cycles), never run late back-to-back.
+// Lockstep, cycle k: send Sync(k) -> receive until both MotorStatus frames with counter k mod 256
+//   arrived (the emulator sends them last) or lockstep_timeout_ns passed (counted) -> process -> send.
+//   Cycle 0 repeats Sync(0) every startup_retry_ns until the emulator answers (up to startup_timeout_ns),
+//   so the start order of the two processes does not matter.
+#pragma once
+
+#include <csignal>
+#include <cstdint>
+
+#include "firmware/runtime/firmware_cycle.hpp"
+#include "firmware/runtime/timing_stats.hpp"
+#include "hal/can/can_bus.hpp"
+#include "hal/clock/clock.hpp"
+
+namespace wmr::runtime {
+
+enum class LoopMode : std::uint8_t { kRealtime = 0, kLockstep = 1 };
+
+inline constexpr std::size_t kRxBufferFrames = 128;        // frames drained per cycle at most
+inline constexpr std::uint64_t kHeartbeatEveryCycles = 5;  // 100 ms at 50 Hz
+
+struct LoopOptions {
+  LoopMode mode = LoopMode::kRealtime;
+  std::uint64_t cycles = 0;                    // 0 = until stop is set
+  std::int64_t period_ns = 20'000'000;         // 50 Hz
+  std::int64_t lockstep_timeout_ns = 1'000'000'000;
+  std::int64_t startup_retry_ns = 200'000'000;
+  std::int64_t startup_timeout_ns = 30'000'000'000;
+  bool send_sync = true;
+  bool send_heartbeat = true;
+};
+
+struct LoopStats {
+  std::uint64_t cycles_run = 0;        // cycles executed
+  std::uint64_t missed_cycles = 0;     // deadlines skipped (real time)
+  std::uint64_t lockstep_timeouts = 0; // lockstep cycles that ran without a complete answer
+  std::uint64_t rx_buffer_full = 0;    // cycles that left frames on the bus for the next cycle
+  std::uint64_t tx_would_block = 0;    // frames given up after back-pressure
+  std::uint64_t tx_errors = 0;
+  std::uint64_t rx_errors = 0;
+  LoopHistogram exec_ns{};             // wake (or start of cycle) -> frames sent
+  LoopHistogram period_jitter_ns{};    // |wake_k - wake_{k-1} - period| (real time)
+  LoopHistogram wake_latency_ns{};     // wake_k - deadline_k (real time)
+  std::int64_t wall_ns = 0;            // loop duration
+};
+
+// Called after every cycle (outside the timed part), e.g. the host-side CSV log. A plain function
+// pointer and a context: no std::function in firmware code.
+struct CycleObserver {
+  void (*fn)(void* ctx, const CycleRecord& rec, const FirmwareCycle& cycle) = nullptr;
+  void* ctx = nullptr;
+};
+
+enum class LoopResult : std::uint8_t { kDone = 0, kStopped, kStartupTimeout, kBusError };
+
+[[nodiscard]] constexpr const char* to_string(LoopResult r) {
+  switch (r) {
+    case LoopResult::kDone: return "done";
+    case LoopResult::kStopped: return "stopped";
+    case LoopResult::kStartupTimeout: return "startup_timeout";
+    case LoopResult::kBusError: return "bus_error";
+  }
+  return "unknown";
+}
+
+// Runs until options.cycles cycles ran or *stop becomes non-zero (e.g. from a signal handler).
+[[nodiscard]] LoopResult run_loop(FirmwareCycle& cycle, hal::CanBus& bus, hal::Clock& clock, const LoopOptions& options,
+                                  LoopStats& stats, const volatile std::sig_atomic_t* stop, CycleObserver observer);
+
+}  // namespace wmr::runtime

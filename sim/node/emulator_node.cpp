@@ -1,0 +1,322 @@
+#include "sim/node/emulator_node.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include "firmware/runtime/pose_wire.hpp"
+
+namespace wmr::sim::node {
+
+namespace proto = hal::protocol;
+
+namespace {
+
+constexpr double kTimeEps_s = 1e-9;  // comparisons of emulator times that are sums of periods
+constexpr std::uint64_t kHeartbeatEvery = 5;  // periods (100 ms at 50 Hz)
+
+hal::CanFrame encode_or_empty(const auto& msg, EmulatorCounters& c) {
+  hal::CanFrame f;
+  if (proto::encode(msg, f) != proto::CodecStatus::kOk) {
+    ++c.send_failures;
+    f = hal::CanFrame{};
+    f.dlc = 0xFF;  // marker: not sent
+  }
+  return f;
+}
+
+std::int32_t wrap_i32(std::int64_t v) {
+  return static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::uint64_t>(v) & 0xFFFFFFFFULL));
+}
+
+}  // namespace
+
+Emulator::Emulator(Plant& plant, const control::Trajectory& trajectory, const EmulatorOptions& options)
+    : plant_(plant), trajectory_(trajectory), options_(options) {}
+
+bool Emulator::faulted(int i, double t) const {
+  if (options_.fault_at_s < 0.0 || t < options_.fault_at_s - kTimeEps_s) return false;
+  if (options_.fault_clear_s >= 0.0 && t >= options_.fault_clear_s - kTimeEps_s) return false;
+  return (options_.fault_driver & (1 << i)) != 0;
+}
+
+std::uint8_t Emulator::status_bits(int i, double t) const {
+  std::uint8_t b = faulted(i, t) ? options_.fault_bits : 0;
+  if (t - drivers_[i].last_cmd_t > options_.watchdog_s + kTimeEps_s) b |= proto::kStatusWatchdogTripped;
+  return b;
+}
+
+Vec2 Emulator::applied(double t) const {
+  Vec2 u = Vec2::Zero();
+  for (int i = 0; i < 2; ++i) {
+    const bool watchdog = t - drivers_[i].last_cmd_t > options_.watchdog_s + kTimeEps_s;
+    if (!estop_latched_ && !faulted(i, t) && !watchdog) u(i) = drivers_[i].cmd_V;
+  }
+  return u;
+}
+
+void Emulator::integrate(double dt, const Vec2& u) {
+  const Vec2 v0 = plant_.state().v;
+  plant_.advance(dt, u);
+  const Vec2 v1 = plant_.state().v;
+  // Encoders: wheel rates X1 v (Eq. 48), trapezoidal over the step.
+  const PlantParams& p = plant_.params();
+  for (int i = 0; i < 2; ++i) {
+    const double sign = i == 0 ? 1.0 : -1.0;
+    const double w0 = (v0(0) + sign * p.half_track_m * v0(1)) / p.wheel_radius_m;
+    const double w1 = (v1(0) + sign * p.half_track_m * v1(1)) / p.wheel_radius_m;
+    drivers_[i].angle_rad += 0.5 * (w0 + w1) * dt;
+    drivers_[i].ticks = std::llround(drivers_[i].angle_rad / (2.0 * std::numbers::pi) *
+                                     static_cast<double>(options_.ticks_per_rev));
+  }
+}
+
+void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame>& out, EmulatorRow& row) {
+  out.clear();
+  row = EmulatorRow{};
+  row.k = k;
+  row.t_s = t;
+  row.q = plant_.state().q;
+  row.v = plant_.state().v;
+  row.y_true_m = plant_.output();
+  row.yd_m = trajectory_.sample(t).position_m;
+  row.e_m = row.y_true_m - row.yd_m;
+  const control::Measurement meas = plant_.measure();  // one draw per period, as the in-process loop
+
+  if (k % kHeartbeatEvery == 0) {
+    out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverRight, proto::NodeState::kOperational}, counters_));
+    out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverLeft, proto::NodeState::kOperational}, counters_));
+    out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kLocalisation, proto::NodeState::kOperational}, counters_));
+  }
+  if (options_.estop_at_s >= 0.0 && !estop_sent_ && t >= options_.estop_at_s - kTimeEps_s) {
+    out.push_back(encode_or_empty(proto::EStop{proto::EStopReason::kTest}, counters_));
+    estop_sent_ = true;
+    estop_latched_ = true;  // the drivers see the EStop too
+  }
+  if (options_.reset_at_s >= 0.0 && !reset_sent_ && t >= options_.reset_at_s - kTimeEps_s) {
+    out.push_back(encode_or_empty(proto::EStopReset{}, counters_));
+    reset_sent_ = true;
+    estop_latched_ = false;
+  }
+  const bool silent = options_.pose_stop_s >= 0.0 && t >= options_.pose_stop_s - kTimeEps_s &&
+                      !(options_.pose_resume_s >= 0.0 && t >= options_.pose_resume_s - kTimeEps_s);
+  const std::uint8_t c = options_.mode == EmulatorMode::kLockstep ? static_cast<std::uint8_t>(k & 0xFFU) : pose_counter_++;
+  if (!silent) {
+    const runtime::WirePose pose = runtime::pose_from_measurement(plant_.params().geometry(), meas);
+    out.push_back(encode_or_empty(proto::PoseXY{pose.x0_m, pose.y0_m, c}, counters_));
+    out.push_back(encode_or_empty(proto::PoseHeading{pose.phi_rad, c, 100}, counters_));
+    row.pose_sent = true;
+  }
+  const Vec2 u_now = applied(t);
+  row.status_bits_r = status_bits(0, t);
+  row.status_bits_l = status_bits(1, t);
+  out.push_back(encode_or_empty(
+      proto::MotorStatus{proto::Motor::kRight, wrap_i32(drivers_[0].ticks), proto::saturate(proto::spec::kMotorStatus[1], u_now(0)), row.status_bits_r, c},
+      counters_));
+  out.push_back(encode_or_empty(
+      proto::MotorStatus{proto::Motor::kLeft, wrap_i32(drivers_[1].ticks), proto::saturate(proto::spec::kMotorStatus[1], u_now(1)), row.status_bits_l, c},
+      counters_));
+  row.estop = estop_latched_;
+}
+
+void Emulator::send_all(hal::CanBus& bus, const std::vector<hal::CanFrame>& frames) {
+  for (const hal::CanFrame& f : frames) {
+    if (f.dlc > hal::CanFrame::kMaxDlc) continue;
+    hal::SendResult r = bus.send(f);
+    for (int retry = 0; r == hal::SendResult::kWouldBlock && retry < 100; ++retry) r = bus.send(f);
+    if (r == hal::SendResult::kOk) {
+      ++counters_.frames_sent;
+    } else {
+      ++counters_.send_failures;
+    }
+  }
+}
+
+bool Emulator::take(const hal::CanFrame& f, double t, std::uint8_t& counter_out, int& motor_out) {
+  switch (proto::classify(f)) {
+    case proto::MessageKind::kMotorCommand: {
+      proto::MotorCommand m;
+      if (proto::decode(f, m, counters_.decode) != proto::CodecStatus::kOk) return false;
+      counter_out = m.counter;
+      motor_out = m.motor == proto::Motor::kRight ? 0 : 1;
+      (void)t;
+      return true;
+    }
+    case proto::MessageKind::kEStop: {
+      proto::EStop m;
+      if (proto::decode(f, m, counters_.decode) == proto::CodecStatus::kOk) estop_latched_ = true;
+      return false;
+    }
+    case proto::MessageKind::kEStopReset: {
+      proto::EStopReset m;
+      if (proto::decode(f, m, counters_.decode) == proto::CodecStatus::kOk) estop_latched_ = false;
+      return false;
+    }
+    default:
+      return false;
+  }
+}
+
+int Emulator::run(hal::CanBus& bus, hal::Clock& clock, const volatile std::sig_atomic_t* stop) {
+  return options_.mode == EmulatorMode::kLockstep ? run_lockstep(bus, clock, stop) : run_realtime(bus, clock, stop);
+}
+
+int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile std::sig_atomic_t* stop) {
+  const auto idle_ns = static_cast<std::int64_t>(options_.idle_timeout_s * 1e9);
+  const auto cmd_ns = static_cast<std::int64_t>(options_.command_timeout_s * 1e9);
+  constexpr std::int64_t kPoll_ns = 100'000'000;
+  std::uint64_t k = 0;
+  bool waiting_cmd = false;
+  unsigned cmd_mask = 0;
+  std::vector<hal::CanFrame> answer;
+  answer.reserve(16);
+  EmulatorRow row;
+  std::int64_t idle_deadline = clock.now_ns() + idle_ns;
+  std::int64_t cmd_deadline = 0;
+  double cmd_V[2] = {0.0, 0.0};
+
+  auto finish_step = [&](bool timed_out) {
+    const double t = static_cast<double>(k) * options_.period_s;
+    for (int i = 0; i < 2; ++i) {
+      if ((cmd_mask & (1U << i)) != 0U) {
+        drivers_[i].cmd_V = cmd_V[i];
+        drivers_[i].last_cmd_t = t;
+      }
+    }
+    if (timed_out) ++counters_.command_timeouts;
+    const Vec2 u = applied(t);
+    if (t - drivers_[0].last_cmd_t > options_.watchdog_s + kTimeEps_s ||
+        t - drivers_[1].last_cmd_t > options_.watchdog_s + kTimeEps_s) {
+      ++counters_.watchdog_trips;
+    }
+    row.u_cmd_V = Vec2{drivers_[0].cmd_V, drivers_[1].cmd_V};
+    row.u_as_V = plant_.saturate(u);
+    integrate(options_.period_s, u);
+    rows_.push_back(row);
+    ++k;
+    waiting_cmd = false;
+    idle_deadline = clock.now_ns() + idle_ns;
+  };
+
+  while (stop == nullptr || *stop == 0) {
+    if (options_.steps > 0 && k >= options_.steps) return 0;
+    hal::CanFrame f;
+    const hal::ReceiveResult r = bus.receive(f, kPoll_ns);
+    const std::int64_t now = clock.now_ns();
+    if (r == hal::ReceiveResult::kError) return 1;
+    if (r != hal::ReceiveResult::kOk) {
+      if (waiting_cmd && now >= cmd_deadline) {
+        finish_step(true);
+      } else if (!waiting_cmd && now >= idle_deadline) {
+        std::fprintf(stderr, "wmr-emulator: no Sync for %.1f s at step %llu, giving up\n", options_.idle_timeout_s,
+                     static_cast<unsigned long long>(k));
+        return 1;
+      }
+      continue;
+    }
+    const auto c = static_cast<std::uint8_t>(k & 0xFFU);
+    const proto::MessageKind kind = proto::classify(f);
+    if (kind == proto::MessageKind::kSync) {
+      proto::Sync s;
+      if (proto::decode(f, s, counters_.decode) != proto::CodecStatus::kOk) continue;
+      ++counters_.syncs;
+      if (s.counter != c) {
+        if (s.counter == static_cast<std::uint8_t>(c - 1U)) {
+          ++counters_.duplicate_syncs;
+        } else {
+          ++counters_.unexpected_syncs;
+        }
+        continue;
+      }
+      if (waiting_cmd) {
+        ++counters_.duplicate_syncs;
+        send_all(bus, answer);  // the firmware asked again: same answer, no new measurement
+        continue;
+      }
+      build_answer(k, static_cast<double>(k) * options_.period_s, answer, row);
+      send_all(bus, answer);
+      waiting_cmd = true;
+      cmd_mask = 0;
+      cmd_deadline = now + cmd_ns;
+      continue;
+    }
+    std::uint8_t cc = 0;
+    int motor = 0;
+    if (take(f, static_cast<double>(k) * options_.period_s, cc, motor)) {
+      ++counters_.commands;
+      if (!waiting_cmd || cc != c) {
+        ++counters_.stale_commands;
+        continue;
+      }
+      proto::MotorCommand m;
+      proto::DecodeCounters scratch;
+      (void)proto::decode(f, m, scratch);
+      cmd_V[motor] = m.mode == proto::MotorMode::kVoltage ? m.voltage_V : 0.0;
+      cmd_mask |= 1U << static_cast<unsigned>(motor);
+      if (cmd_mask == 3U) finish_step(false);
+    }
+  }
+  return 0;
+}
+
+int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile std::sig_atomic_t* stop) {
+  const auto step_ns = static_cast<std::int64_t>(std::llround(options_.realtime_step_s * 1e9));
+  const auto per_period = static_cast<std::uint64_t>(std::llround(options_.period_s / options_.realtime_step_s));
+  std::vector<hal::CanFrame> answer;
+  answer.reserve(16);
+  std::int64_t next = clock.now_ns();
+  std::uint64_t sub = 0;
+  while (stop == nullptr || *stop == 0) {
+    const double t = static_cast<double>(sub) * options_.realtime_step_s;
+    if (options_.duration_s > 0.0 && t >= options_.duration_s - kTimeEps_s) return 0;
+    clock.sleep_until(next);
+    hal::CanFrame f;
+    while (bus.receive(f, 0) == hal::ReceiveResult::kOk) {
+      std::uint8_t cc = 0;
+      int motor = 0;
+      if (take(f, t, cc, motor)) {
+        ++counters_.commands;
+        proto::MotorCommand m;
+        proto::DecodeCounters scratch;
+        (void)proto::decode(f, m, scratch);
+        drivers_[motor].cmd_V = m.mode == proto::MotorMode::kVoltage ? m.voltage_V : 0.0;
+        drivers_[motor].last_cmd_t = t;
+      }
+    }
+    if (sub % per_period == 0) {
+      EmulatorRow row;
+      build_answer(sub / per_period, t, answer, row);
+      send_all(bus, answer);
+      row.u_cmd_V = Vec2{drivers_[0].cmd_V, drivers_[1].cmd_V};
+      row.u_as_V = plant_.saturate(applied(t));
+      if (row.status_bits_r & proto::kStatusWatchdogTripped || row.status_bits_l & proto::kStatusWatchdogTripped) {
+        ++counters_.watchdog_trips;
+      }
+      rows_.push_back(row);
+    }
+    integrate(options_.realtime_step_s, applied(t));
+    ++sub;
+    next += step_ns;
+  }
+  return 0;
+}
+
+bool write_plant_csv(const std::string& path, const std::vector<EmulatorRow>& rows) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) return false;
+  std::fputs(
+      "k,t_s,x0_m,y0_m,phi_rad,v1_mps,v2_radps,y1_true_m,y2_true_m,yd1_m,yd2_m,e1_m,e2_m,u_cmd1_V,u_cmd2_V,"
+      "u_as1_V,u_as2_V,pose_sent,status_r,status_l,estop\n",
+      f);
+  for (const EmulatorRow& r : rows) {
+    std::fprintf(f,
+                 "%llu,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,"
+                 "%.17g,%d,%u,%u,%d\n",
+                 static_cast<unsigned long long>(r.k), r.t_s, r.q(0), r.q(1), r.q(2), r.v(0), r.v(1), r.y_true_m(0),
+                 r.y_true_m(1), r.yd_m(0), r.yd_m(1), r.e_m(0), r.e_m(1), r.u_cmd_V(0), r.u_cmd_V(1), r.u_as_V(0),
+                 r.u_as_V(1), r.pose_sent ? 1 : 0, static_cast<unsigned>(r.status_bits_r),
+                 static_cast<unsigned>(r.status_bits_l), r.estop ? 1 : 0);
+  }
+  return std::fclose(f) == 0;
+}
+
+}  // namespace wmr::sim::node

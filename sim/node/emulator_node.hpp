@@ -1,0 +1,135 @@
+// The plant emulator as CAN nodes (issue 4, part 4): the sim::Plant behind the wire protocol of
+// hal/protocol/wmr.dbc. Three nodes share one bus endpoint:
+//  - two motor drivers (1 right, 2 left): apply MotorCommand voltages (mode off -> 0 V), own command
+//    watchdog (no fresh command for watchdog_s -> 0 V, status bit 7), MotorStatus each period, Heartbeat
+//    every 100 ms, optional fault-bit injection (a faulted driver applies 0 V), EStop -> 0 V until reset;
+//  - a localisation node: PoseXY + PoseHeading each period (P_0 from the plant's noisy y, pose_wire.hpp),
+//    optionally silent over [pose_stop_s, pose_resume_s).
+// Modes:
+//  - lockstep: on Sync(k) answer with the measurements at t_k = k dt (heartbeats every 5th step,
+//    injected EStop/EStopReset, PoseXY, PoseHeading, MotorStatus right, MotorStatus left - the two status
+//    frames last: the firmware waits for them), then wait for the two MotorCommands of step k and
+//    integrate one period under them. A repeated Sync(k) re-sends the same answer (no second
+//    measurement is drawn).
+//  - realtime: integrate in 1 ms steps on its own monotonic clock under the latest commands (zero-order
+//    hold), publish every period.
+// Host-only (sim/): the standard library is allowed here.
+#pragma once
+
+#include <csignal>
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "firmware/control/trajectory.hpp"
+#include "hal/can/can_bus.hpp"
+#include "hal/clock/clock.hpp"
+#include "hal/protocol/wmr_protocol.hpp"
+#include "sim/plant.hpp"
+
+namespace wmr::sim::node {
+
+enum class EmulatorMode : std::uint8_t { kRealtime = 0, kLockstep = 1 };
+
+struct EmulatorOptions {
+  EmulatorMode mode = EmulatorMode::kLockstep;
+  double period_s = 0.02;         // publication period (50 Hz)
+  double realtime_step_s = 1e-3;  // realtime: integration tick
+  std::uint64_t steps = 0;        // lockstep: stop after this many steps (0 = until stopped / idle)
+  double duration_s = 0.0;        // realtime: stop after this long (0 = until stopped)
+  double watchdog_s = 0.1;        // driver command watchdog
+  double idle_timeout_s = 30.0;   // lockstep: give up when no Sync arrives for this long
+  double command_timeout_s = 1.0; // lockstep: integrate without fresh commands after this long (watchdog rules)
+  std::int32_t ticks_per_rev = 4096;
+  // Fault injection (times on the emulator's clock: t_k in lockstep, seconds since start in realtime).
+  double pose_stop_s = -1.0;      // no pose frames for t in [pose_stop_s, pose_resume_s)
+  double pose_resume_s = -1.0;    // < 0: never resume
+  double estop_at_s = -1.0;       // send one EStop (reason Test)
+  double reset_at_s = -1.0;       // send one EStopReset
+  double fault_at_s = -1.0;       // driver fault bits on over [fault_at_s, fault_clear_s)
+  double fault_clear_s = -1.0;
+  std::uint8_t fault_bits = hal::protocol::kFaultOvercurrent;
+  int fault_driver = 2;           // 1 right, 2 left, 3 both
+};
+
+// One row per period: the plant's truth at t_k and what the drivers applied over [t_k, t_k+1).
+struct EmulatorRow {
+  std::uint64_t k = 0;
+  double t_s = 0.0;
+  Vec3 q = Vec3::Zero();
+  Vec2 v = Vec2::Zero();
+  Vec2 y_true_m = Vec2::Zero();
+  Vec2 yd_m = Vec2::Zero();
+  Vec2 e_m = Vec2::Zero();        // h(q) - y_d(t_k)
+  Vec2 u_cmd_V = Vec2::Zero();    // last commanded voltage (mode off -> 0)
+  Vec2 u_as_V = Vec2::Zero();     // applied (driver clamp, watchdog, fault, EStop)
+  bool pose_sent = false;
+  std::uint8_t status_bits_r = 0;
+  std::uint8_t status_bits_l = 0;
+  bool estop = false;
+};
+
+struct EmulatorCounters {
+  std::uint64_t syncs = 0;
+  std::uint64_t duplicate_syncs = 0;
+  std::uint64_t unexpected_syncs = 0;
+  std::uint64_t commands = 0;
+  std::uint64_t stale_commands = 0;   // lockstep: a command for another step
+  std::uint64_t command_timeouts = 0;
+  std::uint64_t watchdog_trips = 0;   // periods with a driver's watchdog tripped
+  std::uint64_t frames_sent = 0;
+  std::uint64_t send_failures = 0;
+  hal::protocol::DecodeCounters decode{};
+};
+
+class Emulator {
+ public:
+  Emulator(Plant& plant, const control::Trajectory& trajectory, const EmulatorOptions& options);
+
+  // Runs until done (steps / duration reached), *stop set, or (lockstep) idle timeout.
+  // Returns 0 when it finished normally, 1 on an idle timeout or bus error.
+  int run(hal::CanBus& bus, hal::Clock& clock, const volatile std::sig_atomic_t* stop);
+
+  [[nodiscard]] const std::vector<EmulatorRow>& rows() const { return rows_; }
+  [[nodiscard]] const EmulatorCounters& counters() const { return counters_; }
+
+ private:
+  struct Driver {
+    double cmd_V = 0.0;         // decoded command (mode off -> 0)
+    bool cmd_seen = false;
+    double last_cmd_t = -1e300; // emulator time of the last fresh command
+    std::int64_t ticks = 0;
+    double angle_rad = 0.0;
+  };
+
+  int run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile std::sig_atomic_t* stop);
+  int run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile std::sig_atomic_t* stop);
+  // Build the frames of one publication at emulator time t (draws one measurement).
+  void build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame>& out, EmulatorRow& row);
+  void send_all(hal::CanBus& bus, const std::vector<hal::CanFrame>& frames);
+  // Handle an incoming command/EStop frame at emulator time t. Returns true for a MotorCommand.
+  bool take(const hal::CanFrame& f, double t, std::uint8_t& counter_out, int& motor_out);
+  [[nodiscard]] bool faulted(int driver_index, double t) const;
+  [[nodiscard]] std::uint8_t status_bits(int driver_index, double t) const;
+  [[nodiscard]] Vec2 applied(double t) const;
+  void integrate(double dt, const Vec2& u);
+
+  Plant& plant_;
+  control::Trajectory trajectory_;
+  EmulatorOptions options_;
+  std::vector<EmulatorRow> rows_;
+  EmulatorCounters counters_{};
+  Driver drivers_[2]{};
+  bool estop_latched_ = false;
+  bool estop_sent_ = false;
+  bool reset_sent_ = false;
+  std::uint8_t pose_counter_ = 0;
+};
+
+// CSV of the rows with 17 significant digits (exact round trip). Columns:
+// k,t_s,x0_m,y0_m,phi_rad,v1_mps,v2_radps,y1_true_m,y2_true_m,yd1_m,yd2_m,e1_m,e2_m,u_cmd1_V,u_cmd2_V,
+// u_as1_V,u_as2_V,pose_sent,status_r,status_l,estop
+[[nodiscard]] bool write_plant_csv(const std::string& path, const std::vector<EmulatorRow>& rows);
+
+}  // namespace wmr::sim::node

@@ -1,0 +1,179 @@
+// wmr-emulator: the plant (sim::Plant) behind the CAN protocol: two motor drivers and a localisation
+// node (emulator_node.hpp), on any bus of the hal factory.
+//
+//   wmr-emulator --bus SPEC [--mode lockstep|realtime] [--scenario fig3|s1|s2] [--tf SECONDS]
+//                [--seed N] [--noise SIGMA] [--integrator rk4|euler] [--step S] [--config FILE]
+//                [--set key=value]... [--mismatch PCT] [--log plant.csv]
+//                [--pose-stop T] [--pose-resume T] [--estop-at T] [--reset-at T]
+//                [--fault-at T] [--fault-clear T] [--fault-bits N] [--fault-driver 1|2|3]
+//                [--watchdog-ms N] [--idle-timeout S] [--quiet]
+// Lockstep: answers each Sync for round(tf/dt) steps, then exits. Realtime: runs for tf seconds of its
+// own clock (or until SIGINT/SIGTERM). The plant options (seed, noise, ...) mean what they mean for wmr-sim.
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "hal/can/bus_factory.hpp"
+#include "hal/clock/clock.hpp"
+#include "sim/config.hpp"
+#include "sim/node/emulator_node.hpp"
+#include "sim/scenario.hpp"
+
+namespace {
+volatile std::sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+void usage() {
+  std::fprintf(stderr,
+               "usage: wmr-emulator --bus SPEC [--mode lockstep|realtime] [--scenario fig3|s1|s2] [--tf S]\n"
+               "                    [--seed N] [--noise SIGMA] [--integrator rk4|euler] [--step S] [--config FILE]\n"
+               "                    [--set key=value]... [--mismatch PCT] [--log FILE]\n"
+               "                    [--pose-stop T] [--pose-resume T] [--estop-at T] [--reset-at T]\n"
+               "                    [--fault-at T] [--fault-clear T] [--fault-bits N] [--fault-driver 1|2|3]\n"
+               "                    [--watchdog-ms N] [--idle-timeout S] [--quiet]\n");
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace wmr;
+  std::string bus_spec, mode = "lockstep", scenario_name = "s1", log_path, config_file;
+  double tf = -1.0;
+  bool quiet = false;
+  sim::node::EmulatorOptions eo;
+  sim::SimConfig cfg;
+  std::vector<std::pair<std::string, std::string>> overrides;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto val = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "wmr-emulator: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    auto num = [&]() -> double {
+      const std::string v = val();
+      char* end = nullptr;
+      const double d = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0') {
+        std::fprintf(stderr, "wmr-emulator: bad number for %s: %s\n", a.c_str(), v.c_str());
+        std::exit(2);
+      }
+      return d;
+    };
+    if (a == "--bus") bus_spec = val();
+    else if (a == "--mode") mode = val();
+    else if (a == "--scenario") scenario_name = val();
+    else if (a == "--tf") tf = num();
+    else if (a == "--seed") overrides.emplace_back("seed", val());
+    else if (a == "--noise") overrides.emplace_back("noise_sigma_m", val());
+    else if (a == "--integrator") overrides.emplace_back("integrator", val());
+    else if (a == "--step") overrides.emplace_back("step_s", val());
+    else if (a == "--mismatch") overrides.emplace_back("mismatch_pct", val());
+    else if (a == "--config") config_file = val();
+    else if (a == "--set") {
+      const std::string kv = val();
+      const auto eq = kv.find('=');
+      if (eq == std::string::npos) {
+        std::fprintf(stderr, "wmr-emulator: --set needs key=value\n");
+        return 2;
+      }
+      overrides.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
+    } else if (a == "--log") log_path = val();
+    else if (a == "--pose-stop") eo.pose_stop_s = num();
+    else if (a == "--pose-resume") eo.pose_resume_s = num();
+    else if (a == "--estop-at") eo.estop_at_s = num();
+    else if (a == "--reset-at") eo.reset_at_s = num();
+    else if (a == "--fault-at") eo.fault_at_s = num();
+    else if (a == "--fault-clear") eo.fault_clear_s = num();
+    else if (a == "--fault-bits") eo.fault_bits = static_cast<std::uint8_t>(num());
+    else if (a == "--fault-driver") eo.fault_driver = static_cast<int>(num());
+    else if (a == "--watchdog-ms") eo.watchdog_s = num() * 1e-3;
+    else if (a == "--idle-timeout") eo.idle_timeout_s = num();
+    else if (a == "--quiet") quiet = true;
+    else if (a == "-h" || a == "--help") {
+      usage();
+      return 0;
+    } else {
+      std::fprintf(stderr, "wmr-emulator: unknown argument %s\n", a.c_str());
+      usage();
+      return 2;
+    }
+  }
+  if (bus_spec.empty()) {
+    usage();
+    return 2;
+  }
+  if (mode == "lockstep") {
+    eo.mode = sim::node::EmulatorMode::kLockstep;
+  } else if (mode == "realtime") {
+    eo.mode = sim::node::EmulatorMode::kRealtime;
+  } else {
+    std::fprintf(stderr, "wmr-emulator: unknown mode %s\n", mode.c_str());
+    return 2;
+  }
+  if (!config_file.empty()) {
+    const std::string err = sim::apply_config_file(config_file, cfg);
+    if (!err.empty()) {
+      std::fprintf(stderr, "wmr-emulator: %s: %s\n", config_file.c_str(), err.c_str());
+      return 2;
+    }
+  }
+  for (const auto& [k, v] : overrides) {
+    const std::string err = sim::apply_config_value(k, v, cfg);
+    if (!err.empty()) {
+      std::fprintf(stderr, "wmr-emulator: %s\n", err.c_str());
+      return 2;
+    }
+  }
+  if (!cfg.step_set && cfg.options.integrator == sim::Integrator::kEuler) cfg.options.step_s = eo.period_s;
+  const auto scenario = sim::find_scenario(scenario_name);
+  if (!scenario) {
+    std::fprintf(stderr, "wmr-emulator: unknown scenario %s\n", scenario_name.c_str());
+    return 2;
+  }
+  const double run_s = tf > 0.0 ? tf : scenario->default_tf_s;
+  eo.steps = static_cast<std::uint64_t>(std::llround(run_s / eo.period_s));
+  eo.duration_s = run_s;
+
+  static hal::BusStorage storage;
+  hal::BusOptions bo;
+  bo.rx_ids = hal::protocol::kEmulatorRxIds;
+  const hal::OpenStatus os = hal::open_bus(bus_spec, storage, bo);
+  if (os != hal::OpenStatus::kOk) {
+    std::fprintf(stderr, "wmr-emulator: cannot open bus %s: %s\n", bus_spec.c_str(), hal::to_string(os));
+    return 1;
+  }
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+
+  sim::Plant plant(cfg.plant_params(), cfg.options, scenario->initial_pose);
+  // The reference only serves the log's y_d / e columns (the controller's own reference is in the firmware).
+  const control::Trajectory trajectory =
+      sim::scenario_controller(*scenario, control::ControllerKind::kSofbc, 1.0).trajectory;
+  sim::node::Emulator emu(plant, trajectory, eo);
+  hal::SteadyClock clock;
+  const std::int64_t t0 = clock.now_ns();
+  const int rc = emu.run(*storage.bus(), clock, &g_stop);
+  const double wall = static_cast<double>(clock.now_ns() - t0) * 1e-9;
+  if (!log_path.empty() && !sim::node::write_plant_csv(log_path, emu.rows())) {
+    std::fprintf(stderr, "wmr-emulator: cannot write %s\n", log_path.c_str());
+    return 1;
+  }
+  const auto& c = emu.counters();
+  if (!quiet) {
+    std::printf(
+        "wmr-emulator: %s %s, %zu periods in %.3f s; syncs %llu (dup %llu, unexpected %llu), commands %llu "
+        "(stale %llu), command timeouts %llu, watchdog trips %llu, frames sent %llu, send failures %llu, "
+        "decode rejects %llu\n",
+        mode.c_str(), rc == 0 ? "done" : "FAILED", emu.rows().size(), wall, static_cast<unsigned long long>(c.syncs),
+        static_cast<unsigned long long>(c.duplicate_syncs), static_cast<unsigned long long>(c.unexpected_syncs),
+        static_cast<unsigned long long>(c.commands), static_cast<unsigned long long>(c.stale_commands),
+        static_cast<unsigned long long>(c.command_timeouts), static_cast<unsigned long long>(c.watchdog_trips),
+        static_cast<unsigned long long>(c.frames_sent), static_cast<unsigned long long>(c.send_failures),
+        static_cast<unsigned long long>(c.decode.rejected()));
+  }
+  return rc;
+}
