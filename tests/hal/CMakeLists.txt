@@ -32,3 +32,21 @@ wmr_add_gtest(wmr_test_hal_socketcan_logic LABELS unit
 wmr_add_gtest(wmr_test_hal_bus_factory LABELS unit
   SOURCES bus_factory_test.cpp
   LIBS wmr_hal_can)
+
+# UdpMulticastBus on real sockets: never on the host network. Not discovered test by test: the whole
+# binary runs inside a private network namespace (run_in_netns.sh: unshare -n, lo up, 224/4 via lo).
+add_executable(wmr_test_hal_udp_netns udp_multicast_bus_test.cpp)
+wmr_host_target(wmr_test_hal_udp_netns)
+target_link_libraries(wmr_test_hal_udp_netns PRIVATE wmr_hal_can GTest::gtest GTest::gtest_main)
+add_test(NAME wmr_hal_udp_multicast_netns
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:wmr_test_hal_udp_netns>)
+set_tests_properties(wmr_hal_udp_multicast_netns PROPERTIES LABELS unit TIMEOUT 120)
+
+# Interop with python-can 4.1 (Debian python3-can) over the UDP bus, both directions, in a private netns.
+add_executable(wmr_udp_interop_peer udp_interop_peer.cpp)
+wmr_host_target(wmr_udp_interop_peer)
+target_link_libraries(wmr_udp_interop_peer PRIVATE wmr_hal_can wmr_hal_protocol)
+add_test(NAME wmr_hal_udp_python_can_interop
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/udp_interop.sh $<TARGET_FILE:wmr_udp_interop_peer>
+          ${CMAKE_CURRENT_SOURCE_DIR}/python_can_peer.py ${WMR_PROTOCOL_DBC})
+set_tests_properties(wmr_hal_udp_python_can_interop PROPERTIES LABELS hil TIMEOUT 60)

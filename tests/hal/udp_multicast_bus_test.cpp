@@ -1,0 +1,209 @@
+// Tests of UdpMulticastBus over real sockets. They run ONLY inside a private network namespace
+// (CTest wraps this binary in run_in_netns.sh); anywhere else every test skips itself.
+#include <gtest/gtest.h>
+
+#include <arpa/inet.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <ctime>
+#include <thread>
+#include <vector>
+
+#include "hal/can/bus_factory.hpp"
+#include "hal/can/udp_multicast_bus.hpp"
+#include "netns_guard.hpp"
+
+using namespace wmr::hal;
+
+namespace {
+
+constexpr std::int64_t kMs = 1'000'000;
+
+class UdpBusTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!wmr::test::in_private_netns()) GTEST_SKIP() << "not in a private network namespace (run_in_netns.sh)";
+  }
+  static UdpMulticastConfig config(std::uint16_t port = kUdpDefaultPort) {
+    UdpMulticastConfig c;
+    EXPECT_EQ(parse_udp_channel("239.74.163.2", c), OpenStatus::kOk);
+    c.port = port;
+    return c;
+  }
+};
+
+CanFrame make(std::uint32_t id, std::uint8_t seq) {
+  CanFrame f;
+  f.id = id;
+  f.dlc = 8;
+  for (std::uint8_t i = 0; i < 8; ++i) f.data[i] = static_cast<std::uint8_t>(seq + i);
+  return f;
+}
+
+// Sends a raw datagram to the group, as a foreign (possibly broken) sender would.
+void send_raw(const std::vector<std::uint8_t>& bytes, std::uint16_t port = kUdpDefaultPort) {
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(port);
+  inet_pton(AF_INET, "239.74.163.2", &to.sin_addr);
+  ASSERT_EQ(sendto(fd, bytes.data(), bytes.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof to),
+            static_cast<ssize_t>(bytes.size()));
+  close(fd);
+}
+
+}  // namespace
+
+// Two buses in one namespace see each other's frames, in order; each drops its own echoes.
+TEST_F(UdpBusTest, PeersExchangeFramesAndDropTheirOwnEchoes) {
+  UdpMulticastBus a, b;
+  ASSERT_EQ(a.open(config()), OpenStatus::kOk);
+  ASSERT_EQ(b.open(config()), OpenStatus::kOk);
+  EXPECT_NE(a.tx_port(), b.tx_port());
+  for (std::uint8_t i = 0; i < 100; ++i) ASSERT_EQ(a.send(make(0x201, i)), SendResult::kOk);
+  for (std::uint8_t i = 0; i < 100; ++i) {
+    CanFrame got;
+    ASSERT_EQ(b.receive(got, 1000 * kMs), ReceiveResult::kOk) << int(i);
+    ASSERT_TRUE(same_content(got, make(0x201, i))) << int(i);
+  }
+  CanFrame none;
+  EXPECT_EQ(a.receive(none, 50 * kMs), ReceiveResult::kTimeout);  // a's own frames never come back
+  EXPECT_EQ(a.echoes_dropped(), 100U);
+  EXPECT_EQ(a.counters().rx_ok, 0U);
+  EXPECT_EQ(b.counters().rx_ok, 100U);
+  EXPECT_EQ(a.counters().tx_ok, 100U);
+  ASSERT_EQ(b.send(make(0x181, 7)), SendResult::kOk);
+  ASSERT_EQ(a.receive(none, 1000 * kMs), ReceiveResult::kOk);
+  EXPECT_TRUE(same_content(none, make(0x181, 7)));
+}
+
+// Malformed datagrams are counted in rx_rejected and reported as kRejected; the bus keeps working.
+TEST_F(UdpBusTest, MalformedDatagramsAreRejectedAndCounted) {
+  UdpMulticastBus rx, tx;
+  ASSERT_EQ(rx.open(config()), OpenStatus::kOk);
+  ASSERT_EQ(tx.open(config()), OpenStatus::kOk);
+  send_raw({0x01, 0x02, 0x03});
+  send_raw({0x81, 0xA3, 'd', 'l', 'c'});  // truncated
+  send_raw(std::vector<std::uint8_t>(5000, 0x90));  // larger than python-can's 4096-byte buffer: truncated
+  ASSERT_EQ(tx.send(make(0x300, 1)), SendResult::kOk);
+  CanFrame got;
+  EXPECT_EQ(rx.receive(got, 1000 * kMs), ReceiveResult::kRejected);
+  EXPECT_EQ(rx.receive(got, 1000 * kMs), ReceiveResult::kRejected);
+  EXPECT_EQ(rx.receive(got, 1000 * kMs), ReceiveResult::kRejected);
+  ASSERT_EQ(rx.receive(got, 1000 * kMs), ReceiveResult::kOk);
+  EXPECT_TRUE(same_content(got, make(0x300, 1)));
+  EXPECT_EQ(rx.counters().rx_rejected, 3U);
+  EXPECT_EQ(rx.counters().rx_ok, 1U);
+}
+
+// The user-space id filter drops ids not listed (silently, counted in filtered()).
+TEST_F(UdpBusTest, IdFilterKeepsOnlyListedIds) {
+  static constexpr std::uint32_t kIds[] = {0x300, 0x301};
+  UdpMulticastConfig c = config();
+  c.rx_ids = kIds;
+  UdpMulticastBus rx, tx;
+  ASSERT_EQ(rx.open(c), OpenStatus::kOk);
+  ASSERT_EQ(tx.open(config()), OpenStatus::kOk);
+  ASSERT_EQ(tx.send(make(0x201, 1)), SendResult::kOk);
+  ASSERT_EQ(tx.send(make(0x301, 2)), SendResult::kOk);
+  CanFrame got;
+  ASSERT_EQ(rx.receive(got, 1000 * kMs), ReceiveResult::kOk);
+  EXPECT_EQ(got.id, 0x301U);
+  EXPECT_EQ(rx.filtered(), 1U);
+}
+
+// receive() honours its timeout, and frames carry a kernel (CLOCK_REALTIME) receive timestamp.
+TEST_F(UdpBusTest, TimeoutAndKernelTimestamps) {
+  UdpMulticastBus rx, tx;
+  ASSERT_EQ(rx.open(config()), OpenStatus::kOk);
+  ASSERT_EQ(tx.open(config()), OpenStatus::kOk);
+  CanFrame got;
+  timespec t0{};
+  clock_gettime(CLOCK_MONOTONIC, &t0);
+  EXPECT_EQ(rx.receive(got, 30 * kMs), ReceiveResult::kTimeout);
+  timespec t1{};
+  clock_gettime(CLOCK_MONOTONIC, &t1);
+  EXPECT_GE((t1.tv_sec - t0.tv_sec) * 1'000'000'000LL + (t1.tv_nsec - t0.tv_nsec), 30 * kMs);
+  EXPECT_EQ(rx.receive(got, 0), ReceiveResult::kTimeout);
+  timespec before{};
+  clock_gettime(CLOCK_REALTIME, &before);
+  ASSERT_EQ(tx.send(make(0x80, 0)), SendResult::kOk);
+  ASSERT_EQ(rx.receive(got, 1000 * kMs), ReceiveResult::kOk);
+  timespec after{};
+  clock_gettime(CLOCK_REALTIME, &after);
+  EXPECT_GE(got.timestamp_ns, before.tv_sec * 1'000'000'000LL + before.tv_nsec);
+  EXPECT_LE(got.timestamp_ns, after.tv_sec * 1'000'000'000LL + after.tv_nsec);
+}
+
+// Different ports are different buses; the factory opens udp specs with and without a port.
+TEST_F(UdpBusTest, PortsSeparateBusesAndTheFactoryOpensUdp) {
+  BusStorage s1, s2, s3;
+  ASSERT_EQ(open_bus("udp:239.74.163.2", s1), OpenStatus::kOk);
+  ASSERT_EQ(open_bus("udp:239.74.163.2:43114", s2), OpenStatus::kOk);
+  ASSERT_EQ(open_bus("udp:", s3), OpenStatus::kOk);
+  EXPECT_EQ(s1.kind(), BusKind::kUdpMulticast);
+  ASSERT_EQ(s2.bus()->send(make(0x202, 3)), SendResult::kOk);
+  CanFrame got;
+  EXPECT_EQ(s1.bus()->receive(got, 50 * kMs), ReceiveResult::kTimeout);
+  ASSERT_EQ(s1.bus()->send(make(0x202, 4)), SendResult::kOk);
+  ASSERT_EQ(s3.bus()->receive(got, 1000 * kMs), ReceiveResult::kOk);  // same default group and port
+  EXPECT_TRUE(same_content(got, make(0x202, 4)));
+}
+
+// A burst with a concurrent reader arrives complete and in order; a flood never yields kError.
+TEST_F(UdpBusTest, BurstArrivesInOrderAndFloodIsOnlyBackPressure) {
+  UdpMulticastBus rx, tx;
+  ASSERT_EQ(rx.open(config()), OpenStatus::kOk);
+  ASSERT_EQ(tx.open(config()), OpenStatus::kOk);
+  constexpr int kFrames = 5000;
+  std::atomic<int> received{0};
+  std::atomic<bool> in_order{true};
+  std::thread reader([&] {
+    CanFrame got;
+    int expected = 0;
+    while (expected < kFrames) {
+      const ReceiveResult r = rx.receive(got, 2000 * kMs);
+      if (r != ReceiveResult::kOk) break;
+      const int seq = got.data[0] | (got.data[1] << 8);
+      if (seq != expected) in_order = false;
+      expected = seq + 1;
+      ++received;
+    }
+  });
+  for (int i = 0; i < kFrames; ++i) {
+    CanFrame f = make(0x181, 0);
+    f.data[0] = static_cast<std::uint8_t>(i & 0xFF);
+    f.data[1] = static_cast<std::uint8_t>(i >> 8);
+    SendResult r = tx.send(f);
+    while (r == SendResult::kWouldBlock) r = tx.send(f);
+    ASSERT_EQ(r, SendResult::kOk);
+    if (i % 64 == 63) std::this_thread::yield();
+  }
+  reader.join();
+  EXPECT_TRUE(in_order.load());
+  EXPECT_EQ(received.load(), kFrames);
+  // Flood without a reader: the kernel drops at the receiver; the sender sees only ok/would-block.
+  for (int i = 0; i < 20000; ++i) {
+    const SendResult r = tx.send(make(0x182, static_cast<std::uint8_t>(i)));
+    ASSERT_NE(r, SendResult::kError) << i;
+  }
+  EXPECT_EQ(tx.counters().tx_error, 0U);
+}
+
+// Opening refuses non-multicast groups and double opens with values.
+TEST_F(UdpBusTest, OpenErrorsAreValues) {
+  UdpMulticastConfig c;
+  EXPECT_EQ(parse_udp_channel("127.0.0.1", c), OpenStatus::kBadAddress);
+  UdpMulticastBus b;
+  c.group.s_addr = htonl(0x7F000001U);
+  EXPECT_EQ(b.open(c), OpenStatus::kBadAddress);
+  ASSERT_EQ(b.open(config()), OpenStatus::kOk);
+  EXPECT_EQ(b.open(config()), OpenStatus::kAlreadyOpen);
+  b.close();
+  CanFrame f;
+  EXPECT_EQ(b.send(f), SendResult::kError);
+  EXPECT_EQ(b.receive(f, 0), ReceiveResult::kError);
+}
