@@ -50,3 +50,10 @@ add_test(NAME wmr_hal_udp_python_can_interop
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/udp_interop.sh $<TARGET_FILE:wmr_udp_interop_peer>
           ${CMAKE_CURRENT_SOURCE_DIR}/python_can_peer.py ${WMR_PROTOCOL_DBC})
 set_tests_properties(wmr_hal_udp_python_can_interop PROPERTIES LABELS hil TIMEOUT 60)
+
+# SocketCanBus on a real vcan0: its own static executable, NOT discovered here (this kernel has no CAN);
+# tests/vcan runs it in the user-mode Linux guest (vcan.socketcan_vcan). Skips cleanly without vcan0.
+add_executable(wmr_test_socketcan_vcan socketcan_vcan_test.cpp)
+wmr_host_target(wmr_test_socketcan_vcan)
+target_link_libraries(wmr_test_socketcan_vcan PRIVATE wmr_hal_can GTest::gtest GTest::gtest_main)
+target_link_options(wmr_test_socketcan_vcan PRIVATE -static)
