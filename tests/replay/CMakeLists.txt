@@ -15,3 +15,14 @@ set(WMR_FUZZ_SECONDS 20 CACHE STRING "Fuzzing time of the CTest wmr_canlog_fuzz"
 add_test(NAME wmr_canlog_fuzz
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz-clang ${WMR_FUZZ_SECONDS})
 set_tests_properties(wmr_canlog_fuzz PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# UDP multicast bus, always in a private network namespace (in_netns.sh: unshare -n, lo up, route
+# 224.0.0.0/4 dev lo): a 20,000-frame burst arrives complete and in order; record -> replay -> record round
+# trip for wmr-replay and python-can's can.player side by side, timing error reported.
+foreach(check burst roundtrip)
+  add_test(NAME wmr_replay_udp_${check}
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/in_netns.sh ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/udp_netns_check.py
+            ${check} --gen $<TARGET_FILE:wmr-canlog-gen> --record $<TARGET_FILE:wmr-record>
+            --replay $<TARGET_FILE:wmr-replay> --python ${WMR_PYTHON3} --work ${CMAKE_CURRENT_BINARY_DIR}/udp_${check})
+  set_tests_properties(wmr_replay_udp_${check} PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL ON)
+endforeach()

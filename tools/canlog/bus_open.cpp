@@ -1,23 +1,49 @@
-// See bus_open.hpp.
+// See bus_open.hpp. A thin owner around hal's open_bus() / BusStorage.
 #include "tools/canlog/bus_open.hpp"
 
-#include "hal/can/loopback_bus.hpp"
+#include "hal/can/bus_factory.hpp"
 
 namespace wmr::tools::canlog {
+namespace {
 
-std::unique_ptr<hal::CanBus> open_bus(const std::string& spec, std::string& error) {
-  if (spec == "loopback") {
-    auto bus = std::make_unique<hal::LoopbackBus>();
-    const hal::OpenStatus s = bus->open(hal::LoopbackHub::default_hub());
-    if (s != hal::OpenStatus::kOk) {
-      error = hal::to_string(s);
-      return nullptr;
-    }
-    return bus;
+// Owns the BusStorage (the backend in place) and forwards the CanBus interface to it.
+class OwnedBus final : public hal::CanBus {
+ public:
+  hal::BusStorage storage;
+  [[nodiscard]] hal::SendResult send(const hal::CanFrame& f) override { return storage.bus()->send(f); }
+  [[nodiscard]] hal::ReceiveResult receive(hal::CanFrame& out, std::int64_t timeout_ns) override {
+    return storage.bus()->receive(out, timeout_ns);
   }
-  // TODO(rec): hal's string factory (udp:, socketcan:) once it lands.
-  error = "bus spec not supported yet";
-  return nullptr;
+  [[nodiscard]] hal::BusState state() const override { return storage.bus()->state(); }
+  [[nodiscard]] const hal::BusCounters& counters() const override { return storage.bus()->counters(); }
+  void note_dropped() override { storage.bus()->note_dropped(); }
+};
+
+}  // namespace
+
+std::unique_ptr<hal::CanBus> open_bus(const std::string& spec, std::string& error, const OpenOptions& options) {
+  if (spec.rfind("udp:", 0) == 0 && options.udp_rcvbuf_bytes > 0) {
+    // hal's BusOptions has no receive-buffer size yet: open the UDP backend directly with a large one.
+    hal::UdpMulticastConfig cfg{};
+    hal::OpenStatus s = hal::parse_udp_channel(std::string_view(spec).substr(4), cfg);
+    if (s == hal::OpenStatus::kOk) {
+      cfg.rcvbuf_bytes = options.udp_rcvbuf_bytes;
+      auto udp = std::make_unique<hal::UdpMulticastBus>();
+      s = udp->open(cfg);
+      if (s == hal::OpenStatus::kOk) return udp;
+    }
+    error = hal::to_string(s);
+    return nullptr;
+  }
+  auto bus = std::make_unique<OwnedBus>();
+  hal::BusOptions opt{};
+  opt.deliver_error_frames = options.want_error_frames;
+  const hal::OpenStatus s = hal::open_bus(spec, bus->storage, opt);
+  if (s != hal::OpenStatus::kOk || bus->storage.bus() == nullptr) {
+    error = hal::to_string(s);
+    return nullptr;
+  }
+  return bus;
 }
 
 std::string default_iface_name(const std::string& spec) {
@@ -27,9 +53,7 @@ std::string default_iface_name(const std::string& spec) {
   return "can0";
 }
 
-bool is_actuating_bus(const std::string& spec) {
-  return !(spec.rfind("udp:", 0) == 0 || spec == "loopback");
-}
+bool is_actuating_bus(const std::string& spec) { return !(spec.rfind("udp:", 0) == 0 || spec == "loopback"); }
 
 const char* bus_spec_help() { return "socketcan:IFACE | udp:GROUP[:PORT] | loopback"; }
 

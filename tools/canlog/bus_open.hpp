@@ -1,5 +1,5 @@
 // Opening a bus from its one-string spec for the host tools (wmr-record, wmr-replay), on top of
-// hal's factory. Host-only: returns an owning pointer and an error text.
+// hal's factory (hal/can/bus_factory.hpp). Host-only: returns an owning pointer and an error text.
 #pragma once
 
 #include <memory>
@@ -9,8 +9,17 @@
 
 namespace wmr::tools::canlog {
 
+struct OpenOptions {
+  bool want_error_frames = false;  // SocketCAN: deliver error frames (the recorder wants them)
+  // UDP: SO_RCVBUF to ask for (0 = the backend's default). A recorder must absorb bursts of tens of
+  // thousands of datagrams while its receive thread is scheduled out; the kernel caps the request at
+  // net.core.rmem_max (and doubles it).
+  int udp_rcvbuf_bytes = 0;
+};
+
 // "socketcan:IFACE", "udp:GROUP[:PORT]" or "loopback" (in-process only).
-[[nodiscard]] std::unique_ptr<hal::CanBus> open_bus(const std::string& spec, std::string& error);
+[[nodiscard]] std::unique_ptr<hal::CanBus> open_bus(const std::string& spec, std::string& error,
+                                                   const OpenOptions& options = {});
 
 // The interface name written into candump logs for frames from this bus: the SocketCAN interface,
 // "udp0" for UDP multicast, "lo0" for loopback.

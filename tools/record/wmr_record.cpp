@@ -7,13 +7,17 @@
 // stops, the ring is drained, the files are flushed and closed, and the counters are printed on stderr
 // and written to the stats file (default: FILE.stats next to the first output). The candump log itself
 // stays pure frame lines: log2long and python-can's reader reject anything else.
-// Timestamps: CLOCK_REALTIME at receive (candump's convention); --bus-timestamps uses the backend's
-// frame.timestamp_ns when it is non-zero.
+// Timestamps: the backend's receive timestamp (frame.timestamp_ns: kernel SO_TIMESTAMPNS, CLOCK_REALTIME,
+// for UDP and SocketCAN) when it is non-zero, else CLOCK_REALTIME when the receive thread got the frame
+// (candump's convention); --local-timestamps always uses the latter.
 #include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 #include <time.h>
+#include <dirent.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstdint>
@@ -36,6 +40,50 @@ namespace canlog = wmr::tools::canlog;
 constexpr std::int64_t kNsPerS = 1'000'000'000;
 constexpr std::int64_t kReceiveTimeoutNs = 20'000'000;  // how often the receiver looks at the stop flag
 constexpr std::int64_t kIdleSleepNs = 200'000;          // writer back-off when the ring is empty
+constexpr int kUdpRcvBufBytes = 64 << 20;               // asked for; the kernel caps it at rmem_max
+constexpr int kRxThreadFifoPriority = 20;               // SCHED_FIFO for the receiver, when permitted
+
+// Datagrams the kernel dropped on this process's own UDP sockets because their buffer was full: the
+// "drops" column of /proc/net/udp for the socket inodes found in /proc/self/fd. -1 if unavailable.
+long long own_udp_socket_drops() {
+  std::vector<unsigned long> inodes;
+  if (DIR* d = opendir("/proc/self/fd")) {
+    while (dirent* e = readdir(d)) {
+      char path[320];
+      char link[64];
+      std::snprintf(path, sizeof path, "/proc/self/fd/%s", e->d_name);
+      const ssize_t n = readlink(path, link, sizeof link - 1);
+      if (n <= 0) continue;
+      link[n] = '\0';
+      unsigned long ino = 0;
+      if (std::sscanf(link, "socket:[%lu]", &ino) == 1) inodes.push_back(ino);
+    }
+    closedir(d);
+  }
+  FILE* f = std::fopen("/proc/net/udp", "r");
+  if (f == nullptr) return -1;
+  char line[512];
+  long long drops = 0;
+  if (std::fgets(line, sizeof line, f) == nullptr) {  // header
+    std::fclose(f);
+    return -1;
+  }
+  while (std::fgets(line, sizeof line, f) != nullptr) {
+    // sl local rem st tx:rx tr:tm retrnsmt uid timeout inode ref pointer drops
+    char* fields[16];
+    int nf = 0;
+    for (char* tok = std::strtok(line, " \n"); tok != nullptr && nf < 16; tok = std::strtok(nullptr, " \n")) {
+      fields[nf++] = tok;
+    }
+    constexpr int kInodeField = 9;
+    constexpr int kDropsField = 12;
+    if (nf <= kDropsField) continue;
+    const unsigned long ino = std::strtoul(fields[kInodeField], nullptr, 10);
+    if (std::find(inodes.begin(), inodes.end(), ino) != inodes.end()) drops += std::atoll(fields[kDropsField]);
+  }
+  std::fclose(f);
+  return drops;
+}
 
 std::atomic<bool> g_stop{false};
 std::atomic<int> g_signal{0};
@@ -95,7 +143,7 @@ struct Options {
   std::uint64_t count = 0;     // 0 = unlimited
   double duration_s = 0.0;     // 0 = unlimited
   std::size_t ring_frames = std::size_t{1} << 20;
-  bool bus_timestamps = false;
+  bool local_timestamps = false;
   bool quiet = false;
 };
 
@@ -103,7 +151,7 @@ struct Options {
   std::fprintf(rc == 0 ? stdout : stderr,
                "usage: wmr-record --bus SPEC [--candump FILE] [--pcap FILE] [--iface NAME]\n"
                "                  [--count N] [--duration S] [--stats FILE] [--ring FRAMES]\n"
-               "                  [--bus-timestamps] [--quiet]\n"
+               "                  [--local-timestamps] [--quiet]\n"
                "  SPEC: %s\n"
                "  FILE '-' writes the candump log to stdout. Stops on SIGINT/SIGTERM, --count or --duration.\n",
                canlog::bus_spec_help());
@@ -129,7 +177,7 @@ Options parse_args(int argc, char** argv) {
     else if (a == "--count") o.count = std::strtoull(val().c_str(), nullptr, 10);
     else if (a == "--duration") o.duration_s = std::strtod(val().c_str(), nullptr);
     else if (a == "--ring") o.ring_frames = std::strtoull(val().c_str(), nullptr, 10);
-    else if (a == "--bus-timestamps") o.bus_timestamps = true;
+    else if (a == "--local-timestamps") o.local_timestamps = true;
     else if (a == "--quiet") o.quiet = true;
     else if (a == "-h" || a == "--help") usage(0);
     else {
@@ -155,7 +203,10 @@ int main(int argc, char** argv) {
   const Options opt = parse_args(argc, argv);
 
   std::string err;
-  std::unique_ptr<wmr::hal::CanBus> bus = canlog::open_bus(opt.bus_spec, err);
+  canlog::OpenOptions open_opt;
+  open_opt.want_error_frames = true;  // a recording keeps error frames (candump -e convention)
+  open_opt.udp_rcvbuf_bytes = kUdpRcvBufBytes;
+  std::unique_ptr<wmr::hal::CanBus> bus = canlog::open_bus(opt.bus_spec, err, open_opt);
   if (!bus) {
     std::fprintf(stderr, "wmr-record: cannot open bus '%s': %s\n", opt.bus_spec.c_str(), err.c_str());
     return 1;
@@ -180,12 +231,17 @@ int main(int argc, char** argv) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
   signal(SIGPIPE, SIG_IGN);
+  if (!opt.quiet) {
+    // Tests wait for this line: from here on every frame on the bus is captured and signals stop cleanly.
+    std::fprintf(stderr, "wmr-record: recording from %s\n", opt.bus_spec.c_str());
+  }
 
   FrameRing ring(opt.ring_frames);
   std::atomic<std::uint64_t> received{0};
   std::atomic<std::uint64_t> ring_dropped{0};
   std::atomic<bool> rx_done{false};
   std::atomic<bool> bus_error{false};
+  std::atomic<bool> rx_realtime{false};
   const std::int64_t t_start_mono = now_ns(CLOCK_MONOTONIC);
   const std::int64_t t_end_mono =
       opt.duration_s > 0.0 ? t_start_mono + static_cast<std::int64_t>(opt.duration_s * 1e9) : INT64_MAX;
@@ -197,6 +253,9 @@ int main(int argc, char** argv) {
     sigaddset(&set, SIGINT);
     sigaddset(&set, SIGTERM);
     pthread_sigmask(SIG_BLOCK, &set, nullptr);
+    sched_param sp{};
+    sp.sched_priority = kRxThreadFifoPriority;
+    rx_realtime.store(pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0);
     CanFrame f{};
     std::uint64_t n = 0;
     std::uint64_t dropped = 0;
@@ -207,7 +266,7 @@ int main(int argc, char** argv) {
       if (t_end_mono - now_mono < timeout) timeout = t_end_mono - now_mono;
       const wmr::hal::ReceiveResult r = bus->receive(f, timeout);
       if (r == wmr::hal::ReceiveResult::kOk) {
-        if (!opt.bus_timestamps || f.timestamp_ns == 0) f.timestamp_ns = now_ns(CLOCK_REALTIME);
+        if (opt.local_timestamps || f.timestamp_ns == 0) f.timestamp_ns = now_ns(CLOCK_REALTIME);
         if (ring.push(f)) {
           ring.note_fill();
         } else {
@@ -264,15 +323,18 @@ int main(int argc, char** argv) {
 
   const wmr::hal::BusCounters& c = bus->counters();
   const double elapsed_s = static_cast<double>(now_ns(CLOCK_MONOTONIC) - t_start_mono) / 1e9;
-  char stats[512];
+  // Kernel-side losses on our own sockets (UDP; SocketCAN reports its own through the bus counters).
+  const long long kernel_drops = own_udp_socket_drops();
+  char stats[768];
   const int len = std::snprintf(
       stats, sizeof stats,
-      "frames_received=%llu\nframes_written=%llu\ndropped=%llu\nring_capacity=%zu\nring_high_water=%zu\n"
-      "bus_rx_ok=%llu\nbus_rx_rejected=%llu\nbus_error_frames=%llu\nelapsed_s=%.3f\nstop=%s\n",
+      "frames_received=%llu\nframes_written=%llu\ndropped=%llu\nkernel_socket_drops=%lld\n"
+      "ring_capacity=%zu\nring_high_water=%zu\nbus_rx_ok=%llu\nbus_rx_rejected=%llu\nbus_error_frames=%llu\n"
+      "rx_thread_sched_fifo=%d\nelapsed_s=%.3f\nstop=%s\n",
       static_cast<unsigned long long>(received.load()), static_cast<unsigned long long>(written),
-      static_cast<unsigned long long>(ring_dropped.load()), opt.ring_frames, ring.high_water(),
+      static_cast<unsigned long long>(ring_dropped.load()), kernel_drops, opt.ring_frames, ring.high_water(),
       static_cast<unsigned long long>(c.rx_ok), static_cast<unsigned long long>(c.rx_rejected),
-      static_cast<unsigned long long>(c.error_frames), elapsed_s,
+      static_cast<unsigned long long>(c.error_frames), rx_realtime.load() ? 1 : 0, elapsed_s,
       bus_error.load() ? "bus-error" : (g_signal.load() != 0 ? "signal" : "limit"));
   if (!opt.stats_path.empty()) {
     FILE* sf = std::fopen(opt.stats_path.c_str(), "w");
@@ -284,9 +346,10 @@ int main(int argc, char** argv) {
   }
   if (!opt.quiet) {
     std::fprintf(stderr,
-                 "wmr-record: %llu frames written, %llu dropped (ring), %llu rejected by the bus, %.3f s%s\n",
+                 "wmr-record: %llu frames written, %llu dropped (ring), %lld dropped by the kernel (socket "
+                 "buffer full), %llu rejected by the bus, %.3f s%s\n",
                  static_cast<unsigned long long>(written), static_cast<unsigned long long>(ring_dropped.load()),
-                 static_cast<unsigned long long>(c.rx_rejected), elapsed_s,
+                 kernel_drops, static_cast<unsigned long long>(c.rx_rejected), elapsed_s,
                  bus_error.load() ? ", stopped by a bus error" : "");
   }
   if (bus_error.load()) return 1;

@@ -14,6 +14,7 @@
 // are withheld from buses that may reach real drivers (socketcan:) unless --allow-actuation is given;
 // what was withheld is printed.
 #include <signal.h>
+#include <sys/prctl.h>
 #include <time.h>
 
 #include <algorithm>
@@ -229,6 +230,9 @@ int main(int argc, char** argv) {
     }
     return default_out;
   };
+
+  // Wake-ups as close to the deadline as the kernel can: no timer slack (default 50 us).
+  (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;

@@ -1,0 +1,192 @@
+#!/usr/bin/python3
+"""Record/replay over the UDP multicast bus, inside a private network namespace (CTests, label replay).
+
+  udp_netns_check.py burst     --gen G --record R --replay P --work DIR
+  udp_netns_check.py roundtrip --gen G --record R --replay P --work DIR
+
+Run it as `unshare -n udp_netns_check.py ...` (see in_netns.sh): it refuses to run in the host's network
+namespace, brings lo up and routes 224.0.0.0/4 to lo, so no datagram ever leaves this namespace.
+
+burst:     20,000 frames at full speed (wmr-replay --ignore-timestamps) into wmr-record: every frame arrives,
+           in order, the drop counter says 0.
+roundtrip: a generated log is played (wmr-replay) and recorded (wmr-record) -> R0; R0 is replayed by
+           wmr-replay and, in the same run, by python-can's can.player, each recorded again -> R1, R2.
+           R1 and R2 must hold exactly R0's frames in R0's order; the inter-frame timing error against R0
+           (median, p99) is printed for both, side by side. Timing is reported, never a pass/fail criterion.
+           The recorders are stopped by SIGINT: the files must be complete and flushed.
+"""
+import argparse
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import time
+
+SKIP = 77
+GROUP = "239.74.163.2"
+BUS = "udp:" + GROUP
+
+
+def private_netns():
+    outer = os.environ.get("WMR_OUTER_NETNS")
+    if not outer or os.readlink("/proc/self/ns/net") == outer:
+        raise SystemExit("refusing to run outside a private network namespace (run it through in_netns.sh)")
+    subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
+    subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo", "src", "127.0.0.1"], check=True)
+
+
+def read_log(path):
+    """[(t_s, key)] with key = the frame text (id#data): an independent minimal reader."""
+    out = []
+    with open(path, encoding="ascii") as f:
+        for line in f:
+            if not line.startswith("("):
+                continue
+            ts, _iface, frame = line.split()[:3]
+            out.append((float(ts[1:-1]), frame))
+    return out
+
+
+def read_stats(path):
+    with open(path, encoding="ascii") as f:
+        return dict(l.strip().split("=", 1) for l in f if "=" in l)
+
+
+class Recorder:
+    def __init__(self, binary, log, extra=()):
+        self.log = log
+        self.p = subprocess.Popen([binary, "--bus", BUS, "--candump", log, *extra],
+                                  stderr=subprocess.PIPE, text=True)
+        line = self.p.stderr.readline()  # "wmr-record: recording from ..." once the bus is open
+        if "recording from" not in line:
+            raise SystemExit(f"wmr-record did not start: {line}{self.p.stderr.read()}")
+
+    def stop(self, sig=signal.SIGINT):
+        if self.p.poll() is None:
+            self.p.send_signal(sig)
+        rest = self.p.stderr.read()
+        rc = self.p.wait(timeout=30)
+        sys.stdout.write(rest)
+        if rc != 0:
+            raise SystemExit(f"wmr-record exit {rc}")
+        return read_stats(self.log + ".stats")
+
+
+def check_burst(args):
+    private_netns()
+    gen = args.gen
+    seq = os.path.join(args.work, "burst_in.log")
+    out = os.path.join(args.work, "burst_rec.log")
+    n = 20000
+    subprocess.run([gen, "-o", seq, "--kinds", "seq", "--count", str(n)], check=True)
+    rec = Recorder(args.record, out, ["--count", str(n), "--duration", "60"])
+    subprocess.run([args.replay, seq, "--bus", BUS, "--ignore-timestamps"], check=True)
+    rec.p.wait(timeout=60)
+    stats = rec.stop()
+    got = read_log(out)
+    if int(stats["dropped"]) != 0 or int(stats["kernel_socket_drops"]) > 0:
+        raise SystemExit(f"recorder dropped {stats['dropped']} frames in its ring, the kernel "
+                         f"{stats['kernel_socket_drops']} datagrams")
+    if len(got) != n:
+        raise SystemExit(f"recorded {len(got)} of {n} frames")
+    for k, (_, frame) in enumerate(got):
+        seqno = int.from_bytes(bytes.fromhex(frame[4:12]), "little")
+        if seqno != k:
+            raise SystemExit(f"frame {k} carries sequence number {seqno}: lost or reordered")
+    print(f"burst: {n} frames at full speed, all arrived in order, drop counter {stats['dropped']}, "
+          f"kernel buffer overflows {stats['kernel_socket_drops']}, ring high water {stats['ring_high_water']}, "
+          f"receive thread SCHED_FIFO {stats['rx_thread_sched_fifo']}")
+
+
+def timing_errors(ref, got):
+    """|inter-frame interval error| in microseconds, frame by frame."""
+    return [abs((got[i][0] - got[i - 1][0]) - (ref[i][0] - ref[i - 1][0])) * 1e6 for i in range(1, len(ref))]
+
+
+def pct(values, q):
+    s = sorted(values)
+    return s[min(len(s) - 1, int(q * (len(s) - 1) + 0.5))]
+
+
+def same_frames(name, ref, got):
+    if len(got) != len(ref):
+        raise SystemExit(f"{name}: {len(got)} frames recorded, {len(ref)} expected")
+    for k, (a, b) in enumerate(zip(ref, got)):
+        if a[1] != b[1]:
+            raise SystemExit(f"{name}: frame {k} differs: {b[1]} instead of {a[1]}")
+
+
+def check_roundtrip(args):
+    private_netns()
+    gen = args.gen
+    record = args.record
+    replay = args.replay
+    w = args.work
+    src = os.path.join(w, "rt_source.log")
+    # ~3 s of traffic: 1 ms period + 0..2 ms jitter, standard/extended data and remote frames
+    subprocess.run([gen, "-o", src, "--kinds", "data", "--count", str(args.frames), "--period-us", "1000",
+                    "--jitter-us", "2000", "--seed", "5"], check=True)
+
+    r0 = os.path.join(w, "rt_R0.log")
+    rec = Recorder(record, r0)
+    subprocess.run([replay, src, "--bus", BUS, "--quiet"], check=True)
+    time.sleep(0.3)
+    st = rec.stop()
+    ref = read_log(r0)
+    same_frames("record of the generated traffic", read_log(src), ref)
+    if st["stop"] != "signal":
+        raise SystemExit(f"recorder stop reason {st['stop']}")
+
+    results = {}
+    r1 = os.path.join(w, "rt_R1_wmr.log")
+    rec = Recorder(record, r1)
+    p = subprocess.run([replay, r0, "--bus", BUS], capture_output=True, text=True)
+    sys.stdout.write(p.stderr)
+    if p.returncode != 0:
+        raise SystemExit(f"wmr-replay exit {p.returncode}")
+    time.sleep(0.3)
+    rec.stop()
+    got = read_log(r1)
+    same_frames("wmr-replay", ref, got)
+    results["wmr-replay"] = timing_errors(ref, got)
+
+    r2 = os.path.join(w, "rt_R2_canplayer.log")
+    rec = Recorder(record, r2)
+    p = subprocess.run([args.python, "-m", "can.player", "-i", "udp_multicast", "-c", GROUP, r0],
+                       capture_output=True, text=True)
+    if p.returncode != 0:
+        raise SystemExit(f"can.player exit {p.returncode}: {p.stderr[-2000:]}")
+    time.sleep(0.3)
+    rec.stop()
+    got = read_log(r2)
+    same_frames("python-can can.player", ref, got)
+    results["can.player"] = timing_errors(ref, got)
+
+    span = ref[-1][0] - ref[0][0]
+    print(f"\nround trip over {BUS}: {len(ref)} frames over {span:.2f} s, frames identical for both players")
+    print(f"{'inter-frame timing error |dt_out - dt_in|':44s} {'median':>10s} {'p99':>10s} {'max':>10s}")
+    for name, errs in results.items():
+        print(f"{name:44s} {pct(errs, 0.5):8.1f}us {pct(errs, 0.99):8.1f}us {max(errs):8.1f}us")
+    for name, r in (("wmr-replay", r1), ("can.player", r2)):
+        got = read_log(r)
+        drift = ((got[-1][0] - got[0][0]) - span) * 1e6
+        print(f"{name:44s} end-to-end drift over the log: {drift:+.0f} us")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("check", choices=["burst", "roundtrip"])
+    ap.add_argument("--gen", required=True, help="wmr-canlog-gen")
+    ap.add_argument("--record", required=True, help="wmr-record")
+    ap.add_argument("--replay", required=True, help="wmr-replay")
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--python", default="/usr/bin/python3")
+    ap.add_argument("--frames", type=int, default=1500)
+    args = ap.parse_args()
+    os.makedirs(args.work, exist_ok=True)
+    {"burst": check_burst, "roundtrip": check_roundtrip}[args.check](args)
+
+
+if __name__ == "__main__":
+    main()
