@@ -261,15 +261,32 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
 int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile std::sig_atomic_t* stop) {
   const auto step_ns = static_cast<std::int64_t>(std::llround(options_.realtime_step_s * 1e9));
   const auto per_period = static_cast<std::uint64_t>(std::llround(options_.period_s / options_.realtime_step_s));
+  const auto phase = static_cast<std::uint64_t>(std::llround(options_.realtime_phase_s / options_.realtime_step_s));
   std::vector<hal::CanFrame> answer;
   answer.reserve(16);
+  hal::CanFrame f;
+  if (options_.realtime_wait_sync) {
+    // t = 0 is the arrival of the firmware's first Sync: both sides then sample the reference on the same
+    // time base (up to the bus latency).
+    const std::int64_t give_up = clock.now_ns() + static_cast<std::int64_t>(options_.idle_timeout_s * 1e9);
+    bool synced = false;
+    while (!synced) {
+      if ((stop != nullptr && *stop != 0) || clock.now_ns() >= give_up) {
+        std::fprintf(stderr, "wmr-emulator: no Sync from the firmware, giving up\n");
+        return 1;
+      }
+      if (bus.receive(f, 100'000'000) == hal::ReceiveResult::kOk && proto::classify(f) == proto::MessageKind::kSync) {
+        synced = true;
+        ++counters_.syncs;
+      }
+    }
+  }
   std::int64_t next = clock.now_ns();
   std::uint64_t sub = 0;
   while (stop == nullptr || *stop == 0) {
     const double t = static_cast<double>(sub) * options_.realtime_step_s;
     if (options_.duration_s > 0.0 && t >= options_.duration_s - kTimeEps_s) return 0;
     clock.sleep_until(next);
-    hal::CanFrame f;
     while (bus.receive(f, 0) == hal::ReceiveResult::kOk) {
       std::uint8_t cc = 0;
       int motor = 0;
@@ -280,11 +297,13 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
         (void)proto::decode(f, m, scratch);
         drivers_[motor].cmd_V = m.mode == proto::MotorMode::kVoltage ? m.voltage_V : 0.0;
         drivers_[motor].last_cmd_t = t;
+      } else if (proto::classify(f) == proto::MessageKind::kSync) {
+        ++counters_.syncs;
       }
     }
-    if (sub % per_period == 0) {
+    if (sub >= phase && (sub - phase) % per_period == 0) {
       EmulatorRow row;
-      build_answer(sub / per_period, t, answer, row);
+      build_answer((sub - phase) / per_period, t, answer, row);
       send_all(bus, answer);
       row.u_cmd_V = Vec2{drivers_[0].cmd_V, drivers_[1].cmd_V};
       row.u_as_V = plant_.saturate(applied(t));
@@ -296,6 +315,8 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
     integrate(options_.realtime_step_s, applied(t));
     ++sub;
     next += step_ns;
+    // Behind by more than a period (the process was not scheduled): keep integrating 1 ms steps without
+    // sleeping until the plant has caught up with the wall clock.
   }
   return 0;
 }

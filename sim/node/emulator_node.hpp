@@ -36,6 +36,9 @@ struct EmulatorOptions {
   EmulatorMode mode = EmulatorMode::kLockstep;
   double period_s = 0.02;         // publication period (50 Hz)
   double realtime_step_s = 1e-3;  // realtime: integration tick
+  double realtime_phase_s = 0.01; // realtime: publish at phase + j period (half a period away from the
+                                  // firmware's cycle starts, so each cycle sees exactly one new sample)
+  bool realtime_wait_sync = true; // realtime: t = 0 at the first Sync from the firmware
   std::uint64_t steps = 0;        // lockstep: stop after this many steps (0 = until stopped / idle)
   double duration_s = 0.0;        // realtime: stop after this long (0 = until stopped)
   double watchdog_s = 0.1;        // driver command watchdog

@@ -3,7 +3,7 @@
 //
 //   wmr-emulator --bus SPEC [--mode lockstep|realtime] [--scenario fig3|s1|s2] [--tf SECONDS]
 //                [--seed N] [--noise SIGMA] [--integrator rk4|euler] [--step S] [--config FILE]
-//                [--set key=value]... [--mismatch PCT] [--log plant.csv]
+//                [--set key=value]... [--mismatch PCT] [--log plant.csv] [--initial-pose X,Y,PHI]
 //                [--pose-stop T] [--pose-resume T] [--estop-at T] [--reset-at T]
 //                [--fault-at T] [--fault-clear T] [--fault-bits N] [--fault-driver 1|2|3]
 //                [--watchdog-ms N] [--idle-timeout S] [--quiet]
@@ -29,7 +29,7 @@ void usage() {
   std::fprintf(stderr,
                "usage: wmr-emulator --bus SPEC [--mode lockstep|realtime] [--scenario fig3|s1|s2] [--tf S]\n"
                "                    [--seed N] [--noise SIGMA] [--integrator rk4|euler] [--step S] [--config FILE]\n"
-               "                    [--set key=value]... [--mismatch PCT] [--log FILE]\n"
+               "                    [--set key=value]... [--mismatch PCT] [--log FILE] [--initial-pose X,Y,PHI]\n"
                "                    [--pose-stop T] [--pose-resume T] [--estop-at T] [--reset-at T]\n"
                "                    [--fault-at T] [--fault-clear T] [--fault-bits N] [--fault-driver 1|2|3]\n"
                "                    [--watchdog-ms N] [--idle-timeout S] [--quiet]\n");
@@ -38,9 +38,12 @@ void usage() {
 
 int main(int argc, char** argv) {
   using namespace wmr;
+  using sim::Vec3;
   std::string bus_spec, mode = "lockstep", scenario_name = "s1", log_path, config_file;
   double tf = -1.0;
   bool quiet = false;
+  Vec3 initial_pose = Vec3::Zero();
+  bool have_initial_pose = false;
   sim::node::EmulatorOptions eo;
   sim::SimConfig cfg;
   std::vector<std::pair<std::string, std::string>> overrides;
@@ -82,6 +85,16 @@ int main(int argc, char** argv) {
       }
       overrides.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
     } else if (a == "--log") log_path = val();
+    else if (a == "--initial-pose") {
+      const std::string v = val();
+      double x = 0, y = 0, phi = 0;
+      if (std::sscanf(v.c_str(), "%lf,%lf,%lf", &x, &y, &phi) != 3) {
+        std::fprintf(stderr, "wmr-emulator: --initial-pose needs X,Y,PHI\n");
+        return 2;
+      }
+      initial_pose = Vec3{x, y, phi};
+      have_initial_pose = true;
+    }
     else if (a == "--pose-stop") eo.pose_stop_s = num();
     else if (a == "--pose-resume") eo.pose_resume_s = num();
     else if (a == "--estop-at") eo.estop_at_s = num();
@@ -149,7 +162,7 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
 
-  sim::Plant plant(cfg.plant_params(), cfg.options, scenario->initial_pose);
+  sim::Plant plant(cfg.plant_params(), cfg.options, have_initial_pose ? initial_pose : scenario->initial_pose);
   // The reference only serves the log's y_d / e columns (the controller's own reference is in the firmware).
   const control::Trajectory trajectory =
       sim::scenario_controller(*scenario, control::ControllerKind::kSofbc, 1.0).trajectory;

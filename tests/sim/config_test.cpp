@@ -73,6 +73,37 @@ TEST(Config, ErrorsNameTheLine) {  // unknown keys, bad numbers, missing '=' and
   EXPECT_NE(apply_config_text("step_s = nan\n", c), "");
 }
 
+TEST(Config, ShippedPaperFileEqualsDefaults) {  // sim/paper_defaults.cfg lists every key with its default
+  SimConfig from_file;
+  ASSERT_EQ(apply_config_file(WMR_SIM_PAPER_CFG, from_file), "");
+  const SimConfig d;
+  const PlantParams& a = from_file.params;
+  const PlantParams& b = d.params;
+  EXPECT_EQ(a.wheel_radius_m, b.wheel_radius_m);
+  EXPECT_EQ(a.half_track_m, b.half_track_m);
+  EXPECT_EQ(a.com_offset_m, b.com_offset_m);
+  EXPECT_EQ(a.lookahead_m, b.lookahead_m);
+  EXPECT_EQ(a.platform_mass_kg, b.platform_mass_kg);
+  EXPECT_EQ(a.wheel_mass_kg, b.wheel_mass_kg);
+  EXPECT_EQ(a.platform_inertia_kgm2, b.platform_inertia_kgm2);
+  EXPECT_EQ(a.wheel_inertia_kgm2, b.wheel_inertia_kgm2);
+  EXPECT_EQ(a.ka1_Nm_per_V, b.ka1_Nm_per_V);
+  EXPECT_EQ(a.ka2_Nms_per_rad, b.ka2_Nms_per_rad);
+  EXPECT_EQ(a.u_max_V, b.u_max_V);
+  EXPECT_EQ(a.viscous_friction, b.viscous_friction);
+  EXPECT_EQ(a.coulomb_friction, b.coulomb_friction);
+  EXPECT_EQ(a.disturbance_amp, b.disturbance_amp);
+  EXPECT_EQ(a.disturbance_omega_radps, b.disturbance_omega_radps);
+  EXPECT_EQ(a.noise_sigma_m, b.noise_sigma_m);
+  EXPECT_EQ(a.heading_noise_sigma_rad, b.heading_noise_sigma_rad);
+  EXPECT_EQ(from_file.options.integrator, d.options.integrator);
+  EXPECT_EQ(from_file.options.step_s, d.options.step_s);
+  EXPECT_EQ(from_file.options.seed, d.options.seed);
+  EXPECT_EQ(from_file.options.model.friction, d.options.model.friction);
+  EXPECT_EQ(from_file.options.model.disturbance, d.options.model.disturbance);
+  EXPECT_EQ(from_file.mismatch_pct, d.mismatch_pct);
+}
+
 TEST(Config, ReadsFile) {  // the file variant, and a missing file is an error
   const std::string path = ::testing::TempDir() + "wmr_sim_config_test.cfg";
   {
