@@ -1,0 +1,142 @@
+#!/usr/bin/env bash
+# The main job: the firmware (wmr-firmware) and the plant emulator (wmr-emulator) as two processes that
+# only talk CAN, Scenario 1 by default, then the report (metrics.json) and plots like wmr-sim's.
+#
+#   scripts/run-main.sh [--scenario fig3|s1|s2] [--controller sofbc|ofbc] [--mode lockstep|realtime]
+#                       [--bus udp:GROUP[:PORT] | socketcan:IFACE] [--out DIR] [--tf SECONDS] [--nu X]
+#                       [--seed N] [--no-plots] [--no-compare] [--no-build] [--build-dir DIR]
+#                       [--firmware-args "..."] [--emulator-args "..."]
+#
+# Defaults: s1, sofbc, lockstep, udp:239.74.163.2 (python-can's udp_multicast default group), out/main.
+# The UDP bus only ever runs inside a private network namespace this script creates (unshare -n, lo up,
+# 224.0.0.0/4 routed to lo): no multicast reaches the host network. A socketcan: bus runs in the current
+# namespace and needs the interface to exist (e.g. vcan0 in the vcan guest).
+# In lockstep the run is also compared with the in-process `wmr-sim --wire-quantisation` for the same
+# options (--no-compare skips it): the two log.csv files must be identical byte for byte.
+# Output in DIR: log.csv, metrics.json, *.png (tools/plot/plot_run.py), plant.csv (emulator truth),
+# firmware.csv (the firmware's own view), firmware_stats.json (loop timing and counters), emulator.txt,
+# firmware.txt, and sim/ (the in-process reference run) when compared.
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+SCENARIO=s1
+CONTROLLER=sofbc
+MODE=lockstep
+BUS="udp:239.74.163.2"
+OUT="$ROOT/out/main"
+TF=""
+NU=1
+SEED=1
+PLOTS=1
+COMPARE=1
+BUILD=1
+BUILD_DIR="$ROOT/build/release"
+FW_ARGS=""
+EMU_ARGS=""
+
+usage() { sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+
+ORIG_ARGS=("$@")
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --scenario) SCENARIO="$2"; shift 2 ;;
+    --controller) CONTROLLER="$2"; shift 2 ;;
+    --mode) MODE="$2"; shift 2 ;;
+    --bus) BUS="$2"; shift 2 ;;
+    --out) OUT="$2"; shift 2 ;;
+    --tf) TF="$2"; shift 2 ;;
+    --nu) NU="$2"; shift 2 ;;
+    --seed) SEED="$2"; shift 2 ;;
+    --no-plots) PLOTS=0; shift ;;
+    --no-compare) COMPARE=0; shift ;;
+    --no-build) BUILD=0; shift ;;
+    --build-dir) BUILD_DIR="$2"; shift 2 ;;
+    --firmware-args) FW_ARGS="$2"; shift 2 ;;
+    --emulator-args) EMU_ARGS="$2"; shift 2 ;;
+    -h|--help) usage; exit 0 ;;
+    *) echo "run-main: unknown argument $1" >&2; usage >&2; exit 2 ;;
+  esac
+done
+case "$MODE" in lockstep|realtime) ;; *) echo "run-main: --mode lockstep|realtime" >&2; exit 2 ;; esac
+case "$BUS" in udp:*|socketcan:*) ;; *) echo "run-main: --bus udp:GROUP[:PORT] or socketcan:IFACE" >&2; exit 2 ;; esac
+if [ -z "$TF" ]; then
+  case "$SCENARIO" in s2) TF=400 ;; *) TF=140 ;; esac
+fi
+
+# 1. Build (outside the namespace; only the four programs).
+if [ "$BUILD" = 1 ] && [ -z "${WMR_RUN_MAIN_IN_NETNS:-}" ]; then
+  if [ ! -f "$BUILD_DIR/build.ninja" ]; then
+    cmake -S "$ROOT" -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+  fi
+  cmake --build "$BUILD_DIR" --target wmr-firmware wmr-emulator wmr-hil-log wmr-sim -j2 >/dev/null
+fi
+FW="$BUILD_DIR/firmware/runtime/wmr-firmware"
+EMU="$BUILD_DIR/sim/node/wmr-emulator"
+HIL="$BUILD_DIR/sim/node/wmr-hil-log"
+SIM="$BUILD_DIR/sim/wmr-sim"
+for b in "$FW" "$EMU" "$HIL" "$SIM"; do
+  [ -x "$b" ] || { echo "run-main: $b is missing (build it, or give --build-dir)" >&2; exit 1; }
+done
+
+# 2. A private network namespace for the UDP bus: re-run this script inside it.
+if [ "${BUS%%:*}" = udp ] && [ -z "${WMR_RUN_MAIN_IN_NETNS:-}" ]; then
+  NS=(unshare -n)
+  [ "$(id -u)" = 0 ] || NS=(unshare -rn)   # unprivileged: a user namespace gives the rights for lo
+  exec "${NS[@]}" env WMR_RUN_MAIN_IN_NETNS=1 bash -c '
+    set -e
+    ip link set lo up
+    ip route add 224.0.0.0/4 dev lo src 127.0.0.1
+    exec "$0" "$@"' "${BASH_SOURCE[0]}" "${ORIG_ARGS[@]}" --no-build --build-dir "$BUILD_DIR"
+fi
+if [ "${BUS%%:*}" = socketcan ] && ! ip link show "${BUS#socketcan:}" >/dev/null 2>&1; then
+  echo "run-main: interface ${BUS#socketcan:} does not exist here" >&2
+  exit 1
+fi
+
+# 3. Run the two processes.
+mkdir -p "$OUT"
+rm -f "$OUT/plant.csv" "$OUT/firmware.csv" "$OUT/log.csv" "$OUT/metrics.json"
+EMU_TF="$TF"
+[ "$MODE" = realtime ] && EMU_TF="$(awk -v t="$TF" 'BEGIN { print t + 0.5 }')"
+# shellcheck disable=SC2086
+"$EMU" --bus "$BUS" --mode "$MODE" --scenario "$SCENARIO" --tf "$EMU_TF" --seed "$SEED" \
+  --log "$OUT/plant.csv" $EMU_ARGS >"$OUT/emulator.txt" 2>&1 &
+EMU_PID=$!
+START_NS=$(date +%s%N)
+# shellcheck disable=SC2086
+if ! "$FW" --bus "$BUS" --mode "$MODE" --scenario "$SCENARIO" --controller "$CONTROLLER" --nu "$NU" --tf "$TF" \
+    --log "$OUT/firmware.csv" --stats "$OUT/firmware_stats.json" $FW_ARGS >"$OUT/firmware.txt" 2>&1; then
+  echo "run-main: wmr-firmware failed:" >&2
+  cat "$OUT/firmware.txt" >&2
+  kill "$EMU_PID" 2>/dev/null || true
+  exit 1
+fi
+EMU_RC=0
+wait "$EMU_PID" || EMU_RC=$?
+END_NS=$(date +%s%N)
+cat "$OUT/firmware.txt" "$OUT/emulator.txt"
+if [ "$EMU_RC" != 0 ]; then
+  echo "run-main: wmr-emulator failed ($EMU_RC)" >&2
+  exit 1
+fi
+echo "run-main: $MODE $SCENARIO $CONTROLLER over $BUS: wall time $(awk -v a="$START_NS" -v b="$END_NS" 'BEGIN { printf "%.3f", (b - a) / 1e9 }') s for both processes"
+
+# 4. The report: log.csv + metrics.json in wmr-sim's format (sim's code), plots.
+HIL_ARGS=(--plant "$OUT/plant.csv" --out "$OUT")
+# In lockstep the firmware's cycles are the emulator's periods: merge its view (u_a, estimates) by k.
+[ "$MODE" = lockstep ] && HIL_ARGS+=(--firmware "$OUT/firmware.csv")
+[ "$PLOTS" = 1 ] && HIL_ARGS+=(--plots)
+"$HIL" "${HIL_ARGS[@]}"
+
+# 5. Lockstep: the same run in process, with the wire's quantisation, must give the same log.
+if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ -z "$EMU_ARGS" ]; then
+  "$SIM" --scenario "$SCENARIO" --controller "$CONTROLLER" --nu "$NU" --tf "$TF" --seed "$SEED" \
+    --wire-quantisation --out "$OUT/sim" --quiet
+  if cmp -s "$OUT/log.csv" "$OUT/sim/log.csv"; then
+    echo "run-main: log.csv identical to wmr-sim --wire-quantisation ($(($(wc -l <"$OUT/log.csv") - 1)) rows)"
+  else
+    echo "run-main: log.csv DIFFERS from wmr-sim --wire-quantisation (see $OUT/sim/log.csv)" >&2
+    exit 1
+  fi
+fi
+echo "run-main: report in $OUT (metrics.json, log.csv, plots)"
