@@ -27,6 +27,17 @@ std::int64_t timestamp_ns_from_cmsg(const msghdr& msg) {
   return 0;
 }
 
+bool drop_counter_from_cmsg(const msghdr& msg, std::uint32_t& drops) {
+  msghdr& m = const_cast<msghdr&>(msg);
+  for (cmsghdr* c = CMSG_FIRSTHDR(&m); c != nullptr; c = CMSG_NXTHDR(&m, c)) {
+    if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL && c->cmsg_len >= CMSG_LEN(sizeof(std::uint32_t))) {
+      std::memcpy(&drops, CMSG_DATA(c), sizeof drops);
+      return true;
+    }
+  }
+  return false;
+}
+
 SendResult map_send_errno(int err) {
   if (err == ENOBUFS || err == EAGAIN || err == EWOULDBLOCK || err == EINTR) return SendResult::kWouldBlock;
   return SendResult::kError;

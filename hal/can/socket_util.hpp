@@ -12,6 +12,12 @@ namespace wmr::hal::socket_util {
 // Control-message space for one SCM_TIMESTAMPNS (struct timespec).
 inline constexpr std::size_t kTimestampCmsgSpace = CMSG_SPACE(sizeof(struct timespec));
 
+// Control-message space for one SO_RXQ_OVFL drop counter (uint32).
+inline constexpr std::size_t kDropCounterCmsgSpace = CMSG_SPACE(sizeof(std::uint32_t));
+
+// The SO_RXQ_OVFL counter (frames dropped at this socket since it was opened) carried by msg, if any.
+[[nodiscard]] bool drop_counter_from_cmsg(const msghdr& msg, std::uint32_t& drops);
+
 // The SO_TIMESTAMPNS kernel receive time (CLOCK_REALTIME, ns) carried by msg, or 0 if there is none.
 [[nodiscard]] std::int64_t timestamp_ns_from_cmsg(const msghdr& msg);
 

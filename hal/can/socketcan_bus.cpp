@@ -64,6 +64,10 @@ OpenStatus SocketCanBus::open(const SocketCanConfig& config) {
   if (config.sndbuf_bytes > 0 && !set_int_option(fd_, SOL_SOCKET, SO_SNDBUF, config.sndbuf_bytes)) {
     return fail(OpenStatus::kConfigError);
   }
+  if (config.rcvbuf_bytes > 0 && !set_int_option(fd_, SOL_SOCKET, SO_RCVBUF, config.rcvbuf_bytes)) {
+    return fail(OpenStatus::kConfigError);
+  }
+  (void)set_int_option(fd_, SOL_SOCKET, SO_RXQ_OVFL, 1);  // best effort: drop counter in each recvmsg
   sockaddr_can addr{};
   addr.can_family = AF_CAN;
   addr.can_ifindex = ifr.ifr_ifindex;
@@ -71,6 +75,7 @@ OpenStatus SocketCanBus::open(const SocketCanConfig& config) {
     return fail(errno == ENODEV ? OpenStatus::kNoSuchInterface : OpenStatus::kBindError);
   }
   deliver_error_frames_ = config.deliver_error_frames;
+  kernel_drops_ = 0;
   state_ = BusState::kActive;
   return OpenStatus::kOk;
 }
@@ -129,7 +134,7 @@ ReceiveResult SocketCanBus::receive(CanFrame& out, std::int64_t timeout_ns) {
   for (;;) {
     can_frame cf{};
     iovec iov{&cf, sizeof cf};
-    alignas(cmsghdr) std::uint8_t control[socket_util::kTimestampCmsgSpace] = {};
+    alignas(cmsghdr) std::uint8_t control[socket_util::kTimestampCmsgSpace + socket_util::kDropCounterCmsgSpace] = {};
     msghdr msg{};
     msg.msg_iov = &iov;
     msg.msg_iovlen = 1;
@@ -147,6 +152,8 @@ ReceiveResult SocketCanBus::receive(CanFrame& out, std::int64_t timeout_ns) {
       ++counters_.rx_rejected;
       return ReceiveResult::kRejected;
     }
+    std::uint32_t drops = 0;
+    if (socket_util::drop_counter_from_cmsg(msg, drops)) kernel_drops_ = drops;
     bool rejected = false;
     if (handle_kernel_frame(cf, socket_util::timestamp_ns_from_cmsg(msg), out, rejected)) {
       return ReceiveResult::kOk;

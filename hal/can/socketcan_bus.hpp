@@ -5,7 +5,10 @@
 //    warning/passive, bus-off (counted in bus_off_events), restarted; each one counts in error_frames.
 //    They are consumed by receive() unless deliver_error_frames is set (then returned with error=true);
 //  - kernel receive timestamps (SO_TIMESTAMPNS via recvmsg, CLOCK_REALTIME ns) in CanFrame::timestamp_ns;
-//  - send() never blocks: ENOBUFS (queue full) / EAGAIN -> kWouldBlock, anything else kError.
+//  - send() never blocks: ENOBUFS (queue full) / EAGAIN -> kWouldBlock, anything else kError. Note: vcan
+//    never pushes back (it frees each frame at once), so there a flood shows up as drops at the
+//    receivers instead: SO_RXQ_OVFL is enabled and kernel_drops() reports the kernel's count of frames
+//    dropped because this socket's receive queue was full.
 // Other sockets on the same host see our frames (CAN_RAW_LOOPBACK default on); we do not see our own
 // (CAN_RAW_RECV_OWN_MSGS default off). No heap, no exceptions. On a kernel without AF_CAN, open() returns
 // kUnsupported. The kernel-free parts are in socketcan_logic.hpp.
@@ -30,7 +33,8 @@ struct SocketCanConfig {
   std::span<const std::uint32_t> rx_ids{};     // standard ids to accept (kernel filter); empty = all
   can_err_mask_t error_mask = socketcan::kDefaultErrorMask;
   bool deliver_error_frames = false;
-  int sndbuf_bytes = 0;                        // SO_SNDBUF if > 0 (tests shrink it to provoke ENOBUFS)
+  int sndbuf_bytes = 0;                        // SO_SNDBUF if > 0
+  int rcvbuf_bytes = 0;                        // SO_RCVBUF if > 0 (the kernel caps it at rmem_max)
 };
 
 class SocketCanBus final : public CanBus {
@@ -55,12 +59,15 @@ class SocketCanBus final : public CanBus {
                                          bool& rejected);
 
   [[nodiscard]] int fd() const { return fd_; }
+  // Frames the kernel dropped because our receive queue was full (SO_RXQ_OVFL; as of the last receive).
+  [[nodiscard]] std::uint32_t kernel_drops() const { return kernel_drops_; }
 
  private:
   int fd_ = -1;
   bool deliver_error_frames_ = false;
   BusState state_ = BusState::kActive;
   BusCounters counters_{};
+  std::uint32_t kernel_drops_ = 0;
 };
 
 // Parses "IFACE" (the part after "socketcan:"): non-empty, < IFNAMSIZ, no '/' or whitespace.

@@ -188,3 +188,27 @@ TEST(SocketCanLogic, OpenFailsCleanlyWithoutTheInterface) {
   EXPECT_EQ(bus.send(f), SendResult::kError);
   EXPECT_EQ(bus.receive(f, 0), ReceiveResult::kError);
 }
+
+// SO_RXQ_OVFL control messages give the kernel's drop counter; absent, nothing is reported.
+TEST(SocketCanLogic, DropCounterFromControlMessage) {
+  alignas(cmsghdr) std::uint8_t control[socket_util::kTimestampCmsgSpace + socket_util::kDropCounterCmsgSpace] = {};
+  msghdr msg{};
+  msg.msg_control = control;
+  msg.msg_controllen = sizeof control;
+  cmsghdr* c = CMSG_FIRSTHDR(&msg);
+  c->cmsg_level = SOL_SOCKET;
+  c->cmsg_type = SCM_TIMESTAMPNS;
+  c->cmsg_len = CMSG_LEN(sizeof(timespec));
+  c = CMSG_NXTHDR(&msg, c);
+  ASSERT_NE(c, nullptr);
+  c->cmsg_level = SOL_SOCKET;
+  c->cmsg_type = SO_RXQ_OVFL;
+  c->cmsg_len = CMSG_LEN(sizeof(std::uint32_t));
+  const std::uint32_t drops = 4242;
+  std::memcpy(CMSG_DATA(c), &drops, sizeof drops);
+  std::uint32_t got = 0;
+  ASSERT_TRUE(socket_util::drop_counter_from_cmsg(msg, got));
+  EXPECT_EQ(got, 4242U);
+  msghdr none{};
+  EXPECT_FALSE(socket_util::drop_counter_from_cmsg(none, got));
+}

@@ -197,28 +197,48 @@ TEST_F(SocketCanVcan, ErrorFramesDriveStateAndCounters) {
   EXPECT_EQ(bus.counters().bus_off_events, 1U);
 }
 
-// Non-blocking back-pressure: flooding with a small send buffer and nobody reading gives only kOk or
-// kWouldBlock, never kError.
-TEST_F(SocketCanVcan, FullQueueIsWouldBlockNotError) {
+// Non-blocking back-pressure: a flood (small send buffer, a receiver that does not read) gives only kOk or
+// kWouldBlock, never kError. vcan itself never pushes back (it frees each frame at once; on a real
+// controller the qdisc fills and ENOBUFS -> kWouldBlock, mapped and unit-tested in socketcan_logic_test),
+// so the full queue is the receiver's: its kernel drops are counted (SO_RXQ_OVFL), not an error.
+TEST_F(SocketCanVcan, FloodIsNeverAnErrorAndReceiverDropsAreCounted) {
   SocketCanConfig c = cfg();
   c.sndbuf_bytes = 1024;  // the kernel rounds up to its minimum
   SocketCanBus tx;
   ASSERT_EQ(tx.open(c), OpenStatus::kOk);
+  SocketCanConfig small = cfg();
+  small.rcvbuf_bytes = 1024;
+  SocketCanBus slow;
+  ASSERT_EQ(slow.open(small), OpenStatus::kOk);
+  constexpr int kFlood = 100000;
   std::uint64_t ok = 0;
   std::uint64_t blocked = 0;
-  for (int i = 0; i < 200000; ++i) {
+  for (int i = 0; i < kFlood; ++i) {
     const SendResult r = tx.send(make(0x201, static_cast<std::uint8_t>(i)));
     ASSERT_NE(r, SendResult::kError) << "send " << i;
     (r == SendResult::kOk ? ok : blocked)++;
   }
-  RecordProperty("tx_ok", static_cast<int>(ok));
-  RecordProperty("tx_would_block", static_cast<int>(blocked));
   std::printf("flood: %llu ok, %llu would-block\n", static_cast<unsigned long long>(ok),
               static_cast<unsigned long long>(blocked));
   EXPECT_EQ(tx.counters().tx_error, 0U);
   EXPECT_EQ(tx.counters().tx_would_block, blocked);
-  EXPECT_EQ(ok + blocked, 200000U);
+  EXPECT_EQ(ok + blocked, static_cast<std::uint64_t>(kFlood));
   EXPECT_GT(ok, 0U);
+  CanFrame got;
+  std::uint64_t read = 0;
+  while (slow.receive(got, 0) == ReceiveResult::kOk) ++read;
+  // The kernel stamps each queued frame with the drop count at enqueue time: one more frame, sent after
+  // the queue was drained, carries the total.
+  ASSERT_EQ(tx.send(make(0x202, 0)), SendResult::kOk);
+  ++ok;
+  ASSERT_EQ(slow.receive(got, 1000 * 1000000LL), ReceiveResult::kOk);
+  EXPECT_EQ(got.id, 0x202U);
+  ++read;
+  std::printf("slow receiver: read %llu, kernel dropped %u\n", static_cast<unsigned long long>(read),
+              slow.kernel_drops());
+  EXPECT_GT(read, 0U);
+  EXPECT_LT(read, ok);
+  EXPECT_EQ(read + slow.kernel_drops(), ok);  // every frame sent was either queued or counted as dropped
 }
 
 // Received frames carry the kernel receive time (CLOCK_REALTIME) between send and receive.
@@ -241,6 +261,7 @@ TEST_F(SocketCanVcan, TenThousandFramesInOrder) {
   ASSERT_EQ(a.open(cfg()), OpenStatus::kOk);
   ASSERT_EQ(b.open(cfg()), OpenStatus::kOk);
   constexpr int kFrames = 10000;
+  constexpr int kWindow = 64;
   std::atomic<int> received{0};
   std::atomic<int> out_of_order{0};
   std::thread reader([&] {
@@ -263,11 +284,14 @@ TEST_F(SocketCanVcan, TenThousandFramesInOrder) {
       r = a.send(f);
     }
     ASSERT_EQ(r, SendResult::kOk) << i;
-    if (i % 32 == 31) std::this_thread::yield();
+    // vcan has no flow control towards receivers: keep at most kWindow frames in flight so the reader's
+    // socket queue never overflows (the test is about order and completeness, not buffer sizes).
+    while (i + 1 - received.load() > kWindow) std::this_thread::yield();
   }
   reader.join();
   EXPECT_EQ(received.load(), kFrames);
   EXPECT_EQ(out_of_order.load(), 0);
+  EXPECT_EQ(b.kernel_drops(), 0U);
 }
 
 // The factory opens "socketcan:vcan0" with kernel filters from the options; vcan1 is a separate bus.
