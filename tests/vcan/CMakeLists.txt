@@ -1,5 +1,10 @@
 # vcan: SocketCAN on real vcan interfaces, inside a user-mode Linux guest (tools/vcan-vm/), or natively
 # where the host has vcan0. Label vcan. How to add a test: see WmrVcanTest.cmake (wmr_add_vcan_test).
+option(WMR_VCAN_TESTS "Register the vcan tests (user-mode Linux guest, or the host's vcan0)" ON)
+if(NOT WMR_VCAN_TESTS)
+  message(STATUS "vcan: WMR_VCAN_TESTS=OFF: no vcan tests registered")
+  return()
+endif()
 if(CMAKE_CROSSCOMPILING)
   message(STATUS "vcan: cross build, the x86_64 user-mode Linux guest cannot run its binaries: tests/vcan skipped")
   return()
