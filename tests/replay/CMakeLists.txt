@@ -1,5 +1,6 @@
 # Recording and replay: log formats (unit, label replay), third-party readers, bus round trips, fuzzing.
 wmr_add_gtest(wmr_test_canlog LABELS replay SOURCES test_canlog.cpp LIBS wmr_canlog)
+wmr_add_gtest(wmr_test_replay_core LABELS replay SOURCES test_replay_core.cpp LIBS wmr_replay_core)
 
 # Third-party readers of our files (can-utils log2long/log2asc, python-can, tshark).
 set(WMR_PYTHON3 /usr/bin/python3 CACHE FILEPATH "Python with Debian's python3-can")

@@ -1,0 +1,192 @@
+// See replay_core.hpp.
+#include "tools/replay/replay_core.hpp"
+
+#include <time.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdlib>
+
+#include "hal/protocol/wmr_protocol.hpp"
+
+namespace wmr::tools::replay {
+namespace {
+
+namespace proto = hal::protocol;
+constexpr std::int64_t kNsPerS = 1'000'000'000;
+constexpr std::int64_t kRetrySleepNs = 100'000;  // back-off after kWouldBlock
+constexpr int kMaxSendRetries = 200;             // then the frame is given up (~20 ms)
+
+constexpr std::uint32_t kIdMotorCommandR =
+    proto::kIdMotorCommandBase + static_cast<std::uint32_t>(proto::NodeId::kDriverRight);
+constexpr std::uint32_t kIdMotorCommandL =
+    proto::kIdMotorCommandBase + static_cast<std::uint32_t>(proto::NodeId::kDriverLeft);
+
+timespec to_timespec(std::int64_t ns) {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(ns / kNsPerS);
+  ts.tv_nsec = static_cast<long>(ns % kNsPerS);
+  return ts;
+}
+
+}  // namespace
+
+bool parse_filter(const std::string& s, IdFilter& out) {
+  char* end = nullptr;
+  errno = 0;
+  const unsigned long id = std::strtoul(s.c_str(), &end, 16);
+  if (end == s.c_str() || errno != 0 || id > 0x1FFFFFFFUL) return false;
+  out.id = static_cast<std::uint32_t>(id);
+  out.mask = 0x1FFFFFFFU;
+  if (*end == ':') {
+    const char* m = end + 1;
+    const unsigned long mask = std::strtoul(m, &end, 16);
+    if (end == m || mask > 0x1FFFFFFFUL) return false;
+    out.mask = static_cast<std::uint32_t>(mask);
+  }
+  return *end == '\0';
+}
+
+bool is_actuation_frame(const hal::CanFrame& f) {
+  if (f.extended || f.error || f.rtr) return false;
+  return f.id == kIdMotorCommandR || f.id == kIdMotorCommandL || f.id == proto::kIdEStopReset;
+}
+
+const char* actuation_name(std::uint32_t id) {
+  if (id == kIdMotorCommandR) return "MotorCommandR";
+  if (id == kIdMotorCommandL) return "MotorCommandL";
+  if (id == proto::kIdEStopReset) return "EStopReset";
+  return "?";
+}
+
+std::int64_t MonotonicScheduler::now_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
+}
+
+void MonotonicScheduler::sleep_until(std::int64_t deadline_ns) {
+  const timespec ts = to_timespec(deadline_ns);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    if (stop_.load()) return;
+  }
+}
+
+void MonotonicScheduler::back_off() {
+  const timespec ts = to_timespec(kRetrySleepNs);
+  nanosleep(&ts, nullptr);
+}
+
+ReplayStats run_replay(canlog::LogReader& reader, const ReplayOptions& opt, std::vector<ReplayOutput>& outputs,
+                       const std::vector<Route>& routes, int default_output, Scheduler& sched,
+                       const std::atomic<bool>& stop, std::FILE* verbose) {
+  ReplayStats st;
+  auto route = [&](std::string_view iface) -> int {
+    for (const Route& r : routes) {
+      if (r.iface == iface) return r.output;
+    }
+    return default_output;
+  };
+  const std::int64_t gap_cap_ns =
+      opt.skip_gaps_s >= 0.0 ? static_cast<std::int64_t>(opt.skip_gaps_s * 1e9) : INT64_MAX;
+  const double speed = opt.speed > 0.0 ? opt.speed : 1.0;
+  const std::int64_t t_start = sched.now_ns() + opt.start_lead_ns;
+  // deadline_k = t_start + pass_offset + (log time since the pass's first frame, long gaps shortened) / speed
+  std::int64_t pass_offset_ns = 0;
+  std::int64_t last_deadline_rel = 0;
+
+  for (std::uint64_t pass = 0; (opt.loops == 0 || pass < opt.loops) && !stop.load(); ++pass) {
+    if (pass > 0) {
+      reader.rewind();
+      pass_offset_ns = last_deadline_rel;  // the next pass starts right after the previous one's last frame
+    }
+    canlog::LogRecord rec;
+    bool first = true;
+    std::int64_t prev_log_ns = 0;
+    std::int64_t log_elapsed_ns = 0;
+    std::uint64_t frames_this_pass = 0;
+    while (!stop.load() && reader.next(rec)) {
+      ++frames_this_pass;
+      if (first) {
+        first = false;
+      } else {
+        std::int64_t gap = rec.time_ns - prev_log_ns;
+        if (gap < 0) gap = 0;  // time going backwards: send at once, keep the log's order
+        if (gap > gap_cap_ns) gap = gap_cap_ns;
+        log_elapsed_ns += gap;
+      }
+      prev_log_ns = rec.time_ns;
+      const std::int64_t deadline_rel =
+          pass_offset_ns + static_cast<std::int64_t>(static_cast<double>(log_elapsed_ns) / speed);
+      last_deadline_rel = deadline_rel;
+
+      const hal::CanFrame& f = rec.frame;
+      if (!opt.filters.empty() &&
+          std::none_of(opt.filters.begin(), opt.filters.end(), [&](const IdFilter& x) { return x.matches(f); })) {
+        ++st.filtered;
+        continue;
+      }
+      if (std::any_of(opt.excludes.begin(), opt.excludes.end(), [&](const IdFilter& x) { return x.matches(f); })) {
+        ++st.filtered;
+        continue;
+      }
+      const int out = route(rec.iface);
+      if (out < 0 || static_cast<std::size_t>(out) >= outputs.size()) {
+        ++st.unrouted;
+        continue;
+      }
+      ReplayOutput& o = outputs[static_cast<std::size_t>(out)];
+      if (o.actuating && !opt.allow_actuation && is_actuation_frame(f)) {
+        if (st.withheld_first.size() < ReplayStats::kWithheldListed) {
+          char line[canlog::kMaxLineChars];
+          const std::size_t n = canlog::format_candump_line(line, rec.time_ns, rec.iface, f);
+          st.withheld_first.push_back({rec.line, std::string(line, n - 1), o.spec});
+        }
+        ++st.withheld;
+        ++st.withheld_by_id[f.id];
+        continue;
+      }
+
+      std::int64_t deadline = 0;
+      if (!opt.ignore_timestamps) {
+        deadline = t_start + deadline_rel;
+        sched.sleep_until(deadline);
+        if (stop.load()) break;
+      }
+      hal::CanFrame out_frame = f;
+      out_frame.timestamp_ns = 0;
+      for (int tries = 0;; ++tries) {
+        const hal::SendResult r = o.bus->send(out_frame);
+        if (r == hal::SendResult::kOk) {
+          ++st.sent;
+          break;
+        }
+        if (r == hal::SendResult::kError) {
+          ++st.send_errors;
+          break;
+        }
+        if (tries >= kMaxSendRetries || stop.load()) {
+          o.bus->note_dropped();
+          ++st.dropped;
+          break;
+        }
+        sched.back_off();
+      }
+      if (!opt.ignore_timestamps) st.late_ns.push_back(sched.now_ns() - deadline);
+      if (verbose != nullptr) {
+        char line[canlog::kMaxLineChars];
+        const std::size_t n = canlog::format_candump_line(line, rec.time_ns, rec.iface, f);
+        std::fwrite(line, 1, n, verbose);
+      }
+    }
+    if (reader.failed()) {
+      st.parse_failed = true;
+      break;
+    }
+    if (frames_this_pass == 0) break;  // an empty log: --loop 0 must not spin
+    if (opt.ignore_timestamps) last_deadline_rel = 0;
+  }
+  return st;
+}
+
+}  // namespace wmr::tools::replay
