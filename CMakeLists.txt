@@ -25,6 +25,7 @@ include(WmrFlags)
 if(CMAKE_CROSSCOMPILING)
   set_property(DIRECTORY PROPERTY LABELS cross)
 endif()
+include(SizeReport)  # target size-report: firmware text/data/bss and stack frames (cmake/SizeReport.cmake)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
