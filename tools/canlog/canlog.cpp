@@ -19,13 +19,20 @@ constexpr std::int64_t kNsPerUs = 1'000;
 constexpr int kSecondsDigits = 10;   // candump: %010lu
 constexpr std::size_t kMaxSecondsDigits = 19;  // fits int64 nanoseconds only up to ~9.2e9 s; checked below
 
-// 0..15 for a hex digit (either case), 0xFF otherwise.
-constexpr std::uint8_t hex_value(char c) {
-  if (c >= '0' && c <= '9') return static_cast<std::uint8_t>(c - '0');
-  if (c >= 'A' && c <= 'F') return static_cast<std::uint8_t>(c - 'A' + 10);
-  if (c >= 'a' && c <= 'f') return static_cast<std::uint8_t>(c - 'a' + 10);
-  return 0xFF;
-}
+// 0..15 for a hex digit (either case), 0xFF otherwise: one table load per character.
+struct HexTable {
+  std::uint8_t v[256];
+  constexpr HexTable() : v{} {
+    for (int c = 0; c < 256; ++c) {
+      v[c] = 0xFF;
+      if (c >= '0' && c <= '9') v[c] = static_cast<std::uint8_t>(c - '0');
+      if (c >= 'A' && c <= 'F') v[c] = static_cast<std::uint8_t>(c - 'A' + 10);
+      if (c >= 'a' && c <= 'f') v[c] = static_cast<std::uint8_t>(c - 'a' + 10);
+    }
+  }
+};
+constexpr HexTable kHexTable{};
+inline std::uint8_t hex_value(char c) { return kHexTable.v[static_cast<unsigned char>(c)]; }
 
 constexpr bool is_space(char c) { return c == ' ' || c == '\t'; }
 
