@@ -263,20 +263,26 @@ stop_guest() {
 }
 trap 'stop_guest; rm -rf "$vm_dir/uml/$umid"; exit 4' INT TERM
 
+# Running and not yet a zombie (a zombie still answers kill -0 until it is reaped).
+uml_alive() {
+  local st
+  st=$(sed 's/.*) //' "/proc/$pgid/stat" 2>/dev/null | cut -d' ' -f1) || return 1
+  [[ -n $st && $st != Z ]]
+}
+
 t_init=""
 timed_out=0
 deadline=$(awk -v a="$t_start" -v t="$timeout_s" 'BEGIN { printf "%.3f", a + t }')
-while kill -0 "$pgid" 2>/dev/null; do
+while uml_alive; do
   [[ -z $t_init && -e $run/started ]] && t_init=$(now)
   [[ -e $run/done ]] && break
   if awk -v n="$(now)" -v d="$deadline" 'BEGIN { exit !(n > d) }'; then timed_out=1; break; fi
   sleep 0.02
 done
 [[ -z $t_init && -e $run/started ]] && t_init=$(now)
-# Let UML power off by itself (it flushes hostfs on umount), then make sure no helper survives.
-if ((!timed_out)); then
-  for _ in $(seq 100); do kill -0 "$pgid" 2>/dev/null || break; sleep 0.02; done
-fi
+# hostfs writes through to the host file at each write(), so once "done" exists every result is on
+# the host: stop the guest now rather than wait for its poweroff (0.3-1.7 s of teardown under load).
+# The group kill also takes UML's helper processes, which survive UML itself.
 stop_guest
 t_end=$(now)
 rm -rf "$vm_dir/uml/$umid"
