@@ -1,0 +1,287 @@
+#!/usr/bin/python3
+"""HIL checks (CTest label hil): wmr-firmware and wmr-emulator as two processes over the UDP bus.
+
+Run inside a private network namespace (CTest runs `unshare -n hil_check.py ...`); the script brings lo up
+and routes 224.0.0.0/4 to it itself, and refuses to run in the host's namespace (it checks that the only
+interface is lo), so no multicast ever reaches the host network.
+
+usage: hil_check.py CASE --bin-dir BUILD_DIR --work DIR
+CASE:
+  lockstep-s1     Scenario 1 (140 s) in lockstep: log.csv equals `wmr-sim --wire-quantisation` byte for byte
+                  (and metrics.json); the firmware's commands equal the emulator's received commands.
+  realtime-10s    10 s in real time (both on their own clocks): the loop ran ~500 cycles (ran + missed),
+                  overruns are counted and reported, the tracking error converges.
+  pose-loss       lockstep, pose frames stop at 60 s and resume at 62 s: both commands 0 V (mode off) within
+                  3 cycles of the first missing sample, driving again once poses are back, tracking resumes.
+  estop           lockstep, EStop at 50 s, EStopReset at 60 s: stopped (0 V, mode off) from the EStop cycle
+                  until the reset, driving after it; tracking recovers by the end.
+  driver-fault    lockstep, left driver reports an overcurrent bit over [50 s, 51 s): both commands 0 V in
+                  every cycle whose status carries the bit, driving again after.
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+BUS = "udp:239.74.163.2"
+DT = 0.02
+
+
+def fail(msg):
+    print("FAIL: " + msg)
+    sys.exit(1)
+
+
+def setup_netns():
+    links = subprocess.run(["ip", "-o", "link", "show"], capture_output=True, text=True, check=True).stdout
+    names = [line.split(":")[1].strip().split("@")[0] for line in links.splitlines() if line.strip()]
+    if names != ["lo"]:
+        fail("not in a private network namespace (interfaces: %s); run under `unshare -n`" % names)
+    subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
+    subprocess.run(["ip", "route", "replace", "224.0.0.0/4", "dev", "lo", "src", "127.0.0.1"], check=True)
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        fail(path + " is empty")
+    return rows
+
+
+class Bins:
+    def __init__(self, bin_dir):
+        self.fw = os.path.join(bin_dir, "firmware/runtime/wmr-firmware")
+        self.emu = os.path.join(bin_dir, "sim/node/wmr-emulator")
+        self.hil = os.path.join(bin_dir, "sim/node/wmr-hil-log")
+        self.sim = os.path.join(bin_dir, "sim/wmr-sim")
+        for b in (self.fw, self.emu, self.hil, self.sim):
+            if not os.access(b, os.X_OK):
+                fail("missing program " + b)
+
+
+def run_pair(bins, work, mode, scenario, tf, emu_extra=(), fw_extra=(), emu_tf=None):
+    """Starts the emulator, then the firmware; returns (wall seconds, firmware stats dict)."""
+    plant = os.path.join(work, "plant.csv")
+    fwlog = os.path.join(work, "firmware.csv")
+    stats = os.path.join(work, "firmware_stats.json")
+    emu_cmd = [bins.emu, "--bus", BUS, "--mode", mode, "--scenario", scenario, "--tf", str(emu_tf or tf),
+               "--log", plant, "--idle-timeout", "20"] + list(emu_extra)
+    fw_cmd = [bins.fw, "--bus", BUS, "--mode", mode, "--scenario", scenario, "--tf", str(tf), "--log", fwlog,
+              "--stats", stats] + list(fw_extra)
+    print("+ " + " ".join(emu_cmd))
+    print("+ " + " ".join(fw_cmd))
+    t0 = time.monotonic()
+    emu = subprocess.Popen(emu_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    fw = subprocess.run(fw_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
+    try:
+        emu_out, _ = emu.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        emu.kill()
+        emu_out, _ = emu.communicate()
+        fail("emulator did not finish:\n" + emu_out)
+    wall = time.monotonic() - t0
+    print(fw.stdout.strip())
+    print(emu_out.strip())
+    if fw.returncode != 0:
+        fail("wmr-firmware exited with %d" % fw.returncode)
+    if emu.returncode != 0:
+        fail("wmr-emulator exited with %d" % emu.returncode)
+    with open(stats) as f:
+        st = json.load(f)
+    return wall, st
+
+
+def merge(bins, work, with_firmware=True):
+    cmd = [bins.hil, "--plant", os.path.join(work, "plant.csv"), "--out", os.path.join(work, "hil")]
+    if with_firmware:
+        cmd += ["--firmware", os.path.join(work, "firmware.csv")]
+    subprocess.run(cmd, check=True)
+    return read_csv(os.path.join(work, "hil", "log.csv"))
+
+
+def err_norm(row):
+    return math.hypot(float(row["e1_m"]), float(row["e2_m"]))
+
+
+def check_commands_match(fw_rows, plant_rows):
+    """The emulator applied what the firmware sent, cycle by cycle (lockstep)."""
+    by_k = {int(r["k"]): r for r in fw_rows}
+    for p in plant_rows:
+        f = by_k[int(p["k"])]
+        for i in (1, 2):
+            if float(f["u_cmd%d_V" % i]) != float(p["u_cmd%d_V" % i]):
+                fail("k %s: firmware sent %s V, emulator got %s V" % (p["k"], f["u_cmd%d_V" % i], p["u_cmd%d_V" % i]))
+
+
+def case_lockstep_s1(bins, work):
+    wall, st = run_pair(bins, work, "lockstep", "s1", 140)
+    if st["cycles_run"] != 7000 or st["lockstep_timeouts"] != 0:
+        fail("cycles %d, lockstep timeouts %d" % (st["cycles_run"], st["lockstep_timeouts"]))
+    rows = merge(bins, work)
+    if len(rows) != 7000:
+        fail("%d rows, expected 7000" % len(rows))
+    check_commands_match(read_csv(os.path.join(work, "firmware.csv")), read_csv(os.path.join(work, "plant.csv")))
+    simdir = os.path.join(work, "sim")
+    subprocess.run([bins.sim, "--scenario", "s1", "--controller", "sofbc", "--tf", "140", "--wire-quantisation",
+                    "--out", simdir, "--quiet"], check=True)
+    a = open(os.path.join(work, "hil", "log.csv")).read().splitlines()
+    b = open(os.path.join(simdir, "log.csv")).read().splitlines()
+    if a[0] != b[0]:
+        fail("headers differ")
+    if len(a) != len(b):
+        fail("row counts differ: %d vs %d" % (len(a), len(b)))
+    for i, (x, y) in enumerate(zip(a, b)):
+        if x != y:
+            fail("first difference at row %d:\n  hil: %s\n  sim: %s" % (i, x, y))
+    if open(os.path.join(work, "hil", "metrics.json")).read() != open(os.path.join(simdir, "metrics.json")).read():
+        fail("metrics.json differs")
+    print("OK: %d rows identical to wmr-sim --wire-quantisation; two-process lockstep wall time %.3f s" %
+          (len(a) - 1, wall))
+
+
+def case_realtime_10s(bins, work):
+    # Near the reference (|e(0)| ~ 0.87 m), fig3 gains: converges within the 10 s.
+    wall, st = run_pair(bins, work, "realtime", "fig3", 10, emu_extra=["--initial-pose", "3.5,7.5,0.46"],
+                        emu_tf=10.2)
+    ran, missed = st["cycles_run"], st["missed_cycles"]
+    print("cycles ran %d, missed (overruns, skipped) %d; exec us mean %.1f p99 %.1f max %.1f; period jitter us "
+          "mean %.1f p99 %.1f max %.1f; faults entered %d" % (
+              ran, missed, st["exec_time"]["mean_us"], st["exec_time"]["p99_us"], st["exec_time"]["max_us"],
+              st["period_jitter"]["mean_us"], st["period_jitter"]["p99_us"], st["period_jitter"]["max_us"],
+              st["fault_entries"]))
+    if not 495 <= ran + missed <= 505:
+        fail("the loop covered %d cycles (ran + missed), expected ~500" % (ran + missed))
+    if ran < 250:
+        fail("only %d cycles ran" % ran)
+    rows = merge(bins, work, with_firmware=False)
+    e0 = err_norm(rows[0])
+    tail = [err_norm(r) for r in rows if float(r["t_s"]) >= 8.0]
+    e_end = max(tail)
+    print("|e(0)| = %.3f m, max |e| over the last 2 s = %.3f m" % (e0, e_end))
+    if not e_end < 0.4 * e0:
+        fail("no convergence: max |e| over the last 2 s %.3f m vs |e(0)| %.3f m" % (e_end, e0))
+    print("OK")
+
+
+def first_k(rows, pred, start=0):
+    for r in rows:
+        if int(r["k"]) >= start and pred(r):
+            return int(r["k"])
+    return None
+
+
+def stopped(r):
+    return int(r["mode"]) == 0 and float(r["u_cmd1_V"]) == 0.0 and float(r["u_cmd2_V"]) == 0.0
+
+
+def driving(r):
+    return int(r["mode"]) == 1
+
+
+def final_error(rows, seconds=5.0):
+    t_end = float(rows[-1]["t_s"])
+    return max(err_norm(r) for r in rows if float(r["t_s"]) >= t_end - seconds)
+
+
+def case_pose_loss(bins, work):
+    run_pair(bins, work, "lockstep", "s1", 140, emu_extra=["--pose-stop", "60", "--pose-resume", "62"])
+    fw = read_csv(os.path.join(work, "firmware.csv"))
+    k_stop, k_resume = 3000, 3100
+    if not all(driving(r) for r in fw if 2900 <= int(r["k"]) < k_stop):
+        fail("not driving before the pose loss")
+    k_off = first_k(fw, stopped, k_stop)
+    if k_off is None or k_off - k_stop >= 3:
+        fail("commands not 0 V within 3 cycles of the first missing pose (first 0 V at k %s)" % k_off)
+    if not all(stopped(r) for r in fw if k_off <= int(r["k"]) < k_resume):
+        fail("drove without pose")
+    reason = {int(r["reason"]) for r in fw if k_off <= int(r["k"]) < k_resume}
+    if reason != {1}:
+        fail("fault reasons during the loss %s, expected {1 pose_stale}" % reason)
+    k_on = first_k(fw, driving, k_resume)
+    if k_on != k_resume:
+        fail("driving again at k %s, expected %d (first fresh pose)" % (k_on, k_resume))
+    rows = merge(bins, work)
+    ef = final_error(rows)
+    print("0 V after %d cycle(s) without pose, driving again at the first fresh pose; final |e| %.3f m" %
+          (k_off - k_stop + 1, ef))
+    if not ef < 0.15:
+        fail("tracking did not resume: final |e| %.3f m" % ef)
+    print("OK")
+
+
+def case_estop(bins, work):
+    run_pair(bins, work, "lockstep", "s1", 140, emu_extra=["--estop-at", "50", "--reset-at", "60"])
+    fw = read_csv(os.path.join(work, "firmware.csv"))
+    plant = read_csv(os.path.join(work, "plant.csv"))
+    k_e, k_r = 2500, 3000
+    if not all(driving(r) for r in fw if 2400 <= int(r["k"]) < k_e):
+        fail("not driving before the EStop")
+    bad = [int(r["k"]) for r in fw if k_e <= int(r["k"]) < k_r and not stopped(r)]
+    if bad:
+        fail("drove during the EStop at k %s" % bad[:5])
+    states = {int(r["sup_state"]) for r in fw if k_e <= int(r["k"]) < k_r}
+    if states != {3}:
+        fail("supervisor states during EStop %s, expected {3}" % states)
+    if not driving([r for r in fw if int(r["k"]) == k_r][0]):
+        fail("not driving at the reset cycle")
+    applied = [abs(float(p["u_as1_V"])) + abs(float(p["u_as2_V"])) for p in plant if k_e <= int(p["k"]) < k_r]
+    if max(applied) != 0.0:
+        fail("the drivers applied voltage during the EStop")
+    ef = final_error(merge(bins, work))
+    print("stopped for %d cycles until the reset; final |e| %.3f m" % (k_r - k_e, ef))
+    if not ef < 0.15:
+        fail("no recovery after the reset: final |e| %.3f m" % ef)
+    print("OK")
+
+
+def case_driver_fault(bins, work):
+    run_pair(bins, work, "lockstep", "s1", 140,
+             emu_extra=["--fault-at", "50", "--fault-clear", "51", "--fault-driver", "2", "--fault-bits", "1"])
+    fw = read_csv(os.path.join(work, "firmware.csv"))
+    faulty = [r for r in fw if int(r["fault_l"]) & 0x1F]
+    if not faulty:
+        fail("the firmware never saw the fault bit")
+    ks = [int(r["k"]) for r in faulty]
+    if min(ks) != 2500 or max(ks) != 2549:
+        fail("fault seen over k %d..%d, expected 2500..2549" % (min(ks), max(ks)))
+    if not all(stopped(r) and int(r["reason"]) == 4 for r in faulty):
+        fail("a cycle with the fault bit did not command 0 V (reason driver_fault)")
+    if not driving([r for r in fw if int(r["k"]) == 2550][0]):
+        fail("not driving after the fault cleared")
+    ef = final_error(merge(bins, work))
+    print("0 V in all %d faulty cycles, driving again after; final |e| %.3f m" % (len(faulty), ef))
+    if not ef < 0.15:
+        fail("no recovery after the fault: final |e| %.3f m" % ef)
+    print("OK")
+
+
+CASES = {
+    "lockstep-s1": case_lockstep_s1,
+    "realtime-10s": case_realtime_10s,
+    "pose-loss": case_pose_loss,
+    "estop": case_estop,
+    "driver-fault": case_driver_fault,
+}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("case", choices=sorted(CASES))
+    ap.add_argument("--bin-dir", required=True)
+    ap.add_argument("--work", required=True)
+    a = ap.parse_args()
+    setup_netns()
+    bins = Bins(a.bin_dir)
+    shutil.rmtree(a.work, ignore_errors=True)
+    os.makedirs(a.work)
+    CASES[a.case](bins, a.work)
+
+
+if __name__ == "__main__":
+    main()
