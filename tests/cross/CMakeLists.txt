@@ -7,7 +7,13 @@
 # The counting allocator replaces malloc & co.: no builtin knowledge of them, or GCC may turn
 # malloc + memset inside calloc back into a call to calloc.
 set_source_files_properties(alloc_counter.cpp PROPERTIES COMPILE_OPTIONS "-fno-builtin")
-wmr_add_gtest(wmr_test_heap_count LABELS unit SOURCES heap_count_test.cpp alloc_counter.cpp LIBS wmr_firmware)
+set(heap_sources heap_count_test.cpp alloc_counter.cpp)
+set(heap_libs wmr_firmware)
+if(TARGET wmr_runtime)  # the firmware's 50 Hz cycle (firmware/runtime), when it exists
+  list(APPEND heap_sources heap_count_runtime_test.cpp)
+  list(APPEND heap_libs wmr_runtime)
+endif()
+wmr_add_gtest(wmr_test_heap_count LABELS unit SOURCES ${heap_sources} LIBS ${heap_libs})
 
 # Programs that write every signal of a closed loop as hex floats, for the host-vs-target comparison.
 # Built in cross builds and in their host-reference sub-build only.
