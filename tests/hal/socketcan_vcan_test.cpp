@@ -263,6 +263,7 @@ TEST_F(SocketCanVcan, TenThousandFramesInOrder) {
   constexpr int kFrames = 10000;
   constexpr int kWindow = 64;
   std::atomic<int> received{0};
+  std::atomic<bool> reader_done{false};
   std::atomic<int> out_of_order{0};
   std::thread reader([&] {
     CanFrame f;
@@ -273,6 +274,7 @@ TEST_F(SocketCanVcan, TenThousandFramesInOrder) {
       expected = seq + 1;
       ++received;
     }
+    reader_done = true;
   });
   for (int i = 0; i < kFrames; ++i) {
     CanFrame f = make(0x182, 0, 2);
@@ -286,7 +288,7 @@ TEST_F(SocketCanVcan, TenThousandFramesInOrder) {
     ASSERT_EQ(r, SendResult::kOk) << i;
     // vcan has no flow control towards receivers: keep at most kWindow frames in flight so the reader's
     // socket queue never overflows (the test is about order and completeness, not buffer sizes).
-    while (i + 1 - received.load() > kWindow) std::this_thread::yield();
+    while (i + 1 - received.load() > kWindow && !reader_done.load()) std::this_thread::yield();
   }
   reader.join();
   EXPECT_EQ(received.load(), kFrames);

@@ -159,7 +159,9 @@ TEST_F(UdpBusTest, BurstArrivesInOrderAndFloodIsOnlyBackPressure) {
   ASSERT_EQ(rx.open(config()), OpenStatus::kOk);
   ASSERT_EQ(tx.open(config()), OpenStatus::kOk);
   constexpr int kFrames = 5000;
+  constexpr int kWindow = 64;
   std::atomic<int> received{0};
+  std::atomic<bool> reader_done{false};
   std::atomic<bool> in_order{true};
   std::thread reader([&] {
     CanFrame got;
@@ -172,6 +174,7 @@ TEST_F(UdpBusTest, BurstArrivesInOrderAndFloodIsOnlyBackPressure) {
       expected = seq + 1;
       ++received;
     }
+    reader_done = true;
   });
   for (int i = 0; i < kFrames; ++i) {
     CanFrame f = make(0x181, 0);
@@ -180,7 +183,9 @@ TEST_F(UdpBusTest, BurstArrivesInOrderAndFloodIsOnlyBackPressure) {
     SendResult r = tx.send(f);
     while (r == SendResult::kWouldBlock) r = tx.send(f);
     ASSERT_EQ(r, SendResult::kOk);
-    if (i % 64 == 63) std::this_thread::yield();
+    // UDP has no flow control towards receivers: keep at most kWindow datagrams in flight so the reader's
+    // socket queue cannot overflow on a loaded machine (the test is about order and completeness).
+    while (i + 1 - received.load() > kWindow && !reader_done.load()) std::this_thread::yield();
   }
   reader.join();
   EXPECT_TRUE(in_order.load());
