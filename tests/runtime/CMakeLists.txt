@@ -4,6 +4,11 @@ if(TARGET wmr_supervisor)
 endif()
 if(TARGET wmr_runtime)
   wmr_add_gtest(firmware_cycle_test LABELS unit SOURCES firmware_cycle_test.cpp LIBS wmr_runtime)
+  wmr_add_gtest(timing_stats_test LABELS unit SOURCES timing_stats_test.cpp LIBS wmr_runtime)
+endif()
+if(TARGET wmr_sim_node)
+  wmr_add_gtest(runtime_loop_test LABELS unit SOURCES runtime_loop_test.cpp LIBS wmr_sim_node wmr_hal_can)
+  wmr_add_gtest(scenario_config_test LABELS unit SOURCES scenario_config_test.cpp LIBS wmr_runtime wmr_sim)
 endif()
 
 # HIL (label hil): wmr-firmware and wmr-emulator as two processes over the UDP bus, inside a private

@@ -1,0 +1,135 @@
+// The firmware loop with the loopback bus (label unit): lockstep against the emulator node in another
+// thread gives exactly the in-process closed loop with the wire's quantisation; the real-time loop's
+// overrun policy (skip and count) with a manual clock.
+#include "firmware/runtime/runtime_loop.hpp"
+
+#include <gtest/gtest.h>
+
+#include <thread>
+#include <vector>
+
+#include "firmware/runtime/scenario_config.hpp"
+#include "hal/can/loopback_bus.hpp"
+#include "sim/closed_loop.hpp"
+#include "sim/node/emulator_node.hpp"
+#include "sim/scenario.hpp"
+
+namespace wmr::runtime {
+namespace {
+
+namespace proto = hal::protocol;
+
+struct Recorder {
+  std::vector<CycleRecord> records;
+  static void observe(void* ctx, const CycleRecord& r, const FirmwareCycle&) {
+    static_cast<Recorder*>(ctx)->records.push_back(r);
+  }
+};
+
+// Firmware loop and emulator node over an in-process bus, lockstep, Scenario 1 for 20 s: every command
+// the firmware sent equals the in-process loop's wire-quantised command, and the plant trajectories match.
+TEST(RuntimeLoop, LockstepOverLoopbackEqualsInProcessLoop) {
+  constexpr std::uint64_t kSteps = 1000;
+  const auto scenario = sim::find_scenario("s1");
+  ASSERT_TRUE(scenario.has_value());
+
+  hal::LoopbackHub hub;
+  hal::LoopbackBus fw_bus(hub);
+  hal::LoopbackBus emu_bus(hub);
+  ASSERT_TRUE(fw_bus.is_open() && emu_bus.is_open());
+
+  sim::Plant plant(sim::PlantParams{}, sim::PlantOptions{}, scenario->initial_pose);
+  sim::node::EmulatorOptions eo;
+  eo.mode = sim::node::EmulatorMode::kLockstep;
+  eo.steps = kSteps;
+  eo.idle_timeout_s = 10.0;
+  const control::ControllerConfig cc = sim::scenario_controller(*scenario, control::ControllerKind::kSofbc, 1.0);
+  sim::node::Emulator emu(plant, cc.trajectory, eo);
+  hal::SteadyClock emu_clock;
+  int emu_rc = -1;
+  std::thread emu_thread([&] { emu_rc = emu.run(emu_bus, emu_clock, nullptr); });
+
+  CycleConfig cfg;
+  ASSERT_TRUE(scenario_controller_config("s1", control::ControllerKind::kSofbc, 1.0, cfg.controller));
+  static FirmwareCycle cycle(cfg);  // static: large, and the test runs once
+  static LoopStats stats;
+  LoopOptions lo;
+  lo.mode = LoopMode::kLockstep;
+  lo.cycles = kSteps;
+  Recorder rec;
+  hal::SteadyClock clock;
+  const LoopResult r = run_loop(cycle, fw_bus, clock, lo, stats, nullptr, CycleObserver{&Recorder::observe, &rec});
+  emu_thread.join();
+  ASSERT_EQ(r, LoopResult::kDone);
+  ASSERT_EQ(emu_rc, 0);
+  ASSERT_EQ(rec.records.size(), kSteps);
+  EXPECT_EQ(stats.lockstep_timeouts, 0U);
+  EXPECT_EQ(cycle.counters().decode.rejected(), 0U);
+
+  // The in-process reference with the wire's quantisation.
+  sim::Plant ref_plant(sim::PlantParams{}, sim::PlantOptions{}, scenario->initial_pose);
+  control::TrackingController ref_ctrl(cc);
+  sim::ClosedLoopOptions clo;
+  clo.tf_s = static_cast<double>(kSteps) * 0.02;
+  clo.wire_quantisation = true;
+  const sim::ClosedLoopResult ref = sim::run_closed_loop(ref_plant, ref_ctrl, clo);
+  ASSERT_EQ(ref.rows.size(), kSteps);
+  ASSERT_EQ(emu.rows().size(), kSteps);
+  for (std::size_t k = 0; k < kSteps; ++k) {
+    const CycleRecord& c = rec.records[k];
+    ASSERT_EQ(c.mode, proto::MotorMode::kVoltage) << "k " << k;
+    ASSERT_EQ(c.meas.y_m, ref.rows[k].y_meas_m) << "k " << k;
+    ASSERT_EQ(c.ctrl.u_V, ref.rows[k].u_a_V) << "k " << k;
+    ASSERT_EQ(emu.rows()[k].u_as_V, ref.rows[k].u_as_V) << "k " << k;
+    ASSERT_EQ(emu.rows()[k].q, ref.rows[k].q) << "k " << k;
+  }
+}
+
+// Real-time loop on a manual clock: a cycle that runs 2.5 periods long skips the two deadlines it
+// overran (counted) and the cycle index jumps by them; nothing else is missed.
+TEST(RuntimeLoop, RealtimeOverrunSkipsAndCounts) {
+  hal::LoopbackHub hub;
+  hal::LoopbackBus bus(hub);
+  hal::ManualClock clock(1'000'000'000);
+  static FirmwareCycle cycle(CycleConfig{});
+  static LoopStats stats;
+  struct Ctx {
+    hal::ManualClock* clock;
+    std::vector<std::uint64_t> ks;
+  } ctx{&clock, {}};
+  auto obs = [](void* p, const CycleRecord& r, const FirmwareCycle&) {
+    auto* c = static_cast<Ctx*>(p);
+    c->ks.push_back(r.k);
+    c->clock->advance_ns(r.k == 3 ? 50'000'000 : 1'000'000);  // cycle 3 takes 50 ms, the others 1 ms
+  };
+  LoopOptions lo;
+  lo.mode = LoopMode::kRealtime;
+  lo.cycles = 10;
+  const LoopResult r = run_loop(cycle, bus, clock, lo, stats, nullptr, CycleObserver{obs, &ctx});
+  EXPECT_EQ(r, LoopResult::kDone);
+  EXPECT_EQ(stats.missed_cycles, 2U);
+  const std::vector<std::uint64_t> expected{0, 1, 2, 3, 6, 7, 8, 9};
+  EXPECT_EQ(ctx.ks, expected);
+  EXPECT_EQ(stats.cycles_run, 8U);
+  // Without a partner nothing may be driven, and each cycle sent Sync + 2 commands + 2 telemetry frames.
+  EXPECT_EQ(cycle.counters().commands_enabled, 0U);
+}
+
+// A lockstep firmware without an emulator gives up after the startup timeout instead of hanging.
+TEST(RuntimeLoop, LockstepStartupTimeout) {
+  hal::LoopbackHub hub;
+  hal::LoopbackBus bus(hub);
+  hal::SteadyClock clock;
+  static FirmwareCycle cycle(CycleConfig{});
+  static LoopStats stats;
+  LoopOptions lo;
+  lo.mode = LoopMode::kLockstep;
+  lo.cycles = 5;
+  lo.startup_timeout_ns = 300'000'000;
+  lo.startup_retry_ns = 100'000'000;
+  EXPECT_EQ(run_loop(cycle, bus, clock, lo, stats, nullptr, CycleObserver{}), LoopResult::kStartupTimeout);
+  EXPECT_EQ(stats.cycles_run, 0U);
+}
+
+}  // namespace
+}  // namespace wmr::runtime
