@@ -1,5 +1,5 @@
 // wmr-sim: in-process closed loop of the control core and the plant emulator (paper Section 4).
-//   wmr-sim --scenario fig3|s1|s2 --controller sofbc|ofbc [--tf S] [--nu X] [--noise SIGMA] [--seed N]
+//   wmr-sim --scenario fig3|s1|s2 --controller sofbc|ofbc [--tf S] [--nu X] [--command-limit V] [--noise SIGMA] [--seed N]
 //           [--integrator rk4|euler] [--step S] [--config FILE] [--set key=value]... [--mismatch PCT]
 //           [--wire-quantisation] [--plots] --out DIR
 // Writes DIR/log.csv (one row per control period), DIR/metrics.json and, with --plots, PNGs made by
@@ -22,7 +22,7 @@ namespace {
 
 void usage() {
   std::fprintf(stderr,
-               "usage: wmr-sim --scenario fig3|s1|s2 --controller sofbc|ofbc --out DIR [--tf SECONDS] [--nu X]\n"
+               "usage: wmr-sim --scenario fig3|s1|s2 --controller sofbc|ofbc --out DIR [--tf SECONDS] [--nu X] [--command-limit V]\n"
                "               [--noise SIGMA_M] [--seed N] [--integrator rk4|euler] [--step SECONDS]\n"
                "               [--config FILE] [--set key=value]... [--mismatch PCT] [--wire-quantisation]\n"
                "               [--plots] [--quiet]\n");
@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
   std::string out_dir;
   double tf = -1.0;
   double nu = 1.0;
+  double command_limit_V = 0.0;  // 0: the paper's SOFBC; > 0: provable |u_a| limit (SofbcGains)
   bool plots = false;
   bool quiet = false;
   sim::ClosedLoopOptions loop;
@@ -82,6 +83,12 @@ int main(int argc, char** argv) {
         return 2;
       }
       nu = d;
+    } else if (a == "--command-limit") {
+      if (!parse_num(need("volts"), d) || !(d >= 0.0)) {
+        std::fprintf(stderr, "wmr-sim: bad --command-limit\n");
+        return 2;
+      }
+      command_limit_V = d;
     } else if (a == "--noise") {
       overrides.push_back({"noise_sigma_m", need("sigma")});
     } else if (a == "--seed") {
@@ -161,7 +168,9 @@ int main(int argc, char** argv) {
   }
 
   sim::Plant plant(cfg.plant_params(), cfg.options, scenario->initial_pose);
-  control::TrackingController controller(sim::scenario_controller(*scenario, kind, nu));
+  control::ControllerConfig controller_config = sim::scenario_controller(*scenario, kind, nu);
+  controller_config.sofbc.command_limit_V = command_limit_V;
+  control::TrackingController controller(controller_config);
 
   const auto t0 = std::chrono::steady_clock::now();
   const sim::ClosedLoopResult res = sim::run_closed_loop(plant, controller, loop);

@@ -1,9 +1,6 @@
 #include "firmware/control/sofbc.hpp"
 
-#include <algorithm>
 #include <cmath>
-#include <limits>
-#include <numbers>
 
 namespace wmr::control {
 
@@ -40,12 +37,18 @@ StepStatus sofbc_step(const SofbcConfig& config, SofbcState& state, const Measur
 
   const Vec4 regressor = bound_regressor(yr_dot, yr_ddot);  // G (Eq. 16)
   const double rho_hat = regressor.dot(state.theta_hat);    // rho_hat = G theta_hat
-  const double rho_used = std::min(rho_hat, std::max(0.0, sofbc_rho_cap(config)));  // = rho_hat unless limited
-  const Vec2 robust = rho_used * sat.value((g.nu * rho_used / g.eps_t) * r_sum);
+  const Vec2 robust = rho_hat * sat.value((g.nu * rho_hat / g.eps_t) * r_sum);
 
   const Vec2 v = -g.k1.cwiseProduct(sat.value(yo_dot - yr_dot)) - g.k2.cwiseProduct(s_eobs) -
                  g.k2.cwiseProduct(s_z) - robust;                          // Eq. 17, bracket
-  const Vec2 u = input_matrix_inverse(config.geometry, meas.phi_rad) * v;  // Eq. 17, u_a = B2^{-1} (...)
+  Vec2 u = input_matrix_inverse(config.geometry, meas.phi_rad) * v;  // Eq. 17, u_a = B2^{-1} (...)
+  if (g.command_limit_V > 0.0) {  // optional direction-preserving limit (see SofbcGains::command_limit_V)
+    const double peak = u.cwiseAbs().maxCoeff();
+    if (peak > g.command_limit_V) {
+      // The clamp only removes the last-bit rounding of the scaling, so |u_i| <= limit holds exactly.
+      u = (u * (g.command_limit_V / peak)).cwiseMax(-g.command_limit_V).cwiseMin(g.command_limit_V);
+    }
+  }
 
   // Advance the observer (Eqs. 19-20) and the adaptive law (Eq. 18) by one period (forward Euler).
   const Vec2 yo_hat_ddot = yr_ddot + g.kd * g.lambda * sat.derivative(z).cwiseProduct(s_z);  // Eq. 20
@@ -70,23 +73,11 @@ StepStatus sofbc_step(const SofbcConfig& config, SofbcState& state, const Measur
   return StepStatus::kOk;
 }
 
-double sofbc_rho_cap(const SofbcConfig& config) {
-  const SofbcGains& g = config.gains;
-  if (!(g.command_limit_V > 0.0)) return std::numeric_limits<double>::infinity();
-  // Row i of B2^{-1} is R [cos(phi + d), sin(phi + d)] with R = |row of B1^{-1}| = sqrt((r/2)^2 + (rL/2b)^2),
-  // so sum_j |B2^{-1}_ij| <= sqrt(2) R for every heading.
-  const RobotGeometry& geo = config.geometry;
-  const double a = 0.5 * geo.wheel_radius_m;
-  const double k = 0.5 * geo.wheel_radius_m * geo.lookahead_m / geo.half_track_m;
-  const double row_gain = std::numbers::sqrt2 * std::sqrt(a * a + k * k);
-  return g.command_limit_V / (row_gain * g.sat.bound) - (g.k1 + 2.0 * g.k2).maxCoeff();
-}
-
 Vec2 sofbc_command_bound_V(const SofbcConfig& config, double rho_hat, double phi_rad) {
   const SofbcGains& g = config.gains;
-  const double rho = std::min(std::abs(rho_hat), std::max(0.0, sofbc_rho_cap(config)));
-  const Vec2 v_max = g.sat.bound * (g.k1 + 2.0 * g.k2 + Vec2::Constant(rho));
-  return input_matrix_inverse(config.geometry, phi_rad).cwiseAbs() * v_max;
+  const Vec2 v_max = g.sat.bound * (g.k1 + 2.0 * g.k2 + Vec2::Constant(std::abs(rho_hat)));
+  const Vec2 bound = input_matrix_inverse(config.geometry, phi_rad).cwiseAbs() * v_max;
+  return g.command_limit_V > 0.0 ? bound.cwiseMin(g.command_limit_V) : bound;
 }
 
 }  // namespace wmr::control

@@ -21,10 +21,11 @@ struct SofbcGains {
   double kd = 10.0;                 // observer gain k_d (1/s)
   double eps_t = 1.0;               // epsilon_t of the robust term (constant here)
   double nu = 1.0;                  // nu of Eq. 17 (not given in the paper)
-  // 0: the paper's law. > 0: a provable limit on |u_a| per wheel (V): rho_hat in the robust term of Eq. 17
-  // is capped at rho_cap = limit / (sqrt(2) |B1^{-1}|_row) - max_j(K1_j + 2 K2_j) (see sofbc_rho_cap()),
-  // so the bound of sofbc_command_bound_V() never exceeds the limit, for every heading. The adaptive
-  // law (Eq. 18) is unchanged. Needs the gains to leave room: rho_cap > 0.
+  // 0: the paper's law. > 0: a provable limit on |u_a| per wheel (V). When B2^{-1} v of Eq. 17 would
+  // exceed it on either wheel, the whole command is scaled by limit / max_i |u_i|: the output-space
+  // direction v is kept (the driver's per-wheel clipping would bend it), only its size shrinks. Outside
+  // the paper's analysis (it multiplies the bracket by a state-dependent factor in (0, 1]); measured with
+  // wmr-sim: same tracking as the paper's law in Scenario 2 while never asking for more than 24 V.
   double command_limit_V = 0.0;
   Saturation sat{};                 // s(.) = tanh(.) (Section 4.2)
   AdaptiveBoundGains adaptive{};
@@ -71,12 +72,9 @@ struct SofbcOutput {
 [[nodiscard]] StepStatus sofbc_step(const SofbcConfig& config, SofbcState& state, const Measurement& meas,
                                     const ReferenceSample& ref, double dt_s, SofbcOutput& out);
 
-// The cap on rho_hat that command_limit_V implies (+infinity when the limit is off; <= 0 when the gains
-// K1 + 2 K2 alone already exceed the limit, in which case the limit cannot be guaranteed).
-[[nodiscard]] double sofbc_rho_cap(const SofbcConfig& config);
-
 // Analytic bound on |u_a| per wheel for a given rho_hat and heading: every saturated term of Eq. 17 is
-// bounded by M, so |v_j| <= M (K1_j + 2 K2_j + |rho_hat|) and |u_i| <= sum_j |B2^{-1}_ij| |v_j|max.
+// bounded by M, so |v_j| <= M (K1_j + 2 K2_j + |rho_hat|) and |u_i| <= sum_j |B2^{-1}_ij| |v_j|max
+// (and never above command_limit_V when that is set).
 [[nodiscard]] Vec2 sofbc_command_bound_V(const SofbcConfig& config, double rho_hat, double phi_rad);
 
 }  // namespace wmr::control

@@ -106,7 +106,6 @@ TEST_F(SofbcTest, CommandStaysWithinAnalyticBoundOverManyStates) {
 TEST_F(SofbcTest, CommandLimitHoldsForEveryStateAndHeading) {
   // With command_limit_V = 24, |u_i| <= 24 V however large rho_hat grows (rho_hat up to 1e6 here).
   config_.gains.command_limit_V = 24.0;
-  ASSERT_GT(sofbc_rho_cap(config_), 0.0);
   std::uint64_t seed = 99;
   const auto uniform = [&seed](double lo, double hi) {
     seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
@@ -126,17 +125,27 @@ TEST_F(SofbcTest, CommandLimitHoldsForEveryStateAndHeading) {
   EXPECT_GT(worst_V, 20.0);  // the limit is used, not just trivially met
 }
 
-TEST_F(SofbcTest, CommandLimitOffByDefaultAndIgnoredWhenRhoIsSmall) {
-  // The paper's law by default (no cap); with a cap above rho_hat the command is identical.
-  EXPECT_TRUE(std::isinf(sofbc_rho_cap(config_)));
+TEST_F(SofbcTest, CommandLimitKeepsDirectionAndOnlyActsAboveTheLimit) {
+  // Below the limit the command is the paper's; above it, it is scaled (same direction, peak = limit).
+  EXPECT_EQ(config_.gains.command_limit_V, 0.0);  // the paper's law by default
   SofbcConfig limited = config_;
   limited.gains.command_limit_V = 24.0;
   SofbcState a = state_, b = state_;
   SofbcOutput oa, ob;
   ASSERT_EQ(sofbc_step(config_, a, meas_, ref_, kDt_s, oa), StepStatus::kOk);
   ASSERT_EQ(sofbc_step(limited, b, meas_, ref_, kDt_s, ob), StepStatus::kOk);
-  ASSERT_LT(oa.rho_hat, sofbc_rho_cap(limited));
+  ASSERT_LT(oa.u_V.cwiseAbs().maxCoeff(), 24.0);
   EXPECT_EQ(oa.u_V, ob.u_V);
+
+  SofbcState big = state_;
+  big.theta_hat = Vec4{500.0, 0.0, 0.0, 0.0};  // rho_hat = 500: the paper's law asks for > 24 V
+  SofbcState big_limited = big;
+  ASSERT_EQ(sofbc_step(config_, big, meas_, ref_, kDt_s, oa), StepStatus::kOk);
+  ASSERT_EQ(sofbc_step(limited, big_limited, meas_, ref_, kDt_s, ob), StepStatus::kOk);
+  ASSERT_GT(oa.u_V.cwiseAbs().maxCoeff(), 24.0);
+  EXPECT_NEAR(ob.u_V.cwiseAbs().maxCoeff(), 24.0, 1e-12);
+  EXPECT_NEAR(oa.u_V(0) * ob.u_V(1) - oa.u_V(1) * ob.u_V(0), 0.0, 1e-9);  // parallel
+  EXPECT_GT(oa.u_V.dot(ob.u_V), 0.0);                                      // same sense
 }
 
 TEST_F(SofbcTest, ObserverConvergesOnSmoothSignal) {

@@ -51,6 +51,28 @@ TEST(ScenarioRegression, SofbcScenario2MatchesTable3) {  // 1935.5/189.1 m, 104.
   EXPECT_LT(m.e_final(1), 0.1);
 }
 
+TEST(ScenarioRegression, SofbcCommandLimitNeverExceeds24VAtEqualAccuracyInScenario2) {
+  // The paper's SOFBC asks for > 24 V briefly in Scenario 2 (nu = 1); with the direction-preserving
+  // command limit it never does, and the tracking indices stay within 1 % of the paper's law.
+  const Scenario s = *find_scenario("s2");
+  ClosedLoopOptions o;
+  o.tf_s = s.default_tf_s;
+  Plant paper_plant(PlantParams{}, PlantOptions{}, s.initial_pose);
+  control::TrackingController paper(scenario_controller(s, control::ControllerKind::kSofbc, 1.0));
+  const Metrics a = run_closed_loop(paper_plant, paper, o).metrics;
+  control::ControllerConfig cfg = scenario_controller(s, control::ControllerKind::kSofbc, 1.0);
+  cfg.sofbc.command_limit_V = 24.0;
+  Plant limited_plant(PlantParams{}, PlantOptions{}, s.initial_pose);
+  control::TrackingController limited(cfg);
+  const Metrics b = run_closed_loop(limited_plant, limited, o).metrics;
+  ASSERT_GT(a.u_peak.maxCoeff(), 24.0);  // the paper's law does exceed the limit here
+  EXPECT_LE(b.u_peak.maxCoeff(), 24.0);
+  EXPECT_EQ(b.saturated_fraction, 0.0);
+  expect_within(b.rms_e_table3, a.rms_e_table3, 0.01, "rms_e limited vs paper");
+  EXPECT_LT(b.e_final(0), 0.1);
+  EXPECT_LT(b.e_final(1), 0.1);
+}
+
 TEST(ScenarioRegression, OfbcScenario1MatchesTable3) {  // 65.6/39.9 m, 10946/4694 V, 74.9/72.8 V
   const Metrics m = run("s1", control::ControllerKind::kOfbc);
   expect_within(m.rms_e_table3, Vec2{65.6, 39.9}, 0.10, "rms_e");
