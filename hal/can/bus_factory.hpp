@@ -6,7 +6,7 @@
 // Anything else: OpenStatus::kBadSpec (to_string() gives a readable message).
 //
 // Storage: a BusStorage holds exactly one backend IN PLACE (a std::variant of the three backend types, no
-// allocation; about 5 KiB, mostly the UDP receive buffer). It owns the bus: the bus closes when the
+// allocation; 4.6 KiB, mostly the UDP receive buffer; a LoopbackHub is 48 KiB). It owns the bus: the bus closes when the
 // storage is destroyed or reset(). Typical firmware use (static or stack storage, opened once at start):
 //     static wmr::hal::BusStorage g_bus_storage;
 //     wmr::hal::BusOptions opt; opt.rx_ids = wmr::hal::protocol::kFirmwareRxIds;
