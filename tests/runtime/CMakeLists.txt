@@ -5,6 +5,14 @@ endif()
 if(TARGET wmr_runtime)
   wmr_add_gtest(firmware_cycle_test LABELS unit SOURCES firmware_cycle_test.cpp LIBS wmr_runtime)
   wmr_add_gtest(timing_stats_test LABELS unit SOURCES timing_stats_test.cpp LIBS wmr_runtime)
+  wmr_add_gtest(cycle_no_heap_test LABELS unit SOURCES cycle_no_heap_test.cpp LIBS wmr_runtime)
+  # The runtime and supervisor libraries need no heap and no exception machinery (undefined symbols).
+  if(EXISTS ${PROJECT_SOURCE_DIR}/tests/control/check_no_heap_symbols.sh)
+    add_test(NAME runtime_no_heap_no_exceptions
+      COMMAND bash ${PROJECT_SOURCE_DIR}/tests/control/check_no_heap_symbols.sh ${CMAKE_NM}
+              $<TARGET_FILE:wmr_runtime> $<TARGET_FILE:wmr_supervisor>)
+    set_tests_properties(runtime_no_heap_no_exceptions PROPERTIES LABELS unit)
+  endif()
 endif()
 if(TARGET wmr_sim_node)
   wmr_add_gtest(runtime_loop_test LABELS unit SOURCES runtime_loop_test.cpp LIBS wmr_sim_node wmr_hal_can)

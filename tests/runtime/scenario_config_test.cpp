@@ -4,12 +4,19 @@
 
 #include <gtest/gtest.h>
 
-#include <cstring>
 
 #include "sim/scenario.hpp"
 
 namespace wmr::runtime {
 namespace {
+
+// Field by field (the structs have padding: no memcmp).
+void expect_same(const control::AdaptiveBoundGains& a, const control::AdaptiveBoundGains& b) {
+  EXPECT_EQ(a.gamma, b.gamma);
+  EXPECT_EQ(a.sigma, b.sigma);
+  EXPECT_EQ(a.theta0, b.theta0);
+  EXPECT_EQ(a.theta_hat_init, b.theta_hat_init);
+}
 
 void expect_same(const control::ControllerConfig& a, const control::ControllerConfig& b) {
   EXPECT_EQ(a.kind, b.kind);
@@ -21,8 +28,13 @@ void expect_same(const control::ControllerConfig& a, const control::ControllerCo
   EXPECT_EQ(a.sofbc.nu, b.sofbc.nu);
   EXPECT_EQ(a.sofbc.sat.bound, b.sofbc.sat.bound);
   EXPECT_EQ(a.sofbc.sat.slope, b.sofbc.sat.slope);
-  EXPECT_EQ(std::memcmp(&a.sofbc.adaptive, &b.sofbc.adaptive, sizeof a.sofbc.adaptive), 0);
-  EXPECT_EQ(std::memcmp(&a.ofbc, &b.ofbc, sizeof a.ofbc), 0);
+  expect_same(a.sofbc.adaptive, b.sofbc.adaptive);
+  EXPECT_EQ(a.ofbc.k1, b.ofbc.k1);
+  EXPECT_EQ(a.ofbc.k2, b.ofbc.k2);
+  EXPECT_EQ(a.ofbc.lambda, b.ofbc.lambda);
+  EXPECT_EQ(a.ofbc.kd, b.ofbc.kd);
+  EXPECT_EQ(a.ofbc.eps_t, b.ofbc.eps_t);
+  expect_same(a.ofbc.adaptive, b.ofbc.adaptive);
   EXPECT_EQ(a.geometry.wheel_radius_m, b.geometry.wheel_radius_m);
   EXPECT_EQ(a.geometry.half_track_m, b.geometry.half_track_m);
   EXPECT_EQ(a.geometry.lookahead_m, b.geometry.lookahead_m);
