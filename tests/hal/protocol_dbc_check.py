@@ -5,7 +5,8 @@ Runs wmr_protocol_dump, then with canmatrix (Debian python3-canmatrix):
   1. the same messages (name, id, DLC, standard ids) on both sides;
   2. every signal's start bit, length, sign, byte order, factor, offset, min, max and unit;
   3. every frame the C++ encoders produced decodes with canmatrix to the same raw and physical values;
-  4. canmatrix packs the same raw values to the same bytes (and phys2raw inverts its decode).
+  4. canmatrix packs the same raw values to the same bytes (and phys2raw inverts its decode);
+  5. the header's enum values carry the DBC's VAL_ names, and every VAL_ table is covered.
 Exit status 0 only if everything matches.
 
 usage: protocol_dbc_check.py <wmr.dbc> <wmr_protocol_dump>
@@ -27,7 +28,7 @@ def main():
     db = canmatrix.formats.loadp_flat(dbc_path)
     out = subprocess.run([dump_exe], check=True, capture_output=True, text=True).stdout
     errors = []
-    cpp_msgs, cpp_sigs, frames = {}, {}, []
+    cpp_msgs, cpp_sigs, frames, cpp_vals = {}, {}, [], {}
     for line in out.splitlines():
         tok = line.split()
         if tok[0] == "MSG":
@@ -36,6 +37,8 @@ def main():
             cpp_sigs[(tok[1], tok[2])] = tok[3:]
         elif tok[0] == "FRAME":
             frames.append(tok[1:])
+        elif tok[0] == "VAL":
+            cpp_vals.setdefault((tok[1], tok[2]), {})[int(tok[3])] = tok[4]
 
     dbc_msgs = {f.name: f for f in db.frames}
     if set(dbc_msgs) != set(cpp_msgs):
@@ -75,6 +78,16 @@ def main():
                 if not ok:
                     errors.append(f"{name}.{s.name}: {what} C++ {cv} vs DBC {dv}")
 
+    for f in db.frames:
+        for s in f.signals:
+            dbc_vals = {int(k): v for k, v in s.values.items()}
+            cv = cpp_vals.get((f.name, s.name), {})
+            if dbc_vals != cv:
+                errors.append(f"{f.name}.{s.name}: value table DBC {dbc_vals} vs C++ enums {cv}")
+    for key in cpp_vals:
+        if key[0] not in dbc_msgs:
+            errors.append(f"value table for unknown message {key}")
+
     decoded = 0
     for tok in frames:
         name, fid, dlc, payload = tok[0], int(tok[1]), int(tok[2]), bytes.fromhex(tok[3])
@@ -111,7 +124,8 @@ def main():
         errors.append(f"only {decoded} frames checked")
     for e in errors[:50]:
         print("MISMATCH", e)
-    print(f"{len(cpp_msgs)} messages, {len(cpp_sigs)} signals, {decoded} frames checked, {len(errors)} mismatches")
+    print(f"{len(cpp_msgs)} messages, {len(cpp_sigs)} signals, {len(cpp_vals)} value tables, {decoded} frames "
+          f"checked, {len(errors)} mismatches")
     return 1 if errors else 0
 
 

@@ -3,6 +3,7 @@
 //   MSG <name> <id> <dlc>
 //   SIG <message> <signal> <start> <length> <signed> <factor> <offset> <min> <max> <unit|->
 //   FRAME <message> <id> <dlc> <hex payload> <signal>=<raw>:<physical> ...
+//   VAL <message> <signal> <value> <name>   (the header's enum values under the DBC's VAL_ names)
 #include <cinttypes>
 #include <cstdio>
 #include <random>
@@ -60,9 +61,49 @@ void print_frame(const p::MessageSpec& m, const CanFrame& f) {
   std::printf("\n");
 }
 
+void val(const char* msg, const char* sig, int value, const char* name) {
+  std::printf("VAL %s %s %d %s\n", msg, sig, value, name);
+}
+
+template <typename E>
+int v(E e) {
+  return static_cast<int>(e);
+}
+
+void print_value_tables() {
+  val("EStop", "EStopReason", v(p::EStopReason::kOperator), "Operator");
+  val("EStop", "EStopReason", v(p::EStopReason::kSupervisor), "Supervisor");
+  val("EStop", "EStopReason", v(p::EStopReason::kDriverFault), "DriverFault");
+  val("EStop", "EStopReason", v(p::EStopReason::kTest), "Test");
+  for (const char* m : {"MotorCommandR", "MotorCommandL"}) {
+    val(m, "CommandMode", v(p::MotorMode::kOff), "Off");
+    val(m, "CommandMode", v(p::MotorMode::kVoltage), "Voltage");
+  }
+  val("ControllerStatus", "SupervisorState", v(p::SupervisorStateWire::kInit), "Init");
+  val("ControllerStatus", "SupervisorState", v(p::SupervisorStateWire::kRun), "Run");
+  val("ControllerStatus", "SupervisorState", v(p::SupervisorStateWire::kFault), "Fault");
+  val("ControllerStatus", "SupervisorState", v(p::SupervisorStateWire::kEStop), "EStop");
+  val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kNone), "None");
+  val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kPoseStale), "PoseStale");
+  val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kDriverStatusMissing), "DriverStatusMissing");
+  val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kHeartbeatMissing), "HeartbeatMissing");
+  val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kDriverFault), "DriverFault");
+  val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kNonFinite), "NonFinite");
+  val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kEStop), "EStop");
+  val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kBusOff), "BusOff");
+  val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kPoseQuality), "PoseQuality");
+  for (const char* m : {"HeartbeatDriverR", "HeartbeatDriverL", "HeartbeatLocalisation", "HeartbeatFirmware"}) {
+    val(m, "NodeState", v(p::NodeState::kBootUp), "BootUp");
+    val(m, "NodeState", v(p::NodeState::kStopped), "Stopped");
+    val(m, "NodeState", v(p::NodeState::kOperational), "Operational");
+    val(m, "NodeState", v(p::NodeState::kPreOperational), "PreOperational");
+  }
+}
+
 }  // namespace
 
 int main() {
+  print_value_tables();
   int failures = 0;
   for (const p::MessageSpec& m : p::kMessages) {
     std::printf("MSG %.*s %" PRIu32 " %u\n", static_cast<int>(m.name.size()), m.name.data(), m.id,
