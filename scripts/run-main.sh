@@ -4,7 +4,7 @@
 #
 #   scripts/run-main.sh [--scenario fig3|s1|s2] [--controller sofbc|ofbc] [--mode lockstep|realtime]
 #                       [--bus udp:GROUP[:PORT] | socketcan:IFACE] [--out DIR] [--tf SECONDS] [--nu X]
-#                       [--seed N] [--no-plots] [--no-compare] [--no-build] [--build-dir DIR]
+#                       [--seed N] [--command-limit V] [--no-plots] [--no-compare] [--no-build] [--build-dir DIR]
 #                       [--firmware-args "..."] [--emulator-args "..."]
 #
 # Defaults: s1, sofbc, lockstep, udp:239.74.163.2 (python-can's udp_multicast default group), out/main.
@@ -27,6 +27,7 @@ OUT="$ROOT/out/main"
 TF=""
 NU=1
 SEED=1
+CLIMIT=0
 PLOTS=1
 COMPARE=1
 BUILD=1
@@ -47,6 +48,7 @@ while [ $# -gt 0 ]; do
     --tf) TF="$2"; shift 2 ;;
     --nu) NU="$2"; shift 2 ;;
     --seed) SEED="$2"; shift 2 ;;
+    --command-limit) CLIMIT="$2"; shift 2 ;;
     --no-plots) PLOTS=0; shift ;;
     --no-compare) COMPARE=0; shift ;;
     --no-build) BUILD=0; shift ;;
@@ -105,7 +107,7 @@ EMU_PID=$!
 START_NS=$(date +%s%N)
 # shellcheck disable=SC2086
 if ! "$FW" --bus "$BUS" --mode "$MODE" --scenario "$SCENARIO" --controller "$CONTROLLER" --nu "$NU" --tf "$TF" \
-    --log "$OUT/firmware.csv" --stats "$OUT/firmware_stats.json" $FW_ARGS >"$OUT/firmware.txt" 2>&1; then
+    --command-limit "$CLIMIT" --log "$OUT/firmware.csv" --stats "$OUT/firmware_stats.json" $FW_ARGS >"$OUT/firmware.txt" 2>&1; then
   echo "run-main: wmr-firmware failed:" >&2
   cat "$OUT/firmware.txt" >&2
   kill "$EMU_PID" 2>/dev/null || true
@@ -130,7 +132,7 @@ HIL_ARGS=(--plant "$OUT/plant.csv" --out "$OUT")
 
 # 5. Lockstep: the same run in process, with the wire's quantisation, must give the same log.
 if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ -z "$EMU_ARGS" ]; then
-  "$SIM" --scenario "$SCENARIO" --controller "$CONTROLLER" --nu "$NU" --tf "$TF" --seed "$SEED" \
+  "$SIM" --scenario "$SCENARIO" --controller "$CONTROLLER" --nu "$NU" --tf "$TF" --seed "$SEED" --command-limit "$CLIMIT" \
     --wire-quantisation --out "$OUT/sim" --quiet
   if cmp -s "$OUT/log.csv" "$OUT/sim/log.csv"; then
     echo "run-main: log.csv identical to wmr-sim --wire-quantisation ($(($(wc -l <"$OUT/log.csv") - 1)) rows)"

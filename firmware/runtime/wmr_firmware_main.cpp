@@ -1,7 +1,7 @@
 // wmr-firmware: the 50 Hz firmware (FirmwareCycle inside the real-time or lockstep loop) on a CAN bus.
 //
 //   wmr-firmware --bus SPEC [--mode realtime|lockstep] [--scenario fig3|s1|s2] [--controller sofbc|ofbc]
-//                [--nu X] [--tf SECONDS | --cycles N] [--log FILE] [--stats FILE] [--pose-stale N]
+//                [--nu X] [--command-limit V] [--tf SECONDS | --cycles N] [--log FILE] [--stats FILE] [--pose-stale N]
 //                [--lockstep-timeout-ms N] [--no-telemetry] [--sched-fifo PRIO] [--mlockall] [--cpu N] [--quiet]
 //
 // SPEC: socketcan:IFACE | udp:GROUP[:PORT] | loopback (hal/can bus factory). Without --tf/--cycles the
@@ -40,7 +40,7 @@ runtime::CycleCsvLog g_log;
 void usage() {
   std::fprintf(stderr,
                "usage: wmr-firmware --bus SPEC [--mode realtime|lockstep] [--scenario fig3|s1|s2]\n"
-               "                    [--controller sofbc|ofbc] [--nu X] [--tf SECONDS | --cycles N]\n"
+               "                    [--controller sofbc|ofbc] [--nu X] [--command-limit V] [--tf SECONDS | --cycles N]\n"
                "                    [--log FILE] [--stats FILE] [--pose-stale N] [--lockstep-timeout-ms N]\n"
                "                    [--no-telemetry] [--sched-fifo PRIO] [--mlockall] [--cpu N] [--quiet]\n"
                "  SPEC: socketcan:IFACE | udp:GROUP[:PORT] | loopback\n");
@@ -115,6 +115,7 @@ int main(int argc, char** argv) {
   const char* log_path = nullptr;
   const char* stats_path = nullptr;
   double nu = 1.0;
+  double command_limit_V = 0.0;
   double tf_s = -1.0;
   long long cycles = -1;
   long long pose_stale = 3;
@@ -146,6 +147,9 @@ int main(int argc, char** argv) {
     } else if (is("--nu")) {
       const char* v = value();
       ok = v != nullptr && parse_double(v, nu) && nu > 0.0;
+    } else if (is("--command-limit")) {
+      const char* v = value();
+      ok = v != nullptr && parse_double(v, command_limit_V) && command_limit_V >= 0.0;
     } else if (is("--tf")) {
       const char* v = value();
       ok = v != nullptr && parse_double(v, tf_s) && tf_s > 0.0;
@@ -210,6 +214,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "wmr-firmware: unknown scenario %s (fig3, s1, s2)\n", scenario);
     return 2;
   }
+  cc.controller.sofbc.command_limit_V = command_limit_V;  // 0: the paper's law (see SofbcGains)
   cc.supervisor.pose_stale_cycles = static_cast<std::uint32_t>(pose_stale);
   cc.telemetry = telemetry;
   lo.lockstep_timeout_ns = lockstep_timeout_ms * 1'000'000LL;
