@@ -27,3 +27,14 @@ foreach(check burst roundtrip)
             --replay $<TARGET_FILE:wmr-replay> --python ${WMR_PYTHON3} --work ${CMAKE_CURRENT_BINARY_DIR}/udp_${check})
   set_tests_properties(wmr_replay_udp_${check} PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL ON)
 endforeach()
+
+# Regression replay through the firmware: a recorded lockstep Scenario 1 run is identical through
+# wmr-replay --through-firmware; a changed gain or an altered recorded command is the first divergence.
+if(TARGET wmr-firmware AND TARGET wmr-emulator)
+  add_test(NAME wmr_replay_through_firmware
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/in_netns.sh ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/udp_netns_check.py
+            firmware --gen $<TARGET_FILE:wmr-canlog-gen> --record $<TARGET_FILE:wmr-record>
+            --replay $<TARGET_FILE:wmr-replay> --firmware $<TARGET_FILE:wmr-firmware>
+            --emulator $<TARGET_FILE:wmr-emulator> --work ${CMAKE_CURRENT_BINARY_DIR}/udp_firmware)
+  set_tests_properties(wmr_replay_through_firmware PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL ON)
+endif()

@@ -14,6 +14,9 @@ roundtrip: a generated log is played (wmr-replay) and recorded (wmr-record) -> R
            R1 and R2 must hold exactly R0's frames in R0's order; the inter-frame timing error against R0
            (median, p99) is printed for both, side by side. Timing is reported, never a pass/fail criterion.
            The recorders are stopped by SIGINT: the files must be complete and flushed.
+firmware:  a lockstep Scenario 1 run (wmr-firmware + wmr-emulator, 140 s) is recorded; wmr-replay
+           --through-firmware on that log must say identical (exit 0); with a changed gain, and with one
+           recorded MotorCommand altered late in the log, it must exit 1 and name the first divergence.
 """
 import argparse
 import os
@@ -174,9 +177,65 @@ def check_roundtrip(args):
         print(f"{name:44s} end-to-end drift over the log: {drift:+.0f} us")
 
 
+def check_firmware(args):
+    private_netns()
+    w = args.work
+    log = os.path.join(w, "s1_lockstep.log")
+    rec = Recorder(args.record, log)
+    emu = subprocess.Popen([args.emulator, "--bus", BUS, "--mode", "lockstep", "--scenario", "s1", "--tf", "140",
+                            "--idle-timeout", "20", "--quiet"])
+    subprocess.run([args.firmware, "--bus", BUS, "--mode", "lockstep", "--scenario", "s1", "--tf", "140", "--quiet"],
+                   check=True, timeout=300)
+    if emu.wait(timeout=60) != 0:
+        raise SystemExit("wmr-emulator failed")
+    time.sleep(0.3)
+    st = rec.stop()
+    frames = read_log(log)
+    commands = [f for f in frames if f[1].startswith("201#")]
+    print(f"recorded lockstep Scenario 1: {len(frames)} frames, {len(commands)} MotorCommandR, dropped {st['dropped']}")
+    if len(commands) != 7000:
+        raise SystemExit(f"expected 7000 cycles in the recording, got {len(commands)}")
+
+    def through(logfile, *extra):
+        p = subprocess.run([args.replay, "--through-firmware", logfile, "--scenario", "s1", *extra],
+                           capture_output=True, text=True)
+        print(f"$ wmr-replay --through-firmware {os.path.basename(logfile)} --scenario s1 {' '.join(extra)}"
+              f"  -> exit {p.returncode}\n{p.stdout}{p.stderr}")
+        return p
+
+    p = through(log)
+    if p.returncode != 0 or "identical: 7000 cycles" not in p.stdout:
+        raise SystemExit("the unchanged firmware must reproduce the recording exactly")
+    p = through(log, "--set", "sofbc.k1=50.5")
+    if p.returncode != 1 or "DIVERGENCE at cycle" not in p.stdout:
+        raise SystemExit("a changed gain must be reported as a divergence")
+    # Alter one recorded MotorCommandL late in the log: the divergence must be found exactly there.
+    tampered = os.path.join(w, "s1_tampered.log")
+    with open(log, encoding="ascii") as f:
+        lines = f.readlines()
+    target_k = 5000
+    seen = 0
+    for i, line in enumerate(lines):
+        if " 202#" in line:
+            if seen == target_k:
+                head, data = line.rstrip("\n").split("#")
+                b = bytearray.fromhex(data)
+                b[0] ^= 0x01  # 1 mV
+                lines[i] = head + "#" + b.hex().upper() + "\n"
+                break
+            seen += 1
+    with open(tampered, "w", encoding="ascii") as f:
+        f.writelines(lines)
+    p = through(tampered)
+    if p.returncode != 1 or f"DIVERGENCE at cycle k={target_k} " not in p.stdout or "MotorCommandL" not in p.stdout:
+        raise SystemExit(f"a 1 mV change of MotorCommandL at k={target_k} must be the first divergence")
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("check", choices=["burst", "roundtrip"])
+    ap.add_argument("check", choices=["burst", "roundtrip", "firmware"])
+    ap.add_argument("--firmware", help="wmr-firmware (firmware check)")
+    ap.add_argument("--emulator", help="wmr-emulator (firmware check)")
     ap.add_argument("--gen", required=True, help="wmr-canlog-gen")
     ap.add_argument("--record", required=True, help="wmr-record")
     ap.add_argument("--replay", required=True, help="wmr-replay")
@@ -185,7 +244,7 @@ def main():
     ap.add_argument("--frames", type=int, default=1500)
     args = ap.parse_args()
     os.makedirs(args.work, exist_ok=True)
-    {"burst": check_burst, "roundtrip": check_roundtrip}[args.check](args)
+    {"burst": check_burst, "roundtrip": check_roundtrip, "firmware": check_firmware}[args.check](args)
 
 
 if __name__ == "__main__":

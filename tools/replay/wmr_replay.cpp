@@ -10,6 +10,8 @@
 // Interface mapping: IN=OUT sends the frames recorded on interface IN to bus OUT (a bus spec, or a
 // bare SocketCAN interface name). With mappings, frames of unmapped interfaces go to --bus if given,
 // else they are not sent (like canplayer).
+// Regression replay: `wmr-replay --through-firmware LOG` (through_firmware.hpp) runs the recorded inputs
+// through firmware/runtime's FirmwareCycle and compares its outputs with the recorded ones.
 // Safety: MotorCommand (0x201/0x202) and EStopReset (0x002) frames, the ones that make motors move,
 // are withheld from buses that may reach real drivers (socketcan:) unless --allow-actuation is given;
 // what was withheld is printed.
@@ -55,7 +57,12 @@ struct Options {
                "usage: wmr-replay LOG [IN=OUT ...] [--bus SPEC] [--ignore-timestamps] [--speed F]\n"
                "                  [--loop N] [--skip-gaps S] [--filter ID[:MASK]]... [--exclude ID[:MASK]]...\n"
                "                  [--allow-actuation] [--lenient] [--verbose] [--quiet]\n"
-               "       wmr-replay --through-firmware LOG [--set KEY=VALUE]... [--lenient]\n"
+               "       wmr-replay --through-firmware LOG [--scenario fig3|s1|s2] [--controller sofbc|ofbc] [--nu X]\n"
+               "                  [--mode lockstep|realtime] [--pose-stale N] [--no-telemetry] [--first-cycle K]\n"
+               "                  [--set GAIN=VALUE]... [--lenient]\n"
+               "    GAIN: sofbc.{k1,k2,lambda,kd,eps_t,nu,command_limit_V} | ofbc.{k1,k2,lambda,kd,eps_t}\n"
+               "    Feeds the recorded pose/driver frames into the firmware's cycle (k from the Sync counters) and\n"
+               "    compares its MotorCommand/telemetry frames with the recorded ones; exit 0 identical, 1 diverged.\n"
                "  SPEC: %s; OUT in IN=OUT is a SPEC or a bare SocketCAN interface.\n"
                "  IDs and masks are hex. --loop 0 repeats forever. --skip-gaps S shortens gaps > S s to S s.\n"
                "  MotorCommand/EStopReset frames are withheld from socketcan: buses unless --allow-actuation.\n",
@@ -102,6 +109,13 @@ Options parse_args(int argc, char** argv) {
     else if (a == "--quiet" || a == "-q") o.quiet = true;
     else if (a == "--through-firmware") o.through_firmware = true;
     else if (a == "--set") o.firmware_args.push_back(val());
+    else if (a == "--scenario") o.firmware_args.push_back("scenario=" + val());
+    else if (a == "--controller") o.firmware_args.push_back("controller=" + val());
+    else if (a == "--nu") o.firmware_args.push_back("nu=" + val());
+    else if (a == "--pose-stale") o.firmware_args.push_back("pose_stale=" + val());
+    else if (a == "--first-cycle") o.firmware_args.push_back("first_cycle=" + val());
+    else if (a == "--no-telemetry") o.firmware_args.push_back("telemetry=0");
+    else if (a == "--mode") o.firmware_args.push_back("mode=" + val());
     else if (a == "-h" || a == "--help") usage(0);
     else if (!a.empty() && a[0] == '-') {
       std::fprintf(stderr, "wmr-replay: unknown option '%s'\n", a.c_str());
