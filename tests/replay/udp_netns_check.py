@@ -17,9 +17,11 @@ roundtrip: a generated log is played (wmr-replay) and recorded (wmr-record) -> R
 firmware:  a lockstep Scenario 1 run (wmr-firmware + wmr-emulator, 140 s) is recorded; wmr-replay
            --through-firmware on that log must say identical (exit 0); with a changed gain, and with one
            recorded MotorCommand altered late in the log, it must exit 1 and name the first divergence.
+           The same for a 5 s real-time run (--mode realtime): identical, and a changed nu diverges.
 """
 import argparse
 import os
+import shutil
 import signal
 import statistics
 import subprocess
@@ -83,7 +85,8 @@ def check_burst(args):
     out = os.path.join(args.work, "burst_rec.log")
     n = 20000
     subprocess.run([gen, "-o", seq, "--kinds", "seq", "--count", str(n)], check=True)
-    rec = Recorder(args.record, out, ["--count", str(n), "--duration", "60"])
+    pcap = os.path.join(args.work, "burst_rec.pcap")
+    rec = Recorder(args.record, out, ["--count", str(n), "--duration", "60", "--pcap", pcap])
     subprocess.run([args.replay, seq, "--bus", BUS, "--ignore-timestamps"], check=True)
     rec.p.wait(timeout=60)
     stats = rec.stop()
@@ -97,6 +100,15 @@ def check_burst(args):
         seqno = int.from_bytes(bytes.fromhex(frame[4:12]), "little")
         if seqno != k:
             raise SystemExit(f"frame {k} carries sequence number {seqno}: lost or reordered")
+    if shutil.which("tshark"):
+        # the recorder's pcap holds the same frames (tshark decodes it as CAN)
+        p = subprocess.run(["tshark", "-r", pcap, "-T", "fields", "-e", "can.id", "-e", "data.data"],
+                           capture_output=True, text=True, check=True)
+        rows = p.stdout.split("\n")[:-1]
+        if len(rows) != n or any(int.from_bytes(bytes.fromhex(r.split("\t")[1][:8]), "little") != k
+                                 for k, r in enumerate(rows)):
+            raise SystemExit(f"the recorded pcap does not hold the {n} frames in order ({len(rows)} packets)")
+        print(f"burst: tshark reads the recorded pcap: {len(rows)} CAN frames, in order")
     print(f"burst: {n} frames at full speed, all arrived in order, drop counter {stats['dropped']}, "
           f"kernel buffer overflows {stats['kernel_socket_drops']}, ring high water {stats['ring_high_water']}, "
           f"receive thread SCHED_FIFO {stats['rx_thread_sched_fifo']}")
@@ -229,6 +241,23 @@ def check_firmware(args):
     p = through(tampered)
     if p.returncode != 1 or f"DIVERGENCE at cycle k={target_k} " not in p.stdout or "MotorCommandL" not in p.stdout:
         raise SystemExit(f"a 1 mV change of MotorCommandL at k={target_k} must be the first divergence")
+
+    # Real time (5 s): the drain boundary is not in the log; the replay resolves it from the outputs.
+    rt = os.path.join(w, "s1_realtime.log")
+    rec = Recorder(args.record, rt)
+    emu = subprocess.Popen([args.emulator, "--bus", BUS, "--mode", "realtime", "--scenario", "s1", "--tf", "6",
+                            "--quiet"])
+    subprocess.run([args.firmware, "--bus", BUS, "--mode", "realtime", "--scenario", "s1", "--tf", "5", "--quiet"],
+                   check=True, timeout=60)
+    emu.wait(timeout=60)
+    time.sleep(0.3)
+    rec.stop()
+    p = through(rt, "--mode", "realtime")
+    if p.returncode != 0 or "identical:" not in p.stdout:
+        raise SystemExit("the unchanged firmware must reproduce the real-time recording")
+    p = through(rt, "--mode", "realtime", "--set", "sofbc.nu=1.01")
+    if p.returncode != 1 or "DIVERGENCE at cycle" not in p.stdout:
+        raise SystemExit("a changed gain must be reported as a divergence (real time)")
 
 
 def main():

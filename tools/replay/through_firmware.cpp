@@ -198,6 +198,7 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
     }
   };
   bool synced_this_cycle = false;
+  std::uint64_t late_frames_taken_cycles = 0;  // real time: cycles that had consumed frames recorded after Sync(k)
   std::array<CanFrame, runtime::kMaxFramesOut> produced{};
   std::size_t n_produced = 0;
   std::size_t next_expected = 0;  // index into produced of the next recorded output
@@ -285,6 +286,33 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
           break;
         }
       }
+      if (s.realtime && !next_inputs.empty()) {
+        // Real time: the frames recorded between Sync(k) and the outputs may or may not have been in
+        // the firmware's drain (the log cannot tell). Take the shortest prefix of them whose outputs
+        // match the recorded ones; if none does, the firmware diverged (reported with none taken).
+        std::vector<CanFrame> recorded;
+        for (std::size_t j = i; j < recs.size(); ++j) {
+          const CanFrame& g = recs[j].frame;
+          if (j > i && is_std(g) && g.id == kIdCmdR) break;
+          if (is_firmware_output(g)) recorded.push_back(g);
+        }
+        std::size_t take = 0;
+        bool matched = false;
+        for (std::size_t p = 0; p <= next_inputs.size() && !matched; ++p) {
+          runtime::FirmwareCycle trial = *cycle;
+          std::vector<CanFrame> in = inputs;
+          in.insert(in.end(), next_inputs.begin(), next_inputs.begin() + static_cast<std::ptrdiff_t>(p));
+          std::array<CanFrame, runtime::kMaxFramesOut> out{};
+          const std::size_t n = trial.process(k, std::span<const CanFrame>(in.data(), in.size()), out);
+          matched = n == recorded.size() &&
+                    std::equal(recorded.begin(), recorded.end(), out.begin(),
+                               [](const CanFrame& a, const CanFrame& b) { return same_content(a, b); });
+          if (matched) take = p;
+        }
+        if (take > 0) ++late_frames_taken_cycles;
+        inputs.insert(inputs.end(), next_inputs.begin(), next_inputs.begin() + static_cast<std::ptrdiff_t>(take));
+        next_inputs.erase(next_inputs.begin(), next_inputs.begin() + static_cast<std::ptrdiff_t>(take));
+      }
       n_produced = cycle->process(k, std::span<const CanFrame>(inputs.data(), inputs.size()), produced);
       inputs.swap(next_inputs);
       next_inputs.clear();
@@ -315,9 +343,14 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
                  log_path.c_str());
     return 2;
   }
-  std::printf("identical: %llu cycles, %llu firmware frames compared (telemetry %s), %zu log frames\n",
+  std::printf("identical: %llu cycles, %llu firmware frames compared (telemetry %s), %zu log frames",
               static_cast<unsigned long long>(cycles), static_cast<unsigned long long>(compared),
               cc.telemetry ? "on" : "off", recs.size());
+  if (s.realtime) {
+    std::printf("; real time: %llu cycles had also drained frames recorded after their Sync",
+                static_cast<unsigned long long>(late_frames_taken_cycles));
+  }
+  std::printf("\n");
   return 0;
 }
 
