@@ -6,6 +6,7 @@
 #include "firmware/control/adaptive_bound.hpp"
 #include "firmware/control/lookahead_output.hpp"
 #include "firmware/control/measurement.hpp"
+#include "firmware/control/observer_state.hpp"
 #include "firmware/control/reference.hpp"
 #include "firmware/control/step_status.hpp"
 
@@ -27,21 +28,8 @@ struct OfbcConfig {
   RobotGeometry geometry{};
 };
 
-struct OfbcState {
-  Vec2 yhat_m = Vec2::Zero();          // y_hat
-  Vec2 yo_hat_dot_mps = Vec2::Zero();  // auxiliary observer state of Eqs. 55-56
-  Vec4 theta_hat = Vec4::Zero();
-};
-
-struct OfbcOutput {
-  Vec2 u_V = Vec2::Zero();
-  Vec2 e_m = Vec2::Zero();
-  Vec2 z_m = Vec2::Zero();
-  Vec2 yhat_dot_mps = Vec2::Zero();
-  Vec2 yr_dot_mps = Vec2::Zero();
-  Vec2 r_sum_mps = Vec2::Zero();
-  double rho_hat = 0.0;
-};
+using OfbcState = ObserverState;
+using OfbcOutput = StepSignals;
 
 [[nodiscard]] OfbcState ofbc_initial_state(const OfbcGains& gains, const Measurement& first);
 

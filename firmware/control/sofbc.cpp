@@ -51,26 +51,11 @@ StepStatus sofbc_step(const SofbcConfig& config, SofbcState& state, const Measur
   }
 
   // Advance the observer (Eqs. 19-20) and the adaptive law (Eq. 18) by one period (forward Euler).
-  const Vec2 yo_hat_ddot = yr_ddot + g.kd * g.lambda * sat.derivative(z).cwiseProduct(s_z);  // Eq. 20
-  const Vec4 theta_dot = theta_hat_rate(g.adaptive, state.theta_hat, regressor, r_sum);     // Eq. 18
-  SofbcState next;
-  next.yhat_m = state.yhat_m + dt_s * yhat_dot;
-  next.yo_hat_dot_mps = state.yo_hat_dot_mps + dt_s * yo_hat_ddot;
-  next.theta_hat = state.theta_hat + dt_s * theta_dot;
-
-  if (!u.allFinite() || !next.yhat_m.allFinite() || !next.yo_hat_dot_mps.allFinite() ||
-      !next.theta_hat.allFinite() || !std::isfinite(rho_hat)) {
-    return StepStatus::kNonFiniteOutput;
-  }
-  state = next;
-  out.u_V = u;
-  out.e_m = e;
-  out.z_m = z;
-  out.yhat_dot_mps = yhat_dot;
-  out.yr_dot_mps = yr_dot;
-  out.r_sum_mps = r_sum;
-  out.rho_hat = rho_hat;
-  return StepStatus::kOk;
+  ObserverRates rates;
+  rates.yhat_dot_mps = yhat_dot;
+  rates.yo_hat_ddot_mps2 = yr_ddot + g.kd * g.lambda * sat.derivative(z).cwiseProduct(s_z);  // Eq. 20
+  rates.theta_hat_dot = theta_hat_rate(g.adaptive, state.theta_hat, regressor, r_sum);      // Eq. 18
+  return commit_step(state, rates, dt_s, StepSignals{u, e, z, yhat_dot, yr_dot, r_sum, rho_hat}, out);
 }
 
 Vec2 sofbc_command_bound_V(const SofbcConfig& config, double rho_hat, double phi_rad) {

@@ -8,6 +8,7 @@
 #include "firmware/control/adaptive_bound.hpp"
 #include "firmware/control/lookahead_output.hpp"
 #include "firmware/control/measurement.hpp"
+#include "firmware/control/observer_state.hpp"
 #include "firmware/control/reference.hpp"
 #include "firmware/control/saturation.hpp"
 #include "firmware/control/step_status.hpp"
@@ -46,22 +47,8 @@ struct SofbcConfig {
   RobotGeometry geometry{};
 };
 
-struct SofbcState {
-  Vec2 yhat_m = Vec2::Zero();        // y_hat, the observer's output estimate
-  Vec2 yo_hat_dot_mps = Vec2::Zero();  // auxiliary observer state of Eqs. 19-20 (written y_hat_o' there)
-  Vec4 theta_hat = Vec4::Zero();     // adaptive bound parameters (Eq. 18)
-};
-
-// What one step produced, besides the command: the internal signals a log or a plot wants.
-struct SofbcOutput {
-  Vec2 u_V = Vec2::Zero();             // commanded wheel voltages [right, left], before driver saturation
-  Vec2 e_m = Vec2::Zero();             // e = y - y_d
-  Vec2 z_m = Vec2::Zero();             // z = y - y_hat
-  Vec2 yhat_dot_mps = Vec2::Zero();    // observer velocity estimate (Eq. 19)
-  Vec2 yr_dot_mps = Vec2::Zero();      // Eq. 12
-  Vec2 r_sum_mps = Vec2::Zero();       // r1_hat + r2_hat (Remark 3)
-  double rho_hat = 0.0;                // rho_hat = G theta_hat
-};
+using SofbcState = ObserverState;
+using SofbcOutput = StepSignals;
 
 // Initial conditions of Section 3.1: y_hat(0) = y(0), z(0) = 0, y_hat'(0) = 0 (hence the auxiliary
 // observer state starts at -(Lambda + k_d) s(z(0)) = 0), theta_hat(0) from the gains.

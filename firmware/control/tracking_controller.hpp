@@ -48,8 +48,7 @@ class TrackingController {
 
  private:
   ControllerConfig config_;
-  SofbcState sofbc_state_{};
-  OfbcState ofbc_state_{};
+  ObserverState state_{};  // the selected controller's state (both share its shape)
   bool initialised_ = false;
 };
 
