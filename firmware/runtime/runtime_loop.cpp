@@ -59,10 +59,14 @@ Buffers g_buffers;
 
 void finish_cycle(FirmwareCycle& cycle, Io& io, std::size_t n_rx, std::uint64_t k, const LoopOptions& options,
                   std::int64_t start_ns, hal::Clock& clock, CycleObserver observer) {
+  // Real time: the loop's timing goes out in ControllerStatus. Lockstep: zeros, so every outgoing frame is
+  // a deterministic function of the inputs (a recorded lockstep run replays frame for frame).
   LoopTelemetry tel;
-  tel.missed_cycles = io.stats.missed_cycles;
-  tel.exec_time_max_ns = io.stats.exec_ns.count() > 0 ? io.stats.exec_ns.max_ns() : 0;
-  tel.period_jitter_max_ns = io.stats.period_jitter_ns.count() > 0 ? io.stats.period_jitter_ns.max_ns() : 0;
+  if (options.mode == LoopMode::kRealtime) {
+    tel.missed_cycles = io.stats.missed_cycles;
+    tel.exec_time_max_ns = io.stats.exec_ns.count() > 0 ? io.stats.exec_ns.max_ns() : 0;
+    tel.period_jitter_max_ns = io.stats.period_jitter_ns.count() > 0 ? io.stats.period_jitter_ns.max_ns() : 0;
+  }
   cycle.set_loop_telemetry(tel);
   const std::size_t n_tx = cycle.process(k, std::span<const hal::CanFrame>(g_buffers.rx.data(), n_rx), g_buffers.tx);
   for (std::size_t i = 0; i < n_tx; ++i) io.send(g_buffers.tx[i]);

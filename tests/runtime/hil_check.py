@@ -155,7 +155,8 @@ def case_realtime_10s(bins, work):
               ran, missed, st["exec_time"]["mean_us"], st["exec_time"]["p99_us"], st["exec_time"]["max_us"],
               st["period_jitter"]["mean_us"], st["period_jitter"]["p99_us"], st["period_jitter"]["max_us"],
               st["fault_entries"]))
-    if not 495 <= ran + missed <= 505:
+    # k counts skipped cycles too: the loop ends at k >= 500 (a last overrun may jump past it).
+    if not 500 <= ran + missed <= 550:
         fail("the loop covered %d cycles (ran + missed), expected ~500" % (ran + missed))
     if ran < 250:
         fail("only %d cycles ran" % ran)
