@@ -38,3 +38,9 @@ if(TARGET wmr-firmware AND TARGET wmr-emulator)
             --emulator $<TARGET_FILE:wmr-emulator> --work ${CMAKE_CURRENT_BINARY_DIR}/udp_firmware)
   set_tests_properties(wmr_replay_through_firmware PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL ON)
 endif()
+
+# Command-line behaviour: line-numbered errors, --lenient, actuation withheld from socketcan: (dry run).
+add_test(NAME wmr_replay_cli
+  COMMAND ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cli_check.py --record $<TARGET_FILE:wmr-record>
+          --replay $<TARGET_FILE:wmr-replay> --work ${CMAKE_CURRENT_BINARY_DIR}/cli)
+set_tests_properties(wmr_replay_cli PROPERTIES LABELS replay TIMEOUT 120)

@@ -161,7 +161,9 @@ def check_roundtrip(args):
     if p.returncode != 0:
         raise SystemExit(f"wmr-replay exit {p.returncode}")
     time.sleep(0.3)
-    rec.stop()
+    st = rec.stop(signal.SIGTERM)  # SIGTERM stops as cleanly as SIGINT
+    if st["stop"] != "signal":
+        raise SystemExit(f"recorder stop reason {st['stop']}")
     got = read_log(r1)
     same_frames("wmr-replay", ref, got)
     results["wmr-replay"] = timing_errors(ref, got)

@@ -38,6 +38,24 @@ namespace canlog = wmr::tools::canlog;
 namespace replay = wmr::tools::replay;
 
 std::atomic<bool> g_stop{false};
+
+// --dry-run: accepts every frame, sends nothing.
+class NullBus final : public wmr::hal::CanBus {
+ public:
+  wmr::hal::SendResult send(const wmr::hal::CanFrame&) override {
+    ++counters_.tx_ok;
+    return wmr::hal::SendResult::kOk;
+  }
+  wmr::hal::ReceiveResult receive(wmr::hal::CanFrame&, std::int64_t) override {
+    return wmr::hal::ReceiveResult::kTimeout;
+  }
+  wmr::hal::BusState state() const override { return wmr::hal::BusState::kActive; }
+  const wmr::hal::BusCounters& counters() const override { return counters_; }
+  void note_dropped() override { ++counters_.tx_dropped; }
+
+ private:
+  wmr::hal::BusCounters counters_{};
+};
 extern "C" void on_signal(int) { g_stop.store(true); }
 
 struct Options {
@@ -49,6 +67,7 @@ struct Options {
   bool verbose = false;
   bool quiet = false;
   bool through_firmware = false;
+  bool dry_run = false;  // open no bus: report what would be sent and withheld
   std::vector<std::string> firmware_args;  // --set KEY=VALUE etc. for --through-firmware
 };
 
@@ -56,7 +75,7 @@ struct Options {
   std::fprintf(rc == 0 ? stdout : stderr,
                "usage: wmr-replay LOG [IN=OUT ...] [--bus SPEC] [--ignore-timestamps] [--speed F]\n"
                "                  [--loop N] [--skip-gaps S] [--filter ID[:MASK]]... [--exclude ID[:MASK]]...\n"
-               "                  [--allow-actuation] [--lenient] [--verbose] [--quiet]\n"
+               "                  [--allow-actuation] [--dry-run] [--lenient] [--verbose] [--quiet]\n"
                "       wmr-replay --through-firmware LOG [--scenario fig3|s1|s2] [--controller sofbc|ofbc] [--nu X]\n"
                "                  [--mode lockstep|realtime] [--pose-stale N] [--no-telemetry] [--first-cycle K]\n"
                "                  [--set GAIN=VALUE]... [--lenient]\n"
@@ -108,6 +127,7 @@ Options parse_args(int argc, char** argv) {
     else if (a == "--verbose" || a == "-v") o.verbose = true;
     else if (a == "--quiet" || a == "-q") o.quiet = true;
     else if (a == "--through-firmware") o.through_firmware = true;
+    else if (a == "--dry-run" || a == "-n") o.dry_run = true;
     else if (a == "--set") o.firmware_args.push_back(val());
     else if (a == "--scenario") o.firmware_args.push_back("scenario=" + val());
     else if (a == "--controller") o.firmware_args.push_back("controller=" + val());
@@ -167,7 +187,8 @@ int main(int argc, char** argv) {
       if (outputs[i].spec == spec) return static_cast<int>(i);
     }
     std::string err;
-    std::unique_ptr<wmr::hal::CanBus> bus = canlog::open_bus(spec, err);
+    std::unique_ptr<wmr::hal::CanBus> bus =
+        opt.dry_run ? std::make_unique<NullBus>() : canlog::open_bus(spec, err);
     if (!bus) {
       std::fprintf(stderr, "wmr-replay: cannot open bus '%s': %s\n", spec.c_str(), err.c_str());
       std::exit(1);
@@ -197,8 +218,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "wmr-replay: withheld (line %zu, to %s): %s\n", w.line, w.output.c_str(), w.text.c_str());
   }
   if (!opt.quiet) {
-    std::fprintf(stderr, "wmr-replay: %llu frames sent, %llu dropped (bus full), %llu send errors, %llu filtered",
-                 static_cast<unsigned long long>(st.sent), static_cast<unsigned long long>(st.dropped),
+    std::fprintf(stderr, "wmr-replay: %s%llu frames %s, %llu dropped (bus full), %llu send errors, %llu filtered",
+                 opt.dry_run ? "dry run: " : "", static_cast<unsigned long long>(st.sent),
+                 opt.dry_run ? "would be sent" : "sent",
+                 static_cast<unsigned long long>(st.dropped),
                  static_cast<unsigned long long>(st.send_errors), static_cast<unsigned long long>(st.filtered));
     if (st.unrouted != 0) {
       std::fprintf(stderr, ", %llu on unmapped interfaces", static_cast<unsigned long long>(st.unrouted));
