@@ -5,7 +5,9 @@ Run inside a private network namespace (CTest runs `unshare -n hil_check.py ...`
 and routes 224.0.0.0/4 to it itself, and refuses to run in the host's namespace (it checks that the only
 interface is lo), so no multicast ever reaches the host network.
 
-usage: hil_check.py CASE --bin-dir BUILD_DIR --work DIR
+usage: hil_check.py CASE --bin-dir BUILD_DIR --work DIR [--bus SPEC --no-netns]
+  --bus socketcan:vcan0 --no-netns: the same checks over SocketCAN (e.g. in the vcan guest, where the
+  interface exists); the default is the UDP bus inside the private namespace.
 CASE:
   lockstep-s1     Scenario 1 (140 s) in lockstep: log.csv equals `wmr-sim --wire-quantisation` byte for byte
                   (and metrics.json); the firmware's commands equal the emulator's received commands.
@@ -28,7 +30,7 @@ import subprocess
 import sys
 import time
 
-BUS = "udp:239.74.163.2"
+BUS = "udp:239.74.163.2"  # replaced by --bus
 DT = 0.02
 
 
@@ -276,8 +278,14 @@ def main():
     ap.add_argument("case", choices=sorted(CASES))
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--work", required=True)
+    ap.add_argument("--bus", default=BUS)
+    ap.add_argument("--no-netns", action="store_true", help="do not require/set up a private namespace")
     a = ap.parse_args()
-    setup_netns()
+    if a.bus.startswith("udp:") and a.no_netns:
+        fail("the UDP bus only runs inside a private network namespace")
+    globals()["BUS"] = a.bus
+    if not a.no_netns:
+        setup_netns()
     bins = Bins(a.bin_dir)
     shutil.rmtree(a.work, ignore_errors=True)
     os.makedirs(a.work)
