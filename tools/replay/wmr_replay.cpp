@@ -16,6 +16,8 @@
 // are withheld from buses that may reach real drivers (socketcan:) unless --allow-actuation is given;
 // what was withheld is printed.
 #include <signal.h>
+#include <sched.h>
+#include <sys/mman.h>
 #include <sys/prctl.h>
 
 #include <algorithm>
@@ -68,6 +70,7 @@ struct Options {
   bool quiet = false;
   bool through_firmware = false;
   bool dry_run = false;  // open no bus: report what would be sent and withheld
+  bool realtime = true;  // SCHED_FIFO + mlockall when permitted (best effort)
   std::vector<std::string> firmware_args;  // --set KEY=VALUE etc. for --through-firmware
 };
 
@@ -75,7 +78,7 @@ struct Options {
   std::fprintf(rc == 0 ? stdout : stderr,
                "usage: wmr-replay LOG [IN=OUT ...] [--bus SPEC] [--ignore-timestamps] [--speed F]\n"
                "                  [--loop N] [--skip-gaps S] [--filter ID[:MASK]]... [--exclude ID[:MASK]]...\n"
-               "                  [--allow-actuation] [--dry-run] [--lenient] [--verbose] [--quiet]\n"
+               "                  [--allow-actuation] [--dry-run] [--no-rt] [--lenient] [--verbose] [--quiet]\n"
                "       wmr-replay --through-firmware LOG [--scenario fig3|s1|s2] [--controller sofbc|ofbc] [--nu X]\n"
                "                  [--mode lockstep|realtime] [--pose-stale N] [--no-telemetry] [--first-cycle K]\n"
                "                  [--set GAIN=VALUE]... [--lenient]\n"
@@ -128,6 +131,7 @@ Options parse_args(int argc, char** argv) {
     else if (a == "--quiet" || a == "-q") o.quiet = true;
     else if (a == "--through-firmware") o.through_firmware = true;
     else if (a == "--dry-run" || a == "-n") o.dry_run = true;
+    else if (a == "--no-rt") o.realtime = false;
     else if (a == "--set") o.firmware_args.push_back(val());
     else if (a == "--scenario") o.firmware_args.push_back("scenario=" + val());
     else if (a == "--controller") o.firmware_args.push_back("controller=" + val());
@@ -208,6 +212,15 @@ int main(int argc, char** argv) {
   sigaction(SIGTERM, &sa, nullptr);
   // Wake-ups as close to the deadline as the kernel can: no timer slack (default 50 us).
   (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+  bool rt_ok = false;
+  if (opt.realtime && !opt.replay.ignore_timestamps) {
+    // Best effort: a sleeping SCHED_FIFO sender wakes on time even on a busy machine (--no-rt: off).
+    constexpr int kFifoPriority = 20;
+    sched_param sp{};
+    sp.sched_priority = kFifoPriority;
+    rt_ok = sched_setscheduler(0, SCHED_FIFO, &sp) == 0;
+    if (rt_ok) (void)mlockall(MCL_CURRENT | MCL_FUTURE);
+  }
 
   replay::MonotonicScheduler sched(g_stop);
   replay::ReplayStats st =
@@ -237,8 +250,8 @@ int main(int argc, char** argv) {
         const auto idx = static_cast<std::size_t>(q * static_cast<double>(st.late_ns.size() - 1));
         return static_cast<double>(st.late_ns[idx]) / 1e3;
       };
-      std::fprintf(stderr, "wmr-replay: send time - deadline: median %.1f us, p99 %.1f us, max %.1f us\n", pct(0.5),
-                   pct(0.99), pct(1.0));
+      std::fprintf(stderr, "wmr-replay: send time - deadline: median %.1f us, p99 %.1f us, max %.1f us (%s)\n",
+                   pct(0.5), pct(0.99), pct(1.0), rt_ok ? "SCHED_FIFO" : "normal scheduling");
     }
   }
   if (st.withheld != 0) {
