@@ -98,8 +98,8 @@ fi
 # 3. Run the two processes.
 mkdir -p "$OUT"
 rm -f "$OUT/plant.csv" "$OUT/firmware.csv" "$OUT/log.csv" "$OUT/metrics.json"
+# Real time: the emulator's clock starts at the firmware's first Sync, so the same duration ends both together.
 EMU_TF="$TF"
-[ "$MODE" = realtime ] && EMU_TF="$(awk -v t="$TF" 'BEGIN { print t + 0.5 }')"
 # shellcheck disable=SC2086
 "$EMU" --bus "$BUS" --mode "$MODE" --scenario "$SCENARIO" --tf "$EMU_TF" --seed "$SEED" \
   --log "$OUT/plant.csv" $EMU_ARGS >"$OUT/emulator.txt" 2>&1 &

@@ -149,8 +149,7 @@ def case_lockstep_s1(bins, work):
 
 def case_realtime_10s(bins, work):
     # Near the reference (|e(0)| ~ 0.87 m), fig3 gains: converges within the 10 s.
-    wall, st = run_pair(bins, work, "realtime", "fig3", 10, emu_extra=["--initial-pose", "3.5,7.5,0.46"],
-                        emu_tf=10.2)
+    wall, st = run_pair(bins, work, "realtime", "fig3", 10, emu_extra=["--initial-pose", "3.5,7.5,0.46"])
     ran, missed = st["cycles_run"], st["missed_cycles"]
     print("cycles ran %d, missed (overruns, skipped) %d; exec us mean %.1f p99 %.1f max %.1f; period jitter us "
           "mean %.1f p99 %.1f max %.1f; faults entered %d" % (
