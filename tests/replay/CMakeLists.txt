@@ -2,6 +2,12 @@
 wmr_add_gtest(wmr_test_canlog LABELS replay SOURCES test_canlog.cpp LIBS wmr_canlog)
 wmr_add_gtest(wmr_test_replay_core LABELS replay SOURCES test_replay_core.cpp LIBS wmr_replay_core)
 
+# The script-driven checks below run the tools directly on the host (python, can-utils, tshark, netns):
+# not in a cross build (the GoogleTest suites above run there under the emulator).
+if(CMAKE_CROSSCOMPILING)
+  return()
+endif()
+
 # Third-party readers of our files (can-utils log2long/log2asc, python-can, tshark).
 set(WMR_PYTHON3 /usr/bin/python3 CACHE FILEPATH "Python with Debian's python3-can")
 foreach(check log2long log2asc pythoncan tshark)
