@@ -6,6 +6,7 @@ bool CycleCsvLog::open(const char* path) {
   close();
   file_ = std::fopen(path, "w");
   if (file_ == nullptr) return false;
+  std::setvbuf(file_, buffer_, _IOFBF, sizeof buffer_);  // before any I/O (C11 7.21.5.6)
   std::fputs(
       "k,t_s,pose_fresh,pose_age,stepped,y1_m,y2_m,phi_meas_rad,yd1_m,yd2_m,e1_m,e2_m,u_a1_V,u_a2_V,u_cmd1_V,"
       "u_cmd2_V,mode,theta_hat1,theta_hat2,theta_hat3,theta_hat4,rho_hat,yhat1_m,yhat2_m,yhat_dot1_mps,"

@@ -6,6 +6,7 @@
 //   sup_state,reason,active,fault_r,fault_l
 #pragma once
 
+#include <cstddef>
 #include <cstdio>
 
 #include "firmware/runtime/firmware_cycle.hpp"
@@ -28,7 +29,9 @@ class CycleCsvLog {
   static void observe(void* ctx, const CycleRecord& r, const FirmwareCycle& cycle);
 
  private:
+  static constexpr std::size_t kBufferBytes = 1U << 16U;
   std::FILE* file_ = nullptr;
+  char buffer_[kBufferBytes]{};  // stdio buffer given with setvbuf: no lazy malloc at the first write
 };
 
 }  // namespace wmr::runtime

@@ -8,6 +8,10 @@
 #include <vector>
 
 #include "firmware/runtime/firmware_cycle.hpp"
+#include "firmware/runtime/runtime_loop.hpp"
+#include "hal/can/loopback_bus.hpp"
+
+#include <thread>
 
 extern "C" void* __libc_malloc(std::size_t);
 extern "C" void* __libc_calloc(std::size_t, std::size_t);
@@ -15,18 +19,23 @@ extern "C" void* __libc_realloc(void*, std::size_t);
 
 namespace {
 std::atomic<long> g_allocs{0};
+thread_local long t_allocs = 0;  // this thread's allocations (the loop test's partner thread may allocate)
+void count() {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  ++t_allocs;
 }
+}  // namespace
 
 extern "C" void* malloc(std::size_t n) {
-  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  count();
   return __libc_malloc(n);
 }
 extern "C" void* calloc(std::size_t a, std::size_t b) {
-  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  count();
   return __libc_calloc(a, b);
 }
 extern "C" void* realloc(void* p, std::size_t n) {
-  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  count();
   return __libc_realloc(p, n);
 }
 
@@ -70,6 +79,57 @@ TEST(CycleNoHeap, TwoThousandCyclesAllocateNothing) {
   EXPECT_EQ(g_allocs.load(), before);
   EXPECT_GT(cycle.counters().commands_enabled, 1000U);
   EXPECT_EQ(cycle.counters().decode.wrong_dlc, 2000U);
+}
+
+// A partner that answers every Sync like the emulator (pose, both statuses; heartbeats every 5th).
+void answer_syncs(hal::LoopbackBus& bus, std::uint64_t cycles) {
+  std::uint64_t answered = 0;
+  hal::CanFrame f;
+  while (answered < cycles) {
+    if (bus.receive(f, 2'000'000'000) != hal::ReceiveResult::kOk) return;
+    if (f.id != proto::kIdSync) continue;
+    const std::uint8_t c = f.data[0];
+    hal::CanFrame o;
+    if (answered % 5 == 0) {
+      (void)proto::encode(proto::Heartbeat{proto::NodeId::kDriverRight, proto::NodeState::kOperational}, o);
+      (void)bus.send(o);
+      (void)proto::encode(proto::Heartbeat{proto::NodeId::kDriverLeft, proto::NodeState::kOperational}, o);
+      (void)bus.send(o);
+    }
+    (void)proto::encode(proto::PoseXY{50.0 - 0.001 * static_cast<double>(answered), 20.0, c}, o);
+    (void)bus.send(o);
+    (void)proto::encode(proto::PoseHeading{-3.14, c, 100}, o);
+    (void)bus.send(o);
+    (void)proto::encode(proto::MotorStatus{proto::Motor::kRight, 0, 0.0, 0, c}, o);
+    (void)bus.send(o);
+    (void)proto::encode(proto::MotorStatus{proto::Motor::kLeft, 0, 0.0, 0, c}, o);
+    (void)bus.send(o);
+    ++answered;
+  }
+}
+
+// The whole lockstep loop (bus receive/send, cycle, statistics) allocates nothing in its thread.
+TEST(CycleNoHeap, LockstepLoopAllocatesNothing) {
+  static hal::LoopbackHub hub;
+  static hal::LoopbackBus fw_bus(hub);
+  static hal::LoopbackBus partner_bus(hub);
+  static FirmwareCycle cycle(CycleConfig{});
+  static LoopStats stats;
+  constexpr std::uint64_t kCycles = 1000;
+  std::thread partner([&] { answer_syncs(partner_bus, kCycles); });
+  LoopOptions lo;
+  lo.mode = LoopMode::kLockstep;
+  lo.cycles = kCycles;
+  hal::SteadyClock clock;
+  const long before = t_allocs;
+  const LoopResult r = run_loop(cycle, fw_bus, clock, lo, stats, nullptr, CycleObserver{});
+  const long after = t_allocs;
+  partner.join();
+  ASSERT_EQ(r, LoopResult::kDone);
+  EXPECT_EQ(stats.cycles_run, kCycles);
+  EXPECT_EQ(stats.lockstep_timeouts, 0U);
+  EXPECT_GT(cycle.counters().commands_enabled, kCycles - 10);
+  EXPECT_EQ(after, before);
 }
 
 }  // namespace
