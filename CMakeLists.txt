@@ -21,10 +21,6 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(WmrFlags)
-# Cross builds (cmake/toolchains/, presets aarch64*): every test in the tree also carries the label `cross`.
-if(CMAKE_CROSSCOMPILING)
-  set_property(DIRECTORY PROPERTY LABELS cross)
-endif()
 include(SizeReport)  # target size-report: firmware text/data/bss and stack frames (cmake/SizeReport.cmake)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

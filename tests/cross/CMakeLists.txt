@@ -2,7 +2,8 @@
 #  - zero heap use in the running loop (wmr_test_heap_count, label unit: host and target);
 #  - the same closed loop on the host and on the target agrees to 1e-9 relative (cross builds only:
 #    the host programs come from a host sub-build, host-reference/, made by ExternalProject).
-# Every test of a cross build also carries the label `cross` (root CMakeLists.txt).
+# Label `cross`: runs in the cross build (target programs under qemu-aarch64); ctest --preset aarch64
+# runs the labels unit and cross.
 
 # The counting allocator replaces malloc & co.: no builtin knowledge of them, or GCC may turn
 # malloc + memset inside calloc back into a call to calloc.
@@ -13,7 +14,11 @@ if(TARGET wmr_runtime)  # the firmware's 50 Hz cycle (firmware/runtime), when it
   list(APPEND heap_sources heap_count_runtime_test.cpp)
   list(APPEND heap_libs wmr_runtime)
 endif()
-wmr_add_gtest(wmr_test_heap_count LABELS unit SOURCES ${heap_sources} LIBS ${heap_libs})
+set(heap_labels unit)
+if(CMAKE_CROSSCOMPILING)
+  list(APPEND heap_labels cross)
+endif()
+wmr_add_gtest(wmr_test_heap_count LABELS ${heap_labels} SOURCES ${heap_sources} LIBS ${heap_libs})
 
 # Programs that write every signal of a closed loop as hex floats, for the host-vs-target comparison.
 # Built in cross builds and in their host-reference sub-build only.
@@ -86,7 +91,7 @@ function(wmr_cross_compare name)
       set(exe ${ARG_PROGRAM})  # an executable target: ctest runs it through CMAKE_CROSSCOMPILING_EMULATOR
     endif()
     add_test(NAME ${name}.${side} COMMAND ${exe} ${args})
-    set_tests_properties(${name}.${side} PROPERTIES FIXTURES_SETUP ${name} TIMEOUT 300)
+    set_tests_properties(${name}.${side} PROPERTIES FIXTURES_SETUP ${name} TIMEOUT 300 LABELS cross)
   endforeach()
   set(pairs)
   foreach(o IN LISTS ARG_OUTPUTS)
@@ -98,7 +103,7 @@ function(wmr_cross_compare name)
     COMMAND ${CMAKE_COMMAND} -DPYTHON=${WMR_PYTHON3} -DSCRIPT=${CMAKE_CURRENT_SOURCE_DIR}/compare_runs.py
             -DIDENTICAL=${WMR_CROSS_REQUIRE_BIT_IDENTICAL}
             "-DPAIRS=${pairs}" -P ${CMAKE_CURRENT_SOURCE_DIR}/compare_all.cmake)
-  set_tests_properties(${name}.compare PROPERTIES FIXTURES_REQUIRED ${name})
+  set_tests_properties(${name}.compare PROPERTIES FIXTURES_REQUIRED ${name} LABELS cross)
 endfunction()
 
 # The control core with the trivial kinematic plant (no sim/ needed).
@@ -131,3 +136,4 @@ foreach(lib wmr_supervisor wmr_runtime wmr_sim)
 endforeach()
 add_test(NAME cross_no_fma_instructions
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_no_fma.sh ${CMAKE_OBJDUMP} ${fma_libs})
+set_tests_properties(cross_no_fma_instructions PROPERTIES LABELS cross)
