@@ -9,9 +9,10 @@ namespace, brings lo up and routes 224.0.0.0/4 to lo, so no datagram ever leaves
 
 burst:     20,000 frames at full speed (wmr-replay --ignore-timestamps) into wmr-record: every frame arrives,
            in order, the drop counter says 0.
-roundtrip: a generated log is played (wmr-replay) and recorded (wmr-record) -> R0; R0 is replayed by
-           wmr-replay and, in the same run, by python-can's can.player, each recorded again -> R1, R2.
-           R1 and R2 must hold exactly R0's frames in R0's order; the inter-frame timing error against R0
+roundtrip: a generated log (data, remote, error frames) is played (wmr-replay) and recorded (wmr-record)
+           -> R0; R0 is replayed by wmr-replay and, in the same run, by python-can's can.player (R0 without
+           error frames, see below), each recorded again -> R1, R2. R1 and R2 must hold exactly the frames
+           they were given, in order; the inter-frame timing error against R0
            (median, p99) is printed for both, side by side. Timing is reported, never a pass/fail criterion.
            The recorders are stopped by SIGINT: the files must be complete and flushed.
 firmware:  a lockstep Scenario 1 run (wmr-firmware + wmr-emulator, 140 s) is recorded; wmr-replay
@@ -139,8 +140,8 @@ def check_roundtrip(args):
     replay = args.replay
     w = args.work
     src = os.path.join(w, "rt_source.log")
-    # ~3 s of traffic: 1 ms period + 0..2 ms jitter, standard/extended data and remote frames
-    subprocess.run([gen, "-o", src, "--kinds", "data", "--count", str(args.frames), "--period-us", "1000",
+    # ~3 s of traffic: 1 ms period + 0..2 ms jitter; standard/extended data, remote and error frames
+    subprocess.run([gen, "-o", src, "--kinds", "all", "--count", str(args.frames), "--period-us", "1000",
                     "--jitter-us", "2000", "--seed", "5"], check=True)
 
     r0 = os.path.join(w, "rt_R0.log")
@@ -168,26 +169,37 @@ def check_roundtrip(args):
     same_frames("wmr-replay", ref, got)
     results["wmr-replay"] = timing_errors(ref, got)
 
+    # can.player gets R0 without its error frames: by default it does not send error frames, and
+    # python-can 4.1's reader takes error frames without CAN_ERR_BUSERROR for extended data frames.
+    r0_noerr = os.path.join(w, "rt_R0_no_error_frames.log")
+    with open(r0, encoding="ascii") as fin, open(r0_noerr, "w", encoding="ascii") as fout:
+        for line in fin:
+            ident = line.split()[2].split("#")[0]
+            if not (len(ident) == 8 and int(ident, 16) & 0x20000000):
+                fout.write(line)
+    ref_noerr = read_log(r0_noerr)
     r2 = os.path.join(w, "rt_R2_canplayer.log")
     rec = Recorder(record, r2)
-    p = subprocess.run([args.python, "-m", "can.player", "-i", "udp_multicast", "-c", GROUP, r0],
+    p = subprocess.run([args.python, "-m", "can.player", "-i", "udp_multicast", "-c", GROUP, r0_noerr],
                        capture_output=True, text=True)
     if p.returncode != 0:
         raise SystemExit(f"can.player exit {p.returncode}: {p.stderr[-2000:]}")
     time.sleep(0.3)
     rec.stop()
     got = read_log(r2)
-    same_frames("python-can can.player", ref, got)
-    results["can.player"] = timing_errors(ref, got)
+    same_frames("python-can can.player", ref_noerr, got)
+    results["can.player"] = timing_errors(ref_noerr, got)
 
     span = ref[-1][0] - ref[0][0]
-    print(f"\nround trip over {BUS}: {len(ref)} frames over {span:.2f} s, frames identical for both players")
+    n_err = len(ref) - len(ref_noerr)
+    print(f"\nround trip over {BUS}: {len(ref)} frames over {span:.2f} s (data, remote and {n_err} error frames);"
+          f" identical through wmr-replay; identical through can.player on the {len(ref_noerr)} non-error frames")
     print(f"{'inter-frame timing error |dt_out - dt_in|':44s} {'median':>10s} {'p99':>10s} {'max':>10s}")
     for name, errs in results.items():
         print(f"{name:44s} {pct(errs, 0.5):8.1f}us {pct(errs, 0.99):8.1f}us {max(errs):8.1f}us")
-    for name, r in (("wmr-replay", r1), ("can.player", r2)):
+    for name, r, base in (("wmr-replay", r1, ref), ("can.player", r2, ref_noerr)):
         got = read_log(r)
-        drift = ((got[-1][0] - got[0][0]) - span) * 1e6
+        drift = ((got[-1][0] - got[0][0]) - (base[-1][0] - base[0][0])) * 1e6
         print(f"{name:44s} end-to-end drift over the log: {drift:+.0f} us")
 
 
