@@ -23,12 +23,12 @@ endif()
 # network namespace (unshare -n; hil_check.py refuses to run anywhere else).
 find_program(WMR_UNSHARE unshare)
 if(TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET wmr-sim AND WMR_UNSHARE)
-  foreach(case lockstep-s1 realtime-10s pose-loss estop driver-fault)
+  foreach(case lockstep-s1 realtime-10s realtime-pose-loss pose-loss estop driver-fault)
     add_test(NAME runtime_hil_${case}
       COMMAND ${WMR_UNSHARE} -n /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hil_check.py ${case}
               --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hil/${case})
     set_tests_properties(runtime_hil_${case} PROPERTIES LABELS hil TIMEOUT 300)
   endforeach()
   # The two real-time runs must not compete with each other for the CPU.
-  set_tests_properties(runtime_hil_realtime-10s PROPERTIES RUN_SERIAL TRUE)
+  set_tests_properties(runtime_hil_realtime-10s runtime_hil_realtime-pose-loss PROPERTIES RUN_SERIAL TRUE)
 endif()

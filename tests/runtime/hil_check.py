@@ -17,6 +17,8 @@ CASE:
                   3 cycles of the first missing sample, driving again once poses are back, tracking resumes.
   estop           lockstep, EStop at 50 s, EStopReset at 60 s: stopped (0 V, mode off) from the EStop cycle
                   until the reset, driving after it; tracking recovers by the end.
+  realtime-pose-loss  8 s in real time, pose frames stop at 3 s and resume at 4 s (emulator clock): every cycle
+                  from the 3rd after the last fresh pose until poses are back commands 0 V; driving again after.
   driver-fault    lockstep, left driver reports an overcurrent bit over [50 s, 51 s): both commands 0 V in
                   every cycle whose status carries the bit, driving again after.
 """
@@ -263,7 +265,38 @@ def case_driver_fault(bins, work):
     print("OK")
 
 
+def case_realtime_pose_loss(bins, work):
+    run_pair(bins, work, "realtime", "fig3", 8,
+             emu_extra=["--initial-pose", "3.5,7.5,0.46", "--pose-stop", "3", "--pose-resume", "4"])
+    fw = read_csv(os.path.join(work, "firmware.csv"))
+    # The gap as the firmware saw it: the longest run of cycles without a fresh pose between 2.5 s and 5 s.
+    window = [r for r in fw if 2.5 <= float(r["t_s"]) <= 5.0]
+    best, cur = (0, None), (0, None)
+    for r in window:
+        if int(r["pose_fresh"]) == 0:
+            cur = (cur[0] + 1, cur[1] if cur[0] else int(r["k"]))
+            best = max(best, cur)
+        else:
+            cur = (0, None)
+    length, k_first_missing = best
+    if length < 40:
+        fail("no pose gap of ~50 cycles seen (longest %d)" % length)
+    k_back = k_first_missing + length  # first cycle with a fresh pose again
+    by_k = {int(r["k"]): r for r in fw}
+    late = [k for k in range(k_first_missing + 2, k_back) if k in by_k and not stopped(by_k[k])]
+    if late:
+        fail("driving without pose at k %s (gap %d..%d)" % (late[:5], k_first_missing, k_back - 1))
+    after = [r for r in fw if k_back <= int(r["k"]) < k_back + 25]
+    if not any(driving(r) for r in after):
+        fail("not driving again within 25 cycles of the poses coming back")
+    print("pose gap k %d..%d (%d cycles): 0 V from k %d on, driving again at k %s" % (
+        k_first_missing, k_back - 1, length, k_first_missing + 2,
+        next(int(r["k"]) for r in after if driving(r))))
+    print("OK")
+
+
 CASES = {
+    "realtime-pose-loss": case_realtime_pose_loss,
     "lockstep-s1": case_lockstep_s1,
     "realtime-10s": case_realtime_10s,
     "pose-loss": case_pose_loss,
