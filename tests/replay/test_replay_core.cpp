@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
+#include <cstdlib>
 #include <string>
 #include <utility>
 #include <vector>
@@ -244,4 +246,20 @@ TEST(ReplayCore, ParseErrorStops) {
   EXPECT_TRUE(st.parse_failed);
   EXPECT_EQ(st.sent, 1U);
   EXPECT_EQ(fx.reader.error_line(), 2U);
+}
+
+// A 10-hour log: the last frame's deadline is exactly its log offset (no accumulated rounding), also at 3x.
+TEST(ReplayCore, NoDriftOverLongLog) {
+  std::vector<double> t;
+  for (int i = 0; i <= 36000; ++i) t.push_back(i * 1.000001);  // one frame per ~second for 10 h
+  for (const double speed : {1.0, 3.0}) {
+    Fixture fx(make_log(t));
+    replay::ReplayOptions o;
+    o.speed = speed;
+    (void)fx.run(o);
+    ASSERT_EQ(fx.bus.sent.size(), t.size());
+    const std::int64_t span_ns = fx.bus.sent.back().t_ns - fx.bus.sent.front().t_ns;
+    const auto expected_ns = static_cast<std::int64_t>(std::llround(36000 * 1.000001e9 / speed));
+    EXPECT_LE(std::llabs(span_ns - expected_ns), 1) << speed;
+  }
 }
