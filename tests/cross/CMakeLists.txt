@@ -5,11 +5,17 @@
 # Label `cross`: runs in the cross build (target programs under qemu-aarch64); ctest --preset aarch64
 # runs the labels unit and cross.
 
-# The counting allocator replaces malloc & co.: no builtin knowledge of them, or GCC may turn
-# malloc + memset inside calloc back into a call to calloc.
-set_source_files_properties(alloc_counter.cpp PROPERTIES COMPILE_OPTIONS "-fno-builtin")
-set(heap_sources heap_count_test.cpp alloc_counter.cpp)
-set(heap_libs wmr_firmware)
+# The counting allocator (alloc_counter.hpp): replaces malloc & co. for the whole program, dynamic or
+# fully static (WMR_STATIC), unlike forwarding to __libc_malloc, which pulls glibc's malloc.o
+# into a static link (duplicate definitions). Any test may link it: wmr_test_alloc_counter (an object
+# library, so its definitions are always linked in). No builtin knowledge of malloc & co. inside it, or
+# GCC may turn malloc + memset inside calloc back into a call to calloc.
+add_library(wmr_test_alloc_counter OBJECT alloc_counter.cpp)
+target_include_directories(wmr_test_alloc_counter PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_options(wmr_test_alloc_counter PRIVATE -fno-builtin)
+wmr_host_target(wmr_test_alloc_counter)
+set(heap_sources heap_count_test.cpp)
+set(heap_libs wmr_firmware wmr_test_alloc_counter)
 if(TARGET wmr_runtime)  # the firmware's 50 Hz cycle (firmware/runtime), when it exists
   list(APPEND heap_sources heap_count_runtime_test.cpp)
   list(APPEND heap_libs wmr_runtime)
