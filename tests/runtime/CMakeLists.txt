@@ -5,7 +5,10 @@ endif()
 if(TARGET wmr_runtime)
   wmr_add_gtest(firmware_cycle_test LABELS unit SOURCES firmware_cycle_test.cpp LIBS wmr_runtime)
   wmr_add_gtest(timing_stats_test LABELS unit SOURCES timing_stats_test.cpp LIBS wmr_runtime)
-  wmr_add_gtest(cycle_no_heap_test LABELS unit SOURCES cycle_no_heap_test.cpp LIBS wmr_runtime wmr_hal_can)
+  # Replaces malloc for counting: not with sanitizers (they own malloc).
+  if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+    wmr_add_gtest(cycle_no_heap_test LABELS unit SOURCES cycle_no_heap_test.cpp LIBS wmr_runtime wmr_hal_can)
+  endif()
   # The runtime and supervisor libraries need no heap and no exception machinery (undefined symbols).
   if(EXISTS ${PROJECT_SOURCE_DIR}/tests/control/check_no_heap_symbols.sh)
     add_test(NAME runtime_no_heap_no_exceptions
