@@ -25,7 +25,8 @@ endif()
 # HIL (label hil): wmr-firmware and wmr-emulator as two processes over the UDP bus, inside a private
 # network namespace (unshare -n; hil_check.py refuses to run anywhere else).
 find_program(WMR_UNSHARE unshare)
-if(TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET wmr-sim AND WMR_UNSHARE)
+if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET wmr-sim
+   AND WMR_UNSHARE)
   foreach(case lockstep-s1 realtime-10s realtime-pose-loss pose-loss estop driver-fault)
     add_test(NAME runtime_hil_${case}
       COMMAND ${WMR_UNSHARE} -n /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hil_check.py ${case}
