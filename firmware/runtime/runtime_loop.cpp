@@ -81,6 +81,7 @@ LoopResult run_realtime(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
   const std::int64_t period = options.period_ns;
   std::int64_t deadline = clock.now_ns() + period;
   std::int64_t prev_wake = 0;
+  std::int64_t prev_deadline = 0;
   bool have_prev = false;
   std::uint64_t k = 0;
   while (options.cycles == 0 || k < options.cycles) {
@@ -88,8 +89,11 @@ LoopResult run_realtime(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
     clock.sleep_until(deadline);
     const std::int64_t wake = clock.now_ns();
     io.stats.wake_latency_ns.add(wake - deadline);
-    if (have_prev) io.stats.period_jitter_ns.add(abs64(wake - prev_wake - period));
+    // Period jitter: the actual wake-to-wake interval against the scheduled one (a period, or several
+    // after skipped cycles).
+    if (have_prev) io.stats.period_jitter_ns.add(abs64((wake - prev_wake) - (deadline - prev_deadline)));
     prev_wake = wake;
+    prev_deadline = deadline;
     have_prev = true;
 
     if (options.send_sync) send_sync(io, k);

@@ -47,7 +47,7 @@ struct LoopStats {
   std::uint64_t tx_errors = 0;
   std::uint64_t rx_errors = 0;
   LoopHistogram exec_ns{};             // wake (or start of cycle) -> frames sent
-  LoopHistogram period_jitter_ns{};    // |wake_k - wake_{k-1} - period| (real time)
+  LoopHistogram period_jitter_ns{};    // |(wake_k - wake_{k-1}) - (deadline_k - deadline_{k-1})| (real time)
   LoopHistogram wake_latency_ns{};     // wake_k - deadline_k (real time)
   std::int64_t wall_ns = 0;            // loop duration
 };
