@@ -111,6 +111,11 @@ TEST(RuntimeLoop, RealtimeOverrunSkipsAndCounts) {
   const std::vector<std::uint64_t> expected{0, 1, 2, 3, 6, 7, 8, 9};
   EXPECT_EQ(ctx.ks, expected);
   EXPECT_EQ(stats.cycles_run, 8U);
+  // The manual clock wakes exactly at each deadline: no jitter, even across the skipped cycles.
+  EXPECT_EQ(stats.period_jitter_ns.count(), 7U);
+  EXPECT_EQ(stats.period_jitter_ns.max_ns(), 0);
+  EXPECT_EQ(stats.wake_latency_ns.max_ns(), 0);
+  EXPECT_EQ(stats.exec_ns.max_ns(), 0);  // the observer's "work" runs after the timed part
   // Without a partner nothing may be driven, and each cycle sent Sync + 2 commands + 2 telemetry frames.
   EXPECT_EQ(cycle.counters().commands_enabled, 0U);
 }
