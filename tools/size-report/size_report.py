@@ -16,6 +16,7 @@ import argparse
 import json
 import os
 import re
+import struct
 import subprocess
 import sys
 
@@ -27,6 +28,20 @@ def run_size(tool, path):
     # Berkeley format: text data bss dec hex filename; with -t the last line is the total
     f = lines[-1].split()
     return int(f[0]), int(f[1]), int(f[2])
+
+
+def has_interp(path):
+    """True when the ELF file asks for a program interpreter (PT_INTERP): dynamically linked."""
+    with open(path, 'rb') as f:
+        ident = f.read(64)
+        if ident[:4] != b'\x7fELF' or ident[4] != 2:  # 64-bit ELF only (x86_64, aarch64)
+            return False
+        end = '<' if ident[5] == 1 else '>'
+        phoff, = struct.unpack_from(end + 'Q', ident, 32)
+        phentsize, phnum = struct.unpack_from(end + 'HH', ident, 54)
+        f.seek(phoff)
+        table = f.read(phentsize * phnum)
+    return any(struct.unpack_from(end + 'I', table, i * phentsize)[0] == 3 for i in range(phnum))  # PT_INTERP
 
 
 def read_manifest(path):
@@ -157,8 +172,7 @@ def main():
             libs.append({'target': it['target'], 'file': os.path.basename(it['file']), 'text': t, 'data': d, 'bss': b})
         elif it['kind'] == 'EXECUTABLE' and os.path.exists(it['file']):
             t, d, b = run_size(a.size, it['file'])
-            ftype = subprocess.run(['file', '-b', it['file']], capture_output=True, text=True).stdout
-            linkage = 'static' if 'statically linked' in ftype else 'dynamic'
+            linkage = 'dynamic' if has_interp(it['file']) else 'static'
             exes.append({'target': it['target'], 'file': os.path.basename(it['file']), 'text': t, 'data': d, 'bss': b,
                          'linkage': linkage, 'file_bytes': os.path.getsize(it['file'])})
     frames = read_su(all_objects)
