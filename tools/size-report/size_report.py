@@ -44,6 +44,23 @@ def has_interp(path):
     return any(struct.unpack_from(end + 'I', table, i * phentsize)[0] == 3 for i in range(phnum))  # PT_INTERP
 
 
+def largest_objects(size_tool, path, n=8):
+    """The n largest data/bss objects of an executable (nm next to the size tool)."""
+    nm = re.sub(r'size$', 'nm', size_tool)
+    try:
+        out = subprocess.run([nm, '-C', '-S', '--size-sort', path], check=True, capture_output=True, text=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return []
+    objs = []
+    for line in out.splitlines():
+        parts = line.split(None, 3)
+        if len(parts) == 4 and parts[2] in 'bBdDrR':
+            objs.append({'bytes': int(parts[1], 16), 'section': {'b': 'bss', 'd': 'data', 'r': 'rodata'}[parts[2].lower()],
+                         'symbol': parts[3]})
+    objs.sort(key=lambda o: -o['bytes'])
+    return objs[:n]
+
+
 def read_manifest(path):
     items = []
     with open(path) as f:
@@ -174,7 +191,8 @@ def main():
             t, d, b = run_size(a.size, it['file'])
             linkage = 'dynamic' if has_interp(it['file']) else 'static'
             exes.append({'target': it['target'], 'file': os.path.basename(it['file']), 'text': t, 'data': d, 'bss': b,
-                         'linkage': linkage, 'file_bytes': os.path.getsize(it['file'])})
+                         'linkage': linkage, 'file_bytes': os.path.getsize(it['file']),
+                         'largest_objects': largest_objects(a.size, it['file'])})
     frames = read_su(all_objects)
     frames.sort(key=lambda f: -f['bytes'])
     nodes, edges = read_ci(all_objects)
@@ -204,6 +222,11 @@ def main():
     for e in exes:
         lines.append(f"  {e['target'] + ' (' + e['linkage'] + ')':<28}{e['text']:>10}{e['data']:>10}{e['bss']:>10}"
                      f"   file {e['file_bytes']} bytes")
+    for e in exes:
+        if e['largest_objects']:
+            lines.append(f"  largest static objects of {e['target']}:")
+            for o in e['largest_objects']:
+                lines.append(f"    {o['bytes']:>8}  {o['section']:<7} {o['symbol']}")
     lines.append('')
     if a.no_stack:
         lines.append('Stack frames: not measured (configure with -DWMR_STACK_USAGE=ON)')
