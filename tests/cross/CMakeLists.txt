@@ -36,7 +36,9 @@ endif()
 add_executable(wmr_cross_closed_loop closed_loop_dump.cpp)
 wmr_host_target(wmr_cross_closed_loop)
 target_link_libraries(wmr_cross_closed_loop PRIVATE wmr_firmware)
-set(wmr_cross_programs wmr_cross_closed_loop)
+add_executable(wmr_cross_libm_probe libm_probe.cpp)
+wmr_host_target(wmr_cross_libm_probe)
+set(wmr_cross_programs wmr_cross_closed_loop wmr_cross_libm_probe)
 if(TARGET wmr_sim)
   add_executable(wmr_cross_sim_dump sim_dump.cpp)
   wmr_host_target(wmr_cross_sim_dump)
@@ -111,6 +113,9 @@ function(wmr_cross_compare name)
             "-DPAIRS=${pairs}" -P ${CMAKE_CURRENT_SOURCE_DIR}/compare_all.cmake)
   set_tests_properties(${name}.compare PROPERTIES FIXTURES_REQUIRED ${name} LABELS cross)
 endfunction()
+
+# The C library's math functions on both sides (the usual suspect when logs differ).
+wmr_cross_compare(host_vs_target.libm PROGRAM wmr_cross_libm_probe ARGS --out @OUT@.csv OUTPUTS @OUT@.csv)
 
 # The control core with the trivial kinematic plant (no sim/ needed).
 foreach(c sofbc ofbc)
