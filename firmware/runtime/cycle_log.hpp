@@ -3,13 +3,14 @@
 // log read back gives the exact values (the HIL comparison with wmr-sim relies on it).
 // Columns: k,t_s,pose_fresh,pose_age,stepped,y1_m,y2_m,phi_meas_rad,yd1_m,yd2_m,e1_m,e2_m,u_a1_V,u_a2_V,
 //   u_cmd1_V,u_cmd2_V,mode,theta_hat1..4,rho_hat,yhat1_m,yhat2_m,yhat_dot1_mps,yhat_dot2_mps,status,
-//   sup_state,reason,active,fault_r,fault_l
+//   sup_state,reason,active,fault_r,fault_l,exec_us,latency_us
 #pragma once
 
 #include <cstddef>
 #include <cstdio>
 
 #include "firmware/runtime/firmware_cycle.hpp"
+#include "firmware/runtime/runtime_loop.hpp"
 
 namespace wmr::runtime {
 
@@ -21,12 +22,12 @@ class CycleCsvLog {
   ~CycleCsvLog() { close(); }
 
   [[nodiscard]] bool open(const char* path);
-  void write(const CycleRecord& r);
+  void write(const CycleRecord& r, const CycleTiming& timing);
   void close();
   [[nodiscard]] bool is_open() const { return file_ != nullptr; }
 
   // CycleObserver adapter: ctx is a CycleCsvLog*.
-  static void observe(void* ctx, const CycleRecord& r, const FirmwareCycle& cycle);
+  static void observe(void* ctx, const CycleRecord& r, const FirmwareCycle& cycle, const CycleTiming& timing);
 
  private:
   static constexpr std::size_t kBufferBytes = 1U << 16U;

@@ -58,7 +58,7 @@ struct Buffers {
 Buffers g_buffers;
 
 void finish_cycle(FirmwareCycle& cycle, Io& io, std::size_t n_rx, std::uint64_t k, const LoopOptions& options,
-                  std::int64_t start_ns, hal::Clock& clock, CycleObserver observer) {
+                  std::int64_t start_ns, std::int64_t latency_ns, hal::Clock& clock, CycleObserver observer) {
   // Real time: the loop's timing goes out in ControllerStatus. Lockstep: zeros, so every outgoing frame is
   // a deterministic function of the inputs (a recorded lockstep run replays frame for frame).
   LoopTelemetry tel;
@@ -71,9 +71,10 @@ void finish_cycle(FirmwareCycle& cycle, Io& io, std::size_t n_rx, std::uint64_t 
   const std::size_t n_tx = cycle.process(k, std::span<const hal::CanFrame>(g_buffers.rx.data(), n_rx), g_buffers.tx);
   for (std::size_t i = 0; i < n_tx; ++i) io.send(g_buffers.tx[i]);
   if (options.send_heartbeat && k % kHeartbeatEveryCycles == 0) send_heartbeat(io);
-  io.stats.exec_ns.add(clock.now_ns() - start_ns);
+  const CycleTiming timing{clock.now_ns() - start_ns, latency_ns};
+  io.stats.exec_ns.add(timing.exec_ns);
   ++io.stats.cycles_run;
-  if (observer.fn != nullptr) observer.fn(observer.ctx, cycle.last(), cycle);
+  if (observer.fn != nullptr) observer.fn(observer.ctx, cycle.last(), cycle, timing);
 }
 
 LoopResult run_realtime(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const LoopOptions& options,
@@ -88,7 +89,8 @@ LoopResult run_realtime(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
     if (stop != nullptr && *stop != 0) return LoopResult::kStopped;
     clock.sleep_until(deadline);
     const std::int64_t wake = clock.now_ns();
-    io.stats.wake_latency_ns.add(wake - deadline);
+    const std::int64_t latency = wake - deadline;
+    io.stats.wake_latency_ns.add(latency);
     // Period jitter: the actual wake-to-wake interval against the scheduled one (a period, or several
     // after skipped cycles).
     if (have_prev) io.stats.period_jitter_ns.add(abs64((wake - prev_wake) - (deadline - prev_deadline)));
@@ -110,7 +112,7 @@ LoopResult run_realtime(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
       }
     }
     if (n == kRxBufferFrames) ++io.stats.rx_buffer_full;
-    finish_cycle(cycle, io, n, k, options, wake, clock, observer);
+    finish_cycle(cycle, io, n, k, options, wake, latency, clock, observer);
 
     ++k;
     deadline += period;
@@ -164,7 +166,7 @@ LoopResult run_lockstep(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
         return LoopResult::kBusError;
       }
     }
-    finish_cycle(cycle, io, n, k, options, clock.now_ns(), clock, observer);
+    finish_cycle(cycle, io, n, k, options, clock.now_ns(), 0, clock, observer);
   }
   return LoopResult::kDone;
 }

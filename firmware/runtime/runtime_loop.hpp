@@ -52,10 +52,16 @@ struct LoopStats {
   std::int64_t wall_ns = 0;            // loop duration
 };
 
+// The timing of one cycle, handed to the observer.
+struct CycleTiming {
+  std::int64_t exec_ns = 0;          // start of the cycle -> frames sent
+  std::int64_t wake_latency_ns = 0;  // real time: wake - deadline (0 in lockstep)
+};
+
 // Called after every cycle (outside the timed part), e.g. the host-side CSV log. A plain function
 // pointer and a context: no std::function in firmware code.
 struct CycleObserver {
-  void (*fn)(void* ctx, const CycleRecord& rec, const FirmwareCycle& cycle) = nullptr;
+  void (*fn)(void* ctx, const CycleRecord& rec, const FirmwareCycle& cycle, const CycleTiming& timing) = nullptr;
   void* ctx = nullptr;
 };
 

@@ -21,7 +21,7 @@ namespace proto = hal::protocol;
 
 struct Recorder {
   std::vector<CycleRecord> records;
-  static void observe(void* ctx, const CycleRecord& r, const FirmwareCycle&) {
+  static void observe(void* ctx, const CycleRecord& r, const FirmwareCycle&, const CycleTiming&) {
     static_cast<Recorder*>(ctx)->records.push_back(r);
   }
 };
@@ -97,7 +97,7 @@ TEST(RuntimeLoop, RealtimeOverrunSkipsAndCounts) {
     hal::ManualClock* clock;
     std::vector<std::uint64_t> ks;
   } ctx{&clock, {}};
-  auto obs = [](void* p, const CycleRecord& r, const FirmwareCycle&) {
+  auto obs = [](void* p, const CycleRecord& r, const FirmwareCycle&, const CycleTiming&) {
     auto* c = static_cast<Ctx*>(p);
     c->ks.push_back(r.k);
     c->clock->advance_ns(r.k == 3 ? 50'000'000 : 1'000'000);  // cycle 3 takes 50 ms, the others 1 ms
