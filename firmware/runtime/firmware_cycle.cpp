@@ -141,6 +141,7 @@ std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFram
     record_.driver_fault_bits[i] = d.fault_bits;
     record_.applied_voltage_V[i] = d.applied_V;
   }
+  in.bus_off = loop_.bus_off;
   in.estop_seen = estop;
   in.reset_seen = reset;
   record_.pose_age_cycles = in.pose_age_cycles;

@@ -41,11 +41,13 @@ struct CycleConfig {
   bool telemetry = true;    // emit ControllerStatus + ControllerErrors each cycle
 };
 
-// Loop statistics the real-time loop hands to the cycle for the telemetry frame (zero in lockstep/replay).
+// What the loop hands to the cycle: its statistics for the telemetry frame (zero in lockstep/replay) and
+// the bus state (a bus-off bus is a supervisor fault).
 struct LoopTelemetry {
   std::uint64_t missed_cycles = 0;
   std::int64_t exec_time_max_ns = 0;
   std::int64_t period_jitter_max_ns = 0;
+  bool bus_off = false;
 };
 
 // Counters that only grow.

@@ -67,6 +67,7 @@ void finish_cycle(FirmwareCycle& cycle, Io& io, std::size_t n_rx, std::uint64_t 
     tel.exec_time_max_ns = io.stats.exec_ns.count() > 0 ? io.stats.exec_ns.max_ns() : 0;
     tel.period_jitter_max_ns = io.stats.period_jitter_ns.count() > 0 ? io.stats.period_jitter_ns.max_ns() : 0;
   }
+  tel.bus_off = io.bus.state() == hal::BusState::kBusOff;
   cycle.set_loop_telemetry(tel);
   const std::size_t n_tx = cycle.process(k, std::span<const hal::CanFrame>(g_buffers.rx.data(), n_rx), g_buffers.tx);
   for (std::size_t i = 0; i < n_tx; ++i) io.send(g_buffers.tx[i]);

@@ -201,6 +201,19 @@ TEST(FirmwareCycle, MissingStatusOrHeartbeatStops) {
   EXPECT_EQ(cycle.last().decision.reason, supervisor::FaultReason::kDriverHeartbeatStale);
 }
 
+// A bus-off bus (reported by the loop) stops the motors; driving resumes when the bus recovers.
+TEST(FirmwareCycle, BusOffStops) {
+  FirmwareCycle cycle(CycleConfig{});
+  ASSERT_TRUE(driving(run(cycle, 0, frames_for(0, Inputs{}))));
+  LoopTelemetry tel;
+  tel.bus_off = true;
+  cycle.set_loop_telemetry(tel);
+  EXPECT_TRUE(stopped(run(cycle, 1, frames_for(1, Inputs{}))));
+  EXPECT_EQ(cycle.last().decision.reason, supervisor::FaultReason::kBusOff);
+  cycle.set_loop_telemetry(LoopTelemetry{});
+  EXPECT_TRUE(driving(run(cycle, 2, frames_for(2, Inputs{}))));
+}
+
 // Malformed frames are rejected and counted, never fatal; the good frames of the cycle still count.
 TEST(FirmwareCycle, MalformedFramesCounted) {
   FirmwareCycle cycle(CycleConfig{});

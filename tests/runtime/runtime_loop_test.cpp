@@ -120,6 +120,23 @@ TEST(RuntimeLoop, RealtimeOverrunSkipsAndCounts) {
   EXPECT_EQ(cycle.counters().commands_enabled, 0U);
 }
 
+// The loop reports a bus-off bus to the cycle: the supervisor's reason is bus_off.
+TEST(RuntimeLoop, BusOffReachesTheSupervisor) {
+  hal::LoopbackHub hub;
+  hal::LoopbackBus bus(hub);
+  bus.inject_state(hal::BusState::kBusOff);
+  hal::ManualClock clock(0);
+  static FirmwareCycle cycle(CycleConfig{});
+  static LoopStats stats;
+  LoopOptions lo;
+  lo.mode = LoopMode::kRealtime;
+  lo.cycles = 3;
+  EXPECT_EQ(run_loop(cycle, bus, clock, lo, stats, nullptr, CycleObserver{}), LoopResult::kDone);
+  EXPECT_NE(cycle.last().decision.active & supervisor::reason_bit(supervisor::FaultReason::kBusOff), 0U);
+  EXPECT_EQ(cycle.last().decision.reason, supervisor::FaultReason::kBusOff);
+  EXPECT_GT(stats.tx_errors, 0U);  // sends fail while bus-off
+}
+
 // A lockstep firmware without an emulator gives up after the startup timeout instead of hanging.
 TEST(RuntimeLoop, LockstepStartupTimeout) {
   hal::LoopbackHub hub;
