@@ -19,6 +19,7 @@ if(TARGET wmr_runtime)
 endif()
 if(TARGET wmr_sim_node)
   wmr_add_gtest(runtime_loop_test LABELS unit SOURCES runtime_loop_test.cpp LIBS wmr_sim_node wmr_hal_can)
+  wmr_add_gtest(emulator_node_test LABELS unit SOURCES emulator_node_test.cpp LIBS wmr_sim_node wmr_hal_can)
   wmr_add_gtest(scenario_config_test LABELS unit SOURCES scenario_config_test.cpp LIBS wmr_runtime wmr_sim)
 endif()
 
