@@ -87,7 +87,7 @@ def check_burst(args):
     n = 20000
     subprocess.run([gen, "-o", seq, "--kinds", "seq", "--count", str(n)], check=True)
     pcap = os.path.join(args.work, "burst_rec.pcap")
-    rec = Recorder(args.record, out, ["--count", str(n), "--duration", "60", "--pcap", pcap])
+    rec = Recorder(args.record, out, ["--count", str(n), "--duration", "15", "--pcap", pcap])
     subprocess.run([args.replay, seq, "--bus", BUS, "--ignore-timestamps"], check=True)
     rec.p.wait(timeout=60)
     stats = rec.stop()
@@ -113,6 +113,24 @@ def check_burst(args):
     print(f"burst: {n} frames at full speed, all arrived in order, drop counter {stats['dropped']}, "
           f"kernel buffer overflows {stats['kernel_socket_drops']}, ring high water {stats['ring_high_water']}, "
           f"receive thread SCHED_FIFO {stats['rx_thread_sched_fifo']}")
+
+    # The same burst while the recorder is frozen (SIGSTOP): the kernel buffer it asked for holds it all.
+    if int(stats["udp_rcvbuf_bytes"]) >= 2 * n * 1500:
+        out2 = os.path.join(args.work, "burst_frozen.log")
+        rec = Recorder(args.record, out2, ["--count", str(n), "--duration", "30"])
+        rec.p.send_signal(signal.SIGSTOP)
+        subprocess.run([args.replay, seq, "--bus", BUS, "--ignore-timestamps", "--quiet"], check=True)
+        rec.p.send_signal(signal.SIGCONT)
+        rec.p.wait(timeout=40)
+        st2 = rec.stop()
+        got = read_log(out2)
+        if len(got) != n or any(int.from_bytes(bytes.fromhex(f[4:12]), "little") != k for k, (_, f) in enumerate(got)):
+            raise SystemExit(f"frozen recorder: {len(got)} of {n} frames in order; kernel drops "
+                             f"{st2['kernel_socket_drops']}")
+        print(f"burst: recorder frozen during the burst: all {n} frames arrived in order afterwards")
+    else:
+        print(f"burst: receive buffer {stats['udp_rcvbuf_bytes']} bytes (no CAP_NET_ADMIN?): frozen-recorder "
+              "check not run")
 
 
 def timing_errors(ref, got):

@@ -22,19 +22,6 @@ class OwnedBus final : public hal::CanBus {
 }  // namespace
 
 std::unique_ptr<hal::CanBus> open_bus(const std::string& spec, std::string& error, const OpenOptions& options) {
-  if (spec.rfind("udp:", 0) == 0 && options.udp_rcvbuf_bytes > 0) {
-    // hal's BusOptions has no receive-buffer size yet: open the UDP backend directly with a large one.
-    hal::UdpMulticastConfig cfg{};
-    hal::OpenStatus s = hal::parse_udp_channel(std::string_view(spec).substr(4), cfg);
-    if (s == hal::OpenStatus::kOk) {
-      cfg.rcvbuf_bytes = options.udp_rcvbuf_bytes;
-      auto udp = std::make_unique<hal::UdpMulticastBus>();
-      s = udp->open(cfg);
-      if (s == hal::OpenStatus::kOk) return udp;
-    }
-    error = hal::to_string(s);
-    return nullptr;
-  }
   auto bus = std::make_unique<OwnedBus>();
   hal::BusOptions opt{};
   opt.deliver_error_frames = options.want_error_frames;

@@ -11,10 +11,6 @@ namespace wmr::tools::canlog {
 
 struct OpenOptions {
   bool want_error_frames = false;  // SocketCAN: deliver error frames (the recorder wants them)
-  // UDP: SO_RCVBUF to ask for (0 = the backend's default). A recorder must absorb bursts of tens of
-  // thousands of datagrams while its receive thread is scheduled out; the kernel caps the request at
-  // net.core.rmem_max (and doubles it).
-  int udp_rcvbuf_bytes = 0;
 };
 
 // "socketcan:IFACE", "udp:GROUP[:PORT]" or "loopback" (in-process only).

@@ -15,6 +15,7 @@
 #include <signal.h>
 #include <time.h>
 #include <dirent.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -40,13 +41,12 @@ namespace canlog = wmr::tools::canlog;
 constexpr std::int64_t kNsPerS = 1'000'000'000;
 constexpr std::int64_t kReceiveTimeoutNs = 20'000'000;  // how often the receiver looks at the stop flag
 constexpr std::int64_t kIdleSleepNs = 200'000;          // writer back-off when the ring is empty
-constexpr int kUdpRcvBufBytes = 64 << 20;               // asked for; the kernel caps it at rmem_max
+constexpr int kUdpRcvBufBytes = 64 << 20;               // UDP socket receive buffer asked for
 constexpr int kRxThreadFifoPriority = 20;               // SCHED_FIFO for the receiver, when permitted
 
-// Datagrams the kernel dropped on this process's own UDP sockets because their buffer was full: the
-// "drops" column of /proc/net/udp for the socket inodes found in /proc/self/fd. -1 if unavailable.
-long long own_udp_socket_drops() {
-  std::vector<unsigned long> inodes;
+// The inodes of this process's open sockets (from /proc/self/fd), with their fds.
+std::vector<std::pair<int, unsigned long>> own_sockets() {
+  std::vector<std::pair<int, unsigned long>> out;
   if (DIR* d = opendir("/proc/self/fd")) {
     while (dirent* e = readdir(d)) {
       char path[320];
@@ -56,9 +56,45 @@ long long own_udp_socket_drops() {
       if (n <= 0) continue;
       link[n] = '\0';
       unsigned long ino = 0;
-      if (std::sscanf(link, "socket:[%lu]", &ino) == 1) inodes.push_back(ino);
+      if (std::sscanf(link, "socket:[%lu]", &ino) == 1) out.emplace_back(std::atoi(e->d_name), ino);
     }
     closedir(d);
+  }
+  return out;
+}
+
+// Raises the receive buffer of this process's UDP sockets (the bus backend's) to `bytes`, past
+// net.core.rmem_max with SO_RCVBUFFORCE when permitted (CAP_NET_ADMIN), else as far as SO_RCVBUF goes.
+// hal's BusOptions has no receive-buffer size; a recorder must hold a whole burst in the kernel while
+// its receive thread is not running (a 20,000-frame burst arrives in ~70 ms). Returns the largest
+// resulting SO_RCVBUF (the kernel reports twice the request), 0 if there was no UDP socket.
+int raise_udp_rcvbuf(int bytes) {
+  int best = 0;
+  for (const auto& [fd, ino] : own_sockets()) {
+    (void)ino;
+    int type = 0;
+    socklen_t len = sizeof type;
+    if (getsockopt(fd, SOL_SOCKET, SO_TYPE, &type, &len) != 0 || type != SOCK_DGRAM) continue;
+    int domain = 0;
+    len = sizeof domain;
+    if (getsockopt(fd, SOL_SOCKET, SO_DOMAIN, &domain, &len) != 0 || domain != AF_INET) continue;
+    if (setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &bytes, sizeof bytes) != 0) {
+      (void)setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &bytes, sizeof bytes);
+    }
+    int now = 0;
+    len = sizeof now;
+    if (getsockopt(fd, SOL_SOCKET, SO_RCVBUF, &now, &len) == 0 && now > best) best = now;
+  }
+  return best;
+}
+
+// Datagrams the kernel dropped on this process's own UDP sockets because their buffer was full: the
+// "drops" column of /proc/net/udp for the socket inodes found in /proc/self/fd. -1 if unavailable.
+long long own_udp_socket_drops() {
+  std::vector<unsigned long> inodes;
+  for (const auto& [fd, ino] : own_sockets()) {
+    (void)fd;
+    inodes.push_back(ino);
   }
   FILE* f = std::fopen("/proc/net/udp", "r");
   if (f == nullptr) return -1;
@@ -205,12 +241,12 @@ int main(int argc, char** argv) {
   std::string err;
   canlog::OpenOptions open_opt;
   open_opt.want_error_frames = true;  // a recording keeps error frames (candump -e convention)
-  open_opt.udp_rcvbuf_bytes = kUdpRcvBufBytes;
   std::unique_ptr<wmr::hal::CanBus> bus = canlog::open_bus(opt.bus_spec, err, open_opt);
   if (!bus) {
     std::fprintf(stderr, "wmr-record: cannot open bus '%s': %s\n", opt.bus_spec.c_str(), err.c_str());
     return 1;
   }
+  const int udp_rcvbuf = opt.bus_spec.rfind("udp", 0) == 0 ? raise_udp_rcvbuf(kUdpRcvBufBytes) : 0;
   canlog::CandumpWriter candump;
   canlog::PcapWriter pcap;
   const bool want_candump = !opt.candump_path.empty();
@@ -330,11 +366,11 @@ int main(int argc, char** argv) {
       stats, sizeof stats,
       "frames_received=%llu\nframes_written=%llu\ndropped=%llu\nkernel_socket_drops=%lld\n"
       "ring_capacity=%zu\nring_high_water=%zu\nbus_rx_ok=%llu\nbus_rx_rejected=%llu\nbus_error_frames=%llu\n"
-      "rx_thread_sched_fifo=%d\nelapsed_s=%.3f\nstop=%s\n",
+      "rx_thread_sched_fifo=%d\nudp_rcvbuf_bytes=%d\nelapsed_s=%.3f\nstop=%s\n",
       static_cast<unsigned long long>(received.load()), static_cast<unsigned long long>(written),
       static_cast<unsigned long long>(ring_dropped.load()), kernel_drops, opt.ring_frames, ring.high_water(),
       static_cast<unsigned long long>(c.rx_ok), static_cast<unsigned long long>(c.rx_rejected),
-      static_cast<unsigned long long>(c.error_frames), rx_realtime.load() ? 1 : 0, elapsed_s,
+      static_cast<unsigned long long>(c.error_frames), rx_realtime.load() ? 1 : 0, udp_rcvbuf, elapsed_s,
       bus_error.load() ? "bus-error" : (g_signal.load() != 0 ? "signal" : "limit"));
   if (!opt.stats_path.empty()) {
     FILE* sf = std::fopen(opt.stats_path.c_str(), "w");
