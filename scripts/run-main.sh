@@ -90,7 +90,7 @@ if [ "${BUS%%:*}" = udp ] && [ -z "${WMR_RUN_MAIN_IN_NETNS:-}" ]; then
     ip route add 224.0.0.0/4 dev lo src 127.0.0.1
     exec "$0" "$@"' "${BASH_SOURCE[0]}" "${ORIG_ARGS[@]}" --no-build --build-dir "$BUILD_DIR"
 fi
-if [ "${BUS%%:*}" = socketcan ] && ! ip link show "${BUS#socketcan:}" >/dev/null 2>&1; then
+if [ "${BUS%%:*}" = socketcan ] && [ ! -e "/sys/class/net/${BUS#socketcan:}" ]; then
   echo "run-main: interface ${BUS#socketcan:} does not exist here" >&2
   exit 1
 fi
