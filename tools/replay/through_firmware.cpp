@@ -27,6 +27,22 @@ using hal::CanFrame;
 constexpr std::uint32_t kIdCmdR = proto::kIdMotorCommandBase + static_cast<std::uint32_t>(proto::NodeId::kDriverRight);
 constexpr std::uint32_t kIdCmdL = proto::kIdMotorCommandBase + static_cast<std::uint32_t>(proto::NodeId::kDriverLeft);
 constexpr std::uint32_t kSyncCounterModulo = 256;
+constexpr std::size_t kMaxChoicePoints = 16;        // real time: ambiguous cycles kept for backtracking
+constexpr std::uint64_t kMaxTrials = 2'000'000;     // cycle evaluations before the search gives up
+
+// One firmware cycle as recorded.
+struct Cycle {
+  std::uint64_t k = 0;
+  std::size_t line = 0;                // log line of its MotorCommandR
+  std::vector<hal::CanFrame> pre;      // firmware-bound frames before Sync(k) (lockstep: all of them)
+  std::vector<hal::CanFrame> late;     // real time: after Sync(k), before the outputs
+  std::vector<hal::CanFrame> outputs;  // what the firmware sent (MotorCommandR/L, telemetry)
+  std::vector<std::size_t> output_lines;
+  std::vector<std::int64_t> output_times;
+  std::string iface;                   // interface name of the recorded outputs
+  bool has_telemetry = false;
+  runtime::LoopTelemetry telemetry{};
+};
 
 bool is_std(const CanFrame& f) { return !f.extended && !f.error && !f.rtr; }
 
@@ -183,172 +199,223 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   });
   cc.telemetry = s.telemetry < 0 ? log_has_telemetry : s.telemetry == 1;
 
-  auto cycle = std::make_unique<runtime::FirmwareCycle>(cc);
-  // Inputs of a cycle: the firmware-bound frames recorded after the previous cycle's outputs and, in
-  // lockstep, before this cycle's outputs (the emulator answers Sync(k)); in real time only those before
-  // Sync(k) (the loop drains the bus right after sending Sync(k); later frames go to cycle k+1).
-  std::vector<CanFrame> inputs;
-  std::vector<CanFrame> next_inputs;
-  inputs.reserve(runtime::kRxBufferFrames);
-  auto take_input = [&](const CanFrame& f, std::vector<CanFrame>& into) {
-    if (inputs.size() + next_inputs.size() < 2 * runtime::kRxBufferFrames && into.size() < runtime::kRxBufferFrames) {
-      into.push_back(f);
-    } else {
-      cycle->note_frames_dropped(1);
-    }
-  };
-  bool synced_this_cycle = false;
-  std::uint64_t late_frames_taken_cycles = 0;  // real time: cycles that had consumed frames recorded after Sync(k)
-  std::array<CanFrame, runtime::kMaxFramesOut> produced{};
-  std::size_t n_produced = 0;
-  std::size_t next_expected = 0;  // index into produced of the next recorded output
-  bool cycle_open = false;
-  std::uint64_t k = 0;
-  std::uint64_t cycles = 0;
-  std::uint64_t compared = 0;
-  bool have_sync = false;
-  bool k_used = false;  // a cycle already ran with the current k
-  std::uint64_t last_run_k = 0;
-  std::size_t cycle_line = 0;
-
-  auto divergence = [&](std::size_t line, const char* what, const CanFrame* expected, std::int64_t t_ns,
-                        std::string_view iface, const CanFrame* actual) {
-    std::printf("DIVERGENCE at cycle k=%llu (t = %.2f s, cycle started at log line %zu), frame %zu of the cycle: %s\n",
-                static_cast<unsigned long long>(k), static_cast<double>(k) * cc.period_s, cycle_line, next_expected,
-                what);
-    if (expected != nullptr) {
-      std::printf("  expected (log line %zu): %s   [%s %s]\n", line, line_of(*expected, t_ns, iface).c_str(),
-                  output_name(expected->id), describe(*expected).c_str());
-    } else {
-      std::printf("  expected: nothing more in this cycle\n");
-    }
-    if (actual != nullptr) {
-      std::printf("  actual (firmware)     : %s   [%s %s]\n", line_of(*actual, t_ns, iface).c_str(),
-                  output_name(actual->id), describe(*actual).c_str());
-    } else {
-      std::printf("  actual (firmware)     : nothing more in this cycle\n");
-    }
-    std::printf("%llu cycles and %llu frames identical before it.\n", static_cast<unsigned long long>(cycles - 1),
-                static_cast<unsigned long long>(compared));
-    return 1;
-  };
-
-  for (std::size_t i = 0; i < recs.size(); ++i) {
-    const canlog::LogRecord& r = recs[i];
-    const CanFrame& f = r.frame;
-    if (is_std(f) && f.id == proto::kIdSync && f.dlc >= 1) {
-      // The firmware sends Sync(k & 0xFF) at the start of cycle k; skipped real-time cycles advance k.
-      const std::uint32_t c = f.data[0];
-      if (!have_sync) {
-        k = s.first_cycle >= 0 ? static_cast<std::uint64_t>(s.first_cycle) : c;
-        have_sync = true;
-        k_used = false;
-      } else if (k_used) {
-        const std::uint64_t base = last_run_k + 1;
-        k = base + ((c + kSyncCounterModulo - static_cast<std::uint32_t>(base % kSyncCounterModulo)) % kSyncCounterModulo);
-        k_used = false;
-      }  // else: a repeated Sync before the cycle ran (lockstep start-up retries)
-      synced_this_cycle = true;
-      continue;
-    }
-    if (is_firmware_input(f)) {
-      take_input(f, (s.realtime && synced_this_cycle) ? next_inputs : inputs);
-      continue;
-    }
-    if (!is_firmware_output(f)) continue;  // heartbeats, other nodes' traffic
-
-    if (f.id == kIdCmdR) {
-      // A new cycle's outputs begin: the previous cycle must have produced exactly what was recorded.
-      if (cycle_open && next_expected < n_produced) {
-        return divergence(r.line, "the log has fewer frames than the firmware produced", nullptr, r.time_ns, r.iface,
-                          &produced[next_expected]);
+  // 1. Cut the log into cycles. A cycle starts with its MotorCommandR (the firmware's first output);
+  //    k comes from the latest Sync (the loop sends Sync(k & 0xFF) at the start of cycle k; skipped
+  //    real-time cycles advance k). Inputs: the firmware-bound frames since the previous cycle's outputs;
+  //    in real time those recorded after Sync(k) are "late": the loop drained the bus right after
+  //    sending Sync(k), so an unknown prefix of them was part of cycle k, the rest of cycle k+1.
+  std::vector<Cycle> cycles;
+  {
+    std::vector<CanFrame> pre;
+    std::vector<CanFrame> late;
+    std::uint64_t k = 0;
+    std::uint64_t last_k = 0;
+    bool have_sync = false;
+    bool k_used = false;
+    bool synced = false;  // a Sync since the last outputs
+    for (std::size_t i = 0; i < recs.size(); ++i) {
+      const canlog::LogRecord& r = recs[i];
+      const CanFrame& f = r.frame;
+      if (is_std(f) && f.id == proto::kIdSync && f.dlc >= 1) {
+        const std::uint32_t c = f.data[0];
+        if (!have_sync) {
+          k = s.first_cycle >= 0 ? static_cast<std::uint64_t>(s.first_cycle) : c;
+          have_sync = true;
+          k_used = false;
+        } else if (k_used) {
+          const std::uint64_t base = last_k + 1;
+          k = base + ((c + kSyncCounterModulo - static_cast<std::uint32_t>(base % kSyncCounterModulo)) %
+                      kSyncCounterModulo);
+          k_used = false;
+        }  // else: a repeated Sync before the cycle ran (lockstep start-up retries)
+        synced = true;
+        continue;
       }
-      if (have_sync) {
-        if (k_used) k = last_run_k + 1;  // no Sync since the previous cycle
-      } else {
-        k = cycles == 0 ? (s.first_cycle >= 0 ? static_cast<std::uint64_t>(s.first_cycle) : 0) : last_run_k + 1;
+      if (is_firmware_input(f)) {
+        ((s.realtime && synced) ? late : pre).push_back(f);
+        continue;
       }
-      // The recorded ControllerStatus of this cycle carries the loop's timing statistics: hand them to
-      // the cycle so its telemetry frame can be compared byte for byte.
-      for (std::size_t j = i + 1; j < recs.size(); ++j) {
-        const CanFrame& g = recs[j].frame;
-        if (is_std(g) && g.id == kIdCmdR) break;
-        if (is_std(g) && g.id == proto::kIdControllerStatus) {
-          proto::ControllerStatus st{};
-          proto::DecodeCounters dc{};
-          if (proto::decode(g, st, dc) == proto::CodecStatus::kOk) {
-            runtime::LoopTelemetry tel;
-            tel.missed_cycles = st.missed_cycles;
-            tel.exec_time_max_ns = std::llround(st.exec_time_max_s * 1e9);
-            tel.period_jitter_max_ns = std::llround(st.period_jitter_max_s * 1e9);
-            cycle->set_loop_telemetry(tel);
-          }
-          break;
+      if (!is_firmware_output(f)) continue;  // heartbeats, other nodes' traffic
+      if (f.id == kIdCmdR) {
+        if (have_sync) {
+          if (k_used) k = last_k + 1;  // no Sync since the previous cycle
+        } else {
+          k = cycles.empty() ? (s.first_cycle >= 0 ? static_cast<std::uint64_t>(s.first_cycle) : 0) : last_k + 1;
+        }
+        Cycle cy;
+        cy.k = k;
+        cy.line = r.line;
+        cy.iface = std::string(r.iface);
+        cy.pre.swap(pre);
+        cy.late.swap(late);
+        cycles.push_back(std::move(cy));
+        last_k = k;
+        k_used = true;
+        synced = false;
+      }
+      if (cycles.empty()) continue;  // outputs before the first MotorCommandR: no cycle to pair them with
+      Cycle& cy = cycles.back();
+      cy.outputs.push_back(f);
+      cy.output_lines.push_back(r.line);
+      cy.output_times.push_back(r.time_ns);
+      if (f.id == proto::kIdControllerStatus && !cy.has_telemetry) {
+        // The recorded loop statistics, handed back to the cycle so its telemetry compares exactly.
+        proto::ControllerStatus st{};
+        proto::DecodeCounters dc{};
+        if (proto::decode(f, st, dc) == proto::CodecStatus::kOk) {
+          cy.has_telemetry = true;
+          cy.telemetry.missed_cycles = st.missed_cycles;
+          cy.telemetry.exec_time_max_ns = std::llround(st.exec_time_max_s * 1e9);
+          cy.telemetry.period_jitter_max_ns = std::llround(st.period_jitter_max_s * 1e9);
         }
       }
-      if (s.realtime && !next_inputs.empty()) {
-        // Real time: the frames recorded between Sync(k) and the outputs may or may not have been in
-        // the firmware's drain (the log cannot tell). Take the shortest prefix of them whose outputs
-        // match the recorded ones; if none does, the firmware diverged (reported with none taken).
-        std::vector<CanFrame> recorded;
-        for (std::size_t j = i; j < recs.size(); ++j) {
-          const CanFrame& g = recs[j].frame;
-          if (j > i && is_std(g) && g.id == kIdCmdR) break;
-          if (is_firmware_output(g)) recorded.push_back(g);
-        }
-        std::size_t take = 0;
-        bool matched = false;
-        for (std::size_t p = 0; p <= next_inputs.size() && !matched; ++p) {
-          runtime::FirmwareCycle trial = *cycle;
-          std::vector<CanFrame> in = inputs;
-          in.insert(in.end(), next_inputs.begin(), next_inputs.begin() + static_cast<std::ptrdiff_t>(p));
-          std::array<CanFrame, runtime::kMaxFramesOut> out{};
-          const std::size_t n = trial.process(k, std::span<const CanFrame>(in.data(), in.size()), out);
-          matched = n == recorded.size() &&
-                    std::equal(recorded.begin(), recorded.end(), out.begin(),
-                               [](const CanFrame& a, const CanFrame& b) { return same_content(a, b); });
-          if (matched) take = p;
-        }
-        if (take > 0) ++late_frames_taken_cycles;
-        inputs.insert(inputs.end(), next_inputs.begin(), next_inputs.begin() + static_cast<std::ptrdiff_t>(take));
-        next_inputs.erase(next_inputs.begin(), next_inputs.begin() + static_cast<std::ptrdiff_t>(take));
-      }
-      n_produced = cycle->process(k, std::span<const CanFrame>(inputs.data(), inputs.size()), produced);
-      inputs.swap(next_inputs);
-      next_inputs.clear();
-      synced_this_cycle = false;
-      last_run_k = k;
-      k_used = true;
-      cycle_open = true;
-      next_expected = 0;
-      cycle_line = r.line;
-      ++cycles;
     }
-    if (!cycle_open) continue;  // outputs recorded before the first MotorCommandR: no cycle to pair them with
-    if (next_expected >= n_produced) {
-      return divergence(r.line, "the log has a frame the firmware did not produce", &f, r.time_ns, r.iface, nullptr);
-    }
-    if (!same_content(f, produced[next_expected])) {
-      return divergence(r.line, "different frame", &f, r.time_ns, r.iface, &produced[next_expected]);
-    }
-    ++next_expected;
-    ++compared;
   }
-  if (cycle_open && next_expected < n_produced) {
-    return divergence(recs.empty() ? 0 : recs.back().line, "the log ends before the cycle's last frame", nullptr, 0,
-                      "-", &produced[next_expected]);
-  }
-  if (cycles == 0) {
+  if (cycles.empty()) {
     std::fprintf(stderr, "wmr-replay: %s has no firmware output (MotorCommand 0x201): nothing to compare\n",
                  log_path.c_str());
     return 2;
   }
-  std::printf("identical: %llu cycles, %llu firmware frames compared (telemetry %s), %zu log frames",
-              static_cast<unsigned long long>(cycles), static_cast<unsigned long long>(compared),
-              cc.telemetry ? "on" : "off", recs.size());
+
+  // 2. Run the cycles. Lockstep: every input of a cycle is consumed. Real time: the shortest prefix of
+  //    the late frames that reproduces the recorded outputs, with backtracking over the last
+  //    kMaxChoicePoints ambiguous cycles when a later cycle cannot be reproduced under any prefix.
+  struct Trial {
+    std::size_t matched = 0;  // leading frames equal to the recorded ones
+    bool identical = false;
+    std::array<CanFrame, runtime::kMaxFramesOut> out{};
+    std::size_t n = 0;
+  };
+  auto run_cycle = [&](runtime::FirmwareCycle& fw, const Cycle& cy, const std::vector<CanFrame>& carry,
+                       std::size_t take) {
+    std::vector<CanFrame> in;
+    in.reserve(carry.size() + cy.pre.size() + take);
+    in.insert(in.end(), carry.begin(), carry.end());
+    in.insert(in.end(), cy.pre.begin(), cy.pre.end());
+    in.insert(in.end(), cy.late.begin(), cy.late.begin() + static_cast<std::ptrdiff_t>(take));
+    if (in.size() > runtime::kRxBufferFrames) {
+      fw.note_frames_dropped(in.size() - runtime::kRxBufferFrames);
+      in.resize(runtime::kRxBufferFrames);
+    }
+    if (cy.has_telemetry) fw.set_loop_telemetry(cy.telemetry);
+    Trial t;
+    t.n = fw.process(cy.k, std::span<const CanFrame>(in.data(), in.size()), t.out);
+    while (t.matched < t.n && t.matched < cy.outputs.size() && same_content(t.out[t.matched], cy.outputs[t.matched])) {
+      ++t.matched;
+    }
+    t.identical = t.matched == t.n && t.n == cy.outputs.size();
+    return t;
+  };
+
+  struct ChoicePoint {
+    std::size_t cycle = 0;
+    runtime::FirmwareCycle state;
+    std::vector<CanFrame> carry;
+    std::size_t next_take = 0;
+  };
+  std::vector<ChoicePoint> choices;  // the newest kMaxChoicePoints ambiguous cycles
+  runtime::FirmwareCycle fw(cc);
+  std::vector<CanFrame> carry;       // late frames of the previous cycle that it did not consume
+  std::size_t i = 0;
+  std::size_t first_take = 0;
+  std::size_t deepest = 0;
+  bool have_deepest = false;
+  Trial deepest_trial;
+  std::size_t deepest_take = 0;
+  std::uint64_t trials = 0;
+  std::uint64_t late_taken = 0;
+  std::uint64_t backtracks = 0;
+  bool gave_up = false;
+  while (i < cycles.size()) {
+    const Cycle& cy = cycles[i];
+    const std::size_t max_take = cy.late.size();
+    const std::size_t min_take = s.realtime ? first_take : cy.late.size();
+    bool found = false;
+    Trial best;
+    std::size_t best_take = min_take;
+    for (std::size_t take = min_take; take <= max_take; ++take) {
+      runtime::FirmwareCycle trial_fw = fw;
+      Trial t = run_cycle(trial_fw, cy, carry, take);
+      ++trials;
+      if (t.identical) {
+        if (s.realtime && take < max_take) {
+          if (choices.size() == kMaxChoicePoints) choices.erase(choices.begin());
+          choices.push_back({i, fw, carry, take + 1});
+        }
+        if (take > 0 && s.realtime) ++late_taken;
+        fw = trial_fw;
+        carry.assign(cy.late.begin() + static_cast<std::ptrdiff_t>(take), cy.late.end());
+        found = true;
+        break;
+      }
+      if (take == min_take || t.matched > best.matched) {
+        best = t;
+        best_take = take;
+      }
+    }
+    if (found) {
+      ++i;
+      first_take = 0;
+      continue;
+    }
+    if (!have_deepest || i > deepest) {
+      have_deepest = true;
+      deepest = i;
+      deepest_trial = best;
+      deepest_take = best_take;
+    }
+    if (choices.empty() || trials > kMaxTrials) {
+      gave_up = trials > kMaxTrials;
+      break;
+    }
+    ChoicePoint c = std::move(choices.back());
+    choices.pop_back();
+    ++backtracks;
+    i = c.cycle;
+    fw = c.state;
+    carry = std::move(c.carry);
+    first_take = c.next_take;
+  }
+
+  if (i < cycles.size()) {
+    const Cycle& cy = cycles[deepest];
+    const Trial& t = deepest_trial;
+    const std::size_t j = t.matched;
+    std::printf("DIVERGENCE at cycle k=%llu (t = %.2f s, cycle starts at log line %zu), frame %zu of the cycle: %s\n",
+                static_cast<unsigned long long>(cy.k), static_cast<double>(cy.k) * cc.period_s, cy.line, j,
+                j < t.n && j < cy.outputs.size() ? "different frame"
+                : j < t.n                        ? "the log has fewer frames than the firmware produced"
+                                                 : "the log has a frame the firmware did not produce");
+    if (j < cy.outputs.size()) {
+      std::printf("  expected (log line %zu): %s   [%s %s]\n", cy.output_lines[j],
+                  line_of(cy.outputs[j], cy.output_times[j], cy.iface).c_str(), output_name(cy.outputs[j].id),
+                  describe(cy.outputs[j]).c_str());
+    } else {
+      std::printf("  expected: nothing more in this cycle\n");
+    }
+    if (j < t.n) {
+      const std::int64_t when = cy.output_times.empty() ? 0 : cy.output_times[std::min(j, cy.output_times.size() - 1)];
+      std::printf("  actual (firmware)     : %s   [%s %s]\n", line_of(t.out[j], when, cy.iface).c_str(),
+                  output_name(t.out[j].id), describe(t.out[j]).c_str());
+    } else {
+      std::printf("  actual (firmware)     : nothing more in this cycle\n");
+    }
+    std::printf("%zu cycles identical before it", deepest);
+    if (s.realtime) {
+      std::printf(" (real time: inputs %zu before Sync, %zu after it of which %zu tried first; %llu backtracks%s)",
+                  cy.pre.size(), cy.late.size(), deepest_take, static_cast<unsigned long long>(backtracks),
+                  gave_up ? ", search limit reached" : "");
+    }
+    std::printf(".\n");
+    return 1;
+  }
+  std::size_t frames = 0;
+  for (const Cycle& cy : cycles) frames += cy.outputs.size();
+  std::printf("identical: %zu cycles, %zu firmware frames compared (telemetry %s), %zu log frames", cycles.size(),
+              frames, cc.telemetry ? "on" : "off", recs.size());
   if (s.realtime) {
-    std::printf("; real time: %llu cycles had also drained frames recorded after their Sync",
-                static_cast<unsigned long long>(late_frames_taken_cycles));
+    std::printf("; real time: %llu cycles had also drained frames recorded after their Sync, %llu backtracks",
+                static_cast<unsigned long long>(late_taken), static_cast<unsigned long long>(backtracks));
   }
   std::printf("\n");
   return 0;
