@@ -137,6 +137,38 @@ if(TARGET wmr-sim)
   endforeach()
 endif()
 
+# The CAN runtime on the target: wmr-firmware and wmr-emulator, both aarch64 under qemu-user, as two
+# processes in lockstep over the UDP bus (private network namespace), must log byte for byte what the
+# host's in-process wmr-sim --wire-quantisation logs. Reuses tests/runtime/hil_check.py through a
+# directory of wrappers laid out like a build tree (target programs via the emulator, wmr-sim = host).
+# Off by default: qemu-user 7.2 (Debian 12) answers setsockopt(SO_TIMESTAMPNS) with ENOPROTOOPT and the
+# UDP bus (hal/can/udp_multicast_bus.cpp) treats that as fatal, so both programs fail to open the bus
+# under the emulator (real aarch64 kernels support the option). Turn on once the bus tolerates it.
+option(WMR_CROSS_HIL "Run wmr-firmware + wmr-emulator (aarch64, qemu) in lockstep over UDP vs host wmr-sim" OFF)
+find_program(WMR_UNSHARE unshare)
+set(hil_check ${PROJECT_SOURCE_DIR}/tests/runtime/hil_check.py)
+if(WMR_CROSS_HIL AND WMR_UNSHARE AND EXISTS ${hil_check} AND TARGET wmr-firmware AND TARGET wmr-emulator
+   AND TARGET wmr-hil-log AND TARGET wmr-sim)
+  set(hil_bin ${CMAKE_CURRENT_BINARY_DIR}/hil-bin)
+  list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " emulator_cmd)
+  foreach(t wmr-firmware wmr-emulator wmr-hil-log)
+    get_target_property(dir ${t} BINARY_DIR)
+    file(RELATIVE_PATH rel ${CMAKE_BINARY_DIR} ${dir})
+    file(GENERATE OUTPUT ${hil_bin}/${rel}/${t}
+      CONTENT "#!/bin/sh\nexec ${emulator_cmd} '$<TARGET_FILE:${t}>' \"$@\"\n"
+      FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+  endforeach()
+  wmr_host_program(host_sim wmr-sim)
+  get_target_property(dir wmr-sim BINARY_DIR)
+  file(RELATIVE_PATH rel ${CMAKE_BINARY_DIR} ${dir})
+  file(GENERATE OUTPUT ${hil_bin}/${rel}/wmr-sim CONTENT "#!/bin/sh\nexec '${host_sim}' \"$@\"\n"
+    FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+  add_test(NAME host_vs_target.hil_lockstep_s1
+    COMMAND ${WMR_UNSHARE} -n ${WMR_PYTHON3} ${hil_check} lockstep-s1 --bin-dir ${hil_bin}
+            --work ${compare_dir}/hil_lockstep_s1)
+  set_tests_properties(host_vs_target.hil_lockstep_s1 PROPERTIES LABELS cross TIMEOUT 600)
+endif()
+
 # No fused multiply-add instruction in the target's firmware and emulator code: the reason the two
 # builds round alike (a new Eigen or a new intrinsic would show up here first, with the function names).
 set(fma_libs $<TARGET_FILE:wmr_firmware>)
