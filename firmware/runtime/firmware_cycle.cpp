@@ -9,6 +9,21 @@ namespace wmr::runtime {
 
 namespace proto = hal::protocol;
 
+// The supervisor's reasons go on the wire by value (ControllerStatus.FaultReason in wmr.dbc).
+template <supervisor::FaultReason R, proto::FaultReasonWire W>
+constexpr bool same_value = static_cast<std::uint8_t>(R) == static_cast<std::uint8_t>(W);
+static_assert(same_value<supervisor::FaultReason::kNone, proto::FaultReasonWire::kNone>);
+static_assert(same_value<supervisor::FaultReason::kPoseStale, proto::FaultReasonWire::kPoseStale>);
+static_assert(same_value<supervisor::FaultReason::kDriverStatusStale, proto::FaultReasonWire::kDriverStatusMissing>);
+static_assert(same_value<supervisor::FaultReason::kDriverHeartbeatStale, proto::FaultReasonWire::kHeartbeatMissing>);
+static_assert(same_value<supervisor::FaultReason::kDriverFault, proto::FaultReasonWire::kDriverFault>);
+static_assert(same_value<supervisor::FaultReason::kNonFinite, proto::FaultReasonWire::kNonFinite>);
+static_assert(same_value<supervisor::FaultReason::kEStop, proto::FaultReasonWire::kEStop>);
+static_assert(same_value<supervisor::FaultReason::kBusOff, proto::FaultReasonWire::kBusOff>);
+static_assert(same_value<supervisor::FaultReason::kPoseQuality, proto::FaultReasonWire::kPoseQuality>);
+static_assert(same_value<supervisor::FaultReason::kControllerError, proto::FaultReasonWire::kControllerError>);
+static_assert(same_value<supervisor::FaultReason::kDriverNotOperational, proto::FaultReasonWire::kDriverNotOperational>);
+
 namespace {
 
 constexpr double kDriverLimit_V = 24.0;         // driver saturation |u_as| <= 24 V (Section 4.2)

@@ -22,7 +22,7 @@ inline constexpr int kDrivers = 2;  // index 0 = right wheel (node 1), 1 = left 
 // kFault: a cause is active; kEStop: an EStop is latched (other causes may be active too).
 enum class SupervisorState : std::uint8_t { kInit = 0, kRun = 1, kFault = 2, kEStop = 3 };
 
-// Values as in hal/protocol/wmr.dbc (ControllerStatus.FaultReason; 9 and 10 are additions).
+// Values as in hal/protocol/wmr.dbc (ControllerStatus.FaultReason, hal::protocol::FaultReasonWire).
 // The reported reason is the highest-priority active cause; see kReasonPriority in supervisor.cpp:
 // EStop, NonFinite, ControllerError, BusOff, DriverFault, DriverNotOperational, DriverStatusStale,
 // HeartbeatStale, PoseQuality, PoseStale.

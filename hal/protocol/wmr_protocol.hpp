@@ -68,6 +68,8 @@ enum class FaultReasonWire : std::uint8_t {
   kEStop = 6,
   kBusOff = 7,
   kPoseQuality = 8,
+  kControllerError = 9,
+  kDriverNotOperational = 10,
 };
 
 // MotorStatus fault bits.

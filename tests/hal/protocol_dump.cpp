@@ -92,6 +92,8 @@ void print_value_tables() {
   val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kEStop), "EStop");
   val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kBusOff), "BusOff");
   val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kPoseQuality), "PoseQuality");
+  val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kControllerError), "ControllerError");
+  val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kDriverNotOperational), "DriverNotOperational");
   for (const char* m : {"HeartbeatDriverR", "HeartbeatDriverL", "HeartbeatLocalisation", "HeartbeatFirmware"}) {
     val(m, "NodeState", v(p::NodeState::kBootUp), "BootUp");
     val(m, "NodeState", v(p::NodeState::kStopped), "Stopped");
