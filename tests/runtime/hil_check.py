@@ -6,6 +6,8 @@ and routes 224.0.0.0/4 to it itself, and refuses to run in the host's namespace 
 interface is lo), so no multicast ever reaches the host network.
 
 usage: hil_check.py CASE --bin-dir BUILD_DIR --work DIR [--bus SPEC --no-netns]
+                   [--firmware-bin F] [--emulator-bin F] [--hil-log-bin F] [--sim-bin F]
+  --*-bin: the programs' paths (default: their places under BUILD_DIR).
   --bus socketcan:vcan0 --no-netns: the same checks over SocketCAN (e.g. in the vcan guest, where the
   interface exists); the default is the UDP bus inside the private namespace.
 CASE:
@@ -59,11 +61,11 @@ def read_csv(path):
 
 
 class Bins:
-    def __init__(self, bin_dir):
-        self.fw = os.path.join(bin_dir, "firmware/runtime/wmr-firmware")
-        self.emu = os.path.join(bin_dir, "sim/node/wmr-emulator")
-        self.hil = os.path.join(bin_dir, "sim/node/wmr-hil-log")
-        self.sim = os.path.join(bin_dir, "sim/wmr-sim")
+    def __init__(self, bin_dir, fw=None, emu=None, hil=None, sim=None):
+        self.fw = fw or os.path.join(bin_dir, "firmware/runtime/wmr-firmware")
+        self.emu = emu or os.path.join(bin_dir, "sim/node/wmr-emulator")
+        self.hil = hil or os.path.join(bin_dir, "sim/node/wmr-hil-log")
+        self.sim = sim or os.path.join(bin_dir, "sim/wmr-sim")
         for b in (self.fw, self.emu, self.hil, self.sim):
             if not os.access(b, os.X_OK):
                 fail("missing program " + b)
@@ -312,13 +314,18 @@ def main():
     ap.add_argument("--work", required=True)
     ap.add_argument("--bus", default=BUS)
     ap.add_argument("--no-netns", action="store_true", help="do not require/set up a private namespace")
+    # Explicit program paths (CMake's $<TARGET_FILE:...>); each defaults to its place under --bin-dir.
+    ap.add_argument("--firmware-bin")
+    ap.add_argument("--emulator-bin")
+    ap.add_argument("--hil-log-bin")
+    ap.add_argument("--sim-bin")
     a = ap.parse_args()
     if a.bus.startswith("udp:") and a.no_netns:
         fail("the UDP bus only runs inside a private network namespace")
     globals()["BUS"] = a.bus
     if not a.no_netns:
         setup_netns()
-    bins = Bins(a.bin_dir)
+    bins = Bins(a.bin_dir, a.firmware_bin, a.emulator_bin, a.hil_log_bin, a.sim_bin)
     shutil.rmtree(a.work, ignore_errors=True)
     os.makedirs(a.work)
     CASES[a.case](bins, a.work)

@@ -32,3 +32,31 @@ wmr_add_vcan_test(NAME two_process COMMAND two_process.sh $<TARGET_FILE:wmr_vcan
 if(TARGET wmr_test_socketcan_vcan)
   wmr_add_vcan_test(NAME socketcan_vcan COMMAND wmr_test_socketcan_vcan TIMEOUT 120)
 endif()
+
+# Firmware + emulator as two processes over socketcan:vcan0 in the guest, checked by the same script as
+# the UDP hil tests (tests/runtime/hil_check.py, run by the host's /usr/bin/python3 through hostfs):
+#   lockstep_s1              Scenario 1 (140 s) in lockstep; hil log.csv (and metrics.json) equal
+#                            `wmr-sim --wire-quantisation` (run in the guest) byte for byte; prints the
+#                            two-process lockstep wall time inside the guest.
+#   supervisor_pose_loss     pose frames stop at 60 s, resume at 62 s: both commands 0 V within 3 cycles,
+#                            driving again at the first fresh pose, tracking resumes.
+#   supervisor_estop         EStop at 50 s, reset at 60 s: 0 V throughout, driving after the reset.
+#   supervisor_driver_fault  left driver overcurrent bit over [50 s, 51 s): 0 V in every faulty cycle.
+# The binaries are dynamically linked: the guest reaches the host's libraries through /usr.
+set(wmr_vcan_hil_script ${PROJECT_SOURCE_DIR}/tests/runtime/hil_check.py)
+if(TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET wmr-sim
+   AND EXISTS ${wmr_vcan_hil_script} AND EXISTS /usr/bin/python3)
+  foreach(pair lockstep_s1:lockstep-s1 supervisor_pose_loss:pose-loss supervisor_estop:estop
+               supervisor_driver_fault:driver-fault)
+    string(REPLACE ":" ";" pair ${pair})
+    list(GET pair 0 name)
+    list(GET pair 1 case)
+    wmr_add_vcan_test(NAME ${name} TIMEOUT 300 VCAN 1
+      COMMAND /usr/bin/python3 ${wmr_vcan_hil_script} ${case} --bus socketcan:vcan0 --no-netns
+              --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hil/${name}
+              --firmware-bin $<TARGET_FILE:wmr-firmware> --emulator-bin $<TARGET_FILE:wmr-emulator>
+              --hil-log-bin $<TARGET_FILE:wmr-hil-log> --sim-bin $<TARGET_FILE:wmr-sim>)
+  endforeach()
+else()
+  message(STATUS "vcan: no wmr-firmware/wmr-emulator/wmr-hil-log/wmr-sim or python3: no vcan hil tests")
+endif()
