@@ -67,6 +67,7 @@ fi
 
 # 1. Build (outside the namespace; only the four programs).
 if [ "$BUILD" = 1 ] && [ -z "${WMR_RUN_MAIN_IN_NETNS:-}" ]; then
+  "$ROOT/scripts/install-deps.sh"   # a fresh machine: the Debian packages the build needs
   if [ ! -f "$BUILD_DIR/build.ninja" ]; then
     cmake -S "$ROOT" -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
   fi

@@ -96,7 +96,7 @@ namespace {
 
 void append(std::string& s, double x) {
   char buf[40];
-  std::snprintf(buf, sizeof buf, "%.10g", x);
+  std::snprintf(buf, sizeof buf, "%.17g", x);  // round-trips every double: logs compare bit for bit
   s += buf;
 }
 

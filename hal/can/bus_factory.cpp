@@ -14,13 +14,13 @@ OpenStatus parse_bus_spec(std::string_view spec, BusSpec& out) {
     s.kind = BusKind::kLoopback;
   } else if (spec.starts_with(kUdpPrefix)) {
     s.kind = BusKind::kUdpMulticast;
-    s.argument = spec.substr(kUdpPrefix.size());
+    s.argument = std::string_view(spec.data() + kUdpPrefix.size(), spec.size() - kUdpPrefix.size());
     UdpMulticastConfig probe;
     const OpenStatus st = parse_udp_channel(s.argument, probe);
     if (st != OpenStatus::kOk) return st;
   } else if (spec.starts_with(kSocketCanPrefix)) {
     s.kind = BusKind::kSocketCan;
-    s.argument = spec.substr(kSocketCanPrefix.size());
+    s.argument = std::string_view(spec.data() + kSocketCanPrefix.size(), spec.size() - kSocketCanPrefix.size());
     const OpenStatus st = check_iface_name(s.argument);
     if (st != OpenStatus::kOk) return st;
   } else {

@@ -36,8 +36,9 @@ OpenStatus parse_udp_channel(std::string_view channel, UdpMulticastConfig& out) 
   std::uint32_t port = kUdpDefaultPort;
   const std::size_t colon = channel.find(':');
   if (colon != std::string_view::npos) {
-    group = channel.substr(0, colon);
-    const std::string_view p = channel.substr(colon + 1);
+    // Plain pointer arithmetic instead of substr(): colon < size(), and no throwing path is compiled in.
+    group = std::string_view(channel.data(), colon);
+    const std::string_view p(channel.data() + colon + 1, channel.size() - colon - 1);
     if (p.empty() || p.size() > 5) return OpenStatus::kBadAddress;
     port = 0;
     for (char c : p) {
@@ -80,9 +81,10 @@ OpenStatus UdpMulticastBus::open(const UdpMulticastConfig& config) {
   // rx socket: bound to GROUP:PORT and joined.
   rx_fd_ = socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (rx_fd_ < 0) return fail(OpenStatus::kSocketError);
-  if (!set_int_option(rx_fd_, SOL_SOCKET, SO_REUSEADDR, 1) || !set_int_option(rx_fd_, SOL_SOCKET, SO_TIMESTAMPNS, 1)) {
-    return fail(OpenStatus::kConfigError);
-  }
+  if (!set_int_option(rx_fd_, SOL_SOCKET, SO_REUSEADDR, 1)) return fail(OpenStatus::kConfigError);
+  // Kernel receive timestamps are best effort (qemu-user rejects SO_TIMESTAMPNS): without them frames
+  // carry timestamp_ns = 0 ("none"), and nothing in the firmware depends on frame timestamps.
+  (void)set_int_option(rx_fd_, SOL_SOCKET, SO_TIMESTAMPNS, 1);
   (void)set_int_option(rx_fd_, SOL_SOCKET, SO_RCVBUF, config.rcvbuf_bytes);  // best effort
   (void)set_int_option(rx_fd_, IPPROTO_IP, IP_MULTICAST_ALL, 0);             // only our group
   if (bind(rx_fd_, reinterpret_cast<const sockaddr*>(&group), sizeof group) != 0) {
