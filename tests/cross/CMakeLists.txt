@@ -141,10 +141,9 @@ endif()
 # processes in lockstep over the UDP bus (private network namespace), must log byte for byte what the
 # host's in-process wmr-sim --wire-quantisation logs. Reuses tests/runtime/hil_check.py through a
 # directory of wrappers laid out like a build tree (target programs via the emulator, wmr-sim = host).
-# Off by default: qemu-user 7.2 (Debian 12) answers setsockopt(SO_TIMESTAMPNS) with ENOPROTOOPT and the
-# UDP bus (hal/can/udp_multicast_bus.cpp) treats that as fatal, so both programs fail to open the bus
-# under the emulator (real aarch64 kernels support the option). Turn on once the bus tolerates it.
-option(WMR_CROSS_HIL "Run wmr-firmware + wmr-emulator (aarch64, qemu) in lockstep over UDP vs host wmr-sim" OFF)
+# qemu-user 7.2 (Debian 12) answers setsockopt(SO_TIMESTAMPNS) with ENOPROTOOPT; the UDP bus takes kernel
+# timestamps as best effort, so the programs run under the emulator (frames then carry no timestamp).
+option(WMR_CROSS_HIL "Run wmr-firmware + wmr-emulator (aarch64, qemu) in lockstep over UDP vs host wmr-sim" ON)
 find_program(WMR_UNSHARE unshare)
 set(hil_check ${PROJECT_SOURCE_DIR}/tests/runtime/hil_check.py)
 if(WMR_CROSS_HIL AND WMR_UNSHARE AND EXISTS ${hil_check} AND TARGET wmr-firmware AND TARGET wmr-emulator
