@@ -22,11 +22,22 @@ struct Saturation {
     return slope * (1.0 - th * th);
   }
 
+  // s'(x) from an already computed s(x): k (1 - (s/M)^2). Saves a tanh where both are needed.
+  [[nodiscard]] double derivative_from_value(double s_of_x) const {
+    const double th = s_of_x / bound;
+    return slope * (1.0 - th * th);
+  }
+
   // s'_M of Lemma 1 (iii).
   [[nodiscard]] double max_slope() const { return slope; }
 
   // Vector form s(eta) = [s(eta_1), s(eta_2)]^T (notation of Section 2.1).
   [[nodiscard]] Vec2 value(const Vec2& eta) const { return Vec2{value(eta(0)), value(eta(1))}; }
+
+  // Diagonal of s'(eta) from s(eta), elementwise (see derivative_from_value()).
+  [[nodiscard]] Vec2 derivative_from_value(const Vec2& s_of_eta) const {
+    return Vec2{derivative_from_value(s_of_eta(0)), derivative_from_value(s_of_eta(1))};
+  }
 
   // Diagonal of s'(eta) = diag[s'(eta_1), s'(eta_2)] (notation of Section 2.1), as a vector.
   [[nodiscard]] Vec2 derivative(const Vec2& eta) const {

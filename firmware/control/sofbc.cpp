@@ -31,7 +31,7 @@ StepStatus sofbc_step(const SofbcConfig& config, SofbcState& state, const Measur
   const Vec2 yhat_dot = state.yo_hat_dot_mps + (g.lambda + g.kd) * s_z;  // Eq. 19
   const Vec2 yr_dot = ref.velocity_mps - g.lambda * s_eobs;              // Eq. 12
   const Vec2 yr_ddot =                                                   // Remark 1
-      ref.acceleration_mps2 - g.lambda * sat.derivative(e_obs).cwiseProduct(yhat_dot - ref.velocity_mps);
+      ref.acceleration_mps2 - g.lambda * sat.derivative_from_value(s_eobs).cwiseProduct(yhat_dot - ref.velocity_mps);
   const Vec2 yo_dot = yhat_dot - g.lambda * s_z;                         // Eq. 14
   const Vec2 r_sum = yhat_dot - ref.velocity_mps + g.lambda * s_eobs + g.lambda * s_z;  // Remark 3
 
@@ -53,7 +53,7 @@ StepStatus sofbc_step(const SofbcConfig& config, SofbcState& state, const Measur
   // Advance the observer (Eqs. 19-20) and the adaptive law (Eq. 18) by one period (forward Euler).
   ObserverRates rates;
   rates.yhat_dot_mps = yhat_dot;
-  rates.yo_hat_ddot_mps2 = yr_ddot + g.kd * g.lambda * sat.derivative(z).cwiseProduct(s_z);  // Eq. 20
+  rates.yo_hat_ddot_mps2 = yr_ddot + g.kd * g.lambda * sat.derivative_from_value(s_z).cwiseProduct(s_z);  // Eq. 20
   rates.theta_hat_dot = theta_hat_rate(g.adaptive, state.theta_hat, regressor, r_sum);      // Eq. 18
   return commit_step(state, rates, dt_s, StepSignals{u, e, z, yhat_dot, yr_dot, r_sum, rho_hat}, out);
 }

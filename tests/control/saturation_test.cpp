@@ -116,6 +116,15 @@ TEST_F(SaturationTest, ItemsEightToTenLinearBounds) {
   }
 }
 
+TEST_F(SaturationTest, DerivativeFromValueEqualsDerivative) {
+  // s'(x) recomputed from s(x) agrees with s'(x) (to rounding) wherever the slope is not negligible.
+  for (const auto& s : sats_) {
+    for (double x : samples()) {
+      EXPECT_NEAR(s.derivative_from_value(s.value(x)), s.derivative(x), 1e-12 * s.max_slope()) << x;
+    }
+  }
+}
+
 TEST_F(SaturationTest, VectorFormsAreElementwise) {
   // s(eta) and s'(eta) act element by element.
   const Saturation s{2.0, 1.5};
