@@ -13,6 +13,7 @@ scripts/install-deps.sh
 cmake --preset release
 cmake --build --preset release
 ctest --preset release
+scripts/vcan-summary.sh build/release   # what ran inside the vcan guest (kernel, boot time, results)
 echo "test.sh: host suites done after $((SECONDS - start_s)) s"
 
 cmake --preset aarch64
