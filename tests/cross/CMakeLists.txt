@@ -24,7 +24,9 @@ set(heap_labels unit)
 if(CMAKE_CROSSCOMPILING)
   list(APPEND heap_labels cross)
 endif()
-wmr_add_gtest(wmr_test_heap_count LABELS ${heap_labels} SOURCES ${heap_sources} LIBS ${heap_libs})
+if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")  # sanitizers own malloc: no replacement allocator there
+  wmr_add_gtest(wmr_test_heap_count LABELS ${heap_labels} SOURCES ${heap_sources} LIBS ${heap_libs})
+endif()
 
 # Programs that write every signal of a closed loop as hex floats, for the host-vs-target comparison.
 # Built in cross builds and in their host-reference sub-build only.

@@ -56,4 +56,6 @@ set_tests_properties(wmr_hal_udp_python_can_interop PROPERTIES LABELS hil TIMEOU
 add_executable(wmr_test_socketcan_vcan socketcan_vcan_test.cpp)
 wmr_host_target(wmr_test_socketcan_vcan)
 target_link_libraries(wmr_test_socketcan_vcan PRIVATE wmr_hal_can GTest::gtest GTest::gtest_main)
-target_link_options(wmr_test_socketcan_vcan PRIVATE -static)
+if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")  # sanitizer runtimes cannot link statically (no vcan tests there)
+  target_link_options(wmr_test_socketcan_vcan PRIVATE -static)
+endif()
