@@ -84,7 +84,7 @@ OpenStatus UdpMulticastBus::open(const UdpMulticastConfig& config) {
   if (!set_int_option(rx_fd_, SOL_SOCKET, SO_REUSEADDR, 1)) return fail(OpenStatus::kConfigError);
   // Kernel receive timestamps are best effort (qemu-user rejects SO_TIMESTAMPNS): without them frames
   // carry timestamp_ns = 0 ("none"), and nothing in the firmware depends on frame timestamps.
-  (void)set_int_option(rx_fd_, SOL_SOCKET, SO_TIMESTAMPNS, 1);
+  kernel_timestamps_ = set_int_option(rx_fd_, SOL_SOCKET, SO_TIMESTAMPNS, 1);
   (void)set_int_option(rx_fd_, SOL_SOCKET, SO_RCVBUF, config.rcvbuf_bytes);  // best effort
   (void)set_int_option(rx_fd_, IPPROTO_IP, IP_MULTICAST_ALL, 0);             // only our group
   if (bind(rx_fd_, reinterpret_cast<const sockaddr*>(&group), sizeof group) != 0) {

@@ -64,6 +64,8 @@ class UdpMulticastBus final : public CanBus {
 
   [[nodiscard]] std::uint64_t echoes_dropped() const { return echoes_dropped_; }
   [[nodiscard]] std::uint64_t filtered() const { return filtered_; }
+  // Whether the kernel stamps received frames (SO_TIMESTAMPNS); without it timestamp_ns is 0 (qemu-user).
+  [[nodiscard]] bool kernel_timestamps() const { return kernel_timestamps_; }
   // The tx socket's local port (our datagrams' source port), 0 if closed.
   [[nodiscard]] std::uint16_t tx_port() const { return ntohs(tx_local_.sin_port); }
 
@@ -78,6 +80,7 @@ class UdpMulticastBus final : public CanBus {
   BusCounters counters_{};
   std::uint64_t echoes_dropped_ = 0;
   std::uint64_t filtered_ = 0;
+  bool kernel_timestamps_ = false;
   std::array<std::uint8_t, udp_wire::kMaxDatagram> rx_buf_{};
   std::array<std::uint8_t, udp_wire::kMaxEncoded> tx_buf_{};
 };

@@ -16,9 +16,10 @@ wmr_add_gtest(wmr_test_hal_clock LABELS unit
 add_executable(wmr_protocol_dump protocol_dump.cpp)
 wmr_host_target(wmr_protocol_dump)
 target_link_libraries(wmr_protocol_dump PRIVATE wmr_hal_protocol)
+wmr_target_runner(wmr_protocol_dump protocol_dump_runner)
 add_test(NAME wmr_protocol_dbc_canmatrix
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/protocol_dbc_check.py ${WMR_PROTOCOL_DBC}
-          $<TARGET_FILE:wmr_protocol_dump>)
+          ${protocol_dump_runner})
 set_tests_properties(wmr_protocol_dbc_canmatrix PROPERTIES LABELS unit)
 
 wmr_add_gtest(wmr_test_hal_udp_wire LABELS unit
@@ -38,8 +39,9 @@ wmr_add_gtest(wmr_test_hal_bus_factory LABELS unit
 add_executable(wmr_test_hal_udp_netns udp_multicast_bus_test.cpp)
 wmr_host_target(wmr_test_hal_udp_netns)
 target_link_libraries(wmr_test_hal_udp_netns PRIVATE wmr_hal_can GTest::gtest GTest::gtest_main)
+wmr_target_runner(wmr_test_hal_udp_netns udp_netns_runner)
 add_test(NAME wmr_hal_udp_multicast_netns
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:wmr_test_hal_udp_netns>)
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh ${udp_netns_runner})
 set_tests_properties(wmr_hal_udp_multicast_netns PROPERTIES LABELS unit TIMEOUT 120)
 
 # Interop with python-can 4.1 (Debian python3-can) over the UDP bus, both directions, in a private netns.

@@ -134,6 +134,10 @@ TEST_F(UdpBusTest, TimeoutAndKernelTimestamps) {
   ASSERT_EQ(rx.receive(got, 1000 * kMs), ReceiveResult::kOk);
   timespec after{};
   clock_gettime(CLOCK_REALTIME, &after);
+  if (!rx.kernel_timestamps()) {  // qemu-user refuses SO_TIMESTAMPNS: frames say "no timestamp"
+    EXPECT_EQ(got.timestamp_ns, 0);
+    GTEST_SKIP() << "the kernel (or emulator) gives no SO_TIMESTAMPNS receive timestamps here";
+  }
   EXPECT_GE(got.timestamp_ns, before.tv_sec * 1'000'000'000LL + before.tv_nsec);
   EXPECT_LE(got.timestamp_ns, after.tv_sec * 1'000'000'000LL + after.tv_nsec);
 }
