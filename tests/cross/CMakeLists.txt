@@ -5,15 +5,7 @@
 # Label `cross`: runs in the cross build (target programs under qemu-aarch64); ctest --preset aarch64
 # runs the labels unit and cross.
 
-# The counting allocator (alloc_counter.hpp): replaces malloc & co. for the whole program, dynamic or
-# fully static (WMR_STATIC), unlike forwarding to __libc_malloc, which pulls glibc's malloc.o
-# into a static link (duplicate definitions). Any test may link it: wmr_test_alloc_counter (an object
-# library, so its definitions are always linked in). No builtin knowledge of malloc & co. inside it, or
-# GCC may turn malloc + memset inside calloc back into a call to calloc.
-add_library(wmr_test_alloc_counter OBJECT alloc_counter.cpp)
-target_include_directories(wmr_test_alloc_counter PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_options(wmr_test_alloc_counter PRIVATE -fno-builtin)
-wmr_host_target(wmr_test_alloc_counter)
+# Zero heap in the running loop, counted by tests/support's wmr_test_alloc_counter.
 set(heap_sources heap_count_test.cpp)
 set(heap_libs wmr_firmware wmr_test_alloc_counter)
 if(TARGET wmr_runtime)  # the firmware's 50 Hz cycle (firmware/runtime), when it exists
@@ -24,7 +16,7 @@ set(heap_labels unit)
 if(CMAKE_CROSSCOMPILING)
   list(APPEND heap_labels cross)
 endif()
-if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")  # sanitizers own malloc: no replacement allocator there
+if(TARGET wmr_test_alloc_counter)  # not under sanitizers (they own malloc)
   wmr_add_gtest(wmr_test_heap_count LABELS ${heap_labels} SOURCES ${heap_sources} LIBS ${heap_libs})
 endif()
 

@@ -9,7 +9,7 @@
 #include <span>
 
 #include "firmware/runtime/firmware_cycle.hpp"
-#include "tests/cross/alloc_counter.hpp"
+#include "tests/support/alloc_counter.hpp"
 #include "tests/cross/kinematic_loop.hpp"
 
 namespace {
@@ -71,9 +71,9 @@ TEST(ZeroHeapRuntime, TenThousandFirmwareCyclesWithoutAllocation) {
   };
 
   one_cycle(0);  // start-up
-  const auto before = wmr::cross::alloc_counts();
+  const auto before = wmr::test_support::alloc_counts();
   for (int k = 1; k <= kCycles; ++k) one_cycle(k);
-  const auto after = wmr::cross::alloc_counts();
+  const auto after = wmr::test_support::alloc_counts();
 
   EXPECT_EQ(after.allocations - before.allocations, 0u) << (after.bytes - before.bytes) << " bytes allocated";
   EXPECT_EQ(after.frees - before.frees, 0u);

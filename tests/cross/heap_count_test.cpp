@@ -14,7 +14,7 @@
 #include <Eigen/Core>
 
 #include "firmware/control/tracking_controller.hpp"
-#include "tests/cross/alloc_counter.hpp"
+#include "tests/support/alloc_counter.hpp"
 #include "tests/cross/kinematic_loop.hpp"
 
 namespace {
@@ -27,7 +27,7 @@ using wmr::control::TrackingController;
 using wmr::control::Trajectory;
 using wmr::control::Vec2;
 using wmr::control::Vec3;
-using wmr::cross::alloc_counts;
+using wmr::test_support::alloc_counts;
 
 constexpr int kCycles = 10000;
 constexpr double kPeriod_s = 0.02;  // 50 Hz
@@ -51,7 +51,7 @@ TEST(AllocCounter, SeesNewMallocVectorAndEigen) {
   EXPECT_GE(after.allocations - before.allocations, 4u);
   EXPECT_GE(after.bytes - before.bytes, sizeof(double) + 24 + 100 * sizeof(double) + 64 * sizeof(double));
   EXPECT_GE(after.frees - before.frees, 1u);
-  EXPECT_LT(wmr::cross::alloc_arena_used(), wmr::cross::alloc_arena_capacity());
+  EXPECT_LT(wmr::test_support::alloc_arena_used(), wmr::test_support::alloc_arena_capacity());
 }
 
 // The measurement the loop tests use, applied to a loop that allocates once per cycle: it must count

@@ -5,11 +5,10 @@ endif()
 if(TARGET wmr_runtime)
   wmr_add_gtest(firmware_cycle_test LABELS unit SOURCES firmware_cycle_test.cpp LIBS wmr_runtime)
   wmr_add_gtest(timing_stats_test LABELS unit SOURCES timing_stats_test.cpp LIBS wmr_runtime)
-  # Replaces malloc for counting: not with sanitizers (they own malloc).
-  # Not in a fully static link either: forwarding to __libc_malloc pulls in glibc's malloc (duplicates);
-  # tests/cross/heap_count_runtime_test covers the cycle there with a complete allocator replacement.
-  if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize" AND NOT WMR_STATIC)
-    wmr_add_gtest(cycle_no_heap_test LABELS unit SOURCES cycle_no_heap_test.cpp LIBS wmr_runtime wmr_hal_can)
+  # Counts allocations with tests/support's replacement allocator (absent under sanitizers).
+  if(TARGET wmr_test_alloc_counter)
+    wmr_add_gtest(cycle_no_heap_test LABELS unit SOURCES cycle_no_heap_test.cpp
+                  LIBS wmr_runtime wmr_hal_can wmr_test_alloc_counter)
   endif()
   # The runtime and supervisor libraries need no heap and no exception machinery (undefined symbols).
   if(EXISTS ${PROJECT_SOURCE_DIR}/tests/control/check_no_heap_symbols.sh)

@@ -1,43 +1,20 @@
 // The firmware cycle and the lockstep/real-time loop body allocate nothing: malloc/calloc/realloc and
-// operator new are counted (replaced for this test binary) while 2,000 cycles run with bus traffic.
+// operator new are counted (tests/support's replacement allocator) while 2,000 cycles run with bus traffic.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
 #include <new>
+#include <thread>
 #include <vector>
 
 #include "firmware/runtime/firmware_cycle.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
 #include "hal/can/loopback_bus.hpp"
-
-#include <thread>
-
-extern "C" void* __libc_malloc(std::size_t);
-extern "C" void* __libc_calloc(std::size_t, std::size_t);
-extern "C" void* __libc_realloc(void*, std::size_t);
+#include "tests/support/alloc_counter.hpp"
 
 namespace {
-std::atomic<long> g_allocs{0};
-thread_local long t_allocs = 0;  // this thread's allocations (the loop test's partner thread may allocate)
-void count() {
-  g_allocs.fetch_add(1, std::memory_order_relaxed);
-  ++t_allocs;
-}
+long global_allocations() { return static_cast<long>(wmr::test_support::alloc_counts().allocations); }
+long thread_allocations() { return static_cast<long>(wmr::test_support::this_thread_allocations()); }
 }  // namespace
-
-extern "C" void* malloc(std::size_t n) {
-  count();
-  return __libc_malloc(n);
-}
-extern "C" void* calloc(std::size_t a, std::size_t b) {
-  count();
-  return __libc_calloc(a, b);
-}
-extern "C" void* realloc(void* p, std::size_t n) {
-  count();
-  return __libc_realloc(p, n);
-}
 
 namespace wmr::runtime {
 namespace {
@@ -46,10 +23,19 @@ namespace proto = hal::protocol;
 
 // The allocation counter works (so the zero below means something).
 TEST(CycleNoHeap, CounterSeesAllocations) {
-  const long before = g_allocs.load();
+  const long before = global_allocations();
+  const long before_here = thread_allocations();
   auto* v = new std::vector<int>(100);
   delete v;
-  EXPECT_GT(g_allocs.load(), before);
+  EXPECT_GT(global_allocations(), before);
+  EXPECT_GT(thread_allocations(), before_here);
+  long other = 0;
+  std::thread([&other] {
+    const long t0 = thread_allocations();
+    delete new int(1);
+    other = thread_allocations() - t0;
+  }).join();
+  EXPECT_EQ(other, 1);  // counted in its own thread, not in this one
 }
 
 // 2,000 cycles with healthy traffic, pose gaps, an EStop/reset and malformed frames: no allocation.
@@ -57,7 +43,7 @@ TEST(CycleNoHeap, TwoThousandCyclesAllocateNothing) {
   static FirmwareCycle cycle(CycleConfig{});
   static std::array<hal::CanFrame, 16> in{};
   static std::array<hal::CanFrame, kMaxFramesOut> out{};
-  const long before = g_allocs.load();
+  const long before = global_allocations();
   for (std::uint64_t k = 0; k < 2000; ++k) {
     const auto c = static_cast<std::uint8_t>(k & 0xFFU);
     std::size_t n = 0;
@@ -76,7 +62,7 @@ TEST(CycleNoHeap, TwoThousandCyclesAllocateNothing) {
     const std::size_t m = cycle.process(k, std::span<const hal::CanFrame>(in.data(), n), out);
     ASSERT_EQ(m, kMaxFramesOut);
   }
-  EXPECT_EQ(g_allocs.load(), before);
+  EXPECT_EQ(global_allocations(), before);
   EXPECT_GT(cycle.counters().commands_enabled, 1000U);
   EXPECT_EQ(cycle.counters().decode.wrong_dlc, 2000U);
 }
@@ -121,9 +107,9 @@ TEST(CycleNoHeap, LockstepLoopAllocatesNothing) {
   lo.mode = LoopMode::kLockstep;
   lo.cycles = kCycles;
   hal::SteadyClock clock;
-  const long before = t_allocs;
+  const long before = thread_allocations();
   const LoopResult r = run_loop(cycle, fw_bus, clock, lo, stats, nullptr, CycleObserver{});
-  const long after = t_allocs;
+  const long after = thread_allocations();
   partner.join();
   ASSERT_EQ(r, LoopResult::kDone);
   EXPECT_EQ(stats.cycles_run, kCycles);

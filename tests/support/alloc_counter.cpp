@@ -1,6 +1,6 @@
 // Counting replacement of the C allocator for the zero-heap tests (see alloc_counter.hpp).
 // Must not allocate, lock or call anything that could allocate: only atomics, memcpy/memset, write(2).
-#include "tests/cross/alloc_counter.hpp"
+#include "tests/support/alloc_counter.hpp"
 
 #include <unistd.h>
 
@@ -26,6 +26,8 @@ std::atomic<std::size_t> g_top{0};
 std::atomic<std::uint64_t> g_allocations{0};
 std::atomic<std::uint64_t> g_frees{0};
 std::atomic<std::uint64_t> g_bytes{0};
+// Static TLS of the executable (initial-exec): reading or writing it never calls the allocator.
+thread_local std::uint64_t t_allocations = 0;
 
 [[noreturn]] void die(const char* msg) {
   const ssize_t n = ::write(2, msg, std::strlen(msg));
@@ -44,6 +46,7 @@ void* arena_alloc(std::size_t size, std::size_t align) {
   const std::uintptr_t user = (base + align - 1) & ~(static_cast<std::uintptr_t>(align) - 1);
   reinterpret_cast<Header*>(user)[-1].size = size;
   g_allocations.fetch_add(1, std::memory_order_relaxed);
+  ++t_allocations;
   g_bytes.fetch_add(size, std::memory_order_relaxed);
   return reinterpret_cast<void*>(user);
 }
@@ -54,16 +57,17 @@ bool power_of_two(std::size_t x) { return x != 0 && (x & (x - 1)) == 0; }
 
 }  // namespace
 
-namespace wmr::cross {
+namespace wmr::test_support {
 
 AllocCounts alloc_counts() {
   return AllocCounts{g_allocations.load(std::memory_order_relaxed), g_frees.load(std::memory_order_relaxed),
                      g_bytes.load(std::memory_order_relaxed)};
 }
+std::uint64_t this_thread_allocations() { return t_allocations; }
 std::uint64_t alloc_arena_used() { return g_top.load(std::memory_order_relaxed); }
 std::uint64_t alloc_arena_capacity() { return kArenaBytes; }
 
-}  // namespace wmr::cross
+}  // namespace wmr::test_support
 
 // The replacement C allocator. C linkage, default visibility, so the C library and libstdc++ use it.
 extern "C" {

@@ -10,7 +10,7 @@
 
 #include <cstdint>
 
-namespace wmr::cross {
+namespace wmr::test_support {
 
 struct AllocCounts {
   std::uint64_t allocations = 0;  // successful malloc/calloc/realloc/aligned calls (realloc counts once)
@@ -20,8 +20,11 @@ struct AllocCounts {
 
 [[nodiscard]] AllocCounts alloc_counts();
 
+// Allocations made by the calling thread only (a test's helper threads may allocate freely).
+[[nodiscard]] std::uint64_t this_thread_allocations();
+
 // Bytes of the arena used so far and its capacity (exhaustion aborts the program with a message).
 [[nodiscard]] std::uint64_t alloc_arena_used();
 [[nodiscard]] std::uint64_t alloc_arena_capacity();
 
-}  // namespace wmr::cross
+}  // namespace wmr::test_support
