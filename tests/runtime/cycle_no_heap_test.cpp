@@ -2,6 +2,7 @@
 // operator new are counted (tests/support's replacement allocator) while 2,000 cycles run with bus traffic.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <new>
 #include <thread>
 #include <vector>
@@ -32,7 +33,9 @@ TEST(CycleNoHeap, CounterSeesAllocations) {
   long other = 0;
   std::thread([&other] {
     const long t0 = thread_allocations();
-    delete new int(1);
+    static void* volatile sink = nullptr;  // volatile: the allocation cannot be optimised away
+    sink = std::malloc(8);
+    std::free(sink);
     other = thread_allocations() - t0;
   }).join();
   EXPECT_EQ(other, 1);  // counted in its own thread, not in this one
