@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #include "firmware/control/trajectory.hpp"
@@ -15,6 +16,15 @@ namespace {
 
 class SofbcTest : public ::testing::Test {
  protected:
+  // Deterministic uniform samples in [lo, hi) (64-bit LCG, top 53 bits): reproducible random states.
+  struct Uniform {
+    std::uint64_t seed;
+    double operator()(double lo, double hi) {
+      seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+      return lo + (hi - lo) * static_cast<double>(seed >> 11) * 0x1.0p-53;
+    }
+  };
+
   void SetUp() override {
     meas_.y_m = Vec2{15.0, 12.0};
     meas_.phi_rad = -0.5;
@@ -85,11 +95,7 @@ TEST_F(SofbcTest, ExtremeErrorsGiveFiniteBoundedCommands) {
 
 TEST_F(SofbcTest, CommandStaysWithinAnalyticBoundOverManyStates) {
   // |u_i| <= sum_j |B2^-1_ij| (K1_j + 2 K2_j + |rho_hat|) for pseudo-random states and headings.
-  std::uint64_t seed = 12345;
-  const auto uniform = [&seed](double lo, double hi) {
-    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
-    return lo + (hi - lo) * static_cast<double>(seed >> 11) * 0x1.0p-53;
-  };
+  Uniform uniform{12345};
   for (int i = 0; i < 2000; ++i) {
     Measurement m{Vec2{uniform(-100, 100), uniform(-100, 100)}, uniform(-10, 10)};
     SofbcState s;
@@ -106,11 +112,7 @@ TEST_F(SofbcTest, CommandStaysWithinAnalyticBoundOverManyStates) {
 TEST_F(SofbcTest, CommandLimitHoldsForEveryStateAndHeading) {
   // With command_limit_V = 24, |u_i| <= 24 V however large rho_hat grows (rho_hat up to 1e6 here).
   config_.gains.command_limit_V = 24.0;
-  std::uint64_t seed = 99;
-  const auto uniform = [&seed](double lo, double hi) {
-    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
-    return lo + (hi - lo) * static_cast<double>(seed >> 11) * 0x1.0p-53;
-  };
+  Uniform uniform{99};
   double worst_V = 0.0;
   for (int i = 0; i < 5000; ++i) {
     Measurement m{Vec2{uniform(-500, 500), uniform(-500, 500)}, uniform(-10, 10)};
