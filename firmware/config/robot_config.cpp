@@ -1,0 +1,823 @@
+// The robot configuration: key table, INI parsing with inih from a static buffer, fingerprint, printing.
+// See robot_config.hpp. Robot code: no heap (inih runs with its stack line buffer), no exceptions.
+#include "firmware/config/robot_config.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <array>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+#include "hal/util/strict_number.hpp"
+
+extern "C" {
+#include <ini.h>  // Debian libinih-dev (r55): runtime settings as globals (ini_stop_on_first_error ...)
+}
+
+// Messages go into fixed buffers (ConfigResult::message) and are cut at their size on purpose.
+#pragma GCC diagnostic ignored "-Wformat-truncation"
+
+namespace wmr::config {
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------------------
+// The key table. One line per key: section, name, unit, range (every value), where the value lives, help.
+// The order is the canonical order (--print-config, the fingerprint).
+struct KeyDef {
+  KeyInfo info;
+  double* (*real)(RobotConfig&);                 // kReal: `count` contiguous doubles
+  long long (*get_int)(const RobotConfig&);      // kInt, kWord (the word's index)
+  void (*set_int)(RobotConfig&, long long);
+  char* (*text)(RobotConfig&);                   // kText
+  std::size_t text_cap;
+};
+
+constexpr double kGainMax = 1e6;
+constexpr double kGeomMin_m = 1e-3;  // r, b, L > 0 (L non-zero: det J = L, Eq. 49)
+constexpr double kGeomMax_m = 10.0;
+constexpr double kPosMax_m = 1e6;    // trajectory coordinates
+
+#define WMR_REAL(sec, name, unit, n, lo, hi, hashed, lvalue, help)                                   \
+  KeyDef{{sec, name, unit, KeyType::kReal, n, lo, hi, nullptr, hashed, help},                        \
+         [](RobotConfig& c) -> double* { return &(lvalue); }, nullptr, nullptr, nullptr, 0}
+#define WMR_INT(sec, name, unit, lo, hi, hashed, field, type, help)                                  \
+  KeyDef{{sec, name, unit, KeyType::kInt, 1, lo, hi, nullptr, hashed, help}, nullptr,                \
+         [](const RobotConfig& c) -> long long { return static_cast<long long>(c.field); },          \
+         [](RobotConfig& c, long long v) { c.field = static_cast<type>(v); }, nullptr, 0}
+#define WMR_WORD(sec, name, words, hashed, field, type, help)                                        \
+  KeyDef{{sec, name, "", KeyType::kWord, 1, 0, 0, words, hashed, help}, nullptr,                     \
+         [](const RobotConfig& c) -> long long { return static_cast<long long>(c.field); },          \
+         [](RobotConfig& c, long long v) { c.field = static_cast<type>(v); }, nullptr, 0}
+#define WMR_TEXT(sec, name, cap, hashed, field, help)                                                \
+  KeyDef{{sec, name, "", KeyType::kText, 1, 0, 0, nullptr, hashed, help}, nullptr, nullptr, nullptr, \
+         [](RobotConfig& c) -> char* { return c.field; }, cap}
+
+using control::ControllerKind;
+
+const KeyDef kKeys[] = {
+    // [robot]: the controller's view of the robot (Table I, Eq. 49)
+    WMR_REAL("robot", "wheel_radius_m", "m", 1, kGeomMin_m, kGeomMax_m, true, c.geometry.wheel_radius_m, "r"),
+    WMR_REAL("robot", "half_track_m", "m", 1, kGeomMin_m, kGeomMax_m, true, c.geometry.half_track_m, "b (half the track width)"),
+    WMR_REAL("robot", "axle_offset_m", "m", 1, 0.0, kGeomMax_m, true, c.axle_offset_m, "d, P_C from P_0 (plant default; the controller does not use it)"),
+    WMR_REAL("robot", "lookahead_m", "m", 1, kGeomMin_m, kGeomMax_m, true, c.geometry.lookahead_m, "L of Eq. 49 (non-zero)"),
+    // [controller]: SOFBC Eqs. 12-20, OFBC Eqs. 54-56, adaptive bound Eqs. 16-18
+    WMR_WORD("controller", "kind", "sofbc|ofbc", true, kind, ControllerKind, "which controller runs"),
+    WMR_REAL("controller", "sofbc_K1", "V", 2, 0.0, kGainMax, true, c.sofbc.k1(0), "K1 diagonal (Eq. 17)"),
+    WMR_REAL("controller", "sofbc_K2", "V", 2, 0.0, kGainMax, true, c.sofbc.k2(0), "K2 diagonal (Eq. 17)"),
+    WMR_REAL("controller", "sofbc_Lambda_per_s", "1/s", 1, 0.0, kGainMax, true, c.sofbc.lambda, "Lambda = lambda I (Eq. 12)"),
+    WMR_REAL("controller", "sofbc_kd_per_s", "1/s", 1, 0.0, kGainMax, true, c.sofbc.kd, "observer gain k_d (Eqs. 19-20)"),
+    WMR_REAL("controller", "sofbc_eps_t", "", 1, 0.0, kGainMax, true, c.sofbc.eps_t, "epsilon_t of the robust term (Eq. 17)"),
+    WMR_REAL("controller", "sofbc_nu", "", 1, 1e-6, kGainMax, true, c.sofbc.nu, "nu of Eq. 17 (not in the paper)"),
+    WMR_REAL("controller", "sofbc_sat_M", "", 1, 1e-9, kGainMax, true, c.sofbc.sat.bound, "bound M of s(x) = M tanh(k x / M) (Definition 2)"),
+    WMR_REAL("controller", "sofbc_sat_slope", "", 1, 1e-9, kGainMax, true, c.sofbc.sat.slope, "slope k = s'(0) of s(x)"),
+    WMR_REAL("controller", "sofbc_Gamma", "", 4, 0.0, kGainMax, true, c.sofbc.adaptive.gamma(0), "Gamma diagonal (Eq. 18)"),
+    WMR_REAL("controller", "sofbc_sigma", "", 4, 0.0, kGainMax, true, c.sofbc.adaptive.sigma(0), "sigma diagonal (Eq. 18)"),
+    WMR_REAL("controller", "sofbc_theta0", "", 4, 0.0, kGainMax, true, c.sofbc.adaptive.theta0(0), "a-priori theta0 (Eq. 18)"),
+    WMR_REAL("controller", "sofbc_theta_hat0", "", 4, 0.0, kGainMax, true, c.sofbc.adaptive.theta_hat_init(0), "theta_hat(0)"),
+    WMR_REAL("controller", "command_limit_V", "V", 1, 0.0, 1e4, true, c.sofbc.command_limit_V, "SOFBC |u_a| limit per wheel, 0 = the paper's law"),
+    WMR_REAL("controller", "ofbc_K1", "V", 2, 0.0, kGainMax, true, c.ofbc.k1(0), "K1 diagonal (Eq. 54)"),
+    WMR_REAL("controller", "ofbc_K2", "V", 2, 0.0, kGainMax, true, c.ofbc.k2(0), "K2 diagonal (Eq. 54)"),
+    WMR_REAL("controller", "ofbc_Lambda_per_s", "1/s", 1, 0.0, kGainMax, true, c.ofbc.lambda, "Lambda (Eqs. 54-56)"),
+    WMR_REAL("controller", "ofbc_kd_per_s", "1/s", 1, 0.0, kGainMax, true, c.ofbc.kd, "observer gain k_d (Eqs. 55-56)"),
+    WMR_REAL("controller", "ofbc_eps_t", "", 1, 0.0, kGainMax, true, c.ofbc.eps_t, "epsilon_t (Eq. 54)"),
+    WMR_REAL("controller", "ofbc_Gamma", "", 4, 0.0, kGainMax, true, c.ofbc.adaptive.gamma(0), "Gamma diagonal (Eq. 18)"),
+    WMR_REAL("controller", "ofbc_sigma", "", 4, 0.0, kGainMax, true, c.ofbc.adaptive.sigma(0), "sigma diagonal (Eq. 18)"),
+    WMR_REAL("controller", "ofbc_theta0", "", 4, 0.0, kGainMax, true, c.ofbc.adaptive.theta0(0), "a-priori theta0 (Eq. 18)"),
+    WMR_REAL("controller", "ofbc_theta_hat0", "", 4, 0.0, kGainMax, true, c.ofbc.adaptive.theta_hat_init(0), "theta_hat(0)"),
+    // [loop]
+    WMR_INT("loop", "rate_hz", "Hz", kRateMin_hz, kRateMax_hz, true, rate_hz, int, "control rate; dt = 1/rate everywhere"),
+    WMR_WORD("loop", "mode", "realtime|lockstep", false, mode, LoopModeSetting, "firmware/emulator loop"),
+    WMR_REAL("loop", "duration_s", "s", 1, 0.0, 1e7, false, c.duration_s, "run length, 0 = until stopped"),
+    WMR_INT("loop", "lockstep_timeout_ms", "ms", 1, 3600000, false, lockstep_timeout_ms, long long, "lockstep wait for the plant"),
+    WMR_INT("loop", "max_lockstep_timeouts", "", 0, 1000000, false, max_lockstep_timeouts, long long, "in a row before exit 3 (0 = never)"),
+    // [supervisor] (limits in cycles scale with the rate in seconds; speeds are per second)
+    WMR_INT("supervisor", "pose_stale_cycles", "cycles", 1, 1000, true, supervisor.pose_stale_cycles, std::uint32_t, "pose data age limit"),
+    WMR_INT("supervisor", "status_stale_cycles", "cycles", 1, 1000, true, supervisor.status_stale_cycles, std::uint32_t, "MotorStatus data age limit"),
+    WMR_INT("supervisor", "heartbeat_stale_cycles", "cycles", 1, 10000, true, supervisor.heartbeat_stale_cycles, std::uint32_t, "heartbeat age limit (sent every 5 cycles)"),
+    WMR_REAL("supervisor", "max_speed_mps", "m/s", 1, 0.1, 100.0, true, c.supervisor.max_speed_mps, "pose plausibility: speed of P_0"),
+    WMR_REAL("supervisor", "max_yaw_rate_radps", "rad/s", 1, 0.1, 1000.0, true, c.supervisor.max_yaw_rate_radps, "pose plausibility: yaw rate"),
+    WMR_REAL("supervisor", "pose_jump_tolerance_m", "m", 1, 0.0, 10.0, true, c.supervisor.pose_jump_tolerance_m, "plausibility tolerance"),
+    WMR_REAL("supervisor", "pose_jump_tolerance_rad", "rad", 1, 0.0, 4.0, true, c.supervisor.pose_jump_tolerance_rad, "plausibility tolerance"),
+    WMR_INT("supervisor", "pose_implausible_run_limit", "poses", 1, 1000, true, supervisor.pose_implausible_run_limit, std::uint32_t, "rejected in a row: FAULT"),
+    // [bus]
+    WMR_TEXT("bus", "interface", kTextChars, false, bus_interface, "socketcan:IFACE | udp:GROUP[:PORT] | loopback"),
+    WMR_INT("bus", "right_node_id", "", 1, 127, true, right_node_id, long long, "right driver node (native: 1)"),
+    WMR_INT("bus", "left_node_id", "", 1, 127, true, left_node_id, long long, "left driver node (native: 2)"),
+    // [drivers]
+    WMR_WORD("drivers", "profile", "native", true, driver_profile, DriverProfileKind, "motor-driver protocol"),
+    // [trajectory]
+    WMR_WORD("trajectory", "kind", "paper|circle|line|figure_eight|waypoints", true, trajectory.kind, TrajectoryKind, "reference y_d(t)"),
+    WMR_REAL("trajectory", "paper_center_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.paper.center_x_m, "x_g (Eq. 53)"),
+    WMR_REAL("trajectory", "paper_center_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.paper.center_y_m, "y_g (Eq. 53)"),
+    WMR_REAL("trajectory", "paper_radius_m", "m", 1, 0.0, kPosMax_m, true, c.trajectory.paper.radius_m, "R (Eq. 53)"),
+    WMR_REAL("trajectory", "paper_omega_radps", "rad/s", 1, -100.0, 100.0, true, c.trajectory.paper.omega_radps, "omega_r (Eq. 53)"),
+    WMR_REAL("trajectory", "paper_c1", "", 1, -100.0, 100.0, true, c.trajectory.paper.c1, "c1 (Eq. 53)"),
+    WMR_REAL("trajectory", "paper_c2", "", 1, -100.0, 100.0, true, c.trajectory.paper.c2, "c2 (Eq. 53)"),
+    WMR_REAL("trajectory", "circle_center_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.circle.center_x_m, ""),
+    WMR_REAL("trajectory", "circle_center_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.circle.center_y_m, ""),
+    WMR_REAL("trajectory", "circle_radius_m", "m", 1, 0.0, kPosMax_m, true, c.trajectory.circle.radius_m, ""),
+    WMR_REAL("trajectory", "circle_omega_radps", "rad/s", 1, -100.0, 100.0, true, c.trajectory.circle.omega_radps, "> 0: counter-clockwise"),
+    WMR_REAL("trajectory", "circle_phase_rad", "rad", 1, -100.0, 100.0, true, c.trajectory.circle.phase_rad, ""),
+    WMR_REAL("trajectory", "line_start_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.line.start_x_m, ""),
+    WMR_REAL("trajectory", "line_start_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.line.start_y_m, ""),
+    WMR_REAL("trajectory", "line_velocity_x_mps", "m/s", 1, -100.0, 100.0, true, c.trajectory.line.velocity_x_mps, ""),
+    WMR_REAL("trajectory", "line_velocity_y_mps", "m/s", 1, -100.0, 100.0, true, c.trajectory.line.velocity_y_mps, ""),
+    WMR_REAL("trajectory", "eight_center_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.figure_eight.center_x_m, ""),
+    WMR_REAL("trajectory", "eight_center_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.figure_eight.center_y_m, ""),
+    WMR_REAL("trajectory", "eight_amplitude_x_m", "m", 1, 0.0, kPosMax_m, true, c.trajectory.figure_eight.amplitude_x_m, "A"),
+    WMR_REAL("trajectory", "eight_amplitude_y_m", "m", 1, 0.0, kPosMax_m, true, c.trajectory.figure_eight.amplitude_y_m, "B"),
+    WMR_REAL("trajectory", "eight_omega_radps", "rad/s", 1, -100.0, 100.0, true, c.trajectory.figure_eight.omega_radps, ""),
+    WMR_TEXT("trajectory", "waypoint_file", kPathChars, true, trajectory.waypoint_file, "CSV, relative to this file's folder"),
+    WMR_WORD("trajectory", "timing", "timed|cruise", true, trajectory.timing, WaypointTiming, "timed: t_s,x_m,y_m; cruise: x_m,y_m"),
+    WMR_REAL("trajectory", "cruise_speed_mps", "m/s", 1, 1e-3, 100.0, true, c.trajectory.cruise_speed_mps, "timing = cruise"),
+    WMR_REAL("trajectory", "max_accel_mps2", "m/s^2", 1, 1e-3, 100.0, true, c.trajectory.max_accel_mps2, "timing = cruise"),
+};
+#undef WMR_REAL
+#undef WMR_INT
+#undef WMR_WORD
+#undef WMR_TEXT
+
+constexpr std::size_t kKeyCount = sizeof kKeys / sizeof kKeys[0];
+static_assert(kKeyCount <= kMaxKeys, "raise kMaxKeys");
+
+// Sections the firmware accepts and ignores without an extension.
+constexpr const char* kIgnoredSection = "plant";
+
+bool str_eq(const char* a, const char* b) { return std::strcmp(a, b) == 0; }
+
+int find_in_section(const char* section, const char* name) {
+  for (std::size_t i = 0; i < kKeyCount; ++i) {
+    if (str_eq(kKeys[i].info.section, section) && str_eq(kKeys[i].info.name, name)) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+bool known_section(const char* s) {
+  for (const KeyDef& k : kKeys) {
+    if (str_eq(k.info.section, s)) return true;
+  }
+  return false;
+}
+
+// Levenshtein distance of two short names (capped at 63 characters: longer names are never near).
+std::size_t edit_distance(const char* a, const char* b) {
+  constexpr std::size_t kMax = 64;
+  const std::size_t na = std::strlen(a) < kMax - 1 ? std::strlen(a) : kMax - 1;
+  const std::size_t nb = std::strlen(b) < kMax - 1 ? std::strlen(b) : kMax - 1;
+  std::array<std::size_t, kMax> prev{}, cur{};
+  for (std::size_t j = 0; j <= nb; ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= na; ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= nb; ++j) {
+      const std::size_t sub = prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1);
+      const std::size_t del = prev[j] + 1;
+      const std::size_t ins = cur[j - 1] + 1;
+      cur[j] = sub < del ? (sub < ins ? sub : ins) : (del < ins ? del : ins);
+    }
+    prev = cur;
+  }
+  return prev[nb];
+}
+
+// A message into a fixed buffer (truncated, never overflowing).
+template <typename... Args>
+void set_msg(ConfigResult& r, ConfigError e, int line, const char* fmt, Args... args) {
+  r.error = e;
+  r.line = line;
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wformat-nonliteral"
+#pragma GCC diagnostic ignored "-Wformat-security"
+  std::snprintf(r.message, sizeof r.message, fmt, args...);
+#pragma GCC diagnostic pop
+}
+
+// Splits `value` into `count` tokens (white space and/or one comma between), each NUL-terminated in `store`.
+bool split_values(const char* value, unsigned count, char (&store)[kMessageChars], const char* (&tokens)[4],
+                  unsigned& found) {
+  std::size_t w = 0;
+  found = 0;
+  const char* p = value;
+  while (*p != '\0') {
+    while (*p == ' ' || *p == '\t' || *p == ',') ++p;
+    if (*p == '\0') break;
+    if (found == count || found == 4) return false;  // too many
+    tokens[found++] = store + w;
+    while (*p != '\0' && *p != ' ' && *p != '\t' && *p != ',') {
+      if (w + 2 >= sizeof store) return false;
+      store[w++] = *p++;
+    }
+    store[w++] = '\0';
+  }
+  return found == count;
+}
+
+// Parse `value` into key i of cfg. `where` names the key in messages. line: for the result.
+bool apply_value(RobotConfig& cfg, std::size_t i, const char* value, int line, ConfigResult& r) {
+  const KeyDef& k = kKeys[i];
+  const KeyInfo& ki = k.info;
+  if (value == nullptr || *value == '\0') {
+    set_msg(r, ConfigError::kMissingValue, line, "missing value for %s", ki.name);
+    return false;
+  }
+  switch (ki.type) {
+    case KeyType::kReal: {
+      char store[kMessageChars];
+      const char* tokens[4] = {};
+      unsigned found = 0;
+      if (!split_values(value, ki.count, store, tokens, found)) {
+        if (ki.count == 1) {
+          set_msg(r, ConfigError::kBadValue, line, "%s: '%s' is not a number (expected a number in [%.10g, %.10g] %s)",
+                  ki.name, value, ki.min, ki.max, ki.unit);
+        } else {
+          set_msg(r, ConfigError::kBadValue, line, "%s: '%s': expected %u numbers in [%.10g, %.10g] %s", ki.name, value,
+                  ki.count, ki.min, ki.max, ki.unit);
+        }
+        return false;
+      }
+      double parsed[4] = {0.0, 0.0, 0.0, 0.0};
+      for (unsigned j = 0; j < ki.count; ++j) {
+        const util::NumberError e = util::parse_double(tokens[j], ki.min, ki.max, parsed[j]);
+        if (e != util::NumberError::kOk) {
+          set_msg(r, e == util::NumberError::kOutOfRange ? ConfigError::kOutOfRange : ConfigError::kBadValue, line,
+                  "%s: '%s' %s (expected a number in [%.10g, %.10g] %s)", ki.name, tokens[j], util::to_string(e),
+                  ki.min, ki.max, ki.unit);
+          return false;
+        }
+      }
+      double* dst = k.real(cfg);
+      for (unsigned j = 0; j < ki.count; ++j) dst[j] = parsed[j];
+      return true;
+    }
+    case KeyType::kInt: {
+      long long v = 0;
+      const util::NumberError e = util::parse_int(value, static_cast<long long>(ki.min), static_cast<long long>(ki.max), v);
+      if (e != util::NumberError::kOk) {
+        set_msg(r, e == util::NumberError::kOutOfRange ? ConfigError::kOutOfRange : ConfigError::kBadValue, line,
+                "%s: '%s' %s (expected a whole number in [%.0f, %.0f] %s)", ki.name, value, util::to_string(e), ki.min,
+                ki.max, ki.unit);
+        return false;
+      }
+      k.set_int(cfg, v);
+      return true;
+    }
+    case KeyType::kWord: {
+      const char* w = ki.words;
+      long long idx = 0;
+      const std::size_t n = std::strlen(value);
+      while (*w != '\0') {
+        const char* bar = std::strchr(w, '|');
+        const std::size_t len = bar != nullptr ? static_cast<std::size_t>(bar - w) : std::strlen(w);
+        if (len == n && std::strncmp(w, value, n) == 0) {
+          k.set_int(cfg, idx);
+          return true;
+        }
+        ++idx;
+        w += len;
+        if (*w == '|') ++w;
+      }
+      set_msg(r, ConfigError::kBadValue, line, "%s: '%s' is not one of %s", ki.name, value, ki.words);
+      return false;
+    }
+    case KeyType::kText: {
+      const std::size_t n = std::strlen(value);
+      if (n + 1 > k.text_cap) {
+        set_msg(r, ConfigError::kOutOfRange, line, "%s: longer than %zu characters", ki.name, k.text_cap - 1);
+        return false;
+      }
+      std::memcpy(k.text(cfg), value, n + 1);
+      return true;
+    }
+  }
+  return false;
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Parsing state (one load at a time: start-up code).
+struct ParseState {
+  RobotConfig* cfg = nullptr;
+  ConfigExtension* ext = nullptr;
+  const char* text = nullptr;
+  std::size_t len = 0;
+  std::size_t pos = 0;
+  int line = 0;       // the line the reader handed out last (= the one inih is parsing)
+  int max_line = 0;   // inih's line buffer
+  bool seen[kMaxKeys] = {};
+  int seen_line[kMaxKeys] = {};
+  ConfigResult* result = nullptr;
+};
+
+bool ext_owns(const ParseState& s, const char* section) {
+  return s.ext != nullptr && s.ext->owns_section != nullptr && s.ext->owns_section(s.ext->ctx, section);
+}
+
+// fgets-style reader over the buffer: counts lines, rejects over-long lines and unknown section headers
+// (inih calls the handler only for key = value pairs; an empty unknown section would pass unseen).
+char* reader(char* str, int num, void* stream) {
+  auto& s = *static_cast<ParseState*>(stream);
+  if (!s.result->ok() || s.pos >= s.len) return nullptr;
+  std::size_t end = s.pos;
+  while (end < s.len && s.text[end] != '\n') ++end;
+  const std::size_t n = (end < s.len ? end + 1 : end) - s.pos;  // with the '\n'
+  ++s.line;
+  // inih's buffer holds num - 1 characters; it needs room for "\r\n" (ini.h: 3 more than the longest line).
+  if (num < 3 || n + 3 > static_cast<std::size_t>(num)) {
+    set_msg(*s.result, ConfigError::kSyntax, s.line, "line longer than %d characters", num - 3);
+    return nullptr;
+  }
+  std::memcpy(str, s.text + s.pos, n);
+  str[n] = '\0';
+  s.pos += n;
+  // A section header: check it here (with its line).
+  const char* p = str;
+  while (*p == ' ' || *p == '\t') ++p;
+  if (*p == '[') {
+    const char* close = std::strchr(p, ']');
+    if (close != nullptr) {
+      char name[kTextChars] = {};
+      const std::size_t nl = static_cast<std::size_t>(close - p - 1);
+      if (nl < sizeof name) std::memcpy(name, p + 1, nl);
+      if (nl >= sizeof name || (!known_section(name) && !str_eq(name, kIgnoredSection) && !ext_owns(s, name))) {
+        set_msg(*s.result, ConfigError::kUnknownSection, s.line,
+                "unknown section [%s] (sections: robot controller loop supervisor bus drivers trajectory plant)", name);
+        return nullptr;
+      }
+    }
+  }
+  return str;
+}
+
+int handler(void* user, const char* section, const char* name, const char* value) {
+  auto& s = *static_cast<ParseState*>(user);
+  ConfigResult& r = *s.result;
+  if (*section == '\0') {
+    set_msg(r, ConfigError::kSyntax, s.line, "key '%s' outside a section (put it under [section])", name);
+    return 0;
+  }
+  if (!known_section(section)) {
+    if (ext_owns(s, section)) {
+      const char* err = s.ext->apply != nullptr ? s.ext->apply(s.ext->ctx, section, name, value, s.line) : nullptr;
+      if (err != nullptr) {
+        set_msg(r, *value == '\0' ? ConfigError::kMissingValue : ConfigError::kBadValue, s.line, "%s", err);
+        return 0;
+      }
+      return 1;
+    }
+    return 1;  // [plant] without an extension: accepted and ignored (host programs' section)
+  }
+  const int i = find_in_section(section, name);
+  if (i < 0) {
+    const int elsewhere = find_key(name);
+    if (elsewhere >= 0) {
+      set_msg(r, ConfigError::kUnknownKey, s.line, "unknown key '%s' in [%s]: it belongs in [%s]", name, section,
+              kKeys[elsewhere].info.section);
+      return 0;
+    }
+    std::size_t best = 0;
+    std::size_t best_d = static_cast<std::size_t>(-1);
+    for (std::size_t j = 0; j < kKeyCount; ++j) {
+      // Same section first: a distance in another section counts one more.
+      const std::size_t d = edit_distance(name, kKeys[j].info.name) + (str_eq(kKeys[j].info.section, section) ? 0 : 1);
+      if (d < best_d) {
+        best_d = d;
+        best = j;
+      }
+    }
+    set_msg(r, ConfigError::kUnknownKey, s.line, "unknown key '%s' in [%s] (nearest valid key: [%s] %s)", name, section,
+            kKeys[best].info.section, kKeys[best].info.name);
+    return 0;
+  }
+  const auto idx = static_cast<std::size_t>(i);
+  if (s.seen[idx]) {
+    set_msg(r, ConfigError::kDuplicateKey, s.line, "duplicate key '%s' in [%s] (first on line %d)", name, section,
+            s.seen_line[idx]);
+    return 0;
+  }
+  if (!apply_value(*s.cfg, idx, value, s.line, r)) return 0;
+  s.seen[idx] = true;
+  s.seen_line[idx] = s.line;
+  s.cfg->source[idx] = KeySource{SourceKind::kFile, s.line};
+  return 1;
+}
+
+// Prefix the message with "NAME:LINE: ".
+void prefix_location(ConfigResult& r, const char* name) {
+  char tmp[kMessageChars];
+  std::snprintf(tmp, sizeof tmp, "%s", r.message);
+  std::snprintf(r.message, sizeof r.message, "%s:%d: %s", name, r.line, tmp);
+}
+
+// Checks across keys, after the file: the line of the key that decides.
+void check_consistency(const RobotConfig& cfg, ConfigResult& r) {
+  if (cfg.driver_profile == DriverProfileKind::kNative && (cfg.right_node_id != 1 || cfg.left_node_id != 2)) {
+    const int i = find_key(cfg.right_node_id != 1 ? "right_node_id" : "left_node_id");
+    set_msg(r, ConfigError::kInconsistent, cfg.source[i].line,
+            "drivers.profile = native uses the DBC's fixed ids: right_node_id = 1, left_node_id = 2");
+    return;
+  }
+  if (cfg.trajectory.kind == TrajectoryKind::kWaypoints && cfg.trajectory.waypoint_file[0] == '\0') {
+    set_msg(r, ConfigError::kInconsistent, cfg.source[find_in_section("trajectory", "kind")].line,
+            "trajectory.kind = waypoints needs trajectory.waypoint_file");
+  }
+}
+
+// waypoint_path = folder of `config_name` + waypoint_file (unless absolute or no file).
+void resolve_paths(RobotConfig& cfg, const char* config_name, ConfigResult& r) {
+  TrajectorySpec& t = cfg.trajectory;
+  if (t.waypoint_file[0] == '\0') {
+    t.waypoint_path[0] = '\0';
+    return;
+  }
+  const char* slash = std::strrchr(config_name, '/');
+  int n = 0;
+  if (t.waypoint_file[0] == '/' || slash == nullptr) {
+    n = std::snprintf(t.waypoint_path, sizeof t.waypoint_path, "%s", t.waypoint_file);
+  } else {
+    n = std::snprintf(t.waypoint_path, sizeof t.waypoint_path, "%.*s/%s", static_cast<int>(slash - config_name),
+                      config_name, t.waypoint_file);
+  }
+  if (n < 0 || static_cast<std::size_t>(n) >= sizeof t.waypoint_path) {
+    set_msg(r, ConfigError::kOutOfRange, cfg.source[find_key("waypoint_file")].line,
+            "waypoint_file: the resolved path is longer than %zu characters", sizeof t.waypoint_path - 1);
+  }
+}
+
+char g_file_buffer[kMaxConfigBytes + 1];  // the file's text (static: no heap, not on the stack)
+ParseState g_state;
+char g_inline_comment_prefixes[] = "#;";
+char g_start_comment_prefixes[] = "#;";
+
+// inih's runtime settings (Debian's build exposes them as globals): the stack line buffer (no heap), stop
+// at the first error, no multi-line values (an indented line is a line of its own), '#' and ';' comments
+// at the start of a line and after white space inline, no keys without '='.
+void configure_inih() {
+  ini_use_stack = true;
+  ini_stop_on_first_error = true;
+  ini_allow_multiline = false;
+  ini_allow_no_value = false;
+  ini_allow_inline_comments = true;
+  ini_inline_comment_prefixes = g_inline_comment_prefixes;
+  ini_start_comment_prefixes = g_start_comment_prefixes;
+  ini_allow_bom = true;
+}
+
+std::size_t format_real(double v, char* buf, std::size_t cap) {
+  for (int prec = 15; prec <= 17; ++prec) {
+    const int n = std::snprintf(buf, cap, "%.*g", prec, v);
+    if (n < 0 || static_cast<std::size_t>(n) >= cap) return 0;
+    if (std::strtod(buf, nullptr) == v || prec == 17) return static_cast<std::size_t>(n);
+  }
+  return 0;
+}
+
+const char* word_at(const char* words, long long idx, std::size_t& len) {
+  const char* w = words;
+  for (long long i = 0; i < idx && w != nullptr; ++i) {
+    w = std::strchr(w, '|');
+    if (w != nullptr) ++w;
+  }
+  if (w == nullptr) {
+    len = 1;
+    return "?";
+  }
+  const char* bar = std::strchr(w, '|');
+  len = bar != nullptr ? static_cast<std::size_t>(bar - w) : std::strlen(w);
+  return w;
+}
+
+constexpr std::array<std::uint32_t, 256> make_crc_table() {
+  std::array<std::uint32_t, 256> t{};
+  for (std::uint32_t i = 0; i < 256; ++i) {
+    std::uint32_t c = i;
+    for (int b = 0; b < 8; ++b) c = (c & 1U) != 0 ? 0xEDB88320U ^ (c >> 1) : c >> 1;
+    t[i] = c;
+  }
+  return t;
+}
+constexpr std::array<std::uint32_t, 256> kCrcTable = make_crc_table();
+
+// The canonical line of key i: "section.key=value\n"; 0 if it does not fit.
+std::size_t canonical_line(const RobotConfig& cfg, std::size_t i, char* buf, std::size_t cap) {
+  const KeyInfo& ki = kKeys[i].info;
+  const int h = std::snprintf(buf, cap, "%s.%s=", ki.section, ki.name);
+  if (h < 0 || static_cast<std::size_t>(h) >= cap) return 0;
+  const std::size_t v = format_value(cfg, i, buf + h, cap - static_cast<std::size_t>(h));
+  const std::size_t n = static_cast<std::size_t>(h) + v;
+  if ((v == 0 && ki.type != KeyType::kText) || n + 2 > cap) return 0;
+  buf[n] = '\n';
+  buf[n + 1] = '\0';
+  return n + 1;
+}
+
+}  // namespace
+
+// -------------------------------------------------------------------------------------------------------------
+RobotConfig RobotConfig::paper(PaperScenario s) {
+  RobotConfig c;
+  c.sofbc = s == PaperScenario::kFig3 ? control::SofbcGains::paper_fig3() : control::SofbcGains::paper_comparison();
+  c.ofbc = control::OfbcGains::paper_scenario1();
+  c.geometry = control::RobotGeometry{};
+  c.trajectory = TrajectorySpec{};  // Eq. 53 with its default parameters
+  constexpr double kTfShort_s = 140.0;  // sim/scenario.cpp default_tf_s
+  constexpr double kTfS2_s = 400.0;
+  c.duration_s = s == PaperScenario::kS2 ? kTfS2_s : kTfShort_s;
+  return c;
+}
+
+std::int64_t RobotConfig::period_ns() const {
+  constexpr double kNsPerS = 1e9;
+  return static_cast<std::int64_t>(std::llround(kNsPerS / static_cast<double>(rate_hz)));
+}
+
+bool parse_scenario(const char* name, PaperScenario& out) {
+  if (name == nullptr) return false;
+  if (str_eq(name, "fig3")) {
+    out = PaperScenario::kFig3;
+  } else if (str_eq(name, "s1")) {
+    out = PaperScenario::kS1;
+  } else if (str_eq(name, "s2")) {
+    out = PaperScenario::kS2;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+const char* to_string(PaperScenario s) {
+  switch (s) {
+    case PaperScenario::kFig3: return "fig3";
+    case PaperScenario::kS1: return "s1";
+    case PaperScenario::kS2: return "s2";
+  }
+  return "?";
+}
+
+const char* to_string(ConfigError e) {
+  switch (e) {
+    case ConfigError::kOk: return "ok";
+    case ConfigError::kUnreadable: return "unreadable";
+    case ConfigError::kSyntax: return "syntax";
+    case ConfigError::kUnknownSection: return "unknown_section";
+    case ConfigError::kUnknownKey: return "unknown_key";
+    case ConfigError::kDuplicateKey: return "duplicate_key";
+    case ConfigError::kMissingValue: return "missing_value";
+    case ConfigError::kBadValue: return "bad_value";
+    case ConfigError::kOutOfRange: return "out_of_range";
+    case ConfigError::kInconsistent: return "inconsistent";
+  }
+  return "?";
+}
+
+std::size_t key_count() { return kKeyCount; }
+const KeyInfo& key_info(std::size_t i) { return kKeys[i < kKeyCount ? i : 0].info; }
+
+int find_key(const char* name) {
+  if (name == nullptr) return -1;
+  for (std::size_t i = 0; i < kKeyCount; ++i) {
+    // "kind" exists twice ([controller], [trajectory]): a bare name finds the first; section.key finds either.
+    if (str_eq(kKeys[i].info.name, name)) return static_cast<int>(i);
+  }
+  const char* dot = std::strchr(name, '.');
+  if (dot != nullptr) {
+    const auto sl = static_cast<std::size_t>(dot - name);
+    for (std::size_t i = 0; i < kKeyCount; ++i) {
+      if (std::strlen(kKeys[i].info.section) == sl && std::strncmp(kKeys[i].info.section, name, sl) == 0 &&
+          str_eq(kKeys[i].info.name, dot + 1)) {
+        return static_cast<int>(i);
+      }
+    }
+  }
+  return -1;
+}
+
+ConfigResult load_robot_config_text(const char* text, std::size_t len, const char* name, RobotConfig& out,
+                                    ConfigExtension* ext) {
+  ConfigResult r;
+  if (len > kMaxConfigBytes) {
+    set_msg(r, ConfigError::kUnreadable, 0, "larger than %zu bytes, not a configuration file", kMaxConfigBytes);
+    prefix_location(r, name);
+    return r;
+  }
+  if (std::memchr(text, '\0', len) != nullptr) {
+    set_msg(r, ConfigError::kUnreadable, 0, "contains NUL bytes, not a text file");
+    prefix_location(r, name);
+    return r;
+  }
+  configure_inih();
+  ParseState& s = g_state;
+  s = ParseState{};
+  s.cfg = &out;
+  s.ext = ext;
+  s.text = text;
+  s.len = len;
+  s.result = &r;
+  const int rc = ini_parse_stream(reader, &s, handler, &s);
+  if (r.ok() && rc != 0) {
+    // inih's own error (the handler would have set one): a line that is not "key = value" or "[section]".
+    set_msg(r, ConfigError::kSyntax, rc > 0 ? rc : 0, rc > 0 ? "expected 'key = value' or '[section]'"
+                                                                : "inih could not parse (internal error)");
+  }
+  if (r.ok()) {
+    std::snprintf(out.config_path, sizeof out.config_path, "%s", name);
+    resolve_paths(out, name, r);
+  }
+  if (r.ok()) check_consistency(out, r);
+  if (!r.ok()) prefix_location(r, name);
+  return r;
+}
+
+ConfigResult load_robot_config(const char* path, RobotConfig& out, ConfigExtension* ext) {
+  ConfigResult r;
+  const int fd = ::open(path, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    set_msg(r, ConfigError::kUnreadable, 0, "cannot read: %s", std::strerror(errno));
+    prefix_location(r, path);
+    return r;
+  }
+  std::size_t len = 0;
+  bool too_large = false;
+  int err = 0;
+  for (;;) {
+    if (len == sizeof g_file_buffer) {  // one byte beyond the limit read: too large
+      too_large = true;
+      break;
+    }
+    const ssize_t n = ::read(fd, g_file_buffer + len, sizeof g_file_buffer - len);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      err = errno;  // e.g. EISDIR: a directory opens but does not read
+      break;
+    }
+    if (n == 0) break;
+    len += static_cast<std::size_t>(n);
+  }
+  ::close(fd);
+  if (err != 0) {
+    set_msg(r, ConfigError::kUnreadable, 0, "cannot read: %s", std::strerror(err));
+    prefix_location(r, path);
+    return r;
+  }
+  if (too_large || len > kMaxConfigBytes) {
+    set_msg(r, ConfigError::kUnreadable, 0, "larger than %zu bytes, not a configuration file", kMaxConfigBytes);
+    prefix_location(r, path);
+    return r;
+  }
+  g_file_buffer[len] = '\0';
+  return load_robot_config_text(g_file_buffer, len, path, out, ext);
+}
+
+ConfigResult set_from_flag(RobotConfig& cfg, const char* key, const char* value) {
+  ConfigResult r;
+  const int i = find_key(key);
+  if (i < 0) {
+    set_msg(r, ConfigError::kUnknownKey, 0, "unknown key '%s'", key);
+  } else if (apply_value(cfg, static_cast<std::size_t>(i), value, 0, r)) {
+    cfg.source[i] = KeySource{SourceKind::kFlag, 0};
+    return r;
+  }
+  char tmp[kMessageChars];
+  std::snprintf(tmp, sizeof tmp, "%s", r.message);
+  std::snprintf(r.message, sizeof r.message, "flag %s: %s", key, tmp);
+  return r;
+}
+
+bool mark_flag(RobotConfig& cfg, const char* key) {
+  const int i = find_key(key);
+  if (i < 0) return false;
+  cfg.source[i] = KeySource{SourceKind::kFlag, 0};
+  return true;
+}
+
+ConfigResult controller_config(const RobotConfig& cfg, control::ControllerConfig& out) {
+  ConfigResult r;
+  control::ControllerConfig c;
+  c.kind = cfg.kind;
+  c.sofbc = cfg.sofbc;
+  c.ofbc = cfg.ofbc;
+  c.geometry = cfg.geometry;
+  const TrajectorySpec& t = cfg.trajectory;
+  switch (t.kind) {
+    case TrajectoryKind::kPaper: c.trajectory = control::Trajectory::paper(t.paper); break;
+    case TrajectoryKind::kCircle: c.trajectory = control::Trajectory::circle(t.circle); break;
+    case TrajectoryKind::kLine: c.trajectory = control::Trajectory::line(t.line); break;
+    case TrajectoryKind::kFigureEight: c.trajectory = control::Trajectory::figure_eight(t.figure_eight); break;
+    case TrajectoryKind::kWaypoints:
+      // HOOK (issue 11 item 3): load t.waypoint_path (firmware/config/waypoint_file.hpp) with t.timing,
+      // t.cruise_speed_mps, t.max_accel_mps2 into the static spline and reference it here.
+      set_msg(r, ConfigError::kInconsistent, 0, "%s: trajectory.kind = waypoints is not supported yet", cfg.config_path);
+      return r;
+  }
+  out = c;
+  return r;
+}
+
+std::size_t format_value(const RobotConfig& cfg, std::size_t i, char* buf, std::size_t cap) {
+  if (i >= kKeyCount || cap == 0) return 0;
+  const KeyDef& k = kKeys[i];
+  auto& mut = const_cast<RobotConfig&>(cfg);  // the accessors are shared with the parser; nothing is written
+  switch (k.info.type) {
+    case KeyType::kReal: {
+      const double* v = k.real(mut);
+      std::size_t n = 0;
+      for (unsigned j = 0; j < k.info.count; ++j) {
+        if (j > 0) {
+          if (n + 1 >= cap) return 0;
+          buf[n++] = ' ';
+        }
+        const std::size_t m = format_real(v[j], buf + n, cap - n);
+        if (m == 0) return 0;
+        n += m;
+      }
+      return n;
+    }
+    case KeyType::kInt: {
+      const int n = std::snprintf(buf, cap, "%lld", k.get_int(cfg));
+      return n > 0 && static_cast<std::size_t>(n) < cap ? static_cast<std::size_t>(n) : 0;
+    }
+    case KeyType::kWord: {
+      std::size_t len = 0;
+      const char* w = word_at(k.info.words, k.get_int(cfg), len);
+      const int n = std::snprintf(buf, cap, "%.*s", static_cast<int>(len), w);
+      return n > 0 && static_cast<std::size_t>(n) < cap ? static_cast<std::size_t>(n) : 0;
+    }
+    case KeyType::kText: {
+      const char* t = k.text(mut);
+      const std::size_t n = std::strlen(t);
+      if (n + 1 > cap) return 0;
+      std::memcpy(buf, t, n + 1);
+      return n;
+    }
+  }
+  return 0;
+}
+
+std::uint32_t crc32_ieee(const void* data, std::size_t len, std::uint32_t crc) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  crc = ~crc;
+  for (std::size_t i = 0; i < len; ++i) crc = kCrcTable[(crc ^ p[i]) & 0xFFU] ^ (crc >> 8);
+  return ~crc;
+}
+
+std::size_t canonical_text(const RobotConfig& cfg, char* buf, std::size_t cap) {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < kKeyCount; ++i) {
+    if (!kKeys[i].info.hashed) continue;
+    const std::size_t m = canonical_line(cfg, i, buf + n, cap - n);
+    if (m == 0) return 0;
+    n += m;
+  }
+  return n;
+}
+
+std::uint32_t fingerprint(const RobotConfig& cfg) {
+  std::uint32_t crc = 0;
+  char line[kPathChars + 128];
+  for (std::size_t i = 0; i < kKeyCount; ++i) {
+    if (!kKeys[i].info.hashed) continue;
+    const std::size_t m = canonical_line(cfg, i, line, sizeof line);
+    crc = crc32_ieee(line, m, crc);
+  }
+  return crc;
+}
+
+bool print_config(const RobotConfig& cfg, std::FILE* out) {
+  bool ok = std::fprintf(out, "# effective robot configuration (--print-config): a valid configuration file\n"
+                              "# fingerprint 0x%08x (CRC-32 of the hashed keys, firmware/config/robot_config.hpp)\n",
+                         fingerprint(cfg)) > 0;
+  const char* section = "";
+  for (std::size_t i = 0; i < kKeyCount; ++i) {
+    const KeyDef& k = kKeys[i];
+    const KeyInfo& ki = k.info;
+    if (!str_eq(section, ki.section)) {
+      section = ki.section;
+      ok = std::fprintf(out, "\n[%s]\n", section) > 0 && ok;
+    }
+    char value[kPathChars + 8];
+    const std::size_t n = format_value(cfg, i, value, sizeof value);
+    char src[32];
+    const KeySource& s = cfg.source[i];
+    if (s.kind == SourceKind::kFile) {
+      std::snprintf(src, sizeof src, "file:%d", s.line);
+    } else {
+      std::snprintf(src, sizeof src, "%s", s.kind == SourceKind::kFlag ? "flag" : "default");
+    }
+    char range[96];
+    if (ki.type == KeyType::kReal || ki.type == KeyType::kInt) {
+      std::snprintf(range, sizeof range, "%s%s[%.10g, %.10g]%s", ki.unit, *ki.unit != '\0' ? " " : "", ki.min, ki.max,
+                    ki.count > 1 ? (ki.count == 2 ? " x2" : " x4") : "");
+    } else if (ki.type == KeyType::kWord) {
+      std::snprintf(range, sizeof range, "%s", ki.words);
+    } else {
+      std::snprintf(range, sizeof range, "text");
+    }
+    // An empty text has no valid "key = value" line: written as a comment (reads back as the default "").
+    ok = std::fprintf(out, "%s%s = %.*s   # %s, %s\n", n == 0 && ki.type == KeyType::kText ? "# " : "", ki.name,
+                      static_cast<int>(n), value, range, src) > 0 && ok;
+  }
+  return ok;
+}
+
+}  // namespace wmr::config
