@@ -52,6 +52,13 @@ void send_heartbeat(Io& io) {
   }
 }
 
+void send_config_fingerprint(Io& io, const LoopOptions& o) {
+  hal::CanFrame f;
+  if (proto::encode(proto::ConfigFingerprint{o.config_fingerprint, o.config_rate_hz}, f) == proto::CodecStatus::kOk) {
+    io.send(f);
+  }
+}
+
 // Bit 0: right driver's status for counter c seen, bit 1: left.
 [[nodiscard]] unsigned status_bits(const hal::CanFrame& f, std::uint8_t c) {
   if (f.extended || f.rtr || f.error || f.dlc != hal::CanFrame::kMaxDlc) return 0U;
@@ -139,6 +146,7 @@ void finish_cycle(FirmwareCycle& cycle, Io& io, std::size_t n_rx, std::uint64_t 
       cycle.process(k, std::span<const hal::CanFrame>(g_buffers.rx.data(), n_rx), g_buffers.tx, rx_now_ns);
   io.send_all(std::span<const hal::CanFrame>(g_buffers.tx.data(), n_tx));
   if (options.send_heartbeat && k % kHeartbeatEveryCycles == 0) send_heartbeat(io);
+  if (options.config_rate_hz != 0 && k % kConfigFingerprintEveryCycles == 0) send_config_fingerprint(io, options);
   const CycleTiming timing{clock.now_ns() - start_ns, latency_ns};
   io.stats.exec_ns.add(timing.exec_ns);
   ++io.stats.cycles_run;

@@ -37,6 +37,7 @@ enum class LoopMode : std::uint8_t { kRealtime = 0, kLockstep = 1 };
 inline constexpr std::size_t kRxBufferFrames = 128;        // newest frames handed to one cycle
 inline constexpr std::size_t kMaxDrainFrames = 4096;       // receives per real-time cycle at most (bounded time)
 inline constexpr std::uint64_t kHeartbeatEveryCycles = 5;  // 100 ms at 50 Hz
+inline constexpr std::uint64_t kConfigFingerprintEveryCycles = 250;  // ConfigFingerprint telemetry: 5 s at 50 Hz
 
 struct LoopOptions {
   LoopMode mode = LoopMode::kRealtime;
@@ -53,6 +54,10 @@ struct LoopOptions {
   bool send_heartbeat = true;
   // Real time: the clock of the frames' receive timestamps (nullptr: none, ages by the cycle of arrival).
   const hal::Clock* rx_clock = nullptr;
+  // ConfigFingerprint telemetry (0x382) after cycle 0 and every kConfigFingerprintEveryCycles cycles, when
+  // config_rate_hz != 0 (wmr-firmware sets both from firmware/config; in-process tests leave it off).
+  std::uint32_t config_fingerprint = 0;
+  std::uint16_t config_rate_hz = 0;
 };
 
 struct LoopStats {

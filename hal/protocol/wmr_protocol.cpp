@@ -212,6 +212,13 @@ CodecStatus encode(const Heartbeat& m, CanFrame& out) {
   return put_integer(out, spec->signals[0], static_cast<std::int64_t>(m.state), CodecStatus::kOk);
 }
 
+CodecStatus encode(const ConfigFingerprint& m, CanFrame& out) {
+  const MessageSpec& spec = message(kIdConfigFingerprint);
+  begin_frame(spec, out);
+  const CodecStatus st = put_integer(out, spec.signals[0], static_cast<std::int64_t>(m.crc), CodecStatus::kOk);
+  return put_integer(out, spec.signals[1], m.rate_hz, st);
+}
+
 CodecStatus encode(const PoseXY& m, CanFrame& out) {
   const MessageSpec& spec = message(kIdPoseXY);
   begin_frame(spec, out);
@@ -314,6 +321,17 @@ CodecStatus decode(const CanFrame& f, Heartbeat& out, DecodeCounters& counters) 
   return st;
 }
 
+CodecStatus decode(const CanFrame& f, ConfigFingerprint& out, DecodeCounters& counters) {
+  if (f.id != kIdConfigFingerprint) return reject_id(counters);
+  std::array<std::int64_t, 2> r{};
+  const CodecStatus st = unpack(f, message(kIdConfigFingerprint), r, counters);
+  if (st == CodecStatus::kOk) {
+    out.crc = static_cast<std::uint32_t>(r[0]);
+    out.rate_hz = static_cast<std::uint16_t>(r[1]);
+  }
+  return st;
+}
+
 CodecStatus decode(const CanFrame& f, PoseXY& out, DecodeCounters& counters) {
   std::array<std::int64_t, 4> r{};
   const CodecStatus st = unpack(f, message(kIdPoseXY), r, counters);
@@ -377,6 +395,7 @@ MessageKind classify(const CanFrame& f) {
     case kIdPoseHeading: return MessageKind::kPoseHeading;
     case kIdControllerStatus: return MessageKind::kControllerStatus;
     case kIdControllerErrors: return MessageKind::kControllerErrors;
+    case kIdConfigFingerprint: return MessageKind::kConfigFingerprint;
     case kIdHeartbeatBase + 1:
     case kIdHeartbeatBase + 2:
     case kIdHeartbeatBase + 3:

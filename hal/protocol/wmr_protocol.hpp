@@ -39,6 +39,7 @@ inline constexpr std::uint32_t kIdPoseXY = 0x300;
 inline constexpr std::uint32_t kIdPoseHeading = 0x301;
 inline constexpr std::uint32_t kIdControllerStatus = 0x380;
 inline constexpr std::uint32_t kIdControllerErrors = 0x381;
+inline constexpr std::uint32_t kIdConfigFingerprint = 0x382;  // telemetry, no E2E (firmware/config)
 inline constexpr std::uint32_t kIdHeartbeatBase = 0x700;     // + node id (CANopen NMT heartbeat style)
 
 // Node ids (the n of 0x180+n, 0x200+n, 0x700+n).
@@ -186,6 +187,10 @@ inline constexpr SignalSpec kControllerErrors[] = {
     {"SaturationFlags", 56, 8, false, 1, 0.0, 0, 3, ""},
 };
 inline constexpr SignalSpec kHeartbeat[] = {{"NodeState", 0, 8, false, 1, 0.0, 0, 127, ""}};
+inline constexpr SignalSpec kConfigFingerprint[] = {
+    {"ConfigCrc", 0, 32, false, 1, 0.0, 0, 4294967295LL, ""},
+    {"LoopRateHz", 32, 16, false, 1, 0.0, 0, 65535, "Hz"},
+};
 
 template <std::size_t N>
 constexpr std::uint8_t count(const SignalSpec (&)[N]) {
@@ -193,7 +198,7 @@ constexpr std::uint8_t count(const SignalSpec (&)[N]) {
 }
 }  // namespace spec
 
-inline constexpr std::array<MessageSpec, 15> kMessages = {{
+inline constexpr std::array<MessageSpec, 16> kMessages = {{
     {"EStop", kIdEStop, 3, spec::kEStop, spec::count(spec::kEStop), true},
     {"EStopReset", kIdEStopReset, 3, spec::kEStopReset, spec::count(spec::kEStopReset), true},
     {"Sync", kIdSync, 1, spec::kSync, spec::count(spec::kSync)},
@@ -205,6 +210,7 @@ inline constexpr std::array<MessageSpec, 15> kMessages = {{
     {"PoseHeading", kIdPoseHeading, 7, spec::kPoseHeading, spec::count(spec::kPoseHeading), true},
     {"ControllerStatus", kIdControllerStatus, 8, spec::kControllerStatus, spec::count(spec::kControllerStatus)},
     {"ControllerErrors", kIdControllerErrors, 8, spec::kControllerErrors, spec::count(spec::kControllerErrors)},
+    {"ConfigFingerprint", kIdConfigFingerprint, 6, spec::kConfigFingerprint, spec::count(spec::kConfigFingerprint)},
     {"HeartbeatDriverR", kIdHeartbeatBase + 1, 1, spec::kHeartbeat, spec::count(spec::kHeartbeat)},
     {"HeartbeatDriverL", kIdHeartbeatBase + 2, 1, spec::kHeartbeat, spec::count(spec::kHeartbeat)},
     {"HeartbeatLocalisation", kIdHeartbeatBase + 3, 1, spec::kHeartbeat, spec::count(spec::kHeartbeat)},
@@ -314,6 +320,13 @@ struct ControllerErrors {
   std::uint8_t saturation_flags = 0;  // kSaturatedRight | kSaturatedLeft
 };
 
+// The firmware's configuration fingerprint (firmware/config: CRC-32 of the effective values) and loop rate,
+// sent by the loop at cycle 0 and every kConfigFingerprintEveryCycles; the emulator and the replay compare it.
+struct ConfigFingerprint {
+  std::uint32_t crc = 0;
+  std::uint16_t rate_hz = 0;
+};
+
 // encode(): fills every field of out (id, dlc, data, flags; timestamp 0). On error out is unspecified.
 [[nodiscard]] CodecStatus encode(const EStop& m, CanFrame& out);
 [[nodiscard]] CodecStatus encode(const EStopReset& m, CanFrame& out);
@@ -325,6 +338,7 @@ struct ControllerErrors {
 [[nodiscard]] CodecStatus encode(const PoseHeading& m, CanFrame& out);
 [[nodiscard]] CodecStatus encode(const ControllerStatus& m, CanFrame& out);
 [[nodiscard]] CodecStatus encode(const ControllerErrors& m, CanFrame& out);
+[[nodiscard]] CodecStatus encode(const ConfigFingerprint& m, CanFrame& out);
 
 // decode(): on kOk writes out (motor / node taken from the id); otherwise out is untouched. Every call
 // is counted in counters (ok or the rejection reason).
@@ -338,6 +352,7 @@ struct ControllerErrors {
 [[nodiscard]] CodecStatus decode(const CanFrame& f, PoseHeading& out, DecodeCounters& counters);
 [[nodiscard]] CodecStatus decode(const CanFrame& f, ControllerStatus& out, DecodeCounters& counters);
 [[nodiscard]] CodecStatus decode(const CanFrame& f, ControllerErrors& out, DecodeCounters& counters);
+[[nodiscard]] CodecStatus decode(const CanFrame& f, ConfigFingerprint& out, DecodeCounters& counters);
 
 // Dispatch helper: which typed message a frame claims to be by its id (format/DLC not checked).
 enum class MessageKind : std::uint8_t {
@@ -352,6 +367,7 @@ enum class MessageKind : std::uint8_t {
   kControllerStatus,
   kControllerErrors,
   kHeartbeat,
+  kConfigFingerprint,
 };
 [[nodiscard]] MessageKind classify(const CanFrame& f);
 
@@ -359,7 +375,8 @@ enum class MessageKind : std::uint8_t {
 inline constexpr std::array<std::uint32_t, 9> kFirmwareRxIds = {
     kIdEStop,      kIdEStopReset,      kIdMotorStatusBase + 1, kIdMotorStatusBase + 2, kIdPoseXY,
     kIdPoseHeading, kIdHeartbeatBase + 1, kIdHeartbeatBase + 2, kIdHeartbeatBase + 3};
-inline constexpr std::array<std::uint32_t, 6> kEmulatorRxIds = {
-    kIdEStop, kIdEStopReset, kIdSync, kIdMotorCommandBase + 1, kIdMotorCommandBase + 2, kIdHeartbeatBase + 4};
+inline constexpr std::array<std::uint32_t, 7> kEmulatorRxIds = {
+    kIdEStop, kIdEStopReset, kIdSync, kIdMotorCommandBase + 1, kIdMotorCommandBase + 2, kIdHeartbeatBase + 4,
+    kIdConfigFingerprint};
 
 }  // namespace wmr::hal::protocol

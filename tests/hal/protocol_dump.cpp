@@ -43,6 +43,8 @@ p::CodecStatus encode_from(const p::MessageSpec& m, const double* v, CanFrame& f
                        f);
     case p::MessageKind::kControllerErrors:
       return p::encode(p::ControllerErrors{v[0], v[1], v[2], u8(v[3]), u8(v[4])}, f);
+    case p::MessageKind::kConfigFingerprint:
+      return p::encode(p::ConfigFingerprint{static_cast<std::uint32_t>(v[0]), static_cast<std::uint16_t>(v[1])}, f);
     case p::MessageKind::kUnknown: break;
   }
   return p::CodecStatus::kWrongId;
