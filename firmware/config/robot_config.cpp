@@ -183,6 +183,15 @@ std::size_t edit_distance(const char* a, const char* b) {
   return prev[nb];
 }
 
+// How far a typed key is from a valid one: 1 when one is a prefix of the other ("rate" / "rate_hz": the unit
+// suffix left out), else the edit distance.
+std::size_t key_distance(const char* typed, const char* valid) {
+  const std::size_t nt = std::strlen(typed);
+  const std::size_t nv = std::strlen(valid);
+  if (nt > 0 && nv > 0 && std::strncmp(typed, valid, nt < nv ? nt : nv) == 0) return nt == nv ? 0 : 1;
+  return edit_distance(typed, valid);
+}
+
 // A message into a fixed buffer (truncated, never overflowing).
 template <typename... Args>
 void set_msg(ConfigResult& r, ConfigError e, int line, const char* fmt, Args... args) {
@@ -323,9 +332,9 @@ char* reader(char* str, int num, void* stream) {
   while (end < s.len && s.text[end] != '\n') ++end;
   const std::size_t n = (end < s.len ? end + 1 : end) - s.pos;  // with the '\n'
   ++s.line;
-  // inih's buffer holds num - 1 characters; it needs room for "\r\n" (ini.h: 3 more than the longest line).
-  if (num < 3 || n + 3 > static_cast<std::size_t>(num)) {
-    set_msg(*s.result, ConfigError::kSyntax, s.line, "line longer than %d characters", num - 3);
+  // inih's buffer holds num - 1 characters: the line with its '\n' must fit (ini.h: INI_MAX_LINE 200).
+  if (num < 3 || n + 1 > static_cast<std::size_t>(num)) {
+    set_msg(*s.result, ConfigError::kSyntax, s.line, "line longer than %d characters", num - 2);
     return nullptr;
   }
   std::memcpy(str, s.text + s.pos, n);
@@ -380,7 +389,7 @@ int handler(void* user, const char* section, const char* name, const char* value
     std::size_t best_d = static_cast<std::size_t>(-1);
     for (std::size_t j = 0; j < kKeyCount; ++j) {
       // Same section first: a distance in another section counts one more.
-      const std::size_t d = edit_distance(name, kKeys[j].info.name) + (str_eq(kKeys[j].info.section, section) ? 0 : 1);
+      const std::size_t d = key_distance(name, kKeys[j].info.name) + (str_eq(kKeys[j].info.section, section) ? 0 : 1);
       if (d < best_d) {
         best_d = d;
         best = j;
@@ -673,15 +682,12 @@ ConfigResult set_from_flag(RobotConfig& cfg, const char* key, const char* value)
   ConfigResult r;
   const int i = find_key(key);
   if (i < 0) {
-    set_msg(r, ConfigError::kUnknownKey, 0, "unknown key '%s'", key);
+    set_msg(r, ConfigError::kUnknownKey, 0, "unknown key '%s' (keys: configs/README.md, --print-config)", key);
   } else if (apply_value(cfg, static_cast<std::size_t>(i), value, 0, r)) {
     cfg.source[i] = KeySource{SourceKind::kFlag, 0};
     return r;
   }
-  char tmp[kMessageChars];
-  std::snprintf(tmp, sizeof tmp, "%s", r.message);
-  std::snprintf(r.message, sizeof r.message, "flag %s: %s", key, tmp);
-  return r;
+  return r;  // the message names the key
 }
 
 bool mark_flag(RobotConfig& cfg, const char* key) {

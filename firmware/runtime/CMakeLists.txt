@@ -7,6 +7,6 @@ wmr_firmware_target(wmr_runtime)
 
 if(TARGET wmr_hal_can AND EXISTS ${PROJECT_SOURCE_DIR}/hal/can/bus_factory.hpp)
   add_executable(wmr-firmware wmr_firmware_main.cpp)
-  target_link_libraries(wmr-firmware PRIVATE wmr_runtime wmr_hal_can wmr_hal_util)
+  target_link_libraries(wmr-firmware PRIVATE wmr_runtime wmr_config wmr_hal_can wmr_hal_util)
   wmr_firmware_target(wmr-firmware)
 endif()

@@ -6,7 +6,7 @@ namespace {
 constexpr char kHeader[] =
     "k,t_s,pose_fresh,pose_age,stepped,y1_m,y2_m,phi_meas_rad,yd1_m,yd2_m,e1_m,e2_m,u_a1_V,u_a2_V,u_cmd1_V,"
     "u_cmd2_V,mode,theta_hat1,theta_hat2,theta_hat3,theta_hat4,rho_hat,yhat1_m,yhat2_m,yhat_dot1_mps,"
-    "yhat_dot2_mps,status,sup_state,reason,active,fault_r,fault_l,exec_us,latency_us\n";
+    "yhat_dot2_mps,status,sup_state,reason,active,fault_r,fault_l,exec_us,latency_us,config_crc32\n";
 }  // namespace
 
 bool CycleCsvLog::open(const char* path) {
@@ -32,7 +32,7 @@ void CycleCsvLog::write(const CycleRecord& r, const CycleTiming& timing) {
   const control::ControlOutput& c = r.ctrl;
   const int rc = std::fprintf(file_,
                "%llu,%.17g,%d,%u,%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%u,"
-               "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%u,%u,%u,%u,%u,%u,%.3f,%.3f\n",
+               "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%u,%u,%u,%u,%u,%u,%.3f,%.3f,%lu\n",
                static_cast<unsigned long long>(r.k), r.t_s, r.pose_fresh ? 1 : 0, r.pose_age_cycles,
                r.stepped ? 1 : 0, r.meas.y_m(0), r.meas.y_m(1), r.meas.phi_rad, c.yd_m(0), c.yd_m(1), c.e_m(0),
                c.e_m(1), c.u_V(0), c.u_V(1), r.u_cmd_V(0), r.u_cmd_V(1), static_cast<unsigned>(r.mode),
@@ -41,7 +41,7 @@ void CycleCsvLog::write(const CycleRecord& r, const CycleTiming& timing) {
                static_cast<unsigned>(r.decision.state), static_cast<unsigned>(r.decision.reason),
                static_cast<unsigned>(r.decision.active), static_cast<unsigned>(r.driver_fault_bits[0]),
                static_cast<unsigned>(r.driver_fault_bits[1]), static_cast<double>(timing.exec_ns) * 1e-3,
-               static_cast<double>(timing.wake_latency_ns) * 1e-3);
+               static_cast<double>(timing.wake_latency_ns) * 1e-3, static_cast<unsigned long>(config_crc_));
   if (rc < 0) {
     ++write_errors_;
   } else {

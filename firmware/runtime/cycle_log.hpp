@@ -32,6 +32,9 @@ class CycleCsvLog {
   static constexpr double kFlushEvery_s = 1.0;  // cycle time between flushes at most
 
   [[nodiscard]] bool open(const char* path);
+  // The robot configuration's fingerprint (firmware/config), written in the last column (config_crc32) of
+  // every row. Set it before open().
+  void set_config_fingerprint(std::uint32_t crc) { config_crc_ = crc; }
   void write(const CycleRecord& r, const CycleTiming& timing);
   // Flushes and closes; false if any write or flush failed since open().
   bool close();
@@ -55,6 +58,7 @@ class CycleCsvLog {
   supervisor::FaultReason last_reason_ = supervisor::FaultReason::kNone;
   std::uint64_t flushes_ = 0;
   std::uint64_t write_errors_ = 0;
+  std::uint32_t config_crc_ = 0;
   std::size_t pending_bytes_ = 0;  // written into the buffer since the last flush
   char buffer_[kBufferBytes]{};  // stdio buffer given with setvbuf: no lazy malloc at the first write
 };

@@ -24,10 +24,10 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "firmware/config/robot_config.hpp"
 #include "firmware/runtime/cycle_log.hpp"
 #include "firmware/runtime/firmware_cycle.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
-#include "firmware/runtime/scenario_config.hpp"
 #include "hal/can/bus_factory.hpp"
 #include "hal/clock/clock.hpp"
 #include "hal/util/json_writer.hpp"
@@ -60,12 +60,18 @@ constexpr double kMaxSpeedMax_mps = 100.0;
 
 void usage() {
   std::fprintf(stderr,
-               "usage: wmr-firmware --bus SPEC [--mode realtime|lockstep] [--scenario fig3|s1|s2]\n"
+               "usage: wmr-firmware --bus SPEC [--config FILE] [--print-config] [--check-config] [--set KEY=VALUE]...\n"
+               "                    [--mode realtime|lockstep] [--scenario fig3|s1|s2]\n"
                "                    [--controller sofbc|ofbc] [--nu X] [--command-limit V] [--tf SECONDS | --cycles N]\n"
                "                    [--log FILE] [--stats FILE] [--pose-stale N] [--lockstep-timeout-ms N]\n"
                "                    [--max-lockstep-timeouts N] [--max-speed MPS] [--no-telemetry]\n"
                "                    [--sched-fifo PRIO] [--mlockall] [--cpu N] [--quiet]\n"
-               "  SPEC: socketcan:IFACE | udp:GROUP[:PORT] | loopback\n"
+               "  SPEC: socketcan:IFACE | udp:GROUP[:PORT] | loopback (or [bus] interface of the config)\n"
+               "  --config FILE              robot configuration (configs/README.md); --scenario NAME = configs/paper/NAME.ini\n"
+               "                             (the built-in defaults); flags override the file\n"
+               "  --print-config             print the effective configuration (a valid config file) and exit\n"
+               "  --check-config             validate the configuration, print its fingerprint and exit\n"
+               "  --set KEY=VALUE            one configuration key (e.g. --set rate_hz=100), same ranges as the file\n"
                "  --nu X                     SOFBC nu, in [1e-06, 1e+06] (default 1)\n"
                "  --command-limit V          command limit, in [0, 24] V (0 = the paper's law; default 0)\n"
                "  --tf SECONDS               run length, in [0.02, 1e+07] s (round(tf / 0.02) >= 1 cycles)\n"
@@ -107,7 +113,7 @@ void print_hist(StatsWriter& w, const char* name, const runtime::LoopHistogram& 
 
 // The --stats document (hal/util/json_writer.hpp: always valid JSON). Returns false if a write failed.
 bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, const runtime::FirmwareCycle& cycle,
-                 const hal::CanBus& bus) {
+                 const hal::CanBus& bus, std::uint32_t fingerprint, const config::RobotConfig& rc) {
   const runtime::CycleCounters& c = cycle.counters();
   const hal::BusCounters& b = bus.counters();
   util::JsonFileSink sink{f};
@@ -115,6 +121,11 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
   w.begin_object();
   w.string("mode", mode);
   w.string("result", runtime::to_string(result));
+  char crc_text[16];
+  std::snprintf(crc_text, sizeof crc_text, "0x%08x", fingerprint);
+  w.string("config_fingerprint", crc_text);  // firmware/config: CRC-32 of the effective configuration
+  w.string("config_file", rc.config_path);
+  w.unsigned_integer("rate_hz", static_cast<unsigned>(rc.rate_hz));
   w.unsigned_integer("cycles_run", g_stats.cycles_run);
   w.unsigned_integer("missed_cycles", g_stats.missed_cycles);
   w.unsigned_integer("lockstep_timeouts", g_stats.lockstep_timeouts);
@@ -174,9 +185,18 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
 
 int main(int argc, char** argv) {
   const char* bus_spec = nullptr;
-  const char* mode_name = "realtime";
+  const char* mode_name = nullptr;  // nullptr: the configuration's [loop] mode
   const char* scenario = "s1";
-  const char* controller_name = "sofbc";
+  const char* controller_name = nullptr;
+  const char* config_path = nullptr;
+  bool print_config = false;
+  bool check_config = false;
+  constexpr int kMaxSets = 64;
+  const char* sets[kMaxSets] = {};
+  int n_sets = 0;
+  // Flags given on the command line (they override the configuration file).
+  bool have_nu = false, have_limit = false, have_pose_stale = false, have_timeout = false, have_max_timeouts = false,
+       have_max_speed = false;
   const char* log_path = nullptr;
   const char* stats_path = nullptr;
   double nu = 1.0;
@@ -216,22 +236,37 @@ int main(int argc, char** argv) {
       ok = text(log_path);
     } else if (is("--stats")) {
       ok = text(stats_path);
+    } else if (is("--config")) {
+      ok = text(config_path);
+    } else if (is("--print-config")) {
+      print_config = true;
+    } else if (is("--check-config")) {
+      check_config = true;
+    } else if (is("--set")) {
+      const char* kv = nullptr;
+      ok = text(kv);
+      if (ok && n_sets == kMaxSets) {
+        std::fprintf(stderr, "%s: --set: at most %d\n", kProg, kMaxSets);
+        ok = false;
+      } else if (ok) {
+        sets[n_sets++] = kv;
+      }
     } else if (is("--nu")) {
-      ok = util::take_double(kProg, a, value(), kNuMin, kNuMax, nu);
+      ok = have_nu = util::take_double(kProg, a, value(), kNuMin, kNuMax, nu);
     } else if (is("--command-limit")) {
-      ok = util::take_double(kProg, a, value(), 0.0, kCommandLimitMax_V, command_limit_V);
+      ok = have_limit = util::take_double(kProg, a, value(), 0.0, kCommandLimitMax_V, command_limit_V);
     } else if (is("--tf")) {
       ok = util::take_double(kProg, a, value(), kTfMin_s, kTfMax_s, tf_s);
     } else if (is("--cycles")) {
       ok = util::take_int(kProg, a, value(), 1, kCyclesMax, cycles);
     } else if (is("--pose-stale")) {
-      ok = util::take_int(kProg, a, value(), 1, kPoseStaleMax, pose_stale);
+      ok = have_pose_stale = util::take_int(kProg, a, value(), 1, kPoseStaleMax, pose_stale);
     } else if (is("--lockstep-timeout-ms")) {
-      ok = util::take_int(kProg, a, value(), 1, kLockstepTimeoutMaxMs, lockstep_timeout_ms);
+      ok = have_timeout = util::take_int(kProg, a, value(), 1, kLockstepTimeoutMaxMs, lockstep_timeout_ms);
     } else if (is("--max-lockstep-timeouts")) {
-      ok = util::take_int(kProg, a, value(), 0, kMaxLockstepTimeoutsMax, max_lockstep_timeouts);
+      ok = have_max_timeouts = util::take_int(kProg, a, value(), 0, kMaxLockstepTimeoutsMax, max_lockstep_timeouts);
     } else if (is("--max-speed")) {
-      ok = util::take_double(kProg, a, value(), kMaxSpeedMin_mps, kMaxSpeedMax_mps, max_speed_mps);
+      ok = have_max_speed = util::take_double(kProg, a, value(), kMaxSpeedMin_mps, kMaxSpeedMax_mps, max_speed_mps);
     } else if (is("--sched-fifo")) {
       ok = util::take_int(kProg, a, value(), 1, 99, fifo_prio);
     } else if (is("--cpu")) {
@@ -251,48 +286,130 @@ int main(int argc, char** argv) {
     }
     if (!ok) return 2;  // the one line naming the option (and its range) is printed
   }
-  if (bus_spec == nullptr) {
-    std::fprintf(stderr, "%s: --bus is required (see --help)\n", kProg);
+  // The configuration: the scenario's built-in values (= configs/paper/NAME.ini), the file over them, the
+  // flags over both (source "flag" in --print-config).
+  config::PaperScenario paper_scenario{};
+  if (!config::parse_scenario(scenario, paper_scenario)) {
+    std::fprintf(stderr, "%s: --scenario: unknown scenario %s (fig3, s1, s2)\n", kProg, scenario);
     return 2;
   }
+  static config::RobotConfig rc;  // static storage: the configuration is a few KiB
+  rc = config::RobotConfig::paper(paper_scenario);
+  if (config_path != nullptr) {
+    const config::ConfigResult r = config::load_robot_config(config_path, rc);  // [plant] is ignored
+    if (!r.ok()) {
+      std::fprintf(stderr, "%s: --config: %s\n", kProg, r.message);
+      return 2;
+    }
+  }
+  if (controller_name != nullptr) {
+    const config::ConfigResult r = config::set_from_flag(rc, "controller.kind", controller_name);
+    if (!r.ok()) {
+      std::fprintf(stderr, "%s: --controller: unknown controller %s (sofbc, ofbc)\n", kProg, controller_name);
+      return 2;
+    }
+  }
+  if (mode_name != nullptr) {
+    const config::ConfigResult r = config::set_from_flag(rc, "loop.mode", mode_name);
+    if (!r.ok()) {
+      std::fprintf(stderr, "%s: --mode: unknown mode %s (realtime, lockstep)\n", kProg, mode_name);
+      return 2;
+    }
+  }
+  if (bus_spec != nullptr) {
+    const config::ConfigResult r = config::set_from_flag(rc, "bus.interface", bus_spec);
+    if (!r.ok()) {
+      std::fprintf(stderr, "%s: --bus: %s\n", kProg, r.message);
+      return 2;
+    }
+  }
+  if (have_nu) {
+    rc.sofbc.nu = nu;
+    config::mark_flag(rc, "sofbc_nu");
+  }
+  if (have_limit) {
+    rc.sofbc.command_limit_V = command_limit_V;  // 0: the paper's law (see SofbcGains)
+    config::mark_flag(rc, "command_limit_V");
+  }
+  if (have_pose_stale) {
+    rc.supervisor.pose_stale_cycles = static_cast<std::uint32_t>(pose_stale);
+    config::mark_flag(rc, "pose_stale_cycles");
+  }
+  if (have_max_speed) {
+    rc.supervisor.max_speed_mps = max_speed_mps;
+    config::mark_flag(rc, "max_speed_mps");
+  }
+  if (have_timeout) {
+    rc.lockstep_timeout_ms = lockstep_timeout_ms;
+    config::mark_flag(rc, "lockstep_timeout_ms");
+  }
+  if (have_max_timeouts) {
+    rc.max_lockstep_timeouts = max_lockstep_timeouts;
+    config::mark_flag(rc, "max_lockstep_timeouts");
+  }
+  for (int s = 0; s < n_sets; ++s) {
+    char key[config::kTextChars] = {};
+    const char* eq = std::strchr(sets[s], '=');
+    const std::size_t kl = eq != nullptr ? static_cast<std::size_t>(eq - sets[s]) : 0;
+    if (eq == nullptr || kl == 0 || kl >= sizeof key) {
+      std::fprintf(stderr, "%s: --set: '%s' is not KEY=VALUE\n", kProg, sets[s]);
+      return 2;
+    }
+    std::memcpy(key, sets[s], kl);
+    const config::ConfigResult r = config::set_from_flag(rc, key, eq + 1);
+    if (!r.ok()) {
+      std::fprintf(stderr, "%s: --set: %s\n", kProg, r.message);
+      return 2;
+    }
+  }
+  runtime::CycleConfig cc;
+  {
+    const config::ConfigResult r = config::controller_config(rc, cc.controller);
+    if (!r.ok()) {
+      std::fprintf(stderr, "%s: --config: %s\n", kProg, r.message);
+      return 2;
+    }
+  }
+  const std::uint32_t fingerprint = config::fingerprint(rc);
+  if (print_config) {
+    const bool ok = config::print_config(rc, stdout) && std::fflush(stdout) == 0;
+    return ok ? 0 : 1;
+  }
+  if (check_config) {
+    std::printf("%s: configuration ok (%s), fingerprint 0x%08x\n", kProg,
+                config_path != nullptr ? config_path : scenario, fingerprint);
+    return 0;
+  }
+  if (rc.bus_interface[0] == '\0') {
+    std::fprintf(stderr, "%s: --bus is required (or [bus] interface in --config; see --help)\n", kProg);
+    return 2;
+  }
+  bus_spec = rc.bus_interface;
   if (tf_s > 0.0 && cycles > 0) {
     std::fprintf(stderr, "%s: --tf and --cycles exclude each other\n", kProg);
     return 2;
   }
+  mode_name = rc.mode == config::LoopModeSetting::kLockstep ? "lockstep" : "realtime";
 
   runtime::LoopOptions lo;
-  if (std::strcmp(mode_name, "realtime") == 0) {
-    lo.mode = runtime::LoopMode::kRealtime;
-  } else if (std::strcmp(mode_name, "lockstep") == 0) {
-    lo.mode = runtime::LoopMode::kLockstep;
-  } else {
-    std::fprintf(stderr, "%s: --mode: unknown mode %s (realtime, lockstep)\n", kProg, mode_name);
-    return 2;
-  }
-  control::ControllerKind kind = control::ControllerKind::kSofbc;
-  if (std::strcmp(controller_name, "ofbc") == 0) {
-    kind = control::ControllerKind::kOfbc;
-  } else if (std::strcmp(controller_name, "sofbc") != 0) {
-    std::fprintf(stderr, "%s: --controller: unknown controller %s (sofbc, ofbc)\n", kProg, controller_name);
-    return 2;
-  }
-  runtime::CycleConfig cc;
-  if (!runtime::scenario_controller_config(scenario, kind, nu, cc.controller)) {
-    std::fprintf(stderr, "%s: --scenario: unknown scenario %s (fig3, s1, s2)\n", kProg, scenario);
-    return 2;
-  }
-  cc.controller.sofbc.command_limit_V = command_limit_V;  // 0: the paper's law (see SofbcGains)
-  cc.supervisor.pose_stale_cycles = static_cast<std::uint32_t>(pose_stale);
-  cc.supervisor.max_speed_mps = max_speed_mps;
+  lo.mode = rc.mode == config::LoopModeSetting::kLockstep ? runtime::LoopMode::kLockstep : runtime::LoopMode::kRealtime;
+  lo.period_ns = rc.period_ns();
+  lo.config_fingerprint = fingerprint;
+  lo.config_rate_hz = static_cast<std::uint16_t>(rc.rate_hz);
+  cc.supervisor = rc.supervisor;
+  cc.period_s = rc.period_s();  // dt = 1 / rate_hz: the controller's step and the trajectory time t_k = k dt
   cc.telemetry = telemetry;
   // Lockstep: the emulator's pose and status counters are k mod 256 (the data's age, deterministically).
   cc.counters_track_k = lo.mode == runtime::LoopMode::kLockstep;
+  lockstep_timeout_ms = rc.lockstep_timeout_ms;
   lo.lockstep_timeout_ns = lockstep_timeout_ms * 1'000'000LL;  // <= 3.6e12 ns: no overflow
-  lo.max_lockstep_timeouts = static_cast<std::uint64_t>(max_lockstep_timeouts);
+  lo.max_lockstep_timeouts = static_cast<std::uint64_t>(rc.max_lockstep_timeouts);
   if (cycles > 0) {
     lo.cycles = static_cast<std::uint64_t>(cycles);
   } else if (tf_s > 0.0) {
-    lo.cycles = static_cast<std::uint64_t>(std::llround(tf_s / cc.period_s));  // rows k = 0 .. tf/dt - 1; >= 1
+    // rows k = 0 .. tf/dt - 1; >= 1 (at 50 Hz, tf >= 0.02 s gives one cycle; at a lower rate at least one)
+    const long long n = std::llround(tf_s / cc.period_s);
+    lo.cycles = static_cast<std::uint64_t>(n > 0 ? n : 1);
   }
   static WallClock wall_clock;  // real time: frames are judged by their kernel receive timestamps
   if (lo.mode == runtime::LoopMode::kRealtime) lo.rx_clock = &wall_clock;
@@ -318,6 +435,7 @@ int main(int argc, char** argv) {
   }
 
   // The log first: a failure before the bus is open leaves nothing commanded.
+  g_log.set_config_fingerprint(fingerprint);
   if (log_path != nullptr && !g_log.open(log_path)) {
     std::fprintf(stderr, "%s: cannot open %s\n", kProg, log_path);
     return 1;
@@ -341,6 +459,12 @@ int main(int argc, char** argv) {
   // blocking ends like a stop, with the final mode-off frames, before the hard limit's SIGKILL.
   sigaction(SIGXCPU, &sa, nullptr);
 
+  if (!quiet) {
+    std::printf("wmr-firmware: config %s, fingerprint 0x%08x, %s at %d Hz (dt %.6g s), controller %s\n",
+                rc.config_path[0] != '\0' ? rc.config_path : scenario, fingerprint, mode_name, rc.rate_hz,
+                cc.period_s, rc.kind == control::ControllerKind::kOfbc ? "ofbc" : "sofbc");
+    std::fflush(stdout);
+  }
   static runtime::FirmwareCycle cycle(cc);  // static storage: the controller state lives here
   hal::SteadyClock clock;
   runtime::CycleObserver obs;
@@ -360,7 +484,7 @@ int main(int argc, char** argv) {
     std::FILE* f = std::fopen(stats_path, "w");
     bool ok = f != nullptr;
     if (f != nullptr) {
-      if (!write_stats(f, mode_name, result, cycle, *bus)) ok = false;
+      if (!write_stats(f, mode_name, result, cycle, *bus, fingerprint, rc)) ok = false;
       if (std::ferror(f) != 0) ok = false;
       if (std::fclose(f) != 0) ok = false;
     }

@@ -17,7 +17,16 @@ if(TARGET wmr-firmware)
 else()
   set(WMR_FIRMWARE_LIBS $<TARGET_FILE:wmr_firmware>)
 endif()
+# The robot configuration's parser, Debian's libinih.a (an imported library, so not in the closure above), is
+# checked too: its ini.c.o references malloc/realloc/free only on its heap line-buffer path (ini_use_stack =
+# false), which firmware/config never selects; exactly those three are allowed, in that member only. Zero heap
+# at run time: tests/cross heap_count_test (AllocCounter.LoadingAConfigurationAllocatesNothing).
+set(WMR_NO_HEAP_ALLOW "")
+if(TARGET wmr_inih)
+  list(APPEND WMR_FIRMWARE_LIBS ${WMR_INIH_LIBRARY})
+  set(WMR_NO_HEAP_ALLOW --allow ini.c.o:malloc,realloc,free)
+endif()
 add_test(NAME firmware_no_heap_no_exceptions
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_no_heap_symbols.sh ${CMAKE_NM} ${WMR_FIRMWARE_LIBS}
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_no_heap_symbols.sh ${CMAKE_NM} ${WMR_NO_HEAP_ALLOW} ${WMR_FIRMWARE_LIBS}
   COMMAND_EXPAND_LISTS)
 set_tests_properties(firmware_no_heap_no_exceptions PROPERTIES LABELS "unit;fault")

@@ -12,12 +12,17 @@ if(TARGET wmr_runtime)  # the firmware's 50 Hz cycle (firmware/runtime), when it
   list(APPEND heap_sources heap_count_runtime_test.cpp)
   list(APPEND heap_libs wmr_runtime)
 endif()
+if(TARGET wmr_config)  # the robot configuration's loader (inih)
+  list(APPEND heap_sources heap_count_config_test.cpp)
+  list(APPEND heap_libs wmr_config)
+endif()
 set(heap_labels unit)
 if(CMAKE_CROSSCOMPILING)
   list(APPEND heap_labels cross)
 endif()
 if(TARGET wmr_test_alloc_counter)  # not under sanitizers (they own malloc)
   wmr_add_gtest(wmr_test_heap_count LABELS ${heap_labels} SOURCES ${heap_sources} LIBS ${heap_libs})
+  target_compile_definitions(wmr_test_heap_count PRIVATE WMR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
 # Programs that write every signal of a closed loop as hex floats, for the host-vs-target comparison.
