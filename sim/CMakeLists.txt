@@ -6,10 +6,11 @@ add_library(wmr_sim STATIC
   plant.cpp
   config.cpp
   closed_loop.cpp
-  scenario.cpp)
+  scenario.cpp
+  robot_config_host.cpp)
 target_include_directories(wmr_sim PUBLIC ${PROJECT_SOURCE_DIR})
 # wmr_hal_protocol: the wire quantisation of firmware/runtime/pose_wire.hpp (header-only) uses its codec.
-target_link_libraries(wmr_sim PUBLIC wmr_firmware wmr_hal_protocol wmr_hal_util Eigen3::Eigen)
+target_link_libraries(wmr_sim PUBLIC wmr_firmware wmr_config wmr_hal_protocol wmr_hal_util Eigen3::Eigen)
 wmr_host_target(wmr_sim)
 
 add_executable(wmr-sim wmr_sim_main.cpp)

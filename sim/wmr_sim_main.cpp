@@ -1,7 +1,9 @@
 // wmr-sim: in-process closed loop of the control core and the plant emulator (paper Section 4).
 //   wmr-sim --scenario fig3|s1|s2 --controller sofbc|ofbc [--tf S] [--nu X] [--command-limit V] [--noise SIGMA] [--seed N]
-//           [--integrator rk4|euler] [--step S] [--config FILE] [--set key=value]... [--mismatch PCT]
-//           [--wire-quantisation] [--plots] --out DIR
+//           [--integrator rk4|euler] [--step S] [--config FILE] [--plant-config FILE] [--set key=value]...
+//           [--mismatch PCT] [--wire-quantisation] [--plots] [--print-config] [--check-config] --out DIR
+// --config FILE: the robot configuration (configs/README.md; the same file as wmr-firmware's, with [plant]);
+// --scenario NAME is the shortcut for configs/paper/NAME.ini (built-in, equal to the file).
 // Writes DIR/log.csv (one row per control period), DIR/metrics.json and, with --plots, PNGs made by
 // tools/plot/plot_run.py (Python is only called, never linked).
 #include <chrono>
@@ -13,6 +15,7 @@
 #include "hal/util/strict_number.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/config.hpp"
+#include "sim/robot_config_host.hpp"
 #include "sim/scenario.hpp"
 
 #ifndef WMR_PLOT_SCRIPT
@@ -32,11 +35,14 @@ void usage(std::FILE* f) {
   std::fprintf(f,
                "usage: wmr-sim --scenario fig3|s1|s2 --controller sofbc|ofbc --out DIR [--tf SECONDS] [--nu X] [--command-limit V]\n"
                "               [--noise SIGMA_M] [--seed N] [--integrator rk4|euler] [--step SECONDS]\n"
-               "               [--config FILE] [--set key=value]... [--mismatch PCT] [--wire-quantisation]\n"
-               "               [--plots] [--quiet]\n"
+               "               [--config FILE] [--plant-config FILE] [--set key=value]... [--mismatch PCT]\n"
+               "               [--wire-quantisation] [--plots] [--quiet] [--print-config] [--check-config]\n"
                "  --tf S in [%g, %g] (default: the scenario's)   --nu X in [%g, %g]   --command-limit V in [0, %g] (0: off)\n"
                "  --noise SIGMA_M in [0, 1000]   --seed N in [0, 2^64-1]   --step S in [1e-06, 0.02]   --mismatch PCT in [-99, 1000]\n"
-               "  --config/--set keys and their ranges: sim/config.hpp, sim/paper_defaults.cfg. Exit 2: usage error.\n",
+               "  --config FILE: robot configuration (configs/README.md), [plant] included; --scenario NAME = configs/paper/NAME.ini\n"
+               "  --plant-config FILE: plant keys only (sim/paper_defaults.cfg format); --set KEY=VALUE: any key of either\n"
+               "  --print-config: the effective configuration (with sources) and exit; --check-config: validate and exit\n"
+               "  Precedence: scenario < --config < --plant-config < flags. Exit 2: usage error.\n",
                kMinTfS, kMaxTfS, kMinNu, kMaxNu, kMaxCommandLimitV);
 }
 
@@ -45,7 +51,7 @@ void usage(std::FILE* f) {
 int main(int argc, char** argv) {
   using namespace wmr;
   std::string scenario_name = "s1";
-  std::string controller_name = "sofbc";
+  std::string controller_name;  // empty: the configuration's [controller] kind
   std::string out_dir;
   double tf = -1.0;
   double nu = 1.0;
@@ -53,9 +59,9 @@ int main(int argc, char** argv) {
   bool plots = false;
   bool quiet = false;
   sim::ClosedLoopOptions loop;
-  sim::SimConfig cfg;
   // Command-line settings are applied after the config file, in order.
-  std::string config_file;
+  std::string config_file, plant_config_file;
+  bool print_config = false, check_config = false, have_nu = false, have_limit = false;
   struct Override {
     std::string option, key, value;
   };
@@ -80,10 +86,12 @@ int main(int argc, char** argv) {
       if (!util::take_double("wmr-sim", "--tf", need("seconds"), kMinTfS, kMaxTfS, tf)) return 2;
     } else if (a == "--nu") {
       if (!util::take_double("wmr-sim", "--nu", need("a number"), kMinNu, kMaxNu, nu)) return 2;
+      have_nu = true;
     } else if (a == "--command-limit") {
       if (!util::take_double("wmr-sim", "--command-limit", need("volts"), 0.0, kMaxCommandLimitV, command_limit_V)) {
         return 2;
       }
+      have_limit = true;
     } else if (a == "--noise") {
       overrides.push_back({a, "noise_sigma_m", need("sigma")});
     } else if (a == "--seed") {
@@ -96,6 +104,12 @@ int main(int argc, char** argv) {
       overrides.push_back({a, "mismatch_pct", need("percent")});
     } else if (a == "--config") {
       config_file = need("a file");
+    } else if (a == "--plant-config") {
+      plant_config_file = need("a file");
+    } else if (a == "--print-config") {
+      print_config = true;
+    } else if (a == "--check-config") {
+      check_config = true;
     } else if (a == "--set") {
       const std::string kv = need("key=value");
       const auto eq = kv.find('=');
@@ -118,41 +132,82 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (out_dir.empty()) {
-    std::fprintf(stderr, "wmr-sim: --out DIR is required (see --help)\n");
+  // The configuration: scenario < --config < --plant-config < flags (sim/robot_config_host.hpp).
+  sim::HostConfig hc;
+  if (!sim::HostConfig::paper(scenario_name, hc)) {
+    std::fprintf(stderr, "wmr-sim: unknown scenario %s (fig3, s1, s2)\n", scenario_name.c_str());
     return 2;
   }
   if (!config_file.empty()) {
-    const std::string err = sim::apply_config_file(config_file, cfg);
+    const std::string err = hc.load(config_file);
+    if (!err.empty()) return sim::config_error("wmr-sim", err);
+  }
+  if (!plant_config_file.empty()) {
+    const std::string err = hc.load_plant_file(plant_config_file);
     if (!err.empty()) {
-      std::fprintf(stderr, "wmr-sim: --config: %s: %s\n", config_file.c_str(), err.c_str());
+      std::fprintf(stderr, "wmr-sim: --plant-config: %s: %s\n", plant_config_file.c_str(), err.c_str());
       return 2;
     }
   }
   for (const auto& o : overrides) {
-    const std::string err = sim::apply_config_value(o.key, o.value, cfg);
+    std::string err;
+    if (config::find_key(o.key.c_str()) >= 0) {  // a robot key
+      const config::ConfigResult r = config::set_from_flag(hc.robot, o.key.c_str(), o.value.c_str());
+      if (!r.ok()) err = r.message;
+    } else {
+      err = hc.set_plant(o.key, o.value);
+      if (err.empty()) hc.plant_source[o.key] = "flag";
+    }
     if (!err.empty()) {
       std::fprintf(stderr, "wmr-sim: %s: %s\n", o.option.c_str(), err.c_str());
       return 2;
     }
   }
-  if (!cfg.step_set && cfg.options.integrator == sim::Integrator::kEuler) cfg.options.step_s = loop.control_dt_s;
-
-  const auto scenario = sim::find_scenario(scenario_name);
-  if (!scenario) {
-    std::fprintf(stderr, "wmr-sim: unknown scenario %s (fig3, s1, s2)\n", scenario_name.c_str());
+  if (!controller_name.empty()) {
+    const config::ConfigResult r = config::set_from_flag(hc.robot, "controller.kind", controller_name.c_str());
+    if (!r.ok()) {
+      std::fprintf(stderr, "wmr-sim: unknown controller %s (sofbc, ofbc)\n", controller_name.c_str());
+      return 2;
+    }
+  }
+  if (have_nu) {
+    hc.robot.sofbc.nu = nu;
+    config::mark_flag(hc.robot, "sofbc_nu");
+  }
+  if (have_limit) {
+    hc.robot.sofbc.command_limit_V = command_limit_V;
+    config::mark_flag(hc.robot, "command_limit_V");
+  }
+  if (tf > 0.0) {
+    hc.robot.duration_s = tf;
+    config::mark_flag(hc.robot, "duration_s");
+  }
+  hc.finalize();
+  control::ControllerConfig controller_config;
+  {
+    const config::ConfigResult r = config::controller_config(hc.robot, controller_config);
+    if (!r.ok()) return sim::config_error("wmr-sim", r.message);
+  }
+  if (print_config) return hc.print(stdout) && std::fflush(stdout) == 0 ? 0 : 1;
+  if (check_config) {
+    std::printf("wmr-sim: configuration ok (%s), fingerprint 0x%08x\n",
+                config_file.empty() ? scenario_name.c_str() : config_file.c_str(), config::fingerprint(hc.robot));
+    return 0;
+  }
+  if (out_dir.empty()) {
+    std::fprintf(stderr, "wmr-sim: --out DIR is required (see --help)\n");
     return 2;
   }
-  control::ControllerKind kind;
-  if (controller_name == "sofbc") {
-    kind = control::ControllerKind::kSofbc;
-  } else if (controller_name == "ofbc") {
-    kind = control::ControllerKind::kOfbc;
-  } else {
-    std::fprintf(stderr, "wmr-sim: unknown controller %s (sofbc, ofbc)\n", controller_name.c_str());
+  if (!(hc.robot.duration_s >= kMinTfS && hc.robot.duration_s <= kMaxTfS)) {
+    std::fprintf(stderr, "wmr-sim: [loop] duration_s = %g: the simulated run needs one in [%g, %g] s (or --tf)\n",
+                 hc.robot.duration_s, kMinTfS, kMaxTfS);
     return 2;
   }
-  loop.tf_s = tf > 0.0 ? tf : scenario->default_tf_s;
+  loop.tf_s = hc.robot.duration_s;
+  loop.control_dt_s = hc.robot.period_s();  // [loop] rate_hz: the controller's dt
+  controller_name = hc.robot.kind == control::ControllerKind::kOfbc ? "ofbc" : "sofbc";
+  nu = hc.robot.sofbc.nu;
+  const sim::SimConfig& cfg = hc.plant;
 
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
@@ -161,9 +216,7 @@ int main(int argc, char** argv) {
     return 1;
   }
 
-  sim::Plant plant(cfg.plant_params(), cfg.options, scenario->initial_pose);
-  control::ControllerConfig controller_config = sim::scenario_controller(*scenario, kind, nu);
-  controller_config.sofbc.command_limit_V = command_limit_V;
+  sim::Plant plant(hc.plant_params(), cfg.options, hc.initial_pose);
   control::TrackingController controller(controller_config);
 
   const auto t0 = std::chrono::steady_clock::now();
@@ -179,6 +232,8 @@ int main(int argc, char** argv) {
   const double sub = steps * std::ceil(loop.control_dt_s / cfg.options.step_s - 1e-9);
   if (!quiet) {
     const sim::Metrics& m = res.metrics;
+    std::printf("config %s fingerprint 0x%08x rate %d Hz\n", config_file.empty() ? scenario_name.c_str() : config_file.c_str(),
+                config::fingerprint(hc.robot), hc.robot.rate_hz);
     std::printf("scenario %s controller %s nu %g tf %g s integrator %s step %g s%s\n", scenario_name.c_str(),
                 controller_name.c_str(), nu, loop.tf_s,
                 cfg.options.integrator == sim::Integrator::kRk4 ? "rk4" : "euler", cfg.options.step_s,

@@ -1,6 +1,7 @@
 #include "sim/node/emulator_node.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <numbers>
 #include <span>
@@ -186,6 +187,22 @@ bool Emulator::take(const hal::CanFrame& f, std::uint64_t now_period, proto::Mot
       cmd_out = m;
       motor_out = i;
       return true;
+    }
+    case proto::MessageKind::kConfigFingerprint: {
+      proto::ConfigFingerprint m;
+      if (proto::decode(f, m, counters_.decode) != proto::CodecStatus::kOk) return false;
+      ++counters_.config_fingerprints;
+      counters_.last_config_fingerprint = m.crc;
+      if (options_.check_config_fingerprint && m.crc != options_.config_fingerprint) {
+        if (counters_.config_fingerprint_mismatches == 0) {
+          std::fprintf(stderr,
+                       "wmr-emulator: warning: the firmware runs configuration 0x%08x (%u Hz), this emulator 0x%08x: "
+                       "not the same robot configuration\n",
+                       m.crc, static_cast<unsigned>(m.rate_hz), options_.config_fingerprint);
+        }
+        ++counters_.config_fingerprint_mismatches;
+      }
+      return false;
     }
     case proto::MessageKind::kEStop: {
       // A valid CRC always stops (the safe side); the sequence is only counted.
@@ -472,10 +489,12 @@ bool write_emulator_stats(const std::string& path, const EmulatorCounters& c, bo
                "{\"ok\": %s, \"syncs\": %llu, \"commands\": %llu, \"stale_commands\": %llu, \"command_timeouts\": %llu, "
                "\"watchdog_trips\": %llu, \"frames_sent\": %llu, \"send_failures\": %llu, \"commands_rejected\": %llu, "
                "\"undated_commands\": %llu, \"rx_rejected\": %llu, \"resets_rejected\": %llu, \"decode_rejected\": %llu, "
-               "\"bad_crc\": %llu, \"e2e\": [",
+               "\"bad_crc\": %llu, \"config_fingerprints\": %llu, \"config_fingerprint_mismatches\": %llu, "
+               "\"last_config_fingerprint\": \"0x%08x\", \"e2e\": [",
                ok ? "true" : "false", u(c.syncs), u(c.commands), u(c.stale_commands), u(c.command_timeouts),
                u(c.watchdog_trips), u(c.frames_sent), u(c.send_failures), u(c.commands_rejected), u(c.undated_commands),
-               u(c.rx_rejected), u(c.resets_rejected), u(c.decode.rejected()), u(c.decode.bad_crc));
+               u(c.rx_rejected), u(c.resets_rejected), u(c.decode.rejected()), u(c.decode.bad_crc),
+               u(c.config_fingerprints), u(c.config_fingerprint_mismatches), c.last_config_fingerprint);
   for (int i = 0; i < 2; ++i) {
     const hal::protocol::e2e::Counters& e = c.e2e[i];
     std::fprintf(f,

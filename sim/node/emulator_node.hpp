@@ -67,6 +67,10 @@ struct EmulatorOptions {
   double applied_offset_at_s = -1.0;  // < 0: never
   double applied_offset_V = 0.0;
   int applied_offset_driver = 1;      // 1 right, 2 left, 3 both
+  // The robot configuration's fingerprint this emulator was started with (firmware/config): a firmware
+  // ConfigFingerprint frame (0x382) with another value is counted and warned about (one stderr line, once).
+  bool check_config_fingerprint = false;
+  std::uint32_t config_fingerprint = 0;
 };
 
 // One row per period: the plant's truth at t_k and what the drivers applied over [t_k, t_k+1).
@@ -100,6 +104,9 @@ struct EmulatorCounters {
   std::uint64_t undated_commands = 0;   // real time: no Sync with the command's counter within the watchdog
   std::uint64_t rx_rejected = 0;        // datagrams / frames the bus rejected (skipped, draining goes on)
   std::uint64_t resets_rejected = 0;    // EStopReset with a repeated counter
+  std::uint64_t config_fingerprints = 0;            // ConfigFingerprint frames from the firmware
+  std::uint64_t config_fingerprint_mismatches = 0;  // ... that differ from ours (check_config_fingerprint)
+  std::uint32_t last_config_fingerprint = 0;        // the last one seen
   hal::protocol::e2e::Counters e2e[2]{};  // MotorCommand stream of the right / left driver
   hal::protocol::DecodeCounters decode{};
 };

@@ -2,13 +2,18 @@
 // node (emulator_node.hpp), on any bus of the hal factory.
 //
 //   wmr-emulator --bus SPEC [--mode lockstep|realtime] [--scenario fig3|s1|s2] [--tf SECONDS]
-//                [--seed N] [--noise SIGMA] [--integrator rk4|euler] [--step S] [--config FILE]
+//                [--seed N] [--noise SIGMA] [--integrator rk4|euler] [--step S] [--config FILE] [--plant-config FILE]
+//                [--print-config] [--check-config]
 //                [--set key=value]... [--mismatch PCT] [--log plant.csv] [--initial-pose X,Y,PHI]
 //                [--pose-stop T] [--pose-resume T] [--estop-at T] [--reset-at T]
 //                [--fault-at T] [--fault-clear T] [--fault-bits N] [--fault-driver 1|2|3]
 //                [--watchdog-ms N] [--idle-timeout S] [--quiet]
 // Lockstep: answers each Sync for round(tf/dt) steps, then exits. Realtime: runs for tf seconds of its
 // own clock (or until SIGINT/SIGTERM). The plant options (seed, noise, ...) mean what they mean for wmr-sim.
+// --config FILE: the robot configuration of wmr-firmware (configs/README.md) with its [plant] section; the
+// period is 1 / [loop] rate_hz (one period of plant integration per Sync), the run length [loop] duration_s
+// (--tf overrides), the mode --mode, else [loop] mode when the file sets it, else lockstep. A firmware
+// ConfigFingerprint (0x382) that differs from this configuration's is warned about (stderr, once) and counted.
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -19,6 +24,7 @@
 #include "hal/clock/clock.hpp"
 #include "hal/util/strict_number.hpp"
 #include "sim/config.hpp"
+#include "sim/robot_config_host.hpp"
 #include "sim/node/emulator_node.hpp"
 #include "sim/scenario.hpp"
 
@@ -41,6 +47,7 @@ void usage() {
   std::fprintf(stdout,
                "usage: wmr-emulator --bus SPEC [--mode lockstep|realtime] [--scenario fig3|s1|s2] [--tf S]\n"
                "                    [--seed N] [--noise SIGMA] [--integrator rk4|euler] [--step S] [--config FILE]\n"
+               "                    [--plant-config FILE] [--print-config] [--check-config]\n"
                "                    [--set key=value]... [--mismatch PCT] [--log FILE] [--initial-pose X,Y,PHI]\n"
                "                    [--pose-stop T] [--pose-resume T] [--estop-at T] [--reset-at T]\n"
                "                    [--fault-at T] [--fault-clear T] [--fault-bits N] [--fault-driver 1|2|3]\n"
@@ -59,13 +66,13 @@ void usage() {
 int main(int argc, char** argv) {
   using namespace wmr;
   using sim::Vec3;
-  std::string bus_spec, mode = "lockstep", scenario_name = "s1", log_path, config_file, stats_path;
+  std::string bus_spec, mode, scenario_name = "s1", log_path, config_file, plant_config_file, stats_path;
+  bool print_config = false, check_config = false;
   double tf = -1.0;
   bool quiet = false;
   Vec3 initial_pose = Vec3::Zero();
   bool have_initial_pose = false;
   sim::node::EmulatorOptions eo;
-  sim::SimConfig cfg;
   struct Override {
     std::string option, key, value;
   };
@@ -96,6 +103,9 @@ int main(int argc, char** argv) {
     else if (a == "--step") overrides.push_back({a, "step_s", val()});
     else if (a == "--mismatch") overrides.push_back({a, "mismatch_pct", val()});
     else if (a == "--config") config_file = val();
+    else if (a == "--plant-config") plant_config_file = val();
+    else if (a == "--print-config") print_config = true;
+    else if (a == "--check-config") check_config = true;
     else if (a == "--set") {
       const std::string kv = val();
       const auto eq = kv.find('=');
@@ -153,6 +163,62 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  // The configuration: scenario < --config < --plant-config < flags (sim/robot_config_host.hpp).
+  sim::HostConfig hc;
+  if (!sim::HostConfig::paper(scenario_name, hc)) {
+    std::fprintf(stderr, "wmr-emulator: unknown scenario %s\n", scenario_name.c_str());
+    return 2;
+  }
+  if (!config_file.empty()) {
+    const std::string err = hc.load(config_file);
+    if (!err.empty()) return sim::config_error("wmr-emulator", err);
+  }
+  if (!plant_config_file.empty()) {
+    const std::string err = hc.load_plant_file(plant_config_file);
+    if (!err.empty()) {
+      std::fprintf(stderr, "wmr-emulator: --plant-config: %s: %s\n", plant_config_file.c_str(), err.c_str());
+      return 2;
+    }
+  }
+  for (const auto& o : overrides) {
+    std::string err;
+    if (config::find_key(o.key.c_str()) >= 0) {  // a robot key
+      const config::ConfigResult r = config::set_from_flag(hc.robot, o.key.c_str(), o.value.c_str());
+      if (!r.ok()) err = r.message;
+    } else {
+      err = hc.set_plant(o.key, o.value);
+      if (err.empty()) hc.plant_source[o.key] = "flag";
+    }
+    if (!err.empty()) {
+      std::fprintf(stderr, "wmr-emulator: %s: %s\n", o.option.c_str(), err.c_str());
+      return 2;
+    }
+  }
+  if (have_initial_pose) {
+    hc.initial_pose = initial_pose;
+    for (const char* k : {"x0_m", "y0_m", "phi0_rad"}) hc.plant_source[k] = "flag";
+  }
+  if (tf > 0.0) {
+    hc.robot.duration_s = tf;
+    config::mark_flag(hc.robot, "duration_s");
+  }
+  if (mode.empty()) {
+    const bool file_sets_mode = hc.robot.source[config::find_key("loop.mode")].kind != config::SourceKind::kDefault;
+    mode = file_sets_mode && hc.robot.mode == config::LoopModeSetting::kRealtime ? "realtime" : "lockstep";
+  }
+  hc.finalize();
+  control::ControllerConfig controller_config;
+  {
+    const config::ConfigResult r = config::controller_config(hc.robot, controller_config);
+    if (!r.ok()) return sim::config_error("wmr-emulator", r.message);
+  }
+  if (print_config) return hc.print(stdout) && std::fflush(stdout) == 0 ? 0 : 1;
+  if (check_config) {
+    std::printf("wmr-emulator: configuration ok (%s), fingerprint 0x%08x\n",
+                config_file.empty() ? scenario_name.c_str() : config_file.c_str(), config::fingerprint(hc.robot));
+    return 0;
+  }
+  if (bus_spec.empty()) bus_spec = hc.robot.bus_interface;
   if (bus_spec.empty()) {
     std::fprintf(stderr, "wmr-emulator: --bus SPEC is required (see --help)\n");
     return 2;
@@ -165,27 +231,17 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "wmr-emulator: unknown mode %s\n", mode.c_str());
     return 2;
   }
-  if (!config_file.empty()) {
-    const std::string err = sim::apply_config_file(config_file, cfg);
-    if (!err.empty()) {
-      std::fprintf(stderr, "wmr-emulator: --config: %s: %s\n", config_file.c_str(), err.c_str());
-      return 2;
-    }
-  }
-  for (const auto& o : overrides) {
-    const std::string err = sim::apply_config_value(o.key, o.value, cfg);
-    if (!err.empty()) {
-      std::fprintf(stderr, "wmr-emulator: %s: %s\n", o.option.c_str(), err.c_str());
-      return 2;
-    }
-  }
-  if (!cfg.step_set && cfg.options.integrator == sim::Integrator::kEuler) cfg.options.step_s = eo.period_s;
-  const auto scenario = sim::find_scenario(scenario_name);
-  if (!scenario) {
-    std::fprintf(stderr, "wmr-emulator: unknown scenario %s\n", scenario_name.c_str());
+  eo.period_s = hc.robot.period_s();  // one period of plant integration per Sync: dt = 1 / rate_hz
+  eo.realtime_phase_s = 0.5 * eo.period_s;
+  eo.check_config_fingerprint = true;
+  eo.config_fingerprint = config::fingerprint(hc.robot);
+  const sim::SimConfig& cfg = hc.plant;
+  const double run_s = hc.robot.duration_s;
+  if (run_s > kMaxTfS) {
+    std::fprintf(stderr, "wmr-emulator: [loop] duration_s = %g is more than %g s (rows are kept in memory; --tf)\n",
+                 run_s, kMaxTfS);
     return 2;
   }
-  const double run_s = tf > 0.0 ? tf : scenario->default_tf_s;
   eo.steps = static_cast<std::uint64_t>(std::llround(run_s / eo.period_s));
   eo.duration_s = run_s;
 
@@ -200,10 +256,9 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
 
-  sim::Plant plant(cfg.plant_params(), cfg.options, have_initial_pose ? initial_pose : scenario->initial_pose);
+  sim::Plant plant(hc.plant_params(), cfg.options, hc.initial_pose);
   // The reference only serves the log's y_d / e columns (the controller's own reference is in the firmware).
-  const control::Trajectory trajectory =
-      sim::scenario_controller(*scenario, control::ControllerKind::kSofbc, 1.0).trajectory;
+  const control::Trajectory trajectory = controller_config.trajectory;
   sim::node::Emulator emu(plant, trajectory, eo);
   // The log is written while the plant runs (every row flushed at once): a killed emulator keeps it.
   sim::node::PlantCsvStream log;
@@ -242,6 +297,11 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(c.e2e[1].wrong_sequence),
                 static_cast<unsigned long long>(c.undated_commands), static_cast<unsigned long long>(c.rx_rejected),
                 static_cast<unsigned long long>(storage.bus()->counters().rx_wrong_id_format));
+    if (c.config_fingerprint_mismatches > 0) {
+      std::printf("wmr-emulator: %llu of %llu ConfigFingerprint frames differ from ours (0x%08x)\n",
+                  static_cast<unsigned long long>(c.config_fingerprint_mismatches),
+                  static_cast<unsigned long long>(c.config_fingerprints), eo.config_fingerprint);
+    }
   }
   if (!stats_path.empty() && !sim::node::write_emulator_stats(stats_path, c, rc == 0)) {
     std::fprintf(stderr, "wmr-emulator: cannot write %s\n", stats_path.c_str());

@@ -6,7 +6,7 @@ target_link_libraries(wmr_replay_core PUBLIC wmr_canlog wmr_hal_protocol)
 
 add_library(wmr_through_firmware STATIC through_firmware.cpp)
 wmr_host_target(wmr_through_firmware)
-target_link_libraries(wmr_through_firmware PUBLIC wmr_canlog wmr_runtime)
+target_link_libraries(wmr_through_firmware PUBLIC wmr_canlog wmr_runtime wmr_config)
 
 add_executable(wmr-replay wmr_replay.cpp)
 wmr_host_target(wmr-replay)

@@ -15,7 +15,7 @@
 
 #include "firmware/runtime/firmware_cycle.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
-#include "firmware/runtime/scenario_config.hpp"
+#include "firmware/config/robot_config.hpp"
 #include "hal/protocol/wmr_protocol.hpp"
 #include "hal/util/strict_number.hpp"
 #include "tools/canlog/canlog.hpp"
@@ -108,9 +108,15 @@ bool apply_gain(control::ControllerConfig& c, const std::string& key, double v);
 
 struct Settings {
   std::string scenario = "s1";
-  std::string controller = "sofbc";
+  std::string controller;  // empty: the configuration's
   double nu = 1.0;
+  bool have_nu = false;
   long pose_stale = 3;
+  bool have_pose_stale = false;
+  std::string config;      // --config FILE (firmware/config; [plant] ignored as by wmr-firmware)
+  bool print_config = false;
+  bool check_config = false;
+  std::vector<std::pair<std::string, std::string>> keys;  // --set KEY=VALUE of the robot configuration
   int telemetry = -1;  // -1: from the log (ControllerStatus/Errors present)
   long long first_cycle = -1;  // -1: from the first Sync counter
   bool realtime = false;       // the firmware drained the bus right after Sync(k) (real-time loop)
@@ -133,8 +139,16 @@ bool parse_settings(const std::vector<std::string>& args, Settings& s) {
       s.controller = val;
     } else if (key == "nu") {
       if (!util::take_double(kProg, "--nu", val.c_str(), kMinNu, kMaxNu, s.nu)) return false;
+      s.have_nu = true;
     } else if (key == "pose_stale") {
       if (!util::take_int(kProg, "--pose-stale", val.c_str(), 1, kMaxPoseStale, s.pose_stale)) return false;
+      s.have_pose_stale = true;
+    } else if (key == "config") {
+      s.config = val;
+    } else if (key == "print_config") {
+      s.print_config = true;
+    } else if (key == "check_config") {
+      s.check_config = true;
     } else if (key == "telemetry") {
       s.telemetry = val == "0" ? 0 : 1;
     } else if (key == "first_cycle") {
@@ -155,6 +169,14 @@ bool parse_settings(const std::vector<std::string>& args, Settings& s) {
       const std::string opt = "--set " + key;
       if (!util::take_double(kProg, opt.c_str(), val.c_str(), kMinGain, kMaxGain, x)) return false;
       s.gains.emplace_back(key, x);
+    } else if (config::find_key(key.c_str()) >= 0) {
+      config::RobotConfig probe;
+      const config::ConfigResult r = config::set_from_flag(probe, key.c_str(), val.c_str());
+      if (!r.ok()) {
+        std::fprintf(stderr, "wmr-replay: --set %s: %s\n", key.c_str(), r.message);
+        return false;
+      }
+      s.keys.emplace_back(key, val);
     } else {
       std::fprintf(stderr, "wmr-replay: --set: unknown --through-firmware setting '%s'\n", a.c_str());
       return false;
@@ -196,6 +218,62 @@ bool apply_gain(control::ControllerConfig& c, const std::string& key, double v) 
 int run_through_firmware(const std::string& log_path, const std::vector<std::string>& settings, bool lenient) {
   Settings s;
   if (!parse_settings(settings, s)) return 2;
+  // The firmware's configuration, as wmr-firmware forms it: scenario < --config < flags.
+  config::PaperScenario paper{};
+  if (!config::parse_scenario(s.scenario.c_str(), paper)) {
+    std::fprintf(stderr, "wmr-replay: unknown scenario '%s'\n", s.scenario.c_str());
+    return 2;
+  }
+  static config::RobotConfig rc;
+  rc = config::RobotConfig::paper(paper);
+  if (!s.config.empty()) {
+    const config::ConfigResult r = config::load_robot_config(s.config.c_str(), rc);
+    if (!r.ok()) {
+      std::fprintf(stderr, "wmr-replay: --config: %s\n", r.message);
+      return 2;
+    }
+  }
+  if (!s.controller.empty() && !config::set_from_flag(rc, "controller.kind", s.controller.c_str()).ok()) {
+    std::fprintf(stderr, "wmr-replay: unknown controller '%s'\n", s.controller.c_str());
+    return 2;
+  }
+  if (s.have_nu) {
+    rc.sofbc.nu = s.nu;
+    config::mark_flag(rc, "sofbc_nu");
+  }
+  if (s.have_pose_stale) {
+    rc.supervisor.pose_stale_cycles = static_cast<std::uint32_t>(s.pose_stale);
+    config::mark_flag(rc, "pose_stale_cycles");
+  }
+  for (const auto& [key, val] : s.keys) {
+    const config::ConfigResult r = config::set_from_flag(rc, key.c_str(), val.c_str());
+    if (!r.ok()) {
+      std::fprintf(stderr, "wmr-replay: --set %s: %s\n", key.c_str(), r.message);
+      return 2;
+    }
+  }
+  runtime::CycleConfig cc;
+  {
+    const config::ConfigResult r = config::controller_config(rc, cc.controller);
+    if (!r.ok()) {
+      std::fprintf(stderr, "wmr-replay: --config: %s\n", r.message);
+      return 2;
+    }
+  }
+  for (const auto& [key, v] : s.gains) {
+    if (!apply_gain(cc.controller, key, v)) {
+      std::fprintf(stderr, "wmr-replay: unknown gain '%s'\n", key.c_str());
+      return 2;
+    }
+  }
+  cc.supervisor = rc.supervisor;
+  cc.period_s = rc.period_s();  // t_k = k dt with dt = 1 / rate_hz, as in wmr-firmware
+  const std::uint32_t ours = config::fingerprint(rc);
+  if (s.print_config) return config::print_config(rc, stdout) && std::fflush(stdout) == 0 ? 0 : 1;
+  if (s.check_config) {
+    std::printf("wmr-replay: configuration ok (%s), fingerprint 0x%08x\n", s.config.empty() ? s.scenario.c_str() : s.config.c_str(), ours);
+    return 0;
+  }
 
   canlog::LogReader reader;
   if (!reader.open(log_path, lenient)) {
@@ -216,22 +294,28 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
     return 2;
   }
 
-  runtime::CycleConfig cc;
-  const control::ControllerKind kind =
-      s.controller == "ofbc" ? control::ControllerKind::kOfbc : control::ControllerKind::kSofbc;
-  if ((s.controller != "ofbc" && s.controller != "sofbc") ||
-      !runtime::scenario_controller_config(s.scenario.c_str(), kind, s.nu, cc.controller)) {
-    std::fprintf(stderr, "wmr-replay: unknown scenario '%s' or controller '%s'\n", s.scenario.c_str(),
-                 s.controller.c_str());
-    return 2;
-  }
-  for (const auto& [key, v] : s.gains) {
-    if (!apply_gain(cc.controller, key, v)) {
-      std::fprintf(stderr, "wmr-replay: unknown gain '%s'\n", key.c_str());
-      return 2;
+  // The recorded firmware's configuration (ConfigFingerprint telemetry, 0x382) against ours.
+  std::uint64_t fingerprints = 0, fingerprint_mismatches = 0;
+  std::uint32_t theirs = 0;
+  for (const canlog::LogRecord& r : recs) {
+    proto::ConfigFingerprint m;
+    proto::DecodeCounters dc;
+    if (!is_std(r.frame) || r.frame.id != proto::kIdConfigFingerprint || proto::decode(r.frame, m, dc) != proto::CodecStatus::kOk) {
+      continue;
+    }
+    ++fingerprints;
+    if (m.crc != ours) {
+      if (fingerprint_mismatches == 0) theirs = m.crc;
+      ++fingerprint_mismatches;
     }
   }
-  cc.supervisor.pose_stale_cycles = static_cast<std::uint32_t>(s.pose_stale);
+  if (fingerprint_mismatches > 0) {
+    std::fprintf(stderr,
+                 "wmr-replay: warning: the recorded firmware ran configuration 0x%08x, this replay 0x%08x (%llu of %llu "
+                 "ConfigFingerprint frames differ): not the same robot configuration\n",
+                 theirs, ours, static_cast<unsigned long long>(fingerprint_mismatches),
+                 static_cast<unsigned long long>(fingerprints));
+  }
   const bool log_has_telemetry = std::any_of(recs.begin(), recs.end(), [](const canlog::LogRecord& r) {
     return is_std(r.frame) && (r.frame.id == proto::kIdControllerStatus || r.frame.id == proto::kIdControllerErrors);
   });
@@ -489,6 +573,8 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   for (const Cycle& cy : cycles) frames += cy.outputs.size();
   std::printf("identical: %zu cycles, %zu firmware frames compared (telemetry %s), %zu log frames", cycles.size(),
               frames, cc.telemetry ? "on" : "off", recs.size());
+  std::printf("; config fingerprint 0x%08x, %llu recorded ConfigFingerprint frames, %llu differ", ours,
+              static_cast<unsigned long long>(fingerprints), static_cast<unsigned long long>(fingerprint_mismatches));
   if (s.realtime) {
     std::printf("; real time: %llu cycles had also drained frames recorded after their Sync, %llu backtracks",
                 static_cast<unsigned long long>(late_taken), static_cast<unsigned long long>(backtracks));

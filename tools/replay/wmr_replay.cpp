@@ -90,7 +90,8 @@ struct Options {
                "                  [--allow-actuation] [--dry-run] [--no-rt] [--lenient] [--verbose] [--quiet]\n"
                "       wmr-replay --through-firmware LOG [--scenario fig3|s1|s2] [--controller sofbc|ofbc] [--nu X]\n"
                "                  [--mode lockstep|realtime] [--pose-stale N] [--no-telemetry] [--first-cycle K]\n"
-               "                  [--set GAIN=VALUE]... [--lenient]\n"
+               "                  [--set GAIN=VALUE | KEY=VALUE]... [--config FILE] [--print-config] [--check-config]\n"
+               "                  [--lenient]\n"
                "    GAIN: sofbc.{k1,k2,lambda,kd,eps_t,nu,command_limit_V} | ofbc.{k1,k2,lambda,kd,eps_t}\n"
                "    Feeds the recorded pose/driver frames into the firmware's cycle (k from the Sync counters) and\n"
                "    compares its MotorCommand/telemetry frames with the recorded ones; exit 0 identical, 1 diverged.\n"
@@ -185,6 +186,9 @@ Options parse_args(int argc, char** argv) {
     else if (a == "--no-rt") o.realtime = false;
     else if (a == "--set") o.firmware_args.push_back(val());
     else if (a == "--scenario") o.firmware_args.push_back("scenario=" + val());
+    else if (a == "--config") o.firmware_args.push_back("config=" + val());
+    else if (a == "--print-config") o.firmware_args.push_back("print_config=1");
+    else if (a == "--check-config") o.firmware_args.push_back("check_config=1");
     else if (a == "--controller") o.firmware_args.push_back("controller=" + val());
     else if (a == "--nu") o.firmware_args.push_back("nu=" + val());
     else if (a == "--pose-stale") o.firmware_args.push_back("pose_stale=" + val());
