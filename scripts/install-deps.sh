@@ -11,20 +11,29 @@ packages=(
   busybox-static user-mode-linux
   g++-aarch64-linux-gnu qemu-user
   clang libclang-rt-14-dev
+  libinih-dev
 )
+# The robot configuration's parser for the aarch64 cross build (firmware/config: libinih.a of the target
+# architecture) comes from Debian multiarch: libinih-dev:arm64 (/usr/lib/aarch64-linux-gnu/libinih.a).
+cross_packages=(libinih-dev:arm64)
 
 missing=()
-for p in "${packages[@]}"; do
+for p in "${packages[@]}" "${cross_packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
 if ((${#missing[@]} == 0)); then
-  echo "install-deps: all ${#packages[@]} packages present"
+  echo "install-deps: all $((${#packages[@]} + ${#cross_packages[@]})) packages present"
   exit 0
 fi
 echo "install-deps: installing ${missing[*]}"
 sudo_cmd=()
 [[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
 export DEBIAN_FRONTEND=noninteractive
+# Multiarch for the :arm64 packages, only when it is missing (apt-get update below then fetches its lists).
+if [[ " ${missing[*]} " == *":arm64 "* ]] && ! dpkg --print-foreign-architectures | grep -qx arm64; then
+  echo "install-deps: dpkg --add-architecture arm64 (Debian multiarch, for ${cross_packages[*]})"
+  "${sudo_cmd[@]}" dpkg --add-architecture arm64
+fi
 # tshark asks whether non-root users may capture; answer no without a prompt.
 echo "wireshark-common wireshark-common/install-setuid boolean false" | "${sudo_cmd[@]}" debconf-set-selections || true
 "${sudo_cmd[@]}" apt-get update -qq

@@ -134,6 +134,11 @@ TEST(BadConfig, LongLinesNulBytesAndUnreadableFiles) {
   ConfigResult r = load_text(long_line, c);
   EXPECT_EQ(r.error, ConfigError::kSyntax) << r.message;
   EXPECT_EQ(r.line, 2);
+  // inih's line buffer (ini_max_line = 200): 198 characters and the line end fit, 199 do not.
+  EXPECT_TRUE(load_text("[robot]\n#" + std::string(197, 'x') + "\n", c).ok());
+  r = load_text("[robot]\n#" + std::string(198, 'x') + "\n", c);
+  EXPECT_EQ(r.error, ConfigError::kSyntax);
+  EXPECT_NE(std::strstr(r.message, "line longer than 198 characters"), nullptr) << r.message;
   const std::string nul("[robot]\n\0x = 1\n", 14);
   r = load_text(nul, c);
   EXPECT_EQ(r.error, ConfigError::kUnreadable) << r.message;
