@@ -122,8 +122,6 @@ def case_agree(progs, src, work):
             rc, out, err = progs.run(prog, ["--config", path, "--print-config"])
             if rc != 0 or err:
                 fail("%s --print-config: exit %d %r" % (prog, rc, err))
-            if "file:" not in out or ", default" in out.split("[plant]")[0].replace("# waypoint_file", ""):
-                pass  # sources are checked below on a file that leaves keys out
             printed = os.path.join(work, "%s-%s.ini" % (prog, scenario))
             with open(printed, "w") as f:
                 f.write(out)
@@ -152,6 +150,16 @@ def case_agree(progs, src, work):
     if "rate_hz = 200   # Hz [20, 500], flag" not in out:
         fail("wmr-firmware --set did not override the file:\n" + out)
     print("ok: sources default / file:LINE / flag; a flag overrides the file and changes the fingerprint")
+    # Geometry: the plant takes [robot]'s unless [plant] gives its own (a calibration error), in both hosts.
+    robot = os.path.join(work, "small.ini")
+    with open(robot, "w") as f:
+        f.write("[robot]\nwheel_radius_m = 0.05\nhalf_track_m = 0.1\n[plant]\nb_m = 0.11\n")
+    for prog in ("wmr-sim", "wmr-emulator"):
+        rc, out, err = progs.run(prog, ["--config", robot, "--print-config"])
+        for needle in ("r_m = 0.05   # [robot]", "b_m = 0.11   # file:5", "L_m = 0.15   # [robot]"):
+            if rc != 0 or needle not in out:
+                fail("%s --print-config lacks %r:\n%s" % (prog, needle, out))
+    print("ok: the plant geometry follows [robot] unless [plant] sets it (wmr-sim, wmr-emulator)")
     print("OK")
 
 
