@@ -6,6 +6,7 @@ add_library(wmr_sim STATIC
   plant.cpp
   config.cpp
   closed_loop.cpp
+  online_metrics.cpp
   scenario.cpp)
 target_include_directories(wmr_sim PUBLIC ${PROJECT_SOURCE_DIR})
 # wmr_hal_protocol: the wire quantisation of firmware/runtime/pose_wire.hpp (header-only) uses its codec.

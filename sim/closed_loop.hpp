@@ -33,10 +33,36 @@ namespace wire {
 [[nodiscard]] Vec2 quantise_command(const Vec2& u_V);
 }  // namespace wire
 
+// Perturbations of the loop between plant and controller (wmr-campaign). The defaults change nothing:
+// with them the loop is exactly the one above (same rows, bit for bit). With them, period k becomes:
+//   meas_k = plant.measure()                       (always drawn: the noise sequence does not change)
+//   arriving = meas_{k - delay_cycles}             (transport delay the firmware cannot see; none yet for k < delay)
+//   lost_k from a two-state (Gilbert) loss process: a good sample starts a loss burst with probability
+//     s = rate / (burst (1 - rate)) (clipped to 1), a lost one ends it with probability 1 / burst, so the
+//     long-run loss fraction is `pose_loss_rate` and bursts are geometric with mean `pose_loss_burst_cycles`;
+//     one uniform draw per period from its own Rng (`loss_seed`), none when the rate is 0;
+//   the firmware's policy (firmware/runtime/firmware_cycle.hpp, supervisor pose_stale): a received sample is
+//   held; while its age (periods since it arrived) is < pose_stale_cycles the controller steps on the held
+//   sample; from then on 0 V (FAULT pose_stale) and, when a sample arrives again, the controller is reset
+//   (fresh observer) before it steps. Before the first sample: 0 V (kInit). A period that does not step
+//   logs u_a = 0 and status 0.
+//   u_a is rounded to multiples of command_step_V (0: off) before the wire quantisation and the drivers
+//   (the log keeps u_a as computed).
+struct LoopPerturbation {
+  unsigned delay_cycles = 0;
+  double pose_loss_rate = 0.0;          // [0, 1)
+  double pose_loss_burst_cycles = 1.0;  // >= 1
+  unsigned pose_stale_cycles = 3;       // supervisor default (SupervisorConfig::pose_stale_cycles)
+  double command_step_V = 0.0;
+  std::uint64_t loss_seed = 0;
+  [[nodiscard]] bool active() const { return delay_cycles != 0 || pose_loss_rate > 0.0 || command_step_V > 0.0; }
+};
+
 struct ClosedLoopOptions {
   double tf_s = 140.0;          // run length T_f; rows at t_k = k dt for k = 0 .. round(tf/dt) - 1
   double control_dt_s = 0.02;   // controller period (50 Hz)
   bool wire_quantisation = false;
+  LoopPerturbation perturbation{};
 };
 
 struct LogRow {
@@ -82,14 +108,54 @@ struct ClosedLoopResult {
 };
 
 // Run the loop for options.tf_s. The controller is used as given (reset() it for a fresh run).
+// Keeps every row (tests, small runs); metrics as compute_metrics(rows).
 [[nodiscard]] ClosedLoopResult run_closed_loop(Plant& plant, control::TrackingController& controller,
                                                const ClosedLoopOptions& options);
+
+// Where a streamed run puts its rows (one call per period, in order; nothing is kept).
+class RowSink {
+ public:
+  virtual ~RowSink() = default;
+  virtual void row(const LogRow& r) = 0;
+};
+
+class MetricsAccumulator;  // sim/online_metrics.hpp
+
+// The same loop, streaming: every row goes to acc (online metrics, sim/online_metrics.hpp) and, when
+// given, to sink; memory O(1) in T_f. Returns the number of failed controller steps.
+std::size_t run_closed_loop_streaming(Plant& plant, control::TrackingController& controller,
+                                      const ClosedLoopOptions& options, MetricsAccumulator& acc,
+                                      RowSink* sink = nullptr);
 
 [[nodiscard]] Metrics compute_metrics(const std::vector<LogRow>& rows, double dt_s, double u_max_V,
                                       double final_window_s = 5.0);
 
 // CSV with a header line; one line per row. Byte-identical for identical rows.
 [[nodiscard]] std::string format_log_csv(const std::vector<LogRow>& rows);
+[[nodiscard]] const char* log_csv_header();       // the header line, with its '\n'
+void append_log_csv_row(std::string& s, const LogRow& r);  // one line, with its '\n'
+
+// log.csv written while the run goes: rows formatted as format_log_csv() (the same bytes) into a 1 MiB
+// buffer and written to PATH.tmp with checked writes; close() flushes, checks and renames to PATH. A
+// failed write or close leaves no PATH (the old one, if any, stays) and close() returns false.
+class CsvLogWriter final : public RowSink {
+ public:
+  CsvLogWriter() = default;
+  CsvLogWriter(const CsvLogWriter&) = delete;
+  CsvLogWriter& operator=(const CsvLogWriter&) = delete;
+  ~CsvLogWriter() override;
+  [[nodiscard]] bool open(const std::string& path);  // writes the header
+  void row(const LogRow& r) override;
+  [[nodiscard]] bool close();
+  [[nodiscard]] bool failed() const { return failed_; }
+
+ private:
+  void flush_buffer();
+  std::string path_;
+  std::string buf_;
+  int fd_ = -1;
+  bool failed_ = false;
+};
 // metrics.json: always valid JSON; a non-finite metric is written as null with a warning on stderr
 // naming it. non_finite (optional) receives how many values were written as null.
 [[nodiscard]] std::string format_metrics_json(const Metrics& m, unsigned* non_finite = nullptr);

@@ -13,6 +13,7 @@
 #include "hal/util/strict_number.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/config.hpp"
+#include "sim/online_metrics.hpp"
 #include "sim/scenario.hpp"
 
 #ifndef WMR_PLOT_SCRIPT
@@ -21,9 +22,10 @@
 
 namespace {
 
-// Documented ranges (--help). --tf is bounded because the run keeps one row per 20 ms period in memory.
+// Documented ranges (--help). The log streams to disk (O(1) memory); --tf is bounded by the log's size
+// (about 25 MB of log.csv per 1000 s simulated).
 constexpr double kMinTfS = 0.02;
-constexpr double kMaxTfS = 3600.0;
+constexpr double kMaxTfS = 1e6;
 constexpr double kMinNu = 1e-6;
 constexpr double kMaxNu = 1e6;
 constexpr double kMaxCommandLimitV = 1e4;
@@ -166,16 +168,25 @@ int main(int argc, char** argv) {
   controller_config.sofbc.command_limit_V = command_limit_V;
   control::TrackingController controller(controller_config);
 
-  const auto t0 = std::chrono::steady_clock::now();
-  const sim::ClosedLoopResult res = sim::run_closed_loop(plant, controller, loop);
-  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
-  if (!sim::write_text_file(out_dir + "/log.csv", sim::format_log_csv(res.rows)) ||
-      !sim::write_text_file(out_dir + "/metrics.json", sim::format_metrics_json(res.metrics))) {
+  // The log streams (rows written as they are produced, checked writes, renamed into place at the end);
+  // the metrics are accumulated online (sim/online_metrics.hpp): memory does not grow with --tf.
+  sim::CsvLogWriter log;
+  if (!log.open(out_dir + "/log.csv")) {
     std::fprintf(stderr, "wmr-sim: cannot write into %s\n", out_dir.c_str());
     return 1;
   }
-  const double steps = static_cast<double>(res.rows.size());
+  sim::MetricsAccumulator acc(loop.control_dt_s, plant.params().u_max_V);
+  const auto t0 = std::chrono::steady_clock::now();
+  sim::ClosedLoopResult res;
+  res.failed_steps = sim::run_closed_loop_streaming(plant, controller, loop, acc, &log);
+  res.metrics = acc.finish();
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  if (!log.close() || !sim::write_text_file(out_dir + "/metrics.json", sim::format_metrics_json(res.metrics))) {
+    std::fprintf(stderr, "wmr-sim: cannot write into %s\n", out_dir.c_str());
+    return 1;
+  }
+  const double steps = static_cast<double>(acc.count());
   const double sub = steps * std::ceil(loop.control_dt_s / cfg.options.step_s - 1e-9);
   if (!quiet) {
     const sim::Metrics& m = res.metrics;
@@ -192,7 +203,7 @@ int main(int argc, char** argv) {
                 m.saturated_fraction);
     if (res.failed_steps > 0) std::printf("controller errors: %zu steps (0 V sent)\n", res.failed_steps);
     std::printf("%zu control steps, %.0f plant steps in %.3f s: %.0f control steps/s, %.0f plant steps/s\n",
-                res.rows.size(), sub, wall_s, steps / wall_s, sub / wall_s);
+                acc.count(), sub, wall_s, steps / wall_s, sub / wall_s);
   }
   if (plots) {
     std::fflush(stdout);

@@ -33,7 +33,7 @@ def tables(work):
     t = {}
     # (args, option named in the message, message gives a range)
     t["wmr-sim"] = (["--out", out_dir, "--quiet"], [
-        *number_cases("--tf", ["1e12", "0", "-1", "0.001", "3600.5"]),
+        *number_cases("--tf", ["1e12", "0", "-1", "0.001", "1000000.5"]),
         *number_cases("--step", ["1e-300", "0", "-0.001", "0.5"]),
         *number_cases("--nu", ["0", "-1"]),
         *number_cases("--command-limit", ["-1", "1e9"]),

@@ -1,0 +1,65 @@
+// Online accumulation of the Table III metrics (sim/closed_loop.hpp Metrics): one add() per logged row,
+// O(1) memory (plus the rows of the final window for e_f, ~250 at 50 Hz), and finish() gives exactly the
+// values compute_metrics() gives for the same rows: the same sums and maxima in the same order, so
+// metrics.json is bit-identical whether a run keeps its rows (tests, hil_log) or streams them (wmr-sim,
+// wmr-campaign). compute_metrics() itself is implemented with this class.
+//
+// e_f needs T_f = rows * dt, which is known only at the end: the rows whose time could still lie in the
+// final window are kept in a ring (a row with t_s < n dt - window - 1e-9 can never qualify again, n only
+// grows) and the maximum is taken over them in row order in finish().
+//
+// Campaign extras (not in metrics.json): convergence time (the time of the first sample after which
+// max_j |e_j| stays <= convergence_tol_m until the end), whether any sample was non-finite, the largest
+// |e| seen (for a divergence flag).
+#pragma once
+
+#include <cstddef>
+#include <deque>
+
+#include "sim/closed_loop.hpp"
+
+namespace wmr::sim {
+
+struct RunExtras {
+  bool converged = false;            // the last sample is within the tolerance
+  double convergence_time_s = 0.0;   // first t after which |e| <= tol holds to the end (valid when converged)
+  bool non_finite = false;           // a NaN/Inf error or command was seen
+  double max_error_norm_m = 0.0;     // max_k max_j |e_j,k| (NaN-propagating)
+};
+
+class MetricsAccumulator {
+ public:
+  MetricsAccumulator(double dt_s, double u_max_V, double final_window_s = 5.0, double convergence_tol_m = 0.05)
+      : dt_s_(dt_s), u_max_V_(u_max_V), window_s_(final_window_s), tol_m_(convergence_tol_m) {}
+
+  void add(const LogRow& r);
+
+  [[nodiscard]] Metrics finish() const;
+  [[nodiscard]] RunExtras extras() const;
+  [[nodiscard]] std::size_t count() const { return n_; }
+
+ private:
+  struct Tail {
+    double t_s;
+    Vec2 abs_e;
+  };
+  double dt_s_;
+  double u_max_V_;
+  double window_s_;
+  double tol_m_;
+  std::size_t n_ = 0;
+  Vec2 se_ = Vec2::Zero();
+  Vec2 su_ = Vec2::Zero();
+  Vec2 sus_ = Vec2::Zero();
+  Vec2 e_max_ = Vec2::Zero();
+  Vec2 u_peak_ = Vec2::Zero();
+  std::size_t saturated_ = 0;
+  std::deque<Tail> tail_;
+  // Extras.
+  bool non_finite_ = false;
+  bool last_within_ = false;
+  double first_within_t_s_ = 0.0;  // start of the current run of samples within tol
+  double max_err_ = 0.0;
+};
+
+}  // namespace wmr::sim
