@@ -1,0 +1,17 @@
+# wmr-campaign (issue 13): perturbed closed-loop runs on all cores, shards and their merge.
+find_library(WMR_INIH_LIB NAMES libinih.a inih)
+find_path(WMR_INIH_INCLUDE ini.h)
+if(NOT WMR_INIH_LIB OR NOT WMR_INIH_INCLUDE)
+  message(STATUS "inih (libinih-dev) not found: wmr-campaign skipped")
+  return()
+endif()
+add_library(wmr_campaign STATIC campaign_spec.cpp campaign.cpp)
+target_include_directories(wmr_campaign PUBLIC ${PROJECT_SOURCE_DIR} ${WMR_INIH_INCLUDE})
+target_link_libraries(wmr_campaign PUBLIC wmr_sim ${WMR_INIH_LIB})
+wmr_host_target(wmr_campaign)
+
+find_package(Threads REQUIRED)
+add_executable(wmr-campaign wmr_campaign_main.cpp)
+target_link_libraries(wmr-campaign PRIVATE wmr_campaign Threads::Threads)
+target_compile_definitions(wmr-campaign PRIVATE WMR_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot/plot_run.py")
+wmr_host_target(wmr-campaign)
