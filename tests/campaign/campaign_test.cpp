@@ -1,0 +1,122 @@
+// wmr-campaign core: distributions, draws, Wilson interval, percentiles, the pose-loss process.
+#include "tools/campaign/campaign.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include "sim/closed_loop.hpp"
+#include "sim/online_metrics.hpp"
+
+namespace wmr::campaign {
+namespace {
+
+TEST(CampaignDistribution, ParsesAndRejects) {
+  Distribution d;
+  EXPECT_EQ(parse_distribution("uniform(0.7, 1.3)", d), "");
+  EXPECT_EQ(d.kind, DistKind::kUniform);
+  EXPECT_EQ(d.min(), 0.7);
+  EXPECT_EQ(d.max(), 1.3);
+  EXPECT_EQ(parse_distribution(" normal(1, 0.1, 0.5, 1.5) ", d), "");
+  EXPECT_EQ(d.kind, DistKind::kNormal);
+  EXPECT_EQ(d.min(), 0.5);
+  EXPECT_EQ(parse_distribution("2.5", d), "");
+  EXPECT_EQ(d.kind, DistKind::kConstant);
+  EXPECT_EQ(parse_distribution("constant(3)", d), "");
+  EXPECT_EQ(d.a, 3.0);
+  EXPECT_NE(parse_distribution("uniform(2, 1)", d).find("min > max"), std::string::npos);
+  EXPECT_NE(parse_distribution("uniform(1)", d), "");
+  EXPECT_NE(parse_distribution("uniform(1, inf)", d), "");
+  EXPECT_NE(parse_distribution("normal(1, -1, 0, 2)", d), "");
+  EXPECT_NE(parse_distribution("normal(3, 1, 0, 2)", d), "");  // mean outside the clip
+  EXPECT_NE(parse_distribution("triangle(1, 2)", d).find("unknown distribution"), std::string::npos);
+  EXPECT_NE(parse_distribution("1.5x", d), "");
+  EXPECT_NE(parse_distribution("uniform(1, 2", d), "");
+}
+
+TEST(CampaignSeeds, DependOnlyOnSeedRunAndStream) {
+  EXPECT_EQ(derive_seed(1, 2, 3), derive_seed(1, 2, 3));
+  EXPECT_NE(derive_seed(1, 2, 3), derive_seed(1, 3, 3));
+  EXPECT_NE(derive_seed(1, 2, 3), derive_seed(2, 2, 3));
+  EXPECT_NE(derive_seed(1, 2, 3), derive_seed(1, 2, 4));
+  EXPECT_NE(derive_seed(0, 0, 0), 0U);
+}
+
+CampaignSpec spec_from(const std::string& text) {
+  const std::string path = ::testing::TempDir() + "/campaign_test_spec.ini";
+  std::ofstream(path) << text;
+  CampaignSpec s;
+  const std::string err = load_campaign_spec(path, s);
+  EXPECT_EQ(err, "");
+  std::remove(path.c_str());
+  return s;
+}
+
+TEST(CampaignDraws, InRangeDeterministicAndIndependentOfOtherKeys) {
+  const CampaignSpec a = spec_from(
+      "[campaign]\nruns = 10\ncontrollers = sofbc\n[perturb]\nmc_kg_factor = uniform(0.7, 1.3)\n"
+      "ka1 = normal(1.92, 0.5, 1.5, 2.2)\ndelay_cycles = uniform(0, 2)\n");
+  const CampaignSpec b = spec_from(
+      "[campaign]\nruns = 10\ncontrollers = sofbc\n[perturb]\nnoise_sigma_m = uniform(0, 1)\n"
+      "mc_kg_factor = uniform(0.7, 1.3)\n");
+  int delays[3] = {0, 0, 0};
+  for (std::uint64_t i = 0; i < 3000; ++i) {
+    const RunDraws d = draw_run(a, i);
+    ASSERT_EQ(d.values.size(), 3U);
+    EXPECT_GE(d.values[0], 0.7);
+    EXPECT_LT(d.values[0], 1.3);
+    EXPECT_GE(d.values[1], 1.5);
+    EXPECT_LE(d.values[1], 2.2);
+    ASSERT_TRUE(d.values[2] == 0.0 || d.values[2] == 1.0 || d.values[2] == 2.0);
+    ++delays[static_cast<int>(d.values[2])];
+    EXPECT_EQ(d.values[0], draw_run(b, i).values[1]);  // the same key draws the same, whatever else the spec has
+  }
+  for (const int n : delays) EXPECT_NEAR(n, 1000, 120);  // 0, 1 and 2 equally likely
+  EXPECT_NE(draw_run(a, 1).noise_seed, draw_run(a, 2).noise_seed);
+}
+
+TEST(CampaignStats, WilsonAndPercentile) {
+  double lo = 0.0, hi = 0.0;
+  wilson_interval(0, 0, lo, hi);
+  EXPECT_EQ(lo, 0.0);
+  EXPECT_EQ(hi, 1.0);
+  wilson_interval(50, 100, lo, hi);  // textbook: [0.4038, 0.5962]
+  EXPECT_NEAR(lo, 0.40383, 1e-5);
+  EXPECT_NEAR(hi, 0.59617, 1e-5);
+  wilson_interval(100, 100, lo, hi);
+  EXPECT_NEAR(lo, 0.96301, 1e-5);
+  EXPECT_EQ(hi, 1.0);
+  const std::vector<double> v = {1.0, 2.0, 3.0, 4.0, 5.0};
+  EXPECT_EQ(percentile(v, 50.0), 3.0);
+  EXPECT_DOUBLE_EQ(percentile(v, 5.0), 1.2);  // numpy.percentile(v, 5)
+  EXPECT_EQ(percentile(v, 100.0), 5.0);
+  EXPECT_EQ(percentile({}, 50.0), 0.0);
+}
+
+TEST(CampaignLoop, PoseLossRateAndBursts) {
+  // The loss process alone: run the loop with a kinematic-free check of the held samples' ages.
+  const sim::Scenario s = *sim::find_scenario("s1");
+  sim::Plant plant(sim::PlantParams{}, sim::PlantOptions{}, s.initial_pose);
+  control::TrackingController c(sim::scenario_controller(s, control::ControllerKind::kSofbc, 1.0));
+  sim::ClosedLoopOptions o;
+  o.tf_s = 200.0;
+  o.perturbation.pose_loss_rate = 0.05;
+  o.perturbation.pose_loss_burst_cycles = 2.0;
+  o.perturbation.pose_stale_cycles = 1000000;  // never stale: every period steps, on the held sample if lost
+  o.perturbation.loss_seed = 5;
+  const sim::ClosedLoopResult r = sim::run_closed_loop(plant, c, o);
+  std::size_t held = 0, bursts = 0;
+  for (std::size_t k = 1; k < r.rows.size(); ++k) {
+    const bool same = r.rows[k].y_meas_m == r.rows[k - 1].y_meas_m;
+    held += same ? 1 : 0;
+    if (same && (k < 2 || r.rows[k - 1].y_meas_m != r.rows[k - 2].y_meas_m)) ++bursts;
+  }
+  const double rate = static_cast<double>(held) / static_cast<double>(r.rows.size());
+  EXPECT_NEAR(rate, 0.05, 0.01);
+  EXPECT_NEAR(static_cast<double>(held) / static_cast<double>(bursts), 2.0, 0.3);
+}
+
+}  // namespace
+}  // namespace wmr::campaign
