@@ -183,6 +183,34 @@ x0_offset_m = 0
         for f in ("log.csv", "metrics.json"):
             check(read(os.path.join(sim_out, f)) == read(os.path.join(d, r["controller"], f)),
                   f"zero spread {r['controller']}: {f} == wmr-sim's")
+    # One file for robot + mission + campaign: configs/paper/s1.ini (the robot configuration) with the
+    # campaign sections appended gives the same runs as wmr-sim (the defaults are s1.ini's values).
+    root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
+    with open(os.path.join(root, "configs", "paper", "s1.ini")) as f:
+        robot = f.read()
+    spec = write_spec(a.work, text=robot + "\n[campaign]\nruns = 4\nseed = 99\ntf_s = 4\ncontrollers = sofbc ofbc\n")
+    d1 = fresh(a.work, "robot_ini")
+    run([a.campaign, spec, "--out", d1, "--run", "3"])
+    for r in rows_of(os.path.join(d1, "runs.csv")):
+        sim_out = os.path.join(a.work, "zero_sim_" + r["controller"])
+        run([a.sim, "--scenario", "s1", "--controller", r["controller"], "--tf", "4", "--seed", r["noise_seed"],
+             "--out", sim_out, "--quiet"])
+        for f in ("log.csv", "metrics.json"):
+            check(read(os.path.join(sim_out, f)) == read(os.path.join(d1, r["controller"], f)),
+                  f"configs/paper/s1.ini + [campaign], {r['controller']}: {f} == wmr-sim's")
+    # A robot key acts: [controller] sofbc_nu = 2 == a [gains.NAME] set with nu = 2, != nu = 1.
+    base = "[campaign]\nruns = 2\nseed = 5\ntf_s = 4\ncontrollers = sofbc, g2\n[gains.g2]\nkind = sofbc\nnu = 2\n"
+    spec = write_spec(a.work, text=base)
+    dg = fresh(a.work, "gains")
+    run([a.campaign, spec, "--out", dg])
+    spec = write_spec(a.work, text=base.replace("controllers = sofbc, g2", "controllers = sofbc")
+                      .replace("[gains.g2]\nkind = sofbc\nnu = 2\n", "") + "[controller]\nsofbc_nu = 2\n")
+    dn = fresh(a.work, "nu2")
+    run([a.campaign, spec, "--out", dn])
+    g = {(r["run"], r["controller"]): r for r in rows_of(os.path.join(dg, "runs.csv"))}
+    for r in rows_of(os.path.join(dn, "runs.csv")):
+        check(r["rms_e1_table3_m"] == g[(r["run"], "g2")]["rms_e1_table3_m"], "[controller] sofbc_nu = 2 == [gains] nu = 2")
+        check(r["rms_e1_table3_m"] != g[(r["run"], "sofbc")]["rms_e1_table3_m"], "nu = 2 != nu = 1")
     # And a spread really perturbs: the same run with mc_kg drawn differs from wmr-sim.
     spec = write_spec(a.work, text=text.replace("mc_kg = uniform(10, 10)", "mc_kg = uniform(5, 15)"))
     d2 = fresh(a.work, "zero2")
@@ -217,7 +245,10 @@ BAD = [
     ("[campaign]\nruns = -1\ncontrollers = sofbc\n", 2, "runs"),
     ("[campaign]\nruns = 2\ncontrollers = sofbc lqr\n", 3, "lqr"),
     ("[campaign]\nruns = 2\ncontrollers = sofbc\nno equals sign\n", 4, "syntax"),
-    ("[campaign]\nruns = 2\n", 0, "controllers is required"),
+    ("[campaign]\nruns = 2\n[robot]\nwheel_radius_m = -1\n", 4, "wheel_radius_m"),
+    ("[campaign]\nruns = 2\n[controller]\nsofbc_nuu = 1\n", 4, "sofbc_nu"),
+    ("[campaign]\nruns = 2\n[controller]\n  # comment\nkind = lqr\n", 5, "lqr"),
+    ("[campaign]\nruns = 2\ncontrollers = sofbc\n[gains.x]\nkind = sofbc\n", 5, "not in [campaign] controllers"),
 ]
 
 

@@ -1,13 +1,8 @@
 # wmr-campaign (issue 13): perturbed closed-loop runs on all cores, shards and their merge.
-find_library(WMR_INIH_LIB NAMES libinih.a inih)
-find_path(WMR_INIH_INCLUDE ini.h)
-if(NOT WMR_INIH_LIB OR NOT WMR_INIH_INCLUDE)
-  message(STATUS "inih (libinih-dev) not found: wmr-campaign skipped")
-  return()
-endif()
+# The spec is the robot configuration (firmware/config, wmr_config: inih) plus [campaign] [perturb] ...
 add_library(wmr_campaign STATIC campaign_spec.cpp campaign.cpp)
-target_include_directories(wmr_campaign PUBLIC ${PROJECT_SOURCE_DIR} ${WMR_INIH_INCLUDE})
-target_link_libraries(wmr_campaign PUBLIC wmr_sim ${WMR_INIH_LIB})
+target_include_directories(wmr_campaign PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(wmr_campaign PUBLIC wmr_sim wmr_config wmr_inih)
 wmr_host_target(wmr_campaign)
 
 find_package(Threads REQUIRED)

@@ -75,9 +75,11 @@ std::string run_one(const CampaignSpec& spec, std::uint64_t run, std::size_t con
                     std::string& err) {
   const RunDraws d = draw_run(spec, run);
   sim::SimConfig cfg = spec.plant;
-  sim::Vec3 pose = spec.scenario.initial_pose;
+  sim::Vec3 pose = spec.initial_pose;
   sim::ClosedLoopOptions lo;
   lo.tf_s = spec.tf_s;
+  lo.control_dt_s = spec.control_dt_s;
+  lo.perturbation.pose_stale_cycles = spec.robot.supervisor.pose_stale_cycles;
   lo.wire_quantisation = spec.wire_quantisation;
   lo.perturbation.loss_seed = d.loss_seed;
   for (std::size_t k = 0; k < spec.perturbations.size(); ++k) {

@@ -9,7 +9,9 @@
 #include <cctype>
 #include <cstring>
 #include <set>
+#include <utility>
 
+#include "firmware/config/robot_config.hpp"
 #include "hal/util/strict_number.hpp"
 
 namespace wmr::campaign {
@@ -141,6 +143,20 @@ std::vector<std::string> perturb_keys() {
   return k;
 }
 
+bool is_robot_section(const std::string& s) {
+  for (std::size_t i = 0; i < config::key_count(); ++i) {
+    if (s == config::key_info(i).section) return true;
+  }
+  return false;
+}
+
+// The extension the robot loader hands our sections to: they were read (and checked) by the first pass.
+bool ext_owns(void*, const char* section) {
+  const std::string s = section;
+  return s == "campaign" || s == "perturb" || s == "plant" || s.rfind("gains.", 0) == 0;
+}
+const char* ext_apply(void*, const char*, const char*, const char*, int) { return nullptr; }
+
 struct GainsSection {
   std::string name;
   int line = 0;
@@ -161,6 +177,8 @@ struct ParseState {
   std::set<std::string> seen;  // section + '\0' + key
   bool have_runs = false, have_controllers = false, have_scenario = false, have_tf = false;
   int controllers_line = 0;
+  bool pose_set[3] = {false, false, false};
+  double pose[3] = {0.0, 0.0, 0.0};
   std::vector<std::string> controller_names;
   std::vector<GainsSection> gains;
 };
@@ -189,12 +207,9 @@ char* reader(char* str, int num, void* stream) {
 }
 
 std::string handle(ParseState& st, const std::string& section, const std::string& key, std::string value) {
-  // '#' also starts an inline comment (inih only knows ';').
-  const auto hash = value.find(" #");
-  if (hash != std::string::npos) value = trim(value.substr(0, hash));
   value = trim(value);
   if (!st.seen.insert(section + '\0' + key).second) {
-    return "duplicate key '" + key + "' in [" + section + "] (continuation lines are not supported)";
+    return "duplicate key '" + key + "' in [" + section + "]";
   }
   CampaignSpec& s = *st.spec;
   if (section == "campaign") {
@@ -253,8 +268,14 @@ std::string handle(ParseState& st, const std::string& section, const std::string
     return {};
   }
   if (section == "plant") {
+    const int pose_i = key == "x0_m" ? 0 : key == "y0_m" ? 1 : key == "phi0_rad" ? 2 : -1;
+    if (pose_i >= 0) {
+      st.pose_set[pose_i] = true;
+      return number(key, value, pose_i == 2 ? -100.0 : -1e6, pose_i == 2 ? 100.0 : 1e6, st.pose[pose_i]);
+    }
     return sim::apply_config_value(key, value, s.plant);
   }
+  if (is_robot_section(section)) return {};  // the robot configuration's: read by config::load_robot_config
   if (section.rfind("gains.", 0) == 0) {
     const std::string name = section.substr(6);
     auto it = std::find_if(st.gains.begin(), st.gains.end(), [&](const GainsSection& g) { return g.name == name; });
@@ -331,7 +352,7 @@ std::string handle(ParseState& st, const std::string& section, const std::string
     s.perturbations.push_back(p);
     return {};
   }
-  return "unknown section [" + section + "] (campaign, plant, perturb, gains.NAME)";
+  return "unknown section [" + section + "] (campaign, perturb, gains.NAME, plant and the robot configuration's)";
 }
 
 int ini_handler(void* user, const char* section, const char* name, const char* value) {
@@ -414,6 +435,17 @@ std::string load_campaign_spec(const std::string& path, CampaignSpec& out) {
   if (text.size() > (1U << 20)) return path + ":0: larger than 1 MiB, not a campaign spec";
   out.crc32 = crc32_ieee(text);
 
+  // inih's run-time settings as config::load_robot_config sets them (the second pass), so both passes
+  // read the file alike: '#' and ';' comments (also inline), no continuation lines, stop at the first error.
+  static char comment_prefixes[] = "#;";
+  ini_use_stack = true;
+  ini_stop_on_first_error = true;
+  ini_allow_multiline = false;
+  ini_allow_no_value = false;
+  ini_allow_inline_comments = true;
+  ini_inline_comment_prefixes = comment_prefixes;
+  ini_start_comment_prefixes = comment_prefixes;
+  ini_allow_bom = true;
   ParseState st;
   st.spec = &out;
   st.text = &text;
@@ -423,9 +455,43 @@ std::string load_campaign_spec(const std::string& path, CampaignSpec& out) {
   if (st.line_too_long) return at(rc > 0 ? rc : 0, "line longer than 200 characters");
   if (rc != 0) return at(rc, "syntax error (expected [section] or key = value)");
   if (!st.have_runs) return at(0, "[campaign] runs is required");
-  if (!st.have_controllers) return at(0, "[campaign] controllers is required");
-  if (!st.have_tf) out.tf_s = out.scenario.default_tf_s;
-  if (!out.plant.step_set && out.plant.options.integrator == sim::Integrator::kEuler) out.plant.options.step_s = 0.02;
+
+  // Second pass: the robot configuration (its own strict checks and messages "SPEC:LINE: ...").
+  config::PaperScenario ps = config::PaperScenario::kS1;
+  if (!config::parse_scenario(out.scenario.name.c_str(), ps)) return at(0, "scenario without a robot configuration");
+  out.robot = config::RobotConfig::paper(ps);
+  config::ConfigExtension ext;
+  ext.owns_section = ext_owns;
+  ext.apply = ext_apply;
+  const config::ConfigResult rr = config::load_robot_config(path.c_str(), out.robot, &ext);
+  if (!rr.ok()) return rr.message;
+  out.fingerprint = config::fingerprint(out.robot);
+  out.control_dt_s = out.robot.period_s();
+  control::ControllerConfig base;
+  const config::ConfigResult cr = config::controller_config(out.robot, base);
+  if (!cr.ok()) return cr.message;
+  if (!st.have_controllers) st.controller_names.push_back(base.kind == control::ControllerKind::kSofbc ? "sofbc" : "ofbc");
+  if (!st.have_tf) out.tf_s = out.robot.duration_s > 0.0 ? out.robot.duration_s : out.scenario.default_tf_s;
+  if (out.tf_s < out.control_dt_s) return at(0, "tf_s is shorter than one control period");
+  // The plant's geometry defaults to the controller's ([robot]); the initial pose to the scenario's.
+  const std::pair<const char*, double> geo[] = {{"r_m", out.robot.geometry.wheel_radius_m},
+                                                {"b_m", out.robot.geometry.half_track_m},
+                                                {"L_m", out.robot.geometry.lookahead_m},
+                                                {"d_m", out.robot.axle_offset_m}};
+  for (const auto& [k, v] : geo) {
+    if (st.seen.count(std::string("plant") + '\0' + k) != 0) continue;
+    char vb[40];
+    std::snprintf(vb, sizeof vb, "%.17g", v);
+    const std::string e = sim::apply_config_value(k, vb, out.plant);
+    if (!e.empty()) return at(0, std::string("[robot] value for the plant's ") + k + ": " + e);
+  }
+  out.initial_pose = out.scenario.initial_pose;
+  for (int i = 0; i < 3; ++i) {
+    if (st.pose_set[i]) out.initial_pose(i) = st.pose[i];
+  }
+  if (!out.plant.step_set && out.plant.options.integrator == sim::Integrator::kEuler) {
+    out.plant.options.step_s = out.control_dt_s;
+  }
 
   for (const GainsSection& g : st.gains) {
     if (!g.has_kind) return at(g.line, "[gains." + g.name + "] needs kind = sofbc|ofbc");
@@ -445,7 +511,8 @@ std::string load_campaign_spec(const std::string& path, CampaignSpec& out) {
     } else if (name != "sofbc") {
       return at(st.controllers_line, "controller '" + name + "' is neither sofbc, ofbc nor a [gains." + name + "] section");
     }
-    c.config = sim::scenario_controller(out.scenario, kind, 1.0);
+    c.config = base;
+    c.config.kind = kind;
     if (g != st.gains.end()) {
       auto set = [](double v, double& t) {
         if (!std::isnan(v)) t = v;

@@ -1,8 +1,14 @@
-// Campaign specification for wmr-campaign (issue 13): an INI file (inih) read strictly. Errors are
-// "SPEC:LINE: message" (exit 2). Sections:
+// Campaign specification for wmr-campaign (issue 13): the robot configuration INI (firmware/config,
+// configs/README.md: [robot] [controller] [loop] [supervisor] [trajectory] ..., read by
+// config::load_robot_config over RobotConfig::paper(scenario)) plus the sections below, which this file
+// reads through the loader's ConfigExtension. Everything strict; errors are "SPEC:LINE: message" (exit 2).
+// The controller's view (geometry, gains, trajectory, rate, pose_stale_cycles) comes from the robot
+// sections; the plant truth from [plant] (r_m, b_m, d_m, L_m default to [robot]'s; x0_m y0_m phi0_rad: the
+// initial pose, default the scenario's).
 //
-//   [campaign]  runs = N (1..10000000), seed = U64, scenario = fig3|s1|s2, tf_s = S (default: the
-//               scenario's), controllers = NAME[, NAME...] (sofbc, ofbc or a [gains.NAME] section),
+//   [campaign]  runs = N (1..10000000), seed = U64, scenario = fig3|s1|s2 (the defaults under the file),
+//               tf_s = S (default: [loop] duration_s), controllers = NAME[, NAME...] (sofbc, ofbc: the
+//               [controller] gains with that kind; or a [gains.NAME] section; default: [controller] kind),
 //               wire_quantisation = on|off, tol_m (0.05: convergence / success tolerance),
 //               divergence_m (200: |e| above it is "diverged")
 //   [plant]     the keys of sim/config.hpp (sim/paper_defaults.cfg): the plant's nominal values
@@ -25,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "firmware/config/robot_config.hpp"
 #include "firmware/control/tracking_controller.hpp"
 #include "sim/config.hpp"
 #include "sim/scenario.hpp"
@@ -80,6 +87,10 @@ struct CampaignSpec {
   double tol_m = 0.05;
   double divergence_m = 200.0;
   sim::SimConfig plant{};  // nominal plant ([plant] over the paper's defaults)
+  sim::Vec3 initial_pose = sim::Vec3::Zero();  // scenario's, or [plant] x0_m y0_m phi0_rad
+  config::RobotConfig robot{};  // the robot sections over RobotConfig::paper(scenario)
+  std::uint32_t fingerprint = 0;  // config::fingerprint(robot)
+  double control_dt_s = 0.02;     // 1 / [loop] rate_hz
   std::vector<ControllerSpec> controllers;
   std::vector<Perturbation> perturbations;
 };
