@@ -157,6 +157,7 @@ std::string run_one(const CampaignSpec& spec, std::uint64_t run, std::size_t con
 Manifest manifest_of(const CampaignSpec& spec, const std::string& selection) {
   Manifest m;
   m.spec_crc32 = spec.crc32;
+  m.robot_fingerprint = spec.fingerprint;
   m.seed = spec.seed;
   m.runs = spec.runs;
   m.scenario = spec.scenario.name;
@@ -171,6 +172,8 @@ std::string format_manifest(const Manifest& m) {
   std::snprintf(crc, sizeof crc, "%08x", m.spec_crc32);
   std::string s = "# wmr-campaign shard manifest (read by wmr-campaign merge)\n[shard]\n";
   s += std::string("spec_crc32 = ") + crc + "\n";
+  std::snprintf(crc, sizeof crc, "%08x", m.robot_fingerprint);
+  s += std::string("robot_fingerprint = ") + crc + "\n";
   s += "seed = " + std::to_string(m.seed) + "\n";
   s += "runs = " + std::to_string(m.runs) + "\n";
   s += "scenario = " + m.scenario + "\n";
@@ -199,11 +202,11 @@ int manifest_handler(void* user, const char* section, const char* name, const ch
   }
   unsigned long long u = 0;
   ++p->fields;
-  if (k == "spec_crc32") {
+  if (k == "spec_crc32" || k == "robot_fingerprint") {
     char* end = nullptr;
     const unsigned long x = std::strtoul(v.c_str(), &end, 16);
-    if (v.size() != 8 || *end != '\0') p->err = "bad spec_crc32";
-    p->m->spec_crc32 = static_cast<std::uint32_t>(x);
+    if (v.size() != 8 || *end != '\0') p->err = "bad " + k;
+    (k == "spec_crc32" ? p->m->spec_crc32 : p->m->robot_fingerprint) = static_cast<std::uint32_t>(x);
   } else if (k == "seed" || k == "runs") {
     if (util::parse_uint(v.c_str(), 0, UINT64_MAX, u) != util::NumberError::kOk) p->err = "bad " + k;
     (k == "seed" ? p->m->seed : p->m->runs) = u;
@@ -285,7 +288,7 @@ std::string read_manifest(const std::string& path, Manifest& out) {
   const int rc = ini_parse(path.c_str(), manifest_handler, &p);
   if (rc < 0) return "cannot read " + path;
   if (rc > 0) return path + ":" + std::to_string(rc) + ": " + (p.err.empty() ? "syntax error" : p.err);
-  if (p.fields != 7) return path + ": incomplete manifest";
+  if (p.fields != 8) return path + ": incomplete manifest";
   return {};
 }
 
@@ -368,6 +371,8 @@ std::string summary_json(const Manifest& m, const std::string& runs_csv, std::st
   std::snprintf(crc, sizeof crc, "%08x", m.spec_crc32);
   w.begin_object();
   w.string("spec_crc32", crc);
+  std::snprintf(crc, sizeof crc, "%08x", m.robot_fingerprint);
+  w.string("robot_fingerprint", crc);
   w.unsigned_integer("seed", m.seed);
   w.unsigned_integer("runs", m.runs);
   w.string("scenario", m.scenario);

@@ -29,6 +29,7 @@ struct RunDraws {
 // What identifies a set of rows: written as DIR/shard.ini, read back by merge.
 struct Manifest {
   std::uint32_t spec_crc32 = 0;
+  std::uint32_t robot_fingerprint = 0;  // config::fingerprint of the robot sections
   std::uint64_t seed = 0;
   std::uint64_t runs = 0;        // runs in the whole campaign
   std::string scenario;

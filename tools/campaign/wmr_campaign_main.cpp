@@ -134,7 +134,7 @@ int merge(int argc, char** argv) {
       first = m;
       n_shards = sn;
       shard_seen.assign(sn, false);
-    } else if (m.spec_crc32 != first.spec_crc32 || m.seed != first.seed || m.runs != first.runs ||
+    } else if (m.spec_crc32 != first.spec_crc32 || m.robot_fingerprint != first.robot_fingerprint || m.seed != first.seed || m.runs != first.runs ||
                m.controllers != first.controllers || m.scenario != first.scenario || m.tf_s != first.tf_s ||
                sn != n_shards) {
       std::fprintf(stderr, "wmr-campaign merge: %s belongs to another campaign or sharding than %s\n", dirs[d].c_str(),
