@@ -329,6 +329,14 @@ def check_strict_outputs(a):
             check(int(r["success"]) == int(succ), f"{name} run {r['run']}: success flag")
     rates = {c["success_rate"] for c in s["controllers"].values()}
     print("success rates", rates)
+    # --print-config writes a spec that reads back to the same campaign (same runs.csv bytes).
+    p = run([a.campaign, spec, "--print-config"])
+    printed = os.path.join(a.work, "printed.ini")
+    with open(printed, "w") as f:
+        f.write(p.stdout)
+    d2 = fresh(a.work, "printed")
+    run([a.campaign, printed, "--out", d2])
+    check(read(os.path.join(d2, "runs.csv")) == read(os.path.join(d, "runs.csv")), "--print-config reads back")
 
 
 def check_merge_rejects(a):

@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "firmware/config/robot_config.hpp"
 #include "hal/util/strict_number.hpp"
 #include "sim/closed_loop.hpp"
 #include "tools/campaign/campaign.hpp"
@@ -33,7 +34,7 @@ using namespace wmr;
 void usage(std::FILE* f) {
   std::fprintf(f,
                "usage: wmr-campaign SPEC --out DIR [-j N] [--shard I/N] [--run I] [--controller NAME] [--plots]\n"
-               "                    [--progress] [--check-config]\n"
+               "                    [--progress] [--check-config] [--print-config]   (--config SPEC = SPEC)\n"
                "       wmr-campaign merge --out DIR SHARD_DIR...\n"
                "  -j N in [1, 1024] (default: all cores)   --shard I/N: the runs with index %% N == I, 0 <= I < N <= 1000000\n"
                "  --run I in [0, runs-1]: that run alone, with DIR/<controller>/log.csv and metrics.json\n"
@@ -49,6 +50,16 @@ bool read_file(const std::string& path, std::string& out) {
   ss << f.rdbuf();
   out = ss.str();
   return !f.bad();
+}
+
+// Shortest of %.15g..%.17g that reads back exactly.
+std::string g(double x) {
+  char buf[40];
+  for (int prec = 15; prec <= 17; ++prec) {
+    std::snprintf(buf, sizeof buf, "%.*g", prec, x);
+    if (std::strtod(buf, nullptr) == x) break;
+  }
+  return buf;
 }
 
 std::string fmt_eta(double s) {
@@ -208,7 +219,7 @@ int main(int argc, char** argv) {
   std::string spec_path, out, only_controller;
   unsigned jobs = std::max(1U, std::thread::hardware_concurrency());
   unsigned long long shard_i = 0, shard_n = 1, run_i = 0;
-  bool have_run = false, have_shard = false, plots = false, check = false;
+  bool have_run = false, have_shard = false, plots = false, check = false, print = false;
   bool progress = isatty(2) != 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -247,6 +258,15 @@ int main(int argc, char** argv) {
       progress = false;
     } else if (a == "--check-config") {
       check = true;
+    } else if (a == "--print-config") {
+      print = true;
+    } else if (a == "--config") {
+      const std::string v = need("a file");
+      if (!spec_path.empty()) {
+        std::fprintf(stderr, "wmr-campaign: more than one SPEC (%s)\n", v.c_str());
+        return 2;
+      }
+      spec_path = v;
     } else if (a == "-h" || a == "--help") {
       usage(stdout);
       return 0;
@@ -269,6 +289,54 @@ int main(int argc, char** argv) {
   if (!err.empty()) {
     std::fprintf(stderr, "%s\n", err.c_str());
     return 2;
+  }
+  if (print) {
+    // The robot part as the robot configuration prints it (a valid configuration file), then the campaign's.
+    if (!config::print_config(spec.robot, stdout)) return 1;
+    std::printf("\n[campaign]   # %s, spec CRC-32 %08x, robot fingerprint %08x\nruns = %llu\nseed = %llu\n"
+                "scenario = %s\ntf_s = %s\ncontrollers =",
+                spec_path.c_str(), spec.crc32, spec.fingerprint, static_cast<unsigned long long>(spec.runs),
+                static_cast<unsigned long long>(spec.seed), spec.scenario.name.c_str(), g(spec.tf_s).c_str());
+    for (const auto& c : spec.controllers) std::printf(" %s", c.name.c_str());
+    std::printf("\nwire_quantisation = %s\ntol_m = %s\ndivergence_m = %s\n",
+                spec.wire_quantisation ? "on" : "off", g(spec.tol_m).c_str(), g(spec.divergence_m).c_str());
+    for (const auto& c : spec.controllers) {
+      if (c.name == "sofbc" || c.name == "ofbc") continue;  // [controller]'s gains with that kind
+      const control::ControllerConfig& cc = c.config;
+      const bool so = cc.kind == control::ControllerKind::kSofbc;
+      const control::Vec2& k1 = so ? cc.sofbc.k1 : cc.ofbc.k1;
+      const control::Vec2& k2 = so ? cc.sofbc.k2 : cc.ofbc.k2;
+      std::printf("\n[gains.%s]\nkind = %s\n", c.name.c_str(), so ? "sofbc" : "ofbc");
+      if (so) std::printf("nu = %s\ncommand_limit_V = %s\n", g(cc.sofbc.nu).c_str(), g(cc.sofbc.command_limit_V).c_str());
+      std::printf("%sk1 = %s\n%sk2 = %s\nlambda = %s\nkd = %s\neps_t = %s\n", k1(0) == k1(1) ? "" : "# per wheel: ",
+                  g(k1(0)).c_str(), k2(0) == k2(1) ? "" : "# per wheel: ", g(k2(0)).c_str(),
+                  g(so ? cc.sofbc.lambda : cc.ofbc.lambda).c_str(), g(so ? cc.sofbc.kd : cc.ofbc.kd).c_str(),
+                  g(so ? cc.sofbc.eps_t : cc.ofbc.eps_t).c_str());
+    }
+    std::printf("\n[plant]   # the nominal plant truth\n");
+    for (const char* k : {"r_m", "b_m", "d_m", "L_m", "mc_kg", "mw_kg", "Ic_kgm2", "Im_kgm2", "ka1", "ka2", "u_max_V",
+                          "viscous_friction", "coulomb_friction", "disturbance_amp", "disturbance_omega_radps",
+                          "noise_sigma_m", "heading_noise_sigma_rad", "mismatch_pct"}) {
+      std::printf("%s = %s\n", k, g(campaign::plant_value(spec.plant, k)).c_str());
+    }
+    const sim::PlantOptions& po = spec.plant.options;
+    std::printf("friction = %s\ndisturbance = %s\nintegrator = %s\nstep_s = %s\nx0_m = %s\ny0_m = %s\nphi0_rad = %s\n"
+                "# seed: per run (the noise_seed column)\n\n[perturb]\n",
+                po.model.friction ? "on" : "off", po.model.disturbance ? "on" : "off",
+                po.integrator == sim::Integrator::kRk4 ? "rk4" : "euler", g(po.step_s).c_str(),
+                g(spec.initial_pose(0)).c_str(), g(spec.initial_pose(1)).c_str(), g(spec.initial_pose(2)).c_str());
+    for (const auto& p : spec.perturbations) {
+      const campaign::Distribution& d = p.dist;
+      if (d.kind == campaign::DistKind::kUniform) {
+        std::printf("%s = uniform(%s, %s)\n", p.name.c_str(), g(d.a).c_str(), g(d.b).c_str());
+      } else if (d.kind == campaign::DistKind::kNormal) {
+        std::printf("%s = normal(%s, %s, %s, %s)\n", p.name.c_str(), g(d.a).c_str(), g(d.b).c_str(), g(d.lo).c_str(),
+                    g(d.hi).c_str());
+      } else {
+        std::printf("%s = %s\n", p.name.c_str(), g(d.a).c_str());
+      }
+    }
+    return std::fflush(stdout) == 0 && !std::ferror(stdout) ? 0 : 1;
   }
   if (check) {
     std::printf("%s: ok: %llu runs x %zu controllers, %zu perturbations, scenario %s, tf %g s\n", spec_path.c_str(),
