@@ -31,7 +31,7 @@ Trajectory Trajectory::figure_eight(const FigureEightParams& p) {
 Trajectory Trajectory::waypoints(const WaypointSpline& spline) {
   Trajectory t;
   t.kind_ = Kind::kWaypoints;
-  t.spline_ = spline;
+  t.spline_ = &spline;
   return t;
 }
 
@@ -75,7 +75,7 @@ ReferenceSample Trajectory::sample_other(double t_s) const {
     case Kind::kCircle: return sample_circle(circle_, t_s);
     case Kind::kLine: return sample_line(line_, t_s);
     case Kind::kFigureEight: return sample_eight(eight_, t_s);
-    case Kind::kWaypoints: return spline_.sample(t_s);
+    case Kind::kWaypoints: return spline_ != nullptr ? spline_->sample(t_s) : ReferenceSample{};
   }
   return ReferenceSample{};
 }

@@ -67,7 +67,10 @@ class Trajectory {
   static Trajectory circle(const CircleParams& p);
   static Trajectory line(const LineParams& p);
   static Trajectory figure_eight(const FigureEightParams& p);
+  // Keeps a pointer to spline (not a copy: up to 57 KB): the spline must be built, live in static storage
+  // (or otherwise outlive every copy of this Trajectory) and stay unchanged while it is sampled.
   static Trajectory waypoints(const WaypointSpline& spline);
+  [[nodiscard]] const WaypointSpline* spline() const { return spline_; }  // nullptr unless kWaypoints
 
   [[nodiscard]] Kind kind() const { return kind_; }
   // y_d(t), y_d'(t), y_d''(t). The paper's trajectory (the one the loop runs) is inline.
@@ -98,7 +101,7 @@ class Trajectory {
   CircleParams circle_{};
   LineParams line_{};
   FigureEightParams eight_{};
-  WaypointSpline spline_{};
+  const WaypointSpline* spline_ = nullptr;  // kWaypoints: the program's one spline (not owned)
 };
 
 }  // namespace wmr::control

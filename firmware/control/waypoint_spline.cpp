@@ -1,5 +1,6 @@
 #include "firmware/control/waypoint_spline.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace wmr::control {
@@ -10,20 +11,72 @@ WaypointSpline::AddResult WaypointSpline::add(double t_s, const Vec2& point_m) {
   if (count_ > 0 && !(t_s > time_s_[count_ - 1])) return AddResult::kTimeNotIncreasing;
   time_s_[count_] = t_s;
   point_m_[count_] = point_m;
+  velocity_mps_[count_] = Vec2::Zero();
+  acceleration_mps2_[count_] = Vec2::Zero();
   ++count_;
+  built_ = false;
   return AddResult::kOk;
 }
 
-Vec2 WaypointSpline::tangent(std::size_t i) const {
-  if (i == 0 || i + 1 >= count_) return Vec2::Zero();  // rest at both ends
-  // Catmull-Rom (non-uniform times): central difference of the neighbours.
-  return (point_m_[i + 1] - point_m_[i - 1]) / (time_s_[i + 1] - time_s_[i - 1]);
+WaypointSpline::BuildResult WaypointSpline::build() {
+  built_ = false;
+  if (count_ == 0) return BuildResult::kEmpty;
+  const std::size_t n = count_;
+  if (n == 1) {
+    velocity_mps_[0] = Vec2::Zero();
+    acceleration_mps2_[0] = Vec2::Zero();
+    built_ = true;
+    return BuildResult::kOk;
+  }
+  // Clamped cubic spline, unknowns M_i = y''(t_i), end velocities 0:
+  //   row 0:      2 h_0 M_0 + h_0 M_1                           = 6 (dp_0 / h_0 - 0)
+  //   row i:      h_{i-1} M_{i-1} + 2 (h_{i-1} + h_i) M_i + h_i M_{i+1} = 6 (dp_i / h_i - dp_{i-1} / h_{i-1})
+  //   row n-1:    h_{n-2} M_{n-2} + 2 h_{n-2} M_{n-1}           = 6 (0 - dp_{n-2} / h_{n-2})
+  // Thomas algorithm: c'_i kept in velocity_mps_[i](0), d'_i in acceleration_mps2_[i], M_i then written
+  // over d'_i by the back substitution.
+  auto slope = [this](std::size_t i) -> Vec2 {  // dp_i / h_i, m/s
+    return (point_m_[i + 1] - point_m_[i]) / (time_s_[i + 1] - time_s_[i]);
+  };
+  {
+    const double h0 = time_s_[1] - time_s_[0];
+    const double b0 = 2.0 * h0;
+    velocity_mps_[0](0) = h0 / b0;
+    acceleration_mps2_[0] = (6.0 * slope(0)) / b0;
+  }
+  for (std::size_t i = 1; i < n; ++i) {
+    const double h_prev = time_s_[i] - time_s_[i - 1];
+    const bool last = i + 1 == n;
+    const double h_next = last ? 0.0 : time_s_[i + 1] - time_s_[i];
+    const double a = h_prev;
+    const double b = 2.0 * (h_prev + h_next);
+    const double c = h_next;
+    const Vec2 d = 6.0 * ((last ? Vec2::Zero().eval() : slope(i)) - slope(i - 1));
+    const double m = b - a * velocity_mps_[i - 1](0);
+    velocity_mps_[i](0) = c / m;
+    acceleration_mps2_[i] = (d - a * acceleration_mps2_[i - 1]) / m;
+  }
+  for (std::size_t i = n - 1; i-- > 0;) {
+    acceleration_mps2_[i] = (acceleration_mps2_[i] - velocity_mps_[i](0) * acceleration_mps2_[i + 1]).eval();
+  }
+  // Knot velocities of the cubic: y'(t_i) = dp_i / h_i - h_i (2 M_i + M_{i+1}) / 6.
+  for (std::size_t i = 0; i + 1 < n; ++i) {
+    const double h = time_s_[i + 1] - time_s_[i];
+    velocity_mps_[i] = slope(i) - h * (2.0 * acceleration_mps2_[i] + acceleration_mps2_[i + 1]) / 6.0;
+  }
+  // The ends: zero velocity (the clamp; exact instead of rounded) and zero acceleration (the quintic
+  // blend of the end segments), so the hold before/after the waypoints joins in C2.
+  velocity_mps_[0] = Vec2::Zero();
+  velocity_mps_[n - 1] = Vec2::Zero();
+  acceleration_mps2_[0] = Vec2::Zero();
+  acceleration_mps2_[n - 1] = Vec2::Zero();
+  built_ = true;
+  return BuildResult::kOk;
 }
 
 ReferenceSample WaypointSpline::sample(double t_s) const {
   ReferenceSample out;
   if (count_ == 0) return out;
-  if (count_ == 1 || t_s <= time_s_[0]) {
+  if (!built_ || count_ == 1 || !(t_s > time_s_[0])) {  // NaN t holds the first point too
     out.position_m = point_m_[0];
     return out;
   }
@@ -31,23 +84,28 @@ ReferenceSample WaypointSpline::sample(double t_s) const {
     out.position_m = point_m_[count_ - 1];
     return out;
   }
-  std::size_t i = 0;
-  while (t_s >= time_s_[i + 1]) ++i;  // count_ <= 16: a linear scan is cheapest
+  // Segment i with t_i <= t < t_{i+1} (bisection, O(log n)).
+  const double* const first = time_s_.data();
+  const std::size_t i = static_cast<std::size_t>(std::upper_bound(first, first + count_, t_s) - first) - 1;
   const double h = time_s_[i + 1] - time_s_[i];
   const double u = (t_s - time_s_[i]) / h;
-  const Vec2 p0 = point_m_[i];
-  const Vec2 p1 = point_m_[i + 1];
-  const Vec2 m0 = tangent(i) * h;  // tangents in the unit parameter u
-  const Vec2 m1 = tangent(i + 1) * h;
-  // Cubic Hermite basis and its derivatives in u.
-  const double u2 = u * u;
-  const double u3 = u2 * u;
-  const double h00 = 2 * u3 - 3 * u2 + 1, h10 = u3 - 2 * u2 + u, h01 = -2 * u3 + 3 * u2, h11 = u3 - u2;
-  const double d00 = 6 * u2 - 6 * u, d10 = 3 * u2 - 4 * u + 1, d01 = -6 * u2 + 6 * u, d11 = 3 * u2 - 2 * u;
-  const double a00 = 12 * u - 6, a10 = 6 * u - 4, a01 = -12 * u + 6, a11 = 6 * u - 2;
-  out.position_m = h00 * p0 + h10 * m0 + h01 * p1 + h11 * m1;
-  out.velocity_mps = (d00 * p0 + d10 * m0 + d01 * p1 + d11 * m1) / h;
-  out.acceleration_mps2 = (a00 * p0 + a10 * m0 + a01 * p1 + a11 * m1) / (h * h);
+  const Vec2 dp = point_m_[i + 1] - point_m_[i];
+  const Vec2 v0 = velocity_mps_[i] * h;  // derivatives in the unit parameter u
+  const Vec2 v1 = velocity_mps_[i + 1] * h;
+  const Vec2 a0 = acceleration_mps2_[i] * (h * h);
+  const Vec2 a1 = acceleration_mps2_[i + 1] * (h * h);
+  // Quintic Hermite basis (p0 + H5 dp + H1 v0 + H2 a0 + H4 v1 + H3 a1) and its u-derivatives.
+  const double u2 = u * u, u3 = u2 * u, u4 = u3 * u, u5 = u4 * u;
+  const double h5 = 10 * u3 - 15 * u4 + 6 * u5, h5d = 30 * u2 - 60 * u3 + 30 * u4, h5a = 60 * u - 180 * u2 + 120 * u3;
+  const double h1 = u - 6 * u3 + 8 * u4 - 3 * u5, h1d = 1 - 18 * u2 + 32 * u3 - 15 * u4,
+               h1a = -36 * u + 96 * u2 - 60 * u3;
+  const double h2 = 0.5 * u2 - 1.5 * u3 + 1.5 * u4 - 0.5 * u5, h2d = u - 4.5 * u2 + 6 * u3 - 2.5 * u4,
+               h2a = 1 - 9 * u + 18 * u2 - 10 * u3;
+  const double h4 = -4 * u3 + 7 * u4 - 3 * u5, h4d = -12 * u2 + 28 * u3 - 15 * u4, h4a = -24 * u + 84 * u2 - 60 * u3;
+  const double h3 = 0.5 * u3 - u4 + 0.5 * u5, h3d = 1.5 * u2 - 4 * u3 + 2.5 * u4, h3a = 3 * u - 12 * u2 + 10 * u3;
+  out.position_m = point_m_[i] + h5 * dp + h1 * v0 + h2 * a0 + h4 * v1 + h3 * a1;
+  out.velocity_mps = (h5d * dp + h1d * v0 + h2d * a0 + h4d * v1 + h3d * a1) / h;
+  out.acceleration_mps2 = (h5a * dp + h1a * v0 + h2a * a0 + h4a * v1 + h3a * a1) / (h * h);
   return out;
 }
 

@@ -15,11 +15,13 @@ class TrajectoryTest : public ::testing::TestWithParam<int> {
       case 2: return Trajectory::line({1.0, 2.0, 0.3, -0.1});
       case 3: return Trajectory::figure_eight({0.5, 0.5, 4.0, 2.0, 0.1});
       default: {
-        WaypointSpline sp;
+        static WaypointSpline sp;  // Trajectory keeps a pointer: the spline outlives it
+        sp.clear();
         EXPECT_EQ(sp.add(0.0, Vec2{0, 0}), WaypointSpline::AddResult::kOk);
         EXPECT_EQ(sp.add(10.0, Vec2{2, 1}), WaypointSpline::AddResult::kOk);
         EXPECT_EQ(sp.add(25.0, Vec2{4, -1}), WaypointSpline::AddResult::kOk);
         EXPECT_EQ(sp.add(30.0, Vec2{5, 3}), WaypointSpline::AddResult::kOk);
+        EXPECT_EQ(sp.build(), WaypointSpline::BuildResult::kOk);
         return Trajectory::waypoints(sp);
       }
     }
@@ -52,7 +54,7 @@ TEST(PaperTrajectory, MatchesEquation53AtTimeZero) {
 
 TEST(WaypointSpline, RejectsBadWaypointsAndHoldsEnds) {
   // Non-increasing times, non-finite points and overflow are refused; outside the span the ends are held.
-  WaypointSpline sp;
+  static WaypointSpline sp;  // 57 KB: not on the stack
   EXPECT_EQ(sp.add(1.0, Vec2{1, 1}), WaypointSpline::AddResult::kOk);
   EXPECT_EQ(sp.add(1.0, Vec2{2, 2}), WaypointSpline::AddResult::kTimeNotIncreasing);
   EXPECT_EQ(sp.add(2.0, Vec2{std::nan(""), 2}), WaypointSpline::AddResult::kNotFinite);
@@ -60,6 +62,7 @@ TEST(WaypointSpline, RejectsBadWaypointsAndHoldsEnds) {
     EXPECT_EQ(sp.add(1.0 + static_cast<double>(i), Vec2{0, 0}), WaypointSpline::AddResult::kOk);
   }
   EXPECT_EQ(sp.add(100.0, Vec2{0, 0}), WaypointSpline::AddResult::kFull);
+  EXPECT_EQ(sp.build(), WaypointSpline::BuildResult::kOk);
   const ReferenceSample before = sp.sample(-5.0);
   EXPECT_EQ(before.position_m, (Vec2{1, 1}));
   EXPECT_EQ(before.velocity_mps, Vec2::Zero());

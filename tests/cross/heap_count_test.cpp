@@ -76,11 +76,13 @@ struct LoopCase {
 void PrintTo(const LoopCase& c, std::ostream* os) { *os << c.name; }
 
 Trajectory waypoint_trajectory() {
-  wmr::control::WaypointSpline s;
+  static wmr::control::WaypointSpline s;  // Trajectory keeps a pointer: static, built once
+  s.clear();
   const double pts[][3] = {{0.0, 0.0, 0.0}, {40.0, 4.0, 1.0}, {80.0, 6.0, 5.0}, {120.0, 0.0, 8.0}, {200.0, -3.0, 2.0}};
   for (const auto& p : pts) {
     if (s.add(p[0], Vec2{p[1], p[2]}) != wmr::control::WaypointSpline::AddResult::kOk) std::abort();
   }
+  if (s.build() != wmr::control::WaypointSpline::BuildResult::kOk) std::abort();
   return Trajectory::waypoints(s);
 }
 
