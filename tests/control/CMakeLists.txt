@@ -2,6 +2,11 @@
 foreach(module saturation lookahead_output trajectory sofbc ofbc tracking_controller)
   wmr_add_gtest(wmr_test_${module} LABELS unit SOURCES ${module}_test.cpp LIBS wmr_firmware)
 endforeach()
+# Trajectories from files (issue 11 item 3).
+wmr_add_gtest(wmr_test_waypoint_spline LABELS unit config SOURCES waypoint_spline_test.cpp LIBS wmr_firmware)
+if(TARGET wmr_waypoint_file)
+  wmr_add_gtest(wmr_test_waypoint_file LABELS unit config SOURCES waypoint_file_test.cpp LIBS wmr_waypoint_file)
+endif()
 
 # Everything that goes into the robot's program must need no heap and no exception machinery (undefined
 # symbols): every static library of this project that wmr-firmware links (derived from the target, so a new
