@@ -28,11 +28,10 @@
 #include <cstdint>
 #include <cstdio>
 
+#include "firmware/config/robot_config.hpp"  // WaypointTiming
 #include "firmware/control/waypoint_spline.hpp"
 
 namespace wmr::config {
-
-enum class WaypointTiming : std::uint8_t { kTimed, kCruise };
 
 struct CruiseTiming {
   double cruise_speed_mps = 0.3;  // > 0

@@ -4,8 +4,8 @@ foreach(module saturation lookahead_output trajectory sofbc ofbc tracking_contro
 endforeach()
 # Trajectories from files (issue 11 item 3).
 wmr_add_gtest(wmr_test_waypoint_spline LABELS unit config SOURCES waypoint_spline_test.cpp LIBS wmr_firmware)
-if(TARGET wmr_waypoint_file)
-  wmr_add_gtest(wmr_test_waypoint_file LABELS unit config SOURCES waypoint_file_test.cpp LIBS wmr_waypoint_file)
+if(TARGET wmr_config)
+  wmr_add_gtest(wmr_test_waypoint_file LABELS unit config SOURCES waypoint_file_test.cpp LIBS wmr_config)
 endif()
 
 # Everything that goes into the robot's program must need no heap and no exception machinery (undefined
