@@ -2,6 +2,8 @@
 // See robot_config.hpp. Robot code: no heap (inih runs with its stack line buffer), no exceptions.
 #include "firmware/config/robot_config.hpp"
 
+#include "firmware/config/waypoint_file.hpp"
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -64,6 +66,8 @@ const KeyDef kKeys[] = {
     WMR_REAL("robot", "half_track_m", "m", 1, kGeomMin_m, kGeomMax_m, true, c.geometry.half_track_m, "b (half the track width)"),
     WMR_REAL("robot", "axle_offset_m", "m", 1, 0.0, kGeomMax_m, true, c.axle_offset_m, "d, P_C from P_0 (plant default; the controller does not use it)"),
     WMR_REAL("robot", "lookahead_m", "m", 1, kGeomMin_m, kGeomMax_m, true, c.geometry.lookahead_m, "L of Eq. 49 (non-zero)"),
+    WMR_REAL("robot", "wheel_speed_limit_mps", "m/s", 1, 0.0, 100.0, false, c.wheel_speed_limit_mps, "steady-state wheel rim speed at the command limit: waypoint feasibility, 0 = unchecked"),
+    WMR_REAL("robot", "accel_limit_mps2", "m/s^2", 1, 0.0, 1000.0, false, c.accel_limit_mps2, "output-point acceleration limit: waypoint feasibility, 0 = unchecked"),
     // [controller]: SOFBC Eqs. 12-20, OFBC Eqs. 54-56, adaptive bound Eqs. 16-18
     WMR_WORD("controller", "kind", "sofbc|ofbc", true, kind, ControllerKind, "which controller runs"),
     WMR_REAL("controller", "sofbc_K1", "V", 2, 0.0, kGainMax, true, c.sofbc.k1(0), "K1 diagonal (Eq. 17)"),
@@ -704,11 +708,22 @@ ConfigResult controller_config(const RobotConfig& cfg, control::ControllerConfig
     case TrajectoryKind::kCircle: c.trajectory = control::Trajectory::circle(t.circle); break;
     case TrajectoryKind::kLine: c.trajectory = control::Trajectory::line(t.line); break;
     case TrajectoryKind::kFigureEight: c.trajectory = control::Trajectory::figure_eight(t.figure_eight); break;
-    case TrajectoryKind::kWaypoints:
-      // HOOK (issue 11 item 3): load t.waypoint_path (firmware/config/waypoint_file.hpp) with t.timing,
-      // t.cruise_speed_mps, t.max_accel_mps2 into the static spline and reference it here.
-      set_msg(r, ConfigError::kInconsistent, 0, "%s: trajectory.kind = waypoints is not supported yet", cfg.config_path);
-      return r;
+    case TrajectoryKind::kWaypoints: {
+      // Issue 11 item 3: the waypoint file into the program's one static spline (waypoint_file.hpp).
+      control::WaypointSpline& spline = program_waypoint_spline();
+      const WaypointFileResult w = load_waypoint_file(
+          t.waypoint_path, t.timing, CruiseTiming{t.cruise_speed_mps, t.max_accel_mps2, 0.0}, spline);
+      if (!w.ok()) {
+        if (w.line > 0) {
+          set_msg(r, ConfigError::kBadValue, w.line, "%s:%d: %s", t.waypoint_path, w.line, w.message);
+        } else {
+          set_msg(r, ConfigError::kUnreadable, 0, "%s: %s", t.waypoint_path, w.message);
+        }
+        return r;
+      }
+      c.trajectory = control::Trajectory::waypoints(spline);
+      break;
+    }
   }
   out = c;
   return r;

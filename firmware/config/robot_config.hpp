@@ -71,6 +71,10 @@ struct RobotConfig {
   // The plant truth is [plant] r_m/b_m/d_m/L_m, which default to these (see configs/README.md).
   control::RobotGeometry geometry{};
   double axle_offset_m = 0.05;  // d
+  // The robot's limits for the waypoint feasibility check (firmware/config/waypoint_file.hpp; 0 = unchecked):
+  // the steady-state wheel rim speed at the command limit (steady_state_speed_mps()) and an acceleration.
+  double wheel_speed_limit_mps = 0.0;
+  double accel_limit_mps2 = 0.0;
   // [controller]
   control::ControllerKind kind = control::ControllerKind::kSofbc;
   control::SofbcGains sofbc = control::SofbcGains::paper_comparison();

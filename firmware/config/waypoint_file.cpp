@@ -364,3 +364,24 @@ FeasibilityResult check_feasibility(const control::WaypointSpline& spline, const
 }
 
 }  // namespace wmr::config
+
+namespace wmr::config {
+
+std::size_t report_trajectory_feasibility(const RobotConfig& cfg, std::FILE* f, const char* prog) {
+  if (cfg.trajectory.kind != TrajectoryKind::kWaypoints) return 0;
+  const control::WaypointSpline& sp = program_waypoint_spline();
+  if (!sp.built()) return 0;
+  const RobotLimits lim{cfg.wheel_speed_limit_mps, cfg.accel_limit_mps2, cfg.geometry.half_track_m};
+  const FeasibilityResult r = check_feasibility(sp, lim, f, prog);
+  if (f != nullptr) {
+    std::fprintf(f,
+                 "%s: waypoints: %zu points from %s, t=%.1f-%.1f s; peak speed %.3f m/s, wheel %.3f m/s (limit %.3g), "
+                 "acceleration %.3f m/s^2 (limit %.3g); %zu infeasible segment%s\n",
+                 prog, sp.size(), cfg.trajectory.waypoint_path, sp.start_time_s(), sp.end_time_s(), r.worst_speed_mps,
+                 r.worst_wheel_speed_mps, lim.max_wheel_speed_mps, r.worst_accel_mps2, lim.max_accel_mps2,
+                 r.violating_segments, r.violating_segments == 1 ? "" : "s");
+  }
+  return r.violating_segments;
+}
+
+}  // namespace wmr::config

@@ -119,3 +119,13 @@ FeasibilityResult check_feasibility(const control::WaypointSpline& spline, const
                                     const char* prog);
 
 }  // namespace wmr::config
+
+namespace wmr::config {
+
+// Before the run (every program that runs a configuration): for [trajectory] kind = waypoints, one info
+// line (points, time span) and the feasibility warnings against [robot] wheel_speed_limit_mps,
+// accel_limit_mps2 and half_track_m; nothing for the other kinds. Call after controller_config()
+// (which loads the spline). Returns the number of violating segments.
+std::size_t report_trajectory_feasibility(const RobotConfig& cfg, std::FILE* f, const char* prog);
+
+}  // namespace wmr::config

@@ -6,6 +6,8 @@ endforeach()
 wmr_add_gtest(wmr_test_waypoint_spline LABELS unit config SOURCES waypoint_spline_test.cpp LIBS wmr_firmware)
 if(TARGET wmr_config)
   wmr_add_gtest(wmr_test_waypoint_file LABELS unit config SOURCES waypoint_file_test.cpp LIBS wmr_config)
+  wmr_add_gtest(wmr_test_waypoint_config LABELS unit config SOURCES waypoint_config_test.cpp LIBS wmr_config)
+  target_compile_definitions(wmr_test_waypoint_config PRIVATE WMR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
 # Everything that goes into the robot's program must need no heap and no exception machinery (undefined

@@ -10,6 +10,8 @@
 #include <fstream>
 #include <string>
 
+#include <unistd.h>
+
 namespace wmr::config {
 namespace {
 
@@ -29,8 +31,8 @@ std::string write_file(const std::string& name, const std::string& text) {
 
 WaypointFileResult load_text(const std::string& text, WaypointTiming timing = WaypointTiming::kTimed,
                              const CruiseTiming& cruise = {}) {
-  static int n = 0;
-  const std::string path = write_file("case" + std::to_string(n++) + ".csv", text);
+  static int n = 0;  // ctest runs the tests as parallel processes: a file name per process and call
+  const std::string path = write_file(std::to_string(::getpid()) + "_" + std::to_string(n++) + ".csv", text);
   return load_waypoint_file(path.c_str(), timing, cruise, spline());
 }
 
