@@ -110,7 +110,10 @@ int main(int argc, char** argv) {
   std::printf("rows %zu  rms_e_table3 %.4g %.4g m  rms_u_table3 %.4g %.4g V  e_final %.4g %.4g m\n", rows.size(),
               m.rms_e_table3(0), m.rms_e_table3(1), m.rms_u_table3(0), m.rms_u_table3(1), m.e_final(0), m.e_final(1));
   if (plots) {
-    const std::string cmd = std::string("/usr/bin/python3 '") + WMR_PLOT_SCRIPT + "' '" + out_dir + "'";
+    char u_max_text[32];
+    std::snprintf(u_max_text, sizeof u_max_text, "%.17g", u_max);
+    const std::string cmd =
+        std::string("/usr/bin/python3 '") + WMR_PLOT_SCRIPT + "' '" + out_dir + "' --u-max " + u_max_text;
     if (std::system(cmd.c_str()) != 0) {
       std::fprintf(stderr, "wmr-hil-log: plotting failed\n");
       return 1;

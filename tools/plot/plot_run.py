@@ -1,12 +1,13 @@
 #!/usr/bin/python3
 """Plots of a wmr-sim run, like the paper's Figs. 3 and 4.
 
-usage: plot_run.py RUN_DIR [RUN_DIR ...] [--labels A B ...] [--out DIR]
+usage: plot_run.py RUN_DIR [RUN_DIR ...] [--labels A B ...] [--out DIR] [--u-max VOLTS]
 
 Reads RUN_DIR/log.csv (written by wmr-sim). With one run it writes, into --out (default: the run dir):
   xy.png        X-Y path of the output point y with the reference y_d (Fig. 3a)
   errors.png    output tracking errors e1, e2 (Fig. 3b)
-  controls.png  control signals u_a (dashed) and applied u_as, with the +-24 V limit (Fig. 3c)
+  controls.png  control signals u_a (dashed) and applied u_as, with the +-u_max limit (Fig. 3c; --u-max, default
+                the paper's 24 V)
   theta_hat.png estimated bound parameters theta_hat (Fig. 3d)
   overview.png  the four panels together
 With several runs (e.g. SOFBC and OFBC of one scenario) the same panels overlay them (Fig. 4).
@@ -92,6 +93,7 @@ def main(argv):
     ap.add_argument("runs", nargs="+", help="wmr-sim output directories")
     ap.add_argument("--labels", nargs="*", help="one label per run (default: directory names)")
     ap.add_argument("--out", help="output directory (default: the first run directory)")
+    ap.add_argument("--u-max", type=float, default=24.0, help="driver limit in V for the controls panel (default 24)")
     args = ap.parse_args(argv)
     labels = args.labels or [os.path.basename(os.path.normpath(r)) for r in args.runs]
     if len(labels) != len(args.runs):
@@ -100,7 +102,10 @@ def main(argv):
     out = args.out or args.runs[0]
     os.makedirs(out, exist_ok=True)
 
-    panels = [("xy", panel_xy), ("errors", panel_errors), ("controls", panel_controls), ("theta_hat", panel_theta)]
+    if not (args.u_max > 0 and args.u_max < 1e6):
+        ap.error("--u-max: a voltage in (0, 1e6)")
+    panels = [("xy", panel_xy), ("errors", panel_errors),
+              ("controls", lambda ax, r: panel_controls(ax, r, args.u_max)), ("theta_hat", panel_theta)]
     for name, fn in panels:
         fig, ax = plt.subplots(figsize=(7, 5))
         fn(ax, runs)
