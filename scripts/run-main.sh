@@ -2,11 +2,14 @@
 # The main job: the firmware (wmr-firmware) and the plant emulator (wmr-emulator) as two processes that
 # only talk CAN, Scenario 1 by default, then the report (metrics.json) and plots like wmr-sim's.
 #
-#   scripts/run-main.sh [--scenario fig3|s1|s2] [--controller sofbc|ofbc] [--mode lockstep|realtime]
+#   scripts/run-main.sh [--scenario fig3|s1|s2 | --config FILE] [--controller sofbc|ofbc] [--mode lockstep|realtime]
 #                       [--bus udp:GROUP[:PORT] | socketcan:IFACE] [--out DIR] [--tf SECONDS] [--nu X]
 #                       [--seed N] [--command-limit V] [--no-plots] [--no-compare] [--no-build] [--build-dir DIR]
 #                       [--firmware-args "..."] [--emulator-args "..."]
 #
+# --config FILE: a robot configuration (configs/README.md, e.g. configs/examples/small_indoor.ini) for the
+# firmware, the emulator and wmr-sim alike; the run length defaults to its [loop] duration_s, the plots'
+# voltage limit to its [plant] u_max_V, the log period to its [loop] rate_hz.
 # Defaults: s1, sofbc, lockstep, udp:239.74.163.2 (python-can's udp_multicast default group), out/main.
 # The UDP bus only ever runs inside a private network namespace this script creates (unshare -n, lo up,
 # 224.0.0.0/4 routed to lo): no multicast reaches the host network. A socketcan: bus runs in the current
@@ -20,14 +23,15 @@ set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 SCENARIO=s1
-CONTROLLER=sofbc
+CONFIG=""
+CONTROLLER=""   # empty: the configuration's (sofbc for the paper scenarios)
 MODE=lockstep
 BUS="udp:239.74.163.2"
 OUT="$ROOT/out/main"
 TF=""
-NU=1
+NU=""           # empty: the configuration's (1)
 SEED=1
-CLIMIT=0
+CLIMIT=""       # empty: the configuration's (0 = the paper's law)
 PLOTS=1
 COMPARE=1
 BUILD=1
@@ -41,6 +45,7 @@ ORIG_ARGS=("$@")
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) SCENARIO="$2"; shift 2 ;;
+    --config) CONFIG="$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"; shift 2 ;;
     --controller) CONTROLLER="$2"; shift 2 ;;
     --mode) MODE="$2"; shift 2 ;;
     --bus) BUS="$2"; shift 2 ;;
@@ -61,6 +66,28 @@ while [ $# -gt 0 ]; do
 done
 case "$MODE" in lockstep|realtime) ;; *) echo "run-main: --mode lockstep|realtime" >&2; exit 2 ;; esac
 case "$BUS" in udp:*|socketcan:*) ;; *) echo "run-main: --bus udp:GROUP[:PORT] or socketcan:IFACE" >&2; exit 2 ;; esac
+# ini_value SECTION KEY: the value of KEY in [SECTION] of $CONFIG (comments stripped), empty if unset.
+ini_value() {
+  awk -v sec="[$1]" -v key="$2" '{ sub(/[#;].*/, ""); gsub(/^[ \t]+|[ \t]+$/, "") }
+    /^\[/ { in_sec = ($0 == sec); next }
+    in_sec { n = index($0, "="); if (n > 0) { k = substr($0, 1, n - 1); gsub(/[ \t]+$/, "", k)
+             if (k == key) { v = substr($0, n + 1); gsub(/^[ \t]+/, "", v); print v; exit } } }' "$CONFIG"
+}
+SCEN_ARGS=(--scenario "$SCENARIO")
+CTRL_ARGS=()   # only the flags given: they override the configuration
+[ -n "$CONTROLLER" ] && CTRL_ARGS+=(--controller "$CONTROLLER")
+[ -n "$NU" ] && CTRL_ARGS+=(--nu "$NU")
+[ -n "$CLIMIT" ] && CTRL_ARGS+=(--command-limit "$CLIMIT")
+HIL_EXTRA=()
+if [ -n "$CONFIG" ]; then
+  [ -r "$CONFIG" ] || { echo "run-main: --config: cannot read $CONFIG" >&2; exit 2; }
+  SCEN_ARGS=(--config "$CONFIG")
+  [ -z "$TF" ] && TF="$(ini_value loop duration_s)"
+  [ "$TF" = 0 ] && TF=""
+  UMAX="$(ini_value plant u_max_V)"; [ -n "$UMAX" ] && HIL_EXTRA+=(--u-max "$UMAX")
+  RATE="$(ini_value loop rate_hz)"; [ -n "$RATE" ] && HIL_EXTRA+=(--dt "$(awk -v r="$RATE" 'BEGIN { printf "%.17g", 1 / r }')")
+  SCENARIO="$(basename "$CONFIG" .ini)"  # for the messages
+fi
 if [ -z "$TF" ]; then
   case "$SCENARIO" in s2) TF=400 ;; *) TF=140 ;; esac
 fi
@@ -102,13 +129,13 @@ rm -f "$OUT/plant.csv" "$OUT/firmware.csv" "$OUT/log.csv" "$OUT/metrics.json"
 # Real time: the emulator's clock starts at the firmware's first Sync, so the same duration ends both together.
 EMU_TF="$TF"
 # shellcheck disable=SC2086
-"$EMU" --bus "$BUS" --mode "$MODE" --scenario "$SCENARIO" --tf "$EMU_TF" --seed "$SEED" \
+"$EMU" --bus "$BUS" --mode "$MODE" "${SCEN_ARGS[@]}" --tf "$EMU_TF" --seed "$SEED" \
   --log "$OUT/plant.csv" $EMU_ARGS >"$OUT/emulator.txt" 2>&1 &
 EMU_PID=$!
 START_NS=$(date +%s%N)
 # shellcheck disable=SC2086
-if ! "$FW" --bus "$BUS" --mode "$MODE" --scenario "$SCENARIO" --controller "$CONTROLLER" --nu "$NU" --tf "$TF" \
-    --command-limit "$CLIMIT" --log "$OUT/firmware.csv" --stats "$OUT/firmware_stats.json" $FW_ARGS >"$OUT/firmware.txt" 2>&1; then
+if ! "$FW" --bus "$BUS" --mode "$MODE" "${SCEN_ARGS[@]}" "${CTRL_ARGS[@]}" --tf "$TF" \
+    --log "$OUT/firmware.csv" --stats "$OUT/firmware_stats.json" $FW_ARGS >"$OUT/firmware.txt" 2>&1; then
   echo "run-main: wmr-firmware failed:" >&2
   cat "$OUT/firmware.txt" >&2
   kill "$EMU_PID" 2>/dev/null || true
@@ -122,10 +149,10 @@ if [ "$EMU_RC" != 0 ]; then
   echo "run-main: wmr-emulator failed ($EMU_RC)" >&2
   exit 1
 fi
-echo "run-main: $MODE $SCENARIO $CONTROLLER over $BUS: wall time $(awk -v a="$START_NS" -v b="$END_NS" 'BEGIN { printf "%.3f", (b - a) / 1e9 }') s for both processes"
+echo "run-main: $MODE $SCENARIO ${CONTROLLER:-(configured controller)} over $BUS: wall time $(awk -v a="$START_NS" -v b="$END_NS" 'BEGIN { printf "%.3f", (b - a) / 1e9 }') s for both processes"
 
 # 4. The report: log.csv + metrics.json in wmr-sim's format (sim's code), plots.
-HIL_ARGS=(--plant "$OUT/plant.csv" --out "$OUT")
+HIL_ARGS=(--plant "$OUT/plant.csv" --out "$OUT" "${HIL_EXTRA[@]}")
 # In lockstep the firmware's cycles are the emulator's periods: merge its view (u_a, estimates) by k.
 [ "$MODE" = lockstep ] && HIL_ARGS+=(--firmware "$OUT/firmware.csv")
 [ "$PLOTS" = 1 ] && HIL_ARGS+=(--plots)
@@ -133,7 +160,7 @@ HIL_ARGS=(--plant "$OUT/plant.csv" --out "$OUT")
 
 # 5. Lockstep: the same run in process, with the wire's quantisation, must give the same log.
 if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ -z "$EMU_ARGS" ]; then
-  "$SIM" --scenario "$SCENARIO" --controller "$CONTROLLER" --nu "$NU" --tf "$TF" --seed "$SEED" --command-limit "$CLIMIT" \
+  "$SIM" "${SCEN_ARGS[@]}" "${CTRL_ARGS[@]}" --tf "$TF" --seed "$SEED" \
     --wire-quantisation --out "$OUT/sim" --quiet
   if cmp -s "$OUT/log.csv" "$OUT/sim/log.csv"; then
     echo "run-main: log.csv identical to wmr-sim --wire-quantisation ($(($(wc -l <"$OUT/log.csv") - 1)) rows)"
