@@ -25,6 +25,7 @@
 #include <cstring>
 
 #include "firmware/config/robot_config.hpp"
+#include "firmware/config/waypoint_file.hpp"
 #include "firmware/runtime/cycle_log.hpp"
 #include "firmware/runtime/firmware_cycle.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
@@ -375,6 +376,8 @@ int main(int argc, char** argv) {
     const bool ok = config::print_config(rc, stdout) && std::fflush(stdout) == 0;
     return ok ? 0 : 1;
   }
+  // Issue 11 item 3: a waypoint route against the robot's limits (warnings with time and segment), before the run.
+  (void)config::report_trajectory_feasibility(rc, stderr, kProg);
   if (check_config) {
     std::printf("%s: configuration ok (%s), fingerprint 0x%08x\n", kProg,
                 config_path != nullptr ? config_path : scenario, fingerprint);

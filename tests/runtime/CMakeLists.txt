@@ -91,3 +91,14 @@ if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND 
   # The two real-time runs must not compete with each other for the CPU.
   set_tests_properties(runtime_hil_realtime-10s runtime_hil_realtime-pose-loss PROPERTIES RUN_SERIAL TRUE)
 endif()
+
+# Issue 11 item 6: the example non-paper robot (configs/examples/small_indoor.ini) following its waypoint
+# route, firmware + emulator over the UDP bus in lockstep (labels config;hil).
+if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET wmr-sim
+   AND WMR_UNSHARE)
+  add_test(NAME runtime_hil_config_small_indoor
+    COMMAND ${WMR_UNSHARE} -n /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/config_hil_check.py
+            ${PROJECT_SOURCE_DIR}/configs/examples/small_indoor.ini
+            --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hil/config_small_indoor)
+  set_tests_properties(runtime_hil_config_small_indoor PROPERTIES LABELS "config;hil" TIMEOUT 300)
+endif()
