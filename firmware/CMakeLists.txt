@@ -9,7 +9,7 @@ target_include_directories(wmr_firmware PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(wmr_firmware PUBLIC Eigen3::Eigen)
 wmr_firmware_target(wmr_firmware)
 
-foreach(dir runtime supervisor)
+foreach(dir drivers runtime supervisor)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -2,7 +2,7 @@
 # the wmr-firmware executable. Built under the firmware rules, including the bus backends it links.
 add_library(wmr_runtime STATIC firmware_cycle.cpp runtime_loop.cpp cycle_log.cpp)
 target_include_directories(wmr_runtime PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(wmr_runtime PUBLIC wmr_firmware wmr_supervisor wmr_hal_protocol wmr_hal_clock)
+target_link_libraries(wmr_runtime PUBLIC wmr_firmware wmr_drivers wmr_supervisor wmr_hal_protocol wmr_hal_clock)
 wmr_firmware_target(wmr_runtime)
 
 if(TARGET wmr_hal_can AND EXISTS ${PROJECT_SOURCE_DIR}/hal/can/bus_factory.hpp)

@@ -44,31 +44,25 @@ constexpr double kNsPerS = 1e9;
 
 }  // namespace
 
+static_assert(drivers::kNeverSeen == supervisor::SupervisorInputs::kNeverSeen);
+
+namespace {
+// The supervisor's status stale limit: the driver profile's own when it has one (vesc), else the configured.
+[[nodiscard]] supervisor::SupervisorConfig with_driver_limits(supervisor::SupervisorConfig s,
+                                                              const drivers::DriverSet& d) {
+  s.status_stale_cycles = d.status_stale_cycles(s.status_stale_cycles);
+  return s;
+}
+}  // namespace
+
 FirmwareCycle::FirmwareCycle(const CycleConfig& config)
     : config_(config),
       period_ns_(static_cast<std::int64_t>(std::llround(config.period_s * kNsPerS))),
       controller_(config.controller),
-      supervisor_(config.supervisor) {}
-
-std::uint32_t FirmwareCycle::age(bool seen, std::int64_t seen_k, std::uint64_t k) {
-  if (!seen) return supervisor::SupervisorInputs::kNeverSeen;
-  const auto kk = static_cast<std::int64_t>(k);
-  const std::int64_t a = kk >= seen_k ? kk - seen_k : 0;
-  return a >= static_cast<std::int64_t>(supervisor::SupervisorInputs::kNeverSeen)
-             ? supervisor::SupervisorInputs::kNeverSeen - 1U
-             : static_cast<std::uint32_t>(a);
-}
-
-std::int64_t FirmwareCycle::data_k(std::uint64_t k, const hal::CanFrame& f, bool has_counter,
-                                   std::uint8_t counter) const {
-  const auto kk = static_cast<std::int64_t>(k);
-  if (rx_now_ns_ != 0 && f.timestamp_ns != 0) {
-    // Receive timestamp and rx_now on the same clock; a timestamp "in the future" (clock step) is age 0.
-    const std::int64_t age_ns = rx_now_ns_ - f.timestamp_ns;
-    return age_ns > 0 && period_ns_ > 0 ? kk - age_ns / period_ns_ : kk;
-  }
-  if (config_.counters_track_k && has_counter) return kk - static_cast<std::int64_t>(counter8(k - counter));
-  return kk;
+      supervisor_(with_driver_limits(config.supervisor, drivers::DriverSet(config.drivers))),
+      drivers_(config.drivers) {
+  rx_ctx_.period_ns = period_ns_;
+  rx_ctx_.counters_track_k = config.counters_track_k;
 }
 
 void FirmwareCycle::take_pose(std::uint64_t k) {
@@ -104,23 +98,6 @@ void FirmwareCycle::take_pose(std::uint64_t k) {
   if (age(true, sample_k, k) >= config_.supervisor.pose_stale_cycles) ++counters_.pose_stale_on_arrival;
   record_.pose_fresh = true;
   ++counters_.pose_pairs;
-}
-
-// MotorStatus c reports the output under the command of cycle c-1 (hal/protocol/README.md).
-void FirmwareCycle::check_applied(std::size_t driver, const proto::MotorStatus& m) {
-  const auto c = static_cast<std::uint8_t>(m.counter - 1U);
-  for (const CommandSent& s : sent_) {
-    if (!s.valid || s.counter != c) continue;
-    ++counters_.applied_checks;
-    DriverView& d = drivers_[driver];
-    if (std::fabs(m.applied_voltage_V - s.u_V[driver]) > kAppliedTolerance_V) {
-      ++counters_.applied_mismatches;
-      if (d.mismatch_run < kAppliedMismatchStatuses) ++d.mismatch_run;
-    } else {
-      d.mismatch_run = 0;
-    }
-    return;
-  }
 }
 
 void FirmwareCycle::take(const hal::CanFrame& f, std::uint64_t k, bool& estop, bool& reset) {
@@ -160,27 +137,14 @@ void FirmwareCycle::take(const hal::CanFrame& f, std::uint64_t k, bool& estop, b
       counters_.e2e_reset = rx_reset_.counters();
       break;
     }
-    case proto::MessageKind::kMotorStatus: {
-      proto::MotorStatus m;
-      if (proto::decode(f, m, counters_.decode) == proto::CodecStatus::kOk) {
-        DriverView& d = drivers_[m.motor == proto::Motor::kRight ? 0U : 1U];
-        d.status_seen = true;
-        d.status_k = data_k(k, f, true, m.counter);
-        d.fault_bits = m.fault_bits;
-        d.applied_V = m.applied_voltage_V;
-        check_applied(m.motor == proto::Motor::kRight ? 0U : 1U, m);
-      }
-      break;
-    }
     case proto::MessageKind::kHeartbeat: {
-      proto::Heartbeat m;
-      if (proto::decode(f, m, counters_.decode) == proto::CodecStatus::kOk) {
-        if (m.node == proto::NodeId::kDriverRight || m.node == proto::NodeId::kDriverLeft) {
-          DriverView& d = drivers_[m.node == proto::NodeId::kDriverRight ? 0U : 1U];
-          d.heartbeat_seen = true;
-          d.heartbeat_k = data_k(k, f, false, 0);
-          d.state = m.state;
-        }
+      // The localisation's and the firmware's heartbeats stay native in every profile (decoded, unused);
+      // the drivers' (0x701/0x702) are the profile's.
+      if (f.id == proto::kIdHeartbeatBase + 3 || f.id == proto::kIdHeartbeatBase + 4) {
+        proto::Heartbeat m;
+        (void)proto::decode(f, m, counters_.decode);
+      } else if (!drivers_.take(f, rx_ctx_, counters_.decode)) {
+        ++counters_.frames_unknown;
       }
       break;
     }
@@ -197,7 +161,7 @@ void FirmwareCycle::take(const hal::CanFrame& f, std::uint64_t k, bool& estop, b
         const proto::CodecStatus st = proto::decode(f, m, counters_.decode);
         if (e2e_ok(st, rx_pose_xy_, m.counter)) {
           xy_ = m;
-          xy_k_ = data_k(k, f, true, m.counter);
+          xy_k_ = data_k(f, true, m.counter);
           xy_valid_ = true;
           completed = heading_valid_ && heading_.counter == m.counter;
         }
@@ -207,7 +171,7 @@ void FirmwareCycle::take(const hal::CanFrame& f, std::uint64_t k, bool& estop, b
         const proto::CodecStatus st = proto::decode(f, m, counters_.decode);
         if (e2e_ok(st, rx_pose_heading_, m.counter)) {
           heading_ = m;
-          heading_k_ = data_k(k, f, true, m.counter);
+          heading_k_ = data_k(f, true, m.counter);
           heading_valid_ = true;
           completed = xy_valid_ && xy_.counter == m.counter;
         }
@@ -222,7 +186,8 @@ void FirmwareCycle::take(const hal::CanFrame& f, std::uint64_t k, bool& estop, b
       break;
     }
     default:
-      ++counters_.frames_unknown;  // Sync, our own commands/telemetry, foreign ids: not for us
+      // The drivers' frames go to the profile; Sync, our own commands/telemetry, foreign ids: not for us.
+      if (!drivers_.take(f, rx_ctx_, counters_.decode)) ++counters_.frames_unknown;
       break;
   }
 }
@@ -230,7 +195,8 @@ void FirmwareCycle::take(const hal::CanFrame& f, std::uint64_t k, bool& estop, b
 std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFrame> frames_in,
                                    std::span<hal::CanFrame> frames_out, std::int64_t rx_now_ns) {
   ++counters_.cycles;
-  rx_now_ns_ = rx_now_ns;
+  rx_ctx_.k = k;
+  rx_ctx_.rx_now_ns = rx_now_ns;
   record_ = CycleRecord{};
   record_.k = k;
   record_.t_s = static_cast<double>(k) * config_.period_s;
@@ -243,22 +209,25 @@ std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFram
   supervisor::SupervisorInputs in;
   in.pose_age_cycles = age(pose_seen_, pose_k_, k);
   in.pose_no_fix = pose_seen_ && pose_no_fix_;
+  // Driver health from the profile; before its start-up is done (ready) the drivers count as not operational.
+  const bool drivers_ready = drivers_.ready();
+  bool applied_mismatch = false;
   for (std::size_t i = 0; i < 2; ++i) {
-    const DriverView& d = drivers_[i];
-    in.status_age_cycles[i] = age(d.status_seen, d.status_k, k);
-    in.heartbeat_age_cycles[i] = age(d.heartbeat_seen, d.heartbeat_k, k);
-    in.driver_operational[i] = d.state == proto::NodeState::kOperational;
-    in.driver_fault_bits[i] = d.fault_bits;
-    record_.driver_fault_bits[i] = d.fault_bits;
-    record_.applied_voltage_V[i] = d.applied_V;
+    const drivers::WheelHealth h = drivers_.health(i, k);
+    in.status_age_cycles[i] = h.status_age_cycles;
+    in.heartbeat_age_cycles[i] = h.heartbeat_age_cycles;
+    in.driver_operational[i] = h.operational && drivers_ready;
+    in.driver_fault_bits[i] = h.fault_bits;
+    record_.driver_fault_bits[i] = h.fault_bits;
+    record_.applied_voltage_V[i] = h.applied_V;
+    applied_mismatch = applied_mismatch || h.applied_mismatch;
   }
   in.bus_off = loop_.bus_off;
   in.plant_lost = loop_.plant_lost;
   if (loop_.plant_lost) ++counters_.plant_lost_cycles;
   in.pose_implausible_run = implausible_run_;
   record_.pose_implausible_run = implausible_run_;
-  in.applied_voltage_mismatch = drivers_[0].mismatch_run >= kAppliedMismatchStatuses ||
-                                drivers_[1].mismatch_run >= kAppliedMismatchStatuses;
+  in.applied_voltage_mismatch = applied_mismatch;
   in.e2e_failure = rx_pose_xy_.failing() || rx_pose_heading_.failing() || rx_estop_.failing() || rx_reset_.failing();
   in.estop_seen = estop;
   in.reset_seen = reset;
@@ -315,9 +284,17 @@ std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFram
     ++n;
   };
   const std::uint8_t c = counter8(k);
-  emit(proto::MotorCommand{proto::Motor::kRight, record_.u_cmd_V(0), c, record_.mode});
-  emit(proto::MotorCommand{proto::Motor::kLeft, record_.u_cmd_V(1), c, record_.mode});
-  sent_[k % kCommandHistory] = CommandSent{true, c, {record_.u_cmd_V(0), record_.u_cmd_V(1)}};
+  // The drivers' frames: the profile encodes {u_a right/left, enable} (native: the two MotorCommands).
+  {
+    const drivers::DriverCommand cmd{{record_.u_cmd_V(0), record_.u_cmd_V(1)}, drive};
+    const std::uint64_t truncated_before = drivers_.counters().frames_truncated;
+    n = drivers_.emit(k, cmd, frames_out);
+    counters_.encode_errors += drivers_.counters().frames_truncated - truncated_before;
+    const drivers::DriverCounters& dc = drivers_.counters();
+    counters_.applied_checks = dc.applied_checks;
+    counters_.applied_mismatches = dc.applied_mismatches;
+    counters_.drivers = dc;
+  }
 
   if (config_.telemetry) {
     proto::ControllerStatus st;

@@ -5,11 +5,14 @@
 // k is the cycle index (t_k = k * period_s is the trajectory time; in real time, skipped cycles still
 // advance k). frames_in are the frames received since the previous cycle, in arrival order; the
 // outgoing frames are written to frames_out (at most kMaxFramesOut) and their count returned:
-//   [0] MotorCommand right (0x201), [1] MotorCommand left (0x202),
-//   [2] ControllerStatus (0x380), [3] ControllerErrors (0x381)   (telemetry: when config.telemetry)
-// One cycle: decode every frame (rejects counted, never fatal) -> the DATA's age of every input ->
-// pose plausibility -> step the controller when a usable pose exists -> the supervisor decides ->
-// encode the two commands (|u| <= 24 V, 1 mV, mode voltage; or 0 V, mode off) and the telemetry.
+//   [0..n) the driver profile's frames (native: MotorCommand right 0x201, left 0x202; see
+//   firmware/drivers/driver_profile.hpp), then ControllerStatus (0x380), ControllerErrors (0x381)
+//   (telemetry: when config.telemetry)
+// One cycle: decode every frame (rejects counted, never fatal; the drivers' frames by the configured
+// driver profile, firmware/drivers/) -> the DATA's age of every input -> pose plausibility -> step the
+// controller when a usable pose exists -> the supervisor decides (driver health from the profile; not
+// driving before the profile is ready()) -> the profile encodes the command (|u| <= 24 V, 1 mV; or off)
+// -> telemetry.
 //
 // Freshness is the age of the data, not the cycle it was read in. Each input gets a data cycle index
 //   k_data = k - age_cycles, age_cycles = floor((rx_now_ns - frame.timestamp_ns) / period)
@@ -47,6 +50,7 @@
 #include <span>
 
 #include "firmware/control/tracking_controller.hpp"
+#include "firmware/drivers/driver_set.hpp"
 #include "firmware/runtime/pose_wire.hpp"
 #include "firmware/supervisor/supervisor.hpp"
 #include "hal/can/can_frame.hpp"
@@ -55,15 +59,15 @@
 
 namespace wmr::runtime {
 
-inline constexpr std::size_t kMaxFramesOut = 4;
+// The driver profile's frames (firmware/drivers/driver_profile.hpp: native 2, vesc 2, more during a
+// start-up) + ControllerStatus + ControllerErrors.
+inline constexpr std::size_t kTelemetryFrames = 2;
+inline constexpr std::size_t kMaxFramesOut = drivers::kMaxDriverFramesOut + kTelemetryFrames;
 
-// Applied-voltage check (hal/protocol/README.md, FaultReason 13): MotorStatus with StatusCounter c reports
-// the output under the command of cycle c-1; the last kCommandHistory commands are kept to compare with.
-// More than kAppliedTolerance_V apart (one 1 mV LSB for the command's and one for the status's rounding)
-// in kAppliedMismatchStatuses consecutive statuses of a driver -> FaultReason 13.
-inline constexpr std::size_t kCommandHistory = 4;
-inline constexpr double kAppliedTolerance_V = 0.002;
-inline constexpr std::uint32_t kAppliedMismatchStatuses = 2;
+// Applied-voltage check (native profile, FaultReason 13): see firmware/drivers/native_profile.hpp.
+using drivers::kAppliedMismatchStatuses;
+using drivers::kAppliedTolerance_V;
+using drivers::kCommandHistory;
 
 struct CycleConfig {
   control::ControllerConfig controller{};
@@ -73,6 +77,8 @@ struct CycleConfig {
   // Lockstep: the emulator's PoseXY/PoseHeading and MotorStatus counters are k mod 256, so (k - counter)
   // mod 256 is the data's age in cycles (used when frames carry no receive timestamp or rx_now_ns is 0).
   bool counters_track_k = false;
+  // The motor drivers' protocol (firmware/drivers/): native (wmr.dbc, the default), vesc, cia402.
+  drivers::DriverConfig drivers{};
 };
 
 // What the loop hands to the cycle: its statistics for the telemetry frame (zero in lockstep/replay) and
@@ -108,6 +114,7 @@ struct CycleCounters {
   std::uint64_t applied_checks = 0;        // MotorStatus compared with the command of its cycle
   std::uint64_t applied_mismatches = 0;    // ... and found more than kAppliedTolerance_V apart
   hal::protocol::DecodeCounters decode{};  // rejects: wrong format / DLC / out of range / bad CRC
+  drivers::DriverCounters drivers{};       // the driver profile's own counters (copied each cycle)
   // E2E checks of the protected streams the firmware receives (hal/protocol/e2e.hpp).
   hal::protocol::e2e::Counters e2e_pose_xy{};
   hal::protocol::e2e::Counters e2e_pose_heading{};
@@ -150,32 +157,20 @@ class FirmwareCycle {
   [[nodiscard]] const CycleCounters& counters() const { return counters_; }
   [[nodiscard]] const CycleConfig& config() const { return config_; }
   [[nodiscard]] const supervisor::Supervisor& supervisor() const { return supervisor_; }
+  // The configured driver profile: the loop asks it whether the lockstep answer is complete
+  // (answer_bits/answer_mask) and for the shut-down frames on every way out.
+  [[nodiscard]] const drivers::DriverSet& drivers() const { return drivers_; }
 
  private:
-  struct DriverView {
-    bool status_seen = false;
-    std::int64_t status_k = 0;     // data cycle index (may be negative: older than cycle 0)
-    std::uint8_t fault_bits = 0;
-    double applied_V = 0.0;
-    bool heartbeat_seen = false;
-    std::int64_t heartbeat_k = 0;
-    hal::protocol::NodeState state = hal::protocol::NodeState::kBootUp;
-    std::uint32_t mismatch_run = 0;  // consecutive statuses whose AppliedVoltage differed from the command
-  };
-  struct CommandSent {
-    bool valid = false;
-    std::uint8_t counter = 0;  // CommandCounter (k mod 256)
-    std::array<double, 2> u_V{0.0, 0.0};  // as on the wire (0 V for mode off)
-  };
-
-  void check_applied(std::size_t driver, const hal::protocol::MotorStatus& m);
-
   void take(const hal::CanFrame& f, std::uint64_t k, bool& estop, bool& reset);
   void take_pose(std::uint64_t k);
   // The data cycle index of a frame received in cycle k (see the file comment).
-  [[nodiscard]] std::int64_t data_k(std::uint64_t k, const hal::CanFrame& f, bool has_counter,
-                                    std::uint8_t counter) const;
-  [[nodiscard]] static std::uint32_t age(bool seen, std::int64_t seen_k, std::uint64_t k);
+  [[nodiscard]] std::int64_t data_k(const hal::CanFrame& f, bool has_counter, std::uint8_t counter) const {
+    return rx_ctx_.data_k(f, has_counter, counter);
+  }
+  [[nodiscard]] static std::uint32_t age(bool seen, std::int64_t seen_k, std::uint64_t k) {
+    return drivers::age_cycles(seen, seen_k, k);
+  }
 
   CycleConfig config_;
   std::int64_t period_ns_ = 0;  // config_.period_s in ns, for data ages from receive timestamps
@@ -185,7 +180,8 @@ class FirmwareCycle {
   CycleRecord record_{};
   LoopTelemetry loop_{};
   bool prev_enabled_ = false;
-  std::int64_t rx_now_ns_ = 0;
+  drivers::RxContext rx_ctx_{};  // how this cycle's frames are dated (k, rx_now, period, counters)
+  drivers::DriverSet drivers_;
 
   // Pose assembly: the latest PoseXY and PoseHeading, paired by counter.
   bool xy_valid_ = false;
@@ -202,7 +198,6 @@ class FirmwareCycle {
   std::uint8_t pose_counter_ = 0;
   bool pose_no_fix_ = false;
   control::Measurement pose_meas_{};
-  std::array<DriverView, 2> drivers_{};
 
   // E2E receivers, one per protected stream, and the command history for the applied-voltage check.
   hal::protocol::e2e::Receiver rx_pose_xy_{};
@@ -211,7 +206,6 @@ class FirmwareCycle {
   hal::protocol::e2e::Receiver rx_reset_{};
   bool reset_seen_ = false;
   std::uint8_t last_reset_counter_ = 0;
-  std::array<CommandSent, kCommandHistory> sent_{};
 };
 
 }  // namespace wmr::runtime

@@ -10,8 +10,6 @@ namespace proto = hal::protocol;
 
 namespace {
 
-constexpr std::size_t kStatusCounterByte = 7;  // MotorStatus.StatusCounter: bits 56..63 (wmr.dbc)
-
 struct Io {
   hal::CanBus& bus;
   LoopStats& stats;
@@ -52,21 +50,13 @@ void send_heartbeat(Io& io) {
   }
 }
 
-// Bit 0: right driver's status for counter c seen, bit 1: left.
-[[nodiscard]] unsigned status_bits(const hal::CanFrame& f, std::uint8_t c) {
-  if (f.extended || f.rtr || f.error || f.dlc != hal::CanFrame::kMaxDlc) return 0U;
-  if (f.data[kStatusCounterByte] != c) return 0U;
-  if (f.id == proto::kIdMotorStatusBase + 1) return 1U;
-  if (f.id == proto::kIdMotorStatusBase + 2) return 2U;
-  return 0U;
-}
-
 [[nodiscard]] std::int64_t abs64(std::int64_t v) { return v < 0 ? -v : v; }
 
 // The fixed-size buffers of one loop (static storage: no heap, not on the stack).
 struct Buffers {
   std::array<hal::CanFrame, kRxBufferFrames> rx{};
   std::array<hal::CanFrame, kMaxFramesOut> tx{};
+  std::array<hal::CanFrame, drivers::kMaxShutdownFrames> off{};
 };
 Buffers g_buffers;
 
@@ -102,15 +92,13 @@ class RxRing {
   std::size_t total_ = 0;
 };
 
-// Mode off, 0 V, to both drivers: every way out of the loop. counter: the cycle the drivers may be waiting for.
-void send_final_off(Io& io, std::uint64_t k) {
-  for (const proto::Motor m : {proto::Motor::kRight, proto::Motor::kLeft}) {
-    hal::CanFrame f;
-    if (proto::encode(proto::MotorCommand{m, 0.0, static_cast<std::uint8_t>(k & 0xFFU), proto::MotorMode::kOff}, f) !=
-        proto::CodecStatus::kOk) {
-      ++io.stats.final_off_failed;
-      continue;
-    }
+// Both motors off: every way out of the loop. The driver profile's shut-down frames (native: MotorCommand
+// R/L, mode off, 0 V; vesc: SET_CURRENT 0 R/L; ...). k: the cycle the drivers may be waiting for.
+void send_final_off(Io& io, const FirmwareCycle& cycle, std::uint64_t k) {
+  const std::size_t n = cycle.drivers().shutdown(k, g_buffers.off);
+  if (n == 0) ++io.stats.final_off_failed;
+  for (std::size_t i = 0; i < n; ++i) {
+    const hal::CanFrame& f = g_buffers.off[i];
     const hal::SendResult r = io.bus.send(f);
     if (r == hal::SendResult::kOk) {
       ++io.stats.final_off_sent;
@@ -212,15 +200,15 @@ LoopResult run_lockstep(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
     k_out = k;
     if (stop != nullptr && *stop != 0) return LoopResult::kStopped;
     const std::int64_t start = clock.now_ns();
-    const auto c = static_cast<std::uint8_t>(k & 0xFFU);
     send_sync(io, k);
     std::int64_t last_sync = start;
     const std::int64_t give_up = start + (k == 0 ? options.startup_timeout_ns : options.lockstep_timeout_ns);
     unsigned seen = 0;
+    const unsigned complete = cycle.drivers().answer_mask();  // the profile says when the answer is complete
     bool timed_out = false;
     ring.clear();
     hal::CanFrame f;
-    while (seen != 3U) {
+    while (seen != complete) {
       const std::int64_t now = clock.now_ns();
       if (now >= give_up) {
         if (k == 0) return LoopResult::kStartupTimeout;
@@ -236,7 +224,7 @@ LoopResult run_lockstep(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
       if (k == 0 && wait > options.startup_retry_ns) wait = options.startup_retry_ns;
       const hal::ReceiveResult r = io.bus.receive(f, wait);
       if (r == hal::ReceiveResult::kOk) {
-        seen |= status_bits(f, c);
+        seen |= cycle.drivers().answer_bits(f, k);
         ring.push(f);
       } else if (r == hal::ReceiveResult::kError) {
         ++io.stats.rx_errors;
@@ -275,7 +263,7 @@ LoopResult run_loop(FirmwareCycle& cycle, hal::CanBus& bus, hal::Clock& clock, c
   stats.last_k = k;
   // Every way out: the drivers are commanded off (mode off, 0 V), whatever the reason; a refused send is
   // counted (a bus in error may still take it, so it is always tried).
-  send_final_off(io, k);
+  send_final_off(io, cycle, k);
   stats.wall_ns = clock.now_ns() - t0;
   return r;
 }

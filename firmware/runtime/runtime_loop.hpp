@@ -11,14 +11,14 @@
 //   after the drain (the clock of the frames' receive timestamps: CLOCK_REALTIME for SocketCAN and UDP),
 //   so the cycle judges each frame by its age.
 // Lockstep, cycle k: send Sync(k) -> receive (same ring) until both MotorStatus frames with counter
-//   k mod 256 arrived (the emulator sends them last) or lockstep_timeout_ns passed -> process -> send.
+//   k mod 256 arrived (the driver profile decides: answer_bits/answer_mask) or lockstep_timeout_ns passed -> process -> send.
 //   A timeout is "plant lost" for that cycle (a supervisor fault: the commands go out mode-off); after
 //   max_lockstep_timeouts timeouts in a row the loop gives up (LoopResult::kPlantLost). Ages come from
 //   the counters (the emulator's are k mod 256), never from the wall clock, so lockstep stays deterministic.
 //   Cycle 0 repeats Sync(0) every startup_retry_ns until the emulator answers (up to startup_timeout_ns),
 //   so the start order of the two processes does not matter.
 // Every way out of run_loop (end of cycles, stop flag, startup timeout, bus error, plant lost) sends a
-// final MotorCommand pair with mode off and 0 V to both drivers (LoopStats::final_off_*: a failed send is
+// the driver profile's shut-down frames (native: MotorCommand pair, mode off, 0 V) to both drivers (LoopStats::final_off_*: a failed send is
 // counted, never retried forever).
 #pragma once
 

@@ -19,7 +19,7 @@ if(TARGET wmr_runtime)
   if(EXISTS ${PROJECT_SOURCE_DIR}/tests/control/check_no_heap_symbols.sh)
     add_test(NAME runtime_no_heap_no_exceptions
       COMMAND bash ${PROJECT_SOURCE_DIR}/tests/control/check_no_heap_symbols.sh ${CMAKE_NM}
-              $<TARGET_FILE:wmr_runtime> $<TARGET_FILE:wmr_supervisor>)
+              $<TARGET_FILE:wmr_runtime> $<TARGET_FILE:wmr_supervisor> $<TARGET_FILE:wmr_drivers>)
     set_tests_properties(runtime_no_heap_no_exceptions PROPERTIES LABELS unit)
   endif()
 endif()

@@ -64,7 +64,7 @@ TEST(CycleNoHeap, TwoThousandCyclesAllocateNothing) {
     in[n] = in[0];
     in[n++].dlc = 3;  // malformed
     const std::size_t m = cycle.process(k, std::span<const hal::CanFrame>(in.data(), n), out);
-    ASSERT_EQ(m, kMaxFramesOut);
+    ASSERT_EQ(m, 4U);  // native: MotorCommand R, L + ControllerStatus + ControllerErrors
     for (int i = 0; i < 2; ++i) {
       proto::MotorCommand cmd;
       proto::DecodeCounters dc;

@@ -1,0 +1,103 @@
+// DriverSet: the configured driver profile (driver_profile.hpp describes the contract). One object of every
+// profile class lives here (static storage inside FirmwareCycle, no heap); the configured kind selects
+// which one every call goes to, by a switch (no virtual calls, the calls inline). FirmwareCycle and the
+// loop talk to the drivers only through this class.
+//
+// Adding a profile (cia402 by h6): #include its header, add its Params to DriverConfig, its object to the
+// members, and one `case ProfileKind::kX: return x_.f(...)` line to each member function below.
+#pragma once
+
+#include "firmware/drivers/driver_profile.hpp"
+#include "firmware/drivers/native_profile.hpp"
+#include "firmware/drivers/vesc_profile.hpp"
+
+namespace wmr::drivers {
+
+struct DriverConfig {
+  ProfileKind kind = ProfileKind::kNative;
+  NativeParams native{};
+  VescParams vesc{};
+  // cia402: Cia402Params cia402{};
+};
+
+class DriverSet {
+ public:
+  explicit DriverSet(const DriverConfig& config = DriverConfig{})
+      : kind_(config.kind), native_(config.native), vesc_(config.vesc) {}
+
+  [[nodiscard]] ProfileKind kind() const { return kind_; }
+
+  bool take(const hal::CanFrame& f, const RxContext& ctx, hal::protocol::DecodeCounters& decode) {
+    switch (kind_) {
+      case ProfileKind::kNative: return native_.take(f, ctx, decode);
+      case ProfileKind::kVesc: return vesc_.take(f, ctx, decode);
+      default: return false;
+    }
+  }
+  std::size_t emit(std::uint64_t k, const DriverCommand& cmd, std::span<hal::CanFrame> out) {
+    switch (kind_) {
+      case ProfileKind::kNative: return native_.emit(k, cmd, out);
+      case ProfileKind::kVesc: return vesc_.emit(k, cmd, out);
+      default: return 0;
+    }
+  }
+  [[nodiscard]] WheelHealth health(std::size_t wheel, std::uint64_t k) const {
+    switch (kind_) {
+      case ProfileKind::kNative: return native_.health(wheel, k);
+      case ProfileKind::kVesc: return vesc_.health(wheel, k);
+      default: return WheelHealth{};  // never seen: the supervisor never drives
+    }
+  }
+  [[nodiscard]] bool ready() const {
+    switch (kind_) {
+      case ProfileKind::kNative: return native_.ready();
+      case ProfileKind::kVesc: return vesc_.ready();
+      default: return false;
+    }
+  }
+  [[nodiscard]] unsigned answer_bits(const hal::CanFrame& f, std::uint64_t k) const {
+    switch (kind_) {
+      case ProfileKind::kNative: return native_.answer_bits(f, k);
+      case ProfileKind::kVesc: return vesc_.answer_bits(f, k);
+      default: return 0U;
+    }
+  }
+  [[nodiscard]] unsigned answer_mask() const {
+    switch (kind_) {
+      case ProfileKind::kNative: return native_.answer_mask();
+      case ProfileKind::kVesc: return vesc_.answer_mask();
+      default: return 3U;
+    }
+  }
+  std::size_t shutdown(std::uint64_t k, std::span<hal::CanFrame> out) const {
+    switch (kind_) {
+      case ProfileKind::kNative: return native_.shutdown(k, out);
+      case ProfileKind::kVesc: return vesc_.shutdown(k, out);
+      default: return 0;
+    }
+  }
+  [[nodiscard]] std::uint32_t status_stale_cycles(std::uint32_t fallback) const {
+    switch (kind_) {
+      case ProfileKind::kNative: return native_.status_stale_cycles(fallback);
+      case ProfileKind::kVesc: return vesc_.status_stale_cycles(fallback);
+      default: return fallback;
+    }
+  }
+  [[nodiscard]] const DriverCounters& counters() const {
+    switch (kind_) {
+      case ProfileKind::kNative: return native_.counters();
+      case ProfileKind::kVesc: return vesc_.counters();
+      default: return native_.counters();
+    }
+  }
+
+  [[nodiscard]] const NativeProfile& native() const { return native_; }
+  [[nodiscard]] const VescProfile& vesc() const { return vesc_; }
+
+ private:
+  ProfileKind kind_;
+  NativeProfile native_;
+  VescProfile vesc_;
+};
+
+}  // namespace wmr::drivers

@@ -1,0 +1,141 @@
+// The VESC driver profile (issue 12): two VESC motor controllers (one per wheel) on the CAN bus.
+// Frame formats checked against the VESC firmware (vedderb/bldc, comm/comm_can.c: comm_can_set_duty,
+// comm_can_set_current, comm_can_send_status1/4/5, decode_msg) and hal/protocol/vesc.dbc:
+//   every frame has a 29-bit id = (command_id << 8) | vesc_id; a VESC takes commands for its own id or 255;
+//   payloads are big-endian.
+//   out: SET_DUTY (0)     4 bytes: int32 duty * 100000
+//        SET_CURRENT (1)  4 bytes: int32 current_A * 1000 (we send 0: disable)
+//   in:  STATUS (9)       int32 ERPM, int16 motor current * 10 (A), int16 duty now * 1000
+//        STATUS_4 (16)    int16 FET temp * 10, int16 motor temp * 10 (degC), int16 input current * 10 (A),
+//                         int16 PID position * 50 (deg)
+//        STATUS_5 (27)    int32 tachometer (electrical steps), int16 input voltage V_in * 10, int16 reserved
+// Command: the paper's input is the armature voltage u_a; a VESC in duty mode applies u_a = duty * V_in,
+// so duty = u_a / V_in (battery sag compensated exactly), V_in from the wheel's latest STATUS_5 (the
+// configured nominal voltage until the first STATUS_5), clamped to +-max_duty (counted: duty_clamped),
+// rounded to the 1e-5 LSB. (The VESC's own sender truncates toward 0; we round to nearest.)
+// Disable (supervisor not driving, and every way out): SET_CURRENT 0, not SET_DUTY 0. SET_CURRENT 0 releases
+// the motor (the VESC switches its bridge off below its minimum current: zero torque, the wheel coasts),
+// the state the VESC itself goes to on its command timeout (default timeout brake current 0), so
+// "firmware off" and "firmware dead" are the same state. Duty 0 would keep the bridge switching and
+// short the windings: active braking, with braking currents set by the back-EMF of a wheel that is
+// pushed, rolling downhill or still turning fast after a fault. The firmware commands a stop, it does
+// not decide the braking; a user who wants braking configures the VESC's timeout brake current.
+// Health: the VESC broadcasts no fault code in STATUS 1-5 and has no heartbeat: the status stream is the
+// liveness signal. Status older than status_timeout_cycles (data age: receive timestamp, or the cycle of
+// arrival in lockstep: VESC statuses carry no counter) -> driver_status_stale ("driver lost"); V_in below
+// min_input_V (when > 0) -> fault bit undervoltage.
+// Frames with another vesc id, and 11-bit frames that FirmwareCycle did not take, are ignored and counted
+// (frames_foreign_id, frames_std_ignored).
+// Lockstep: the emulator answers Sync(k) with STATUS, STATUS_4, STATUS_5 per wheel; the answer is complete
+// when both STATUS_5 arrived. Without a counter, a late answer after a lockstep timeout is taken for the
+// next cycle's (the timeout itself is already FAULT plant_lost).
+// Frames per cycle: 2 (SET_DUTY or SET_CURRENT, R and L); shut-down 2 (SET_CURRENT 0, R and L).
+#pragma once
+
+#include "firmware/drivers/driver_profile.hpp"
+
+namespace wmr::drivers {
+
+namespace vesc {
+inline constexpr std::uint32_t kCmdSetDuty = 0;
+inline constexpr std::uint32_t kCmdSetCurrent = 1;
+inline constexpr std::uint32_t kCmdStatus = 9;
+inline constexpr std::uint32_t kCmdStatus4 = 16;
+inline constexpr std::uint32_t kCmdStatus5 = 27;
+inline constexpr double kDutyScale = 100000.0;       // SET_DUTY: int32 duty * 1e5
+inline constexpr double kCurrentScale = 1000.0;      // SET_CURRENT: int32 A * 1e3
+inline constexpr double kStatusCurrentScale = 10.0;  // STATUS: A * 10
+inline constexpr double kStatusDutyScale = 1000.0;   // STATUS: duty * 1e3
+inline constexpr double kTempScale = 10.0;           // STATUS_4: degC * 10
+inline constexpr double kInCurrentScale = 10.0;      // STATUS_4: A * 10
+inline constexpr double kPidPosScale = 50.0;         // STATUS_4: deg * 50
+inline constexpr double kVinScale = 10.0;            // STATUS_5: V * 10
+inline constexpr std::uint8_t kBroadcastId = 255;
+
+[[nodiscard]] constexpr std::uint32_t frame_id(std::uint32_t command, std::uint8_t vesc_id) {
+  return (command << 8U) | vesc_id;
+}
+inline void put_be32(std::uint8_t* p, std::int32_t v) {
+  const auto u = static_cast<std::uint32_t>(v);
+  p[0] = static_cast<std::uint8_t>(u >> 24U);
+  p[1] = static_cast<std::uint8_t>(u >> 16U);
+  p[2] = static_cast<std::uint8_t>(u >> 8U);
+  p[3] = static_cast<std::uint8_t>(u);
+}
+inline void put_be16(std::uint8_t* p, std::int16_t v) {
+  const auto u = static_cast<std::uint16_t>(v);
+  p[0] = static_cast<std::uint8_t>(u >> 8U);
+  p[1] = static_cast<std::uint8_t>(u);
+}
+[[nodiscard]] inline std::int32_t get_be32(const std::uint8_t* p) {
+  return static_cast<std::int32_t>((static_cast<std::uint32_t>(p[0]) << 24U) | (static_cast<std::uint32_t>(p[1]) << 16U) |
+                                   (static_cast<std::uint32_t>(p[2]) << 8U) | static_cast<std::uint32_t>(p[3]));
+}
+[[nodiscard]] inline std::int16_t get_be16(const std::uint8_t* p) {
+  return static_cast<std::int16_t>(static_cast<std::uint16_t>((static_cast<std::uint32_t>(p[0]) << 8U) | p[1]));
+}
+// A 4-byte command frame (SET_DUTY / SET_CURRENT) with the raw int32 value.
+[[nodiscard]] inline hal::CanFrame command_frame(std::uint32_t command, std::uint8_t vesc_id, std::int32_t raw) {
+  hal::CanFrame f;
+  f.id = frame_id(command, vesc_id);
+  f.extended = true;
+  f.dlc = 4;
+  put_be32(f.data.data(), raw);
+  return f;
+}
+}  // namespace vesc
+
+struct VescParams {
+  std::array<std::uint8_t, kWheels> ids{1, 2};  // VESC controller ids of the right and left wheel (0..254)
+  double nominal_V = 24.0;          // V_in assumed until the wheel's first STATUS_5
+  double max_duty = 0.95;           // |duty| clamp (0, 1]
+  std::uint32_t status_timeout_cycles = 3;  // status older than this: driver lost (driver_status_stale)
+  double min_input_V = 0.0;         // V_in below this (when > 0): fault bit undervoltage
+};
+
+class VescProfile {
+ public:
+  explicit VescProfile(const VescParams& params = VescParams{}) : params_(params) {}
+
+  bool take(const hal::CanFrame& f, const RxContext& ctx, hal::protocol::DecodeCounters& decode);
+  std::size_t emit(std::uint64_t k, const DriverCommand& cmd, std::span<hal::CanFrame> out);
+  [[nodiscard]] WheelHealth health(std::size_t wheel, std::uint64_t k) const;
+  [[nodiscard]] bool ready() const { return true; }  // no start-up sequence: a VESC takes commands at once
+  [[nodiscard]] unsigned answer_bits(const hal::CanFrame& f, std::uint64_t k) const;
+  [[nodiscard]] unsigned answer_mask() const { return 3U; }
+  std::size_t shutdown(std::uint64_t k, std::span<hal::CanFrame> out) const;
+  [[nodiscard]] std::uint32_t status_stale_cycles(std::uint32_t /*fallback*/) const {
+    return params_.status_timeout_cycles;
+  }
+  [[nodiscard]] const DriverCounters& counters() const { return counters_; }
+  [[nodiscard]] const VescParams& params() const { return params_; }
+
+  // What the last emit() sent for wheel i: the duty (0 when disabled) and the V_in it was computed with.
+  [[nodiscard]] double last_duty(std::size_t wheel) const { return last_duty_[wheel]; }
+  [[nodiscard]] double input_voltage_V(std::size_t wheel) const;
+  [[nodiscard]] std::int32_t erpm(std::size_t wheel) const { return views_[wheel].erpm; }
+  [[nodiscard]] std::int32_t tachometer(std::size_t wheel) const { return views_[wheel].tacho; }
+
+ private:
+  struct View {
+    bool seen = false;
+    std::int64_t status_k = 0;  // data cycle index of the newest status of any kind
+    std::int32_t erpm = 0;
+    double current_A = 0.0;
+    double duty_now = 0.0;
+    double temp_fet_degC = 0.0;
+    double temp_motor_degC = 0.0;
+    double current_in_A = 0.0;
+    std::int32_t tacho = 0;
+    bool vin_seen = false;
+    double vin_V = 0.0;
+  };
+  [[nodiscard]] int wheel_of(std::uint8_t vesc_id) const;
+
+  VescParams params_;
+  std::array<View, kWheels> views_{};
+  std::array<double, kWheels> last_duty_{0.0, 0.0};
+  DriverCounters counters_{};
+};
+
+}  // namespace wmr::drivers
