@@ -5,8 +5,11 @@
 #   scripts/run-main.sh [--scenario fig3|s1|s2] [--controller sofbc|ofbc] [--mode lockstep|realtime]
 #                       [--bus udp:GROUP[:PORT] | socketcan:IFACE] [--out DIR] [--tf SECONDS] [--nu X]
 #                       [--seed N] [--command-limit V] [--no-plots] [--no-compare] [--no-build] [--build-dir DIR]
-#                       [--firmware-args "..."] [--emulator-args "..."]
+#                       [--firmware-args "..."] [--emulator-args "..."] [--driver-profile native|vesc]
 #
+# --driver-profile (issue 12): the motor drivers' protocol, given to both programs (native: wmr.dbc, the
+# default; vesc: the firmware speaks VESC CAN, the emulator impersonates two VESCs). The byte comparison
+# with wmr-sim is for native only (wmr-sim models the native wire; vesc quantises duty and V_in).
 # Defaults: s1, sofbc, lockstep, udp:239.74.163.2 (python-can's udp_multicast default group), out/main.
 # The UDP bus only ever runs inside a private network namespace this script creates (unshare -n, lo up,
 # 224.0.0.0/4 routed to lo): no multicast reaches the host network. A socketcan: bus runs in the current
@@ -34,6 +37,7 @@ BUILD=1
 BUILD_DIR="$ROOT/build/release"
 FW_ARGS=""
 EMU_ARGS=""
+PROFILE=native
 
 usage() { sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 
@@ -55,10 +59,12 @@ while [ $# -gt 0 ]; do
     --build-dir) BUILD_DIR="$2"; shift 2 ;;
     --firmware-args) FW_ARGS="$2"; shift 2 ;;
     --emulator-args) EMU_ARGS="$2"; shift 2 ;;
+    --driver-profile) PROFILE="$2"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "run-main: unknown argument $1" >&2; usage >&2; exit 2 ;;
   esac
 done
+case "$PROFILE" in native|vesc|cia402) ;; *) echo "run-main: --driver-profile native|vesc|cia402" >&2; exit 2 ;; esac
 case "$MODE" in lockstep|realtime) ;; *) echo "run-main: --mode lockstep|realtime" >&2; exit 2 ;; esac
 case "$BUS" in udp:*|socketcan:*) ;; *) echo "run-main: --bus udp:GROUP[:PORT] or socketcan:IFACE" >&2; exit 2 ;; esac
 if [ -z "$TF" ]; then
@@ -103,12 +109,13 @@ rm -f "$OUT/plant.csv" "$OUT/firmware.csv" "$OUT/log.csv" "$OUT/metrics.json"
 EMU_TF="$TF"
 # shellcheck disable=SC2086
 "$EMU" --bus "$BUS" --mode "$MODE" --scenario "$SCENARIO" --tf "$EMU_TF" --seed "$SEED" \
-  --log "$OUT/plant.csv" $EMU_ARGS >"$OUT/emulator.txt" 2>&1 &
+  --log "$OUT/plant.csv" --driver-profile "$PROFILE" $EMU_ARGS >"$OUT/emulator.txt" 2>&1 &
 EMU_PID=$!
 START_NS=$(date +%s%N)
 # shellcheck disable=SC2086
 if ! "$FW" --bus "$BUS" --mode "$MODE" --scenario "$SCENARIO" --controller "$CONTROLLER" --nu "$NU" --tf "$TF" \
-    --command-limit "$CLIMIT" --log "$OUT/firmware.csv" --stats "$OUT/firmware_stats.json" $FW_ARGS >"$OUT/firmware.txt" 2>&1; then
+    --command-limit "$CLIMIT" --log "$OUT/firmware.csv" --stats "$OUT/firmware_stats.json" \
+    --driver-profile "$PROFILE" $FW_ARGS >"$OUT/firmware.txt" 2>&1; then
   echo "run-main: wmr-firmware failed:" >&2
   cat "$OUT/firmware.txt" >&2
   kill "$EMU_PID" 2>/dev/null || true
@@ -132,7 +139,7 @@ HIL_ARGS=(--plant "$OUT/plant.csv" --out "$OUT")
 "$HIL" "${HIL_ARGS[@]}"
 
 # 5. Lockstep: the same run in process, with the wire's quantisation, must give the same log.
-if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ -z "$EMU_ARGS" ]; then
+if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ -z "$EMU_ARGS" ] && [ "$PROFILE" = native ]; then
   "$SIM" --scenario "$SCENARIO" --controller "$CONTROLLER" --nu "$NU" --tf "$TF" --seed "$SEED" --command-limit "$CLIMIT" \
     --wire-quantisation --out "$OUT/sim" --quiet
   if cmp -s "$OUT/log.csv" "$OUT/sim/log.csv"; then

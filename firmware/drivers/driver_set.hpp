@@ -13,6 +13,11 @@
 
 namespace wmr::drivers {
 
+// Whether this build has the profile (cia402: h6 sets it when its profile is wired in).
+[[nodiscard]] constexpr bool profile_available(ProfileKind k) {
+  return k == ProfileKind::kNative || k == ProfileKind::kVesc;
+}
+
 struct DriverConfig {
   ProfileKind kind = ProfileKind::kNative;
   NativeParams native{};

@@ -24,6 +24,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "firmware/drivers/driver_options.hpp"
 #include "firmware/runtime/cycle_log.hpp"
 #include "firmware/runtime/firmware_cycle.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
@@ -79,6 +80,7 @@ void usage() {
                "  --cpu N                    pin to CPU N, in [0, %d]\n"
                "  exit status: 0 done/stopped, 1 runtime error, 2 usage, 3 plant lost (lockstep)\n",
                CPU_SETSIZE - 1);
+  std::fputs(drivers::kDriverOptionsUsage, stderr);
 }
 
 // CLOCK_REALTIME: the clock of the kernel receive timestamps (SO_TIMESTAMPNS) of SocketCAN and UDP frames.
@@ -115,6 +117,7 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
   w.begin_object();
   w.string("mode", mode);
   w.string("result", runtime::to_string(result));
+  w.string("driver_profile", drivers::to_string(cycle.drivers().kind()));
   w.unsigned_integer("cycles_run", g_stats.cycles_run);
   w.unsigned_integer("missed_cycles", g_stats.missed_cycles);
   w.unsigned_integer("lockstep_timeouts", g_stats.lockstep_timeouts);
@@ -139,6 +142,17 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
                                          c.e2e_estop.rejected() + c.e2e_reset.rejected());
   w.unsigned_integer("applied_checks", c.applied_checks);
   w.unsigned_integer("applied_mismatches", c.applied_mismatches);
+  w.begin_object("drivers");  // the driver profile's counters (firmware/drivers/driver_profile.hpp)
+  w.unsigned_integer("frames_taken", c.drivers.frames_taken);
+  w.unsigned_integer("frames_foreign_id", c.drivers.frames_foreign_id);
+  w.unsigned_integer("frames_std_ignored", c.drivers.frames_std_ignored);
+  w.unsigned_integer("frames_rejected", c.drivers.frames_rejected);
+  w.unsigned_integer("frames_emitted", c.drivers.frames_emitted);
+  w.unsigned_integer("frames_truncated", c.drivers.frames_truncated);
+  w.unsigned_integer("duty_clamped", c.drivers.duty_clamped);
+  w.unsigned_integer("startup_steps", c.drivers.startup_steps);
+  w.unsigned_integer("faults", c.drivers.faults);
+  w.end_object();
   w.begin_object("bus");
   w.unsigned_integer("tx_ok", b.tx_ok);
   w.unsigned_integer("tx_would_block", b.tx_would_block);
@@ -192,6 +206,7 @@ int main(int argc, char** argv) {
   bool lock_memory = false;
   bool telemetry = true;
   bool quiet = false;
+  drivers::DriverConfig driver_cfg;
 
   for (int i = 1; i < argc; ++i) {
     const char* a = argv[i];
@@ -204,6 +219,9 @@ int main(int argc, char** argv) {
       return out != nullptr;
     };
     bool ok = true;
+    bool driver_option = false;
+    if (!drivers::take_driver_option(kProg, a, value, driver_cfg, driver_option)) return 2;
+    if (driver_option) continue;
     if (is("--bus")) {
       ok = text(bus_spec);
     } else if (is("--mode")) {
@@ -285,6 +303,12 @@ int main(int argc, char** argv) {
   cc.supervisor.pose_stale_cycles = static_cast<std::uint32_t>(pose_stale);
   cc.supervisor.max_speed_mps = max_speed_mps;
   cc.telemetry = telemetry;
+  if (!drivers::profile_available(driver_cfg.kind)) {
+    std::fprintf(stderr, "%s: --driver-profile: %s is not built into this firmware\n", kProg,
+                 drivers::to_string(driver_cfg.kind));
+    return 2;
+  }
+  cc.drivers = driver_cfg;
   // Lockstep: the emulator's pose and status counters are k mod 256 (the data's age, deterministically).
   cc.counters_track_k = lo.mode == runtime::LoopMode::kLockstep;
   lo.lockstep_timeout_ns = lockstep_timeout_ms * 1'000'000LL;  // <= 3.6e12 ns: no overflow
@@ -324,7 +348,8 @@ int main(int argc, char** argv) {
   }
   static hal::BusStorage bus_storage;
   hal::BusOptions bus_options;
-  bus_options.rx_ids = hal::protocol::kFirmwareRxIds;
+  // The native id filter passes 11-bit ids only: the other profiles' drivers (29-bit VESC ids) need all.
+  if (driver_cfg.kind == drivers::ProfileKind::kNative) bus_options.rx_ids = hal::protocol::kFirmwareRxIds;
   const hal::OpenStatus os = hal::open_bus(bus_spec, bus_storage, bus_options);
   if (os != hal::OpenStatus::kOk || bus_storage.bus() == nullptr) {
     std::fprintf(stderr, "%s: cannot open bus %s: %s\n", kProg, bus_spec, hal::to_string(os));

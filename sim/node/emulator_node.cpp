@@ -35,7 +35,23 @@ std::int32_t wrap_i32(std::int64_t v) {
 }  // namespace
 
 Emulator::Emulator(Plant& plant, const control::Trajectory& trajectory, const EmulatorOptions& options)
-    : plant_(plant), trajectory_(trajectory), options_(options) {}
+    : plant_(plant), trajectory_(trajectory), options_(options) {
+  if (options.driver_profile == wmr::drivers::ProfileKind::kVesc) vesc_.emplace(options.vesc, plant.params());
+}
+
+std::array<double, 2> Emulator::wheel_rates() const {
+  // X1 v (Eq. 48): the wheel rates, right and left.
+  const PlantParams& p = plant_.params();
+  const Vec2 v = plant_.state().v;
+  return {(v(0) + p.half_track_m * v(1)) / p.wheel_radius_m, (v(0) - p.half_track_m * v(1)) / p.wheel_radius_m};
+}
+
+unsigned Emulator::take_vesc(const hal::CanFrame& f) {
+  const int w = vesc_->take(f);
+  if (w < 0) return 0U;
+  ++counters_.commands;
+  return w == 2 ? 3U : 1U << static_cast<unsigned>(w);
+}
 
 bool Emulator::faulted(int i, double t) const {
   if (options_.fault_at_s < 0.0 || t < options_.fault_at_s - kTimeEps_s) return false;
@@ -51,6 +67,12 @@ std::uint8_t Emulator::status_bits(int i, double t) const {
 
 Vec2 Emulator::applied(double t) const {
   Vec2 u = Vec2::Zero();
+  if (vesc_) {
+    // A VESC knows nothing of the native EStop / fault injection: duty * V_in, or coasting when released.
+    const std::array<double, 2> rate = wheel_rates();
+    for (int i = 0; i < 2; ++i) u(i) = vesc_->applied_V(i, t, rate[static_cast<std::size_t>(i)]);
+    return u;
+  }
   for (int i = 0; i < 2; ++i) {
     const bool watchdog = t - drivers_[i].last_cmd_t > options_.watchdog_s + kTimeEps_s;
     if (!estop_latched_ && !faulted(i, t) && !watchdog) u(i) = drivers_[i].cmd_V;
@@ -91,8 +113,10 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
   const control::Measurement meas = plant_.measure();  // one draw per period, as the in-process loop
 
   if (k % kHeartbeatEvery == 0) {
-    out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverRight, proto::NodeState::kOperational}, counters_));
-    out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverLeft, proto::NodeState::kOperational}, counters_));
+    if (!vesc_) {
+      out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverRight, proto::NodeState::kOperational}, counters_));
+      out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverLeft, proto::NodeState::kOperational}, counters_));
+    }
     out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kLocalisation, proto::NodeState::kOperational}, counters_));
   }
   if (options_.estop_at_s >= 0.0 && !estop_sent_ && t >= options_.estop_at_s - kTimeEps_s) {
@@ -123,6 +147,13 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
     if (options_.mode == EmulatorMode::kLockstep) return c;
     return drivers_[i].cmd_seen ? static_cast<std::uint8_t>(drivers_[i].cmd_counter + 1U) : std::uint8_t{0};
   };
+  if (vesc_) {
+    // Lockstep: the VESC statuses answer every Sync (STATUS_5 of both wheels last). Real time: sent on
+    // their own schedule (vesc.status_rate_hz) by run_realtime.
+    if (options_.mode == EmulatorMode::kLockstep) vesc_->status_frames(t, wheel_rates(), out);
+    row.estop = estop_latched_;
+    return;
+  }
   out.push_back(encode_or_empty(
       proto::MotorStatus{proto::Motor::kRight, wrap_i32(drivers_[0].ticks), proto::saturate(proto::spec::kMotorStatus[1], u_now(0)), row.status_bits_r, status_counter(0)},
       counters_));
@@ -244,12 +275,17 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
     const double t = static_cast<double>(k) * options_.period_s;
     for (int i = 0; i < 2; ++i) {
       if ((cmd_mask & (1U << i)) != 0U) {
+        if (vesc_) {
+          vesc_->commit(i, t);
+          cmd_V[i] = vesc_->duty(i) * vesc_->input_V();  // the voltage the VESC was asked for
+        }
         drivers_[i].cmd_V = cmd_V[i];
         drivers_[i].last_cmd_t = t;
       }
     }
     if (timed_out) ++counters_.command_timeouts;
     const Vec2 u = applied(t);
+    if (vesc_) vesc_->step(t, options_.period_s, {u(0), u(1)}, wheel_rates());
     if (t - drivers_[0].last_cmd_t > options_.watchdog_s + kTimeEps_s ||
         t - drivers_[1].last_cmd_t > options_.watchdog_s + kTimeEps_s) {
       ++counters_.watchdog_trips;
@@ -307,6 +343,22 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
       cmd_deadline = now + cmd_ns;
       continue;
     }
+    if (vesc_ && f.extended) {
+      // A VESC command has no counter: one that arrives while the step waits belongs to it; one outside
+      // (the firmware's final SET_CURRENT 0 after its last cycle, a late command) is applied at once.
+      const unsigned w = take_vesc(f);
+      if (w == 0U) continue;
+      if (!waiting_cmd) {
+        ++counters_.stale_commands;
+        for (int i = 0; i < 2; ++i) {
+          if ((w & (1U << i)) != 0U) vesc_->commit(i, static_cast<double>(k) * options_.period_s);
+        }
+        continue;
+      }
+      cmd_mask |= w;
+      if (cmd_mask == 3U) finish_step(false);
+      continue;
+    }
     proto::MotorCommand m;
     int motor = 0;
     if (take(f, k, m, motor)) {
@@ -330,6 +382,9 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
   const auto step_ns = static_cast<std::int64_t>(std::llround(options_.realtime_step_s * 1e9));
   const auto per_period = static_cast<std::uint64_t>(std::llround(options_.period_s / options_.realtime_step_s));
   const auto phase = static_cast<std::uint64_t>(std::llround(options_.realtime_phase_s / options_.realtime_step_s));
+  // VESC statuses: every vesc_status_every ticks (status_rate_hz), independent of the pose publication.
+  const auto vesc_status_every = static_cast<std::uint64_t>(
+      vesc_ ? std::max(1LL, std::llround(1.0 / (options_.vesc.status_rate_hz * options_.realtime_step_s))) : 0LL);
   std::vector<hal::CanFrame> answer;
   answer.reserve(16);
   hal::CanFrame f;
@@ -370,7 +425,16 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
       if (r != hal::ReceiveResult::kOk) break;
       proto::MotorCommand m;
       int motor = 0;
-      if (proto::classify(f) == proto::MessageKind::kSync) {
+      if (vesc_ && f.extended) {
+        const unsigned w = take_vesc(f);  // a VESC applies a command when it arrives
+        for (int i = 0; i < 2; ++i) {
+          if ((w & (1U << i)) != 0U) {
+            vesc_->commit(i, t);
+            drivers_[i].last_cmd_t = t;
+            drivers_[i].cmd_V = vesc_->duty(i) * vesc_->input_V();
+          }
+        }
+      } else if (proto::classify(f) == proto::MessageKind::kSync) {
         proto::Sync s;
         if (proto::decode(f, s, counters_.decode) == proto::CodecStatus::kOk) {
           ++counters_.syncs;
@@ -406,7 +470,14 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
       rows_.push_back(row);
       if (row_sink_) row_sink_(row);
     }
-    integrate(options_.realtime_step_s, applied(t));
+    if (vesc_ && vesc_status_every > 0 && sub % vesc_status_every == 0) {
+      answer.clear();
+      vesc_->status_frames(t, wheel_rates(), answer);
+      send_all(bus, answer);
+    }
+    const Vec2 u_t = applied(t);
+    if (vesc_) vesc_->step(t, options_.realtime_step_s, {u_t(0), u_t(1)}, wheel_rates());
+    integrate(options_.realtime_step_s, u_t);
     ++sub;
     next += step_ns;
     // Behind by more than a period (the process was not scheduled): keep integrating 1 ms steps without

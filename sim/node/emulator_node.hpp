@@ -26,6 +26,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,8 @@
 #include "hal/clock/clock.hpp"
 #include "hal/protocol/e2e.hpp"
 #include "hal/protocol/wmr_protocol.hpp"
+#include "firmware/drivers/driver_profile.hpp"
+#include "sim/drivers/vesc_node.hpp"
 #include "sim/plant.hpp"
 
 namespace wmr::sim::node {
@@ -67,6 +70,11 @@ struct EmulatorOptions {
   double applied_offset_at_s = -1.0;  // < 0: never
   double applied_offset_V = 0.0;
   int applied_offset_driver = 1;      // 1 right, 2 left, 3 both
+  // Which motor drivers the emulator impersonates (issue 12): native (wmr.dbc, default) or vesc
+  // (sim/drivers/vesc_node.hpp: no native driver heartbeats / MotorStatus; VESC statuses instead, SET_DUTY
+  // applied as duty * V_in; the native fault injections above act on native drivers only).
+  wmr::drivers::ProfileKind driver_profile = wmr::drivers::ProfileKind::kNative;
+  sim::drivers::VescNodeOptions vesc{};
 };
 
 // One row per period: the plant's truth at t_k and what the drivers applied over [t_k, t_k+1).
@@ -114,6 +122,8 @@ class Emulator {
 
   [[nodiscard]] const std::vector<EmulatorRow>& rows() const { return rows_; }
   [[nodiscard]] const EmulatorCounters& counters() const { return counters_; }
+  // The VESC impersonation (driver_profile vesc), else nullptr.
+  [[nodiscard]] const sim::drivers::VescNode* vesc() const { return vesc_ ? &*vesc_ : nullptr; }
   // Called with every row as soon as it is complete (wmr-emulator streams its log through it).
   void set_row_sink(std::function<void(const EmulatorRow&)> sink) { row_sink_ = std::move(sink); }
 
@@ -141,6 +151,9 @@ class Emulator {
   [[nodiscard]] std::uint8_t status_bits(int driver_index, double t) const;
   [[nodiscard]] Vec2 applied(double t) const;
   void integrate(double dt, const Vec2& u);
+  [[nodiscard]] std::array<double, 2> wheel_rates() const;
+  // VESC: a frame from the bus; returns the wheel mask (1 right, 2 left, 3 both) of a command, 0 otherwise.
+  unsigned take_vesc(const hal::CanFrame& f);
 
   Plant& plant_;
   control::Trajectory trajectory_;
@@ -153,6 +166,7 @@ class Emulator {
   bool reset_sent_ = false;
   std::uint8_t pose_counter_ = 0;
   std::function<void(const EmulatorRow&)> row_sink_;
+  std::optional<sim::drivers::VescNode> vesc_;
   std::uint8_t estop_counter_ = 0;  // E2E alive counters of the EStop / EStopReset frames we send
   std::uint8_t reset_counter_ = 0;
   bool reset_seen_ = false;          // last accepted EStopReset counter (a repeated counter never resets)

@@ -19,6 +19,7 @@
 #include "hal/clock/clock.hpp"
 #include "hal/util/strict_number.hpp"
 #include "sim/config.hpp"
+#include "firmware/drivers/driver_options.hpp"
 #include "sim/node/emulator_node.hpp"
 #include "sim/scenario.hpp"
 
@@ -53,6 +54,16 @@ void usage() {
                "  --log FILE is written row by row while running (flushed every period). Exit 2: usage error.\n",
                kMinTfS, kMaxTfS, kMaxEventTimeS, kMinWatchdogMs, kMaxWatchdogMs, kMinIdleTimeoutS, kMaxIdleTimeoutS,
                kMaxPoseXY_m, kMaxPoseXY_m, kMaxPosePhi_rad, kMaxPosePhi_rad);
+  std::fputs("  --driver-profile native|vesc  the motor drivers impersonated (default native)\n"
+             "  --vesc-ids R,L               VESC ids, each in [0, 254], distinct (default 1,2)\n"
+             "  --vesc-max-duty D            the VESCs' own duty limit, in [0.01, 1] (default 0.95)\n"
+             "  --vesc-timeout-ms N          VESC command timeout (released after it), in [1, 60000] ms (default 500)\n"
+             "  --vesc-status-rate-hz F      real time: VESC status rate, in [1, 1000] Hz (default 50; lockstep:\n"
+             "                               every Sync)\n"
+             "  --battery-V V                battery voltage V0, in [1, 100] V (default 24)\n"
+             "  --battery-drain-V-per-s X    battery sag over time, in [0, 10] V/s (default 0)\n"
+             "  --battery-R-ohm R            battery internal resistance (sag with load), in [0, 10] ohm (default 0)\n",
+             stdout);
 }
 }  // namespace
 
@@ -86,7 +97,24 @@ int main(int argc, char** argv) {
       return d;
     };
     auto event_time = [&]() { return num(0.0, kMaxEventTimeS); };
-    if (a == "--bus") bus_spec = val();
+    if (a == "--driver-profile") {
+      const std::string v = val();
+      if (!drivers::parse_profile_kind(v.c_str(), eo.driver_profile) ||
+          eo.driver_profile == drivers::ProfileKind::kCia402) {
+        std::fprintf(stderr, "wmr-emulator: --driver-profile: '%s' is not an emulated driver profile (native, vesc)\n",
+                     v.c_str());
+        return 2;
+      }
+    } else if (a == "--vesc-ids") {
+      const std::string v = val();
+      if (!drivers::parse_vesc_ids("wmr-emulator", "--vesc-ids", v.c_str(), eo.vesc.ids)) return 2;
+    } else if (a == "--vesc-max-duty") eo.vesc.max_duty = num(0.01, 1.0);
+    else if (a == "--vesc-timeout-ms") eo.vesc.timeout_s = num(1.0, 60000.0) * 1e-3;
+    else if (a == "--vesc-status-rate-hz") eo.vesc.status_rate_hz = num(1.0, 1000.0);
+    else if (a == "--battery-V") eo.vesc.battery_V = num(1.0, 100.0);
+    else if (a == "--battery-drain-V-per-s") eo.vesc.drain_V_per_s = num(0.0, 10.0);
+    else if (a == "--battery-R-ohm") eo.vesc.internal_resistance_ohm = num(0.0, 10.0);
+    else if (a == "--bus") bus_spec = val();
     else if (a == "--mode") mode = val();
     else if (a == "--scenario") scenario_name = val();
     else if (a == "--tf") tf = num(kMinTfS, kMaxTfS);
@@ -191,7 +219,8 @@ int main(int argc, char** argv) {
 
   static hal::BusStorage storage;
   hal::BusOptions bo;
-  bo.rx_ids = hal::protocol::kEmulatorRxIds;
+  // VESC frames have 29-bit ids, which the native id filter does not pass: a vesc emulator receives all.
+  if (eo.driver_profile == drivers::ProfileKind::kNative) bo.rx_ids = hal::protocol::kEmulatorRxIds;
   const hal::OpenStatus os = hal::open_bus(bus_spec, storage, bo);
   if (os != hal::OpenStatus::kOk) {
     std::fprintf(stderr, "wmr-emulator: cannot open bus %s: %s\n", bus_spec.c_str(), hal::to_string(os));

@@ -1,0 +1,98 @@
+// Command-line options of the driver profiles, shared by wmr-firmware, wmr-emulator and
+// wmr-replay --through-firmware (until the robot configuration's [drivers] section takes them):
+//   --driver-profile native|vesc|cia402   (default native)
+//   --vesc-ids R,L                       VESC controller ids of the right / left wheel, each in [0, 254], distinct (1,2)
+//   --vesc-nominal-V V                   V_in until the first STATUS_5, in [1, 100] V (24)
+//   --vesc-max-duty D                    duty clamp, in [0.01, 1] (0.95)
+//   --vesc-status-timeout N              status older than N cycles: driver lost, in [1, 1000] (3)
+//   --vesc-min-V V                       undervoltage fault below V_in = V, in [0, 100] V (0 = off)
+// Every number goes through hal/util/strict_number.hpp: a bad value is one line naming the option and the
+// range (the caller exits 2). Header-only, no heap.
+#pragma once
+
+#include <cstdio>
+#include <cstring>
+
+#include "firmware/drivers/driver_set.hpp"
+#include "hal/util/strict_number.hpp"
+
+namespace wmr::drivers {
+
+inline constexpr const char* kDriverOptionsUsage =
+    "  --driver-profile P         motor drivers: native (wmr.dbc, default) | vesc | cia402\n"
+    "  --vesc-ids R,L             VESC ids of the right / left wheel, each in [0, 254], distinct (default 1,2)\n"
+    "  --vesc-nominal-V V         V_in until the first STATUS_5, in [1, 100] V (default 24)\n"
+    "  --vesc-max-duty D          duty clamp, in [0.01, 1] (default 0.95)\n"
+    "  --vesc-status-timeout N    VESC status older than N cycles = driver lost, in [1, 1000] (default 3)\n"
+    "  --vesc-min-V V             VESC undervoltage fault below V, in [0, 100] V (0 = off, default)\n";
+
+[[nodiscard]] inline bool parse_profile_kind(const char* s, ProfileKind& out) {
+  if (std::strcmp(s, "native") == 0) {
+    out = ProfileKind::kNative;
+  } else if (std::strcmp(s, "vesc") == 0) {
+    out = ProfileKind::kVesc;
+  } else if (std::strcmp(s, "cia402") == 0) {
+    out = ProfileKind::kCia402;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+// "R,L": two integers in [0, 254], distinct.
+[[nodiscard]] inline bool parse_vesc_ids(const char* prog, const char* option, const char* text,
+                                         std::array<std::uint8_t, kWheels>& out) {
+  constexpr long long kMaxId = 254;  // 255 is the VESC broadcast id
+  if (text == nullptr) {
+    std::fprintf(stderr, "%s: %s: value is missing\n", prog, option);
+    return false;
+  }
+  const char* comma = std::strchr(text, ',');
+  char first[16] = {};
+  const std::size_t len = comma == nullptr ? 0 : static_cast<std::size_t>(comma - text);
+  if (comma == nullptr || len == 0 || len >= sizeof first) {
+    std::fprintf(stderr, "%s: %s: '%s' is not R,L (two ids in [0, 254])\n", prog, option, text);
+    return false;
+  }
+  std::memcpy(first, text, len);
+  long long r = 0;
+  long long l = 0;
+  if (util::parse_int(first, 0, kMaxId, r) != util::NumberError::kOk ||
+      util::parse_int(comma + 1, 0, kMaxId, l) != util::NumberError::kOk || r == l) {
+    std::fprintf(stderr, "%s: %s: '%s' is not R,L (two distinct ids in [0, 254])\n", prog, option, text);
+    return false;
+  }
+  out = {static_cast<std::uint8_t>(r), static_cast<std::uint8_t>(l)};
+  return true;
+}
+
+// One driver option at argv[i] (value() takes the next argument). matched: it was a driver option.
+// Returns false on a bad value (one line printed).
+template <typename ValueFn>
+[[nodiscard]] bool take_driver_option(const char* prog, const char* a, ValueFn&& value, DriverConfig& cfg,
+                                      bool& matched) {
+  matched = true;
+  if (std::strcmp(a, "--driver-profile") == 0) {
+    const char* v = value();
+    if (v == nullptr || !parse_profile_kind(v, cfg.kind)) {
+      std::fprintf(stderr, "%s: %s: '%s' is not a driver profile (native, vesc, cia402)\n", prog, a,
+                   v == nullptr ? "" : v);
+      return false;
+    }
+    return true;
+  }
+  if (std::strcmp(a, "--vesc-ids") == 0) return parse_vesc_ids(prog, a, value(), cfg.vesc.ids);
+  if (std::strcmp(a, "--vesc-nominal-V") == 0) return util::take_double(prog, a, value(), 1.0, 100.0, cfg.vesc.nominal_V);
+  if (std::strcmp(a, "--vesc-max-duty") == 0) return util::take_double(prog, a, value(), 0.01, 1.0, cfg.vesc.max_duty);
+  if (std::strcmp(a, "--vesc-min-V") == 0) return util::take_double(prog, a, value(), 0.0, 100.0, cfg.vesc.min_input_V);
+  if (std::strcmp(a, "--vesc-status-timeout") == 0) {
+    long long n = 0;
+    if (!util::take_int(prog, a, value(), 1, 1000, n)) return false;
+    cfg.vesc.status_timeout_cycles = static_cast<std::uint32_t>(n);
+    return true;
+  }
+  matched = false;
+  return true;
+}
+
+}  // namespace wmr::drivers
