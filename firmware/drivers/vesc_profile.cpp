@@ -18,8 +18,11 @@ int VescProfile::wheel_of(std::uint8_t vesc_id) const {
 }
 
 double VescProfile::input_voltage_V(std::size_t wheel) const {
+  // The VESC sends (int16_t)(V_in * 10): truncated, so the true V_in lies in [reported, reported + 0.1 V).
+  // The middle of that interval halves the worst error and removes the bias (u_a applied never always high).
+  constexpr double kHalfLsb_V = 0.5 / vesc::kVinScale;
   const View& v = views_[wheel];
-  return v.vin_seen && v.vin_V > 0.0 ? v.vin_V : params_.nominal_V;
+  return v.vin_seen && v.vin_V > 0.0 ? v.vin_V + kHalfLsb_V : params_.nominal_V;
 }
 
 bool VescProfile::take(const hal::CanFrame& f, const RxContext& ctx, hal::protocol::DecodeCounters& /*decode*/) {

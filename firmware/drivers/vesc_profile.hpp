@@ -10,8 +10,9 @@
 //                         int16 PID position * 50 (deg)
 //        STATUS_5 (27)    int32 tachometer (electrical steps), int16 input voltage V_in * 10, int16 reserved
 // Command: the paper's input is the armature voltage u_a; a VESC in duty mode applies u_a = duty * V_in,
-// so duty = u_a / V_in (battery sag compensated exactly), V_in from the wheel's latest STATUS_5 (the
-// configured nominal voltage until the first STATUS_5), clamped to +-max_duty (counted: duty_clamped),
+// so duty = u_a / V_in (battery sag compensated exactly), V_in from the wheel's latest STATUS_5 + 0.05 V
+// (the VESC truncates V_in * 10: the middle of the 0.1 V interval; the configured nominal voltage until the
+// first STATUS_5), clamped to +-max_duty (counted: duty_clamped),
 // rounded to the 1e-5 LSB. (The VESC's own sender truncates toward 0; we round to nearest.)
 // Disable (supervisor not driving, and every way out): SET_CURRENT 0, not SET_DUTY 0. SET_CURRENT 0 releases
 // the motor (the VESC switches its bridge off below its minimum current: zero torque, the wheel coasts),

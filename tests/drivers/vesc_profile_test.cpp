@@ -60,8 +60,8 @@ TEST(VescProfile, DutyFromStatus5AndNominalBefore) {
   EXPECT_TRUE(prof.take(status5(1, 20.0), ctx, dc));
   EXPECT_TRUE(prof.take(status5(2, 16.0), ctx, dc));
   ASSERT_EQ(prof.emit(1, {{12.0, -6.0}, true}, out), 2U);
-  EXPECT_DOUBLE_EQ(duty_of(out[0]), 0.6);
-  EXPECT_DOUBLE_EQ(duty_of(out[1]), -0.375);
+  EXPECT_DOUBLE_EQ(duty_of(out[0]), 0.5985);    // 12 / 20.05 (the middle of the truncated 0.1 V step)
+  EXPECT_DOUBLE_EQ(duty_of(out[1]), -0.37383);  // -6 / 16.05
   const drivers::WheelHealth h = prof.health(0, 1);
   EXPECT_TRUE(h.bus_voltage_valid);
   EXPECT_DOUBLE_EQ(h.bus_voltage_V, 20.0);
@@ -74,14 +74,14 @@ TEST(VescProfile, DutyClamp) {
   VescProfile prof(p);
   drivers::RxContext ctx;
   proto::DecodeCounters dc;
-  (void)prof.take(status5(1, 12.0), ctx, dc);
-  (void)prof.take(status5(2, 12.0), ctx, dc);
+  (void)prof.take(status5(1, 11.95), ctx, dc);  // reported 11.9 V -> 11.95 V used
+  (void)prof.take(status5(2, 11.95), ctx, dc);
   std::array<CanFrame, 2> out{};
   ASSERT_EQ(prof.emit(0, {{24.0, -24.0}, true}, out), 2U);  // 2.0 and -2.0 asked
   EXPECT_DOUBLE_EQ(duty_of(out[0]), 0.8);
   EXPECT_DOUBLE_EQ(duty_of(out[1]), -0.8);
   EXPECT_EQ(prof.counters().duty_clamped, 2U);
-  ASSERT_EQ(prof.emit(1, {{9.0, -9.0}, true}, out), 2U);  // 0.75: no clamp
+  ASSERT_EQ(prof.emit(1, {{8.9625, -8.9625}, true}, out), 2U);  // 0.75: no clamp
   EXPECT_DOUBLE_EQ(duty_of(out[0]), 0.75);
   EXPECT_EQ(prof.counters().duty_clamped, 2U);
 }
@@ -194,9 +194,10 @@ TEST(VescProfile, BatterySagCompensated) {
     node.commit(1, t);
     const double applied_r = node.applied_V(0, t, 0.0);
     const double applied_l = node.applied_V(1, t, 0.0);
-    // Quantisation bound: V_in reported truncated to 0.1 V (relative error < 0.1 / V_rep), duty 1e-5 LSB.
+    // Quantisation bound: V_in reported truncated to 0.1 V, used as reported + 0.05 V (relative error
+    // <= 0.05 / V_rep), duty 1e-5 LSB.
     const double v_rep = std::trunc(node.input_V() * 10.0) / 10.0;
-    const double bound = std::fabs(u) * 0.1 / v_rep + 0.5e-5 * node.input_V() + 1e-12;
+    const double bound = std::fabs(u) * 0.05 / v_rep + 0.5e-5 * node.input_V() + 1e-12;
     EXPECT_LE(std::fabs(applied_r - u), bound) << "k " << k;
     EXPECT_LE(std::fabs(applied_l + u), bound) << "k " << k;
     worst_compensated = std::max(worst_compensated, std::fabs(applied_r - u));
@@ -204,7 +205,7 @@ TEST(VescProfile, BatterySagCompensated) {
     node.step(t, dt, {applied_r, applied_l}, {0.0, 0.0});
   }
   EXPECT_LT(node.input_V(), 18.1);  // the sag happened
-  EXPECT_LT(worst_compensated, 0.1);
+  EXPECT_LT(worst_compensated, 0.05);
   EXPECT_GT(worst_nominal, 3.0);     // without compensation: volts lost
 }
 

@@ -30,6 +30,12 @@ CASE:
                   firmware's own log); rejections are counted.
   applied-mismatch (fault) lockstep, the right driver applies command + 0.5 V from 30 s on: the firmware stops
                   within 3 cycles with FaultReason 13 (applied_voltage_mismatch) and stays stopped.
+  lockstep-s1-vesc (drivers) Scenario 1 in lockstep with the vesc driver profile (the emulator impersonates two
+                  VESCs) and a sagging battery (24 V - 0.03 V/s: 19.8 V at 140 s): converges (e_f < 0.1 m on
+                  both outputs), the plant saw the commanded u_a within the quantisation (V_in 0.1 V, duty
+                  1e-5) in every driving cycle; prints its Table III indices next to native (wmr-sim).
+--driver-profile P: run the other cases with that profile (both programs); the cases that compare with
+  wmr-sim byte for byte (lockstep-s1) are native only.
 """
 import argparse
 import csv
@@ -43,6 +49,7 @@ import sys
 import time
 
 BUS = "udp:239.74.163.2"  # replaced by --bus
+PROFILE = "native"  # replaced by --driver-profile (and by the vesc cases)
 LAST_OUTPUT = ["", ""]  # run_pair(): the firmware's and the emulator's stdout
 DT = 0.02
 
@@ -89,6 +96,9 @@ def run_pair(bins, work, mode, scenario, tf, emu_extra=(), fw_extra=(), emu_tf=N
                "--log", plant, "--idle-timeout", "20"] + list(emu_extra)
     fw_cmd = [bins.fw, "--bus", BUS, "--mode", mode, "--scenario", scenario, "--tf", str(tf), "--log", fwlog,
               "--stats", stats] + list(fw_extra)
+    if PROFILE != "native":
+        emu_cmd += ["--driver-profile", PROFILE]
+        fw_cmd += ["--driver-profile", PROFILE]
     print("+ " + " ".join(emu_cmd))
     print("+ " + " ".join(fw_cmd))
     t0 = time.monotonic()
@@ -464,8 +474,63 @@ CASES = {
 }
 
 
+def case_lockstep_s1_vesc(bins, work):
+    globals()["PROFILE"] = "vesc"
+    drain = 0.03
+    wall, st = run_pair(bins, work, "lockstep", "s1", 140, emu_extra=["--battery-drain-V-per-s", str(drain)])
+    if st["cycles_run"] != 7000 or st["lockstep_timeouts"] != 0:
+        fail("cycles %d, lockstep timeouts %d" % (st["cycles_run"], st["lockstep_timeouts"]))
+    d = st["drivers"]
+    if st.get("driver_profile") != "vesc" or d["frames_taken"] != 6 * 7000 or d["frames_foreign_id"] != 0 or \
+            d["frames_rejected"] != 0 or d["frames_emitted"] != 2 * 7000:
+        fail("driver counters %s (profile %s)" % (d, st.get("driver_profile")))
+    if st["final_off_sent"] != 2:
+        fail("final SET_CURRENT 0 pair not sent (%d)" % st["final_off_sent"])
+    fw = read_csv(os.path.join(work, "firmware.csv"))
+    plant = read_csv(os.path.join(work, "plant.csv"))
+    by_k = {int(r["k"]): r for r in fw}
+    worst, worst_nominal, checked = 0.0, 0.0, 0
+    for p in plant:
+        k = int(p["k"])
+        f = by_k[k]
+        if int(f["mode"]) != 1:
+            continue
+        vin = 24.0 - drain * k * DT  # the battery over [t_k, t_k+1) (no load term)
+        vrep = math.floor(vin * 10.0 + 1e-9) / 10.0
+        for i in (1, 2):
+            u = float(f["u_cmd%d_V" % i])
+            got = float(p["u_as%d_V" % i])
+            bound = abs(u) * 0.05 / vrep + 0.5e-5 * vin + 1e-9  # V_in used as reported + 0.05 V
+            if abs(got - u) > bound:
+                fail("k %d wheel %d: commanded %.6f V, plant saw %.6f V (V_in %.3f V, bound %.2e)" % (k, i, u, got, vin, bound))
+            worst = max(worst, abs(got - u))
+            worst_nominal = max(worst_nominal, abs(u * vin / 24.0 - u))
+            checked += 1
+    rows = merge(bins, work)
+    m = json.load(open(os.path.join(work, "hil", "metrics.json")))
+    simdir = os.path.join(work, "sim")
+    subprocess.run([bins.sim, "--scenario", "s1", "--controller", "sofbc", "--tf", "140", "--wire-quantisation",
+                    "--out", simdir, "--quiet"], check=True)
+    n = json.load(open(os.path.join(simdir, "metrics.json")))
+    print("Table III (S1, SOFBC)      vesc (sag 24 -> %.1f V)        native" % (24.0 - drain * 140))
+    for key in ("rms_e_table3", "rms_u_table3", "rms_u_sat_table3", "e_max", "e_final", "u_peak"):
+        if key in m:
+            print("  %-16s %9.5g / %-9.5g      %9.5g / %-9.5g" % (key, m[key][0], m[key][1], n[key][0], n[key][1]))
+    print("plant saw the commanded u_a within %.4f V in %d driving wheel-cycles (a fixed 24 V duty would have lost "
+          "up to %.3f V); duty clamps %d" % (worst, checked, worst_nominal, d["duty_clamped"]))
+    if not (m["e_final"][0] < 0.1 and m["e_final"][1] < 0.1):
+        fail("no convergence with vesc: e_final %s" % m["e_final"])
+    if checked < 2 * 6900:
+        fail("only %d driving wheel-cycles" % checked)
+    print("OK: vesc lockstep S1 converges; wall time %.3f s" % wall)
+
+
+CASES_EXTRA = {"lockstep-s1-vesc": case_lockstep_s1_vesc}
+
+
 def main():
     ap = argparse.ArgumentParser()
+    CASES.update(CASES_EXTRA)
     ap.add_argument("case", choices=sorted(CASES))
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--work", required=True)
@@ -476,7 +541,9 @@ def main():
     ap.add_argument("--emulator-bin")
     ap.add_argument("--hil-log-bin")
     ap.add_argument("--sim-bin")
+    ap.add_argument("--driver-profile", default="native", choices=["native", "vesc", "cia402"])
     a = ap.parse_args()
+    globals()["PROFILE"] = a.driver_profile
     if a.bus.startswith("udp:") and a.no_netns:
         fail("the UDP bus only runs inside a private network namespace")
     globals()["BUS"] = a.bus
