@@ -88,6 +88,18 @@ if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND 
     COMMAND ${WMR_UNSHARE} -n /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hil_check.py extended-estop
             --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hil/extended-estop)
   set_tests_properties(runtime_hil_extended-estop PROPERTIES LABELS "hil;fault" TIMEOUT 300 RUN_SERIAL TRUE)
+  # Issue 12: lockstep Scenario 1 with the vesc driver profile and a sagging battery (labels hil;drivers).
+  add_test(NAME runtime_hil_lockstep-s1-vesc
+    COMMAND ${WMR_UNSHARE} -n /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hil_check.py lockstep-s1-vesc
+            --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hil/lockstep-s1-vesc)
+  set_tests_properties(runtime_hil_lockstep-s1-vesc PROPERTIES LABELS "hil;drivers" TIMEOUT 300)
+  # ... recorded (wmr-record) and reproduced by wmr-replay --through-firmware --driver-profile vesc.
+  if(TARGET wmr-record AND TARGET wmr-replay)
+    add_test(NAME runtime_hil_vesc-replay
+      COMMAND ${WMR_UNSHARE} -n /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hil_check.py vesc-replay
+              --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hil/vesc-replay)
+    set_tests_properties(runtime_hil_vesc-replay PROPERTIES LABELS "replay;drivers" TIMEOUT 300)
+  endif()
   # The two real-time runs must not compete with each other for the CPU.
   set_tests_properties(runtime_hil_realtime-10s runtime_hil_realtime-pose-loss PROPERTIES RUN_SERIAL TRUE)
 endif()

@@ -525,7 +525,61 @@ def case_lockstep_s1_vesc(bins, work):
     print("OK: vesc lockstep S1 converges; wall time %.3f s" % wall)
 
 
-CASES_EXTRA = {"lockstep-s1-vesc": case_lockstep_s1_vesc}
+def case_vesc_replay(bins, work):
+    """A recorded lockstep vesc run (wmr-record, candump -L) reproduced by wmr-replay --through-firmware; one
+    altered SET_DUTY late in the log is the first divergence."""
+    globals()["PROFILE"] = "vesc"
+    record = os.path.join(os.path.dirname(os.path.dirname(bins.fw)), "../tools/record/wmr-record")
+    replay = os.path.join(os.path.dirname(os.path.dirname(bins.fw)), "../tools/replay/wmr-replay")
+    record, replay = os.path.normpath(record), os.path.normpath(replay)
+    log = os.path.join(work, "s1_vesc.log")
+    # The lockstep run is as fast as the machine (~90k frames in 1-3 s): on a loaded machine the recorder's
+    # socket may overflow (kernel_socket_drops): then the recording is incomplete and is taken again.
+    for attempt in range(3):
+        rec = subprocess.Popen([record, "--bus", BUS, "--candump", log], stderr=subprocess.PIPE, text=True)
+        line = rec.stderr.readline()
+        if "recording from" not in line:
+            fail("wmr-record did not start: " + line + rec.stderr.read())
+        run_pair(bins, work, "lockstep", "s1", 140, emu_extra=["--battery-drain-V-per-s", "0.03"])
+        time.sleep(0.3)
+        rec.send_signal(2)
+        rec.stderr.read()
+        if rec.wait(timeout=30) != 0:
+            fail("wmr-record failed")
+        stats = dict(l.split("=", 1) for l in open(log + ".stats").read().split() if "=" in l)
+        if int(stats["dropped"]) == 0 and int(stats.get("kernel_socket_drops", "0")) == 0:
+            break
+        print("recording %d incomplete (kernel socket drops %s): again" % (attempt, stats.get("kernel_socket_drops")))
+    else:
+        fail("no complete recording in 3 attempts")
+    lines = open(log, encoding="ascii").read().splitlines()
+    duty_r = [i for i, l in enumerate(lines) if " 00000001#" in l]
+    print("recorded %d frames, %d SET_DUTY right" % (len(lines), len(duty_r)))
+
+    def through(path):
+        p = subprocess.run([replay, "--through-firmware", path, "--scenario", "s1", "--driver-profile", "vesc"],
+                           capture_output=True, text=True)
+        print("$ wmr-replay --through-firmware %s --scenario s1 --driver-profile vesc -> exit %d\n%s%s" % (
+            os.path.basename(path), p.returncode, p.stdout, p.stderr))
+        return p
+
+    p = through(log)
+    if p.returncode != 0 or "identical: 7000 cycles" not in p.stdout:
+        fail("the recorded vesc run is not reproduced")
+    target = duty_r[5000]
+    head, data = lines[target].split("#")
+    b = bytearray.fromhex(data)
+    b[3] ^= 0x01  # one duty LSB (1e-5)
+    lines[target] = head + "#" + b.hex().upper()
+    tampered = os.path.join(work, "s1_vesc_tampered.log")
+    open(tampered, "w", encoding="ascii").write("\n".join(lines) + "\n")
+    p = through(tampered)
+    if p.returncode != 1 or "DIVERGENCE at cycle k=5000" not in p.stdout:
+        fail("an altered SET_DUTY must be the first divergence (cycle 5000)")
+    print("OK: vesc recording reproduced; altered duty found at cycle 5000")
+
+
+CASES_EXTRA = {"lockstep-s1-vesc": case_lockstep_s1_vesc, "vesc-replay": case_vesc_replay}
 
 
 def main():

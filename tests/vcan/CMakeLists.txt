@@ -42,12 +42,14 @@ endif()
 #                            driving again at the first fresh pose, tracking resumes.
 #   supervisor_estop         EStop at 50 s, reset at 60 s: 0 V throughout, driving after the reset.
 #   supervisor_driver_fault  left driver overcurrent bit over [50 s, 51 s): 0 V in every faulty cycle.
+#   lockstep_s1_vesc         Scenario 1 with the vesc driver profile (29-bit VESC frames on vcan0, sagging
+#                            battery): converges, the plant sees the commanded u_a within quantisation.
 # The binaries are dynamically linked: the guest reaches the host's libraries through /usr.
 set(wmr_vcan_hil_script ${PROJECT_SOURCE_DIR}/tests/runtime/hil_check.py)
 if(TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET wmr-sim
    AND EXISTS ${wmr_vcan_hil_script} AND EXISTS /usr/bin/python3)
   foreach(pair lockstep_s1:lockstep-s1 supervisor_pose_loss:pose-loss supervisor_estop:estop
-               supervisor_driver_fault:driver-fault)
+               supervisor_driver_fault:driver-fault lockstep_s1_vesc:lockstep-s1-vesc)
     string(REPLACE ":" ";" pair ${pair})
     list(GET pair 0 name)
     list(GET pair 1 case)

@@ -1,6 +1,8 @@
 // See through_firmware.hpp.
 #include "tools/replay/through_firmware.hpp"
 
+#include "firmware/drivers/driver_options.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -29,7 +31,6 @@ using hal::CanFrame;
 constexpr std::uint32_t kIdCmdR = proto::kIdMotorCommandBase + static_cast<std::uint32_t>(proto::NodeId::kDriverRight);
 constexpr std::uint32_t kIdCmdL = proto::kIdMotorCommandBase + static_cast<std::uint32_t>(proto::NodeId::kDriverLeft);
 constexpr std::uint32_t kSyncCounterModulo = 256;
-constexpr std::size_t kStatusCounterByte = 7;       // MotorStatus.StatusCounter, bits 56..63 (wmr.dbc)
 constexpr std::size_t kMaxChoicePoints = 16;        // real time: ambiguous cycles kept for backtracking
 constexpr std::uint64_t kMaxTrials = 2'000'000;     // cycle evaluations before the search gives up
 
@@ -49,17 +50,47 @@ struct Cycle {
 
 bool is_std(const CanFrame& f) { return !f.extended && !f.error && !f.rtr; }
 
+// The driver profile the firmware ran with (--set driver_profile=vesc, vesc_ids=R,L): which frames are the
+// drivers' commands and feedback. Set once by run_through_firmware.
+drivers::DriverConfig g_profile{};
+bool vesc() { return g_profile.kind == drivers::ProfileKind::kVesc; }
+bool is_vesc_frame(const CanFrame& f) { return f.extended && !f.error && !f.rtr; }
+bool is_vesc_command(const CanFrame& f, std::size_t wheel) {
+  namespace v = drivers::vesc;
+  const std::uint8_t id = g_profile.vesc.ids[wheel];
+  return is_vesc_frame(f) && (f.id == v::frame_id(v::kCmdSetDuty, id) || f.id == v::frame_id(v::kCmdSetCurrent, id));
+}
+// The cycle's first driver output (native MotorCommandR) and the second (MotorCommandL).
+bool is_cmd_r(const CanFrame& f) { return vesc() ? is_vesc_command(f, 0) : is_std(f) && f.id == kIdCmdR; }
+bool is_cmd_l(const CanFrame& f) { return vesc() ? is_vesc_command(f, 1) : is_std(f) && f.id == kIdCmdL; }
+// The loop's exit frame: native mode off 0 V; vesc SET_CURRENT 0.
+bool is_exit_off(const CanFrame& f) {
+  if (vesc()) {
+    return (f.id >> 8U) == drivers::vesc::kCmdSetCurrent && f.dlc == 4 && drivers::vesc::get_be32(f.data.data()) == 0;
+  }
+  proto::MotorCommand m{};
+  proto::DecodeCounters dc{};
+  return proto::decode(f, m, dc) == proto::CodecStatus::kOk && m.mode == proto::MotorMode::kOff && m.voltage_V == 0.0;
+}
+
 bool is_firmware_output(const CanFrame& f) {
-  return is_std(f) && (f.id == kIdCmdR || f.id == kIdCmdL || f.id == proto::kIdControllerStatus ||
-                       f.id == proto::kIdControllerErrors);
+  return is_cmd_r(f) || is_cmd_l(f) ||
+         (is_std(f) && (f.id == proto::kIdControllerStatus || f.id == proto::kIdControllerErrors));
 }
 
 bool is_firmware_input(const CanFrame& f) {
+  if (vesc() && is_vesc_frame(f)) {
+    const std::uint32_t c = f.id >> 8U;
+    return c == drivers::vesc::kCmdStatus || c == drivers::vesc::kCmdStatus4 || c == drivers::vesc::kCmdStatus5;
+  }
   if (!is_std(f)) return false;
   return std::find(proto::kFirmwareRxIds.begin(), proto::kFirmwareRxIds.end(), f.id) != proto::kFirmwareRxIds.end();
 }
 
 const char* output_name(std::uint32_t id) {
+  if (vesc() && id > CanFrame::kStdIdMask) {
+    return (id >> 8U) == drivers::vesc::kCmdSetDuty ? "VescSetDuty" : "VescSetCurrent";
+  }
   switch (id) {
     case kIdCmdR: return "MotorCommandR";
     case kIdCmdL: return "MotorCommandL";
@@ -79,6 +110,12 @@ std::string line_of(const CanFrame& f, std::int64_t t_ns, std::string_view iface
 std::string describe(const CanFrame& f) {
   proto::DecodeCounters dc{};
   char buf[160];
+  if (vesc() && f.extended && f.dlc == 4) {
+    const double scale = (f.id >> 8U) == drivers::vesc::kCmdSetDuty ? drivers::vesc::kDutyScale : drivers::vesc::kCurrentScale;
+    std::snprintf(buf, sizeof buf, "%s %.5f, vesc id %u", (f.id >> 8U) == 0 ? "duty" : "current A",
+                  static_cast<double>(drivers::vesc::get_be32(f.data.data())) / scale, static_cast<unsigned>(f.id & 0xFFU));
+    return buf;
+  }
   if (f.id == kIdCmdR || f.id == kIdCmdL) {
     proto::MotorCommand m{};
     if (proto::decode(f, m, dc) == proto::CodecStatus::kOk) {
@@ -114,6 +151,7 @@ struct Settings {
   int telemetry = -1;  // -1: from the log (ControllerStatus/Errors present)
   long long first_cycle = -1;  // -1: from the first Sync counter
   bool realtime = false;       // the firmware drained the bus right after Sync(k) (real-time loop)
+  drivers::DriverConfig drivers{};  // driver_profile=native|vesc, vesc_ids=R,L (as wmr-firmware ran)
   std::vector<std::pair<std::string, double>> gains;
 };
 
@@ -145,6 +183,13 @@ bool parse_settings(const std::vector<std::string>& args, Settings& s) {
         return false;
       }
       s.realtime = val == "realtime";
+    } else if (key == "driver_profile") {
+      if (!drivers::parse_profile_kind(val.c_str(), s.drivers.kind) || !drivers::profile_available(s.drivers.kind)) {
+        std::fprintf(stderr, "wmr-replay: --driver-profile: '%s' is not a driver profile of this firmware\n", val.c_str());
+        return false;
+      }
+    } else if (key == "vesc_ids") {
+      if (!drivers::parse_vesc_ids(kProg, "--vesc-ids", val.c_str(), s.drivers.vesc.ids)) return false;
     } else if (key.rfind("sofbc.", 0) == 0 || key.rfind("ofbc.", 0) == 0) {
       control::ControllerConfig probe{};
       if (!apply_gain(probe, key, 0.0)) {
@@ -235,8 +280,12 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   const bool log_has_telemetry = std::any_of(recs.begin(), recs.end(), [](const canlog::LogRecord& r) {
     return is_std(r.frame) && (r.frame.id == proto::kIdControllerStatus || r.frame.id == proto::kIdControllerErrors);
   });
+  g_profile = s.drivers;
   cc.telemetry = s.telemetry < 0 ? log_has_telemetry : s.telemetry == 1;
   cc.counters_track_k = !s.realtime;  // as wmr-firmware: lockstep counters are k mod 256
+  cc.drivers = s.drivers;
+  g_profile = s.drivers;
+  const drivers::DriverSet answer_probe(s.drivers);  // which frames complete a lockstep answer
 
   // 1. Cut the log into cycles. A cycle starts with its MotorCommandR (the firmware's first output);
   //    k comes from the latest Sync (the loop sends Sync(k & 0xFF) at the start of cycle k; skipped
@@ -287,26 +336,20 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
           after_answer.push_back(g);
         } else {
           pre.push_back(g);
-          if (have_sync && g.dlc == CanFrame::kMaxDlc && g.data[kStatusCounterByte] == (k % kSyncCounterModulo)) {
-            if (g.id == proto::kIdMotorStatusBase + 1) status_seen |= 1U;
-            if (g.id == proto::kIdMotorStatusBase + 2) status_seen |= 2U;
-          }
+          if (have_sync) status_seen |= answer_probe.answer_bits(g, k);
         }
         continue;
       }
       if (!is_firmware_output(f)) continue;  // heartbeats, other nodes' traffic
       // The loop's exit frames (mode off, 0 V, to both drivers, on every way out of wmr-firmware) follow
       // the last cycle without a Sync of their own: not a cycle.
-      if (have_sync && !synced && (f.id == kIdCmdR || (f.id == kIdCmdL && exit_pair))) {
-        proto::MotorCommand m{};
-        proto::DecodeCounters dc{};
-        if (proto::decode(f, m, dc) == proto::CodecStatus::kOk && m.mode == proto::MotorMode::kOff &&
-            m.voltage_V == 0.0 && (f.id == kIdCmdL || k_used)) {
-          exit_pair = f.id == kIdCmdR;
+      if (have_sync && !synced && (is_cmd_r(f) || (is_cmd_l(f) && exit_pair))) {
+        if (is_exit_off(f) && (is_cmd_l(f) || k_used)) {
+          exit_pair = is_cmd_r(f);
           continue;
         }
       }
-      if (f.id == kIdCmdR) {
+      if (is_cmd_r(f)) {
         if (have_sync) {
           if (k_used) k = last_k + 1;  // no Sync since the previous cycle
         } else {

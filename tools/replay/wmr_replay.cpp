@@ -90,6 +90,7 @@ struct Options {
                "                  [--allow-actuation] [--dry-run] [--no-rt] [--lenient] [--verbose] [--quiet]\n"
                "       wmr-replay --through-firmware LOG [--scenario fig3|s1|s2] [--controller sofbc|ofbc] [--nu X]\n"
                "                  [--mode lockstep|realtime] [--pose-stale N] [--no-telemetry] [--first-cycle K]\n"
+               "                  [--driver-profile native|vesc] [--vesc-ids R,L]\n"
                "                  [--set GAIN=VALUE]... [--lenient]\n"
                "    GAIN: sofbc.{k1,k2,lambda,kd,eps_t,nu,command_limit_V} | ofbc.{k1,k2,lambda,kd,eps_t}\n"
                "    Feeds the recorded pose/driver frames into the firmware's cycle (k from the Sync counters) and\n"
@@ -191,6 +192,8 @@ Options parse_args(int argc, char** argv) {
     else if (a == "--first-cycle") o.firmware_args.push_back("first_cycle=" + val());
     else if (a == "--no-telemetry") o.firmware_args.push_back("telemetry=0");
     else if (a == "--mode") o.firmware_args.push_back("mode=" + val());
+    else if (a == "--driver-profile") o.firmware_args.push_back("driver_profile=" + val());
+    else if (a == "--vesc-ids") o.firmware_args.push_back("vesc_ids=" + val());
     // (--through-firmware settings are checked, with their ranges, by replay::check_settings below)
     else if (a == "-h" || a == "--help") usage(0);
     else if (!a.empty() && a[0] == '-') {
