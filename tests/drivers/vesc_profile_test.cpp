@@ -210,3 +210,34 @@ TEST(VescProfile, BatterySagCompensated) {
 }
 
 }  // namespace
+
+namespace {
+
+// The emulated VESC's own command timeout: duty * V_in while commands come, released (coasting: the
+// back-EMF, zero current) once none came for timeout_s; SET_CURRENT 0 releases at once; foreign ids ignored.
+TEST(VescNode, CommandTimeoutReleasesAndForeignIdsIgnored) {
+  wmr::sim::drivers::VescNodeOptions no;
+  no.timeout_s = 0.5;
+  no.battery_V = 20.0;
+  const wmr::sim::PlantParams pp{};
+  wmr::sim::drivers::VescNode node(no, pp);
+  const double emf = pp.ka2_Nms_per_rad / pp.ka1_Nm_per_V;
+  EXPECT_TRUE(node.released(0, 0.0));  // never commanded
+  ASSERT_EQ(node.take(v::command_frame(v::kCmdSetDuty, 1, 50000)), 0);
+  EXPECT_EQ(node.take(v::command_frame(v::kCmdSetDuty, 9, 90000)), -1);  // another VESC's command
+  EXPECT_EQ(node.counters().foreign_id, 1U);
+  node.commit(0, 1.0);
+  EXPECT_DOUBLE_EQ(node.applied_V(0, 1.2, 3.0), 10.0);   // 0.5 * 20 V
+  EXPECT_DOUBLE_EQ(node.applied_V(0, 1.5, 3.0), 10.0);   // at the timeout: still on
+  EXPECT_DOUBLE_EQ(node.applied_V(0, 1.52, 3.0), emf * 3.0);  // past it: released, coasting
+  ASSERT_EQ(node.take(v::command_frame(v::kCmdSetDuty, 1, 95000 + 50000)), 0);  // 1.45 -> clamped 0.95
+  node.commit(0, 2.0);
+  EXPECT_DOUBLE_EQ(node.applied_V(0, 2.0, 0.0), 19.0);
+  EXPECT_EQ(node.counters().duty_clamped, 1U);
+  ASSERT_EQ(node.take(v::command_frame(v::kCmdSetCurrent, 1, 0)), 0);
+  node.commit(0, 2.02);
+  EXPECT_TRUE(node.released(0, 2.02));
+  EXPECT_DOUBLE_EQ(node.applied_V(0, 2.02, -1.0), -emf);
+}
+
+}  // namespace
