@@ -14,3 +14,7 @@ if(TARGET wmr_sim_node)
             $<TARGET_FILE:vesc_frames_dump>)
   set_tests_properties(drivers.vesc_dbc_canmatrix PROPERTIES LABELS drivers)
 endif()
+# [drivers] keys of the robot configuration (firmware/config).
+if(TARGET wmr_config)
+  wmr_add_gtest(drivers_config_test LABELS drivers SOURCES drivers_config_test.cpp LIBS wmr_config)
+endif()

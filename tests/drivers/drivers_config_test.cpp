@@ -1,0 +1,49 @@
+// [drivers] of the robot configuration (firmware/config, issue 11) for the vesc profile: the keys parse
+// into RobotConfig, equal VESC ids are refused with the line, a bad value names the key. Label drivers.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <string>
+
+#include "firmware/config/robot_config.hpp"
+
+namespace {
+using namespace wmr::config;
+
+ConfigResult load(const std::string& text, RobotConfig& c) {
+  c = RobotConfig::paper(PaperScenario::kS1);
+  return load_robot_config_text(text.data(), text.size(), "t.ini", c);
+}
+
+TEST(DriversConfig, VescKeysParse) {
+  RobotConfig c;
+  const ConfigResult r = load(
+      "[drivers]\nprofile = vesc\nvesc_right_id = 7\nvesc_left_id = 9\nvesc_nominal_V = 25.2\n"
+      "vesc_max_duty = 0.9\nvesc_status_timeout_cycles = 5\nvesc_min_input_V = 18\n", c);
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_EQ(c.driver_profile, DriverProfileKind::kVesc);
+  EXPECT_EQ(c.vesc_right_id, 7);
+  EXPECT_EQ(c.vesc_left_id, 9);
+  EXPECT_DOUBLE_EQ(c.vesc_nominal_V, 25.2);
+  EXPECT_DOUBLE_EQ(c.vesc_max_duty, 0.9);
+  EXPECT_EQ(c.vesc_status_timeout_cycles, 5U);
+  EXPECT_DOUBLE_EQ(c.vesc_min_input_V, 18.0);
+}
+
+TEST(DriversConfig, EqualVescIdsRefused) {
+  RobotConfig c;
+  const ConfigResult r = load("[drivers]\nprofile = vesc\nvesc_right_id = 4\nvesc_left_id = 4\n", c);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(std::strstr(r.message, "vesc_left_id"), nullptr) << r.message;
+}
+
+TEST(DriversConfig, OutOfRangeNamesTheKey) {
+  RobotConfig c;
+  const ConfigResult r = load("[drivers]\nprofile = vesc\nvesc_max_duty = 1.5\n", c);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(std::strstr(r.message, "vesc_max_duty"), nullptr) << r.message;
+  const ConfigResult r2 = load("[drivers]\nprofile = can\n", c);
+  EXPECT_FALSE(r2.ok());
+}
+
+}  // namespace
