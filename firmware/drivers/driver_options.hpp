@@ -1,5 +1,5 @@
 // Command-line options of the driver profiles, shared by wmr-firmware, wmr-emulator and
-// wmr-replay --through-firmware (until the robot configuration's [drivers] section takes them):
+// wmr-replay --through-firmware; they replace the robot configuration's [drivers] section (firmware/config):
 //   --driver-profile native|vesc|cia402   (default native)
 //   --vesc-ids R,L                       VESC controller ids of the right / left wheel, each in [0, 254], distinct (1,2)
 //   --vesc-nominal-V V                   V_in until the first STATUS_5, in [1, 100] V (24)
