@@ -5,11 +5,15 @@
 #   scripts/run-main.sh [--scenario fig3|s1|s2 | --config FILE] [--controller sofbc|ofbc] [--mode lockstep|realtime]
 #                       [--bus udp:GROUP[:PORT] | socketcan:IFACE] [--out DIR] [--tf SECONDS] [--nu X]
 #                       [--seed N] [--command-limit V] [--no-plots] [--no-compare] [--no-build] [--build-dir DIR]
-#                       [--firmware-args "..."] [--emulator-args "..."]
+#                       [--firmware-args "..."] [--emulator-args "..."] [--driver-profile native|vesc]
 #
 # --config FILE: a robot configuration (configs/README.md, e.g. configs/examples/small_indoor.ini) for the
 # firmware, the emulator and wmr-sim alike; the run length defaults to its [loop] duration_s, the plots'
 # voltage limit to its [plant] u_max_V, the log period to its [loop] rate_hz.
+# --driver-profile (issue 12): the motor drivers' protocol, given to both programs (native: wmr.dbc, the
+# default; vesc: the firmware speaks VESC CAN, the emulator impersonates two VESCs; cia402: CANopen CiA 402 drives).
+# Given only when set, so a --config file's [drivers] profile applies otherwise. The byte comparison
+# with wmr-sim is for native only (wmr-sim models the native wire; vesc quantises duty and V_in).
 # Defaults: s1, sofbc, lockstep, udp:239.74.163.2 (python-can's udp_multicast default group), out/main.
 # The UDP bus only ever runs inside a private network namespace this script creates (unshare -n, lo up,
 # 224.0.0.0/4 routed to lo): no multicast reaches the host network. A socketcan: bus runs in the current
@@ -38,6 +42,7 @@ BUILD=1
 BUILD_DIR="$ROOT/build/release"
 FW_ARGS=""
 EMU_ARGS=""
+PROFILE=""
 
 usage() { sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 
@@ -60,10 +65,14 @@ while [ $# -gt 0 ]; do
     --build-dir) BUILD_DIR="$2"; shift 2 ;;
     --firmware-args) FW_ARGS="$2"; shift 2 ;;
     --emulator-args) EMU_ARGS="$2"; shift 2 ;;
+    --driver-profile) PROFILE="$2"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "run-main: unknown argument $1" >&2; usage >&2; exit 2 ;;
   esac
 done
+case "$PROFILE" in ""|native|vesc|cia402) ;; *) echo "run-main: --driver-profile native|vesc|cia402" >&2; exit 2 ;; esac
+PROFILE_ARGS=()
+[ -n "$PROFILE" ] && PROFILE_ARGS=(--driver-profile "$PROFILE")
 case "$MODE" in lockstep|realtime) ;; *) echo "run-main: --mode lockstep|realtime" >&2; exit 2 ;; esac
 case "$BUS" in udp:*|socketcan:*) ;; *) echo "run-main: --bus udp:GROUP[:PORT] or socketcan:IFACE" >&2; exit 2 ;; esac
 # ini_value SECTION KEY: the value of KEY in [SECTION] of $CONFIG (comments stripped), empty if unset.
@@ -130,12 +139,13 @@ rm -f "$OUT/plant.csv" "$OUT/firmware.csv" "$OUT/log.csv" "$OUT/metrics.json"
 EMU_TF="$TF"
 # shellcheck disable=SC2086
 "$EMU" --bus "$BUS" --mode "$MODE" "${SCEN_ARGS[@]}" --tf "$EMU_TF" --seed "$SEED" \
-  --log "$OUT/plant.csv" $EMU_ARGS >"$OUT/emulator.txt" 2>&1 &
+  --log "$OUT/plant.csv" "${PROFILE_ARGS[@]}" $EMU_ARGS >"$OUT/emulator.txt" 2>&1 &
 EMU_PID=$!
 START_NS=$(date +%s%N)
 # shellcheck disable=SC2086
 if ! "$FW" --bus "$BUS" --mode "$MODE" "${SCEN_ARGS[@]}" "${CTRL_ARGS[@]}" --tf "$TF" \
-    --log "$OUT/firmware.csv" --stats "$OUT/firmware_stats.json" $FW_ARGS >"$OUT/firmware.txt" 2>&1; then
+    --log "$OUT/firmware.csv" --stats "$OUT/firmware_stats.json" \
+    "${PROFILE_ARGS[@]}" $FW_ARGS >"$OUT/firmware.txt" 2>&1; then
   echo "run-main: wmr-firmware failed:" >&2
   cat "$OUT/firmware.txt" >&2
   kill "$EMU_PID" 2>/dev/null || true
@@ -159,7 +169,7 @@ HIL_ARGS=(--plant "$OUT/plant.csv" --out "$OUT" "${HIL_EXTRA[@]}")
 "$HIL" "${HIL_ARGS[@]}"
 
 # 5. Lockstep: the same run in process, with the wire's quantisation, must give the same log.
-if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ -z "$EMU_ARGS" ]; then
+if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ -z "$EMU_ARGS" ] && [ "${PROFILE:-native}" = native ]; then
   "$SIM" "${SCEN_ARGS[@]}" "${CTRL_ARGS[@]}" --tf "$TF" --seed "$SEED" \
     --wire-quantisation --out "$OUT/sim" --quiet
   if cmp -s "$OUT/log.csv" "$OUT/sim/log.csv"; then

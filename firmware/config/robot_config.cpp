@@ -112,7 +112,13 @@ const KeyDef kKeys[] = {
     WMR_INT("bus", "right_node_id", "", 1, 127, true, right_node_id, long long, "right driver node (native: 1)"),
     WMR_INT("bus", "left_node_id", "", 1, 127, true, left_node_id, long long, "left driver node (native: 2)"),
     // [drivers]
-    WMR_WORD("drivers", "profile", "native", true, driver_profile, DriverProfileKind, "motor-driver protocol"),
+    WMR_WORD("drivers", "profile", "native|vesc", true, driver_profile, DriverProfileKind, "motor-driver protocol (firmware/drivers)"),
+    WMR_INT("drivers", "vesc_right_id", "", 0, 254, true, vesc_right_id, long long, "VESC id of the right wheel"),
+    WMR_INT("drivers", "vesc_left_id", "", 0, 254, true, vesc_left_id, long long, "VESC id of the left wheel"),
+    WMR_REAL("drivers", "vesc_nominal_V", "V", 1, 1.0, 100.0, true, c.vesc_nominal_V, "V_in until the first STATUS_5"),
+    WMR_REAL("drivers", "vesc_max_duty", "", 1, 0.01, 1.0, true, c.vesc_max_duty, "|duty| clamp"),
+    WMR_INT("drivers", "vesc_status_timeout_cycles", "cycles", 1, 1000, true, vesc_status_timeout_cycles, std::uint32_t, "VESC status age limit: driver lost"),
+    WMR_REAL("drivers", "vesc_min_input_V", "V", 1, 0.0, 100.0, true, c.vesc_min_input_V, "undervoltage fault below (0 = off)"),
     // [trajectory]
     WMR_WORD("trajectory", "kind", "paper|circle|line|figure_eight|waypoints", true, trajectory.kind, TrajectoryKind, "reference y_d(t)"),
     WMR_REAL("trajectory", "paper_center_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.paper.center_x_m, "x_g (Eq. 53)"),
@@ -429,6 +435,11 @@ void check_consistency(const RobotConfig& cfg, ConfigResult& r) {
     const int i = find_key(cfg.right_node_id != 1 ? "right_node_id" : "left_node_id");
     set_msg(r, ConfigError::kInconsistent, cfg.source[i].line,
             "drivers.profile = native uses the DBC's fixed ids: right_node_id = 1, left_node_id = 2");
+    return;
+  }
+  if (cfg.driver_profile == DriverProfileKind::kVesc && cfg.vesc_right_id == cfg.vesc_left_id) {
+    set_msg(r, ConfigError::kInconsistent, cfg.source[find_key("vesc_left_id")].line,
+            "drivers.vesc_right_id and vesc_left_id must differ");
     return;
   }
   if (cfg.trajectory.kind == TrajectoryKind::kWaypoints && cfg.trajectory.waypoint_file[0] == '\0') {

@@ -40,7 +40,8 @@ inline constexpr int kRateMax_hz = 500;
 
 enum class PaperScenario : std::uint8_t { kFig3 = 0, kS1 = 1, kS2 = 2 };
 enum class LoopModeSetting : std::uint8_t { kRealtime = 0, kLockstep = 1 };
-enum class DriverProfileKind : std::uint8_t { kNative = 0 };  // h5/h6 add kVesc, kCia402
+// Values as drivers::ProfileKind (firmware/drivers/driver_profile.hpp); h6 adds kCia402 = 2.
+enum class DriverProfileKind : std::uint8_t { kNative = 0, kVesc = 1 };
 enum class TrajectoryKind : std::uint8_t { kPaper = 0, kCircle, kLine, kFigureEight, kWaypoints };
 enum class WaypointTiming : std::uint8_t { kTimed = 0, kCruise = 1 };
 
@@ -93,6 +94,12 @@ struct RobotConfig {
   long long left_node_id = 2;
   // [drivers]
   DriverProfileKind driver_profile = DriverProfileKind::kNative;
+  long long vesc_right_id = 1;      // VESC controller ids (0..254; 255 is the VESC broadcast)
+  long long vesc_left_id = 2;
+  double vesc_nominal_V = 24.0;     // V_in until the first STATUS_5
+  double vesc_max_duty = 0.95;      // |duty| clamp
+  std::uint32_t vesc_status_timeout_cycles = 3;  // status older: driver lost
+  double vesc_min_input_V = 0.0;    // undervoltage fault below (0: off)
   // [trajectory]
   TrajectorySpec trajectory{};
 

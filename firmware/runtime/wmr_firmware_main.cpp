@@ -24,6 +24,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "firmware/drivers/driver_options.hpp"
 #include "firmware/config/robot_config.hpp"
 #include "firmware/config/waypoint_file.hpp"
 #include "firmware/runtime/cycle_log.hpp"
@@ -86,6 +87,7 @@ void usage() {
                "  --cpu N                    pin to CPU N, in [0, %d]\n"
                "  exit status: 0 done/stopped, 1 runtime error, 2 usage, 3 plant lost (lockstep)\n",
                CPU_SETSIZE - 1);
+  std::fputs(drivers::kDriverOptionsUsage, stderr);
 }
 
 // CLOCK_REALTIME: the clock of the kernel receive timestamps (SO_TIMESTAMPNS) of SocketCAN and UDP frames.
@@ -122,6 +124,7 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
   w.begin_object();
   w.string("mode", mode);
   w.string("result", runtime::to_string(result));
+  w.string("driver_profile", drivers::to_string(cycle.drivers().kind()));
   char crc_text[16];
   std::snprintf(crc_text, sizeof crc_text, "0x%08x", fingerprint);
   w.string("config_fingerprint", crc_text);  // firmware/config: CRC-32 of the effective configuration
@@ -151,6 +154,17 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
                                          c.e2e_estop.rejected() + c.e2e_reset.rejected());
   w.unsigned_integer("applied_checks", c.applied_checks);
   w.unsigned_integer("applied_mismatches", c.applied_mismatches);
+  w.begin_object("drivers");  // the driver profile's counters (firmware/drivers/driver_profile.hpp)
+  w.unsigned_integer("frames_taken", c.drivers.frames_taken);
+  w.unsigned_integer("frames_foreign_id", c.drivers.frames_foreign_id);
+  w.unsigned_integer("frames_std_ignored", c.drivers.frames_std_ignored);
+  w.unsigned_integer("frames_rejected", c.drivers.frames_rejected);
+  w.unsigned_integer("frames_emitted", c.drivers.frames_emitted);
+  w.unsigned_integer("frames_truncated", c.drivers.frames_truncated);
+  w.unsigned_integer("duty_clamped", c.drivers.duty_clamped);
+  w.unsigned_integer("startup_steps", c.drivers.startup_steps);
+  w.unsigned_integer("faults", c.drivers.faults);
+  w.end_object();
   w.begin_object("bus");
   w.unsigned_integer("tx_ok", b.tx_ok);
   w.unsigned_integer("tx_would_block", b.tx_would_block);
@@ -213,6 +227,8 @@ int main(int argc, char** argv) {
   bool lock_memory = false;
   bool telemetry = true;
   bool quiet = false;
+  drivers::DriverConfig driver_cfg;
+  bool cli_driver = false;  // a --driver-profile / --vesc-* option: they replace the [drivers] section
 
   for (int i = 1; i < argc; ++i) {
     const char* a = argv[i];
@@ -225,6 +241,10 @@ int main(int argc, char** argv) {
       return out != nullptr;
     };
     bool ok = true;
+    bool driver_option = false;
+    if (!drivers::take_driver_option(kProg, a, value, driver_cfg, driver_option)) return 2;
+    cli_driver = cli_driver || driver_option;
+    if (driver_option) continue;
     if (is("--bus")) {
       ok = text(bus_spec);
     } else if (is("--mode")) {
@@ -371,6 +391,33 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  // [drivers] (firmware/config) <-> drivers::DriverConfig; command-line driver options replace the section
+  // (and are written back, so the fingerprint and --print-config show what runs).
+  if (cli_driver) {
+    if (!drivers::profile_available(driver_cfg.kind) ||
+        !config::set_from_flag(rc, "drivers.profile", drivers::to_string(driver_cfg.kind)).ok()) {
+      std::fprintf(stderr, "%s: --driver-profile: %s is not built into this firmware\n", kProg,
+                   drivers::to_string(driver_cfg.kind));
+      return 2;
+    }
+    rc.vesc_right_id = driver_cfg.vesc.ids[0];
+    rc.vesc_left_id = driver_cfg.vesc.ids[1];
+    rc.vesc_nominal_V = driver_cfg.vesc.nominal_V;
+    rc.vesc_max_duty = driver_cfg.vesc.max_duty;
+    rc.vesc_status_timeout_cycles = driver_cfg.vesc.status_timeout_cycles;
+    rc.vesc_min_input_V = driver_cfg.vesc.min_input_V;
+    for (const char* k : {"vesc_right_id", "vesc_left_id", "vesc_nominal_V", "vesc_max_duty",
+                          "vesc_status_timeout_cycles", "vesc_min_input_V"}) {
+      (void)config::mark_flag(rc, k);
+    }
+  }
+  static_assert(static_cast<int>(config::DriverProfileKind::kVesc) == static_cast<int>(drivers::ProfileKind::kVesc));
+  driver_cfg.kind = static_cast<drivers::ProfileKind>(static_cast<std::uint8_t>(rc.driver_profile));
+  driver_cfg.vesc.ids = {static_cast<std::uint8_t>(rc.vesc_right_id), static_cast<std::uint8_t>(rc.vesc_left_id)};
+  driver_cfg.vesc.nominal_V = rc.vesc_nominal_V;
+  driver_cfg.vesc.max_duty = rc.vesc_max_duty;
+  driver_cfg.vesc.status_timeout_cycles = rc.vesc_status_timeout_cycles;
+  driver_cfg.vesc.min_input_V = rc.vesc_min_input_V;
   const std::uint32_t fingerprint = config::fingerprint(rc);
   if (print_config) {
     const bool ok = config::print_config(rc, stdout) && std::fflush(stdout) == 0;
@@ -402,6 +449,12 @@ int main(int argc, char** argv) {
   cc.supervisor = rc.supervisor;
   cc.period_s = rc.period_s();  // dt = 1 / rate_hz: the controller's step and the trajectory time t_k = k dt
   cc.telemetry = telemetry;
+  if (!drivers::profile_available(driver_cfg.kind)) {
+    std::fprintf(stderr, "%s: --driver-profile: %s is not built into this firmware\n", kProg,
+                 drivers::to_string(driver_cfg.kind));
+    return 2;
+  }
+  cc.drivers = driver_cfg;
   // Lockstep: the emulator's pose and status counters are k mod 256 (the data's age, deterministically).
   cc.counters_track_k = lo.mode == runtime::LoopMode::kLockstep;
   lockstep_timeout_ms = rc.lockstep_timeout_ms;
@@ -445,7 +498,8 @@ int main(int argc, char** argv) {
   }
   static hal::BusStorage bus_storage;
   hal::BusOptions bus_options;
-  bus_options.rx_ids = hal::protocol::kFirmwareRxIds;
+  // The native id filter passes 11-bit ids only: the other profiles' drivers (29-bit VESC ids) need all.
+  if (driver_cfg.kind == drivers::ProfileKind::kNative) bus_options.rx_ids = hal::protocol::kFirmwareRxIds;
   const hal::OpenStatus os = hal::open_bus(bus_spec, bus_storage, bus_options);
   if (os != hal::OpenStatus::kOk || bus_storage.bus() == nullptr) {
     std::fprintf(stderr, "%s: cannot open bus %s: %s\n", kProg, bus_spec, hal::to_string(os));
