@@ -15,6 +15,16 @@ Vec5 integrate_step(const PlantParams& p, const ModelOptions& o, Integrator meth
   return x + (h_s / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
 }
 
+Vec5 integrate_step_torque(const PlantParams& p, const ModelOptions& o, Integrator method, double t_s, const Vec5& x,
+                           const Vec2& tau_a_Nm, double h_s) {
+  const Vec5 k1 = torque_model_rate(p, o, t_s, x, tau_a_Nm);
+  if (method == Integrator::kEuler) return x + h_s * k1;
+  const Vec5 k2 = torque_model_rate(p, o, t_s + 0.5 * h_s, x + (0.5 * h_s) * k1, tau_a_Nm);
+  const Vec5 k3 = torque_model_rate(p, o, t_s + 0.5 * h_s, x + (0.5 * h_s) * k2, tau_a_Nm);
+  const Vec5 k4 = torque_model_rate(p, o, t_s + h_s, x + h_s * k3, tau_a_Nm);
+  return x + (h_s / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+}
+
 Plant::Plant(const PlantParams& params, const PlantOptions& options, const Vec3& initial_pose)
     : params_(params), options_(options), rng_(options.seed) {
   state_.q = initial_pose;
@@ -46,6 +56,25 @@ Vec2 Plant::advance(double dt_s, const Vec2& u_cmd_V) {
   state_.v = x.tail<2>();
   state_.t_s = t0 + dt_s;
   return u_as_V_;
+}
+
+void Plant::advance_torque(double dt_s, const Vec2& tau_a_Nm) {
+  Vec2 tau = Vec2::Zero();
+  for (int i = 0; i < 2; ++i) tau(i) = std::isfinite(tau_a_Nm(i)) ? tau_a_Nm(i) : 0.0;
+  u_as_V_ = tau / params_.ka1_Nm_per_V;
+  if (!(dt_s > 0.0)) return;
+  const double step = options_.step_s > 0.0 ? options_.step_s : dt_s;
+  const auto n = static_cast<long>(std::max(1.0, std::ceil(dt_s / step - 1e-9)));
+  const double h = dt_s / static_cast<double>(n);
+  Vec5 x;
+  x << state_.q, state_.v;
+  const double t0 = state_.t_s;
+  for (long i = 0; i < n; ++i) {
+    x = integrate_step_torque(params_, options_.model, options_.integrator, t0 + static_cast<double>(i) * h, x, tau, h);
+  }
+  state_.q = x.head<3>();
+  state_.v = x.tail<2>();
+  state_.t_s = t0 + dt_s;
 }
 
 Vec2 Plant::output() const { return control::lookahead_point(params_.geometry(), state_.q(0), state_.q(1), state_.q(2)); }

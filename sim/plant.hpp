@@ -50,6 +50,10 @@ class Plant {
 
   // Hold u_cmd_V (after the driver clamp) for dt_s and integrate. Returns the applied voltages u_as.
   Vec2 advance(double dt_s, const Vec2& u_cmd_V);
+  // Torque-source actuators (CiA 402 cyclic synchronous torque): hold the wheel torques tau_a for dt_s and
+  // integrate Eqs. 1, 2, 52 with them (torque_model_rate: no Eq. 3, no back-EMF). Non-finite torques are 0.
+  // applied_voltage_V() is then the voltage equivalent tau_a / ka1 (for logs), not a voltage.
+  void advance_torque(double dt_s, const Vec2& tau_a_Nm);
 
   // True output y = h(q) (Eq. 49), noiseless.
   [[nodiscard]] Vec2 output() const;
@@ -72,5 +76,8 @@ class Plant {
 // One integration step of x' = f(t, x, u) with u held (exposed for the convergence test).
 [[nodiscard]] Vec5 integrate_step(const PlantParams& p, const ModelOptions& o, Integrator method, double t_s,
                                   const Vec5& x, const Vec2& u_as_V, double h_s);
+// The same with the wheel torques held (torque_model_rate).
+[[nodiscard]] Vec5 integrate_step_torque(const PlantParams& p, const ModelOptions& o, Integrator method, double t_s,
+                                         const Vec5& x, const Vec2& tau_a_Nm, double h_s);
 
 }  // namespace wmr::sim

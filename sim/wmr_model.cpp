@@ -49,11 +49,15 @@ Vec2 actuator_torque(const PlantParams& p, const Vec2& u_as_V, const Vec2& v) {
 }
 
 Vec5 full_model_rate(const PlantParams& p, const ModelOptions& o, double t_s, const Vec5& x, const Vec2& u_as_V) {
+  const Vec2 v{x(3), x(4)};
+  return torque_model_rate(p, o, t_s, x, actuator_torque(p, u_as_V, v));
+}
+
+Vec5 torque_model_rate(const PlantParams& p, const ModelOptions& o, double t_s, const Vec5& x, const Vec2& tau_a_Nm) {
   const double phi = x(2);
   const Vec2 v{x(3), x(4)};
   // Eq. 2 solved for v' (M1 is diagonal): v' = M1^-1 (B1 tau_a - C1 v - tau_d1).
-  const Vec2 rhs = b1_matrix(p) * actuator_torque(p, u_as_V, v) - c1_matrix(p, v(1)) * v -
-                   uncertainty_torque(p, o, t_s, v);
+  const Vec2 rhs = b1_matrix(p) * tau_a_Nm - c1_matrix(p, v(1)) * v - uncertainty_torque(p, o, t_s, v);
   Vec5 dx;
   dx(0) = std::cos(phi) * v(0);  // Eq. 1, S(q) of Eq. 48
   dx(1) = std::sin(phi) * v(0);

@@ -41,6 +41,10 @@ struct ModelOptions {
 // x' = f(t, x, u_as): Eqs. 1-3 and 52 with Eq. 48. u_as must already be saturated.
 [[nodiscard]] Vec5 full_model_rate(const PlantParams& p, const ModelOptions& o, double t_s, const Vec5& x,
                                    const Vec2& u_as_V);
+// x' = f(t, x) with the wheel torques tau_a given directly (Eqs. 1, 2, 52; no Eq. 3): a torque-source
+// actuator (CiA 402 cyclic synchronous torque: the drive's current loop removes the back-EMF term Ka2 X1 v).
+[[nodiscard]] Vec5 torque_model_rate(const PlantParams& p, const ModelOptions& o, double t_s, const Vec5& x,
+                                     const Vec2& tau_a_Nm);
 
 // Kinetic energy 0.5 v^T M1 v (J).
 [[nodiscard]] double kinetic_energy_J(const PlantParams& p, const Vec2& v);

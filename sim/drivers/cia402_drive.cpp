@@ -1,0 +1,414 @@
+#include "sim/drivers/cia402_drive.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace wmr::sim::drivers {
+
+namespace co = hal::canopen;
+using co::DriveState;
+
+namespace {
+
+constexpr double kTimeEps_s = 1e-9;
+constexpr std::uint8_t kMaxMapEntries = 8;
+constexpr unsigned kMaxPdoBits = 64;
+constexpr std::uint32_t kVendorId = 0x00000571U;     // emulator identity (not a registered CiA vendor id)
+constexpr std::uint32_t kProductCode = 0x0000402AU;
+constexpr std::uint32_t kRevision = 0x00010000U;
+constexpr std::uint8_t kErrRegGeneric = 0x01;        // 0x1001 bit 0
+constexpr std::uint8_t kErrRegCurrent = 0x02;        // bit 1
+constexpr std::uint8_t kErrRegCommunication = 0x10;  // bit 4
+constexpr double kPermille = 1000.0;
+constexpr double kMilli = 1000.0;
+constexpr double kQuickStopRamp_s = 0.1;  // quick stop -> Switch on disabled (605A = 2)
+
+bool is_comm(std::uint16_t index) { return index == co::kObjRpdo1Comm || index == co::kObjTpdo1Comm; }
+bool is_map(std::uint16_t index) { return index == co::kObjRpdo1Map || index == co::kObjTpdo1Map; }
+std::uint16_t comm_of_map(std::uint16_t map_index) {
+  return map_index == co::kObjRpdo1Map ? co::kObjRpdo1Comm : co::kObjTpdo1Comm;
+}
+
+}  // namespace
+
+Cia402Drive::Cia402Drive(const Cia402DriveOptions& options)
+    : options_(options), sdo_(options.node_id, od_), nmt_(options.node_id) {
+  build_dictionary();
+  sdo_.inject_abort(options_.sdo_abort);
+  od_.set_write_hook([this](std::uint16_t i, std::uint8_t s, std::int64_t v) { return check_write(i, s, v); });
+  od_.set_written_hook([this](std::uint16_t i, std::uint8_t s) { written(i, s); });
+}
+
+void Cia402Drive::build_dictionary() {
+  const std::uint8_t n = options_.node_id;
+  using T = OdType;
+  using A = OdAccess;
+  auto add = [this](std::uint16_t index, std::uint8_t sub, const char* name, T type, A access, std::int64_t value,
+                    bool pdo = false, const char* object = "") {
+    od_.add(OdEntry{index, sub, name, type, access, value, pdo, value, object});
+  };
+  add(co::kObjDeviceType, 0, "Device type", T::kU32, A::kConst, co::kDeviceType402);
+  add(co::kObjErrorRegister, 0, "Error register", T::kU8, A::kRo, 0);
+  add(co::kObjConsumerHeartbeat, 0, "Highest sub-index supported", T::kU8, A::kConst, 1, false, "Consumer heartbeat time");
+  add(co::kObjConsumerHeartbeat, 1, "Consumer heartbeat time 1", T::kU32, A::kRw, 0, false, "Consumer heartbeat time");
+  add(co::kObjProducerHeartbeat, 0, "Producer heartbeat time", T::kU16, A::kRw, 0);
+  add(co::kObjIdentity, 0, "Highest sub-index supported", T::kU8, A::kConst, 4, false, "Identity object");
+  add(co::kObjIdentity, 1, "Vendor-ID", T::kU32, A::kRo, kVendorId, false, "Identity object");
+  add(co::kObjIdentity, 2, "Product code", T::kU32, A::kRo, kProductCode, false, "Identity object");
+  add(co::kObjIdentity, 3, "Revision number", T::kU32, A::kRo, kRevision, false, "Identity object");
+  add(co::kObjIdentity, 4, "Serial number", T::kU32, A::kRo, n, false, "Identity object");
+  add(co::kObjRpdo1Comm, 0, "Highest sub-index supported", T::kU8, A::kConst, 2, false, "RPDO1 communication parameter");
+  add(co::kObjRpdo1Comm, 1, "COB-ID used by RPDO", T::kU32, A::kRw, co::kCobRpdo1Base + n, false,
+      "RPDO1 communication parameter");
+  add(co::kObjRpdo1Comm, 2, "Transmission type", T::kU8, A::kRw, 0xFF, false, "RPDO1 communication parameter");
+  add(co::kObjRpdo1Map, 0, "Number of mapped objects", T::kU8, A::kRw, 1, false, "RPDO1 mapping parameter");
+  add(co::kObjTpdo1Comm, 0, "Highest sub-index supported", T::kU8, A::kConst, 2, false, "TPDO1 communication parameter");
+  add(co::kObjTpdo1Comm, 1, "COB-ID used by TPDO", T::kU32, A::kRw, co::kCobTpdo1Base + n, false,
+      "TPDO1 communication parameter");
+  add(co::kObjTpdo1Comm, 2, "Transmission type", T::kU8, A::kRw, 0xFF, false, "TPDO1 communication parameter");
+  add(co::kObjTpdo1Map, 0, "Number of mapped objects", T::kU8, A::kRw, 1, false, "TPDO1 mapping parameter");
+  static const char* const kMapNames[kMaxMapEntries] = {
+      "Mapping entry 1", "Mapping entry 2", "Mapping entry 3", "Mapping entry 4",
+      "Mapping entry 5", "Mapping entry 6", "Mapping entry 7", "Mapping entry 8"};
+  for (std::uint8_t s = 1; s <= kMaxMapEntries; ++s) {
+    add(co::kObjRpdo1Map, s, kMapNames[s - 1], T::kU32, A::kRw,
+        s == 1 ? co::map_entry(co::kObjControlword, 0, 16) : 0, false, "RPDO1 mapping parameter");
+    add(co::kObjTpdo1Map, s, kMapNames[s - 1], T::kU32, A::kRw,
+        s == 1 ? co::map_entry(co::kObjStatusword, 0, 16) : 0, false, "TPDO1 mapping parameter");
+  }
+  add(co::kObjAbortConnection, 0, "Abort connection option code", T::kI16, A::kRw, 1);
+  add(0x603F, 0, "Error code", T::kU16, A::kRo, 0, true);
+  add(co::kObjControlword, 0, "Controlword", T::kU16, A::kRw, 0, true);
+  add(co::kObjStatusword, 0, "Statusword", T::kU16, A::kRo, co::statusword_of(DriveState::kSwitchOnDisabled), true);
+  add(co::kObjQuickStopOption, 0, "Quick stop option code", T::kI16, A::kRw, 2);
+  add(co::kObjModesOfOperation, 0, "Modes of operation", T::kI8, A::kRw, 0, true);
+  add(co::kObjModesDisplay, 0, "Modes of operation display", T::kI8, A::kRo, 0, true);
+  add(co::kObjPositionActual, 0, "Position actual value", T::kI32, A::kRo, 0, true);
+  add(co::kObjTargetTorque, 0, "Target torque", T::kI16, A::kRw, 0, true);
+  add(co::kObjMaxTorque, 0, "Max torque", T::kU16, A::kRw, options_.max_torque_permille, true);
+  add(co::kObjRatedTorque, 0, "Motor rated torque", T::kU32, A::kRw, options_.rated_torque_mNm);
+  add(co::kObjTorqueActual, 0, "Torque actual value", T::kI16, A::kRo, 0, true);
+}
+
+bool Cia402Drive::pdo_valid(std::uint16_t comm_index) const {
+  return (static_cast<std::uint32_t>(od_.get(comm_index, 1)) & co::kPdoCobIdInvalid) == 0;
+}
+
+std::uint32_t Cia402Drive::check_write(std::uint16_t index, std::uint8_t sub, std::int64_t value) {
+  if (index == co::kObjModesOfOperation) {
+    // Only cyclic synchronous torque (10) is implemented.
+    return value == co::kModeCyclicSyncTorque ? 0 : co::kAbortValueRange;
+  }
+  if (index == co::kObjAbortConnection) return value >= 0 && value <= 3 ? 0 : co::kAbortValueRange;
+  if (index == co::kObjQuickStopOption) return value >= 0 && value <= 8 ? 0 : co::kAbortValueRange;
+  if (index == co::kObjRatedTorque) return value > 0 ? 0 : co::kAbortValueRange;
+  if (is_comm(index) && sub == 1) {
+    const auto v = static_cast<std::uint32_t>(value);
+    const auto old = static_cast<std::uint32_t>(od_.get(index, 1));
+    const bool was_valid = (old & co::kPdoCobIdInvalid) == 0;
+    const bool stays_valid = (v & co::kPdoCobIdInvalid) == 0;
+    if ((v & 0x1FFFF800U & ~co::kPdoCobIdInvalid) != 0) return co::kAbortValueRange;  // 29-bit / reserved bits
+    // CiA 301 7.5.2.35: the COB-id of a valid PDO may not be changed.
+    if (was_valid && stays_valid && (v & 0x7FFU) != (old & 0x7FFU)) return co::kAbortValueRange;
+    return 0;
+  }
+  if (is_comm(index) && sub == 2) {
+    return (value >= 0 && value <= 240) || value == 0xFE || value == 0xFF ? 0 : co::kAbortValueRange;
+  }
+  if (is_map(index)) {
+    // CiA 301 7.5.2.36: mapping changes only with the PDO disabled and (entries) with sub 0 = 0.
+    if (pdo_valid(comm_of_map(index))) return co::kAbortDeviceState;
+    const bool rpdo = index == co::kObjRpdo1Map;
+    auto check_entry = [&](std::uint32_t e) -> std::uint32_t {
+      const auto obj = static_cast<std::uint16_t>(e >> 16U);
+      const auto osub = static_cast<std::uint8_t>((e >> 8U) & 0xFFU);
+      const auto bits = static_cast<std::uint8_t>(e & 0xFFU);
+      const OdEntry* o = od_.find(obj, osub);
+      if (o == nullptr) return od_.has_index(obj) ? co::kAbortNoSubindex : co::kAbortNoObject;
+      if (!o->pdo_mappable || bits != 8U * size_of(o->type)) return co::kAbortCannotMap;
+      if (rpdo && o->access != OdAccess::kRw) return co::kAbortCannotMap;
+      return 0;
+    };
+    if (sub == 0) {
+      if (value < 0 || value > kMaxMapEntries) return co::kAbortValueRange;
+      unsigned total = 0;
+      for (std::uint8_t s = 1; s <= value; ++s) {
+        const auto e = static_cast<std::uint32_t>(od_.get(index, s));
+        if (const std::uint32_t c = check_entry(e); c != 0) return c;
+        total += e & 0xFFU;
+      }
+      return total <= kMaxPdoBits ? 0 : co::kAbortPdoLength;
+    }
+    if (od_.get(index, 0) != 0) return co::kAbortDeviceState;
+    return value == 0 ? 0 : check_entry(static_cast<std::uint32_t>(value));
+  }
+  return 0;
+}
+
+void Cia402Drive::written(std::uint16_t index, std::uint8_t /*sub*/) {
+  if (index == co::kObjControlword) controlword(static_cast<std::uint16_t>(od_.get(index, 0)));
+  if (index == co::kObjModesOfOperation) od_.set(co::kObjModesDisplay, 0, od_.get(index, 0));
+}
+
+std::uint16_t Cia402Drive::statusword() const { return co::statusword_of(state_); }
+
+void Cia402Drive::controlword(std::uint16_t cw) {
+  const bool reset_edge = (cw & co::kCwFaultReset) != 0 && (last_cw_ & co::kCwFaultReset) == 0;
+  last_cw_ = cw;
+  switch (state_) {
+    case DriveState::kFault:
+      if (reset_edge) {  // transition 15
+        state_ = DriveState::kSwitchOnDisabled;
+        od_.set(co::kObjErrorRegister, 0, 0);
+        od_.set(0x603F, 0, 0);
+        emcy(co::kEmcyNoError, scratch_);  // error reset
+      }
+      break;
+    case DriveState::kFaultReactionActive:
+    case DriveState::kNotReadyToSwitchOn:
+    case DriveState::kUnknown:
+      break;
+    default: {
+      if ((cw & co::kCwFaultReset) != 0) break;  // bit 7 set: no other command acts (CiA 402-2 Table 31)
+      const bool disable_voltage = (cw & 0x02U) == 0;
+      const bool quick_stop = (cw & 0x06U) == 0x02U;
+      const bool shutdown = (cw & 0x07U) == 0x06U;
+      const bool switch_on = (cw & 0x0FU) == 0x07U;
+      const bool enable = (cw & 0x0FU) == 0x0FU;
+      const DriveState s = state_;
+      if (disable_voltage) {
+        state_ = DriveState::kSwitchOnDisabled;  // 7, 9, 10, 12
+      } else if (quick_stop) {
+        state_ = s == DriveState::kOperationEnabled ? DriveState::kQuickStopActive  // 11
+                 : s == DriveState::kQuickStopActive ? s
+                                                      : DriveState::kSwitchOnDisabled;  // 7, 10
+      } else if (shutdown) {
+        if (s == DriveState::kSwitchOnDisabled || s == DriveState::kSwitchedOn || s == DriveState::kOperationEnabled) {
+          state_ = DriveState::kReadyToSwitchOn;  // 2, 6, 8
+        }
+      } else if (switch_on) {
+        if (s == DriveState::kReadyToSwitchOn || s == DriveState::kOperationEnabled) state_ = DriveState::kSwitchedOn;
+      } else if (enable) {
+        if (s == DriveState::kSwitchedOn || s == DriveState::kReadyToSwitchOn) state_ = DriveState::kOperationEnabled;
+        const std::int64_t qs = od_.get(co::kObjQuickStopOption, 0);
+        if (s == DriveState::kQuickStopActive && qs >= 5) state_ = DriveState::kOperationEnabled;  // 16
+      }
+      break;
+    }
+  }
+  od_.set(co::kObjStatusword, 0, statusword());
+}
+
+void Cia402Drive::emcy(std::uint16_t code, std::vector<hal::CanFrame>& out) {
+  if (nmt_.state() == co::NmtState::kStopped || nmt_.state() == co::NmtState::kBootUp) return;
+  hal::CanFrame f = co::std_frame(co::kCobEmcyBase + options_.node_id, 8);
+  co::put_le16(f, 0, code);
+  f.data[2] = static_cast<std::uint8_t>(od_.get(co::kObjErrorRegister, 0));
+  out.push_back(f);
+  ++counters_.emcys;
+}
+
+void Cia402Drive::enter_fault(std::uint16_t code, double /*t_s*/, std::vector<hal::CanFrame>& out) {
+  state_ = DriveState::kFault;  // via Fault reaction active (13, 14): the torque is 0 at once
+  std::uint8_t reg = kErrRegGeneric;
+  if ((code & 0xF000U) == 0x2000U) reg |= kErrRegCurrent;
+  if ((code & 0xF000U) == 0x8000U) reg |= kErrRegCommunication;
+  od_.set(co::kObjErrorRegister, 0, reg);
+  od_.set(0x603F, 0, code);
+  od_.set(co::kObjStatusword, 0, statusword());
+  emcy(code, out);
+}
+
+void Cia402Drive::abort_connection(double t_s, std::vector<hal::CanFrame>& out) {
+  if (state_ != DriveState::kOperationEnabled) return;
+  switch (od_.get(co::kObjAbortConnection, 0)) {
+    case 1: enter_fault(co::kEmcyHeartbeat, t_s, out); break;
+    case 2: state_ = DriveState::kSwitchOnDisabled; break;
+    case 3: state_ = DriveState::kQuickStopActive; break;
+    default: break;
+  }
+  od_.set(co::kObjStatusword, 0, statusword());
+}
+
+void Cia402Drive::power_on(double t_s, std::vector<hal::CanFrame>& out) {
+  if (options_.never_boot) return;
+  od_.reset_range(0x1000, 0xFFFF);
+  state_ = options_.fault_at_start ? DriveState::kFault : DriveState::kSwitchOnDisabled;
+  last_cw_ = 0;
+  booted_ = true;
+  nmt_.boot(t_s, out);
+  if (options_.fault_at_start) {
+    enter_fault(options_.start_fault_code, t_s, out);
+  }
+  od_.set(co::kObjStatusword, 0, statusword());
+}
+
+void Cia402Drive::reset_communication(double t_s, std::vector<hal::CanFrame>& out) {
+  od_.reset_range(0x1000, 0x1FFF);
+  // The error register is an application object in practice: keep it consistent with the state.
+  if (state_ == DriveState::kFault) {
+    const std::uint16_t code = static_cast<std::uint16_t>(od_.get(0x603F, 0));
+    std::uint8_t reg = kErrRegGeneric;
+    if ((code & 0xF000U) == 0x2000U) reg |= kErrRegCurrent;
+    od_.set(co::kObjErrorRegister, 0, reg);
+  }
+  pending_rpdo_ = false;
+  nmt_.boot(t_s, out);
+}
+
+void Cia402Drive::apply_rpdo(const hal::CanFrame& f) {
+  const auto n = static_cast<std::uint8_t>(od_.get(co::kObjRpdo1Map, 0));
+  unsigned bit = 0;
+  for (std::uint8_t s = 1; s <= n; ++s) {
+    const auto e = static_cast<std::uint32_t>(od_.get(co::kObjRpdo1Map, s));
+    const unsigned bits = e & 0xFFU;
+    std::uint32_t raw = 0;
+    for (unsigned b = 0; b < bits / 8U; ++b) raw |= static_cast<std::uint32_t>(f.data[bit / 8U + b]) << (8U * b);
+    bit += bits;
+    (void)od_.write(static_cast<std::uint16_t>(e >> 16U), static_cast<std::uint8_t>((e >> 8U) & 0xFFU), raw, 0, false);
+  }
+  const auto target = static_cast<std::int16_t>(od_.get(co::kObjTargetTorque, 0));
+  if (target != 0 && state_ != DriveState::kOperationEnabled) ++counters_.torque_refused;
+}
+
+hal::CanFrame Cia402Drive::build_tpdo() const {
+  const auto n = static_cast<std::uint8_t>(od_.get(co::kObjTpdo1Map, 0));
+  hal::CanFrame f = co::std_frame(static_cast<std::uint32_t>(od_.get(co::kObjTpdo1Comm, 1)) & 0x7FFU, 0);
+  unsigned bit = 0;
+  for (std::uint8_t s = 1; s <= n; ++s) {
+    const auto e = static_cast<std::uint32_t>(od_.get(co::kObjTpdo1Map, s));
+    const unsigned bits = e & 0xFFU;
+    const auto raw = static_cast<std::uint32_t>(
+        static_cast<std::uint64_t>(od_.get(static_cast<std::uint16_t>(e >> 16U), static_cast<std::uint8_t>((e >> 8U) & 0xFFU))) &
+        0xFFFFFFFFULL);
+    for (unsigned b = 0; b < bits / 8U; ++b) f.data[bit / 8U + b] = static_cast<std::uint8_t>((raw >> (8U * b)) & 0xFFU);
+    bit += bits;
+  }
+  f.dlc = static_cast<std::uint8_t>(bit / 8U);
+  return f;
+}
+
+double Cia402Drive::motor_torque_Nm() const {
+  if (state_ != DriveState::kOperationEnabled || nmt_.state() != co::NmtState::kOperational ||
+      od_.get(co::kObjModesOfOperation, 0) != co::kModeCyclicSyncTorque) {
+    return 0.0;
+  }
+  const auto max = static_cast<double>(od_.get(co::kObjMaxTorque, 0));
+  const double permille = std::clamp(static_cast<double>(od_.get(co::kObjTargetTorque, 0)), -max, max);
+  return permille / kPermille * static_cast<double>(od_.get(co::kObjRatedTorque, 0)) / kMilli;
+}
+
+void Cia402Drive::set_wheel_angle(double wheel_rad) {
+  const double inc = wheel_rad / (2.0 * std::numbers::pi) * options_.gear_ratio *
+                     static_cast<double>(options_.increments_per_motor_rev);
+  const auto wrapped = static_cast<std::int32_t>(
+      static_cast<std::uint32_t>(static_cast<std::uint64_t>(std::llround(inc)) & 0xFFFFFFFFULL));
+  od_.set(co::kObjPositionActual, 0, wrapped);
+}
+
+void Cia402Drive::on_frame(const hal::CanFrame& f, double t_s, std::vector<hal::CanFrame>& out) {
+  if (!booted_ || f.extended || f.rtr || f.error) return;
+  scratch_.clear();
+  if (f.id == co::kCobNmt) {
+    const co::NmtState before = nmt_.state();
+    switch (nmt_.on_nmt(f)) {
+      case NmtEvent::kResetNode:
+        power_on(t_s, out);
+        return;
+      case NmtEvent::kResetCommunication:
+        reset_communication(t_s, out);
+        return;
+      case NmtEvent::kStateChanged:
+        if (before == co::NmtState::kOperational) abort_connection(t_s, out);
+        break;
+      case NmtEvent::kNone: break;
+    }
+    return;
+  }
+  if (f.id == co::kCobSdoRxBase + options_.node_id) {
+    if (nmt_.state() == co::NmtState::kStopped) return;  // no SDO in stopped
+    if (const auto r = sdo_.handle(f)) out.push_back(*r);
+    for (const hal::CanFrame& e : scratch_) out.push_back(e);
+    return;
+  }
+  const auto watch = static_cast<std::uint32_t>(od_.get(co::kObjConsumerHeartbeat, 1));
+  nmt_.on_heartbeat(f, t_s, static_cast<std::uint8_t>((watch >> 16U) & 0x7FU));
+  if (nmt_.state() == co::NmtState::kOperational && pdo_valid(co::kObjRpdo1Comm) &&
+      f.id == (static_cast<std::uint32_t>(od_.get(co::kObjRpdo1Comm, 1)) & 0x7FFU)) {
+    unsigned bits = 0;
+    for (std::uint8_t s = 1; s <= od_.get(co::kObjRpdo1Map, 0); ++s) bits += static_cast<std::uint32_t>(od_.get(co::kObjRpdo1Map, s)) & 0xFFU;
+    if (f.dlc * 8U < bits) {
+      ++counters_.rpdos_ignored;  // CiA 301: too short a PDO is not processed
+      return;
+    }
+    ++counters_.rpdos;
+    const std::int64_t type = od_.get(co::kObjRpdo1Comm, 2);
+    if (options_.actuate_on_sync && type >= 1 && type <= 240) {
+      pending_ = f;
+      pending_rpdo_ = true;
+    } else {
+      apply_rpdo(f);
+    }
+    for (const hal::CanFrame& e : scratch_) out.push_back(e);
+    return;
+  }
+  if (f.id == co::kCobRpdo1Base + options_.node_id) ++counters_.rpdos_ignored;
+}
+
+void Cia402Drive::timers(double t_s, std::vector<hal::CanFrame>& out) {
+  if (!booted_) return;
+  if (options_.heartbeat_stop_s >= 0.0 && t_s >= options_.heartbeat_stop_s - kTimeEps_s) nmt_.set_producer_stopped(true);
+  nmt_.produce(t_s, static_cast<std::uint16_t>(od_.get(co::kObjProducerHeartbeat, 0)), out);
+  const auto watch = static_cast<std::uint32_t>(od_.get(co::kObjConsumerHeartbeat, 1));
+  if (nmt_.consumer_expired(t_s, static_cast<std::uint16_t>(watch & 0xFFFFU))) {
+    ++counters_.heartbeat_events;
+    if (state_ == DriveState::kOperationEnabled && od_.get(co::kObjAbortConnection, 0) == 1) {
+      abort_connection(t_s, out);  // the fault's EMCY carries 0x8130
+    } else {
+      emcy(co::kEmcyHeartbeat, out);
+      abort_connection(t_s, out);
+    }
+  }
+  if (!injected_fault_done_ && options_.fault_at_s >= 0.0 && t_s >= options_.fault_at_s - kTimeEps_s) {
+    injected_fault_done_ = true;
+    enter_fault(options_.fault_code, t_s, out);
+  }
+  if (!quick_stop_done_ && options_.quick_stop_at_s >= 0.0 && t_s >= options_.quick_stop_at_s - kTimeEps_s) {
+    quick_stop_done_ = true;  // the drive's own quick-stop input
+    if (state_ == DriveState::kOperationEnabled) state_ = DriveState::kQuickStopActive;
+  }
+  // Quick stop with option 0..4: the motion stops (torque 0 at once in torque mode), then after the ramp
+  // time Switch on disabled; 5..8 stay in Quick stop active.
+  if (state_ != DriveState::kQuickStopActive) {
+    qs_since_s_ = -1.0;
+  } else if (qs_since_s_ < 0.0) {
+    qs_since_s_ = t_s;
+  } else if (od_.get(co::kObjQuickStopOption, 0) <= 4 && t_s - qs_since_s_ >= kQuickStopRamp_s - kTimeEps_s) {
+    state_ = DriveState::kSwitchOnDisabled;
+  }
+  od_.set(co::kObjStatusword, 0, statusword());
+}
+
+void Cia402Drive::tick(double t_s, std::vector<hal::CanFrame>& out) { timers(t_s, out); }
+
+void Cia402Drive::on_sync(double t_s, std::vector<hal::CanFrame>& out) {
+  if (!booted_) return;
+  ++counters_.syncs;
+  scratch_.clear();
+  if (pending_rpdo_) {
+    pending_rpdo_ = false;
+    apply_rpdo(pending_);
+  }
+  for (const hal::CanFrame& e : scratch_) out.push_back(e);
+  timers(t_s, out);
+  od_.set(co::kObjTorqueActual, 0,
+          static_cast<std::int16_t>(std::lround(motor_torque_Nm() * kMilli * kPermille /
+                                                static_cast<double>(od_.get(co::kObjRatedTorque, 0)))));
+  if (nmt_.state() == co::NmtState::kOperational && pdo_valid(co::kObjTpdo1Comm)) {
+    out.push_back(build_tpdo());
+    ++counters_.tpdos;
+  }
+}
+
+}  // namespace wmr::sim::drivers

@@ -1,0 +1,117 @@
+// An emulated CiA 402 servo drive in cyclic synchronous torque mode (issue 12): object dictionary + SDO
+// server (canopen_od.hpp), NMT + heartbeat (canopen_nmt.hpp), PDO1 mapping applied from the SDO writes, the
+// CiA 402 state machine (torque only in Operation enabled), EMCY on faults, and a torque-source actuator:
+// the plant gets the wheel torque gear_ratio * motor torque directly (sim::Plant::advance_torque), there is
+// no back-EMF term (the drive's current loop removes it). Host-only. Time is an input (t_s).
+//
+//   Cia402Drive d(options);
+//   d.power_on(t, out);                 // boot-up (unless never_boot)
+//   d.on_frame(f, t, out);              // NMT, SDO requests (answered at once), RPDO1, heartbeats
+//   d.on_sync(t, out);                  // SYNC: RPDO data latched since the last SYNC take effect (real-time
+//                                       // mode), heartbeat/EMCY/fault timers, TPDO1 sampled and sent
+//   double tau = d.wheel_torque_Nm();   // what the actuator applies now (0 unless Operation enabled)
+//
+// PDO semantics: RPDO1/TPDO1 support transmission types 1..240 (synchronous) and 0xFE/0xFF (RPDO:
+// immediate; TPDO: sent on every SYNC as well, for simplicity). With `actuate_on_sync` (real time, CiA 301)
+// a synchronous RPDO takes effect at the next SYNC; without (lockstep) at once, so the command of cycle k
+// acts over [t_k, t_k+1) as the native drivers' do.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "hal/can/can_frame.hpp"
+#include "hal/protocol/canopen.hpp"
+#include "sim/drivers/canopen_nmt.hpp"
+#include "sim/drivers/canopen_od.hpp"
+
+namespace wmr::sim::drivers {
+
+struct Cia402DriveOptions {
+  std::uint8_t node_id = 1;
+  std::uint8_t master_node_id = 4;     // the default heartbeat consumer entry is empty; the master writes it
+  bool actuate_on_sync = false;        // true: synchronous RPDO data act at the next SYNC (real time)
+  double gear_ratio = 48.0;            // wheel torque = gear_ratio * motor torque (Table II: n = 48)
+  std::uint32_t rated_torque_mNm = 500;  // 0x6076 default (motor side)
+  std::uint16_t max_torque_permille = 2000;  // 0x6072 default
+  std::int32_t increments_per_motor_rev = 4096;  // 0x6064 scaling
+  // Faults (emulator options).
+  bool never_boot = false;             // silent: no boot-up, no heartbeat, no SDO answers
+  bool fault_at_start = false;         // in Fault from power-on (error code start_fault_code)
+  std::uint16_t start_fault_code = 0x5530;  // "data storage (EEPROM) error" as an example
+  double fault_at_s = -1.0;            // inject a fault at this time (EMCY with fault_code); < 0: never
+  std::uint16_t fault_code = hal::canopen::kEmcyOvercurrent;
+  double quick_stop_at_s = -1.0;       // the drive's quick-stop input at this time (Operation enabled -> Quick
+                                       // stop active); < 0: never
+  double heartbeat_stop_s = -1.0;      // heartbeat producer goes silent from this time (PDOs go on)
+  SdoAbortInjection sdo_abort{};       // the first request to (index, sub) is aborted with code
+};
+
+struct Cia402DriveCounters {
+  std::uint64_t rpdos = 0;
+  std::uint64_t rpdos_ignored = 0;     // not operational, PDO disabled, or too short
+  std::uint64_t tpdos = 0;
+  std::uint64_t emcys = 0;
+  std::uint64_t syncs = 0;
+  std::uint64_t torque_refused = 0;    // non-zero target torque while not in Operation enabled
+  std::uint64_t heartbeat_events = 0;  // consumer timeouts
+};
+
+class Cia402Drive {
+ public:
+  explicit Cia402Drive(const Cia402DriveOptions& options);
+
+  void power_on(double t_s, std::vector<hal::CanFrame>& out);
+  void on_frame(const hal::CanFrame& f, double t_s, std::vector<hal::CanFrame>& out);
+  void on_sync(double t_s, std::vector<hal::CanFrame>& out);
+  // Timers only (heartbeat producer/consumer, injected faults), without a SYNC: real time between SYNCs.
+  void tick(double t_s, std::vector<hal::CanFrame>& out);
+
+  // The actuator: motor torque (N m) applied now, and the wheel torque the plant gets.
+  [[nodiscard]] double motor_torque_Nm() const;
+  [[nodiscard]] double wheel_torque_Nm() const { return options_.gear_ratio * motor_torque_Nm(); }
+  // Encoder: the wheel angle (rad) from the plant -> 0x6064 position actual (motor increments).
+  void set_wheel_angle(double wheel_rad);
+
+  [[nodiscard]] hal::canopen::DriveState state() const { return state_; }
+  [[nodiscard]] hal::canopen::NmtState nmt_state() const { return nmt_.state(); }
+  [[nodiscard]] std::uint16_t statusword() const;
+  [[nodiscard]] const ObjectDictionary& od() const { return od_; }
+  [[nodiscard]] ObjectDictionary& od() { return od_; }
+  [[nodiscard]] const Cia402DriveCounters& counters() const { return counters_; }
+  [[nodiscard]] const SdoCounters& sdo_counters() const { return sdo_.counters(); }
+  [[nodiscard]] const Cia402DriveOptions& options() const { return options_; }
+
+ private:
+  void build_dictionary();
+  std::uint32_t check_write(std::uint16_t index, std::uint8_t sub, std::int64_t value);
+  void written(std::uint16_t index, std::uint8_t sub);
+  void controlword(std::uint16_t cw);
+  void enter_fault(std::uint16_t code, double t_s, std::vector<hal::CanFrame>& out);
+  void emcy(std::uint16_t code, std::vector<hal::CanFrame>& out);
+  void abort_connection(double t_s, std::vector<hal::CanFrame>& out);
+  void apply_rpdo(const hal::CanFrame& f);
+  [[nodiscard]] hal::CanFrame build_tpdo() const;
+  [[nodiscard]] bool pdo_valid(std::uint16_t comm_index) const;
+  void timers(double t_s, std::vector<hal::CanFrame>& out);
+  void reset_communication(double t_s, std::vector<hal::CanFrame>& out);
+
+  Cia402DriveOptions options_;
+  ObjectDictionary od_;
+  SdoServer sdo_;
+  NmtSlave nmt_;
+  hal::canopen::DriveState state_ = hal::canopen::DriveState::kSwitchOnDisabled;
+  bool booted_ = false;
+  bool injected_fault_done_ = false;
+  bool quick_stop_done_ = false;
+  double qs_since_s_ = -1.0;
+  std::uint16_t last_cw_ = 0;
+  bool pending_rpdo_ = false;          // actuate_on_sync: data received, acts at the next SYNC
+  hal::CanFrame pending_{};
+  bool start_fault_emcy_due_ = false;
+  std::vector<hal::CanFrame> scratch_;
+  Cia402DriveCounters counters_{};
+};
+
+}  // namespace wmr::sim::drivers
