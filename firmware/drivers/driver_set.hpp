@@ -7,6 +7,7 @@
 // members, and one `case ProfileKind::kX: return x_.f(...)` line to each member function below.
 #pragma once
 
+#include "firmware/drivers/cia402_profile.hpp"
 #include "firmware/drivers/driver_profile.hpp"
 #include "firmware/drivers/native_profile.hpp"
 #include "firmware/drivers/vesc_profile.hpp"
@@ -17,13 +18,13 @@ struct DriverConfig {
   ProfileKind kind = ProfileKind::kNative;
   NativeParams native{};
   VescParams vesc{};
-  // cia402: Cia402Params cia402{};
+  Cia402Params cia402{};
 };
 
 class DriverSet {
  public:
   explicit DriverSet(const DriverConfig& config = DriverConfig{})
-      : kind_(config.kind), native_(config.native), vesc_(config.vesc) {}
+      : kind_(config.kind), native_(config.native), vesc_(config.vesc), cia402_(config.cia402) {}
 
   [[nodiscard]] ProfileKind kind() const { return kind_; }
 
@@ -31,6 +32,7 @@ class DriverSet {
     switch (kind_) {
       case ProfileKind::kNative: return native_.take(f, ctx, decode);
       case ProfileKind::kVesc: return vesc_.take(f, ctx, decode);
+      case ProfileKind::kCia402: return cia402_.take(f, ctx, decode);
       default: return false;
     }
   }
@@ -38,6 +40,7 @@ class DriverSet {
     switch (kind_) {
       case ProfileKind::kNative: return native_.emit(k, cmd, out);
       case ProfileKind::kVesc: return vesc_.emit(k, cmd, out);
+      case ProfileKind::kCia402: return cia402_.emit(k, cmd, out);
       default: return 0;
     }
   }
@@ -45,6 +48,7 @@ class DriverSet {
     switch (kind_) {
       case ProfileKind::kNative: return native_.health(wheel, k);
       case ProfileKind::kVesc: return vesc_.health(wheel, k);
+      case ProfileKind::kCia402: return cia402_.health(wheel, k);
       default: return WheelHealth{};  // never seen: the supervisor never drives
     }
   }
@@ -52,6 +56,7 @@ class DriverSet {
     switch (kind_) {
       case ProfileKind::kNative: return native_.ready();
       case ProfileKind::kVesc: return vesc_.ready();
+      case ProfileKind::kCia402: return cia402_.ready();
       default: return false;
     }
   }
@@ -59,6 +64,7 @@ class DriverSet {
     switch (kind_) {
       case ProfileKind::kNative: return native_.answer_bits(f, k);
       case ProfileKind::kVesc: return vesc_.answer_bits(f, k);
+      case ProfileKind::kCia402: return cia402_.answer_bits(f, k);
       default: return 0U;
     }
   }
@@ -66,6 +72,7 @@ class DriverSet {
     switch (kind_) {
       case ProfileKind::kNative: return native_.answer_mask();
       case ProfileKind::kVesc: return vesc_.answer_mask();
+      case ProfileKind::kCia402: return cia402_.answer_mask();
       default: return 3U;
     }
   }
@@ -73,6 +80,7 @@ class DriverSet {
     switch (kind_) {
       case ProfileKind::kNative: return native_.shutdown(k, out);
       case ProfileKind::kVesc: return vesc_.shutdown(k, out);
+      case ProfileKind::kCia402: return cia402_.shutdown(k, out);
       default: return 0;
     }
   }
@@ -80,6 +88,7 @@ class DriverSet {
     switch (kind_) {
       case ProfileKind::kNative: return native_.status_stale_cycles(fallback);
       case ProfileKind::kVesc: return vesc_.status_stale_cycles(fallback);
+      case ProfileKind::kCia402: return cia402_.status_stale_cycles(fallback);
       default: return fallback;
     }
   }
@@ -87,17 +96,29 @@ class DriverSet {
     switch (kind_) {
       case ProfileKind::kNative: return native_.counters();
       case ProfileKind::kVesc: return vesc_.counters();
+      case ProfileKind::kCia402: return cia402_.counters();
       default: return native_.counters();
     }
   }
 
   [[nodiscard]] const NativeProfile& native() const { return native_; }
   [[nodiscard]] const VescProfile& vesc() const { return vesc_; }
+  [[nodiscard]] const Cia402Profile& cia402() const { return cia402_; }
+
+  // The loop's SYNC of cycle k: the native Sync (wmr.dbc, counter k mod 256) or, for cia402, the CiA 301
+  // SYNC with counter 1 + (k mod 240). Same id 0x080, DLC 1.
+  [[nodiscard]] hal::CanFrame sync_frame(std::uint64_t k) const {
+    if (kind_ == ProfileKind::kCia402) return Cia402Profile::sync_frame(k);
+    hal::CanFrame f;
+    (void)hal::protocol::encode(hal::protocol::Sync{static_cast<std::uint8_t>(k & 0xFFU)}, f);
+    return f;
+  }
 
  private:
   ProfileKind kind_;
   NativeProfile native_;
   VescProfile vesc_;
+  Cia402Profile cia402_;
 };
 
 }  // namespace wmr::drivers

@@ -37,10 +37,8 @@ struct Io {
   }
 };
 
-void send_sync(Io& io, std::uint64_t k) {
-  hal::CanFrame f;
-  if (proto::encode(proto::Sync{static_cast<std::uint8_t>(k & 0xFFU)}, f) == proto::CodecStatus::kOk) io.send(f);
-}
+// The profile's SYNC (native: wmr.dbc Sync, counter k mod 256; cia402: CiA 301 counter 1 + k mod 240).
+void send_sync(Io& io, const FirmwareCycle& cycle, std::uint64_t k) { io.send(cycle.drivers().sync_frame(k)); }
 
 void send_heartbeat(Io& io) {
   hal::CanFrame f;
@@ -156,7 +154,7 @@ LoopResult run_realtime(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
     prev_deadline = deadline;
     have_prev = true;
 
-    if (options.send_sync) send_sync(io, k);
+    if (options.send_sync) send_sync(io, cycle, k);
     // Drain everything that is there (bounded), keeping the newest frames.
     ring.clear();
     std::size_t receives = 0;
@@ -200,7 +198,7 @@ LoopResult run_lockstep(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
     k_out = k;
     if (stop != nullptr && *stop != 0) return LoopResult::kStopped;
     const std::int64_t start = clock.now_ns();
-    send_sync(io, k);
+    send_sync(io, cycle, k);
     std::int64_t last_sync = start;
     const std::int64_t give_up = start + (k == 0 ? options.startup_timeout_ns : options.lockstep_timeout_ns);
     unsigned seen = 0;
@@ -216,7 +214,7 @@ LoopResult run_lockstep(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
         break;
       }
       if (k == 0 && seen == 0U && now - last_sync >= options.startup_retry_ns) {
-        send_sync(io, 0);  // the emulator may not have been listening yet
+        send_sync(io, cycle, 0);  // the emulator may not have been listening yet
         last_sync = now;
       }
       if (stop != nullptr && *stop != 0) return LoopResult::kStopped;

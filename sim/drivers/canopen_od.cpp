@@ -115,8 +115,9 @@ std::string ObjectDictionary::dump() const {
   std::string s;
   char line[256];
   for (const OdEntry& e : entries_) {
-    std::snprintf(line, sizeof line, "0x%04X:%02X 0x%04X %s %d %lld %s\n", e.index, e.sub, eds_data_type(e.type),
-                  eds_access(e.access), e.pdo_mappable ? 1 : 0, static_cast<long long>(e.default_value), e.name.c_str());
+    std::snprintf(line, sizeof line, "0x%04X\t%u\t0x%04X\t%s\t%d\t%lld\t%s\t%s\n", e.index, e.sub,
+                  eds_data_type(e.type), eds_access(e.access), e.pdo_mappable ? 1 : 0,
+                  static_cast<long long>(e.default_value), e.name.c_str(), e.object_name.c_str());
     s += line;
   }
   return s;

@@ -66,7 +66,9 @@ class ObjectDictionary {
   // A write through the SDO server (or a PDO): access, size and the owner's hook checked; 0 = done.
   [[nodiscard]] std::uint32_t write(std::uint16_t index, std::uint8_t sub, std::uint32_t raw, std::uint8_t size_bytes,
                                     bool check_size = true);
-  // One line per entry "0xIIII:SS TYPE ACCESS PDO VALUE NAME" (wmr-emulator --dump-od).
+  // One line per entry, tab-separated: index (0xIIII), subindex, CiA 306 DataType (0xTTTT), access (ro/rw/const),
+  // PDO mappable (0/1), default value (decimal), name, object name (records/arrays; empty otherwise).
+  // wmr-emulator --dump-od prints it; tests/cia402/eds_check.py compares it with the EDS.
   [[nodiscard]] std::string dump() const;
 
  private:

@@ -1,0 +1,215 @@
+// The cia402 driver profile: the firmware as CANopen master (NMT master, SYNC producer, SDO client) of two
+// CiA 402 drives in cyclic synchronous torque mode (issue 12). The contract is driver_profile.hpp's.
+//
+// Start-up, per drive (both in parallel, one frame per drive and cycle, every step with a timeout in cycles
+// derived from the loop period):
+//   1. NMT reset communication (0x82) to the node: the drive's communication objects go back to their
+//      defaults and it sends its boot-up (0x700+n, 0x00), so the start order of master and drives is free.
+//   2. wait for the boot-up or any heartbeat (boot_timeout_s: fault kNeverBooted);
+//   3. expedited SDOs, one outstanding at a time (sdo_timeout_s: kSdoTimeout; an abort: kSdoAbort with index,
+//      subindex and abort code): upload 0x1000 (device type must be profile 402, else kWrongDevice), upload
+//      0x6076 motor rated torque (mN m, > 0), 0x6060 = 10 (cyclic synchronous torque), RPDO1 remapped
+//      (0x1400:1 bit 31 set, 0x1600:0 = 0, 0x1600:1 = 0x6040 controlword, 0x1600:2 = 0x6071 target torque,
+//      0x1600:0 = 2, 0x1400:2 = 1 synchronous, 0x1400:1 = 0x200+n valid), TPDO1 remapped the same way
+//      (0x6041 statusword, 0x6077 torque actual, 0x6064 position actual, 8 bytes, synchronous type 1),
+//      0x6072 max torque, 0x1017 producer heartbeat, 0x1016:1 consumer heartbeat of the master's heartbeat
+//      (node master_node_id: the firmware's 0x704), 0x6007 abort connection option;
+//   4. NMT start (0x01); the first TPDO1 shows the CiA 402 state (pdo_timeout: kNoPdo);
+//   5. controlword walk by RPDO1: Fault -> 0x00, 0x80 (rising edge of bit 7: fault reset, at most
+//      kMaxFaultResets times: kFaultResetFailed) -> Switch on disabled -> 0x06 -> Ready to switch on ->
+//      0x07 -> Switched on -> 0x0F -> Operation enabled: ready (walk_timeout_s: kWalkTimeout).
+// Cycle (ready): RPDO1 = controlword 0x0F (enable) or 0x07 (disable operation: not driving) + target torque
+//   tau_motor = torque_per_volt_Nm_per_V * u_a / gear_ratio  (the wheel torque the paper's actuator gives
+//   per volt at stall, Table II ka1, seen at the motor through the gearbox), in per mille of the drive's
+//   rated torque 0x6076, rounded, clamped to +-max_torque_permille (0x6072) and int16. 0 when not enabled.
+//   TPDO1 in: statusword, torque actual (-> applied_V, the voltage equivalent), position actual.
+// Faults (latched: the drive stays off until the firmware restarts), reported as WheelHealth::fault_bits
+//   (supervisor: driver_fault, motors off in the same cycle) with fault_code:
+//   EMCY with a non-zero error code after the start-up (code = the EMCY error code), heartbeat lost
+//   (heartbeat_timeout_s), a boot-up or a non-operational heartbeat after the start-up, the statusword
+//   leaving Operation enabled while 0x0F is commanded (code = statusword), Quick stop active (code =
+//   statusword), and every start-up failure above (code = SDO abort code, or 0x05040000 for a timeout).
+// Shut-down (every way out): RPDO1 0x07 + torque 0 to both drives, a SYNC (so synchronous drives act on it),
+//   NMT stop (0x02) to both.
+// SYNC: sync_frame(k) is the CiA 301 SYNC with the counter 1 + (k mod 240) (0x1019 = 240): a lockstep
+//   emulator that knows its step unwraps k exactly; tshark shows it as SYNC with a counter.
+// Lockstep answer (answer_bits/answer_mask): TPDO1 of every drive the master has started (NMT start sent in
+//   an earlier cycle); while a drive is not started, the localisation's PoseHeading with counter k mod 256
+//   (the emulator sends it after every SDO answer and before the TPDOs of step k).
+//
+// Robot code: no heap, no exceptions, time = cycle index k, every number a value.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "firmware/drivers/driver_profile.hpp"
+#include "hal/protocol/canopen.hpp"
+
+namespace wmr::drivers {
+
+struct Cia402Params {
+  std::array<std::uint8_t, kWheels> node_id{1, 2};  // right, left (1..127, different, not 3/4: localisation, firmware)
+  std::uint8_t master_node_id = 4;                  // the firmware's own heartbeat 0x704 (the drives consume it)
+  double period_s = 0.02;                           // loop period: timeouts in cycles derive from it
+  double torque_per_volt_Nm_per_V = 1.92;           // wheel torque per volt of u_a (Table II: ka1)
+  double gear_ratio = 48.0;                         // wheel torque / motor torque (Table II: n)
+  std::uint16_t max_torque_permille = 2000;         // 0x6072 written at start-up
+  std::uint16_t producer_heartbeat_ms = 100;        // 0x1017 written at start-up
+  std::uint16_t consumer_heartbeat_ms = 300;        // 0x1016:1 (the drives watch the firmware's 100 ms heartbeat)
+  std::int16_t abort_connection_option = 1;         // 0x6007: 1 = fault on heartbeat loss
+  double heartbeat_timeout_s = 0.35;                // the master's heartbeat consumer (3.5 producer periods)
+  double boot_timeout_s = 2.0;
+  double sdo_timeout_s = 0.5;
+  double pdo_timeout_s = 0.5;                       // NMT start -> first TPDO1
+  double walk_timeout_s = 1.0;                      // first TPDO1 -> Operation enabled
+};
+
+enum class Cia402FaultKind : std::uint8_t {
+  kNone = 0,
+  kNeverBooted,        // no boot-up / heartbeat within boot_timeout_s
+  kSdoAbort,           // the drive aborted an SDO (index, subindex, abort code)
+  kSdoTimeout,         // no SDO response within sdo_timeout_s (code 0x05040000)
+  kWrongDevice,        // 0x1000 is not a CiA 402 device, or 0x6076 is 0
+  kNoPdo,              // NMT start sent, no TPDO1 within pdo_timeout_s
+  kWalkTimeout,        // Operation enabled not reached within walk_timeout_s
+  kFaultResetFailed,   // still in Fault after kMaxFaultResets resets (code: the last EMCY code)
+  kEmcy,               // EMCY after the start-up (code: the error code)
+  kHeartbeatLost,      // no heartbeat within heartbeat_timeout_s
+  kNmtNotOperational,  // heartbeat / boot-up says the drive left NMT operational
+  kLeftOperation,      // statusword left Operation enabled while enabled (code: statusword)
+  kQuickStop,          // statusword: Quick stop active (code: statusword)
+};
+
+[[nodiscard]] constexpr const char* to_string(Cia402FaultKind k) {
+  switch (k) {
+    case Cia402FaultKind::kNone: return "none";
+    case Cia402FaultKind::kNeverBooted: return "drive never booted";
+    case Cia402FaultKind::kSdoAbort: return "SDO aborted by the drive";
+    case Cia402FaultKind::kSdoTimeout: return "SDO timeout";
+    case Cia402FaultKind::kWrongDevice: return "not a CiA 402 drive (0x1000) or rated torque 0x6076 = 0";
+    case Cia402FaultKind::kNoPdo: return "no TPDO1 after NMT start";
+    case Cia402FaultKind::kWalkTimeout: return "Operation enabled not reached";
+    case Cia402FaultKind::kFaultResetFailed: return "drive stays in Fault after fault reset";
+    case Cia402FaultKind::kEmcy: return "EMCY";
+    case Cia402FaultKind::kHeartbeatLost: return "heartbeat lost";
+    case Cia402FaultKind::kNmtNotOperational: return "drive left NMT operational";
+    case Cia402FaultKind::kLeftOperation: return "statusword left Operation enabled";
+    case Cia402FaultKind::kQuickStop: return "quick stop active";
+  }
+  return "unknown";
+}
+
+struct Cia402Fault {
+  Cia402FaultKind kind = Cia402FaultKind::kNone;
+  std::uint16_t index = 0;   // SDO faults: the object
+  std::uint8_t sub = 0;
+  std::uint32_t code = 0;    // SDO abort code, EMCY error code or statusword (see Cia402FaultKind)
+  std::uint64_t k = 0;       // cycle it was detected in
+};
+
+enum class Cia402Phase : std::uint8_t { kReset, kWaitBoot, kSdo, kNmtStart, kWaitPdo, kWalk, kReady, kFailed };
+
+[[nodiscard]] constexpr const char* to_string(Cia402Phase p) {
+  switch (p) {
+    case Cia402Phase::kReset: return "reset";
+    case Cia402Phase::kWaitBoot: return "wait_boot";
+    case Cia402Phase::kSdo: return "sdo";
+    case Cia402Phase::kNmtStart: return "nmt_start";
+    case Cia402Phase::kWaitPdo: return "wait_pdo";
+    case Cia402Phase::kWalk: return "walk";
+    case Cia402Phase::kReady: return "ready";
+    case Cia402Phase::kFailed: return "failed";
+  }
+  return "unknown";
+}
+
+inline constexpr std::size_t kCia402SdoSteps = 22;
+inline constexpr std::uint32_t kMaxFaultResets = 3;
+// Supervisor fault bits the profile reports (hal/protocol MotorStatus fault bit meanings).
+inline constexpr std::uint8_t kCia402FaultBitStartup = 1U << 4U;  // "internal": start-up failed
+[[nodiscard]] std::uint8_t fault_bits_of_emcy(std::uint16_t code);
+
+class Cia402Profile {
+ public:
+  explicit Cia402Profile(const Cia402Params& params);
+
+  bool take(const hal::CanFrame& f, const RxContext& ctx, hal::protocol::DecodeCounters& decode);
+  std::size_t emit(std::uint64_t k, const DriverCommand& cmd, std::span<hal::CanFrame> out);
+  [[nodiscard]] WheelHealth health(std::size_t wheel, std::uint64_t k) const;
+  [[nodiscard]] bool ready() const;
+  [[nodiscard]] unsigned answer_bits(const hal::CanFrame& f, std::uint64_t k) const;
+  [[nodiscard]] unsigned answer_mask() const;
+  std::size_t shutdown(std::uint64_t k, std::span<hal::CanFrame> out) const;
+  [[nodiscard]] std::uint32_t status_stale_cycles(std::uint32_t fallback) const { return fallback; }
+  [[nodiscard]] const DriverCounters& counters() const { return counters_; }
+  [[nodiscard]] const Cia402Params& params() const { return params_; }
+
+  // CiA 402 specifics (logs, tests, wmr-firmware's summary).
+  [[nodiscard]] static hal::CanFrame sync_frame(std::uint64_t k);
+  [[nodiscard]] Cia402Phase phase(std::size_t wheel) const { return drives_[wheel].phase; }
+  [[nodiscard]] const Cia402Fault& fault(std::size_t wheel) const { return drives_[wheel].fault; }
+  [[nodiscard]] hal::canopen::DriveState drive_state(std::size_t wheel) const;
+  [[nodiscard]] std::uint16_t statusword(std::size_t wheel) const { return drives_[wheel].statusword; }
+  [[nodiscard]] std::uint32_t rated_torque_mNm(std::uint32_t wheel) const { return drives_[wheel].rated_torque_mNm; }
+  // The target torque (per mille of rated) for u_V on a drive with rated torque rated_mNm.
+  [[nodiscard]] std::int16_t torque_permille(double u_V, std::uint32_t rated_mNm) const;
+  // Params checks (node ids 1..127, different, not 3 or 4; positive scalings): nullptr or what is wrong.
+  [[nodiscard]] static const char* check(const Cia402Params& p);
+
+ private:
+  struct SdoStep {
+    bool upload = false;
+    std::uint16_t index = 0;
+    std::uint8_t sub = 0;
+    std::uint32_t value = 0;
+    std::uint8_t size = 0;
+  };
+  struct Drive {
+    Cia402Phase phase = Cia402Phase::kReset;
+    std::uint64_t deadline_k = 0;
+    std::size_t step = 0;
+    bool sdo_outstanding = false;
+    bool sdo_answered = false;     // this cycle: the outstanding request was answered (take)
+    bool booted = false;           // boot-up / heartbeat seen while waiting
+    Cia402Fault fault{};
+    bool pending_fault = false;    // take() found a fault; emit(k) latches it with k
+    Cia402Fault pending{};
+    std::uint32_t rated_torque_mNm = 0;
+    bool tpdo_seen = false;
+    bool tpdo_new = false;         // a TPDO1 arrived this cycle
+    std::int64_t tpdo_k = 0;
+    std::uint16_t statusword = 0;
+    std::int16_t torque_actual = 0;
+    std::int32_t position = 0;
+    bool heartbeat_seen = false;
+    std::int64_t heartbeat_k = 0;
+    std::uint8_t nmt_state = 0;
+    bool bootup_after_start = false;
+    std::uint16_t last_emcy = 0;
+    std::uint16_t last_cw = 0;
+    bool oe_confirmed = false;     // a TPDO showed Operation enabled since 0x0F was last commanded
+    std::uint32_t fault_resets = 0;
+    std::uint64_t ready_k = 0;
+    std::array<SdoStep, kCia402SdoSteps> steps{};
+  };
+
+  void build_steps(Drive& d, std::uint8_t node) const;
+  [[nodiscard]] Cia402Fault supervise(const Drive& d, std::uint64_t k, bool tpdo_new) const;
+  void fail(Drive& d, Cia402FaultKind kind, std::uint64_t k, std::uint32_t code = 0, std::uint16_t index = 0,
+            std::uint8_t sub = 0);
+  void take_sdo(Drive& d, const hal::CanFrame& f);
+  std::size_t emit_drive(std::size_t i, std::uint64_t k, const DriverCommand& cmd, std::span<hal::CanFrame> out,
+                         std::size_t n);
+  [[nodiscard]] hal::CanFrame rpdo(std::size_t i, std::uint16_t cw, std::int16_t torque) const;
+  [[nodiscard]] std::uint64_t cycles(double s) const;
+  [[nodiscard]] int wheel_of(std::uint32_t id, std::uint32_t base) const;
+
+  Cia402Params params_;
+  std::array<Drive, kWheels> drives_{};
+  DriverCounters counters_{};
+};
+
+}  // namespace wmr::drivers
