@@ -6,6 +6,10 @@
 //   --vesc-max-duty D                    duty clamp, in [0.01, 1] (0.95)
 //   --vesc-status-timeout N              status older than N cycles: driver lost, in [1, 1000] (3)
 //   --vesc-min-V V                       undervoltage fault below V_in = V, in [0, 100] V (0 = off)
+//   --cia402-nodes R,L                   CANopen node ids of the right / left drive, in [1, 127], distinct, not 3/4 (1,2)
+//   --cia402-torque-per-volt X           wheel torque per volt of u_a, in [0.01, 100] N m/V (1.92, Table II ka1)
+//   --cia402-gear-ratio N                wheel torque / motor torque, in [1, 1000] (48)
+//   --cia402-max-torque N                0x6072 max torque, in [1, 32767] per mille of rated (2000)
 // Every number goes through hal/util/strict_number.hpp: a bad value is one line naming the option and the
 // range (the caller exits 2). Header-only, no heap.
 #pragma once
@@ -24,7 +28,11 @@ inline constexpr const char* kDriverOptionsUsage =
     "  --vesc-nominal-V V         V_in until the first STATUS_5, in [1, 100] V (default 24)\n"
     "  --vesc-max-duty D          duty clamp, in [0.01, 1] (default 0.95)\n"
     "  --vesc-status-timeout N    VESC status older than N cycles = driver lost, in [1, 1000] (default 3)\n"
-    "  --vesc-min-V V             VESC undervoltage fault below V, in [0, 100] V (0 = off, default)\n";
+    "  --vesc-min-V V             VESC undervoltage fault below V, in [0, 100] V (0 = off, default)\n"
+    "  --cia402-nodes R,L         CANopen node ids of the right / left drive, in [1, 127], distinct, not 3 or 4 (default 1,2)\n"
+    "  --cia402-torque-per-volt X wheel torque per volt of u_a, in [0.01, 100] N m/V (default 1.92 = Table II ka1)\n"
+    "  --cia402-gear-ratio N      wheel torque / motor torque, in [1, 1000] (default 48)\n"
+    "  --cia402-max-torque N      0x6072 max torque written at start-up, in [1, 32767] per mille (default 2000)\n";
 
 [[nodiscard]] inline bool parse_profile_kind(const char* s, ProfileKind& out) {
   if (std::strcmp(s, "native") == 0) {
@@ -66,6 +74,20 @@ inline constexpr const char* kDriverOptionsUsage =
   return true;
 }
 
+// "R,L": two CANopen node ids in [1, 127], distinct, neither 3 (localisation) nor 4 (firmware heartbeat).
+[[nodiscard]] inline bool parse_cia402_nodes(const char* prog, const char* option, const char* text,
+                                             std::array<std::uint8_t, kWheels>& out) {
+  std::array<std::uint8_t, kWheels> ids{};
+  if (!parse_vesc_ids(prog, option, text, ids) || ids[0] < 1 || ids[0] > 127 || ids[1] < 1 || ids[1] > 127 ||
+      ids[0] == 3 || ids[0] == 4 || ids[1] == 3 || ids[1] == 4) {
+    std::fprintf(stderr, "%s: %s: '%s' is not R,L (two distinct node ids in [1, 127], not 3 or 4)\n", prog, option,
+                 text == nullptr ? "" : text);
+    return false;
+  }
+  out = ids;
+  return true;
+}
+
 // One driver option at argv[i] (value() takes the next argument). matched: it was a driver option.
 // Returns false on a bad value (one line printed).
 template <typename ValueFn>
@@ -89,6 +111,17 @@ template <typename ValueFn>
     long long n = 0;
     if (!util::take_int(prog, a, value(), 1, 1000, n)) return false;
     cfg.vesc.status_timeout_cycles = static_cast<std::uint32_t>(n);
+    return true;
+  }
+  if (std::strcmp(a, "--cia402-nodes") == 0) return parse_cia402_nodes(prog, a, value(), cfg.cia402.node_id);
+  if (std::strcmp(a, "--cia402-torque-per-volt") == 0) {
+    return util::take_double(prog, a, value(), 0.01, 100.0, cfg.cia402.torque_per_volt_Nm_per_V);
+  }
+  if (std::strcmp(a, "--cia402-gear-ratio") == 0) return util::take_double(prog, a, value(), 1.0, 1000.0, cfg.cia402.gear_ratio);
+  if (std::strcmp(a, "--cia402-max-torque") == 0) {
+    long long n = 0;
+    if (!util::take_int(prog, a, value(), 1, 32767, n)) return false;
+    cfg.cia402.max_torque_permille = static_cast<std::uint16_t>(n);
     return true;
   }
   matched = false;

@@ -14,9 +14,9 @@
 
 namespace wmr::drivers {
 
-// Whether this build has the profile (cia402: h6 sets it when its profile is wired in).
+// Whether this build has the profile.
 [[nodiscard]] constexpr bool profile_available(ProfileKind k) {
-  return k == ProfileKind::kNative || k == ProfileKind::kVesc;
+  return k == ProfileKind::kNative || k == ProfileKind::kVesc || k == ProfileKind::kCia402;
 }
 
 struct DriverConfig {

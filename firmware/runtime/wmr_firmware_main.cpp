@@ -309,6 +309,13 @@ int main(int argc, char** argv) {
     return 2;
   }
   cc.drivers = driver_cfg;
+  cc.drivers.cia402.period_s = cc.period_s;  // the master's timeouts are counted in cycles of this period
+  if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
+    if (const char* why = drivers::Cia402Profile::check(cc.drivers.cia402)) {
+      std::fprintf(stderr, "%s: %s\n", kProg, why);
+      return 2;
+    }
+  }
   // Lockstep: the emulator's pose and status counters are k mod 256 (the data's age, deterministically).
   cc.counters_track_k = lo.mode == runtime::LoopMode::kLockstep;
   lo.lockstep_timeout_ns = lockstep_timeout_ms * 1'000'000LL;  // <= 3.6e12 ns: no overflow
@@ -406,9 +413,30 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: bus receive error at cycle %llu\n", kProg,
                  static_cast<unsigned long long>(g_stats.last_k));
   }
-  if (g_stats.final_off_sent != 2) {
-    std::fprintf(stderr, "%s: final mode-off: only %u of 2 commands accepted by the bus (%u refused)\n", kProg,
+  if (g_stats.final_off_failed != 0 || g_stats.final_off_sent == 0) {
+    std::fprintf(stderr, "%s: final mode-off: only %u shut-down frames accepted by the bus (%u refused)\n", kProg,
                  g_stats.final_off_sent, g_stats.final_off_failed);
+  }
+  if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
+    // The CANopen master's faults, one clear line per drive (start-up: SDO index/subindex/abort code).
+    const drivers::Cia402Profile& co = cycle.drivers().cia402();
+    for (std::size_t w = 0; w < drivers::kWheels; ++w) {
+      const drivers::Cia402Fault& f = co.fault(w);
+      if (f.kind == drivers::Cia402FaultKind::kNone) continue;
+      std::fprintf(stderr, "%s: cia402 drive %s (node %u): %s", kProg, w == 0 ? "right" : "left",
+                   static_cast<unsigned>(co.params().node_id[w]), drivers::to_string(f.kind));
+      if (f.kind == drivers::Cia402FaultKind::kSdoAbort || f.kind == drivers::Cia402FaultKind::kSdoTimeout ||
+          f.kind == drivers::Cia402FaultKind::kWrongDevice) {
+        std::fprintf(stderr, " at object 0x%04X sub %u, code 0x%08X", static_cast<unsigned>(f.index),
+                     static_cast<unsigned>(f.sub), static_cast<unsigned>(f.code));
+      } else if (f.kind == drivers::Cia402FaultKind::kEmcy || f.kind == drivers::Cia402FaultKind::kFaultResetFailed) {
+        std::fprintf(stderr, ", error code 0x%04X", static_cast<unsigned>(f.code));
+      } else if (f.kind == drivers::Cia402FaultKind::kLeftOperation || f.kind == drivers::Cia402FaultKind::kQuickStop) {
+        std::fprintf(stderr, ", statusword 0x%04X", static_cast<unsigned>(f.code));
+      }
+      std::fprintf(stderr, " (cycle %llu, phase %s); motors off\n", static_cast<unsigned long long>(f.k),
+                   drivers::to_string(co.phase(w)));
+    }
   }
   if (!quiet) {
     std::printf("wmr-firmware: %s, %llu cycles in %.3f s, missed %llu, lockstep timeouts %llu, final state %u (%s)\n",
@@ -422,8 +450,8 @@ int main(int argc, char** argv) {
                 static_cast<double>(g_stats.exec_ns.max_ns()) * 1e-3, g_stats.period_jitter_ns.mean_ns() * 1e-3,
                 static_cast<double>(g_stats.period_jitter_ns.percentile_ns(0.99)) * 1e-3,
                 static_cast<double>(g_stats.period_jitter_ns.max_ns()) * 1e-3);
-    std::printf("  final mode-off 0 V to both drivers: %s (%u/2); rx: %llu oldest frames dropped in %llu cycles\n",
-                g_stats.final_off_sent == 2 ? "sent" : "FAILED", g_stats.final_off_sent,
+    std::printf("  final mode-off 0 V to both drivers: %s (%u frames); rx: %llu oldest frames dropped in %llu cycles\n",
+                g_stats.final_off_failed == 0 && g_stats.final_off_sent > 0 ? "sent" : "FAILED", g_stats.final_off_sent,
                 static_cast<unsigned long long>(g_stats.rx_dropped_oldest),
                 static_cast<unsigned long long>(g_stats.rx_buffer_full));
     std::printf("  rx: %llu frames with our ids in the extended id format ignored (the protocol is 11-bit; "

@@ -1,7 +1,7 @@
 # The plant emulator as CAN nodes (wmr-emulator) and the HIL log merger (wmr-hil-log). Host-only.
 add_library(wmr_sim_node STATIC emulator_node.cpp hil_log.cpp ../drivers/vesc_node.cpp)
 target_include_directories(wmr_sim_node PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(wmr_sim_node PUBLIC wmr_sim wmr_runtime wmr_hal_protocol wmr_hal_clock wmr_hal_can)
+target_link_libraries(wmr_sim_node PUBLIC wmr_sim wmr_sim_drivers wmr_runtime wmr_hal_protocol wmr_hal_clock wmr_hal_can)
 wmr_host_target(wmr_sim_node)
 
 if(EXISTS ${PROJECT_SOURCE_DIR}/hal/can/bus_factory.hpp)

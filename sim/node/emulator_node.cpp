@@ -37,6 +37,25 @@ std::int32_t wrap_i32(std::int64_t v) {
 Emulator::Emulator(Plant& plant, const control::Trajectory& trajectory, const EmulatorOptions& options)
     : plant_(plant), trajectory_(trajectory), options_(options) {
   if (options.driver_profile == wmr::drivers::ProfileKind::kVesc) vesc_.emplace(options.vesc, plant.params());
+  // Real time: synchronous RPDO data act at the next SYNC (CiA 301); lockstep: at once, so the command of
+  // cycle k acts over [t_k, t_k+1) as the native drivers' does.
+  if (options.driver_profile == wmr::drivers::ProfileKind::kCia402) {
+    cia402_.emplace(options.cia402, options.mode == EmulatorMode::kRealtime);
+  }
+}
+
+void Emulator::take_cia402(hal::CanBus& bus, const hal::CanFrame& f, double t_s, unsigned& rpdo_mask) {
+  std::vector<hal::CanFrame> replies;
+  rpdo_mask = cia402_->take(f, t_s, replies);
+  if (rpdo_mask != 0U) ++counters_.commands;
+  for (int i = 0; i < 2; ++i) {
+    if ((rpdo_mask & (1U << i)) != 0U) {
+      drivers_[i].last_cmd_t = t_s;
+      drivers_[i].cmd_seen = true;
+      drivers_[i].cmd_V = cia402_->target_wheel_torque_Nm(i) / plant_.params().ka1_Nm_per_V;
+    }
+  }
+  if (!replies.empty()) send_all(bus, replies);
 }
 
 std::array<double, 2> Emulator::wheel_rates() const {
@@ -60,6 +79,9 @@ bool Emulator::faulted(int i, double t) const {
 }
 
 std::uint8_t Emulator::status_bits(int i, double t) const {
+  if (cia402_) {
+    return cia402_->drive(i).state() == hal::canopen::DriveState::kFault ? proto::kFaultInternal : std::uint8_t{0};
+  }
   std::uint8_t b = faulted(i, t) ? options_.fault_bits : 0;
   if (t - drivers_[i].last_cmd_t > options_.watchdog_s + kTimeEps_s) b |= proto::kStatusWatchdogTripped;
   return b;
@@ -67,6 +89,12 @@ std::uint8_t Emulator::status_bits(int i, double t) const {
 
 Vec2 Emulator::applied(double t) const {
   Vec2 u = Vec2::Zero();
+  if (cia402_) {
+    // A torque source: the voltage equivalent tau / ka1 of what the drives apply (for logs; the plant gets
+    // the torque itself, integrate()).
+    for (int i = 0; i < 2; ++i) u(i) = cia402_->wheel_torque_Nm(i) / plant_.params().ka1_Nm_per_V;
+    return u;
+  }
   if (vesc_) {
     // A VESC knows nothing of the native EStop / fault injection: duty * V_in, or coasting when released.
     const std::array<double, 2> rate = wheel_rates();
@@ -86,7 +114,11 @@ Vec2 Emulator::applied(double t) const {
 
 void Emulator::integrate(double dt, const Vec2& u) {
   const Vec2 v0 = plant_.state().v;
-  plant_.advance(dt, u);
+  if (cia402_) {
+    plant_.advance_torque(dt, Vec2{cia402_->wheel_torque_Nm(0), cia402_->wheel_torque_Nm(1)});
+  } else {
+    plant_.advance(dt, u);
+  }
   const Vec2 v1 = plant_.state().v;
   // Encoders: wheel rates X1 v (Eq. 48), trapezoidal over the step.
   const PlantParams& p = plant_.params();
@@ -112,8 +144,13 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
   row.e_m = row.y_true_m - row.yd_m;
   const control::Measurement meas = plant_.measure();  // one draw per period, as the in-process loop
 
+  if (cia402_ && options_.mode == EmulatorMode::kLockstep) {
+    // The drives at SYNC(k): heartbeats, EMCY, injected faults first (TPDO1 after the pose, below).
+    cia402_->set_wheel_angles(drivers_[0].angle_rad, drivers_[1].angle_rad);
+    cia402_->tick(t, out);
+  }
   if (k % kHeartbeatEvery == 0) {
-    if (!vesc_) {
+    if (!vesc_ && !cia402_) {
       out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverRight, proto::NodeState::kOperational}, counters_));
       out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverLeft, proto::NodeState::kOperational}, counters_));
     }
@@ -147,6 +184,12 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
     if (options_.mode == EmulatorMode::kLockstep) return c;
     return drivers_[i].cmd_seen ? static_cast<std::uint8_t>(drivers_[i].cmd_counter + 1U) : std::uint8_t{0};
   };
+  if (cia402_) {
+    // Lockstep: TPDO1 of both drives last (the firmware's answer_mask). Real time: on the SYNC itself.
+    if (options_.mode == EmulatorMode::kLockstep) cia402_->on_sync(t, out);
+    row.estop = estop_latched_;
+    return;
+  }
   if (vesc_) {
     // Lockstep: the VESC statuses answer every Sync (STATUS_5 of both wheels last). Real time: sent on
     // their own schedule (vesc.status_rate_hz) by run_realtime.
@@ -279,16 +322,16 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
           vesc_->commit(i, t);
           cmd_V[i] = vesc_->duty(i) * vesc_->input_V();  // the voltage the VESC was asked for
         }
-        drivers_[i].cmd_V = cmd_V[i];
+        if (!cia402_) drivers_[i].cmd_V = cmd_V[i];
         drivers_[i].last_cmd_t = t;
       }
     }
     if (timed_out) ++counters_.command_timeouts;
     const Vec2 u = applied(t);
     if (vesc_) vesc_->step(t, options_.period_s, {u(0), u(1)}, wheel_rates());
-    if (t - drivers_[0].last_cmd_t > options_.watchdog_s + kTimeEps_s ||
-        t - drivers_[1].last_cmd_t > options_.watchdog_s + kTimeEps_s) {
-      ++counters_.watchdog_trips;
+    if (!cia402_ && (t - drivers_[0].last_cmd_t > options_.watchdog_s + kTimeEps_s ||
+                     t - drivers_[1].last_cmd_t > options_.watchdog_s + kTimeEps_s)) {
+      ++counters_.watchdog_trips;  // native drivers' watchdog (a CiA 402 drive watches the heartbeat instead)
     }
     row.u_cmd_V = Vec2{drivers_[0].cmd_V, drivers_[1].cmd_V};
     row.u_as_V = plant_.saturate(u);
@@ -300,6 +343,13 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
     idle_deadline = clock.now_ns() + idle_ns;
   };
 
+  if (cia402_) {
+    // Power on: the boot-ups (the master resets the drives' communication anyway, so a firmware that starts
+    // later still sees a boot-up).
+    std::vector<hal::CanFrame> boot;
+    cia402_->power_on(0.0, boot);
+    send_all(bus, boot);
+  }
   while (stop == nullptr || *stop == 0) {
     if (options_.steps > 0 && k >= options_.steps) return 0;
     hal::CanFrame f;
@@ -318,6 +368,52 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
       continue;
     }
     const auto c = static_cast<std::uint8_t>(k & 0xFFU);
+    if (cia402_ && sim::drivers::Cia402Node::is_sync(f)) {
+      // CiA 301 SYNC, counter 1 + (k mod 240): this step's, the previous one's (a repeat), or the next one's
+      // (step k had no RPDO from some drive: not started yet, or failed; the SYNC closes it).
+      ++counters_.syncs;
+      if (f.dlc != 1) {
+        ++counters_.unexpected_syncs;
+        continue;
+      }
+      const std::uint8_t sc = f.data[0];
+      if (waiting_cmd && sc == hal::canopen::sync_counter(k + 1)) {
+        finish_step(false);
+        if (options_.steps > 0 && k >= options_.steps) return 0;
+      }
+      if (sc != hal::canopen::sync_counter(k)) {
+        if (k > 0 && sc == hal::canopen::sync_counter(k - 1)) {
+          ++counters_.duplicate_syncs;
+        } else {
+          ++counters_.unexpected_syncs;
+        }
+        continue;
+      }
+      if (waiting_cmd) {
+        ++counters_.duplicate_syncs;
+        send_all(bus, answer);
+        continue;
+      }
+      build_answer(k, static_cast<double>(k) * options_.period_s, answer, row);
+      send_all(bus, answer);
+      waiting_cmd = true;
+      cmd_mask = 0;
+      cmd_deadline = now + cmd_ns;
+      continue;
+    }
+    if (cia402_) {
+      unsigned w = 0;
+      take_cia402(bus, f, static_cast<double>(k) * options_.period_s, w);
+      if (w != 0U) {
+        if (!waiting_cmd) {
+          ++counters_.stale_commands;  // e.g. the firmware's shut-down RPDOs after its last cycle: applied
+          continue;
+        }
+        cmd_mask |= w;
+        if (cmd_mask == 3U) finish_step(false);
+      }
+      continue;
+    }
     const proto::MessageKind kind = proto::classify(f);
     if (kind == proto::MessageKind::kSync) {
       proto::Sync s;
@@ -409,6 +505,11 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
       }
     }
   }
+  std::vector<hal::CanFrame> drive_out;
+  if (cia402_) {
+    cia402_->power_on(0.0, drive_out);
+    send_all(bus, drive_out);
+  }
   std::int64_t next = clock.now_ns();
   std::uint64_t sub = 0;
   while (stop == nullptr || *stop == 0) {
@@ -425,6 +526,21 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
       if (r != hal::ReceiveResult::kOk) break;
       proto::MotorCommand m;
       int motor = 0;
+      if (cia402_) {
+        // CiA 402 drives: SYNC -> RPDO data latched since the last SYNC act, TPDO1 out at once; SDO answers
+        // at once; heartbeats / EMCY from tick() below.
+        if (sim::drivers::Cia402Node::is_sync(f)) {
+          ++counters_.syncs;
+          drive_out.clear();
+          cia402_->set_wheel_angles(drivers_[0].angle_rad, drivers_[1].angle_rad);
+          cia402_->on_sync(t, drive_out);
+          send_all(bus, drive_out);
+        } else {
+          unsigned w = 0;
+          take_cia402(bus, f, t, w);
+        }
+        continue;
+      }
       if (vesc_ && f.extended) {
         const unsigned w = take_vesc(f);  // a VESC applies a command when it arrives
         for (int i = 0; i < 2; ++i) {
@@ -469,6 +585,11 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
       }
       rows_.push_back(row);
       if (row_sink_) row_sink_(row);
+    }
+    if (cia402_) {
+      drive_out.clear();
+      cia402_->tick(t, drive_out);
+      if (!drive_out.empty()) send_all(bus, drive_out);
     }
     if (vesc_ && vesc_status_every > 0 && sub % vesc_status_every == 0) {
       answer.clear();

@@ -36,6 +36,7 @@
 #include "hal/protocol/e2e.hpp"
 #include "hal/protocol/wmr_protocol.hpp"
 #include "firmware/drivers/driver_profile.hpp"
+#include "sim/drivers/cia402_node.hpp"
 #include "sim/drivers/vesc_node.hpp"
 #include "sim/plant.hpp"
 
@@ -75,6 +76,10 @@ struct EmulatorOptions {
   // applied as duty * V_in; the native fault injections above act on native drivers only).
   wmr::drivers::ProfileKind driver_profile = wmr::drivers::ProfileKind::kNative;
   sim::drivers::VescNodeOptions vesc{};
+  // cia402 (sim/drivers/cia402_node.hpp): two CiA 402 drives (node ids, fault injections per drive); the
+  // plant is driven by their torques (Plant::advance_torque: a torque source, no back-EMF). The loop's SYNC
+  // carries the CiA 301 counter 1 + (k mod 240); the native fault injections above do not apply.
+  sim::drivers::Cia402NodeOptions cia402{};
 };
 
 // One row per period: the plant's truth at t_k and what the drivers applied over [t_k, t_k+1).
@@ -124,6 +129,8 @@ class Emulator {
   [[nodiscard]] const EmulatorCounters& counters() const { return counters_; }
   // The VESC impersonation (driver_profile vesc), else nullptr.
   [[nodiscard]] const sim::drivers::VescNode* vesc() const { return vesc_ ? &*vesc_ : nullptr; }
+  // The CiA 402 impersonation (driver_profile cia402), else nullptr.
+  [[nodiscard]] const sim::drivers::Cia402Node* cia402() const { return cia402_ ? &*cia402_ : nullptr; }
   // Called with every row as soon as it is complete (wmr-emulator streams its log through it).
   void set_row_sink(std::function<void(const EmulatorRow&)> sink) { row_sink_ = std::move(sink); }
 
@@ -167,6 +174,9 @@ class Emulator {
   std::uint8_t pose_counter_ = 0;
   std::function<void(const EmulatorRow&)> row_sink_;
   std::optional<sim::drivers::VescNode> vesc_;
+  std::optional<sim::drivers::Cia402Node> cia402_;
+  // cia402: frames a drive sent in reply to a frame (SDO responses, boot-up): sent at once.
+  void take_cia402(hal::CanBus& bus, const hal::CanFrame& f, double t_s, unsigned& rpdo_mask);
   std::uint8_t estop_counter_ = 0;  // E2E alive counters of the EStop / EStopReset frames we send
   std::uint8_t reset_counter_ = 0;
   bool reset_seen_ = false;          // last accepted EStopReset counter (a repeated counter never resets)

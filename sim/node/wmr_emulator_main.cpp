@@ -12,6 +12,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <array>
 #include <string>
 #include <vector>
 
@@ -54,7 +55,16 @@ void usage() {
                "  --log FILE is written row by row while running (flushed every period). Exit 2: usage error.\n",
                kMinTfS, kMaxTfS, kMaxEventTimeS, kMinWatchdogMs, kMaxWatchdogMs, kMinIdleTimeoutS, kMaxIdleTimeoutS,
                kMaxPoseXY_m, kMaxPoseXY_m, kMaxPosePhi_rad, kMaxPosePhi_rad);
-  std::fputs("  --driver-profile native|vesc  the motor drivers impersonated (default native)\n"
+  std::fputs("  --driver-profile native|vesc|cia402  the motor drivers impersonated (default native)\n"
+             "  --cia402-nodes R,L           CANopen node ids of the two CiA 402 drives, in [1, 127] (default 1,2)\n"
+             "  --cia402-gear-ratio N        wheel torque / motor torque of the drives, in [1, 1000] (default 48)\n"
+             "  --inject-drive-fault W@T:CODE  drive W (R|L) faults at T s with EMCY error code CODE (0x0001..0xFFFF)\n"
+             "  --drive-fault-at-start W[:CODE]  drive W is in Fault from power-on (default code 0x5530)\n"
+             "  --drive-never-boot W         drive W stays silent (no boot-up, heartbeat, SDO answer)\n"
+             "  --drive-sdo-abort W@0xIIII:SS:0xCODE  drive W aborts the first SDO to object IIII sub SS with CODE\n"
+             "  --drive-heartbeat-stop W@T   drive W's heartbeat producer goes silent at T s (PDOs go on)\n"
+             "  --drive-quick-stop W@T       drive W's quick-stop input at T s (Operation enabled -> Quick stop)\n"
+             "  --dump-od                    print the CiA 402 drive's object dictionary (right drive's node id), exit 0\n"
              "  --vesc-ids R,L               VESC ids, each in [0, 254], distinct (default 1,2)\n"
              "  --vesc-max-duty D            the VESCs' own duty limit, in [0.01, 1] (default 0.95)\n"
              "  --vesc-timeout-ms N          VESC command timeout (released after it), in [1, 60000] ms (default 500)\n"
@@ -97,14 +107,110 @@ int main(int argc, char** argv) {
       return d;
     };
     auto event_time = [&]() { return num(0.0, kMaxEventTimeS); };
+    // cia402 option values: W = R|L; W@T; W@T:0xCODE; W@0xIIII:SS:0xCODE (strict: whole tokens, ranges).
+    auto wheel_of = [&](const std::string& w) {
+      int wheel = 0;
+      if (!sim::drivers::parse_wheel(w, wheel)) {
+        std::fprintf(stderr, "wmr-emulator: %s: '%s' is not a drive (R or L)\n", a.c_str(), w.c_str());
+        std::exit(2);
+      }
+      return wheel;
+    };
+    auto hex = [&](const std::string& h, unsigned long long lo, unsigned long long hi) {
+      unsigned long long v = 0;
+      bool ok = h.size() > 2 && h.size() <= 10 && h[0] == '0' && (h[1] == 'x' || h[1] == 'X');
+      for (std::size_t j = 2; ok && j < h.size(); ++j) {
+        const char ch = h[j];
+        const int d = ch >= '0' && ch <= '9' ? ch - '0' : ch >= 'a' && ch <= 'f' ? ch - 'a' + 10 : ch >= 'A' && ch <= 'F' ? ch - 'A' + 10 : -1;
+        ok = d >= 0;
+        v = v * 16U + static_cast<unsigned>(d < 0 ? 0 : d);
+      }
+      if (!ok || v < lo || v > hi) {
+        std::fprintf(stderr, "wmr-emulator: %s: '%s' is not a hex number 0x... in [0x%llX, 0x%llX]\n", a.c_str(), h.c_str(), lo, hi);
+        std::exit(2);
+      }
+      return v;
+    };
+    auto at_time = [&](const std::string& v, std::string& rest) {
+      // "W@T" or "W@T:REST": returns the wheel, T into the drive's option by the caller.
+      const auto at = v.find('@');
+      if (at == std::string::npos) {
+        std::fprintf(stderr, "wmr-emulator: %s: '%s' is not W@T (W = R|L)\n", a.c_str(), v.c_str());
+        std::exit(2);
+      }
+      rest = v.substr(at + 1);
+      return wheel_of(v.substr(0, at));
+    };
+    auto seconds = [&](const std::string& t) {
+      double d = 0.0;
+      if (!util::take_double("wmr-emulator", a.c_str(), t.c_str(), 0.0, kMaxEventTimeS, d)) std::exit(2);
+      return d;
+    };
     if (a == "--driver-profile") {
       const std::string v = val();
-      if (!drivers::parse_profile_kind(v.c_str(), eo.driver_profile) ||
-          eo.driver_profile == drivers::ProfileKind::kCia402) {
-        std::fprintf(stderr, "wmr-emulator: --driver-profile: '%s' is not an emulated driver profile (native, vesc)\n",
+      if (!drivers::parse_profile_kind(v.c_str(), eo.driver_profile)) {
+        std::fprintf(stderr, "wmr-emulator: --driver-profile: '%s' is not an emulated driver profile (native, vesc, cia402)\n",
                      v.c_str());
         return 2;
       }
+    } else if (a == "--cia402-nodes") {
+      std::array<std::uint8_t, 2> ids{};
+      if (!drivers::parse_cia402_nodes("wmr-emulator", "--cia402-nodes", val().c_str(), ids)) return 2;
+      eo.cia402.drive[0].node_id = ids[0];
+      eo.cia402.drive[1].node_id = ids[1];
+    } else if (a == "--cia402-gear-ratio") {
+      const double g = num(1.0, 1000.0);
+      eo.cia402.drive[0].gear_ratio = g;
+      eo.cia402.drive[1].gear_ratio = g;
+    } else if (a == "--inject-drive-fault") {
+      std::string rest;
+      const int w = at_time(val(), rest);
+      const auto colon = rest.find(':');
+      if (colon == std::string::npos) {
+        std::fprintf(stderr, "wmr-emulator: %s: '%s' is not W@T:CODE\n", a.c_str(), rest.c_str());
+        return 2;
+      }
+      eo.cia402.drive[w].fault_at_s = seconds(rest.substr(0, colon));
+      eo.cia402.drive[w].fault_code = static_cast<std::uint16_t>(hex(rest.substr(colon + 1), 1, 0xFFFF));
+    } else if (a == "--drive-fault-at-start") {
+      const std::string v = val();
+      const auto colon = v.find(':');
+      const int w = wheel_of(v.substr(0, colon));
+      eo.cia402.drive[w].fault_at_start = true;
+      if (colon != std::string::npos) {
+        eo.cia402.drive[w].start_fault_code = static_cast<std::uint16_t>(hex(v.substr(colon + 1), 1, 0xFFFF));
+      }
+    } else if (a == "--drive-never-boot") {
+      eo.cia402.drive[wheel_of(val())].never_boot = true;
+    } else if (a == "--drive-sdo-abort") {
+      std::string rest;
+      const int w = at_time(val(), rest);
+      const auto c1 = rest.find(':');
+      const auto c2 = c1 == std::string::npos ? std::string::npos : rest.find(':', c1 + 1);
+      if (c2 == std::string::npos) {
+        std::fprintf(stderr, "wmr-emulator: %s: '%s' is not W@0xIIII:SS:0xCODE\n", a.c_str(), rest.c_str());
+        return 2;
+      }
+      long long sub = 0;
+      if (!util::take_int("wmr-emulator", "--drive-sdo-abort SS", rest.substr(c1 + 1, c2 - c1 - 1).c_str(), 0, 255, sub)) {
+        return 2;
+      }
+      eo.cia402.drive[w].sdo_abort = sim::drivers::SdoAbortInjection{
+          true, static_cast<std::uint16_t>(hex(rest.substr(0, c1), 0, 0xFFFF)), static_cast<std::uint8_t>(sub),
+          static_cast<std::uint32_t>(hex(rest.substr(c2 + 1), 1, 0xFFFFFFFFULL))};
+    } else if (a == "--drive-heartbeat-stop") {
+      std::string rest;
+      const int w = at_time(val(), rest);
+      eo.cia402.drive[w].heartbeat_stop_s = seconds(rest);
+    } else if (a == "--drive-quick-stop") {
+      std::string rest;
+      const int w = at_time(val(), rest);
+      eo.cia402.drive[w].quick_stop_at_s = seconds(rest);
+    } else if (a == "--dump-od") {
+      // The dictionary the EDS (hal/protocol/cia402_drive.eds) must list (tests/cia402/eds_check.py).
+      const sim::drivers::Cia402Drive d(eo.cia402.drive[0]);
+      std::fputs(d.od().dump().c_str(), stdout);
+      return 0;
     } else if (a == "--vesc-ids") {
       const std::string v = val();
       if (!drivers::parse_vesc_ids("wmr-emulator", "--vesc-ids", v.c_str(), eo.vesc.ids)) return 2;
