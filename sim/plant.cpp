@@ -16,12 +16,13 @@ Vec5 integrate_step(const PlantParams& p, const ModelOptions& o, Integrator meth
 }
 
 Vec5 integrate_step_torque(const PlantParams& p, const ModelOptions& o, Integrator method, double t_s, const Vec5& x,
-                           const Vec2& tau_a_Nm, double h_s) {
-  const Vec5 k1 = torque_model_rate(p, o, t_s, x, tau_a_Nm);
+                           const Vec2& tau_a_Nm, double h_s, double bus_limit_V) {
+  const double U = bus_limit_V;
+  const Vec5 k1 = torque_model_rate(p, o, t_s, x, tau_a_Nm, U);
   if (method == Integrator::kEuler) return x + h_s * k1;
-  const Vec5 k2 = torque_model_rate(p, o, t_s + 0.5 * h_s, x + (0.5 * h_s) * k1, tau_a_Nm);
-  const Vec5 k3 = torque_model_rate(p, o, t_s + 0.5 * h_s, x + (0.5 * h_s) * k2, tau_a_Nm);
-  const Vec5 k4 = torque_model_rate(p, o, t_s + h_s, x + h_s * k3, tau_a_Nm);
+  const Vec5 k2 = torque_model_rate(p, o, t_s + 0.5 * h_s, x + (0.5 * h_s) * k1, tau_a_Nm, U);
+  const Vec5 k3 = torque_model_rate(p, o, t_s + 0.5 * h_s, x + (0.5 * h_s) * k2, tau_a_Nm, U);
+  const Vec5 k4 = torque_model_rate(p, o, t_s + h_s, x + h_s * k3, tau_a_Nm, U);
   return x + (h_s / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
 }
 
@@ -58,7 +59,7 @@ Vec2 Plant::advance(double dt_s, const Vec2& u_cmd_V) {
   return u_as_V_;
 }
 
-void Plant::advance_torque(double dt_s, const Vec2& tau_a_Nm) {
+void Plant::advance_torque(double dt_s, const Vec2& tau_a_Nm, double bus_limit_V) {
   Vec2 tau = Vec2::Zero();
   for (int i = 0; i < 2; ++i) tau(i) = std::isfinite(tau_a_Nm(i)) ? tau_a_Nm(i) : 0.0;
   u_as_V_ = tau / params_.ka1_Nm_per_V;
@@ -70,7 +71,8 @@ void Plant::advance_torque(double dt_s, const Vec2& tau_a_Nm) {
   x << state_.q, state_.v;
   const double t0 = state_.t_s;
   for (long i = 0; i < n; ++i) {
-    x = integrate_step_torque(params_, options_.model, options_.integrator, t0 + static_cast<double>(i) * h, x, tau, h);
+    x = integrate_step_torque(params_, options_.model, options_.integrator, t0 + static_cast<double>(i) * h, x, tau, h,
+                              bus_limit_V);
   }
   state_.q = x.head<3>();
   state_.v = x.tail<2>();

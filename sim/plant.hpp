@@ -53,7 +53,9 @@ class Plant {
   // Torque-source actuators (CiA 402 cyclic synchronous torque): hold the wheel torques tau_a for dt_s and
   // integrate Eqs. 1, 2, 52 with them (torque_model_rate: no Eq. 3, no back-EMF). Non-finite torques are 0.
   // applied_voltage_V() is then the voltage equivalent tau_a / ka1 (for logs), not a voltage.
-  void advance_torque(double dt_s, const Vec2& tau_a_Nm);
+  // bus_limit_V > 0: the drive cannot exceed that armature voltage (torque_model_rate), which bounds the speed
+  // as a real drive's supply does; 0: an ideal torque source.
+  void advance_torque(double dt_s, const Vec2& tau_a_Nm, double bus_limit_V = 0.0);
 
   // True output y = h(q) (Eq. 49), noiseless.
   [[nodiscard]] Vec2 output() const;
@@ -78,6 +80,6 @@ class Plant {
                                   const Vec5& x, const Vec2& u_as_V, double h_s);
 // The same with the wheel torques held (torque_model_rate).
 [[nodiscard]] Vec5 integrate_step_torque(const PlantParams& p, const ModelOptions& o, Integrator method, double t_s,
-                                         const Vec5& x, const Vec2& tau_a_Nm, double h_s);
+                                         const Vec5& x, const Vec2& tau_a_Nm, double h_s, double bus_limit_V = 0.0);
 
 }  // namespace wmr::sim

@@ -53,11 +53,25 @@ Vec5 full_model_rate(const PlantParams& p, const ModelOptions& o, double t_s, co
   return torque_model_rate(p, o, t_s, x, actuator_torque(p, u_as_V, v));
 }
 
-Vec5 torque_model_rate(const PlantParams& p, const ModelOptions& o, double t_s, const Vec5& x, const Vec2& tau_a_Nm) {
+Vec2 realised_torque(const PlantParams& p, const Vec2& tau_a_Nm, const Vec2& v, double bus_limit_V) {
+  if (!(bus_limit_V > 0.0)) return tau_a_Nm;
+  const Vec2 emf = p.ka2_Nms_per_rad * (x1_matrix(p) * v);  // Ka2 X1 v (Eq. 3)
+  Vec2 tau = tau_a_Nm;
+  for (int i = 0; i < 2; ++i) {
+    const double lo = -p.ka1_Nm_per_V * bus_limit_V - emf(i);
+    const double hi = p.ka1_Nm_per_V * bus_limit_V - emf(i);
+    tau(i) = tau(i) < lo ? lo : (tau(i) > hi ? hi : tau(i));
+  }
+  return tau;
+}
+
+Vec5 torque_model_rate(const PlantParams& p, const ModelOptions& o, double t_s, const Vec5& x, const Vec2& tau_a_Nm,
+                       double bus_limit_V) {
   const double phi = x(2);
   const Vec2 v{x(3), x(4)};
+  const Vec2 tau = bus_limit_V > 0.0 ? realised_torque(p, tau_a_Nm, v, bus_limit_V) : tau_a_Nm;
   // Eq. 2 solved for v' (M1 is diagonal): v' = M1^-1 (B1 tau_a - C1 v - tau_d1).
-  const Vec2 rhs = b1_matrix(p) * tau_a_Nm - c1_matrix(p, v(1)) * v - uncertainty_torque(p, o, t_s, v);
+  const Vec2 rhs = b1_matrix(p) * tau - c1_matrix(p, v(1)) * v - uncertainty_torque(p, o, t_s, v);
   Vec5 dx;
   dx(0) = std::cos(phi) * v(0);  // Eq. 1, S(q) of Eq. 48
   dx(1) = std::sin(phi) * v(0);

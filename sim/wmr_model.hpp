@@ -43,8 +43,13 @@ struct ModelOptions {
                                    const Vec2& u_as_V);
 // x' = f(t, x) with the wheel torques tau_a given directly (Eqs. 1, 2, 52; no Eq. 3): a torque-source
 // actuator (CiA 402 cyclic synchronous torque: the drive's current loop removes the back-EMF term Ka2 X1 v).
+// bus_limit_V > 0: the drive's current loop can only use armature voltages |u| <= bus_limit_V, so the
+// torque it realises is tau_a clamped to [-ka1 U - ka2 w, ka1 U - ka2 w] (w = X1 v, the wheel rate): exactly
+// the target while the motor's back-EMF leaves headroom, voltage-limited (as Eq. 3 at |u| = U) near top speed.
 [[nodiscard]] Vec5 torque_model_rate(const PlantParams& p, const ModelOptions& o, double t_s, const Vec5& x,
-                                     const Vec2& tau_a_Nm);
+                                     const Vec2& tau_a_Nm, double bus_limit_V = 0.0);
+// The torque such a drive realises for the target tau_a at velocity v (see above).
+[[nodiscard]] Vec2 realised_torque(const PlantParams& p, const Vec2& tau_a_Nm, const Vec2& v, double bus_limit_V);
 
 // Kinetic energy 0.5 v^T M1 v (J).
 [[nodiscard]] double kinetic_energy_J(const PlantParams& p, const Vec2& v);

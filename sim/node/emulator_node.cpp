@@ -115,7 +115,9 @@ Vec2 Emulator::applied(double t) const {
 void Emulator::integrate(double dt, const Vec2& u) {
   const Vec2 v0 = plant_.state().v;
   if (cia402_) {
-    plant_.advance_torque(dt, Vec2{cia402_->wheel_torque_Nm(0), cia402_->wheel_torque_Nm(1)});
+    // The drives' supply is the paper's driver limit (24 V): their current loop realises the torque exactly
+    // while the back-EMF leaves headroom (no back-EMF term), and cannot beyond (a real drive's speed limit).
+    plant_.advance_torque(dt, Vec2{cia402_->wheel_torque_Nm(0), cia402_->wheel_torque_Nm(1)}, plant_.params().u_max_V);
   } else {
     plant_.advance(dt, u);
   }

@@ -324,3 +324,28 @@ TEST(Cia402Plant, TorqueInputMatchesVoltageAtRestAndHasNoBackEmf) {
 }
 }  // namespace
 }  // namespace wmr::sim
+
+// The drive's supply limit: with bus_limit_V the realised torque is the target while |u| = |tau + ka2 w| / ka1
+// stays within the supply, and the top speed is the voltage plant's at that voltage (no runaway).
+namespace wmr::sim {
+namespace {
+TEST(Cia402Plant, SupplyLimitBoundsTheSpeedButNotTheTorqueBelowIt) {
+  const PlantParams p;
+  const Vec2 v_slow{0.1, 0.0};
+  const Vec2 tau{10.0, 10.0};
+  EXPECT_EQ(realised_torque(p, tau, v_slow, 24.0), tau);  // headroom: exactly the target
+  PlantOptions o;
+  o.model.disturbance = false;
+  Plant limited(p, o, Vec3::Zero());
+  Plant ideal(p, o, Vec3::Zero());
+  for (int i = 0; i < 500; ++i) {  // 10 s at the maximum torque
+    limited.advance_torque(0.02, Vec2{48.0, 48.0}, 24.0);
+    ideal.advance_torque(0.02, Vec2{48.0, 48.0});
+  }
+  // No-load wheel speed at 24 V: ka1 U / ka2 = 25 rad/s, r = 0.1 m: 2.5 m/s (friction lowers it a little).
+  EXPECT_LT(limited.state().v(0), 2.5);
+  EXPECT_GT(limited.state().v(0), 2.0);
+  EXPECT_GT(ideal.state().v(0), 20.0);
+}
+}  // namespace
+}  // namespace wmr::sim

@@ -54,28 +54,41 @@ class Bins:
         self.rec = os.path.join(d, "tools/record/wmr-record")
 
 
-def run_pair(b, work, tf, emu_args=(), fw_args=()):
-    """Lockstep run; returns (firmware rows, plant rows, firmware stderr, firmware rc)."""
+def run_pair(b, work, tf, emu_args=(), fw_args=(), wait_log=None):
+    """Lockstep run; returns (firmware rows, plant rows, firmware stderr, firmware rc). wait_log: a candump log
+    being recorded; the emulator starts only once it holds the firmware's first SYNC (the firmware repeats
+    SYNC(0) until answered), so the recording cannot miss the start, however loaded the machine."""
     plant = os.path.join(work, "plant.csv")
     fwlog = os.path.join(work, "firmware.csv")
-    emu = subprocess.Popen([b.emu, "--bus", BUS, "--mode", "lockstep", "--scenario", "s1", "--tf", str(tf),
-                            "--driver-profile", "cia402", "--log", plant, "--quiet", *emu_args],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    fw = subprocess.run([b.fw, "--bus", BUS, "--mode", "lockstep", "--scenario", "s1", "--tf", str(tf),
-                         "--driver-profile", "cia402", "--log", fwlog, "--stats", os.path.join(work, "stats.json"),
-                         *fw_args], capture_output=True, text=True, timeout=600)
+    emu_cmd = [b.emu, "--bus", BUS, "--mode", "lockstep", "--scenario", "s1", "--tf", str(tf),
+               "--driver-profile", "cia402", "--log", plant, "--quiet", *emu_args]
+    fw = subprocess.Popen([b.fw, "--bus", BUS, "--mode", "lockstep", "--scenario", "s1", "--tf", str(tf),
+                           "--driver-profile", "cia402", "--log", fwlog, "--stats", os.path.join(work, "stats.json"),
+                           *fw_args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if wait_log is not None:
+        deadline = time.monotonic() + 60
+        while True:
+            with open(wait_log) as fh:
+                if any(" 080#" in line for line in fh):
+                    break
+            if time.monotonic() > deadline or fw.poll() is not None:
+                fw.kill()
+                raise SystemExit("the recorder never saw the firmware's SYNC")
+            time.sleep(0.05)
+    emu = subprocess.Popen(emu_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    fout, ferr = fw.communicate(timeout=600)
     try:
         eout, eerr = emu.communicate(timeout=60)
     except subprocess.TimeoutExpired:
         emu.kill()
         eout, eerr = emu.communicate()
-    sys.stdout.write(fw.stdout + fw.stderr + eout + eerr)
+    sys.stdout.write(fout + ferr + eout + eerr)
     expect(emu.returncode == 0, f"wmr-emulator exit 0 (got {emu.returncode})")
     with open(fwlog) as fh:
         fr = list(csv.DictReader(fh))
     with open(plant) as fh:
         pr = list(csv.DictReader(fh))
-    return fr, pr, fw.stderr, fw.returncode
+    return fr, pr, ferr, fw.returncode
 
 
 def first_run_k(rows):
@@ -195,8 +208,7 @@ def case_tshark(b, work):
     line = rec.stderr.readline()
     if "recording from" not in line:
         raise SystemExit(f"wmr-record did not start: {line}{rec.stderr.read()}")
-    time.sleep(0.5)  # its receive thread joins the group after the line (as tests/replay/fault_check.py estop)
-    _, _, _, rc = run_pair(b, work, 3, ["--inject-drive-fault", "L@2:0x2310"])
+    _, _, _, rc = run_pair(b, work, 3, ["--inject-drive-fault", "L@2:0x2310"], wait_log=log)
     rec.send_signal(2)
     sys.stdout.write(rec.stderr.read())
     expect(rec.wait(timeout=30) == 0, "wmr-record exit 0")
@@ -222,7 +234,12 @@ def case_tshark(b, work):
     expect(any("NMT" in i and "Start" in i for i in info), "Info names 'NMT ... Start remote node'")
     syncs = [int(r["canopen.sync.counter"], 0) for r in rows if r["canopen.sync.counter"]]
     expect(len(syncs) >= 150 and all(1 <= c <= 240 for c in syncs), f"{len(syncs)} SYNCs, counters in 1..240")
-    expect(syncs[:5] == [1, 2, 3, 4, 5], f"SYNC counters start 1, 2, 3 ({syncs[:5]})")
+    # SYNC(0) (counter 1) repeats until the emulator answers; from then on 1 + (k mod 240), one per cycle.
+    i0 = 0
+    while i0 + 1 < len(syncs) and syncs[i0 + 1] == 1:
+        i0 += 1
+    seq = syncs[i0:]
+    expect(all(b == a % 240 + 1 for a, b in zip(seq, seq[1:])), f"SYNC counters count 1, 2, 3 ... ({seq[:5]})")
     expect(any(i.startswith("SYNC") for i in info), "Info names SYNC")
     # Every configuration write, request and response, with its index/subindex (both nodes).
     config = [(0x6060, 0), (0x1400, 1), (0x1600, 0), (0x1600, 1), (0x1600, 2), (0x1400, 2), (0x1800, 1),
