@@ -17,7 +17,8 @@ inside a private network namespace only (run through tests/replay/in_netns.sh). 
                1..240), every SDO download request/response of the configuration with its index/subindex,
                uploads, PDO1 rx/tx, heartbeats (boot-up, operational) and the EMCY with its error code
 
-usage: cia402_hil_check.py CASE --bin-dir BUILD --work DIR
+usage: cia402_hil_check.py CASE --bin-dir BUILD --work DIR [--bus socketcan:vcan0 --no-netns]
+(--no-netns with a socketcan bus: the vcan guest, tests/vcan; the UDP bus only ever in a private netns.)
 """
 import argparse
 import csv
@@ -28,7 +29,7 @@ import subprocess
 import sys
 import time
 
-BUS = "udp:239.74.163.9:5402"
+BUS = "udp:239.74.163.9:5402"  # --bus overrides (socketcan:vcan0 in the vcan guest)
 PERIOD_S = 0.02
 
 
@@ -281,8 +282,15 @@ def main():
     ap.add_argument("case", choices=sorted(CASES))
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--work", required=True)
+    ap.add_argument("--bus", default=BUS)
+    ap.add_argument("--no-netns", action="store_true")
     a = ap.parse_args()
-    private_netns()
+    globals()["BUS"] = a.bus
+    if a.no_netns:
+        if not a.bus.startswith("socketcan:"):
+            raise SystemExit("--no-netns only with a socketcan: bus (UDP multicast stays in a private netns)")
+    else:
+        private_netns()
     os.makedirs(a.work, exist_ok=True)
     CASES[a.case](Bins(a.bin_dir), a.work)
     print(f"cia402 {a.case}: ok")

@@ -59,6 +59,10 @@ if(TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET
               --firmware-bin $<TARGET_FILE:wmr-firmware> --emulator-bin $<TARGET_FILE:wmr-emulator>
               --hil-log-bin $<TARGET_FILE:wmr-hil-log> --sim-bin $<TARGET_FILE:wmr-sim>)
   endforeach()
+  # issue 12, cia402: Scenario 1 with two emulated CiA 402 drives on vcan0 (tests/cia402/cia402_hil_check.py).
+  wmr_add_vcan_test(NAME lockstep_s1_cia402 TIMEOUT 300 VCAN 1 LABELS drivers
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/cia402/cia402_hil_check.py s1 --bus socketcan:vcan0 --no-netns
+            --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hil/lockstep_s1_cia402)
 else()
   message(STATUS "vcan: no wmr-firmware/wmr-emulator/wmr-hil-log/wmr-sim or python3: no vcan hil tests")
 endif()
