@@ -11,6 +11,7 @@ packages=(
   busybox-static user-mode-linux
   g++-aarch64-linux-gnu qemu-user
   clang libclang-rt-14-dev
+  slurm-wlm munge  # tests/campaign/slurm_cluster.sh: a private one-node cluster (CTest campaign_slurm)
 )
 
 missing=()

@@ -1,7 +1,7 @@
 # Test suites: one folder per layer, one file per module. Labels: unit, hil, vcan, cross, replay.
 include(WmrTesting)
 
-foreach(dir support control hal sim runtime replay cli vcan cross)
+foreach(dir support control hal sim runtime replay cli vcan cross campaign)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
