@@ -12,3 +12,14 @@ if(TARGET wmr-campaign)
             ${PROJECT_SOURCE_DIR}/tools/campaign/slurm/submit.sh 3)
   set_tests_properties(campaign_slurm PROPERTIES LABELS "slurm;campaign" SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
+# campaign_plots: tools/campaign/plot_campaign.py on a small campaign writes the three plots, real PNGs.
+if(TARGET wmr-campaign AND EXISTS /usr/bin/python3)
+  execute_process(COMMAND /usr/bin/python3 -c "import matplotlib" RESULT_VARIABLE WMR_HAVE_MPL OUTPUT_QUIET ERROR_QUIET)
+  if(WMR_HAVE_MPL EQUAL 0)
+    add_test(NAME campaign_plots
+      COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plot_check.py $<TARGET_FILE:wmr-campaign>
+              ${CMAKE_CURRENT_SOURCE_DIR}/data/plot_small.ini ${PROJECT_SOURCE_DIR}/tools/campaign/plot_campaign.py
+              ${CMAKE_CURRENT_BINARY_DIR}/plots)
+    set_tests_properties(campaign_plots PROPERTIES LABELS "unit;campaign" TIMEOUT 300)
+  endif()
+endif()
