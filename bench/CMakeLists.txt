@@ -16,3 +16,11 @@ if(WMR_BUILD_TESTS)
             --max-sofbc 1700 --max-ofbc 850)
   set_tests_properties(bench_step_instructions PROPERTIES LABELS bench SKIP_RETURN_CODE 77 TIMEOUT 900)
 endif()
+# wmr-campaign throughput against plain wmr-sim runs (Scenario 1), 10,000 runs on 2 cores projected, and the
+# peak RSS of wmr-sim --tf 14000 (issue 13). Prints numbers; timing never fails it.
+if(WMR_BUILD_TESTS AND TARGET wmr-campaign AND TARGET wmr-sim)
+  add_test(NAME bench_campaign_throughput
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/campaign_throughput.py --sim $<TARGET_FILE:wmr-sim>
+            --campaign $<TARGET_FILE:wmr-campaign>)
+  set_tests_properties(bench_campaign_throughput PROPERTIES LABELS bench TIMEOUT 900)
+endif()

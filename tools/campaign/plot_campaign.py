@@ -14,9 +14,11 @@ Reads DIR/runs.csv (one row per (run, controller), written by `wmr-campaign SPEC
 Prints one line per file written. Exit 0 ok, 1 unreadable input, 2 bad option.
 Uses Debian's python3-matplotlib with the Agg backend (no display needed).
 
-Columns: 'run', 'controller', the result columns below (first name found is used) and the draws: every other
-column that is numeric in every row, except the known result/flag columns (a spec's constant perturbations
-have zero spread and are left out of success_vs.png).
+Columns (tools/campaign/campaign.cpp, runs_csv_header): 'run', 'controller', then one column per [perturb] key
+(the draws), then 'noise_seed' and the results. e_f is max(e_final1_m, e_final2_m) (the summary's e_final_m),
+the peak voltage u_peak_V (max over both wheels of |u_a| before saturation), success the 0/1 flag. A draw with
+zero spread (a constant perturbation) is left out of success_vs.png. Without a 'noise_seed' column (another
+writer) the draws are the numeric columns that are not known result columns.
 """
 import argparse
 import csv
@@ -30,8 +32,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-E_F = ("e_f_m", "ef_m", "e_f")
-PEAK = ("peak_abs_u_a_V", "peak_u_a_V", "u_a_peak_V", "peak_u_V", "u_peak_V")
+E_F = ("e_final_m", "e_f_m", "ef_m", "e_f")
+E_F_PAIR = ("e_final1_m", "e_final2_m")
+PEAK = ("u_peak_V", "peak_abs_u_a_V", "peak_u_a_V", "u_a_peak_V", "peak_u_V")
 SUCCESS = ("success", "converged", "ok")
 # Result and bookkeeping columns that are not draws (prefix match for families such as sat_*, fail_*).
 NOT_DRAWS_PREFIXES = ("run", "controller", "gain", "e_", "ef", "rms", "peak", "u_", "sat", "success", "converged",
@@ -112,7 +115,11 @@ def limit_from_summary(path):
 
 def draw_columns(header, rows, used):
     draws = []
-    for name in header:
+    if "controller" in header and "noise_seed" in header:
+        candidates = header[header.index("controller") + 1:header.index("noise_seed")]
+    else:
+        candidates = header
+    for name in candidates:
         if name in used or name.startswith(NOT_DRAWS_PREFIXES):
             continue
         values = [as_float(r[name]) for r in rows]
@@ -239,6 +246,11 @@ def main():
         print("plot_campaign.py: --limit-V: a finite voltage > 0", file=sys.stderr)
         sys.exit(2)
     header, rows = read_runs(os.path.join(args.dir, "runs.csv"))
+    if all(c in header for c in E_F_PAIR):
+        for r in rows:
+            a, b = as_float(r[E_F_PAIR[0]]), as_float(r[E_F_PAIR[1]])
+            r["e_final_m"] = "nan" if a is None or b is None else repr(max(a, b))
+        header.append("e_final_m")
     ef_col = pick(header, E_F, "e_f")
     peak_col = pick(header, PEAK, "peak |u_a|")
     success_col = pick(header, SUCCESS, "success")
@@ -246,7 +258,7 @@ def main():
     by_ctrl = {}
     for r in rows:
         by_ctrl.setdefault(r["controller"], []).append(r)
-    draws = draw_columns(header, rows, {ef_col, peak_col, success_col})
+    draws = draw_columns(header, rows, {ef_col, peak_col, success_col} | set(E_F_PAIR))
     out = args.out or args.dir
     os.makedirs(out, exist_ok=True)
     files = {
