@@ -214,14 +214,21 @@ def plot_peak(by_ctrl, peak_col, limit_V, out):
         series[ctrl] = [abs(v) for v in (as_float(r[peak_col]) for r in rows) if v is not None]
     everything = [v for s in series.values() for v in s]
     hi = max(everything + [limit_V * 1.1])
-    edges = [hi * i / 40 for i in range(41)]
+    log_axis = hi > 5 * limit_V  # e.g. an unsaturated design next to one asking for kilovolts
+    if log_axis:
+        lo = max(min([v for v in everything if v > 0] + [limit_V]) * 0.8, 1e-3)
+        edges = [lo * (hi * 1.05 / lo) ** (i / 60) for i in range(61)]
+    else:
+        edges = [hi * i / 40 for i in range(41)]
     for ctrl, values in series.items():
         above = sum(v > limit_V for v in values)
         frac = above / len(values) if values else 0.0
         ax.hist(values, bins=edges, histtype="step", lw=1.4,
                 label=f"{ctrl}: {100 * frac:.1f} % of runs above {limit_V:g} V")
     ax.axvline(limit_V, color="r", ls="--", lw=1.2, label=f"command limit {limit_V:g} V")
-    ax.set_xlabel("peak $|u_a|$ over the run (V)")
+    if log_axis:
+        ax.set_xscale("log")
+    ax.set_xlabel("peak $|u_a|$ over the run (V)" + (", log scale" if log_axis else ""))
     ax.set_ylabel("runs")
     ax.set_title("Peak commanded voltage against the limit")
     ax.grid(True, alpha=0.3)
