@@ -25,6 +25,7 @@ import csv
 import json
 import math
 import os
+import statistics
 import sys
 
 import matplotlib
@@ -141,7 +142,7 @@ def plot_cdf(by_ctrl, ef_col, success_ef, out):
         floor = max(min(v for v in values if v > 0) if any(v > 0 for v in values) else 1e-9, 1e-12)
         xs = [max(v, floor) for v in values]
         ys = [(i + 1) / n for i in range(n)]
-        ax.step(xs, ys, where="post", lw=1.4, label=f"{ctrl} (n = {n}, median {values[n // 2] * 1e3:.2f} mm)")
+        ax.step(xs, ys, where="post", lw=1.4, label=f"{ctrl} (n = {n}, median {statistics.median(values) * 1e3:.2f} mm)")
     if success_ef is not None:
         ax.axvline(success_ef, color="k", ls="--", lw=1.0, label=f"success threshold {success_ef * 1e3:g} mm")
     ax.set_xscale("log")
@@ -188,8 +189,8 @@ def plot_success(by_ctrl, success_col, draws, bins, out):
                 p, l, h = wilson(ks[b], ns[b])
                 xs.append((edges[b] + edges[b + 1]) / 2 + shift)
                 ps.append(p)
-                lo_err.append(p - l)
-                hi_err.append(h - p)
+                lo_err.append(max(0.0, p - l))
+                hi_err.append(max(0.0, h - p))
             ax.errorbar(xs, ps, yerr=[lo_err, hi_err], fmt="o-", ms=3.5, lw=1.1, capsize=2.5, label=ctrl)
         ax.set_xlabel(name)
         ax.set_ylabel("success rate")
