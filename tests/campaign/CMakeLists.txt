@@ -13,3 +13,25 @@ if(Python3_FOUND AND TARGET wmr-campaign AND TARGET wmr-sim AND NOT CMAKE_CROSSC
     set_tests_properties(campaign_${check} PROPERTIES LABELS campaign TIMEOUT 300)
   endforeach()
 endif()
+# Campaign tests (issue 13). campaign_slurm: the Slurm array job of tools/campaign/slurm/ on a private
+# one-node cluster (slurm_cluster.sh starts munged, slurmctld and slurmd in a temp dir and stops them);
+# the merged runs.csv + summary.json must equal the local run byte for byte. Skipped (77) when not root or
+# slurm-wlm/munge are missing (scripts/install-deps.sh installs them; CI runs as root).
+if(TARGET wmr-campaign AND NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME campaign_slurm
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm_cluster.sh ${CMAKE_CURRENT_SOURCE_DIR}/slurm_campaign_check.sh
+            $<TARGET_FILE:wmr-campaign> ${CMAKE_CURRENT_SOURCE_DIR}/data/slurm_small.ini
+            ${PROJECT_SOURCE_DIR}/tools/campaign/slurm/submit.sh 3)
+  set_tests_properties(campaign_slurm PROPERTIES LABELS "slurm;campaign" SKIP_RETURN_CODE 77 TIMEOUT 600)
+endif()
+# campaign_plots: tools/campaign/plot_campaign.py on a small campaign writes the three plots, real PNGs.
+if(TARGET wmr-campaign AND NOT CMAKE_CROSSCOMPILING AND EXISTS /usr/bin/python3)
+  execute_process(COMMAND /usr/bin/python3 -c "import matplotlib" RESULT_VARIABLE WMR_HAVE_MPL OUTPUT_QUIET ERROR_QUIET)
+  if(WMR_HAVE_MPL EQUAL 0)
+    add_test(NAME campaign_plots
+      COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plot_check.py $<TARGET_FILE:wmr-campaign>
+              ${CMAKE_CURRENT_SOURCE_DIR}/data/plot_small.ini ${PROJECT_SOURCE_DIR}/tools/campaign/plot_campaign.py
+              ${CMAKE_CURRENT_BINARY_DIR}/plots)
+    set_tests_properties(campaign_plots PROPERTIES LABELS "unit;campaign" TIMEOUT 300)
+  endif()
+endif()
