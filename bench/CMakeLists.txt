@@ -9,10 +9,11 @@ wmr_host_target(wmr-step-driver)
 target_link_libraries(wmr-step-driver PRIVATE wmr_sim wmr_hal_util)
 # Instructions per control step under callgrind (deterministic, but they depend on glibc's libm and the
 # CPU's ifunc variants, so this is a `bench` test with a generous margin over this tree's reference
-# machine: SOFBC 1,571 and OFBC 753 per step, from 1,760 and 961 before issue 14). Skipped without valgrind.
+# machine: SOFBC 1,295 and OFBC 644 per step, from 1,572 and 753 before the inline tanh and the double-angle
+# trajectory, 1,760 and 961 before issue 14). Skipped without valgrind.
 if(WMR_BUILD_TESTS)
   add_test(NAME bench_step_instructions
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/step_instructions.py $<TARGET_FILE:wmr-step-driver>
-            --max-sofbc 1700 --max-ofbc 850)
+            --max-sofbc 1400 --max-ofbc 750)
   set_tests_properties(bench_step_instructions PROPERTIES LABELS bench SKIP_RETURN_CODE 77 TIMEOUT 900)
 endif()

@@ -9,16 +9,38 @@
 
 namespace wmr::control {
 
+// tanh(x) inline, by the algorithm of fdlibm's tanh, which glibc's dbl-64 tanh (x86_64 and aarch64) is:
+//   |x| >= 1: 1 - 2 / (expm1(2|x|) + 2),   |x| < 1: -t / (t + 2) with t = expm1(-2|x|),   sign of x.
+// The same operations on the same expm1 give glibc's tanh bit for bit (saturation_test.cpp checks a sweep
+// against std::tanh), without the call into libm's tanh wrapper: the control step evaluates eight tanh.
+// glibc returns x itself for |x| < 2^-55 (+-0 and subnormals included); the formula gives the same there
+// (expm1(-2a) = -2a exactly, 2 - 2a rounds to 2, 2a / 2 = a), so only |x| >= 22, inf and NaN (never in a
+// normal step) go to std::tanh. With another libm the result is still a faithful tanh.
+[[nodiscard]] [[gnu::always_inline]] inline double tanh_inline(double x) {
+  constexpr double kTanhLarge = 22.0;  // from here on tanh(x) = +-1 in double, and inf, NaN: libm's
+  const double ax = std::fabs(x);
+  if (!(ax < kTanhLarge)) return std::tanh(x);
+  double z = 0.0;  // tanh(|x|) >= 0
+  if (ax >= 1.0) {
+    const double t = std::expm1(2.0 * ax);
+    z = 1.0 - 2.0 / (t + 2.0);
+  } else {
+    const double t = std::expm1(-2.0 * ax);
+    z = -t / (t + 2.0);
+  }
+  return std::copysign(z, x);  // z >= 0, so this is glibc's (x >= 0 ? z : -z), and -0 for x = -0
+}
+
 struct Saturation {
   double bound = 1.0;  // M_i of Definition 2 (same unit as the output of s)
   double slope = 1.0;  // s'(0) = s'_iM of Lemma 1 (iii): the largest slope, reached at the origin
 
   // s(x) (Definition 2).
-  [[nodiscard]] double value(double x) const { return bound * std::tanh(slope * x / bound); }
+  [[nodiscard]] double value(double x) const { return bound * tanh_inline(slope * x / bound); }
 
   // s'(x) = k (1 - tanh^2(k x / M)) (Lemma 1 (iii): 0 < s'(x) <= k).
   [[nodiscard]] double derivative(double x) const {
-    const double th = std::tanh(slope * x / bound);
+    const double th = tanh_inline(slope * x / bound);
     return slope * (1.0 - th * th);
   }
 
@@ -48,7 +70,7 @@ struct Saturation {
 // s(x) = tanh(x): Saturation{1, 1} without the multiplications and divisions by 1 (each of them is exact,
 // so the values are the same bit for bit). The control step uses it when PreparedSaturation::unit().
 struct UnitSaturation {
-  [[nodiscard]] static double value(double x) { return std::tanh(x); }
+  [[nodiscard]] static double value(double x) { return tanh_inline(x); }
   [[nodiscard]] static double derivative_from_value(double s_of_x) { return 1.0 - s_of_x * s_of_x; }
   [[nodiscard]] static Vec2 value(const Vec2& eta) { return Vec2{value(eta(0)), value(eta(1))}; }
   [[nodiscard]] static Vec2 derivative_from_value(const Vec2& s_of_eta) {
@@ -67,7 +89,7 @@ class PreparedSaturation {
       : bound_(s.bound), slope_(s.slope), inv_bound_(1.0 / s.bound), exact_inverse_(is_power_of_two(s.bound)) {}
 
   // s(x) = M tanh(k x / M), as Saturation::value().
-  [[nodiscard]] double value(double x) const { return bound_ * std::tanh(over_bound(slope_ * x)); }
+  [[nodiscard]] double value(double x) const { return bound_ * tanh_inline(over_bound(slope_ * x)); }
   // k (1 - (s/M)^2), as Saturation::derivative_from_value().
   [[nodiscard]] double derivative_from_value(double s_of_x) const {
     const double th = over_bound(s_of_x);

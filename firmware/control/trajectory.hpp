@@ -46,16 +46,25 @@ struct FigureEightParams {
 };
 
 // Eq. 53's constants, formed once per trajectory instead of in every sample (the same products in the
-// same order as the formulas, so the samples are bit-identical).
+// same order as the formulas).
+// double_angle: c1 = 2 c2 exactly (the paper's c1 = 2, c2 = 1). Then w1 = 2 w2 and w1 t = 2 (w2 t) hold
+// exactly in floating point (a product by 2 only changes the exponent), so sin(w1 t) and cos(w1 t) follow
+// from the one sincos(w2 t) by the double-angle identities sin 2a = 2 sin a cos a and
+// cos 2a = (cos a - sin a)(cos a + sin a) (the factored form keeps a small relative error where cos 2a is
+// near 0, unlike 1 - 2 sin^2 a). Not always the same last bit as libm's sin/cos of w1 t: the absolute
+// error of sin/cos(w1 t) stays at a few ulp of 1; y_d, y_d', y_d'' differ by at most 1.8e-15 (a couple
+// of ulp of the 4..8 m coordinates) over the 400 s scenarios (trajectory_test.cpp).
 struct PaperTrajectoryCoeffs {
   explicit PaperTrajectoryCoeffs(const PaperTrajectoryParams& p)
       : center_x_m(p.center_x_m), center_y_m(p.center_y_m), radius_m(p.radius_m), w1_radps(p.c1 * p.omega_radps),
         w2_radps(p.c2 * p.omega_radps), rw1_mps(radius_m * w1_radps), rw2_mps(radius_m * w2_radps),
-        rw1w1_mps2(radius_m * w1_radps * w1_radps), rw2w2_mps2(radius_m * w2_radps * w2_radps) {}
+        rw1w1_mps2(radius_m * w1_radps * w1_radps), rw2w2_mps2(radius_m * w2_radps * w2_radps),
+        double_angle(p.c1 == 2.0 * p.c2) {}
   double center_x_m, center_y_m, radius_m;  // x_g, y_g, R
   double w1_radps, w2_radps;                // c1 omega_r, c2 omega_r
   double rw1_mps, rw2_mps;                  // R w1, R w2
   double rw1w1_mps2, rw2w2_mps2;            // R w1^2, R w2^2
+  bool double_angle;                        // c1 = 2 c2: one sincos per sample (see above)
 };
 
 class Trajectory {
@@ -80,8 +89,13 @@ class Trajectory {
   [[nodiscard]] ReferenceSample sample_paper(double t) const {
     const PaperTrajectoryCoeffs& p = paper_coeffs_;
     double s1 = 0.0, co1 = 0.0, s2 = 0.0, co2 = 0.0;
-    sin_cos(p.w1_radps * t, s1, co1);
     sin_cos(p.w2_radps * t, s2, co2);
+    if (p.double_angle) {  // w1 t = 2 (w2 t) exactly: double-angle identities (PaperTrajectoryCoeffs)
+      s1 = 2.0 * s2 * co2;
+      co1 = (co2 - s2) * (co2 + s2);
+    } else {
+      sin_cos(p.w1_radps * t, s1, co1);
+    }
     const double r = p.radius_m;
     ReferenceSample out;
     out.position_m = Vec2{p.center_x_m + r * s1 + r * co2, p.center_y_m + r * s2 + r * co1};

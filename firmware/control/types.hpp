@@ -38,7 +38,7 @@ inline void sin_cos(double x_rad, double& sin_x, double& cos_x) {
 // True when every coefficient of every 2-vector (or 2-block) is finite, in a few packed operations:
 // x - x is 0 for a finite x and NaN for +-inf or NaN, and a sum of those is NaN as soon as one is.
 template <typename... Vs>
-[[nodiscard]] inline bool all_finite_2(const Vs&... v) {
+[[nodiscard]] [[gnu::always_inline]] inline bool all_finite_2(const Vs&... v) {
   const Vec2 probe = ((v - v) + ...);
   return probe(0) + probe(1) == 0.0;
 }

@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <bit>
+#include <cstdint>
+#include <limits>
 #include <cmath>
 
 namespace wmr::control {
@@ -133,6 +136,41 @@ TEST_F(SaturationTest, VectorFormsAreElementwise) {
   EXPECT_DOUBLE_EQ(s.value(eta)(1), s.value(40.0));
   EXPECT_DOUBLE_EQ(s.derivative(eta)(0), s.derivative(-0.7));
   EXPECT_DOUBLE_EQ(s.derivative(eta)(1), s.derivative(40.0));
+}
+
+// tanh_inline() against the C library's tanh: bit for bit on glibc (its dbl-64 tanh is the same formula
+// on the same expm1), within 2 ulp elsewhere. Sweeps every binade from 2^-1074 (subnormal) to 2^6 with
+// 2^12 mantissas each (both signs), the branch points 1 and 22, +-0, +-inf and NaN.
+TEST(TanhInline, MatchesLibmTanh) {
+  auto check = [](double x) {
+    const double want = std::tanh(x), got = tanh_inline(x);
+    if (std::isnan(want)) {
+      EXPECT_TRUE(std::isnan(got)) << x;
+      return;
+    }
+#if defined(__GLIBC__)
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(got), std::bit_cast<std::uint64_t>(want)) << std::hexfloat << x;
+#else
+    EXPECT_LE(std::abs(got - want), 2.0 * (std::nextafter(std::abs(want), 2.0) - std::abs(want))) << x;
+    EXPECT_EQ(std::signbit(got), std::signbit(want)) << x;
+#endif
+  };
+  int count = 0;
+  for (int e = -1074; e <= 6; ++e) {
+    for (int m = 0; m < 4096; ++m) {
+      const double x = std::ldexp(1.0 + m / 4096.0, e);
+      check(x);
+      check(-x);
+      count += 2;
+    }
+  }
+  const double specials[] = {0.0, -0.0, 1.0, -1.0, std::nextafter(1.0, 0.0), std::nextafter(1.0, 2.0),
+                             22.0, std::nextafter(22.0, 0.0), -22.0, 0x1p-55, std::nextafter(0x1p-55, 0.0),
+                             std::numeric_limits<double>::denorm_min(), std::numeric_limits<double>::infinity(),
+                             -std::numeric_limits<double>::infinity(), std::numeric_limits<double>::quiet_NaN()};
+  for (double x : specials) check(x);
+  EXPECT_TRUE(std::signbit(tanh_inline(-0.0)));
+  EXPECT_GT(count, 4000000);
 }
 
 }  // namespace

@@ -3,6 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <string>
+
 namespace wmr::control {
 namespace {
 
@@ -48,6 +52,40 @@ TEST(PaperTrajectory, MatchesEquation53AtTimeZero) {
   const ReferenceSample s = Trajectory::paper().sample(0.0);
   EXPECT_DOUBLE_EQ(s.position_m(0), 4.5);
   EXPECT_DOUBLE_EQ(s.position_m(1), 7.5);
+}
+
+TEST(PaperTrajectory, DoubleAngleAgreesWithLibmToRounding) {
+  // c1 = 2 c2: sin/cos(c1 w t) come from the one sincos(c2 w t) by the double-angle identities. Over the
+  // longest scenario (400 s, every 20 ms) y_d, y_d', y_d'' agree with Eq. 53 written out with libm's
+  // sin/cos(c1 w t) to a few ulp of the 4..8 m coordinates (measured: 1.8e-15). With c1 != 2 c2 both sincos are used, bit for bit.
+  const PaperTrajectoryParams p{};
+  ASSERT_EQ(p.c1, 2.0 * p.c2);
+  PaperTrajectoryParams q = p;
+  q.c1 = 3.0;
+  const Trajectory tr = Trajectory::paper(p), tr3 = Trajectory::paper(q);
+  const double r = p.radius_m;
+  double worst = 0.0;
+  int differing = 0;
+  for (int k = 0; k <= 20000; ++k) {
+    const double t = 0.02 * k;
+    const double w1 = p.c1 * p.omega_radps, w2 = p.c2 * p.omega_radps;
+    const double s1 = std::sin(w1 * t), co1 = std::cos(w1 * t), s2 = std::sin(w2 * t), co2 = std::cos(w2 * t);
+    const Vec2 y{p.center_x_m + r * s1 + r * co2, p.center_y_m + r * s2 + r * co1};
+    const Vec2 v{r * w1 * co1 - r * w2 * s2, r * w2 * co2 - r * w1 * s1};
+    const Vec2 a{-r * w1 * w1 * s1 - r * w2 * w2 * co2, -r * w2 * w2 * s2 - r * w1 * w1 * co1};
+    const ReferenceSample got = tr.sample(t);
+    worst = std::max({worst, (got.position_m - y).cwiseAbs().maxCoeff(), (got.velocity_mps - v).cwiseAbs().maxCoeff(),
+                      (got.acceleration_mps2 - a).cwiseAbs().maxCoeff()});
+    differing += got.position_m != y;
+    // c1 = 3: the two-sincos path is what it always was.
+    const double w13 = q.c1 * q.omega_radps;
+    const double s13 = std::sin(w13 * t), co13 = std::cos(w13 * t);
+    EXPECT_EQ(tr3.sample(t).position_m, (Vec2{q.center_x_m + r * s13 + r * co2, q.center_y_m + r * s2 + r * co13}))
+        << "t=" << t;
+  }
+  EXPECT_LT(worst, 4e-15);
+  RecordProperty("max_abs_difference", std::to_string(worst));
+  RecordProperty("samples_with_other_position_bits", differing);
 }
 
 TEST(WaypointSpline, RejectsBadWaypointsAndHoldsEnds) {
