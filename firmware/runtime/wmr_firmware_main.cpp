@@ -2,7 +2,7 @@
 //
 //   wmr-firmware --bus SPEC [options]   (usage() lists the options and their ranges)
 //
-// SPEC: socketcan:IFACE | udp:GROUP[:PORT] | loopback (hal/can bus factory). Without --tf/--cycles the
+// SPEC: a bus string of hal/can/bus_factory.hpp (usage() prints hal::kBusSpecHelp). Without --tf/--cycles the
 // loop runs until SIGINT/SIGTERM. --log writes the firmware's view per cycle (cycle_log.hpp), --stats a
 // JSON summary (timing statistics, counters). Every number is parsed strictly (hal/util/strict_number.hpp):
 // a bad value is exit 2 with one line naming the option and its range.
@@ -65,7 +65,7 @@ void usage() {
                "                    [--log FILE] [--stats FILE] [--pose-stale N] [--lockstep-timeout-ms N]\n"
                "                    [--max-lockstep-timeouts N] [--max-speed MPS] [--no-telemetry]\n"
                "                    [--sched-fifo PRIO] [--mlockall] [--cpu N] [--quiet]\n"
-               "  SPEC: socketcan:IFACE | udp:GROUP[:PORT] | loopback\n"
+               "  SPEC: %s\n"
                "  --nu X                     SOFBC nu, in [1e-06, 1e+06] (default 1)\n"
                "  --command-limit V          command limit, in [0, 24] V (0 = the paper's law; default 0)\n"
                "  --tf SECONDS               run length, in [0.02, 1e+07] s (round(tf / 0.02) >= 1 cycles)\n"
@@ -78,7 +78,7 @@ void usage() {
                "  --sched-fifo PRIO          SCHED_FIFO priority, in [1, 99]\n"
                "  --cpu N                    pin to CPU N, in [0, %d]\n"
                "  exit status: 0 done/stopped, 1 runtime error, 2 usage, 3 plant lost (lockstep)\n",
-               CPU_SETSIZE - 1);
+               hal::kBusSpecHelp, CPU_SETSIZE - 1);
 }
 
 // CLOCK_REALTIME: the clock of the kernel receive timestamps (SO_TIMESTAMPNS) of SocketCAN and UDP frames.

@@ -34,6 +34,13 @@
 
 namespace wmr::hal {
 
+// The bus strings open_bus() takes, for --help texts (continuation lines indented for "  SPEC: %s").
+inline constexpr const char* kBusSpecHelp =
+    "socketcan:IFACE | IFACE (bare, ending in a digit: can0, vcan0) | udp[:GROUP[:PORT]] (239.74.163.2:43113)\n"
+    "        | udp_multicast[:GROUP[:PORT]] (python-can's name; no group: its default "
+    "ff15:7079:7468:6f6e:6465:6d6f:6d63:6173)\n"
+    "        | loopback | virtual (python-can's name; in-process only). IPv6 with a port: [GROUP]:PORT";
+
 enum class BusKind : std::uint8_t { kNone = 0, kLoopback, kUdpMulticast, kSocketCan };
 
 struct BusSpec {

@@ -464,7 +464,8 @@ bool PlantCsvStream::close() {
   return ok_;
 }
 
-bool write_emulator_stats(const std::string& path, const EmulatorCounters& c, bool ok) {
+bool write_emulator_stats(const std::string& path, const EmulatorCounters& c, bool ok,
+                          std::uint64_t rx_wrong_id_format) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) return false;
   auto u = [](std::uint64_t v) { return static_cast<unsigned long long>(v); };
@@ -472,10 +473,10 @@ bool write_emulator_stats(const std::string& path, const EmulatorCounters& c, bo
                "{\"ok\": %s, \"syncs\": %llu, \"commands\": %llu, \"stale_commands\": %llu, \"command_timeouts\": %llu, "
                "\"watchdog_trips\": %llu, \"frames_sent\": %llu, \"send_failures\": %llu, \"commands_rejected\": %llu, "
                "\"undated_commands\": %llu, \"rx_rejected\": %llu, \"resets_rejected\": %llu, \"decode_rejected\": %llu, "
-               "\"bad_crc\": %llu, \"e2e\": [",
+               "\"bad_crc\": %llu, \"rx_wrong_id_format\": %llu, \"e2e\": [",
                ok ? "true" : "false", u(c.syncs), u(c.commands), u(c.stale_commands), u(c.command_timeouts),
                u(c.watchdog_trips), u(c.frames_sent), u(c.send_failures), u(c.commands_rejected), u(c.undated_commands),
-               u(c.rx_rejected), u(c.resets_rejected), u(c.decode.rejected()), u(c.decode.bad_crc));
+               u(c.rx_rejected), u(c.resets_rejected), u(c.decode.rejected()), u(c.decode.bad_crc), u(rx_wrong_id_format));
   for (int i = 0; i < 2; ++i) {
     const hal::protocol::e2e::Counters& e = c.e2e[i];
     std::fprintf(f,

@@ -187,6 +187,8 @@ class PlantCsvStream {
   bool ok_ = false;
 };
 // The counters as one JSON object (integers only), e.g. for the fault tests.
-[[nodiscard]] bool write_emulator_stats(const std::string& path, const EmulatorCounters& c, bool ok);
+// rx_wrong_id_format: the bus's BusCounters::rx_wrong_id_format (our ids in the extended id format, ignored).
+[[nodiscard]] bool write_emulator_stats(const std::string& path, const EmulatorCounters& c, bool ok,
+                                        std::uint64_t rx_wrong_id_format);
 
 }  // namespace wmr::sim::node

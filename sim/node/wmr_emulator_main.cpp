@@ -47,11 +47,12 @@ void usage() {
                "                    [--watchdog-ms N] [--idle-timeout S] [--quiet]\n"
                "                    [--applied-offset V] [--applied-offset-at T] [--applied-offset-driver 1|2|3]\n"
                "                    [--stats FILE]\n"
+               "  SPEC: %s\n"
                "  --tf S in [%g, %g]; event times (--pose-stop ... --fault-clear) T in [0, %g] s;\n"
                "  --fault-bits N in [0, 255]; --watchdog-ms N in [%g, %g]; --idle-timeout S in [%g, %g];\n"
                "  --initial-pose X,Y in [-%g, %g] m, PHI in [-%g, %g] rad; plant options: see wmr-sim --help.\n"
                "  --log FILE is written row by row while running (flushed every period). Exit 2: usage error.\n",
-               kMinTfS, kMaxTfS, kMaxEventTimeS, kMinWatchdogMs, kMaxWatchdogMs, kMinIdleTimeoutS, kMaxIdleTimeoutS,
+               wmr::hal::kBusSpecHelp, kMinTfS, kMaxTfS, kMaxEventTimeS, kMinWatchdogMs, kMaxWatchdogMs, kMinIdleTimeoutS, kMaxIdleTimeoutS,
                kMaxPoseXY_m, kMaxPoseXY_m, kMaxPosePhi_rad, kMaxPosePhi_rad);
 }
 }  // namespace
@@ -243,7 +244,7 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(c.undated_commands), static_cast<unsigned long long>(c.rx_rejected),
                 static_cast<unsigned long long>(storage.bus()->counters().rx_wrong_id_format));
   }
-  if (!stats_path.empty() && !sim::node::write_emulator_stats(stats_path, c, rc == 0)) {
+  if (!stats_path.empty() && !sim::node::write_emulator_stats(stats_path, c, rc == 0, storage.bus()->counters().rx_wrong_id_format)) {
     std::fprintf(stderr, "wmr-emulator: cannot write %s\n", stats_path.c_str());
     return 1;
   }

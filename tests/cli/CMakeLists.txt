@@ -20,3 +20,10 @@ foreach(prog wmr-sim wmr-emulator wmr-hil-log wmr-record wmr-replay wmr-canlog-g
     set_tests_properties(wmr_cli_table_${prog} PROPERTIES LABELS "unit;fault" TIMEOUT 300)
   endif()
 endforeach()
+# --help of every program that takes a bus string lists python-can's aliases too (issue 14).
+if(TARGET wmr-record AND TARGET wmr-replay AND TARGET wmr-emulator AND TARGET wmr-firmware)
+  add_test(NAME wmr_cli_bus_spec_help
+    COMMAND ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/bus_spec_help_check.py $<TARGET_FILE:wmr-record>
+            $<TARGET_FILE:wmr-replay> $<TARGET_FILE:wmr-emulator> $<TARGET_FILE:wmr-firmware>)
+  set_tests_properties(wmr_cli_bus_spec_help PROPERTIES LABELS unit TIMEOUT 60)
+endif()

@@ -42,6 +42,9 @@ import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+import json_strict  # noqa: E402
+
 BUS = "udp:239.74.163.2"  # replaced by --bus
 LAST_OUTPUT = ["", ""]  # run_pair(): the firmware's and the emulator's stdout
 DT = 0.02
@@ -428,9 +431,12 @@ def case_extended_estop(bins, work):
     sent_json = os.path.join(work, "sent.json")
     sender = ["/usr/bin/python3", os.path.join(os.path.dirname(os.path.abspath(__file__)), "ext_id_sender.py"),
               group, str(tf + 3), sent_json]
-    _, st = run_pair(bins, work, "realtime", "fig3", tf, emu_extra=["--initial-pose", "3.5,7.5,0.46"], hostile=sender)
+    emu_stats = os.path.join(work, "emulator_stats.json")
+    _, st = run_pair(bins, work, "realtime", "fig3", tf, emu_extra=["--initial-pose", "3.5,7.5,0.46", "--stats", emu_stats],
+                     hostile=sender)
     with open(sent_json) as f:
         sent = json.load(f)["sent"]
+    es = json_strict.load(emu_stats)  # the emulator's --stats, read by the strict JSON reader
     fw_out, emu_out = LAST_OUTPUT
     counted = st["bus"]["rx_wrong_id_format"]
     m_fw = re.search(r"rx: (\d+) frames with our ids in the extended id format ignored", fw_out)
@@ -443,6 +449,9 @@ def case_extended_estop(bins, work):
         fail("firmware: %d extended-id EStops counted of %d sent" % (counted, sent))
     if not 1 <= int(m_emu.group(1)) <= sent:
         fail("emulator: %s extended-id EStops counted of %d sent" % (m_emu.group(1), sent))
+    if es.get("rx_wrong_id_format") != int(m_emu.group(1)):
+        fail("emulator --stats rx_wrong_id_format %s, its summary %s" % (es.get("rx_wrong_id_format"), m_emu.group(1)))
+    print("emulator --stats: rx_wrong_id_format %d" % es["rx_wrong_id_format"])
     if st["estops"] != 0:
         fail("an extended-id frame was taken for an EStop")
     fw = read_csv(os.path.join(work, "firmware.csv"))

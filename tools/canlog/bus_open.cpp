@@ -58,6 +58,6 @@ bool is_actuating_bus(const std::string& spec) {
   return !(parsed.kind == hal::BusKind::kUdpMulticast || parsed.kind == hal::BusKind::kLoopback);
 }
 
-const char* bus_spec_help() { return "socketcan:IFACE | udp:GROUP[:PORT] | loopback"; }
+const char* bus_spec_help() { return hal::kBusSpecHelp; }
 
 }  // namespace wmr::tools::canlog

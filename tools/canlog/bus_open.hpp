@@ -20,7 +20,8 @@ class HostBus : public hal::CanBus {
   virtual ~HostBus() = default;
 };
 
-// "socketcan:IFACE", "udp:GROUP[:PORT]" or "loopback" (in-process only).
+// A bus string of hal::open_bus(): "socketcan:IFACE", a bare "can0", "udp:GROUP[:PORT]", python-can's
+// "udp_multicast[:GROUP]" and "virtual", or "loopback" (in-process only); bus_spec_help() lists them.
 [[nodiscard]] std::unique_ptr<HostBus> open_bus(const std::string& spec, std::string& error,
                                                    const OpenOptions& options = {});
 
