@@ -67,6 +67,7 @@ void send_heartbeat(Io& io) {
 struct Buffers {
   std::array<hal::CanFrame, kRxBufferFrames> rx{};
   std::array<hal::CanFrame, kMaxFramesOut> tx{};
+  std::array<hal::CanFrame, kMaxFramesOut + 2> batch{};  // tx, then the heartbeat and the next Sync (lockstep)
 };
 Buffers g_buffers;
 
@@ -121,9 +122,12 @@ void send_final_off(Io& io, std::uint64_t k) {
   }
 }
 
+// next_sync: lockstep only, the next cycle's Sync goes out in the same batch as this cycle's commands (and
+// heartbeat), in the order they always had on the wire: the emulator is woken once per cycle for all of
+// them instead of once for the commands and again for the Sync (UDP: one sendmmsg instead of two calls).
 void finish_cycle(FirmwareCycle& cycle, Io& io, std::size_t n_rx, std::uint64_t k, const LoopOptions& options,
                   std::int64_t start_ns, std::int64_t latency_ns, hal::Clock& clock, CycleObserver observer,
-                  std::int64_t rx_now_ns, bool plant_lost) {
+                  std::int64_t rx_now_ns, bool plant_lost, const hal::CanFrame* next_sync = nullptr) {
   // Real time: the loop's timing goes out in ControllerStatus. Lockstep: zeros, so every outgoing frame is
   // a deterministic function of the inputs (a recorded lockstep run replays frame for frame).
   LoopTelemetry tel;
@@ -137,8 +141,20 @@ void finish_cycle(FirmwareCycle& cycle, Io& io, std::size_t n_rx, std::uint64_t 
   cycle.set_loop_telemetry(tel);
   const std::size_t n_tx =
       cycle.process(k, std::span<const hal::CanFrame>(g_buffers.rx.data(), n_rx), g_buffers.tx, rx_now_ns);
-  io.send_all(std::span<const hal::CanFrame>(g_buffers.tx.data(), n_tx));
-  if (options.send_heartbeat && k % kHeartbeatEveryCycles == 0) send_heartbeat(io);
+  const bool heartbeat = options.send_heartbeat && k % kHeartbeatEveryCycles == 0;
+  if (next_sync == nullptr) {
+    io.send_all(std::span<const hal::CanFrame>(g_buffers.tx.data(), n_tx));
+    if (heartbeat) send_heartbeat(io);
+  } else {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < n_tx; ++i) g_buffers.batch[n++] = g_buffers.tx[i];
+    if (heartbeat && proto::encode(proto::Heartbeat{proto::NodeId::kFirmware, proto::NodeState::kOperational},
+                                   g_buffers.batch[n]) == proto::CodecStatus::kOk) {
+      ++n;
+    }
+    g_buffers.batch[n++] = *next_sync;
+    io.send_all(std::span<const hal::CanFrame>(g_buffers.batch.data(), n));
+  }
   const CycleTiming timing{clock.now_ns() - start_ns, latency_ns};
   io.stats.exec_ns.add(timing.exec_ns);
   ++io.stats.cycles_run;
@@ -208,12 +224,14 @@ LoopResult run_lockstep(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
                         const volatile std::sig_atomic_t* stop, CycleObserver observer, std::uint64_t& k_out) {
   RxRing ring;
   std::uint64_t timeouts_in_row = 0;
+  bool sync_sent = false;  // Sync(k) already sent in the batch of cycle k - 1
   for (std::uint64_t k = 0; options.cycles == 0 || k < options.cycles; ++k) {
     k_out = k;
     if (stop != nullptr && *stop != 0) return LoopResult::kStopped;
     const std::int64_t start = clock.now_ns();
     const auto c = static_cast<std::uint8_t>(k & 0xFFU);
-    send_sync(io, k);
+    if (!sync_sent) send_sync(io, k);  // else it went out with the previous cycle's commands
+    sync_sent = false;
     std::int64_t last_sync = start;
     const std::int64_t give_up = start + (k == 0 ? options.startup_timeout_ns : options.lockstep_timeout_ns);
     unsigned seen = 0;
@@ -251,9 +269,19 @@ LoopResult run_lockstep(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
       timeouts_in_row = 0;
     }
     const std::size_t n = ring.finish(io.stats, cycle);
+    const bool give_up_plant =
+        timed_out && options.max_lockstep_timeouts > 0 && timeouts_in_row >= options.max_lockstep_timeouts;
+    // Sync(k+1) rides with this cycle's commands when there is a next cycle (not the last, no stop, no
+    // plant-lost exit): the same frames in the same order, one send.
+    hal::CanFrame next_sync;
+    sync_sent = !give_up_plant && (options.cycles == 0 || k + 1 < options.cycles) &&
+                (stop == nullptr || *stop == 0) &&
+                proto::encode(proto::Sync{static_cast<std::uint8_t>((k + 1) & 0xFFU)}, next_sync) ==
+                    proto::CodecStatus::kOk;
     // rx_now 0: in lockstep the ages come from the counters (deterministic), never from the wall clock.
-    finish_cycle(cycle, io, n, k, options, clock.now_ns(), 0, clock, observer, 0, timed_out);
-    if (timed_out && options.max_lockstep_timeouts > 0 && timeouts_in_row >= options.max_lockstep_timeouts) {
+    finish_cycle(cycle, io, n, k, options, clock.now_ns(), 0, clock, observer, 0, timed_out,
+                 sync_sent ? &next_sync : nullptr);
+    if (give_up_plant) {
       k_out = k + 1;
       return LoopResult::kPlantLost;
     }
