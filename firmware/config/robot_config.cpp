@@ -112,13 +112,16 @@ const KeyDef kKeys[] = {
     WMR_INT("bus", "right_node_id", "", 1, 127, true, right_node_id, long long, "right driver node (native: 1)"),
     WMR_INT("bus", "left_node_id", "", 1, 127, true, left_node_id, long long, "left driver node (native: 2)"),
     // [drivers]
-    WMR_WORD("drivers", "profile", "native|vesc", true, driver_profile, DriverProfileKind, "motor-driver protocol (firmware/drivers)"),
+    WMR_WORD("drivers", "profile", "native|vesc|cia402", true, driver_profile, DriverProfileKind, "motor-driver protocol (firmware/drivers)"),
     WMR_INT("drivers", "vesc_right_id", "", 0, 254, true, vesc_right_id, long long, "VESC id of the right wheel"),
     WMR_INT("drivers", "vesc_left_id", "", 0, 254, true, vesc_left_id, long long, "VESC id of the left wheel"),
     WMR_REAL("drivers", "vesc_nominal_V", "V", 1, 1.0, 100.0, true, c.vesc_nominal_V, "V_in until the first STATUS_5"),
     WMR_REAL("drivers", "vesc_max_duty", "", 1, 0.01, 1.0, true, c.vesc_max_duty, "|duty| clamp"),
     WMR_INT("drivers", "vesc_status_timeout_cycles", "cycles", 1, 1000, true, vesc_status_timeout_cycles, std::uint32_t, "VESC status age limit: driver lost"),
     WMR_REAL("drivers", "vesc_min_input_V", "V", 1, 0.0, 100.0, true, c.vesc_min_input_V, "undervoltage fault below (0 = off)"),
+    WMR_REAL("drivers", "cia402_torque_per_volt_Nm_per_V", "N m/V", 1, 0.01, 100.0, true, c.cia402_torque_per_volt_Nm_per_V, "cia402: wheel torque per volt of u_a"),
+    WMR_REAL("drivers", "cia402_gear_ratio", "", 1, 1.0, 1000.0, true, c.cia402_gear_ratio, "cia402: wheel torque / motor torque"),
+    WMR_INT("drivers", "cia402_max_torque_permille", "per mille", 1, 32767, true, cia402_max_torque_permille, long long, "cia402: 0x6072 max torque"),
     // [trajectory]
     WMR_WORD("trajectory", "kind", "paper|circle|line|figure_eight|waypoints", true, trajectory.kind, TrajectoryKind, "reference y_d(t)"),
     WMR_REAL("trajectory", "paper_center_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.paper.center_x_m, "x_g (Eq. 53)"),
@@ -440,6 +443,15 @@ void check_consistency(const RobotConfig& cfg, ConfigResult& r) {
   if (cfg.driver_profile == DriverProfileKind::kVesc && cfg.vesc_right_id == cfg.vesc_left_id) {
     set_msg(r, ConfigError::kInconsistent, cfg.source[find_key("vesc_left_id")].line,
             "drivers.vesc_right_id and vesc_left_id must differ");
+    return;
+  }
+  if (cfg.driver_profile == DriverProfileKind::kCia402 &&
+      (cfg.right_node_id == cfg.left_node_id || cfg.right_node_id == 3 || cfg.right_node_id == 4 ||
+       cfg.left_node_id == 3 || cfg.left_node_id == 4)) {
+    const int i = find_key(cfg.right_node_id == 3 || cfg.right_node_id == 4 ? "right_node_id" : "left_node_id");
+    set_msg(r, ConfigError::kInconsistent, cfg.source[i].line,
+            "drivers.profile = cia402: right_node_id and left_node_id must differ and not be 3 or 4 "
+            "(the localisation's and the firmware's heartbeats 0x703/0x704)");
     return;
   }
   if (cfg.trajectory.kind == TrajectoryKind::kWaypoints && cfg.trajectory.waypoint_file[0] == '\0') {

@@ -40,8 +40,8 @@ inline constexpr int kRateMax_hz = 500;
 
 enum class PaperScenario : std::uint8_t { kFig3 = 0, kS1 = 1, kS2 = 2 };
 enum class LoopModeSetting : std::uint8_t { kRealtime = 0, kLockstep = 1 };
-// Values as drivers::ProfileKind (firmware/drivers/driver_profile.hpp); h6 adds kCia402 = 2.
-enum class DriverProfileKind : std::uint8_t { kNative = 0, kVesc = 1 };
+// Values as drivers::ProfileKind (firmware/drivers/driver_profile.hpp).
+enum class DriverProfileKind : std::uint8_t { kNative = 0, kVesc = 1, kCia402 = 2 };
 enum class TrajectoryKind : std::uint8_t { kPaper = 0, kCircle, kLine, kFigureEight, kWaypoints };
 enum class WaypointTiming : std::uint8_t { kTimed = 0, kCruise = 1 };
 
@@ -100,6 +100,10 @@ struct RobotConfig {
   double vesc_max_duty = 0.95;      // |duty| clamp
   std::uint32_t vesc_status_timeout_cycles = 3;  // status older: driver lost
   double vesc_min_input_V = 0.0;    // undervoltage fault below (0: off)
+  // cia402 (firmware/drivers/cia402_profile.hpp): node ids are [bus] right_node_id / left_node_id.
+  double cia402_torque_per_volt_Nm_per_V = 1.92;  // wheel torque per volt of u_a (Table II: ka1)
+  double cia402_gear_ratio = 48.0;                // wheel torque / motor torque (Table II: n)
+  long long cia402_max_torque_permille = 2000;    // 0x6072, written at start-up
   // [trajectory]
   TrajectorySpec trajectory{};
 

@@ -410,7 +410,19 @@ int main(int argc, char** argv) {
                           "vesc_status_timeout_cycles", "vesc_min_input_V"}) {
       (void)config::mark_flag(rc, k);
     }
+    if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
+      rc.right_node_id = driver_cfg.cia402.node_id[0];
+      rc.left_node_id = driver_cfg.cia402.node_id[1];
+      rc.cia402_torque_per_volt_Nm_per_V = driver_cfg.cia402.torque_per_volt_Nm_per_V;
+      rc.cia402_gear_ratio = driver_cfg.cia402.gear_ratio;
+      rc.cia402_max_torque_permille = driver_cfg.cia402.max_torque_permille;
+      for (const char* k : {"right_node_id", "left_node_id", "cia402_torque_per_volt_Nm_per_V", "cia402_gear_ratio",
+                            "cia402_max_torque_permille"}) {
+        (void)config::mark_flag(rc, k);
+      }
+    }
   }
+  static_assert(static_cast<int>(config::DriverProfileKind::kCia402) == static_cast<int>(drivers::ProfileKind::kCia402));
   static_assert(static_cast<int>(config::DriverProfileKind::kVesc) == static_cast<int>(drivers::ProfileKind::kVesc));
   driver_cfg.kind = static_cast<drivers::ProfileKind>(static_cast<std::uint8_t>(rc.driver_profile));
   driver_cfg.vesc.ids = {static_cast<std::uint8_t>(rc.vesc_right_id), static_cast<std::uint8_t>(rc.vesc_left_id)};
@@ -418,6 +430,12 @@ int main(int argc, char** argv) {
   driver_cfg.vesc.max_duty = rc.vesc_max_duty;
   driver_cfg.vesc.status_timeout_cycles = rc.vesc_status_timeout_cycles;
   driver_cfg.vesc.min_input_V = rc.vesc_min_input_V;
+  if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
+    driver_cfg.cia402.node_id = {static_cast<std::uint8_t>(rc.right_node_id), static_cast<std::uint8_t>(rc.left_node_id)};
+  }
+  driver_cfg.cia402.torque_per_volt_Nm_per_V = rc.cia402_torque_per_volt_Nm_per_V;
+  driver_cfg.cia402.gear_ratio = rc.cia402_gear_ratio;
+  driver_cfg.cia402.max_torque_permille = static_cast<std::uint16_t>(rc.cia402_max_torque_permille);
   const std::uint32_t fingerprint = config::fingerprint(rc);
   if (print_config) {
     const bool ok = config::print_config(rc, stdout) && std::fflush(stdout) == 0;

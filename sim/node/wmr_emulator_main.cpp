@@ -101,6 +101,8 @@ int main(int argc, char** argv) {
   std::vector<Override> overrides;
   bool cli_profile = false;   // --driver-profile given (else [drivers] profile of the configuration)
   bool cli_vesc_ids = false;
+  bool cli_cia402_nodes = false;  // --cia402-nodes given (else [bus] right_node_id / left_node_id)
+  bool cli_cia402_gear = false;   // --cia402-gear-ratio given (else [drivers] cia402_gear_ratio)
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto val = [&]() -> std::string {
@@ -169,10 +171,12 @@ int main(int argc, char** argv) {
       if (!drivers::parse_cia402_nodes("wmr-emulator", "--cia402-nodes", val().c_str(), ids)) return 2;
       eo.cia402.drive[0].node_id = ids[0];
       eo.cia402.drive[1].node_id = ids[1];
+      cli_cia402_nodes = true;
     } else if (a == "--cia402-gear-ratio") {
       const double g = num(1.0, 1000.0);
       eo.cia402.drive[0].gear_ratio = g;
       eo.cia402.drive[1].gear_ratio = g;
+      cli_cia402_gear = true;
     } else if (a == "--inject-drive-fault") {
       std::string rest;
       const int w = at_time(val(), rest);
@@ -350,6 +354,14 @@ int main(int argc, char** argv) {
   if (!cli_profile) eo.driver_profile = static_cast<drivers::ProfileKind>(static_cast<std::uint8_t>(hc.robot.driver_profile));
   if (!cli_vesc_ids) {
     eo.vesc.ids = {static_cast<std::uint8_t>(hc.robot.vesc_right_id), static_cast<std::uint8_t>(hc.robot.vesc_left_id)};
+  }
+  if (eo.driver_profile == drivers::ProfileKind::kCia402 && !cli_cia402_nodes) {
+    eo.cia402.drive[0].node_id = static_cast<std::uint8_t>(hc.robot.right_node_id);
+    eo.cia402.drive[1].node_id = static_cast<std::uint8_t>(hc.robot.left_node_id);
+  }
+  if (!cli_cia402_gear) {
+    eo.cia402.drive[0].gear_ratio = hc.robot.cia402_gear_ratio;
+    eo.cia402.drive[1].gear_ratio = hc.robot.cia402_gear_ratio;
   }
   control::ControllerConfig controller_config;
   {

@@ -140,7 +140,7 @@ TEST(VescProfileFault, StatusLossDisablesWithinThreeCycles) {
     f.push_back(xy);
     f.push_back(hd);
     if (status) {
-      for (std::uint8_t id : {1, 2}) {
+      for (const std::uint8_t id : {std::uint8_t{1}, std::uint8_t{2}}) {
         f.push_back(status1(id));
         f.push_back(status5(id, 24.0));
       }
@@ -154,7 +154,9 @@ TEST(VescProfileFault, StatusLossDisablesWithinThreeCycles) {
     const std::size_t n = cycle.process(k, in, out);
     ASSERT_EQ(n, 2U);
     const bool duty = (out[0].id >> 8U) == v::kCmdSetDuty && (out[1].id >> 8U) == v::kCmdSetDuty;
-    if (k > 2 && k <= kLast) EXPECT_TRUE(duty) << "k " << k;
+    if (k > 2 && k <= kLast) {
+      EXPECT_TRUE(duty) << "k " << k;
+    }
     if (k > kLast && !duty && first_off == 0) {
       first_off = k;
       EXPECT_EQ(out[0].id >> 8U, v::kCmdSetCurrent);
