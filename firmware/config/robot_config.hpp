@@ -29,7 +29,7 @@
 
 namespace wmr::config {
 
-inline constexpr std::size_t kMaxConfigBytes = 64 * 1024;  // largest configuration file (static buffer)
+inline constexpr std::size_t kMaxConfigBytes = 16 * 1024;  // largest configuration file (static buffer; the paper files are 3.7 KB)
 inline constexpr std::size_t kMaxKeys = 128;               // capacity of the key table (static_assert'ed)
 inline constexpr std::size_t kPathChars = 256;             // paths in the file (waypoint_file), NUL included
 inline constexpr std::size_t kTextChars = 64;              // other text values (bus interface), NUL included
