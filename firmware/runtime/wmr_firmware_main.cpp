@@ -227,7 +227,7 @@ int main(int argc, char** argv) {
   bool lock_memory = false;
   bool telemetry = true;
   bool quiet = false;
-  drivers::DriverConfig driver_cfg;
+  static drivers::DriverConfig driver_cfg;  // static storage (main()'s frame: 4 KiB stack budget)
   bool cli_driver = false;  // a --driver-profile / --vesc-* option: they replace the [drivers] section
 
   for (int i = 1; i < argc; ++i) {
@@ -383,7 +383,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  runtime::CycleConfig cc;
+  static runtime::CycleConfig cc;  // static storage, as rc: keeps main()'s frame within the 4 KiB stack budget
   {
     const config::ConfigResult r = config::controller_config(rc, cc.controller);
     if (!r.ok()) {
