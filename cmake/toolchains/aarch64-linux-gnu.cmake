@@ -26,9 +26,12 @@ set(Eigen3_DIR /usr/share/eigen3/cmake CACHE PATH "Eigen3 (header-only) package 
 set(GTest_DIR ${CMAKE_CURRENT_LIST_DIR}/gtest-from-source CACHE PATH "GoogleTest built from source for the target")
 
 # Target programs (tests, gtest discovery, the simulator for the host-vs-target comparison) run under
-# qemu-user; -L gives it the target's dynamic loader and shared libraries.
+# qemu-user; -L gives it the target's dynamic loader and shared libraries. LD_LIBRARY_PATH keeps the
+# loader on the cross sysroot's libc: with Debian multiarch arm64 packages installed (libinih-dev:arm64),
+# the host's /etc/ld.so.cache lists /lib/aarch64-linux-gnu, and a newer libc.so.6 under the sysroot's
+# older ld.so made threaded tests hang.
 find_program(WMR_QEMU_AARCH64 NAMES qemu-aarch64 qemu-aarch64-static)
 if(NOT WMR_QEMU_AARCH64)
   message(FATAL_ERROR "qemu-aarch64 not found: install Debian's qemu-user (scripts/install-deps.sh)")
 endif()
-set(CMAKE_CROSSCOMPILING_EMULATOR ${WMR_QEMU_AARCH64} -L ${WMR_CROSS_SYSROOT})
+set(CMAKE_CROSSCOMPILING_EMULATOR ${WMR_QEMU_AARCH64} -L ${WMR_CROSS_SYSROOT} -E LD_LIBRARY_PATH=${WMR_CROSS_SYSROOT}/lib)
