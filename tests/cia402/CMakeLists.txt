@@ -6,7 +6,11 @@ if(TARGET wmr_sim_drivers)
   target_link_libraries(cia402_od_dump PRIVATE wmr_sim_drivers)
   wmr_host_target(cia402_od_dump)
   # The EDS (CiA 306) lists exactly the objects of the emulated drive's dictionary (two node ids: $NODEID).
+  # A host check (the script runs the dump directly): not in the cross build.
   foreach(node 1 2)
+    if(CMAKE_CROSSCOMPILING)
+      break()
+    endif()
     add_test(NAME cia402_eds_matches_dictionary_node${node}
       COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/eds_check.py ${PROJECT_SOURCE_DIR}/hal/protocol/cia402_drive.eds
               ${node} $<TARGET_FILE:cia402_od_dump> ${node})
