@@ -18,6 +18,7 @@
 #include "firmware/runtime/firmware_cycle.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
 #include "firmware/config/robot_config.hpp"
+#include "hal/protocol/canopen.hpp"
 #include "hal/protocol/wmr_protocol.hpp"
 #include "hal/util/strict_number.hpp"
 #include "tools/canlog/canlog.hpp"
@@ -26,6 +27,7 @@ namespace wmr::tools::replay {
 namespace {
 
 namespace proto = hal::protocol;
+namespace co = hal::canopen;
 using hal::CanFrame;
 
 constexpr std::uint32_t kIdCmdR = proto::kIdMotorCommandBase + static_cast<std::uint32_t>(proto::NodeId::kDriverRight);
@@ -46,20 +48,50 @@ struct Cycle {
   std::string iface;                   // interface name of the recorded outputs
   bool has_telemetry = false;
   runtime::LoopTelemetry telemetry{};
+  std::size_t bound = 0;               // lockstep stream: the record index at which the loop stopped receiving
 };
 
 bool is_std(const CanFrame& f) { return !f.extended && !f.error && !f.rtr; }
 
-// The driver profile the firmware ran with (--set driver_profile=vesc, vesc_ids=R,L): which frames are the
-// drivers' commands and feedback. Set once by run_through_firmware.
+// The driver profile the firmware ran with (--driver-profile, --vesc-ids, --cia402-nodes, or [drivers] / [bus] of
+// the configuration): which recorded frames are the firmware's commands and which its drivers' feedback. Set
+// once by run_through_firmware from the same DriverConfig the cycle runs with.
 drivers::DriverConfig g_profile{};
 bool vesc() { return g_profile.kind == drivers::ProfileKind::kVesc; }
+bool cia402() { return g_profile.kind == drivers::ProfileKind::kCia402; }
 bool is_vesc_frame(const CanFrame& f) { return f.extended && !f.error && !f.rtr; }
 bool is_vesc_command(const CanFrame& f, std::size_t wheel) {
   namespace v = drivers::vesc;
   const std::uint8_t id = g_profile.vesc.ids[wheel];
   return is_vesc_frame(f) && (f.id == v::frame_id(v::kCmdSetDuty, id) || f.id == v::frame_id(v::kCmdSetCurrent, id));
 }
+
+// cia402: the wheel (0 right, 1 left) whose configured node id n gives f's COB-id base + n, else -1. The
+// predefined connection set overlaps the native ids (RPDO1 0x200 + n = MotorCommand 0x201/0x202 for nodes
+// 1, 2; TPDO1 0x180 + n = MotorStatus; EMCY 0x080 + n next to SYNC 0x080): a frame is classified by the
+// configured profile, never by its id alone.
+int cia402_wheel(const CanFrame& f, std::uint32_t base) {
+  if (!is_std(f)) return -1;
+  for (std::size_t w = 0; w < drivers::kWheels; ++w) {
+    if (f.id == base + g_profile.cia402.node_id[w]) return static_cast<int>(w);
+  }
+  return -1;
+}
+bool is_cia402_nmt(const CanFrame& f) {
+  if (!is_std(f) || f.id != co::kCobNmt || f.dlc != 2) return false;
+  return f.data[1] == g_profile.cia402.node_id[0] || f.data[1] == g_profile.cia402.node_id[1];
+}
+// What the CANopen master sends to its drives: NMT, SDO requests, RPDO1 (SYNC is the loop's, see is_sync).
+bool is_cia402_command(const CanFrame& f) {
+  return is_cia402_nmt(f) || cia402_wheel(f, co::kCobSdoRxBase) >= 0 || cia402_wheel(f, co::kCobRpdo1Base) >= 0;
+}
+// What the drives send to the master: TPDO1, SDO responses, EMCY, boot-up / heartbeat.
+bool is_cia402_feedback(const CanFrame& f) {
+  return cia402_wheel(f, co::kCobTpdo1Base) >= 0 || cia402_wheel(f, co::kCobSdoTxBase) >= 0 ||
+         cia402_wheel(f, co::kCobEmcyBase) >= 0 || cia402_wheel(f, co::kCobHeartbeatBase) >= 0;
+}
+bool is_sync(const CanFrame& f) { return is_std(f) && f.id == proto::kIdSync && f.dlc >= 1; }
+
 // The cycle's first driver output (native MotorCommandR) and the second (MotorCommandL).
 bool is_cmd_r(const CanFrame& f) { return vesc() ? is_vesc_command(f, 0) : is_std(f) && f.id == kIdCmdR; }
 bool is_cmd_l(const CanFrame& f) { return vesc() ? is_vesc_command(f, 1) : is_std(f) && f.id == kIdCmdL; }
@@ -73,9 +105,21 @@ bool is_exit_off(const CanFrame& f) {
   return proto::decode(f, m, dc) == proto::CodecStatus::kOk && m.mode == proto::MotorMode::kOff && m.voltage_V == 0.0;
 }
 
+bool is_telemetry(const CanFrame& f) {
+  return is_std(f) && (f.id == proto::kIdControllerStatus || f.id == proto::kIdControllerErrors);
+}
+
+// FirmwareCycle::process()'s outputs: the profile's driver frames and the telemetry.
 bool is_firmware_output(const CanFrame& f) {
-  return is_cmd_r(f) || is_cmd_l(f) ||
-         (is_std(f) && (f.id == proto::kIdControllerStatus || f.id == proto::kIdControllerErrors));
+  if (cia402()) return is_cia402_command(f) || is_telemetry(f);
+  return is_cmd_r(f) || is_cmd_l(f) || is_telemetry(f);
+}
+
+// What else the firmware's loop sends (after process(): heartbeat, ConfigFingerprint; the SYNC of the next
+// cycle): the first of these after a SYNC also ends the time in which that cycle could receive.
+bool is_firmware_loop_frame(const CanFrame& f) {
+  return is_sync(f) || (is_std(f) && (f.id == proto::kIdHeartbeatBase + static_cast<std::uint32_t>(proto::NodeId::kFirmware) ||
+                                      f.id == proto::kIdConfigFingerprint));
 }
 
 bool is_firmware_input(const CanFrame& f) {
@@ -83,11 +127,19 @@ bool is_firmware_input(const CanFrame& f) {
     const std::uint32_t c = f.id >> 8U;
     return c == drivers::vesc::kCmdStatus || c == drivers::vesc::kCmdStatus4 || c == drivers::vesc::kCmdStatus5;
   }
+  if (cia402() && is_cia402_feedback(f)) return true;
   if (!is_std(f)) return false;
   return std::find(proto::kFirmwareRxIds.begin(), proto::kFirmwareRxIds.end(), f.id) != proto::kFirmwareRxIds.end();
 }
 
-const char* output_name(std::uint32_t id) {
+const char* output_name(const CanFrame& f) {
+  const std::uint32_t id = f.id;
+  if (cia402()) {
+    if (is_cia402_nmt(f)) return "NMT";
+    if (cia402_wheel(f, co::kCobSdoRxBase) >= 0) return "SDO request";
+    if (cia402_wheel(f, co::kCobRpdo1Base) >= 0) return "RPDO1";
+    if (is_sync(f)) return "SYNC";
+  }
   if (vesc() && id > CanFrame::kStdIdMask) {
     return (id >> 8U) == drivers::vesc::kCmdSetDuty ? "VescSetDuty" : "VescSetCurrent";
   }
@@ -110,6 +162,31 @@ std::string line_of(const CanFrame& f, std::int64_t t_ns, std::string_view iface
 std::string describe(const CanFrame& f) {
   proto::DecodeCounters dc{};
   char buf[160];
+  if (cia402()) {
+    const int w = cia402_wheel(f, co::kCobRpdo1Base);
+    if (w >= 0 && f.dlc == 4) {
+      std::snprintf(buf, sizeof buf, "controlword 0x%04X, target torque %d per mille, node %u",
+                    static_cast<unsigned>(co::le16(f, 0)), static_cast<int>(static_cast<std::int16_t>(co::le16(f, 2))),
+                    static_cast<unsigned>(g_profile.cia402.node_id[static_cast<std::size_t>(w)]));
+      return buf;
+    }
+    if (cia402_wheel(f, co::kCobSdoRxBase) >= 0 && f.dlc == 8) {
+      std::snprintf(buf, sizeof buf, "SDO %s 0x%04X sub %u, data 0x%08X, node %u",
+                    f.data[0] == co::kSdoUploadRequest ? "upload" : "download", static_cast<unsigned>(co::sdo_index(f)),
+                    static_cast<unsigned>(co::sdo_subindex(f)), static_cast<unsigned>(co::le32(f, 4)),
+                    static_cast<unsigned>(f.id - co::kCobSdoRxBase));
+      return buf;
+    }
+    if (is_cia402_nmt(f)) {
+      std::snprintf(buf, sizeof buf, "NMT command 0x%02X to node %u", static_cast<unsigned>(f.data[0]),
+                    static_cast<unsigned>(f.data[1]));
+      return buf;
+    }
+    if (is_sync(f)) {
+      std::snprintf(buf, sizeof buf, "SYNC counter %u", static_cast<unsigned>(f.data[0]));
+      return buf;
+    }
+  }
   if (vesc() && f.extended && f.dlc == 4) {
     const double scale = (f.id >> 8U) == drivers::vesc::kCmdSetDuty ? drivers::vesc::kDutyScale : drivers::vesc::kCurrentScale;
     std::snprintf(buf, sizeof buf, "%s %.5f, vesc id %u", (f.id >> 8U) == 0 ? "duty" : "current A",
@@ -139,6 +216,38 @@ std::string describe(const CanFrame& f) {
     }
   }
   return "(not decodable)";
+}
+
+// What one run of a cycle gave against the recorded outputs.
+struct Trial {
+  std::size_t matched = 0;  // leading frames equal to the recorded ones
+  bool identical = false;
+  std::array<CanFrame, runtime::kMaxFramesOut> out{};
+  std::size_t n = 0;
+};
+
+// The first divergence of cycle cy: its frame, the recorded one and the firmware's, decoded.
+void print_divergence(const Cycle& cy, const Trial& t, double period_s) {
+  const std::size_t j = t.matched;
+  std::printf("DIVERGENCE at cycle k=%llu (t = %.2f s, cycle starts at log line %zu), frame %zu of the cycle: %s\n",
+              static_cast<unsigned long long>(cy.k), static_cast<double>(cy.k) * period_s, cy.line, j,
+              j < t.n && j < cy.outputs.size() ? "different frame"
+              : j < t.n                        ? "the log has fewer frames than the firmware produced"
+                                               : "the log has a frame the firmware did not produce");
+  if (j < cy.outputs.size()) {
+    std::printf("  expected (log line %zu): %s   [%s %s]\n", cy.output_lines[j],
+                line_of(cy.outputs[j], cy.output_times[j], cy.iface).c_str(), output_name(cy.outputs[j]),
+                describe(cy.outputs[j]).c_str());
+  } else {
+    std::printf("  expected: nothing more in this cycle\n");
+  }
+  if (j < t.n) {
+    const std::int64_t when = cy.output_times.empty() ? 0 : cy.output_times[std::min(j, cy.output_times.size() - 1)];
+    std::printf("  actual (firmware)     : %s   [%s %s]\n", line_of(t.out[j], when, cy.iface).c_str(),
+                output_name(t.out[j]), describe(t.out[j]).c_str());
+  } else {
+    std::printf("  actual (firmware)     : nothing more in this cycle\n");
+  }
 }
 
 bool apply_gain(control::ControllerConfig& c, const std::string& key, double v);
@@ -207,6 +316,26 @@ bool parse_settings(const std::vector<std::string>& args, Settings& s) {
     } else if (key == "vesc_ids") {
       s.drivers_set = true;
       if (!drivers::parse_vesc_ids(kProg, "--vesc-ids", val.c_str(), s.drivers.vesc.ids)) return false;
+    } else if (key == "cia402_nodes") {
+      s.drivers_set = true;
+      if (!drivers::parse_cia402_nodes(kProg, "--cia402-nodes", val.c_str(), s.drivers.cia402.node_id)) return false;
+    } else if (key == "cia402_torque_per_volt") {
+      // The ranges of firmware/drivers/driver_options.hpp (as wmr-firmware takes them).
+      s.drivers_set = true;
+      if (!util::take_double(kProg, "--cia402-torque-per-volt", val.c_str(), 0.01, 100.0,
+                             s.drivers.cia402.torque_per_volt_Nm_per_V)) {
+        return false;
+      }
+    } else if (key == "cia402_gear_ratio") {
+      s.drivers_set = true;
+      if (!util::take_double(kProg, "--cia402-gear-ratio", val.c_str(), 1.0, 1000.0, s.drivers.cia402.gear_ratio)) {
+        return false;
+      }
+    } else if (key == "cia402_max_torque") {
+      s.drivers_set = true;
+      long long n = 0;
+      if (!util::take_int(kProg, "--cia402-max-torque", val.c_str(), 1, 32767, n)) return false;
+      s.drivers.cia402.max_torque_permille = static_cast<std::uint16_t>(n);
     } else if (key.rfind("sofbc.", 0) == 0 || key.rfind("ofbc.", 0) == 0) {
       control::ControllerConfig probe{};
       if (!apply_gain(probe, key, 0.0)) {
@@ -259,6 +388,226 @@ bool apply_gain(control::ControllerConfig& c, const std::string& key, double v) 
   else if (key == "ofbc.eps_t") og.eps_t = v;
   else return false;
   return true;
+}
+
+}  // namespace
+
+namespace {
+
+// The loop's statistics as the recorded ControllerStatus carries them (handed back so telemetry compares).
+void take_recorded_telemetry(Cycle& cy, const CanFrame& f) {
+  if (cy.has_telemetry || !is_std(f) || f.id != proto::kIdControllerStatus) return;
+  proto::ControllerStatus st{};
+  proto::DecodeCounters dc{};
+  if (proto::decode(f, st, dc) != proto::CodecStatus::kOk) return;
+  cy.has_telemetry = true;
+  cy.telemetry.missed_cycles = st.missed_cycles;
+  cy.telemetry.exec_time_max_ns = std::llround(st.exec_time_max_s * 1e9);
+  cy.telemetry.period_jitter_max_ns = std::llround(st.period_jitter_max_s * 1e9);
+}
+
+struct Fingerprints {
+  std::uint32_t ours = 0;
+  std::uint64_t seen = 0;
+  std::uint64_t differ = 0;
+};
+
+// Lockstep replay as the loop receives (firmware/runtime/runtime_loop.cpp run_lockstep), used for profiles
+// whose cycles are not all alike (cia402: NMT, 22 SDOs per drive, the controlword walk, then RPDO1s):
+//   - cycles are cut at the loop's SYNCs (one per cycle; a repeat of the same counter is the start-up retry
+//     of SYNC(0)); k unwraps the profile's SYNC counter (DriverSet::sync_frame: native k mod 256, cia402
+//     1 + k mod 240). Cycle k's outputs are the FirmwareCycle frames after SYNC(k) and before SYNC(k+1);
+//   - the firmware-bound frames form ONE stream in recorded order (boot-ups, SDO responses, TPDOs,
+//     heartbeats, EMCY, poses...): cycle k takes frames from where cycle k-1 stopped until the frame that
+//     completes the answer (the replayed firmware's own answer_mask() / answer_bits(f, k): the state machine
+//     says what it waits for, e.g. PoseHeading(k) before NMT start, both TPDO1s after), but never a frame
+//     recorded after the cycle's first own frame (it was sent after process()); an answer that is not
+//     complete by then was a lockstep timeout (plant_lost, as the loop tells the cycle);
+//   - the last frames of the log are the loop's shut-down (DriverSet::shutdown(k + 1) after the last cycle
+//     k: cia402 RPDO1 disable operation x2, SYNC, NMT stop x2): compared bit for bit as well.
+// Frames recorded before the firmware's first SYNC are not fed (the firmware may not have listened yet).
+int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtime::CycleConfig& cc, long long first_cycle,
+                        const std::string& log_path, const Fingerprints& fp) {
+  const drivers::DriverSet probe(cc.drivers);
+  std::array<CanFrame, drivers::kMaxShutdownFrames> off{};
+  const std::size_t n_off = probe.shutdown(0, off);
+  constexpr std::uint64_t kMaxSyncUnwrap = 256;  // SYNC counters repeat after 256 (native) or 240 (cia402)
+
+  // The shut-down: the last n_off frames the firmware sent (outputs and SYNCs), when they have the ids and
+  // lengths of the profile's shut-down frames.
+  std::vector<std::size_t> own;  // record indices of the firmware's outputs and SYNCs
+  for (std::size_t i = 0; i < recs.size(); ++i) {
+    if (is_sync(recs[i].frame) || is_firmware_output(recs[i].frame)) own.push_back(i);
+  }
+  std::size_t exit_from = recs.size();
+  if (n_off > 0 && own.size() >= n_off) {
+    bool shape = true;
+    for (std::size_t j = 0; j < n_off; ++j) {
+      const CanFrame& f = recs[own[own.size() - n_off + j]].frame;
+      shape = shape && is_std(f) == is_std(off[j]) && f.id == off[j].id && f.dlc == off[j].dlc;
+    }
+    if (shape) exit_from = own[own.size() - n_off];
+  }
+
+  // Cut at the SYNCs; the input stream.
+  struct Input {
+    CanFrame f;
+    std::size_t at = 0;  // record index
+  };
+  std::vector<Input> inputs;
+  std::vector<Cycle> cycles;
+  std::size_t before_first_sync = 0;
+  std::uint64_t sync_repeats = 0;
+  std::uint8_t counter = 0;
+  for (std::size_t i = 0; i < exit_from; ++i) {
+    const canlog::LogRecord& r = recs[i];
+    const CanFrame& f = r.frame;
+    if (is_sync(f)) {
+      const std::uint8_t c = f.data[0];
+      std::uint64_t k = 0;
+      if (cycles.empty()) {
+        if (first_cycle >= 0) {
+          k = static_cast<std::uint64_t>(first_cycle);
+        } else {
+          while (k < kMaxSyncUnwrap && probe.sync_frame(k).data[0] != c) ++k;
+        }
+      } else if (c == counter) {
+        ++sync_repeats;  // the start-up retry of SYNC(0), or a SYNC sent again before its cycle ran
+        continue;
+      } else {
+        const std::uint64_t prev = cycles.back().k;
+        k = prev + 1;
+        while (k - prev <= kMaxSyncUnwrap && probe.sync_frame(k).data[0] != c) ++k;
+        if (cycles.back().bound == 0) cycles.back().bound = i;
+      }
+      counter = c;
+      Cycle cy;
+      cy.k = k;
+      cy.line = r.line;
+      cy.iface = std::string(r.iface);
+      cycles.push_back(std::move(cy));
+      continue;
+    }
+    if (cycles.empty()) {
+      if (is_firmware_input(f)) ++before_first_sync;
+      continue;
+    }
+    Cycle& cy = cycles.back();
+    if (is_firmware_input(f)) {
+      CanFrame g = f;
+      g.timestamp_ns = 0;  // lockstep: ages from the counters, as wmr-firmware (rx_now 0)
+      inputs.push_back({g, i});
+      continue;
+    }
+    if (cy.bound == 0 && (is_firmware_output(f) || is_firmware_loop_frame(f))) cy.bound = i;
+    if (!is_firmware_output(f)) continue;
+    cy.outputs.push_back(f);
+    cy.output_lines.push_back(r.line);
+    cy.output_times.push_back(r.time_ns);
+    take_recorded_telemetry(cy, f);
+  }
+  if (cycles.empty()) {
+    std::fprintf(stderr, "wmr-replay: %s has no SYNC of the firmware (0x080): nothing to compare\n", log_path.c_str());
+    return 2;
+  }
+  if (cycles.back().bound == 0) cycles.back().bound = exit_from;
+
+  // Run: every cycle as the loop ran it.
+  runtime::FirmwareCycle fw(cc);
+  std::size_t p = 0;
+  std::vector<CanFrame> in;
+  std::uint64_t frames = 0, driver_frames = 0, timeouts = 0, inputs_fed = 0;
+  std::uint64_t per_kind[4] = {0, 0, 0, 0};  // cia402: NMT, SDO requests, RPDO1, telemetry
+  for (const Cycle& cy : cycles) {
+    const unsigned mask = fw.drivers().answer_mask();
+    unsigned seen = 0;
+    in.clear();
+    while (seen != mask && p < inputs.size() && inputs[p].at < cy.bound) {
+      seen |= fw.drivers().answer_bits(inputs[p].f, cy.k);
+      in.push_back(inputs[p].f);
+      ++p;
+    }
+    const bool timed_out = seen != mask;
+    if (timed_out) ++timeouts;
+    inputs_fed += in.size();
+    if (in.size() > runtime::kRxBufferFrames) {  // the loop's ring keeps the newest frames
+      fw.note_frames_dropped(in.size() - runtime::kRxBufferFrames);
+      in.erase(in.begin(), in.end() - static_cast<std::ptrdiff_t>(runtime::kRxBufferFrames));
+    }
+    runtime::LoopTelemetry tel = cy.has_telemetry ? cy.telemetry : runtime::LoopTelemetry{};
+    tel.plant_lost = timed_out;
+    fw.set_loop_telemetry(tel);
+    Trial t;
+    t.n = fw.process(cy.k, std::span<const CanFrame>(in.data(), in.size()), t.out, 0);
+    while (t.matched < t.n && t.matched < cy.outputs.size() && same_content(t.out[t.matched], cy.outputs[t.matched])) {
+      ++t.matched;
+    }
+    t.identical = t.matched == t.n && t.n == cy.outputs.size();
+    if (!t.identical) {
+      print_divergence(cy, t, cc.period_s);
+      std::printf("%zu cycles identical before it (inputs of this cycle: %zu, answer %s).\n",
+                  static_cast<std::size_t>(&cy - cycles.data()), in.size(), timed_out ? "incomplete" : "complete");
+      return 1;
+    }
+    frames += t.n;
+    for (std::size_t j = 0; j < t.n; ++j) {
+      const CanFrame& f = t.out[j];
+      if (is_telemetry(f)) {
+        ++per_kind[3];
+        continue;
+      }
+      ++driver_frames;
+      if (cia402()) {
+        ++per_kind[is_cia402_nmt(f) ? 0 : cia402_wheel(f, co::kCobSdoRxBase) >= 0 ? 1 : 2];
+      }
+    }
+  }
+
+  // The shut-down frames after the last cycle.
+  const std::uint64_t k_exit = cycles.back().k + 1;
+  std::array<CanFrame, drivers::kMaxShutdownFrames> expect_off{};
+  const std::size_t n_expect = fw.drivers().shutdown(k_exit, expect_off);
+  std::string exit_note;
+  if (exit_from == recs.size()) {
+    exit_note = "shut-down frames: not in the log (the recording ended before the firmware)";
+  } else {
+    std::size_t j = 0;
+    for (std::size_t i = exit_from; i < recs.size() && j < n_expect; ++i) {
+      const CanFrame& f = recs[i].frame;
+      if (!is_sync(f) && !is_firmware_output(f)) continue;
+      if (!same_content(f, expect_off[j])) {
+        std::printf("DIVERGENCE in the shut-down after cycle k=%llu, frame %zu of %zu (log line %zu):\n",
+                    static_cast<unsigned long long>(cycles.back().k), j, n_expect, recs[i].line);
+        std::printf("  expected (log line %zu): %s   [%s %s]\n", recs[i].line, line_of(f, recs[i].time_ns, recs[i].iface).c_str(),
+                    output_name(f), describe(f).c_str());
+        std::printf("  actual (firmware)     : %s   [%s %s]\n", line_of(expect_off[j], recs[i].time_ns, recs[i].iface).c_str(),
+                    output_name(expect_off[j]), describe(expect_off[j]).c_str());
+        std::printf("%zu cycles identical before it.\n", cycles.size());
+        return 1;
+      }
+      ++j;
+    }
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "shut-down: %zu frames identical (after cycle %llu)", j,
+                  static_cast<unsigned long long>(cycles.back().k));
+    exit_note = buf;
+  }
+  std::printf("identical: %zu cycles, %llu firmware frames compared (telemetry %s), %zu log frames", cycles.size(),
+              static_cast<unsigned long long>(frames), cc.telemetry ? "on" : "off", recs.size());
+  std::printf("; config fingerprint 0x%08x, %llu recorded ConfigFingerprint frames, %llu differ", fp.ours,
+              static_cast<unsigned long long>(fp.seen), static_cast<unsigned long long>(fp.differ));
+  std::printf("\n  lockstep stream (%s): cycles %llu..%llu, %llu driver frames", drivers::to_string(cc.drivers.kind),
+              static_cast<unsigned long long>(cycles.front().k), static_cast<unsigned long long>(cycles.back().k),
+              static_cast<unsigned long long>(driver_frames));
+  if (cia402()) {
+    std::printf(" (NMT %llu, SDO requests %llu, RPDO1 %llu)", static_cast<unsigned long long>(per_kind[0]),
+                static_cast<unsigned long long>(per_kind[1]), static_cast<unsigned long long>(per_kind[2]));
+  }
+  std::printf(", %llu inputs fed (%zu recorded, %zu before the first SYNC not fed), %llu SYNC repeats, %llu "
+              "incomplete answers (plant_lost); %s\n",
+              static_cast<unsigned long long>(inputs_fed), inputs.size(), before_first_sync,
+              static_cast<unsigned long long>(sync_repeats), static_cast<unsigned long long>(timeouts), exit_note.c_str());
+  return 0;
 }
 
 }  // namespace
@@ -324,6 +673,17 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
     rc.vesc_left_id = s.drivers.vesc.ids[1];
     (void)config::mark_flag(rc, "vesc_right_id");
     (void)config::mark_flag(rc, "vesc_left_id");
+    if (s.drivers.kind == drivers::ProfileKind::kCia402) {  // as wmr-firmware: the command line replaces [drivers]
+      rc.right_node_id = s.drivers.cia402.node_id[0];
+      rc.left_node_id = s.drivers.cia402.node_id[1];
+      rc.cia402_torque_per_volt_Nm_per_V = s.drivers.cia402.torque_per_volt_Nm_per_V;
+      rc.cia402_gear_ratio = s.drivers.cia402.gear_ratio;
+      rc.cia402_max_torque_permille = s.drivers.cia402.max_torque_permille;
+      for (const char* k : {"right_node_id", "left_node_id", "cia402_torque_per_volt_Nm_per_V", "cia402_gear_ratio",
+                            "cia402_max_torque_permille"}) {
+        (void)config::mark_flag(rc, k);
+      }
+    }
   }
   s.drivers.kind = static_cast<drivers::ProfileKind>(static_cast<std::uint8_t>(rc.driver_profile));
   s.drivers.vesc.ids = {static_cast<std::uint8_t>(rc.vesc_right_id), static_cast<std::uint8_t>(rc.vesc_left_id)};
@@ -331,6 +691,25 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   s.drivers.vesc.max_duty = rc.vesc_max_duty;
   s.drivers.vesc.status_timeout_cycles = rc.vesc_status_timeout_cycles;
   s.drivers.vesc.min_input_V = rc.vesc_min_input_V;
+  // cia402, as wmr-firmware forms it: node ids from [bus] (cia402 only), scalings from [drivers], the master's
+  // timeouts in cycles of the loop period.
+  if (s.drivers.kind == drivers::ProfileKind::kCia402) {
+    s.drivers.cia402.node_id = {static_cast<std::uint8_t>(rc.right_node_id), static_cast<std::uint8_t>(rc.left_node_id)};
+  }
+  s.drivers.cia402.torque_per_volt_Nm_per_V = rc.cia402_torque_per_volt_Nm_per_V;
+  s.drivers.cia402.gear_ratio = rc.cia402_gear_ratio;
+  s.drivers.cia402.max_torque_permille = static_cast<std::uint16_t>(rc.cia402_max_torque_permille);
+  s.drivers.cia402.period_s = cc.period_s;
+  if (s.drivers.kind == drivers::ProfileKind::kCia402) {
+    if (const char* why = drivers::Cia402Profile::check(s.drivers.cia402)) {
+      std::fprintf(stderr, "wmr-replay: %s\n", why);
+      return 2;
+    }
+    if (s.realtime) {
+      std::fprintf(stderr, "wmr-replay: --through-firmware of a real-time cia402 recording is not supported (lockstep only)\n");
+      return 2;
+    }
+  }
   const std::uint32_t ours = config::fingerprint(rc);
   if (s.print_config) return config::print_config(rc, stdout) && std::fflush(stdout) == 0 ? 0 : 1;
   if (s.check_config) {
@@ -387,6 +766,9 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   cc.counters_track_k = !s.realtime;  // as wmr-firmware: lockstep counters are k mod 256
   cc.drivers = s.drivers;
   g_profile = s.drivers;
+  if (cia402() && !s.realtime) {
+    return run_lockstep_stream(recs, cc, s.first_cycle, log_path, Fingerprints{ours, fingerprints, fingerprint_mismatches});
+  }
   const drivers::DriverSet answer_probe(s.drivers);  // which frames complete a lockstep answer
 
   // 1. Cut the log into cycles. A cycle starts with its MotorCommandR (the firmware's first output);
@@ -498,12 +880,6 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   // 2. Run the cycles. Lockstep: every input of a cycle is consumed. Real time: the shortest prefix of
   //    the late frames that reproduces the recorded outputs, with backtracking over the last
   //    kMaxChoicePoints ambiguous cycles when a later cycle cannot be reproduced under any prefix.
-  struct Trial {
-    std::size_t matched = 0;  // leading frames equal to the recorded ones
-    bool identical = false;
-    std::array<CanFrame, runtime::kMaxFramesOut> out{};
-    std::size_t n = 0;
-  };
   auto run_cycle = [&](runtime::FirmwareCycle& fw, const Cycle& cy, const std::vector<CanFrame>& carry,
                        std::size_t take) {
     std::vector<CanFrame> in;
@@ -601,26 +977,7 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   if (i < cycles.size()) {
     const Cycle& cy = cycles[deepest];
     const Trial& t = deepest_trial;
-    const std::size_t j = t.matched;
-    std::printf("DIVERGENCE at cycle k=%llu (t = %.2f s, cycle starts at log line %zu), frame %zu of the cycle: %s\n",
-                static_cast<unsigned long long>(cy.k), static_cast<double>(cy.k) * cc.period_s, cy.line, j,
-                j < t.n && j < cy.outputs.size() ? "different frame"
-                : j < t.n                        ? "the log has fewer frames than the firmware produced"
-                                                 : "the log has a frame the firmware did not produce");
-    if (j < cy.outputs.size()) {
-      std::printf("  expected (log line %zu): %s   [%s %s]\n", cy.output_lines[j],
-                  line_of(cy.outputs[j], cy.output_times[j], cy.iface).c_str(), output_name(cy.outputs[j].id),
-                  describe(cy.outputs[j]).c_str());
-    } else {
-      std::printf("  expected: nothing more in this cycle\n");
-    }
-    if (j < t.n) {
-      const std::int64_t when = cy.output_times.empty() ? 0 : cy.output_times[std::min(j, cy.output_times.size() - 1)];
-      std::printf("  actual (firmware)     : %s   [%s %s]\n", line_of(t.out[j], when, cy.iface).c_str(),
-                  output_name(t.out[j].id), describe(t.out[j]).c_str());
-    } else {
-      std::printf("  actual (firmware)     : nothing more in this cycle\n");
-    }
+    print_divergence(cy, t, cc.period_s);
     std::printf("%zu cycles identical before it", deepest);
     if (s.realtime) {
       std::printf(" (real time: inputs %zu before Sync, %zu after it of which %zu tried first; %llu backtracks%s)",

@@ -90,7 +90,8 @@ struct Options {
                "                  [--allow-actuation] [--dry-run] [--no-rt] [--lenient] [--verbose] [--quiet]\n"
                "       wmr-replay --through-firmware LOG [--scenario fig3|s1|s2] [--controller sofbc|ofbc] [--nu X]\n"
                "                  [--mode lockstep|realtime] [--pose-stale N] [--no-telemetry] [--first-cycle K]\n"
-               "                  [--driver-profile native|vesc] [--vesc-ids R,L]\n"
+               "                  [--driver-profile native|vesc|cia402] [--vesc-ids R,L] [--cia402-nodes R,L]\n"
+               "                  [--cia402-torque-per-volt X] [--cia402-gear-ratio N] [--cia402-max-torque N]\n"
                "                  [--set GAIN=VALUE | KEY=VALUE]... [--config FILE] [--print-config] [--check-config]\n"
                "                  [--lenient]\n"
                "    GAIN: sofbc.{k1,k2,lambda,kd,eps_t,nu,command_limit_V} | ofbc.{k1,k2,lambda,kd,eps_t}\n"
@@ -198,6 +199,10 @@ Options parse_args(int argc, char** argv) {
     else if (a == "--mode") o.firmware_args.push_back("mode=" + val());
     else if (a == "--driver-profile") o.firmware_args.push_back("driver_profile=" + val());
     else if (a == "--vesc-ids") o.firmware_args.push_back("vesc_ids=" + val());
+    else if (a == "--cia402-nodes") o.firmware_args.push_back("cia402_nodes=" + val());
+    else if (a == "--cia402-torque-per-volt") o.firmware_args.push_back("cia402_torque_per_volt=" + val());
+    else if (a == "--cia402-gear-ratio") o.firmware_args.push_back("cia402_gear_ratio=" + val());
+    else if (a == "--cia402-max-torque") o.firmware_args.push_back("cia402_max_torque=" + val());
     // (--through-firmware settings are checked, with their ranges, by replay::check_settings below)
     else if (a == "-h" || a == "--help") usage(0);
     else if (!a.empty() && a[0] == '-') {
