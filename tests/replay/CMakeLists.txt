@@ -53,6 +53,16 @@ if(TARGET wmr-firmware AND TARGET wmr-emulator)
   set_tests_properties(wmr_replay_through_firmware PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL ON)
 endif()
 
+# issue 12: a recorded lockstep cia402 Scenario 1 run (NMT/SDO start-up, RPDO1/TPDO1 cycles, shut-down) is
+# identical through wmr-replay --through-firmware; a changed gain, an altered RPDO1, an altered SDO response,
+# other node ids and an altered NMT stop are each the first divergence (labels replay;drivers).
+if(TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-record AND TARGET wmr-replay)
+  add_test(NAME wmr_replay_cia402
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/in_netns.sh ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cia402_replay_check.py
+            --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/cia402_replay)
+  set_tests_properties(wmr_replay_cia402 PROPERTIES LABELS "replay;drivers" SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL ON)
+endif()
+
 # Command-line behaviour: line-numbered errors, --lenient, actuation withheld from socketcan: (dry run).
 add_test(NAME wmr_replay_cli
   COMMAND ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cli_check.py --record $<TARGET_FILE:wmr-record>

@@ -85,6 +85,16 @@ bool is_cia402_nmt(const CanFrame& f) {
 bool is_cia402_command(const CanFrame& f) {
   return is_cia402_nmt(f) || cia402_wheel(f, co::kCobSdoRxBase) >= 0 || cia402_wheel(f, co::kCobRpdo1Base) >= 0;
 }
+const char* nmt_name(std::uint8_t cs) {
+  switch (static_cast<co::NmtCommand>(cs)) {
+    case co::NmtCommand::kStart: return "start";
+    case co::NmtCommand::kStop: return "stop";
+    case co::NmtCommand::kEnterPreOperational: return "enter pre-operational";
+    case co::NmtCommand::kResetNode: return "reset node";
+    case co::NmtCommand::kResetCommunication: return "reset communication";
+  }
+  return "unknown";
+}
 // What the drives send to the master: TPDO1, SDO responses, EMCY, boot-up / heartbeat.
 bool is_cia402_feedback(const CanFrame& f) {
   return cia402_wheel(f, co::kCobTpdo1Base) >= 0 || cia402_wheel(f, co::kCobSdoTxBase) >= 0 ||
@@ -178,7 +188,7 @@ std::string describe(const CanFrame& f) {
       return buf;
     }
     if (is_cia402_nmt(f)) {
-      std::snprintf(buf, sizeof buf, "NMT command 0x%02X to node %u", static_cast<unsigned>(f.data[0]),
+      std::snprintf(buf, sizeof buf, "command 0x%02X (%s) to node %u", static_cast<unsigned>(f.data[0]), nmt_name(f.data[0]),
                     static_cast<unsigned>(f.data[1]));
       return buf;
     }

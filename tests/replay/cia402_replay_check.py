@@ -1,0 +1,208 @@
+#!/usr/bin/python3
+"""wmr-replay --through-firmware on a recorded cia402 lockstep run (CTest wmr_replay_cia402, labels replay;drivers).
+
+Inside a private network namespace only (run it through tests/replay/in_netns.sh): wmr-record records a lockstep
+Scenario 1 run (140 s, 7000 cycles) of wmr-firmware and wmr-emulator with the cia402 driver profile over the UDP
+bus; then, on that candump -L log:
+
+  identical    the unchanged firmware reproduces every cycle: the start-up (NMT reset communication, the 22
+               expedited SDOs per drive, NMT start, the controlword walk), every RPDO1 (controlword + target
+               torque) bit for bit, the telemetry, and the shut-down (RPDO1 disable operation x2, SYNC, NMT stop
+               x2); the replay's own count of RPDO1s equals the number in the log
+  gain         --set sofbc.k1=50.5: the first divergence is an RPDO1 in the first driving cycle
+  rpdo         one target torque LSB changed in the log at cycle 5000: the divergence is exactly there
+  sdo          the recorded SDO response of the right drive's rated torque (0x6076) altered: the replayed master
+               scales its torque differently, so the first driving RPDO1 of the right drive diverges (the
+               drives' feedback is fed in the cycle it arrived)
+  nodes        --cia402-nodes 5,6 (another configuration than the recorded run's): diverges in cycle 0
+  shutdown     the last NMT stop altered (stop -> enter pre-operational): a divergence in the shut-down
+
+usage: cia402_replay_check.py --bin-dir BUILD --work DIR
+"""
+import argparse
+import os
+import re
+import subprocess
+import sys
+import time
+
+BUS = "udp:239.74.163.12:5412"
+TF_S = 140
+CYCLES = 7000
+
+
+def private_netns():
+    outer = os.environ.get("WMR_OUTER_NETNS")
+    if not outer or os.readlink("/proc/self/ns/net") == outer:
+        raise SystemExit("refusing to run outside a private network namespace (run it through in_netns.sh)")
+    subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
+    subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo", "src", "127.0.0.1"], check=True)
+
+
+def expect(cond, what):
+    print(("ok:   " if cond else "FAIL: ") + what)
+    if not cond:
+        raise SystemExit(1)
+
+
+def read_stats(path):
+    with open(path, encoding="ascii") as f:
+        return dict(l.strip().split("=", 1) for l in f if "=" in l)
+
+
+def record_run(b, log):
+    """One recorded lockstep run; the emulator starts once the recorder holds the firmware's first SYNC (the
+    firmware repeats SYNC(0) until answered), so the recording has the whole start-up."""
+    rec = subprocess.Popen([b["record"], "--bus", BUS, "--candump", log, "--no-rt"], stderr=subprocess.PIPE, text=True)
+    line = rec.stderr.readline()
+    if "recording from" not in line:
+        raise SystemExit("wmr-record did not start: " + line + rec.stderr.read())
+    fw = subprocess.Popen([b["fw"], "--bus", BUS, "--mode", "lockstep", "--scenario", "s1", "--tf", str(TF_S),
+                           "--driver-profile", "cia402", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True)
+    deadline = time.monotonic() + 60
+    while True:
+        with open(log) as fh:
+            if any(" 080#" in l for l in fh):
+                break
+        if time.monotonic() > deadline or fw.poll() is not None:
+            fw.kill()
+            raise SystemExit("the recorder never saw the firmware's SYNC")
+        time.sleep(0.05)
+    emu = subprocess.Popen([b["emu"], "--bus", BUS, "--mode", "lockstep", "--scenario", "s1", "--tf", str(TF_S),
+                            "--driver-profile", "cia402", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True)
+    fout, ferr = fw.communicate(timeout=600)
+    eout, eerr = emu.communicate(timeout=60)
+    sys.stdout.write(fout + ferr + eout + eerr)
+    expect(fw.returncode == 0 and emu.returncode == 0, f"firmware exit {fw.returncode}, emulator exit {emu.returncode}")
+    time.sleep(0.3)  # the last frames reach the recorder
+    rec.send_signal(2)
+    sys.stdout.write(rec.stderr.read())
+    expect(rec.wait(timeout=30) == 0, "wmr-record exit 0")
+    return read_stats(log + ".stats")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--bin-dir", required=True)
+    ap.add_argument("--work", required=True)
+    a = ap.parse_args()
+    private_netns()
+    os.makedirs(a.work, exist_ok=True)
+    d = a.bin_dir
+    b = {"fw": os.path.join(d, "firmware/runtime/wmr-firmware"), "emu": os.path.join(d, "sim/node/wmr-emulator"),
+         "record": os.path.join(d, "tools/record/wmr-record"), "replay": os.path.join(d, "tools/replay/wmr-replay")}
+    log = os.path.join(a.work, "s1_cia402.log")
+    # The lockstep run is as fast as the machine: on a loaded machine the recorder's socket may overflow
+    # (kernel_socket_drops): the recording is incomplete and is taken again.
+    for attempt in range(3):
+        st = record_run(b, log)
+        if int(st["dropped"]) == 0 and int(st.get("kernel_socket_drops", "0")) == 0:
+            break
+        print(f"recording {attempt} incomplete (dropped {st['dropped']}, kernel {st.get('kernel_socket_drops')}): again")
+    else:
+        raise SystemExit("no complete recording in 3 attempts")
+    with open(log, encoding="ascii") as fh:
+        lines = fh.read().splitlines()
+    frame = [l.split()[2] for l in lines]
+    rpdo = [i for i, f in enumerate(frame) if f.startswith(("201#", "202#"))]
+    sdo_rsp = [i for i, f in enumerate(frame) if f.startswith(("581#", "582#"))]
+    print(f"recorded {len(lines)} frames: {len(rpdo)} RPDO1, {len(sdo_rsp)} SDO responses")
+
+    def through(path, *extra):
+        cmd = [b["replay"], "--through-firmware", path, "--scenario", "s1", "--driver-profile", "cia402", *extra]
+        t0 = time.monotonic()
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        print(f"$ wmr-replay --through-firmware {os.path.basename(path)} --scenario s1 --driver-profile cia402 "
+              f"{' '.join(extra)} -> exit {p.returncode} ({time.monotonic() - t0:.2f} s)\n{p.stdout}{p.stderr}")
+        return p
+
+    def tampered(name, edits):
+        out = list(lines)
+        for i, fn in edits:
+            head, data = out[i].split("#")
+            out[i] = head + "#" + fn(bytearray.fromhex(data)).hex().upper()
+        path = os.path.join(a.work, name)
+        with open(path, "w", encoding="ascii") as fh:
+            fh.write("\n".join(out) + "\n")
+        return path
+
+    # identical
+    p = through(log)
+    expect(p.returncode == 0 and f"identical: {CYCLES} cycles" in p.stdout, f"all {CYCLES} cycles identical")
+    m = re.search(r"NMT (\d+), SDO requests (\d+), RPDO1 (\d+)", p.stdout)
+    expect(m is not None, "the replay counts the cia402 frames it compared")
+    nmt, sdo, n_rpdo = (int(x) for x in m.groups())
+    # The shut-down's two RPDO1s are compared separately (the "shut-down" note).
+    expect(n_rpdo == len(rpdo) - 2, f"every recorded RPDO1 compared bit for bit ({n_rpdo} + 2 in the shut-down = {len(rpdo)})")
+    expect(nmt == 4 and sdo == 44, f"start-up compared: 4 NMT (reset, start per drive), 44 SDO requests ({nmt}, {sdo})")
+    expect("shut-down: 5 frames identical" in p.stdout, "shut-down (disable operation x2, SYNC, NMT stop x2) identical")
+
+    # gain: the first driving cycle's RPDO1 diverges
+    p = through(log, "--set", "sofbc.k1=50.5")
+    m = re.search(r"DIVERGENCE at cycle k=(\d+) ", p.stdout)
+    expect(p.returncode == 1 and m is not None and "RPDO1 controlword 0x000F" in p.stdout,
+           "a changed gain diverges at an RPDO1 (enable operation + torque)")
+    k_drive = int(m.group(1))
+    expect(20 <= k_drive <= 40, f"... in the first driving cycle after the start-up (k={k_drive})")
+
+    # rpdo: one torque LSB of the right drive's RPDO1 at cycle 5000
+    target_k = 5000
+    r_rpdo = [i for i in rpdo if frame[i].startswith("201#")]
+    # Cycle 5000's SYNC: counter 1 + 5000 mod 240 = 201, its 21st occurrence (5000 // 240 = 20 before it);
+    # then the right drive's RPDO1 after it.
+    syncs = [i for i, f in enumerate(frame) if f.startswith("080#")]
+    sync_k = None
+    want = 1 + target_k % 240
+    seen = 0
+    for i in syncs:
+        if int(frame[i].split("#")[1], 16) == want:
+            if seen == target_k // 240:
+                sync_k = i
+                break
+            seen += 1
+    expect(sync_k is not None, "cycle 5000's SYNC found in the log")
+    tgt = next(i for i in r_rpdo if i > sync_k)
+
+    def flip_torque(bb):
+        bb[2] ^= 0x01
+        return bb
+
+    p = through(tampered("rpdo.log", [(tgt, flip_torque)]))
+    expect(p.returncode == 1 and f"DIVERGENCE at cycle k={target_k} " in p.stdout and "RPDO1" in p.stdout,
+           f"one target-torque LSB changed at k={target_k} is the first divergence")
+
+    # sdo: the right drive's 0x6076 upload response (rated torque) altered
+    rated = next(i for i in sdo_rsp if frame[i].startswith("581#43766000"))
+
+    def double_rated(bb):
+        v = int.from_bytes(bb[4:8], "little") * 2
+        bb[4:8] = v.to_bytes(4, "little")
+        return bb
+
+    p = through(tampered("sdo.log", [(rated, double_rated)]))
+    expect(p.returncode == 1 and f"DIVERGENCE at cycle k={k_drive} " in p.stdout and "node 1]" in p.stdout,
+           f"an altered SDO response (0x6076 rated torque x2) diverges at the first driving RPDO1 of the right drive "
+           f"(k={k_drive})")
+
+    # nodes: a configuration other than the recorded one
+    p = through(log, "--cia402-nodes", "5,6")
+    expect(p.returncode == 1 and "DIVERGENCE at cycle k=0 " in p.stdout and "to node 5" in p.stdout,
+           "--cia402-nodes 5,6 diverges at cycle 0 (NMT reset to node 5)")
+
+    # shutdown: the last NMT stop becomes 'enter pre-operational'
+    last_nmt = max(i for i, f in enumerate(frame) if f.startswith("000#02"))
+
+    def pre_op(bb):
+        bb[0] = 0x80
+        return bb
+
+    p = through(tampered("shutdown.log", [(last_nmt, pre_op)]))
+    expect(p.returncode == 1 and "DIVERGENCE in the shut-down" in p.stdout and "command 0x02 (stop) to node" in p.stdout,
+           "an altered NMT stop at the end is a divergence in the shut-down")
+    print("cia402 replay: ok")
+
+
+if __name__ == "__main__":
+    main()
