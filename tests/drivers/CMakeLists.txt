@@ -18,3 +18,24 @@ endif()
 if(TARGET wmr_config)
   wmr_add_gtest(drivers_config_test LABELS drivers SOURCES drivers_config_test.cpp LIBS wmr_config)
 endif()
+# Real time (issue 12): wmr-emulator and wmr-firmware --mode realtime with the vesc / cia402 profile over the UDP
+# bus in a private network namespace, recorded by wmr-record: the start-up completes, commands flow, and every
+# way out (end of run; SIGTERM mid-run: label fault) leaves the motors off. No timing or tracking criterion.
+if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-record)
+  foreach(profile vesc cia402)
+    foreach(case run sigterm)
+      set(_name drivers_realtime_${profile})
+      set(_labels "hil;drivers")
+      if(case STREQUAL "sigterm")
+        set(_name ${_name}_sigterm)
+        set(_labels "hil;drivers;fault")
+      endif()
+      add_test(NAME ${_name}
+        COMMAND sh ${PROJECT_SOURCE_DIR}/tests/replay/in_netns.sh /usr/bin/python3
+                ${CMAKE_CURRENT_SOURCE_DIR}/realtime_drivers_check.py ${profile} ${case}
+                --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/realtime/${profile}_${case})
+      # Real-time runs must not compete with each other for the CPU.
+      set_tests_properties(${_name} PROPERTIES LABELS "${_labels}" SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL ON)
+    endforeach()
+  endforeach()
+endif()
