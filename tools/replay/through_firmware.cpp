@@ -422,8 +422,9 @@ struct Fingerprints {
   std::uint64_t differ = 0;
 };
 
-// Lockstep replay as the loop receives (firmware/runtime/runtime_loop.cpp run_lockstep), used for profiles
-// whose cycles are not all alike (cia402: NMT, 22 SDOs per drive, the controlword walk, then RPDO1s):
+// Lockstep replay as the loop receives (firmware/runtime/runtime_loop.cpp run_lockstep), for every profile
+// (needed by cia402, whose cycles are not all alike: NMT, 22 SDOs per drive, the controlword walk, RPDO1s;
+// native and vesc recordings replay identically through it, with the same first divergences):
 //   - cycles are cut at the loop's SYNCs (one per cycle; a repeat of the same counter is the start-up retry
 //     of SYNC(0)); k unwraps the profile's SYNC counter (DriverSet::sync_frame: native k mod 256, cia402
 //     1 + k mod 240). Cycle k's outputs are the FirmwareCycle frames after SYNC(k) and before SYNC(k+1);
@@ -776,7 +777,11 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   cc.counters_track_k = !s.realtime;  // as wmr-firmware: lockstep counters are k mod 256
   cc.drivers = s.drivers;
   g_profile = s.drivers;
-  if (cia402() && !s.realtime) {
+  // Lockstep: the loop's own receive rule (run_lockstep_stream) for every profile, whenever the log has the
+  // firmware's SYNCs; the cycle cutting below remains for real time and for logs without any SYNC (their
+  // cycles start at MotorCommandR, native and vesc only).
+  const bool has_sync = std::any_of(recs.begin(), recs.end(), [](const canlog::LogRecord& r) { return is_sync(r.frame); });
+  if (!s.realtime && (cia402() || has_sync)) {
     return run_lockstep_stream(recs, cc, s.first_cycle, log_path, Fingerprints{ours, fingerprints, fingerprint_mismatches});
   }
   const drivers::DriverSet answer_probe(s.drivers);  // which frames complete a lockstep answer
@@ -786,9 +791,10 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   //    real-time cycles advance k). Inputs: the firmware-bound frames since the previous cycle's outputs;
   //    in real time those recorded after Sync(k) are "late": the loop drained the bus right after
   //    sending Sync(k), so an unknown prefix of them was part of cycle k, the rest of cycle k+1.
-  //    Lockstep: the loop stops receiving as soon as both MotorStatus frames of step k are in, so
-  //    firmware-bound frames recorded after those two and before the cycle's MotorCommandR (e.g. a third
-  //    node's EStop) were consumed by cycle k+1.
+  //    Lockstep (here only a log without any SYNC; with SYNCs run_lockstep_stream above): the loop stops
+  //    receiving as soon as both MotorStatus frames of step k are in, so firmware-bound frames recorded
+  //    after those two and before the cycle's MotorCommandR (e.g. a third node's EStop) were consumed by
+  //    cycle k+1.
   std::vector<Cycle> cycles;
   {
     std::vector<CanFrame> pre;
