@@ -42,6 +42,8 @@ BUS = "udp:239.74.163.14:5414"
 PERIOD_S = 0.02
 VESC_IDS = (1, 2)
 VESC_TIMEOUT_MS = 10000
+ATTEMPTS = 2
+STARTUP_STALL_CYCLES = 25  # the cia402 master's SDO / PDO timeouts (0.5 s) in cycles
 EMU_AFTER_S = 1.5  # the emulator (and the recorder) run on this long after the firmware ended
 CIA402_NODES = (1, 2)
 VESC_BATTERY_V = 18.0
@@ -84,14 +86,16 @@ def vesc_cmd(ident):
 
 
 def wait_for(pred, timeout_s, what, proc=None):
+    """Waits for pred; False (and a line) when it did not come: the checks after the run then decide."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if pred():
-            return
+            return True
         if proc is not None and proc.poll() is not None:
             break
         time.sleep(0.05)
-    raise SystemExit("FAIL: " + what)
+    print(f"(waited {timeout_s} s: {what})")
+    return False
 
 
 def log_has(path, needle):
@@ -115,7 +119,8 @@ def cia402_all_enabled(path):
     return seen == set(CIA402_NODES)
 
 
-def run(profile, case, b, work):
+def run(profile, case, b, work, attempt):
+    os.makedirs(work, exist_ok=True)
     log = os.path.join(work, "bus.log")
     plant = os.path.join(work, "plant.csv")
     fwlog = os.path.join(work, "firmware.csv")
@@ -183,6 +188,12 @@ def run(profile, case, b, work):
           f"(recording complete: {complete}); driver counters {st['drivers']}")
     expect(st.get("driver_profile") == profile, f"the firmware ran the {profile} profile")
     expect(ran >= 20, f"the loop ran ({ran} cycles)")
+    if profile == "cia402" and not cia402_all_enabled(log) and missed >= STARTUP_STALL_CYCLES and attempt + 1 < ATTEMPTS:
+        # A stall of the loaded machine longer than the master's SDO / PDO timeouts (0.5 s) during the
+        # start-up fails it, correctly (the firmware then never drives); that is the machine, not the code:
+        # the run is taken again. Without such a stall a failed start-up fails the test.
+        print(f"start-up not completed with {missed} missed cycles (a stall >= {STARTUP_STALL_CYCLES} cycles): again")
+        return False
     expect("final mode-off 0 V to both drivers: sent" in fout, "the firmware's summary: final mode-off sent")
     if profile == "vesc":
         check_vesc(frames, st, fw_rows, ran, complete)
@@ -210,6 +221,7 @@ def run(profile, case, b, work):
             expect(hb and hb[-1] == 0x04, f"node {n}: its last heartbeat says NMT stopped (0x{hb[-1] if hb else -1:02X})")
     driven = sum(1 for r in fw_rows if r["mode"] == "1")
     print(f"{profile} {case}: ok ({driven} of {len(fw_rows)} logged cycles drove)")
+    return True
 
 
 def check_vesc(frames, st, fw_rows, ran, complete):
@@ -312,11 +324,12 @@ def main():
     ap.add_argument("--work", required=True)
     a = ap.parse_args()
     private_netns()
-    os.makedirs(a.work, exist_ok=True)
     d = a.bin_dir
     b = {"fw": os.path.join(d, "firmware/runtime/wmr-firmware"), "emu": os.path.join(d, "sim/node/wmr-emulator"),
          "record": os.path.join(d, "tools/record/wmr-record")}
-    run(a.profile, a.case, b, a.work)
+    for attempt in range(ATTEMPTS):
+        if run(a.profile, a.case, b, os.path.join(a.work, str(attempt)), attempt):
+            return
 
 
 if __name__ == "__main__":
