@@ -47,6 +47,24 @@ inline constexpr const char* kDriverOptionsUsage =
   return true;
 }
 
+// "R,L": two distinct integers in [0, max_id] (no message: the callers print one line).
+[[nodiscard]] inline bool parse_id_pair(const char* text, long long max_id, std::array<std::uint8_t, kWheels>& out) {
+  if (text == nullptr) return false;
+  const char* comma = std::strchr(text, ',');
+  char first[16] = {};
+  const std::size_t len = comma == nullptr ? 0 : static_cast<std::size_t>(comma - text);
+  if (comma == nullptr || len == 0 || len >= sizeof first) return false;
+  std::memcpy(first, text, len);
+  long long r = 0;
+  long long l = 0;
+  if (util::parse_int(first, 0, max_id, r) != util::NumberError::kOk ||
+      util::parse_int(comma + 1, 0, max_id, l) != util::NumberError::kOk || r == l) {
+    return false;
+  }
+  out = {static_cast<std::uint8_t>(r), static_cast<std::uint8_t>(l)};
+  return true;
+}
+
 // "R,L": two integers in [0, 254], distinct.
 [[nodiscard]] inline bool parse_vesc_ids(const char* prog, const char* option, const char* text,
                                          std::array<std::uint8_t, kWheels>& out) {
@@ -55,22 +73,10 @@ inline constexpr const char* kDriverOptionsUsage =
     std::fprintf(stderr, "%s: %s: value is missing\n", prog, option);
     return false;
   }
-  const char* comma = std::strchr(text, ',');
-  char first[16] = {};
-  const std::size_t len = comma == nullptr ? 0 : static_cast<std::size_t>(comma - text);
-  if (comma == nullptr || len == 0 || len >= sizeof first) {
-    std::fprintf(stderr, "%s: %s: '%s' is not R,L (two ids in [0, 254])\n", prog, option, text);
-    return false;
-  }
-  std::memcpy(first, text, len);
-  long long r = 0;
-  long long l = 0;
-  if (util::parse_int(first, 0, kMaxId, r) != util::NumberError::kOk ||
-      util::parse_int(comma + 1, 0, kMaxId, l) != util::NumberError::kOk || r == l) {
+  if (!parse_id_pair(text, kMaxId, out)) {
     std::fprintf(stderr, "%s: %s: '%s' is not R,L (two distinct ids in [0, 254])\n", prog, option, text);
     return false;
   }
-  out = {static_cast<std::uint8_t>(r), static_cast<std::uint8_t>(l)};
   return true;
 }
 
@@ -78,7 +84,7 @@ inline constexpr const char* kDriverOptionsUsage =
 [[nodiscard]] inline bool parse_cia402_nodes(const char* prog, const char* option, const char* text,
                                              std::array<std::uint8_t, kWheels>& out) {
   std::array<std::uint8_t, kWheels> ids{};
-  if (!parse_vesc_ids(prog, option, text, ids) || ids[0] < 1 || ids[0] > 127 || ids[1] < 1 || ids[1] > 127 ||
+  if (!parse_id_pair(text, 127, ids) || ids[0] < 1 || ids[1] < 1 ||
       ids[0] == 3 || ids[0] == 4 || ids[1] == 3 || ids[1] == 4) {
     std::fprintf(stderr, "%s: %s: '%s' is not R,L (two distinct node ids in [1, 127], not 3 or 4)\n", prog, option,
                  text == nullptr ? "" : text);
