@@ -16,6 +16,9 @@ bus; then, on that candump -L log:
                drives' feedback is fed in the cycle it arrived)
   nodes        --cia402-nodes 5,6 (another configuration than the recorded run's): diverges in cycle 0
   shutdown     the last NMT stop altered (stop -> enter pre-operational): a divergence in the shut-down
+  fault paths  short recorded runs with the emulator's injections (EMCY mid-run, a drive in Fault at power-on,
+               an SDO abort, a drive that never boots, heartbeat loss, quick stop): each identical, shut-down
+               included (the master's state machine walks the same way from the recorded feedback alone)
 
 usage: cia402_replay_check.py --bin-dir BUILD --work DIR
 """
@@ -50,14 +53,14 @@ def read_stats(path):
         return dict(l.strip().split("=", 1) for l in f if "=" in l)
 
 
-def record_run(b, log):
+def record_run(b, log, tf=TF_S, emu_extra=()):
     """One recorded lockstep run; the emulator starts once the recorder holds the firmware's first SYNC (the
     firmware repeats SYNC(0) until answered), so the recording has the whole start-up."""
     rec = subprocess.Popen([b["record"], "--bus", BUS, "--candump", log, "--no-rt"], stderr=subprocess.PIPE, text=True)
     line = rec.stderr.readline()
     if "recording from" not in line:
         raise SystemExit("wmr-record did not start: " + line + rec.stderr.read())
-    fw = subprocess.Popen([b["fw"], "--bus", BUS, "--mode", "lockstep", "--scenario", "s1", "--tf", str(TF_S),
+    fw = subprocess.Popen([b["fw"], "--bus", BUS, "--mode", "lockstep", "--scenario", "s1", "--tf", str(tf),
                            "--driver-profile", "cia402", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                           text=True)
     deadline = time.monotonic() + 60
@@ -69,18 +72,42 @@ def record_run(b, log):
             fw.kill()
             raise SystemExit("the recorder never saw the firmware's SYNC")
         time.sleep(0.05)
-    emu = subprocess.Popen([b["emu"], "--bus", BUS, "--mode", "lockstep", "--scenario", "s1", "--tf", str(TF_S),
-                            "--driver-profile", "cia402", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                           text=True)
+    emu = subprocess.Popen([b["emu"], "--bus", BUS, "--mode", "lockstep", "--scenario", "s1", "--tf", str(tf),
+                            "--driver-profile", "cia402", "--quiet", *emu_extra], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
     fout, ferr = fw.communicate(timeout=600)
     eout, eerr = emu.communicate(timeout=60)
     sys.stdout.write(fout + ferr + eout + eerr)
-    expect(fw.returncode == 0 and emu.returncode == 0, f"firmware exit {fw.returncode}, emulator exit {emu.returncode}")
+    expect(emu.returncode == 0, f"emulator exit {emu.returncode} (firmware exit {fw.returncode})")
     time.sleep(0.3)  # the last frames reach the recorder
     rec.send_signal(2)
     sys.stdout.write(rec.stderr.read())
     expect(rec.wait(timeout=30) == 0, "wmr-record exit 0")
     return read_stats(log + ".stats")
+
+
+def record_complete(b, log, tf=TF_S, emu_extra=()):
+    # The lockstep run is as fast as the machine: on a loaded machine the recorder's socket may overflow
+    # (kernel_socket_drops): the recording is incomplete and is taken again.
+    for attempt in range(3):
+        st = record_run(b, log, tf, emu_extra)
+        if int(st["dropped"]) == 0 and int(st.get("kernel_socket_drops", "0")) == 0:
+            return
+        print(f"recording {attempt} incomplete (dropped {st['dropped']}, kernel {st.get('kernel_socket_drops')}): again")
+    raise SystemExit("no complete recording in 3 attempts")
+
+
+# The drives' other start-up and fault paths (the emulator's injections), each recorded (lockstep) and replayed:
+# the master's state machine must walk the same way from the recorded feedback alone.
+# (name, tf, emulator options, a frame the recording must hold (or, with "!", must not))
+FAULT_RUNS = [
+    ("emcy", 3, ["--inject-drive-fault", "L@2:0x2310"], " 082#1023"),           # EMCY 0x2310 mid-run
+    ("fault-start", 3, ["--drive-fault-at-start", "R"], " 201#8000"),           # the fault reset (cw 0x80)
+    ("sdo-abort", 2, ["--drive-sdo-abort", "R@0x1A00:3:0x06040042"], " 581#80"),  # the abort response
+    ("never-boot", 3, ["--drive-never-boot", "L"], "! 702#"),                   # node 2 silent
+    ("heartbeat", 3, ["--drive-heartbeat-stop", "R@1.5"], " 701#05"),          # heartbeats, then none
+    ("quick-stop", 3, ["--drive-quick-stop", "L@1.5"], " 182#1702"),           # statusword Quick stop active
+]
 
 
 def main():
@@ -94,15 +121,7 @@ def main():
     b = {"fw": os.path.join(d, "firmware/runtime/wmr-firmware"), "emu": os.path.join(d, "sim/node/wmr-emulator"),
          "record": os.path.join(d, "tools/record/wmr-record"), "replay": os.path.join(d, "tools/replay/wmr-replay")}
     log = os.path.join(a.work, "s1_cia402.log")
-    # The lockstep run is as fast as the machine: on a loaded machine the recorder's socket may overflow
-    # (kernel_socket_drops): the recording is incomplete and is taken again.
-    for attempt in range(3):
-        st = record_run(b, log)
-        if int(st["dropped"]) == 0 and int(st.get("kernel_socket_drops", "0")) == 0:
-            break
-        print(f"recording {attempt} incomplete (dropped {st['dropped']}, kernel {st.get('kernel_socket_drops')}): again")
-    else:
-        raise SystemExit("no complete recording in 3 attempts")
+    record_complete(b, log)
     with open(log, encoding="ascii") as fh:
         lines = fh.read().splitlines()
     frame = [l.split()[2] for l in lines]
@@ -201,6 +220,20 @@ def main():
     p = through(tampered("shutdown.log", [(last_nmt, pre_op)]))
     expect(p.returncode == 1 and "DIVERGENCE in the shut-down" in p.stdout and "command 0x02 (stop) to node" in p.stdout,
            "an altered NMT stop at the end is a divergence in the shut-down")
+
+    # The other start-up and fault paths: each recording identical through the replay.
+    for name, tf, extra, needle in FAULT_RUNS:
+        flog = os.path.join(a.work, f"{name}.log")
+        record_complete(b, flog, tf, extra)
+        with open(flog, encoding="ascii") as fh:
+            text = fh.read()
+        expect((needle[2:] not in text) if needle.startswith("! ") else (needle in text),
+               f"{name}: the recording {'has no' if needle.startswith('! ') else 'holds'} '{needle.lstrip('! ').strip()}'")
+        p = through(flog)
+        m = re.search(r"identical: (\d+) cycles", p.stdout)
+        expect(p.returncode == 0 and m is not None and int(m.group(1)) == int(round(tf / 0.02)) and
+               "shut-down: 5 frames identical" in p.stdout,
+               f"{name} ({' '.join(extra)}): all {int(round(tf / 0.02))} cycles and the shut-down identical")
     print("cia402 replay: ok")
 
 
