@@ -61,6 +61,11 @@ if(TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-record AND TARGET 
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/in_netns.sh ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cia402_replay_check.py
             --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/cia402_replay)
   set_tests_properties(wmr_replay_cia402 PROPERTIES LABELS "replay;drivers" SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL ON)
+  add_test(NAME wmr_replay_cia402_realtime
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/in_netns.sh ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cia402_replay_check.py
+            --realtime --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/cia402_replay_realtime)
+  set_tests_properties(wmr_replay_cia402_realtime PROPERTIES LABELS "replay;drivers" SKIP_RETURN_CODE 77 TIMEOUT 300
+                       RUN_SERIAL ON)
 endif()
 
 # Command-line behaviour: line-numbered errors, --lenient, actuation withheld from socketcan: (dry run).

@@ -20,11 +20,17 @@ bus; then, on that candump -L log:
                an SDO abort, a drive that never boots, heartbeat loss, quick stop): each identical, shut-down
                included (the master's state machine walks the same way from the recorded feedback alone)
 
-usage: cia402_replay_check.py --bin-dir BUILD --work DIR
+--realtime (CTest wmr_replay_cia402_realtime): a 5 s real-time run recorded and replayed with --mode realtime:
+               identical (the replay finds which frames after each SYNC the loop drained), a changed gain diverges;
+               a run with the firmware stopped for 0.6 s (SIGSTOP: skipped cycles, a burst larger than the
+               128-frame receive ring, heartbeat-loss EMCYs) is identical too
+
+usage: cia402_replay_check.py --bin-dir BUILD --work DIR [--realtime]
 """
 import argparse
 import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -110,16 +116,86 @@ FAULT_RUNS = [
 ]
 
 
+def record_realtime(b, log, stall_s=0.0):
+    """A real-time run (both on their own clocks, the firmware 5 s) recorded; stall_s > 0: the firmware is
+    stopped (SIGSTOP) for stall_s at ~2 s, a machine stall. Returns the firmware's stdout."""
+    for attempt in range(3):
+        rec = subprocess.Popen([b["record"], "--bus", BUS, "--candump", log, "--no-rt"], stderr=subprocess.PIPE,
+                               text=True)
+        line = rec.stderr.readline()
+        if "recording from" not in line:
+            raise SystemExit("wmr-record did not start: " + line + rec.stderr.read())
+        emu = subprocess.Popen([b["emu"], "--bus", BUS, "--mode", "realtime", "--scenario", "s1", "--tf", "600",
+                                "--driver-profile", "cia402", "--quiet"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+        time.sleep(0.3)
+        fw = subprocess.Popen([b["fw"], "--bus", BUS, "--mode", "realtime", "--scenario", "s1", "--tf", "5",
+                               "--driver-profile", "cia402"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        if stall_s > 0:
+            time.sleep(2.0)
+            fw.send_signal(signal.SIGSTOP)
+            time.sleep(stall_s)
+            fw.send_signal(signal.SIGCONT)
+        fout, ferr = fw.communicate(timeout=120)
+        time.sleep(0.5)
+        emu.send_signal(signal.SIGINT)
+        eout, eerr = emu.communicate(timeout=60)
+        rec.send_signal(signal.SIGINT)
+        sys.stdout.write(fout + ferr + eout + eerr + rec.stderr.read())
+        expect(rec.wait(timeout=30) == 0 and fw.returncode == 0, f"recorder and firmware exit 0 ({fw.returncode})")
+        st = read_stats(log + ".stats")
+        if int(st["dropped"]) == 0 and int(st.get("kernel_socket_drops", "0")) == 0:
+            return fout
+    raise SystemExit("no complete recording in 3 attempts")
+
+
+def check_realtime(b, work):
+    """Real-time runs recorded and replayed with --mode realtime: identical (the replay finds which frames
+    after each SYNC the loop drained; skipped cycles advance k by the SYNC counter), a changed gain diverges;
+    the same after a 0.6 s stall of the firmware (SIGSTOP): missed cycles, a burst of queued frames (more
+    than the loop's 128-frame receive ring: it keeps the newest), the drives' heartbeat-loss EMCY 0x8130."""
+    cmd = [b["replay"], "--through-firmware", None, "--scenario", "s1", "--driver-profile", "cia402", "--mode", "realtime"]
+
+    def through(path, *extra):
+        c = [path if x is None else x for x in cmd] + list(extra)
+        p = subprocess.run(c, capture_output=True, text=True, timeout=300)
+        print(f"$ {' '.join(c[1:])} -> exit {p.returncode}\n{p.stdout}{p.stderr}")
+        return p
+
+    log = os.path.join(work, "realtime_cia402.log")
+    record_realtime(b, log)
+    p = through(log)
+    m = re.search(r"identical: (\d+) cycles", p.stdout)
+    expect(p.returncode == 0 and m is not None and int(m.group(1)) >= 20, "the real-time cia402 recording is reproduced")
+    p = through(log, "--set", "sofbc.k1=50.5")
+    expect(p.returncode == 1 and "DIVERGENCE at cycle" in p.stdout, "a changed gain diverges (real time)")
+
+    stalled = os.path.join(work, "realtime_cia402_stall.log")
+    out = record_realtime(b, stalled, 0.6)
+    m = re.search(r"cycles in [0-9.]+ s, missed (\d+)", out)
+    missed = int(m.group(1)) if m else 0
+    expect(missed >= 20, f"the stall made the loop skip cycles ({missed} missed)")
+    p = through(stalled)
+    m = re.search(r"identical: (\d+) cycles", p.stdout)
+    expect(p.returncode == 0 and m is not None, f"the real-time recording with a 0.6 s stall ({missed} cycles missed) "
+           "is reproduced")
+    print("cia402 real-time replay: ok")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--work", required=True)
+    ap.add_argument("--realtime", action="store_true", help="the real-time recording check instead")
     a = ap.parse_args()
     private_netns()
     os.makedirs(a.work, exist_ok=True)
     d = a.bin_dir
     b = {"fw": os.path.join(d, "firmware/runtime/wmr-firmware"), "emu": os.path.join(d, "sim/node/wmr-emulator"),
          "record": os.path.join(d, "tools/record/wmr-record"), "replay": os.path.join(d, "tools/replay/wmr-replay")}
+    if a.realtime:
+        check_realtime(b, a.work)
+        return
     log = os.path.join(a.work, "s1_cia402.log")
     record_complete(b, log)
     with open(log, encoding="ascii") as fh:

@@ -416,6 +416,86 @@ void take_recorded_telemetry(Cycle& cy, const CanFrame& f) {
   cy.telemetry.period_jitter_max_ns = std::llround(st.period_jitter_max_s * 1e9);
 }
 
+// The loop's shut-down at the end of the log: the record index of its first frame when the last frames the
+// firmware sent (outputs and SYNCs) have the ids and lengths of the profile's shut-down frames, else
+// recs.size().
+std::size_t shutdown_start(const std::vector<canlog::LogRecord>& recs, const drivers::DriverSet& probe) {
+  std::array<CanFrame, drivers::kMaxShutdownFrames> off{};
+  const std::size_t n_off = probe.shutdown(0, off);
+  std::vector<std::size_t> own;  // record indices of the firmware's outputs and SYNCs
+  for (std::size_t i = 0; i < recs.size(); ++i) {
+    if (is_sync(recs[i].frame) || is_firmware_output(recs[i].frame)) own.push_back(i);
+  }
+  if (n_off == 0 || own.size() < n_off) return recs.size();
+  for (std::size_t j = 0; j < n_off; ++j) {
+    const CanFrame& f = recs[own[own.size() - n_off + j]].frame;
+    if (is_std(f) != is_std(off[j]) || f.id != off[j].id || f.dlc != off[j].dlc) return recs.size();
+  }
+  return own[own.size() - n_off];
+}
+
+// Real time, cia402: cycles cut at the loop's SYNCs (it sends SYNC(k) at the start of cycle k, then drains,
+// then process(): skipped cycles advance k, unwrapped from the CiA 301 counter), so cycles whose outputs
+// are all start-up frames or none are cut right. Inputs recorded after cycle k-1's first output and before
+// SYNC(k): "pre" of cycle k; after SYNC(k) and before cycle k's first output: "late" (an unknown prefix was
+// drained by cycle k, see the search). Receive timestamps are the recorded times. The shut-down frames at
+// the end are not a cycle.
+std::vector<Cycle> cut_realtime_at_syncs(const std::vector<canlog::LogRecord>& recs, const drivers::DriverSet& probe,
+                                         long long first_cycle) {
+  constexpr std::uint64_t kMaxSyncUnwrap = 256;
+  const std::size_t exit_from = shutdown_start(recs, probe);
+  std::vector<Cycle> cycles;
+  std::vector<CanFrame> pending;  // inputs not yet assigned (after the previous cycle's first output)
+  bool have_sync = false;
+  bool outputs_seen = false;       // the current cycle has had its first output
+  for (std::size_t i = 0; i < exit_from; ++i) {
+    const canlog::LogRecord& r = recs[i];
+    const CanFrame& f = r.frame;
+    if (is_sync(f)) {
+      const std::uint8_t c = f.data[0];
+      std::uint64_t k = 0;
+      if (cycles.empty()) {
+        if (first_cycle >= 0) {
+          k = static_cast<std::uint64_t>(first_cycle);
+        } else {
+          while (k < kMaxSyncUnwrap && probe.sync_frame(k).data[0] != c) ++k;
+        }
+      } else {
+        const std::uint64_t prev = cycles.back().k;
+        k = prev + 1;
+        while (k - prev <= kMaxSyncUnwrap && probe.sync_frame(k).data[0] != c) ++k;
+      }
+      Cycle cy;
+      cy.k = k;
+      cy.line = r.line;
+      cy.iface = std::string(r.iface);
+      cy.pre.swap(pending);
+      pending.clear();
+      cycles.push_back(std::move(cy));
+      have_sync = true;
+      outputs_seen = false;
+      continue;
+    }
+    if (!have_sync) continue;  // before the firmware's first SYNC
+    Cycle& cy = cycles.back();
+    if (is_firmware_input(f)) {
+      CanFrame g = f;
+      g.timestamp_ns = r.time_ns;  // the recorded time stands in for the receive timestamp
+      (outputs_seen ? pending : cy.late).push_back(g);
+      continue;
+    }
+    if (!is_firmware_output(f)) continue;
+    outputs_seen = true;
+    cy.outputs.push_back(f);
+    cy.output_lines.push_back(r.line);
+    cy.output_times.push_back(r.time_ns);
+    take_recorded_telemetry(cy, f);
+  }
+  // A cycle without any output (the recording ended between its SYNC and its frames) cannot be compared.
+  while (!cycles.empty() && cycles.back().outputs.empty()) cycles.pop_back();
+  return cycles;
+}
+
 struct Fingerprints {
   std::uint32_t ours = 0;
   std::uint64_t seen = 0;
@@ -440,25 +520,10 @@ struct Fingerprints {
 int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtime::CycleConfig& cc, long long first_cycle,
                         const std::string& log_path, const Fingerprints& fp) {
   const drivers::DriverSet probe(cc.drivers);
-  std::array<CanFrame, drivers::kMaxShutdownFrames> off{};
-  const std::size_t n_off = probe.shutdown(0, off);
   constexpr std::uint64_t kMaxSyncUnwrap = 256;  // SYNC counters repeat after 256 (native) or 240 (cia402)
 
-  // The shut-down: the last n_off frames the firmware sent (outputs and SYNCs), when they have the ids and
-  // lengths of the profile's shut-down frames.
-  std::vector<std::size_t> own;  // record indices of the firmware's outputs and SYNCs
-  for (std::size_t i = 0; i < recs.size(); ++i) {
-    if (is_sync(recs[i].frame) || is_firmware_output(recs[i].frame)) own.push_back(i);
-  }
-  std::size_t exit_from = recs.size();
-  if (n_off > 0 && own.size() >= n_off) {
-    bool shape = true;
-    for (std::size_t j = 0; j < n_off; ++j) {
-      const CanFrame& f = recs[own[own.size() - n_off + j]].frame;
-      shape = shape && is_std(f) == is_std(off[j]) && f.id == off[j].id && f.dlc == off[j].dlc;
-    }
-    if (shape) exit_from = own[own.size() - n_off];
-  }
+  // The shut-down: the last frames the firmware sent, when they are the profile's shut-down frames.
+  const std::size_t exit_from = shutdown_start(recs, probe);
 
   // Cut at the SYNCs; the input stream.
   struct Input {
@@ -716,10 +781,6 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
       std::fprintf(stderr, "wmr-replay: %s\n", why);
       return 2;
     }
-    if (s.realtime) {
-      std::fprintf(stderr, "wmr-replay: --through-firmware of a real-time cia402 recording is not supported (lockstep only)\n");
-      return 2;
-    }
   }
   const std::uint32_t ours = config::fingerprint(rc);
   if (s.print_config) return config::print_config(rc, stdout) && std::fflush(stdout) == 0 ? 0 : 1;
@@ -796,7 +857,9 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   //    after those two and before the cycle's MotorCommandR (e.g. a third node's EStop) were consumed by
   //    cycle k+1.
   std::vector<Cycle> cycles;
-  {
+  if (cia402()) {
+    cycles = cut_realtime_at_syncs(recs, answer_probe, s.first_cycle);
+  } else {
     std::vector<CanFrame> pre;
     std::vector<CanFrame> late;
     std::vector<CanFrame> after_answer;  // lockstep: inputs after the step's MotorStatus pair
@@ -903,9 +966,9 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
     in.insert(in.end(), carry.begin(), carry.end());
     in.insert(in.end(), cy.pre.begin(), cy.pre.end());
     in.insert(in.end(), cy.late.begin(), cy.late.begin() + static_cast<std::ptrdiff_t>(take));
-    if (in.size() > runtime::kRxBufferFrames) {
+    if (in.size() > runtime::kRxBufferFrames) {  // the loop's receive ring keeps the NEWEST frames
       fw.note_frames_dropped(in.size() - runtime::kRxBufferFrames);
-      in.resize(runtime::kRxBufferFrames);
+      in.erase(in.begin(), in.end() - static_cast<std::ptrdiff_t>(runtime::kRxBufferFrames));
     }
     if (cy.has_telemetry) fw.set_loop_telemetry(cy.telemetry);
     Trial t;
