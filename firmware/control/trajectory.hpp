@@ -76,7 +76,7 @@ class Trajectory {
   static Trajectory circle(const CircleParams& p);
   static Trajectory line(const LineParams& p);
   static Trajectory figure_eight(const FigureEightParams& p);
-  // Keeps a pointer to spline (not a copy: up to 57 KB): the spline must be built, live in static storage
+  // Keeps a pointer to spline (not a copy: 32 KB): the spline must be built, live in static storage
   // (or otherwise outlive every copy of this Trajectory) and stay unchanged while it is sampled.
   static Trajectory waypoints(const WaypointSpline& spline);
   [[nodiscard]] const WaypointSpline* spline() const { return spline_; }  // nullptr unless kWaypoints

@@ -92,7 +92,7 @@ TEST(PaperTrajectory, DoubleAngleAgreesWithLibmToRounding) {
 
 TEST(WaypointSpline, RejectsBadWaypointsAndHoldsEnds) {
   // Non-increasing times, non-finite points and overflow are refused; outside the span the ends are held.
-  static WaypointSpline sp;  // 57 KB: not on the stack
+  static WaypointSpline sp;  // 32 KB: not on the stack
   EXPECT_EQ(sp.add(1.0, Vec2{1, 1}), WaypointSpline::AddResult::kOk);
   EXPECT_EQ(sp.add(1.0, Vec2{2, 2}), WaypointSpline::AddResult::kTimeNotIncreasing);
   EXPECT_EQ(sp.add(2.0, Vec2{std::nan(""), 2}), WaypointSpline::AddResult::kNotFinite);

@@ -19,7 +19,7 @@ using control::Vec2;
 using control::WaypointSpline;
 
 WaypointSpline& spline() {
-  static WaypointSpline sp;  // 57 KB: static, as in the programs
+  static WaypointSpline sp;  // 32 KB: static, as in the programs
   return sp;
 }
 
