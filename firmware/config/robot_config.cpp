@@ -5,13 +5,17 @@
 #include "firmware/config/waypoint_file.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <array>
 #include <cerrno>
 #include <cmath>
+#include <cstddef>
 #include <cstdlib>
 #include <cstring>
+#include <type_traits>
+#include <utility>
 
 #include "hal/util/strict_number.hpp"
 
@@ -29,130 +33,222 @@ namespace {
 // ---------------------------------------------------------------------------------------------------------
 // The key table. One line per key: section, name, unit, range (every value), where the value lives, help.
 // The order is the canonical order (--print-config, the fingerprint).
+// Truly read-only (.rodata, also in a position-independent executable): no pointer in the table, so no
+// load-time relocation. The texts are char arrays (KeyInfo), the value is found by its byte offset in
+// RobotConfig (offsetof; RobotConfig is standard-layout, static_assert'ed) and its field kind, both derived
+// from the field expression at compile time, and read/written with memcpy.
+enum class FieldKind : std::uint8_t { kDouble, kInt32, kInt64, kUint32, kEnum8, kChars };
 struct KeyDef {
   KeyInfo info;
-  double* (*real)(RobotConfig&);                 // kReal: `count` contiguous doubles
-  long long (*get_int)(const RobotConfig&);      // kInt, kWord (the word's index)
-  void (*set_int)(RobotConfig&, long long);
-  char* (*text)(RobotConfig&);                   // kText
-  std::size_t text_cap;
+  FieldKind field;
+  std::uint32_t offset;     // of the field in RobotConfig (kReal: `count` contiguous doubles)
+  std::uint32_t text_cap;   // kText: the char array's size
 };
+static_assert(std::is_standard_layout_v<RobotConfig>, "offsetof needs a standard-layout RobotConfig");
+static_assert(std::is_standard_layout_v<control::Vec2> && sizeof(control::Vec2) == 2 * sizeof(double) &&
+                  std::is_standard_layout_v<control::Vec4> && sizeof(control::Vec4) == 4 * sizeof(double),
+              "a fixed-size Eigen vector is its coefficients (kReal vectors are `count` contiguous doubles)");
+
+template <typename T>
+inline constexpr bool kAlwaysFalse = false;
+
+// The kind of an integer/word field, from its type.
+template <typename T>
+consteval FieldKind int_kind() {
+  if constexpr (std::is_same_v<T, int>) {
+    return FieldKind::kInt32;
+  } else if constexpr (std::is_same_v<T, long long>) {
+    return FieldKind::kInt64;
+  } else if constexpr (std::is_same_v<T, std::uint32_t>) {
+    return FieldKind::kUint32;
+  } else if constexpr (std::is_enum_v<T> && sizeof(T) == 1 && std::is_unsigned_v<std::underlying_type_t<T>>) {
+    return FieldKind::kEnum8;
+  } else {
+    static_assert(kAlwaysFalse<T>, "unsupported field type: add a FieldKind");
+    return FieldKind::kChars;
+  }
+}
+
+// A real key's field: a double (count 1) or a fixed-size Eigen vector of `count` doubles.
+template <typename T, unsigned kCount>
+consteval std::uint32_t real_offset(std::size_t offset) {
+  static_assert((kCount == 1 && std::is_same_v<T, double>) ||
+                    (kCount > 1 && std::is_same_v<T, Eigen::Matrix<double, static_cast<int>(kCount), 1>>),
+                "a kReal key's field is a double or an Eigen vector of `count` doubles");
+  return static_cast<std::uint32_t>(offset);
+}
+
+template <typename T, std::size_t kCap>
+consteval std::uint32_t text_offset(std::size_t offset) {
+  static_assert(std::is_same_v<T, char[kCap]>, "a kText key's field is a char array of the given capacity");
+  return static_cast<std::uint32_t>(offset);
+}
 
 constexpr double kGainMax = 1e6;
 constexpr double kGeomMin_m = 1e-3;  // r, b, L > 0 (L non-zero: det J = L, Eq. 49)
 constexpr double kGeomMax_m = 10.0;
 constexpr double kPosMax_m = 1e6;    // trajectory coordinates
 
-#define WMR_REAL(sec, name, unit, n, lo, hi, hashed, lvalue, help)                                   \
-  KeyDef{{sec, name, unit, KeyType::kReal, n, lo, hi, nullptr, hashed, help},                        \
-         [](RobotConfig& c) -> double* { return &(lvalue); }, nullptr, nullptr, nullptr, 0}
-#define WMR_INT(sec, name, unit, lo, hi, hashed, field, type, help)                                  \
-  KeyDef{{sec, name, unit, KeyType::kInt, 1, lo, hi, nullptr, hashed, help}, nullptr,                \
-         [](const RobotConfig& c) -> long long { return static_cast<long long>(c.field); },          \
-         [](RobotConfig& c, long long v) { c.field = static_cast<type>(v); }, nullptr, 0}
-#define WMR_WORD(sec, name, words, hashed, field, type, help)                                        \
-  KeyDef{{sec, name, "", KeyType::kWord, 1, 0, 0, words, hashed, help}, nullptr,                     \
-         [](const RobotConfig& c) -> long long { return static_cast<long long>(c.field); },          \
-         [](RobotConfig& c, long long v) { c.field = static_cast<type>(v); }, nullptr, 0}
-#define WMR_TEXT(sec, name, cap, hashed, field, help)                                                \
-  KeyDef{{sec, name, "", KeyType::kText, 1, 0, 0, nullptr, hashed, help}, nullptr, nullptr, nullptr, \
-         [](RobotConfig& c) -> char* { return c.field; }, cap}
+// The field's type (a member path of RobotConfig, e.g. sofbc.k1).
+#define WMR_FIELD_TYPE(field) std::remove_cvref_t<decltype(std::declval<RobotConfig&>().field)>
+#define WMR_REAL(sec, name, unit, n, lo, hi, hashed, field, help)                                          \
+  KeyDef{{sec, name, unit, KeyType::kReal, n, lo, hi, "", hashed, help}, FieldKind::kDouble,                \
+         real_offset<WMR_FIELD_TYPE(field), n>(offsetof(RobotConfig, field)), 0}
+#define WMR_INT(sec, name, unit, lo, hi, hashed, field, help)                                              \
+  KeyDef{{sec, name, unit, KeyType::kInt, 1, lo, hi, "", hashed, help}, int_kind<WMR_FIELD_TYPE(field)>(),   \
+         static_cast<std::uint32_t>(offsetof(RobotConfig, field)), 0}
+#define WMR_WORD(sec, name, words, hashed, field, help)                                                    \
+  KeyDef{{sec, name, "", KeyType::kWord, 1, 0, 0, words, hashed, help}, int_kind<WMR_FIELD_TYPE(field)>(),   \
+         static_cast<std::uint32_t>(offsetof(RobotConfig, field)), 0}
+#define WMR_TEXT(sec, name, cap, hashed, field, help)                                                      \
+  KeyDef{{sec, name, "", KeyType::kText, 1, 0, 0, "", hashed, help}, FieldKind::kChars,                     \
+         text_offset<WMR_FIELD_TYPE(field), cap>(offsetof(RobotConfig, field)), cap}
 
 using control::ControllerKind;
 
-const KeyDef kKeys[] = {
+constexpr KeyDef kKeys[] = {
     // [robot]: the controller's view of the robot (Table I, Eq. 49)
-    WMR_REAL("robot", "wheel_radius_m", "m", 1, kGeomMin_m, kGeomMax_m, true, c.geometry.wheel_radius_m, "r"),
-    WMR_REAL("robot", "half_track_m", "m", 1, kGeomMin_m, kGeomMax_m, true, c.geometry.half_track_m, "b (half the track width)"),
-    WMR_REAL("robot", "axle_offset_m", "m", 1, 0.0, kGeomMax_m, true, c.axle_offset_m, "d, P_C from P_0 (plant default; the controller does not use it)"),
-    WMR_REAL("robot", "lookahead_m", "m", 1, kGeomMin_m, kGeomMax_m, true, c.geometry.lookahead_m, "L of Eq. 49 (non-zero)"),
-    WMR_REAL("robot", "wheel_speed_limit_mps", "m/s", 1, 0.0, 100.0, false, c.wheel_speed_limit_mps, "steady-state wheel rim speed at the command limit: waypoint feasibility, 0 = unchecked"),
-    WMR_REAL("robot", "accel_limit_mps2", "m/s^2", 1, 0.0, 1000.0, false, c.accel_limit_mps2, "output-point acceleration limit: waypoint feasibility, 0 = unchecked"),
+    WMR_REAL("robot", "wheel_radius_m", "m", 1, kGeomMin_m, kGeomMax_m, true, geometry.wheel_radius_m, "r"),
+    WMR_REAL("robot", "half_track_m", "m", 1, kGeomMin_m, kGeomMax_m, true, geometry.half_track_m, "b (half the track width)"),
+    WMR_REAL("robot", "axle_offset_m", "m", 1, 0.0, kGeomMax_m, true, axle_offset_m, "d, P_C from P_0 (plant default; the controller does not use it)"),
+    WMR_REAL("robot", "lookahead_m", "m", 1, kGeomMin_m, kGeomMax_m, true, geometry.lookahead_m, "L of Eq. 49 (non-zero)"),
+    WMR_REAL("robot", "wheel_speed_limit_mps", "m/s", 1, 0.0, 100.0, false, wheel_speed_limit_mps, "steady-state wheel rim speed at the command limit: waypoint feasibility, 0 = unchecked"),
+    WMR_REAL("robot", "accel_limit_mps2", "m/s^2", 1, 0.0, 1000.0, false, accel_limit_mps2, "output-point acceleration limit: waypoint feasibility, 0 = unchecked"),
     // [controller]: SOFBC Eqs. 12-20, OFBC Eqs. 54-56, adaptive bound Eqs. 16-18
-    WMR_WORD("controller", "kind", "sofbc|ofbc", true, kind, ControllerKind, "which controller runs"),
-    WMR_REAL("controller", "sofbc_K1", "V", 2, 0.0, kGainMax, true, c.sofbc.k1(0), "K1 diagonal (Eq. 17)"),
-    WMR_REAL("controller", "sofbc_K2", "V", 2, 0.0, kGainMax, true, c.sofbc.k2(0), "K2 diagonal (Eq. 17)"),
-    WMR_REAL("controller", "sofbc_Lambda_per_s", "1/s", 1, 0.0, kGainMax, true, c.sofbc.lambda, "Lambda = lambda I (Eq. 12)"),
-    WMR_REAL("controller", "sofbc_kd_per_s", "1/s", 1, 0.0, kGainMax, true, c.sofbc.kd, "observer gain k_d (Eqs. 19-20)"),
-    WMR_REAL("controller", "sofbc_eps_t", "", 1, 0.0, kGainMax, true, c.sofbc.eps_t, "epsilon_t of the robust term (Eq. 17)"),
-    WMR_REAL("controller", "sofbc_nu", "", 1, 1e-6, kGainMax, true, c.sofbc.nu, "nu of Eq. 17 (not in the paper)"),
-    WMR_REAL("controller", "sofbc_sat_M", "", 1, 1e-9, kGainMax, true, c.sofbc.sat.bound, "bound M of s(x) = M tanh(k x / M) (Definition 2)"),
-    WMR_REAL("controller", "sofbc_sat_slope", "", 1, 1e-9, kGainMax, true, c.sofbc.sat.slope, "slope k = s'(0) of s(x)"),
-    WMR_REAL("controller", "sofbc_Gamma", "", 4, 0.0, kGainMax, true, c.sofbc.adaptive.gamma(0), "Gamma diagonal (Eq. 18)"),
-    WMR_REAL("controller", "sofbc_sigma", "", 4, 0.0, kGainMax, true, c.sofbc.adaptive.sigma(0), "sigma diagonal (Eq. 18)"),
-    WMR_REAL("controller", "sofbc_theta0", "", 4, 0.0, kGainMax, true, c.sofbc.adaptive.theta0(0), "a-priori theta0 (Eq. 18)"),
-    WMR_REAL("controller", "sofbc_theta_hat0", "", 4, 0.0, kGainMax, true, c.sofbc.adaptive.theta_hat_init(0), "theta_hat(0)"),
-    WMR_REAL("controller", "command_limit_V", "V", 1, 0.0, 1e4, true, c.sofbc.command_limit_V, "SOFBC |u_a| limit per wheel, 0 = the paper's law"),
-    WMR_REAL("controller", "ofbc_K1", "V", 2, 0.0, kGainMax, true, c.ofbc.k1(0), "K1 diagonal (Eq. 54)"),
-    WMR_REAL("controller", "ofbc_K2", "V", 2, 0.0, kGainMax, true, c.ofbc.k2(0), "K2 diagonal (Eq. 54)"),
-    WMR_REAL("controller", "ofbc_Lambda_per_s", "1/s", 1, 0.0, kGainMax, true, c.ofbc.lambda, "Lambda (Eqs. 54-56)"),
-    WMR_REAL("controller", "ofbc_kd_per_s", "1/s", 1, 0.0, kGainMax, true, c.ofbc.kd, "observer gain k_d (Eqs. 55-56)"),
-    WMR_REAL("controller", "ofbc_eps_t", "", 1, 0.0, kGainMax, true, c.ofbc.eps_t, "epsilon_t (Eq. 54)"),
-    WMR_REAL("controller", "ofbc_Gamma", "", 4, 0.0, kGainMax, true, c.ofbc.adaptive.gamma(0), "Gamma diagonal (Eq. 18)"),
-    WMR_REAL("controller", "ofbc_sigma", "", 4, 0.0, kGainMax, true, c.ofbc.adaptive.sigma(0), "sigma diagonal (Eq. 18)"),
-    WMR_REAL("controller", "ofbc_theta0", "", 4, 0.0, kGainMax, true, c.ofbc.adaptive.theta0(0), "a-priori theta0 (Eq. 18)"),
-    WMR_REAL("controller", "ofbc_theta_hat0", "", 4, 0.0, kGainMax, true, c.ofbc.adaptive.theta_hat_init(0), "theta_hat(0)"),
+    WMR_WORD("controller", "kind", "sofbc|ofbc", true, kind, "which controller runs"),
+    WMR_REAL("controller", "sofbc_K1", "V", 2, 0.0, kGainMax, true, sofbc.k1, "K1 diagonal (Eq. 17)"),
+    WMR_REAL("controller", "sofbc_K2", "V", 2, 0.0, kGainMax, true, sofbc.k2, "K2 diagonal (Eq. 17)"),
+    WMR_REAL("controller", "sofbc_Lambda_per_s", "1/s", 1, 0.0, kGainMax, true, sofbc.lambda, "Lambda = lambda I (Eq. 12)"),
+    WMR_REAL("controller", "sofbc_kd_per_s", "1/s", 1, 0.0, kGainMax, true, sofbc.kd, "observer gain k_d (Eqs. 19-20)"),
+    WMR_REAL("controller", "sofbc_eps_t", "", 1, 0.0, kGainMax, true, sofbc.eps_t, "epsilon_t of the robust term (Eq. 17)"),
+    WMR_REAL("controller", "sofbc_nu", "", 1, 1e-6, kGainMax, true, sofbc.nu, "nu of Eq. 17 (not in the paper)"),
+    WMR_REAL("controller", "sofbc_sat_M", "", 1, 1e-9, kGainMax, true, sofbc.sat.bound, "bound M of s(x) = M tanh(k x / M) (Definition 2)"),
+    WMR_REAL("controller", "sofbc_sat_slope", "", 1, 1e-9, kGainMax, true, sofbc.sat.slope, "slope k = s'(0) of s(x)"),
+    WMR_REAL("controller", "sofbc_Gamma", "", 4, 0.0, kGainMax, true, sofbc.adaptive.gamma, "Gamma diagonal (Eq. 18)"),
+    WMR_REAL("controller", "sofbc_sigma", "", 4, 0.0, kGainMax, true, sofbc.adaptive.sigma, "sigma diagonal (Eq. 18)"),
+    WMR_REAL("controller", "sofbc_theta0", "", 4, 0.0, kGainMax, true, sofbc.adaptive.theta0, "a-priori theta0 (Eq. 18)"),
+    WMR_REAL("controller", "sofbc_theta_hat0", "", 4, 0.0, kGainMax, true, sofbc.adaptive.theta_hat_init, "theta_hat(0)"),
+    WMR_REAL("controller", "command_limit_V", "V", 1, 0.0, 1e4, true, sofbc.command_limit_V, "SOFBC |u_a| limit per wheel, 0 = the paper's law"),
+    WMR_REAL("controller", "ofbc_K1", "V", 2, 0.0, kGainMax, true, ofbc.k1, "K1 diagonal (Eq. 54)"),
+    WMR_REAL("controller", "ofbc_K2", "V", 2, 0.0, kGainMax, true, ofbc.k2, "K2 diagonal (Eq. 54)"),
+    WMR_REAL("controller", "ofbc_Lambda_per_s", "1/s", 1, 0.0, kGainMax, true, ofbc.lambda, "Lambda (Eqs. 54-56)"),
+    WMR_REAL("controller", "ofbc_kd_per_s", "1/s", 1, 0.0, kGainMax, true, ofbc.kd, "observer gain k_d (Eqs. 55-56)"),
+    WMR_REAL("controller", "ofbc_eps_t", "", 1, 0.0, kGainMax, true, ofbc.eps_t, "epsilon_t (Eq. 54)"),
+    WMR_REAL("controller", "ofbc_Gamma", "", 4, 0.0, kGainMax, true, ofbc.adaptive.gamma, "Gamma diagonal (Eq. 18)"),
+    WMR_REAL("controller", "ofbc_sigma", "", 4, 0.0, kGainMax, true, ofbc.adaptive.sigma, "sigma diagonal (Eq. 18)"),
+    WMR_REAL("controller", "ofbc_theta0", "", 4, 0.0, kGainMax, true, ofbc.adaptive.theta0, "a-priori theta0 (Eq. 18)"),
+    WMR_REAL("controller", "ofbc_theta_hat0", "", 4, 0.0, kGainMax, true, ofbc.adaptive.theta_hat_init, "theta_hat(0)"),
     // [loop]
-    WMR_INT("loop", "rate_hz", "Hz", kRateMin_hz, kRateMax_hz, true, rate_hz, int, "control rate; dt = 1/rate everywhere"),
-    WMR_WORD("loop", "mode", "realtime|lockstep", false, mode, LoopModeSetting, "firmware/emulator loop"),
-    WMR_REAL("loop", "duration_s", "s", 1, 0.0, 1e7, false, c.duration_s, "run length, 0 = until stopped"),
-    WMR_INT("loop", "lockstep_timeout_ms", "ms", 1, 3600000, false, lockstep_timeout_ms, long long, "lockstep wait for the plant"),
-    WMR_INT("loop", "max_lockstep_timeouts", "", 0, 1000000, false, max_lockstep_timeouts, long long, "in a row before exit 3 (0 = never)"),
+    WMR_INT("loop", "rate_hz", "Hz", kRateMin_hz, kRateMax_hz, true, rate_hz, "control rate; dt = 1/rate everywhere"),
+    WMR_WORD("loop", "mode", "realtime|lockstep", false, mode, "firmware/emulator loop"),
+    WMR_REAL("loop", "duration_s", "s", 1, 0.0, 1e7, false, duration_s, "run length, 0 = until stopped"),
+    WMR_INT("loop", "lockstep_timeout_ms", "ms", 1, 3600000, false, lockstep_timeout_ms, "lockstep wait for the plant"),
+    WMR_INT("loop", "max_lockstep_timeouts", "", 0, 1000000, false, max_lockstep_timeouts, "in a row before exit 3 (0 = never)"),
     // [supervisor] (limits in cycles scale with the rate in seconds; speeds are per second)
-    WMR_INT("supervisor", "pose_stale_cycles", "cycles", 1, 1000, true, supervisor.pose_stale_cycles, std::uint32_t, "pose data age limit"),
-    WMR_INT("supervisor", "status_stale_cycles", "cycles", 1, 1000, true, supervisor.status_stale_cycles, std::uint32_t, "MotorStatus data age limit"),
-    WMR_INT("supervisor", "heartbeat_stale_cycles", "cycles", 1, 10000, true, supervisor.heartbeat_stale_cycles, std::uint32_t, "heartbeat age limit (sent every 5 cycles)"),
-    WMR_REAL("supervisor", "max_speed_mps", "m/s", 1, 0.1, 100.0, true, c.supervisor.max_speed_mps, "pose plausibility: speed of P_0"),
-    WMR_REAL("supervisor", "max_yaw_rate_radps", "rad/s", 1, 0.1, 1000.0, true, c.supervisor.max_yaw_rate_radps, "pose plausibility: yaw rate"),
-    WMR_REAL("supervisor", "pose_jump_tolerance_m", "m", 1, 0.0, 10.0, true, c.supervisor.pose_jump_tolerance_m, "plausibility tolerance"),
-    WMR_REAL("supervisor", "pose_jump_tolerance_rad", "rad", 1, 0.0, 4.0, true, c.supervisor.pose_jump_tolerance_rad, "plausibility tolerance"),
-    WMR_INT("supervisor", "pose_implausible_run_limit", "poses", 1, 1000, true, supervisor.pose_implausible_run_limit, std::uint32_t, "rejected in a row: FAULT"),
+    WMR_INT("supervisor", "pose_stale_cycles", "cycles", 1, 1000, true, supervisor.pose_stale_cycles, "pose data age limit"),
+    WMR_INT("supervisor", "status_stale_cycles", "cycles", 1, 1000, true, supervisor.status_stale_cycles, "MotorStatus data age limit"),
+    WMR_INT("supervisor", "heartbeat_stale_cycles", "cycles", 1, 10000, true, supervisor.heartbeat_stale_cycles, "heartbeat age limit (sent every 5 cycles)"),
+    WMR_REAL("supervisor", "max_speed_mps", "m/s", 1, 0.1, 100.0, true, supervisor.max_speed_mps, "pose plausibility: speed of P_0"),
+    WMR_REAL("supervisor", "max_yaw_rate_radps", "rad/s", 1, 0.1, 1000.0, true, supervisor.max_yaw_rate_radps, "pose plausibility: yaw rate"),
+    WMR_REAL("supervisor", "pose_jump_tolerance_m", "m", 1, 0.0, 10.0, true, supervisor.pose_jump_tolerance_m, "plausibility tolerance"),
+    WMR_REAL("supervisor", "pose_jump_tolerance_rad", "rad", 1, 0.0, 4.0, true, supervisor.pose_jump_tolerance_rad, "plausibility tolerance"),
+    WMR_INT("supervisor", "pose_implausible_run_limit", "poses", 1, 1000, true, supervisor.pose_implausible_run_limit, "rejected in a row: FAULT"),
     // [bus]
     WMR_TEXT("bus", "interface", kTextChars, false, bus_interface, "socketcan:IFACE | udp:GROUP[:PORT] | loopback"),
-    WMR_INT("bus", "right_node_id", "", 1, 127, true, right_node_id, long long, "right driver node (native: 1)"),
-    WMR_INT("bus", "left_node_id", "", 1, 127, true, left_node_id, long long, "left driver node (native: 2)"),
+    WMR_INT("bus", "right_node_id", "", 1, 127, true, right_node_id, "right driver node (native: 1)"),
+    WMR_INT("bus", "left_node_id", "", 1, 127, true, left_node_id, "left driver node (native: 2)"),
     // [drivers]
-    WMR_WORD("drivers", "profile", "native|vesc|cia402", true, driver_profile, DriverProfileKind, "motor-driver protocol (firmware/drivers)"),
-    WMR_INT("drivers", "vesc_right_id", "", 0, 254, true, vesc_right_id, long long, "VESC id of the right wheel"),
-    WMR_INT("drivers", "vesc_left_id", "", 0, 254, true, vesc_left_id, long long, "VESC id of the left wheel"),
-    WMR_REAL("drivers", "vesc_nominal_V", "V", 1, 1.0, 100.0, true, c.vesc_nominal_V, "V_in until the first STATUS_5"),
-    WMR_REAL("drivers", "vesc_max_duty", "", 1, 0.01, 1.0, true, c.vesc_max_duty, "|duty| clamp"),
-    WMR_INT("drivers", "vesc_status_timeout_cycles", "cycles", 1, 1000, true, vesc_status_timeout_cycles, std::uint32_t, "VESC status age limit: driver lost"),
-    WMR_REAL("drivers", "vesc_min_input_V", "V", 1, 0.0, 100.0, true, c.vesc_min_input_V, "undervoltage fault below (0 = off)"),
-    WMR_REAL("drivers", "cia402_torque_per_volt_Nm_per_V", "N m/V", 1, 0.01, 100.0, true, c.cia402_torque_per_volt_Nm_per_V, "cia402: wheel torque per volt of u_a"),
-    WMR_REAL("drivers", "cia402_gear_ratio", "", 1, 1.0, 1000.0, true, c.cia402_gear_ratio, "cia402: wheel torque / motor torque"),
-    WMR_INT("drivers", "cia402_max_torque_permille", "per mille", 1, 32767, true, cia402_max_torque_permille, long long, "cia402: 0x6072 max torque"),
+    WMR_WORD("drivers", "profile", "native|vesc|cia402", true, driver_profile, "motor-driver protocol (firmware/drivers)"),
+    WMR_INT("drivers", "vesc_right_id", "", 0, 254, true, vesc_right_id, "VESC id of the right wheel"),
+    WMR_INT("drivers", "vesc_left_id", "", 0, 254, true, vesc_left_id, "VESC id of the left wheel"),
+    WMR_REAL("drivers", "vesc_nominal_V", "V", 1, 1.0, 100.0, true, vesc_nominal_V, "V_in until the first STATUS_5"),
+    WMR_REAL("drivers", "vesc_max_duty", "", 1, 0.01, 1.0, true, vesc_max_duty, "|duty| clamp"),
+    WMR_INT("drivers", "vesc_status_timeout_cycles", "cycles", 1, 1000, true, vesc_status_timeout_cycles, "VESC status age limit: driver lost"),
+    WMR_REAL("drivers", "vesc_min_input_V", "V", 1, 0.0, 100.0, true, vesc_min_input_V, "undervoltage fault below (0 = off)"),
+    WMR_REAL("drivers", "cia402_torque_per_volt_Nm_per_V", "N m/V", 1, 0.01, 100.0, true, cia402_torque_per_volt_Nm_per_V, "cia402: wheel torque per volt of u_a"),
+    WMR_REAL("drivers", "cia402_gear_ratio", "", 1, 1.0, 1000.0, true, cia402_gear_ratio, "cia402: wheel torque / motor torque"),
+    WMR_INT("drivers", "cia402_max_torque_permille", "per mille", 1, 32767, true, cia402_max_torque_permille, "cia402: 0x6072 max torque"),
     // [trajectory]
-    WMR_WORD("trajectory", "kind", "paper|circle|line|figure_eight|waypoints", true, trajectory.kind, TrajectoryKind, "reference y_d(t)"),
-    WMR_REAL("trajectory", "paper_center_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.paper.center_x_m, "x_g (Eq. 53)"),
-    WMR_REAL("trajectory", "paper_center_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.paper.center_y_m, "y_g (Eq. 53)"),
-    WMR_REAL("trajectory", "paper_radius_m", "m", 1, 0.0, kPosMax_m, true, c.trajectory.paper.radius_m, "R (Eq. 53)"),
-    WMR_REAL("trajectory", "paper_omega_radps", "rad/s", 1, -100.0, 100.0, true, c.trajectory.paper.omega_radps, "omega_r (Eq. 53)"),
-    WMR_REAL("trajectory", "paper_c1", "", 1, -100.0, 100.0, true, c.trajectory.paper.c1, "c1 (Eq. 53)"),
-    WMR_REAL("trajectory", "paper_c2", "", 1, -100.0, 100.0, true, c.trajectory.paper.c2, "c2 (Eq. 53)"),
-    WMR_REAL("trajectory", "circle_center_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.circle.center_x_m, ""),
-    WMR_REAL("trajectory", "circle_center_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.circle.center_y_m, ""),
-    WMR_REAL("trajectory", "circle_radius_m", "m", 1, 0.0, kPosMax_m, true, c.trajectory.circle.radius_m, ""),
-    WMR_REAL("trajectory", "circle_omega_radps", "rad/s", 1, -100.0, 100.0, true, c.trajectory.circle.omega_radps, "> 0: counter-clockwise"),
-    WMR_REAL("trajectory", "circle_phase_rad", "rad", 1, -100.0, 100.0, true, c.trajectory.circle.phase_rad, ""),
-    WMR_REAL("trajectory", "line_start_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.line.start_x_m, ""),
-    WMR_REAL("trajectory", "line_start_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.line.start_y_m, ""),
-    WMR_REAL("trajectory", "line_velocity_x_mps", "m/s", 1, -100.0, 100.0, true, c.trajectory.line.velocity_x_mps, ""),
-    WMR_REAL("trajectory", "line_velocity_y_mps", "m/s", 1, -100.0, 100.0, true, c.trajectory.line.velocity_y_mps, ""),
-    WMR_REAL("trajectory", "eight_center_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.figure_eight.center_x_m, ""),
-    WMR_REAL("trajectory", "eight_center_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, c.trajectory.figure_eight.center_y_m, ""),
-    WMR_REAL("trajectory", "eight_amplitude_x_m", "m", 1, 0.0, kPosMax_m, true, c.trajectory.figure_eight.amplitude_x_m, "A"),
-    WMR_REAL("trajectory", "eight_amplitude_y_m", "m", 1, 0.0, kPosMax_m, true, c.trajectory.figure_eight.amplitude_y_m, "B"),
-    WMR_REAL("trajectory", "eight_omega_radps", "rad/s", 1, -100.0, 100.0, true, c.trajectory.figure_eight.omega_radps, ""),
+    WMR_WORD("trajectory", "kind", "paper|circle|line|figure_eight|waypoints", true, trajectory.kind, "reference y_d(t)"),
+    WMR_REAL("trajectory", "paper_center_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, trajectory.paper.center_x_m, "x_g (Eq. 53)"),
+    WMR_REAL("trajectory", "paper_center_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, trajectory.paper.center_y_m, "y_g (Eq. 53)"),
+    WMR_REAL("trajectory", "paper_radius_m", "m", 1, 0.0, kPosMax_m, true, trajectory.paper.radius_m, "R (Eq. 53)"),
+    WMR_REAL("trajectory", "paper_omega_radps", "rad/s", 1, -100.0, 100.0, true, trajectory.paper.omega_radps, "omega_r (Eq. 53)"),
+    WMR_REAL("trajectory", "paper_c1", "", 1, -100.0, 100.0, true, trajectory.paper.c1, "c1 (Eq. 53)"),
+    WMR_REAL("trajectory", "paper_c2", "", 1, -100.0, 100.0, true, trajectory.paper.c2, "c2 (Eq. 53)"),
+    WMR_REAL("trajectory", "circle_center_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, trajectory.circle.center_x_m, ""),
+    WMR_REAL("trajectory", "circle_center_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, trajectory.circle.center_y_m, ""),
+    WMR_REAL("trajectory", "circle_radius_m", "m", 1, 0.0, kPosMax_m, true, trajectory.circle.radius_m, ""),
+    WMR_REAL("trajectory", "circle_omega_radps", "rad/s", 1, -100.0, 100.0, true, trajectory.circle.omega_radps, "> 0: counter-clockwise"),
+    WMR_REAL("trajectory", "circle_phase_rad", "rad", 1, -100.0, 100.0, true, trajectory.circle.phase_rad, ""),
+    WMR_REAL("trajectory", "line_start_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, trajectory.line.start_x_m, ""),
+    WMR_REAL("trajectory", "line_start_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, trajectory.line.start_y_m, ""),
+    WMR_REAL("trajectory", "line_velocity_x_mps", "m/s", 1, -100.0, 100.0, true, trajectory.line.velocity_x_mps, ""),
+    WMR_REAL("trajectory", "line_velocity_y_mps", "m/s", 1, -100.0, 100.0, true, trajectory.line.velocity_y_mps, ""),
+    WMR_REAL("trajectory", "eight_center_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, trajectory.figure_eight.center_x_m, ""),
+    WMR_REAL("trajectory", "eight_center_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, trajectory.figure_eight.center_y_m, ""),
+    WMR_REAL("trajectory", "eight_amplitude_x_m", "m", 1, 0.0, kPosMax_m, true, trajectory.figure_eight.amplitude_x_m, "A"),
+    WMR_REAL("trajectory", "eight_amplitude_y_m", "m", 1, 0.0, kPosMax_m, true, trajectory.figure_eight.amplitude_y_m, "B"),
+    WMR_REAL("trajectory", "eight_omega_radps", "rad/s", 1, -100.0, 100.0, true, trajectory.figure_eight.omega_radps, ""),
     WMR_TEXT("trajectory", "waypoint_file", kPathChars, true, trajectory.waypoint_file, "CSV, relative to this file's folder"),
-    WMR_WORD("trajectory", "timing", "timed|cruise", true, trajectory.timing, WaypointTiming, "timed: t_s,x_m,y_m; cruise: x_m,y_m"),
-    WMR_REAL("trajectory", "cruise_speed_mps", "m/s", 1, 1e-3, 100.0, true, c.trajectory.cruise_speed_mps, "timing = cruise"),
-    WMR_REAL("trajectory", "max_accel_mps2", "m/s^2", 1, 1e-3, 100.0, true, c.trajectory.max_accel_mps2, "timing = cruise"),
+    WMR_WORD("trajectory", "timing", "timed|cruise", true, trajectory.timing, "timed: t_s,x_m,y_m; cruise: x_m,y_m"),
+    WMR_REAL("trajectory", "cruise_speed_mps", "m/s", 1, 1e-3, 100.0, true, trajectory.cruise_speed_mps, "timing = cruise"),
+    WMR_REAL("trajectory", "max_accel_mps2", "m/s^2", 1, 1e-3, 100.0, true, trajectory.max_accel_mps2, "timing = cruise"),
 };
 #undef WMR_REAL
 #undef WMR_INT
 #undef WMR_WORD
 #undef WMR_TEXT
+#undef WMR_FIELD_TYPE
+
+// The field of key k in cfg (offsetof-based; memcpy for the numbers: no aliasing assumptions).
+char* field_bytes(RobotConfig& cfg, const KeyDef& k) { return reinterpret_cast<char*>(&cfg) + k.offset; }
+const char* field_bytes(const RobotConfig& cfg, const KeyDef& k) {
+  return reinterpret_cast<const char*>(&cfg) + k.offset;
+}
+double get_real(const RobotConfig& cfg, const KeyDef& k, unsigned j) {
+  double v = 0.0;
+  std::memcpy(&v, field_bytes(cfg, k) + j * sizeof(double), sizeof v);
+  return v;
+}
+void set_real(RobotConfig& cfg, const KeyDef& k, unsigned j, double v) {
+  std::memcpy(field_bytes(cfg, k) + j * sizeof(double), &v, sizeof v);
+}
+template <typename T>
+T load_as(const char* p) {
+  T v{};
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+template <typename T>
+void store_as(char* p, T v) {
+  std::memcpy(p, &v, sizeof v);
+}
+long long get_int(const RobotConfig& cfg, const KeyDef& k) {
+  const char* p = field_bytes(cfg, k);
+  switch (k.field) {
+    case FieldKind::kInt32: return load_as<int>(p);
+    case FieldKind::kInt64: return load_as<long long>(p);
+    case FieldKind::kUint32: return load_as<std::uint32_t>(p);
+    case FieldKind::kEnum8: return load_as<std::uint8_t>(p);
+    case FieldKind::kDouble:
+    case FieldKind::kChars: break;
+  }
+  return 0;
+}
+void set_int(RobotConfig& cfg, const KeyDef& k, long long v) {  // v is within the key's range
+  char* p = field_bytes(cfg, k);
+  switch (k.field) {
+    case FieldKind::kInt32: store_as(p, static_cast<int>(v)); break;
+    case FieldKind::kInt64: store_as(p, v); break;
+    case FieldKind::kUint32: store_as(p, static_cast<std::uint32_t>(v)); break;
+    case FieldKind::kEnum8: store_as(p, static_cast<std::uint8_t>(v)); break;
+    case FieldKind::kDouble:
+    case FieldKind::kChars: break;
+  }
+}
+char* text_field(RobotConfig& cfg, const KeyDef& k) { return field_bytes(cfg, k); }
+const char* text_field(const RobotConfig& cfg, const KeyDef& k) { return field_bytes(cfg, k); }
 
 constexpr std::size_t kKeyCount = sizeof kKeys / sizeof kKeys[0];
 static_assert(kKeyCount <= kMaxKeys, "raise kMaxKeys");
@@ -270,8 +366,7 @@ bool apply_value(RobotConfig& cfg, std::size_t i, const char* value, int line, C
           return false;
         }
       }
-      double* dst = k.real(cfg);
-      for (unsigned j = 0; j < ki.count; ++j) dst[j] = parsed[j];
+      for (unsigned j = 0; j < ki.count; ++j) set_real(cfg, k, j, parsed[j]);
       return true;
     }
     case KeyType::kInt: {
@@ -283,7 +378,7 @@ bool apply_value(RobotConfig& cfg, std::size_t i, const char* value, int line, C
                 ki.max, ki.unit);
         return false;
       }
-      k.set_int(cfg, v);
+      set_int(cfg, k, v);
       return true;
     }
     case KeyType::kWord: {
@@ -294,7 +389,7 @@ bool apply_value(RobotConfig& cfg, std::size_t i, const char* value, int line, C
         const char* bar = std::strchr(w, '|');
         const std::size_t len = bar != nullptr ? static_cast<std::size_t>(bar - w) : std::strlen(w);
         if (len == n && std::strncmp(w, value, n) == 0) {
-          k.set_int(cfg, idx);
+          set_int(cfg, k, idx);
           return true;
         }
         ++idx;
@@ -310,7 +405,7 @@ bool apply_value(RobotConfig& cfg, std::size_t i, const char* value, int line, C
         set_msg(r, ConfigError::kOutOfRange, line, "%s: longer than %zu characters", ki.name, k.text_cap - 1);
         return false;
       }
-      std::memcpy(k.text(cfg), value, n + 1);
+      std::memcpy(text_field(cfg, k), value, n + 1);
       return true;
     }
   }
@@ -318,41 +413,87 @@ bool apply_value(RobotConfig& cfg, std::size_t i, const char* value, int line, C
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// Parsing state (one load at a time: start-up code).
+// Parsing state (one load at a time: start-up code), on the caller's stack. The text comes either from
+// memory (load_robot_config_text) or from a file descriptor through a small chunk (load_robot_config:
+// streamed, never the whole file in RAM).
 struct ParseState {
   RobotConfig* cfg = nullptr;
   ConfigExtension* ext = nullptr;
-  const char* text = nullptr;
+  const char* text = nullptr;  // memory source (nullptr: the file descriptor)
   std::size_t len = 0;
   std::size_t pos = 0;
+  int fd = -1;                 // file source
+  std::size_t chunk_len = 0;
+  std::size_t chunk_pos = 0;
+  std::size_t file_bytes = 0;  // read so far (the kMaxConfigBytes limit)
   int line = 0;       // the line the reader handed out last (= the one inih is parsing)
-  int max_line = 0;   // inih's line buffer
   bool seen[kMaxKeys] = {};
   int seen_line[kMaxKeys] = {};
   ConfigResult* result = nullptr;
+  char chunk[kConfigReadChunkBytes] = {};
 };
 
 bool ext_owns(const ParseState& s, const char* section) {
   return s.ext != nullptr && s.ext->owns_section != nullptr && s.ext->owns_section(s.ext->ctx, section);
 }
 
-// fgets-style reader over the buffer: counts lines, rejects over-long lines and unknown section headers
-// (inih calls the handler only for key = value pairs; an empty unknown section would pass unseen).
+// The next byte of the text: 1 and c, 0 at the end, -1 after an error (set in the result).
+int next_byte(ParseState& s, char& c) {
+  if (s.text != nullptr) {
+    if (s.pos >= s.len) return 0;
+    c = s.text[s.pos++];
+    return 1;
+  }
+  if (s.chunk_pos == s.chunk_len) {
+    ssize_t n = 0;
+    do {
+      n = ::read(s.fd, s.chunk, sizeof s.chunk);
+    } while (n < 0 && errno == EINTR);
+    if (n < 0) {
+      set_msg(*s.result, ConfigError::kUnreadable, 0, "cannot read: %s", std::strerror(errno));
+      return -1;
+    }
+    if (n == 0) return 0;
+    s.file_bytes += static_cast<std::size_t>(n);
+    if (s.file_bytes > kMaxConfigBytes) {
+      set_msg(*s.result, ConfigError::kUnreadable, 0, "larger than %zu bytes, not a configuration file",
+              kMaxConfigBytes);
+      return -1;
+    }
+    s.chunk_len = static_cast<std::size_t>(n);
+    s.chunk_pos = 0;
+  }
+  c = s.chunk[s.chunk_pos++];
+  return 1;
+}
+
+// fgets-style reader over the source: counts lines, rejects over-long lines, NUL bytes and unknown section
+// headers (inih calls the handler only for key = value pairs; an empty unknown section would pass unseen).
 char* reader(char* str, int num, void* stream) {
   auto& s = *static_cast<ParseState*>(stream);
-  if (!s.result->ok() || s.pos >= s.len) return nullptr;
-  std::size_t end = s.pos;
-  while (end < s.len && s.text[end] != '\n') ++end;
-  const std::size_t n = (end < s.len ? end + 1 : end) - s.pos;  // with the '\n'
-  ++s.line;
+  if (!s.result->ok()) return nullptr;
   // inih's buffer holds num - 1 characters: the line with its '\n' must fit (ini.h: INI_MAX_LINE 200).
-  if (num < 3 || n + 1 > static_cast<std::size_t>(num)) {
-    set_msg(*s.result, ConfigError::kSyntax, s.line, "line longer than %d characters", num - 2);
-    return nullptr;
+  const std::size_t cap = num > 0 ? static_cast<std::size_t>(num) - 1U : 0U;
+  std::size_t n = 0;
+  for (;;) {
+    char c = '\0';
+    const int got = next_byte(s, c);
+    if (got < 0) return nullptr;
+    if (got == 0) break;
+    if (n == 0) ++s.line;  // a line starts
+    if (c == '\0') {
+      set_msg(*s.result, ConfigError::kUnreadable, 0, "contains NUL bytes, not a text file");
+      return nullptr;
+    }
+    if (num < 3 || n == cap) {
+      set_msg(*s.result, ConfigError::kSyntax, s.line, "line longer than %d characters", num - 2);
+      return nullptr;
+    }
+    str[n++] = c;
+    if (c == '\n') break;
   }
-  std::memcpy(str, s.text + s.pos, n);
+  if (n == 0) return nullptr;  // the end of the text
   str[n] = '\0';
-  s.pos += n;
   // A section header: check it here (with its line).
   const char* p = str;
   while (*p == ' ' || *p == '\t') ++p;
@@ -421,7 +562,7 @@ int handler(void* user, const char* section, const char* name, const char* value
   if (!apply_value(*s.cfg, idx, value, s.line, r)) return 0;
   s.seen[idx] = true;
   s.seen_line[idx] = s.line;
-  s.cfg->source[idx] = KeySource{SourceKind::kFile, s.line};
+  s.cfg->source[idx] = KeySource{SourceKind::kFile, static_cast<std::uint16_t>(s.line)};
   return 1;
 }
 
@@ -481,8 +622,6 @@ void resolve_paths(RobotConfig& cfg, const char* config_name, ConfigResult& r) {
   }
 }
 
-char g_file_buffer[kMaxConfigBytes + 1];  // the file's text (static: no heap, not on the stack)
-ParseState g_state;
 char g_inline_comment_prefixes[] = "#;";
 char g_start_comment_prefixes[] = "#;";
 
@@ -629,28 +768,17 @@ int find_key(const char* name) {
   return -1;
 }
 
-ConfigResult load_robot_config_text(const char* text, std::size_t len, const char* name, RobotConfig& out,
-                                    ConfigExtension* ext) {
+namespace {
+
+// inih over the source in s (memory or file), then the checks across keys. `name` stands for the file.
+ConfigResult parse(ParseState& s, const char* name, RobotConfig& out, ConfigExtension* ext) {
   ConfigResult r;
-  if (len > kMaxConfigBytes) {
-    set_msg(r, ConfigError::kUnreadable, 0, "larger than %zu bytes, not a configuration file", kMaxConfigBytes);
-    prefix_location(r, name);
-    return r;
-  }
-  if (std::memchr(text, '\0', len) != nullptr) {
-    set_msg(r, ConfigError::kUnreadable, 0, "contains NUL bytes, not a text file");
-    prefix_location(r, name);
-    return r;
-  }
   configure_inih();
-  ParseState& s = g_state;
-  s = ParseState{};
   s.cfg = &out;
   s.ext = ext;
-  s.text = text;
-  s.len = len;
   s.result = &r;
   const int rc = ini_parse_stream(reader, &s, handler, &s);
+  s.result = nullptr;
   if (r.ok() && rc != 0) {
     // inih's own error (the handler would have set one): a line that is not "key = value" or "[section]".
     set_msg(r, ConfigError::kSyntax, rc > 0 ? rc : 0, rc > 0 ? "expected 'key = value' or '[section]'"
@@ -665,6 +793,27 @@ ConfigResult load_robot_config_text(const char* text, std::size_t len, const cha
   return r;
 }
 
+}  // namespace
+
+ConfigResult load_robot_config_text(const char* text, std::size_t len, const char* name, RobotConfig& out,
+                                    ConfigExtension* ext) {
+  ConfigResult r;
+  if (len > kMaxConfigBytes) {
+    set_msg(r, ConfigError::kUnreadable, 0, "larger than %zu bytes, not a configuration file", kMaxConfigBytes);
+    prefix_location(r, name);
+    return r;
+  }
+  if (std::memchr(text, '\0', len) != nullptr) {
+    set_msg(r, ConfigError::kUnreadable, 0, "contains NUL bytes, not a text file");
+    prefix_location(r, name);
+    return r;
+  }
+  ParseState s;  // on the stack (start-up only)
+  s.text = text;
+  s.len = len;
+  return parse(s, name, out, ext);
+}
+
 ConfigResult load_robot_config(const char* path, RobotConfig& out, ConfigExtension* ext) {
   ConfigResult r;
   const int fd = ::open(path, O_RDONLY | O_CLOEXEC);
@@ -673,36 +822,25 @@ ConfigResult load_robot_config(const char* path, RobotConfig& out, ConfigExtensi
     prefix_location(r, path);
     return r;
   }
-  std::size_t len = 0;
-  bool too_large = false;
-  int err = 0;
-  for (;;) {
-    if (len == sizeof g_file_buffer) {  // one byte beyond the limit read: too large
-      too_large = true;
-      break;
+  // Before parsing: a directory or a regular file over the limit is refused as a whole (line 0), as
+  // before anything of it is applied. (Other files: the reader counts the bytes.)
+  struct stat st{};
+  if (::fstat(fd, &st) == 0 && (S_ISDIR(st.st_mode) || (S_ISREG(st.st_mode) && st.st_size >= 0 &&
+                                                         static_cast<std::size_t>(st.st_size) > kMaxConfigBytes))) {
+    if (S_ISDIR(st.st_mode)) {
+      set_msg(r, ConfigError::kUnreadable, 0, "cannot read: %s", std::strerror(EISDIR));
+    } else {
+      set_msg(r, ConfigError::kUnreadable, 0, "larger than %zu bytes, not a configuration file", kMaxConfigBytes);
     }
-    const ssize_t n = ::read(fd, g_file_buffer + len, sizeof g_file_buffer - len);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      err = errno;  // e.g. EISDIR: a directory opens but does not read
-      break;
-    }
-    if (n == 0) break;
-    len += static_cast<std::size_t>(n);
+    ::close(fd);
+    prefix_location(r, path);
+    return r;
   }
+  ParseState s;  // on the stack (start-up only): the parse state and the read chunk
+  s.fd = fd;
+  r = parse(s, path, out, ext);
   ::close(fd);
-  if (err != 0) {
-    set_msg(r, ConfigError::kUnreadable, 0, "cannot read: %s", std::strerror(err));
-    prefix_location(r, path);
-    return r;
-  }
-  if (too_large || len > kMaxConfigBytes) {
-    set_msg(r, ConfigError::kUnreadable, 0, "larger than %zu bytes, not a configuration file", kMaxConfigBytes);
-    prefix_location(r, path);
-    return r;
-  }
-  g_file_buffer[len] = '\0';
-  return load_robot_config_text(g_file_buffer, len, path, out, ext);
+  return r;
 }
 
 ConfigResult set_from_flag(RobotConfig& cfg, const char* key, const char* value) {
@@ -761,34 +899,32 @@ ConfigResult controller_config(const RobotConfig& cfg, control::ControllerConfig
 std::size_t format_value(const RobotConfig& cfg, std::size_t i, char* buf, std::size_t cap) {
   if (i >= kKeyCount || cap == 0) return 0;
   const KeyDef& k = kKeys[i];
-  auto& mut = const_cast<RobotConfig&>(cfg);  // the accessors are shared with the parser; nothing is written
   switch (k.info.type) {
     case KeyType::kReal: {
-      const double* v = k.real(mut);
       std::size_t n = 0;
       for (unsigned j = 0; j < k.info.count; ++j) {
         if (j > 0) {
           if (n + 1 >= cap) return 0;
           buf[n++] = ' ';
         }
-        const std::size_t m = format_real(v[j], buf + n, cap - n);
+        const std::size_t m = format_real(get_real(cfg, k, j), buf + n, cap - n);
         if (m == 0) return 0;
         n += m;
       }
       return n;
     }
     case KeyType::kInt: {
-      const int n = std::snprintf(buf, cap, "%lld", k.get_int(cfg));
+      const int n = std::snprintf(buf, cap, "%lld", get_int(cfg, k));
       return n > 0 && static_cast<std::size_t>(n) < cap ? static_cast<std::size_t>(n) : 0;
     }
     case KeyType::kWord: {
       std::size_t len = 0;
-      const char* w = word_at(k.info.words, k.get_int(cfg), len);
+      const char* w = word_at(k.info.words, get_int(cfg, k), len);
       const int n = std::snprintf(buf, cap, "%.*s", static_cast<int>(len), w);
       return n > 0 && static_cast<std::size_t>(n) < cap ? static_cast<std::size_t>(n) : 0;
     }
     case KeyType::kText: {
-      const char* t = k.text(mut);
+      const char* t = text_field(cfg, k);
       const std::size_t n = std::strlen(t);
       if (n + 1 > cap) return 0;
       std::memcpy(buf, t, n + 1);

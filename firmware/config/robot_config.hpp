@@ -9,11 +9,13 @@
 //   config::mark_flag(cfg, "sofbc_nu");  // after a command-line flag wrote a field: source "flag"
 //   control::ControllerConfig cc; config::controller_config(cfg, cc);
 //
-// Robot code (firmware rules): no heap, no exceptions. The file is read with open/read into a static
-// buffer of kMaxConfigBytes and parsed by inih (Debian libinih-dev, the static libinih.a) from that
-// buffer with a line-counting reader (ini_parse_stream, which is what ini_parse_string does with its own
-// reader; ours also gives every key its line), inih's stack line buffer (ini_use_stack), stop on the
-// first error. Not re-entrant (one static buffer, inih's globals): call it at start-up, from one thread.
+// Robot code (firmware rules): no heap, no exceptions, no static buffer. The file is STREAMED to inih
+// (Debian libinih-dev, the static libinih.a): ini_parse_stream with our line-counting reader, which
+// read(2)s the file through a kConfigReadChunkBytes chunk on the loader's stack (the whole parse state,
+// ~1.2 KiB, lives on the stack during the load and is gone afterwards) and hands inih one line at a time
+// (it also gives every key its line); inih's stack line buffer (ini_use_stack), stop on the first error.
+// A directory or a regular file larger than kMaxConfigBytes is refused before parsing. Not re-entrant
+// (inih's runtime settings are globals): call it at start-up, from one thread.
 //
 // Sections the firmware does not know ([plant]: the emulator's and simulator's plant truth, [campaign],
 // [perturb] ...) go to a ConfigExtension when one is given; without one, [plant] is accepted and ignored
@@ -29,8 +31,9 @@
 
 namespace wmr::config {
 
-inline constexpr std::size_t kMaxConfigBytes = 16 * 1024;  // largest configuration file (static buffer; the paper files are 3.7 KB)
-inline constexpr std::size_t kMaxKeys = 128;               // capacity of the key table (static_assert'ed)
+inline constexpr std::size_t kMaxConfigBytes = 16 * 1024;  // largest configuration file (a limit, not a buffer; the paper files are 3.7 KB)
+inline constexpr std::size_t kConfigReadChunkBytes = 512;  // read(2) chunk of the streaming loader (on its stack)
+inline constexpr std::size_t kMaxKeys = 96;                // capacity of the key table (static_assert'ed; 80 used)
 inline constexpr std::size_t kPathChars = 256;             // paths in the file (waypoint_file), NUL included
 inline constexpr std::size_t kTextChars = 64;              // other text values (bus interface), NUL included
 inline constexpr std::size_t kMessageChars = 320;          // one error line
@@ -64,8 +67,9 @@ struct TrajectorySpec {
 enum class SourceKind : std::uint8_t { kDefault = 0, kFile = 1, kFlag = 2 };
 struct KeySource {
   SourceKind kind = SourceKind::kDefault;
-  int line = 0;  // kFile: the line of the file
+  std::uint16_t line = 0;  // kFile: the line of the file (a file has at most kMaxConfigBytes lines)
 };
+static_assert(kMaxConfigBytes <= UINT16_MAX, "KeySource::line holds every line number of a file");
 
 struct RobotConfig {
   // [robot] the CONTROLLER's view of the robot: r, b, L (Eq. 49) and d (Table I; the controller does not use d).
@@ -186,18 +190,25 @@ std::size_t canonical_text(const RobotConfig& cfg, char* buf, std::size_t cap);
 // Returns false if a write failed.
 bool print_config(const RobotConfig& cfg, std::FILE* out);
 
-// The key table, for documentation and tests.
+// The key table, for documentation and tests. Its texts are char arrays (NUL-terminated), not pointers:
+// the table has no relocations and stays in .rodata (static RAM: 0 bytes). A longer text in the table is
+// a compile error ("initializer-string for array of chars is too long"): raise the size here.
 enum class KeyType : std::uint8_t { kReal, kInt, kWord, kText };
+inline constexpr std::size_t kKeySectionChars = 12;
+inline constexpr std::size_t kKeyNameChars = 32;
+inline constexpr std::size_t kKeyUnitChars = 12;
+inline constexpr std::size_t kKeyWordsChars = 48;
+inline constexpr std::size_t kKeyHelpChars = 96;
 struct KeyInfo {
-  const char* section;
-  const char* name;
-  const char* unit;
+  char section[kKeySectionChars];
+  char name[kKeyNameChars];
+  char unit[kKeyUnitChars];
   KeyType type;
   unsigned count;  // values (vectors: 2 or 4, space- or comma-separated)
   double min, max;  // range of every value (kReal, kInt)
-  const char* words;  // kWord: the accepted words, '|'-separated
+  char words[kKeyWordsChars];  // kWord: the accepted words, '|'-separated ("" otherwise)
   bool hashed;
-  const char* help;
+  char help[kKeyHelpChars];
 };
 [[nodiscard]] std::size_t key_count();
 [[nodiscard]] const KeyInfo& key_info(std::size_t i);

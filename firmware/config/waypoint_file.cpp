@@ -18,8 +18,7 @@ constexpr double kMaxCoord_m = 1e6;
 constexpr const char* kTimedHeader = "t_s,x_m,y_m";
 constexpr const char* kUntimedHeader = "x_m,y_m";
 
-control::WaypointSpline g_program_spline;  // program_waypoint_spline(): static storage, 57 KB
-char g_chunk[kReadChunkBytes];            // load_waypoint_file()'s read buffer
+control::WaypointSpline g_program_spline;  // program_waypoint_spline(): static storage, 32 KB
 
 bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r'; }
 
@@ -276,8 +275,9 @@ WaypointFileResult load_waypoint_file(const char* path, WaypointTiming timing, c
     return r;
   }
   Parser p(timing, cruise, out);
+  char chunk[kReadChunkBytes];  // on the stack: start-up only
   for (;;) {
-    const ssize_t n = ::read(fd, g_chunk, sizeof g_chunk);
+    const ssize_t n = ::read(fd, chunk, sizeof chunk);
     if (n < 0) {
       if (errno == EINTR) continue;
       r.status = WaypointFileStatus::kUnreadable;
@@ -287,7 +287,7 @@ WaypointFileResult load_waypoint_file(const char* path, WaypointTiming timing, c
       return r;
     }
     if (n == 0) break;
-    if (!p.feed(g_chunk, static_cast<std::size_t>(n))) break;
+    if (!p.feed(chunk, static_cast<std::size_t>(n))) break;
   }
   ::close(fd);
   return p.finish();

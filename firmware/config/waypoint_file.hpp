@@ -1,6 +1,7 @@
 // Waypoint files (issue 11 item 3): a CSV route read into the program's one WaypointSpline, and the
 // feasibility check of that route against the robot's limits. Robot code: no heap, no stdio FILE reads
-// (open/read into a static chunk buffer), every number parsed strictly (hal/util/strict_number.hpp).
+// (open/read through a small chunk on the loader's stack, streamed line by line into the spline: no
+// copy of the file in RAM), every number parsed strictly (hal/util/strict_number.hpp).
 //
 // Format (UTF-8/ASCII text, one record per line; '#' starts a comment anywhere on a line; blank lines and
 // '\r' are ignored; spaces/tabs around a field are allowed):
@@ -56,7 +57,7 @@ enum class WaypointFileStatus : std::uint8_t {
 };
 
 inline constexpr std::size_t kMaxLineBytes = 255;
-inline constexpr std::size_t kReadChunkBytes = 4096;  // static read buffer (plus one line buffer)
+inline constexpr std::size_t kReadChunkBytes = 512;  // read(2) chunk, on load_waypoint_file()'s stack (plus one line buffer)
 
 struct WaypointFileResult {
   WaypointFileStatus status = WaypointFileStatus::kOk;
@@ -67,7 +68,7 @@ struct WaypointFileResult {
 };
 
 // Read path into out (cleared first) and build the spline. On error out is left cleared (size 0).
-// Not re-entrant (one static read buffer): call at start-up, from one thread.
+// Call at start-up (out is the program's spline, read-only once the loop runs).
 [[nodiscard]] WaypointFileResult load_waypoint_file(const char* path, WaypointTiming timing,
                                                     const CruiseTiming& cruise, control::WaypointSpline& out);
 
@@ -83,7 +84,7 @@ void print_waypoint_error(std::FILE* f, const char* path, const WaypointFileResu
 // positive). total time: total_m / v + v / a when total_m >= v^2 / a, else 2 sqrt(total_m / a).
 [[nodiscard]] double cruise_time_s(double s_m, double total_m, const CruiseTiming& cruise);
 
-// The program's one waypoint spline (static storage, 57 KB, lives as long as the program): what the
+// The program's one waypoint spline (static storage, 32 KB, lives as long as the program): what the
 // configuration loader fills for [trajectory] kind = waypoints, and what Trajectory::waypoints() refers to.
 [[nodiscard]] control::WaypointSpline& program_waypoint_spline();
 

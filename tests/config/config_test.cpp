@@ -152,6 +152,86 @@ TEST(BadConfig, LongLinesNulBytesAndUnreadableFiles) {
   EXPECT_EQ(r.error, ConfigError::kUnreadable) << r.message;
 }
 
+// The file loader streams the file to inih through a small chunk (kConfigReadChunkBytes): through the
+// file it gives exactly what the in-memory loader gives for the same text (values, sources with their
+// lines, error, line and message), also when lines cross chunk boundaries and for every bad input above.
+std::string write_temp(const std::string& name, const std::string& text) {
+  const std::string path = std::string(::testing::TempDir()) + "/" + name;
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  EXPECT_NE(f, nullptr);
+  if (f != nullptr) {
+    std::fwrite(text.data(), 1, text.size(), f);
+    std::fclose(f);
+  }
+  return path;
+}
+
+std::string read_all(const std::string& path) {
+  std::string text;
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  EXPECT_NE(f, nullptr) << path;
+  if (f == nullptr) return text;
+  char buf[4096];
+  std::size_t n = 0;
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
+  std::fclose(f);
+  return text;
+}
+
+void expect_same_load(const std::string& text, const std::string& file_name) {
+  const std::string path = write_temp(file_name, text);
+  RobotConfig a = RobotConfig::paper(PaperScenario::kFig3), b = a;
+  const ConfigResult ra = load_robot_config(path.c_str(), a);
+  const ConfigResult rb = load_robot_config_text(text.data(), text.size(), path.c_str(), b);
+  EXPECT_EQ(ra.error, rb.error) << file_name << ": " << ra.message << " | " << rb.message;
+  EXPECT_EQ(ra.line, rb.line) << file_name;
+  EXPECT_STREQ(ra.message, rb.message) << file_name;
+  EXPECT_EQ(all_values(a), all_values(b)) << file_name;
+  for (std::size_t i = 0; i < key_count(); ++i) {
+    EXPECT_EQ(a.source[i].kind, b.source[i].kind) << file_name << " " << key_info(i).name;
+    EXPECT_EQ(a.source[i].line, b.source[i].line) << file_name << " " << key_info(i).name;
+  }
+}
+
+TEST(Config, StreamedFileEqualsTheInMemoryText) {
+  static_assert(kConfigReadChunkBytes < 1024, "the files below must span several chunks");
+  for (const char* name : {"fig3", "s1", "s2"}) {
+    const std::string text = read_all(src((std::string("configs/paper/") + name + ".ini").c_str()));
+    ASSERT_GT(text.size(), 3 * kConfigReadChunkBytes) << name;
+    expect_same_load(text, std::string(name) + ".ini");
+    // An error far into the file (many chunks in): the same line as in memory.
+    expect_same_load(text + "\n[loop]\nrat_hz = 5\n", std::string(name) + "_tail_error.ini");
+  }
+  expect_same_load(read_all(src("configs/examples/small_indoor.ini")), "small_indoor.ini");
+  // Lines of every length up to inih's limit around the chunk boundaries, then one too long.
+  std::string text = "[loop]\n";
+  for (std::size_t len = 1; len <= 198; len += 7) {
+    text.append(1, '#').append(len - 1, 'x').append(1, '\n');
+  }
+  text += "rate_hz = 100\n";
+  expect_same_load(text, "long_lines.ini");
+  expect_same_load(std::string(text).append(1, '#').append(260, 'y').append(1, '\n'), "too_long.ini");
+  // No final newline; an empty file; a NUL byte past the first chunk (in memory refused up front, streamed
+  // when reached: the same error, line 0, and the same message).
+  expect_same_load("[loop]\nrate_hz = 200", "no_newline.ini");
+  expect_same_load("", "empty.ini");
+  std::string nul;
+  for (int i = 0; i < 20; ++i) nul += "# a comment line of forty characters..\n";
+  nul.append("[loop]\n").append(1, '\0').append("rate_hz = 1\n");
+  ASSERT_GT(nul.find('\0'), kConfigReadChunkBytes);
+  expect_same_load(nul, "nul.ini");
+  // Every bad-file fixture of the command-line tests.
+  for (const char* bad : {"bad_word", "duplicate_key", "infinite", "lookahead_zero", "missing_value", "native_ids",
+                          "negative_gain", "negative_sigma", "no_equals", "non_finite", "non_numeric",
+                          "outside_section", "radius_zero", "rate_fraction", "rate_high", "rate_low", "unknown_key",
+                          "unknown_section", "vector_count", "wrong_section"}) {
+    const std::string t = read_all(src((std::string("tests/config/bad/") + bad + ".ini").c_str()));
+    expect_same_load(t, std::string(bad) + ".ini");
+  }
+  // A file over the limit: refused as a whole before parsing (line 0), like the text.
+  expect_same_load(std::string(kMaxConfigBytes + 1, '#'), "big.ini");
+}
+
 // Comments (# and ;, whole-line and inline), white space, sections in any order, [plant] ignored.
 TEST(Config, AcceptsCommentsAndIgnoresThePlantSection) {
   RobotConfig c = RobotConfig::paper(PaperScenario::kS1);
