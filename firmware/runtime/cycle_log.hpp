@@ -1,12 +1,12 @@
 // Host-side CSV log of the firmware's own view, one line per cycle (stdio, opened before the loop;
-// a write is one fprintf after the timed part of the cycle, into a static 8 KiB buffer: no heap).
+// a write is one fprintf after the timed part of the cycle, into a static 2 KiB buffer: no heap).
 // Flushing: after the line of every cycle whose cycle time t_s is >= kFlushEvery_s past the last flush,
 // after the line of every cycle whose supervisor state or reason differs from the previous cycle's
 // (a fault transition), and whenever fewer than kMaxLineBytes are left in the buffer. So stdio never
 // writes out a full buffer in the middle of a line: the file only ever ends at a line boundary (a SIGKILL
 // loses at most the last second, never cuts a line), at any loop rate. One flush is a single write(2) of
-// a few KB to the page cache, outside the timed part of the cycle (at 50 Hz about every 0.3 s: a line is
-// ~500 bytes). Write errors are counted; close() reports them. Doubles with 17 significant digits, so a
+// a few KB to the page cache, outside the timed part of the cycle (every 2-3 cycles: a line is ~500
+// bytes). Write errors are counted; close() reports them. Doubles with 17 significant digits, so a
 // log read back gives the exact values (the HIL comparison with wmr-sim relies on it).
 // Columns: k,t_s,pose_fresh,pose_age,stepped,y1_m,y2_m,phi_meas_rad,yd1_m,yd2_m,e1_m,e2_m,u_a1_V,u_a2_V,
 //   u_cmd1_V,u_cmd2_V,mode,theta_hat1..4,rho_hat,yhat1_m,yhat2_m,yhat_dot1_mps,yhat_dot2_mps,status,
@@ -46,7 +46,9 @@ class CycleCsvLog {
   static void observe(void* ctx, const CycleRecord& r, const FirmwareCycle& cycle, const CycleTiming& timing);
 
  private:
-  static constexpr std::size_t kBufferBytes = 8U * 1024U;
+  // 2 KiB (was 8 KiB; wmr-firmware's static RAM budget is 64 KiB, tools/size-report): two or three ~500-byte
+  // lines between flushes (the `full` rule below), so one write(2) every 2-3 cycles instead of ~15.
+  static constexpr std::size_t kBufferBytes = 2U * 1024U;
   // Longest possible line: 34 fields, none longer than 24 characters (%.17g of a double, %.3f of a
   // microsecond count below 1e15), plus separators: 34 * 25 = 850 bytes.
   static constexpr std::size_t kMaxLineBytes = 1024U;

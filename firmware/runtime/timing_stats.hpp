@@ -7,7 +7,7 @@
 // so values below 2S are counted exactly (bucket width 1) and every other bucket [lo, lo + 2^shift) has
 // lo >= S 2^shift: its width is below 1/S of every value in it. percentile_ns() reports the largest value
 // of the bucket holding the p-quantile q, capped by the exact maximum, so
-//   q <= percentile_ns(p) < q (1 + 1/S)        (relative error < 2^-kSubBits; 3.1 % for LoopHistogram),
+//   q <= percentile_ns(p) < q (1 + 1/S)        (relative error < 2^-kSubBits; 6.25 % for LoopHistogram),
 // and exactly q below 2S ns. Values of 2^kMaxBits ns and more go to an overflow bucket that reports the
 // maximum. Bucket counts are 32-bit and saturate (at 4.3e9 samples, 2.7 years of a 50 Hz loop).
 #pragma once
@@ -84,8 +84,10 @@ class LogHistogram {
   double sum_ = 0.0;
 };
 
-// 32 sub-buckets per octave (percentiles within 3.1 %, exact below 64 ns), up to 2^36 ns = 68.7 s:
-// 1024 buckets, 4 KiB per histogram (was 20,001 uint64 bins of 1 us up to 20 ms, 160 KB).
-using LoopHistogram = LogHistogram<5, 36>;
+// 16 sub-buckets per octave (percentiles within 6.25 %, exact below 32 ns), up to 2^30 ns = 1.07 s (50
+// periods at 50 Hz; beyond: the overflow bucket, reported as the exact maximum): 432 buckets, 1.7 KiB per
+// histogram (was 32 per octave up to 68.7 s, 4 KiB; before that 20,001 uint64 bins of 1 us, 160 KB).
+// wmr-firmware keeps three (LoopStats): 5.2 KiB of its 64 KiB static RAM budget (tools/size-report).
+using LoopHistogram = LogHistogram<4, 30>;
 
 }  // namespace wmr::runtime

@@ -510,29 +510,30 @@ TEST(CycleLog, FlushedEverySecondAndAtTransitions) {
   r.decision.state = supervisor::SupervisorState::kRun;
   r.decision.reason = FaultReason::kNone;
   const CycleTiming t{};
-  for (std::uint64_t k = 0; k < 50; ++k) {
+  // 5 Hz, so that a second of these short lines (~80 bytes) fits the 2 KiB buffer: only the time rule flushes.
+  for (std::uint64_t k = 0; k < 5; ++k) {
     r.k = k;
-    r.t_s = static_cast<double>(k) * 0.02;
+    r.t_s = static_cast<double>(k) * 0.2;
     log.write(r, t);
   }
-  EXPECT_EQ(file_lines(path), 0U);  // 0.98 s: still buffered
-  r.k = 50;
+  EXPECT_EQ(file_lines(path), 0U);  // 0.8 s: still buffered
+  r.k = 5;
   r.t_s = 1.0;
   log.write(r, t);
-  EXPECT_EQ(file_lines(path), 52U);  // header + 51 lines
-  r.k = 51;
-  r.t_s = 1.02;
+  EXPECT_EQ(file_lines(path), 7U);  // header + 6 lines
+  r.k = 6;
+  r.t_s = 1.2;
   r.decision.state = supervisor::SupervisorState::kFault;
   r.decision.reason = FaultReason::kPlantLost;
   log.write(r, t);
-  EXPECT_EQ(file_lines(path), 53U);  // the transition is on disk at once
+  EXPECT_EQ(file_lines(path), 8U);  // the transition is on disk at once
   EXPECT_EQ(log.flushes(), 2U);
   EXPECT_TRUE(log.close());
   EXPECT_EQ(log.write_errors(), 0U);
   std::remove(path.c_str());
 }
 
-// Long lines (every double 24 characters) at a fast rate: the buffer (8 KiB) is flushed before it could
+// Long lines (every double 24 characters) at a fast rate: the buffer (2 KiB) is flushed before it could
 // fill in the middle of a line, so the file ends at a line boundary after every write, well within 1 s.
 TEST(CycleLog, NeverCutsALineWhenTheBufferFills) {
   const std::string path = ::testing::TempDir() + "fault_runtime_cycle_log_long.csv";
@@ -568,7 +569,7 @@ TEST(CycleLog, NeverCutsALineWhenTheBufferFills) {
     ASSERT_TRUE(text.empty() || text.back() == '\n') << "cut line after k " << k;
     last_size = text.size();
   }
-  EXPECT_GT(log.flushes(), 5U);      // 200 lines of ~800 bytes through an 8 KiB buffer
+  EXPECT_GT(log.flushes(), 50U);     // 200 lines of ~850 bytes through a 2 KiB buffer
   EXPECT_GT(last_size, 100'000U);    // and they reached the file
   EXPECT_TRUE(log.close());
   std::remove(path.c_str());

@@ -41,20 +41,20 @@ TEST(LogHistogram, BucketWidthWithinRelativeBound) {
       EXPECT_LT(static_cast<double>(width - 1), LoopHistogram::kMaxRelativeError * static_cast<double>(lo)) << i;
     }
   }
-  EXPECT_EQ(LoopHistogram::kBuckets, 1024U);
-  EXPECT_LE(sizeof(LoopHistogram), 4200U);  // a few KB (was 160 KB)
+  EXPECT_EQ(LoopHistogram::kBuckets, 432U);
+  EXPECT_LE(sizeof(LoopHistogram), 1800U);  // under 2 KB (was 4 KB, before that 160 KB)
 }
 
 // Percentiles against the exact order statistics of a spread of values (ns .. s): q <= reported < q (1 + 1/S).
 TEST(LogHistogram, PercentilesWithinErrorBound) {
   LoopHistogram h;
   std::vector<std::int64_t> values;
-  std::uint64_t x = 88172645463325252ULL;  // xorshift64: a deterministic spread over 9 decades
+  std::uint64_t x = 88172645463325252ULL;  // xorshift64: a deterministic spread over 9 decades (ns .. 1 s)
   for (int i = 0; i < 20000; ++i) {
     x ^= x << 13;
     x ^= x >> 7;
     x ^= x << 17;
-    const int decade_bits = static_cast<int>(x % 34);  // up to 2^34 ns = 17 s
+    const int decade_bits = static_cast<int>(x % 31);  // up to 2^30 ns = 1.07 s, the histogram's range
     const auto v = static_cast<std::int64_t>((x >> 20) & ((std::uint64_t{1} << decade_bits) - 1));
     values.push_back(v);
     h.add(v);
@@ -67,7 +67,7 @@ TEST(LogHistogram, PercentilesWithinErrorBound) {
     EXPECT_GE(r, q) << "p = " << p;
     EXPECT_LT(static_cast<double>(r), static_cast<double>(q) * (1.0 + LoopHistogram::kMaxRelativeError) + 1.0)
         << "p = " << p;
-    if (q < 64) {
+    if (q < 2 * static_cast<std::int64_t>(LoopHistogram::kSubBuckets)) {
       EXPECT_EQ(r, q) << "p = " << p;  // exact below 2S
     }
   }
@@ -85,9 +85,10 @@ TEST(LogHistogram, Statistics) {
   EXPECT_EQ(h.min_ns(), 5);
   EXPECT_EQ(h.max_ns(), 500);
   EXPECT_DOUBLE_EQ(h.mean_ns(), 252.5);
-  EXPECT_EQ(h.percentile_ns(0.99), 495);  // 99th value 495 in [488, 495] (width 8 from 256)
-  EXPECT_EQ(h.percentile_ns(0.5), 251);   // 50th value 250 in [248, 251] (width 4 from 128)
-  EXPECT_EQ(h.percentile_ns(0.1), 50);    // 10th value 50: exact below 64
+  EXPECT_EQ(h.percentile_ns(0.99), 495);  // 99th value 495 in [480, 495] (width 16 from 256)
+  EXPECT_EQ(h.percentile_ns(0.5), 255);   // 50th value 250 in [248, 255] (width 8 from 128)
+  EXPECT_EQ(h.percentile_ns(0.1), 51);    // 10th value 50 in [50, 51] (width 2 from 32)
+  EXPECT_EQ(h.percentile_ns(0.05), 25);   // 5th value 25: exact below 32
 }
 
 // Values beyond the range land in the overflow bucket and percentiles there report the exact maximum.
