@@ -2,15 +2,23 @@
 """Size and stack report of the firmware (the code built under the firmware rules), see cmake/SizeReport.cmake.
 
   size_report.py --size SIZE_TOOL --inputs MANIFEST [--arch A] [--build-type T] [--max-frame BYTES]
-                 [--top N] [--no-stack] (--out PREFIX | --check-only)
+                 [--max-static-ram TARGET=BYTES]... [--top N] [--no-stack | --ram-only] (--out PREFIX | --check-only)
 
 MANIFEST lines (tab-separated): TYPE  TARGET  FILE  OBJECT...   (written by CMake at generate time).
 Reports:
-  * .text/.data/.bss of every firmware library (sum over its objects) and executable (binutils `size`);
+  * .text/.data/.bss of every firmware library (sum over its objects) and executable (binutils `size`,
+    Berkeley format: text = code + read-only data (.rodata, .eh_frame, relocation tables); data = every
+    allocated writable section with contents (.data, .data.rel.ro: constant data with load-time pointer
+    relocations in a position-independent executable, .got, .dynamic, .init_array); bss);
+  * the static RAM of every executable, data + bss, with its writable sections (`size -A`), checked against
+    --max-static-ram TARGET=BYTES (e.g. wmr-firmware=65536);
   * the largest stack frames from the .su files (-fstack-usage) next to the objects;
   * the worst call chains from the .ci files (-fcallgraph-info=su): the largest sum of frames along a call
     path inside the firmware code (calls into the C/C++ libraries are listed, their frames are not known).
-Exit status 1 when a frame exceeds --max-frame or is unbounded (dynamic: VLA/alloca), or a chain is recursive.
+Exit status 1 when a frame exceeds --max-frame or is unbounded (dynamic: VLA/alloca), a chain is recursive,
+or an executable's static RAM exceeds its --max-static-ram (--ram-only: only the static RAM is checked).
+The executables are measured when the script runs (the CMake target re-runs it whenever a firmware target
+was rebuilt; the CTests run it at test time), never from an earlier report.
 """
 import argparse
 import json
@@ -44,7 +52,25 @@ def has_interp(path):
     return any(struct.unpack_from(end + 'I', table, i * phentsize)[0] == 3 for i in range(phnum))  # PT_INTERP
 
 
-def largest_objects(size_tool, path, n=8):
+RAM_SECTION_PREFIXES = ('.data', '.got', '.dynamic', '.init_array', '.fini_array', '.preinit_array', '.tdata',
+                        '.tbss', '.bss')
+
+
+def ram_sections(tool, path):
+    """The writable sections (data + bss) of a file as [(name, bytes)], from `size -A` (System V format)."""
+    try:
+        out = subprocess.run([tool, '-A', path], check=True, capture_output=True, text=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return []
+    secs = []
+    for line in out.splitlines():
+        f = line.split()
+        if len(f) >= 2 and f[0].startswith(RAM_SECTION_PREFIXES) and f[1].isdigit() and int(f[1]) > 0:
+            secs.append((f[0], int(f[1])))
+    return secs
+
+
+def largest_objects(size_tool, path, n=12):
     """The n largest data/bss objects of an executable (nm next to the size tool)."""
     nm = re.sub(r'size$', 'nm', size_tool)
     try:
@@ -178,7 +204,20 @@ def main():
     ap.add_argument('--out')
     ap.add_argument('--check-only', action='store_true')
     ap.add_argument('--no-stack', action='store_true', help='built without -fstack-usage: sizes only')
+    ap.add_argument('--ram-only', action='store_true', help='check the static RAM limits only (no stack frames)')
+    ap.add_argument('--build-step', action='store_true',
+                    help='with --out: print one summary line and exit 0 (the CTests are the check)')
+    ap.add_argument('--max-static-ram', action='append', default=[], metavar='TARGET=BYTES',
+                    help='largest data + bss of an executable target')
     a = ap.parse_args()
+    ram_limits = {}
+    for spec in a.max_static_ram:
+        name, eq, val = spec.partition('=')
+        if not eq or not name or not val.isdigit():
+            ap.error(f'--max-static-ram {spec!r}: expected TARGET=BYTES')
+        ram_limits[name] = int(val)
+    if a.ram_only:
+        a.no_stack = True
     items = read_manifest(a.inputs)
 
     libs, exes, all_objects = [], [], []
@@ -191,14 +230,27 @@ def main():
             t, d, b = run_size(a.size, it['file'])
             linkage = 'dynamic' if has_interp(it['file']) else 'static'
             exes.append({'target': it['target'], 'file': os.path.basename(it['file']), 'text': t, 'data': d, 'bss': b,
+                         'static_ram': d + b, 'static_ram_limit': ram_limits.get(it['target']),
+                         'ram_sections': [{'section': n, 'bytes': v} for n, v in ram_sections(a.size, it['file'])],
                          'linkage': linkage, 'file_bytes': os.path.getsize(it['file']),
                          'largest_objects': largest_objects(a.size, it['file'])})
-    frames = read_su(all_objects)
-    frames.sort(key=lambda f: -f['bytes'])
-    nodes, edges = read_ci(all_objects)
-    chains, recursive = worst_chains(nodes, edges)
+    if a.ram_only:
+        frames, chains, recursive = [], [], []
+    else:
+        frames = read_su(all_objects)
+        frames.sort(key=lambda f: -f['bytes'])
+        nodes, edges = read_ci(all_objects)
+        chains, recursive = worst_chains(nodes, edges)
 
     problems = []
+    measured = {e['target'] for e in exes}
+    for name, limit in sorted(ram_limits.items()):
+        if name not in measured:
+            problems.append(f'--max-static-ram {name}: no such firmware executable (built?)')
+    for e in exes:
+        if e['static_ram_limit'] is not None and e['static_ram'] > e['static_ram_limit']:
+            problems.append(f"static RAM of {e['target']}: {e['static_ram']} bytes (data {e['data']} + bss {e['bss']}) "
+                            f"> {e['static_ram_limit']}")
     for f in frames:
         if f['bytes'] > a.max_frame:
             problems.append(f"frame of {f['bytes']} bytes > {a.max_frame}: {f['function']} ({f['location']})")
@@ -222,13 +274,24 @@ def main():
     for e in exes:
         lines.append(f"  {e['target'] + ' (' + e['linkage'] + ')':<28}{e['text']:>10}{e['data']:>10}{e['bss']:>10}"
                      f"   file {e['file_bytes']} bytes")
+    lines.append('')
+    lines.append('Static RAM of the executables (data + bss; data includes .data.rel.ro, .got, .dynamic):')
+    for e in exes:
+        limit = e['static_ram_limit']
+        verdict = '' if limit is None else (f", limit {limit}: {'ok' if e['static_ram'] <= limit else 'OVER'}"
+                                            f" ({limit - e['static_ram']:+d})")
+        lines.append(f"  {e['target']:<28}{e['static_ram']:>10} bytes{verdict}")
+        if e['ram_sections']:
+            lines.append('    ' + ', '.join(f"{s['section']} {s['bytes']}" for s in e['ram_sections']))
     for e in exes:
         if e['largest_objects']:
             lines.append(f"  largest static objects of {e['target']}:")
             for o in e['largest_objects']:
                 lines.append(f"    {o['bytes']:>8}  {o['section']:<7} {o['symbol']}")
     lines.append('')
-    if a.no_stack:
+    if a.ram_only:
+        lines.append('Stack frames: not checked (--ram-only)')
+    elif a.no_stack:
         lines.append('Stack frames: not measured (configure with -DWMR_STACK_USAGE=ON)')
     lines.append(f'Largest stack frames (-fstack-usage), {len(frames)} functions, limit {a.max_frame} bytes:')
     for f in frames[:a.top]:
@@ -257,6 +320,11 @@ def main():
                        'total_libraries': dict(zip(('text', 'data', 'bss'), tot)),
                        'stack_frames': frames[:50], 'call_chains': chains[:20], 'problems': problems}, f, indent=2,
                       allow_nan=False)  # valid JSON or a ValueError, never NaN/Infinity
+    if a.build_step and not a.check_only:
+        ram = ', '.join(f"{e['target']} static RAM {e['static_ram']} B" +
+                        ('' if e['static_ram_limit'] is None else f" (limit {e['static_ram_limit']})") for e in exes)
+        print(f"size-report: {ram}; {len(problems)} problem(s); {a.out}.txt")
+        return 0
     sys.stdout.write(text)
     return 1 if problems else 0
 
