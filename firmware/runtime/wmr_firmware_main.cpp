@@ -116,7 +116,7 @@ void print_hist(StatsWriter& w, const char* name, const runtime::LoopHistogram& 
 
 // The --stats document (hal/util/json_writer.hpp: always valid JSON). Returns false if a write failed.
 bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, const runtime::FirmwareCycle& cycle,
-                 const hal::CanBus& bus, std::uint32_t fingerprint, const config::RobotConfig& rc) {
+                 const hal::CanBus& bus, std::uint32_t fingerprint, const char* config_file, int rate_hz) {
   const runtime::CycleCounters& c = cycle.counters();
   const hal::BusCounters& b = bus.counters();
   util::JsonFileSink sink{f};
@@ -128,8 +128,8 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
   char crc_text[16];
   std::snprintf(crc_text, sizeof crc_text, "0x%08x", fingerprint);
   w.string("config_fingerprint", crc_text);  // firmware/config: CRC-32 of the effective configuration
-  w.string("config_file", rc.config_path);
-  w.unsigned_integer("rate_hz", static_cast<unsigned>(rc.rate_hz));
+  w.string("config_file", config_file);
+  w.unsigned_integer("rate_hz", static_cast<unsigned>(rate_hz));
   w.unsigned_integer("cycles_run", g_stats.cycles_run);
   w.unsigned_integer("missed_cycles", g_stats.missed_cycles);
   w.unsigned_integer("lockstep_timeouts", g_stats.lockstep_timeouts);
@@ -307,6 +307,18 @@ int main(int argc, char** argv) {
     }
     if (!ok) return 2;  // the one line naming the option (and its range) is printed
   }
+  // Start-up configuration in a frame of its own (the lambda below; its code stays in place, not re-indented,
+  // so that it reads in order): the robot configuration (RobotConfig, 2 KiB) lives only while it is read and
+  // applied, on that frame, instead of in static storage for the whole run (wmr-firmware's static RAM budget
+  // is 64 KiB, tools/size-report). main() keeps what the run needs: cc, lo, driver_cfg, the fingerprint, the
+  // bus string, the rate. The lambda returns an exit status, or -1 to go on.
+  static runtime::CycleConfig cc;  // static storage: keeps main()'s frame within the 4 KiB stack budget
+  runtime::LoopOptions lo;
+  std::uint32_t fingerprint = 0;
+  char bus_text[config::kTextChars] = {};  // [bus] interface (or --bus)
+  int rate_hz = 0;
+  bool ofbc = false;
+  const int configured = [&]() -> int {
   // The configuration: the scenario's built-in values (= configs/paper/NAME.ini), the file over them, the
   // flags over both (source "flag" in --print-config).
   config::PaperScenario paper_scenario{};
@@ -314,8 +326,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: --scenario: unknown scenario %s (fig3, s1, s2)\n", kProg, scenario);
     return 2;
   }
-  static config::RobotConfig rc;  // static storage: the configuration is a few KiB
-  rc = config::RobotConfig::paper(paper_scenario);
+  config::RobotConfig rc = config::RobotConfig::paper(paper_scenario);  // on the lambda's frame (start-up only)
   if (config_path != nullptr) {
     const config::ConfigResult r = config::load_robot_config(config_path, rc);  // [plant] is ignored
     if (!r.ok()) {
@@ -383,7 +394,6 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  static runtime::CycleConfig cc;  // static storage, as rc: keeps main()'s frame within the 4 KiB stack budget
   {
     const config::ConfigResult r = config::controller_config(rc, cc.controller);
     if (!r.ok()) {
@@ -436,7 +446,7 @@ int main(int argc, char** argv) {
   driver_cfg.cia402.torque_per_volt_Nm_per_V = rc.cia402_torque_per_volt_Nm_per_V;
   driver_cfg.cia402.gear_ratio = rc.cia402_gear_ratio;
   driver_cfg.cia402.max_torque_permille = static_cast<std::uint16_t>(rc.cia402_max_torque_permille);
-  const std::uint32_t fingerprint = config::fingerprint(rc);
+  fingerprint = config::fingerprint(rc);
   if (print_config) {
     const bool ok = config::print_config(rc, stdout) && std::fflush(stdout) == 0;
     return ok ? 0 : 1;
@@ -452,14 +462,14 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: --bus is required (or [bus] interface in --config; see --help)\n", kProg);
     return 2;
   }
-  bus_spec = rc.bus_interface;
+  std::snprintf(bus_text, sizeof bus_text, "%s", rc.bus_interface);  // both kTextChars: never cut
+  bus_spec = bus_text;
   if (tf_s > 0.0 && cycles > 0) {
     std::fprintf(stderr, "%s: --tf and --cycles exclude each other\n", kProg);
     return 2;
   }
   mode_name = rc.mode == config::LoopModeSetting::kLockstep ? "lockstep" : "realtime";
 
-  runtime::LoopOptions lo;
   lo.mode = rc.mode == config::LoopModeSetting::kLockstep ? runtime::LoopMode::kLockstep : runtime::LoopMode::kRealtime;
   lo.period_ns = rc.period_ns();
   lo.config_fingerprint = fingerprint;
@@ -485,6 +495,13 @@ int main(int argc, char** argv) {
   lockstep_timeout_ms = rc.lockstep_timeout_ms;
   lo.lockstep_timeout_ns = lockstep_timeout_ms * 1'000'000LL;  // <= 3.6e12 ns: no overflow
   lo.max_lockstep_timeouts = static_cast<std::uint64_t>(rc.max_lockstep_timeouts);
+  rate_hz = rc.rate_hz;
+  ofbc = rc.kind == control::ControllerKind::kOfbc;
+  return -1;
+  }();
+  if (configured >= 0) return configured;
+  // rc.config_path is the --config path (or ""): the same text as config_path.
+  const char* const config_file = config_path != nullptr ? config_path : "";
   if (cycles > 0) {
     lo.cycles = static_cast<std::uint64_t>(cycles);
   } else if (tf_s > 0.0) {
@@ -543,8 +560,8 @@ int main(int argc, char** argv) {
 
   if (!quiet) {
     std::printf("wmr-firmware: config %s, fingerprint 0x%08x, %s at %d Hz (dt %.6g s), controller %s\n",
-                rc.config_path[0] != '\0' ? rc.config_path : scenario, fingerprint, mode_name, rc.rate_hz,
-                cc.period_s, rc.kind == control::ControllerKind::kOfbc ? "ofbc" : "sofbc");
+                config_file[0] != '\0' ? config_file : scenario, fingerprint, mode_name, rate_hz, cc.period_s,
+                ofbc ? "ofbc" : "sofbc");
     std::fflush(stdout);
   }
   static runtime::FirmwareCycle cycle(cc);  // static storage: the controller state lives here
@@ -566,7 +583,7 @@ int main(int argc, char** argv) {
     std::FILE* f = std::fopen(stats_path, "w");
     bool ok = f != nullptr;
     if (f != nullptr) {
-      if (!write_stats(f, mode_name, result, cycle, *bus, fingerprint, rc)) ok = false;
+      if (!write_stats(f, mode_name, result, cycle, *bus, fingerprint, config_file, rate_hz)) ok = false;
       if (std::ferror(f) != 0) ok = false;
       if (std::fclose(f) != 0) ok = false;
     }
