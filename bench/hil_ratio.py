@@ -2,17 +2,21 @@
 """HIL speed: lockstep over the UDP bus (two processes) against the in-process simulation, in one run.
 
   bench/hil_ratio.py [--build-dir build/release] [--scenario s2] [--tf S] [--reps 5] [--bus udp:...]
-                     [--no-strace] [--strace-tf S] [--keep DIR]
+                     [--spin-us default,0] [--no-strace] [--strace-tf S] [--keep DIR] [--fifo PRIO] [--cpu LIST]
 
 Inside ONE private network namespace (the script re-runs itself under `unshare -n`, brings lo up and
 routes 224.0.0.0/4 to it; it refuses to run in a namespace with other interfaces), alternately, --reps times:
-  * lockstep: wmr-emulator + wmr-firmware (as scripts/run-main.sh and tests/runtime/hil_check.py start
-    them), wall time from starting the emulator to both having exited (their CSV logs included);
-  * in process: `wmr-sim --scenario S --wire-quantisation` (its log.csv and metrics.json included).
-Prints the median (and min/max) wall times, cycles per second and the ratio lockstep / in-process. The first
-lockstep run is merged (wmr-hil-log) and checked byte for byte against the in-process log.csv (a fast but
-wrong run is no result). Then, unless --no-strace, one more lockstep run of --strace-tf seconds under
-`strace -f -c` per process: system calls per cycle, total and by call (strace slows the run: no timing).
+  * in process: `wmr-sim --scenario S --wire-quantisation` (its log.csv and metrics.json included);
+  * lockstep, once per --spin-us variant: wmr-emulator + wmr-firmware (as scripts/run-main.sh and
+    tests/runtime/hil_check.py start them) with `--lockstep-spin-us N` on both ("default": no flag, the
+    programs' default; 0: block at once, no polling), wall time from starting the emulator to both having
+    exited (their CSV logs included).
+Prints the 1-minute load average over the run, the median (and min/max) wall times, cycles per second and
+the ratio lockstep / in-process per variant. Each variant's first lockstep run is merged (wmr-hil-log) and
+checked byte for byte against the in-process log.csv (a fast but wrong run is no result). Then, unless
+--no-strace, one more lockstep run of --strace-tf seconds per variant under `strace -f -c` per process:
+system calls per cycle, total and by call (strace slows the run: no timing; a spinning process makes
+many empty polls, so its counts there say little).
 Timing only: nothing here is a pass/fail test; exit status 1 only if a run fails or the logs differ.
 """
 import argparse
@@ -49,16 +53,22 @@ def enter_netns():
     os.execvpe(ns[0], ns + [sys.executable, os.path.abspath(__file__)] + sys.argv[1:], env)
 
 
-def pair_cmds(a, work, tf, wrap_emu=(), wrap_fw=()):
+def spin_args(spin):
+    """--lockstep-spin-us for both programs: "default" passes nothing (the programs' own default)."""
+    return [] if spin == "default" else ["--lockstep-spin-us", spin]
+
+
+def pair_cmds(a, work, tf, spin, wrap_emu=(), wrap_fw=()):
     emu = list(wrap_emu) + a.prio + [a.emu, "--bus", a.bus, "--mode", "lockstep", "--scenario", a.scenario, "--tf", str(tf),
-                            "--log", os.path.join(work, "plant.csv"), "--idle-timeout", "20", "--quiet"]
+                            "--log", os.path.join(work, "plant.csv"), "--idle-timeout", "20", "--quiet"] + spin_args(spin)
     fw = list(wrap_fw) + a.prio + [a.fw, "--bus", a.bus, "--mode", "lockstep", "--scenario", a.scenario, "--tf", str(tf),
-                          "--log", os.path.join(work, "firmware.csv"), "--stats", os.path.join(work, "fw_stats.json")]
+                          "--log", os.path.join(work, "firmware.csv"), "--stats", os.path.join(work, "fw_stats.json")
+                          ] + spin_args(spin)
     return emu, fw
 
 
-def run_pair(a, work, tf, wrap_emu=(), wrap_fw=()):
-    emu_cmd, fw_cmd = pair_cmds(a, work, tf, wrap_emu, wrap_fw)
+def run_pair(a, work, tf, spin, wrap_emu=(), wrap_fw=()):
+    emu_cmd, fw_cmd = pair_cmds(a, work, tf, spin, wrap_emu, wrap_fw)
     t0 = time.monotonic()
     emu = subprocess.Popen(emu_cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     fw = subprocess.run(fw_cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, timeout=900)
@@ -108,11 +118,11 @@ def parse_strace_c(path):
     return calls
 
 
-def strace_run(a, work, tf):
+def strace_run(a, work, tf, spin):
     cycles = int(round(tf / DT_S))
     so_emu = os.path.join(work, "strace_emu.txt")
     so_fw = os.path.join(work, "strace_fw.txt")
-    run_pair(a, work, tf, wrap_emu=["strace", "-f", "-c", "-o", so_emu], wrap_fw=["strace", "-f", "-c", "-o", so_fw])
+    run_pair(a, work, tf, spin, wrap_emu=["strace", "-f", "-c", "-o", so_emu], wrap_fw=["strace", "-f", "-c", "-o", so_fw])
     res = {}
     for name, path in (("firmware", so_fw), ("emulator", so_emu)):
         res[name] = parse_strace_c(path)
@@ -138,7 +148,16 @@ def main():
                          "code rather than the wake-up latency of a loaded machine")
     ap.add_argument("--cpu", default="", metavar="LIST",
                     help="run every measured program under taskset -c LIST (e.g. 1: both sides share one core)")
+    ap.add_argument("--spin-us", default="default,0", metavar="LIST",
+                    help="lockstep variants, each measured in every repetition: --lockstep-spin-us of both programs, "
+                         "'default' = their own default (default: default,0)")
     a = ap.parse_args()
+    spins = [x.strip() for x in a.spin_us.split(",") if x.strip()]
+    for x in spins:
+        if x != "default" and not (x.isdigit() and 0 <= int(x) <= 10000):
+            sys.exit("hil_ratio: --spin-us: '%s' is not 'default' or an integer in [0, 10000]" % x)
+    if not spins:
+        sys.exit("hil_ratio: --spin-us: empty list")
     a.prio = (["chrt", "-f", str(a.fifo)] if a.fifo > 0 else []) + (["taskset", "-c", a.cpu] if a.cpu else [])
     if a.bus.startswith("udp"):
         enter_netns()
@@ -155,28 +174,37 @@ def main():
     work = a.keep or tempfile.mkdtemp(prefix="wmr_hil_ratio_")
     os.makedirs(work, exist_ok=True)
     try:
-        lock, sim = [], []
+        lock, sim = {x: [] for x in spins}, []
+        load = [os.getloadavg()[0]]
         for i in range(a.reps):
-            lock.append(run_pair(a, work, tf))
             sim.append(run_sim(a, work, tf))
-            if i == 0:
-                rows = check_identical(a, work)
-                print("lockstep log.csv identical to wmr-sim --wire-quantisation (%d rows)" % rows)
-        ml, ms = statistics.median(lock), statistics.median(sim)
-        print("scenario %s, %d cycles, bus %s, %d repetitions (alternating)" % (a.scenario, cycles, a.bus, a.reps))
-        print("lockstep (2 processes): %s = %.0f cycles/s" % (fmt_stats(lock), cycles / ml))
+            for x in spins:
+                lock[x].append(run_pair(a, work, tf, x))
+                if i == 0:
+                    rows = check_identical(a, work)
+                    print("lockstep (spin %s) log.csv identical to wmr-sim --wire-quantisation (%d rows)" % (x, rows))
+            load.append(os.getloadavg()[0])
+        ms = statistics.median(sim)
+        print("scenario %s, %d cycles, bus %s, %d repetitions (alternating), 1-min load average %.2f .. %.2f" % (
+            a.scenario, cycles, a.bus, a.reps, min(load), max(load)))
         print("in process (wmr-sim):   %s = %.0f cycles/s" % (fmt_stats(sim), cycles / ms))
-        print("ratio lockstep / in-process (medians): %.2f" % (ml / ms))
+        for x in spins:
+            ml = statistics.median(lock[x])
+            print("lockstep, spin %-7s: %s = %.0f cycles/s" % (x, fmt_stats(lock[x]), cycles / ml))
+        for x in spins:
+            print("ratio lockstep / in-process (medians), spin %s: %.2f" % (x, statistics.median(lock[x]) / ms))
         if not a.no_strace and shutil.which("strace"):
-            n, res = strace_run(a, work, a.strace_tf)
-            total = 0
-            for name, calls in res.items():
-                s = sum(calls.values())
-                total += s
-                top = sorted(calls.items(), key=lambda kv: -kv[1])[:6]
-                print("syscalls %s: %.1f per cycle (%s)" % (
-                    name, s / n, ", ".join("%s %.2f" % (k, v / n) for k, v in top)))
-            print("syscalls per cycle, both processes: %.1f (strace -f -c, %d cycles, startup included)" % (total / n, n))
+            for x in spins:
+                n, res = strace_run(a, work, a.strace_tf, x)
+                total = 0
+                for name, calls in res.items():
+                    s = sum(calls.values())
+                    total += s
+                    top = sorted(calls.items(), key=lambda kv: -kv[1])[:6]
+                    print("syscalls %s (spin %s): %.1f per cycle (%s)" % (
+                        name, x, s / n, ", ".join("%s %.2f" % (k, v / n) for k, v in top)))
+                print("syscalls per cycle, both processes (spin %s): %.1f (strace -f -c, %d cycles, startup included)" % (
+                    x, total / n, n))
     finally:
         if a.keep is None:
             shutil.rmtree(work, ignore_errors=True)

@@ -4,6 +4,8 @@
 #include <array>
 #include <span>
 
+#include "hal/can/spin_wait.hpp"
+
 namespace wmr::runtime {
 
 namespace proto = hal::protocol;
@@ -252,7 +254,7 @@ LoopResult run_lockstep(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
       if (stop != nullptr && *stop != 0) return LoopResult::kStopped;
       std::int64_t wait = give_up - now;
       if (k == 0 && wait > options.startup_retry_ns) wait = options.startup_retry_ns;
-      const hal::ReceiveResult r = io.bus.receive(f, wait);
+      const hal::ReceiveResult r = hal::receive_spin_then_wait(io.bus, clock, f, wait, options.lockstep_spin_ns);
       if (r == hal::ReceiveResult::kOk) {
         seen |= cycle.drivers().answer_bits(f, k);
         ring.push(f);

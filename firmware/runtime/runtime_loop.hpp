@@ -48,6 +48,11 @@ struct LoopOptions {
   // fault (mode-off commands go out at once) and max_lockstep_timeouts in a row end the run.
   std::int64_t lockstep_timeout_ns = 1'000'000'000;
   std::uint64_t max_lockstep_timeouts = 3;     // consecutive; 0 = never give up
+  // Lockstep: poll the bus for up to this long before each blocking wait for the plant's answer
+  // (hal/can/spin_wait.hpp: no wake-up when the answer comes within it; bounded, yields the core).
+  // 0 = block at once. Never used in real time. It changes when frames are read, never which: results
+  // are identical with any value.
+  std::int64_t lockstep_spin_ns = 0;
   std::int64_t startup_retry_ns = 200'000'000;
   std::int64_t startup_timeout_ns = 30'000'000'000;
   bool send_sync = true;

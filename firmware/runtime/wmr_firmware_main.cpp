@@ -31,6 +31,7 @@
 #include "firmware/runtime/firmware_cycle.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
 #include "hal/can/bus_factory.hpp"
+#include "hal/can/spin_wait.hpp"
 #include "hal/clock/clock.hpp"
 #include "hal/util/json_writer.hpp"
 #include "hal/util/strict_number.hpp"
@@ -57,6 +58,8 @@ constexpr long long kCyclesMax = 500'000'000;           // 1e7 s at 50 Hz
 constexpr long long kPoseStaleMax = 1000;               // cycles (20 s)
 constexpr long long kLockstepTimeoutMaxMs = 3'600'000;  // 1 h (x 1e6 ns: no overflow)
 constexpr long long kMaxLockstepTimeoutsMax = 1'000'000;
+constexpr long long kLockstepSpinMaxUs = hal::kMaxLockstepSpin_ns / 1000;  // 10 ms
+constexpr long long kLockstepSpinDefaultUs = 100;  // covers the emulator's half of a cycle (bench/hil_ratio.py)
 constexpr double kMaxSpeedMin_mps = 0.1;
 constexpr double kMaxSpeedMax_mps = 100.0;
 
@@ -66,7 +69,7 @@ void usage() {
                "                    [--mode realtime|lockstep] [--scenario fig3|s1|s2]\n"
                "                    [--controller sofbc|ofbc] [--nu X] [--command-limit V] [--tf SECONDS | --cycles N]\n"
                "                    [--log FILE] [--stats FILE] [--pose-stale N] [--lockstep-timeout-ms N]\n"
-               "                    [--max-lockstep-timeouts N] [--max-speed MPS] [--no-telemetry]\n"
+               "                    [--max-lockstep-timeouts N] [--lockstep-spin-us N] [--max-speed MPS] [--no-telemetry]\n"
                "                    [--sched-fifo PRIO] [--mlockall] [--cpu N] [--quiet]\n"
                "  SPEC: %s (or [bus] interface of the config)\n"
                "  --config FILE              robot configuration (configs/README.md); --scenario NAME = configs/paper/NAME.ini\n"
@@ -82,6 +85,9 @@ void usage() {
                "  --lockstep-timeout-ms N    lockstep wait for the plant, in [1, 3600000] ms (default 1000)\n"
                "  --max-lockstep-timeouts N  lockstep timeouts in a row before exit 3, in [0, 1000000]\n"
                "                             (0 = never give up; default 3)\n"
+               "  --lockstep-spin-us N       lockstep: poll for the plant's answer up to N us before blocking,\n"
+               "                             in [0, 10000] (0 = block at once; default 100; 0 under --sched-fifo;\n"
+               "                             real time never polls)\n"
                "  --max-speed MPS            pose plausibility: max speed of P_0, in [0.1, 100] m/s (default 5)\n"
                "  --sched-fifo PRIO          SCHED_FIFO priority, in [1, 99]\n"
                "  --cpu N                    pin to CPU N, in [0, %d]\n"
@@ -221,6 +227,7 @@ int main(int argc, char** argv) {
   long long pose_stale = 3;
   long long lockstep_timeout_ms = 1000;
   long long max_lockstep_timeouts = 3;
+  long long lockstep_spin_us = kLockstepSpinDefaultUs;
   double max_speed_mps = supervisor::SupervisorConfig{}.max_speed_mps;
   long long fifo_prio = -1;
   long long cpu = -1;
@@ -286,6 +293,8 @@ int main(int argc, char** argv) {
       ok = have_timeout = util::take_int(kProg, a, value(), 1, kLockstepTimeoutMaxMs, lockstep_timeout_ms);
     } else if (is("--max-lockstep-timeouts")) {
       ok = have_max_timeouts = util::take_int(kProg, a, value(), 0, kMaxLockstepTimeoutsMax, max_lockstep_timeouts);
+    } else if (is("--lockstep-spin-us")) {
+      ok = util::take_int(kProg, a, value(), 0, kLockstepSpinMaxUs, lockstep_spin_us);
     } else if (is("--max-speed")) {
       ok = have_max_speed = util::take_double(kProg, a, value(), kMaxSpeedMin_mps, kMaxSpeedMax_mps, max_speed_mps);
     } else if (is("--sched-fifo")) {
@@ -485,6 +494,9 @@ int main(int argc, char** argv) {
   lockstep_timeout_ms = rc.lockstep_timeout_ms;
   lo.lockstep_timeout_ns = lockstep_timeout_ms * 1'000'000LL;  // <= 3.6e12 ns: no overflow
   lo.max_lockstep_timeouts = static_cast<std::uint64_t>(rc.max_lockstep_timeouts);
+  // Polling for the answer never blocks: under --sched-fifo it would starve the emulator on a shared core
+  // and run into RLIMIT_RTTIME (set below), so a SCHED_FIFO firmware always blocks at once.
+  lo.lockstep_spin_ns = fifo_prio > 0 ? 0 : lockstep_spin_us * 1000;
   if (cycles > 0) {
     lo.cycles = static_cast<std::uint64_t>(cycles);
   } else if (tf_s > 0.0) {

@@ -7,6 +7,7 @@
 #include <span>
 
 #include "firmware/runtime/pose_wire.hpp"
+#include "hal/can/spin_wait.hpp"
 
 namespace wmr::sim::node {
 
@@ -333,7 +334,21 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
   std::int64_t cmd_deadline = 0;
   double cmd_V[2] = {0.0, 0.0};
 
+  // The row of a finished step goes to the row sink (the log) only after the answer to the next Sync went
+  // out (or when the loop waits for nothing / ends): formatting it is then off the lockstep's critical path
+  // (the firmware is busy with that answer meanwhile). The rows, their order and the file are the same.
+  bool row_pending = false;
+  const auto emit_row = [&] {
+    if (row_pending && row_sink_) row_sink_(rows_.back());
+    row_pending = false;
+  };
+  struct EmitAtExit {
+    const decltype(emit_row)& emit;
+    ~EmitAtExit() { emit(); }
+  } emit_at_exit{emit_row};
+
   auto finish_step = [&](bool timed_out) {
+    emit_row();  // the previous step's row first (a step finished without an answer in between)
     const double t = static_cast<double>(k) * options_.period_s;
     for (int i = 0; i < 2; ++i) {
       if ((cmd_mask & (1U << i)) != 0U) {
@@ -356,7 +371,7 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
     row.u_as_V = plant_.saturate(u);
     integrate(options_.period_s, u);
     rows_.push_back(row);
-    if (row_sink_) row_sink_(row);
+    row_pending = true;
     ++k;
     waiting_cmd = false;
     idle_deadline = clock.now_ns() + idle_ns;
@@ -372,11 +387,15 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
   while (stop == nullptr || *stop == 0) {
     if (options_.steps > 0 && k >= options_.steps) return 0;
     hal::CanFrame f;
-    const hal::ReceiveResult r = bus.receive(f, kPoll_ns);
+    const hal::ReceiveResult r = hal::receive_spin_then_wait(bus, clock, f, kPoll_ns, options_.lockstep_spin_ns);
     const std::int64_t now = clock.now_ns();
     if (r == hal::ReceiveResult::kError) return 1;
     if (r == hal::ReceiveResult::kRejected) ++counters_.rx_rejected;
     if (r != hal::ReceiveResult::kOk) {
+      if (r == hal::ReceiveResult::kTimeout) {
+        emit_row();
+        if (idle_hook_) idle_hook_();
+      }
       if (waiting_cmd && now >= cmd_deadline) {
         finish_step(true);
       } else if (!waiting_cmd && now >= idle_deadline) {
@@ -415,6 +434,7 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
       }
       build_answer(k, static_cast<double>(k) * options_.period_s, answer, row);
       send_all(bus, answer);
+      emit_row();
       waiting_cmd = true;
       cmd_mask = 0;
       cmd_deadline = now + cmd_ns;
@@ -453,6 +473,7 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
       }
       build_answer(k, static_cast<double>(k) * options_.period_s, answer, row);
       send_all(bus, answer);
+      emit_row();
       waiting_cmd = true;
       cmd_mask = 0;
       cmd_deadline = now + cmd_ns;
@@ -631,7 +652,8 @@ constexpr const char* kPlantCsvHeader =
     "k,t_s,x0_m,y0_m,phi_rad,v1_mps,v2_radps,y1_true_m,y2_true_m,yd1_m,yd2_m,e1_m,e2_m,u_cmd1_V,u_cmd2_V,"
     "u_as1_V,u_as2_V,pose_sent,status_r,status_l,estop\n";
 
-bool put_plant_csv_row(std::FILE* f, const EmulatorRow& r) {
+// The row's length in bytes, < 0 on a write error (fprintf's result).
+int put_plant_csv_row(std::FILE* f, const EmulatorRow& r) {
   return std::fprintf(f,
                       "%llu,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,"
                       "%.17g,%d,%u,%u,%d\n",
@@ -639,7 +661,7 @@ bool put_plant_csv_row(std::FILE* f, const EmulatorRow& r) {
                       r.y_true_m(0), r.y_true_m(1), r.yd_m(0), r.yd_m(1), r.e_m(0), r.e_m(1), r.u_cmd_V(0),
                       r.u_cmd_V(1), r.u_as_V(0), r.u_as_V(1), r.pose_sent ? 1 : 0,
                       static_cast<unsigned>(r.status_bits_r), static_cast<unsigned>(r.status_bits_l),
-                      r.estop ? 1 : 0) > 0;
+                      r.estop ? 1 : 0);
 }
 }  // namespace
 
@@ -647,24 +669,54 @@ bool write_plant_csv(const std::string& path, const std::vector<EmulatorRow>& ro
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) return false;
   bool ok = std::fputs(kPlantCsvHeader, f) >= 0;
-  for (const EmulatorRow& r : rows) ok = put_plant_csv_row(f, r) && ok;
+  for (const EmulatorRow& r : rows) ok = put_plant_csv_row(f, r) > 0 && ok;
   return std::fclose(f) == 0 && ok;
 }
 
 PlantCsvStream::~PlantCsvStream() { (void)close(); }
 
 bool PlantCsvStream::open(const std::string& path) {
+  (void)close();
   f_ = std::fopen(path.c_str(), "w");
   if (f_ == nullptr) return false;
+  buffer_.assign(kBufferBytes, '\0');
+  std::setvbuf(f_, buffer_.data(), _IOFBF, buffer_.size());  // before any I/O (C11 7.21.5.6)
+  have_last_ = false;
+  pending_bytes_ = 0;
+  flushes_ = 0;
+  // The header at once: a reader sees a valid (empty) CSV from the start.
   ok_ = std::fputs(kPlantCsvHeader, f_) >= 0 && std::fflush(f_) == 0;
   return ok_;
 }
 
 bool PlantCsvStream::write(const EmulatorRow& r) {
   if (f_ == nullptr) return false;
-  // Every row goes to the kernel at once (one write(2) per 20 ms period): a SIGKILL, a crash or a
-  // firmware that dies while the emulator waits loses nothing, and every fault transition is on disk.
-  ok_ = put_plant_csv_row(f_, r) && std::fflush(f_) == 0 && ok_;
+  const int n = put_plant_csv_row(f_, r);
+  ok_ = n > 0 && ok_;
+  pending_bytes_ += n > 0 ? static_cast<std::size_t>(n) : kMaxLineBytes;
+  const bool transition = have_last_ && (r.status_bits_r != last_status_r_ || r.status_bits_l != last_status_l_ ||
+                                         r.estop != last_estop_ || r.pose_sent != last_pose_sent_);
+  if (!have_last_) last_flush_t_s_ = r.t_s;
+  const bool full = pending_bytes_ + kMaxLineBytes > kBufferBytes;  // the next row might not fit
+  have_last_ = true;
+  last_status_r_ = r.status_bits_r;
+  last_status_l_ = r.status_bits_l;
+  last_estop_ = r.estop;
+  last_pose_sent_ = r.pose_sent;
+  if (transition || full || r.t_s - last_flush_t_s_ >= kFlushEvery_s) {
+    last_flush_t_s_ = r.t_s;
+    return flush();
+  }
+  return ok_;
+}
+
+bool PlantCsvStream::flush() {
+  if (f_ == nullptr) return ok_;
+  if (pending_bytes_ > 0) {
+    ok_ = std::fflush(f_) == 0 && ok_;
+    ++flushes_;
+    pending_bytes_ = 0;
+  }
   return ok_;
 }
 
@@ -672,6 +724,8 @@ bool PlantCsvStream::close() {
   if (f_ == nullptr) return ok_;
   ok_ = std::fclose(f_) == 0 && ok_;
   f_ = nullptr;
+  buffer_.clear();
+  buffer_.shrink_to_fit();
   return ok_;
 }
 

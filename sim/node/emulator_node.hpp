@@ -56,6 +56,9 @@ struct EmulatorOptions {
   double watchdog_s = 0.1;        // driver command watchdog
   double idle_timeout_s = 30.0;   // lockstep: give up when no Sync arrives for this long
   double command_timeout_s = 1.0; // lockstep: integrate without fresh commands after this long (watchdog rules)
+  // Lockstep: poll the bus up to this long before each blocking wait (hal/can/spin_wait.hpp: the firmware's
+  // commands are taken without a wake-up when they come within it). 0 = block at once. Same results with any.
+  std::int64_t lockstep_spin_ns = 0;
   std::int32_t ticks_per_rev = 4096;
   // Fault injection (times on the emulator's clock: t_k in lockstep, seconds since start in realtime).
   double pose_stop_s = -1.0;      // no pose frames for t in [pose_stop_s, pose_resume_s)
@@ -140,6 +143,9 @@ class Emulator {
   [[nodiscard]] const sim::drivers::Cia402Node* cia402() const { return cia402_ ? &*cia402_ : nullptr; }
   // Called with every row as soon as it is complete (wmr-emulator streams its log through it).
   void set_row_sink(std::function<void(const EmulatorRow&)> sink) { row_sink_ = std::move(sink); }
+  // Lockstep: called whenever a wait for the firmware passed with nothing on the bus (~100 ms of silence),
+  // e.g. to flush a buffered log while a lost firmware is waited for.
+  void set_idle_hook(std::function<void()> hook) { idle_hook_ = std::move(hook); }
 
  private:
   struct Driver {
@@ -180,6 +186,7 @@ class Emulator {
   bool reset_sent_ = false;
   std::uint8_t pose_counter_ = 0;
   std::function<void(const EmulatorRow&)> row_sink_;
+  std::function<void()> idle_hook_;
   std::optional<sim::drivers::VescNode> vesc_;
   std::optional<sim::drivers::Cia402Node> cia402_;
   // cia402: frames a drive sent in reply to a frame (SDO responses, boot-up): sent at once.
@@ -200,22 +207,45 @@ class Emulator {
 // u_as1_V,u_as2_V,pose_sent,status_r,status_l,estop
 [[nodiscard]] bool write_plant_csv(const std::string& path, const std::vector<EmulatorRow>& rows);
 
-// The same CSV written while the emulator runs, each row flushed to the kernel as soon as it is complete
-// (a killed emulator leaves every finished period on disk). write()/close() return false once any
-// write failed.
+// The same CSV written while the emulator runs, buffered as the firmware's log (firmware/runtime/cycle_log.hpp):
+// flushed to the kernel after the row of every period whose t_s is >= kFlushEvery_s past the last flush,
+// after every row whose status bits, EStop or pose_sent differ from the previous row's (a fault transition
+// is on disk at once), whenever fewer than kMaxLineBytes are left in the buffer (stdio never writes out a
+// full buffer in the middle of a line) and on flush() / close(). So the file only ever ends at a line
+// boundary: a SIGKILL loses at most the last second of rows, never cuts one. One flush is one write(2) of
+// ~20 KB at 50 Hz instead of one per period. write()/flush()/close() return false once any write failed.
 class PlantCsvStream {
  public:
+  static constexpr double kFlushEvery_s = 1.0;        // emulator time between flushes at most
+  static constexpr std::size_t kBufferBytes = 64U * 1024U;
+  // Longest possible row: k (20 digits), 16 doubles of at most 24 characters (%.17g), 4 small integers,
+  // 20 commas and the newline: 20 + 16 * 24 + 1 + 3 + 3 + 1 + 21 = 433 bytes.
+  static constexpr std::size_t kMaxLineBytes = 512U;
+  static_assert(kBufferBytes >= 2U * kMaxLineBytes);
+
   PlantCsvStream() = default;
   PlantCsvStream(const PlantCsvStream&) = delete;
   PlantCsvStream& operator=(const PlantCsvStream&) = delete;
   ~PlantCsvStream();
   [[nodiscard]] bool open(const std::string& path);
   bool write(const EmulatorRow& row);
+  // Everything written so far to the kernel (e.g. while the emulator waits for a silent firmware).
+  bool flush();
   [[nodiscard]] bool close();
+  [[nodiscard]] std::uint64_t flushes() const { return flushes_; }
 
  private:
   std::FILE* f_ = nullptr;
   bool ok_ = false;
+  bool have_last_ = false;
+  double last_flush_t_s_ = 0.0;
+  std::uint8_t last_status_r_ = 0;
+  std::uint8_t last_status_l_ = 0;
+  bool last_estop_ = false;
+  bool last_pose_sent_ = false;
+  std::size_t pending_bytes_ = 0;  // written into the buffer since the last flush
+  std::uint64_t flushes_ = 0;
+  std::vector<char> buffer_;       // the stdio buffer (setvbuf), kBufferBytes
 };
 // The counters as one JSON object (integers only), e.g. for the fault tests.
 // rx_wrong_id_format: the bus's BusCounters::rx_wrong_id_format (our ids in the extended id format, ignored).

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "hal/can/bus_factory.hpp"
+#include "hal/can/spin_wait.hpp"
 #include "hal/clock/clock.hpp"
 #include "hal/util/strict_number.hpp"
 #include "sim/config.hpp"
@@ -44,6 +45,8 @@ constexpr double kMinIdleTimeoutS = 0.1;
 constexpr double kMaxIdleTimeoutS = 86'400.0;
 constexpr double kMaxPoseXY_m = 1e6;
 constexpr double kMaxPosePhi_rad = 1e3;
+constexpr long long kLockstepSpinMaxUs = wmr::hal::kMaxLockstepSpin_ns / 1000;  // 10 ms
+constexpr long long kLockstepSpinDefaultUs = 100;  // covers the firmware's half of a cycle (bench/hil_ratio.py)
 
 void usage() {
   std::fprintf(stdout,
@@ -55,14 +58,17 @@ void usage() {
                "                    [--fault-at T] [--fault-clear T] [--fault-bits N] [--fault-driver 1|2|3]\n"
                "                    [--watchdog-ms N] [--idle-timeout S] [--quiet]\n"
                "                    [--applied-offset V] [--applied-offset-at T] [--applied-offset-driver 1|2|3]\n"
-               "                    [--stats FILE]\n"
+               "                    [--stats FILE] [--lockstep-spin-us N]\n"
                "  SPEC: %s\n"
                "  --tf S in [%g, %g]; event times (--pose-stop ... --fault-clear) T in [0, %g] s;\n"
                "  --fault-bits N in [0, 255]; --watchdog-ms N in [%g, %g]; --idle-timeout S in [%g, %g];\n"
                "  --initial-pose X,Y in [-%g, %g] m, PHI in [-%g, %g] rad; plant options: see wmr-sim --help.\n"
-               "  --log FILE is written row by row while running (flushed every period). Exit 2: usage error.\n",
+               "  --lockstep-spin-us N in [0, %lld]: lockstep, poll for the firmware's frames up to N us before\n"
+               "  blocking (0 = block at once; default %lld; real time never polls).\n"
+               "  --log FILE is written while running (flushed every second of plant time and at every fault\n"
+               "  transition: a kill never cuts a row). Exit 2: usage error.\n",
                wmr::hal::kBusSpecHelp, kMinTfS, kMaxTfS, kMaxEventTimeS, kMinWatchdogMs, kMaxWatchdogMs, kMinIdleTimeoutS, kMaxIdleTimeoutS,
-               kMaxPoseXY_m, kMaxPoseXY_m, kMaxPosePhi_rad, kMaxPosePhi_rad);
+               kMaxPoseXY_m, kMaxPoseXY_m, kMaxPosePhi_rad, kMaxPosePhi_rad, kLockstepSpinMaxUs, kLockstepSpinDefaultUs);
   std::fputs("  --driver-profile native|vesc|cia402  the motor drivers impersonated (default native)\n"
              "  --cia402-nodes R,L           CANopen node ids of the two CiA 402 drives, in [1, 127] (default 1,2)\n"
              "  --cia402-gear-ratio N        wheel torque / motor torque of the drives, in [1, 1000] (default 48)\n"
@@ -95,6 +101,7 @@ int main(int argc, char** argv) {
   Vec3 initial_pose = Vec3::Zero();
   bool have_initial_pose = false;
   sim::node::EmulatorOptions eo;
+  eo.lockstep_spin_ns = kLockstepSpinDefaultUs * 1000;
   struct Override {
     std::string option, key, value;
   };
@@ -298,6 +305,11 @@ int main(int argc, char** argv) {
     } else if (a == "--applied-offset-driver") {
       if (!util::take_int("wmr-emulator", "--applied-offset-driver", val().c_str(), 1, 3, eo.applied_offset_driver)) return 2;
     } else if (a == "--stats") stats_path = val();
+    else if (a == "--lockstep-spin-us") {
+      long long us = 0;
+      if (!util::take_int("wmr-emulator", "--lockstep-spin-us", val().c_str(), 0, kLockstepSpinMaxUs, us)) return 2;
+      eo.lockstep_spin_ns = us * 1000;
+    }
     else if (a == "-h" || a == "--help") {
       usage();
       return 0;
@@ -417,7 +429,8 @@ int main(int argc, char** argv) {
   // The reference only serves the log's y_d / e columns (the controller's own reference is in the firmware).
   const control::Trajectory trajectory = controller_config.trajectory;
   sim::node::Emulator emu(plant, trajectory, eo);
-  // The log is written while the plant runs (every row flushed at once): a killed emulator keeps it.
+  // The log is written while the plant runs (flushed every second of plant time, at every fault transition,
+  // when the firmware falls silent and at exit): a killed emulator keeps it up to the last second, never a cut row.
   sim::node::PlantCsvStream log;
   if (!log_path.empty()) {
     if (!log.open(log_path)) {
@@ -425,6 +438,7 @@ int main(int argc, char** argv) {
       return 1;
     }
     emu.set_row_sink([&log](const sim::node::EmulatorRow& row) { log.write(row); });
+    emu.set_idle_hook([&log] { log.flush(); });  // a silent firmware: the rows so far go to disk at once
   }
   hal::SteadyClock clock;
   const std::int64_t t0 = clock.now_ns();

@@ -256,6 +256,17 @@ def lockstep_emulator_lost(bins, work, procs, sig):
         fail("not driving before the emulator was lost")
     check_final_off(stop_record(rec, bus_log), "lockstep emulator %s" % signal.Signals(sig).name)
     print("firmware exited 3 %.2f s after the signal (3 timeouts of 0.2 s)" % dt)
+    if sig == signal.SIGKILL:
+        # The emulator's log is buffered (flushed every second of plant time): the killed one left whole rows,
+        # up to at least its flush at t >= 1 s (the firmware had run >= 100 cycles, 2 s).
+        with open(os.path.join(work, "plant.csv")) as f:
+            text = f.read()
+        if not text.endswith("\n"):
+            fail("the killed emulator's log ends in a cut row")
+        last = text.splitlines()[-1].split(",")
+        if len(last) != 21 or float(last[1]) < 1.0:
+            fail("the killed emulator's log ends at %s (expected a flush at >= 1 s of plant time)" % last[:2])
+        print("killed emulator's log: %d whole rows, the last at t = %s s" % (text.count("\n") - 1, last[1]))
     if sig == signal.SIGSTOP:
         emu.send_signal(signal.SIGCONT)
         rc, _, err = wait(emu, 30, "wmr-emulator after SIGCONT")
