@@ -191,7 +191,10 @@ OpenStatus UdpMulticastBus::open(const UdpMulticastConfig& config) {
   }
   socklen_t len = sizeof tx_local_;
   if (getsockname(tx_fd_, &tx_local_.sa, &len) != 0) return fail(OpenStatus::kConfigError);
-  kernel_echo_filter_ = config.kernel_echo_filter && attach_echo_filter();
+  // The id part needs the echo part (one program per socket); without the echo filter both stay in user space.
+  const bool id_filter = config.kernel_id_filter && filter_count_ > 0;
+  kernel_echo_filter_ = config.kernel_echo_filter && attach_echo_filter(id_filter);
+  kernel_id_filter_ = kernel_echo_filter_ && id_filter;
 
   for (std::size_t i = 0; i < kRxBatch; ++i) {
     rx_iov_[i] = iovec{rx_slots_[i].data(), rx_slots_[i].size()};
@@ -211,49 +214,143 @@ OpenStatus UdpMulticastBus::open(const UdpMulticastConfig& config) {
   return OpenStatus::kOk;
 }
 
-// Classic BPF on the rx socket: drop datagrams whose source port and address are our tx socket's. On a
-// UDP socket the filter runs with the packet data starting at the UDP header (offset 0: source port) and
-// the IP header reachable at SKF_NET_OFF (IPv4 source at +12, IPv6 source at +8..+23). BPF loads convert
-// from network byte order, so the constants are in host order.
-bool UdpMulticastBus::attach_echo_filter() {
+// Classic BPF on the rx socket, two parts:
+//  1. own echoes: drop datagrams whose source port and address are our tx socket's. On a UDP socket the
+//     filter runs with the packet data starting at the UDP header (offset 0: source port) and the IP header
+//     reachable at SKF_NET_OFF (IPv4 source at +12, IPv6 source at +8..+23).
+//  2. with rx ids (and config.kernel_id_filter): drop standard, non-error data frames whose id is not listed,
+//     read at the fixed offsets python-can's (and our) msgpack encoding gives them (udp_wire.hpp: fixmap 11,
+//     "timestamp" float64, "arbitration_id" fixint / uint8 / uint16, "is_extended_id", "is_remote_frame",
+//     "is_error_frame"). Only a datagram whose layout is recognised and at least kIdFilterMinBytes long is
+//     dropped; anything else (another encoder's key order, junk, an extended or error frame, a short
+//     datagram) goes on to receive(), whose decoder and user-space filter stay the authority (and count
+//     rx_rejected / rx_wrong_id_format as before). Such a frame costs no receive() and no system call.
+// BPF loads convert from network byte order, so the constants are in host order. Out-of-range loads would
+// drop the datagram (cBPF returns 0), hence the length check before any payload load.
+bool UdpMulticastBus::attach_echo_filter(bool id_filter) {
   constexpr std::uint32_t kAccept = 0xFFFFFFFFU;  // keep the whole datagram
   constexpr std::uint32_t kDrop = 0;
   constexpr std::int32_t kV4Source = 12;
   constexpr std::int32_t kV6Source = 8;
   constexpr std::size_t kV6Words = 4;
-  constexpr std::size_t kMaxInsns = 2 + 2 * kV6Words + 2;
+  // The msgpack layout, as offsets from the UDP header (8 bytes) (udp_wire.cpp encode()).
+  constexpr std::uint32_t kP = 8;                    // UDP payload
+  constexpr std::uint32_t kMapOff = kP + 0;          // 0x8b: fixmap of 11
+  constexpr std::uint32_t kTsKeyOff = kP + 1;        // 0xa9 "timestamp"
+  constexpr std::uint32_t kTsValOff = kP + 11;       // 0xcb float64
+  constexpr std::uint32_t kIdKeyOff = kP + 20;       // 0xae "arbitration_id"
+  constexpr std::uint32_t kIdValOff = kP + 35;       // fixint | 0xcc u8 | 0xcd u16 (X = its length)
+  constexpr std::uint32_t kExtKeyOff = kIdValOff;    // + X: 0xae "is_extended_id"
+  constexpr std::uint32_t kExtValOff = kExtKeyOff + 15;     // + X: 0xc2 false
+  constexpr std::uint32_t kRtrKeyOff = kExtKeyOff + 16;     // + X: 0xaf "is_remote_frame"
+  constexpr std::uint32_t kErrKeyOff = kExtKeyOff + 33;     // + X: 0xae "is_error_frame"
+  constexpr std::uint32_t kErrValOff = kExtKeyOff + 48;     // + X: 0xc2 false
+  constexpr std::uint32_t kIdFilterMinBytes = kErrValOff + 3 + 1;  // X <= 3
+  constexpr std::size_t kMaxInsns = 2 + 2 * kV6Words + 2 + 48 + kUdpMaxFilterIds;
   std::array<sock_filter, kMaxInsns> code{};
   std::size_t n = 0;
   const auto stmt = [&](std::uint16_t op, std::uint32_t k) { code[n++] = sock_filter{op, 0, 0, k}; };
   const auto load_net_word = [&](std::int32_t off) {
     stmt(BPF_LD | BPF_W | BPF_ABS, static_cast<std::uint32_t>(SKF_NET_OFF + off));
   };
-  // Jumps "if not equal: accept" are patched once the accept instruction's index is known.
-  std::array<std::size_t, 1 + kV6Words> to_accept{};
-  std::size_t jumps = 0;
-  const auto jne_accept = [&](std::uint32_t k) {
-    to_accept[jumps++] = n;
-    code[n++] = sock_filter{BPF_JMP | BPF_JEQ | BPF_K, 0, 0, k};
+  // Forward jumps to labels whose index is known only at the end: accept, drop, and a few local ones.
+  enum Label : std::uint8_t { kLAccept = 0, kLDrop, kLIdPart, kLNotFix, kLNotU8, kLExt, kLabels };
+  std::array<std::size_t, kLabels> at{};
+  struct Jump {
+    std::size_t insn;
+    Label target;
+    bool on_true;
   };
+  std::array<Jump, kMaxInsns> jumps{};
+  std::size_t n_jumps = 0;
+  const auto jump_if = [&](std::uint16_t op, std::uint32_t k, Label target, bool on_true) {
+    jumps[n_jumps++] = Jump{n, target, on_true};
+    code[n++] = sock_filter{static_cast<std::uint16_t>(BPF_JMP | op | BPF_K), 0, 0, k};
+  };
+  const auto jne = [&](std::uint32_t k, Label target) { jump_if(BPF_JEQ, k, target, false); };
+  const auto jeq = [&](std::uint32_t k, Label target) { jump_if(BPF_JEQ, k, target, true); };
+  const auto jump = [&](Label target) {
+    jumps[n_jumps++] = Jump{n, target, true};
+    code[n++] = sock_filter{BPF_JMP | BPF_JA, 0, 0, 0};
+  };
+  const auto ldb = [&](std::uint32_t off) { stmt(BPF_LD | BPF_B | BPF_ABS, off); };
+  const auto ldb_x = [&](std::uint32_t off) { stmt(BPF_LD | BPF_B | BPF_IND, off); };
+
+  // 1. Own echoes: not ours -> the id part.
+  const Label not_ours = id_filter ? kLIdPart : kLAccept;
   stmt(BPF_LD | BPF_H | BPF_ABS, 0);  // UDP source port
   if (family_ == AF_INET6) {
-    jne_accept(ntohs(tx_local_.v6.sin6_port));
+    jne(ntohs(tx_local_.v6.sin6_port), not_ours);
     for (std::size_t w = 0; w < kV6Words; ++w) {
       std::uint32_t word = 0;
       std::memcpy(&word, &tx_local_.v6.sin6_addr.s6_addr[4 * w], sizeof word);
       load_net_word(kV6Source + static_cast<std::int32_t>(4 * w));
-      jne_accept(ntohl(word));
+      jne(ntohl(word), not_ours);
     }
   } else {
-    jne_accept(ntohs(tx_local_.v4.sin_port));
+    jne(ntohs(tx_local_.v4.sin_port), not_ours);
     load_net_word(kV4Source);
-    jne_accept(ntohl(tx_local_.v4.sin_addr.s_addr));
+    jne(ntohl(tx_local_.v4.sin_addr.s_addr), not_ours);
   }
+  jump(kLDrop);
+  // 2. The id of a standard data frame.
+  if (id_filter) {
+    at[kLIdPart] = n;
+    stmt(BPF_LD | BPF_W | BPF_LEN, 0);
+    jump_if(BPF_JGE, kIdFilterMinBytes, kLAccept, false);  // shorter: receive() decides
+    ldb(kMapOff);
+    jne(0x8B, kLAccept);
+    ldb(kTsKeyOff);
+    jne(0xA9, kLAccept);
+    ldb(kTsValOff);
+    jne(0xCB, kLAccept);
+    ldb(kIdKeyOff);
+    jne(0xAE, kLAccept);
+    ldb(kIdValOff);
+    jump_if(BPF_JGE, 0x80, kLNotFix, true);
+    stmt(BPF_ST, 0);  // M[0] = id (positive fixint)
+    stmt(BPF_LDX | BPF_W | BPF_IMM, 1);
+    jump(kLExt);
+    at[kLNotFix] = n;
+    jne(0xCC, kLNotU8);
+    ldb(kIdValOff + 1);
+    stmt(BPF_ST, 0);
+    stmt(BPF_LDX | BPF_W | BPF_IMM, 2);
+    jump(kLExt);
+    at[kLNotU8] = n;
+    jne(0xCD, kLAccept);  // uint32: an extended id, receive() counts it
+    stmt(BPF_LD | BPF_H | BPF_ABS, kIdValOff + 1);
+    stmt(BPF_ST, 0);
+    stmt(BPF_LDX | BPF_W | BPF_IMM, 3);
+    at[kLExt] = n;
+    ldb_x(kExtKeyOff);
+    jne(0xAE, kLAccept);
+    ldb_x(kExtValOff);
+    jne(0xC2, kLAccept);  // extended: receive() (rx_wrong_id_format)
+    ldb_x(kRtrKeyOff);
+    jne(0xAF, kLAccept);
+    ldb_x(kErrKeyOff);
+    jne(0xAE, kLAccept);
+    ldb_x(kErrValOff);
+    jne(0xC2, kLAccept);  // error frames are always delivered
+    stmt(BPF_LD | BPF_MEM, 0);
+    for (std::size_t i = 0; i < filter_count_; ++i) jeq(filter_[i], kLAccept);
+    jump(kLDrop);
+  }
+  at[kLDrop] = n;
   stmt(BPF_RET | BPF_K, kDrop);
-  const std::size_t accept = n;
+  at[kLAccept] = n;
   stmt(BPF_RET | BPF_K, kAccept);
-  for (std::size_t j = 0; j < jumps; ++j) {
-    code[to_accept[j]].jf = static_cast<std::uint8_t>(accept - to_accept[j] - 1);
+  for (std::size_t j = 0; j < n_jumps; ++j) {
+    const Jump& jp = jumps[j];
+    const std::size_t off = at[jp.target] - jp.insn - 1;
+    if ((code[jp.insn].code & BPF_OP(0xFF)) == BPF_JA) {
+      code[jp.insn].k = static_cast<std::uint32_t>(off);
+    } else if (jp.on_true) {
+      code[jp.insn].jt = static_cast<std::uint8_t>(off);
+    } else {
+      code[jp.insn].jf = static_cast<std::uint8_t>(off);
+    }
   }
   sock_fprog prog{};
   prog.len = static_cast<unsigned short>(n);
@@ -268,6 +365,7 @@ void UdpMulticastBus::close() {
   tx_fd_ = -1;
   tx_local_ = SockAddr{};
   kernel_echo_filter_ = false;
+  kernel_id_filter_ = false;
   blocking_wait_ = false;
   rx_next_ = 0;
   rx_count_ = 0;

@@ -21,8 +21,9 @@
 // (truncated; python-can's classic frames are < 200 bytes, ours 164 at most).
 // Receive timestamps: SO_TIMESTAMPNS, CLOCK_REALTIME ns. Malformed, FD or inconsistent datagrams are
 // counted in rx_rejected and receive() returns kRejected; nothing crashes on any input.
-// Optional user-space id filter (python-can also filters in user space): frames whose id is not listed
-// are dropped silently (counted in filtered()).
+// Optional id filter (python-can filters in user space): frames whose id is not listed are dropped
+// silently: in the kernel by the same socket filter where it recognises python-can's layout (a standard,
+// non-error data frame; kernel_id_filter()), else in receive() (counted in filtered()).
 // No heap: buffers are members; no exceptions.
 #pragma once
 
@@ -62,6 +63,9 @@ struct UdpMulticastConfig {
   std::span<const std::uint32_t> rx_ids{};  // standard ids to accept; empty = all
   int rcvbuf_bytes = 1 << 20;               // requested SO_RCVBUF (the kernel may cap it)
   bool kernel_echo_filter = true;           // drop our own echoes with a socket filter (false: in user space)
+  // With rx_ids: the same filter also drops standard data frames with other ids whose python-can layout
+  // it recognises (false, or without the echo filter: only the user-space filter, counted in filtered()).
+  bool kernel_id_filter = true;
 };
 
 // Parses the channel (the part after "udp:" / "udp_multicast:"):
@@ -93,6 +97,9 @@ class UdpMulticastBus final : public CanBus {
   [[nodiscard]] std::uint64_t echoes_dropped() const { return echoes_dropped_; }
   // Whether the kernel drops our own echoes (socket filter attached).
   [[nodiscard]] bool kernel_echo_filter() const { return kernel_echo_filter_; }
+  // Whether the kernel also drops frames with ids not in rx_ids (those are then not counted in filtered()).
+  [[nodiscard]] bool kernel_id_filter() const { return kernel_id_filter_; }
+  // Frames dropped by the user-space id filter (the ones the kernel filter did not recognise).
   [[nodiscard]] std::uint64_t filtered() const { return filtered_; }
   // Whether the kernel stamps received frames (SO_TIMESTAMPNS); without it timestamp_ns is 0 (qemu-user).
   [[nodiscard]] bool kernel_timestamps() const { return kernel_timestamps_; }
@@ -108,7 +115,7 @@ class UdpMulticastBus final : public CanBus {
   };
   [[nodiscard]] bool accepted(std::uint32_t id, bool extended) const;
   [[nodiscard]] bool is_own(const SockAddr& from) const;
-  [[nodiscard]] bool attach_echo_filter();
+  [[nodiscard]] bool attach_echo_filter(bool id_filter);
   // One recvmmsg() into the rx slots; flags MSG_DONTWAIT (poll) or MSG_WAITFORONE (blocking wait of at
   // most kRxWaitSlice_ns). Returns the datagram count, or -1 with errno.
   int fetch(int flags);
@@ -120,6 +127,7 @@ class UdpMulticastBus final : public CanBus {
   sa_family_t family_ = AF_INET;
   SockAddr tx_local_{};
   bool kernel_echo_filter_ = false;
+  bool kernel_id_filter_ = false;
   bool blocking_wait_ = false;  // rx socket is blocking with SO_RCVTIMEO = kRxWaitSlice_ns
   std::array<std::uint32_t, kUdpMaxFilterIds> filter_{};
   std::size_t filter_count_ = 0;

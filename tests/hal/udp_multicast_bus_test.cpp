@@ -14,6 +14,7 @@
 
 #include "hal/can/bus_factory.hpp"
 #include "hal/can/udp_multicast_bus.hpp"
+#include "hal/can/udp_wire.hpp"
 #include "netns_guard.hpp"
 
 using namespace wmr::hal;
@@ -238,20 +239,63 @@ TEST_F(UdpBusTest, MalformedDatagramsAreRejectedAndCounted) {
   EXPECT_EQ(rx.counters().rx_ok, 1U);
 }
 
-// The user-space id filter drops ids not listed (silently, counted in filtered()).
+// The id filter drops ids not listed, silently: in the kernel (the socket filter reads the id where
+// python-can's layout puts it), or with kernel_id_filter = false in receive() (counted in filtered()).
 TEST_F(UdpBusTest, IdFilterKeepsOnlyListedIds) {
   static constexpr std::uint32_t kIds[] = {0x300, 0x301};
+  for (const bool in_kernel : {true, false}) {
+    SCOPED_TRACE(in_kernel ? "kernel id filter" : "user-space id filter");
+    UdpMulticastConfig c = config();
+    c.rx_ids = kIds;
+    c.kernel_id_filter = in_kernel;
+    UdpMulticastBus rx, tx;
+    ASSERT_EQ(rx.open(c), OpenStatus::kOk);
+    ASSERT_EQ(tx.open(config()), OpenStatus::kOk);
+    if (in_kernel && !rx.kernel_id_filter()) GTEST_SKIP() << "no SO_ATTACH_FILTER here";
+    EXPECT_EQ(rx.kernel_id_filter(), in_kernel);
+    ASSERT_EQ(tx.send(make(0x201, 1)), SendResult::kOk);
+    ASSERT_EQ(tx.send(make(0x301, 2)), SendResult::kOk);
+    CanFrame got;
+    ASSERT_EQ(rx.receive(got, 1000 * kMs), ReceiveResult::kOk);
+    EXPECT_EQ(got.id, 0x301U);
+    EXPECT_EQ(rx.filtered(), in_kernel ? 0U : 1U);
+  }
+}
+
+// The kernel id filter drops only what it recognises as a standard, non-error data frame with an unlisted
+// id (fixint, uint8 and uint16 ids); extended frames (rx_wrong_id_format), error frames, junk and short
+// datagrams still reach receive(), which decodes, counts and filters them as without it.
+TEST_F(UdpBusTest, KernelIdFilterDropsOnlyRecognisedForeignStandardFrames) {
+  static constexpr std::uint32_t kIds[] = {0x001, 0x201};
   UdpMulticastConfig c = config();
   c.rx_ids = kIds;
   UdpMulticastBus rx, tx;
   ASSERT_EQ(rx.open(c), OpenStatus::kOk);
   ASSERT_EQ(tx.open(config()), OpenStatus::kOk);
-  ASSERT_EQ(tx.send(make(0x201, 1)), SendResult::kOk);
-  ASSERT_EQ(tx.send(make(0x301, 2)), SendResult::kOk);
+  if (!rx.kernel_id_filter()) GTEST_SKIP() << "no SO_ATTACH_FILTER here";
+  CanFrame ext = make(0x001, 3);
+  ext.extended = true;  // python-can's Message() default: our EStop id in the wrong format
+  CanFrame err = make(0x040, 4);
+  err.error = true;
+  CanFrame remote = make(0x7FE, 5);
+  remote.rtr = true;
+  const CanFrame frames[] = {make(0x002, 1), make(0x0FF, 2), make(0x7FF, 3), remote, ext, err, make(0x201, 6)};
+  for (const CanFrame& f : frames) ASSERT_EQ(tx.send(f), SendResult::kOk);
+  std::uint8_t wire[kTxSlotBytes];
+  const std::size_t len = udp_wire::encode(make(0x300, 7), 0.0, wire, sizeof wire);
+  ASSERT_GT(len, 60U);
+  send_raw(std::vector<std::uint8_t>(wire, wire + 60));  // a foreign id, too short to judge: receive() rejects it
   CanFrame got;
+  ASSERT_EQ(rx.receive(got, 1000 * kMs), ReceiveResult::kOk);  // 0x002, 0x0FF, 0x7FF, the remote frame: dropped
+  EXPECT_TRUE(same_content(got, err));
   ASSERT_EQ(rx.receive(got, 1000 * kMs), ReceiveResult::kOk);
-  EXPECT_EQ(got.id, 0x301U);
-  EXPECT_EQ(rx.filtered(), 1U);
+  EXPECT_TRUE(same_content(got, make(0x201, 6)));
+  EXPECT_EQ(rx.receive(got, 1000 * kMs), ReceiveResult::kRejected);
+  EXPECT_EQ(rx.receive(got, 50 * kMs), ReceiveResult::kTimeout);
+  EXPECT_EQ(rx.counters().rx_wrong_id_format, 1U);  // the extended 0x001 reached receive()
+  EXPECT_EQ(rx.filtered(), 1U);                     // ... and only it was filtered there
+  EXPECT_EQ(rx.counters().rx_rejected, 1U);
+  EXPECT_EQ(rx.counters().rx_ok, 2U);
 }
 
 // receive() honours its timeout, and frames carry a kernel (CLOCK_REALTIME) receive timestamp.
