@@ -49,6 +49,9 @@ def tables(work):
     ])
     t["wmr-emulator"] = (["--bus", "loopback", "--log", out_file, "--quiet"], [
         *number_cases("--watchdog-ms", ["0", "1e9", "-5"]),
+        (["--lockstep-spin-us", "-1"], "--lockstep-spin-us", True),
+        (["--lockstep-spin-us", "10001"], "--lockstep-spin-us", True),
+        (["--lockstep-spin-us", "1.5"], "--lockstep-spin-us", True),
         *number_cases("--tf", ["1e12", "0"]),
         *number_cases("--idle-timeout", ["0", "1e9"]),
         *number_cases("--pose-stop", ["-1", "1e9"]),
