@@ -20,6 +20,11 @@ wmr_add_gtest(wmr_test_hal_clock LABELS unit
   SOURCES clock_test.cpp
   LIBS wmr_hal_clock)
 
+# The lockstep waits' bounded busy-poll (hal/can/spin_wait.hpp, issue 14).
+wmr_add_gtest(wmr_test_hal_spin_wait LABELS unit
+  SOURCES spin_wait_test.cpp
+  LIBS wmr_hal_can wmr_hal_clock)
+
 # The C++ protocol table and encoders against the DBC, decoded by canmatrix (Debian python3-canmatrix).
 add_executable(wmr_protocol_dump protocol_dump.cpp)
 wmr_host_target(wmr_protocol_dump)

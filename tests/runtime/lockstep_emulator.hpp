@@ -22,10 +22,11 @@ class LockstepEmulator {
  public:
   static constexpr double kIdleTimeout_s = 10.0;  // gives up on a silent firmware after this
 
-  LockstepEmulator(hal::CanBus& bus, const sim::Scenario& scenario, std::uint64_t steps)
+  // spin_ns: the emulator's lockstep busy-poll (EmulatorOptions::lockstep_spin_ns).
+  LockstepEmulator(hal::CanBus& bus, const sim::Scenario& scenario, std::uint64_t steps, std::int64_t spin_ns = 0)
       : plant_(sim::PlantParams{}, sim::PlantOptions{}, scenario.initial_pose),
         controller_(sim::scenario_controller(scenario, control::ControllerKind::kSofbc, 1.0)),
-        emu_(plant_, controller_.trajectory, options(steps)),
+        emu_(plant_, controller_.trajectory, options(steps, spin_ns)),
         thread_([this, &bus] { rc_ = emu_.run(bus, clock_, nullptr); }) {}
   LockstepEmulator(const LockstepEmulator&) = delete;
   LockstepEmulator& operator=(const LockstepEmulator&) = delete;
@@ -43,8 +44,9 @@ class LockstepEmulator {
   [[nodiscard]] const control::ControllerConfig& controller() const { return controller_; }
 
  private:
-  static sim::node::EmulatorOptions options(std::uint64_t steps) {
+  static sim::node::EmulatorOptions options(std::uint64_t steps, std::int64_t spin_ns) {
     sim::node::EmulatorOptions eo;
+    eo.lockstep_spin_ns = spin_ns;
     eo.mode = sim::node::EmulatorMode::kLockstep;
     eo.steps = steps;
     eo.idle_timeout_s = kIdleTimeout_s;

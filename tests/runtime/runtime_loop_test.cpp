@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
 #include <thread>
 #include <vector>
 
@@ -29,7 +30,8 @@ struct Recorder {
 
 // Firmware loop and emulator node over an in-process bus, lockstep, Scenario 1 for 20 s: every command
 // the firmware sent equals the in-process loop's wire-quantised command, and the plant trajectories match.
-TEST(RuntimeLoop, LockstepOverLoopbackEqualsInProcessLoop) {
+// spin_ns: both sides' lockstep busy-poll (0: block at once); the results may not depend on it.
+void lockstep_over_loopback_equals_in_process_loop(std::int64_t spin_ns) {
   constexpr std::uint64_t kSteps = 1000;
   const auto scenario = sim::find_scenario("s1");
   ASSERT_TRUE(scenario.has_value());
@@ -39,16 +41,20 @@ TEST(RuntimeLoop, LockstepOverLoopbackEqualsInProcessLoop) {
   hal::LoopbackBus emu_bus(hub);
   ASSERT_TRUE(fw_bus.is_open() && emu_bus.is_open());
 
-  LockstepEmulator emu(emu_bus, *scenario, kSteps);
+  LockstepEmulator emu(emu_bus, *scenario, kSteps, spin_ns);
   const control::ControllerConfig& cc = emu.controller();
 
   CycleConfig cfg;
   ASSERT_TRUE(scenario_controller_config("s1", control::ControllerKind::kSofbc, 1.0, cfg.controller));
-  static FirmwareCycle cycle(cfg);  // static: large, and the test runs once
-  static LoopStats stats;
+  // On the heap (large; a fresh cycle for each call).
+  const auto cycle_ptr = std::make_unique<FirmwareCycle>(cfg);
+  const auto stats_ptr = std::make_unique<LoopStats>();
+  FirmwareCycle& cycle = *cycle_ptr;
+  LoopStats& stats = *stats_ptr;
   LoopOptions lo;
   lo.mode = LoopMode::kLockstep;
   lo.cycles = kSteps;
+  lo.lockstep_spin_ns = spin_ns;
   Recorder rec;
   hal::SteadyClock clock;
   const LoopResult r = run_loop(cycle, fw_bus, clock, lo, stats, nullptr, CycleObserver{&Recorder::observe, &rec});
@@ -77,6 +83,11 @@ TEST(RuntimeLoop, LockstepOverLoopbackEqualsInProcessLoop) {
     ASSERT_EQ(emu.emulator().rows()[k].q, ref.rows[k].q) << "k " << k;
   }
 }
+
+TEST(RuntimeLoop, LockstepOverLoopbackEqualsInProcessLoop) { lockstep_over_loopback_equals_in_process_loop(0); }
+
+// The same with both sides polling 100 us before they block (wmr-firmware's and wmr-emulator's default).
+TEST(RuntimeLoop, LockstepWithSpinEqualsInProcessLoop) { lockstep_over_loopback_equals_in_process_loop(100'000); }
 
 // Real-time loop on a manual clock: a cycle that runs 2.5 periods long skips the two deadlines it
 // overran (counted) and the cycle index jumps by them; nothing else is missed.
