@@ -182,6 +182,13 @@ def check_estop(a):
     time.sleep(0.3)
     rec.send_signal(signal.SIGINT)
     rec.communicate(timeout=30)
+    # The whole run is in the log: nothing lost in the ring or the socket, and the recorder stopped on our
+    # signal (after taking what its socket held: on a loaded machine its receiver may start only then).
+    with open(log + ".stats") as f:
+        st = dict(l.strip().split("=", 1) for l in f if "=" in l)
+    expect(st["dropped"] == "0" and st["kernel_socket_drops"] == "0" and st["stop"] == "signal"
+           and int(st["frames_written"]) == int(st["frames_received"]) > 0,
+           f"wmr-record kept every frame ({st['frames_written']} written, stop {st['stop']})")
     with open(log, encoding="ascii") as f:
         lines = f.readlines()
     estop = [i for i, l in enumerate(lines) if " 001#" in l]

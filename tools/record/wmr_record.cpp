@@ -8,7 +8,8 @@
 // A receive thread does nothing but bus.receive() into a large lock-free single-producer /
 // single-consumer ring; the main thread formats and writes in big blocks. A full ring drops the frame
 // and counts it (it never blocks the receiver). On SIGINT/SIGTERM, --count or --duration the receiver
-// stops, the ring is drained, the files are flushed and closed, and the counters are printed on stderr
+// stops (after a signal or the idle timeout it first takes what the kernel already queued on its socket:
+// those frames arrived before the stop), the ring is drained, the files are flushed and closed, and the counters are printed on stderr
 // and written to the stats file (default: FILE.stats next to the first output). The candump log itself
 // stays pure frame lines: log2long and python-can's reader reject anything else.
 // Timestamps: the backend's receive timestamp (frame.timestamp_ns: kernel SO_TIMESTAMPNS, CLOCK_REALTIME,
@@ -435,12 +436,6 @@ int main(int argc, char** argv) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
   signal(SIGPIPE, SIG_IGN);
-  if (!opt.quiet) {
-    // Tests wait for this line: from here on every frame on the bus is captured and signals stop cleanly.
-    std::fprintf(stderr, "wmr-record: recording from %s%s%s\n", opt.bus_spec.c_str(),
-                 opt.auto_name ? " to " : "", opt.auto_name ? opt.candump_path.c_str() : "");
-  }
-
   // Shared with the receive thread; heap-allocated and never freed when the receiver has to be
   // abandoned (starved, see below), so it can never touch freed memory.
   struct Shared {
@@ -459,6 +454,12 @@ int main(int argc, char** argv) {
   const std::int64_t t_end_mono =
       opt.duration_s > 0.0 ? t_start_mono + static_cast<std::int64_t>(opt.duration_s * 1e9) : INT64_MAX;
   wmr::hal::CanBus* const bus_ptr = bus.get();
+  if (!opt.quiet) {
+    // Tests wait for this line: from here on every frame on the bus is captured and signals stop cleanly.
+    // After the ring is allocated (under load that took 0.7 s, and a stop then found no receiver yet).
+    std::fprintf(stderr, "wmr-record: recording from %s%s%s\n", opt.bus_spec.c_str(),
+                 opt.auto_name ? " to " : "", opt.auto_name ? opt.candump_path.c_str() : "");
+  }
 
   std::thread rx([sh, bus_ptr, t_end_mono, &opt] {
     // Signals go to the main thread only.
@@ -476,25 +477,15 @@ int main(int argc, char** argv) {
     std::uint64_t dropped = 0;
     std::uint64_t filtered = 0;
     std::int64_t last_rx_mono = now_ns(CLOCK_MONOTONIC);
-    while (!g_stop.load(std::memory_order_relaxed)) {
-      const std::int64_t now_mono = now_ns(CLOCK_MONOTONIC);
-      if (now_mono >= t_end_mono) break;
-      if (opt.idle_timeout_ns > 0 && now_mono - last_rx_mono >= opt.idle_timeout_ns) {
-        sh->idle_timeout.store(true);
-        break;
-      }
-      std::int64_t timeout = kReceiveTimeoutNs;
-      if (t_end_mono - now_mono < timeout) timeout = t_end_mono - now_mono;
-      if (opt.idle_timeout_ns > 0 && last_rx_mono + opt.idle_timeout_ns - now_mono < timeout) {
-        timeout = last_rx_mono + opt.idle_timeout_ns - now_mono;
-      }
-      const wmr::hal::ReceiveResult r = bus_ptr->receive(f, timeout);
+    // One receive result: filtered, queued (or dropped on a full ring) and counted. False: stop receiving
+    // (--count reached, or the bus is down).
+    auto take = [&](wmr::hal::ReceiveResult r) {
       if (r == wmr::hal::ReceiveResult::kOk && !opt.filters.empty() && !f.error) {
         const std::uint32_t cid = canlog::socketcan_id(f);
         if (std::none_of(opt.filters.begin(), opt.filters.end(),
                          [cid](const CandumpFilter& x) { return x.passes(cid); })) {
           sh->filtered.store(++filtered, std::memory_order_relaxed);
-          continue;  // like a kernel filter: not received (candump -T counts only what passes)
+          return true;  // like a kernel filter: not received (candump -T counts only what passes)
         }
       }
       if (r == wmr::hal::ReceiveResult::kOk) {
@@ -508,10 +499,35 @@ int main(int argc, char** argv) {
         }
         ++n;
         sh->received.store(n, std::memory_order_relaxed);
-        if (count != 0 && n >= count) break;
+        if (count != 0 && n >= count) return false;
       } else if (r == wmr::hal::ReceiveResult::kError) {
         sh->bus_error.store(true);
+        return false;
+      }
+      return true;
+    };
+    bool more = true;
+    while (more && !g_stop.load(std::memory_order_relaxed)) {
+      const std::int64_t now_mono = now_ns(CLOCK_MONOTONIC);
+      if (now_mono >= t_end_mono) break;
+      if (opt.idle_timeout_ns > 0 && now_mono - last_rx_mono >= opt.idle_timeout_ns) {
+        sh->idle_timeout.store(true);
         break;
+      }
+      std::int64_t timeout = kReceiveTimeoutNs;
+      if (t_end_mono - now_mono < timeout) timeout = t_end_mono - now_mono;
+      if (opt.idle_timeout_ns > 0 && last_rx_mono + opt.idle_timeout_ns - now_mono < timeout) {
+        timeout = last_rx_mono + opt.idle_timeout_ns - now_mono;
+      }
+      more = take(bus_ptr->receive(f, timeout));
+    }
+    // A stop signal or the idle timeout: frames the kernel had already queued on our socket arrived before
+    // the stop, so they are recorded too (a receiver that started late or was starved by a loaded machine
+    // lost them; seen: a whole 0.15 s lockstep run). Polls only (timeout 0), at most one ring's worth.
+    if (more && (g_stop.load(std::memory_order_relaxed) || sh->idle_timeout.load())) {
+      for (std::size_t i = 0; i < opt.ring_frames; ++i) {
+        const wmr::hal::ReceiveResult r = bus_ptr->receive(f, 0);
+        if (r == wmr::hal::ReceiveResult::kTimeout || !take(r)) break;
       }
     }
     sh->rx_done.store(true, std::memory_order_release);
