@@ -11,7 +11,10 @@ namespace hil_check.py sets up.
         counter c-10: 200 ms old, older than the drivers' 100 ms watchdog).
     This node does not forge valid CRCs for new counters: E2E cannot stop a node that does (see the threat
     model in hal/protocol/README.md; the firmware's applied-voltage check, FaultReason 13, catches that).
-Runs until SECONDS have passed; writes the counts it sent as JSON to OUT.
+Prints "bus_flood: ready" on stdout once the junk child is sending and the spoofer listens (hil_check.py
+starts the run only then: on a loaded machine importing python-can alone took seconds, and a fixed head
+start let the flood miss the run), then runs until SIGTERM (hil_check.py sends it when the run is over)
+or, at the latest, until SECONDS have passed; writes the counts it sent as JSON to OUT.
 
 The junk runs in a child process of its own (bus_flood.py ... --junk-only), so a busy junk loop never
 starves the spoofer.
@@ -20,6 +23,7 @@ usage: bus_flood.py GROUP PORT RATE SECONDS OUT [--junk-only]
 """
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -29,6 +33,13 @@ import can
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
 from e2e_crc import crc8_sae_j1850, e2e_crc  # noqa: E402
+
+
+STOP = []  # set by SIGTERM: end the loop, write the counts
+
+
+def on_term(signum, frame):
+    STOP.append(signum)
 
 
 def command(can_id, volts, counter, good_crc):
@@ -43,7 +54,10 @@ def junk(group, port, rate, seconds, out):
     sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 1)
     n = 0
     start = time.monotonic()
-    while True:
+    sock.sendto(os.urandom(1), (group, port))
+    n += 1
+    print("junk: sending", flush=True)
+    while not STOP:
         now = time.monotonic()
         if now - start >= seconds:
             break
@@ -61,18 +75,22 @@ def junk(group, port, rate, seconds, out):
 
 def main():
     group, port, rate, seconds, out = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]), sys.argv[5]
+    signal.signal(signal.SIGTERM, on_term)
     if len(sys.argv) > 6 and sys.argv[6] == "--junk-only":
         return junk(group, port, rate, seconds, out)
     junk_out = out + ".junk"
     junk_proc = subprocess.Popen([sys.executable, os.path.abspath(__file__), group, str(port), str(rate), str(seconds),
-                                  junk_out, "--junk-only"])
+                                  junk_out, "--junk-only"], stdout=subprocess.PIPE, text=True)
     bus = can.Bus(interface="udp_multicast", channel=group, port=port)
+    if junk_proc.stdout.readline().strip() != "junk: sending":
+        return 1
+    print("bus_flood: ready", flush=True)
     sent = {"junk": 0, "spoof_bad_crc": 0, "spoof_replay": 0}
     seen = {}  # (id, counter) -> data of the firmware's commands
     start = time.monotonic()
     end = start + seconds
     sign = 1.0
-    while True:
+    while not STOP:
         now = time.monotonic()
         if now >= end:
             break
@@ -97,6 +115,7 @@ def main():
             bus.send(can.Message(arbitration_id=cid, is_extended_id=False, data=old))
             sent["spoof_replay"] += 1
     bus.shutdown()
+    junk_proc.terminate()
     if junk_proc.wait(timeout=30) != 0:
         return 1
     with open(junk_out) as f:
@@ -104,7 +123,7 @@ def main():
     with open(out, "w") as f:
         json.dump(sent, f)
     print("bus_flood: sent %d junk datagrams (%.0f/s), %d spoofs with a bad CRC, %d replays with a valid CRC" % (
-        sent["junk"], sent["junk"] / seconds, sent["spoof_bad_crc"], sent["spoof_replay"]))
+        sent["junk"], sent["junk"] / (time.monotonic() - start), sent["spoof_bad_crc"], sent["spoof_replay"]))
     return 0
 
 

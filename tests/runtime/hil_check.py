@@ -107,9 +107,16 @@ def run_pair(bins, work, mode, scenario, tf, emu_extra=(), fw_extra=(), emu_tf=N
     t0 = time.monotonic()
     hostile_proc = None
     if hostile is not None:
+        # The hostile node covers the whole run: the run starts once it says it is sending ("... ready" on
+        # stdout; on a loaded machine its python-can import alone took seconds, and a fixed 1 s head start
+        # let the flood miss the run), and it stops on SIGTERM once the run is over.
         print("+ " + " ".join(hostile))
         hostile_proc = subprocess.Popen(hostile, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        time.sleep(1.0)  # the hostile node is up before the run starts
+        first = hostile_proc.stdout.readline()
+        if not first.rstrip().endswith(": ready"):
+            hostile_proc.kill()
+            fail("the hostile node did not start: %s%s" % (first, hostile_proc.communicate()[0]))
+        print(first.rstrip())
     emu = subprocess.Popen(emu_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     fw = subprocess.run(fw_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
     try:
@@ -123,6 +130,7 @@ def run_pair(bins, work, mode, scenario, tf, emu_extra=(), fw_extra=(), emu_tf=N
     print(emu_out.strip())
     LAST_OUTPUT[:] = [fw.stdout, emu_out]
     if hostile_proc is not None:
+        hostile_proc.terminate()
         try:
             h_out, _ = hostile_proc.communicate(timeout=60)
         except subprocess.TimeoutExpired:
@@ -348,7 +356,7 @@ def case_junk_flood(bins, work):
     flood_json = os.path.join(work, "flood.json")
     emu_stats = os.path.join(work, "emulator_stats.json")
     hostile = ["/usr/bin/python3", os.path.join(os.path.dirname(os.path.abspath(__file__)), "bus_flood.py"), group,
-               str(port), "10000", str(tf + 4), flood_json]
+               str(port), "10000", "240", flood_json]  # 240 s: a bound only, run_pair() stops it after the run
     run_pair(bins, work, "realtime", "fig3", tf, emu_extra=["--initial-pose", "3.5,7.5,0.46", "--stats", emu_stats],
              hostile=hostile)
     with open(flood_json) as f:
@@ -357,21 +365,24 @@ def case_junk_flood(bins, work):
         es = json.load(f)
     fw = read_csv(os.path.join(work, "firmware.csv"))
     plant = read_csv(os.path.join(work, "plant.csv"))
-    # Per wheel (the two drivers are independent): every voltage the firmware sent, with the times of the
-    # cycles that sent it.
+    # Per wheel (the two drivers are independent): every voltage the firmware sent, with the times it sent
+    # them: t_k + the cycle's wake latency + its execution time (a starved firmware sends late; its t_k alone
+    # made a prompt application look old).
     sent_at = ({}, {})
     for r in fw:
         if int(r["mode"]) == 1:
+            t_send = float(r["t_s"]) + (float(r["latency_us"]) + float(r["exec_us"])) * 1e-6
             for i in (0, 1):
-                sent_at[i].setdefault(float(r["u_cmd%d_V" % (i + 1)]), []).append(float(r["t_s"]))
-    # The emulator's t = 0 is the arrival of Sync(0) and the firmware's t_k = k * 20 ms: the two time bases
-    # differ by the bus latency and, on a loaded machine, by scheduling (a starved emulator catches up by
-    # integrating without sleeping, so it can apply a command at an emulator time before the firmware's t_k;
-    # seen: 0.1 s). Timing is no pass/fail criterion here: the 100 ms watchdog is checked exactly on a
-    # ManualClock (emulator_node_test, EmulatorNodeFault.*); this run fails only on gross staleness (the old
-    # drivers, whose drain stopped at the first junk datagram, applied commands up to 2.4 s old) and prints
-    # the worst age it saw.
-    lag, slack = 0.3, 0.2
+                sent_at[i].setdefault(float(r["u_cmd%d_V" % (i + 1)]), []).append(t_send)
+    # The emulator's t = 0 is the arrival of Sync(0), and a starved emulator catches up by integrating
+    # without sleeping: its time then runs behind the firmware's, so it applies commands at emulator times
+    # before their sends (seen: 0.1 s idle, > 0.3 s at load 18): a command applied "before" it was sent is
+    # not stale. Timing is no pass/fail criterion here: the 100 ms watchdog is checked exactly on a
+    # ManualClock (emulator_node_test, EmulatorNodeFault.*);
+    # this run fails only on gross staleness, a command applied more than 0.2 s after its send (the old
+    # drivers, whose drain stopped at the first junk datagram, applied commands up to 2.4 s old: a backlog,
+    # which makes the emulator's time run ahead of the sends, never behind), and prints the worst age.
+    slack = 0.2
     applied, worst_age, foreign, old = 0, 0.0, [], []
     for p in plant:
         t = float(p["t_s"])
@@ -383,14 +394,16 @@ def case_junk_flood(bins, work):
             if u not in sent_at[i]:
                 foreign.append((t, i, u))
                 continue
-            ages = [t - tk for tk in sent_at[i][u] if tk <= t + lag]
-            age = min(ages) if ages else float("inf")
+            # Against the last send of u: a value the firmware sent again later is never stale (voltages
+            # repeat at the mV quantisation; seen: 1.299 V applied with the emulator's time 0.3 s behind,
+            # matched to an equal command 1.3 s older).
+            age = t - max(sent_at[i][u])
             worst_age = max(worst_age, age)
             if age > slack:
                 old.append((t, i, u, age))
     print("flood: %d junk datagrams sent, emulator rejected %d bus datagrams; spoofs %d bad CRC / %d replays sent, "
           "drivers counted %d bad CRC, %d out of sequence, %d E2E rejects in all; %d driver-publications with voltage applied, "
-          "oldest applied command %.3f s" % (
+          "oldest applied command %.3f s after its last send" % (
               sent["junk"], es["rx_rejected"], sent["spoof_bad_crc"], sent["spoof_replay"], es["bad_crc"],
               sum(es["e2e"][i]["wrong_sequence"] + es["e2e"][i]["repeated"] for i in (0, 1)), es["commands_rejected"],
               applied, worst_age))
@@ -398,9 +411,14 @@ def case_junk_flood(bins, work):
         fail("the drivers applied commands the firmware never sent: %s" % foreign[:3])
     if old:
         fail("the drivers applied stale commands (older than %.1f s): %s" % (slack, old[:3]))
-    if applied < 400:
+    # Enough driving to show something: ~1000 publications idle; a quarter of them on a loaded machine
+    # (seen: 236 at load 18, where the firmware misses cycles and the watchdog stops the wheels).
+    if applied < 200:
         fail("only %d driver-publications drove" % applied)
-    if sent["junk"] < 50000 or es["rx_rejected"] < sent["junk"] // 4:
+    # The flood reached the drivers: at least 10,000 junk datagrams were read and rejected by the emulator
+    # during its 10 s (1000/s, ten times the bus's valid traffic). Idle: ~96,000 of 140,000 sent; at load
+    # 18 the python sender manages 1000-6000/s, so what it sent is no criterion, what the emulator saw is.
+    if es["rx_rejected"] < 10000:
         fail("flood too small or not seen: sent %d, rejected %d" % (sent["junk"], es["rx_rejected"]))
     if sent["spoof_bad_crc"] < 100 or es["bad_crc"] < sent["spoof_bad_crc"] // 2:
         fail("spoofs with a bad CRC not rejected and counted")
@@ -440,7 +458,7 @@ def case_extended_estop(bins, work):
     tf = 3
     sent_json = os.path.join(work, "sent.json")
     sender = ["/usr/bin/python3", os.path.join(os.path.dirname(os.path.abspath(__file__)), "ext_id_sender.py"),
-              group, str(tf + 3), sent_json]
+              group, "240", sent_json]  # a bound only: run_pair() stops it after the run
     emu_stats = os.path.join(work, "emulator_stats.json")
     _, st = run_pair(bins, work, "realtime", "fig3", tf, emu_extra=["--initial-pose", "3.5,7.5,0.46", "--stats", emu_stats],
                      hostile=sender)
