@@ -2,7 +2,8 @@
 #   cmake -S fuzz -B build/fuzz -DCMAKE_CXX_COMPILER=clang++ && cmake --build build/fuzz
 #   build/fuzz/wmr_canlog_fuzz -max_total_time=60 CORPUS_COPY fuzz/corpus
 #   build/fuzz/wmr_cycle_fuzz -max_total_time=60 CORPUS_COPY fuzz/corpus_cycle
-# CTests wmr_canlog_fuzz and wmr_cycle_fuzz (tests/replay) do this for a short fixed time.
+# The main build builds this tree too (target wmr_fuzz_clang in build/<preset>/fuzz-clang, see
+# tests/replay/CMakeLists.txt); CTests wmr_canlog_fuzz and wmr_cycle_fuzz run the harnesses for a short fixed time.
 cmake_minimum_required(VERSION 3.20)
 project(wmr_fuzz CXX)
 set(CMAKE_CXX_STANDARD 20)

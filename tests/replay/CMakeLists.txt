@@ -17,19 +17,63 @@ foreach(check log2long log2asc pythoncan tshark convert)
   set_tests_properties(wmr_replay_thirdparty_${check} PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 120)
 endforeach()
 
-# libFuzzer on the log parser for a short fixed time (clang build of fuzz/, separate from the g++ tree).
-set(WMR_FUZZ_SECONDS 20 CACHE STRING "Fuzzing time of the CTest wmr_canlog_fuzz")
+# libFuzzer harnesses (fuzz/: clang + libFuzzer, separate from the g++ tree). Built once by the build
+# (target wmr_fuzz_clang, an ExternalProject in build/<preset>/fuzz-clang; its own ninja decides what is out
+# of date), never inside a test: the tests only run them for WMR_FUZZ_SECONDS, well within their timeout
+# on a loaded machine (the old tests rebuilt with clang inside the test and neared their 300 s timeout).
+# Not in sanitizer builds (the asan preset runs -L unit only). Without clang++ and libFuzzer the tests skip.
+set(WMR_FUZZ_SECONDS 20 CACHE STRING "Fuzzing time of the CTests wmr_canlog_fuzz and wmr_cycle_fuzz")
+find_program(WMR_CLANGXX clang++)
+string(FIND "${CMAKE_CXX_FLAGS} ${CMAKE_EXE_LINKER_FLAGS}" "-fsanitize" wmr_fuzz_sanitized)
+set(wmr_fuzz_dir ${CMAKE_BINARY_DIR}/fuzz-clang)
+set(wmr_fuzz_built OFF)
+if(WMR_CLANGXX AND wmr_fuzz_sanitized EQUAL -1)
+  if(NOT DEFINED CACHE{WMR_CLANG_HAS_LIBFUZZER})
+    # Can clang link a libFuzzer harness? (Debian: libclang-rt-dev / the clang package's runtime.)
+    file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/libfuzzer_probe.cpp
+         "#include <cstddef>\n#include <cstdint>\n"
+         "extern \"C\" int LLVMFuzzerTestOneInput(const std::uint8_t*, std::size_t) { return 0; }\n")
+    execute_process(COMMAND ${WMR_CLANGXX} -fsanitize=fuzzer,address,undefined
+                            ${CMAKE_CURRENT_BINARY_DIR}/libfuzzer_probe.cpp -o ${CMAKE_CURRENT_BINARY_DIR}/libfuzzer_probe
+                    RESULT_VARIABLE wmr_probe_rc OUTPUT_QUIET ERROR_QUIET)
+    if(wmr_probe_rc EQUAL 0)
+      set(WMR_CLANG_HAS_LIBFUZZER ON CACHE INTERNAL "clang++ links -fsanitize=fuzzer")
+    else()
+      set(WMR_CLANG_HAS_LIBFUZZER OFF CACHE INTERNAL "clang++ links -fsanitize=fuzzer")
+    endif()
+  endif()
+  if(WMR_CLANG_HAS_LIBFUZZER)
+    include(ExternalProject)
+    set(wmr_fuzz_args -DCMAKE_CXX_COMPILER=${WMR_CLANGXX} -DCMAKE_BUILD_TYPE=RelWithDebInfo)
+    if(WMR_CCACHE)
+      list(APPEND wmr_fuzz_args -DCMAKE_CXX_COMPILER_LAUNCHER=${WMR_CCACHE})
+    endif()
+    ExternalProject_Add(wmr_fuzz_clang
+      SOURCE_DIR ${PROJECT_SOURCE_DIR}/fuzz
+      BINARY_DIR ${wmr_fuzz_dir}
+      CMAKE_ARGS ${wmr_fuzz_args}
+      INSTALL_COMMAND ""
+      BUILD_ALWAYS ON
+      BUILD_BYPRODUCTS ${wmr_fuzz_dir}/wmr_canlog_fuzz ${wmr_fuzz_dir}/wmr_cycle_fuzz)
+    set(wmr_fuzz_built ON)
+  endif()
+endif()
+if(wmr_fuzz_built)
+  set(wmr_fuzz_skip "")
+else()
+  set(wmr_fuzz_skip "not built: no clang++ with libFuzzer, or a sanitizer build")
+endif()
+# The log parser.
 add_test(NAME wmr_canlog_fuzz
-  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz-clang ${WMR_FUZZ_SECONDS})
-set_tests_properties(wmr_canlog_fuzz PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 300
-  RESOURCE_LOCK wmr_fuzz_build)
-# libFuzzer on the bus side of the firmware (fuzz/cycle_fuzz.cpp): hal/protocol decoders and
-# FirmwareCycle::process on frame sequences; |u| <= 24 V and finite, not driving -> mode off and 0 V.
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh ${wmr_fuzz_dir}/wmr_canlog_fuzz ${PROJECT_SOURCE_DIR}/fuzz/corpus
+          ${WMR_FUZZ_SECONDS} "${wmr_fuzz_skip}")
+set_tests_properties(wmr_canlog_fuzz PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 300)
+# The bus side of the firmware (fuzz/cycle_fuzz.cpp): hal/protocol decoders and FirmwareCycle::process on
+# frame sequences; |u| <= 24 V and finite, not driving -> mode off and 0 V.
 add_test(NAME wmr_cycle_fuzz
-  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz-clang ${WMR_FUZZ_SECONDS}
-          wmr_cycle_fuzz ${PROJECT_SOURCE_DIR}/fuzz/corpus_cycle)
-set_tests_properties(wmr_cycle_fuzz PROPERTIES LABELS "replay;fault" SKIP_RETURN_CODE 77 TIMEOUT 300
-  RESOURCE_LOCK wmr_fuzz_build)
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh ${wmr_fuzz_dir}/wmr_cycle_fuzz ${PROJECT_SOURCE_DIR}/fuzz/corpus_cycle
+          ${WMR_FUZZ_SECONDS} "${wmr_fuzz_skip}")
+set_tests_properties(wmr_cycle_fuzz PROPERTIES LABELS "replay;fault" SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # UDP multicast bus, always in a private network namespace (in_netns.sh: unshare -n, lo up, route
 # 224.0.0.0/4 dev lo): a 20,000-frame burst arrives complete and in order; record -> replay -> record round
