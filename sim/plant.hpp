@@ -68,6 +68,10 @@ class Plant {
   [[nodiscard]] const Vec2& applied_voltage_V() const { return u_as_V_; }
 
  private:
+  // advance()/advance_torque(): ceil(dt/step) equal sub-steps x = step(t, x, h) from the current state.
+  template <class Step>
+  void integrate(double dt_s, const Step& step);
+
   PlantParams params_;
   PlantOptions options_;
   PlantState state_;
