@@ -11,7 +11,7 @@ usage: hil_check.py CASE --bin-dir BUILD_DIR --work DIR [--bus SPEC --no-netns]
   --bus socketcan:vcan0 --no-netns: the same checks over SocketCAN (e.g. in the vcan guest, where the
   interface exists); the default is the UDP bus inside the private namespace.
 CASE:
-  lockstep-s1     Scenario 1 (140 s) in lockstep: log.csv equals `wmr-sim --wire-quantisation` byte for byte
+  lockstep-s1     Scenario 1 (140 s, --tf) in lockstep: log.csv equals `wmr-sim --wire-quantisation` byte for byte
                   (and metrics.json); the firmware's commands equal the emulator's received commands.
   realtime-10s    10 s in real time (both on their own clocks): the loop ran ~500 cycles (ran + missed),
                   overruns are counted and reported, the tracking error converges.
@@ -55,6 +55,12 @@ BUS = "udp:239.74.163.2"  # replaced by --bus
 PROFILE = "native"  # replaced by --driver-profile (and by the vesc cases)
 LAST_OUTPUT = ["", ""]  # run_pair(): the firmware's and the emulator's stdout
 DT = 0.02
+TF_S1 = 140  # lockstep-s1's length (s): replaced by --tf (the vcan guest runs a shortened variant)
+# Lockstep runs: the firmware's wait for a live emulator. Every lockstep case needs all 50 answers a second
+# (a timeout is a cycle without data: lockstep-s1 fails on it, the others would diverge), so this is no
+# pass/fail criterion, only how long a starved emulator may take: 1 s (the firmware's default, a robot's
+# plant-lost bound) timed out inside the user-mode Linux guest on a loaded host.
+LOCKSTEP_TIMEOUT_MS = 10000
 
 
 def fail(msg):
@@ -99,6 +105,8 @@ def run_pair(bins, work, mode, scenario, tf, emu_extra=(), fw_extra=(), emu_tf=N
                "--log", plant, "--idle-timeout", "20"] + list(emu_extra)
     fw_cmd = [bins.fw, "--bus", BUS, "--mode", mode, "--scenario", scenario, "--tf", str(tf), "--log", fwlog,
               "--stats", stats] + list(fw_extra)
+    if mode == "lockstep" and "--lockstep-timeout-ms" not in fw_cmd:
+        fw_cmd += ["--lockstep-timeout-ms", str(LOCKSTEP_TIMEOUT_MS)]
     if PROFILE != "native":
         emu_cmd += ["--driver-profile", PROFILE]
         fw_cmd += ["--driver-profile", PROFILE]
@@ -171,21 +179,22 @@ def check_commands_match(fw_rows, plant_rows):
 
 
 def case_lockstep_s1(bins, work):
-    wall, st = run_pair(bins, work, "lockstep", "s1", 140)
-    if st["cycles_run"] != 7000 or st["lockstep_timeouts"] != 0:
+    n = int(round(TF_S1 / DT))
+    wall, st = run_pair(bins, work, "lockstep", "s1", TF_S1)
+    if st["cycles_run"] != n or st["lockstep_timeouts"] != 0:
         fail("cycles %d, lockstep timeouts %d" % (st["cycles_run"], st["lockstep_timeouts"]))
-    # Every status is compared with the command it reports (cycles 1..6999, both drivers), none differs, and
+    # Every status is compared with the command it reports (cycles 1..n-1, both drivers), none differs, and
     # no protected frame fails its E2E check.
-    if "applied_checks" in st and (st["applied_checks"] != 2 * 6999 or st["applied_mismatches"] != 0 or
+    if "applied_checks" in st and (st["applied_checks"] != 2 * (n - 1) or st["applied_mismatches"] != 0 or
                                    st["bad_crc"] != 0 or st["e2e_rejected"] != 0):
         fail("applied-voltage checks %d (mismatches %d), bad CRC %d, E2E rejects %d" % (
             st["applied_checks"], st["applied_mismatches"], st["bad_crc"], st["e2e_rejected"]))
     rows = merge(bins, work)
-    if len(rows) != 7000:
-        fail("%d rows, expected 7000" % len(rows))
+    if len(rows) != n:
+        fail("%d rows, expected %d" % (len(rows), n))
     check_commands_match(read_csv(os.path.join(work, "firmware.csv")), read_csv(os.path.join(work, "plant.csv")))
     simdir = os.path.join(work, "sim")
-    subprocess.run([bins.sim, "--scenario", "s1", "--controller", "sofbc", "--tf", "140", "--wire-quantisation",
+    subprocess.run([bins.sim, "--scenario", "s1", "--controller", "sofbc", "--tf", str(TF_S1), "--wire-quantisation",
                     "--out", simdir, "--quiet"], check=True)
     a = open(os.path.join(work, "hil", "log.csv")).read().splitlines()
     b = open(os.path.join(simdir, "log.csv")).read().splitlines()
@@ -623,7 +632,15 @@ def main():
     ap.add_argument("--hil-log-bin")
     ap.add_argument("--sim-bin")
     ap.add_argument("--driver-profile", default="native", choices=["native", "vesc", "cia402"])
+    # The supervisor cases stay at 140 s: their recovery criterion (final |e| < 0.15 m) needs Scenario 1's
+    # convergence, which the undisturbed run reaches only after ~130 s.
+    ap.add_argument("--tf", type=int, default=TF_S1,
+                    help="length (s) of lockstep-s1, in [20, 140]; the vcan guest (~25x slower than the host) "
+                         "runs a shortened variant: the same byte-for-byte comparison over fewer cycles")
     a = ap.parse_args()
+    if not 20 <= a.tf <= 140:
+        fail("--tf %d: in [20, 140] s" % a.tf)
+    globals()["TF_S1"] = a.tf
     globals()["PROFILE"] = a.driver_profile
     if a.bus.startswith("udp:") and a.no_netns:
         fail("the UDP bus only runs inside a private network namespace")

@@ -35,9 +35,10 @@ endif()
 
 # Firmware + emulator as two processes over socketcan:vcan0 in the guest, checked by the same script as
 # the UDP hil tests (tests/runtime/hil_check.py, run by the host's /usr/bin/python3 through hostfs):
-#   lockstep_s1              Scenario 1 (140 s) in lockstep; hil log.csv (and metrics.json) equal
-#                            `wmr-sim --wire-quantisation` (run in the guest) byte for byte; prints the
-#                            two-process lockstep wall time inside the guest.
+#   lockstep_s1              Scenario 1, its first 40 s (the UDP runtime_hil_lockstep-s1 runs all 140 s), in
+#                            lockstep; hil log.csv (and metrics.json) equal `wmr-sim --wire-quantisation`
+#                            (run in the guest) byte for byte; prints the two-process lockstep wall time
+#                            inside the guest.
 #   supervisor_pose_loss     pose frames stop at 60 s, resume at 62 s: both commands 0 V within 3 cycles,
 #                            driving again at the first fresh pose, tracking resumes.
 #   supervisor_estop         EStop at 50 s, reset at 60 s: 0 V throughout, driving after the reset.
@@ -53,8 +54,12 @@ if(TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET
     string(REPLACE ":" ";" pair ${pair})
     list(GET pair 0 name)
     list(GET pair 1 case)
+    set(extra)
+    if(name STREQUAL "lockstep_s1")
+      set(extra --tf 40)  # the first 40 s (2000 cycles): 94 s of lockstep in the guest for 140 s, 39 % of the timeout idle
+    endif()
     wmr_add_vcan_test(NAME ${name} TIMEOUT 300 VCAN 1
-      COMMAND /usr/bin/python3 ${wmr_vcan_hil_script} ${case} --bus socketcan:vcan0 --no-netns
+      COMMAND /usr/bin/python3 ${wmr_vcan_hil_script} ${case} --bus socketcan:vcan0 --no-netns ${extra}
               --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hil/${name}
               --firmware-bin $<TARGET_FILE:wmr-firmware> --emulator-bin $<TARGET_FILE:wmr-emulator>
               --hil-log-bin $<TARGET_FILE:wmr-hil-log> --sim-bin $<TARGET_FILE:wmr-sim>)
