@@ -13,6 +13,7 @@
 
 #include "firmware/config/robot_config.hpp"
 #include "hal/util/strict_number.hpp"
+#include "sim/robot_config_host.hpp"
 
 namespace wmr::campaign {
 
@@ -178,7 +179,9 @@ struct ParseState {
   bool have_runs = false, have_controllers = false, have_scenario = false, have_tf = false;
   int controllers_line = 0;
   bool pose_set[3] = {false, false, false};
-  double pose[3] = {0.0, 0.0, 0.0};
+  // [plant] by the rules every host program uses (sim/robot_config_host): its keys, the pose ranges, the
+  // nearest-key hint, the geometry defaults from [robot] and euler's default step (finalize()).
+  sim::HostConfig host;
   std::vector<std::string> controller_names;
   std::vector<GainsSection> gains;
 };
@@ -268,12 +271,12 @@ std::string handle(ParseState& st, const std::string& section, const std::string
     return {};
   }
   if (section == "plant") {
+    const std::string e = st.host.set_plant(key, value);
+    if (!e.empty()) return e;
+    st.host.plant_source[key] = "file:" + std::to_string(st.line);  // given: finalize() keeps it
     const int pose_i = key == "x0_m" ? 0 : key == "y0_m" ? 1 : key == "phi0_rad" ? 2 : -1;
-    if (pose_i >= 0) {
-      st.pose_set[pose_i] = true;
-      return number(key, value, pose_i == 2 ? -100.0 : -1e6, pose_i == 2 ? 100.0 : 1e6, st.pose[pose_i]);
-    }
-    return sim::apply_config_value(key, value, s.plant);
+    if (pose_i >= 0) st.pose_set[pose_i] = true;
+    return {};
   }
   if (is_robot_section(section)) return {};  // the robot configuration's: read by config::load_robot_config
   if (section.rfind("gains.", 0) == 0) {
@@ -473,24 +476,14 @@ std::string load_campaign_spec(const std::string& path, CampaignSpec& out) {
   if (!st.have_controllers) st.controller_names.push_back(base.kind == control::ControllerKind::kSofbc ? "sofbc" : "ofbc");
   if (!st.have_tf) out.tf_s = out.robot.duration_s > 0.0 ? out.robot.duration_s : out.scenario.default_tf_s;
   if (out.tf_s < out.control_dt_s) return at(0, "tf_s is shorter than one control period");
-  // The plant's geometry defaults to the controller's ([robot]); the initial pose to the scenario's.
-  const std::pair<const char*, double> geo[] = {{"r_m", out.robot.geometry.wheel_radius_m},
-                                                {"b_m", out.robot.geometry.half_track_m},
-                                                {"L_m", out.robot.geometry.lookahead_m},
-                                                {"d_m", out.robot.axle_offset_m}};
-  for (const auto& [k, v] : geo) {
-    if (st.seen.count(std::string("plant") + '\0' + k) != 0) continue;
-    char vb[40];
-    std::snprintf(vb, sizeof vb, "%.17g", v);
-    const std::string e = sim::apply_config_value(k, vb, out.plant);
-    if (!e.empty()) return at(0, std::string("[robot] value for the plant's ") + k + ": " + e);
-  }
+  // The plant's geometry defaults to the controller's ([robot]), euler's step to the control period; the
+  // initial pose to the scenario's.
+  st.host.robot = out.robot;
+  st.host.finalize();
+  out.plant = st.host.plant;
   out.initial_pose = out.scenario.initial_pose;
   for (int i = 0; i < 3; ++i) {
-    if (st.pose_set[i]) out.initial_pose(i) = st.pose[i];
-  }
-  if (!out.plant.step_set && out.plant.options.integrator == sim::Integrator::kEuler) {
-    out.plant.options.step_s = out.control_dt_s;
+    if (st.pose_set[i]) out.initial_pose(i) = st.host.initial_pose(i);
   }
 
   for (const GainsSection& g : st.gains) {
