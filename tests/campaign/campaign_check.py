@@ -308,7 +308,8 @@ def check_strict_outputs(a):
     for r in rows:
         for k, v in r.items():
             if k != "controller":
-                float(v)  # every field is a number
+                # every field is a finite number, or empty (a non-finite metric): never "nan"/"inf"
+                check(v == "" or math.isfinite(float(v)), f"run {r['run']} {k} = {v!r}: a finite number or empty")
     check(s["runs"] == 12 and s["rows"] == 36 and s["selection"] == "all", "summary header")
     check(list(s["controllers"]) == ["sofbc", "ofbc", "soft"], "controllers in spec order")
     for name, c in s["controllers"].items():

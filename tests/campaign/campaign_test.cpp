@@ -118,5 +118,35 @@ TEST(CampaignLoop, PoseLossRateAndBursts) {
   EXPECT_NEAR(static_cast<double>(held) / static_cast<double>(bursts), 2.0, 0.3);
 }
 
+
+// runs.csv: a non-finite metric is an empty field; the merge reads it as "no value" (counted non_finite,
+// left out of the percentiles), and the text "nan" or "inf" is a malformed file, not a guess.
+TEST(CampaignRunsCsv, EmptyFieldIsANonFiniteMetricAndNanTextIsAnError) {
+  Manifest m;
+  m.controllers = {"sofbc"};
+  m.runs = 2;
+  m.selection = "all";
+  const std::string head =
+      "run,controller,e_final1_m,e_final2_m,rms_e1_table3_m,rms_e2_table3_m,u_peak_V,saturated_fraction,"
+      "convergence_time_s,nan,diverged,never_converged,success\n";
+  std::string err;
+  const std::string s = summary_json(m, head + "0,sofbc,0.5,0.25,1,2,3,0,4,0,0,0,1\n"
+                                                "1,sofbc,,,,,,,4,1,1,0,0\n", err);
+  ASSERT_EQ(err, "");
+  EXPECT_NE(s.find("\"nan\": 1"), std::string::npos) << s;  // the run flagged nan is counted
+  const std::size_t ef = s.find("\"e_final_m\"");
+  ASSERT_NE(ef, std::string::npos);
+  const std::string e_final = s.substr(ef, s.find('}', ef) - ef);
+  EXPECT_NE(e_final.find("\"n\": 1"), std::string::npos) << e_final;
+  EXPECT_NE(e_final.find("\"non_finite\": 1"), std::string::npos) << e_final;
+  EXPECT_NE(e_final.find("\"max\": 0.5"), std::string::npos) << e_final;
+  EXPECT_EQ(s.find("nan,"), std::string::npos);
+  for (const char* bad : {"nan", "-nan", "inf", "0.5x"}) {
+    err.clear();
+    (void)summary_json(m, head + "0,sofbc," + bad + ",0.25,1,2,3,0,4,0,0,0,1\n", err);
+    EXPECT_EQ(err, "runs.csv:2: bad number") << bad;
+  }
+}
+
 }  // namespace
 }  // namespace wmr::campaign

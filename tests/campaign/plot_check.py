@@ -67,6 +67,29 @@ def main():
         if name not in res.stdout:
             print(f"FAIL: plot_campaign.py did not report {name}", file=sys.stderr)
             failed += 1
+    # A run whose metrics went non-finite: wmr-campaign writes them as empty fields, which the plots read as
+    # "no value" (the run still counts in the success rates); its rows must not break the plots.
+    holes = os.path.join(work, "holes")
+    os.makedirs(holes)
+    shutil.copy(os.path.join(out, "summary.json"), holes)
+    with open(os.path.join(out, "runs.csv")) as f:
+        lines = f.read().splitlines()
+    head = lines[0].split(",")
+    first = lines[1].split(",")
+    for i, name in enumerate(head):
+        if name.startswith(("rms_", "e_max", "e_final", "u_peak", "saturated")):
+            first[i] = ""
+    lines[1] = ",".join(first)
+    with open(os.path.join(holes, "runs.csv"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    res = subprocess.run(["/usr/bin/python3", plot, holes, "--out", os.path.join(holes, "plots")],
+                         capture_output=True, text=True)
+    if res.returncode != 0 or not all(os.path.exists(os.path.join(holes, "plots", n)) for n in PLOTS):
+        print(f"FAIL: plot_campaign.py on a row with empty (non-finite) metrics: exit {res.returncode} "
+              f"{res.stderr[-2000:]}", file=sys.stderr)
+        failed += 1
+    else:
+        print("ok: a row with empty (non-finite) metrics is plotted as no value")
     # A broken input must be an error, not an empty plot.
     bad = os.path.join(work, "bad")
     os.makedirs(bad)

@@ -26,6 +26,11 @@ std::string g17(double x) {
   return buf;
 }
 
+// A metric in runs.csv: %.17g, or an empty field when it is not finite (a run that went NaN/inf): never the
+// text "nan"/"inf", which readers would have to guess at; the merge (num()) and the python readers
+// (plot_campaign.as_float) read an empty field as "no value".
+std::string metric(double x) { return std::isfinite(x) ? g17(x) : std::string(); }
+
 double sample(const Distribution& d, sim::Rng& rng, bool whole) {
   switch (d.kind) {
     case DistKind::kConstant:
@@ -145,7 +150,7 @@ std::string run_one(const CampaignSpec& spec, std::uint64_t run, std::size_t con
                          m.rms_u_sat_table3(0), m.rms_u_sat_table3(1), m.e_max(0), m.e_max(1), m.e_final(0),
                          m.e_final(1), u_peak, m.saturated_fraction, never ? m.t_final : x.convergence_time_s}) {
     row += ',';
-    row += g17(v);
+    row += metric(v);
   }
   row += ',';
   row += std::to_string(failed);
@@ -248,11 +253,13 @@ std::vector<std::string> split_csv(const std::string& line) {
   return f;
 }
 
+// A runs.csv field: empty = a non-finite metric (NaN here, counted as non_finite in summary.json);
+// anything else must be a whole finite number ("nan", "inf" or junk: ok = false, the merge fails).
 double num(const std::string& s, bool& ok) {
-  if (s == "nan" || s == "-nan") return std::numeric_limits<double>::quiet_NaN();
+  if (s.empty()) return std::numeric_limits<double>::quiet_NaN();
   char* end = nullptr;
   const double v = std::strtod(s.c_str(), &end);
-  if (s.empty() || *end != '\0') ok = false;
+  if (*end != '\0' || !std::isfinite(v)) ok = false;
   return v;
 }
 

@@ -72,6 +72,10 @@ def read_runs(path):
 
 
 def as_float(v):
+    """A runs.csv number; None for "no value": an empty field is how wmr-campaign writes a non-finite metric
+    (a run that went NaN/inf), and anything else that is not a finite number (another producer's nan)."""
+    if v is None or v == "":
+        return None
     try:
         x = float(v)
     except (TypeError, ValueError):
@@ -257,7 +261,7 @@ def main():
     if all(c in header for c in E_F_PAIR):
         for r in rows:
             a, b = as_float(r[E_F_PAIR[0]]), as_float(r[E_F_PAIR[1]])
-            r["e_final_m"] = "nan" if a is None or b is None else repr(max(a, b))
+            r["e_final_m"] = "" if a is None or b is None else repr(max(a, b))
         header.append("e_final_m")
     ef_col = pick(header, E_F, "e_f")
     peak_col = pick(header, PEAK, "peak |u_a|")
