@@ -361,6 +361,20 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
     waiting_cmd = false;
     idle_deadline = clock.now_ns() + idle_ns;
   };
+  // Sync(k) of the current step (native or CiA 301) at `now`: answered with the measurements of t_k, or,
+  // already answered, the same answer again (the firmware asked again: no new measurement).
+  auto answer_sync = [&](std::int64_t now) {
+    if (waiting_cmd) {
+      ++counters_.duplicate_syncs;
+      send_all(bus, answer);
+      return;
+    }
+    build_answer(k, static_cast<double>(k) * options_.period_s, answer, row);
+    send_all(bus, answer);
+    waiting_cmd = true;
+    cmd_mask = 0;
+    cmd_deadline = now + cmd_ns;
+  };
 
   if (cia402_) {
     // Power on: the boot-ups (the master resets the drives' communication anyway, so a firmware that starts
@@ -408,16 +422,7 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
         }
         continue;
       }
-      if (waiting_cmd) {
-        ++counters_.duplicate_syncs;
-        send_all(bus, answer);
-        continue;
-      }
-      build_answer(k, static_cast<double>(k) * options_.period_s, answer, row);
-      send_all(bus, answer);
-      waiting_cmd = true;
-      cmd_mask = 0;
-      cmd_deadline = now + cmd_ns;
+      answer_sync(now);
       continue;
     }
     if (cia402_) {
@@ -446,16 +451,7 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
         }
         continue;
       }
-      if (waiting_cmd) {
-        ++counters_.duplicate_syncs;
-        send_all(bus, answer);  // the firmware asked again: same answer, no new measurement
-        continue;
-      }
-      build_answer(k, static_cast<double>(k) * options_.period_s, answer, row);
-      send_all(bus, answer);
-      waiting_cmd = true;
-      cmd_mask = 0;
-      cmd_deadline = now + cmd_ns;
+      answer_sync(now);
       continue;
     }
     if (vesc_ && f.extended) {
