@@ -217,6 +217,41 @@ bool HostConfig::print(std::FILE* out) const {
   return ok;
 }
 
+int HostConfig::from_sources(const char* prog, const std::string& scenario, const std::string& config_file,
+                             const std::string& plant_config_file, const std::vector<ConfigOverride>& overrides,
+                             HostConfig& out) {
+  if (!paper(scenario, out)) {
+    std::fprintf(stderr, "%s: unknown scenario %s (fig3, s1, s2)\n", prog, scenario.c_str());
+    return 2;
+  }
+  if (!config_file.empty()) {
+    const std::string err = out.load(config_file);
+    if (!err.empty()) return config_error(prog, err);
+  }
+  if (!plant_config_file.empty()) {
+    const std::string err = out.load_plant_file(plant_config_file);
+    if (!err.empty()) {
+      std::fprintf(stderr, "%s: --plant-config: %s: %s\n", prog, plant_config_file.c_str(), err.c_str());
+      return 2;
+    }
+  }
+  for (const ConfigOverride& o : overrides) {
+    std::string err;
+    if (config::find_key(o.key.c_str()) >= 0) {  // a robot key
+      const config::ConfigResult r = config::set_from_flag(out.robot, o.key.c_str(), o.value.c_str());
+      if (!r.ok()) err = r.message;
+    } else {
+      err = out.set_plant(o.key, o.value);
+      if (err.empty()) out.plant_source[o.key] = "flag";
+    }
+    if (!err.empty()) {
+      std::fprintf(stderr, "%s: %s: %s\n", prog, o.option.c_str(), err.c_str());
+      return 2;
+    }
+  }
+  return 0;
+}
+
 int config_error(const char* prog, const std::string& message) {
   std::fprintf(stderr, "%s: --config: %s\n", prog, message.c_str());
   return 2;

@@ -18,12 +18,18 @@
 #include <cstdio>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "firmware/config/robot_config.hpp"
 #include "sim/config.hpp"
 #include "sim/wmr_model.hpp"
 
 namespace wmr::sim {
+
+// A key = value from a command-line flag (--seed, --set KEY=VALUE ...): a robot key or a [plant] key.
+struct ConfigOverride {
+  std::string option, key, value;  // option: the flag, for the message
+};
 
 struct HostConfig {
   config::RobotConfig robot = config::RobotConfig::paper(config::PaperScenario::kS1);
@@ -46,6 +52,13 @@ struct HostConfig {
   [[nodiscard]] std::string load_plant_file(const std::string& path);
   // After all sources: the plant geometry keys nobody gave take [robot]'s values; euler's default step.
   void finalize();
+
+  // wmr-sim's and wmr-emulator's set-up: the scenario < --config FILE < --plant-config FILE < overrides
+  // (each "" when absent). 0, or 2 after one line "PROG: ..." on stderr (unknown scenario, a bad file, a bad
+  // flag value). finalize() is left to the caller (flags such as --tf or --initial-pose come after).
+  [[nodiscard]] static int from_sources(const char* prog, const std::string& scenario, const std::string& config_file,
+                                        const std::string& plant_config_file,
+                                        const std::vector<ConfigOverride>& overrides, HostConfig& out);
 
   // The plant the emulator/simulator integrates (with the mismatch applied).
   [[nodiscard]] PlantParams plant_params() const { return plant.plant_params(); }

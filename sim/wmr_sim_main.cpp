@@ -65,10 +65,7 @@ int main(int argc, char** argv) {
   // Command-line settings are applied after the config file, in order.
   std::string config_file, plant_config_file;
   bool print_config = false, check_config = false, have_nu = false, have_limit = false;
-  struct Override {
-    std::string option, key, value;
-  };
-  std::vector<Override> overrides;
+  std::vector<sim::ConfigOverride> overrides;
 
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -137,34 +134,9 @@ int main(int argc, char** argv) {
   }
   // The configuration: scenario < --config < --plant-config < flags (sim/robot_config_host.hpp).
   sim::HostConfig hc;
-  if (!sim::HostConfig::paper(scenario_name, hc)) {
-    std::fprintf(stderr, "wmr-sim: unknown scenario %s (fig3, s1, s2)\n", scenario_name.c_str());
-    return 2;
-  }
-  if (!config_file.empty()) {
-    const std::string err = hc.load(config_file);
-    if (!err.empty()) return sim::config_error("wmr-sim", err);
-  }
-  if (!plant_config_file.empty()) {
-    const std::string err = hc.load_plant_file(plant_config_file);
-    if (!err.empty()) {
-      std::fprintf(stderr, "wmr-sim: --plant-config: %s: %s\n", plant_config_file.c_str(), err.c_str());
-      return 2;
-    }
-  }
-  for (const auto& o : overrides) {
-    std::string err;
-    if (config::find_key(o.key.c_str()) >= 0) {  // a robot key
-      const config::ConfigResult r = config::set_from_flag(hc.robot, o.key.c_str(), o.value.c_str());
-      if (!r.ok()) err = r.message;
-    } else {
-      err = hc.set_plant(o.key, o.value);
-      if (err.empty()) hc.plant_source[o.key] = "flag";
-    }
-    if (!err.empty()) {
-      std::fprintf(stderr, "wmr-sim: %s: %s\n", o.option.c_str(), err.c_str());
-      return 2;
-    }
+  if (const int rc = sim::HostConfig::from_sources("wmr-sim", scenario_name, config_file, plant_config_file, overrides, hc);
+      rc != 0) {
+    return rc;
   }
   if (!controller_name.empty()) {
     const config::ConfigResult r = config::set_from_flag(hc.robot, "controller.kind", controller_name.c_str());

@@ -95,10 +95,7 @@ int main(int argc, char** argv) {
   Vec3 initial_pose = Vec3::Zero();
   bool have_initial_pose = false;
   sim::node::EmulatorOptions eo;
-  struct Override {
-    std::string option, key, value;
-  };
-  std::vector<Override> overrides;
+  std::vector<sim::ConfigOverride> overrides;
   bool cli_profile = false;   // --driver-profile given (else [drivers] profile of the configuration)
   bool cli_vesc_ids = false;
   bool cli_cia402_nodes = false;  // --cia402-nodes given (else [bus] right_node_id / left_node_id)
@@ -308,34 +305,9 @@ int main(int argc, char** argv) {
   }
   // The configuration: scenario < --config < --plant-config < flags (sim/robot_config_host.hpp).
   sim::HostConfig hc;
-  if (!sim::HostConfig::paper(scenario_name, hc)) {
-    std::fprintf(stderr, "wmr-emulator: unknown scenario %s\n", scenario_name.c_str());
-    return 2;
-  }
-  if (!config_file.empty()) {
-    const std::string err = hc.load(config_file);
-    if (!err.empty()) return sim::config_error("wmr-emulator", err);
-  }
-  if (!plant_config_file.empty()) {
-    const std::string err = hc.load_plant_file(plant_config_file);
-    if (!err.empty()) {
-      std::fprintf(stderr, "wmr-emulator: --plant-config: %s: %s\n", plant_config_file.c_str(), err.c_str());
-      return 2;
-    }
-  }
-  for (const auto& o : overrides) {
-    std::string err;
-    if (config::find_key(o.key.c_str()) >= 0) {  // a robot key
-      const config::ConfigResult r = config::set_from_flag(hc.robot, o.key.c_str(), o.value.c_str());
-      if (!r.ok()) err = r.message;
-    } else {
-      err = hc.set_plant(o.key, o.value);
-      if (err.empty()) hc.plant_source[o.key] = "flag";
-    }
-    if (!err.empty()) {
-      std::fprintf(stderr, "wmr-emulator: %s: %s\n", o.option.c_str(), err.c_str());
-      return 2;
-    }
+  if (const int rc = sim::HostConfig::from_sources("wmr-emulator", scenario_name, config_file, plant_config_file, overrides, hc);
+      rc != 0) {
+    return rc;
   }
   if (have_initial_pose) {
     hc.initial_pose = initial_pose;
