@@ -55,10 +55,14 @@ if(TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET
     list(GET pair 0 name)
     list(GET pair 1 case)
     set(extra)
+    # The supervisor and vesc cases need all 140 s (their recovery / convergence criteria need Scenario 1's
+    # convergence after ~130 s): 100-190 s in the guest idle (31-58 % of a 330 s CTest timeout), so 600 s.
+    set(guest_timeout 600)
     if(name STREQUAL "lockstep_s1")
       set(extra --tf 40)  # the first 40 s (2000 cycles): 94 s of lockstep in the guest for 140 s, 39 % of the timeout idle
+      set(guest_timeout 300)
     endif()
-    wmr_add_vcan_test(NAME ${name} TIMEOUT 300 VCAN 1
+    wmr_add_vcan_test(NAME ${name} TIMEOUT ${guest_timeout} VCAN 1
       COMMAND /usr/bin/python3 ${wmr_vcan_hil_script} ${case} --bus socketcan:vcan0 --no-netns ${extra}
               --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hil/${name}
               --firmware-bin $<TARGET_FILE:wmr-firmware> --emulator-bin $<TARGET_FILE:wmr-emulator>
