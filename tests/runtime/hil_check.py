@@ -429,10 +429,12 @@ def case_junk_flood(bins, work):
     # 18 the python sender manages 1000-6000/s, so what it sent is no criterion, what the emulator saw is.
     if es["rx_rejected"] < 10000:
         fail("flood too small or not seen: sent %d, rejected %d" % (sent["junk"], es["rx_rejected"]))
-    if sent["spoof_bad_crc"] < 100 or es["bad_crc"] < sent["spoof_bad_crc"] // 2:
+    # The spoofer answers the commands it sees: ~1000 / ~950 idle, but at load 18 it saw few (seen: 182 bad-CRC
+    # spoofs, 60 replays), so the floor is a sample size (20), the ratio is what is asserted.
+    if sent["spoof_bad_crc"] < 20 or es["bad_crc"] < sent["spoof_bad_crc"] // 2:
         fail("spoofs with a bad CRC not rejected and counted")
     seq = sum(es["e2e"][i]["wrong_sequence"] + es["e2e"][i]["repeated"] + es["e2e"][i]["resync"] for i in (0, 1))
-    if sent["spoof_replay"] < 100 or seq < sent["spoof_replay"] // 2:
+    if sent["spoof_replay"] < 20 or seq < sent["spoof_replay"] // 2:
         fail("replayed old commands not rejected by the sequence check (%d rejected of %d)" % (seq, sent["spoof_replay"]))
     print("OK")
 
