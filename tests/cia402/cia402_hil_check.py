@@ -29,22 +29,11 @@ import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+from netns_check import expect, private_netns  # noqa: E402
+
 BUS = "udp:239.74.163.9:5402"  # --bus overrides (socketcan:vcan0 in the vcan guest)
 PERIOD_S = 0.02
-
-
-def private_netns():
-    outer = os.environ.get("WMR_OUTER_NETNS")
-    if not outer or os.readlink("/proc/self/ns/net") == outer:
-        raise SystemExit("refusing to run outside a private network namespace (run it through in_netns.sh)")
-    subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
-    subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo", "src", "127.0.0.1"], check=True)
-
-
-def expect(cond, what):
-    print(("ok:   " if cond else "FAIL: ") + what)
-    if not cond:
-        raise SystemExit(1)
 
 
 class Bins:

@@ -38,6 +38,9 @@ import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+from netns_check import expect, private_netns  # noqa: E402
+
 BUS = "udp:239.74.163.14:5414"
 PERIOD_S = 0.02
 VESC_IDS = (1, 2)
@@ -49,20 +52,6 @@ CIA402_NODES = (1, 2)
 VESC_BATTERY_V = 18.0
 VESC_MAX_DUTY = 0.95
 VESC_NOMINAL_V = 24.0  # the firmware's --vesc-nominal-V default
-
-
-def private_netns():
-    outer = os.environ.get("WMR_OUTER_NETNS")
-    if not outer or os.readlink("/proc/self/ns/net") == outer:
-        raise SystemExit("refusing to run outside a private network namespace (run it through in_netns.sh)")
-    subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
-    subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo", "src", "127.0.0.1"], check=True)
-
-
-def expect(cond, what):
-    print(("ok:   " if cond else "FAIL: ") + what)
-    if not cond:
-        raise SystemExit(1)
 
 
 def read_log(path):

@@ -23,6 +23,9 @@ import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+from netns_check import private_netns  # noqa: E402
+
 BUS = "udp:239.74.163.3"
 
 
@@ -36,14 +39,6 @@ def run(cmd, **kw):
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=kw.pop("timeout", 120), **kw)
     print(f"$ {' '.join(cmd)} -> exit {p.returncode}\n{p.stdout}{p.stderr}", end="")
     return p
-
-
-def private_netns():
-    outer = os.environ.get("WMR_OUTER_NETNS")
-    if not outer or os.readlink("/proc/self/ns/net") == outer:
-        raise SystemExit("refusing to run outside a private network namespace (run it through in_netns.sh)")
-    subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
-    subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo", "src", "127.0.0.1"], check=True)
 
 
 def start_recorder(cmd):

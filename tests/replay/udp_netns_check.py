@@ -24,22 +24,16 @@ import argparse
 import os
 import shutil
 import signal
-import statistics
 import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+from netns_check import private_netns  # noqa: E402
+
 SKIP = 77
 GROUP = "239.74.163.2"
 BUS = "udp:" + GROUP
-
-
-def private_netns():
-    outer = os.environ.get("WMR_OUTER_NETNS")
-    if not outer or os.readlink("/proc/self/ns/net") == outer:
-        raise SystemExit("refusing to run outside a private network namespace (run it through in_netns.sh)")
-    subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
-    subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo", "src", "127.0.0.1"], check=True)
 
 
 def read_log(path):

@@ -434,6 +434,22 @@ std::size_t shutdown_start(const std::vector<canlog::LogRecord>& recs, const dri
   return own[own.size() - n_off];
 }
 
+// The cycle k of a SYNC carrying counter c: the first one is --first-cycle when given, else the smallest k
+// whose SYNC has that counter; a later one is the next k after `prev` with that counter (skipped cycles
+// advance k). SYNC counters repeat after 256 (native) or 240 (cia402).
+constexpr std::uint64_t kMaxSyncUnwrap = 256;
+std::uint64_t first_sync_cycle(const drivers::DriverSet& probe, std::uint8_t c, long long first_cycle) {
+  if (first_cycle >= 0) return static_cast<std::uint64_t>(first_cycle);
+  std::uint64_t k = 0;
+  while (k < kMaxSyncUnwrap && probe.sync_frame(k).data[0] != c) ++k;
+  return k;
+}
+std::uint64_t next_sync_cycle(const drivers::DriverSet& probe, std::uint8_t c, std::uint64_t prev) {
+  std::uint64_t k = prev + 1;
+  while (k - prev <= kMaxSyncUnwrap && probe.sync_frame(k).data[0] != c) ++k;
+  return k;
+}
+
 // Real time, cia402: cycles cut at the loop's SYNCs (it sends SYNC(k) at the start of cycle k, then drains,
 // then process(): skipped cycles advance k, unwrapped from the CiA 301 counter), so cycles whose outputs
 // are all start-up frames or none are cut right. Inputs recorded after cycle k-1's first output and before
@@ -442,7 +458,6 @@ std::size_t shutdown_start(const std::vector<canlog::LogRecord>& recs, const dri
 // the end are not a cycle.
 std::vector<Cycle> cut_realtime_at_syncs(const std::vector<canlog::LogRecord>& recs, const drivers::DriverSet& probe,
                                          long long first_cycle) {
-  constexpr std::uint64_t kMaxSyncUnwrap = 256;
   const std::size_t exit_from = shutdown_start(recs, probe);
   std::vector<Cycle> cycles;
   std::vector<CanFrame> pending;  // inputs not yet assigned (after the previous cycle's first output)
@@ -453,18 +468,8 @@ std::vector<Cycle> cut_realtime_at_syncs(const std::vector<canlog::LogRecord>& r
     const CanFrame& f = r.frame;
     if (is_sync(f)) {
       const std::uint8_t c = f.data[0];
-      std::uint64_t k = 0;
-      if (cycles.empty()) {
-        if (first_cycle >= 0) {
-          k = static_cast<std::uint64_t>(first_cycle);
-        } else {
-          while (k < kMaxSyncUnwrap && probe.sync_frame(k).data[0] != c) ++k;
-        }
-      } else {
-        const std::uint64_t prev = cycles.back().k;
-        k = prev + 1;
-        while (k - prev <= kMaxSyncUnwrap && probe.sync_frame(k).data[0] != c) ++k;
-      }
+      const std::uint64_t k =
+          cycles.empty() ? first_sync_cycle(probe, c, first_cycle) : next_sync_cycle(probe, c, cycles.back().k);
       Cycle cy;
       cy.k = k;
       cy.line = r.line;
@@ -520,7 +525,6 @@ struct Fingerprints {
 int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtime::CycleConfig& cc, long long first_cycle,
                         const std::string& log_path, const Fingerprints& fp) {
   const drivers::DriverSet probe(cc.drivers);
-  constexpr std::uint64_t kMaxSyncUnwrap = 256;  // SYNC counters repeat after 256 (native) or 240 (cia402)
 
   // The shut-down: the last frames the firmware sent, when they are the profile's shut-down frames.
   const std::size_t exit_from = shutdown_start(recs, probe);
@@ -542,18 +546,12 @@ int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtim
       const std::uint8_t c = f.data[0];
       std::uint64_t k = 0;
       if (cycles.empty()) {
-        if (first_cycle >= 0) {
-          k = static_cast<std::uint64_t>(first_cycle);
-        } else {
-          while (k < kMaxSyncUnwrap && probe.sync_frame(k).data[0] != c) ++k;
-        }
+        k = first_sync_cycle(probe, c, first_cycle);
       } else if (c == counter) {
         ++sync_repeats;  // the start-up retry of SYNC(0), or a SYNC sent again before its cycle ran
         continue;
       } else {
-        const std::uint64_t prev = cycles.back().k;
-        k = prev + 1;
-        while (k - prev <= kMaxSyncUnwrap && probe.sync_frame(k).data[0] != c) ++k;
+        k = next_sync_cycle(probe, c, cycles.back().k);
         if (cycles.back().bound == 0) cycles.back().bound = i;
       }
       counter = c;
