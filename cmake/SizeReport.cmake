@@ -13,8 +13,15 @@
 option(WMR_STACK_USAGE "Compile firmware targets with -fstack-usage -fcallgraph-info=su (for size-report)"
        ${CMAKE_CROSSCOMPILING})
 set(WMR_STACK_FRAME_LIMIT_BYTES 4096 CACHE STRING "Largest stack frame size-report accepts for one firmware function")
-set(WMR_STATIC_RAM_LIMITS "wmr-firmware=65536" CACHE STRING
-    "Largest static RAM (data + bss, bytes) of firmware executables, TARGET=BYTES;...")
+# The limit is the robot build's: a sanitizer build's shadow-memory globals and redzones are not (the asan
+# preset's wmr-firmware has ~1.9 MB of data), so there the default is no limit (the test is not added).
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=")
+  set(_wmr_static_ram_default "")
+else()
+  set(_wmr_static_ram_default "wmr-firmware=65536")
+endif()
+set(WMR_STATIC_RAM_LIMITS "${_wmr_static_ram_default}" CACHE STRING
+    "Largest static RAM (data + bss, bytes) of firmware executables, TARGET=BYTES;... (empty: no check)")
 
 if(CMAKE_CROSSCOMPILING)
   # binutils of the target: aarch64-linux-gnu-size next to aarch64-linux-gnu-g++
