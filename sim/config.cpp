@@ -20,6 +20,8 @@ std::string trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
+}  // namespace
+
 bool parse_bool(const std::string& v, bool& out) {
   if (v == "on" || v == "true" || v == "1" || v == "yes") {
     out = true;
@@ -31,8 +33,6 @@ bool parse_bool(const std::string& v, bool& out) {
   }
   return false;
 }
-
-}  // namespace
 
 std::string apply_config_value(const std::string& key, const std::string& value, SimConfig& cfg) {
   PlantParams& p = cfg.params;

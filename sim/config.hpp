@@ -51,4 +51,7 @@ struct ConfigRange {
 // Apply one key/value pair (also used for command-line overrides). Returns an error message or "".
 [[nodiscard]] std::string apply_config_value(const std::string& key, const std::string& value, SimConfig& cfg);
 
+// A boolean value of a configuration file: on/true/1/yes or off/false/0/no; false for anything else.
+[[nodiscard]] bool parse_bool(const std::string& v, bool& out);
+
 }  // namespace wmr::sim

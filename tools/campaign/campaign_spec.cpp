@@ -13,6 +13,7 @@
 
 #include "firmware/config/robot_config.hpp"
 #include "hal/util/strict_number.hpp"
+#include "sim/config.hpp"
 #include "sim/robot_config_host.hpp"
 
 namespace wmr::campaign {
@@ -83,18 +84,6 @@ std::string fmt(double x) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.10g", x);
   return buf;
-}
-
-bool parse_bool(const std::string& v, bool& out) {
-  if (v == "on" || v == "true" || v == "1" || v == "yes") {
-    out = true;
-    return true;
-  }
-  if (v == "off" || v == "false" || v == "0" || v == "no") {
-    out = false;
-    return true;
-  }
-  return false;
 }
 
 std::string number(const std::string& key, const std::string& v, double min, double max, double& out) {
@@ -242,7 +231,7 @@ std::string handle(ParseState& st, const std::string& section, const std::string
     } else if (key == "divergence_m") {
       return number(key, value, 1e-3, 1e9, s.divergence_m);
     } else if (key == "wire_quantisation") {
-      if (!parse_bool(value, s.wire_quantisation)) return "bad boolean for wire_quantisation: '" + value + "'";
+      if (!sim::parse_bool(value, s.wire_quantisation)) return "bad boolean for wire_quantisation: '" + value + "'";
     } else if (key == "controllers") {
       st.have_controllers = true;
       st.controllers_line = st.line;
