@@ -40,8 +40,8 @@ class MetricsAccumulator {
 
  private:
   struct Tail {
-    double t_s;
-    Vec2 abs_e;
+    double t_s = 0.0;
+    Vec2 abs_e = Vec2::Zero();
   };
   double dt_s_;
   double u_max_V_;
