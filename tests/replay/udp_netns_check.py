@@ -18,10 +18,13 @@ roundtrip: a generated log (data, remote, error frames) is played (wmr-replay) a
 firmware:  a lockstep Scenario 1 run (wmr-firmware + wmr-emulator, 140 s) is recorded; wmr-replay
            --through-firmware on that log must say identical (exit 0); with a changed gain, and with one
            recorded MotorCommand altered late in the log, it must exit 1 and name the first divergence.
+           A plant frame moved after the firmware's reaction (the recorder's view of a multicast bus is
+           not causal) still replays identically; moved past the next cycle's command it diverges.
            The same for a 5 s real-time run (--mode realtime): identical, and a changed nu diverges.
 """
 import argparse
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -299,9 +302,14 @@ def check_firmware(args):
               f"  -> exit {p.returncode}\n{p.stdout}{p.stderr}")
         return p
 
+    def late_answers(out):
+        m = re.search(r"(\d+) answers completed by frames recorded after", out)
+        return int(m.group(1)) if m else -1
+
     p = through(log)
     if p.returncode != 0 or "identical: 7000 cycles" not in p.stdout:
         raise SystemExit("the unchanged firmware must reproduce the recording exactly")
+    late0 = late_answers(p.stdout)  # the recording itself may hold some (the race below)
     p = through(log, "--set", "sofbc.k1=50.5")
     if p.returncode != 1 or "DIVERGENCE at cycle" not in p.stdout:
         raise SystemExit("a changed gain must be reported as a divergence")
@@ -325,6 +333,31 @@ def check_firmware(args):
     p = through(tampered)
     if p.returncode != 1 or f"DIVERGENCE at cycle k={target_k} " not in p.stdout or "MotorCommandL" not in p.stdout:
         raise SystemExit(f"a 1 mV change of MotorCommandL at k={target_k} must be the first divergence")
+
+    # A multicast bus does not order frames causally for a third socket: the recorder can queue the answer's
+    # last frame after the firmware's reaction to it (seen in CI with the lockstep busy-poll). Move cycle
+    # k's last plant frame after its MotorCommandR: still identical, counted as a late answer. Moved past
+    # the next cycle's first command it cannot have been received in time: a divergence at k.
+    def moved(name, target_k, past_commands):
+        with open(log, encoding="ascii") as f:
+            lines = f.readlines()
+        starts = [i for i, line in enumerate(lines) if " 201#" in line]
+        i = starts[target_k]
+        j = i - 1
+        while not any(f" {pid}#" in lines[j] for pid in ("181", "182", "300", "301")):
+            j -= 1
+        frame = lines.pop(j)
+        lines.insert(starts[target_k + past_commands - 1], frame)  # after that MotorCommandR (indices shift by 1)
+        out = os.path.join(w, name)
+        with open(out, "w", encoding="ascii") as f:
+            f.writelines(lines)
+        return out
+    p = through(moved("s1_reordered.log", 3000, 1))
+    if p.returncode != 0 or "identical: 7000 cycles" not in p.stdout or late_answers(p.stdout) != late0 + 1:
+        raise SystemExit("an answer frame recorded after the firmware's reaction must still replay identically")
+    p = through(moved("s1_reordered_late.log", 3000, 2))
+    if p.returncode != 1 or "DIVERGENCE at cycle k=3000 " not in p.stdout:
+        raise SystemExit("an answer frame recorded after the next cycle's command must be a divergence at k=3000")
 
     # Real time (5 s): the drain boundary is not in the log; the replay resolves it from the outputs.
     rt = os.path.join(w, "s1_realtime.log")

@@ -592,31 +592,68 @@ int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtim
   std::vector<CanFrame> in;
   std::uint64_t frames = 0, driver_frames = 0, timeouts = 0, inputs_fed = 0;
   std::uint64_t per_kind[4] = {0, 0, 0, 0};  // cia402: NMT, SDO requests, RPDO1, telemetry
-  for (const Cycle& cy : cycles) {
-    const unsigned mask = fw.drivers().answer_mask();
-    unsigned seen = 0;
+  // One cycle on `state` with inputs[from, to): the loop's ring keeps the newest kRxBufferFrames.
+  auto run_cycle = [&](runtime::FirmwareCycle& state, const Cycle& cy, std::size_t from, std::size_t to,
+                       bool timed_out, Trial& t) {
     in.clear();
-    while (seen != mask && p < inputs.size() && inputs[p].at < cy.bound) {
-      seen |= fw.drivers().answer_bits(inputs[p].f, cy.k);
-      in.push_back(inputs[p].f);
-      ++p;
-    }
-    const bool timed_out = seen != mask;
-    if (timed_out) ++timeouts;
-    inputs_fed += in.size();
-    if (in.size() > runtime::kRxBufferFrames) {  // the loop's ring keeps the newest frames
-      fw.note_frames_dropped(in.size() - runtime::kRxBufferFrames);
+    for (std::size_t j = from; j < to; ++j) in.push_back(inputs[j].f);
+    if (in.size() > runtime::kRxBufferFrames) {
+      state.note_frames_dropped(in.size() - runtime::kRxBufferFrames);
       in.erase(in.begin(), in.end() - static_cast<std::ptrdiff_t>(runtime::kRxBufferFrames));
     }
     runtime::LoopTelemetry tel = cy.has_telemetry ? cy.telemetry : runtime::LoopTelemetry{};
     tel.plant_lost = timed_out;
-    fw.set_loop_telemetry(tel);
-    Trial t;
-    t.n = fw.process(cy.k, std::span<const CanFrame>(in.data(), in.size()), t.out, 0);
+    state.set_loop_telemetry(tel);
+    t.n = state.process(cy.k, std::span<const CanFrame>(in.data(), in.size()), t.out, 0);
     while (t.matched < t.n && t.matched < cy.outputs.size() && same_content(t.out[t.matched], cy.outputs[t.matched])) {
       ++t.matched;
     }
     t.identical = t.matched == t.n && t.n == cy.outputs.size();
+  };
+  std::uint64_t late_answers = 0;
+  for (std::size_t ci = 0; ci < cycles.size(); ++ci) {
+    const Cycle& cy = cycles[ci];
+    const unsigned mask = fw.drivers().answer_mask();
+    unsigned seen = 0;
+    const std::size_t from = p;
+    while (seen != mask && p < inputs.size() && inputs[p].at < cy.bound) {
+      seen |= fw.drivers().answer_bits(inputs[p].f, cy.k);
+      ++p;
+    }
+    bool timed_out = seen != mask;
+    Trial t;
+    if (timed_out) {
+      // A multicast bus on one host does not order frames causally for a third socket: the recorder may
+      // queue the answer's last frame after the firmware's reaction to it (its kernel receive timestamp is
+      // the earlier one). If frames recorded before the next cycle's first own frame complete the answer
+      // AND the firmware given them reproduces the recorded outputs, that is what the loop received;
+      // otherwise the wait timed out (plant_lost).
+      const std::size_t limit = ci + 1 < cycles.size() ? cycles[ci + 1].bound : exit_from;
+      std::size_t q = p;
+      unsigned late_seen = seen;
+      while (late_seen != mask && q < inputs.size() && inputs[q].at < limit) {
+        late_seen |= fw.drivers().answer_bits(inputs[q].f, cy.k);
+        ++q;
+      }
+      if (late_seen == mask) {
+        runtime::FirmwareCycle trial_fw = fw;
+        Trial late;
+        run_cycle(trial_fw, cy, from, q, false, late);
+        if (late.identical) {
+          fw = trial_fw;
+          t = late;
+          p = q;
+          timed_out = false;
+          ++late_answers;
+        }
+      }
+    }
+    if (timed_out || !t.identical) {
+      if (timed_out) ++timeouts;
+      t = Trial{};
+      run_cycle(fw, cy, from, p, timed_out, t);
+    }
+    inputs_fed += p - from;
     if (!t.identical) {
       print_divergence(cy, t, cc.period_s);
       std::printf("%zu cycles identical before it (inputs of this cycle: %zu, answer %s).\n",
@@ -678,9 +715,11 @@ int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtim
                 static_cast<unsigned long long>(per_kind[1]), static_cast<unsigned long long>(per_kind[2]));
   }
   std::printf(", %llu inputs fed (%zu recorded, %zu before the first SYNC not fed), %llu SYNC repeats, %llu "
-              "incomplete answers (plant_lost); %s\n",
+              "incomplete answers (plant_lost), %llu answers completed by frames recorded after the firmware's "
+              "reaction; %s\n",
               static_cast<unsigned long long>(inputs_fed), inputs.size(), before_first_sync,
-              static_cast<unsigned long long>(sync_repeats), static_cast<unsigned long long>(timeouts), exit_note.c_str());
+              static_cast<unsigned long long>(sync_repeats), static_cast<unsigned long long>(timeouts),
+              static_cast<unsigned long long>(late_answers), exit_note.c_str());
   return 0;
 }
 
