@@ -3,6 +3,19 @@ add_executable(wmr_bench_control bench_control.cpp)
 wmr_host_target(wmr_bench_control)
 target_link_libraries(wmr_bench_control PRIVATE wmr_firmware benchmark::benchmark)
 
+# The bus's floor under a lockstep cycle: two processes exchanging a native lockstep cycle's frames and
+# nothing else (bench/hil_ratio.py runs it beside the real lockstep run; issue 14, item 2).
+add_executable(wmr-bus-pingpong bus_pingpong.cpp)
+wmr_host_target(wmr-bus-pingpong)
+target_link_libraries(wmr-bus-pingpong PRIVATE wmr_hal_can wmr_hal_clock wmr_hal_protocol wmr_hal_util)
+# Works and fails as documented (functional, in a private network namespace; timing is never asserted).
+if(WMR_BUILD_TESTS)
+  add_test(NAME bench_bus_pingpong
+    COMMAND sh ${PROJECT_SOURCE_DIR}/tests/replay/in_netns.sh ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/bus_pingpong_check.py
+            --pingpong $<TARGET_FILE:wmr-bus-pingpong>)
+  set_tests_properties(bench_bus_pingpong PROPERTIES LABELS "bench;hil" SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL ON)
+endif()
+
 # Closed-loop driver for instruction counts of the control step (bench/step_instructions.py, callgrind).
 add_executable(wmr-step-driver step_driver.cpp)
 wmr_host_target(wmr-step-driver)

@@ -2,7 +2,8 @@
 """HIL speed: lockstep over the UDP bus (two processes) against the in-process simulation, in one run.
 
   bench/hil_ratio.py [--build-dir build/release] [--scenario s2] [--tf S] [--reps 5] [--bus udp:...]
-                     [--spin-us default,0] [--no-strace] [--strace-tf S] [--keep DIR] [--fifo PRIO] [--cpu LIST]
+                     [--spin-us default,0] [--no-floor] [--no-strace] [--strace-tf S] [--keep DIR] [--fifo PRIO]
+                     [--cpu LIST]
 
 Inside ONE private network namespace (the script re-runs itself under `unshare -n`, brings lo up and
 routes 224.0.0.0/4 to it; it refuses to run in a namespace with other interfaces), alternately, --reps times:
@@ -10,9 +11,12 @@ routes 224.0.0.0/4 to it; it refuses to run in a namespace with other interfaces
   * lockstep, once per --spin-us variant: wmr-emulator + wmr-firmware (as scripts/run-main.sh and
     tests/runtime/hil_check.py start them) with `--lockstep-spin-us N` on both ("default": no flag, the
     programs' default; 0: block at once, no polling), wall time from starting the emulator to both having
-    exited (their CSV logs included).
+    exited (their CSV logs included);
+  * the bus floor, unless --no-floor: `wmr-bus-pingpong --role plant` + `--role controller` (bench/bus_pingpong.cpp),
+    the same number of cycles of exactly the frames of a native lockstep cycle, the same bus code, filters and
+    default spin, and nothing else (no controller, no plant, no log): what the bus alone costs on this machine.
 Prints the 1-minute load average over the run, the median (and min/max) wall times, cycles per second and
-the ratio lockstep / in-process per variant. Each variant's first lockstep run is merged (wmr-hil-log) and
+the ratio lockstep / in-process per variant, and the floor's ratio to both. Each variant's first lockstep run is merged (wmr-hil-log) and
 checked byte for byte against the in-process log.csv (a fast but wrong run is no result). Then, unless
 --no-strace, one more lockstep run of --strace-tf seconds per variant under `strace -f -c` per process:
 system calls per cycle, total and by call (strace slows the run: no timing; a spinning process makes
@@ -20,6 +24,7 @@ many empty polls, so its counts there say little).
 Timing only: nothing here is a pass/fail test; exit status 1 only if a run fails or the logs differ.
 """
 import argparse
+import json
 import os
 import shutil
 import statistics
@@ -84,6 +89,27 @@ def run_pair(a, work, tf, spin, wrap_emu=(), wrap_fw=()):
     return wall
 
 
+def run_floor(a, cycles):
+    """The bus floor: wall time from starting the pingpong's plant to both having exited."""
+    cmd = [a.pingpong, "--bus", a.bus, "--cycles", str(cycles)]
+    t0 = time.monotonic()
+    plant = subprocess.Popen(a.prio + cmd + ["--role", "plant"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    ctl = subprocess.run(a.prio + cmd + ["--role", "controller"], capture_output=True, text=True, timeout=900)
+    try:
+        _, plant_err = plant.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        plant.kill()
+        _, plant_err = plant.communicate()
+    wall = time.monotonic() - t0
+    if ctl.returncode != 0 or plant.returncode != 0:
+        sys.exit("hil_ratio: bus floor run failed (controller %d, plant %d)\n%s\n%s" %
+                 (ctl.returncode, plant.returncode, ctl.stderr, plant_err))
+    res = json.loads(ctl.stdout)
+    if res.get("cycles") != cycles or res.get("lockstep_timeouts") != 0:
+        sys.exit("hil_ratio: bus floor run incomplete: %s" % ctl.stdout.strip())
+    return wall
+
+
 def run_sim(a, work, tf):
     out = os.path.join(work, "sim")
     t0 = time.monotonic()
@@ -140,6 +166,7 @@ def main():
     ap.add_argument("--tf", type=float, default=None, help="seconds of simulated time (default: the scenario's)")
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--bus", default="udp:239.74.163.2")
+    ap.add_argument("--no-floor", action="store_true", help="skip the bus floor (wmr-bus-pingpong)")
     ap.add_argument("--no-strace", action="store_true")
     ap.add_argument("--strace-tf", type=float, default=40.0)
     ap.add_argument("--keep", default=None, help="keep the work files in DIR")
@@ -166,7 +193,8 @@ def main():
     a.emu = os.path.join(b, "sim/node/wmr-emulator")
     a.hil = os.path.join(b, "sim/node/wmr-hil-log")
     a.sim = os.path.join(b, "sim/wmr-sim")
-    for p in (a.fw, a.emu, a.hil, a.sim):
+    a.pingpong = os.path.join(b, "bench/wmr-bus-pingpong")
+    for p in (a.fw, a.emu, a.hil, a.sim) + (() if a.no_floor else (a.pingpong,)):
         if not os.access(p, os.X_OK):
             sys.exit("hil_ratio: missing " + p)
     tf = a.tf if a.tf is not None else (400.0 if a.scenario == "s2" else 140.0)
@@ -174,7 +202,7 @@ def main():
     work = a.keep or tempfile.mkdtemp(prefix="wmr_hil_ratio_")
     os.makedirs(work, exist_ok=True)
     try:
-        lock, sim = {x: [] for x in spins}, []
+        lock, sim, floor = {x: [] for x in spins}, [], []
         load = [os.getloadavg()[0]]
         for i in range(a.reps):
             sim.append(run_sim(a, work, tf))
@@ -183,6 +211,8 @@ def main():
                 if i == 0:
                     rows = check_identical(a, work)
                     print("lockstep (spin %s) log.csv identical to wmr-sim --wire-quantisation (%d rows)" % (x, rows))
+            if not a.no_floor:
+                floor.append(run_floor(a, cycles))
             load.append(os.getloadavg()[0])
         ms = statistics.median(sim)
         print("scenario %s, %d cycles, bus %s, %d repetitions (alternating), 1-min load average %.2f .. %.2f" % (
@@ -191,8 +221,15 @@ def main():
         for x in spins:
             ml = statistics.median(lock[x])
             print("lockstep, spin %-7s: %s = %.0f cycles/s" % (x, fmt_stats(lock[x]), cycles / ml))
+        if floor:
+            mf = statistics.median(floor)
+            print("bus floor (pingpong):    %s = %.0f cycles/s" % (fmt_stats(floor), cycles / mf))
         for x in spins:
             print("ratio lockstep / in-process (medians), spin %s: %.2f" % (x, statistics.median(lock[x]) / ms))
+        if floor:
+            print("ratio bus floor / in-process (medians): %.2f (the bus alone, no controller, plant or log)" % (mf / ms))
+            for x in spins:
+                print("ratio lockstep / bus floor (medians), spin %s: %.2f" % (x, statistics.median(lock[x]) / mf))
         if not a.no_strace and shutil.which("strace"):
             for x in spins:
                 n, res = strace_run(a, work, a.strace_tf, x)

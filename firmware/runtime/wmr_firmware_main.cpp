@@ -59,7 +59,7 @@ constexpr long long kPoseStaleMax = 1000;               // cycles (20 s)
 constexpr long long kLockstepTimeoutMaxMs = 3'600'000;  // 1 h (x 1e6 ns: no overflow)
 constexpr long long kMaxLockstepTimeoutsMax = 1'000'000;
 constexpr long long kLockstepSpinMaxUs = hal::kMaxLockstepSpin_ns / 1000;  // 10 ms
-constexpr long long kLockstepSpinDefaultUs = 100;  // covers the emulator's half of a cycle (bench/hil_ratio.py)
+constexpr long long kLockstepSpinDefaultUs = wmr::hal::kLockstepSpinDefault_us;
 constexpr double kMaxSpeedMin_mps = 0.1;
 constexpr double kMaxSpeedMax_mps = 100.0;
 

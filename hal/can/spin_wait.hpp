@@ -29,6 +29,9 @@ namespace wmr::hal {
 
 inline constexpr std::int64_t kSpinPollMin_ns = 250;           // one poll (system call + yield) takes longer
 inline constexpr std::int64_t kMaxLockstepSpin_ns = 10'000'000;  // 10 ms: the largest spin a program accepts
+// The programs' default spin (wmr-firmware, wmr-emulator, wmr-bus-pingpong --lockstep-spin-us / --spin-us):
+// covers the partner's half of a cycle here (bench/hil_ratio.py).
+inline constexpr long long kLockstepSpinDefault_us = 100;
 
 // Waits up to timeout_ns for one frame: polls for up to spin_ns (0: no polling), then blocks for what is
 // left of timeout_ns. kRejected / kError end the wait at once, as from receive().

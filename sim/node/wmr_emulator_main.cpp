@@ -46,7 +46,7 @@ constexpr double kMaxIdleTimeoutS = 86'400.0;
 constexpr double kMaxPoseXY_m = 1e6;
 constexpr double kMaxPosePhi_rad = 1e3;
 constexpr long long kLockstepSpinMaxUs = wmr::hal::kMaxLockstepSpin_ns / 1000;  // 10 ms
-constexpr long long kLockstepSpinDefaultUs = 100;  // covers the firmware's half of a cycle (bench/hil_ratio.py)
+constexpr long long kLockstepSpinDefaultUs = wmr::hal::kLockstepSpinDefault_us;
 
 void usage() {
   std::fprintf(stdout,

@@ -1,0 +1,85 @@
+#!/usr/bin/python3
+"""wmr-bus-pingpong (bench/bus_pingpong.cpp) works and fails as documented, in a private network namespace.
+
+  in_netns.sh /usr/bin/python3 bench/bus_pingpong_check.py --pingpong build/release/bench/wmr-bus-pingpong
+
+Functional only (its timing is bench/hil_ratio.py's business, never asserted here):
+  * a 500-cycle run: both exit 0, the controller's JSON parses, 500 cycles, no timeout, no rejected frame, and
+    it received exactly the native lockstep answers: 4 per cycle plus 3 heartbeats every 5th cycle (one
+    repeated start-up answer tolerated);
+  * no partner: each role ends with status 1 and one line within its --startup-timeout-ms;
+  * the plant killed mid-run: the controller ends with status 1, still valid JSON, lockstep_timeouts 1;
+  * bad numbers and options: status 2 and one line naming the option, never a signal.
+"""
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "support"))
+from netns_check import expect, private_netns  # noqa: E402
+
+BUS = "udp:239.74.163.2:43117"  # a port of its own: never mixes with another test's bus
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--pingpong", required=True)
+    a = ap.parse_args()
+    private_netns()
+    base = [a.pingpong, "--bus", BUS]
+
+    # A short run.
+    n = 500
+    plant = subprocess.Popen(base + ["--role", "plant", "--cycles", str(n)], stderr=subprocess.PIPE, text=True)
+    ctl = subprocess.run(base + ["--role", "controller", "--cycles", str(n)], capture_output=True, text=True, timeout=120)
+    _, plant_err = plant.communicate(timeout=60)
+    expect(ctl.returncode == 0 and plant.returncode == 0,
+           "500 cycles: controller %d, plant %d %s%s" % (ctl.returncode, plant.returncode, ctl.stderr, plant_err))
+    res = json.loads(ctl.stdout)
+    expect(res["role"] == "controller" and res["cycles"] == n and res["lockstep_timeouts"] == 0 and res["rejected"] == 0,
+           "controller JSON: %s" % ctl.stdout.strip())
+    want = 4 * n + 3 * ((n + 4) // 5)
+    expect(want <= res["frames_in"] <= want + 7, "answer frames received %d (native lockstep: %d)" % (res["frames_in"], want))
+    expect(math.isfinite(res["us_per_cycle"]) and res["us_per_cycle"] > 0 and res["wall_s"] > 0, "timing fields finite and > 0")
+
+    # No partner.
+    for role in ("controller", "plant"):
+        t0 = time.monotonic()
+        r = subprocess.run(base + ["--role", role, "--startup-timeout-ms", "300"], capture_output=True, text=True, timeout=60)
+        lines = [x for x in r.stderr.splitlines() if x.strip()]
+        expect(r.returncode == 1 and len(lines) == 1 and "no " in lines[0],
+               "%s alone: status %d, %r after %.2f s" % (role, r.returncode, r.stderr.strip(), time.monotonic() - t0))
+
+    # The plant killed mid-run.
+    plant = subprocess.Popen(base + ["--role", "plant", "--cycles", "10000000"], stderr=subprocess.DEVNULL)
+    ctl = subprocess.Popen(base + ["--role", "controller", "--cycles", "10000000", "--timeout-ms", "300"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.5)
+    plant.send_signal(signal.SIGKILL)
+    plant.wait()
+    out, err = ctl.communicate(timeout=60)
+    res = json.loads(out)
+    expect(ctl.returncode == 1 and res["lockstep_timeouts"] == 1 and 0 < res["cycles"] < 10000000 and "no complete answer" in err,
+           "plant killed: controller status %d, %s" % (ctl.returncode, out.strip()))
+
+    # Usage errors.
+    for args, option in ((["--cycles", "0"], "--cycles"), (["--cycles", "1e3"], "--cycles"),
+                         (["--cycles", "10000001"], "--cycles"), (["--spin-us", "-1"], "--spin-us"),
+                         (["--spin-us", "10001"], "--spin-us"), (["--timeout-ms", "nan"], "--timeout-ms"),
+                         (["--startup-timeout-ms", ""], "--startup-timeout-ms"), (["--cycles"], "--cycles"),
+                         (["--role", "robot"], "--role"), (["--frobnicate"], "--frobnicate")):
+        r = subprocess.run([a.pingpong, "--role", "plant"] + args, capture_output=True, text=True, timeout=30)
+        lines = [x for x in r.stderr.splitlines() if x.strip()]
+        expect(r.returncode == 2 and len(lines) == 1 and option in lines[0],
+               "%s: status %d, %r" % (" ".join(args), r.returncode, r.stderr.strip()))
+    r = subprocess.run([a.pingpong], capture_output=True, text=True, timeout=30)
+    expect(r.returncode == 2 and "usage" in r.stderr, "no --role: status 2 with the usage")
+
+
+if __name__ == "__main__":
+    main()
