@@ -2,7 +2,7 @@
 //
 //   wmr-bus-pingpong --role plant      [--bus SPEC] [--cycles N] [--spin-us N] [--timeout-ms N]
 //                                      [--startup-timeout-ms N] &
-//   wmr-bus-pingpong --role controller [same options]
+//   wmr-bus-pingpong --role controller [same options] [--no-telemetry]
 //
 // Two processes exchange exactly the frames of a native lockstep cycle of wmr-firmware and wmr-emulator,
 // with the same bus code, and nothing else: no controller, no plant, no log. So the controller's wall time
@@ -19,6 +19,8 @@
 //  - the waits: hal::receive_spin_then_wait() with the programs' default spin (hal::kLockstepSpinDefault_us);
 //    the controller's answer is complete with both poses and both statuses of counter k, the plant's step
 //    with both commands of k and then Sync(k+1).
+// --no-telemetry: the controller leaves out ControllerStatus and ControllerErrors, as wmr-firmware
+// --no-telemetry (in a real run they go out while the emulator integrates, mostly off the critical path).
 // Not modelled: ConfigFingerprint (every 250 cycles, only with a configuration file), the driver profiles
 // other than native.
 //
@@ -66,17 +68,19 @@ struct Options {
   long long spin_us = hal::kLockstepSpinDefault_us;
   long long timeout_ms = kDefaultTimeoutMs;
   long long startup_timeout_ms = kDefaultStartupTimeoutMs;
+  bool telemetry = true;
 };
 
 void usage(std::FILE* out) {
   std::fprintf(out,
                "usage: %s --role controller|plant [--bus SPEC] [--cycles N] [--spin-us N] [--timeout-ms N]\n"
-               "                        [--startup-timeout-ms N]\n"
+               "                        [--startup-timeout-ms N] [--no-telemetry]\n"
                "  --bus SPEC       default udp: (python-can's group 239.74.163.2:43113); SPEC: %s\n"
                "  --cycles N       lockstep cycles, 1..%lld (default %lld)\n"
                "  --spin-us N      busy-poll before each blocking wait, 0..%lld us (default %lld, as the programs)\n"
                "  --timeout-ms N   longest wait for one answer or step, 1..%lld ms (default %lld)\n"
-               "  --startup-timeout-ms N  longest wait for the partner at start, 1..%lld ms (default %lld)\n",
+               "  --startup-timeout-ms N  longest wait for the partner at start, 1..%lld ms (default %lld)\n"
+               "  --no-telemetry   controller: no ControllerStatus / ControllerErrors (wmr-firmware --no-telemetry)\n",
                kProg, hal::kBusSpecHelp, kMaxCycles, kDefaultCycles, static_cast<long long>(hal::kMaxLockstepSpin_ns / kNsPerUs),
                hal::kLockstepSpinDefault_us, kMaxTimeoutMs, kDefaultTimeoutMs, kMaxTimeoutMs, kDefaultStartupTimeoutMs);
 }
@@ -109,7 +113,7 @@ class Batch {
 std::uint8_t counter8(std::uint64_t k) { return static_cast<std::uint8_t>(k & 0xFFU); }
 
 // Frames of the controller's cycle k (the firmware's lockstep batch).
-bool controller_batch(std::uint64_t k, Batch& b) {
+bool controller_batch(std::uint64_t k, bool telemetry, Batch& b) {
   const std::uint8_t c = counter8(k);
   bool ok = b.add(proto::MotorCommand{proto::Motor::kRight, kCommand_V, c, proto::MotorMode::kVoltage}) &&
             b.add(proto::MotorCommand{proto::Motor::kLeft, -kCommand_V, c, proto::MotorMode::kVoltage});
@@ -117,7 +121,7 @@ bool controller_batch(std::uint64_t k, Batch& b) {
   st.counter = c;
   proto::ControllerErrors er;
   er.counter = c;
-  ok = ok && b.add(st) && b.add(er);
+  if (telemetry) ok = ok && b.add(st) && b.add(er);
   if (k % kHeartbeatEvery == 0) ok = ok && b.add(proto::Heartbeat{proto::NodeId::kFirmware, proto::NodeState::kOperational});
   return ok && b.add(proto::Sync{counter8(k + 1)});
 }
@@ -216,7 +220,7 @@ int run_controller(hal::CanBus& bus, const Options& o) {
   std::uint64_t k = 0;
   for (; k + 1 < cycles; ++k) {
     Batch b;
-    if (!controller_batch(k, b) || !b.send(bus)) return 1;
+    if (!controller_batch(k, o.telemetry, b) || !b.send(bus)) return 1;
     const std::uint8_t c = counter8(k + 1);
     if (!wait_for(bus, clock, timeout_ns, spin_ns, kAnswerComplete, counts,
                   [&](const hal::CanFrame& f) { return answer_bits(f, c, dc); })) {
@@ -228,13 +232,14 @@ int run_controller(hal::CanBus& bus, const Options& o) {
   const std::int64_t wall_ns = clock.now_ns() - t0;
   const std::uint64_t done = k;  // answered cycles after the first
   std::printf("{\"role\":\"controller\",\"cycles\":%" PRIu64 ",\"wall_s\":%.6f,\"us_per_cycle\":%.3f,"
-              "\"frames_in\":%" PRIu64 ",\"rejected\":%" PRIu64 ",\"lockstep_timeouts\":%" PRIu64 ",\"spin_us\":%lld}\n",
+              "\"frames_in\":%" PRIu64 ",\"rejected\":%" PRIu64 ",\"lockstep_timeouts\":%" PRIu64 ",\"spin_us\":%lld,"
+              "\"telemetry\":%s}\n",
               done + 1, static_cast<double>(wall_ns) * 1e-9,
               done > 0 ? static_cast<double>(wall_ns) / static_cast<double>(kNsPerUs) / static_cast<double>(done) : 0.0,
-              counts.frames_in, counts.rejected, counts.timeouts, o.spin_us);
+              counts.frames_in, counts.rejected, counts.timeouts, o.spin_us, o.telemetry ? "true" : "false");
   // The plant stops after its last step; a last Sync tells it the run is over (its step loop ends on it).
   Batch last;
-  if (!controller_batch(k, last) || !last.send(bus)) return 1;
+  if (!controller_batch(k, o.telemetry, last) || !last.send(bus)) return 1;
   return counts.timeouts == 0 ? 0 : 1;
 }
 
@@ -311,6 +316,8 @@ int main(int argc, char** argv) {
       ok = wmr::util::take_int(kProg, a, value(), 1, kMaxTimeoutMs, o.timeout_ms);
     } else if (std::strcmp(a, "--startup-timeout-ms") == 0) {
       ok = wmr::util::take_int(kProg, a, value(), 1, kMaxTimeoutMs, o.startup_timeout_ms);
+    } else if (std::strcmp(a, "--no-telemetry") == 0) {
+      o.telemetry = false;
     } else if (std::strcmp(a, "--help") == 0 || std::strcmp(a, "-h") == 0) {
       usage(stdout);
       return 0;

@@ -4,7 +4,7 @@
   in_netns.sh /usr/bin/python3 bench/bus_pingpong_check.py --pingpong build/release/bench/wmr-bus-pingpong
 
 Functional only (its timing is bench/hil_ratio.py's business, never asserted here):
-  * a 500-cycle run: both exit 0, the controller's JSON parses, 500 cycles, no timeout, no rejected frame, and
+  * a 500-cycle run (and a 100-cycle one with --no-telemetry): both exit 0, the controller's JSON parses, 500 cycles, no timeout, no rejected frame, and
     it received exactly the native lockstep answers: 4 per cycle plus 3 heartbeats every 5th cycle (one
     repeated start-up answer tolerated);
   * no partner: each role ends with status 1 and one line within its --startup-timeout-ms;
@@ -46,6 +46,16 @@ def main():
     want = 4 * n + 3 * ((n + 4) // 5)
     expect(want <= res["frames_in"] <= want + 7, "answer frames received %d (native lockstep: %d)" % (res["frames_in"], want))
     expect(math.isfinite(res["us_per_cycle"]) and res["us_per_cycle"] > 0 and res["wall_s"] > 0, "timing fields finite and > 0")
+    expect(res["telemetry"] is True, "telemetry on by default")
+
+    # --no-telemetry: the same answers (the plant does not depend on the telemetry frames).
+    plant = subprocess.Popen(base + ["--role", "plant", "--cycles", "100"], stderr=subprocess.PIPE, text=True)
+    ctl = subprocess.run(base + ["--role", "controller", "--cycles", "100", "--no-telemetry"], capture_output=True,
+                         text=True, timeout=120)
+    plant.communicate(timeout=60)
+    res = json.loads(ctl.stdout)
+    expect(ctl.returncode == 0 and plant.returncode == 0 and res["telemetry"] is False and res["cycles"] == 100 and
+           res["frames_in"] >= 4 * 100 + 3 * 20, "--no-telemetry: %s" % ctl.stdout.strip())
 
     # No partner.
     for role in ("controller", "plant"):

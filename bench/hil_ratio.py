@@ -14,7 +14,8 @@ routes 224.0.0.0/4 to it; it refuses to run in a namespace with other interfaces
     exited (their CSV logs included);
   * the bus floor, unless --no-floor: `wmr-bus-pingpong --role plant` + `--role controller` (bench/bus_pingpong.cpp),
     the same number of cycles of exactly the frames of a native lockstep cycle, the same bus code, filters and
-    default spin, and nothing else (no controller, no plant, no log): what the bus alone costs on this machine.
+    default spin, and nothing else (no controller, no plant, no log): what the bus alone costs on this machine;
+    and the same without the firmware's two telemetry frames (--no-telemetry), the fewest frames a cycle has.
 Prints the 1-minute load average over the run, the median (and min/max) wall times, cycles per second and
 the ratio lockstep / in-process per variant, and the floor's ratio to both. Each variant's first lockstep run is merged (wmr-hil-log) and
 checked byte for byte against the in-process log.csv (a fast but wrong run is no result). Then, unless
@@ -89,9 +90,9 @@ def run_pair(a, work, tf, spin, wrap_emu=(), wrap_fw=()):
     return wall
 
 
-def run_floor(a, cycles):
+def run_floor(a, cycles, telemetry=True):
     """The bus floor: wall time from starting the pingpong's plant to both having exited."""
-    cmd = [a.pingpong, "--bus", a.bus, "--cycles", str(cycles)]
+    cmd = [a.pingpong, "--bus", a.bus, "--cycles", str(cycles)] + ([] if telemetry else ["--no-telemetry"])
     t0 = time.monotonic()
     plant = subprocess.Popen(a.prio + cmd + ["--role", "plant"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     ctl = subprocess.run(a.prio + cmd + ["--role", "controller"], capture_output=True, text=True, timeout=900)
@@ -105,7 +106,7 @@ def run_floor(a, cycles):
         sys.exit("hil_ratio: bus floor run failed (controller %d, plant %d)\n%s\n%s" %
                  (ctl.returncode, plant.returncode, ctl.stderr, plant_err))
     res = json.loads(ctl.stdout)
-    if res.get("cycles") != cycles or res.get("lockstep_timeouts") != 0:
+    if res.get("cycles") != cycles or res.get("lockstep_timeouts") != 0 or res.get("telemetry") != telemetry:
         sys.exit("hil_ratio: bus floor run incomplete: %s" % ctl.stdout.strip())
     return wall
 
@@ -202,7 +203,7 @@ def main():
     work = a.keep or tempfile.mkdtemp(prefix="wmr_hil_ratio_")
     os.makedirs(work, exist_ok=True)
     try:
-        lock, sim, floor = {x: [] for x in spins}, [], []
+        lock, sim, floor, floor_min = {x: [] for x in spins}, [], [], []
         load = [os.getloadavg()[0]]
         for i in range(a.reps):
             sim.append(run_sim(a, work, tf))
@@ -213,6 +214,7 @@ def main():
                     print("lockstep (spin %s) log.csv identical to wmr-sim --wire-quantisation (%d rows)" % (x, rows))
             if not a.no_floor:
                 floor.append(run_floor(a, cycles))
+                floor_min.append(run_floor(a, cycles, telemetry=False))
             load.append(os.getloadavg()[0])
         ms = statistics.median(sim)
         print("scenario %s, %d cycles, bus %s, %d repetitions (alternating), 1-min load average %.2f .. %.2f" % (
@@ -223,11 +225,14 @@ def main():
             print("lockstep, spin %-7s: %s = %.0f cycles/s" % (x, fmt_stats(lock[x]), cycles / ml))
         if floor:
             mf = statistics.median(floor)
+            mfm = statistics.median(floor_min)
             print("bus floor (pingpong):    %s = %.0f cycles/s" % (fmt_stats(floor), cycles / mf))
+            print("  without telemetry:     %s = %.0f cycles/s" % (fmt_stats(floor_min), cycles / mfm))
         for x in spins:
             print("ratio lockstep / in-process (medians), spin %s: %.2f" % (x, statistics.median(lock[x]) / ms))
         if floor:
             print("ratio bus floor / in-process (medians): %.2f (the bus alone, no controller, plant or log)" % (mf / ms))
+            print("ratio bus floor without telemetry / in-process (medians): %.2f" % (mfm / ms))
             for x in spins:
                 print("ratio lockstep / bus floor (medians), spin %s: %.2f" % (x, statistics.median(lock[x]) / mf))
         if not a.no_strace and shutil.which("strace"):
