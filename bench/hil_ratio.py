@@ -16,7 +16,8 @@ routes 224.0.0.0/4 to it; it refuses to run in a namespace with other interfaces
     the same number of cycles of exactly the frames of a native lockstep cycle, the same bus code, filters and
     default spin, and nothing else (no controller, no plant, no log): what the bus alone costs on this machine;
     and the same without the firmware's two telemetry frames (--no-telemetry), the fewest frames a cycle has.
-Prints the 1-minute load average over the run, the median (and min/max) wall times, cycles per second and
+Prints the 1-minute load average over the run, the median (and min/max) wall times, cycles per second, the
+CPU seconds (user / system) of each run's programs (with spin 0 they are work; a spinner's polls add to them) and
 the ratio lockstep / in-process per variant, and the floor's ratio to both. Each variant's first lockstep run is merged (wmr-hil-log) and
 checked byte for byte against the in-process log.csv (a fast but wrong run is no result). Then, unless
 --no-strace, one more lockstep run of --strace-tf seconds per variant under `strace -f -c` per process:
@@ -27,6 +28,7 @@ Timing only: nothing here is a pass/fail test; exit status 1 only if a run fails
 import argparse
 import json
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -156,6 +158,25 @@ def strace_run(a, work, tf, spin):
     return cycles, res
 
 
+class Cpu:
+    """CPU seconds (user, system) of the children a measured run started: RUSAGE_CHILDREN deltas (the runs
+    are sequential, so a delta is that run's programs; a spinning program's empty polls count too)."""
+
+    def __init__(self):
+        self.user, self.sys = [], []
+
+    def timed(self, fn, *args, **kw):
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        wall = fn(*args, **kw)
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        self.user.append(r1.ru_utime - r0.ru_utime)
+        self.sys.append(r1.ru_stime - r0.ru_stime)
+        return wall
+
+    def fmt(self):
+        return "cpu user %.3f s + system %.3f s (medians)" % (statistics.median(self.user), statistics.median(self.sys))
+
+
 def fmt_stats(xs):
     return "median %.3f s (min %.3f, max %.3f, n %d)" % (statistics.median(xs), min(xs), max(xs), len(xs))
 
@@ -204,30 +225,32 @@ def main():
     os.makedirs(work, exist_ok=True)
     try:
         lock, sim, floor, floor_min = {x: [] for x in spins}, [], [], []
+        cpu_lock, cpu_sim, cpu_floor, cpu_floor_min = {x: Cpu() for x in spins}, Cpu(), Cpu(), Cpu()
         load = [os.getloadavg()[0]]
         for i in range(a.reps):
-            sim.append(run_sim(a, work, tf))
+            sim.append(cpu_sim.timed(run_sim, a, work, tf))
             for x in spins:
-                lock[x].append(run_pair(a, work, tf, x))
+                lock[x].append(cpu_lock[x].timed(run_pair, a, work, tf, x))
                 if i == 0:
                     rows = check_identical(a, work)
                     print("lockstep (spin %s) log.csv identical to wmr-sim --wire-quantisation (%d rows)" % (x, rows))
             if not a.no_floor:
-                floor.append(run_floor(a, cycles))
-                floor_min.append(run_floor(a, cycles, telemetry=False))
+                floor.append(cpu_floor.timed(run_floor, a, cycles))
+                floor_min.append(cpu_floor_min.timed(run_floor, a, cycles, telemetry=False))
             load.append(os.getloadavg()[0])
         ms = statistics.median(sim)
         print("scenario %s, %d cycles, bus %s, %d repetitions (alternating), 1-min load average %.2f .. %.2f" % (
             a.scenario, cycles, a.bus, a.reps, min(load), max(load)))
-        print("in process (wmr-sim):   %s = %.0f cycles/s" % (fmt_stats(sim), cycles / ms))
+        print("in process (wmr-sim):   %s = %.0f cycles/s; %s" % (fmt_stats(sim), cycles / ms, cpu_sim.fmt()))
         for x in spins:
             ml = statistics.median(lock[x])
-            print("lockstep, spin %-7s: %s = %.0f cycles/s" % (x, fmt_stats(lock[x]), cycles / ml))
+            print("lockstep, spin %-7s: %s = %.0f cycles/s; %s" % (x, fmt_stats(lock[x]), cycles / ml, cpu_lock[x].fmt()))
         if floor:
             mf = statistics.median(floor)
             mfm = statistics.median(floor_min)
-            print("bus floor (pingpong):    %s = %.0f cycles/s" % (fmt_stats(floor), cycles / mf))
-            print("  without telemetry:     %s = %.0f cycles/s" % (fmt_stats(floor_min), cycles / mfm))
+            print("bus floor (pingpong):    %s = %.0f cycles/s; %s" % (fmt_stats(floor), cycles / mf, cpu_floor.fmt()))
+            print("  without telemetry:     %s = %.0f cycles/s; %s" % (fmt_stats(floor_min), cycles / mfm,
+                                                                    cpu_floor_min.fmt()))
         for x in spins:
             print("ratio lockstep / in-process (medians), spin %s: %.2f" % (x, statistics.median(lock[x]) / ms))
         if floor:
