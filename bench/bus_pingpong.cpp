@@ -192,17 +192,28 @@ bool wait_for(hal::CanBus& bus, const hal::Clock& clock, std::int64_t timeout_ns
   return true;
 }
 
-int run_controller(hal::CanBus& bus, const Options& o) {
+// What both roles use: the clock, the counters and the options in nanoseconds.
+struct Run {
+  explicit Run(const Options& o)
+      : spin_ns(o.spin_us * kNsPerUs),
+        timeout_ns(o.timeout_ms * kNsPerMs),
+        startup_ns(o.startup_timeout_ms * kNsPerMs),
+        cycles(static_cast<std::uint64_t>(o.cycles)) {}
   hal::SteadyClock clock;
   proto::DecodeCounters dc;
   Counts counts;
-  const std::int64_t spin_ns = o.spin_us * kNsPerUs;
-  const std::int64_t timeout_ns = o.timeout_ms * kNsPerMs;
-  const auto cycles = static_cast<std::uint64_t>(o.cycles);
+  std::int64_t spin_ns;
+  std::int64_t timeout_ns;
+  std::int64_t startup_ns;
+  std::uint64_t cycles;
+};
+
+int run_controller(hal::CanBus& bus, const Options& o) {
+  Run run(o);
+  auto& [clock, dc, counts, spin_ns, timeout_ns, startup_ns, cycles] = run;
   // Start-up: Sync(0) until the plant answers (it may not be listening yet), as the firmware's cycle 0.
   Batch sync0;
   if (!sync0.add(proto::Sync{0})) return 1;
-  const std::int64_t startup_ns = o.startup_timeout_ms * kNsPerMs;
   const std::int64_t startup_give_up = clock.now_ns() + startup_ns;
   bool answered = false;
   while (!answered && clock.now_ns() < startup_give_up) {
@@ -244,19 +255,14 @@ int run_controller(hal::CanBus& bus, const Options& o) {
 }
 
 int run_plant(hal::CanBus& bus, const Options& o) {
-  hal::SteadyClock clock;
-  proto::DecodeCounters dc;
-  Counts counts;
-  const std::int64_t spin_ns = o.spin_us * kNsPerUs;
-  const std::int64_t timeout_ns = o.timeout_ms * kNsPerMs;
-  const auto cycles = static_cast<std::uint64_t>(o.cycles);
+  Run run(o);
+  auto& [clock, dc, counts, spin_ns, timeout_ns, startup_ns, cycles] = run;
   auto sync_bit = [&](const hal::CanFrame& f, std::uint8_t c) -> unsigned {
     if (proto::classify(f) != proto::MessageKind::kSync) return 0U;
     proto::Sync s;
     return proto::decode(f, s, dc) == proto::CodecStatus::kOk && s.counter == c ? 1U : 0U;
   };
   // Sync(0), repeated by the controller until answered: answer each one until the first commands arrive.
-  const std::int64_t startup_ns = o.startup_timeout_ms * kNsPerMs;
   if (!wait_for(bus, clock, startup_ns, spin_ns, 1U, counts, [&](const hal::CanFrame& f) { return sync_bit(f, 0); })) {
     std::fprintf(stderr, "%s: no Sync(0) within %lld ms\n", kProg, o.startup_timeout_ms);
     return 1;

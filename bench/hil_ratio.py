@@ -75,41 +75,36 @@ def pair_cmds(a, work, tf, spin, wrap_emu=(), wrap_fw=()):
     return emu, fw
 
 
+def run_two(first, second, what):
+    """Starts `first` (the side that waits for Sync(0)), runs `second` to its end, waits for `first`; exits
+    on a failure of either. Returns (wall seconds from starting `first` to both having exited, second's stdout)."""
+    t0 = time.monotonic()
+    p1 = subprocess.Popen(first, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    p2 = subprocess.run(second, capture_output=True, text=True, timeout=900)
+    try:
+        _, err1 = p1.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        p1.kill()
+        _, err1 = p1.communicate()
+    wall = time.monotonic() - t0
+    if p2.returncode != 0 or p1.returncode != 0:
+        sys.exit("hil_ratio: %s run failed (%s %d, %s %d)\n%s\n%s" %
+                 (what[0], what[2], p2.returncode, what[1], p1.returncode, p2.stderr, err1))
+    return wall, p2.stdout
+
+
 def run_pair(a, work, tf, spin, wrap_emu=(), wrap_fw=()):
     emu_cmd, fw_cmd = pair_cmds(a, work, tf, spin, wrap_emu, wrap_fw)
-    t0 = time.monotonic()
-    emu = subprocess.Popen(emu_cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    fw = subprocess.run(fw_cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, timeout=900)
-    try:
-        _, emu_err = emu.communicate(timeout=120)
-    except subprocess.TimeoutExpired:
-        emu.kill()
-        _, emu_err = emu.communicate()
-    wall = time.monotonic() - t0
-    if fw.returncode != 0 or emu.returncode != 0:
-        sys.exit("hil_ratio: lockstep run failed (firmware %d, emulator %d)\n%s\n%s" %
-                 (fw.returncode, emu.returncode, fw.stderr, emu_err))
-    return wall
+    return run_two(emu_cmd, fw_cmd, ("lockstep", "emulator", "firmware"))[0]
 
 
 def run_floor(a, cycles, telemetry=True):
     """The bus floor: wall time from starting the pingpong's plant to both having exited."""
-    cmd = [a.pingpong, "--bus", a.bus, "--cycles", str(cycles)] + ([] if telemetry else ["--no-telemetry"])
-    t0 = time.monotonic()
-    plant = subprocess.Popen(a.prio + cmd + ["--role", "plant"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    ctl = subprocess.run(a.prio + cmd + ["--role", "controller"], capture_output=True, text=True, timeout=900)
-    try:
-        _, plant_err = plant.communicate(timeout=120)
-    except subprocess.TimeoutExpired:
-        plant.kill()
-        _, plant_err = plant.communicate()
-    wall = time.monotonic() - t0
-    if ctl.returncode != 0 or plant.returncode != 0:
-        sys.exit("hil_ratio: bus floor run failed (controller %d, plant %d)\n%s\n%s" %
-                 (ctl.returncode, plant.returncode, ctl.stderr, plant_err))
-    res = json.loads(ctl.stdout)
+    cmd = a.prio + [a.pingpong, "--bus", a.bus, "--cycles", str(cycles)] + ([] if telemetry else ["--no-telemetry"])
+    wall, out = run_two(cmd + ["--role", "plant"], cmd + ["--role", "controller"], ("bus floor", "plant", "controller"))
+    res = json.loads(out)
     if res.get("cycles") != cycles or res.get("lockstep_timeouts") != 0 or res.get("telemetry") != telemetry:
-        sys.exit("hil_ratio: bus floor run incomplete: %s" % ctl.stdout.strip())
+        sys.exit("hil_ratio: bus floor run incomplete: %s" % out.strip())
     return wall
 
 
