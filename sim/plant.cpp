@@ -53,8 +53,7 @@ void Plant::integrate(double dt_s, const Step& step) {
   // Equal sub-steps that end exactly at t + dt (the tolerance avoids an extra step from rounding).
   const auto n = static_cast<long>(std::max(1.0, std::ceil(dt_s / step_s - 1e-9)));
   const double h = dt_s / static_cast<double>(n);
-  Vec5 x;
-  x << state_.q, state_.v;
+  Vec5 x = (Vec5() << state_.q, state_.v).finished();
   const double t0 = state_.t_s;
   for (long i = 0; i < n; ++i) x = step(t0 + static_cast<double>(i) * h, x, h);
   state_.q = x.head<3>();

@@ -10,24 +10,19 @@ double sgn(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0); }
 }  // namespace
 
 Mat2 m1_matrix(const PlantParams& p) {
-  Mat2 m;
-  m << p.total_mass_kg(), 0.0, 0.0, p.total_inertia_kgm2();
-  return m;
+  return (Mat2() << p.total_mass_kg(), 0.0, 0.0, p.total_inertia_kgm2()).finished();
 }
 
 Mat2 c1_matrix(const PlantParams& p, double phi_dot_radps) {
   const double k = p.platform_mass_kg * p.com_offset_m * phi_dot_radps;
-  Mat2 c;
-  c << 0.0, k, -k, 0.0;
-  return c;
+  return (Mat2() << 0.0, k, -k, 0.0).finished();
 }
 
 Mat2 x1_matrix(const PlantParams& p) {
   const double inv_r = 1.0 / p.wheel_radius_m;
-  Mat2 x;
-  x << inv_r, p.half_track_m * inv_r,   // right wheel
-       inv_r, -p.half_track_m * inv_r;  // left wheel
-  return x;
+  return (Mat2() << inv_r, p.half_track_m * inv_r,   // right wheel
+                    inv_r, -p.half_track_m * inv_r)  // left wheel
+      .finished();
 }
 
 Mat2 b1_matrix(const PlantParams& p) { return x1_matrix(p).transpose(); }
@@ -72,13 +67,12 @@ Vec5 torque_model_rate(const PlantParams& p, const ModelOptions& o, double t_s, 
   const Vec2 tau = bus_limit_V > 0.0 ? realised_torque(p, tau_a_Nm, v, bus_limit_V) : tau_a_Nm;
   // Eq. 2 solved for v' (M1 is diagonal): v' = M1^-1 (B1 tau_a - C1 v - tau_d1).
   const Vec2 rhs = b1_matrix(p) * tau - c1_matrix(p, v(1)) * v - uncertainty_torque(p, o, t_s, v);
-  Vec5 dx;
-  dx(0) = std::cos(phi) * v(0);  // Eq. 1, S(q) of Eq. 48
-  dx(1) = std::sin(phi) * v(0);
-  dx(2) = v(1);
-  dx(3) = rhs(0) / p.total_mass_kg();
-  dx(4) = rhs(1) / p.total_inertia_kgm2();
-  return dx;
+  return (Vec5() << std::cos(phi) * v(0),  // Eq. 1, S(q) of Eq. 48
+          std::sin(phi) * v(0),
+          v(1),
+          rhs(0) / p.total_mass_kg(),
+          rhs(1) / p.total_inertia_kgm2())
+      .finished();
 }
 
 double kinetic_energy_J(const PlantParams& p, const Vec2& v) { return 0.5 * v.dot(m1_matrix(p) * v); }
@@ -89,9 +83,7 @@ Mat2 jacobian_rate(const PlantParams& p, double phi_rad, double phi_dot_radps) {
   const double c = std::cos(phi_rad);
   const double s = std::sin(phi_rad);
   const double l = p.lookahead_m;
-  Mat2 d;
-  d << -s, -l * c, c, -l * s;
-  return phi_dot_radps * d;
+  return phi_dot_radps * (Mat2() << -s, -l * c, c, -l * s).finished();
 }
 
 Mat2 m2_matrix(const PlantParams& p, double phi_rad) {
@@ -104,9 +96,7 @@ Mat2 m2_eq50(const PlantParams& p, double phi_rad) {
   const double il2 = p.total_inertia_kgm2() / (p.lookahead_m * p.lookahead_m);
   const double c2 = std::cos(phi_rad) * std::cos(phi_rad);
   const double off = 0.5 * (m - il2) * std::sin(2.0 * phi_rad);
-  Mat2 r;
-  r << m * c2 + il2 * (1.0 - c2), off, off, il2 * c2 + m * (1.0 - c2);
-  return r / p.ka1_Nm_per_V;
+  return (Mat2() << m * c2 + il2 * (1.0 - c2), off, off, il2 * c2 + m * (1.0 - c2)).finished() / p.ka1_Nm_per_V;
 }
 
 Mat2 c2_matrix(const PlantParams& p, double phi_rad, const Vec2& y_dot) {
@@ -124,10 +114,10 @@ Mat2 c2_eq51(const PlantParams& p, double phi_rad, double phi_dot_radps) {
   const double w = phi_dot_radps;
   const double mcd_l = p.platform_mass_kg * p.com_offset_m / p.lookahead_m;
   const double diag = 0.5 * w * std::sin(2.0 * phi_rad) * (m - il2);
-  Mat2 r;
-  r << -diag, m * w * c * c + il2 * w * s * s + mcd_l * w,
-       -m * w * s * s - il2 * w * c * c - mcd_l * w, diag;
-  return r / p.ka1_Nm_per_V;
+  return (Mat2() << -diag, m * w * c * c + il2 * w * s * s + mcd_l * w,
+                    -m * w * s * s - il2 * w * c * c - mcd_l * w, diag)
+             .finished() /
+         p.ka1_Nm_per_V;
 }
 
 Mat2 x2_matrix(const PlantParams& p, double phi_rad) {

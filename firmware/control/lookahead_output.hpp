@@ -27,9 +27,7 @@ struct RobotGeometry {
 [[nodiscard]] inline Mat2 output_jacobian(const RobotGeometry& g, double phi_rad) {
   const double c = std::cos(phi_rad);
   const double s = std::sin(phi_rad);
-  Mat2 j;
-  j << c, -g.lookahead_m * s, s, g.lookahead_m * c;
-  return j;
+  return (Mat2() << c, -g.lookahead_m * s, s, g.lookahead_m * c).finished();
 }
 
 // B2(q) = J^{-T}(q) B1 with B1 = X1^T (Eqs. 8, 48), so B2^{-1} = B1^{-1} J^T(q), where
@@ -48,10 +46,9 @@ struct InputMatrixCoeffs {
 [[nodiscard]] inline Mat2 input_matrix_inverse(const InputMatrixCoeffs& coeffs, double s, double c) {
   const double a = coeffs.a;
   const double k = coeffs.k;
-  Mat2 m;
-  m << a * c - k * s, a * s + k * c,   // right wheel
-       a * c + k * s, a * s - k * c;   // left wheel
-  return m;
+  return (Mat2() << a * c - k * s, a * s + k * c,   // right wheel
+                    a * c + k * s, a * s - k * c)   // left wheel
+      .finished();
 }
 
 [[nodiscard]] inline Mat2 input_matrix_inverse(const InputMatrixCoeffs& coeffs, double phi_rad) {
@@ -65,8 +62,7 @@ struct InputMatrixCoeffs {
 // B2(q) itself (for tests and the plant emulator): J^{-T} X1^T.
 [[nodiscard]] inline Mat2 input_matrix(const RobotGeometry& g, double phi_rad) {
   const double inv_r = 1.0 / g.wheel_radius_m;
-  Mat2 x1;
-  x1 << inv_r, g.half_track_m * inv_r, inv_r, -g.half_track_m * inv_r;  // X1 of Eq. 48
+  const Mat2 x1 = (Mat2() << inv_r, g.half_track_m * inv_r, inv_r, -g.half_track_m * inv_r).finished();  // X1 of Eq. 48
   return output_jacobian(g, phi_rad).transpose().inverse() * x1.transpose();
 }
 
