@@ -55,6 +55,7 @@ constexpr std::int64_t kStartupRetry_ns = 200'000'000;  // the controller repeat
 constexpr std::int64_t kNsPerMs = 1'000'000;
 constexpr std::int64_t kNsPerUs = 1'000;
 constexpr std::size_t kMaxBatch = 8;
+constexpr int kMaxSendRetries = 100;  // back-pressure retries of one batch in a row, as the emulator
 // Representative payloads (the values do not change the frames' lengths or the cost of a send).
 constexpr double kCommand_V = 3.5;
 constexpr double kPose_m = 1.25;
@@ -94,13 +95,19 @@ class Batch {
     ++n_;
     return true;
   }
+  // All frames, in order; back-pressure (kWouldBlock) is retried up to kMaxSendRetries times in a row.
   [[nodiscard]] bool send(hal::CanBus& bus) const {
     std::size_t done = 0;
+    int retries = 0;
     while (done < n_) {
       std::size_t sent = 0;
       const hal::SendResult r = bus.send_batch(std::span<const hal::CanFrame>(frames_.data() + done, n_ - done), sent);
       done += sent;
-      if (r == hal::SendResult::kError) return false;
+      if (sent > 0) retries = 0;
+      if (r == hal::SendResult::kError || (r == hal::SendResult::kWouldBlock && ++retries > kMaxSendRetries)) {
+        std::fprintf(stderr, "%s: send failed (%s)\n", kProg, r == hal::SendResult::kError ? "error" : "no buffer space");
+        return false;
+      }
     }
     return true;
   }
