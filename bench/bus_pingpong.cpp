@@ -26,7 +26,10 @@
 //
 // Output (controller, stdout, one JSON object): {"cycles":N,"wall_s":...,"us_per_cycle":...,
 // "lockstep_timeouts":0,...}. Exit status: 0 done, 1 a wait timed out or the bus failed, 2 usage
-// (every number strictly parsed; the bad option named). Timing only: nothing here is a pass/fail test.
+// (every number strictly parsed; the bad option named); 1 also when the result cannot be written to stdout.
+// On a timeout wall_s / us_per_cycle cover the answered cycles only (up to the last complete answer).
+// No signal handler: SIGINT / SIGTERM end a role at once by the signal, without JSON; its partner then ends
+// with status 1 after its --timeout-ms. Timing only: nothing here is a pass/fail test.
 #include <array>
 #include <cinttypes>
 #include <span>
@@ -235,6 +238,7 @@ int run_controller(hal::CanBus& bus, const Options& o) {
   }
   // Timed from the first answer on, as the cycles of a lockstep run.
   const std::int64_t t0 = clock.now_ns();
+  std::int64_t t_last = t0;  // the last complete answer: a timed-out wait is not part of the cycles' time
   std::uint64_t k = 0;
   for (; k + 1 < cycles; ++k) {
     Batch b;
@@ -246,19 +250,25 @@ int run_controller(hal::CanBus& bus, const Options& o) {
       ++counts.timeouts;
       break;
     }
+    t_last = clock.now_ns();
   }
-  const std::int64_t wall_ns = clock.now_ns() - t0;
+  const std::int64_t wall_ns = t_last - t0;
   const std::uint64_t done = k;  // answered cycles after the first
+  // The plant stops after its last step; a last Sync tells it the run is over (its step loop ends on it).
+  // Sent before the result is written, so that a failed write (or SIGPIPE) never leaves the plant waiting.
+  Batch last;
+  const bool sent_last = controller_batch(k, o.telemetry, last) && last.send(bus);
   std::printf("{\"role\":\"controller\",\"cycles\":%" PRIu64 ",\"wall_s\":%.6f,\"us_per_cycle\":%.3f,"
               "\"frames_in\":%" PRIu64 ",\"rejected\":%" PRIu64 ",\"lockstep_timeouts\":%" PRIu64 ",\"spin_us\":%lld,"
               "\"telemetry\":%s}\n",
               done + 1, static_cast<double>(wall_ns) * 1e-9,
               done > 0 ? static_cast<double>(wall_ns) / static_cast<double>(kNsPerUs) / static_cast<double>(done) : 0.0,
               counts.frames_in, counts.rejected, counts.timeouts, o.spin_us, o.telemetry ? "true" : "false");
-  // The plant stops after its last step; a last Sync tells it the run is over (its step loop ends on it).
-  Batch last;
-  if (!controller_batch(k, o.telemetry, last) || !last.send(bus)) return 1;
-  return counts.timeouts == 0 ? 0 : 1;
+  if (std::fflush(stdout) != 0 || std::ferror(stdout) != 0) {  // e.g. >/dev/full, stdout closed: no result
+    std::fprintf(stderr, "%s: cannot write the result to stdout\n", kProg);
+    return 1;
+  }
+  return counts.timeouts == 0 && sent_last ? 0 : 1;
 }
 
 int run_plant(hal::CanBus& bus, const Options& o) {

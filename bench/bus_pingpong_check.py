@@ -9,6 +9,8 @@ Functional only (its timing is bench/hil_ratio.py's business, never asserted her
     repeated start-up answer tolerated);
   * no partner: each role ends with status 1 and one line within its --startup-timeout-ms;
   * the plant killed mid-run: the controller ends with status 1, still valid JSON, lockstep_timeouts 1;
+  * a plant of fewer cycles: the controller ends with status 1, valid JSON, its wall_s without the timed-out wait;
+  * stdout not writable (/dev/full): the controller ends with status 1 and one line (never 0 without a result);
   * bad numbers and options: status 2 and one line naming the option, never a signal.
 """
 import argparse
@@ -76,6 +78,27 @@ def main():
     res = json.loads(out)
     expect(ctl.returncode == 1 and res["lockstep_timeouts"] == 1 and 0 < res["cycles"] < 10000000 and "no complete answer" in err,
            "plant killed: controller status %d, %s" % (ctl.returncode, out.strip()))
+
+    # The plant does fewer cycles than the controller: status 1, valid JSON, and the timed-out wait is not in
+    # the cycles' time (wall_s was 10 cycles plus the whole --timeout-ms; 10 cycles take far less than 2 s).
+    plant = subprocess.Popen(base + ["--role", "plant", "--cycles", "10"], stderr=subprocess.DEVNULL)
+    ctl = subprocess.run(base + ["--role", "controller", "--cycles", "1000", "--timeout-ms", "2000"], capture_output=True,
+                         text=True, timeout=60)
+    plant.communicate(timeout=60)
+    res = json.loads(ctl.stdout)
+    expect(ctl.returncode == 1 and plant.returncode == 0 and res["cycles"] == 10 and res["lockstep_timeouts"] == 1 and
+           res["wall_s"] < 2.0, "plant of 10 cycles: controller status %d, %s" % (ctl.returncode, ctl.stdout.strip()))
+
+    # The result cannot be written (stdout /dev/full): status 1 and one line, never 0; the plant still ends cleanly.
+    plant = subprocess.Popen(base + ["--role", "plant", "--cycles", "50"], stderr=subprocess.PIPE, text=True)
+    with open("/dev/full", "w") as full:
+        ctl = subprocess.run(base + ["--role", "controller", "--cycles", "50"], stdout=full, stderr=subprocess.PIPE,
+                             text=True, timeout=60)
+    _, plant_err = plant.communicate(timeout=60)
+    lines = [x for x in ctl.stderr.splitlines() if x.strip()]
+    expect(ctl.returncode == 1 and len(lines) == 1 and "cannot write" in lines[0] and plant.returncode == 0,
+           "stdout /dev/full: controller status %d %r, plant %d %r" % (ctl.returncode, ctl.stderr.strip(),
+                                                                       plant.returncode, plant_err.strip()))
 
     # Usage errors.
     for args, option in ((["--cycles", "0"], "--cycles"), (["--cycles", "1e3"], "--cycles"),
