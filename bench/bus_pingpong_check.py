@@ -11,7 +11,8 @@ Functional only (its timing is bench/hil_ratio.py's business, never asserted her
   * the plant killed mid-run: the controller ends with status 1, still valid JSON, lockstep_timeouts 1;
   * a plant of fewer cycles: the controller ends with status 1, valid JSON, its wall_s without the timed-out wait;
   * stdout not writable (/dev/full): the controller ends with status 1 and one line (never 0 without a result);
-  * bad numbers and options: status 2 and one line naming the option, never a signal.
+  * bad numbers and options: status 2 and one line naming the option, never a signal;
+  * bench/hil_ratio.py: --reps < 1, a --tf / --strace-tf below one cycle or not finite: status 1 and one line.
 """
 import argparse
 import json
@@ -112,6 +113,15 @@ def main():
                "%s: status %d, %r" % (" ".join(args), r.returncode, r.stderr.strip()))
     r = subprocess.run([a.pingpong], capture_output=True, text=True, timeout=30)
     expect(r.returncode == 2 and "usage" in r.stderr, "no --role: status 2 with the usage")
+
+    # bench/hil_ratio.py (the floor's user): bad numbers end it at once with one line naming the option, no traceback.
+    hil_ratio = os.path.join(os.path.dirname(os.path.abspath(__file__)), "hil_ratio.py")
+    for args, option in ((["--reps", "0"], "--reps"), (["--reps", "-1"], "--reps"), (["--tf", "nan"], "--tf"),
+                         (["--tf", "0"], "--tf"), (["--strace-tf", "inf"], "--strace-tf")):
+        r = subprocess.run([sys.executable, hil_ratio] + args, capture_output=True, text=True, timeout=30)
+        lines = [x for x in r.stderr.splitlines() if x.strip()]
+        expect(r.returncode == 1 and len(lines) == 1 and lines[0].startswith("hil_ratio: " + option) and not r.stdout,
+               "hil_ratio.py %s: status %d, %r" % (" ".join(args), r.returncode, r.stderr.strip()[-200:]))
 
 
 if __name__ == "__main__":

@@ -23,10 +23,12 @@ checked byte for byte against the in-process log.csv (a fast but wrong run is no
 --no-strace, one more lockstep run of --strace-tf seconds per variant under `strace -f -c` per process:
 system calls per cycle, total and by call (strace slows the run: no timing; a spinning process makes
 many empty polls, so its counts there say little).
-Timing only: nothing here is a pass/fail test; exit status 1 only if a run fails or the logs differ.
+Timing only: nothing here is a pass/fail test; exit status 1 only if an option is bad (--reps < 1, a --tf or
+--strace-tf below one cycle or not finite), a run or program fails (one line, no traceback) or the logs differ.
 """
 import argparse
 import json
+import math
 import os
 import resource
 import shutil
@@ -202,6 +204,11 @@ def main():
             sys.exit("hil_ratio: --spin-us: '%s' is not 'default' or an integer in [0, 10000]" % x)
     if not spins:
         sys.exit("hil_ratio: --spin-us: empty list")
+    if a.reps < 1:
+        sys.exit("hil_ratio: --reps: %d is not an integer >= 1" % a.reps)
+    for name, v in (("--tf", a.tf), ("--strace-tf", a.strace_tf)):
+        if v is not None and not (math.isfinite(v) and v >= DT_S):
+            sys.exit("hil_ratio: %s: %s is not a finite number of seconds >= %g (one cycle)" % (name, v, DT_S))
     a.prio = (["chrt", "-f", str(a.fifo)] if a.fifo > 0 else []) + (["taskset", "-c", a.cpu] if a.cpu else [])
     if a.bus.startswith("udp"):
         enter_netns()
@@ -271,4 +278,7 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except subprocess.CalledProcessError as e:  # its own message is on stderr above: no traceback, no result
+        sys.exit("hil_ratio: %s failed (status %d)" % (" ".join(map(str, e.cmd[:4])), e.returncode))
