@@ -58,7 +58,8 @@ constexpr std::int64_t kStartupRetry_ns = 200'000'000;  // the controller repeat
 constexpr std::int64_t kNsPerMs = 1'000'000;
 constexpr std::int64_t kNsPerUs = 1'000;
 constexpr std::size_t kMaxBatch = 8;
-constexpr int kMaxSendRetries = 100;  // back-pressure retries of one batch in a row, as the emulator
+constexpr int kMaxSendRetries = 100;
+constexpr std::size_t kMaxLateFrames = 4096;  // frames read without waiting once a wait's deadline has passed  // back-pressure retries of one batch in a row, as the emulator
 // Representative payloads (the values do not change the frames' lengths or the cost of a send).
 constexpr double kCommand_V = 3.5;
 constexpr double kPose_m = 1.25;
@@ -183,16 +184,21 @@ unsigned answer_bits(const hal::CanFrame& f, std::uint8_t c, proto::DecodeCounte
 }
 
 // Waits until `want` is complete; false on timeout or bus error. on_frame(f) returns the frame's bits.
+// At the deadline what is already queued still counts (at most kMaxLateFrames reads, no wait), as in
+// wmr-firmware's lockstep loop: a process stopped past its deadline finds the answer waiting.
 template <typename F>
 bool wait_for(hal::CanBus& bus, const hal::Clock& clock, std::int64_t timeout_ns, std::int64_t spin_ns, unsigned want,
               Counts& counts, F&& on_frame) {
   const std::int64_t give_up = clock.now_ns() + timeout_ns;
   unsigned seen = 0;
+  std::size_t late_reads = 0;
   hal::CanFrame f;
   while (seen != want) {
     const std::int64_t left = give_up - clock.now_ns();
-    if (left <= 0) return false;
-    const hal::ReceiveResult r = hal::receive_spin_then_wait(bus, clock, f, left, spin_ns);
+    if (left <= 0 && late_reads++ >= kMaxLateFrames) return false;
+    const hal::ReceiveResult r =
+        left > 0 ? hal::receive_spin_then_wait(bus, clock, f, left, spin_ns) : bus.receive(f, 0);
+    if (left <= 0 && r == hal::ReceiveResult::kTimeout) return false;  // nothing more queued
     if (r == hal::ReceiveResult::kError) return false;
     if (r == hal::ReceiveResult::kRejected) ++counts.rejected;
     if (r != hal::ReceiveResult::kOk) continue;

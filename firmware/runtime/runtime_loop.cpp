@@ -222,6 +222,26 @@ LoopResult run_realtime(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
   return LoopResult::kDone;
 }
 
+// Lockstep, at the deadline: takes what the bus already holds (no wait) until the answer of cycle k is
+// complete, at most kMaxDrainFrames frames. False on a bus error (counted).
+[[nodiscard]] bool drain_queued_answer(Io& io, const FirmwareCycle& cycle, RxRing& ring, std::uint64_t k,
+                                       unsigned complete, unsigned& seen) {
+  hal::CanFrame f;
+  for (std::size_t i = 0; i < kMaxDrainFrames && seen != complete; ++i) {
+    const hal::ReceiveResult r = io.bus.receive(f, 0);
+    if (r == hal::ReceiveResult::kOk) {
+      seen |= cycle.drivers().answer_bits(f, k);
+      ring.push(f);
+    } else if (r == hal::ReceiveResult::kError) {
+      ++io.stats.rx_errors;
+      return false;
+    } else if (r != hal::ReceiveResult::kRejected) {
+      break;  // nothing more queued
+    }
+  }
+  return true;
+}
+
 LoopResult run_lockstep(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const LoopOptions& options,
                         const volatile std::sig_atomic_t* stop, CycleObserver observer, std::uint64_t& k_out) {
   RxRing ring;
@@ -243,6 +263,11 @@ LoopResult run_lockstep(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
     while (seen != complete) {
       const std::int64_t now = clock.now_ns();
       if (now >= give_up) {
+        // Past the deadline, what is already queued still counts: a firmware stopped or descheduled past
+        // it finds the answer waiting (the plant answered; the frames' age is their counter, not when we
+        // happened to read them). Bounded by kMaxDrainFrames reads: a flood cannot hide a lost plant.
+        if (!drain_queued_answer(io, cycle, ring, k, complete, seen)) return LoopResult::kBusError;
+        if (seen == complete) break;
         if (k == 0) return LoopResult::kStartupTimeout;
         timed_out = true;
         break;

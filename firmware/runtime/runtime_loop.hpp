@@ -15,6 +15,8 @@
 //   A timeout is "plant lost" for that cycle (a supervisor fault: the commands go out mode-off); after
 //   max_lockstep_timeouts timeouts in a row the loop gives up (LoopResult::kPlantLost). Ages come from
 //   the counters (the emulator's are k mod 256), never from the wall clock, so lockstep stays deterministic.
+//   At the deadline the loop first takes what is already queued (at most kMaxDrainFrames frames, no wait):
+//   a firmware stopped or descheduled past its deadline finds the answer waiting and that is no timeout.
 //   Cycle 0 repeats Sync(0) every startup_retry_ns until the emulator answers (up to startup_timeout_ns),
 //   so the start order of the two processes does not matter.
 // Every way out of run_loop (end of cycles, stop flag, startup timeout, bus error, plant lost) sends a

@@ -14,6 +14,9 @@ CASE:
                           are mode-off 0 V to both drivers.
   lockstep-emulator-stop  the same with SIGSTOP (the emulator frozen, not gone); afterwards SIGCONT: the
                           emulator finds no Sync and gives up on its own (no hang).
+  lockstep-firmware-stop  lockstep (100,000 cycles), the firmware stopped (SIGSTOP) 3 times for 0.6 s, 3x its 0.2 s lockstep
+                          timeout (and under the emulator's 1 s command timeout): after SIGCONT it finds the
+                          answer queued, so no lockstep timeout, and the merged log equals an undisturbed run.
   lockstep-sigint         lockstep, SIGINT to the firmware: exit 0, a mode-off 0 V pair on the bus after its
                           last Sync, the summary says so.
   realtime-sigint         real time, SIGINT at ~2 s: exit 0; the emulator's drivers got the mode-off command
@@ -506,6 +509,43 @@ def case_realtime_emulator_stop(bins, work, procs):
     realtime_emulator_lost(bins, work, procs, signal.SIGSTOP)
 
 
+def case_lockstep_firmware_stop(bins, work, procs):
+    # 100,000 cycles: ~3 s of lockstep idle, long enough for the three stops after the first 100 rows.
+    tf, opts = 2000, ["--lockstep-timeout-ms", "200", "--max-lockstep-timeouts", "3"]
+    ref = os.path.join(work, "undisturbed")
+    os.makedirs(ref, exist_ok=True)
+    emu = procs.start(emu_cmd(bins, ref, "lockstep", tf))
+    rc, _, err = wait(procs.start(fw_cmd(bins, ref, "lockstep", tf, opts)), 60, "wmr-firmware (undisturbed)")
+    if rc != 0 or wait(emu, 30, "wmr-emulator (undisturbed)")[0] != 0:
+        fail("the undisturbed run failed: %s" % err)
+    emu = procs.start(emu_cmd(bins, work, "lockstep", tf))
+    fw = procs.start(fw_cmd(bins, work, "lockstep", tf, opts))
+    wait_rows(os.path.join(work, "firmware.csv"), 100)
+    for _ in range(3):  # 3 stops: the firmware is in its answer wait most of the time
+        if fw.poll() is not None:
+            fail("the run ended before all stops (too short for this machine?)")
+        fw.send_signal(signal.SIGSTOP)
+        time.sleep(0.6)
+        fw.send_signal(signal.SIGCONT)
+        time.sleep(0.2)
+    rc, out, err = wait(fw, 60, "wmr-firmware")
+    print(out.strip().splitlines()[-1] if out.strip() else "")
+    if rc != 0:
+        fail("wmr-firmware exited %d after the stops, expected 0\n%s" % (rc, err))
+    if wait(emu, 30, "wmr-emulator")[0] != 0:
+        fail("the emulator failed")
+    st = read_json(os.path.join(work, "stats.json"))
+    if st["lockstep_timeouts"] != 0 or st["cycles_run"] != int(round(tf / 0.02)):
+        fail("stats: %d lockstep timeouts (the answers were queued), %d cycles" % (st["lockstep_timeouts"], st["cycles_run"]))
+    a = [r for r in hil_check.merge(bins, work)]
+    b = [r for r in hil_check.merge(bins, ref)]
+    if a != b:
+        first = next(i for i, (x, y) in enumerate(zip(a, b)) if x != y) if len(a) == len(b) else min(len(a), len(b))
+        fail("the merged log differs from the undisturbed run's from row %d" % first)
+    print("3 stops of 0.6 s: no lockstep timeout, merged log (%d rows) equal to the undisturbed run's" % len(a))
+    print("OK")
+
+
 def case_lockstep_firmware_kill(bins, work, procs):
     emu = procs.start(emu_cmd(bins, work, "lockstep", 600))
     fw = procs.start(fw_cmd(bins, work, "lockstep", 600))
@@ -629,6 +669,7 @@ CASES = {
     "realtime-emulator-kill": case_realtime_emulator_kill,
     "realtime-emulator-stop": case_realtime_emulator_stop,
     "lockstep-firmware-kill": case_lockstep_firmware_kill,
+    "lockstep-firmware-stop": case_lockstep_firmware_stop,
 }
 
 

@@ -157,5 +157,77 @@ TEST(RuntimeLoop, LockstepStartupTimeout) {
   EXPECT_EQ(stats.cycles_run, 0U);
 }
 
+// What a stopped or descheduled process sees of the time: every reading step_ns after the previous one.
+class StallingClock final : public hal::Clock {
+ public:
+  explicit StallingClock(std::int64_t step_ns) : step_ns_(step_ns) {}
+  [[nodiscard]] std::int64_t now_ns() const override { return t_ns_ += step_ns_; }
+  void sleep_until(std::int64_t deadline_ns) override {
+    if (t_ns_ < deadline_ns) t_ns_ = deadline_ns;
+  }
+
+ private:
+  std::int64_t step_ns_;
+  mutable std::int64_t t_ns_ = 0;
+};
+
+// The native drivers' answer to Sync(k) (both MotorStatus frames with counter k mod 256), sent by the plant.
+void queue_answer(hal::LoopbackBus& plant, std::uint64_t k, std::uint8_t counter) {
+  (void)k;
+  for (const proto::Motor m : {proto::Motor::kRight, proto::Motor::kLeft}) {
+    hal::CanFrame f;
+    ASSERT_EQ(proto::encode(proto::MotorStatus{m, 0, 0.0, 0, counter}, f), proto::CodecStatus::kOk);
+    ASSERT_EQ(plant.send(f), hal::SendResult::kOk);
+  }
+}
+
+constexpr std::int64_t kStall_ns = 2'000'000'000;  // each clock reading: 2 s later
+constexpr std::int64_t kWait_ns = 1'000'000'000;   // start-up and lockstep timeouts: 1 s
+
+LoopOptions stalled_lockstep_options(std::uint64_t cycles) {
+  LoopOptions lo;
+  lo.mode = LoopMode::kLockstep;
+  lo.cycles = cycles;
+  lo.startup_timeout_ns = kWait_ns;
+  lo.lockstep_timeout_ns = kWait_ns;
+  lo.lockstep_spin_ns = 0;
+  return lo;
+}
+
+// Lockstep: a firmware that looks at the bus only after its deadline has passed (stopped, descheduled)
+// takes the answers that are already queued: the plant answered, so no timeout and every cycle runs.
+TEST(RuntimeLoop, LockstepAnswerQueuedBeforeALateLookIsNoTimeout) {
+  hal::LoopbackHub hub;
+  hal::LoopbackBus bus(hub);
+  hal::LoopbackBus plant(hub);
+  for (std::uint64_t k = 0; k < 3; ++k) queue_answer(plant, k, static_cast<std::uint8_t>(k));
+  StallingClock clock(kStall_ns);  // every wait starts past its deadline
+  static FirmwareCycle cycle(CycleConfig{});
+  static LoopStats stats;
+  EXPECT_EQ(run_loop(cycle, bus, clock, stalled_lockstep_options(3), stats, nullptr, CycleObserver{}),
+            LoopResult::kDone);
+  EXPECT_EQ(stats.cycles_run, 3U);
+  EXPECT_EQ(stats.lockstep_timeouts, 0U);
+}
+
+// ... but only what answers this cycle completes it, and the late look is bounded: with frames of other
+// cycles queued (a stale or foreign plant), the cycles without an answer still time out and, after
+// max_lockstep_timeouts in a row, the plant is lost.
+TEST(RuntimeLoop, LockstepLateLookWithoutTheAnswerStillTimesOut) {
+  hal::LoopbackHub hub;
+  hal::LoopbackBus bus(hub);
+  hal::LoopbackBus plant(hub);
+  queue_answer(plant, 0, 0);
+  for (std::uint8_t c = 100; c < 200; ++c) queue_answer(plant, 1, c);  // 200 frames, none of cycle 1 or 2
+  StallingClock clock(kStall_ns);
+  static FirmwareCycle cycle(CycleConfig{});
+  static LoopStats stats;
+  LoopOptions lo = stalled_lockstep_options(5);
+  lo.max_lockstep_timeouts = 2;
+  EXPECT_EQ(run_loop(cycle, bus, clock, lo, stats, nullptr, CycleObserver{}), LoopResult::kPlantLost);
+  EXPECT_EQ(stats.cycles_run, 3U);  // cycle 0 answered, cycles 1 and 2 timed out
+  EXPECT_EQ(stats.lockstep_timeouts, 2U);
+}
+
 }  // namespace
 }  // namespace wmr::runtime
