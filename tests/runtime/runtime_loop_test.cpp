@@ -171,9 +171,8 @@ class StallingClock final : public hal::Clock {
   mutable std::int64_t t_ns_ = 0;
 };
 
-// The native drivers' answer to Sync(k) (both MotorStatus frames with counter k mod 256), sent by the plant.
-void queue_answer(hal::LoopbackBus& plant, std::uint64_t k, std::uint8_t counter) {
-  (void)k;
+// The native drivers' answer to a Sync with this counter (both MotorStatus frames), sent by the plant.
+void queue_answer(hal::LoopbackBus& plant, std::uint8_t counter) {
   for (const proto::Motor m : {proto::Motor::kRight, proto::Motor::kLeft}) {
     hal::CanFrame f;
     ASSERT_EQ(proto::encode(proto::MotorStatus{m, 0, 0.0, 0, counter}, f), proto::CodecStatus::kOk);
@@ -200,7 +199,7 @@ TEST(RuntimeLoop, LockstepAnswerQueuedBeforeALateLookIsNoTimeout) {
   hal::LoopbackHub hub;
   hal::LoopbackBus bus(hub);
   hal::LoopbackBus plant(hub);
-  for (std::uint64_t k = 0; k < 3; ++k) queue_answer(plant, k, static_cast<std::uint8_t>(k));
+  for (std::uint64_t k = 0; k < 3; ++k) queue_answer(plant, static_cast<std::uint8_t>(k));
   StallingClock clock(kStall_ns);  // every wait starts past its deadline
   static FirmwareCycle cycle(CycleConfig{});
   static LoopStats stats;
@@ -217,8 +216,8 @@ TEST(RuntimeLoop, LockstepLateLookWithoutTheAnswerStillTimesOut) {
   hal::LoopbackHub hub;
   hal::LoopbackBus bus(hub);
   hal::LoopbackBus plant(hub);
-  queue_answer(plant, 0, 0);
-  for (std::uint8_t c = 100; c < 200; ++c) queue_answer(plant, 1, c);  // 200 frames, none of cycle 1 or 2
+  queue_answer(plant, 0);
+  for (std::uint8_t c = 100; c < 200; ++c) queue_answer(plant, c);  // 200 frames, none of cycle 1 or 2
   StallingClock clock(kStall_ns);
   static FirmwareCycle cycle(CycleConfig{});
   static LoopStats stats;
