@@ -7,7 +7,7 @@ target_link_libraries(wmr_bench_control PRIVATE wmr_firmware benchmark::benchmar
 # nothing else (bench/hil_ratio.py runs it beside the real lockstep run; issue 14, item 2).
 add_executable(wmr-bus-pingpong bus_pingpong.cpp)
 wmr_host_target(wmr-bus-pingpong)
-target_link_libraries(wmr-bus-pingpong PRIVATE wmr_hal_can wmr_hal_clock wmr_hal_protocol wmr_hal_util)
+target_link_libraries(wmr-bus-pingpong PRIVATE wmr_runtime wmr_hal_can wmr_hal_clock wmr_hal_protocol wmr_hal_util)
 # Works and fails as documented (functional, in a private network namespace; timing is never asserted).
 if(WMR_BUILD_TESTS)
   add_test(NAME bench_bus_pingpong

@@ -36,6 +36,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "firmware/runtime/runtime_loop.hpp"
 #include "hal/can/bus_factory.hpp"
 #include "hal/can/spin_wait.hpp"
 #include "hal/clock/clock.hpp"
@@ -48,13 +49,14 @@ namespace hal = wmr::hal;
 namespace proto = wmr::hal::protocol;
 
 constexpr const char* kProg = "wmr-bus-pingpong";
-constexpr std::uint64_t kHeartbeatEvery = 5;            // cycles, as both programs (100 ms at 50 Hz)
+constexpr std::uint64_t kHeartbeatEvery = wmr::runtime::kHeartbeatEveryCycles;  // as both programs (100 ms)
 constexpr long long kMaxCycles = 10'000'000;
 constexpr long long kDefaultCycles = 20'000;            // Scenario 2 (400 s at 50 Hz)
 constexpr long long kMaxTimeoutMs = 600'000;
 constexpr long long kDefaultTimeoutMs = 2'000;          // one wait for an answer or a step
 constexpr long long kDefaultStartupTimeoutMs = 20'000;  // the first Sync / the first answer
-constexpr std::int64_t kStartupRetry_ns = 200'000'000;  // the controller repeats Sync(0), as the firmware
+// The controller repeats Sync(0) as often as the firmware's cycle 0 does.
+constexpr std::int64_t kStartupRetry_ns = wmr::runtime::LoopOptions{}.startup_retry_ns;
 constexpr std::int64_t kNsPerMs = 1'000'000;
 constexpr std::int64_t kNsPerUs = 1'000;
 constexpr std::size_t kMaxBatch = 8;
