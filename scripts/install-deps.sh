@@ -13,10 +13,20 @@ packages=(
   clang libclang-rt-14-dev
   libinih-dev
   slurm-wlm munge  # tests/campaign/slurm_cluster.sh: a private one-node cluster (CTest campaign_slurm)
+  qemu-system-arm systemd  # tools/board: qemu-system-aarch64 (the emulated board); systemd-analyze verify
 )
 # The robot configuration's parser for the aarch64 cross build (firmware/config: libinih.a of the target
 # architecture) comes from Debian multiarch: libinih-dev:arm64 (/usr/lib/aarch64-linux-gnu/libinih.a).
 cross_packages=(libinih-dev:arm64)
+
+# The emulated board's Debian arm64 packages (kernel, busybox-static, iproute2, can-utils: tools/board),
+# fetched once with apt-get download into ~/.cache/wmr-board, and its guest image. WMR_BOARD_FETCH=0 skips it.
+board_fetch() {
+  [[ ${WMR_BOARD_FETCH:-1} == 1 ]] || return 0
+  local top
+  top=$(cd "$(dirname "$0")/.." && pwd)
+  "$top/tools/board/run-in-board.sh" --prepare --build-dir "$top/build/aarch64-static"
+}
 
 missing=()
 for p in "${packages[@]}" "${cross_packages[@]}"; do
@@ -24,6 +34,7 @@ for p in "${packages[@]}" "${cross_packages[@]}"; do
 done
 if ((${#missing[@]} == 0)); then
   echo "install-deps: all $((${#packages[@]} + ${#cross_packages[@]})) packages present"
+  board_fetch
   exit 0
 fi
 echo "install-deps: installing ${missing[*]}"
@@ -39,3 +50,4 @@ fi
 echo "wireshark-common wireshark-common/install-setuid boolean false" | "${sudo_cmd[@]}" debconf-set-selections || true
 "${sudo_cmd[@]}" apt-get update -qq
 "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+board_fetch

@@ -6,7 +6,9 @@
 #  2. aarch64 cross build, the unit and cross tests run under qemu-aarch64;
 #  3. asan preset (AddressSanitizer + UndefinedBehaviorSanitizer, Eigen matrices initialised with NaN),
 #     the unit tests; the scenario regressions run there on a cheap plant integration and the metrics
-#     check on 20 s runs (tests/sim/CMakeLists.txt), so the stage fits a loaded 2-core machine.
+#     check on 20 s runs (tests/sim/CMakeLists.txt), so the stage fits a loaded 2-core machine;
+#  4. (after 2.) the aarch64-static wmr-firmware and wmr-emulator on the emulated board (tools/board:
+#     qemu-system-aarch64, Debian's arm64 kernel, SJA1000 CAN), label board, one guest boot per test.
 # Each stage prints its duration; a summary of all of them comes at the end (also after a failure).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -44,6 +46,10 @@ stage vcan-summary scripts/vcan-summary.sh build/release   # what ran inside the
 stage aarch64-configure cmake --preset aarch64
 stage aarch64-build cmake --build --preset aarch64
 stage aarch64-test ctest --preset aarch64
+# The emulated board (tools/board, label board): only the two programs it runs, statically linked.
+stage board-configure cmake --preset aarch64-static
+stage board-build cmake --build --preset aarch64-static --target wmr-firmware wmr-emulator
+stage board-test ctest --preset board
 
 stage asan-configure cmake --preset asan
 stage asan-build cmake --build --preset asan

@@ -19,6 +19,7 @@
 #include "sim/online_metrics.hpp"
 #include "sim/robot_config_host.hpp"
 #include "sim/scenario.hpp"
+#include "hal/util/version.hpp"
 
 #ifndef WMR_PLOT_SCRIPT
 #define WMR_PLOT_SCRIPT "tools/plot/plot_run.py"
@@ -52,6 +53,7 @@ void usage(std::FILE* f) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-sim");
   using namespace wmr;
   std::string scenario_name = "s1";
   std::string controller_name;  // empty: the configuration's [controller] kind

@@ -35,6 +35,7 @@
 #include "hal/clock/clock.hpp"
 #include "hal/util/json_writer.hpp"
 #include "hal/util/strict_number.hpp"
+#include "hal/util/version.hpp"
 
 namespace {
 
@@ -128,6 +129,9 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
   util::JsonFileSink sink{f};
   StatsWriter w(sink, "wmr-firmware --stats");
   w.begin_object();
+  char version[256];
+  util::format_version(version, sizeof version);
+  w.string("version", version);  // hal/util/version.hpp: git describe, build type, target, compiler
   w.string("mode", mode);
   w.string("result", runtime::to_string(result));
   w.string("driver_profile", drivers::to_string(cycle.drivers().kind()));
@@ -205,6 +209,7 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-firmware");
   const char* bus_spec = nullptr;
   const char* mode_name = nullptr;  // nullptr: the configuration's [loop] mode
   const char* scenario = "s1";
@@ -571,9 +576,11 @@ int main(int argc, char** argv) {
   sigaction(SIGXCPU, &sa, nullptr);
 
   if (!quiet) {
-    std::printf("wmr-firmware: config %s, fingerprint 0x%08x, %s at %d Hz (dt %.6g s), controller %s\n",
+    char version[256];
+    util::format_version(version, sizeof version);
+    std::printf("wmr-firmware: config %s, fingerprint 0x%08x, %s at %d Hz (dt %.6g s), controller %s, version %s\n",
                 config_file[0] != '\0' ? config_file : scenario, fingerprint, mode_name, rate_hz, cc.period_s,
-                ofbc ? "ofbc" : "sofbc");
+                ofbc ? "ofbc" : "sofbc", version);
     std::fflush(stdout);
   }
   static runtime::FirmwareCycle cycle(cc);  // static storage: the controller state lives here

@@ -30,6 +30,7 @@
 #include "sim/robot_config_host.hpp"
 #include "sim/node/emulator_node.hpp"
 #include "sim/scenario.hpp"
+#include "hal/util/version.hpp"
 
 namespace {
 volatile std::sig_atomic_t g_stop = 0;
@@ -92,6 +93,7 @@ void usage() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-emulator");
   using namespace wmr;
   using sim::Vec3;
   std::string bus_spec, mode, scenario_name = "s1", log_path, config_file, plant_config_file, stats_path;

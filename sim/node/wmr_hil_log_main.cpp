@@ -8,6 +8,7 @@
 
 #include "hal/util/strict_number.hpp"
 #include "sim/node/hil_log.hpp"
+#include "hal/util/version.hpp"
 
 #ifndef WMR_PLOT_SCRIPT
 #define WMR_PLOT_SCRIPT "tools/plot/plot_run.py"
@@ -28,6 +29,7 @@ void usage(std::FILE* f) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-hil-log");
   using namespace wmr;
   std::string plant_path, fw_path, out_dir;
   double dt = 0.02;

@@ -27,3 +27,14 @@ if(TARGET wmr-record AND TARGET wmr-replay AND TARGET wmr-emulator AND TARGET wm
             $<TARGET_FILE:wmr-replay> $<TARGET_FILE:wmr-emulator> $<TARGET_FILE:wmr-firmware>)
   set_tests_properties(wmr_cli_bus_spec_help PROPERTIES LABELS unit TIMEOUT 60)
 endif()
+
+# --version of every program (hal/util/version.hpp): "PROGRAM VERSION (git DESCRIBE, BUILD TYPE, TARGET,
+# COMPILER)" on stdout, exit 0, whatever else is on the command line.
+foreach(prog wmr-firmware wmr-emulator wmr-sim wmr-hil-log wmr-campaign wmr-record wmr-replay wmr-canlog
+             wmr-canlog-gen wmr-canlog-bench)
+  if(TARGET ${prog})
+    add_test(NAME wmr_version_${prog} COMMAND $<TARGET_FILE:${prog}> --bogus-option --version)
+    set_tests_properties(wmr_version_${prog} PROPERTIES LABELS unit TIMEOUT 30
+      PASS_REGULAR_EXPRESSION "^${prog} [0-9]+\\.[0-9]+\\.[0-9]+ \\(git [^,]+, ${CMAKE_BUILD_TYPE}, ${CMAKE_SYSTEM_PROCESSOR}-${CMAKE_SYSTEM_NAME}[^,]*, ${CMAKE_CXX_COMPILER_ID} [0-9.]+\\)\n$")
+  endif()
+endforeach()

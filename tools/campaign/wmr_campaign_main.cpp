@@ -22,6 +22,7 @@
 #include "hal/util/strict_number.hpp"
 #include "sim/closed_loop.hpp"
 #include "tools/campaign/campaign.hpp"
+#include "hal/util/version.hpp"
 
 #ifndef WMR_PLOT_SCRIPT
 #define WMR_PLOT_SCRIPT "tools/plot/plot_run.py"
@@ -215,6 +216,7 @@ int merge(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-campaign");
   if (argc >= 2 && std::string(argv[1]) == "merge") return merge(argc, argv);
   std::string spec_path, out, only_controller;
   unsigned jobs = std::max(1U, std::thread::hardware_concurrency());

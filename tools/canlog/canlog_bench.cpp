@@ -13,6 +13,7 @@
 
 #include "hal/util/strict_number.hpp"
 #include "tools/canlog/canlog.hpp"
+#include "hal/util/version.hpp"
 
 namespace canlog = wmr::tools::canlog;
 using wmr::hal::CanFrame;
@@ -45,6 +46,7 @@ bool generate(const std::string& path, std::uint64_t frames) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-canlog-bench");
   std::uint64_t frames = 1'000'000;
   std::string path;
   std::string python = "/usr/bin/python3";

@@ -15,6 +15,7 @@
 
 #include "hal/util/strict_number.hpp"
 #include "tools/canlog/canlog.hpp"
+#include "hal/util/version.hpp"
 
 namespace {
 
@@ -38,6 +39,7 @@ constexpr long long kMaxStartS = 4'000'000'000LL;
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-canlog-gen");
   std::string out_path;
   std::string pcap_path;
   std::string kinds = "all";

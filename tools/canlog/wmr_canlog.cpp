@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "tools/canlog/canlog.hpp"
+#include "hal/util/version.hpp"
 
 namespace {
 
@@ -95,6 +96,7 @@ int convert(const std::string& in, const std::string& out, const std::string& if
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-canlog");
   std::vector<std::string> pos;
   std::string iface = "can0";
   bool lenient = false;

@@ -40,6 +40,7 @@
 #include "tools/canlog/bus_open.hpp"
 #include "tools/canlog/canlog.hpp"
 #include "tools/canlog/realtime.hpp"
+#include "hal/util/version.hpp"
 
 namespace {
 
@@ -395,6 +396,7 @@ bool write_file_atomic(const std::string& path, const char* text, std::size_t le
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-record");
   const Options opt = parse_args(argc, argv);
   const bool want_candump = !opt.candump_path.empty();
   const bool want_pcap = !opt.pcap_path.empty();

@@ -35,6 +35,7 @@
 #include "tools/canlog/realtime.hpp"
 #include "tools/replay/replay_core.hpp"
 #include "tools/replay/through_firmware.hpp"
+#include "hal/util/version.hpp"
 
 namespace {
 
@@ -293,6 +294,7 @@ void resolve_maps(std::vector<std::pair<std::string, std::string>>& maps, canlog
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-replay");
   Options opt = parse_args(argc, argv);
   if (opt.through_firmware) {
     return replay::run_through_firmware(opt.log_path, opt.firmware_args, opt.lenient);
