@@ -262,12 +262,13 @@ def group_burst(args, work):
     cg = open(os.path.join(d, "cangen.out")).read().strip()
     if int(open(os.path.join(d, "rc.cangen")).read()) != 0:
         fail("cangen failed: " + cg)
-    # The burst reached the loop's controllers: can0 and can1 saw (or dropped) at least half of it.
-    seen0 = i0["rx_packets"] + i0["rx_dropped"] + i0["rx_overrun"] + i0["rx_missed"]
+    # The burst reached the firmware's controller: can0 received (or lost) at least half of it, beyond the
+    # frames the emulator sent on can1.
+    seen0 = i0["rx_packets"] + i0["rx_dropped"] + i0["rx_overrun"] + i0["rx_missed"] - i1["tx_packets"]
     foreign = st["drivers"]["frames_foreign_id"] + st["frames_unknown"]
-    print("burst: %d foreign frames sent on can2; can0 received %d frames in all, lost %d (overrun %d, dropped %d); "
+    print("burst: %d foreign frames sent on can2 (cangen: %s); can0 received %d frames in all, lost %d (overrun %d, dropped %d); "
           "the firmware counted %d unknown/foreign frames, %d missed cycles, %d poses stale on arrival, rx buffer full %d" % (
-              args.burst_frames, i0["rx_packets"], i0["rx_overrun"] + i0["rx_dropped"] + i0["rx_missed"], i0["rx_overrun"],
+              args.burst_frames, cg or "no output", i0["rx_packets"], i0["rx_overrun"] + i0["rx_dropped"] + i0["rx_missed"], i0["rx_overrun"],
               i0["rx_dropped"], foreign, st["missed_cycles"], st["pose_stale_on_arrival"], st["rx_buffer_full"]))
     if seen0 < args.burst_frames // 2:
         fail("the burst did not reach can0: %d frames seen" % seen0)
