@@ -17,7 +17,8 @@ note_rc() {  # note_rc FILE RC: keep the first failure
   [ "$2" -eq 0 ] || [ "$status" -ne 0 ] || status=$2
 }
 ip_stats() {  # ip_stats DIR TAG: counters and state of every CAN interface
-  for ifc in $(ls /sys/class/net | grep '^can'); do
+  for n in /sys/class/net/can*; do
+    ifc=${n##*/}
     /bin/ip -details -statistics -statistics link show "$ifc" > "$1/ip_${ifc}_$2.txt" 2>&1
   done
 }

@@ -1,4 +1,5 @@
 #!/bin/busybox sh
+# shellcheck shell=dash
 # /init of the board guest (qemu-system-aarch64 -M virt, Debian's arm64 kernel, an initramfs of Debian arm64
 # packages), built by run-in-board.sh.
 #

@@ -119,7 +119,7 @@ fetch() {  # fetch PACKAGE...: apt-get download of the arm64 packages not yet in
   tmp=$(mktemp -d "$cache_dir/dl.XXXXXX") || return 1
   echo "run-in-board: apt-get download ${need[*]}" >&2
   # apt-get download writes into the current directory; as root it warns that _apt cannot write there.
-  if ! (cd "$tmp" && apt-get download -q "${need[@]}" 2>&1 | grep -v "^W: Download is performed unsandboxed" >&2); then
+  if ! (cd "$tmp" && apt-get download -q "${need[@]}" 2>&1 | { grep -v "^W: Download is performed unsandboxed" >&2 || true; }); then
     rm -rf "$tmp"; return 1
   fi
   compgen -G "$tmp/*.deb" >/dev/null || { rm -rf "$tmp"; return 1; }
@@ -260,12 +260,15 @@ can_up_cmd=""
 
 # ---------------------------------------------------------------- boot, with a hard timeout
 console=$run/console.log
+# shellcheck disable=SC2054 # qemu's options are comma-separated lists: one argument each
 qargs=(-M virt -cpu cortex-a72 -smp "$smp" -m "$mem_mb" -accel tcg,thread=multi
        -nographic -no-reboot -monitor none -serial "file:$console"
        -kernel "$vmlinuz" -initrd "$initrd"
        -append "console=ttyAMA0 quiet panic=-1 wmr_run=$run"
        -nic none -object can-bus,id=canbus0)
+# shellcheck disable=SC2054
 for ((i = 0; i < can_count; i++)); do qargs+=(-device kvaser_pci,canbus=canbus0); done
+# shellcheck disable=SC2054
 qargs+=(-fsdev "local,id=fsrun,path=$run,security_model=none" -device virtio-9p-pci,fsdev=fsrun,mount_tag=wmrrun)
 i=0
 for m in "${uniq_mounts[@]}"; do
