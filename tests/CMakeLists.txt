@@ -6,3 +6,8 @@ foreach(dir support control hal sim runtime drivers replay cli vcan cross config
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# The attacks of a third node on the bus (labels fault;security).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/security/CMakeLists.txt)
+  add_subdirectory(security)
+endif()

@@ -14,21 +14,34 @@ constexpr std::size_t kStatusCounterByte = 7;  // MotorStatus.StatusCounter: bit
 
 }  // namespace
 
-// MotorStatus c reports the output under the command of cycle c-1 (hal/protocol/README.md).
+// MotorStatus c reports the output under the command of cycle c-1 (hal/protocol/README.md). A status whose
+// c-1 is none of the kept commands (a counter ahead of every command sent: a command the firmware never
+// sent was applied; or older than the history) is still compared, with every kept command: a voltage that is
+// none of them (and not 0 V, the watchdog's and the start's output) is a mismatch whatever the counters say.
 void NativeProfile::check_applied(std::size_t wheel, const proto::MotorStatus& m) {
   const auto c = static_cast<std::uint8_t>(m.counter - 1U);
-  for (const CommandSent& s : sent_) {
-    if (!s.valid || s.counter != c) continue;
+  View& d = views_[wheel];
+  auto note = [&](bool mismatch) {
     ++counters_.applied_checks;
-    View& d = views_[wheel];
-    if (std::fabs(m.applied_voltage_V - s.u_V[wheel]) > kAppliedTolerance_V) {
+    if (mismatch) {
       ++counters_.applied_mismatches;
       if (d.mismatch_run < kAppliedMismatchStatuses) ++d.mismatch_run;
     } else {
       d.mismatch_run = 0;
     }
+  };
+  for (const CommandSent& s : sent_) {
+    if (!s.valid || s.counter != c) continue;
+    note(std::fabs(m.applied_voltage_V - s.u_V[wheel]) > kAppliedTolerance_V);
     return;
   }
+  if (std::fabs(m.applied_voltage_V) <= kAppliedTolerance_V) return;  // 0 V: the safe output, nothing to tie
+  bool any = false;
+  for (const CommandSent& s : sent_) {
+    any = any || (s.valid && std::fabs(m.applied_voltage_V - s.u_V[wheel]) <= kAppliedTolerance_V);
+  }
+  ++counters_.applied_unmatched;
+  note(!any);
 }
 
 bool NativeProfile::take(const hal::CanFrame& f, const RxContext& ctx, proto::DecodeCounters& decode) {

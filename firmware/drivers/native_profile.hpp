@@ -7,7 +7,9 @@
 // Applied-voltage check (FaultReason 13): MotorStatus with StatusCounter c reports the output under the
 // command of cycle c-1; the last kCommandHistory commands are kept to compare with. More than
 // kAppliedTolerance_V apart (one 1 mV LSB for the command's and one for the status's rounding) in
-// kAppliedMismatchStatuses consecutive statuses of a driver -> applied_mismatch.
+// kAppliedMismatchStatuses consecutive statuses of a driver -> applied_mismatch. A status that answers none
+// of the kept commands (its counter ahead of every command sent, or too old) is compared with all of them:
+// a voltage other than 0 V that none of them commanded is a mismatch too, whatever the counters do.
 // Lockstep: the answer to Sync(k) is complete when both MotorStatus with counter k mod 256 arrived.
 #pragma once
 
@@ -15,7 +17,9 @@
 
 namespace wmr::drivers {
 
-inline constexpr std::size_t kCommandHistory = 4;
+// 8 cycles (160 ms at 50 Hz): longer than the drivers' 100 ms command watchdog, so a driver that still
+// applies a command applies one of these.
+inline constexpr std::size_t kCommandHistory = 8;
 inline constexpr double kAppliedTolerance_V = 0.002;
 inline constexpr std::uint32_t kAppliedMismatchStatuses = 2;
 

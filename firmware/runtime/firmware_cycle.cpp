@@ -36,6 +36,15 @@ constexpr double kNsPerS = 1e9;
 
 [[nodiscard]] std::uint8_t counter8(std::uint64_t k) { return static_cast<std::uint8_t>(k & 0xFFU); }
 
+// SplitMix64 (Steele, Lea, Flood, "Fast splittable pseudorandom number generators", OOPSLA 2014): one
+// well-mixed 64-bit value per (seed, epoch); the EStop challenge nonce is its low 32 bits.
+[[nodiscard]] std::uint32_t challenge_nonce(std::uint64_t seed, std::uint64_t epoch) {
+  std::uint64_t z = seed + (epoch + 1U) * 0x9E3779B97F4A7C15ULL;
+  z = (z ^ (z >> 30U)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27U)) * 0x94D049BB133111EBULL;
+  return static_cast<std::uint32_t>((z ^ (z >> 31U)) & 0xFFFFFFFFULL);
+}
+
 [[nodiscard]] double wrap_pi(double a_rad) { return std::remainder(a_rad, 2.0 * std::numbers::pi); }
 
 [[nodiscard]] proto::SupervisorStateWire to_wire(supervisor::SupervisorState s) {
@@ -63,6 +72,14 @@ FirmwareCycle::FirmwareCycle(const CycleConfig& config)
       drivers_(config.drivers) {
   rx_ctx_.period_ns = period_ns_;
   rx_ctx_.counters_track_k = config.counters_track_k;
+  nonce_ = challenge_nonce(config_.reset_nonce_seed, nonce_epoch_);
+}
+
+bool FirmwareCycle::reset_challenge(proto::ResetChallenge& out) const {
+  if (!supervisor_.estop_latched()) return false;
+  out.nonce = nonce_;
+  out.counter = counter8(record_.k);
+  return true;
 }
 
 void FirmwareCycle::take_pose(std::uint64_t k) {
@@ -112,19 +129,23 @@ void FirmwareCycle::take(const hal::CanFrame& f, std::uint64_t k, bool& estop, b
         estop = true;
         ++counters_.estops;
       } else if (st == proto::CodecStatus::kBadCrc) {
-        (void)rx_estop_.on_crc_error();
+        (void)rx_estop_.on_crc_error(k);
       }
       counters_.e2e_estop = rx_estop_.counters();
       break;
     }
     case proto::MessageKind::kEStopReset: {
-      // E2E: a valid CRC and a counter other than the last accepted reset's (a replayed reset never resets).
+      // E2E: a valid CRC and a counter other than the last accepted reset's; and the nonce of the challenge
+      // published while this EStop is latched. The counter alone stops only a frame repeated right after
+      // the reset it copies; the nonce makes every recorded reset worthless (a new latch, a new nonce).
       proto::EStopReset m;
       const proto::CodecStatus st = proto::decode(f, m, counters_.decode);
       if (st == proto::CodecStatus::kOk) {
         (void)rx_reset_.on_frame(m.counter, k);
         if (reset_seen_ && m.counter == last_reset_counter_) {
           ++counters_.resets_rejected;
+        } else if (!supervisor_.estop_latched() || m.nonce != nonce_) {
+          ++counters_.resets_wrong_nonce;
         } else {
           reset_seen_ = true;
           last_reset_counter_ = m.counter;
@@ -132,7 +153,7 @@ void FirmwareCycle::take(const hal::CanFrame& f, std::uint64_t k, bool& estop, b
           ++counters_.resets;
         }
       } else if (st == proto::CodecStatus::kBadCrc) {
-        (void)rx_reset_.on_crc_error();
+        (void)rx_reset_.on_crc_error(k);
       }
       counters_.e2e_reset = rx_reset_.counters();
       break;
@@ -153,7 +174,7 @@ void FirmwareCycle::take(const hal::CanFrame& f, std::uint64_t k, bool& estop, b
       bool completed = false;
       // E2E: only frames with a valid CRC and an advancing counter are used (e2e.hpp).
       auto e2e_ok = [k](proto::CodecStatus st, proto::e2e::Receiver& rx, std::uint8_t counter) {
-        if (st == proto::CodecStatus::kBadCrc) (void)rx.on_crc_error();
+        if (st == proto::CodecStatus::kBadCrc) (void)rx.on_crc_error(k);
         return st == proto::CodecStatus::kOk && proto::e2e::usable(rx.on_frame(counter, k));
       };
       if (f.id == proto::kIdPoseXY) {
@@ -228,7 +249,14 @@ std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFram
   in.pose_implausible_run = implausible_run_;
   record_.pose_implausible_run = implausible_run_;
   in.applied_voltage_mismatch = applied_mismatch;
-  in.e2e_failure = rx_pose_xy_.failing() || rx_pose_heading_.failing() || rx_estop_.failing() || rx_reset_.failing();
+  // Each stream's failing state at time k (e2e.hpp: it recovers after good frames or a quiet second).
+  const bool e2e_failing[4] = {rx_pose_xy_.failing(k), rx_pose_heading_.failing(k), rx_estop_.failing(k),
+                               rx_reset_.failing(k)};
+  in.e2e_failure = e2e_failing[0] || e2e_failing[1] || e2e_failing[2] || e2e_failing[3];
+  counters_.e2e_pose_xy = rx_pose_xy_.counters();
+  counters_.e2e_pose_heading = rx_pose_heading_.counters();
+  counters_.e2e_estop = rx_estop_.counters();
+  counters_.e2e_reset = rx_reset_.counters();
   in.estop_seen = estop;
   in.reset_seen = reset;
   record_.pose_age_cycles = in.pose_age_cycles;
@@ -258,6 +286,13 @@ std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFram
   if (!pose_meas_.finite() && pose_seen_) in.non_finite = true;
 
   record_.decision = supervisor_.update(in);
+  // A new latch or an accepted reset: a fresh challenge nonce (the old one never resets again).
+  const bool latched = supervisor_.estop_latched();
+  if (latched != was_latched_) {
+    ++nonce_epoch_;
+    nonce_ = challenge_nonce(config_.reset_nonce_seed, nonce_epoch_);
+  }
+  was_latched_ = latched;
   const bool drive =
       record_.decision.drive_enabled && record_.stepped && record_.step == control::StepStatus::kOk;
   prev_enabled_ = drive;

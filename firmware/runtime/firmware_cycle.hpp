@@ -34,8 +34,10 @@
 //
 // Safety frames (hal/protocol/e2e.hpp): PoseXY/PoseHeading are used only when their E2E CRC and alive
 // counter check out (one e2e::Receiver per stream, time = k); EStop acts on any valid CRC, EStopReset needs a
-// valid CRC and a counter other than the last accepted reset's; a stream failing its check 3 frames in a
-// row is FaultReason 14. Each MotorStatus (StatusCounter c) is compared with the command of cycle c-1
+// valid CRC, a counter other than the last accepted reset's and the nonce of the current EStop challenge
+// (ResetChallenge, published every cycle while an EStop is latched; a fresh nonce for every latch and after
+// every accepted reset); a stream failing its check 3 frames in a row is FaultReason 14 until it recovers
+// (e2e.hpp: good frames, or a second without failures). Each MotorStatus (StatusCounter c) is compared with the command of cycle c-1
 // (kCommandHistory, kAppliedTolerance_V): kAppliedMismatchStatuses mismatches in a row are FaultReason 13.
 //
 // Controller policy: the controller is stepped only with a usable pose (age below the stale limit: a
@@ -79,6 +81,10 @@ struct CycleConfig {
   bool counters_track_k = false;
   // The motor drivers' protocol (firmware/drivers/): native (wmr.dbc, the default), vesc, cia402.
   drivers::DriverConfig drivers{};
+  // The seed of the EStop challenge nonces (ResetChallenge): wmr-firmware draws it from the OS at start-up
+  // (getrandom), so a reset recorded in another run never carries a valid nonce; tests and replays pass
+  // their own. The nonces are a pure function of (seed, latch number): the cycle stays deterministic.
+  std::uint64_t reset_nonce_seed = 0;
 };
 
 // What the loop hands to the cycle: its statistics for the telemetry frame (zero in lockstep/replay) and
@@ -111,6 +117,7 @@ struct CycleCounters {
   std::uint64_t estops = 0;
   std::uint64_t resets = 0;
   std::uint64_t resets_rejected = 0;       // EStopReset with the counter of the last accepted reset
+  std::uint64_t resets_wrong_nonce = 0;    // EStopReset whose nonce is not the published challenge's (replays)
   std::uint64_t applied_checks = 0;        // MotorStatus compared with the command of its cycle
   std::uint64_t applied_mismatches = 0;    // ... and found more than kAppliedTolerance_V apart
   hal::protocol::DecodeCounters decode{};  // rejects: wrong format / DLC / out of range / bad CRC
@@ -151,6 +158,9 @@ class FirmwareCycle {
                                     std::span<hal::CanFrame> frames_out, std::int64_t rx_now_ns = 0);
 
   void set_loop_telemetry(const LoopTelemetry& t) { loop_ = t; }
+  // While an EStop is latched (after the last process()): the challenge an EStopReset must answer, which the
+  // loop sends after the cycle's frames. false when no EStop is latched (nothing to send).
+  [[nodiscard]] bool reset_challenge(hal::protocol::ResetChallenge& out) const;
   void note_frames_dropped(std::uint64_t n) { counters_.frames_dropped += n; }
 
   [[nodiscard]] const CycleRecord& last() const { return record_; }
@@ -206,6 +216,10 @@ class FirmwareCycle {
   hal::protocol::e2e::Receiver rx_reset_{};
   bool reset_seen_ = false;
   std::uint8_t last_reset_counter_ = 0;
+  // EStop challenge: the nonce of the current latch (nonce_epoch_ counts latches and accepted resets).
+  std::uint64_t nonce_epoch_ = 0;
+  std::uint32_t nonce_ = 0;
+  bool was_latched_ = false;
 };
 
 }  // namespace wmr::runtime

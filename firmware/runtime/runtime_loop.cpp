@@ -64,7 +64,7 @@ struct Buffers {
   std::array<hal::CanFrame, kRxBufferFrames> rx{};
   std::array<hal::CanFrame, kMaxFramesOut> tx{};
   std::array<hal::CanFrame, drivers::kMaxShutdownFrames> off{};
-  std::array<hal::CanFrame, kMaxFramesOut + 3> batch{};  // tx, heartbeat, fingerprint, next Sync (lockstep)
+  std::array<hal::CanFrame, kMaxFramesOut + 4> batch{};  // tx, heartbeat, fingerprint, challenge, next Sync
 };
 Buffers g_buffers;
 
@@ -142,6 +142,9 @@ void finish_cycle(FirmwareCycle& cycle, Io& io, std::size_t n_rx, std::uint64_t 
     io.send_all(std::span<const hal::CanFrame>(g_buffers.tx.data(), n_tx));
     if (heartbeat) send_heartbeat(io);
     if (fingerprint) send_config_fingerprint(io, options);
+    hal::CanFrame challenge;
+    proto::ResetChallenge rc;
+    if (cycle.reset_challenge(rc) && proto::encode(rc, challenge) == proto::CodecStatus::kOk) io.send(challenge);
   } else {
     // The same frames in the same order as the unbatched path, then the next Sync: one send.
     std::size_t n = 0;
@@ -154,6 +157,8 @@ void finish_cycle(FirmwareCycle& cycle, Io& io, std::size_t n_rx, std::uint64_t 
                                      g_buffers.batch[n]) == proto::CodecStatus::kOk) {
       ++n;
     }
+    proto::ResetChallenge rc;  // while an EStop is latched: the nonce a reset must carry
+    if (cycle.reset_challenge(rc) && proto::encode(rc, g_buffers.batch[n]) == proto::CodecStatus::kOk) ++n;
     g_buffers.batch[n++] = *next_sync;
     io.send_all(std::span<const hal::CanFrame>(g_buffers.batch.data(), n));
   }

@@ -14,6 +14,7 @@
 // are set up before it), no exceptions, no iostreams.
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/random.h>
 #include <sys/resource.h>
 #include <time.h>
 
@@ -160,6 +161,13 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
                                          c.e2e_estop.rejected() + c.e2e_reset.rejected());
   w.unsigned_integer("applied_checks", c.applied_checks);
   w.unsigned_integer("applied_mismatches", c.applied_mismatches);
+  // A third node: recorded resets (wrong nonce), E2E streams that failed and recovered (e2e.hpp).
+  w.unsigned_integer("resets_rejected", c.resets_rejected);
+  w.unsigned_integer("resets_wrong_nonce", c.resets_wrong_nonce);
+  w.unsigned_integer("e2e_failures", c.e2e_pose_xy.failures + c.e2e_pose_heading.failures + c.e2e_estop.failures +
+                                         c.e2e_reset.failures);
+  w.unsigned_integer("e2e_recoveries", c.e2e_pose_xy.recoveries + c.e2e_pose_heading.recoveries +
+                                           c.e2e_estop.recoveries + c.e2e_reset.recoveries);
   w.begin_object("drivers");  // the driver profile's counters (firmware/drivers/driver_profile.hpp)
   w.unsigned_integer("frames_taken", c.drivers.frames_taken);
   w.unsigned_integer("frames_foreign_id", c.drivers.frames_foreign_id);
@@ -168,6 +176,7 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
   w.unsigned_integer("frames_emitted", c.drivers.frames_emitted);
   w.unsigned_integer("frames_truncated", c.drivers.frames_truncated);
   w.unsigned_integer("duty_clamped", c.drivers.duty_clamped);
+  w.unsigned_integer("applied_unmatched", c.drivers.applied_unmatched);
   w.unsigned_integer("startup_steps", c.drivers.startup_steps);
   w.unsigned_integer("faults", c.drivers.faults);
   w.end_object();
@@ -501,6 +510,12 @@ int main(int argc, char** argv) {
   }
   // Lockstep: the emulator's pose and status counters are k mod 256 (the data's age, deterministically).
   cc.counters_track_k = lo.mode == runtime::LoopMode::kLockstep;
+  // The EStop challenge nonces of this run (firmware_cycle.hpp): from the kernel's random pool, so a reset
+  // recorded in another run never answers this run's challenge. Without it the firmware does not start.
+  if (getrandom(&cc.reset_nonce_seed, sizeof cc.reset_nonce_seed, 0) != static_cast<ssize_t>(sizeof cc.reset_nonce_seed)) {
+    std::fprintf(stderr, "%s: getrandom: %s\n", kProg, std::strerror(errno));
+    return 1;
+  }
   lockstep_timeout_ms = rc.lockstep_timeout_ms;
   lo.lockstep_timeout_ns = lockstep_timeout_ms * 1'000'000LL;  // <= 3.6e12 ns: no overflow
   lo.max_lockstep_timeouts = static_cast<std::uint64_t>(rc.max_lockstep_timeouts);

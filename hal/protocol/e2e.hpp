@@ -18,21 +18,26 @@
 //     0                              -> kRepeated       (not used)
 //     1                              -> kOk             (used)
 //     2 .. window                    -> kOkSomeLost     (used; delta - 1 frames counted as lost)
-//     > window                       -> kWrongSequence  (not used; "lost too many"). The reference stays;
-//                                       the counter becomes a resync candidate. A next frame in sequence
-//                                       with the candidate (not with the reference) -> kResync (not used,
-//                                       the candidate becomes the reference; the frame after is kOk).
+//     > window                       -> kWrongSequence  (not used; "lost too many"). The reference stays.
+//                                       Without time (now_period = kNoTime) the counter becomes a resync
+//                                       candidate: a next frame in sequence with the candidate -> kResync (not
+//                                       used, the candidate becomes the reference). With time there is no
+//                                       resynchronisation by a frame at all (see below).
 //   CRC wrong (reported by the codec)-> kWrongCrc       (not used; the state does not change)
 // window = max_delta, or - when the caller passes the receiver's time in periods (now_period: the firmware's
 // cycle k, the driver's step) - the periods since the last used frame + 1 if that is larger: a periodic
 // sender's counter advances once per period, so after a silence of n periods a step of n + 1 is expected
 // (a stream that comes back after a pose loss is used at once), while a live stream only accepts small
-// steps. A single injected frame with a wild counter therefore never moves the reference of a live stream,
-// and a sender that restarted (counter jumped) is followed again after two frames - with time, only once
-// the old reference has been quiet for more than max_delta periods, so a replayed stream of old frames
-// (each one step after the other) beside the live stream never takes the reference over.
-// failing(): the last failure_run_limit frames of this stream were all unusable (a run of failures,
-// e.g. a flood of spoofed frames or a corrupting transceiver) - the firmware's FaultReason 14.
+// steps. The reference only ever moves by progress that the receiver's own time allows: no frame, however
+// it is crafted, re-synchronises a stream (an unauthenticated frame must not move the reference). A sender
+// that restarted with another counter is followed again once the silence since the last used frame covers
+// the jump (at most 256 periods).
+// failing(now_period): the stream entered the failing state - failure_run_limit unusable frames in a row (a
+// flood of spoofed frames, a corrupting transceiver) - and has not recovered yet. It recovers after
+// recover_good_frames usable frames in a row, or (with time) after recover_quiet_periods periods without an
+// unusable frame: a stream that never carries good frames (EStop, EStopReset) is not latched by a few
+// corrupted frames until a restart, while a stream that goes on failing stays failing. Both the entries and
+// the recoveries are counted (Counters::failures, recoveries). The firmware's FaultReason 14.
 #pragma once
 
 #include <cstddef>
@@ -106,6 +111,11 @@ struct Config {
   std::uint8_t max_delta = 5;
   // failing() after this many unusable frames in a row.
   std::uint8_t failure_run_limit = 3;
+  // A failing stream recovers after this many usable frames in a row ...
+  std::uint8_t recover_good_frames = 1;
+  // ... or after this many periods without an unusable frame (50 periods = 1 s at 50 Hz: a burst of noise
+  // stops the robot for a second, not until a restart).
+  std::uint32_t recover_quiet_periods = 50;
 };
 
 // Counters only grow.
@@ -118,6 +128,8 @@ struct Counters {
   std::uint64_t wrong_sequence = 0;
   std::uint64_t resync = 0;
   std::uint64_t lost = 0;  // frames skipped inside accepted steps (delta - 1)
+  std::uint64_t failures = 0;    // entries into the failing state
+  std::uint64_t recoveries = 0;  // ... and recoveries from it (good frames or a quiet timeout)
 
   [[nodiscard]] std::uint64_t accepted() const { return initial + ok + ok_some_lost; }
   [[nodiscard]] std::uint64_t rejected() const { return wrong_crc + repeated + wrong_sequence + resync; }
@@ -130,6 +142,8 @@ struct Counters {
     wrong_sequence += o.wrong_sequence;
     resync += o.resync;
     lost += o.lost;
+    failures += o.failures;
+    recoveries += o.recoveries;
   }
 };
 
@@ -162,12 +176,10 @@ class Receiver {
         ref_ = counter;
         ref_period_ = now_period;
         have_candidate_ = false;
-      } else if (have_candidate_ && static_cast<std::uint8_t>(counter - candidate_) >= 1U &&
-                 static_cast<std::uint8_t>(counter - candidate_) <= config_.max_delta &&
-                 (now_period == kNoTime || ref_period_ == kNoTime || now_period < ref_period_ ||
-                  now_period - ref_period_ > config_.max_delta)) {
-        // Resynchronise only onto a stream whose reference went quiet (with time): a replayed old stream
-        // beside a live one never takes the reference over.
+      } else if (now_period == kNoTime && have_candidate_ && static_cast<std::uint8_t>(counter - candidate_) >= 1U &&
+                 static_cast<std::uint8_t>(counter - candidate_) <= config_.max_delta) {
+        // Without time only: a sender that restarted is followed after two frames in sequence. With time
+        // the window alone decides (a frame never re-synchronises a stream).
         s = Status::kResync;
         ref_ = counter;
         ref_period_ = now_period;
@@ -178,20 +190,29 @@ class Receiver {
         have_candidate_ = true;
       }
     }
-    return note(s);
+    return note(s, now_period);
   }
 
   // A frame of this stream whose CRC failed.
-  Status on_crc_error() { return note(Status::kWrongCrc); }
+  Status on_crc_error(std::uint64_t now_period = kNoTime) { return note(Status::kWrongCrc, now_period); }
 
-  [[nodiscard]] bool failing() const { return failure_run_ >= config_.failure_run_limit; }
+  // The failing state (see the file comment) at the receiver's time now_period (kNoTime: no quiet timeout).
+  [[nodiscard]] bool failing(std::uint64_t now_period = kNoTime) {
+    if (failing_ && now_period != kNoTime && last_failure_period_ != kNoTime && now_period >= last_failure_period_ &&
+        now_period - last_failure_period_ >= config_.recover_quiet_periods) {
+      failing_ = false;
+      failure_run_ = 0;
+      ++counters_.recoveries;
+    }
+    return failing_;
+  }
   [[nodiscard]] std::uint32_t failure_run() const { return failure_run_; }
   [[nodiscard]] const Counters& counters() const { return counters_; }
   [[nodiscard]] bool has_reference() const { return have_ref_; }
   [[nodiscard]] std::uint8_t reference() const { return ref_; }
 
  private:
-  Status note(Status s) {
+  Status note(Status s, std::uint64_t now_period) {
     switch (s) {
       case Status::kInitial: ++counters_.initial; break;
       case Status::kOk: ++counters_.ok; break;
@@ -203,8 +224,19 @@ class Receiver {
     }
     if (usable(s)) {
       failure_run_ = 0;
-    } else if (failure_run_ < 0xFFFFFFFFU) {
-      ++failure_run_;
+      if (good_run_ < 0xFFFFFFFFU) ++good_run_;
+      if (failing_ && good_run_ >= config_.recover_good_frames) {
+        failing_ = false;
+        ++counters_.recoveries;
+      }
+    } else {
+      good_run_ = 0;
+      last_failure_period_ = now_period;
+      if (failure_run_ < 0xFFFFFFFFU) ++failure_run_;
+      if (!failing_ && failure_run_ >= config_.failure_run_limit) {
+        failing_ = true;
+        ++counters_.failures;
+      }
     }
     return s;
   }
@@ -217,6 +249,9 @@ class Receiver {
   bool have_candidate_ = false;
   std::uint8_t candidate_ = 0;
   std::uint32_t failure_run_ = 0;
+  std::uint32_t good_run_ = 0;
+  bool failing_ = false;
+  std::uint64_t last_failure_period_ = kNoTime;  // now_period of the last unusable frame
 };
 
 }  // namespace wmr::hal::protocol::e2e

@@ -175,8 +175,9 @@ CodecStatus encode(const EStop& m, CanFrame& out) {
 CodecStatus encode(const EStopReset& m, CanFrame& out) {
   const MessageSpec& spec = message(kIdEStopReset);
   begin_frame(spec, out);
-  const CodecStatus st = put_integer(out, spec.signals[0], kEStopResetKey, CodecStatus::kOk);
-  return sealed(spec, out, put_integer(out, spec.signals[1], m.counter, st));
+  CodecStatus st = put_integer(out, spec.signals[0], kEStopResetKey, CodecStatus::kOk);
+  st = put_integer(out, spec.signals[1], m.counter, st);
+  return sealed(spec, out, put_integer(out, spec.signals[2], static_cast<std::int64_t>(m.nonce), st));
 }
 
 CodecStatus encode(const Sync& m, CanFrame& out) {
@@ -217,6 +218,13 @@ CodecStatus encode(const ConfigFingerprint& m, CanFrame& out) {
   begin_frame(spec, out);
   const CodecStatus st = put_integer(out, spec.signals[0], static_cast<std::int64_t>(m.crc), CodecStatus::kOk);
   return put_integer(out, spec.signals[1], m.rate_hz, st);
+}
+
+CodecStatus encode(const ResetChallenge& m, CanFrame& out) {
+  const MessageSpec& spec = message(kIdResetChallenge);
+  begin_frame(spec, out);
+  const CodecStatus st = put_integer(out, spec.signals[0], static_cast<std::int64_t>(m.nonce), CodecStatus::kOk);
+  return put_integer(out, spec.signals[1], m.counter, st);
 }
 
 CodecStatus encode(const PoseXY& m, CanFrame& out) {
@@ -268,9 +276,12 @@ CodecStatus decode(const CanFrame& f, EStop& out, DecodeCounters& counters) {
 }
 
 CodecStatus decode(const CanFrame& f, EStopReset& out, DecodeCounters& counters) {
-  std::array<std::int64_t, 3> r{};
+  std::array<std::int64_t, 4> r{};
   const CodecStatus st = unpack(f, message(kIdEStopReset), r, counters);  // the key's range is exactly 0xA5
-  if (st == CodecStatus::kOk) out.counter = static_cast<std::uint8_t>(r[1]);
+  if (st == CodecStatus::kOk) {
+    out.counter = static_cast<std::uint8_t>(r[1]);
+    out.nonce = static_cast<std::uint32_t>(r[2]);
+  }
   return st;
 }
 
@@ -328,6 +339,17 @@ CodecStatus decode(const CanFrame& f, ConfigFingerprint& out, DecodeCounters& co
   if (st == CodecStatus::kOk) {
     out.crc = static_cast<std::uint32_t>(r[0]);
     out.rate_hz = static_cast<std::uint16_t>(r[1]);
+  }
+  return st;
+}
+
+CodecStatus decode(const CanFrame& f, ResetChallenge& out, DecodeCounters& counters) {
+  if (f.id != kIdResetChallenge) return reject_id(counters);
+  std::array<std::int64_t, 2> r{};
+  const CodecStatus st = unpack(f, message(kIdResetChallenge), r, counters);
+  if (st == CodecStatus::kOk) {
+    out.nonce = static_cast<std::uint32_t>(r[0]);
+    out.counter = static_cast<std::uint8_t>(r[1]);
   }
   return st;
 }
@@ -396,6 +418,7 @@ MessageKind classify(const CanFrame& f) {
     case kIdControllerStatus: return MessageKind::kControllerStatus;
     case kIdControllerErrors: return MessageKind::kControllerErrors;
     case kIdConfigFingerprint: return MessageKind::kConfigFingerprint;
+    case kIdResetChallenge: return MessageKind::kResetChallenge;
     case kIdHeartbeatBase + 1:
     case kIdHeartbeatBase + 2:
     case kIdHeartbeatBase + 3:

@@ -40,6 +40,7 @@ inline constexpr std::uint32_t kIdPoseHeading = 0x301;
 inline constexpr std::uint32_t kIdControllerStatus = 0x380;
 inline constexpr std::uint32_t kIdControllerErrors = 0x381;
 inline constexpr std::uint32_t kIdConfigFingerprint = 0x382;  // telemetry, no E2E (firmware/config)
+inline constexpr std::uint32_t kIdResetChallenge = 0x383;     // the nonce an EStopReset must carry
 inline constexpr std::uint32_t kIdHeartbeatBase = 0x700;     // + node id (CANopen NMT heartbeat style)
 
 // Node ids (the n of 0x180+n, 0x200+n, 0x700+n).
@@ -87,7 +88,9 @@ inline constexpr std::uint8_t kFaultOvertemperature = 1U << 1U;
 inline constexpr std::uint8_t kFaultUndervoltage = 1U << 2U;
 inline constexpr std::uint8_t kFaultEncoder = 1U << 3U;
 inline constexpr std::uint8_t kFaultInternal = 1U << 4U;
-inline constexpr std::uint8_t kFaultMask = 0x1FU;              // any of these is a driver fault
+// Two different valid commands for one cycle (a second sender on the command id): the driver applies 0 V.
+inline constexpr std::uint8_t kFaultCommandConflict = 1U << 5U;
+inline constexpr std::uint8_t kFaultMask = 0x3FU;              // any of these is a driver fault
 inline constexpr std::uint8_t kStatusWatchdogTripped = 1U << 7U;  // informational: no fresh command, 0 V
 
 // ControllerErrors saturation flags.
@@ -144,7 +147,8 @@ inline constexpr SignalSpec kEStop[] = {
 inline constexpr SignalSpec kEStopReset[] = {
     {"ResetKey", 0, 8, false, 1, 0.0, 165, 165, ""},
     {"ResetCounter", 8, 8, false, 1, 0.0, 0, 255, ""},
-    {"E2ECRC", 16, 8, false, 1, 0.0, 0, 255, ""},
+    {"ResetNonce", 16, 32, false, 1, 0.0, 0, 4294967295LL, ""},
+    {"E2ECRC", 48, 8, false, 1, 0.0, 0, 255, ""},
 };
 inline constexpr SignalSpec kSync[] = {{"SyncCounter", 0, 8, false, 1, 0.0, 0, 255, ""}};
 inline constexpr SignalSpec kMotorStatus[] = {
@@ -191,6 +195,10 @@ inline constexpr SignalSpec kConfigFingerprint[] = {
     {"ConfigCrc", 0, 32, false, 1, 0.0, 0, 4294967295LL, ""},
     {"LoopRateHz", 32, 16, false, 1, 0.0, 0, 65535, "Hz"},
 };
+inline constexpr SignalSpec kResetChallenge[] = {
+    {"ResetNonce", 0, 32, false, 1, 0.0, 0, 4294967295LL, ""},
+    {"TelemetryCounter", 32, 8, false, 1, 0.0, 0, 255, ""},
+};
 
 template <std::size_t N>
 constexpr std::uint8_t count(const SignalSpec (&)[N]) {
@@ -198,9 +206,9 @@ constexpr std::uint8_t count(const SignalSpec (&)[N]) {
 }
 }  // namespace spec
 
-inline constexpr std::array<MessageSpec, 16> kMessages = {{
+inline constexpr std::array<MessageSpec, 17> kMessages = {{
     {"EStop", kIdEStop, 3, spec::kEStop, spec::count(spec::kEStop), true},
-    {"EStopReset", kIdEStopReset, 3, spec::kEStopReset, spec::count(spec::kEStopReset), true},
+    {"EStopReset", kIdEStopReset, 7, spec::kEStopReset, spec::count(spec::kEStopReset), true},
     {"Sync", kIdSync, 1, spec::kSync, spec::count(spec::kSync)},
     {"MotorStatusR", kIdMotorStatusBase + 1, 8, spec::kMotorStatus, spec::count(spec::kMotorStatus)},
     {"MotorStatusL", kIdMotorStatusBase + 2, 8, spec::kMotorStatus, spec::count(spec::kMotorStatus)},
@@ -211,6 +219,7 @@ inline constexpr std::array<MessageSpec, 16> kMessages = {{
     {"ControllerStatus", kIdControllerStatus, 8, spec::kControllerStatus, spec::count(spec::kControllerStatus)},
     {"ControllerErrors", kIdControllerErrors, 8, spec::kControllerErrors, spec::count(spec::kControllerErrors)},
     {"ConfigFingerprint", kIdConfigFingerprint, 6, spec::kConfigFingerprint, spec::count(spec::kConfigFingerprint)},
+    {"ResetChallenge", kIdResetChallenge, 5, spec::kResetChallenge, spec::count(spec::kResetChallenge)},
     {"HeartbeatDriverR", kIdHeartbeatBase + 1, 1, spec::kHeartbeat, spec::count(spec::kHeartbeat)},
     {"HeartbeatDriverL", kIdHeartbeatBase + 2, 1, spec::kHeartbeat, spec::count(spec::kHeartbeat)},
     {"HeartbeatLocalisation", kIdHeartbeatBase + 3, 1, spec::kHeartbeat, spec::count(spec::kHeartbeat)},
@@ -273,6 +282,7 @@ struct EStop {
 };
 struct EStopReset {  // carries kEStopResetKey
   std::uint8_t counter = 0;  // E2E alive counter: +1 per EStopReset frame the sender sends
+  std::uint32_t nonce = 0;   // the ResetChallenge nonce the firmware publishes while an EStop is latched
 };
 struct Sync {
   std::uint8_t counter = 0;
@@ -327,6 +337,14 @@ struct ConfigFingerprint {
   std::uint16_t rate_hz = 0;
 };
 
+// The firmware's EStop challenge: while an EStop is latched, every cycle, the nonce an EStopReset must
+// carry to reset it. A fresh nonce for every latch and after every accepted reset: a recorded reset is
+// worthless. Telemetry, no E2E (a forged challenge changes nothing in the firmware).
+struct ResetChallenge {
+  std::uint32_t nonce = 0;
+  std::uint8_t counter = 0;  // TelemetryCounter: k mod 256
+};
+
 // encode(): fills every field of out (id, dlc, data, flags; timestamp 0). On error out is unspecified.
 [[nodiscard]] CodecStatus encode(const EStop& m, CanFrame& out);
 [[nodiscard]] CodecStatus encode(const EStopReset& m, CanFrame& out);
@@ -339,6 +357,7 @@ struct ConfigFingerprint {
 [[nodiscard]] CodecStatus encode(const ControllerStatus& m, CanFrame& out);
 [[nodiscard]] CodecStatus encode(const ControllerErrors& m, CanFrame& out);
 [[nodiscard]] CodecStatus encode(const ConfigFingerprint& m, CanFrame& out);
+[[nodiscard]] CodecStatus encode(const ResetChallenge& m, CanFrame& out);
 
 // decode(): on kOk writes out (motor / node taken from the id); otherwise out is untouched. Every call
 // is counted in counters (ok or the rejection reason).
@@ -353,6 +372,7 @@ struct ConfigFingerprint {
 [[nodiscard]] CodecStatus decode(const CanFrame& f, ControllerStatus& out, DecodeCounters& counters);
 [[nodiscard]] CodecStatus decode(const CanFrame& f, ControllerErrors& out, DecodeCounters& counters);
 [[nodiscard]] CodecStatus decode(const CanFrame& f, ConfigFingerprint& out, DecodeCounters& counters);
+[[nodiscard]] CodecStatus decode(const CanFrame& f, ResetChallenge& out, DecodeCounters& counters);
 
 // Dispatch helper: which typed message a frame claims to be by its id (format/DLC not checked).
 enum class MessageKind : std::uint8_t {
@@ -368,6 +388,7 @@ enum class MessageKind : std::uint8_t {
   kControllerErrors,
   kHeartbeat,
   kConfigFingerprint,
+  kResetChallenge,
 };
 [[nodiscard]] MessageKind classify(const CanFrame& f);
 
@@ -375,8 +396,8 @@ enum class MessageKind : std::uint8_t {
 inline constexpr std::array<std::uint32_t, 9> kFirmwareRxIds = {
     kIdEStop,      kIdEStopReset,      kIdMotorStatusBase + 1, kIdMotorStatusBase + 2, kIdPoseXY,
     kIdPoseHeading, kIdHeartbeatBase + 1, kIdHeartbeatBase + 2, kIdHeartbeatBase + 3};
-inline constexpr std::array<std::uint32_t, 7> kEmulatorRxIds = {
+inline constexpr std::array<std::uint32_t, 8> kEmulatorRxIds = {
     kIdEStop, kIdEStopReset, kIdSync, kIdMotorCommandBase + 1, kIdMotorCommandBase + 2, kIdHeartbeatBase + 4,
-    kIdConfigFingerprint};
+    kIdConfigFingerprint, kIdResetChallenge};
 
 }  // namespace wmr::hal::protocol

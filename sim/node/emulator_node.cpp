@@ -19,6 +19,11 @@ constexpr double kTimeEps_s = 1e-9;  // comparisons of emulator times that are s
 constexpr std::uint64_t kHeartbeatEvery = 5;  // periods (100 ms at 50 Hz)
 constexpr std::uint64_t kMaxDrainPerTick = 100000;  // real time: frames read per 1 ms tick at most (a bound, not a queue)
 constexpr double kDriverLimit_V = 24.0;  // DBC range of AppliedVoltage
+// A command conflict holds the driver at 0 V for this many periods after the last conflicting frame (the
+// command watchdog's 100 ms at 50 Hz), and a valid command up to this many counters behind the reference
+// is one (the E2E window: e2e::Config::max_delta).
+constexpr std::uint64_t kConflictHoldPeriods = 5;
+constexpr std::uint8_t kConflictBehindCounters = 5;
 
 hal::CanFrame encode_or_empty(const auto& msg, EmulatorCounters& c) {
   hal::CanFrame f;
@@ -80,11 +85,19 @@ bool Emulator::faulted(int i, double t) const {
   return (options_.fault_driver & (1 << i)) != 0;
 }
 
+bool Emulator::conflicted(int i, double t) const {
+  const Driver& d = drivers_[i];
+  if (!d.conflict) return false;
+  const auto now_period = static_cast<std::uint64_t>(std::max(0.0, std::floor(t / options_.period_s + kTimeEps_s)));
+  return now_period < d.conflict_period + kConflictHoldPeriods;
+}
+
 std::uint8_t Emulator::status_bits(int i, double t) const {
   if (cia402_) {
     return cia402_->drive(i).state() == hal::canopen::DriveState::kFault ? proto::kFaultInternal : std::uint8_t{0};
   }
   std::uint8_t b = faulted(i, t) ? options_.fault_bits : 0;
+  if (conflicted(i, t)) b |= proto::kFaultCommandConflict;
   if (t - drivers_[i].last_cmd_t > options_.watchdog_s + kTimeEps_s) b |= proto::kStatusWatchdogTripped;
   return b;
 }
@@ -105,7 +118,7 @@ Vec2 Emulator::applied(double t) const {
   }
   for (int i = 0; i < 2; ++i) {
     const bool watchdog = t - drivers_[i].last_cmd_t > options_.watchdog_s + kTimeEps_s;
-    if (!estop_latched_ && !faulted(i, t) && !watchdog) u(i) = drivers_[i].cmd_V;
+    if (!estop_latched_ && !faulted(i, t) && !conflicted(i, t) && !watchdog) u(i) = drivers_[i].cmd_V;
     if (options_.applied_offset_at_s >= 0.0 && t >= options_.applied_offset_at_s - kTimeEps_s &&
         (options_.applied_offset_driver & (1 << i)) != 0) {
       u(i) = std::clamp(u(i) + options_.applied_offset_V, -kDriverLimit_V, kDriverLimit_V);
@@ -166,9 +179,11 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
     estop_latched_ = true;  // the drivers see the EStop too
   }
   if (options_.reset_at_s >= 0.0 && !reset_sent_ && t >= options_.reset_at_s - kTimeEps_s) {
-    out.push_back(encode_or_empty(proto::EStopReset{reset_counter_++}, counters_));
+    // An operator's reset answers the firmware's current challenge (the nonce of its latched EStop).
+    out.push_back(encode_or_empty(proto::EStopReset{reset_counter_++, challenge_nonce_}, counters_));
     reset_sent_ = true;
     estop_latched_ = false;
+    have_challenge_ = false;
   }
   const bool silent = options_.pose_stop_s >= 0.0 && t >= options_.pose_stop_s - kTimeEps_s &&
                       !(options_.pose_resume_s >= 0.0 && t >= options_.pose_resume_s - kTimeEps_s);
@@ -246,17 +261,35 @@ bool Emulator::take(const hal::CanFrame& f, std::uint64_t now_period, proto::Mot
       proto::MotorCommand m;
       const proto::CodecStatus st = proto::decode(f, m, counters_.decode);
       proto::e2e::Status e = proto::e2e::Status::kWrongCrc;
+      // A stop (mode off, 0 V) with a valid CRC is always obeyed, like an EStop: stopping is the safe side,
+      // and the firmware's exit frames (sent after its last cycle, with no Sync of their own) must act.
+      const bool stop = st == proto::CodecStatus::kOk && m.mode == proto::MotorMode::kOff && m.voltage_V == 0.0;
       if (st == proto::CodecStatus::kBadCrc) {
-        e = d.rx.on_crc_error();
+        e = d.rx.on_crc_error(now_period);
       } else if (st == proto::CodecStatus::kOk) {
+        const bool had_ref = d.rx.has_reference();
+        const auto behind = static_cast<std::uint8_t>(d.rx.reference() - m.counter);
         e = d.rx.on_frame(m.counter, now_period);
+        if (proto::e2e::usable(e)) {
+          d.last_used = f;
+        } else if (!stop && had_ref) {
+          // Two senders: the same counter with other bytes, or a valid command just behind the reference
+          // (the live sender overtaken by one that runs ahead of it). Neither can be told from the other:
+          // the driver stops.
+          const bool same_counter_other_bytes =
+              e == proto::e2e::Status::kRepeated &&
+              (f.dlc != d.last_used.dlc || !std::equal(f.data.begin(), f.data.begin() + f.dlc, d.last_used.data.begin()));
+          const bool just_behind = behind >= 1U && behind <= kConflictBehindCounters;
+          if (same_counter_other_bytes || just_behind) {
+            d.conflict = true;
+            d.conflict_period = now_period;
+            ++counters_.command_conflicts;
+          }
+        }
       } else {
         return false;  // wrong DLC / format / range: counted by the codec
       }
       counters_.e2e[i] = d.rx.counters();
-      // A stop (mode off, 0 V) with a valid CRC is always obeyed, like an EStop: stopping is the safe side,
-      // and the firmware's exit frames (sent after its last cycle, with no Sync of their own) must act.
-      const bool stop = st == proto::CodecStatus::kOk && m.mode == proto::MotorMode::kOff && m.voltage_V == 0.0;
       if (!proto::e2e::usable(e) && !stop) {
         ++counters_.commands_rejected;
         return false;
@@ -293,18 +326,29 @@ bool Emulator::take(const hal::CanFrame& f, std::uint64_t now_period, proto::Mot
       }
       return false;
     }
+    case proto::MessageKind::kResetChallenge: {
+      // The firmware's challenge while its EStop is latched: the nonce a reset must carry.
+      proto::ResetChallenge m;
+      if (proto::decode(f, m, counters_.decode) != proto::CodecStatus::kOk) return false;
+      challenge_nonce_ = m.nonce;
+      have_challenge_ = true;
+      return false;
+    }
     case proto::MessageKind::kEStopReset: {
-      // A valid CRC and a counter other than the last accepted reset's.
+      // A valid CRC, a counter other than the last accepted reset's and the firmware's current challenge.
       proto::EStopReset m;
       const proto::CodecStatus st = proto::decode(f, m, counters_.decode);
       if (st == proto::CodecStatus::kOk) {
         (void)reset_rx_.on_frame(m.counter, now_period);
         if (reset_seen_ && m.counter == last_reset_counter_) {
           ++counters_.resets_rejected;
+        } else if (!have_challenge_ || m.nonce != challenge_nonce_) {
+          ++counters_.resets_wrong_nonce;  // not the answer to the firmware's current challenge: a replay
         } else {
           reset_seen_ = true;
           last_reset_counter_ = m.counter;
           estop_latched_ = false;
+          have_challenge_ = false;  // this challenge is answered: the same nonce never resets again
         }
       } else if (st == proto::CodecStatus::kBadCrc) {
         (void)reset_rx_.on_crc_error();
@@ -535,6 +579,7 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
           proto::decode(f, s, scratch) == proto::CodecStatus::kOk) {
         synced = true;
         ++counters_.syncs;
+        (void)sync_rx_.on_frame(s.counter, 0);
         sync_time_s_[s.counter] = 0.0;
         sync_seen_[s.counter] = true;
       }
@@ -589,8 +634,14 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
         proto::Sync s;
         if (proto::decode(f, s, counters_.decode) == proto::CodecStatus::kOk) {
           ++counters_.syncs;
-          sync_time_s_[s.counter] = t;
-          sync_seen_[s.counter] = true;
+          // A Sync dates its counter only when it advances the Sync stream within the window its time
+          // allows (e2e::Receiver): a spoofed Sync never re-dates a counter already dated nor jumps ahead.
+          if (proto::e2e::usable(sync_rx_.on_frame(s.counter, sub / per_period))) {
+            sync_time_s_[s.counter] = t;
+            sync_seen_[s.counter] = true;
+          } else {
+            ++counters_.syncs_ignored;
+          }
         }
       } else if (take(f, sub / per_period, m, motor)) {
         ++counters_.commands;
@@ -732,12 +783,13 @@ bool write_emulator_stats(const std::string& path, const EmulatorCounters& c, bo
   std::fprintf(f,
                "{\"ok\": %s, \"syncs\": %llu, \"commands\": %llu, \"stale_commands\": %llu, \"command_timeouts\": %llu, "
                "\"watchdog_trips\": %llu, \"frames_sent\": %llu, \"send_failures\": %llu, \"commands_rejected\": %llu, "
-               "\"undated_commands\": %llu, \"rx_rejected\": %llu, \"resets_rejected\": %llu, \"decode_rejected\": %llu, "
+               "\"undated_commands\": %llu, \"rx_rejected\": %llu, \"resets_rejected\": %llu, \"command_conflicts\": %llu, "
+               "\"decode_rejected\": %llu, "
                "\"bad_crc\": %llu, \"rx_wrong_id_format\": %llu, \"config_fingerprints\": %llu, \"config_fingerprint_mismatches\": %llu, "
                "\"last_config_fingerprint\": \"0x%08x\", \"e2e\": [",
                ok ? "true" : "false", u(c.syncs), u(c.commands), u(c.stale_commands), u(c.command_timeouts),
                u(c.watchdog_trips), u(c.frames_sent), u(c.send_failures), u(c.commands_rejected), u(c.undated_commands),
-               u(c.rx_rejected), u(c.resets_rejected), u(c.decode.rejected()), u(c.decode.bad_crc), u(rx_wrong_id_format),
+               u(c.rx_rejected), u(c.resets_rejected), u(c.command_conflicts), u(c.decode.rejected()), u(c.decode.bad_crc), u(rx_wrong_id_format),
                u(c.config_fingerprints), u(c.config_fingerprint_mismatches), c.last_config_fingerprint);
   for (int i = 0; i < 2; ++i) {
     const hal::protocol::e2e::Counters& e = c.e2e[i];

@@ -120,6 +120,9 @@ struct EmulatorCounters {
   std::uint64_t undated_commands = 0;   // real time: no Sync with the command's counter within the watchdog
   std::uint64_t rx_rejected = 0;        // datagrams / frames the bus rejected (skipped, draining goes on)
   std::uint64_t resets_rejected = 0;    // EStopReset with a repeated counter
+  std::uint64_t resets_wrong_nonce = 0; // EStopReset without the firmware's current challenge nonce
+  std::uint64_t syncs_ignored = 0;      // real time: Syncs out of sequence (repeated, jumped): date nothing
+  std::uint64_t command_conflicts = 0;  // two senders on a command id (Driver::conflict): 0 V applied
   std::uint64_t config_fingerprints = 0;            // ConfigFingerprint frames from the firmware
   std::uint64_t config_fingerprint_mismatches = 0;  // ... that differ from ours (check_config_fingerprint)
   std::uint32_t last_config_fingerprint = 0;        // the last one seen
@@ -154,6 +157,12 @@ class Emulator {
     double last_cmd_t = -1e300; // emulator time the last accepted command belongs to (its Sync), not its arrival
     std::uint8_t cmd_counter = 0;        // CommandCounter of the last accepted command
     hal::protocol::e2e::Receiver rx{};   // E2E check of this driver's MotorCommand stream
+    hal::CanFrame last_used{};           // the last command frame the E2E check accepted (bytes)
+    // A command conflict: a second valid command for an accepted counter with other bytes, or a valid
+    // command just behind the reference (the live sender overtaken by a faster one). Two senders on one
+    // command id: the driver applies 0 V and reports kFaultCommandConflict for kConflictHoldPeriods.
+    bool conflict = false;
+    std::uint64_t conflict_period = 0;
     std::int64_t ticks = 0;
     double angle_rad = 0.0;
   };
@@ -168,6 +177,8 @@ class Emulator {
   // now_period: the receiver's time in periods (lockstep: k; real time: elapsed periods) for e2e::Receiver.
   bool take(const hal::CanFrame& f, std::uint64_t now_period, hal::protocol::MotorCommand& cmd_out, int& motor_out);
   [[nodiscard]] bool faulted(int driver_index, double t) const;
+  // A command conflict of this driver still holds at emulator time t.
+  [[nodiscard]] bool conflicted(int driver_index, double t) const;
   [[nodiscard]] std::uint8_t status_bits(int driver_index, double t) const;
   [[nodiscard]] Vec2 applied(double t) const;
   void integrate(double dt, const Vec2& u);
@@ -195,10 +206,13 @@ class Emulator {
   std::uint8_t reset_counter_ = 0;
   bool reset_seen_ = false;          // last accepted EStopReset counter (a repeated counter never resets)
   std::uint8_t last_reset_counter_ = 0;
+  std::uint32_t challenge_nonce_ = 0;  // the firmware's last ResetChallenge nonce (resets must carry it)
+  bool have_challenge_ = false;
   hal::protocol::e2e::Receiver estop_rx_{};
   hal::protocol::e2e::Receiver reset_rx_{};
   // Real time: when Sync(c) was last received (emulator time), per counter value c.
   double sync_time_s_[256]{};
+  hal::protocol::e2e::Receiver sync_rx_{};  // real time: the Sync stream's sequence (only usable Syncs date)
   bool sync_seen_[256]{};
 };
 

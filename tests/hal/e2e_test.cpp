@@ -183,8 +183,55 @@ TEST(E2EReceiver, AReplayedStreamNeverTakesOver) {
   }
   EXPECT_EQ(rx.counters().wrong_sequence, 290U);
   EXPECT_EQ(rx.counters().accepted(), 300U);
-  // The live sender restarts with another counter after 10 quiet periods: followed again after two frames.
-  EXPECT_EQ(rx.on_frame(77, 310), e2e::Status::kWrongSequence);
-  EXPECT_EQ(rx.on_frame(78, 311), e2e::Status::kResync);
-  EXPECT_EQ(rx.on_frame(79, 312), e2e::Status::kOk);
+  // The live sender restarts with another counter after 10 quiet periods: no frame re-synchronises the
+  // stream; it is followed again once the silence since the last used frame (period 299) covers the jump,
+  // within 256 periods, and from then on in sequence.
+  std::uint64_t first_used = 0;
+  for (std::uint64_t p = 310; p < 600 && first_used == 0; ++p) {
+    const auto c = static_cast<std::uint8_t>((77U + (p - 310U)) & 0xFFU);
+    const e2e::Status s = rx.on_frame(c, p);
+    EXPECT_NE(s, e2e::Status::kResync) << p;
+    if (e2e::usable(s)) first_used = p;
+  }
+  ASSERT_NE(first_used, 0U);
+  EXPECT_GT(first_used, 320U);
+  EXPECT_LE(first_used, 299U + 256U);
+  const auto next = static_cast<std::uint8_t>((77U + (first_used + 1U - 310U)) & 0xFFU);
+  EXPECT_EQ(rx.on_frame(next, first_used + 1U), e2e::Status::kOk);
+}
+
+// With time, no pair of frames re-synchronises a live stream: a forger that sends two frames in sequence
+// with each other (the old candidate rule) is rejected as long as the live stream goes on.
+TEST(E2EReceiver, NoFrameResynchronisesAStreamWithTime) {
+  e2e::Receiver rx;
+  for (std::uint64_t k = 0; k < 20; ++k) {
+    EXPECT_TRUE(e2e::usable(rx.on_frame(static_cast<std::uint8_t>(k), k))) << k;
+    EXPECT_FALSE(e2e::usable(rx.on_frame(static_cast<std::uint8_t>(k + 100U), k))) << k;
+  }
+  EXPECT_EQ(rx.counters().resync, 0U);
+  EXPECT_EQ(rx.reference(), 19);
+}
+
+// The E2E latch from noise: three bad-CRC frames of a stream that never carries good frames (EStop) make it
+// failing; it recovers after recover_quiet_periods without a failure (counted), and a stream that goes on
+// failing stays failing.
+TEST(E2EReceiver, AFailingStreamRecoversAfterAQuietTimeout) {
+  e2e::Receiver rx;
+  const e2e::Config cfg;
+  for (std::uint64_t k = 10; k < 13; ++k) (void)rx.on_crc_error(k);
+  EXPECT_TRUE(rx.failing(13));
+  EXPECT_EQ(rx.counters().failures, 1U);
+  EXPECT_TRUE(rx.failing(12 + cfg.recover_quiet_periods - 1));
+  EXPECT_FALSE(rx.failing(12 + cfg.recover_quiet_periods));
+  EXPECT_EQ(rx.counters().recoveries, 1U);
+  // Continuous corruption: never recovers by time.
+  for (std::uint64_t k = 100; k < 300; ++k) {
+    (void)rx.on_crc_error(k);
+    if (k >= 102) EXPECT_TRUE(rx.failing(k)) << k;
+  }
+  EXPECT_EQ(rx.counters().failures, 2U);
+  // A good frame ends it (recover_good_frames = 1).
+  EXPECT_EQ(rx.on_frame(1, 300), e2e::Status::kInitial);
+  EXPECT_FALSE(rx.failing(300));
+  EXPECT_EQ(rx.counters().recoveries, 2U);
 }

@@ -20,7 +20,7 @@ p::CodecStatus encode_from(const p::MessageSpec& m, const double* v, CanFrame& f
   const auto u8 = [](double x) { return static_cast<std::uint8_t>(x); };
   switch (p::classify(CanFrame{m.id})) {
     case p::MessageKind::kEStop: return p::encode(p::EStop{static_cast<p::EStopReason>(u8(v[0])), u8(v[1])}, f);
-    case p::MessageKind::kEStopReset: return p::encode(p::EStopReset{u8(v[1])}, f);
+    case p::MessageKind::kEStopReset: return p::encode(p::EStopReset{u8(v[1]), static_cast<std::uint32_t>(v[2])}, f);
     case p::MessageKind::kSync: return p::encode(p::Sync{u8(v[0])}, f);
     case p::MessageKind::kMotorCommand:
       return p::encode(p::MotorCommand{static_cast<p::Motor>(m.id - p::kIdMotorCommandBase), v[0], u8(v[1]),
@@ -45,6 +45,8 @@ p::CodecStatus encode_from(const p::MessageSpec& m, const double* v, CanFrame& f
       return p::encode(p::ControllerErrors{v[0], v[1], v[2], u8(v[3]), u8(v[4])}, f);
     case p::MessageKind::kConfigFingerprint:
       return p::encode(p::ConfigFingerprint{static_cast<std::uint32_t>(v[0]), static_cast<std::uint16_t>(v[1])}, f);
+    case p::MessageKind::kResetChallenge:
+      return p::encode(p::ResetChallenge{static_cast<std::uint32_t>(v[0]), u8(v[1])}, f);
     case p::MessageKind::kUnknown: break;
   }
   return p::CodecStatus::kWrongId;

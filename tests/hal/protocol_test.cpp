@@ -54,7 +54,9 @@ TEST(ProtocolGolden, EveryMessageEncodesToTheHandComputedBytes) {
   // The E2E CRC bytes (last byte of EStop, EStopReset, MotorCommand, PoseXY, PoseHeading) were computed
   // independently (CRC-8 SAE J1850, 0x1D, init/xorout 0xFF, over id low, id high, payload).
   expect_frame(encoded(p::EStop{p::EStopReason::kOperator}), frame(0x001, {0x01, 0x00, 0x88}));
-  expect_frame(encoded(p::EStopReset{}), frame(0x002, {0xA5, 0x00, 0xA3}));
+  expect_frame(encoded(p::EStopReset{}), frame(0x002, {0xA5, 0x00, 0x00, 0x00, 0x00, 0x00, 0x9C}));
+  expect_frame(encoded(p::EStopReset{3, 0x12345678U}), frame(0x002, {0xA5, 0x03, 0x78, 0x56, 0x34, 0x12, 0x23}));
+  expect_frame(encoded(p::ResetChallenge{0x12345678U, 9}), frame(0x383, {0x78, 0x56, 0x34, 0x12, 0x09}));
   expect_frame(encoded(p::Sync{7}), frame(0x080, {0x07}));
   expect_frame(encoded(p::MotorCommand{p::Motor::kRight, 12.345, 0x42, p::MotorMode::kVoltage}),
                frame(0x201, {0x39, 0x30, 0x42, 0x01, 0x4D}));
@@ -173,8 +175,8 @@ TEST(ProtocolReject, OutOfRangeValuesAreRejectedAndCounted) {
   p::EStop es;
   EXPECT_EQ(p::decode(sealed(0x001, {0x00, 0x00}), es, c), p::CodecStatus::kOutOfRange);  // reason 0 is not a reason
   p::EStopReset er;
-  EXPECT_EQ(p::decode(sealed(0x002, {0x00, 0x00}), er, c), p::CodecStatus::kOutOfRange);  // a zero byte never resets
-  EXPECT_EQ(p::decode(sealed(0x002, {0xA4, 0x00}), er, c), p::CodecStatus::kOutOfRange);
+  EXPECT_EQ(p::decode(sealed(0x002, {0x00, 0x00, 0, 0, 0, 0}), er, c), p::CodecStatus::kOutOfRange);  // a zero byte never resets
+  EXPECT_EQ(p::decode(sealed(0x002, {0xA4, 0x00, 0, 0, 0, 0}), er, c), p::CodecStatus::kOutOfRange);
   p::Heartbeat hb;
   EXPECT_EQ(p::decode(frame(0x701, {200}), hb, c), p::CodecStatus::kOutOfRange);
   p::ControllerStatus cs;
@@ -186,7 +188,7 @@ TEST(ProtocolReject, OutOfRangeValuesAreRejectedAndCounted) {
   // The boundary values themselves are accepted.
   EXPECT_EQ(p::decode(sealed(0x201, {0xC0, 0x5D, 0, 1}), mc, c), p::CodecStatus::kOk);
   EXPECT_EQ(mc.voltage_V, 24.0);
-  EXPECT_EQ(p::decode(sealed(0x002, {0xA5, 0x00}), er, c), p::CodecStatus::kOk);
+  EXPECT_EQ(p::decode(sealed(0x002, {0xA5, 0x00, 0, 0, 0, 0}), er, c), p::CodecStatus::kOk);
 }
 
 // Encoders refuse NaN/Inf and values beyond the range instead of wrapping or clamping silently.

@@ -60,7 +60,8 @@ TEST(CycleNoHeap, TwoThousandCyclesAllocateNothing) {
     (void)proto::encode(proto::MotorStatus{proto::Motor::kRight, 0, applied_V[0], 0, c}, in[n++]);
     (void)proto::encode(proto::MotorStatus{proto::Motor::kLeft, 0, applied_V[1], 0, c}, in[n++]);
     if (k == 500) (void)proto::encode(proto::EStop{proto::EStopReason::kTest}, in[n++]);
-    if (k == 600) (void)proto::encode(proto::EStopReset{}, in[n++]);
+    proto::ResetChallenge rc;  // the reset answers the firmware's challenge
+    if (k == 600 && cycle.reset_challenge(rc)) (void)proto::encode(proto::EStopReset{0, rc.nonce}, in[n++]);
     in[n] = in[0];
     in[n++].dlc = 3;  // malformed
     const std::size_t m = cycle.process(k, std::span<const hal::CanFrame>(in.data(), n), out);

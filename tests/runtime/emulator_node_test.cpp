@@ -204,8 +204,9 @@ constexpr std::int64_t kMs = 1'000'000;
 double command_of(std::uint64_t k) { return 1.0 + 0.01 * static_cast<double>(k); }  // the firmware's V(k)
 
 // Real time, 0.6 s: the firmware's Sync(k) + commands every 20 ms, beside a junk flood of 10k datagrams/s
-// (10 per ms) and, every cycle, spoofed MotorCommandR frames: +24 V with a wrong CRC, -24 V with a valid
-// CRC but the counter of the command already taken (non-advancing), -24 V with a counter 50 ahead (jump).
+// (10 per ms) and, every cycle, spoofed MotorCommandR frames: +24 V with a wrong CRC, -24 V with a counter
+// 50 ahead (jump). (A valid command with the counter already taken is a second sender: the driver stops,
+// EmulatorSecurity.* below.)
 // The drivers drain everything every tick, never apply a spoof, and apply exactly the command of the
 // current cycle (never one older than the 100 ms watchdog); every rejection is counted.
 TEST(EmulatorNodeFault, RealtimeJunkFloodAndSpoofsAreNeverApplied) {
@@ -220,7 +221,6 @@ TEST(EmulatorNodeFault, RealtimeJunkFloodAndSpoofsAreNeverApplied) {
     hal::CanFrame bad_crc = enc(proto::MotorCommand{proto::Motor::kRight, 24.0, static_cast<std::uint8_t>(c + 1U), proto::MotorMode::kVoltage});
     bad_crc.data[4] ^= 0x5AU;
     items.push_back({t0 + 2 * kMs, false, bad_crc});
-    items.push_back({t0 + 3 * kMs, false, enc(proto::MotorCommand{proto::Motor::kRight, -24.0, c, proto::MotorMode::kVoltage})});
     items.push_back({t0 + 4 * kMs, false,
                      enc(proto::MotorCommand{proto::Motor::kRight, -24.0, static_cast<std::uint8_t>(c + 50U), proto::MotorMode::kVoltage})});
   }
@@ -247,7 +247,8 @@ TEST(EmulatorNodeFault, RealtimeJunkFloodAndSpoofsAreNeverApplied) {
   const EmulatorCounters& c = emu.counters();
   EXPECT_EQ(c.rx_rejected, junk);
   EXPECT_EQ(c.decode.bad_crc, kCycles);
-  EXPECT_EQ(c.e2e[0].repeated, kCycles);
+  EXPECT_EQ(c.e2e[0].repeated, 0U);
+  EXPECT_EQ(c.command_conflicts, 0U);
   EXPECT_GE(c.e2e[0].wrong_sequence, kCycles - 1);
   EXPECT_EQ(c.commands_rejected, c.decode.bad_crc + c.e2e[0].repeated + c.e2e[0].wrong_sequence + c.e2e[0].resync);
   EXPECT_EQ(c.e2e[0].accepted(), kCycles);
@@ -283,8 +284,9 @@ TEST(EmulatorNodeFault, RealtimeLateCommandsDoNotRestartTheWatchdog) {
   EXPECT_EQ(emu.counters().undated_commands, 2U);
 }
 
-// Lockstep: a spoofed command for the current step (valid format, wrong CRC; then valid CRC with a
-// counter that does not advance) is rejected and counted; the firmware's command is what is applied.
+// Lockstep: a spoofed command for the current step (valid format, wrong CRC) is rejected and counted, the
+// firmware's command is applied; a valid command with a counter that does not advance (a replay) is a
+// command conflict: the driver stops.
 TEST(EmulatorNodeFault, LockstepSpoofedCommandsAreRejected) {
   hal::LoopbackHub hub;
   hal::LoopbackBus emu_bus(hub);
@@ -315,7 +317,10 @@ TEST(EmulatorNodeFault, LockstepSpoofedCommandsAreRejected) {
   ASSERT_EQ(rc, 0);
   ASSERT_EQ(emu.rows().size(), 2U);
   EXPECT_EQ(emu.rows()[0].u_as_V, (Vec2{2.0, 3.0}));
-  EXPECT_EQ(emu.rows()[1].u_as_V, (Vec2{2.5, 3.5}));
+  // The replayed step-0 command (valid, counter 0, other bytes than the accepted one) is a second sender on
+  // MotorCommandR: the right driver stops (0 V; FaultBits bit5 from its next status) instead of applying either.
+  EXPECT_EQ(emu.rows()[1].u_as_V, (Vec2{0.0, 3.5}));
+  EXPECT_EQ(emu.counters().command_conflicts, 1U);
   EXPECT_EQ(emu.counters().decode.bad_crc, 1U);
   EXPECT_EQ(emu.counters().e2e[0].repeated, 1U);
   EXPECT_EQ(emu.counters().commands_rejected, 2U);

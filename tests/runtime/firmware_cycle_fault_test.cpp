@@ -110,7 +110,8 @@ TEST(FirmwareCycleFault, AFailingPoseStreamIsE2EFailure) {
   EXPECT_TRUE(driving(run(cycle, k, frames_for(k, Inputs{}))));
 }
 
-// A replayed EStopReset (same counter as the reset already accepted) never resets a new EStop.
+// A replayed EStopReset (the frame of the reset already accepted) never resets a new EStop: the new latch has
+// a new challenge nonce; the answer to it resets.
 TEST(FirmwareCycleFault, AReplayedResetDoesNotReset) {
   FirmwareCycle cycle(CycleConfig{});
   std::uint64_t k = 0;
@@ -118,8 +119,10 @@ TEST(FirmwareCycleFault, AReplayedResetDoesNotReset) {
   auto f = frames_for(k, Inputs{});
   f.push_back(enc(proto::EStop{proto::EStopReason::kTest, 0}));
   EXPECT_TRUE(stopped(run(cycle, k++, f)));
+  proto::ResetChallenge rc;
+  ASSERT_TRUE(cycle.reset_challenge(rc));
   f = frames_for(k, Inputs{});
-  const CanFrame reset = enc(proto::EStopReset{7});
+  const CanFrame reset = enc(proto::EStopReset{7, rc.nonce});
   f.push_back(reset);
   EXPECT_TRUE(driving(run(cycle, k++, f)));
   f = frames_for(k, Inputs{});
@@ -130,7 +133,12 @@ TEST(FirmwareCycleFault, AReplayedResetDoesNotReset) {
   EXPECT_TRUE(stopped(run(cycle, k++, f)));
   EXPECT_EQ(cycle.counters().resets_rejected, 1U);
   f = frames_for(k, Inputs{});
-  f.push_back(enc(proto::EStopReset{8}));
+  f.push_back(enc(proto::EStopReset{8, rc.nonce}));  // a new counter, the old nonce
+  EXPECT_TRUE(stopped(run(cycle, k++, f)));
+  EXPECT_EQ(cycle.counters().resets_wrong_nonce, 1U);
+  ASSERT_TRUE(cycle.reset_challenge(rc));
+  f = frames_for(k, Inputs{});
+  f.push_back(enc(proto::EStopReset{9, rc.nonce}));
   EXPECT_TRUE(driving(run(cycle, k++, f)));
 }
 

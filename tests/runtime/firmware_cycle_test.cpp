@@ -81,7 +81,8 @@ TEST(FirmwareCycle, PoseLossStopsWithinThreeCyclesAndResumes) {
   EXPECT_EQ(cycle.counters().pose_counter_gaps, 1U);
 }
 
-// EStop: stopped until an EStopReset with the right key; a wrong key is rejected and counted.
+// EStop: stopped until an EStopReset with the right key and the nonce of the firmware's challenge; a wrong
+// key or nonce is rejected and counted.
 TEST(FirmwareCycle, EStopLatchesUntilReset) {
   FirmwareCycle cycle(CycleConfig{});
   std::uint64_t k = 0;
@@ -106,9 +107,17 @@ TEST(FirmwareCycle, EStopLatchesUntilReset) {
   f.push_back(corrupt);
   EXPECT_TRUE(stopped(run(cycle, k++, f)));
   EXPECT_EQ(cycle.counters().decode.bad_crc, 1U);
+  // The right key without the nonce of the firmware's challenge: rejected and counted, no reset.
+  proto::ResetChallenge rc;
+  ASSERT_TRUE(cycle.reset_challenge(rc));
   f = frames_for(k, Inputs{});
-  f.push_back(enc(proto::EStopReset{}));
+  f.push_back(enc(proto::EStopReset{0, rc.nonce ^ 1U}));
+  EXPECT_TRUE(stopped(run(cycle, k++, f)));
+  EXPECT_EQ(cycle.counters().resets_wrong_nonce, 1U);
+  f = frames_for(k, Inputs{});
+  f.push_back(enc(proto::EStopReset{0, rc.nonce}));
   EXPECT_TRUE(driving(run(cycle, k++, f)));
+  EXPECT_FALSE(cycle.reset_challenge(rc));  // nothing latched: no challenge published
 }
 
 // A driver fault bit stops both motors; clearing it resumes.
