@@ -103,7 +103,10 @@ struct RobotConfig {
   double vesc_nominal_V = 24.0;     // V_in until the first STATUS_5
   double vesc_max_duty = 0.95;      // |duty| clamp
   std::uint32_t vesc_status_timeout_cycles = 3;  // status older: driver lost
-  double vesc_min_input_V = 0.0;    // undervoltage fault below (0: off)
+  double vesc_min_input_V = 18.0;   // undervoltage fault below (0: off)
+  double vesc_max_input_V = 30.0;   // V_in above: implausible
+  double vesc_vin_step_max_V = 2.0; // V_in step per STATUS_5 above: implausible
+  double vesc_vin_agree_V = 2.0;    // |V_in right - left| above: fault
   // cia402 (firmware/drivers/cia402_profile.hpp): node ids are [bus] right_node_id / left_node_id.
   double cia402_torque_per_volt_Nm_per_V = 1.92;  // wheel torque per volt of u_a (Table II: ka1)
   double cia402_gear_ratio = 48.0;                // wheel torque / motor torque (Table II: n)

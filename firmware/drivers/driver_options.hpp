@@ -5,7 +5,7 @@
 //   --vesc-nominal-V V                   V_in until the first STATUS_5, in [1, 100] V (24)
 //   --vesc-max-duty D                    duty clamp, in [0.01, 1] (0.95)
 //   --vesc-status-timeout N              status older than N cycles: driver lost, in [1, 1000] (3)
-//   --vesc-min-V V                       undervoltage fault below V_in = V, in [0, 100] V (0 = off)
+//   --vesc-min-V V                       undervoltage fault below V_in = V, in [0, 100] V (0 = off; default 18)
 //   --cia402-nodes R,L                   CANopen node ids of the right / left drive, in [1, 127], distinct, not 3/4 (1,2)
 //   --cia402-torque-per-volt X           wheel torque per volt of u_a, in [0.01, 100] N m/V (1.92, Table II ka1)
 //   --cia402-gear-ratio N                wheel torque / motor torque, in [1, 1000] (48)
@@ -28,7 +28,7 @@ inline constexpr const char* kDriverOptionsUsage =
     "  --vesc-nominal-V V         V_in until the first STATUS_5, in [1, 100] V (default 24)\n"
     "  --vesc-max-duty D          duty clamp, in [0.01, 1] (default 0.95)\n"
     "  --vesc-status-timeout N    VESC status older than N cycles = driver lost, in [1, 1000] (default 3)\n"
-    "  --vesc-min-V V             VESC undervoltage fault below V, in [0, 100] V (0 = off, default)\n"
+    "  --vesc-min-V V             VESC undervoltage fault below V, in [0, 100] V (0 = off; default 18)\n"
     "  --cia402-nodes R,L         CANopen node ids of the right / left drive, in [1, 127], distinct, not 3 or 4 (default 1,2)\n"
     "  --cia402-torque-per-volt X wheel torque per volt of u_a, in [0.01, 100] N m/V (default 1.92 = Table II ka1)\n"
     "  --cia402-gear-ratio N      wheel torque / motor torque, in [1, 1000] (default 48)\n"

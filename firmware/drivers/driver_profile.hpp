@@ -149,6 +149,7 @@ struct DriverCounters {
   std::uint64_t applied_mismatches = 0;
   std::uint64_t applied_unmatched = 0;   // native: statuses whose counter answers no kept command (compared with all)
   std::uint64_t duty_clamped = 0;        // vesc: commands whose duty hit the configured maximum
+  std::uint64_t vin_implausible = 0;     // vesc: STATUS_5 V_in outside the range or stepped too far (unused)
   std::uint64_t startup_steps = 0;       // cia402: start-up frames sent
   std::uint64_t faults = 0;              // transitions into a driver fault (EMCY, fault bits...)
 };

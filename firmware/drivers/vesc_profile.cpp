@@ -8,6 +8,7 @@ namespace {
 constexpr std::uint32_t kIdByteMask = 0xFFU;
 constexpr std::uint8_t kStatusDlc = 8;
 constexpr std::uint8_t kUndervoltageBit = hal::protocol::kFaultUndervoltage;
+constexpr std::uint8_t kVinImplausibleBit = hal::protocol::kFaultInternal;  // V_in implausible / disagreeing
 }  // namespace
 
 int VescProfile::wheel_of(std::uint8_t vesc_id) const {
@@ -22,7 +23,25 @@ double VescProfile::input_voltage_V(std::size_t wheel) const {
   // The middle of that interval halves the worst error and removes the bias (u_a applied never always high).
   constexpr double kHalfLsb_V = 0.5 / vesc::kVinScale;
   const View& v = views_[wheel];
-  return v.vin_seen && v.vin_V > 0.0 ? v.vin_V + kHalfLsb_V : params_.nominal_V;
+  const double vin_V = v.vin_seen && v.vin_V > 0.0 ? v.vin_V + kHalfLsb_V : params_.nominal_V;
+  // Clamped to the configured battery range: a forged V_in never makes a duty above u_a / min_input_V.
+  const double lo_V = params_.min_input_V > kVinFloor_V ? params_.min_input_V : kVinFloor_V;
+  const double hi_V = params_.max_input_V > lo_V ? params_.max_input_V : lo_V;
+  return vin_V < lo_V ? lo_V : (vin_V > hi_V ? hi_V : vin_V);
+}
+
+void VescProfile::check_duty(std::size_t wheel, double duty_now) {
+  View& v = views_[wheel];
+  bool match = std::fabs(duty_now) <= kDutyTolerance;  // released / timed out: 0, always the safe side
+  const std::size_t n = sent_count_ < kDutyHistory ? sent_count_ : kDutyHistory;
+  for (std::size_t j = 0; j < n && !match; ++j) match = std::fabs(duty_now - sent_duty_[j][wheel]) <= kDutyTolerance;
+  ++counters_.applied_checks;
+  if (match) {
+    v.duty_mismatch_run = 0;
+  } else {
+    ++counters_.applied_mismatches;
+    if (v.duty_mismatch_run < kDutyMismatchStatuses) ++v.duty_mismatch_run;
+  }
 }
 
 bool VescProfile::take(const hal::CanFrame& f, const RxContext& ctx, hal::protocol::DecodeCounters& /*decode*/) {
@@ -52,6 +71,7 @@ bool VescProfile::take(const hal::CanFrame& f, const RxContext& ctx, hal::protoc
     v.erpm = vesc::get_be32(d);
     v.current_A = static_cast<double>(vesc::get_be16(d + 4)) / vesc::kStatusCurrentScale;
     v.duty_now = static_cast<double>(vesc::get_be16(d + 6)) / vesc::kStatusDutyScale;
+    check_duty(static_cast<std::size_t>(w), v.duty_now);
   } else if (command == vesc::kCmdStatus4) {
     v.temp_fet_degC = static_cast<double>(vesc::get_be16(d)) / vesc::kTempScale;
     v.temp_motor_degC = static_cast<double>(vesc::get_be16(d + 2)) / vesc::kTempScale;
@@ -63,8 +83,17 @@ bool VescProfile::take(const hal::CanFrame& f, const RxContext& ctx, hal::protoc
       return true;
     }
     v.tacho = vesc::get_be32(d);
-    v.vin_V = vin_V;
-    v.vin_seen = true;
+    v.vin_reported_V = vin_V;
+    const bool in_range = vin_V >= params_.min_input_V && vin_V <= params_.max_input_V;
+    const bool small_step = !v.vin_seen || std::fabs(vin_V - v.vin_V) <= params_.vin_step_max_V;
+    if (in_range && small_step) {
+      v.vin_V = vin_V;
+      v.vin_seen = true;
+      v.vin_implausible_run = 0;
+    } else {
+      ++counters_.vin_implausible;
+      if (v.vin_implausible_run < kVinImplausibleRun) ++v.vin_implausible_run;
+    }
   }
   const std::int64_t dk = ctx.data_k(f, false, 0);
   if (!v.seen || dk > v.status_k) v.status_k = dk;
@@ -98,6 +127,8 @@ std::size_t VescProfile::emit(std::uint64_t /*k*/, const DriverCommand& cmd, std
     out[n++] = f;
   }
   counters_.frames_emitted += n;
+  sent_duty_[sent_count_ % kDutyHistory] = last_duty_;
+  ++sent_count_;
   return n;
 }
 
@@ -109,6 +140,14 @@ WheelHealth VescProfile::health(std::size_t wheel, std::uint64_t k) const {
   h.operational = true;                          // a VESC has no NMT state; lost = stale status
   h.enabled = v.seen && v.duty_now != 0.0;
   if (params_.min_input_V > 0.0 && v.vin_seen && v.vin_V < params_.min_input_V) h.fault_bits |= kUndervoltageBit;
+  if (params_.min_input_V > 0.0 && v.vin_implausible_run >= kVinImplausibleRun &&
+      v.vin_reported_V < params_.min_input_V) {
+    h.fault_bits |= kUndervoltageBit;  // the VESC says undervoltage: believed as a fault, not for the duty
+  }
+  const View& other = views_[1U - wheel];
+  const bool disagree = v.vin_seen && other.vin_seen && std::fabs(v.vin_V - other.vin_V) > params_.vin_agree_V;
+  if (v.vin_implausible_run >= kVinImplausibleRun || disagree) h.fault_bits |= kVinImplausibleBit;
+  h.applied_mismatch = v.duty_mismatch_run >= kDutyMismatchStatuses;
   h.fault_code = h.fault_bits;
   h.bus_voltage_valid = v.vin_seen;
   h.bus_voltage_V = v.vin_V;

@@ -25,6 +25,16 @@
 // liveness signal. Status older than status_timeout_cycles (data age: receive timestamp, or the cycle of
 // arrival in lockstep: VESC statuses carry no counter) -> driver_status_stale ("driver lost"); V_in below
 // min_input_V (when > 0) -> fault bit undervoltage.
+// V_in plausibility (STATUS_5 is unauthenticated: a third node can send any V_in, and duty = u_a / V_in makes
+// a low one a high duty): a sample outside [min_input_V, max_input_V], or more than vin_step_max_V from
+// the wheel's last plausible one, is not used for the duty (counted: vin_implausible); kVinImplausibleRun
+// of them in a row, or the two wheels' plausible V_in more than vin_agree_V apart (one battery feeds both),
+// are fault bit internal (the firmware stops: DriverFault). The duty is computed from the last plausible
+// V_in clamped to [min_input_V, max_input_V]: a forged V_in never raises the duty above u_a / min_input_V.
+// Commanded vs reported (a SET_DUTY from a third node, or a VESC that ignores us): STATUS's duty now is
+// compared with the duties of the last kDutyHistory commands (0 for a release, always accepted: the VESC's
+// timeout and a release both report 0); more than kDutyTolerance from all of them in kDutyMismatchStatuses
+// statuses in a row -> applied_mismatch (FaultReason 13, as the native applied-voltage check).
 // Frames with another vesc id, and 11-bit frames that FirmwareCycle did not take, are ignored and counted
 // (frames_foreign_id, frames_std_ignored).
 // Lockstep: the emulator answers Sync(k) with STATUS, STATUS_4, STATUS_5 per wheel; the answer is complete
@@ -86,12 +96,27 @@ inline void put_be16(std::uint8_t* p, std::int16_t v) {
 }
 }  // namespace vesc
 
+// Commanded vs reported duty (see the file comment): the STATUS duty LSB is 1e-3 and our command's 1e-5, so
+// 2e-3 covers both roundings; 2 statuses in a row, as the native check; 4 commands kept (80 ms at 50 Hz:
+// a status answers the command of the previous cycle in lockstep, of the last 1-2 in real time).
+inline constexpr double kDutyTolerance = 0.002;
+inline constexpr std::uint32_t kDutyMismatchStatuses = 2;
+inline constexpr std::size_t kDutyHistory = 4;
+// Implausible V_in samples in a row before the fault (one is a glitch, two at 50 Hz is a stream).
+inline constexpr std::uint32_t kVinImplausibleRun = 2;
+// The lowest V_in a duty is ever computed from when min_input_V is 0 (off): vesc_nominal_V's own minimum.
+inline constexpr double kVinFloor_V = 1.0;
+
+// Defaults: the key table (firmware/config/robot_config.cpp) is the definition; these equal it.
 struct VescParams {
   std::array<std::uint8_t, kWheels> ids{1, 2};  // VESC controller ids of the right and left wheel (0..254)
   double nominal_V = 24.0;          // V_in assumed until the wheel's first STATUS_5
   double max_duty = 0.95;           // |duty| clamp (0, 1]
   std::uint32_t status_timeout_cycles = 3;  // status older than this: driver lost (driver_status_stale)
-  double min_input_V = 0.0;         // V_in below this (when > 0): fault bit undervoltage
+  double min_input_V = 18.0;        // V_in below this (when > 0): fault bit undervoltage
+  double max_input_V = 30.0;        // V_in above this: implausible
+  double vin_step_max_V = 2.0;      // |V_in - last plausible V_in| per STATUS_5 above this: implausible
+  double vin_agree_V = 2.0;         // |V_in right - V_in left| above this: fault (one battery)
 };
 
 class VescProfile {
@@ -129,13 +154,20 @@ class VescProfile {
     double current_in_A = 0.0;
     std::int32_t tacho = 0;
     bool vin_seen = false;
-    double vin_V = 0.0;
+    double vin_V = 0.0;              // the last plausible V_in
+    double vin_reported_V = 0.0;     // the last reported V_in (plausible or not)
+    std::uint32_t vin_implausible_run = 0;
+    std::uint32_t duty_mismatch_run = 0;
   };
+  void check_duty(std::size_t wheel, double duty_now);
   [[nodiscard]] int wheel_of(std::uint8_t vesc_id) const;
 
   VescParams params_;
   std::array<View, kWheels> views_{};
   std::array<double, kWheels> last_duty_{0.0, 0.0};
+  // The duties of the last kDutyHistory emit() calls per wheel (0 for a release), newest at sent_next_ - 1.
+  std::array<std::array<double, kWheels>, kDutyHistory> sent_duty_{};
+  std::size_t sent_count_ = 0;
   DriverCounters counters_{};
 };
 

@@ -177,6 +177,7 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
   w.unsigned_integer("frames_truncated", c.drivers.frames_truncated);
   w.unsigned_integer("duty_clamped", c.drivers.duty_clamped);
   w.unsigned_integer("applied_unmatched", c.drivers.applied_unmatched);
+  w.unsigned_integer("vin_implausible", c.drivers.vin_implausible);
   w.unsigned_integer("startup_steps", c.drivers.startup_steps);
   w.unsigned_integer("faults", c.drivers.faults);
   w.end_object();
@@ -458,6 +459,9 @@ int main(int argc, char** argv) {
   driver_cfg.vesc.max_duty = rc.vesc_max_duty;
   driver_cfg.vesc.status_timeout_cycles = rc.vesc_status_timeout_cycles;
   driver_cfg.vesc.min_input_V = rc.vesc_min_input_V;
+  driver_cfg.vesc.max_input_V = rc.vesc_max_input_V;
+  driver_cfg.vesc.vin_step_max_V = rc.vesc_vin_step_max_V;
+  driver_cfg.vesc.vin_agree_V = rc.vesc_vin_agree_V;
   if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
     driver_cfg.cia402.node_id = {static_cast<std::uint8_t>(rc.right_node_id), static_cast<std::uint8_t>(rc.left_node_id)};
   }

@@ -42,6 +42,7 @@ double duty_of(const CanFrame& f) { return static_cast<double>(v::get_be32(f.dat
 TEST(VescProfile, DutyFromStatus5AndNominalBefore) {
   VescParams p;
   p.nominal_V = 24.0;
+  p.min_input_V = 12.0;  // 16 V and 20 V in the battery range
   VescProfile prof(p);
   drivers::RxContext ctx;
   proto::DecodeCounters dc;
@@ -71,6 +72,7 @@ TEST(VescProfile, DutyFromStatus5AndNominalBefore) {
 TEST(VescProfile, DutyClamp) {
   VescParams p;
   p.max_duty = 0.8;
+  p.min_input_V = 10.0;  // a 12 V battery
   VescProfile prof(p);
   drivers::RxContext ctx;
   proto::DecodeCounters dc;
@@ -176,7 +178,9 @@ TEST(VescProfile, BatterySagCompensated) {
   no.drain_V_per_s = 0.3;  // 24 -> 18 V over 20 s
   no.timeout_s = 1.0;
   sim::drivers::VescNode node(no, sim::PlantParams{});
-  VescProfile prof{VescParams{}};
+  VescParams vp;
+  vp.min_input_V = 12.0;  // the sag goes down to 18 V: inside the battery range
+  VescProfile prof{vp};
   drivers::RxContext ctx;
   proto::DecodeCounters dc;
   std::array<CanFrame, 2> out{};

@@ -227,7 +227,9 @@ TEST(E2EReceiver, AFailingStreamRecoversAfterAQuietTimeout) {
   // Continuous corruption: never recovers by time.
   for (std::uint64_t k = 100; k < 300; ++k) {
     (void)rx.on_crc_error(k);
-    if (k >= 102) EXPECT_TRUE(rx.failing(k)) << k;
+    if (k >= 102) {
+      EXPECT_TRUE(rx.failing(k)) << k;
+    }
   }
   EXPECT_EQ(rx.counters().failures, 2U);
   // A good frame ends it (recover_good_frames = 1).
