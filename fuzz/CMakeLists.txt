@@ -27,13 +27,16 @@ add_executable(wmr_cycle_fuzz cycle_fuzz.cpp
   ${WMR_ROOT}/firmware/drivers/vesc_profile.cpp
   ${WMR_ROOT}/firmware/drivers/cia402_profile.cpp
   ${WMR_ROOT}/hal/protocol/wmr_protocol.cpp
+  ${WMR_ROOT}/hal/protocol/secoc.cpp
   ${WMR_ROOT}/firmware/control/trajectory.cpp
   ${WMR_ROOT}/firmware/control/waypoint_spline.cpp
   ${WMR_ROOT}/firmware/control/sofbc.cpp
   ${WMR_ROOT}/firmware/control/ofbc.cpp
   ${WMR_ROOT}/firmware/control/tracking_controller.cpp)
 target_include_directories(wmr_cycle_fuzz PRIVATE ${WMR_ROOT})
-target_link_libraries(wmr_cycle_fuzz PRIVATE Eigen3::Eigen)
+# The native profile's authenticated mode (hal/protocol/secoc.cpp): CMAC-AES128 from Debian's libnettle.
+find_library(WMR_FUZZ_NETTLE NAMES libnettle.a REQUIRED)
+target_link_libraries(wmr_cycle_fuzz PRIVATE Eigen3::Eigen ${WMR_FUZZ_NETTLE})
 # The firmware's own rules: no exceptions, no RTTI, Eigen never allocates, no FMA contraction.
 target_compile_definitions(wmr_cycle_fuzz PRIVATE EIGEN_NO_MALLOC EIGEN_MPL2_ONLY)
 target_compile_options(wmr_cycle_fuzz PRIVATE ${WMR_FUZZ_FLAGS} -fno-exceptions -fno-rtti -ffp-contract=off)

@@ -12,11 +12,13 @@ packages=(
   g++-aarch64-linux-gnu qemu-user
   clang libclang-rt-14-dev
   libinih-dev
+  nettle-dev  # hal/protocol/secoc: CMAC-AES128 of the authenticated command mode (libnettle.a)
   slurm-wlm munge  # tests/campaign/slurm_cluster.sh: a private one-node cluster (CTest campaign_slurm)
 )
 # The robot configuration's parser for the aarch64 cross build (firmware/config: libinih.a of the target
 # architecture) comes from Debian multiarch: libinih-dev:arm64 (/usr/lib/aarch64-linux-gnu/libinih.a).
-cross_packages=(libinih-dev:arm64)
+# libnettle.a of arm64 the same way (nettle-dev:arm64, /usr/lib/aarch64-linux-gnu/libnettle.a).
+cross_packages=(libinih-dev:arm64 nettle-dev:arm64)
 
 missing=()
 for p in "${packages[@]}" "${cross_packages[@]}"; do

@@ -197,6 +197,9 @@ constexpr KeyDef kKeys[] = {
     WMR_WORD("trajectory", "timing", "timed|cruise", true, trajectory.timing, "timed: t_s,x_m,y_m; cruise: x_m,y_m"),
     WMR_REAL("trajectory", "cruise_speed_mps", "m/s", 1, 1e-3, 100.0, true, trajectory.cruise_speed_mps, "timing = cruise"),
     WMR_REAL("trajectory", "max_accel_mps2", "m/s^2", 1, 1e-3, 100.0, true, trajectory.max_accel_mps2, "timing = cruise"),
+    // [security]: not hashed (the loop is the same with and without the MAC; a key path is per machine)
+    WMR_WORD("security", "auth", "off|cmac", false, auth, "native: off | cmac (CommandMac 0x203, hal/protocol/secoc.hpp)"),
+    WMR_TEXT("security", "key_file", kPathChars, false, key_file, "absolute path: 32 hex digits, mode 0600 (auth = cmac)"),
 };
 #undef WMR_REAL
 #undef WMR_INT
@@ -508,7 +511,7 @@ char* reader(char* str, int num, void* stream) {
       if (nl < sizeof name) std::memcpy(name, p + 1, nl);
       if (nl >= sizeof name || (!known_section(name) && !str_eq(name, kIgnoredSection) && !ext_owns(s, name))) {
         set_msg(*s.result, ConfigError::kUnknownSection, s.line,
-                "unknown section [%s] (sections: robot controller loop supervisor bus drivers trajectory plant)", name);
+                "unknown section [%s] (sections: robot controller loop supervisor bus drivers trajectory plant security)", name);
         return nullptr;
       }
     }

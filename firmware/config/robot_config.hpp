@@ -45,6 +45,7 @@ enum class PaperScenario : std::uint8_t { kFig3 = 0, kS1 = 1, kS2 = 2 };
 enum class LoopModeSetting : std::uint8_t { kRealtime = 0, kLockstep = 1 };
 // Values as drivers::ProfileKind (firmware/drivers/driver_profile.hpp).
 enum class DriverProfileKind : std::uint8_t { kNative = 0, kVesc = 1, kCia402 = 2 };
+enum class AuthMode : std::uint8_t { kOff = 0, kCmac = 1 };  // [security] auth
 enum class TrajectoryKind : std::uint8_t { kPaper = 0, kCircle, kLine, kFigureEight, kWaypoints };
 enum class WaypointTiming : std::uint8_t { kTimed = 0, kCruise = 1 };
 
@@ -107,6 +108,9 @@ struct RobotConfig {
   double vesc_max_input_V = 30.0;   // V_in above: implausible
   double vesc_vin_step_max_V = 2.0; // V_in step per STATUS_5 above: implausible
   double vesc_vin_agree_V = 2.0;    // |V_in right - left| above: fault
+  // [security] (hal/protocol/secoc.hpp): authenticated native commands, the per-robot key file.
+  AuthMode auth = AuthMode::kOff;
+  char key_file[kPathChars] = {};
   // cia402 (firmware/drivers/cia402_profile.hpp): node ids are [bus] right_node_id / left_node_id.
   double cia402_torque_per_volt_Nm_per_V = 1.92;  // wheel torque per volt of u_a (Table II: ka1)
   double cia402_gear_ratio = 48.0;                // wheel torque / motor torque (Table II: n)

@@ -11,9 +11,13 @@
 // of the kept commands (its counter ahead of every command sent, or too old) is compared with all of them:
 // a voltage other than 0 V that none of them commanded is a mismatch too, whatever the counters do.
 // Lockstep: the answer to Sync(k) is complete when both MotorStatus with counter k mod 256 arrived.
+// Authenticated mode (NativeParams::auth): out also CommandMac, the truncated CMAC of the pair with FV = k
+// (hal/protocol/secoc.hpp); the command frames are unchanged. Shut-down stops need no MAC (a stop is
+// always obeyed).
 #pragma once
 
 #include "firmware/drivers/driver_profile.hpp"
+#include "hal/protocol/secoc.hpp"
 
 namespace wmr::drivers {
 
@@ -23,7 +27,11 @@ inline constexpr std::size_t kCommandHistory = 8;
 inline constexpr double kAppliedTolerance_V = 0.002;
 inline constexpr std::uint32_t kAppliedMismatchStatuses = 2;
 
-struct NativeParams {};  // nothing to configure: ids are those of wmr.dbc
+// Ids are those of wmr.dbc. auth ([security] auth = cmac): the program's keyed authenticator (static
+// storage, outlives the profile); emit() then appends CommandMac (0x203) after the two MotorCommands.
+struct NativeParams {
+  const hal::protocol::secoc::CommandAuthenticator* auth = nullptr;
+};
 
 class NativeProfile {
  public:

@@ -32,6 +32,7 @@
 #include "firmware/runtime/firmware_cycle.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
 #include "hal/can/bus_factory.hpp"
+#include "hal/protocol/secoc.hpp"
 #include "hal/can/spin_wait.hpp"
 #include "hal/clock/clock.hpp"
 #include "hal/util/json_writer.hpp"
@@ -459,6 +460,28 @@ int main(int argc, char** argv) {
   driver_cfg.vesc.max_duty = rc.vesc_max_duty;
   driver_cfg.vesc.status_timeout_cycles = rc.vesc_status_timeout_cycles;
   driver_cfg.vesc.min_input_V = rc.vesc_min_input_V;
+  // [security] auth = cmac: the per-robot key (hal/protocol/secoc.hpp), refused unless only we can read it.
+  if (rc.auth == config::AuthMode::kCmac) {
+    static hal::protocol::secoc::CommandAuthenticator auth;  // outlives the cycle (NativeParams::auth)
+    if (rc.driver_profile != config::DriverProfileKind::kNative) {
+      std::fprintf(stderr, "%s: [security] auth = cmac needs [drivers] profile = native\n", kProg);
+      return 2;
+    }
+    if (rc.key_file[0] != '/') {
+      std::fprintf(stderr, "%s: [security] key_file: an absolute path is needed (got '%s')\n", kProg, rc.key_file);
+      return 2;
+    }
+    hal::protocol::secoc::Key key{};
+    unsigned mode = 0;
+    const hal::protocol::secoc::KeyFileError ke = hal::protocol::secoc::read_key_file(rc.key_file, key, mode);
+    if (ke != hal::protocol::secoc::KeyFileError::kOk) {
+      std::fprintf(stderr, "%s: [security] key_file %s: %s (mode %04o)\n", kProg, rc.key_file,
+                   hal::protocol::secoc::to_string(ke), mode);
+      return 2;
+    }
+    auth.set_key(key);
+    driver_cfg.native.auth = &auth;
+  }
   driver_cfg.vesc.max_input_V = rc.vesc_max_input_V;
   driver_cfg.vesc.vin_step_max_V = rc.vesc_vin_step_max_V;
   driver_cfg.vesc.vin_agree_V = rc.vesc_vin_agree_V;

@@ -227,6 +227,13 @@ CodecStatus encode(const ResetChallenge& m, CanFrame& out) {
   return put_integer(out, spec.signals[1], m.counter, st);
 }
 
+CodecStatus encode(const CommandMac& m, CanFrame& out) {
+  const MessageSpec& spec = message(kIdCommandMac);
+  begin_frame(spec, out);
+  const CodecStatus st = put_integer(out, spec.signals[0], m.counter, CodecStatus::kOk);
+  return put_integer(out, spec.signals[1], static_cast<std::int64_t>(m.mac), st);
+}
+
 CodecStatus encode(const PoseXY& m, CanFrame& out) {
   const MessageSpec& spec = message(kIdPoseXY);
   begin_frame(spec, out);
@@ -354,6 +361,17 @@ CodecStatus decode(const CanFrame& f, ResetChallenge& out, DecodeCounters& count
   return st;
 }
 
+CodecStatus decode(const CanFrame& f, CommandMac& out, DecodeCounters& counters) {
+  if (f.id != kIdCommandMac) return reject_id(counters);
+  std::array<std::int64_t, 2> r{};
+  const CodecStatus st = unpack(f, message(kIdCommandMac), r, counters);
+  if (st == CodecStatus::kOk) {
+    out.counter = static_cast<std::uint8_t>(r[0]);
+    out.mac = static_cast<std::uint32_t>(r[1]);
+  }
+  return st;
+}
+
 CodecStatus decode(const CanFrame& f, PoseXY& out, DecodeCounters& counters) {
   std::array<std::int64_t, 4> r{};
   const CodecStatus st = unpack(f, message(kIdPoseXY), r, counters);
@@ -419,6 +437,7 @@ MessageKind classify(const CanFrame& f) {
     case kIdControllerErrors: return MessageKind::kControllerErrors;
     case kIdConfigFingerprint: return MessageKind::kConfigFingerprint;
     case kIdResetChallenge: return MessageKind::kResetChallenge;
+    case kIdCommandMac: return MessageKind::kCommandMac;
     case kIdHeartbeatBase + 1:
     case kIdHeartbeatBase + 2:
     case kIdHeartbeatBase + 3:

@@ -41,6 +41,7 @@ inline constexpr std::uint32_t kIdControllerStatus = 0x380;
 inline constexpr std::uint32_t kIdControllerErrors = 0x381;
 inline constexpr std::uint32_t kIdConfigFingerprint = 0x382;  // telemetry, no E2E (firmware/config)
 inline constexpr std::uint32_t kIdResetChallenge = 0x383;     // the nonce an EStopReset must carry
+inline constexpr std::uint32_t kIdCommandMac = 0x203;         // [security] auth = cmac: the commands' MAC
 inline constexpr std::uint32_t kIdHeartbeatBase = 0x700;     // + node id (CANopen NMT heartbeat style)
 
 // Node ids (the n of 0x180+n, 0x200+n, 0x700+n).
@@ -195,6 +196,10 @@ inline constexpr SignalSpec kConfigFingerprint[] = {
     {"ConfigCrc", 0, 32, false, 1, 0.0, 0, 4294967295LL, ""},
     {"LoopRateHz", 32, 16, false, 1, 0.0, 0, 65535, "Hz"},
 };
+inline constexpr SignalSpec kCommandMac[] = {
+    {"MacCounter", 0, 8, false, 1, 0.0, 0, 255, ""},
+    {"CommandMac", 8, 32, false, 1, 0.0, 0, 4294967295LL, ""},
+};
 inline constexpr SignalSpec kResetChallenge[] = {
     {"ResetNonce", 0, 32, false, 1, 0.0, 0, 4294967295LL, ""},
     {"TelemetryCounter", 32, 8, false, 1, 0.0, 0, 255, ""},
@@ -206,7 +211,7 @@ constexpr std::uint8_t count(const SignalSpec (&)[N]) {
 }
 }  // namespace spec
 
-inline constexpr std::array<MessageSpec, 17> kMessages = {{
+inline constexpr std::array<MessageSpec, 18> kMessages = {{
     {"EStop", kIdEStop, 3, spec::kEStop, spec::count(spec::kEStop), true},
     {"EStopReset", kIdEStopReset, 7, spec::kEStopReset, spec::count(spec::kEStopReset), true},
     {"Sync", kIdSync, 1, spec::kSync, spec::count(spec::kSync)},
@@ -220,6 +225,7 @@ inline constexpr std::array<MessageSpec, 17> kMessages = {{
     {"ControllerErrors", kIdControllerErrors, 8, spec::kControllerErrors, spec::count(spec::kControllerErrors)},
     {"ConfigFingerprint", kIdConfigFingerprint, 6, spec::kConfigFingerprint, spec::count(spec::kConfigFingerprint)},
     {"ResetChallenge", kIdResetChallenge, 5, spec::kResetChallenge, spec::count(spec::kResetChallenge)},
+    {"CommandMac", kIdCommandMac, 5, spec::kCommandMac, spec::count(spec::kCommandMac)},
     {"HeartbeatDriverR", kIdHeartbeatBase + 1, 1, spec::kHeartbeat, spec::count(spec::kHeartbeat)},
     {"HeartbeatDriverL", kIdHeartbeatBase + 2, 1, spec::kHeartbeat, spec::count(spec::kHeartbeat)},
     {"HeartbeatLocalisation", kIdHeartbeatBase + 3, 1, spec::kHeartbeat, spec::count(spec::kHeartbeat)},
@@ -340,6 +346,13 @@ struct ConfigFingerprint {
 // The firmware's EStop challenge: while an EStop is latched, every cycle, the nonce an EStopReset must
 // carry to reset it. A fresh nonce for every latch and after every accepted reset: a recorded reset is
 // worthless. Telemetry, no E2E (a forged challenge changes nothing in the firmware).
+// [security] auth = cmac (hal/protocol/secoc.hpp): after the two MotorCommands of cycle k, the truncated
+// CMAC-AES128 over both and the freshness value k; counter = CommandCounter (k mod 256).
+struct CommandMac {
+  std::uint8_t counter = 0;
+  std::uint32_t mac = 0;
+};
+
 struct ResetChallenge {
   std::uint32_t nonce = 0;
   std::uint8_t counter = 0;  // TelemetryCounter: k mod 256
@@ -358,6 +371,7 @@ struct ResetChallenge {
 [[nodiscard]] CodecStatus encode(const ControllerErrors& m, CanFrame& out);
 [[nodiscard]] CodecStatus encode(const ConfigFingerprint& m, CanFrame& out);
 [[nodiscard]] CodecStatus encode(const ResetChallenge& m, CanFrame& out);
+[[nodiscard]] CodecStatus encode(const CommandMac& m, CanFrame& out);
 
 // decode(): on kOk writes out (motor / node taken from the id); otherwise out is untouched. Every call
 // is counted in counters (ok or the rejection reason).
@@ -373,6 +387,7 @@ struct ResetChallenge {
 [[nodiscard]] CodecStatus decode(const CanFrame& f, ControllerErrors& out, DecodeCounters& counters);
 [[nodiscard]] CodecStatus decode(const CanFrame& f, ConfigFingerprint& out, DecodeCounters& counters);
 [[nodiscard]] CodecStatus decode(const CanFrame& f, ResetChallenge& out, DecodeCounters& counters);
+[[nodiscard]] CodecStatus decode(const CanFrame& f, CommandMac& out, DecodeCounters& counters);
 
 // Dispatch helper: which typed message a frame claims to be by its id (format/DLC not checked).
 enum class MessageKind : std::uint8_t {
@@ -389,6 +404,7 @@ enum class MessageKind : std::uint8_t {
   kHeartbeat,
   kConfigFingerprint,
   kResetChallenge,
+  kCommandMac,
 };
 [[nodiscard]] MessageKind classify(const CanFrame& f);
 
@@ -396,8 +412,8 @@ enum class MessageKind : std::uint8_t {
 inline constexpr std::array<std::uint32_t, 9> kFirmwareRxIds = {
     kIdEStop,      kIdEStopReset,      kIdMotorStatusBase + 1, kIdMotorStatusBase + 2, kIdPoseXY,
     kIdPoseHeading, kIdHeartbeatBase + 1, kIdHeartbeatBase + 2, kIdHeartbeatBase + 3};
-inline constexpr std::array<std::uint32_t, 8> kEmulatorRxIds = {
+inline constexpr std::array<std::uint32_t, 9> kEmulatorRxIds = {
     kIdEStop, kIdEStopReset, kIdSync, kIdMotorCommandBase + 1, kIdMotorCommandBase + 2, kIdHeartbeatBase + 4,
-    kIdConfigFingerprint, kIdResetChallenge};
+    kIdConfigFingerprint, kIdResetChallenge, kIdCommandMac};
 
 }  // namespace wmr::hal::protocol

@@ -294,6 +294,13 @@ bool Emulator::take(const hal::CanFrame& f, std::uint64_t now_period, proto::Mot
         ++counters_.commands_rejected;
         return false;
       }
+      if (options_.auth.keyed() && !stop) {
+        // Authenticated mode: held until the cycle's CommandMac verifies (a stop acts at once).
+        d.pending = f;
+        d.pending_cmd = m;
+        d.pending_valid = true;
+        return false;
+      }
       cmd_out = m;
       motor_out = i;
       return true;
@@ -323,6 +330,31 @@ bool Emulator::take(const hal::CanFrame& f, std::uint64_t now_period, proto::Mot
         estop_latched_ = true;
       } else if (st == proto::CodecStatus::kBadCrc) {
         (void)estop_rx_.on_crc_error();
+      }
+      return false;
+    }
+    case proto::MessageKind::kCommandMac: {
+      // Authenticated mode: both held commands of this counter, with the MAC over FV (rebuilt from the last
+      // verified one and the 8-bit step), are released; anything else is dropped and counted.
+      if (!options_.auth.keyed()) return false;
+      proto::CommandMac m;
+      if (proto::decode(f, m, counters_.decode) != proto::CodecStatus::kOk) return false;
+      Driver& r = drivers_[0];
+      Driver& l = drivers_[1];
+      const bool pair = r.pending_valid && l.pending_valid && r.pending_cmd.counter == m.counter &&
+                        l.pending_cmd.counter == m.counter;
+      const std::uint64_t fv = proto::secoc::rebuild_fv(have_fv_, last_fv_, m.counter);
+      if (!pair || options_.auth.mac(fv, r.pending, l.pending) != m.mac) {
+        ++counters_.mac_rejected;
+        return false;
+      }
+      have_fv_ = true;
+      last_fv_ = fv;
+      ++counters_.mac_verified;
+      for (int i = 0; i < 2; ++i) {
+        released_[i] = true;
+        released_cmd_[i] = drivers_[i].pending_cmd;
+        drivers_[i].pending_valid = false;
       }
       return false;
     }
@@ -536,18 +568,25 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
     }
     proto::MotorCommand m;
     int motor = 0;
-    if (take(f, k, m, motor)) {
+    auto accept = [&](const proto::MotorCommand& cmd, int wheel) {
       ++counters_.commands;
       // Its age by its counter: a command belongs to the step whose Sync carried the same counter.
-      if (!waiting_cmd || m.counter != c) {
+      if (!waiting_cmd || cmd.counter != c) {
         ++counters_.stale_commands;
-        continue;
+        return;
       }
-      drivers_[motor].cmd_counter = m.counter;
-      drivers_[motor].cmd_seen = true;
-      cmd_V[motor] = m.mode == proto::MotorMode::kVoltage ? m.voltage_V : 0.0;
-      cmd_mask |= 1U << static_cast<unsigned>(motor);
+      drivers_[wheel].cmd_counter = cmd.counter;
+      drivers_[wheel].cmd_seen = true;
+      cmd_V[wheel] = cmd.mode == proto::MotorMode::kVoltage ? cmd.voltage_V : 0.0;
+      cmd_mask |= 1U << static_cast<unsigned>(wheel);
       if (cmd_mask == 3U) finish_step(false);
+    };
+    if (take(f, k, m, motor)) accept(m, motor);
+    for (int i = 0; i < 2; ++i) {
+      if (released_[i]) {
+        released_[i] = false;
+        accept(released_cmd_[i], i);
+      }
     }
   }
   return 0;
@@ -643,21 +682,30 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
             ++counters_.syncs_ignored;
           }
         }
-      } else if (take(f, sub / per_period, m, motor)) {
-        ++counters_.commands;
-        // The command's time is its cycle's Sync (same counter), not now: an old command stays old.
-        const double issued = sync_seen_[m.counter] ? sync_time_s_[m.counter] : -1e300;
-        const bool dated = t - issued <= options_.watchdog_s + kTimeEps_s;
-        const bool is_stop = m.mode == proto::MotorMode::kOff;  // 0 V: obeyed however old (the safe side)
-        if (!dated && !is_stop) {
-          ++counters_.undated_commands;
-          continue;
+      } else {
+        auto accept = [&](const proto::MotorCommand& cmd, int wheel) {
+          ++counters_.commands;
+          // The command's time is its cycle's Sync (same counter), not now: an old command stays old.
+          const double issued = sync_seen_[cmd.counter] ? sync_time_s_[cmd.counter] : -1e300;
+          const bool dated = t - issued <= options_.watchdog_s + kTimeEps_s;
+          const bool is_stop = cmd.mode == proto::MotorMode::kOff;  // 0 V: obeyed however old (the safe side)
+          if (!dated && !is_stop) {
+            ++counters_.undated_commands;
+            return;
+          }
+          Driver& d = drivers_[wheel];
+          d.cmd_V = cmd.mode == proto::MotorMode::kVoltage ? cmd.voltage_V : 0.0;
+          d.last_cmd_t = dated ? issued : t;
+          d.cmd_counter = cmd.counter;
+          d.cmd_seen = true;
+        };
+        if (take(f, sub / per_period, m, motor)) accept(m, motor);
+        for (int i = 0; i < 2; ++i) {
+          if (released_[i]) {
+            released_[i] = false;
+            accept(released_cmd_[i], i);
+          }
         }
-        Driver& d = drivers_[motor];
-        d.cmd_V = m.mode == proto::MotorMode::kVoltage ? m.voltage_V : 0.0;
-        d.last_cmd_t = dated ? issued : t;
-        d.cmd_counter = m.counter;
-        d.cmd_seen = true;
       }
     }
     if (sub >= phase && (sub - phase) % per_period == 0) {
@@ -783,13 +831,13 @@ bool write_emulator_stats(const std::string& path, const EmulatorCounters& c, bo
   std::fprintf(f,
                "{\"ok\": %s, \"syncs\": %llu, \"commands\": %llu, \"stale_commands\": %llu, \"command_timeouts\": %llu, "
                "\"watchdog_trips\": %llu, \"frames_sent\": %llu, \"send_failures\": %llu, \"commands_rejected\": %llu, "
-               "\"undated_commands\": %llu, \"rx_rejected\": %llu, \"resets_rejected\": %llu, \"command_conflicts\": %llu, "
+               "\"undated_commands\": %llu, \"rx_rejected\": %llu, \"resets_rejected\": %llu, \"command_conflicts\": %llu, \"mac_verified\": %llu, \"mac_rejected\": %llu, "
                "\"decode_rejected\": %llu, "
                "\"bad_crc\": %llu, \"rx_wrong_id_format\": %llu, \"config_fingerprints\": %llu, \"config_fingerprint_mismatches\": %llu, "
                "\"last_config_fingerprint\": \"0x%08x\", \"e2e\": [",
                ok ? "true" : "false", u(c.syncs), u(c.commands), u(c.stale_commands), u(c.command_timeouts),
                u(c.watchdog_trips), u(c.frames_sent), u(c.send_failures), u(c.commands_rejected), u(c.undated_commands),
-               u(c.rx_rejected), u(c.resets_rejected), u(c.command_conflicts), u(c.decode.rejected()), u(c.decode.bad_crc), u(rx_wrong_id_format),
+               u(c.rx_rejected), u(c.resets_rejected), u(c.command_conflicts), u(c.mac_verified), u(c.mac_rejected), u(c.decode.rejected()), u(c.decode.bad_crc), u(rx_wrong_id_format),
                u(c.config_fingerprints), u(c.config_fingerprint_mismatches), c.last_config_fingerprint);
   for (int i = 0; i < 2; ++i) {
     const hal::protocol::e2e::Counters& e = c.e2e[i];

@@ -34,6 +34,7 @@
 #include "hal/can/can_bus.hpp"
 #include "hal/clock/clock.hpp"
 #include "hal/protocol/e2e.hpp"
+#include "hal/protocol/secoc.hpp"
 #include "hal/protocol/wmr_protocol.hpp"
 #include "firmware/drivers/driver_profile.hpp"
 #include "sim/drivers/cia402_node.hpp"
@@ -87,6 +88,9 @@ struct EmulatorOptions {
   // plant is driven by their torques (Plant::advance_torque: a torque source, no back-EMF). The loop's SYNC
   // carries the CiA 301 counter 1 + (k mod 240); the native fault injections above do not apply.
   sim::drivers::Cia402NodeOptions cia402{};
+  // Native drivers, [security] auth = cmac: keyed, the drivers apply a non-stop MotorCommand only when the
+  // cycle's CommandMac verifies (hal/protocol/secoc.hpp). Not keyed: the unauthenticated protocol.
+  hal::protocol::secoc::CommandAuthenticator auth{};
 };
 
 // One row per period: the plant's truth at t_k and what the drivers applied over [t_k, t_k+1).
@@ -122,7 +126,9 @@ struct EmulatorCounters {
   std::uint64_t resets_rejected = 0;    // EStopReset with a repeated counter
   std::uint64_t resets_wrong_nonce = 0; // EStopReset without the firmware's current challenge nonce
   std::uint64_t syncs_ignored = 0;      // real time: Syncs out of sequence (repeated, jumped): date nothing
-  std::uint64_t command_conflicts = 0;  // two senders on a command id (Driver::conflict): 0 V applied
+  std::uint64_t command_conflicts = 0;
+  std::uint64_t mac_verified = 0;       // authenticated mode: CommandMac frames that verified
+  std::uint64_t mac_rejected = 0;       // ... that did not (no held pair, other counter, wrong MAC)  // two senders on a command id (Driver::conflict): 0 V applied
   std::uint64_t config_fingerprints = 0;            // ConfigFingerprint frames from the firmware
   std::uint64_t config_fingerprint_mismatches = 0;  // ... that differ from ours (check_config_fingerprint)
   std::uint32_t last_config_fingerprint = 0;        // the last one seen
@@ -163,6 +169,10 @@ class Emulator {
     // command id: the driver applies 0 V and reports kFaultCommandConflict for kConflictHoldPeriods.
     bool conflict = false;
     std::uint64_t conflict_period = 0;
+    // Authenticated mode: the command that passed E2E, held until its CommandMac verifies.
+    bool pending_valid = false;
+    hal::CanFrame pending{};
+    hal::protocol::MotorCommand pending_cmd{};
     std::int64_t ticks = 0;
     double angle_rad = 0.0;
   };
@@ -206,6 +216,11 @@ class Emulator {
   std::uint8_t reset_counter_ = 0;
   bool reset_seen_ = false;          // last accepted EStopReset counter (a repeated counter never resets)
   std::uint8_t last_reset_counter_ = 0;
+  // Authenticated mode: the last verified freshness value, and the commands a verified MAC released.
+  bool have_fv_ = false;
+  std::uint64_t last_fv_ = 0;
+  bool released_[2]{};
+  hal::protocol::MotorCommand released_cmd_[2]{};
   std::uint32_t challenge_nonce_ = 0;  // the firmware's last ResetChallenge nonce (resets must carry it)
   bool have_challenge_ = false;
   hal::protocol::e2e::Receiver estop_rx_{};

@@ -339,6 +339,24 @@ int main(int argc, char** argv) {
   if (!cli_vesc_ids) {
     eo.vesc.ids = {static_cast<std::uint8_t>(hc.robot.vesc_right_id), static_cast<std::uint8_t>(hc.robot.vesc_left_id)};
   }
+  // [security] auth = cmac: the drivers verify every command pair's CommandMac with the robot's key.
+  if (hc.robot.auth == config::AuthMode::kCmac) {
+    if (eo.driver_profile != drivers::ProfileKind::kNative) {
+      std::fprintf(stderr, "wmr-emulator: [security] auth = cmac needs the native driver profile\n");
+      return 2;
+    }
+    hal::protocol::secoc::Key key{};
+    unsigned key_mode = 0;
+    const hal::protocol::secoc::KeyFileError ke =
+        hc.robot.key_file[0] != '/' ? hal::protocol::secoc::KeyFileError::kCannotOpen
+                                    : hal::protocol::secoc::read_key_file(hc.robot.key_file, key, key_mode);
+    if (ke != hal::protocol::secoc::KeyFileError::kOk) {
+      std::fprintf(stderr, "wmr-emulator: [security] key_file '%s': %s (an absolute path, mode 0600)\n",
+                   hc.robot.key_file, hal::protocol::secoc::to_string(ke));
+      return 2;
+    }
+    eo.auth.set_key(key);
+  }
   if (eo.driver_profile == drivers::ProfileKind::kCia402 && !cli_cia402_nodes) {
     eo.cia402.drive[0].node_id = static_cast<std::uint8_t>(hc.robot.right_node_id);
     eo.cia402.drive[1].node_id = static_cast<std::uint8_t>(hc.robot.left_node_id);

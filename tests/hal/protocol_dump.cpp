@@ -47,6 +47,7 @@ p::CodecStatus encode_from(const p::MessageSpec& m, const double* v, CanFrame& f
       return p::encode(p::ConfigFingerprint{static_cast<std::uint32_t>(v[0]), static_cast<std::uint16_t>(v[1])}, f);
     case p::MessageKind::kResetChallenge:
       return p::encode(p::ResetChallenge{static_cast<std::uint32_t>(v[0]), u8(v[1])}, f);
+    case p::MessageKind::kCommandMac: return p::encode(p::CommandMac{u8(v[0]), static_cast<std::uint32_t>(v[1])}, f);
     case p::MessageKind::kUnknown: break;
   }
   return p::CodecStatus::kWrongId;

@@ -3,6 +3,16 @@
 # each a few milliseconds. Labels fault;security.
 if(TARGET wmr_sim_node AND TARGET wmr_runtime)
   wmr_add_gtest(security_attack_test LABELS fault security
-                SOURCES native_attack_test.cpp vesc_attack_test.cpp
+                SOURCES native_attack_test.cpp vesc_attack_test.cpp secoc_test.cpp
                 LIBS wmr_sim_node wmr_runtime wmr_hal_can)
+endif()
+
+# [security] auth = cmac in lockstep: logs identical with and without the MAC, every MAC verified, a
+# group-readable key refused (firmware + emulator over the UDP bus in a private network namespace, ~3 s).
+find_program(WMR_SECURITY_UNSHARE unshare)
+if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND WMR_SECURITY_UNSHARE)
+  add_test(NAME security_auth_lockstep
+    COMMAND ${WMR_SECURITY_UNSHARE} -n /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/auth_lockstep_check.py
+            --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/auth_lockstep)
+  set_tests_properties(security_auth_lockstep PROPERTIES LABELS "hil;security" TIMEOUT 300)
 endif()
