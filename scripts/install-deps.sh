@@ -12,12 +12,14 @@ packages=(
   g++-aarch64-linux-gnu qemu-user
   clang libclang-rt-14-dev
   libinih-dev
+  nettle-dev  # hal/protocol/secoc: CMAC-AES128 of the authenticated command mode (libnettle.a)
   slurm-wlm munge  # tests/campaign/slurm_cluster.sh: a private one-node cluster (CTest campaign_slurm)
   qemu-system-arm systemd  # tools/board: qemu-system-aarch64 (the emulated board); systemd-analyze verify
 )
 # The robot configuration's parser for the aarch64 cross build (firmware/config: libinih.a of the target
 # architecture) comes from Debian multiarch: libinih-dev:arm64 (/usr/lib/aarch64-linux-gnu/libinih.a).
-cross_packages=(libinih-dev:arm64)
+# libnettle.a of arm64 the same way (nettle-dev:arm64, /usr/lib/aarch64-linux-gnu/libnettle.a).
+cross_packages=(libinih-dev:arm64 nettle-dev:arm64)
 
 # The emulated board's Debian arm64 packages (kernel, busybox-static, iproute2, can-utils: tools/board),
 # fetched once with apt-get download into ~/.cache/wmr-board, and its guest image. WMR_BOARD_FETCH=0 skips it.

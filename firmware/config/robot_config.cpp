@@ -164,7 +164,10 @@ constexpr KeyDef kKeys[] = {
     WMR_REAL("drivers", "vesc_nominal_V", "V", 1, 1.0, 100.0, true, vesc_nominal_V, "V_in until the first STATUS_5"),
     WMR_REAL("drivers", "vesc_max_duty", "", 1, 0.01, 1.0, true, vesc_max_duty, "|duty| clamp"),
     WMR_INT("drivers", "vesc_status_timeout_cycles", "cycles", 1, 1000, true, vesc_status_timeout_cycles, "VESC status age limit: driver lost"),
-    WMR_REAL("drivers", "vesc_min_input_V", "V", 1, 0.0, 100.0, true, vesc_min_input_V, "undervoltage fault below (0 = off)"),
+    WMR_REAL("drivers", "vesc_min_input_V", "V", 1, 0.0, 100.0, true, vesc_min_input_V, "undervoltage fault below (0 = off; 18 V: 6S lithium at 3.0 V/cell)"),
+    WMR_REAL("drivers", "vesc_max_input_V", "V", 1, 1.0, 100.0, true, vesc_max_input_V, "V_in above: implausible, not used for the duty"),
+    WMR_REAL("drivers", "vesc_vin_step_max_V", "V", 1, 0.1, 100.0, true, vesc_vin_step_max_V, "V_in step per STATUS_5 above: implausible"),
+    WMR_REAL("drivers", "vesc_vin_agree_V", "V", 1, 0.1, 100.0, true, vesc_vin_agree_V, "|V_in right - left| above: driver fault"),
     WMR_REAL("drivers", "cia402_torque_per_volt_Nm_per_V", "N m/V", 1, 0.01, 100.0, true, cia402_torque_per_volt_Nm_per_V, "cia402: wheel torque per volt of u_a"),
     WMR_REAL("drivers", "cia402_gear_ratio", "", 1, 1.0, 1000.0, true, cia402_gear_ratio, "cia402: wheel torque / motor torque"),
     WMR_INT("drivers", "cia402_max_torque_permille", "per mille", 1, 32767, true, cia402_max_torque_permille, "cia402: 0x6072 max torque"),
@@ -194,6 +197,9 @@ constexpr KeyDef kKeys[] = {
     WMR_WORD("trajectory", "timing", "timed|cruise", true, trajectory.timing, "timed: t_s,x_m,y_m; cruise: x_m,y_m"),
     WMR_REAL("trajectory", "cruise_speed_mps", "m/s", 1, 1e-3, 100.0, true, trajectory.cruise_speed_mps, "timing = cruise"),
     WMR_REAL("trajectory", "max_accel_mps2", "m/s^2", 1, 1e-3, 100.0, true, trajectory.max_accel_mps2, "timing = cruise"),
+    // [security]: not hashed (the loop is the same with and without the MAC; a key path is per machine)
+    WMR_WORD("security", "auth", "off|cmac", false, auth, "native: off | cmac (CommandMac 0x203, hal/protocol/secoc.hpp)"),
+    WMR_TEXT("security", "key_file", kPathChars, false, key_file, "absolute path: 32 hex digits, mode 0600 (auth = cmac)"),
 };
 #undef WMR_REAL
 #undef WMR_INT
@@ -505,7 +511,7 @@ char* reader(char* str, int num, void* stream) {
       if (nl < sizeof name) std::memcpy(name, p + 1, nl);
       if (nl >= sizeof name || (!known_section(name) && !str_eq(name, kIgnoredSection) && !ext_owns(s, name))) {
         set_msg(*s.result, ConfigError::kUnknownSection, s.line,
-                "unknown section [%s] (sections: robot controller loop supervisor bus drivers trajectory plant)", name);
+                "unknown section [%s] (sections: robot controller loop supervisor bus drivers trajectory plant security)", name);
         return nullptr;
       }
     }

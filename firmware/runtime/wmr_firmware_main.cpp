@@ -14,6 +14,7 @@
 // are set up before it), no exceptions, no iostreams.
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/random.h>
 #include <sys/resource.h>
 #include <time.h>
 
@@ -31,6 +32,7 @@
 #include "firmware/runtime/firmware_cycle.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
 #include "hal/can/bus_factory.hpp"
+#include "hal/protocol/secoc.hpp"
 #include "hal/can/spin_wait.hpp"
 #include "hal/clock/clock.hpp"
 #include "hal/util/json_writer.hpp"
@@ -164,6 +166,13 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
                                          c.e2e_estop.rejected() + c.e2e_reset.rejected());
   w.unsigned_integer("applied_checks", c.applied_checks);
   w.unsigned_integer("applied_mismatches", c.applied_mismatches);
+  // A third node: recorded resets (wrong nonce), E2E streams that failed and recovered (e2e.hpp).
+  w.unsigned_integer("resets_rejected", c.resets_rejected);
+  w.unsigned_integer("resets_wrong_nonce", c.resets_wrong_nonce);
+  w.unsigned_integer("e2e_failures", c.e2e_pose_xy.failures + c.e2e_pose_heading.failures + c.e2e_estop.failures +
+                                         c.e2e_reset.failures);
+  w.unsigned_integer("e2e_recoveries", c.e2e_pose_xy.recoveries + c.e2e_pose_heading.recoveries +
+                                           c.e2e_estop.recoveries + c.e2e_reset.recoveries);
   w.begin_object("drivers");  // the driver profile's counters (firmware/drivers/driver_profile.hpp)
   w.unsigned_integer("frames_taken", c.drivers.frames_taken);
   w.unsigned_integer("frames_foreign_id", c.drivers.frames_foreign_id);
@@ -172,6 +181,8 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
   w.unsigned_integer("frames_emitted", c.drivers.frames_emitted);
   w.unsigned_integer("frames_truncated", c.drivers.frames_truncated);
   w.unsigned_integer("duty_clamped", c.drivers.duty_clamped);
+  w.unsigned_integer("applied_unmatched", c.drivers.applied_unmatched);
+  w.unsigned_integer("vin_implausible", c.drivers.vin_implausible);
   w.unsigned_integer("startup_steps", c.drivers.startup_steps);
   w.unsigned_integer("faults", c.drivers.faults);
   w.end_object();
@@ -454,6 +465,31 @@ int main(int argc, char** argv) {
   driver_cfg.vesc.max_duty = rc.vesc_max_duty;
   driver_cfg.vesc.status_timeout_cycles = rc.vesc_status_timeout_cycles;
   driver_cfg.vesc.min_input_V = rc.vesc_min_input_V;
+  // [security] auth = cmac: the per-robot key (hal/protocol/secoc.hpp), refused unless only we can read it.
+  if (rc.auth == config::AuthMode::kCmac) {
+    static hal::protocol::secoc::CommandAuthenticator auth;  // outlives the cycle (NativeParams::auth)
+    if (rc.driver_profile != config::DriverProfileKind::kNative) {
+      std::fprintf(stderr, "%s: [security] auth = cmac needs [drivers] profile = native\n", kProg);
+      return 2;
+    }
+    if (rc.key_file[0] != '/') {
+      std::fprintf(stderr, "%s: [security] key_file: an absolute path is needed (got '%s')\n", kProg, rc.key_file);
+      return 2;
+    }
+    hal::protocol::secoc::Key key{};
+    unsigned mode = 0;
+    const hal::protocol::secoc::KeyFileError ke = hal::protocol::secoc::read_key_file(rc.key_file, key, mode);
+    if (ke != hal::protocol::secoc::KeyFileError::kOk) {
+      std::fprintf(stderr, "%s: [security] key_file %s: %s (mode %04o)\n", kProg, rc.key_file,
+                   hal::protocol::secoc::to_string(ke), mode);
+      return 2;
+    }
+    auth.set_key(key);
+    driver_cfg.native.auth = &auth;
+  }
+  driver_cfg.vesc.max_input_V = rc.vesc_max_input_V;
+  driver_cfg.vesc.vin_step_max_V = rc.vesc_vin_step_max_V;
+  driver_cfg.vesc.vin_agree_V = rc.vesc_vin_agree_V;
   if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
     driver_cfg.cia402.node_id = {static_cast<std::uint8_t>(rc.right_node_id), static_cast<std::uint8_t>(rc.left_node_id)};
   }
@@ -506,6 +542,12 @@ int main(int argc, char** argv) {
   }
   // Lockstep: the emulator's pose and status counters are k mod 256 (the data's age, deterministically).
   cc.counters_track_k = lo.mode == runtime::LoopMode::kLockstep;
+  // The EStop challenge nonces of this run (firmware_cycle.hpp): from the kernel's random pool, so a reset
+  // recorded in another run never answers this run's challenge. Without it the firmware does not start.
+  if (getrandom(&cc.reset_nonce_seed, sizeof cc.reset_nonce_seed, 0) != static_cast<ssize_t>(sizeof cc.reset_nonce_seed)) {
+    std::fprintf(stderr, "%s: getrandom: %s\n", kProg, std::strerror(errno));
+    return 1;
+  }
   lockstep_timeout_ms = rc.lockstep_timeout_ms;
   lo.lockstep_timeout_ns = lockstep_timeout_ms * 1'000'000LL;  // <= 3.6e12 ns: no overflow
   lo.max_lockstep_timeouts = static_cast<std::uint64_t>(rc.max_lockstep_timeouts);
