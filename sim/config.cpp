@@ -7,6 +7,7 @@
 #include <cstring>
 #include <sstream>
 
+#include "hal/util/regular_file.hpp"
 #include "hal/util/strict_number.hpp"
 
 namespace wmr::sim {
@@ -124,8 +125,18 @@ std::string apply_config_text(const std::string& text, SimConfig& cfg) {
 }
 
 std::string apply_config_file(const std::string& path, SimConfig& cfg) {
-  std::FILE* f = std::fopen(path.c_str(), "r");
-  if (f == nullptr) return "cannot read " + path + ": " + std::strerror(errno);
+  // Only a regular file (a FIFO would block the start-up: hal/util/regular_file.hpp).
+  const util::InputFile in = util::open_regular_file(path.c_str());
+  if (!in.ok()) {
+    if (in.error != 0) return "cannot read " + path + ": " + std::strerror(in.error);
+    return "cannot read " + path + ": " + in.type + ", not a regular file";
+  }
+  std::FILE* f = ::fdopen(in.fd, "r");
+  if (f == nullptr) {
+    const int err = errno;
+    ::close(in.fd);
+    return "cannot read " + path + ": " + std::strerror(err);
+  }
   std::string text;
   char buf[4096];
   std::size_t n = 0;

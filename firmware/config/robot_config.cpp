@@ -17,6 +17,7 @@
 #include <type_traits>
 #include <utility>
 
+#include "hal/util/regular_file.hpp"
 #include "hal/util/strict_number.hpp"
 
 extern "C" {
@@ -816,12 +817,18 @@ ConfigResult load_robot_config_text(const char* text, std::size_t len, const cha
 
 ConfigResult load_robot_config(const char* path, RobotConfig& out, ConfigExtension* ext) {
   ConfigResult r;
-  const int fd = ::open(path, O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
-    set_msg(r, ConfigError::kUnreadable, 0, "cannot read: %s", std::strerror(errno));
+  // Only a regular file (a FIFO would block the start-up: hal/util/regular_file.hpp).
+  const util::InputFile in = util::open_regular_file(path);
+  if (!in.ok()) {
+    if (in.error != 0) {
+      set_msg(r, ConfigError::kUnreadable, 0, "cannot read: %s", std::strerror(in.error));
+    } else {
+      set_msg(r, ConfigError::kUnreadable, 0, "cannot read: %s, not a regular file", in.type);
+    }
     prefix_location(r, path);
     return r;
   }
+  const int fd = in.fd;
   // Before parsing: a directory or a regular file over the limit is refused as a whole (line 0), as
   // before anything of it is applied. (Other files: the reader counts the bytes.)
   struct stat st{};

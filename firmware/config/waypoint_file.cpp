@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "hal/util/regular_file.hpp"
 #include "hal/util/strict_number.hpp"
 
 namespace wmr::config {
@@ -14,6 +15,11 @@ namespace wmr::config {
 namespace {
 
 constexpr double kMaxTime_s = 1e7;
+// The shortest step between two timed waypoints: 1 ms, half the period at the highest rate (500 Hz). The
+// spline's terms go as 1/h^2 and 1/h^3 in the step h: a step of 1e-100 s makes them inf and the reference NaN.
+constexpr double kMinStep_s = 1e-3;
+constexpr double kMinSegment_m = 1e-3;  // the shortest segment of an untimed (cruise) file: 1 mm
+constexpr unsigned char kBom[3] = {0xEF, 0xBB, 0xBF};  // UTF-8 byte order mark
 constexpr double kMaxCoord_m = 1e6;
 constexpr const char* kTimedHeader = "t_s,x_m,y_m";
 constexpr const char* kUntimedHeader = "x_m,y_m";
@@ -41,6 +47,19 @@ class Parser {
   bool feed(const char* data, std::size_t n) {
     for (std::size_t i = 0; i < n; ++i) {
       const char c = data[i];
+      if (bytes_ < sizeof kBom) {  // the first bytes of the file: a BOM is named, not echoed invisibly
+        bom_match_ = bom_match_ && static_cast<unsigned char>(c) == kBom[bytes_];
+        ++bytes_;
+        if (bom_match_ && bytes_ == sizeof kBom) {
+          fail(WaypointFileStatus::kBadField, 1, "starts with a UTF-8 byte order mark (bytes EF BB BF): save it "
+               "without BOM");
+          return false;
+        }
+      }
+      if (c == '\0') {
+        fail(WaypointFileStatus::kBadField, line_ + 1, "a NUL byte at column %zu: not a text file", len_ + 1);
+        return false;
+      }
       if (c == '\n') {
         if (!end_line()) return false;
         continue;
@@ -175,11 +194,22 @@ class Parser {
              out_.end_time_s());
         return false;
       }
+      if (out_.size() > 0 && !(t - out_.end_time_s() >= kMinStep_s)) {
+        fail(WaypointFileStatus::kNotIncreasing, line_,
+             "t_s = %.10g is %.3g s after the previous waypoint's %.10g (the shortest step is %.3g s)", t,
+             t - out_.end_time_s(), out_.end_time_s(), kMinStep_s);
+        return false;
+      }
     } else {
       if (out_.size() > 0) {
         const double seg_m = (p - out_.point_m(out_.size() - 1)).norm();
         if (!(seg_m > 0.0)) {
           fail(WaypointFileStatus::kRepeatedPoint, line_, "the same point as the previous waypoint (zero-length segment)");
+          return false;
+        }
+        if (!(seg_m >= kMinSegment_m)) {  // its cruise time step would be as short (the spline's 1/h^3)
+          fail(WaypointFileStatus::kRepeatedPoint, line_,
+               "%.3g m from the previous waypoint (the shortest segment is %.3g m)", seg_m, kMinSegment_m);
           return false;
         }
         total_m_ += seg_m;
@@ -214,6 +244,8 @@ class Parser {
   control::WaypointSpline& out_;
   char line_buf_[kMaxLineBytes + 1] = {};
   std::size_t len_ = 0;
+  std::size_t bytes_ = 0;   // bytes seen, counted up to the BOM's length
+  bool bom_match_ = true;   // the bytes seen so far are a BOM's
   int line_ = 0;
   bool header_seen_ = false;
   bool failed_ = false;
@@ -268,12 +300,18 @@ WaypointFileResult load_waypoint_file(const char* path, WaypointTiming timing, c
   out.clear();
   WaypointFileResult r;
   if (!cruise_ok(timing, cruise, r)) return r;
-  const int fd = ::open(path, O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
+  // Only a regular file (a FIFO would block the start-up: hal/util/regular_file.hpp).
+  const util::InputFile in = util::open_regular_file(path);
+  if (!in.ok()) {
     r.status = WaypointFileStatus::kUnreadable;
-    std::snprintf(r.message, sizeof r.message, "cannot open the waypoint file: %s", std::strerror(errno));
+    if (in.error != 0) {
+      std::snprintf(r.message, sizeof r.message, "cannot open the waypoint file: %s", std::strerror(in.error));
+    } else {
+      std::snprintf(r.message, sizeof r.message, "cannot open the waypoint file: %s, not a regular file", in.type);
+    }
     return r;
   }
+  const int fd = in.fd;
   Parser p(timing, cruise, out);
   char chunk[kReadChunkBytes];  // on the stack: start-up only
   for (;;) {

@@ -8,8 +8,10 @@
 // a bad value is exit 2 with one line naming the option and its range.
 // Exit status: 0 done (all cycles) or stopped (SIGINT/SIGTERM); 1 runtime error (bus or file cannot be
 // opened, startup timeout, bus error, a log/stats write failed); 2 usage; 3 plant lost (lockstep: the
-// emulator did not answer --max-lockstep-timeouts cycles in a row). On every exit after the bus is open
-// the loop has sent mode-off 0 V to both drivers; the summary says whether the bus took it.
+// emulator did not answer --max-lockstep-timeouts cycles in a row); 128+N after signal N other than
+// SIGINT/SIGTERM (SIGHUP, SIGQUIT, SIGUSR1/2, SIGALRM, SIGXCPU, SIGPIPE from a closed stdout): the loop
+// stops as on SIGINT, the log and the stats are written (stats "signal": N). On every exit after the bus
+// is open the loop has sent mode-off 0 V to both drivers; the summary says whether the bus took it.
 // Built under the firmware rules: no heap in the loop (the bus is opened, the log file and the statistics
 // are set up before it), no exceptions, no iostreams.
 #include <sched.h>
@@ -33,7 +35,9 @@
 #include "hal/can/bus_factory.hpp"
 #include "hal/can/spin_wait.hpp"
 #include "hal/clock/clock.hpp"
+#include "hal/util/exit_status.hpp"
 #include "hal/util/json_writer.hpp"
+#include "hal/util/same_file.hpp"
 #include "hal/util/strict_number.hpp"
 
 namespace {
@@ -41,7 +45,17 @@ namespace {
 using namespace wmr;
 
 volatile std::sig_atomic_t g_stop = 0;
-void on_signal(int /*sig*/) { g_stop = 1; }
+volatile std::sig_atomic_t g_signal = 0;  // the first signal that ended the run (0: none)
+void on_signal(int sig) {
+  if (g_signal == 0) g_signal = sig;
+  g_stop = 1;
+}
+
+// Every signal whose default action ends the process without a core dump or whose sender asks for an end:
+// each one ends the loop like a stop (final mode-off frames, the log, the stats, the summary). SIGPIPE is
+// among them: a closed stdout raises it at the next write (the start-up line, the summary), and the write
+// returns EPIPE. SIGINT/SIGTERM are an asked-for stop (exit 0); the others exit 128+N after the motors are off.
+constexpr int kStopSignals[] = {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1, SIGUSR2, SIGALRM, SIGXCPU, SIGPIPE};
 
 // Large objects in static storage (not on the stack, not on the heap).
 runtime::LoopStats g_stats;
@@ -130,6 +144,7 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
   w.begin_object();
   w.string("mode", mode);
   w.string("result", runtime::to_string(result));
+  w.unsigned_integer("signal", static_cast<unsigned>(g_signal));  // the signal that ended the run, 0: none
   w.string("driver_profile", drivers::to_string(cycle.drivers().kind()));
   char crc_text[16];
   std::snprintf(crc_text, sizeof crc_text, "0x%08x", fingerprint);
@@ -544,6 +559,15 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: --mlockall: %s\n", kProg, std::strerror(errno));
   }
 
+  // --log and --stats on one file (a path, a symbolic or hard link to it): refused before either is written.
+  {
+    const util::OutputPath outs[] = {{"--log", log_path}, {"--stats", stats_path}};
+    char msg[2 * PATH_MAX + 128];
+    if (!util::distinct_outputs(outs, 2, msg, sizeof msg)) {
+      std::fprintf(stderr, "%s: %s\n", kProg, msg);
+      return util::kExitUsage;
+    }
+  }
   // The log first: a failure before the bus is open leaves nothing commanded.
   g_log.set_config_fingerprint(fingerprint);
   if (log_path != nullptr && !g_log.open(log_path)) {
@@ -564,11 +588,10 @@ int main(int argc, char** argv) {
   struct sigaction sa{};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  for (const int sig : kStopSignals) sigaddset(&sa.sa_mask, sig);  // one handler at a time
   // RLIMIT_RTTIME's soft limit (set with --sched-fifo) sends SIGXCPU: a loop that ran too long without
   // blocking ends like a stop, with the final mode-off frames, before the hard limit's SIGKILL.
-  sigaction(SIGXCPU, &sa, nullptr);
+  for (const int sig : kStopSignals) sigaction(sig, &sa, nullptr);
 
   if (!quiet) {
     std::printf("wmr-firmware: config %s, fingerprint 0x%08x, %s at %d Hz (dt %.6g s), controller %s\n",
@@ -663,6 +686,16 @@ int main(int argc, char** argv) {
   }
   std::fflush(stdout);
   bus_storage.reset();
+  const int sig = g_signal;
+  if (result == runtime::LoopResult::kStopped && sig != 0) {
+    std::fprintf(stderr, "%s: ended by signal %d (%s) after %llu cycles; motors commanded off; exit status %d\n",
+                 kProg, sig, sigabbrev_np(sig) != nullptr ? sigabbrev_np(sig) : "?",
+                 static_cast<unsigned long long>(g_stats.cycles_run),
+                 sig == SIGINT || sig == SIGTERM ? (write_failed ? util::kExitRuntimeError : util::kExitOk)
+                                                 : util::signal_exit_status(sig));
+  }
+  // A signal other than SIGINT/SIGTERM (also SIGPIPE from a closed stdout, whenever it came) is 128+N.
+  if (sig != 0 && sig != SIGINT && sig != SIGTERM) return util::signal_exit_status(sig);
   switch (result) {
     case runtime::LoopResult::kDone:
     case runtime::LoopResult::kStopped: return write_failed ? 1 : 0;

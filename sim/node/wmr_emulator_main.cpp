@@ -24,6 +24,8 @@
 #include "hal/can/bus_factory.hpp"
 #include "hal/can/spin_wait.hpp"
 #include "hal/clock/clock.hpp"
+#include "hal/util/exit_status.hpp"
+#include "hal/util/same_file.hpp"
 #include "hal/util/strict_number.hpp"
 #include "sim/config.hpp"
 #include "firmware/drivers/driver_options.hpp"
@@ -385,6 +387,14 @@ int main(int argc, char** argv) {
   eo.steps = static_cast<std::uint64_t>(std::llround(run_s / eo.period_s));
   eo.duration_s = run_s;
 
+  {  // --log and --stats on one file (a path, a symbolic or hard link to it): refused before either is written
+    const util::OutputPath outs[] = {{"--log", log_path.c_str()}, {"--stats", stats_path.c_str()}};
+    char msg[2 * PATH_MAX + 128];
+    if (!util::distinct_outputs(outs, 2, msg, sizeof msg)) {
+      std::fprintf(stderr, "wmr-emulator: %s\n", msg);
+      return util::kExitUsage;
+    }
+  }
   static hal::BusStorage storage;
   hal::BusOptions bo;
   // VESC frames have 29-bit ids, which the native id filter does not pass: a vesc emulator receives all.

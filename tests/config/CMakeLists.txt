@@ -15,6 +15,14 @@ if(TARGET wmr-firmware AND TARGET wmr-sim AND TARGET wmr-emulator AND TARGET wmr
     set_tests_properties(config_cli_${case} PROPERTIES LABELS config TIMEOUT 300)
   endforeach()
   set_tests_properties(config_cli_bad-files PROPERTIES LABELS "config;fault")
+  # Input files that are not regular files (a FIFO, a device) and waypoint files with a tiny step, a NUL
+  # byte or a BOM: exit 2 with the path (and FILE:LINE), never a hang (label fault).
+  foreach(case fifo waypoints)
+    add_test(NAME config_file_kind_${case}
+      COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/file_kind_check.py ${case}
+              --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/file_kind/${case})
+    set_tests_properties(config_file_kind_${case} PROPERTIES LABELS "config;fault" TIMEOUT 300)
+  endforeach()
   # Runs through the configuration: in-process (wmr-sim) and lockstep HIL (two processes over the UDP bus in
   # a private network namespace, as tests/runtime/hil_check.py).
   foreach(case files-sim rates-sim)

@@ -118,6 +118,15 @@ add_test(NAME wmr_replay_cli
           --replay $<TARGET_FILE:wmr-replay> --work ${CMAKE_CURRENT_BINARY_DIR}/cli)
 set_tests_properties(wmr_replay_cli PROPERTIES LABELS replay TIMEOUT 120)
 
+# Two outputs of one program on one file (path, symbolic or hard link, two spellings): refused, exit 2.
+if(TARGET wmr-firmware AND TARGET wmr-emulator)
+  add_test(NAME wmr_same_file_outputs
+    COMMAND ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/outputs_check.py --record $<TARGET_FILE:wmr-record>
+            --canlog $<TARGET_FILE:wmr-canlog> --firmware $<TARGET_FILE:wmr-firmware>
+            --emulator $<TARGET_FILE:wmr-emulator> --work ${CMAKE_CURRENT_BINARY_DIR}/same_file)
+  set_tests_properties(wmr_same_file_outputs PROPERTIES LABELS "replay;fault" TIMEOUT 120)
+endif()
+
 # Fault tests (issue 10): full disk, a bad second output, a log truncated while replayed, plain candump
 # input, --loop 0 pacing, the lockstep EStop cycle assignment of --through-firmware.
 foreach(case pcap truncate plain loop fulldisk estop)

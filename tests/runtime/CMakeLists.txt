@@ -62,7 +62,7 @@ if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND 
   if(TARGET wmr-record)
     set(fault_cases lockstep-emulator-kill lockstep-emulator-stop lockstep-sigint realtime-sigint
         realtime-firmware-kill realtime-firmware-stop realtime-flood realtime-emulator-kill realtime-emulator-stop
-        lockstep-firmware-kill lockstep-firmware-stop)
+        lockstep-firmware-kill lockstep-firmware-stop lockstep-signals closed-stdout)
     foreach(case ${fault_cases})
       add_test(NAME runtime_fault_${case}
         COMMAND ${WMR_UNSHARE} -n /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/fault_check.py ${case}

@@ -37,6 +37,13 @@ CASE:
                           counted, whenever the firmware drove its own pose_age was < 3, and the poses it
                           used were published a median and 90 % < 3 cycles + 100 ms before their cycle
                           (emulator's truth; before the fix: median 310 ms, max 710 ms).
+  lockstep-signals        lockstep, one run per signal SIGHUP, SIGQUIT, SIGUSR1, SIGUSR2, SIGALRM, SIGXCPU,
+                          SIGPIPE (kill) and SIGTERM after >= 100 logged cycles: each run ends with mode-off 0 V
+                          to both drivers on the bus (after the last Sync), a stats file that a strict JSON
+                          reader loads (signal N, final_off_sent 2), and exit 128+N (SIGTERM: 0).
+  closed-stdout           lockstep, stdout a pipe whose reader is gone: the first write raises SIGPIPE, which
+                          ends the run like the signals above (mode-off on the bus, stats, exit 141), not a
+                          silent death by SIGPIPE.
 """
 import argparse
 import csv
@@ -54,6 +61,8 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import hil_check  # noqa: E402  (setup_netns, Bins, read_csv)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+import json_strict  # noqa: E402
 
 GROUP, PORT = "239.74.163.2", 43113
 BUS = "udp:%s" % GROUP
@@ -158,7 +167,7 @@ class BusListener:
         self.sock.settimeout(0.05)
         self.frames = []
         self.stop_ev = threading.Event()
-        self.th = threading.Thread(target=self.run)
+        self.th = threading.Thread(target=self.run, daemon=True)  # a failed check must not hang on it
         self.th.start()
 
     def run(self):
@@ -658,6 +667,60 @@ def case_realtime_flood(bins, work, procs):
     print("OK")
 
 
+# ---- every signal, a closed stdout ----------------------------------------------------------------------
+
+def signal_run(bins, work, procs, sig, expected_rc, stdout_fd=None):
+    """One lockstep pair; `sig` to the firmware after >= 100 logged cycles (None: stdout_fd is a pipe whose
+    reader is gone). Checks the bus, the stats file and the exit status."""
+    os.makedirs(work, exist_ok=True)
+    rec = BusListener()
+    emu = procs.start(emu_cmd(bins, work, "lockstep", 600))
+    cmd = fw_cmd(bins, work, "lockstep", 600)
+    if stdout_fd is None:
+        fw = procs.start(cmd)
+        wait_rows(os.path.join(work, "firmware.csv"), 100)
+        fw.send_signal(sig)
+        rc, out, err = wait(fw, 30, "wmr-firmware")
+    else:
+        print("+ " + " ".join(cmd) + "  (stdout: a pipe without a reader)")
+        fw = subprocess.Popen(cmd, stdout=stdout_fd, stderr=subprocess.PIPE, text=True)
+        procs.started.append(fw)
+        os.close(stdout_fd)
+        rc, out, err = wait(fw, 30, "wmr-firmware")
+    name = signal.Signals(sig).name
+    print("%s: exit %d; stderr: %s" % (name, rc, err.strip().splitlines()[-1] if err.strip() else ""))
+    if rc != expected_rc:
+        fail("%s: wmr-firmware exited %d, expected %d\n%s" % (name, rc, expected_rc, err))
+    st = json_strict.load(os.path.join(work, "stats.json"))
+    if st["signal"] != sig or st["final_off_sent"] != 2 or st["final_off_failed"] != 0 or st["result"] != "stopped":
+        fail("%s: stats signal %s, final_off_sent %s, final_off_failed %s, result %s" % (
+            name, st["signal"], st["final_off_sent"], st["final_off_failed"], st["result"]))
+    if sig != signal.SIGTERM and ("ended by signal %d" % sig) not in err:
+        fail("%s: no 'ended by signal' line on stderr" % name)
+    check_final_off(rec.stop(), name)
+    emu.kill()  # its giving up without Sync is lockstep-firmware-kill's case
+    emu.wait()
+    return st
+
+
+def case_lockstep_signals(bins, work, procs):
+    sigs = [signal.SIGHUP, signal.SIGQUIT, signal.SIGUSR1, signal.SIGUSR2, signal.SIGALRM, signal.SIGXCPU,
+            signal.SIGPIPE, signal.SIGTERM]
+    for sig in sigs:
+        st = signal_run(bins, os.path.join(work, signal.Signals(sig).name), procs, sig,
+                        0 if sig == signal.SIGTERM else 128 + sig)
+        print("%s: %d cycles, then mode-off on the bus, stats parsed" % (signal.Signals(sig).name, st["cycles_run"]))
+    print("OK")
+
+
+def case_closed_stdout(bins, work, procs):
+    r, w = os.pipe()
+    os.close(r)
+    signal_run(bins, work, procs, signal.SIGPIPE, 128 + signal.SIGPIPE, stdout_fd=w)
+    print("OK")
+
+
+
 CASES = {
     "lockstep-emulator-kill": case_lockstep_emulator_kill,
     "lockstep-emulator-stop": case_lockstep_emulator_stop,
@@ -670,6 +733,8 @@ CASES = {
     "realtime-emulator-stop": case_realtime_emulator_stop,
     "lockstep-firmware-kill": case_lockstep_firmware_kill,
     "lockstep-firmware-stop": case_lockstep_firmware_stop,
+    "lockstep-signals": case_lockstep_signals,
+    "closed-stdout": case_closed_stdout,
 }
 
 

@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "hal/util/exit_status.hpp"
+#include "hal/util/same_file.hpp"
 #include "tools/canlog/canlog.hpp"
 
 namespace {
@@ -34,6 +36,11 @@ constexpr std::size_t kMaxIfaceNameChars = 15;
 }
 
 int convert(const std::string& in, const std::string& out, const std::string& iface, bool lenient) {
+  if (wmr::util::same_file(in.c_str(), out.c_str())) {  // writing OUT would truncate IN before it is read
+    std::fprintf(stderr, "wmr-canlog: OUT %s is the same file as IN %s: refusing to overwrite the input\n",
+                 out.c_str(), in.c_str());
+    return wmr::util::kExitUsage;
+  }
   const std::string why = canlog::FileSink::check_writable(out);
   if (!why.empty()) {
     std::fprintf(stderr, "wmr-canlog: %s\n", why.c_str());

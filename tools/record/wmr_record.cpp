@@ -36,6 +36,8 @@
 #include <thread>
 #include <vector>
 
+#include "hal/util/exit_status.hpp"
+#include "hal/util/same_file.hpp"
 #include "hal/util/strict_number.hpp"
 #include "tools/canlog/bus_open.hpp"
 #include "tools/canlog/canlog.hpp"
@@ -398,6 +400,17 @@ int main(int argc, char** argv) {
   const Options opt = parse_args(argc, argv);
   const bool want_candump = !opt.candump_path.empty();
   const bool want_pcap = !opt.pcap_path.empty();
+  // Two outputs on one file (a path, a symbolic or hard link to it): refused before anything is opened.
+  {
+    const wmr::util::OutputPath outs[] = {{"--candump", opt.candump_path.c_str()},
+                                          {"--pcap", opt.pcap_path.c_str()},
+                                          {"--stats", opt.stats_path.c_str()}};
+    char msg[2 * PATH_MAX + 128];
+    if (!wmr::util::distinct_outputs(outs, sizeof outs / sizeof outs[0], msg, sizeof msg)) {
+      std::fprintf(stderr, "wmr-record: %s\n", msg);
+      return wmr::util::kExitUsage;
+    }
+  }
   // Every output is checked before any is created or truncated: a bad second path must not have
   // emptied the first one.
   for (const std::string* path : {&opt.candump_path, &opt.pcap_path, &opt.stats_path}) {
