@@ -7,6 +7,7 @@
 #include <span>
 
 #include "firmware/runtime/pose_wire.hpp"
+#include "firmware/runtime/runtime_loop.hpp"
 #include "hal/can/spin_wait.hpp"
 
 namespace wmr::sim::node {
@@ -17,7 +18,10 @@ namespace {
 
 constexpr double kTimeEps_s = 1e-9;  // comparisons of emulator times that are sums of periods
 constexpr std::uint64_t kHeartbeatEvery = 5;  // periods (100 ms at 50 Hz)
-constexpr std::uint64_t kMaxDrainPerTick = 100000;  // real time: frames read per 1 ms tick at most (a bound, not a queue)
+constexpr std::uint64_t kMaxDrainPerTick = 100000;
+// Real time: a ConfigFingerprint frame within this many periods of its slot is the firmware's (both sides
+// count periods from the first Sync; the margin covers scheduling delays of a loaded host).
+constexpr std::uint64_t kFingerprintSlotTolerancePeriods = 5;  // real time: frames read per 1 ms tick at most (a bound, not a queue)
 constexpr double kDriverLimit_V = 24.0;  // DBC range of AppliedVoltage
 
 hal::CanFrame encode_or_empty(const auto& msg, EmulatorCounters& c) {
@@ -44,6 +48,30 @@ Emulator::Emulator(Plant& plant, const control::Trajectory& trajectory, const Em
   if (options.driver_profile == wmr::drivers::ProfileKind::kCia402) {
     cia402_.emplace(options.cia402, options.mode == EmulatorMode::kRealtime);
   }
+  fp_watch_ = FingerprintWatch(options.config_fingerprint, runtime::kConfigFingerprintEveryCycles,
+                               options.mode == EmulatorMode::kLockstep ? 0 : kFingerprintSlotTolerancePeriods);
+}
+
+void Emulator::take_fingerprint(const hal::CanFrame& f, std::uint64_t c) {
+  proto::ConfigFingerprint m;
+  if (proto::decode(f, m, counters_.decode) != proto::CodecStatus::kOk) return;
+  const std::uint64_t unexpected_before = fp_watch_.unexpected();
+  note_fingerprint(fp_watch_.on_frame(m.crc, m.rate_hz, c));
+  counters_.config_fingerprint_unexpected += fp_watch_.unexpected() - unexpected_before;
+}
+
+void Emulator::note_fingerprint(FingerprintWatch::Settled s) {
+  if (s == FingerprintWatch::Settled::kNone) return;
+  counters_.config_fingerprints = fp_watch_.frames();
+  counters_.last_config_fingerprint = fp_watch_.last();
+  if (!options_.check_config_fingerprint || s != FingerprintWatch::Settled::kMismatch) return;
+  if (counters_.config_fingerprint_mismatches == 0) {
+    std::fprintf(stderr,
+                 "wmr-emulator: warning: the firmware runs configuration 0x%08x (%u Hz), this emulator 0x%08x: "
+                 "not the same robot configuration\n",
+                 fp_watch_.last(), static_cast<unsigned>(fp_watch_.last_rate_hz()), options_.config_fingerprint);
+  }
+  ++counters_.config_fingerprint_mismatches;
 }
 
 void Emulator::take_cia402(hal::CanBus& bus, const hal::CanFrame& f, double t_s, unsigned& rpdo_mask) {
@@ -265,22 +293,9 @@ bool Emulator::take(const hal::CanFrame& f, std::uint64_t now_period, proto::Mot
       motor_out = i;
       return true;
     }
-    case proto::MessageKind::kConfigFingerprint: {
-      proto::ConfigFingerprint m;
-      if (proto::decode(f, m, counters_.decode) != proto::CodecStatus::kOk) return false;
-      ++counters_.config_fingerprints;
-      counters_.last_config_fingerprint = m.crc;
-      if (options_.check_config_fingerprint && m.crc != options_.config_fingerprint) {
-        if (counters_.config_fingerprint_mismatches == 0) {
-          std::fprintf(stderr,
-                       "wmr-emulator: warning: the firmware runs configuration 0x%08x (%u Hz), this emulator 0x%08x: "
-                       "not the same robot configuration\n",
-                       m.crc, static_cast<unsigned>(m.rate_hz), options_.config_fingerprint);
-        }
-        ++counters_.config_fingerprint_mismatches;
-      }
+    case proto::MessageKind::kConfigFingerprint:
+      take_fingerprint(f, now_period);  // real time (lockstep takes it before take(), by the firmware's cycle)
       return false;
-    }
     case proto::MessageKind::kEStop: {
       // A valid CRC always stops (the safe side); the sequence is only counted.
       proto::EStop m;
@@ -317,7 +332,10 @@ bool Emulator::take(const hal::CanFrame& f, std::uint64_t now_period, proto::Mot
 }
 
 int Emulator::run(hal::CanBus& bus, hal::Clock& clock, const volatile std::sig_atomic_t* stop) {
-  return options_.mode == EmulatorMode::kLockstep ? run_lockstep(bus, clock, stop) : run_realtime(bus, clock, stop);
+  const int rc =
+      options_.mode == EmulatorMode::kLockstep ? run_lockstep(bus, clock, stop) : run_realtime(bus, clock, stop);
+  note_fingerprint(fp_watch_.finish());  // the last slot
+  return rc;
 }
 
 int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile std::sig_atomic_t* stop) {
@@ -445,6 +463,12 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
       answer_sync(now);
       continue;
     }
+    // The firmware's cycle of a ConfigFingerprint: sent after its commands, which closed step k - 1.
+    const std::uint64_t fw_cycle = waiting_cmd || k == 0 ? k : k - 1;
+    if (!f.extended && f.id == proto::kIdConfigFingerprint) {
+      take_fingerprint(f, fw_cycle);
+      continue;
+    }
     if (cia402_) {
       unsigned w = 0;
       take_cia402(bus, f, static_cast<double>(k) * options_.period_s, w);
@@ -561,6 +585,10 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
       if (r != hal::ReceiveResult::kOk) break;
       proto::MotorCommand m;
       int motor = 0;
+      if (cia402_ && !f.extended && f.id == proto::kIdConfigFingerprint) {
+        take_fingerprint(f, sub / per_period);
+        continue;
+      }
       if (cia402_) {
         // CiA 402 drives: SYNC -> RPDO data latched since the last SYNC act, TPDO1 out at once; SDO answers
         // at once; heartbeats / EMCY from tick() below.
@@ -734,11 +762,12 @@ bool write_emulator_stats(const std::string& path, const EmulatorCounters& c, bo
                "\"watchdog_trips\": %llu, \"frames_sent\": %llu, \"send_failures\": %llu, \"commands_rejected\": %llu, "
                "\"undated_commands\": %llu, \"rx_rejected\": %llu, \"resets_rejected\": %llu, \"decode_rejected\": %llu, "
                "\"bad_crc\": %llu, \"rx_wrong_id_format\": %llu, \"config_fingerprints\": %llu, \"config_fingerprint_mismatches\": %llu, "
-               "\"last_config_fingerprint\": \"0x%08x\", \"e2e\": [",
+               "\"config_fingerprint_unexpected\": %llu, \"last_config_fingerprint\": \"0x%08x\", \"e2e\": [",
                ok ? "true" : "false", u(c.syncs), u(c.commands), u(c.stale_commands), u(c.command_timeouts),
                u(c.watchdog_trips), u(c.frames_sent), u(c.send_failures), u(c.commands_rejected), u(c.undated_commands),
                u(c.rx_rejected), u(c.resets_rejected), u(c.decode.rejected()), u(c.decode.bad_crc), u(rx_wrong_id_format),
-               u(c.config_fingerprints), u(c.config_fingerprint_mismatches), c.last_config_fingerprint);
+               u(c.config_fingerprints), u(c.config_fingerprint_mismatches), u(c.config_fingerprint_unexpected),
+               c.last_config_fingerprint);
   for (int i = 0; i < 2; ++i) {
     const hal::protocol::e2e::Counters& e = c.e2e[i];
     std::fprintf(f,

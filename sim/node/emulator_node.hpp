@@ -38,6 +38,7 @@
 #include "firmware/drivers/driver_profile.hpp"
 #include "sim/drivers/cia402_node.hpp"
 #include "sim/drivers/vesc_node.hpp"
+#include "sim/node/fingerprint_watch.hpp"
 #include "sim/plant.hpp"
 
 namespace wmr::sim::node {
@@ -79,8 +80,9 @@ struct EmulatorOptions {
   // applied as duty * V_in; the native fault injections above act on native drivers only).
   wmr::drivers::ProfileKind driver_profile = wmr::drivers::ProfileKind::kNative;
   sim::drivers::VescNodeOptions vesc{};
-  // The robot configuration's fingerprint this emulator was started with (firmware/config): a firmware
-  // ConfigFingerprint frame (0x382) with another value is counted and warned about (one stderr line, once).
+  // The robot configuration's fingerprint this emulator was started with (firmware/config): the firmware's
+  // ConfigFingerprint frames (0x382) are judged by their slot (sim/node/fingerprint_watch.hpp); a settled
+  // slot with another value is counted and warned about (one stderr line, once); a spoof is counted only.
   bool check_config_fingerprint = false;
   std::uint32_t config_fingerprint = 0;
   // cia402 (sim/drivers/cia402_node.hpp): two CiA 402 drives (node ids, fault injections per drive); the
@@ -120,9 +122,10 @@ struct EmulatorCounters {
   std::uint64_t undated_commands = 0;   // real time: no Sync with the command's counter within the watchdog
   std::uint64_t rx_rejected = 0;        // datagrams / frames the bus rejected (skipped, draining goes on)
   std::uint64_t resets_rejected = 0;    // EStopReset with a repeated counter
-  std::uint64_t config_fingerprints = 0;            // ConfigFingerprint frames from the firmware
-  std::uint64_t config_fingerprint_mismatches = 0;  // ... that differ from ours (check_config_fingerprint)
-  std::uint32_t last_config_fingerprint = 0;        // the last one seen
+  std::uint64_t config_fingerprints = 0;            // ConfigFingerprint slots settled (one frame each)
+  std::uint64_t config_fingerprint_mismatches = 0;  // ... whose fingerprint differs from ours
+  std::uint64_t config_fingerprint_unexpected = 0;  // frames out of the firmware's slots or extra in one: ignored
+  std::uint32_t last_config_fingerprint = 0;        // the last settled slot's fingerprint
   hal::protocol::e2e::Counters e2e[2]{};  // MotorCommand stream of the right / left driver
   hal::protocol::DecodeCounters decode{};
 };
@@ -172,6 +175,9 @@ class Emulator {
   [[nodiscard]] Vec2 applied(double t) const;
   void integrate(double dt, const Vec2& u);
   [[nodiscard]] std::array<double, 2> wheel_rates() const;
+  // ConfigFingerprint (0x382) at the firmware's cycle c; settle_fingerprint(): the open slot at the end.
+  void take_fingerprint(const hal::CanFrame& f, std::uint64_t c);
+  void note_fingerprint(FingerprintWatch::Settled s);
   // VESC: a frame from the bus; returns the wheel mask (1 right, 2 left, 3 both) of a command, 0 otherwise.
   unsigned take_vesc(const hal::CanFrame& f);
 
@@ -180,6 +186,7 @@ class Emulator {
   EmulatorOptions options_;
   std::vector<EmulatorRow> rows_;
   EmulatorCounters counters_{};
+  FingerprintWatch fp_watch_{};
   Driver drivers_[2]{};
   bool estop_latched_ = false;
   bool estop_sent_ = false;

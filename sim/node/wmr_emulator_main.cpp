@@ -349,6 +349,28 @@ int main(int argc, char** argv) {
     eo.cia402.drive[0].gear_ratio = hc.robot.cia402_gear_ratio;
     eo.cia402.drive[1].gear_ratio = hc.robot.cia402_gear_ratio;
   }
+  // The flags that chose the drivers are part of the configuration this emulator runs: written back, so
+  // that its fingerprint (and --print-config) is the firmware's for the same flags.
+  if (cli_profile) {
+    const config::ConfigResult r = config::set_from_flag(hc.robot, "drivers.profile", drivers::to_string(eo.driver_profile));
+    if (!r.ok()) return sim::config_error("wmr-emulator", r.message);
+  }
+  if (cli_vesc_ids) {
+    hc.robot.vesc_right_id = eo.vesc.ids[0];
+    hc.robot.vesc_left_id = eo.vesc.ids[1];
+    (void)config::mark_flag(hc.robot, "drivers.vesc_right_id");
+    (void)config::mark_flag(hc.robot, "drivers.vesc_left_id");
+  }
+  if (cli_cia402_nodes) {
+    hc.robot.right_node_id = eo.cia402.drive[0].node_id;
+    hc.robot.left_node_id = eo.cia402.drive[1].node_id;
+    (void)config::mark_flag(hc.robot, "bus.right_node_id");
+    (void)config::mark_flag(hc.robot, "bus.left_node_id");
+  }
+  if (cli_cia402_gear) {
+    hc.robot.cia402_gear_ratio = eo.cia402.drive[0].gear_ratio;
+    (void)config::mark_flag(hc.robot, "drivers.cia402_gear_ratio");
+  }
   control::ControllerConfig controller_config;
   {
     const config::ConfigResult r = config::controller_config(hc.robot, controller_config);

@@ -26,6 +26,7 @@ endif()
 if(TARGET wmr_sim_node)
   wmr_add_gtest(runtime_loop_test LABELS unit SOURCES runtime_loop_test.cpp LIBS wmr_sim_node wmr_hal_can)
   wmr_add_gtest(emulator_node_test LABELS unit SOURCES emulator_node_test.cpp LIBS wmr_sim_node wmr_hal_can)
+  wmr_add_gtest(fingerprint_watch_test LABELS unit fault SOURCES fingerprint_watch_test.cpp LIBS wmr_sim_node)
   # The drivers' fault tests (E2E rejection, junk flood, late commands, spoofs, applied offset): label fault.
   add_test(NAME fault.emulator_node COMMAND emulator_node_test --gtest_filter=EmulatorNodeFault.*)
   set_tests_properties(fault.emulator_node PROPERTIES LABELS fault)
@@ -62,7 +63,7 @@ if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND 
   if(TARGET wmr-record)
     set(fault_cases lockstep-emulator-kill lockstep-emulator-stop lockstep-sigint realtime-sigint
         realtime-firmware-kill realtime-firmware-stop realtime-flood realtime-emulator-kill realtime-emulator-stop
-        lockstep-firmware-kill lockstep-firmware-stop lockstep-signals closed-stdout)
+        lockstep-firmware-kill lockstep-firmware-stop lockstep-signals closed-stdout fingerprint)
     foreach(case ${fault_cases})
       add_test(NAME runtime_fault_${case}
         COMMAND ${WMR_UNSHARE} -n /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/fault_check.py ${case}

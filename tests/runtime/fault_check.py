@@ -44,6 +44,10 @@ CASE:
   closed-stdout           lockstep, stdout a pipe whose reader is gone: the first write raises SIGPIPE, which
                           ends the run like the signals above (mode-off on the bus, stats, exit 141), not a
                           silent death by SIGPIPE.
+  fingerprint             lockstep, ConfigFingerprint (0x382, no E2E): a third node floods spoofed fingerprints
+                          (200/s): the emulator warns of nothing, keeps the firmware's as the last seen one and
+                          counts the spoofs; --driver-profile vesc on both sides: no warning; the cia402
+                          emulator warns once when the firmware runs another configuration.
 """
 import argparse
 import csv
@@ -721,6 +725,75 @@ def case_closed_stdout(bins, work, procs):
 
 
 
+# ---- ConfigFingerprint: spoofs, driver profiles -----------------------------------------------------------
+
+def spoof_fingerprints(stop, crc, counter):
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 1)
+    dgram = msgpack_frame(0x382, struct.pack("<IH", crc, 50))
+    n = 0
+    while not stop.is_set():
+        sock.sendto(dgram, (GROUP, PORT))
+        n += 1
+        time.sleep(0.005)
+    counter.append(n)
+
+
+def fingerprint_pair(bins, work, procs, cycles, emu_extra=(), fw_extra=()):
+    os.makedirs(work, exist_ok=True)
+    stats = os.path.join(work, "emulator_stats.json")
+    tf = cycles * DT
+    emu = procs.start(emu_cmd(bins, work, "lockstep", tf, ["--stats", stats] + list(emu_extra)))
+    fw = procs.start(fw_cmd(bins, work, "lockstep", tf, fw_extra))
+    rc, out, err = wait(fw, 120, "wmr-firmware")
+    erc, eout, eerr = wait(emu, 120, "wmr-emulator")
+    if rc != 0 or erc != 0:
+        fail("exit codes firmware %d, emulator %d\n%s\n%s" % (rc, erc, err, eerr))
+    return json_strict.load(os.path.join(work, "stats.json")), json_strict.load(stats), eout + eerr
+
+
+def case_fingerprint(bins, work, procs):
+    # 600 cycles: the firmware's slots are its cycles 0, 250 and 500.
+    stop, sent = threading.Event(), []
+    th = threading.Thread(target=spoof_fingerprints, args=(stop, 0xDEADBEEF, sent))
+    th.start()
+    try:
+        st, es, emu_out = fingerprint_pair(bins, os.path.join(work, "spoof"), procs, 600)
+    finally:
+        stop.set()
+        th.join()
+    genuine = st["config_fingerprint"]
+    print("spoofer sent %d frames; emulator: %d slots, %d mismatches, %d unexpected, last %s (firmware %s)" % (
+        sent[0], es["config_fingerprints"], es["config_fingerprint_mismatches"], es["config_fingerprint_unexpected"],
+        es["last_config_fingerprint"], genuine))
+    if "not the same robot configuration" in emu_out:
+        fail("a spoofed fingerprint raised the emulator's warning:\n" + emu_out)
+    if es["config_fingerprint_mismatches"] != 0 or es["config_fingerprints"] != 3:
+        fail("spoofs: %d mismatches of %d slots (expected 0 of 3)" % (es["config_fingerprint_mismatches"],
+                                                                     es["config_fingerprints"]))
+    if es["last_config_fingerprint"] != genuine:
+        fail("the last seen fingerprint is %s, not the firmware's %s" % (es["last_config_fingerprint"], genuine))
+    if es["config_fingerprint_unexpected"] < sent[0] // 4:
+        fail("only %d of %d spoofs counted" % (es["config_fingerprint_unexpected"], sent[0]))
+    # The driver profile given as a flag on both sides: one configuration, no false warning.
+    st, es, emu_out = fingerprint_pair(bins, os.path.join(work, "vesc"), procs, 300, ["--driver-profile", "vesc"],
+                                       ["--driver-profile", "vesc"])
+    if "not the same robot configuration" in emu_out or es["config_fingerprint_mismatches"] != 0:
+        fail("--driver-profile vesc on both sides: a fingerprint warning\n" + emu_out)
+    if es["last_config_fingerprint"] != st["config_fingerprint"]:
+        fail("vesc: the emulator saw %s, the firmware sent %s" % (es["last_config_fingerprint"], st["config_fingerprint"]))
+    print("vesc: fingerprint %s on both sides, no warning" % st["config_fingerprint"])
+    # The cia402 emulator checks too: the firmware with another gain is warned about, once.
+    st, es, emu_out = fingerprint_pair(bins, os.path.join(work, "cia402"), procs, 300, ["--driver-profile", "cia402"],
+                                       ["--driver-profile", "cia402", "--set", "sofbc_nu=0.5"])
+    warnings = [l for l in emu_out.splitlines() if "not the same robot configuration" in l]
+    if len(warnings) != 1 or es["config_fingerprint_mismatches"] != es["config_fingerprints"] or \
+            es["config_fingerprints"] < 1 or es["last_config_fingerprint"] != st["config_fingerprint"]:
+        fail("cia402 with another configuration: warnings %r, stats %s" % (warnings, es))
+    print("cia402: " + warnings[0])
+    print("OK")
+
+
 CASES = {
     "lockstep-emulator-kill": case_lockstep_emulator_kill,
     "lockstep-emulator-stop": case_lockstep_emulator_stop,
@@ -735,6 +808,7 @@ CASES = {
     "lockstep-firmware-stop": case_lockstep_firmware_stop,
     "lockstep-signals": case_lockstep_signals,
     "closed-stdout": case_closed_stdout,
+    "fingerprint": case_fingerprint,
 }
 
 
