@@ -58,35 +58,71 @@ def main():
     p = run([a.replay, act, "--bus", "udp:239.74.163.2", "--dry-run", "--ignore-timestamps"])
     expect("WITHHELD" not in p.stderr, "a UDP simulation bus gets everything")
     # Interface mapping to a socketcan interface is also protected.
-    p = run([a.replay, act, "can0=can1", "--dry-run", "--ignore-timestamps"])
+    p = run([a.replay, act, "can1=can0", "--dry-run", "--ignore-timestamps"])
     expect("WITHHELD 3" in p.stderr and "to socketcan:can1" in p.stderr, "mapping to a bare interface is socketcan")
 
-    # Interface mapping in canplayer's order OUT=IN (`vcan0=can0`: logged on can0 -> vcan0) and in IN=OUT.
+    # The guard withholds what moves or reconfigures a drive of any profile (or of --driver-profile), listed.
+    drives = os.path.join(a.work, "drives.log")
+    with open(drives, "w") as f:
+        f.write("(0000000001.000000) can0 0000000A#000186A0\n"   # VESC SET_DUTY 1.0, controller 10
+                "(0000000001.000100) can0 0000010B#00002710\n"   # VESC SET_CURRENT 10 A, controller 11
+                "(0000000001.000200) can0 0000090A#0000000000000000\n"  # VESC STATUS (from the VESC): passes
+                "(0000000001.000300) can0 000#0100\n"            # NMT start all nodes
+                "(0000000001.000400) can0 080#01\n"              # SYNC with counter
+                "(0000000001.000500) can0 601#2B40600000000F00\n"  # SDO download controlword 0x0F
+                "(0000000001.000600) can0 301#0F000000\n"        # RPDO2 of node 1
+                "(0000000001.000700) can0 701#05\n"              # heartbeat node 1
+                "(0000000001.000800) can0 181#2700\n"            # TPDO1 of node 1 (from the drive): passes
+                "(0000000001.000900) can0 201#E8030101\n"        # MotorCommandR / RPDO1 of node 1
+                "(0000000001.001000) can0 001#00\n")             # EStop: stopping is the safe side, passes
+    p = run([a.replay, drives, "--bus", "socketcan:can0", "--dry-run", "-t"])
+    expect(p.returncode == 0 and "WITHHELD 8 actuation frames" in p.stderr and "3 frames would be sent" in p.stderr
+           and "VESC SET_DUTY 0x0000000A x1" in p.stderr and "VESC SET_CURRENT 0x0000010B x1" in p.stderr
+           and "CANopen NMT 0x000 x1" in p.stderr and "CANopen SYNC 0x080 x1" in p.stderr
+           and "CANopen SDO request 0x601 x1" in p.stderr and "CANopen RPDO2 0x301 x1" in p.stderr
+           and "CANopen heartbeat 0x701 x1" in p.stderr and "MotorCommandR 0x201 x1" in p.stderr,
+           "any profile: VESC commands, NMT, SYNC, SDO, RPDO, heartbeat and native commands withheld and listed")
+    p = run([a.replay, drives, "--bus", "socketcan:can0", "--dry-run", "-t", "--driver-profile", "vesc"])
+    expect(p.returncode == 0 and "WITHHELD 2 actuation frames" in p.stderr and "9 frames would be sent" in p.stderr,
+           "--driver-profile vesc: the two VESC commands")
+    p = run([a.replay, drives, "--bus", "socketcan:can0", "--dry-run", "-t", "--driver-profile", "cia402"])
+    expect(p.returncode == 0 and "WITHHELD 6 actuation frames" in p.stderr and "CANopen RPDO1 0x201" in p.stderr,
+           "--driver-profile cia402: NMT, SYNC, SDO, RPDO2, heartbeat, RPDO1")
+    p = run([a.replay, drives, "--bus", "socketcan:can0", "--dry-run", "-t", "--driver-profile", "native"])
+    expect(p.returncode == 0 and "WITHHELD 1 actuation frames" in p.stderr, "--driver-profile native: MotorCommandR")
+    p = run([a.replay, drives, "--bus", "socketcan:can0", "--dry-run", "-t", "--driver-profile", "nativ"])
+    expect(p.returncode == 2 and "--driver-profile" in p.stderr, "a bad --driver-profile: exit 2")
+
+    # Interface mapping exactly as canplayer's OUT=IN (can-utils canplayer.c print_usage(): "vcan2=can0 (send
+    # frames received from can0 on vcan2)"); an interface of the log without an assignment is skipped.
     p = run([a.replay, act, "vcan0=can0", "--dry-run", "-t"])
     expect(p.returncode == 0 and "1 frames would be sent" in p.stderr and "to socketcan:vcan0" in p.stderr
            and "unmapped" not in p.stderr, "canplayer order vcan0=can0 sends the can0 frames to vcan0")
+    p = run([a.replay, act, "vcan2=can0", "--dry-run", "-t"])
+    expect(p.returncode == 0 and "to socketcan:vcan2" in p.stderr, "the help's example vcan2=can0")
     p = run([a.replay, act, "can0=vcan0", "--dry-run", "-t"])
-    expect(p.returncode == 0 and "to socketcan:vcan0" in p.stderr and "unmapped" not in p.stderr,
-           "IN=OUT order still works")
+    expect(p.returncode == 0 and "0 frames would be sent" in p.stderr and "4 on unmapped" in p.stderr,
+           "can0=vcan0 sends the log's vcan0 frames (none here) to can0; can0's frames have no assignment")
     p = run([a.replay, act, "udp:239.74.163.2=can0", "--dry-run", "-t"])
-    expect(p.returncode == 0 and "4 frames would be sent" in p.stderr, "a SPEC side is the output (SPEC=IN)")
+    expect(p.returncode == 0 and "4 frames would be sent" in p.stderr, "a SPEC output (SPEC=IN)")
+    p = run([a.replay, act, "udp=can0", "--dry-run", "-t"])
+    expect(p.returncode == 0 and "4 frames would be sent" in p.stderr and "socketcan:udp" not in p.stderr
+           and "WITHHELD" not in p.stderr, "udp=can0 is the UDP bus, not socketcan:udp")
+    p = run([a.replay, act, "can0=udp:239.74.163.2", "--dry-run", "-t"])
+    expect(p.returncode == 2 and "OUT=IN" in p.stderr and len(p.stderr.strip().splitlines()) == 1,
+           "IN=OUT with a SPEC on the right: refused with canplayer's order")
     two = os.path.join(a.work, "two.log")
     with open(two, "w") as f:
         f.write("(0000000001.000000) can0 300#01\n(0000000001.001000) can1 300#02\n")
-    for m in ("can0=can1", "vcan5=vcan6"):
-        p = run([a.replay, two, m, "--dry-run", "-t"])
-        expect(p.returncode == 2 and "ambiguous mapping" in p.stderr and "canplayer's OUT=IN" in p.stderr
-               and "(IN=OUT)" in p.stderr and len(p.stderr.strip().splitlines()) == 1,
-               f"ambiguous mapping {m}: exit 2, one line showing both orders")
-    p = run([a.replay, bad, "vcan5=vcan6", "--dry-run", "-t"])
-    expect(p.returncode == 1 and f"{bad}:3: bad data" in p.stderr and "ambiguous" not in p.stderr,
-           "a mapping the log cannot resolve because of a bad line reports the bad line")
+    p = run([a.replay, two, "vcan5=can1", "--dry-run", "-t", "-v"])
+    expect(p.returncode == 0 and "1 frames would be sent" in p.stderr and "1 on unmapped" in p.stderr,
+           "two interfaces, one assigned: the other is skipped")
+    p = run([a.replay, two, "vcan5=can1", "vcan6=can0", "--dry-run", "-t"])
+    expect(p.returncode == 0 and "2 frames would be sent" in p.stderr and "unmapped" not in p.stderr,
+           "two assignments")
     p = run([a.replay, bad, "vcan5=can0", "--dry-run", "-t"])
     expect(p.returncode == 1 and f"{bad}:3: bad data" in p.stderr and "1 frames would be sent" in p.stderr,
-           "a mapping resolved before the bad line plays up to it, as without mappings")
-    p = run([a.replay, two, "socketcan:can0=can1", "--dry-run", "-t"])
-    expect(p.returncode == 0 and "1 frames would be sent" in p.stderr and "1 on unmapped" in p.stderr,
-           "a SPEC output resolves the ambiguity")
+           "a mapped replay plays up to a bad line, as without mappings")
     # canplayer's options: -I LOG, -l N|i, -t, -v.
     p = run([a.replay, "-I", two, "--bus", "loopback", "--dry-run", "-t", "-l", "3"])
     expect(p.returncode == 0 and "6 frames would be sent" in p.stderr, "-I LOG -l 3 plays three passes")

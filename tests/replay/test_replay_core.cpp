@@ -217,10 +217,11 @@ TEST(ReplayCore, ActuationWithheldFromRealBus) {
       "(0000001000.001000) can0 202#E8030101\n"
       "(0000001000.002000) can0 002#A5\n"
       "(0000001000.003000) can0 300#0000000000000000\n"
-      "(0000001000.004000) can0 00000201#00\n";  // extended id 0x201: not the motor command
+      "(0000001000.004000) can0 00000201#00\n";  // extended id 0x201: VESC SET_CURRENT_BRAKE, controller 1
   {
     Fixture fx(log, /*actuating=*/true);
     replay::ReplayOptions o;
+    o.guard = replay::GuardProfile::kNative;  // the native profile: the 29-bit frame is not its command
     const replay::ReplayStats st = fx.run(o);
     EXPECT_EQ(st.withheld, 3U);
     EXPECT_EQ(st.withheld_by_id.at(0x201), 1U);
@@ -231,6 +232,15 @@ TEST(ReplayCore, ActuationWithheldFromRealBus) {
     ASSERT_EQ(st.withheld_first.size(), 3U);
     EXPECT_EQ(st.withheld_first[0].line, 1U);
     EXPECT_EQ(st.withheld_first[0].text, "(0000001000.000000) can0 201#E8030101");
+  }
+  {
+    Fixture fx(log, /*actuating=*/true);
+    replay::ReplayOptions o;  // any profile (the default): the VESC command too
+    const replay::ReplayStats st = fx.run(o);
+    EXPECT_EQ(st.withheld, 4U);
+    EXPECT_EQ(st.withheld_by_id.at(0x201U | replay::kExtendedKeyBit), 1U);
+    ASSERT_EQ(fx.bus.sent.size(), 1U);
+    EXPECT_EQ(fx.bus.sent[0].frame.id, 0x300U);
   }
   {
     Fixture fx(log, /*actuating=*/true);
@@ -245,6 +255,68 @@ TEST(ReplayCore, ActuationWithheldFromRealBus) {
     replay::ReplayOptions o;
     EXPECT_EQ(fx.run(o).withheld, 0U);
   }
+}
+
+// The guard per profile, frame by frame: what moves, re-arms or reconfigures a drive is named; telemetry,
+// statuses, poses and EStop pass.
+CanFrame frame(std::uint32_t id, bool extended = false, bool rtr = false) {
+  CanFrame f{};
+  f.id = id;
+  f.extended = extended;
+  f.rtr = rtr;
+  return f;
+}
+
+TEST(ReplayCore, GuardPerProfile) {
+  using replay::GuardProfile;
+  const auto kind = [](const CanFrame& f, GuardProfile p) {
+    const char* k = replay::actuation_kind(f, p);
+    return std::string(k != nullptr ? k : "");
+  };
+  // native (wmr.dbc)
+  EXPECT_EQ(kind(frame(0x201), GuardProfile::kNative), "MotorCommandR");
+  EXPECT_EQ(kind(frame(0x202), GuardProfile::kNative), "MotorCommandL");
+  EXPECT_EQ(kind(frame(0x002), GuardProfile::kNative), "EStopReset");
+  EXPECT_EQ(kind(frame(0x001), GuardProfile::kNative), "");  // EStop stops: it may go
+  EXPECT_EQ(kind(frame(0x080), GuardProfile::kNative), "");
+  EXPECT_EQ(kind(frame(0x00000001, true), GuardProfile::kNative), "");
+  // vesc: packet << 8 | controller id; every packet to a VESC, none of its statuses
+  EXPECT_EQ(kind(frame(0x0000000A, true), GuardProfile::kVesc), "VESC SET_DUTY");
+  EXPECT_EQ(kind(frame(0x0000010B, true), GuardProfile::kVesc), "VESC SET_CURRENT");
+  EXPECT_EQ(kind(frame(0x0000030A, true), GuardProfile::kVesc), "VESC SET_RPM");
+  EXPECT_EQ(kind(frame(0x00000D0A, true), GuardProfile::kVesc), "VESC SET_CURRENT_HANDBRAKE_REL");
+  EXPECT_EQ(kind(frame(0x0000150A, true), GuardProfile::kVesc), "VESC command");  // CONF_CURRENT_LIMITS
+  EXPECT_EQ(kind(frame(0x00001F0A, true), GuardProfile::kVesc), "VESC command");  // SHUTDOWN
+  for (const std::uint32_t status : {9U, 14U, 15U, 16U, 18U, 27U, 58U}) {
+    EXPECT_EQ(kind(frame(status << 8U | 0x0AU, true), GuardProfile::kVesc), "") << status;
+  }
+  EXPECT_EQ(kind(frame(0x201), GuardProfile::kVesc), "");
+  // cia402 (CiA 301 predefined connection set)
+  EXPECT_EQ(kind(frame(0x000), GuardProfile::kCia402), "CANopen NMT");
+  EXPECT_EQ(kind(frame(0x080), GuardProfile::kCia402), "CANopen SYNC");
+  EXPECT_EQ(kind(frame(0x205), GuardProfile::kCia402), "CANopen RPDO1");
+  EXPECT_EQ(kind(frame(0x301), GuardProfile::kCia402), "CANopen RPDO2");
+  EXPECT_EQ(kind(frame(0x47F), GuardProfile::kCia402), "CANopen RPDO3");
+  EXPECT_EQ(kind(frame(0x501), GuardProfile::kCia402), "CANopen RPDO4");
+  EXPECT_EQ(kind(frame(0x601), GuardProfile::kCia402), "CANopen SDO request");
+  EXPECT_EQ(kind(frame(0x704), GuardProfile::kCia402), "CANopen heartbeat");
+  EXPECT_EQ(kind(frame(0x7E5), GuardProfile::kCia402), "CANopen LSS request");
+  EXPECT_EQ(kind(frame(0x181, false, true), GuardProfile::kCia402), "");  // TPDO (RTR): the drive's own
+  EXPECT_EQ(kind(frame(0x201, false, true), GuardProfile::kCia402), "CANopen RPDO1");
+  for (const std::uint32_t id : {0x081U, 0x181U, 0x281U, 0x381U, 0x481U, 0x581U, 0x7E4U, 0x100U}) {
+    EXPECT_EQ(kind(frame(id), GuardProfile::kCia402), "") << std::hex << id;  // EMCY, TPDOs, SDO answers, TIME
+  }
+  // any: the union
+  EXPECT_EQ(kind(frame(0x002), GuardProfile::kAny), "EStopReset");
+  EXPECT_EQ(kind(frame(0x0000000A, true), GuardProfile::kAny), "VESC SET_DUTY");
+  EXPECT_EQ(kind(frame(0x601), GuardProfile::kAny), "CANopen SDO request");
+  EXPECT_EQ(kind(frame(0x201), GuardProfile::kAny), "MotorCommandR");
+  EXPECT_EQ(kind(frame(0x181), GuardProfile::kAny), "");
+  EXPECT_EQ(kind(frame(0x001), GuardProfile::kAny), "");
+  GuardProfile g{};
+  EXPECT_TRUE(replay::parse_guard_profile("cia402", g));
+  EXPECT_EQ(g, GuardProfile::kCia402);
+  EXPECT_FALSE(replay::parse_guard_profile("CiA402", g));
 }
 
 // A bus that stays full: the frame is given up after the retries and counted as dropped.

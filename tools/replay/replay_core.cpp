@@ -47,16 +47,95 @@ bool parse_filter(const std::string& s, IdFilter& out) {
   return *end == '\0';
 }
 
-bool is_actuation_frame(const hal::CanFrame& f) {
-  if (f.extended || f.error || f.rtr) return false;
-  return f.id == kIdMotorCommandR || f.id == kIdMotorCommandL || f.id == proto::kIdEStopReset;
+bool parse_guard_profile(const std::string& text, GuardProfile& out) {
+  if (text == "native") out = GuardProfile::kNative;
+  else if (text == "vesc") out = GuardProfile::kVesc;
+  else if (text == "cia402") out = GuardProfile::kCia402;
+  else if (text == "any") out = GuardProfile::kAny;
+  else return false;
+  return true;
 }
 
-const char* actuation_name(std::uint32_t id) {
-  if (id == kIdMotorCommandR) return "MotorCommandR";
-  if (id == kIdMotorCommandL) return "MotorCommandL";
-  if (id == proto::kIdEStopReset) return "EStopReset";
-  return "?";
+namespace {
+
+const char* native_kind(const hal::CanFrame& f) {
+  if (f.extended) return nullptr;
+  if (f.id == kIdMotorCommandR) return "MotorCommandR";
+  if (f.id == kIdMotorCommandL) return "MotorCommandL";
+  if (f.id == proto::kIdEStopReset) return "EStopReset";
+  return nullptr;
+}
+
+// VESC packet ids (vedderb/bldc datatypes.h, CAN_PACKET_ID).
+constexpr std::uint32_t kVescStatus = 9, kVescStatus2 = 14, kVescStatus3 = 15, kVescStatus4 = 16,
+                        kVescPong = 18, kVescStatus5 = 27, kVescStatus6 = 58;
+
+const char* vesc_kind(const hal::CanFrame& f) {
+  if (!f.extended) return nullptr;
+  const std::uint32_t packet = (f.id >> 8U) & 0xFFU;
+  switch (packet) {
+    case kVescStatus:
+    case kVescStatus2:
+    case kVescStatus3:
+    case kVescStatus4:
+    case kVescPong:
+    case kVescStatus5:
+    case kVescStatus6: return nullptr;  // sent by a VESC, not to it
+    case 0: return "VESC SET_DUTY";
+    case 1: return "VESC SET_CURRENT";
+    case 2: return "VESC SET_CURRENT_BRAKE";
+    case 3: return "VESC SET_RPM";
+    case 4: return "VESC SET_POS";
+    case 10: return "VESC SET_CURRENT_REL";
+    case 11: return "VESC SET_CURRENT_BRAKE_REL";
+    case 12: return "VESC SET_CURRENT_HANDBRAKE";
+    case 13: return "VESC SET_CURRENT_HANDBRAKE_REL";
+    default: return "VESC command";  // buffers, configuration writes, shut-down, ...: all to the VESC
+  }
+}
+
+const char* cia402_kind(const hal::CanFrame& f) {
+  if (f.extended) return nullptr;
+  const std::uint32_t fn = f.id & 0x780U;  // CiA 301 function code (bits 10-7)
+  const std::uint32_t node = f.id & 0x7FU;
+  if (f.id == 0x000U) return "CANopen NMT";
+  if (f.id == 0x080U) return "CANopen SYNC";
+  if (f.id == 0x7E5U) return "CANopen LSS request";
+  if (node == 0U) return nullptr;
+  switch (fn) {
+    case 0x200U: return "CANopen RPDO1";
+    case 0x300U: return "CANopen RPDO2";
+    case 0x400U: return "CANopen RPDO3";
+    case 0x500U: return "CANopen RPDO4";
+    case 0x600U: return "CANopen SDO request";
+    case 0x700U: return "CANopen heartbeat";
+    default: return nullptr;
+  }
+}
+
+}  // namespace
+
+const char* actuation_kind(const hal::CanFrame& f, GuardProfile p) {
+  if (f.error) return nullptr;
+  switch (p) {
+    case GuardProfile::kNative: return f.rtr ? nullptr : native_kind(f);
+    case GuardProfile::kVesc: return f.rtr ? nullptr : vesc_kind(f);
+    case GuardProfile::kCia402: return cia402_kind(f);  // an RTR may request a PDO: still withheld
+    case GuardProfile::kAny: break;
+  }
+  if (const char* k = f.rtr ? nullptr : native_kind(f)) return k;
+  if (const char* k = f.rtr ? nullptr : vesc_kind(f)) return k;
+  return cia402_kind(f);
+}
+
+bool is_actuation_frame(const hal::CanFrame& f) { return actuation_kind(f, GuardProfile::kAny) != nullptr; }
+
+const char* actuation_name(std::uint32_t key, GuardProfile p) {
+  hal::CanFrame f{};
+  f.extended = (key & kExtendedKeyBit) != 0U;
+  f.id = key & ~kExtendedKeyBit;
+  const char* k = actuation_kind(f, p);
+  return k != nullptr ? k : "?";
 }
 
 std::int64_t MonotonicScheduler::now_ns() {
@@ -157,14 +236,14 @@ ReplayStats run_replay(canlog::LogReader& reader, const ReplayOptions& opt, std:
         continue;
       }
       ReplayOutput& o = outputs[static_cast<std::size_t>(out)];
-      if (o.actuating && !opt.allow_actuation && is_actuation_frame(f)) {
+      if (o.actuating && !opt.allow_actuation && actuation_kind(f, opt.guard) != nullptr) {
         if (st.withheld_first.size() < ReplayStats::kWithheldListed) {
           char line[canlog::kMaxLineChars];
           const std::size_t n = canlog::format_candump_line(line, rec.time_ns, rec.iface, f);
           st.withheld_first.push_back({rec.line, std::string(line, n - 1), o.spec});
         }
         ++st.withheld;
-        ++st.withheld_by_id[f.id];
+        ++st.withheld_by_id[f.extended ? (f.id | kExtendedKeyBit) : f.id];
         continue;
       }
 

@@ -23,9 +23,26 @@ struct IdFilter {
 };
 [[nodiscard]] bool parse_filter(const std::string& text, IdFilter& out);
 
-// Frames that make motors move or re-arm them (hal/protocol/wmr.dbc): MotorCommandR/L, EStopReset.
+// The replay guard: which drives a real bus may carry (wmr-replay --driver-profile; default: any).
+enum class GuardProfile : std::uint8_t { kAny, kNative, kVesc, kCia402 };
+[[nodiscard]] bool parse_guard_profile(const std::string& text, GuardProfile& out);
+
+// What a frame can do to a drive of the profile (move it, re-arm it or reconfigure it), as a name for the
+// withheld list; nullptr if nothing (telemetry, statuses, poses, EStop). Per profile:
+//   native (hal/protocol/wmr.dbc): MotorCommandR/L 0x201/0x202, EStopReset 0x002.
+//   vesc (29-bit id = packet << 8 | controller id; packet ids of the VESC firmware, vedderb/bldc
+//     datatypes.h CAN_PACKET_ID): every packet except what a VESC sends (STATUS 9, STATUS_2..5 14/15/16/27,
+//     STATUS_6 58, PONG 18): SET_DUTY, SET_CURRENT, ..., configuration writes, buffer commands, SHUTDOWN.
+//   cia402 (CiA 301 predefined connection set, node n = 1..127): NMT 0x000, SYNC 0x080 (it makes
+//     synchronous RPDOs act), RPDO1-4 0x200/0x300/0x400/0x500 + n, SDO requests 0x600 + n, NMT error
+//     control (heartbeat) 0x700 + n (a forged one keeps a dead master's drive enabled), LSS master 0x7E5.
+// kAny: the union of the three.
+[[nodiscard]] const char* actuation_kind(const hal::CanFrame& f, GuardProfile p);
+// The previous interface: native-or-any is kAny.
 [[nodiscard]] bool is_actuation_frame(const hal::CanFrame& f);
-[[nodiscard]] const char* actuation_name(std::uint32_t id);
+// withheld_by_id keys: the id, with kExtendedKeyBit for a 29-bit one.
+inline constexpr std::uint32_t kExtendedKeyBit = 0x80000000U;
+[[nodiscard]] const char* actuation_name(std::uint32_t key, GuardProfile p = GuardProfile::kAny);
 
 struct ReplayOptions {
   bool ignore_timestamps = false;  // send back to back
@@ -37,6 +54,7 @@ struct ReplayOptions {
   std::vector<IdFilter> filters;   // non-empty: only matching frames
   std::vector<IdFilter> excludes;  // matching frames are not sent
   bool allow_actuation = false;    // send actuation frames to actuating outputs too
+  GuardProfile guard = GuardProfile::kAny;  // whose actuation frames are withheld
   std::int64_t start_lead_ns = 20'000'000;  // first deadline this long after the start
   // --loop: a pass lasts at least this long (wall clock), so a one-frame or one-timestamp log repeated
   // forever sends kMinPassPeriodNs apart instead of spinning.

@@ -1,5 +1,5 @@
 // wmr-replay: plays a candump -L log onto a bus.
-//   wmr-replay LOG [IN=OUT ...] [--bus SPEC] [--ignore-timestamps] [--speed F] [--loop N]
+//   wmr-replay LOG [OUT=IN ...] [--bus SPEC] [--ignore-timestamps] [--speed F] [--loop N]
 //              [--skip-gaps S] [--filter ID[:MASK]]... [--exclude ID[:MASK]]... [--allow-actuation]
 //              [--lenient] [--verbose] [--quiet]
 // Timing: every frame has an absolute deadline on CLOCK_MONOTONIC,
@@ -7,14 +7,14 @@
 // and the sender sleeps with clock_nanosleep(TIMER_ABSTIME) until it: no error accumulates over long
 // logs. --skip-gaps S shortens every gap longer than S seconds to S. --loop N plays the log N times
 // (0 = forever), each pass starting right after the previous one's last frame.
-// Interface mapping: IN=OUT sends the frames recorded on interface IN to bus OUT (a bus spec, or a
-// bare SocketCAN interface name). With mappings, frames of unmapped interfaces go to --bus if given,
+// Interface mapping: canplayer's OUT=IN sends the frames recorded on interface IN to bus OUT (a bus spec,
+// or a bare SocketCAN interface name). With mappings, frames of unmapped interfaces go to --bus if given,
 // else they are not sent (like canplayer).
 // Regression replay: `wmr-replay --through-firmware LOG` (through_firmware.hpp) runs the recorded inputs
 // through firmware/runtime's FirmwareCycle and compares its outputs with the recorded ones.
-// Safety: MotorCommand (0x201/0x202) and EStopReset (0x002) frames, the ones that make motors move,
-// are withheld from buses that may reach real drivers (socketcan:) unless --allow-actuation is given;
-// what was withheld is printed.
+// Safety: every frame that can move, re-arm or reconfigure a drive of the --driver-profile (default: of
+// any profile; replay_core.hpp actuation_kind()) is withheld from buses that may reach real drivers
+// (socketcan:) unless --allow-actuation is given; what was withheld is printed.
 #include <signal.h>
 #include <sched.h>
 #include <sys/mman.h>
@@ -29,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "hal/can/bus_factory.hpp"
 #include "hal/util/strict_number.hpp"
 #include "tools/canlog/bus_open.hpp"
 #include "tools/canlog/canlog.hpp"
@@ -81,13 +82,15 @@ struct Options {
   bool dry_run = false;  // open no bus: report what would be sent and withheld
   bool realtime = true;  // SCHED_FIFO + mlockall when permitted (best effort)
   std::vector<std::string> firmware_args;  // --set KEY=VALUE etc. for --through-firmware
+  std::string driver_profile;              // --driver-profile as given
 };
 
 [[noreturn]] void usage(int rc) {
   std::fprintf(rc == 0 ? stdout : stderr,
-               "usage: wmr-replay LOG [OUT=IN | IN=OUT ...] [--bus SPEC] [--ignore-timestamps] [--speed F]\n"
+               "usage: wmr-replay LOG [OUT=IN ...] [--bus SPEC] [--ignore-timestamps] [--speed F]\n"
                "                  [--loop N] [--skip-gaps S] [--filter ID[:MASK]]... [--exclude ID[:MASK]]...\n"
-               "                  [--allow-actuation] [--dry-run] [--no-rt] [--lenient] [--verbose] [--quiet]\n"
+               "                  [--allow-actuation] [--driver-profile P] [--dry-run] [--no-rt] [--lenient] [--verbose]\n"
+               "                  [--quiet]\n"
                "       wmr-replay --through-firmware LOG [--scenario fig3|s1|s2] [--controller sofbc|ofbc] [--nu X]\n"
                "                  [--mode lockstep|realtime] [--pose-stale N] [--no-telemetry] [--first-cycle K]\n"
                "                  [--driver-profile native|vesc|cia402] [--vesc-ids R,L] [--cia402-nodes R,L]\n"
@@ -98,10 +101,9 @@ struct Options {
                "    Feeds the recorded pose/driver frames into the firmware's cycle (k from the Sync counters) and\n"
                "    compares its MotorCommand/telemetry frames with the recorded ones; exit 0 identical, 1 diverged.\n"
                "  SPEC: %s.\n"
-               "  Mappings: canplayer's OUT=IN (`vcan0=can0`: frames logged on can0 are sent to vcan0) and IN=OUT\n"
-               "  are both accepted: a side that is a SPEC (has ':', or 'loopback') is the output; of two bare\n"
-               "  names the one the log contains is the input (the other a SocketCAN interface). Both or neither\n"
-               "  in the log: refused (exit 2) with both readings; write the output as a SPEC to say which.\n"
+               "  Mappings: canplayer's OUT=IN: `vcan2=can0` sends the frames logged on can0 to vcan2; OUT is a\n"
+               "  SPEC (`udp=can0`: the UDP bus) or a SocketCAN interface. With mappings, frames of an interface\n"
+               "  without one are skipped (counted); without any, every frame goes to --bus SPEC.\n"
                "  canplayer options: -I LOG, -l N|i (= --loop N, 'i' endless), -t (= --ignore-timestamps),\n"
                "  -g MS (wake-up grid, MS in [0, %llu]: a frame is sent on the first MS-multiple at or after its\n"
                "  time; default 0 = exact deadlines), -s S (a gap longer than S s is skipped: the next frame goes\n"
@@ -110,7 +112,10 @@ struct Options {
                "  1 ms). --speed F in [%g, %g]. --skip-gaps S shortens gaps > S s to S s, S in [0, %g].\n"
                "  --through-firmware: --nu X in [%g, %g], --pose-stale N in [1, %ld], --first-cycle K in [0, %lld],\n"
                "  --set GAIN=V with V in [%g, %g].\n"
-               "  MotorCommand/EStopReset frames are withheld from socketcan: buses unless --allow-actuation.\n"
+               "  Frames that move or reconfigure a drive are withheld from socketcan: buses unless --allow-actuation\n"
+               "  (--driver-profile native|vesc|cia402|any, default any: native MotorCommand/EStopReset; VESC\n"
+               "  commands (every packet but its statuses); CANopen NMT, SYNC, RPDOs, SDO requests, heartbeats,\n"
+               "  LSS) and listed.\n"
                "  --no-rt: no SCHED_FIFO (else best effort, under RLIMIT_RTTIME). Exit 0 ok, 1 error, 2 usage.\n",
                canlog::bus_spec_help(), kMaxGapMs, kMaxLoops, kMinSpeed, kMaxSpeed, kMaxSkipGapsS, replay::kMinNu, replay::kMaxNu,
                replay::kMaxPoseStale, replay::kMaxFirstCycle, replay::kMinGain, replay::kMaxGain);
@@ -197,7 +202,7 @@ Options parse_args(int argc, char** argv) {
     else if (a == "--first-cycle") o.firmware_args.push_back("first_cycle=" + val());
     else if (a == "--no-telemetry") o.firmware_args.push_back("telemetry=0");
     else if (a == "--mode") o.firmware_args.push_back("mode=" + val());
-    else if (a == "--driver-profile") o.firmware_args.push_back("driver_profile=" + val());
+    else if (a == "--driver-profile") o.driver_profile = val();
     else if (a == "--vesc-ids") o.firmware_args.push_back("vesc_ids=" + val());
     else if (a == "--cia402-nodes") o.firmware_args.push_back("cia402_nodes=" + val());
     else if (a == "--cia402-torque-per-volt") o.firmware_args.push_back("cia402_torque_per_volt=" + val());
@@ -213,80 +218,54 @@ Options parse_args(int argc, char** argv) {
     } else {
       const std::size_t eq = a.find('=');
       if (eq == std::string::npos || eq == 0 || eq + 1 == a.size()) {
-        std::fprintf(stderr, "wmr-replay: bad interface mapping '%s' (expected IN=OUT)\n", a.c_str());
+        std::fprintf(stderr, "wmr-replay: bad interface mapping '%s' (expected OUT=IN, e.g. vcan2=can0)\n", a.c_str());
         usage(2);
       }
       o.maps.emplace_back(a.substr(0, eq), a.substr(eq + 1));  // order resolved by resolve_maps()
     }
   }
+  if (!o.driver_profile.empty()) {
+    if (o.through_firmware) {
+      o.firmware_args.push_back("driver_profile=" + o.driver_profile);  // the profile run (checked below)
+    } else if (!replay::parse_guard_profile(o.driver_profile, o.replay.guard)) {
+      // Replay onto a bus: whose actuation frames the guard withholds.
+      std::fprintf(stderr, "wmr-replay: --driver-profile: '%s' is not native, vesc, cia402 or any\n",
+                   o.driver_profile.c_str());
+      std::exit(2);
+    }
+  }
   if (!o.firmware_args.empty() && !replay::check_settings(o.firmware_args)) std::exit(2);
   if (o.log_path.empty()) usage(2);
   if (!o.through_firmware && o.bus_spec.empty() && o.maps.empty()) {
-    std::fprintf(stderr, "wmr-replay: give --bus SPEC or IN=OUT mappings\n");
+    std::fprintf(stderr, "wmr-replay: give --bus SPEC or OUT=IN mappings\n");
     usage(2);
   }
   return o;
 }
 
-bool is_spec(const std::string& s) { return s.find(':') != std::string::npos || s == "loopback"; }
+bool is_spec(const std::string& s) { return s.find(':') != std::string::npos; }
 
-// Interface mappings A=B in either order: can-utils' canplayer writes OUT=IN (`vcan0=can0`: frames logged
-// on can0 go to vcan0), older wmr-replay IN=OUT. A side that is a bus spec (has ':' or is "loopback") is
-// the output. Two bare names are resolved against the interfaces the log really contains: the one in the
-// log is the input. Both or neither in the log is ambiguous: exit 2 with both readings.
-void resolve_maps(std::vector<std::pair<std::string, std::string>>& maps, canlog::LogReader& reader) {
-  std::vector<std::string> log_ifaces;
-  bool scanned = false;
-  std::string scan_error;  // the log's first error, if the scan for interface names met one
-  for (auto& [a, b] : maps) {
-    std::string in;
-    std::string out;
-    if (is_spec(b) && !is_spec(a)) {
-      in = a, out = b;
-    } else if (is_spec(a) && !is_spec(b)) {
-      in = b, out = a;
-    } else if (is_spec(a) && is_spec(b)) {
-      std::fprintf(stderr, "wmr-replay: mapping '%s=%s' names two buses: one side must be a log interface\n",
-                   a.c_str(), b.c_str());
+// Interface assignments as canplayer's (can-utils canplayer.c, print_usage(): "<write-if>=<log-if>", e.g.
+// "vcan2=can0  (send frames received from can0 on vcan2)"): the left side is the output, the right side an
+// interface name of the log. The output is a bus spec (hal::kBusSpecHelp: `udp`, `udp:GROUP`, `loopback`,
+// `can0`, `socketcan:IFACE`) or, as canplayer takes any network interface, a bare interface name
+// (socketcan). With assignments, frames of an interface without one are skipped (canplayer: get_txidx()
+// finds none and, assignments given, nothing is sent). A right side that is a bus spec is the IN=OUT order
+// of older wmr-replay versions: refused with the canplayer spelling.
+void resolve_maps(std::vector<std::pair<std::string, std::string>>& maps) {
+  for (auto& [out, in] : maps) {
+    if (is_spec(in)) {
+      std::fprintf(stderr,
+                   "wmr-replay: mapping '%s=%s': the right side is a log interface, not a bus; the order is "
+                   "canplayer's OUT=IN ('%s=%s' sends the frames logged on %s to %s)\n",
+                   out.c_str(), in.c_str(), in.c_str(), out.c_str(), out.c_str(), in.c_str());
       std::exit(2);
-    } else {
-      if (!scanned) {
-        canlog::LogRecord rec;
-        while (reader.next(rec)) {
-          if (std::find(log_ifaces.begin(), log_ifaces.end(), rec.iface) == log_ifaces.end()) {
-            log_ifaces.emplace_back(rec.iface);
-          }
-        }
-        if (reader.failed()) scan_error = reader.error_message();
-        reader.rewind();
-        scanned = true;
-      }
-      const auto in_log = [&](const std::string& n) {
-        return std::find(log_ifaces.begin(), log_ifaces.end(), n) != log_ifaces.end();
-      };
-      if (in_log(b) && !in_log(a)) {
-        in = b, out = a;  // can-utils order OUT=IN
-      } else if (in_log(a) && !in_log(b)) {
-        in = a, out = b;  // IN=OUT
-      } else if (!scan_error.empty()) {
-        // Cannot be resolved from the frames before the error: the error is the news.
-        std::fprintf(stderr, "wmr-replay: %s\n", scan_error.c_str());
-        std::exit(1);
-      } else {
-        std::string seen;
-        for (const std::string& n : log_ifaces) seen += (seen.empty() ? "" : ", ") + n;
-        std::fprintf(stderr,
-                     "wmr-replay: ambiguous mapping '%s=%s' (interfaces in the log: %s): it reads as 'logged on %s "
-                     "-> %s' (canplayer's OUT=IN) or 'logged on %s -> %s' (IN=OUT); give the output as a bus spec "
-                     "to say which: 'socketcan:%s=%s' or '%s=socketcan:%s'\n",
-                     a.c_str(), b.c_str(), seen.empty() ? "none" : seen.c_str(), b.c_str(), a.c_str(), a.c_str(),
-                     b.c_str(), a.c_str(), b.c_str(), a.c_str(), b.c_str());
-        std::exit(2);
-      }
     }
-    if (!is_spec(out)) out = "socketcan:" + out;
-    a = in;
-    b = out;
+    wmr::hal::BusSpec parsed;
+    const bool parses = wmr::hal::parse_bus_spec(out, parsed) == wmr::hal::OpenStatus::kOk;
+    if (!is_spec(out) && (!parses || parsed.kind == wmr::hal::BusKind::kSocketCan)) {
+      out = "socketcan:" + out;  // a bare name: a SocketCAN interface, as canplayer's write-if
+    }
   }
 }
 
@@ -304,7 +283,7 @@ int main(int argc, char** argv) {
     return 1;
   }
 
-  resolve_maps(opt.maps, reader);
+  resolve_maps(opt.maps);
 
   // Every distinct output bus is opened once.
   std::vector<std::unique_ptr<canlog::HostBus>> owned;
@@ -326,7 +305,7 @@ int main(int argc, char** argv) {
   };
   const int default_out = opt.bus_spec.empty() ? -1 : output_for_spec(opt.bus_spec);
   std::vector<replay::Route> routes;
-  for (const auto& [in, out] : opt.maps) routes.push_back({in, output_for_spec(out)});
+  for (const auto& [out, in] : opt.maps) routes.push_back({in, output_for_spec(out)});
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;
@@ -385,8 +364,10 @@ int main(int argc, char** argv) {
   if (st.withheld != 0) {
     std::fprintf(stderr, "wmr-replay: WITHHELD %llu actuation frames from real-bus outputs:",
                  static_cast<unsigned long long>(st.withheld));
-    for (const auto& [id, n] : st.withheld_by_id) {
-      std::fprintf(stderr, " %s 0x%03X x%llu", replay::actuation_name(id), id, static_cast<unsigned long long>(n));
+    for (const auto& [key, n] : st.withheld_by_id) {
+      const bool ext = (key & replay::kExtendedKeyBit) != 0U;
+      std::fprintf(stderr, ext ? " %s 0x%08X x%llu" : " %s 0x%03X x%llu", replay::actuation_name(key, opt.replay.guard),
+                   key & ~replay::kExtendedKeyBit, static_cast<unsigned long long>(n));
     }
     std::fprintf(stderr, "; pass --allow-actuation to send them (motors will move)\n");
   }
