@@ -1,6 +1,7 @@
 # Recording and replay: log formats (unit, label replay), third-party readers, bus round trips, fuzzing.
 wmr_add_gtest(wmr_test_canlog LABELS replay SOURCES test_canlog.cpp LIBS wmr_canlog)
 wmr_add_gtest(wmr_test_replay_core LABELS replay SOURCES test_replay_core.cpp LIBS wmr_replay_core)
+wmr_add_gtest(wmr_test_candump_filter LABELS replay SOURCES test_candump_filter.cpp LIBS wmr_canlog)
 
 # The script-driven checks below run the tools directly on the host (python, can-utils, tshark, netns):
 # not in a cross build (the GoogleTest suites above run there under the emulator).

@@ -226,7 +226,9 @@ def check_candump(args):
     import re
     log = os.path.join(args.work, "mixed.log")
     frames = ["123#01", "124#02", "00000123#03", "00000456#04", "456#05", "123#R", "7FF#06"]
-    passes = ["123#01", "00000123#03", "00000456#04", "123#R"]  # candump: 123:7FF matches EFF and RTR too
+    # candump: 123:7FF matches EFF and RTR too; 00000456:1FFFFFFF (EFF added to the id only, the mask has no
+    # EFF bit) matches the standard 0x456 too.
+    passes = ["123#01", "00000123#03", "00000456#04", "456#05", "123#R"]
     with open(log, "w") as f:
         for k, fr in enumerate(frames):
             f.write(f"(0000000001.{k * 1000:06d}) can0 {fr}\n")
@@ -253,7 +255,7 @@ def check_candump(args):
         raise SystemExit(f"-l should write one candump-YYYY-MM-DD_HHMMSS.log, found {os.listdir(rec_dir)}")
     path = os.path.join(rec_dir, names[0])
     stats = read_stats(path + ".stats")
-    if stats["stop"] != "idle-timeout" or stats["iface"] != "vcan1" or int(stats["filtered"]) != 3:
+    if stats["stop"] != "idle-timeout" or stats["iface"] != "vcan1" or int(stats["filtered"]) != 2:
         raise SystemExit(f"stats: stop={stats['stop']} iface={stats['iface']} filtered={stats['filtered']}")
     got = [fr for _, fr in read_log(path)]
     if got != passes:
@@ -262,7 +264,7 @@ def check_candump(args):
     msgs = list(can.LogReader(path))
     seen = [(m.arbitration_id, m.is_extended_id, m.is_remote_frame, m.channel) for m in msgs]
     want = [(0x123, False, False, "vcan1"), (0x123, True, False, "vcan1"), (0x456, True, False, "vcan1"),
-            (0x123, False, True, "vcan1")]
+            (0x456, False, False, "vcan1"), (0x123, False, True, "vcan1")]
     if seen != want:
         raise SystemExit(f"python-can reads {seen}, expected {want}")
     if shutil.which("log2long"):

@@ -42,6 +42,7 @@
 #include "tools/canlog/bus_open.hpp"
 #include "tools/canlog/canlog.hpp"
 #include "tools/canlog/realtime.hpp"
+#include "tools/record/candump_filter.hpp"
 
 namespace {
 
@@ -190,50 +191,11 @@ class FrameRing {
   std::size_t high_water_ = 0;  // receiver-side only
 };
 
-// candump's filter syntax (can-utils candump.c): ID:MASK passes frames with (can_id & MASK) == (ID & MASK),
-// ID~MASK the others; can_id carries the EFF/RTR flags (0x80000000 / 0x40000000) like SocketCAN's, and an
-// ID and MASK of 8 hex digits each are 29-bit (the EFF flag is added to both). A frame is recorded when any
-// filter passes it; error frames are not subject to id filters (always recorded).
-struct CandumpFilter {
-  std::uint32_t id = 0;
-  std::uint32_t mask = 0;
-  bool invert = false;
-  [[nodiscard]] bool passes(std::uint32_t can_id) const { return ((can_id & mask) == (id & mask)) != invert; }
-};
-
-bool parse_hex32(const std::string& t, std::uint32_t& out) {
-  if (t.empty() || t.size() > 8) return false;
-  std::uint32_t v = 0;
-  for (const char c : t) {
-    int d = -1;
-    if (c >= '0' && c <= '9') d = c - '0';
-    else if (c >= 'a' && c <= 'f') d = c - 'a' + 10;
-    else if (c >= 'A' && c <= 'F') d = c - 'A' + 10;
-    if (d < 0) return false;
-    v = (v << 4U) | static_cast<std::uint32_t>(d);
-  }
-  out = v;
-  return true;
-}
-
-bool parse_candump_filter(const std::string& text, CandumpFilter& f) {
-  const std::size_t sep = text.find_first_of(":~");
-  if (sep == std::string::npos) return false;
-  const std::string id = text.substr(0, sep);
-  const std::string mask = text.substr(sep + 1);
-  if (!parse_hex32(id, f.id) || !parse_hex32(mask, f.mask)) return false;
-  f.invert = text[sep] == '~';
-  if (id.size() == 8 && mask.size() == 8) {
-    f.id |= canlog::kEffFlag;
-    f.mask |= canlog::kEffFlag;
-  }
-  f.mask &= ~canlog::kErrFlag;
-  return true;
-}
+using wmr::tools::record::CandumpFilterSet;
 
 struct Options {
   std::string bus_spec;
-  std::vector<CandumpFilter> filters;  // empty: every frame
+  CandumpFilterSet filters;  // candump's semantics (candump_filter.hpp); none given: every frame
   std::int64_t idle_timeout_ns = 0;     // -T: stop after this long without a frame (0: never)
   std::string candump_path;
   std::string pcap_path;
@@ -257,9 +219,10 @@ struct Options {
                "  -l             candump -l: the log is candump-YYYY-MM-DD_HHMMSS.log (local time) here\n"
                "  --iface NAME   interface name on every log line (default: the SocketCAN interface; udp0 for\n"
                "                 the UDP bus, lo0 for loopback), 1..%zu characters (what can-utils reads)\n"
-               "  FILTER         candump's ID:MASK (pass when can_id & MASK == ID & MASK) or ID~MASK (the\n"
-               "                 others), hex; can_id has the EFF 80000000 / RTR 40000000 flags, 8-digit ID and MASK\n"
-               "                 are 29-bit. Any passing filter records the frame; error frames are always recorded.\n"
+               "  FILTER         candump's ID:MASK (pass when can_id & MASK == ID & MASK), ID~MASK (the others),\n"
+               "                 j (all filters must pass, else any), #ERRMASK (error classes recorded; default all),\n"
+               "                 hex; can_id has the EFF 80000000 / RTR 40000000 flags; an 8-digit ID is 29-bit\n"
+               "                 (EFF added to ID, not to MASK), as candump.\n"
                "  -T MS          stop after MS ms without a (passing) frame, MS in [1, %llu] (candump -T)\n"
                "  --count N, -n N  stop after N frames, N in [1, %llu] (default: no limit)\n"
                "  --duration S   stop after S seconds, S in [%g, %g] (default: no limit)\n"
@@ -304,13 +267,11 @@ Options parse_args(int argc, char** argv) {
       o.idle_timeout_ns = static_cast<std::int64_t>(num_u(1, kMaxIdleMs)) * 1'000'000;
     } else if (a == "--filter") {
       const std::string v = val();
-      CandumpFilter f;
-      if (!parse_candump_filter(v, f)) {
-        std::fprintf(stderr, "wmr-record: --filter: '%s' is not ID:MASK or ID~MASK (hex, at most 8 digits each)\n",
-                     v.c_str());
+      if (!wmr::tools::record::add_candump_filter(v, o.filters)) {
+        std::fprintf(stderr, "wmr-record: --filter: '%s' is not ID:MASK, ID~MASK, j or #ERRMASK (hex, at most 8 "
+                     "digits each)\n", v.c_str());
         std::exit(2);
       }
-      o.filters.push_back(f);
     } else if (a == "-l") o.auto_name = true;
     else if (a == "--duration") {
       const std::string v = val();
@@ -329,13 +290,11 @@ Options parse_args(int argc, char** argv) {
       while (start != std::string::npos) {
         const std::size_t next = a.find(',', start + 1);
         const std::string ft = a.substr(start + 1, next == std::string::npos ? std::string::npos : next - start - 1);
-        CandumpFilter f;
-        if (!parse_candump_filter(ft, f)) {
-          std::fprintf(stderr, "wmr-record: filter '%s' in '%s' is not ID:MASK or ID~MASK (hex)\n", ft.c_str(),
-                       a.c_str());
+        if (!wmr::tools::record::add_candump_filter(ft, o.filters)) {
+          std::fprintf(stderr, "wmr-record: filter '%s' in '%s' is not ID:MASK, ID~MASK, j or #ERRMASK (hex)\n",
+                       ft.c_str(), a.c_str());
           std::exit(2);
         }
-        o.filters.push_back(f);
         start = next;
       }
     } else {
@@ -493,10 +452,9 @@ int main(int argc, char** argv) {
     // One receive result: filtered, queued (or dropped on a full ring) and counted. False: stop receiving
     // (--count reached, or the bus is down).
     auto take = [&](wmr::hal::ReceiveResult r) {
-      if (r == wmr::hal::ReceiveResult::kOk && !opt.filters.empty() && !f.error) {
+      if (r == wmr::hal::ReceiveResult::kOk) {
         const std::uint32_t cid = canlog::socketcan_id(f);
-        if (std::none_of(opt.filters.begin(), opt.filters.end(),
-                         [cid](const CandumpFilter& x) { return x.passes(cid); })) {
+        if (!opt.filters.passes(cid)) {
           sh->filtered.store(++filtered, std::memory_order_relaxed);
           return true;  // like a kernel filter: not received (candump -T counts only what passes)
         }
