@@ -123,6 +123,18 @@ def main():
     p = run([a.replay, bad, "vcan5=can0", "--dry-run", "-t"])
     expect(p.returncode == 1 and f"{bad}:3: bad data" in p.stderr and "1 frames would be sent" in p.stderr,
            "a mapped replay plays up to a bad line, as without mappings")
+    # Timestamps with 10 fraction digits: python-can's reader (float()) takes them; so does wmr-replay, to
+    # the same microsecond.
+    ten = os.path.join(a.work, "ten.log")
+    with open(ten, "w") as f:
+        f.write("(1700000000.1234567891) can0 123#01\n(1700000000.5000000001) can0 124#02\n")
+    p = run([a.replay, ten, "--bus", "loopback", "--dry-run", "-t", "-v"])
+    import can
+    ours = [float(l.split()[0].strip("()")) for l in p.stdout.splitlines() if l.startswith("(")]
+    theirs = [m.timestamp for m in can.LogReader(ten)]
+    expect(p.returncode == 0 and "2 frames would be sent" in p.stderr and len(ours) == len(theirs) == 2
+           and all(abs(x - y) <= 1e-6 for x, y in zip(ours, theirs)),
+           f"10-digit fractions: ours {ours}, python-can {theirs}")
     # canplayer's options: -I LOG, -l N|i, -t, -v.
     p = run([a.replay, "-I", two, "--bus", "loopback", "--dry-run", "-t", "-l", "3"])
     expect(p.returncode == 0 and "6 frames would be sent" in p.stderr, "-I LOG -l 3 plays three passes")

@@ -102,13 +102,20 @@ TEST(CandumpParse, RoundTripRandom) {
   }
 }
 
-// Nine fraction digits are accepted and keep nanoseconds; other widths are an error.
+// Any fraction width that python-can's reader takes (float()): nanoseconds from the first nine digits,
+// shorter ones padded, digits below 1 ns dropped; none, or more than 18, is an error.
 TEST(CandumpParse, FractionWidths) {
   canlog::LogRecord rec;
   ASSERT_EQ(canlog::parse_candump_line("(1.123456789) can0 123#", rec), canlog::ParseError::kOk);
   EXPECT_EQ(rec.time_ns, 1'123'456'789);
-  EXPECT_EQ(canlog::parse_candump_line("(1.1234567) can0 123#", rec), canlog::ParseError::kBadTimestamp);
-  EXPECT_EQ(canlog::parse_candump_line("(1.123) can0 123#", rec), canlog::ParseError::kBadTimestamp);
+  ASSERT_EQ(canlog::parse_candump_line("(1700000000.1234567891) can0 123#", rec), canlog::ParseError::kOk);
+  EXPECT_EQ(rec.time_ns, 1'700'000'000'123'456'789);  // 10 digits, as python-can reads them
+  ASSERT_EQ(canlog::parse_candump_line("(1.1234567) can0 123#", rec), canlog::ParseError::kOk);
+  EXPECT_EQ(rec.time_ns, 1'123'456'700);
+  ASSERT_EQ(canlog::parse_candump_line("(1.123) can0 123#", rec), canlog::ParseError::kOk);
+  EXPECT_EQ(rec.time_ns, 1'123'000'000);
+  EXPECT_EQ(canlog::parse_candump_line("(1.) can0 123#", rec), canlog::ParseError::kBadTimestamp);
+  EXPECT_EQ(canlog::parse_candump_line("(1.1234567890123456789) can0 123#", rec), canlog::ParseError::kBadTimestamp);
 }
 
 // Data with '.' separators, lowercase hex, CR line ends and a trailing direction marker parse.

@@ -17,6 +17,11 @@ constexpr char kHexUpper[] = "0123456789ABCDEF";
 constexpr std::int64_t kNsPerS = 1'000'000'000;
 constexpr std::int64_t kNsPerUs = 1'000;
 constexpr int kSecondsDigits = 10;   // candump: %010lu
+// Fraction digits: python-can's reader takes the timestamp with float(), so any width is a valid log; ours
+// keeps nanoseconds (the first 9 digits, shorter ones right-padded; digits below 1 ns are dropped) and
+// bounds the width (a line is short: kMaxLineChars).
+constexpr std::size_t kMaxFractionDigits = 18;
+constexpr std::size_t kNsDigits = 9;
 constexpr std::size_t kMaxSecondsDigits = 19;  // fits int64 nanoseconds only up to ~9.2e9 s; checked below
 
 // 0..15 for a hex digit (either case), 0xFF otherwise: one table load per character.
@@ -113,14 +118,14 @@ ParseError parse_candump_line(std::string_view line, LogRecord& out) {
   std::uint64_t frac = 0;
   const char* f0 = p;
   while (p < end && *p >= '0' && *p <= '9') {
-    frac = frac * 10U + static_cast<std::uint64_t>(*p - '0');
+    if (static_cast<std::size_t>(p - f0) < kNsDigits) frac = frac * 10U + static_cast<std::uint64_t>(*p - '0');
     ++p;
-    if (p - f0 > 9) return ParseError::kBadTimestamp;
+    if (static_cast<std::size_t>(p - f0) > kMaxFractionDigits) return ParseError::kBadTimestamp;
   }
   nsec_digits = static_cast<std::size_t>(p - f0);
-  if ((nsec_digits != 6 && nsec_digits != 9) || p == end || *p != ')') return ParseError::kBadTimestamp;
+  if (nsec_digits == 0 || p == end || *p != ')') return ParseError::kBadTimestamp;
   ++p;
-  if (nsec_digits == 6) frac *= static_cast<std::uint64_t>(kNsPerUs);
+  for (std::size_t d = nsec_digits; d < kNsDigits; ++d) frac *= 10U;
   out.time_ns = static_cast<std::int64_t>(sec) * kNsPerS + static_cast<std::int64_t>(frac);
 
   // IFACE
