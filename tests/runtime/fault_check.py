@@ -69,6 +69,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import json_strict  # noqa: E402
 
 GROUP, PORT = "239.74.163.2", 43113
+CYCLES = [100000]  # lockstep-firmware-stop's run length (--cycles)
 BUS = "udp:%s" % GROUP
 DT = 0.02
 WATCHDOG_S = 0.1
@@ -101,6 +102,11 @@ class Procs:
                     pass
                 p.kill()
                 p.wait()
+
+
+def wait_progress(p, paths, what):
+    """Waits for p to exit, bounded by progress (any of `paths` growing: hil_check.wait_progress)."""
+    return hil_check.wait_progress(p, paths, what)
 
 
 def wait(p, timeout, what):
@@ -523,13 +529,17 @@ def case_realtime_emulator_stop(bins, work, procs):
 
 
 def case_lockstep_firmware_stop(bins, work, procs):
-    # 100,000 cycles: ~3 s of lockstep idle, long enough for the three stops after the first 100 rows.
-    tf, opts = 2000, ["--lockstep-timeout-ms", "200", "--max-lockstep-timeouts", "3"]
+    # 100,000 cycles (--cycles): ~3 s of lockstep idle, long enough for the three stops after the first 100 rows.
+    tf, opts = CYCLES[0] * DT, ["--lockstep-timeout-ms", "200", "--max-lockstep-timeouts", "3"]
     ref = os.path.join(work, "undisturbed")
     os.makedirs(ref, exist_ok=True)
+    # Bounded by progress (the logs growing), not by a wall time: with 3 CPU hogs a fixed 60 s did 14,780
+    # of the 100,000 cycles and reported a hang.
+    ref_logs = [os.path.join(ref, "firmware.csv"), os.path.join(ref, "plant.csv")]
     emu = procs.start(emu_cmd(bins, ref, "lockstep", tf))
-    rc, _, err = wait(procs.start(fw_cmd(bins, ref, "lockstep", tf, opts)), 60, "wmr-firmware (undisturbed)")
-    if rc != 0 or wait(emu, 30, "wmr-emulator (undisturbed)")[0] != 0:
+    rc, _, err = wait_progress(procs.start(fw_cmd(bins, ref, "lockstep", tf, opts)), ref_logs,
+                               "wmr-firmware (undisturbed)")
+    if rc != 0 or wait_progress(emu, ref_logs[1:], "wmr-emulator (undisturbed)")[0] != 0:
         fail("the undisturbed run failed: %s" % err)
     emu = procs.start(emu_cmd(bins, work, "lockstep", tf))
     fw = procs.start(fw_cmd(bins, work, "lockstep", tf, opts))
@@ -541,14 +551,15 @@ def case_lockstep_firmware_stop(bins, work, procs):
         time.sleep(0.6)
         fw.send_signal(signal.SIGCONT)
         time.sleep(0.2)
-    rc, out, err = wait(fw, 60, "wmr-firmware")
+    logs = [os.path.join(work, "firmware.csv"), os.path.join(work, "plant.csv")]
+    rc, out, err = wait_progress(fw, logs, "wmr-firmware")
     print(out.strip().splitlines()[-1] if out.strip() else "")
     if rc != 0:
         fail("wmr-firmware exited %d after the stops, expected 0\n%s" % (rc, err))
-    if wait(emu, 30, "wmr-emulator")[0] != 0:
+    if wait_progress(emu, logs[1:], "wmr-emulator")[0] != 0:
         fail("the emulator failed")
     st = read_json(os.path.join(work, "stats.json"))
-    if st["lockstep_timeouts"] != 0 or st["cycles_run"] != int(round(tf / 0.02)):
+    if st["lockstep_timeouts"] != 0 or st["cycles_run"] != CYCLES[0]:
         fail("stats: %d lockstep timeouts (the answers were queued), %d cycles" % (st["lockstep_timeouts"], st["cycles_run"]))
     a = [r for r in hil_check.merge(bins, work)]
     b = [r for r in hil_check.merge(bins, ref)]
@@ -745,8 +756,9 @@ def fingerprint_pair(bins, work, procs, cycles, emu_extra=(), fw_extra=()):
     tf = cycles * DT
     emu = procs.start(emu_cmd(bins, work, "lockstep", tf, ["--stats", stats] + list(emu_extra)))
     fw = procs.start(fw_cmd(bins, work, "lockstep", tf, fw_extra))
-    rc, out, err = wait(fw, 120, "wmr-firmware")
-    erc, eout, eerr = wait(emu, 120, "wmr-emulator")
+    logs = [os.path.join(work, "firmware.csv"), os.path.join(work, "plant.csv")]
+    rc, out, err = wait_progress(fw, logs, "wmr-firmware")
+    erc, eout, eerr = wait_progress(emu, logs[1:], "wmr-emulator")
     if rc != 0 or erc != 0:
         fail("exit codes firmware %d, emulator %d\n%s\n%s" % (rc, erc, err, eerr))
     return json_strict.load(os.path.join(work, "stats.json")), json_strict.load(stats), eout + eerr
@@ -818,7 +830,9 @@ def main():
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--work", required=True)
     ap.add_argument("--firmware-bin", help="another wmr-firmware (e.g. an older build, for a before/after)")
+    ap.add_argument("--cycles", type=int, default=100000, help="lockstep-firmware-stop: cycles of each run")
     a = ap.parse_args()
+    CYCLES[0] = a.cycles
     hil_check.setup_netns()
     bins = hil_check.Bins(a.bin_dir, fw=a.firmware_bin)
     bins.bin_dir = a.bin_dir

@@ -96,6 +96,49 @@ class Bins:
                 fail("missing program " + b)
 
 
+# Fault and HIL checks are bounded by progress, not by a wall time sized for an idle machine: a process is
+# hung when none of its output files grew for STALL_S seconds (the firmware's and the emulator's logs are
+# flushed every second of cycle / plant time, i.e. far more often than that even on a loaded machine);
+# WALL_LIMIT_S is only a back-stop for a process that keeps writing forever.
+STALL_S = 60.0
+WALL_LIMIT_S = 1800.0
+
+
+def wait_progress(proc, paths, what, stall_s=STALL_S, wall_s=WALL_LIMIT_S):
+    """Waits for proc to exit while any of `paths` keeps growing; returns (returncode, stdout, stderr).
+    Output pipes are drained by threads (a full pipe must not pass for a hang)."""
+    import threading
+    chunks = {"out": [], "err": []}
+
+    def drain(stream, key):
+        if stream is not None:
+            for line in stream:
+                chunks[key].append(line)
+
+    threads = [threading.Thread(target=drain, args=(proc.stdout, "out"), daemon=True),
+               threading.Thread(target=drain, args=(proc.stderr, "err"), daemon=True)]
+    for t in threads:
+        t.start()
+    t0 = time.monotonic()
+    last_sizes, last_change = None, t0
+    while proc.poll() is None:
+        now = time.monotonic()
+        sizes = [os.path.getsize(p) if os.path.exists(p) else -1 for p in paths]
+        if sizes != last_sizes:
+            last_sizes, last_change = sizes, now
+        if now - last_change > stall_s or now - t0 > wall_s:
+            proc.kill()
+            proc.wait()
+            for t in threads:
+                t.join(timeout=5)
+            fail("%s made no progress for %.0f s (%s; %.0f s in all): a hang\nstdout: %s\nstderr: %s" % (
+                what, now - last_change, ", ".join(paths), now - t0, "".join(chunks["out"]), "".join(chunks["err"])))
+        time.sleep(0.1)
+    for t in threads:
+        t.join(timeout=30)
+    return proc.returncode, "".join(chunks["out"]), "".join(chunks["err"])
+
+
 def run_pair(bins, work, mode, scenario, tf, emu_extra=(), fw_extra=(), emu_tf=None, hostile=None):
     """Starts the emulator, then the firmware; returns (wall seconds, firmware stats dict)."""
     plant = os.path.join(work, "plant.csv")
@@ -126,13 +169,10 @@ def run_pair(bins, work, mode, scenario, tf, emu_extra=(), fw_extra=(), emu_tf=N
             fail("the hostile node did not start: %s%s" % (first, hostile_proc.communicate()[0]))
         print(first.rstrip())
     emu = subprocess.Popen(emu_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    fw = subprocess.run(fw_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
-    try:
-        emu_out, _ = emu.communicate(timeout=60)
-    except subprocess.TimeoutExpired:
-        emu.kill()
-        emu_out, _ = emu.communicate()
-        fail("emulator did not finish:\n" + emu_out)
+    fw_proc = subprocess.Popen(fw_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    rc, fw_out, _ = wait_progress(fw_proc, [fwlog, plant], "wmr-firmware")
+    fw = subprocess.CompletedProcess(fw_cmd, rc, fw_out, None)
+    _, emu_out, _ = wait_progress(emu, [plant], "wmr-emulator")
     wall = time.monotonic() - t0
     print(fw.stdout.strip())
     print(emu_out.strip())
