@@ -119,6 +119,12 @@ add_test(NAME wmr_replay_cli
           --replay $<TARGET_FILE:wmr-replay> --work ${CMAKE_CURRENT_BINARY_DIR}/cli)
 set_tests_properties(wmr_replay_cli PROPERTIES LABELS replay TIMEOUT 120)
 
+# pcap input as tshark/dumpcap and others write it: pcapng (made by editcap), host byte order ids.
+add_test(NAME wmr_canlog_pcap_formats
+  COMMAND ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/pcap_formats_check.py --canlog $<TARGET_FILE:wmr-canlog>
+          --replay $<TARGET_FILE:wmr-replay> --work ${CMAKE_CURRENT_BINARY_DIR}/pcap_formats)
+set_tests_properties(wmr_canlog_pcap_formats PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 120)
+
 # Two outputs of one program on one file (path, symbolic or hard link, two spellings): refused, exit 2.
 if(TARGET wmr-firmware AND TARGET wmr-emulator)
   add_test(NAME wmr_same_file_outputs

@@ -675,10 +675,18 @@ void PcapWriter::write(std::int64_t time_ns, const hal::CanFrame& frame) {
 // ---- PcapReader -------------------------------------------------------------------------------------
 namespace {
 constexpr std::uint32_t kPcapMagicMicro = 0xA1B2C3D4U;
+constexpr std::uint32_t kPcapngShb = 0x0A0D0D0AU;             // pcapng Section Header Block type (palindrome)
+constexpr std::uint32_t kPcapngByteOrderMagic = 0x1A2B3C4DU;
+constexpr std::uint32_t kPcapngMaxBlock = 1U << 20;            // larger is corrupt for a CAN capture
 std::uint32_t get_u32(const unsigned char* p, bool swap) {
   std::uint32_t v = 0;
   std::memcpy(&v, p, 4);
   return swap ? __builtin_bswap32(v) : v;
+}
+std::uint32_t get_u16(const unsigned char* p, bool swap) {
+  std::uint16_t v = 0;
+  std::memcpy(&v, p, 2);
+  return swap ? __builtin_bswap16(v) : v;
 }
 }  // namespace
 
@@ -699,7 +707,7 @@ bool PcapReader::looks_like_pcap(const std::string& path) {
   std::fclose(f);
   if (!got) return false;
   const std::uint32_t v = get_u32(m, false);
-  for (std::uint32_t magic : {kPcapMagicMicro, PcapWriter::kMagicNanoseconds}) {
+  for (std::uint32_t magic : {kPcapMagicMicro, PcapWriter::kMagicNanoseconds, kPcapngShb}) {
     if (v == magic || v == __builtin_bswap32(magic)) return true;
   }
   return false;
@@ -710,6 +718,26 @@ bool PcapReader::open(const std::string& path) {
   f_ = std::fopen(path.c_str(), "rb");
   if (f_ == nullptr) return fail(std::string("cannot open: ") + std::strerror(errno));
   (void)std::setvbuf(f_, nullptr, _IOFBF, std::size_t{1} << 20);  // 1 MiB reads
+  unsigned char shb[12];
+  if (std::fread(shb, 1, sizeof shb, f_) == sizeof shb && get_u32(shb, false) == kPcapngShb) {
+    // pcapng (IETF draft-ietf-opsawg-pcapng): Section Header Block = type, total length, byte-order magic
+    // 0x1A2B3C4D (in the writer's order), version, section length, options, total length.
+    pcapng_ = true;
+    const std::uint32_t bom = get_u32(shb + 8, false);
+    if (bom == kPcapngByteOrderMagic) {
+      swap_ = false;
+    } else if (bom == __builtin_bswap32(kPcapngByteOrderMagic)) {
+      swap_ = true;
+    } else {
+      return fail("pcapng: bad byte-order magic in the section header");
+    }
+    const std::uint32_t total = get_u32(shb + 4, swap_);
+    if (total < 28 || total % 4 != 0 || total > kPcapngMaxBlock) return fail("pcapng: bad section header length");
+    if (std::fseek(f_, static_cast<long>(total), SEEK_SET) != 0) return fail("pcapng: truncated section header");
+    offset_ = total;
+    return true;
+  }
+  if (std::fseek(f_, 0, SEEK_SET) != 0) return fail("cannot seek");
   unsigned char h[24];
   if (std::fread(h, 1, sizeof h, f_) != sizeof h) return fail("not a pcap file (shorter than its 24-byte header)");
   const std::uint32_t magic = get_u32(h, false);
@@ -718,7 +746,7 @@ bool PcapReader::open(const std::string& path) {
   } else if (magic == __builtin_bswap32(kPcapMagicMicro) || magic == __builtin_bswap32(PcapWriter::kMagicNanoseconds)) {
     swap_ = true;
   } else {
-    return fail("not a pcap file (bad magic number; pcapng is not supported)");
+    return fail("not a pcap or pcapng file (bad magic number)");
   }
   nanos_ = get_u32(h, swap_) == PcapWriter::kMagicNanoseconds;
   const std::uint32_t link = get_u32(h + 20, swap_) & 0xFFFFU;
@@ -729,8 +757,117 @@ bool PcapReader::open(const std::string& path) {
   return true;
 }
 
+bool PcapReader::decode_record(const unsigned char* r, std::uint32_t caplen, std::uint32_t len,
+                               const std::string& where, hal::CanFrame& out) {
+  if (caplen != len || caplen < 8) return fail(where + "cut-off or short CAN record (" + std::to_string(caplen) + " bytes)");
+  std::uint32_t id = (std::uint32_t{r[0]} << 24U) | (std::uint32_t{r[1]} << 16U) | (std::uint32_t{r[2]} << 8U) | r[3];
+  // What SocketCAN can deliver: a 29-bit id (EFF), an 11-bit id (bits 11-28 clear) or an error frame (ERR,
+  // no EFF, its class bits below bit 12). Anything else is an id the writer put in its host (little-endian)
+  // order: read swapped when that reading is one of these.
+  constexpr std::uint32_t kErrClassBits = 0x00000FFFU;
+  const auto plausible = [](std::uint32_t v) {
+    if ((v & kErrFlag) != 0) return (v & kEffFlag) == 0 && (v & hal::CanFrame::kExtIdMask & ~kErrClassBits) == 0;
+    if ((v & kEffFlag) != 0) return true;
+    return (v & hal::CanFrame::kExtIdMask & ~hal::CanFrame::kStdIdMask) == 0;
+  };
+  if (!plausible(id) && plausible(__builtin_bswap32(id))) {
+    id = __builtin_bswap32(id);
+    ++byte_swapped_;
+  }
+  const std::uint8_t dlc = r[4];
+  if (caplen > PcapWriter::kRecordBytes || (r[5] & 0x04U) != 0) {  // CANFD_FDF, or a CAN FD sized record
+    return fail(where + "unsupported (CAN FD)");
+  }
+  if (dlc > hal::CanFrame::kMaxDlc) return fail(where + "data length " + std::to_string(dlc) + " > 8");
+  hal::CanFrame f{};
+  f.error = (id & kErrFlag) != 0;
+  f.extended = !f.error && (id & kEffFlag) != 0;
+  f.rtr = !f.error && (id & kRtrFlag) != 0;
+  f.id = f.error ? (id & hal::CanFrame::kExtIdMask) : (id & (f.extended ? hal::CanFrame::kExtIdMask : hal::CanFrame::kStdIdMask));
+  f.dlc = dlc;
+  const std::size_t have = caplen > 8 ? caplen - 8 : 0;
+  if (!f.rtr || f.error) {
+    if (have < dlc) return fail(where + "record shorter than its data length");
+    std::memcpy(f.data.data(), r + 8, dlc);
+  }
+  out = f;
+  return true;
+}
+
+// pcapng blocks: Interface Description (1: link type, if_tsresol option 9), Enhanced Packet (6); every
+// other block (name resolution, statistics, a further section header, custom) is skipped by its length.
+bool PcapReader::next_pcapng(hal::CanFrame& out, std::int64_t& time_ns) {
+  constexpr std::uint32_t kIdb = 1, kEpb = 6;
+  for (;;) {
+    unsigned char bh[8];
+    const std::string where = "block at byte " + std::to_string(offset_) + ": ";
+    const std::size_t got = std::fread(bh, 1, sizeof bh, f_);
+    if (got == 0) {
+      if (std::ferror(f_) != 0) return fail(where + "read error");
+      return false;  // clean end
+    }
+    if (got != sizeof bh) return fail(where + "truncated block header");
+    const std::uint32_t type = get_u32(bh, swap_);
+    const std::uint32_t total = get_u32(bh + 4, swap_);
+    if (total < 12 || total % 4 != 0 || total > kPcapngMaxBlock) return fail(where + "bad block length " + std::to_string(total));
+    if (type == kPcapngShb) return fail(where + "a second section (not supported)");
+    const std::uint32_t body_len = total - 12;
+    if (type != kIdb && type != kEpb) {
+      if (std::fseek(f_, static_cast<long>(body_len + 4), SEEK_CUR) != 0) return fail(where + "truncated block");
+      offset_ += total;
+      continue;
+    }
+    std::vector<unsigned char> body(body_len + 4);
+    if (std::fread(body.data(), 1, body.size(), f_) != body.size()) return fail(where + "truncated block");
+    offset_ += total;
+    if (get_u32(body.data() + body_len, swap_) != total) return fail(where + "block lengths differ");
+    if (type == kIdb) {
+      if (body_len < 8) return fail(where + "short interface description");
+      const std::uint32_t link = get_u32(body.data(), swap_) & 0xFFFFU;
+      if (link != PcapWriter::kLinkTypeCanSocketCan) {
+        return fail(where + "interface " + std::to_string(ifaces_.size()) + ": link type " + std::to_string(link) +
+                    ", expected 227 (LINKTYPE_CAN_SOCKETCAN)");
+      }
+      std::uint64_t unit_ns = 1000;  // default if_tsresol 6: microseconds
+      std::size_t o = 8;
+      while (o + 4 <= body_len) {
+        const std::uint32_t code = get_u16(body.data() + o, swap_);
+        const std::uint32_t olen = get_u16(body.data() + o + 2, swap_);
+        if (code == 0) break;  // opt_endofopt
+        if (o + 4 + olen > body_len) return fail(where + "interface option beyond the block");
+        if (code == 9 && olen >= 1) {  // if_tsresol: 10^-v (bit 7 clear) or 2^-v
+          const unsigned v = body[o + 4];
+          if ((v & 0x80U) != 0U || v > 9) return fail(where + "if_tsresol " + std::to_string(v) + " not supported");
+          unit_ns = 1;
+          for (unsigned d = v; d < 9; ++d) unit_ns *= 10U;
+        }
+        o += 4 + ((olen + 3U) & ~3U);
+      }
+      ifaces_.emplace_back(link, unit_ns);
+      continue;
+    }
+    // Enhanced Packet Block: interface id, timestamp high/low (in the interface's units), caplen, len, data.
+    if (body_len < 20) return fail(where + "short packet block");
+    const std::uint32_t ifc = get_u32(body.data(), swap_);
+    if (ifc >= ifaces_.size()) return fail(where + "packet of an undeclared interface " + std::to_string(ifc));
+    const std::uint64_t ts = (std::uint64_t{get_u32(body.data() + 4, swap_)} << 32U) | get_u32(body.data() + 8, swap_);
+    const std::uint32_t caplen = get_u32(body.data() + 12, swap_);
+    const std::uint32_t len = get_u32(body.data() + 16, swap_);
+    if (caplen > body_len - 20) return fail(where + "packet beyond its block");
+    hal::CanFrame f{};
+    const std::string rec_where = "record " + std::to_string(records_ + 1) + " (" + where.substr(0, where.size() - 2) + "): ";
+    if (!decode_record(body.data() + 20, caplen, len, rec_where, f)) return false;
+    time_ns = static_cast<std::int64_t>(ts * ifaces_[ifc].second);
+    f.timestamp_ns = time_ns;
+    out = f;
+    ++records_;
+    return true;
+  }
+}
+
 bool PcapReader::next(hal::CanFrame& out, std::int64_t& time_ns) {
   if (f_ == nullptr || failed()) return false;
+  if (pcapng_) return next_pcapng(out, time_ns);
   constexpr std::size_t kRecHeader = 16;
   constexpr std::uint32_t kMaxCaplen = 256;  // a CAN FD record is 72 bytes; larger is corrupt
   unsigned char h[kRecHeader];
@@ -749,24 +886,8 @@ bool PcapReader::next(hal::CanFrame& out, std::int64_t& time_ns) {
   unsigned char r[kMaxCaplen];
   if (std::fread(r, 1, caplen, f_) != caplen) return fail(where + "truncated record");
   offset_ += kRecHeader + caplen;
-  if (caplen != len || caplen < 8) return fail(where + "cut-off or short CAN record (" + std::to_string(caplen) + " bytes)");
-  const std::uint32_t id = (std::uint32_t{r[0]} << 24U) | (std::uint32_t{r[1]} << 16U) | (std::uint32_t{r[2]} << 8U) | r[3];
-  const std::uint8_t dlc = r[4];
-  if (caplen > PcapWriter::kRecordBytes || (r[5] & 0x04U) != 0) {  // CANFD_FDF, or a CAN FD sized record
-    return fail(where + "unsupported (CAN FD)");
-  }
-  if (dlc > hal::CanFrame::kMaxDlc) return fail(where + "data length " + std::to_string(dlc) + " > 8");
   hal::CanFrame f{};
-  f.error = (id & kErrFlag) != 0;
-  f.extended = !f.error && (id & kEffFlag) != 0;
-  f.rtr = !f.error && (id & kRtrFlag) != 0;
-  f.id = f.error ? (id & hal::CanFrame::kExtIdMask) : (id & (f.extended ? hal::CanFrame::kExtIdMask : hal::CanFrame::kStdIdMask));
-  f.dlc = dlc;
-  const std::size_t have = caplen > 8 ? caplen - 8 : 0;
-  if (!f.rtr || f.error) {
-    if (have < dlc) return fail(where + "record shorter than its data length");
-    std::memcpy(f.data.data(), r + 8, dlc);
-  }
+  if (!decode_record(r, caplen, len, where, f)) return false;
   time_ns = static_cast<std::int64_t>(sec) * kNsPerS + static_cast<std::int64_t>(nanos_ ? frac : frac * 1000ULL);
   f.timestamp_ns = time_ns;
   out = f;

@@ -17,6 +17,8 @@
 #include <cstdint>
 #include <cstdio>
 #include <string>
+#include <utility>
+#include <vector>
 #include <string_view>
 
 #include "hal/can/can_frame.hpp"
@@ -246,14 +248,29 @@ class PcapReader {
   [[nodiscard]] bool failed() const { return !error_.empty(); }
   [[nodiscard]] const std::string& error() const { return error_; }
   [[nodiscard]] std::uint64_t frames_read() const { return records_; }
-  // True when the first 4 bytes of the file are a pcap magic number (either precision, either order).
+  // True when the first 4 bytes of the file are a pcap magic number (either precision, either order) or a
+  // pcapng Section Header Block (tshark's and dumpcap's default format).
   [[nodiscard]] static bool looks_like_pcap(const std::string& path);
+  // pcapng (else classic pcap).
+  [[nodiscard]] bool is_pcapng() const { return pcapng_; }
+  // Records whose CAN id was in host (little-endian) byte order: LINKTYPE_CAN_SOCKETCAN's id is big-endian,
+  // but some writers used the host's order; a big-endian reading that SocketCAN cannot deliver (a standard
+  // id with bits 11-28 set, an error frame with EFF or id bits) while the little-endian one is valid is read
+  // swapped (what tshark's can.byte_swap preference does by hand).
+  [[nodiscard]] std::uint64_t byte_swapped_ids() const { return byte_swapped_; }
 
  private:
   bool fail(const std::string& why);
+  bool next_pcapng(hal::CanFrame& out, std::int64_t& time_ns);
+  bool decode_record(const unsigned char* r, std::uint32_t caplen, std::uint32_t len, const std::string& where,
+                     hal::CanFrame& out);
   std::FILE* f_ = nullptr;
   bool swap_ = false;
   bool nanos_ = false;
+  bool pcapng_ = false;
+  std::uint64_t byte_swapped_ = 0;
+  // pcapng: per interface (IDB order) the link type and the timestamp unit in ns (if_tsresol).
+  std::vector<std::pair<std::uint32_t, std::uint64_t>> ifaces_;
   std::uint64_t records_ = 0;
   std::uint64_t offset_ = 0;
   std::string path_;

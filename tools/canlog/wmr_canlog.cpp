@@ -61,6 +61,12 @@ int convert(const std::string& in, const std::string& out, const std::string& if
     std::int64_t t = 0;
     while (!w.failed() && r.next(f, t)) w.write(t, iface, f);
     const bool closed = w.close();
+    if (r.byte_swapped_ids() != 0) {
+      std::fprintf(stderr,
+                   "wmr-canlog: warning: %s: %llu CAN ids were in host (little-endian) byte order, not the "
+                   "big-endian of LINKTYPE_CAN_SOCKETCAN; read swapped (tshark: can.byte_swap)\n",
+                   in.c_str(), static_cast<unsigned long long>(r.byte_swapped_ids()));
+    }
     if (r.failed()) std::fprintf(stderr, "wmr-canlog: %s\n", r.error().c_str());
     if (!closed || w.failed()) std::fprintf(stderr, "wmr-canlog: %s\n", w.error().c_str());
     const bool ok = !r.failed() && closed && !w.failed();

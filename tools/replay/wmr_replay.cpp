@@ -273,6 +273,11 @@ void resolve_maps(std::vector<std::pair<std::string, std::string>>& maps) {
 
 int main(int argc, char** argv) {
   Options opt = parse_args(argc, argv);
+  if (canlog::PcapReader::looks_like_pcap(opt.log_path)) {  // pcap or pcapng (tshark's default): binary
+    std::fprintf(stderr, "wmr-replay: %s is a pcap/pcapng capture, not a candump -L log: convert it first "
+                 "(wmr-canlog convert %s OUT.log)\n", opt.log_path.c_str(), opt.log_path.c_str());
+    return 1;
+  }
   if (opt.through_firmware) {
     return replay::run_through_firmware(opt.log_path, opt.firmware_args, opt.lenient);
   }
