@@ -14,10 +14,11 @@ enum class OpenStatus : std::uint8_t {
   kSocketError,     // socket() failed for another reason
   kConfigError,     // setsockopt()/fcntl() failed
   kBindError,       // bind() failed
-  kJoinError,       // IP_ADD_MEMBERSHIP failed (no multicast route?)
+  kJoinError,       // IP_ADD_MEMBERSHIP / IPV6_JOIN_GROUP failed (no multicast route?)
   kHubFull,         // loopback: every endpoint slot of the hub is taken
   kAlreadyOpen,
   kNoHub,           // loopback: no LoopbackHub given (BusOptions::hub)
+  kConnectError,    // UDP: connect() of the sending socket to the group failed (no route to send to it)
 };
 
 [[nodiscard]] constexpr const char* to_string(OpenStatus s) {
@@ -31,10 +32,14 @@ enum class OpenStatus : std::uint8_t {
     case OpenStatus::kSocketError: return "socket() failed";
     case OpenStatus::kConfigError: return "socket configuration failed";
     case OpenStatus::kBindError: return "bind() failed";
-    case OpenStatus::kJoinError: return "joining the multicast group failed";
+    case OpenStatus::kJoinError:
+      return "setsockopt(IP_ADD_MEMBERSHIP) failed: cannot join the multicast group (no multicast route? "
+             "ip route add 224.0.0.0/4 dev lo)";
     case OpenStatus::kHubFull: return "loopback hub has no free endpoint";
     case OpenStatus::kAlreadyOpen: return "already open";
     case OpenStatus::kNoHub: return "loopback bus without an in-process hub";
+    case OpenStatus::kConnectError:
+      return "connect() of the sending socket to the multicast group failed (joined, but no route to send to it)";
   }
   return "unknown";
 }

@@ -187,7 +187,7 @@ OpenStatus UdpMulticastBus::open(const UdpMulticastConfig& config) {
     return fail(OpenStatus::kConfigError);
   }
   if (connect(tx_fd_, &group.sa, group_len) != 0) {
-    return fail(OpenStatus::kJoinError);  // no route to the group (ENETUNREACH)
+    return fail(OpenStatus::kConnectError);  // no route to send to the group (ENETUNREACH, a policy rule)
   }
   socklen_t len = sizeof tx_local_;
   if (getsockname(tx_fd_, &tx_local_.sa, &len) != 0) return fail(OpenStatus::kConfigError);

@@ -125,6 +125,12 @@ add_test(NAME wmr_canlog_pcap_formats
           --replay $<TARGET_FILE:wmr-replay> --work ${CMAKE_CURRENT_BINARY_DIR}/pcap_formats)
 set_tests_properties(wmr_canlog_pcap_formats PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 120)
 
+# The UDP bus's open error names the failing call (IP_ADD_MEMBERSHIP or connect()), in a private netns.
+add_test(NAME wmr_udp_open_error
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/in_netns.sh ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/udp_open_error_check.py
+          --record $<TARGET_FILE:wmr-record> --work ${CMAKE_CURRENT_BINARY_DIR}/udp_open_error)
+set_tests_properties(wmr_udp_open_error PROPERTIES LABELS "replay;fault" SKIP_RETURN_CODE 77 TIMEOUT 120)
+
 # Two outputs of one program on one file (path, symbolic or hard link, two spellings): refused, exit 2.
 if(TARGET wmr-firmware AND TARGET wmr-emulator)
   add_test(NAME wmr_same_file_outputs
