@@ -64,6 +64,9 @@ if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND 
     set(fault_cases lockstep-emulator-kill lockstep-emulator-stop lockstep-sigint realtime-sigint
         realtime-firmware-kill realtime-firmware-stop realtime-flood realtime-emulator-kill realtime-emulator-stop
         lockstep-firmware-kill lockstep-firmware-stop lockstep-signals closed-stdout fingerprint)
+    if(TARGET wmr-replay)
+      list(APPEND fault_cases realtime-missed-replay)
+    endif()
     foreach(case ${fault_cases})
       add_test(NAME runtime_fault_${case}
         COMMAND ${WMR_UNSHARE} -n /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/fault_check.py ${case}
@@ -75,6 +78,9 @@ if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND 
                          runtime_fault_realtime-firmware-stop runtime_fault_realtime-flood
                          runtime_fault_realtime-emulator-kill runtime_fault_realtime-emulator-stop
                          PROPERTIES RUN_SERIAL TRUE)
+    if(TARGET wmr-replay)
+      set_tests_properties(runtime_fault_realtime-missed-replay PROPERTIES LABELS "hil;fault;replay" RUN_SERIAL TRUE)
+    endif()
   endif()
   # Fault cases (label fault): a hostile node on the bus, a driver that applies something else.
   foreach(case junk-flood applied-mismatch)

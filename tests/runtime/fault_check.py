@@ -48,6 +48,11 @@ CASE:
                           (200/s): the emulator warns of nothing, keeps the firmware's as the last seen one and
                           counts the spoofs; --driver-profile vesc on both sides: no warning; the cia402
                           emulator warns once when the firmware runs another configuration.
+  realtime-missed-replay  real time, recorded by wmr-record from before the start; the firmware stopped (SIGSTOP)
+                          for 0.15 s and 0.07 s: its stats count the missed cycles, and wmr-replay --through-firmware
+                          --mode realtime reproduces the recording frame for frame; the same log cut to begin at
+                          a later cycle is reported NOT REPRODUCIBLE (the state before it is not in the log), not
+                          as a divergence.
 """
 import argparse
 import csv
@@ -806,6 +811,55 @@ def case_fingerprint(bins, work, procs):
     print("OK")
 
 
+
+# ---- a real-time recording with missed cycles, replayed through the firmware ------------------------------
+
+def case_realtime_missed_replay(bins, work, procs):
+    record = os.path.join(bins.bin_dir, "tools", "record", "wmr-record")
+    replay = os.path.join(bins.bin_dir, "tools", "replay", "wmr-replay")
+    log = os.path.join(work, "rec.log")
+    rec = procs.start([record, "--bus", BUS, "--candump", log, "--quiet"])
+    time.sleep(0.5)  # the recorder is up before the firmware's first frame
+    emu = procs.start(emu_cmd(bins, work, "realtime", 6))
+    fw = procs.start(fw_cmd(bins, work, "realtime", 4))
+    wait_rows(os.path.join(work, "firmware.csv"), 50)
+    for pause_s in (0.15, 0.07):  # 7-8 and 3-4 periods at 50 Hz: missed cycles
+        fw.send_signal(signal.SIGSTOP)
+        time.sleep(pause_s)
+        fw.send_signal(signal.SIGCONT)
+        time.sleep(0.5)
+    rc, out, err = wait(fw, 60, "wmr-firmware")
+    if rc != 0:
+        fail("wmr-firmware exited %d\n%s" % (rc, err))
+    wait(emu, 60, "wmr-emulator")
+    time.sleep(0.3)
+    rec.send_signal(signal.SIGINT)
+    wait(rec, 30, "wmr-record")
+    st = json_strict.load(os.path.join(work, "stats.json"))
+    if st["missed_cycles"] < 2:
+        fail("only %d missed cycles: the stops did not make the loop miss any" % st["missed_cycles"])
+    r = subprocess.run([replay, "--through-firmware", log, "--scenario", "fig3", "--mode", "realtime"],
+                       capture_output=True, text=True, timeout=300)
+    print(r.stdout.strip())
+    if r.returncode != 0 or not r.stdout.startswith("identical:"):
+        fail("the real-time recording with %d missed cycles did not replay: exit %d\n%s%s" % (
+            st["missed_cycles"], r.returncode, r.stdout, r.stderr))
+    print("missed cycles %d (firmware stats); the replay through the firmware is identical" % st["missed_cycles"])
+    # The same log from a later cycle on: not reproducible, and said so.
+    with open(log) as f:
+        lines = f.readlines()
+    starts = [i for i, l in enumerate(lines) if " 080#" in l]
+    cut = os.path.join(work, "from_later.log")
+    with open(cut, "w") as f:
+        f.writelines(lines[starts[60]:])
+    r = subprocess.run([replay, "--through-firmware", cut, "--scenario", "fig3", "--mode", "realtime"],
+                       capture_output=True, text=True, timeout=300)
+    print(r.stdout.strip())
+    if r.returncode != 1 or not r.stdout.startswith("NOT REPRODUCIBLE") or "DIVERGENCE" in r.stdout:
+        fail("a log starting after the firmware's start: exit %d\n%s" % (r.returncode, r.stdout))
+    print("OK")
+
+
 CASES = {
     "lockstep-emulator-kill": case_lockstep_emulator_kill,
     "lockstep-emulator-stop": case_lockstep_emulator_stop,
@@ -821,6 +875,7 @@ CASES = {
     "lockstep-signals": case_lockstep_signals,
     "closed-stdout": case_closed_stdout,
     "fingerprint": case_fingerprint,
+    "realtime-missed-replay": case_realtime_missed_replay,
 }
 
 

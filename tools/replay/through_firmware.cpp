@@ -236,6 +236,20 @@ struct Trial {
   std::size_t n = 0;
 };
 
+// A log whose first cycle is not the firmware's cycle 0 (the recorder started after the firmware) cannot be
+// reproduced: the state the firmware built in the cycles before (observer, adaptive bounds, the supervisor's
+// counters and latches) is not in the log. Said as such when the first cycle already differs.
+bool explain_unreproducible(const Cycle& first, std::size_t identical_before, double period_s) {
+  if (identical_before != 0 || first.k == 0) return false;
+  std::printf("NOT REPRODUCIBLE: the recording starts at the firmware's cycle k=%llu (t = %.2f s, log line %zu), "
+              "not at its cycle 0: the state the firmware built in cycles 0-%llu (observer, adaptive bounds, "
+              "supervisor counters) is not in the log, so no replay can give the recorded frames bit for bit. "
+              "Start the recorder before the firmware and replay the whole log.\n",
+              static_cast<unsigned long long>(first.k), static_cast<double>(first.k) * period_s, first.line,
+              static_cast<unsigned long long>(first.k - 1));
+  return true;
+}
+
 // The first divergence of cycle cy: its frame, the recorded one and the firmware's, decoded.
 void print_divergence(const Cycle& cy, const Trial& t, double period_s) {
   const std::size_t j = t.matched;
@@ -655,6 +669,7 @@ int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtim
     }
     inputs_fed += p - from;
     if (!t.identical) {
+      if (explain_unreproducible(cycles.front(), static_cast<std::size_t>(&cy - cycles.data()), cc.period_s)) return 1;
       print_divergence(cy, t, cc.period_s);
       std::printf("%zu cycles identical before it (inputs of this cycle: %zu, answer %s).\n",
                   static_cast<std::size_t>(&cy - cycles.data()), in.size(), timed_out ? "incomplete" : "complete");
@@ -1093,6 +1108,7 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   if (i < cycles.size()) {
     const Cycle& cy = cycles[deepest];
     const Trial& t = deepest_trial;
+    if (explain_unreproducible(cycles.front(), deepest, cc.period_s)) return 1;
     print_divergence(cy, t, cc.period_s);
     std::printf("%zu cycles identical before it", deepest);
     if (s.realtime) {
