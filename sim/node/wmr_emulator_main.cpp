@@ -24,6 +24,8 @@
 #include "hal/can/bus_factory.hpp"
 #include "hal/can/spin_wait.hpp"
 #include "hal/clock/clock.hpp"
+#include "hal/util/exit_status.hpp"
+#include "hal/util/same_file.hpp"
 #include "hal/util/strict_number.hpp"
 #include "sim/config.hpp"
 #include "firmware/drivers/driver_options.hpp"
@@ -367,6 +369,28 @@ int main(int argc, char** argv) {
     eo.cia402.drive[0].gear_ratio = hc.robot.cia402_gear_ratio;
     eo.cia402.drive[1].gear_ratio = hc.robot.cia402_gear_ratio;
   }
+  // The flags that chose the drivers are part of the configuration this emulator runs: written back, so
+  // that its fingerprint (and --print-config) is the firmware's for the same flags.
+  if (cli_profile) {
+    const config::ConfigResult r = config::set_from_flag(hc.robot, "drivers.profile", drivers::to_string(eo.driver_profile));
+    if (!r.ok()) return sim::config_error("wmr-emulator", r.message);
+  }
+  if (cli_vesc_ids) {
+    hc.robot.vesc_right_id = eo.vesc.ids[0];
+    hc.robot.vesc_left_id = eo.vesc.ids[1];
+    (void)config::mark_flag(hc.robot, "drivers.vesc_right_id");
+    (void)config::mark_flag(hc.robot, "drivers.vesc_left_id");
+  }
+  if (cli_cia402_nodes) {
+    hc.robot.right_node_id = eo.cia402.drive[0].node_id;
+    hc.robot.left_node_id = eo.cia402.drive[1].node_id;
+    (void)config::mark_flag(hc.robot, "bus.right_node_id");
+    (void)config::mark_flag(hc.robot, "bus.left_node_id");
+  }
+  if (cli_cia402_gear) {
+    hc.robot.cia402_gear_ratio = eo.cia402.drive[0].gear_ratio;
+    (void)config::mark_flag(hc.robot, "drivers.cia402_gear_ratio");
+  }
   control::ControllerConfig controller_config;
   {
     const config::ConfigResult r = config::controller_config(hc.robot, controller_config);
@@ -405,6 +429,14 @@ int main(int argc, char** argv) {
   eo.steps = static_cast<std::uint64_t>(std::llround(run_s / eo.period_s));
   eo.duration_s = run_s;
 
+  {  // --log and --stats on one file (a path, a symbolic or hard link to it): refused before either is written
+    const util::OutputPath outs[] = {{"--log", log_path.c_str()}, {"--stats", stats_path.c_str()}};
+    char msg[2 * PATH_MAX + 128];
+    if (!util::distinct_outputs(outs, 2, msg, sizeof msg)) {
+      std::fprintf(stderr, "wmr-emulator: %s\n", msg);
+      return util::kExitUsage;
+    }
+  }
   static hal::BusStorage storage;
   hal::BusOptions bo;
   // VESC frames have 29-bit ids, which the native id filter does not pass: a vesc emulator receives all.

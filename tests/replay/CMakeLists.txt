@@ -1,6 +1,7 @@
 # Recording and replay: log formats (unit, label replay), third-party readers, bus round trips, fuzzing.
 wmr_add_gtest(wmr_test_canlog LABELS replay SOURCES test_canlog.cpp LIBS wmr_canlog)
 wmr_add_gtest(wmr_test_replay_core LABELS replay SOURCES test_replay_core.cpp LIBS wmr_replay_core)
+wmr_add_gtest(wmr_test_candump_filter LABELS replay SOURCES test_candump_filter.cpp LIBS wmr_canlog)
 
 # The script-driven checks below run the tools directly on the host (python, can-utils, tshark, netns):
 # not in a cross build (the GoogleTest suites above run there under the emulator).
@@ -117,6 +118,27 @@ add_test(NAME wmr_replay_cli
   COMMAND ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cli_check.py --record $<TARGET_FILE:wmr-record>
           --replay $<TARGET_FILE:wmr-replay> --work ${CMAKE_CURRENT_BINARY_DIR}/cli)
 set_tests_properties(wmr_replay_cli PROPERTIES LABELS replay TIMEOUT 120)
+
+# pcap input as tshark/dumpcap and others write it: pcapng (made by editcap), host byte order ids.
+add_test(NAME wmr_canlog_pcap_formats
+  COMMAND ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/pcap_formats_check.py --canlog $<TARGET_FILE:wmr-canlog>
+          --replay $<TARGET_FILE:wmr-replay> --work ${CMAKE_CURRENT_BINARY_DIR}/pcap_formats)
+set_tests_properties(wmr_canlog_pcap_formats PROPERTIES LABELS replay SKIP_RETURN_CODE 77 TIMEOUT 120)
+
+# The UDP bus's open error names the failing call (IP_ADD_MEMBERSHIP or connect()), in a private netns.
+add_test(NAME wmr_udp_open_error
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/in_netns.sh ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/udp_open_error_check.py
+          --record $<TARGET_FILE:wmr-record> --work ${CMAKE_CURRENT_BINARY_DIR}/udp_open_error)
+set_tests_properties(wmr_udp_open_error PROPERTIES LABELS "replay;fault" SKIP_RETURN_CODE 77 TIMEOUT 120)
+
+# Two outputs of one program on one file (path, symbolic or hard link, two spellings): refused, exit 2.
+if(TARGET wmr-firmware AND TARGET wmr-emulator)
+  add_test(NAME wmr_same_file_outputs
+    COMMAND ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/outputs_check.py --record $<TARGET_FILE:wmr-record>
+            --canlog $<TARGET_FILE:wmr-canlog> --firmware $<TARGET_FILE:wmr-firmware>
+            --emulator $<TARGET_FILE:wmr-emulator> --work ${CMAKE_CURRENT_BINARY_DIR}/same_file)
+  set_tests_properties(wmr_same_file_outputs PROPERTIES LABELS "replay;fault" TIMEOUT 120)
+endif()
 
 # Fault tests (issue 10): full disk, a bad second output, a log truncated while replayed, plain candump
 # input, --loop 0 pacing, the lockstep EStop cycle assignment of --through-firmware.

@@ -37,6 +37,22 @@ CASE:
                           counted, whenever the firmware drove its own pose_age was < 3, and the poses it
                           used were published a median and 90 % < 3 cycles + 100 ms before their cycle
                           (emulator's truth; before the fix: median 310 ms, max 710 ms).
+  lockstep-signals        lockstep, one run per signal SIGHUP, SIGQUIT, SIGUSR1, SIGUSR2, SIGALRM, SIGXCPU,
+                          SIGPIPE (kill) and SIGTERM after >= 100 logged cycles: each run ends with mode-off 0 V
+                          to both drivers on the bus (after the last Sync), a stats file that a strict JSON
+                          reader loads (signal N, final_off_sent 2), and exit 128+N (SIGTERM: 0).
+  closed-stdout           lockstep, stdout a pipe whose reader is gone: the first write raises SIGPIPE, which
+                          ends the run like the signals above (mode-off on the bus, stats, exit 141), not a
+                          silent death by SIGPIPE.
+  fingerprint             lockstep, ConfigFingerprint (0x382, no E2E): a third node floods spoofed fingerprints
+                          (200/s): the emulator warns of nothing, keeps the firmware's as the last seen one and
+                          counts the spoofs; --driver-profile vesc on both sides: no warning; the cia402
+                          emulator warns once when the firmware runs another configuration.
+  realtime-missed-replay  real time, recorded by wmr-record from before the start; the firmware stopped (SIGSTOP)
+                          for 0.15 s and 0.07 s: its stats count the missed cycles, and wmr-replay --through-firmware
+                          --mode realtime reproduces the recording frame for frame; the same log cut to begin at
+                          a later cycle is reported NOT REPRODUCIBLE (the state before it is not in the log), not
+                          as a divergence.
 """
 import argparse
 import csv
@@ -54,8 +70,11 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import hil_check  # noqa: E402  (setup_netns, Bins, read_csv)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+import json_strict  # noqa: E402
 
 GROUP, PORT = "239.74.163.2", 43113
+CYCLES = [100000]  # lockstep-firmware-stop's run length (--cycles)
 BUS = "udp:%s" % GROUP
 DT = 0.02
 WATCHDOG_S = 0.1
@@ -88,6 +107,11 @@ class Procs:
                     pass
                 p.kill()
                 p.wait()
+
+
+def wait_progress(p, paths, what):
+    """Waits for p to exit, bounded by progress (any of `paths` growing: hil_check.wait_progress)."""
+    return hil_check.wait_progress(p, paths, what)
 
 
 def wait(p, timeout, what):
@@ -158,7 +182,7 @@ class BusListener:
         self.sock.settimeout(0.05)
         self.frames = []
         self.stop_ev = threading.Event()
-        self.th = threading.Thread(target=self.run)
+        self.th = threading.Thread(target=self.run, daemon=True)  # a failed check must not hang on it
         self.th.start()
 
     def run(self):
@@ -510,13 +534,17 @@ def case_realtime_emulator_stop(bins, work, procs):
 
 
 def case_lockstep_firmware_stop(bins, work, procs):
-    # 100,000 cycles: ~3 s of lockstep idle, long enough for the three stops after the first 100 rows.
-    tf, opts = 2000, ["--lockstep-timeout-ms", "200", "--max-lockstep-timeouts", "3"]
+    # 100,000 cycles (--cycles): ~3 s of lockstep idle, long enough for the three stops after the first 100 rows.
+    tf, opts = CYCLES[0] * DT, ["--lockstep-timeout-ms", "200", "--max-lockstep-timeouts", "3"]
     ref = os.path.join(work, "undisturbed")
     os.makedirs(ref, exist_ok=True)
+    # Bounded by progress (the logs growing), not by a wall time: with 3 CPU hogs a fixed 60 s did 14,780
+    # of the 100,000 cycles and reported a hang.
+    ref_logs = [os.path.join(ref, "firmware.csv"), os.path.join(ref, "plant.csv")]
     emu = procs.start(emu_cmd(bins, ref, "lockstep", tf))
-    rc, _, err = wait(procs.start(fw_cmd(bins, ref, "lockstep", tf, opts)), 60, "wmr-firmware (undisturbed)")
-    if rc != 0 or wait(emu, 30, "wmr-emulator (undisturbed)")[0] != 0:
+    rc, _, err = wait_progress(procs.start(fw_cmd(bins, ref, "lockstep", tf, opts)), ref_logs,
+                               "wmr-firmware (undisturbed)")
+    if rc != 0 or wait_progress(emu, ref_logs[1:], "wmr-emulator (undisturbed)")[0] != 0:
         fail("the undisturbed run failed: %s" % err)
     emu = procs.start(emu_cmd(bins, work, "lockstep", tf))
     fw = procs.start(fw_cmd(bins, work, "lockstep", tf, opts))
@@ -528,14 +556,15 @@ def case_lockstep_firmware_stop(bins, work, procs):
         time.sleep(0.6)
         fw.send_signal(signal.SIGCONT)
         time.sleep(0.2)
-    rc, out, err = wait(fw, 60, "wmr-firmware")
+    logs = [os.path.join(work, "firmware.csv"), os.path.join(work, "plant.csv")]
+    rc, out, err = wait_progress(fw, logs, "wmr-firmware")
     print(out.strip().splitlines()[-1] if out.strip() else "")
     if rc != 0:
         fail("wmr-firmware exited %d after the stops, expected 0\n%s" % (rc, err))
-    if wait(emu, 30, "wmr-emulator")[0] != 0:
+    if wait_progress(emu, logs[1:], "wmr-emulator")[0] != 0:
         fail("the emulator failed")
     st = read_json(os.path.join(work, "stats.json"))
-    if st["lockstep_timeouts"] != 0 or st["cycles_run"] != int(round(tf / 0.02)):
+    if st["lockstep_timeouts"] != 0 or st["cycles_run"] != CYCLES[0]:
         fail("stats: %d lockstep timeouts (the answers were queued), %d cycles" % (st["lockstep_timeouts"], st["cycles_run"]))
     a = [r for r in hil_check.merge(bins, work)]
     b = [r for r in hil_check.merge(bins, ref)]
@@ -658,6 +687,179 @@ def case_realtime_flood(bins, work, procs):
     print("OK")
 
 
+# ---- every signal, a closed stdout ----------------------------------------------------------------------
+
+def signal_run(bins, work, procs, sig, expected_rc, stdout_fd=None):
+    """One lockstep pair; `sig` to the firmware after >= 100 logged cycles (None: stdout_fd is a pipe whose
+    reader is gone). Checks the bus, the stats file and the exit status."""
+    os.makedirs(work, exist_ok=True)
+    rec = BusListener()
+    emu = procs.start(emu_cmd(bins, work, "lockstep", 600))
+    cmd = fw_cmd(bins, work, "lockstep", 600)
+    if stdout_fd is None:
+        fw = procs.start(cmd)
+        wait_rows(os.path.join(work, "firmware.csv"), 100)
+        fw.send_signal(sig)
+        rc, out, err = wait(fw, 30, "wmr-firmware")
+    else:
+        print("+ " + " ".join(cmd) + "  (stdout: a pipe without a reader)")
+        fw = subprocess.Popen(cmd, stdout=stdout_fd, stderr=subprocess.PIPE, text=True)
+        procs.started.append(fw)
+        os.close(stdout_fd)
+        rc, out, err = wait(fw, 30, "wmr-firmware")
+    name = signal.Signals(sig).name
+    print("%s: exit %d; stderr: %s" % (name, rc, err.strip().splitlines()[-1] if err.strip() else ""))
+    if rc != expected_rc:
+        fail("%s: wmr-firmware exited %d, expected %d\n%s" % (name, rc, expected_rc, err))
+    st = json_strict.load(os.path.join(work, "stats.json"))
+    if st["signal"] != sig or st["final_off_sent"] != 2 or st["final_off_failed"] != 0 or st["result"] != "stopped":
+        fail("%s: stats signal %s, final_off_sent %s, final_off_failed %s, result %s" % (
+            name, st["signal"], st["final_off_sent"], st["final_off_failed"], st["result"]))
+    if sig != signal.SIGTERM and ("ended by signal %d" % sig) not in err:
+        fail("%s: no 'ended by signal' line on stderr" % name)
+    check_final_off(rec.stop(), name)
+    emu.kill()  # its giving up without Sync is lockstep-firmware-kill's case
+    emu.wait()
+    return st
+
+
+def case_lockstep_signals(bins, work, procs):
+    sigs = [signal.SIGHUP, signal.SIGQUIT, signal.SIGUSR1, signal.SIGUSR2, signal.SIGALRM, signal.SIGXCPU,
+            signal.SIGPIPE, signal.SIGTERM]
+    for sig in sigs:
+        st = signal_run(bins, os.path.join(work, signal.Signals(sig).name), procs, sig,
+                        0 if sig == signal.SIGTERM else 128 + sig)
+        print("%s: %d cycles, then mode-off on the bus, stats parsed" % (signal.Signals(sig).name, st["cycles_run"]))
+    print("OK")
+
+
+def case_closed_stdout(bins, work, procs):
+    r, w = os.pipe()
+    os.close(r)
+    signal_run(bins, work, procs, signal.SIGPIPE, 128 + signal.SIGPIPE, stdout_fd=w)
+    print("OK")
+
+
+
+# ---- ConfigFingerprint: spoofs, driver profiles -----------------------------------------------------------
+
+def spoof_fingerprints(stop, crc, counter):
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 1)
+    dgram = msgpack_frame(0x382, struct.pack("<IH", crc, 50))
+    n = 0
+    while not stop.is_set():
+        sock.sendto(dgram, (GROUP, PORT))
+        n += 1
+        time.sleep(0.005)
+    counter.append(n)
+
+
+def fingerprint_pair(bins, work, procs, cycles, emu_extra=(), fw_extra=()):
+    os.makedirs(work, exist_ok=True)
+    stats = os.path.join(work, "emulator_stats.json")
+    tf = cycles * DT
+    emu = procs.start(emu_cmd(bins, work, "lockstep", tf, ["--stats", stats] + list(emu_extra)))
+    fw = procs.start(fw_cmd(bins, work, "lockstep", tf, fw_extra))
+    logs = [os.path.join(work, "firmware.csv"), os.path.join(work, "plant.csv")]
+    rc, out, err = wait_progress(fw, logs, "wmr-firmware")
+    erc, eout, eerr = wait_progress(emu, logs[1:], "wmr-emulator")
+    if rc != 0 or erc != 0:
+        fail("exit codes firmware %d, emulator %d\n%s\n%s" % (rc, erc, err, eerr))
+    return json_strict.load(os.path.join(work, "stats.json")), json_strict.load(stats), eout + eerr
+
+
+def case_fingerprint(bins, work, procs):
+    # 600 cycles: the firmware's slots are its cycles 0, 250 and 500.
+    stop, sent = threading.Event(), []
+    th = threading.Thread(target=spoof_fingerprints, args=(stop, 0xDEADBEEF, sent))
+    th.start()
+    try:
+        st, es, emu_out = fingerprint_pair(bins, os.path.join(work, "spoof"), procs, 600)
+    finally:
+        stop.set()
+        th.join()
+    genuine = st["config_fingerprint"]
+    print("spoofer sent %d frames; emulator: %d slots, %d mismatches, %d unexpected, last %s (firmware %s)" % (
+        sent[0], es["config_fingerprints"], es["config_fingerprint_mismatches"], es["config_fingerprint_unexpected"],
+        es["last_config_fingerprint"], genuine))
+    if "not the same robot configuration" in emu_out:
+        fail("a spoofed fingerprint raised the emulator's warning:\n" + emu_out)
+    if es["config_fingerprint_mismatches"] != 0 or es["config_fingerprints"] != 3:
+        fail("spoofs: %d mismatches of %d slots (expected 0 of 3)" % (es["config_fingerprint_mismatches"],
+                                                                     es["config_fingerprints"]))
+    if es["last_config_fingerprint"] != genuine:
+        fail("the last seen fingerprint is %s, not the firmware's %s" % (es["last_config_fingerprint"], genuine))
+    if es["config_fingerprint_unexpected"] < sent[0] // 4:
+        fail("only %d of %d spoofs counted" % (es["config_fingerprint_unexpected"], sent[0]))
+    # The driver profile given as a flag on both sides: one configuration, no false warning.
+    st, es, emu_out = fingerprint_pair(bins, os.path.join(work, "vesc"), procs, 300, ["--driver-profile", "vesc"],
+                                       ["--driver-profile", "vesc"])
+    if "not the same robot configuration" in emu_out or es["config_fingerprint_mismatches"] != 0:
+        fail("--driver-profile vesc on both sides: a fingerprint warning\n" + emu_out)
+    if es["last_config_fingerprint"] != st["config_fingerprint"]:
+        fail("vesc: the emulator saw %s, the firmware sent %s" % (es["last_config_fingerprint"], st["config_fingerprint"]))
+    print("vesc: fingerprint %s on both sides, no warning" % st["config_fingerprint"])
+    # The cia402 emulator checks too: the firmware with another gain is warned about, once.
+    st, es, emu_out = fingerprint_pair(bins, os.path.join(work, "cia402"), procs, 300, ["--driver-profile", "cia402"],
+                                       ["--driver-profile", "cia402", "--set", "sofbc_nu=0.5"])
+    warnings = [l for l in emu_out.splitlines() if "not the same robot configuration" in l]
+    if len(warnings) != 1 or es["config_fingerprint_mismatches"] != es["config_fingerprints"] or \
+            es["config_fingerprints"] < 1 or es["last_config_fingerprint"] != st["config_fingerprint"]:
+        fail("cia402 with another configuration: warnings %r, stats %s" % (warnings, es))
+    print("cia402: " + warnings[0])
+    print("OK")
+
+
+
+# ---- a real-time recording with missed cycles, replayed through the firmware ------------------------------
+
+def case_realtime_missed_replay(bins, work, procs):
+    record = os.path.join(bins.bin_dir, "tools", "record", "wmr-record")
+    replay = os.path.join(bins.bin_dir, "tools", "replay", "wmr-replay")
+    log = os.path.join(work, "rec.log")
+    rec = procs.start([record, "--bus", BUS, "--candump", log, "--quiet"])
+    time.sleep(0.5)  # the recorder is up before the firmware's first frame
+    emu = procs.start(emu_cmd(bins, work, "realtime", 6))
+    fw = procs.start(fw_cmd(bins, work, "realtime", 4))
+    wait_rows(os.path.join(work, "firmware.csv"), 50)
+    for pause_s in (0.15, 0.07):  # 7-8 and 3-4 periods at 50 Hz: missed cycles
+        fw.send_signal(signal.SIGSTOP)
+        time.sleep(pause_s)
+        fw.send_signal(signal.SIGCONT)
+        time.sleep(0.5)
+    rc, out, err = wait(fw, 60, "wmr-firmware")
+    if rc != 0:
+        fail("wmr-firmware exited %d\n%s" % (rc, err))
+    wait(emu, 60, "wmr-emulator")
+    time.sleep(0.3)
+    rec.send_signal(signal.SIGINT)
+    wait(rec, 30, "wmr-record")
+    st = json_strict.load(os.path.join(work, "stats.json"))
+    if st["missed_cycles"] < 2:
+        fail("only %d missed cycles: the stops did not make the loop miss any" % st["missed_cycles"])
+    r = subprocess.run([replay, "--through-firmware", log, "--scenario", "fig3", "--mode", "realtime"],
+                       capture_output=True, text=True, timeout=300)
+    print(r.stdout.strip())
+    if r.returncode != 0 or not r.stdout.startswith("identical:"):
+        fail("the real-time recording with %d missed cycles did not replay: exit %d\n%s%s" % (
+            st["missed_cycles"], r.returncode, r.stdout, r.stderr))
+    print("missed cycles %d (firmware stats); the replay through the firmware is identical" % st["missed_cycles"])
+    # The same log from a later cycle on: not reproducible, and said so.
+    with open(log) as f:
+        lines = f.readlines()
+    starts = [i for i, l in enumerate(lines) if " 080#" in l]
+    cut = os.path.join(work, "from_later.log")
+    with open(cut, "w") as f:
+        f.writelines(lines[starts[60]:])
+    r = subprocess.run([replay, "--through-firmware", cut, "--scenario", "fig3", "--mode", "realtime"],
+                       capture_output=True, text=True, timeout=300)
+    print(r.stdout.strip())
+    if r.returncode != 1 or not r.stdout.startswith("NOT REPRODUCIBLE") or "DIVERGENCE" in r.stdout:
+        fail("a log starting after the firmware's start: exit %d\n%s" % (r.returncode, r.stdout))
+    print("OK")
+
+
 CASES = {
     "lockstep-emulator-kill": case_lockstep_emulator_kill,
     "lockstep-emulator-stop": case_lockstep_emulator_stop,
@@ -670,6 +872,10 @@ CASES = {
     "realtime-emulator-stop": case_realtime_emulator_stop,
     "lockstep-firmware-kill": case_lockstep_firmware_kill,
     "lockstep-firmware-stop": case_lockstep_firmware_stop,
+    "lockstep-signals": case_lockstep_signals,
+    "closed-stdout": case_closed_stdout,
+    "fingerprint": case_fingerprint,
+    "realtime-missed-replay": case_realtime_missed_replay,
 }
 
 
@@ -679,7 +885,9 @@ def main():
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--work", required=True)
     ap.add_argument("--firmware-bin", help="another wmr-firmware (e.g. an older build, for a before/after)")
+    ap.add_argument("--cycles", type=int, default=100000, help="lockstep-firmware-stop: cycles of each run")
     a = ap.parse_args()
+    CYCLES[0] = a.cycles
     hil_check.setup_netns()
     bins = hil_check.Bins(a.bin_dir, fw=a.firmware_bin)
     bins.bin_dir = a.bin_dir

@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "hal/util/exit_status.hpp"
+#include "hal/util/same_file.hpp"
 #include "tools/canlog/canlog.hpp"
 #include "hal/util/version.hpp"
 
@@ -35,6 +37,11 @@ constexpr std::size_t kMaxIfaceNameChars = 15;
 }
 
 int convert(const std::string& in, const std::string& out, const std::string& iface, bool lenient) {
+  if (wmr::util::same_file(in.c_str(), out.c_str())) {  // writing OUT would truncate IN before it is read
+    std::fprintf(stderr, "wmr-canlog: OUT %s is the same file as IN %s: refusing to overwrite the input\n",
+                 out.c_str(), in.c_str());
+    return wmr::util::kExitUsage;
+  }
   const std::string why = canlog::FileSink::check_writable(out);
   if (!why.empty()) {
     std::fprintf(stderr, "wmr-canlog: %s\n", why.c_str());
@@ -55,6 +62,12 @@ int convert(const std::string& in, const std::string& out, const std::string& if
     std::int64_t t = 0;
     while (!w.failed() && r.next(f, t)) w.write(t, iface, f);
     const bool closed = w.close();
+    if (r.byte_swapped_ids() != 0) {
+      std::fprintf(stderr,
+                   "wmr-canlog: warning: %s: %llu CAN ids were in host (little-endian) byte order, not the "
+                   "big-endian of LINKTYPE_CAN_SOCKETCAN; read swapped (tshark: can.byte_swap)\n",
+                   in.c_str(), static_cast<unsigned long long>(r.byte_swapped_ids()));
+    }
     if (r.failed()) std::fprintf(stderr, "wmr-canlog: %s\n", r.error().c_str());
     if (!closed || w.failed()) std::fprintf(stderr, "wmr-canlog: %s\n", w.error().c_str());
     const bool ok = !r.failed() && closed && !w.failed();
