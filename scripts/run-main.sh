@@ -6,6 +6,14 @@
 #                       [--bus udp:GROUP[:PORT] | socketcan:IFACE] [--out DIR] [--tf SECONDS] [--nu X]
 #                       [--seed N] [--command-limit V] [--no-plots] [--no-compare] [--no-build] [--build-dir DIR]
 #                       [--firmware-args "..."] [--emulator-args "..."] [--driver-profile native|vesc]
+#                       [--pose-source external|odometry]
+#
+# --pose-source odometry: the firmware's pose is wheel odometry from the drivers' position counters
+# ([localisation] source = odometry; the start pose is the configuration's [localisation] initial_*), and
+# the emulator runs WITHOUT its localisation node (native, vesc; a cia402 emulator keeps sending poses,
+# which the firmware ignores: its lockstep start-up waits for them). The comparison with wmr-sim holds.
+# Exit status (hal/util/exit_status.hpp): the firmware's when it failed (3 plant lost, 4 never drove or
+# ended in a latched fault), 5 when the run diverged (metrics.json "diverged"), 1 other failures.
 #
 # --config FILE: a robot configuration (configs/README.md, e.g. configs/examples/small_indoor.ini) for the
 # firmware, the emulator and wmr-sim alike; the run length defaults to its [loop] duration_s, the plots'
@@ -43,8 +51,9 @@ BUILD_DIR="$ROOT/build/release"
 FW_ARGS=""
 EMU_ARGS=""
 PROFILE=""
+POSE_SOURCE=""
 
-usage() { sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,28p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 
 ORIG_ARGS=("$@")
 while [ $# -gt 0 ]; do
@@ -66,6 +75,7 @@ while [ $# -gt 0 ]; do
     --firmware-args) FW_ARGS="$2"; shift 2 ;;
     --emulator-args) EMU_ARGS="$2"; shift 2 ;;
     --driver-profile) PROFILE="$2"; shift 2 ;;
+    --pose-source) POSE_SOURCE="$2"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "run-main: unknown argument $1" >&2; usage >&2; exit 2 ;;
   esac
@@ -74,6 +84,13 @@ case "$PROFILE" in ""|native|vesc|cia402) ;; *) echo "run-main: --driver-profile
 PROFILE_ARGS=()
 [ -n "$PROFILE" ] && PROFILE_ARGS=(--driver-profile "$PROFILE")
 case "$MODE" in lockstep|realtime) ;; *) echo "run-main: --mode lockstep|realtime" >&2; exit 2 ;; esac
+case "$POSE_SOURCE" in ""|external|odometry) ;; *) echo "run-main: --pose-source external|odometry" >&2; exit 2 ;; esac
+POSE_ARGS=()       # to all three programs (the same configuration, the same fingerprint)
+EMU_POSE_ARGS=()
+if [ -n "$POSE_SOURCE" ]; then
+  POSE_ARGS=(--set "localisation.source=$POSE_SOURCE")
+  [ "$POSE_SOURCE" = odometry ] && [ "${PROFILE:-}" != cia402 ] && EMU_POSE_ARGS=(--no-localisation)
+fi
 case "$BUS" in udp:*|socketcan:*) ;; *) echo "run-main: --bus udp:GROUP[:PORT] or socketcan:IFACE" >&2; exit 2 ;; esac
 # ini_value SECTION KEY: the value of KEY in [SECTION] of $CONFIG (comments stripped), empty if unset.
 ini_value() {
@@ -96,7 +113,14 @@ if [ -n "$CONFIG" ]; then
   UMAX="$(ini_value plant u_max_V)"; [ -n "$UMAX" ] && HIL_EXTRA+=(--u-max "$UMAX")
   RATE="$(ini_value loop rate_hz)"; [ -n "$RATE" ] && HIL_EXTRA+=(--dt "$(awk -v r="$RATE" 'BEGIN { printf "%.17g", 1 / r }')")
   SCENARIO="$(basename "$CONFIG" .ini)"  # for the messages
+  if [ -z "$CLIMIT" ] && [ "$(ini_value controller kind)" != ofbc ]; then
+    CL="$(ini_value controller command_limit_V)"; [ -n "$CL" ] && HIL_EXTRA+=(--command-limit "$CL")
+  fi
+  [ -z "$POSE_SOURCE" ] && [ "$(ini_value localisation source)" = odometry ] && POSE_SOURCE=odometry && \
+    [ "${PROFILE:-}" != cia402 ] && EMU_POSE_ARGS=(--no-localisation)
 fi
+[ -n "$CLIMIT" ] && [ "${CONTROLLER:-sofbc}" != ofbc ] && HIL_EXTRA+=(--command-limit "$CLIMIT")
+[ "$POSE_SOURCE" = odometry ] && HIL_EXTRA+=(--odometry)
 if [ -z "$TF" ]; then
   case "$SCENARIO" in s2) TF=400 ;; *) TF=140 ;; esac
 fi
@@ -139,17 +163,20 @@ rm -f "$OUT/plant.csv" "$OUT/firmware.csv" "$OUT/log.csv" "$OUT/metrics.json"
 EMU_TF="$TF"
 # shellcheck disable=SC2086
 "$EMU" --bus "$BUS" --mode "$MODE" "${SCEN_ARGS[@]}" --tf "$EMU_TF" --seed "$SEED" \
-  --log "$OUT/plant.csv" "${PROFILE_ARGS[@]}" $EMU_ARGS >"$OUT/emulator.txt" 2>&1 &
+  --log "$OUT/plant.csv" "${PROFILE_ARGS[@]}" "${POSE_ARGS[@]}" "${EMU_POSE_ARGS[@]}" $EMU_ARGS >"$OUT/emulator.txt" 2>&1 &
 EMU_PID=$!
 START_NS=$(date +%s%N)
 # shellcheck disable=SC2086
-if ! "$FW" --bus "$BUS" --mode "$MODE" "${SCEN_ARGS[@]}" "${CTRL_ARGS[@]}" --tf "$TF" \
+FW_RC=0
+"$FW" --bus "$BUS" --mode "$MODE" "${SCEN_ARGS[@]}" "${CTRL_ARGS[@]}" --tf "$TF" \
     --log "$OUT/firmware.csv" --stats "$OUT/firmware_stats.json" \
-    "${PROFILE_ARGS[@]}" $FW_ARGS >"$OUT/firmware.txt" 2>&1; then
-  echo "run-main: wmr-firmware failed:" >&2
+    "${PROFILE_ARGS[@]}" "${POSE_ARGS[@]}" $FW_ARGS >"$OUT/firmware.txt" 2>&1 || FW_RC=$?
+if [ "$FW_RC" != 0 ]; then
+  # The firmware's own status (hal/util/exit_status.hpp): 3 plant lost, 4 never drove / latched fault, ...
+  echo "run-main: wmr-firmware failed (exit status $FW_RC):" >&2
   cat "$OUT/firmware.txt" >&2
   kill "$EMU_PID" 2>/dev/null || true
-  exit 1
+  exit "$FW_RC"
 fi
 EMU_RC=0
 wait "$EMU_PID" || EMU_RC=$?
@@ -170,8 +197,10 @@ HIL_ARGS=(--plant "$OUT/plant.csv" --out "$OUT" "${HIL_EXTRA[@]}")
 
 # 5. Lockstep: the same run in process, with the wire's quantisation, must give the same log.
 if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ -z "$EMU_ARGS" ] && [ "${PROFILE:-native}" = native ]; then
-  "$SIM" "${SCEN_ARGS[@]}" "${CTRL_ARGS[@]}" --tf "$TF" --seed "$SEED" \
-    --wire-quantisation --out "$OUT/sim" --quiet
+  SIM_RC=0
+  "$SIM" "${SCEN_ARGS[@]}" "${CTRL_ARGS[@]}" "${POSE_ARGS[@]}" --tf "$TF" --seed "$SEED" \
+    --wire-quantisation --out "$OUT/sim" --quiet || SIM_RC=$?
+  case "$SIM_RC" in 0|5) ;; *) echo "run-main: wmr-sim failed ($SIM_RC)" >&2; exit 1 ;; esac
   if cmp -s "$OUT/log.csv" "$OUT/sim/log.csv"; then
     echo "run-main: log.csv identical to wmr-sim --wire-quantisation ($(($(wc -l <"$OUT/log.csv") - 1)) rows)"
   else
@@ -191,5 +220,12 @@ if ! /usr/bin/python3 "$ROOT/tests/support/json_strict.py" "$OUT/metrics.json" "
   /usr/bin/python3 "$ROOT/tests/support/json_strict.py" "$OUT/metrics.json" "$OUT/firmware_stats.json" >&2 || true
   echo "run-main: a JSON file of the report is not valid JSON" >&2
   exit 1
+fi
+if grep -q '"diverged": true' "$OUT/metrics.json"; then
+  echo "run-main: the closed loop DIVERGED (metrics.json: diverged, error_max_after_settle_m); exit status 5" >&2
+  exit 5
+fi
+if [ "$POSE_SOURCE" = odometry ]; then
+  /usr/bin/python3 -c 'import json,sys; m=json.load(open(sys.argv[1])); print("run-main: pose source odometry (no localisation node): final error against the TRUE pose e_f %.4g / %.4g m, odometry drift max %.4g m, final %.4g m" % (*m["e_final"], m["odometry_drift_max_m"], m["odometry_drift_final_m"]))' "$OUT/metrics.json"
 fi
 echo "run-main: report in $OUT (metrics.json, log.csv, plots)"

@@ -10,6 +10,7 @@
 
 #include "hal/util/json_writer.hpp"
 #include "sim/online_metrics.hpp"
+#include "sim/wheel_encoders.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -78,6 +79,9 @@ std::size_t run_closed_loop_streaming(Plant& plant, control::TrackingController&
   bool have_pose = false;
   std::size_t age = 0;
   bool drove_last = true;
+  const bool odometry = options.odometry.enabled;
+  localisation::WheelOdometry odo(options.odometry.params);
+  WheelEncoders encoders;
   for (std::size_t k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * dt;
     LogRow row;
@@ -87,7 +91,15 @@ std::size_t run_closed_loop_streaming(Plant& plant, control::TrackingController&
     row.y_true_m = plant.output();
 
     control::Measurement meas = plant.measure();
-    if (options.wire_quantisation) meas = wire::quantise_measurement(controller.config().geometry, meas);
+    if (odometry) {
+      // The drivers' counters at t_k -> the firmware's odometry -> y = h(q) (Eq. 49).
+      const double cpr = options.odometry.params.counts_per_wheel_rev;
+      odo.update(encoders.counts(0, cpr), encoders.counts(1, cpr));
+      const localisation::OdometryPose& o = odo.pose();
+      meas = runtime::measurement_from_pose(controller.config().geometry, runtime::WirePose{o.x0_m, o.y0_m, o.phi_rad});
+    } else if (options.wire_quantisation) {
+      meas = wire::quantise_measurement(controller.config().geometry, meas);
+    }
     bool step_now = true;
     if (perturbed) {
       ring[k % ring.size()] = meas;
@@ -133,7 +145,9 @@ std::size_t run_closed_loop_streaming(Plant& plant, control::TrackingController&
       for (int j = 0; j < 2; ++j) cmd(j) = pert.command_step_V * std::round(cmd(j) / pert.command_step_V);
     }
     if (options.wire_quantisation) cmd = wire::quantise_command(cmd);
+    const Vec2 v0 = plant.state().v;
     row.u_as_V = plant.advance(dt, cmd);
+    if (odometry) encoders.advance(plant.params(), v0, plant.state().v, dt);
     acc.add(row);
     if (sink != nullptr) sink->row(row);
   }
@@ -270,6 +284,20 @@ std::string format_metrics_json(const Metrics& m, unsigned* non_finite) {
   w.number_pair("u_peak", m.u_peak(0), m.u_peak(1));
   w.number("saturated_fraction", m.saturated_fraction);
   w.number("t_final", m.t_final);
+  // Bad gains (sim/online_metrics.hpp): the flags and the numbers behind them.
+  w.boolean("diverged", m.diverged);
+  w.number("error_at_settle_m", m.error_at_settle_m);
+  w.number("error_max_after_settle_m", m.error_max_after_settle_m);
+  w.number("divergence_bound_m", m.divergence_bound_m);
+  w.boolean("chatter_at_limit", m.chatter_at_limit);
+  w.number("chatter_sign_changes_per_s", m.chatter_sign_changes_per_s);
+  w.boolean("estimate_runaway", m.estimate_runaway);
+  w.number("estimate_at_settle", m.estimate_at_settle);
+  w.number("estimate_final", m.estimate_final);
+  if (m.has_odometry) {
+    w.number("odometry_drift_max_m", m.odometry_drift_max_m);
+    w.number("odometry_drift_final_m", m.odometry_drift_final_m);
+  }
   w.finish();
   if (non_finite != nullptr) *non_finite = w.non_finite();
   return s;

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "firmware/control/tracking_controller.hpp"
+#include "firmware/localisation/wheel_odometry.hpp"
 #include "sim/plant.hpp"
 
 namespace wmr::sim {
@@ -58,11 +59,23 @@ struct LoopPerturbation {
   [[nodiscard]] bool active() const { return delay_cycles != 0 || pose_loss_rate > 0.0 || command_step_V > 0.0; }
 };
 
+// Wheel odometry as the pose source ([localisation] source = odometry): the controller's measurement is
+// the firmware's WheelOdometry (firmware/localisation/wheel_odometry.hpp) of the emulated drivers' position
+// counters (sim/wheel_encoders.hpp: the plant's wheel angles, trapezoidal per period, quantised to
+// params.counts_per_wheel_rev and wrapped to 32 bits), y = h(q) by Eq. 49; the localisation's noisy
+// measurement is still drawn every period (the same random sequence) and not used. With
+// wire_quantisation this is the lockstep run over the bus bit for bit (native profile).
+struct OdometryLoop {
+  bool enabled = false;
+  localisation::OdometryParams params{};
+};
+
 struct ClosedLoopOptions {
   double tf_s = 140.0;          // run length T_f; rows at t_k = k dt for k = 0 .. round(tf/dt) - 1
   double control_dt_s = 0.02;   // controller period (50 Hz)
   bool wire_quantisation = false;
   LoopPerturbation perturbation{};
+  OdometryLoop odometry{};
 };
 
 struct LogRow {
@@ -97,8 +110,22 @@ struct Metrics {
   Vec2 e_max = Vec2::Zero();             // e_M = max |e|
   Vec2 e_final = Vec2::Zero();           // e_f = max |e| over the last final_window_s
   Vec2 u_peak = Vec2::Zero();            // max |u_a| (unsaturated)
-  double saturated_fraction = 0.0;  // share of samples with any |u_a| > u_max
+  double saturated_fraction = 0.0;  // share of samples with any |u_a| > u_max or clipped at the command limit
   double t_final = 0.0;     // T_f = rows * dt
+  // Bad gains (sim/online_metrics.hpp describes the rules and their parameters).
+  bool diverged = false;                  // |e| grew past the bound after the settling time (or went non-finite)
+  double error_at_settle_m = 0.0;         // max_j |e_j| at the first sample at or after the settling time
+  double error_max_after_settle_m = 0.0;  // max over the samples after it
+  double divergence_bound_m = 0.0;        // the bound the latter was compared with
+  bool chatter_at_limit = false;          // sign changes of u_a near the limit faster than the threshold
+  double chatter_sign_changes_per_s = 0.0;  // the larger of the two wheels'
+  bool estimate_runaway = false;          // the adaptive estimates (theta_hat, rho_hat) ran away
+  double estimate_at_settle = 0.0;        // max(|theta_hat|_inf, |rho_hat|) at the settling time
+  double estimate_final = 0.0;            // ... at the last sample
+  // Odometry drift (pose source odometry): |y_meas - y_true| (m), the controller's pose against the truth.
+  bool has_odometry = false;
+  double odometry_drift_max_m = 0.0;
+  double odometry_drift_final_m = 0.0;    // at the last sample
 };
 
 struct ClosedLoopResult {

@@ -27,7 +27,12 @@ void MetricsAccumulator::add(const LogRow& r) {
   const Vec2 abs_e = r.e_m.cwiseAbs();
   e_max_ = max_propagating_nan(e_max_, abs_e);
   u_peak_ = max_propagating_nan(u_peak_, r.u_a_V.cwiseAbs());
-  if (r.u_a_V.cwiseAbs().maxCoeff() > u_max_V_) ++saturated_;
+  // Saturated: beyond the drivers' limit, or clipped at the SOFBC's command limit (scaled to it).
+  const double u_abs_max = r.u_a_V.cwiseAbs().maxCoeff();
+  constexpr double kClipRelTol = 1e-9;
+  if (u_abs_max > u_max_V_ || (command_limit_V_ > 0.0 && u_abs_max >= command_limit_V_ * (1.0 - kClipRelTol))) {
+    ++saturated_;
+  }
   // Final window: T_f is at least n dt from now on; rows before n dt - window can never qualify.
   tail_.push_back(Tail{r.t_s, abs_e});
   const double tf_now = static_cast<double>(n_) * dt_s_;
@@ -41,6 +46,33 @@ void MetricsAccumulator::add(const LogRow& r) {
     max_err_ = std::numeric_limits<double>::quiet_NaN();
   } else {
     max_err_ = std::max(max_err_, en);
+  }
+  // Bad gains (BadGainRules).
+  const double est = std::max(r.theta_hat.cwiseAbs().maxCoeff(), std::fabs(r.rho_hat));
+  const double en_nan = std::isnan(abs_e(0)) || std::isnan(abs_e(1)) ? std::numeric_limits<double>::quiet_NaN() : en;
+  if (!settled_ && r.t_s >= rules_.settle_s - 1e-9) {
+    settled_ = true;
+    err_at_settle_ = en_nan;
+    err_after_settle_ = en_nan;
+    est_at_settle_ = est;
+  } else if (settled_) {
+    err_after_settle_ = std::isnan(en_nan) || std::isnan(err_after_settle_) ? std::numeric_limits<double>::quiet_NaN()
+                                                                           : std::max(err_after_settle_, en_nan);
+  }
+  est_last_ = est;
+  const double limit_V = command_limit_V_ > 0.0 ? command_limit_V_ : u_max_V_;
+  for (int j = 0; j < 2; ++j) {
+    const double a = u_prev_(j);
+    const double b = r.u_a_V(j);
+    const double near = rules_.near_limit * limit_V;
+    if (have_prev_ && std::fabs(a) >= near && std::fabs(b) >= near && a * b < 0.0) sign_changes_[j] += 1.0;
+  }
+  u_prev_ = r.u_a_V;
+  have_prev_ = true;
+  if (odometry_) {
+    const double d = (r.y_meas_m - r.y_true_m).norm();
+    drift_max_ = std::isnan(d) || std::isnan(drift_max_) ? std::numeric_limits<double>::quiet_NaN() : std::max(drift_max_, d);
+    drift_last_ = d;
   }
   const bool within = finite && abs_e(0) <= tol_m_ && abs_e(1) <= tol_m_;
   if (within && !last_within_) first_within_t_s_ = r.t_s;
@@ -65,6 +97,20 @@ Metrics MetricsAccumulator::finish() const {
   m.rms_u_sat_table3 = (sus_ / tf).cwiseSqrt();
   m.saturated_fraction = static_cast<double>(saturated_) / static_cast<double>(n_);
   m.t_final = tf;
+  // Bad gains (BadGainRules).
+  m.error_at_settle_m = err_at_settle_;
+  m.error_max_after_settle_m = err_after_settle_;
+  m.divergence_bound_m = rules_.growth * err_at_settle_ + rules_.margin_m;
+  m.diverged = non_finite_ || (settled_ && !(err_after_settle_ <= m.divergence_bound_m));
+  m.chatter_sign_changes_per_s = std::max(sign_changes_[0], sign_changes_[1]) / tf;
+  m.chatter_at_limit = m.chatter_sign_changes_per_s > rules_.chatter_per_s;
+  m.estimate_at_settle = est_at_settle_;
+  m.estimate_final = est_last_;
+  m.estimate_runaway = !std::isfinite(est_last_) ||
+                       (settled_ && est_last_ > rules_.runaway_factor * std::max(1.0, est_at_settle_));
+  m.has_odometry = odometry_;
+  m.odometry_drift_max_m = drift_max_;
+  m.odometry_drift_final_m = drift_last_;
   return m;
 }
 

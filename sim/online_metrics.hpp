@@ -27,12 +27,34 @@ struct RunExtras {
   double max_error_norm_m = 0.0;     // max_k max_j |e_j,k| (NaN-propagating)
 };
 
+// Bad gains, from the same rows (metrics.json fields; wmr-sim exits kExitDiverged when diverged):
+//  - diverged: after settle_s, max_j |e_j| rose above growth * (its value at settle_s) + margin_m, or any
+//    error / command was non-finite. A converging run only shrinks after settle_s; a diverging one grows.
+//  - chatter_at_limit: u_a of a wheel changed sign between two consecutive samples that were both within
+//    near_limit of the limit (command_limit_V when set, else u_max), more than chatter_per_s times per second.
+//  - estimate_runaway: max(|theta_hat|_inf, |rho_hat|) at the end is more than runaway_factor times its
+//    value at settle_s (at least 1), or non-finite: the adaptive law (Eqs. 17-18) is still climbing.
+//  - saturated_fraction counts the samples with |u_a| > u_max AND those clipped at command_limit_V.
+struct BadGainRules {
+  double settle_s = 20.0;
+  double growth = 2.0;
+  double margin_m = 1.0;
+  double near_limit = 0.9;        // share of the limit
+  double chatter_per_s = 2.0;
+  double runaway_factor = 10.0;
+};
+
 class MetricsAccumulator {
  public:
   MetricsAccumulator(double dt_s, double u_max_V, double final_window_s = 5.0, double convergence_tol_m = 0.05)
       : dt_s_(dt_s), u_max_V_(u_max_V), window_s_(final_window_s), tol_m_(convergence_tol_m) {}
 
   void add(const LogRow& r);
+  // The SOFBC's command limit (SofbcGains::command_limit_V; 0: none): samples clipped at it count as saturated.
+  void set_command_limit(double command_limit_V) { command_limit_V_ = command_limit_V; }
+  // Pose source odometry: report the drift |y_meas - y_true| (metrics.json odometry_drift_*).
+  void set_odometry(bool on) { odometry_ = on; }
+  void set_rules(const BadGainRules& r) { rules_ = r; }
 
   [[nodiscard]] Metrics finish() const;
   [[nodiscard]] RunExtras extras() const;
@@ -60,6 +82,20 @@ class MetricsAccumulator {
   bool last_within_ = false;
   double first_within_t_s_ = 0.0;  // start of the current run of samples within tol
   double max_err_ = 0.0;
+  // Bad gains and drift.
+  double command_limit_V_ = 0.0;
+  bool odometry_ = false;
+  BadGainRules rules_{};
+  bool settled_ = false;
+  double err_at_settle_ = 0.0;
+  double err_after_settle_ = 0.0;
+  double est_at_settle_ = 0.0;
+  double est_last_ = 0.0;
+  Vec2 u_prev_ = Vec2::Zero();
+  bool have_prev_ = false;
+  double sign_changes_[2] = {0.0, 0.0};
+  double drift_max_ = 0.0;
+  double drift_last_ = 0.0;
 };
 
 }  // namespace wmr::sim

@@ -13,6 +13,8 @@
 #include <string>
 
 #include "firmware/config/waypoint_file.hpp"
+#include "firmware/config/localisation_config.hpp"
+#include "hal/util/exit_status.hpp"
 #include "hal/util/strict_number.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/config.hpp"
@@ -202,7 +204,13 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "wmr-sim: cannot write into %s\n", out_dir.c_str());
     return 1;
   }
+  // [localisation] source = odometry: the controller's pose is the firmware's wheel odometry of the drivers'
+  // counters (sim/closed_loop.hpp OdometryLoop), not the localisation's measurement.
+  loop.odometry.enabled = config::pose_source(hc.robot) == localisation::PoseSource::kOdometry;
+  loop.odometry.params = config::odometry_params(hc.robot);
   sim::MetricsAccumulator acc(loop.control_dt_s, plant.params().u_max_V);
+  acc.set_command_limit(hc.robot.kind == control::ControllerKind::kSofbc ? hc.robot.sofbc.command_limit_V : 0.0);
+  acc.set_odometry(loop.odometry.enabled);
   const auto t0 = std::chrono::steady_clock::now();
   sim::ClosedLoopResult res;
   res.failed_steps = sim::run_closed_loop_streaming(plant, controller, loop, acc, &log);
@@ -219,7 +227,8 @@ int main(int argc, char** argv) {
     const sim::Metrics& m = res.metrics;
     std::printf("config %s fingerprint 0x%08x rate %d Hz\n", config_file.empty() ? scenario_name.c_str() : config_file.c_str(),
                 config::fingerprint(hc.robot), hc.robot.rate_hz);
-    std::printf("scenario %s controller %s nu %g tf %g s integrator %s step %g s%s\n", scenario_name.c_str(),
+    std::printf("scenario %s controller %s nu %g tf %g s integrator %s step %g s%s\n",
+                config_file.empty() ? scenario_name.c_str() : config_file.c_str(),
                 controller_name.c_str(), nu, loop.tf_s,
                 cfg.options.integrator == sim::Integrator::kRk4 ? "rk4" : "euler", cfg.options.step_s,
                 loop.wire_quantisation ? " wire-quantised" : "");
@@ -231,6 +240,17 @@ int main(int argc, char** argv) {
     std::printf("u_peak           %10.4g %10.4g V   saturated_fraction %.4f\n", m.u_peak(0), m.u_peak(1),
                 m.saturated_fraction);
     if (res.failed_steps > 0) std::printf("controller errors: %zu steps (0 V sent)\n", res.failed_steps);
+    std::printf("pose source      %s\n", loop.odometry.enabled ? "odometry (wheel counters)" : "external");
+    if (m.has_odometry) {
+      std::printf("odometry drift   max %.4g m, final %.4g m (|y_meas - y_true|)\n", m.odometry_drift_max_m,
+                  m.odometry_drift_final_m);
+    }
+    std::printf("diverged         %s (max |e| %.4g m after %.4g m at settle, bound %.4g m)\n",
+                m.diverged ? "YES" : "no", m.error_max_after_settle_m, m.error_at_settle_m, m.divergence_bound_m);
+    std::printf("chatter_at_limit %s (%.3g sign changes/s near the limit)\n", m.chatter_at_limit ? "YES" : "no",
+                m.chatter_sign_changes_per_s);
+    std::printf("estimate_runaway %s (estimates %.4g at settle, %.4g at the end)\n",
+                m.estimate_runaway ? "YES" : "no", m.estimate_at_settle, m.estimate_final);
     std::printf("%zu control steps, %.0f plant steps in %.3f s: %.0f control steps/s, %.0f plant steps/s\n",
                 acc.count(), sub, wall_s, steps / wall_s, sub / wall_s);
   }
@@ -242,6 +262,12 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "wmr-sim: plotting failed (%d)\n", rc);
       return 1;
     }
+  }
+  if (res.metrics.diverged) {
+    std::fprintf(stderr, "wmr-sim: the closed loop diverged (max |e| %.4g m after the settling time, bound %.4g m); "
+                         "exit status %d\n",
+                 res.metrics.error_max_after_settle_m, res.metrics.divergence_bound_m, util::kExitDiverged);
+    return util::kExitDiverged;
   }
   return res.failed_steps == 0 ? 0 : 3;
 }

@@ -194,6 +194,17 @@ constexpr KeyDef kKeys[] = {
     WMR_WORD("trajectory", "timing", "timed|cruise", true, trajectory.timing, "timed: t_s,x_m,y_m; cruise: x_m,y_m"),
     WMR_REAL("trajectory", "cruise_speed_mps", "m/s", 1, 1e-3, 100.0, true, trajectory.cruise_speed_mps, "timing = cruise"),
     WMR_REAL("trajectory", "max_accel_mps2", "m/s^2", 1, 1e-3, 100.0, true, trajectory.max_accel_mps2, "timing = cruise"),
+    // [localisation] the pose source and wheel odometry (firmware/localisation/wheel_odometry.hpp)
+    WMR_WORD("localisation", "source", "external|odometry", true, pose_source, "PoseXY/PoseHeading frames or wheel odometry"),
+    WMR_REAL("localisation", "initial_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, odometry_initial_x_m, "odometry: x of P_0 at the start"),
+    WMR_REAL("localisation", "initial_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, odometry_initial_y_m, "odometry: y of P_0 at the start"),
+    WMR_REAL("localisation", "initial_phi_rad", "rad", 1, -100.0, 100.0, true, odometry_initial_phi_rad, "odometry: heading at the start"),
+    WMR_INT("localisation", "encoder_counts_per_rev", "counts", 1, 1073741824, true, encoder_counts_per_rev, "native: EncoderTicks per motor revolution"),
+    WMR_REAL("localisation", "gear_ratio", "", 1, 1e-3, 1e4, true, odometry_gear_ratio, "native, vesc: motor revolutions per wheel revolution"),
+    WMR_INT("localisation", "vesc_pole_pairs", "", 1, 100, true, vesc_pole_pairs, "vesc: motor pole pairs (6 tachometer steps each)"),
+    WMR_INT("localisation", "cia402_increments_per_rev", "increments", 1, 1073741824, true, cia402_increments_per_rev, "cia402: 0x6064 per motor revolution"),
+    WMR_WORD("localisation", "right_polarity", "normal|inverted", true, right_polarity, "right counter counts down going forwards: inverted"),
+    WMR_WORD("localisation", "left_polarity", "normal|inverted", true, left_polarity, "left counter counts down going forwards: inverted"),
 };
 #undef WMR_REAL
 #undef WMR_INT
@@ -505,7 +516,7 @@ char* reader(char* str, int num, void* stream) {
       if (nl < sizeof name) std::memcpy(name, p + 1, nl);
       if (nl >= sizeof name || (!known_section(name) && !str_eq(name, kIgnoredSection) && !ext_owns(s, name))) {
         set_msg(*s.result, ConfigError::kUnknownSection, s.line,
-                "unknown section [%s] (sections: robot controller loop supervisor bus drivers trajectory plant)", name);
+                "unknown section [%s] (sections: robot controller loop supervisor bus drivers trajectory localisation plant)", name);
         return nullptr;
       }
     }

@@ -33,7 +33,7 @@ namespace wmr::config {
 
 inline constexpr std::size_t kMaxConfigBytes = 16 * 1024;  // largest configuration file (a limit, not a buffer; the paper files are 3.7 KB)
 inline constexpr std::size_t kConfigReadChunkBytes = 512;  // read(2) chunk of the streaming loader (on its stack)
-inline constexpr std::size_t kMaxKeys = 96;                // capacity of the key table (static_assert'ed; 80 used)
+inline constexpr std::size_t kMaxKeys = 128;               // capacity of the key table (static_assert'ed; 94 used)
 inline constexpr std::size_t kPathChars = 256;             // paths in the file (waypoint_file), NUL included
 inline constexpr std::size_t kTextChars = 64;              // other text values (bus interface), NUL included
 inline constexpr std::size_t kMessageChars = 320;          // one error line
@@ -47,6 +47,9 @@ enum class LoopModeSetting : std::uint8_t { kRealtime = 0, kLockstep = 1 };
 enum class DriverProfileKind : std::uint8_t { kNative = 0, kVesc = 1, kCia402 = 2 };
 enum class TrajectoryKind : std::uint8_t { kPaper = 0, kCircle, kLine, kFigureEight, kWaypoints };
 enum class WaypointTiming : std::uint8_t { kTimed = 0, kCruise = 1 };
+// Values as localisation::PoseSource / localisation::WheelPolarity (firmware/localisation/wheel_odometry.hpp).
+enum class PoseSourceSetting : std::uint8_t { kExternal = 0, kOdometry = 1 };
+enum class WheelPolaritySetting : std::uint8_t { kNormal = 0, kInverted = 1 };
 
 // [trajectory]. For kind = waypoints the waypoint file is loaded by firmware/config/waypoint_file.* (issue 11
 // item 3, h2) from `waypoint_path` (waypoint_file resolved against the configuration file's folder).
@@ -110,6 +113,17 @@ struct RobotConfig {
   long long cia402_max_torque_permille = 2000;    // 0x6072, written at start-up
   // [trajectory]
   TrajectorySpec trajectory{};
+  // [localisation] where the pose comes from (docs/localisation.md); the rest configures wheel odometry.
+  PoseSourceSetting pose_source = PoseSourceSetting::kExternal;
+  double odometry_initial_x_m = 0.0;     // P_0 and heading at the first wheel sample
+  double odometry_initial_y_m = 0.0;
+  double odometry_initial_phi_rad = 0.0;
+  long long encoder_counts_per_rev = 4096;      // native: EncoderTicks per motor revolution
+  double odometry_gear_ratio = 48.0;            // native, vesc: motor revolutions per wheel revolution
+  long long vesc_pole_pairs = 7;                // vesc: tachometer = 6 steps per electrical revolution
+  long long cia402_increments_per_rev = 4096;   // cia402: 0x6064 increments per motor revolution
+  WheelPolaritySetting right_polarity = WheelPolaritySetting::kNormal;
+  WheelPolaritySetting left_polarity = WheelPolaritySetting::kNormal;
 
   // Where each key's value came from, by key index (key_count() keys in canonical order).
   KeySource source[kMaxKeys] = {};
@@ -194,7 +208,7 @@ bool print_config(const RobotConfig& cfg, std::FILE* out);
 // the table has no relocations and stays in .rodata (static RAM: 0 bytes). A longer text in the table is
 // a compile error ("initializer-string for array of chars is too long"): raise the size here.
 enum class KeyType : std::uint8_t { kReal, kInt, kWord, kText };
-inline constexpr std::size_t kKeySectionChars = 12;
+inline constexpr std::size_t kKeySectionChars = 16;  // "localisation" and its NUL fit
 inline constexpr std::size_t kKeyNameChars = 32;
 inline constexpr std::size_t kKeyUnitChars = 12;
 inline constexpr std::size_t kKeyWordsChars = 48;

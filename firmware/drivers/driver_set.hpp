@@ -106,6 +106,26 @@ class DriverSet {
     }
   }
 
+  // The raw position counter of wheel i (native EncoderTicks, VESC STATUS_5 tachometer, CiA 402 position
+  // actual value: signed 32 bits, wrapping) and whether one was received; the data's age is
+  // health(wheel, k).status_age_cycles. Wheel odometry reads it (firmware/localisation/wheel_odometry.hpp).
+  [[nodiscard]] bool position_counts(std::size_t wheel, std::uint64_t k, std::int32_t& counts) const {
+    switch (kind_) {
+      case ProfileKind::kNative:
+        counts = native_.encoder_ticks(wheel);
+        return native_.health(wheel, k).position_valid;
+      case ProfileKind::kVesc:
+        counts = vesc_.tachometer(wheel);
+        return vesc_.health(wheel, k).bus_voltage_valid;  // set by the first STATUS_5, which carries the tachometer
+      case ProfileKind::kCia402: {
+        const WheelHealth h = cia402_.health(wheel, k);
+        counts = static_cast<std::int32_t>(h.position_rad);  // the drive's 0x6064 increments, exact in a double
+        return h.position_valid;
+      }
+      default: return false;
+    }
+  }
+
   [[nodiscard]] const NativeProfile& native() const { return native_; }
   [[nodiscard]] const VescProfile& vesc() const { return vesc_; }
   [[nodiscard]] const Cia402Profile& cia402() const { return cia402_; }

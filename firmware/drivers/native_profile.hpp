@@ -35,6 +35,8 @@ class NativeProfile {
   [[nodiscard]] std::uint32_t status_stale_cycles(std::uint32_t fallback) const { return fallback; }
   [[nodiscard]] const DriverCounters& counters() const { return counters_; }
   [[nodiscard]] const NativeParams& params() const { return params_; }
+  // The last MotorStatus EncoderTicks of wheel i (raw, wrapping; valid once health().position_valid).
+  [[nodiscard]] std::int32_t encoder_ticks(std::size_t wheel) const { return views_[wheel].ticks; }
 
  private:
   struct View {

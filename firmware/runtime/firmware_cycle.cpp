@@ -60,7 +60,8 @@ FirmwareCycle::FirmwareCycle(const CycleConfig& config)
       period_ns_(static_cast<std::int64_t>(std::llround(config.period_s * kNsPerS))),
       controller_(config.controller),
       supervisor_(with_driver_limits(config.supervisor, drivers::DriverSet(config.drivers))),
-      drivers_(config.drivers) {
+      drivers_(config.drivers),
+      odometry_(config.odometry) {
   rx_ctx_.period_ns = period_ns_;
   rx_ctx_.counters_track_k = config.counters_track_k;
 }
@@ -98,6 +99,30 @@ void FirmwareCycle::take_pose(std::uint64_t k) {
   if (age(true, sample_k, k) >= config_.supervisor.pose_stale_cycles) ++counters_.pose_stale_on_arrival;
   record_.pose_fresh = true;
   ++counters_.pose_pairs;
+}
+
+void FirmwareCycle::take_odometry(std::uint64_t k) {
+  std::array<std::int32_t, drivers::kWheels> counts{0, 0};
+  std::int64_t sample_k = 0;
+  for (std::size_t i = 0; i < drivers::kWheels; ++i) {
+    if (!drivers_.position_counts(i, k, counts[i])) return;  // a wheel never reported a position
+    const std::uint32_t a = drivers_.health(i, k).status_age_cycles;
+    if (a == drivers::kNeverSeen) return;
+    const std::int64_t wheel_k = static_cast<std::int64_t>(k) - static_cast<std::int64_t>(a);
+    sample_k = i == 0 || wheel_k < sample_k ? wheel_k : sample_k;
+  }
+  if (pose_seen_ && sample_k <= pose_k_) return;  // nothing newer than the pose held
+  odometry_.update(counts[0], counts[1]);
+  const localisation::OdometryPose& o = odometry_.pose();
+  const WirePose p{o.x0_m, o.y0_m, o.phi_rad};
+  pose_wire_ = p;
+  pose_meas_ = measurement_from_pose(config_.controller.geometry, p);  // y = h(q), Eq. 49
+  pose_no_fix_ = false;
+  pose_seen_ = true;
+  pose_k_ = sample_k;
+  if (age(true, sample_k, k) >= config_.supervisor.pose_stale_cycles) ++counters_.pose_stale_on_arrival;
+  record_.pose_fresh = true;
+  ++counters_.odometry_samples;
 }
 
 void FirmwareCycle::take(const hal::CanFrame& f, std::uint64_t k, bool& estop, bool& reset) {
@@ -150,6 +175,10 @@ void FirmwareCycle::take(const hal::CanFrame& f, std::uint64_t k, bool& estop, b
     }
     case proto::MessageKind::kPoseXY:
     case proto::MessageKind::kPoseHeading: {
+      if (config_.pose_source == localisation::PoseSource::kOdometry) {
+        ++counters_.pose_frames_ignored;
+        break;
+      }
       bool completed = false;
       // E2E: only frames with a valid CRC and an advancing counter are used (e2e.hpp).
       auto e2e_ok = [k](proto::CodecStatus st, proto::e2e::Receiver& rx, std::uint8_t counter) {
@@ -204,6 +233,7 @@ std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFram
   bool estop = false;
   bool reset = false;
   for (const hal::CanFrame& f : frames_in) take(f, k, estop, reset);
+  if (config_.pose_source == localisation::PoseSource::kOdometry) take_odometry(k);
 
   // Freshness, in cycles.
   supervisor::SupervisorInputs in;

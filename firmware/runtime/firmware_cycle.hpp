@@ -38,6 +38,12 @@
 // row is FaultReason 14. Each MotorStatus (StatusCounter c) is compared with the command of cycle c-1
 // (kCommandHistory, kAppliedTolerance_V): kAppliedMismatchStatuses mismatches in a row are FaultReason 13.
 //
+// Pose source odometry (config.pose_source): PoseXY/PoseHeading frames are counted and ignored; the pose
+// is the wheel odometry of the profile's position counters (DriverSet::position_counts), updated in every
+// cycle in which BOTH wheels' position data is newer than the last sample used; its data cycle index is
+// the older of the two wheels' (so a missing or stale wheel frame makes the pose stale by the same rule,
+// pose_stale_cycles), and it passes to the controller as y = h(q) (Eq. 49) exactly as an external pose does.
+//
 // Controller policy: the controller is stepped only with a usable pose (age below the stale limit: a
 // pose one or two cycles old is held, zero-order); whenever the supervisor did not allow driving in the
 // previous cycle, the controller is reset first, so tracking resumes from a fresh observer
@@ -51,6 +57,7 @@
 
 #include "firmware/control/tracking_controller.hpp"
 #include "firmware/drivers/driver_set.hpp"
+#include "firmware/localisation/wheel_odometry.hpp"
 #include "firmware/runtime/pose_wire.hpp"
 #include "firmware/supervisor/supervisor.hpp"
 #include "hal/can/can_frame.hpp"
@@ -79,6 +86,10 @@ struct CycleConfig {
   bool counters_track_k = false;
   // The motor drivers' protocol (firmware/drivers/): native (wmr.dbc, the default), vesc, cia402.
   drivers::DriverConfig drivers{};
+  // Where the pose comes from: PoseXY/PoseHeading frames (external, the default) or wheel odometry from the
+  // profile's position feedback (firmware/localisation/wheel_odometry.hpp; docs/localisation.md).
+  localisation::PoseSource pose_source = localisation::PoseSource::kExternal;
+  localisation::OdometryParams odometry{};
 };
 
 // What the loop hands to the cycle: its statistics for the telemetry frame (zero in lockstep/replay) and
@@ -103,6 +114,8 @@ struct CycleCounters {
   std::uint64_t pose_out_of_order = 0;      // pose pairs older than the pose already held (ignored)
   std::uint64_t pose_implausible = 0;       // pose pairs rejected: impossible speed / yaw rate
   std::uint64_t plant_lost_cycles = 0;      // cycles run without the plant's answer (lockstep timeouts)
+  std::uint64_t odometry_samples = 0;       // odometry: cycles with new position data of both wheels
+  std::uint64_t pose_frames_ignored = 0;    // odometry: PoseXY/PoseHeading frames received and not used
   std::uint64_t controller_steps = 0;
   std::uint64_t controller_errors = 0;
   std::uint64_t controller_resets = 0;
@@ -164,6 +177,8 @@ class FirmwareCycle {
  private:
   void take(const hal::CanFrame& f, std::uint64_t k, bool& estop, bool& reset);
   void take_pose(std::uint64_t k);
+  // Odometry: a new pose when both wheels' position data is newer than the last sample's.
+  void take_odometry(std::uint64_t k);
   // The data cycle index of a frame received in cycle k (see the file comment).
   [[nodiscard]] std::int64_t data_k(const hal::CanFrame& f, bool has_counter, std::uint8_t counter) const {
     return rx_ctx_.data_k(f, has_counter, counter);
@@ -198,6 +213,7 @@ class FirmwareCycle {
   std::uint8_t pose_counter_ = 0;
   bool pose_no_fix_ = false;
   control::Measurement pose_meas_{};
+  localisation::WheelOdometry odometry_;
 
   // E2E receivers, one per protected stream, and the command history for the applied-voltage check.
   hal::protocol::e2e::Receiver rx_pose_xy_{};

@@ -34,6 +34,8 @@
 #include "hal/can/spin_wait.hpp"
 #include "hal/clock/clock.hpp"
 #include "hal/util/json_writer.hpp"
+#include "firmware/config/localisation_config.hpp"
+#include "hal/util/exit_status.hpp"
 #include "hal/util/strict_number.hpp"
 
 namespace {
@@ -492,6 +494,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   cc.drivers = driver_cfg;
+  // [localisation]: PoseXY/PoseHeading frames or wheel odometry from the drivers' position feedback.
+  cc.pose_source = config::pose_source(rc);
+  cc.odometry = config::odometry_params(rc);
   cc.drivers.cia402.period_s = cc.period_s;  // the master's timeouts are counted in cycles of this period
   if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
     if (const char* why = drivers::Cia402Profile::check(cc.drivers.cia402)) {
@@ -574,6 +579,13 @@ int main(int argc, char** argv) {
     std::printf("wmr-firmware: config %s, fingerprint 0x%08x, %s at %d Hz (dt %.6g s), controller %s\n",
                 config_file[0] != '\0' ? config_file : scenario, fingerprint, mode_name, rate_hz, cc.period_s,
                 ofbc ? "ofbc" : "sofbc");
+    if (cc.pose_source == localisation::PoseSource::kOdometry) {
+      std::printf("wmr-firmware: pose source odometry (%s position counters, %.17g counts per wheel revolution, "
+                  "polarity right %s left %s); PoseXY/PoseHeading frames are ignored\n",
+                  drivers::to_string(cc.drivers.kind), cc.odometry.counts_per_wheel_rev,
+                  cc.odometry.polarity[0] == localisation::WheelPolarity::kInverted ? "inverted" : "normal",
+                  cc.odometry.polarity[1] == localisation::WheelPolarity::kInverted ? "inverted" : "normal");
+    }
     std::fflush(stdout);
   }
   static runtime::FirmwareCycle cycle(cc);  // static storage: the controller state lives here
@@ -661,14 +673,27 @@ int main(int argc, char** argv) {
                 "python-can: is_extended_id=False)\n",
                 static_cast<unsigned long long>(bus_storage.bus()->counters().rx_wrong_id_format));
   }
+  // A run that went all the way but never drove, or ended in a latched fault or an unreset EStop, exits
+  // kExitNeverDrove (hal/util/exit_status.hpp): it did not do what was asked.
+  const supervisor::SupervisorState final_state = cycle.last().decision.state;
+  const bool never_drove = cycle.counters().commands_enabled == 0;
+  const bool ended_faulted =
+      final_state == supervisor::SupervisorState::kFault || final_state == supervisor::SupervisorState::kEStop;
+  if (result == runtime::LoopResult::kDone && (never_drove || ended_faulted)) {
+    std::fprintf(stderr, "%s: the run %s (final state %u, %s); exit status %d\n", kProg,
+                 never_drove ? "never drove" : "ended in a fault", static_cast<unsigned>(final_state),
+                 supervisor::to_string(cycle.last().decision.reason), util::kExitNeverDrove);
+  }
   std::fflush(stdout);
   bus_storage.reset();
   switch (result) {
     case runtime::LoopResult::kDone:
-    case runtime::LoopResult::kStopped: return write_failed ? 1 : 0;
-    case runtime::LoopResult::kPlantLost: return 3;
+      if (write_failed) return util::kExitRuntimeError;
+      return never_drove || ended_faulted ? util::kExitNeverDrove : util::kExitOk;
+    case runtime::LoopResult::kStopped: return write_failed ? util::kExitRuntimeError : util::kExitOk;
+    case runtime::LoopResult::kPlantLost: return util::kExitPlantLost;
     case runtime::LoopResult::kStartupTimeout:
-    case runtime::LoopResult::kBusError: return 1;
+    case runtime::LoopResult::kBusError: return util::kExitRuntimeError;
   }
-  return 1;
+  return util::kExitRuntimeError;
 }

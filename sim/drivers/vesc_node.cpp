@@ -139,7 +139,7 @@ void VescNode::status_frames(double t_s, const std::array<double, 2>& rate_radps
     s5.id = v::frame_id(v::kCmdStatus5, options_.ids[static_cast<std::size_t>(i)]);
     s5.extended = true;
     s5.dlc = 8;
-    v::put_be32(s5.data.data(), sat32(w.tacho));
+    v::put_be32(s5.data.data(), w.tacho_external ? w.tacho_counts : sat32(w.tacho));
     v::put_be16(s5.data.data() + 4, sat16(vin_V_ * v::kVinScale));
     v::put_be16(s5.data.data() + 6, 0);
     out.push_back(s5);

@@ -64,6 +64,12 @@ class VescNode {
   // STATUS, STATUS_4, STATUS_5 for both wheels (STATUS_5 of both last: the firmware's lockstep answer).
   void status_frames(double t_s, const std::array<double, 2>& rate_radps, std::vector<hal::CanFrame>& out);
   [[nodiscard]] bool released(int wheel, double t_s) const;
+  // The tachometer STATUS_5 reports from now on: the emulator's wheel encoder (sim/wheel_encoders.hpp,
+  // quantised and wrapping) instead of the node's own estimate.
+  void set_tachometer(int wheel, std::int32_t steps) {
+    wheels_[static_cast<std::size_t>(wheel)].tacho_counts = steps;
+    wheels_[static_cast<std::size_t>(wheel)].tacho_external = true;
+  }
   [[nodiscard]] double duty(int wheel) const { return wheels_[static_cast<std::size_t>(wheel)].duty; }
   [[nodiscard]] const VescNodeCounters& counters() const { return counters_; }
   [[nodiscard]] const VescNodeOptions& options() const { return options_; }
@@ -80,6 +86,8 @@ class VescNode {
     double pending_duty = 0.0;
     bool pending_release = true;
     double tacho = 0.0;         // electrical steps (6 per electrical revolution)
+    bool tacho_external = false;     // set_tachometer() was called: report tacho_counts
+    std::int32_t tacho_counts = 0;
     double i_a_A = 0.0;         // armature current of the last period
   };
   VescNodeOptions options_;

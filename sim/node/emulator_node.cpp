@@ -30,10 +30,6 @@ hal::CanFrame encode_or_empty(const auto& msg, EmulatorCounters& c) {
   return f;
 }
 
-std::int32_t wrap_i32(std::int64_t v) {
-  return static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::uint64_t>(v) & 0xFFFFFFFFULL));
-}
-
 }  // namespace
 
 Emulator::Emulator(Plant& plant, const control::Trajectory& trajectory, const EmulatorOptions& options)
@@ -123,16 +119,10 @@ void Emulator::integrate(double dt, const Vec2& u) {
   } else {
     plant_.advance(dt, u);
   }
-  const Vec2 v1 = plant_.state().v;
-  // Encoders: wheel rates X1 v (Eq. 48), trapezoidal over the step.
-  const PlantParams& p = plant_.params();
-  for (int i = 0; i < 2; ++i) {
-    const double sign = i == 0 ? 1.0 : -1.0;
-    const double w0 = (v0(0) + sign * p.half_track_m * v0(1)) / p.wheel_radius_m;
-    const double w1 = (v1(0) + sign * p.half_track_m * v1(1)) / p.wheel_radius_m;
-    drivers_[i].angle_rad += 0.5 * (w0 + w1) * dt;
-    drivers_[i].ticks = std::llround(drivers_[i].angle_rad / (2.0 * std::numbers::pi) *
-                                     static_cast<double>(options_.ticks_per_rev));
+  // Encoders: wheel rates X1 v (Eq. 48), trapezoidal over the step (sim/wheel_encoders.hpp).
+  encoders_.advance(plant_.params(), v0, plant_.state().v, dt);
+  if (vesc_) {
+    for (int i = 0; i < 2; ++i) vesc_->set_tachometer(i, encoders_.counts(i, options_.vesc_counts_per_wheel_rev));
   }
 }
 
@@ -150,7 +140,7 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
 
   if (cia402_ && options_.mode == EmulatorMode::kLockstep) {
     // The drives at SYNC(k): heartbeats, EMCY, injected faults first (TPDO1 after the pose, below).
-    cia402_->set_wheel_angles(drivers_[0].angle_rad, drivers_[1].angle_rad);
+    cia402_->set_wheel_angles(encoders_.angle_rad[0], encoders_.angle_rad[1]);
     cia402_->tick(t, out);
   }
   if (k % kHeartbeatEvery == 0) {
@@ -158,7 +148,9 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
       out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverRight, proto::NodeState::kOperational}, counters_));
       out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverLeft, proto::NodeState::kOperational}, counters_));
     }
-    out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kLocalisation, proto::NodeState::kOperational}, counters_));
+    if (options_.localisation) {
+      out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kLocalisation, proto::NodeState::kOperational}, counters_));
+    }
   }
   if (options_.estop_at_s >= 0.0 && !estop_sent_ && t >= options_.estop_at_s - kTimeEps_s) {
     out.push_back(encode_or_empty(proto::EStop{proto::EStopReason::kTest, estop_counter_++}, counters_));
@@ -173,7 +165,7 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
   const bool silent = options_.pose_stop_s >= 0.0 && t >= options_.pose_stop_s - kTimeEps_s &&
                       !(options_.pose_resume_s >= 0.0 && t >= options_.pose_resume_s - kTimeEps_s);
   const std::uint8_t c = options_.mode == EmulatorMode::kLockstep ? static_cast<std::uint8_t>(k & 0xFFU) : pose_counter_++;
-  if (!silent) {
+  if (!silent && options_.localisation) {
     const runtime::WirePose pose = runtime::pose_from_measurement(plant_.params().geometry(), meas);
     out.push_back(encode_or_empty(proto::PoseXY{pose.x0_m, pose.y0_m, c}, counters_));
     out.push_back(encode_or_empty(proto::PoseHeading{pose.phi_rad, c, 100}, counters_));
@@ -202,10 +194,10 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
     return;
   }
   out.push_back(encode_or_empty(
-      proto::MotorStatus{proto::Motor::kRight, wrap_i32(drivers_[0].ticks), proto::saturate(proto::spec::kMotorStatus[1], u_now(0)), row.status_bits_r, status_counter(0)},
+      proto::MotorStatus{proto::Motor::kRight, encoders_.counts(0, options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(0)), row.status_bits_r, status_counter(0)},
       counters_));
   out.push_back(encode_or_empty(
-      proto::MotorStatus{proto::Motor::kLeft, wrap_i32(drivers_[1].ticks), proto::saturate(proto::spec::kMotorStatus[1], u_now(1)), row.status_bits_l, status_counter(1)},
+      proto::MotorStatus{proto::Motor::kLeft, encoders_.counts(1, options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(1)), row.status_bits_l, status_counter(1)},
       counters_));
   row.estop = estop_latched_;
 }
@@ -567,7 +559,7 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
         if (sim::drivers::Cia402Node::is_sync(f)) {
           ++counters_.syncs;
           drive_out.clear();
-          cia402_->set_wheel_angles(drivers_[0].angle_rad, drivers_[1].angle_rad);
+          cia402_->set_wheel_angles(encoders_.angle_rad[0], encoders_.angle_rad[1]);
           cia402_->on_sync(t, drive_out);
           send_all(bus, drive_out);
         } else {

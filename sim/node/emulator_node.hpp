@@ -39,6 +39,7 @@
 #include "sim/drivers/cia402_node.hpp"
 #include "sim/drivers/vesc_node.hpp"
 #include "sim/plant.hpp"
+#include "sim/wheel_encoders.hpp"
 
 namespace wmr::sim::node {
 
@@ -59,7 +60,14 @@ struct EmulatorOptions {
   // Lockstep: poll the bus up to this long before each blocking wait (hal/can/spin_wait.hpp: the firmware's
   // commands are taken without a wake-up when they come within it). 0 = block at once. Same results with any.
   std::int64_t lockstep_spin_ns = 0;
-  std::int32_t ticks_per_rev = 4096;
+  // The drivers' position counters (sim/wheel_encoders.hpp): counts per wheel revolution of the native
+  // MotorStatus EncoderTicks and of the VESC STATUS_5 tachometer (the robot configuration's [localisation]
+  // keys: localisation::counts_per_wheel_rev); the CiA 402 drives use their own scaling (cia402 options).
+  double native_counts_per_wheel_rev = 4096.0 * 48.0;
+  double vesc_counts_per_wheel_rev = 6.0 * 7.0 * 48.0;
+  // The localisation node (PoseXY, PoseHeading, its heartbeat 0x703). Off: a robot without external
+  // localisation (the firmware on wheel odometry, or an external sender such as tools/localisation).
+  bool localisation = true;
   // Fault injection (times on the emulator's clock: t_k in lockstep, seconds since start in realtime).
   double pose_stop_s = -1.0;      // no pose frames for t in [pose_stop_s, pose_resume_s)
   double pose_resume_s = -1.0;    // < 0: never resume
@@ -154,8 +162,6 @@ class Emulator {
     double last_cmd_t = -1e300; // emulator time the last accepted command belongs to (its Sync), not its arrival
     std::uint8_t cmd_counter = 0;        // CommandCounter of the last accepted command
     hal::protocol::e2e::Receiver rx{};   // E2E check of this driver's MotorCommand stream
-    std::int64_t ticks = 0;
-    double angle_rad = 0.0;
   };
 
   int run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile std::sig_atomic_t* stop);
@@ -181,6 +187,7 @@ class Emulator {
   std::vector<EmulatorRow> rows_;
   EmulatorCounters counters_{};
   Driver drivers_[2]{};
+  WheelEncoders encoders_{};
   bool estop_latched_ = false;
   bool estop_sent_ = false;
   bool reset_sent_ = false;

@@ -24,6 +24,7 @@
 #include "hal/can/bus_factory.hpp"
 #include "hal/can/spin_wait.hpp"
 #include "hal/clock/clock.hpp"
+#include "firmware/config/localisation_config.hpp"
 #include "hal/util/strict_number.hpp"
 #include "sim/config.hpp"
 #include "firmware/drivers/driver_options.hpp"
@@ -69,7 +70,9 @@ void usage() {
                "  transition: a kill never cuts a row). Exit 2: usage error.\n",
                wmr::hal::kBusSpecHelp, kMinTfS, kMaxTfS, kMaxEventTimeS, kMinWatchdogMs, kMaxWatchdogMs, kMinIdleTimeoutS, kMaxIdleTimeoutS,
                kMaxPoseXY_m, kMaxPoseXY_m, kMaxPosePhi_rad, kMaxPosePhi_rad, kLockstepSpinMaxUs, kLockstepSpinDefaultUs);
-  std::fputs("  --driver-profile native|vesc|cia402  the motor drivers impersonated (default native)\n"
+  std::fputs("  --no-localisation            no localisation node: no PoseXY/PoseHeading, no heartbeat 0x703 (a robot on\n"
+             "                               wheel odometry, or poses from an external sender, docs/localisation.md)\n"
+             "  --driver-profile native|vesc|cia402  the motor drivers impersonated (default native)\n"
              "  --cia402-nodes R,L           CANopen node ids of the two CiA 402 drives, in [1, 127] (default 1,2)\n"
              "  --cia402-gear-ratio N        wheel torque / motor torque of the drives, in [1, 1000] (default 48)\n"
              "  --inject-drive-fault W@T:CODE  drive W (R|L) faults at T s with EMCY error code CODE (0x0001..0xFFFF)\n"
@@ -301,6 +304,8 @@ int main(int argc, char** argv) {
       if (!util::take_double("wmr-emulator", "--applied-offset-at", val().c_str(), 0.0, 1e6, eo.applied_offset_at_s)) return 2;
     } else if (a == "--applied-offset-driver") {
       if (!util::take_int("wmr-emulator", "--applied-offset-driver", val().c_str(), 1, 3, eo.applied_offset_driver)) return 2;
+    } else if (a == "--no-localisation") {
+      eo.localisation = false;
     } else if (a == "--stats") stats_path = val();
     else if (a == "--lockstep-spin-us") {
       long long us = 0;
@@ -346,6 +351,14 @@ int main(int argc, char** argv) {
   if (!cli_cia402_gear) {
     eo.cia402.drive[0].gear_ratio = hc.robot.cia402_gear_ratio;
     eo.cia402.drive[1].gear_ratio = hc.robot.cia402_gear_ratio;
+  }
+  // The drivers' position counters at the configuration's resolution ([localisation], configs/README.md).
+  {
+    const localisation::CounterScaling scaling = config::counter_scaling(hc.robot);
+    eo.native_counts_per_wheel_rev = localisation::counts_per_wheel_rev(drivers::ProfileKind::kNative, scaling);
+    eo.vesc_counts_per_wheel_rev = localisation::counts_per_wheel_rev(drivers::ProfileKind::kVesc, scaling);
+    eo.cia402.drive[0].increments_per_motor_rev = static_cast<std::int32_t>(hc.robot.cia402_increments_per_rev);
+    eo.cia402.drive[1].increments_per_motor_rev = static_cast<std::int32_t>(hc.robot.cia402_increments_per_rev);
   }
   control::ControllerConfig controller_config;
   {

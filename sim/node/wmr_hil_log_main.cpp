@@ -1,6 +1,7 @@
 // wmr-hil-log: plant.csv (wmr-emulator) [+ firmware.csv (wmr-firmware --log)] -> DIR/log.csv and
 // DIR/metrics.json in wmr-sim's format (sim's own formatting and metrics code), optionally the plots.
-//   wmr-hil-log --plant FILE [--firmware FILE] --out DIR [--dt SECONDS] [--u-max VOLTS] [--plots]
+//   wmr-hil-log --plant FILE [--firmware FILE] --out DIR [--dt SECONDS] [--u-max VOLTS] [--command-limit VOLTS]
+//               [--odometry] [--plots]
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -8,6 +9,7 @@
 
 #include "hal/util/strict_number.hpp"
 #include "sim/node/hil_log.hpp"
+#include "sim/online_metrics.hpp"
 
 #ifndef WMR_PLOT_SCRIPT
 #define WMR_PLOT_SCRIPT "tools/plot/plot_run.py"
@@ -20,7 +22,10 @@ constexpr double kMinUMaxV = 1e-3;
 constexpr double kMaxUMaxV = 1e4;
 void usage(std::FILE* f) {
   std::fprintf(f,
-               "usage: wmr-hil-log --plant FILE [--firmware FILE] --out DIR [--dt S] [--u-max V] [--plots]\n"
+               "usage: wmr-hil-log --plant FILE [--firmware FILE] --out DIR [--dt S] [--u-max V] [--command-limit V]\n"
+               "                   [--odometry] [--plots]\n"
+               "  --command-limit V in [0, 1e4]: the SOFBC's command limit (clipped samples count as saturated);\n"
+               "  --odometry: the firmware ran on wheel odometry (metrics.json gets odometry_drift_*).\n"
                "  --dt S in [%g, %g] (default 0.02); --u-max V in [%g, %g] (default 24). A last line cut by a\n"
                "  killed writer is dropped and reported. Exit 1: unreadable logs or outputs; 2: usage error.\n",
                kMinDtS, kMaxDtS, kMinUMaxV, kMaxUMaxV);
@@ -33,6 +38,8 @@ int main(int argc, char** argv) {
   double dt = 0.02;
   double u_max = 24.0;
   bool plots = false;
+  double command_limit = 0.0;
+  bool odometry = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto val = [&]() -> std::string {
@@ -52,6 +59,10 @@ int main(int argc, char** argv) {
       if (!util::take_double("wmr-hil-log", "--dt", val().c_str(), kMinDtS, kMaxDtS, dt)) return 2;
     } else if (a == "--u-max") {
       if (!util::take_double("wmr-hil-log", "--u-max", val().c_str(), kMinUMaxV, kMaxUMaxV, u_max)) return 2;
+    } else if (a == "--command-limit") {
+      if (!util::take_double("wmr-hil-log", "--command-limit", val().c_str(), 0.0, kMaxUMaxV, command_limit)) return 2;
+    } else if (a == "--odometry") {
+      odometry = true;
     } else if (a == "--plots") {
       plots = true;
     } else if (a == "-h" || a == "--help") {
@@ -101,7 +112,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "wmr-hil-log: cannot create %s: %s\n", out_dir.c_str(), ec.message().c_str());
     return 1;
   }
-  const sim::Metrics m = sim::compute_metrics(rows, dt, u_max);
+  sim::MetricsAccumulator acc(dt, u_max);
+  acc.set_command_limit(command_limit);
+  acc.set_odometry(odometry);
+  for (const sim::LogRow& r : rows) acc.add(r);
+  const sim::Metrics m = acc.finish();
   if (!sim::write_text_file(out_dir + "/log.csv", sim::format_log_csv(rows)) ||
       !sim::write_text_file(out_dir + "/metrics.json", sim::format_metrics_json(m))) {
     std::fprintf(stderr, "wmr-hil-log: cannot write into %s\n", out_dir.c_str());

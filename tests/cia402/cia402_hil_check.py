@@ -123,7 +123,7 @@ def off_from(rows, k0):
 
 def case_emcy(b, work):
     fr, pr, err, rc = run_pair(b, work, 40, ["--inject-drive-fault", "L@30:0x2310"])
-    expect(rc == 0, "wmr-firmware exit 0")
+    expect(rc == 4, f"wmr-firmware exit 4: ended in a latched fault (got {rc})")
     k0 = int(round(30 / PERIOD_S))
     expect(all(r["mode"] == "1" for r in fr if 100 <= int(r["k"]) < k0), "driving before the fault")
     first, stays = off_from(fr, k0)
@@ -137,6 +137,7 @@ def case_emcy(b, work):
 
 def case_sdo_abort(b, work):
     fr, pr, err, rc = run_pair(b, work, 4, ["--drive-sdo-abort", "R@0x1A00:3:0x06040042"])
+    expect(rc == 4, f"wmr-firmware exit 4: never drove (got {rc})")
     expect(all(r["mode"] == "0" for r in fr), "never driven")
     expect(all(float(p["u_as1_V"]) == 0.0 and float(p["u_as2_V"]) == 0.0 for p in pr), "no torque on either wheel")
     expect("SDO aborted by the drive at object 0x1A00 sub 3, code 0x06040042" in err,
@@ -145,6 +146,7 @@ def case_sdo_abort(b, work):
 
 def case_never_boot(b, work):
     fr, _, err, rc = run_pair(b, work, 4, ["--drive-never-boot", "L"])
+    expect(rc == 4, f"wmr-firmware exit 4: the drives never booted, the run never drove (got {rc})")
     expect(all(r["mode"] == "0" for r in fr), "never driven")
     expect("cia402 drive left (node 2): drive never booted" in err, "stderr: drive never booted")
     k_f = next((int(r["k"]) for r in fr if r["fault_l"] != "0"), None)

@@ -96,7 +96,7 @@ class Bins:
                 fail("missing program " + b)
 
 
-def run_pair(bins, work, mode, scenario, tf, emu_extra=(), fw_extra=(), emu_tf=None, hostile=None):
+def run_pair(bins, work, mode, scenario, tf, emu_extra=(), fw_extra=(), emu_tf=None, hostile=None, fw_rc=0):
     """Starts the emulator, then the firmware; returns (wall seconds, firmware stats dict)."""
     plant = os.path.join(work, "plant.csv")
     fwlog = os.path.join(work, "firmware.csv")
@@ -147,8 +147,8 @@ def run_pair(bins, work, mode, scenario, tf, emu_extra=(), fw_extra=(), emu_tf=N
         print(h_out.strip())
         if hostile_proc.returncode != 0:
             fail("the hostile node exited with %d" % hostile_proc.returncode)
-    if fw.returncode != 0:
-        fail("wmr-firmware exited with %d" % fw.returncode)
+    if fw.returncode != fw_rc:
+        fail("wmr-firmware exited with %d (expected %d)" % (fw.returncode, fw_rc))
     if emu.returncode != 0:
         fail("wmr-emulator exited with %d" % emu.returncode)
     with open(stats) as f:
@@ -441,7 +441,8 @@ def case_junk_flood(bins, work):
 
 def case_applied_mismatch(bins, work):
     _, st = run_pair(bins, work, "lockstep", "s1", 40,
-                     emu_extra=["--applied-offset", "0.5", "--applied-offset-at", "30", "--applied-offset-driver", "1"])
+                     emu_extra=["--applied-offset", "0.5", "--applied-offset-at", "30", "--applied-offset-driver", "1"],
+                     fw_rc=4)  # ends in the latched fault: hal/util/exit_status.hpp kExitNeverDrove
     if st.get("applied_mismatches", 0) < 2:
         fail("the firmware counted %s applied-voltage mismatches" % st.get("applied_mismatches"))
     fw = read_csv(os.path.join(work, "firmware.csv"))
