@@ -6,8 +6,9 @@
 #                       [--bus udp:GROUP[:PORT] | socketcan:IFACE] [--out DIR] [--tf SECONDS] [--nu X]
 #                       [--seed N] [--command-limit V] [--no-plots] [--no-compare] [--no-build] [--build-dir DIR]
 #                       [--firmware-args "..."] [--emulator-args "..."] [--driver-profile native|vesc]
-#                       [--pose-source external|odometry]
+#                       [--pose-source external|odometry] [--set KEY=VALUE]...
 #
+# --set KEY=VALUE: a configuration key (configs/README.md) for the firmware, the emulator and wmr-sim alike.
 # --pose-source odometry: the firmware's pose is wheel odometry from the drivers' position counters
 # ([localisation] source = odometry; the start pose is the configuration's [localisation] initial_*), and
 # the emulator runs WITHOUT its localisation node (native, vesc; a cia402 emulator keeps sending poses,
@@ -52,8 +53,9 @@ FW_ARGS=""
 EMU_ARGS=""
 PROFILE=""
 POSE_SOURCE=""
+SET_ARGS=()
 
-usage() { sed -n '2,28p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,30p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 
 ORIG_ARGS=("$@")
 while [ $# -gt 0 ]; do
@@ -76,6 +78,7 @@ while [ $# -gt 0 ]; do
     --emulator-args) EMU_ARGS="$2"; shift 2 ;;
     --driver-profile) PROFILE="$2"; shift 2 ;;
     --pose-source) POSE_SOURCE="$2"; shift 2 ;;
+    --set) SET_ARGS+=(--set "$2"); shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "run-main: unknown argument $1" >&2; usage >&2; exit 2 ;;
   esac
@@ -85,10 +88,10 @@ PROFILE_ARGS=()
 [ -n "$PROFILE" ] && PROFILE_ARGS=(--driver-profile "$PROFILE")
 case "$MODE" in lockstep|realtime) ;; *) echo "run-main: --mode lockstep|realtime" >&2; exit 2 ;; esac
 case "$POSE_SOURCE" in ""|external|odometry) ;; *) echo "run-main: --pose-source external|odometry" >&2; exit 2 ;; esac
-POSE_ARGS=()       # to all three programs (the same configuration, the same fingerprint)
+POSE_ARGS=("${SET_ARGS[@]}")  # to all three programs (the same configuration, the same fingerprint)
 EMU_POSE_ARGS=()
 if [ -n "$POSE_SOURCE" ]; then
-  POSE_ARGS=(--set "localisation.source=$POSE_SOURCE")
+  POSE_ARGS+=(--set "localisation.source=$POSE_SOURCE")
   [ "$POSE_SOURCE" = odometry ] && [ "${PROFILE:-}" != cia402 ] && EMU_POSE_ARGS=(--no-localisation)
 fi
 case "$BUS" in udp:*|socketcan:*) ;; *) echo "run-main: --bus udp:GROUP[:PORT] or socketcan:IFACE" >&2; exit 2 ;; esac

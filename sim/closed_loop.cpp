@@ -81,7 +81,6 @@ std::size_t run_closed_loop_streaming(Plant& plant, control::TrackingController&
   bool drove_last = true;
   const bool odometry = options.odometry.enabled;
   localisation::WheelOdometry odo(options.odometry.params);
-  WheelEncoders encoders;
   for (std::size_t k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * dt;
     LogRow row;
@@ -94,7 +93,8 @@ std::size_t run_closed_loop_streaming(Plant& plant, control::TrackingController&
     if (odometry) {
       // The drivers' counters at t_k -> the firmware's odometry -> y = h(q) (Eq. 49).
       const double cpr = options.odometry.params.counts_per_wheel_rev;
-      odo.update(encoders.counts(0, cpr), encoders.counts(1, cpr));
+      const std::array<double, 2>& wheel = plant.state().wheel_rad;
+      odo.update(encoder_counts(wheel[0], cpr), encoder_counts(wheel[1], cpr));
       const localisation::OdometryPose& o = odo.pose();
       meas = runtime::measurement_from_pose(controller.config().geometry, runtime::WirePose{o.x0_m, o.y0_m, o.phi_rad});
     } else if (options.wire_quantisation) {
@@ -145,9 +145,7 @@ std::size_t run_closed_loop_streaming(Plant& plant, control::TrackingController&
       for (int j = 0; j < 2; ++j) cmd(j) = pert.command_step_V * std::round(cmd(j) / pert.command_step_V);
     }
     if (options.wire_quantisation) cmd = wire::quantise_command(cmd);
-    const Vec2 v0 = plant.state().v;
     row.u_as_V = plant.advance(dt, cmd);
-    if (odometry) encoders.advance(plant.params(), v0, plant.state().v, dt);
     acc.add(row);
     if (sink != nullptr) sink->row(row);
   }

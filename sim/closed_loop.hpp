@@ -61,7 +61,7 @@ struct LoopPerturbation {
 
 // Wheel odometry as the pose source ([localisation] source = odometry): the controller's measurement is
 // the firmware's WheelOdometry (firmware/localisation/wheel_odometry.hpp) of the emulated drivers' position
-// counters (sim/wheel_encoders.hpp: the plant's wheel angles, trapezoidal per period, quantised to
+// counters (sim/wheel_encoders.hpp: the plant's wheel angles, trapezoidal per sub-step, quantised to
 // params.counts_per_wheel_rev and wrapped to 32 bits), y = h(q) by Eq. 49; the localisation's noisy
 // measurement is still drawn every period (the same random sequence) and not used. With
 // wire_quantisation this is the lockstep run over the bus bit for bit (native profile).

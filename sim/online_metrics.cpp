@@ -69,7 +69,9 @@ void MetricsAccumulator::add(const LogRow& r) {
   }
   u_prev_ = r.u_a_V;
   have_prev_ = true;
-  if (odometry_) {
+  // Drift over the samples the controller ran on (its observer estimate set): before the first pose (a
+  // CiA 402 start-up) the logged measurement is a placeholder.
+  if (odometry_ && !(r.yhat_m(0) == 0.0 && r.yhat_m(1) == 0.0)) {
     const double d = (r.y_meas_m - r.y_true_m).norm();
     drift_max_ = std::isnan(d) || std::isnan(drift_max_) ? std::numeric_limits<double>::quiet_NaN() : std::max(drift_max_, d);
     drift_last_ = d;

@@ -55,7 +55,15 @@ void Plant::integrate(double dt_s, const Step& step) {
   const double h = dt_s / static_cast<double>(n);
   Vec5 x = (Vec5() << state_.q, state_.v).finished();
   const double t0 = state_.t_s;
-  for (long i = 0; i < n; ++i) x = step(t0 + static_cast<double>(i) * h, x, h);
+  const double r = params_.wheel_radius_m;
+  const double b = params_.half_track_m;
+  for (long i = 0; i < n; ++i) {
+    const Vec5 x0 = x;
+    x = step(t0 + static_cast<double>(i) * h, x, h);
+    // Wheel angles: X1 v (Eq. 48) at both ends of the sub-step, trapezoid rule.
+    state_.wheel_rad[0] += 0.5 * h * ((x0(3) + b * x0(4)) + (x(3) + b * x(4))) / r;
+    state_.wheel_rad[1] += 0.5 * h * ((x0(3) - b * x0(4)) + (x(3) - b * x(4))) / r;
+  }
   state_.q = x.head<3>();
   state_.v = x.tail<2>();
   state_.t_s = t0 + dt_s;

@@ -7,6 +7,7 @@
 //   plant.measure();                // noisy y and heading at the current time (draws from the RNG)
 #pragma once
 
+#include <array>
 #include <cstdint>
 
 #include "firmware/control/measurement.hpp"
@@ -32,6 +33,10 @@ struct PlantState {
   Vec3 q = Vec3::Zero();   // [x0_m, y0_m, phi_rad]
   Vec2 v = Vec2::Zero();   // [v1 m/s, v2 rad/s]
   double t_s = 0.0;
+  // Wheel angles [right, left] (rad, forwards > 0) since the start: the wheel rates of Eq. 48 (X1 v, this
+  // plant's r and b) integrated by the trapezoid rule over every integration sub-step (the drivers'
+  // encoders, sim/wheel_encoders.hpp). They do not feed back into q or v.
+  std::array<double, 2> wheel_rad{0.0, 0.0};
 };
 
 class Plant {

@@ -111,7 +111,6 @@ Vec2 Emulator::applied(double t) const {
 }
 
 void Emulator::integrate(double dt, const Vec2& u) {
-  const Vec2 v0 = plant_.state().v;
   if (cia402_) {
     // The drives' supply is the paper's driver limit (24 V): their current loop realises the torque exactly
     // while the back-EMF leaves headroom (no back-EMF term), and cannot beyond (a real drive's speed limit).
@@ -119,10 +118,12 @@ void Emulator::integrate(double dt, const Vec2& u) {
   } else {
     plant_.advance(dt, u);
   }
-  // Encoders: wheel rates X1 v (Eq. 48), trapezoidal over the step (sim/wheel_encoders.hpp).
-  encoders_.advance(plant_.params(), v0, plant_.state().v, dt);
+  // Encoders: the plant's wheel angles (X1 v of Eq. 48 over every sub-step), sim/wheel_encoders.hpp.
   if (vesc_) {
-    for (int i = 0; i < 2; ++i) vesc_->set_tachometer(i, encoders_.counts(i, options_.vesc_counts_per_wheel_rev));
+    for (int i = 0; i < 2; ++i) {
+      vesc_->set_tachometer(i, encoder_counts(plant_.state().wheel_rad[static_cast<std::size_t>(i)],
+                                              options_.vesc_counts_per_wheel_rev));
+    }
   }
 }
 
@@ -140,7 +141,7 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
 
   if (cia402_ && options_.mode == EmulatorMode::kLockstep) {
     // The drives at SYNC(k): heartbeats, EMCY, injected faults first (TPDO1 after the pose, below).
-    cia402_->set_wheel_angles(encoders_.angle_rad[0], encoders_.angle_rad[1]);
+    cia402_->set_wheel_angles(plant_.state().wheel_rad[0], plant_.state().wheel_rad[1]);
     cia402_->tick(t, out);
   }
   if (k % kHeartbeatEvery == 0) {
@@ -194,10 +195,10 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
     return;
   }
   out.push_back(encode_or_empty(
-      proto::MotorStatus{proto::Motor::kRight, encoders_.counts(0, options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(0)), row.status_bits_r, status_counter(0)},
+      proto::MotorStatus{proto::Motor::kRight, encoder_counts(plant_.state().wheel_rad[0], options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(0)), row.status_bits_r, status_counter(0)},
       counters_));
   out.push_back(encode_or_empty(
-      proto::MotorStatus{proto::Motor::kLeft, encoders_.counts(1, options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(1)), row.status_bits_l, status_counter(1)},
+      proto::MotorStatus{proto::Motor::kLeft, encoder_counts(plant_.state().wheel_rad[1], options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(1)), row.status_bits_l, status_counter(1)},
       counters_));
   row.estop = estop_latched_;
 }
@@ -559,7 +560,7 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
         if (sim::drivers::Cia402Node::is_sync(f)) {
           ++counters_.syncs;
           drive_out.clear();
-          cia402_->set_wheel_angles(encoders_.angle_rad[0], encoders_.angle_rad[1]);
+          cia402_->set_wheel_angles(plant_.state().wheel_rad[0], plant_.state().wheel_rad[1]);
           cia402_->on_sync(t, drive_out);
           send_all(bus, drive_out);
         } else {

@@ -187,7 +187,6 @@ class Emulator {
   std::vector<EmulatorRow> rows_;
   EmulatorCounters counters_{};
   Driver drivers_[2]{};
-  WheelEncoders encoders_{};
   bool estop_latched_ = false;
   bool estop_sent_ = false;
   bool reset_sent_ = false;
