@@ -60,6 +60,7 @@ void MetricsAccumulator::add(const LogRow& r) {
                                                                            : std::max(err_after_settle_, en_nan);
   }
   est_last_ = est;
+  est_max_ = std::isnan(est) || std::isnan(est_max_) ? std::numeric_limits<double>::quiet_NaN() : std::max(est_max_, est);
   const double limit_V = command_limit_V_ > 0.0 ? command_limit_V_ : u_max_V_;
   for (int j = 0; j < 2; ++j) {
     const double a = u_prev_(j);
@@ -108,7 +109,7 @@ Metrics MetricsAccumulator::finish() const {
   m.chatter_at_limit = m.chatter_sign_changes_per_s > rules_.chatter_per_s;
   m.estimate_at_settle = est_at_settle_;
   m.estimate_final = est_last_;
-  m.estimate_runaway = !std::isfinite(est_last_) ||
+  m.estimate_runaway = !std::isfinite(est_last_) || !(est_max_ <= rules_.runaway_abs) ||
                        (settled_ && est_last_ > rules_.runaway_factor * std::max(1.0, est_at_settle_));
   m.has_odometry = odometry_;
   m.odometry_drift_max_m = drift_max_;

@@ -33,7 +33,8 @@ struct RunExtras {
 //  - chatter_at_limit: u_a of a wheel changed sign between two consecutive samples that were both within
 //    near_limit of the limit (command_limit_V when set, else u_max), more than chatter_per_s times per second.
 //  - estimate_runaway: max(|theta_hat|_inf, |rho_hat|) at the end is more than runaway_factor times its
-//    value at settle_s (at least 1), or non-finite: the adaptive law (Eqs. 17-18) is still climbing.
+//    value at settle_s (at least 1), or ever above runaway_abs, or non-finite: the adaptive law (Eqs. 17-18)
+//    is still climbing or has run off.
 //  - saturated_fraction counts the samples with |u_a| > u_max AND those clipped at command_limit_V.
 struct BadGainRules {
   double settle_s = 20.0;
@@ -42,6 +43,7 @@ struct BadGainRules {
   double near_limit = 0.9;        // share of the limit
   double chatter_per_s = 2.0;
   double runaway_factor = 10.0;
+  double runaway_abs = 1e6;
 };
 
 class MetricsAccumulator {
@@ -91,6 +93,7 @@ class MetricsAccumulator {
   double err_after_settle_ = 0.0;
   double est_at_settle_ = 0.0;
   double est_last_ = 0.0;
+  double est_max_ = 0.0;
   Vec2 u_prev_ = Vec2::Zero();
   bool have_prev_ = false;
   double sign_changes_[2] = {0.0, 0.0};

@@ -24,6 +24,11 @@ REL_TOL = 1e-12
 
 KEYS = ["rms_e", "rms_u", "rms_u_sat", "rms_e_table3", "rms_u_table3", "rms_u_sat_table3", "e_max", "e_final",
         "u_peak", "saturated_fraction", "t_final"]
+# The bad-gain flags and the numbers behind them (sim/online_metrics.hpp BadGainRules): present, typed, and
+# none of them raised for the paper's scenarios.
+BAD_GAIN_FLAGS = ["diverged", "chatter_at_limit", "estimate_runaway"]
+BAD_GAIN_NUMBERS = ["error_at_settle_m", "error_max_after_settle_m", "divergence_bound_m",
+                    "chatter_sign_changes_per_s", "estimate_at_settle", "estimate_final"]
 
 
 def recompute(rows):
@@ -87,9 +92,16 @@ def close(a, b):
 
 def compare(label, got, want):
     bad = []
-    if sorted(got.keys()) != sorted(KEYS):
-        bad.append(f"{label}: keys {sorted(got.keys())} != {sorted(KEYS)}")
+    all_keys = KEYS + BAD_GAIN_FLAGS + BAD_GAIN_NUMBERS
+    if sorted(got.keys()) != sorted(all_keys):
+        bad.append(f"{label}: keys {sorted(got.keys())} != {sorted(all_keys)}")
         return bad
+    for key in BAD_GAIN_FLAGS:
+        if got[key] is not False:
+            bad.append(f"{label}: {key} = {got[key]!r} (a paper scenario must not raise it)")
+    for key in BAD_GAIN_NUMBERS:
+        if not isinstance(got[key], (int, float)) or isinstance(got[key], bool):
+            bad.append(f"{label}: {key} = {got[key]!r} is not a number")
     for key in KEYS:
         g, w = got[key], want[key]
         if isinstance(w, list):
