@@ -166,6 +166,10 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
   const bool silent = options_.pose_stop_s >= 0.0 && t >= options_.pose_stop_s - kTimeEps_s &&
                       !(options_.pose_resume_s >= 0.0 && t >= options_.pose_resume_s - kTimeEps_s);
   const std::uint8_t c = options_.mode == EmulatorMode::kLockstep ? static_cast<std::uint8_t>(k & 0xFFU) : pose_counter_++;
+  if (!silent && options_.pose_out) {
+    const runtime::WirePose p = runtime::pose_from_measurement(plant_.params().geometry(), meas);
+    options_.pose_out(t, p.x0_m, p.y0_m, p.phi_rad);
+  }
   if (!silent && options_.localisation) {
     const runtime::WirePose pose = runtime::pose_from_measurement(plant_.params().geometry(), meas);
     out.push_back(encode_or_empty(proto::PoseXY{pose.x0_m, pose.y0_m, c}, counters_));

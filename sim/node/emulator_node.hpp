@@ -68,6 +68,9 @@ struct EmulatorOptions {
   // The localisation node (PoseXY, PoseHeading, its heartbeat 0x703). Off: a robot without external
   // localisation (the firmware on wheel odometry, or an external sender such as tools/localisation).
   bool localisation = true;
+  // Called with every published measurement (t, P_0 and heading as the localisation node would send them),
+  // whether the node is on or not: wmr-emulator --pose-out feeds an external sender (tools/localisation).
+  std::function<void(double t_s, double x0_m, double y0_m, double phi_rad)> pose_out;
   // Fault injection (times on the emulator's clock: t_k in lockstep, seconds since start in realtime).
   double pose_stop_s = -1.0;      // no pose frames for t in [pose_stop_s, pose_resume_s)
   double pose_resume_s = -1.0;    // < 0: never resume

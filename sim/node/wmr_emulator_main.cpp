@@ -14,7 +14,14 @@
 // period is 1 / [loop] rate_hz (one period of plant integration per Sync), the run length [loop] duration_s
 // (--tf overrides), the mode --mode, else [loop] mode when the file sets it, else lockstep. A firmware
 // ConfigFingerprint (0x382) that differs from this configuration's is warned about (stderr, once) and counted.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <csignal>
+#include <cstring>
 #include <cstdio>
 #include <cstdlib>
 #include <array>
@@ -72,6 +79,8 @@ void usage() {
                kMaxPoseXY_m, kMaxPoseXY_m, kMaxPosePhi_rad, kMaxPosePhi_rad, kLockstepSpinMaxUs, kLockstepSpinDefaultUs);
   std::fputs("  --no-localisation            no localisation node: no PoseXY/PoseHeading, no heartbeat 0x703 (a robot on\n"
              "                               wheel odometry, or poses from an external sender, docs/localisation.md)\n"
+             "  --pose-out udp:PORT          each published measurement as a line 't x0 y0 phi' (s, m, m, rad: P_0 and\n"
+             "                               heading) in a UDP datagram to 127.0.0.1:PORT (tools/localisation sender)\n"
              "  --driver-profile native|vesc|cia402  the motor drivers impersonated (default native)\n"
              "  --cia402-nodes R,L           CANopen node ids of the two CiA 402 drives, in [1, 127] (default 1,2)\n"
              "  --cia402-gear-ratio N        wheel torque / motor torque of the drives, in [1, 1000] (default 48)\n"
@@ -110,6 +119,7 @@ int main(int argc, char** argv) {
   bool cli_vesc_ids = false;
   bool cli_cia402_nodes = false;  // --cia402-nodes given (else [bus] right_node_id / left_node_id)
   bool cli_cia402_gear = false;   // --cia402-gear-ratio given (else [drivers] cia402_gear_ratio)
+  int pose_out_port = 0;          // --pose-out udp:PORT (0: none)
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto val = [&]() -> std::string {
@@ -306,6 +316,14 @@ int main(int argc, char** argv) {
       if (!util::take_int("wmr-emulator", "--applied-offset-driver", val().c_str(), 1, 3, eo.applied_offset_driver)) return 2;
     } else if (a == "--no-localisation") {
       eo.localisation = false;
+    } else if (a == "--pose-out") {
+      const std::string v = val();
+      long long port = 0;
+      if (v.rfind("udp:", 0) != 0 || !util::take_int("wmr-emulator", "--pose-out", v.c_str() + 4, 1, 65535, port)) {
+        std::fprintf(stderr, "wmr-emulator: --pose-out: udp:PORT with PORT in [1, 65535]\n");
+        return 2;
+      }
+      pose_out_port = static_cast<int>(port);
     } else if (a == "--stats") stats_path = val();
     else if (a == "--lockstep-spin-us") {
       long long us = 0;
@@ -410,6 +428,24 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
 
+  // --pose-out: one datagram per published measurement to 127.0.0.1:PORT (an external localisation's feed).
+  int pose_fd = -1;
+  if (pose_out_port > 0) {
+    pose_fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    if (pose_fd < 0) {
+      std::fprintf(stderr, "wmr-emulator: --pose-out: socket: %s\n", std::strerror(errno));
+      return 1;
+    }
+    sockaddr_in to{};
+    to.sin_family = AF_INET;
+    to.sin_port = htons(static_cast<std::uint16_t>(pose_out_port));
+    to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    eo.pose_out = [pose_fd, to](double t_s, double x0_m, double y0_m, double phi_rad) {
+      char line[128];
+      const int n = std::snprintf(line, sizeof line, "%.17g %.17g %.17g %.17g\n", t_s, x0_m, y0_m, phi_rad);
+      if (n > 0) (void)::sendto(pose_fd, line, static_cast<std::size_t>(n), 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
+    };
+  }
   sim::Plant plant(hc.plant_params(), cfg.options, hc.initial_pose);
   // The reference only serves the log's y_d / e columns (the controller's own reference is in the firmware).
   const control::Trajectory trajectory = controller_config.trajectory;

@@ -2,3 +2,17 @@
 # driver profile (lockstep over the UDP bus in a private network namespace), the external pose sender
 # (tools/localisation), and the exit statuses 4 / 5. Label: odometry.
 wmr_add_gtest(wmr_test_odometry LABELS "unit;odometry" SOURCES odometry_test.cpp LIBS wmr_runtime wmr_sim)
+
+# The closed loop without a localisation node, the external sender, exit statuses 4 and 5: processes over
+# the UDP bus inside a private network namespace (unshare -n), a few seconds each.
+find_program(WMR_UNSHARE unshare)
+if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET wmr-sim
+   AND WMR_UNSHARE)
+  foreach(case lockstep-s1-native small-indoor-native small-indoor-vesc small-indoor-cia402 sender cia402-never-boot
+          diverging-gains)
+    add_test(NAME odometry_hil_${case}
+      COMMAND ${WMR_UNSHARE} -n /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/odometry_hil_check.py ${case}
+              --root ${PROJECT_SOURCE_DIR} --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hil/${case})
+    set_tests_properties(odometry_hil_${case} PROPERTIES LABELS "odometry;hil" TIMEOUT 300)
+  endforeach()
+endif()

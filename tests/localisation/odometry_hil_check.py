@@ -1,0 +1,210 @@
+#!/usr/bin/python3
+"""The robot without a localisation system, and runs that fail loudly (label odometry; docs/localisation.md).
+
+Runs inside a private network namespace (unshare -n; refuses to run anywhere else), each case one of:
+  lockstep-s1-native           S1 on wheel odometry, no localisation node: scripts/run-main.sh over the UDP
+                               bus in lockstep, log.csv and metrics.json identical to wmr-sim on odometry
+  small-indoor-{native,vesc,cia402}  configs/examples/small_indoor.ini on odometry per driver profile:
+                               converges (e_f against the TRUE pose), odometry drift small
+  sender                       tools/localisation/wmr_pose_sender.py as the only localisation: the emulator's
+                               node off (--no-localisation), its measurements fed to the sender over UDP
+                               (--pose-out), the sender's frames to the firmware, real time: converges
+  cia402-never-boot            a cia402 run whose left drive never boots exits 4 (never drove)
+  diverging-gains              a diverging gain set: wmr-sim exits 5, run-main.sh exits 5, metrics.json diverged
+usage: odometry_hil_check.py CASE --root SRC --bin-dir BUILD --work DIR
+"""
+import argparse
+import csv
+import math
+import os
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "support"))
+from json_strict import load  # noqa: E402
+
+BUS = "udp:239.74.163.2"
+S1_START = ["--set", "initial_x_m=50", "--set", "initial_y_m=20", "--set", "initial_phi_rad=-3.141592653589793"]
+
+
+def fail(msg):
+    print("FAIL: " + msg)
+    sys.exit(1)
+
+
+def expect(cond, msg):
+    print(("ok   " if cond else "FAIL ") + msg)
+    if not cond:
+        sys.exit(1)
+
+
+def setup_netns():
+    links = subprocess.run(["ip", "-o", "link", "show"], capture_output=True, text=True, check=True).stdout
+    names = [line.split(":")[1].strip().split("@")[0] for line in links.splitlines() if line.strip()]
+    if names != ["lo"]:
+        fail("not in a private network namespace (interfaces: %s); run under `unshare -n`" % names)
+    subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
+    subprocess.run(["ip", "route", "replace", "224.0.0.0/4", "dev", "lo", "src", "127.0.0.1"], check=True)
+
+
+def run_main(a, out, *args):
+    """scripts/run-main.sh in this namespace (WMR_RUN_MAIN_IN_NETNS: it does not make another)."""
+    cmd = [os.path.join(a.root, "scripts", "run-main.sh"), "--no-build", "--no-plots", "--build-dir", a.bin_dir,
+           "--out", out] + list(args)
+    print("+ " + " ".join(cmd))
+    env = dict(os.environ, WMR_RUN_MAIN_IN_NETNS="1")
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    print(p.stdout[-3000:])
+    print(p.stderr[-2000:])
+    return p
+
+
+def odometry_result(out):
+    m = load(os.path.join(out, "metrics.json"))
+    print("e_f %.4g / %.4g m against the true pose, odometry drift max %.4g m final %.4g m, rms_e_table3 %.4g / %.4g m"
+          % (*m["e_final"], m["odometry_drift_max_m"], m["odometry_drift_final_m"], *m["rms_e_table3"]))
+    return m
+
+
+def case_lockstep_s1_native(a):
+    out = os.path.join(a.work, "run")
+    p = run_main(a, out, "--pose-source", "odometry", *S1_START)
+    expect(p.returncode == 0, f"run-main exit 0 (got {p.returncode})")
+    expect("log.csv identical to wmr-sim --wire-quantisation (7000 rows)" in p.stdout, "lockstep log.csv = wmr-sim's")
+    expect("metrics.json identical to wmr-sim --wire-quantisation" in p.stdout, "metrics.json = wmr-sim's")
+    emu = open(os.path.join(out, "emulator.txt")).read()
+    # No localisation node: per period 2 MotorStatus, heartbeats of the two drivers every 5th period only.
+    expect("frames sent 16800," in emu, "the emulator sent no pose frames (16800 = 7000 x 2 + 1400 x 2)")
+    m = odometry_result(out)
+    expect(max(m["e_final"]) < 0.1, "S1 converges on odometry (e_f < 0.1 m against the true pose)")
+    expect(m["odometry_drift_max_m"] < 0.01, "odometry drift below 1 cm over the 140 s")
+    expect(m["diverged"] is False and m["estimate_runaway"] is False, "no bad-gain flag")
+
+
+def small_indoor(a, profile):
+    out = os.path.join(a.work, "run")
+    p = run_main(a, out, "--config", os.path.join(a.root, "configs", "examples", "small_indoor.ini"),
+                 "--pose-source", "odometry", "--driver-profile", profile)
+    expect(p.returncode == 0, f"run-main exit 0 (got {p.returncode})")
+    if profile == "native":
+        expect("log.csv identical to wmr-sim --wire-quantisation (3000 rows)" in p.stdout, "lockstep log.csv = wmr-sim's")
+    m = odometry_result(out)
+    expect(max(m["e_final"]) < 0.05, f"{profile}: converges (e_f < 0.05 m against the true pose)")
+    expect(m["odometry_drift_final_m"] < 0.02, f"{profile}: odometry drift at the end below 2 cm")
+    fw = open(os.path.join(out, "firmware.txt")).read()
+    expect("pose source odometry" in fw, "the firmware says it runs on odometry")
+
+
+def merge_err(a, work):
+    subprocess.run([os.path.join(a.bin_dir, "sim/node/wmr-hil-log"), "--plant", os.path.join(work, "plant.csv"),
+                    "--out", os.path.join(work, "hil")], check=True)
+    with open(os.path.join(work, "hil", "log.csv"), newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def case_sender(a):
+    work = a.work
+    os.makedirs(work, exist_ok=True)
+    port = 47311
+    tf = 10
+    sender = subprocess.Popen(["/usr/bin/python3", os.path.join(a.root, "tools", "localisation", "wmr_pose_sender.py"),
+                               "--bus", BUS, "--input", f"udp:{port}"],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    first = sender.stdout.readline()
+    if not first.rstrip().endswith(": ready"):
+        sender.kill()
+        fail("the sender did not start: %s%s" % (first, sender.communicate()[0]))
+    print(first.rstrip())
+    emu_cmd = [os.path.join(a.bin_dir, "sim/node/wmr-emulator"), "--bus", BUS, "--mode", "realtime", "--scenario", "fig3",
+               "--tf", str(tf), "--initial-pose", "3.5,7.5,0.46", "--no-localisation", "--pose-out", f"udp:{port}",
+               "--log", os.path.join(work, "plant.csv")]
+    fw_cmd = [os.path.join(a.bin_dir, "firmware/runtime/wmr-firmware"), "--bus", BUS, "--mode", "realtime",
+              "--scenario", "fig3", "--tf", str(tf), "--log", os.path.join(work, "firmware.csv"),
+              "--stats", os.path.join(work, "stats.json")]
+    print("+ " + " ".join(emu_cmd))
+    print("+ " + " ".join(fw_cmd))
+    emu = subprocess.Popen(emu_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    fw = subprocess.run(fw_cmd, capture_output=True, text=True, timeout=120)
+    emu_out, _ = emu.communicate(timeout=60)
+    sender.terminate()
+    s_out, _ = sender.communicate(timeout=30)
+    print(fw.stdout[-1500:], fw.stderr[-800:], emu_out[-800:], s_out)
+    expect(fw.returncode == 0, f"wmr-firmware exit 0 (got {fw.returncode})")
+    expect(emu.returncode == 0, f"wmr-emulator exit 0 (got {emu.returncode})")
+    st = load(os.path.join(work, "stats.json"))
+    pairs = st.get("pose_pairs", st.get("counters", {}).get("pose_pairs"))
+    print("firmware stats: pose pairs", pairs)
+    sent = int(s_out.split("poses sent")[0].split()[-1]) if "poses sent" in s_out else 0
+    expect(sent >= 250, f"the sender sent {sent} poses (10 s at 50 Hz, real time)")
+    rows = merge_err(a, work)
+    err = [math.hypot(float(r["e1_m"]), float(r["e2_m"])) for r in rows]
+    e0 = err[0]
+    tail = [e for r, e in zip(rows, err) if float(r["t_s"]) >= tf - 2.0]
+    fwrows = list(csv.DictReader(open(os.path.join(work, "firmware.csv"), newline="")))
+    driving = sum(1 for r in fwrows if r["mode"] == "1")
+    print("|e(0)| = %.3f m, max |e| over the last 2 s = %.3f m; %d of %d cycles drove" % (e0, max(tail), driving, len(fwrows)))
+    expect(driving > len(fwrows) // 2, "the firmware drove on the sender's poses")
+    expect(max(tail) < 0.4 * e0, "the loop converges on the external sender's poses")
+
+
+def case_cia402_never_boot(a):
+    out = os.path.join(a.work, "run")
+    p = run_main(a, out, "--driver-profile", "cia402", "--tf", "4", "--no-compare",
+                 "--emulator-args", "--drive-never-boot L")
+    expect(p.returncode == 4, f"run-main exit 4 (got {p.returncode})")
+    fw = open(os.path.join(out, "firmware.txt")).read()
+    expect("never drove" in fw and "exit status 4" in fw, "the firmware says it never drove, exit status 4")
+    expect("drive never booted" in fw, "and names the drive that never booted")
+
+
+def case_diverging_gains(a):
+    cfg = os.path.join(a.root, "configs", "examples", "small_indoor.ini")
+    bad = ["--set", "sofbc_Lambda_per_s=200"]
+    sim_out = os.path.join(a.work, "sim")
+    p = subprocess.run([os.path.join(a.bin_dir, "sim/wmr-sim"), "--config", cfg, "--out", sim_out] + bad,
+                       capture_output=True, text=True, timeout=300)
+    print(p.stdout, p.stderr)
+    expect(p.returncode == 5, f"wmr-sim exit 5 (got {p.returncode})")
+    expect("diverged         YES" in p.stdout, "the summary says diverged")
+    m = load(os.path.join(sim_out, "metrics.json"))
+    expect(m["diverged"] is True and m["error_max_after_settle_m"] > m["divergence_bound_m"],
+           "metrics.json: diverged, max |e| after settling %.3g m > bound %.3g m" % (
+               m["error_max_after_settle_m"], m["divergence_bound_m"]))
+    good = subprocess.run([os.path.join(a.bin_dir, "sim/wmr-sim"), "--config", cfg, "--out", sim_out + "_good", "--quiet"],
+                          capture_output=True, text=True, timeout=300)
+    expect(good.returncode == 0 and load(os.path.join(sim_out + "_good", "metrics.json"))["diverged"] is False,
+           "the tuned gains do not diverge (exit 0)")
+    out = os.path.join(a.work, "run")
+    p = run_main(a, out, "--config", cfg, *bad)
+    expect(p.returncode == 5, f"run-main exit 5 on the diverging gains (got {p.returncode})")
+
+
+CASES = {
+    "lockstep-s1-native": case_lockstep_s1_native,
+    "small-indoor-native": lambda a: small_indoor(a, "native"),
+    "small-indoor-vesc": lambda a: small_indoor(a, "vesc"),
+    "small-indoor-cia402": lambda a: small_indoor(a, "cia402"),
+    "sender": case_sender,
+    "cia402-never-boot": case_cia402_never_boot,
+    "diverging-gains": case_diverging_gains,
+}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("case", choices=sorted(CASES))
+    ap.add_argument("--root", required=True)
+    ap.add_argument("--bin-dir", required=True)
+    ap.add_argument("--work", required=True)
+    a = ap.parse_args()
+    setup_netns()
+    os.makedirs(a.work, exist_ok=True)
+    t0 = time.monotonic()
+    CASES[a.case](a)
+    print("OK (%.1f s)" % (time.monotonic() - t0))
+
+
+if __name__ == "__main__":
+    main()
