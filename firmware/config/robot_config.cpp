@@ -14,6 +14,7 @@
 #include <cstddef>
 #include <cstdlib>
 #include <cstring>
+#include <numbers>
 #include <type_traits>
 #include <utility>
 
@@ -710,6 +711,24 @@ RobotConfig RobotConfig::paper(PaperScenario s) {
   constexpr double kTfShort_s = 140.0;  // sim/scenario.cpp default_tf_s
   constexpr double kTfS2_s = 400.0;
   c.duration_s = s == PaperScenario::kS2 ? kTfS2_s : kTfShort_s;
+  // [localisation]: odometry starts where the paper's robot starts (Section 4: the [plant] initial pose).
+  switch (s) {
+    case PaperScenario::kFig3:
+      c.odometry_initial_x_m = 15.0;
+      c.odometry_initial_y_m = 12.0;
+      c.odometry_initial_phi_rad = -std::numbers::pi / 6.0;
+      break;
+    case PaperScenario::kS1:
+      c.odometry_initial_x_m = 50.0;
+      c.odometry_initial_y_m = 20.0;
+      c.odometry_initial_phi_rad = -std::numbers::pi;
+      break;
+    case PaperScenario::kS2:
+      c.odometry_initial_x_m = 500.0;
+      c.odometry_initial_y_m = 100.0;
+      c.odometry_initial_phi_rad = -std::numbers::pi;
+      break;
+  }
   return c;
 }
 

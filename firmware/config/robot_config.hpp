@@ -33,7 +33,7 @@ namespace wmr::config {
 
 inline constexpr std::size_t kMaxConfigBytes = 16 * 1024;  // largest configuration file (a limit, not a buffer; the paper files are 3.7 KB)
 inline constexpr std::size_t kConfigReadChunkBytes = 512;  // read(2) chunk of the streaming loader (on its stack)
-inline constexpr std::size_t kMaxKeys = 128;               // capacity of the key table (static_assert'ed; 94 used)
+inline constexpr std::size_t kMaxKeys = 128;               // capacity of the key table (static_assert'ed; 90 used)
 inline constexpr std::size_t kPathChars = 256;             // paths in the file (waypoint_file), NUL included
 inline constexpr std::size_t kTextChars = 64;              // other text values (bus interface), NUL included
 inline constexpr std::size_t kMessageChars = 320;          // one error line

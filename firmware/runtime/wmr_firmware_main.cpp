@@ -673,12 +673,18 @@ int main(int argc, char** argv) {
                 "python-can: is_extended_id=False)\n",
                 static_cast<unsigned long long>(bus_storage.bus()->counters().rx_wrong_id_format));
   }
-  // A run that went all the way but never drove, or ended in a latched fault or an unreset EStop, exits
-  // kExitNeverDrove (hal/util/exit_status.hpp): it did not do what was asked.
+  // A run that went all the way but never drove, or ended in a latched fault (one that does not clear by
+  // itself: a driver fault, a driver that is not operational, an applied-voltage mismatch) or an unreset
+  // EStop, exits kExitNeverDrove (hal/util/exit_status.hpp): it did not do what was asked. A fault that
+  // clears with fresh data (stale pose or status: a plant lost in real time) is not latched.
   const supervisor::SupervisorState final_state = cycle.last().decision.state;
+  const supervisor::FaultReason final_reason = cycle.last().decision.reason;
   const bool never_drove = cycle.counters().commands_enabled == 0;
-  const bool ended_faulted =
-      final_state == supervisor::SupervisorState::kFault || final_state == supervisor::SupervisorState::kEStop;
+  const bool latched_reason = final_reason == supervisor::FaultReason::kDriverFault ||
+                              final_reason == supervisor::FaultReason::kDriverNotOperational ||
+                              final_reason == supervisor::FaultReason::kAppliedVoltageMismatch;
+  const bool ended_faulted = final_state == supervisor::SupervisorState::kEStop ||
+                             (final_state == supervisor::SupervisorState::kFault && latched_reason);
   if (result == runtime::LoopResult::kDone && (never_drove || ended_faulted)) {
     std::fprintf(stderr, "%s: the run %s (final state %u, %s); exit status %d\n", kProg,
                  never_drove ? "never drove" : "ended in a fault", static_cast<unsigned>(final_state),

@@ -32,6 +32,7 @@
 #include "hal/can/spin_wait.hpp"
 #include "hal/clock/clock.hpp"
 #include "firmware/config/localisation_config.hpp"
+#include "hal/util/exit_status.hpp"
 #include "hal/util/strict_number.hpp"
 #include "sim/config.hpp"
 #include "firmware/drivers/driver_options.hpp"
@@ -499,5 +500,6 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "wmr-emulator: cannot write %s\n", stats_path.c_str());
     return 1;
   }
-  return rc;
+  // hal/util/exit_status.hpp: 0 done, 1 an idle timeout (no Sync) or a bus error.
+  return rc == 0 ? util::kExitOk : util::kExitRuntimeError;
 }

@@ -107,12 +107,13 @@ def main():
         if text not in h.stderr:
             failures += 1
             print("FAIL --help does not document the range %s" % text)
-    # A good value still runs: 1 cycle on the UDP bus in a private netns, exit 0, final mode-off reported.
+    # A good value still runs: 1 cycle on the UDP bus in a private netns, final mode-off reported; nothing
+    # answers, so the run never drove: exit 4 (hal/util/exit_status.hpp kExitNeverDrove).
     netns = ["unshare", "-n", "sh", "-c",
              'ip link set lo up && ip route add 224.0.0.0/4 dev lo && exec "$@"', "netns"]
     g = subprocess.run(netns + prog + ["--bus", "udp:239.74.163.2:43113", "--tf", "0.02"], capture_output=True,
                        text=True, timeout=20)
-    if g.returncode != 0 or "final mode-off 0 V to both drivers: sent" not in g.stdout:
+    if g.returncode != 4 or "final mode-off 0 V to both drivers: sent" not in g.stdout or "never drove" not in g.stderr:
         failures += 1
         print("FAIL --tf 0.02: exit %d, stdout %r, stderr %r" % (g.returncode, g.stdout, g.stderr))
     else:

@@ -123,15 +123,28 @@ TEST(ClosedLoop, MetricsConventions) {  // Eq. 57 literal vs Table III's sqrt(su
   EXPECT_NEAR(m.t_final, 10.0, 1e-12);
 }
 
-TEST(ClosedLoop, MetricsJsonHasExactlyTheIssueKeys) {  // metrics.json keys (issue 3)
+TEST(ClosedLoop, MetricsJsonHasExactlyTheIssueKeys) {  // metrics.json keys: Table III + the bad-gain flags
+  const char* const table3[] = {"rms_e", "rms_u", "rms_u_sat", "rms_e_table3", "rms_u_table3", "rms_u_sat_table3",
+                                "e_max", "e_final", "u_peak", "saturated_fraction", "t_final"};
+  const char* const bad_gains[] = {"diverged", "error_at_settle_m", "error_max_after_settle_m", "divergence_bound_m",
+                                   "chatter_at_limit", "chatter_sign_changes_per_s", "estimate_runaway",
+                                   "estimate_at_settle", "estimate_final"};
+  auto colons = [](const std::string& j) {
+    std::size_t n = 0;
+    for (char ch : j) n += ch == ':' ? 1 : 0;
+    return n;
+  };
   const std::string j = format_metrics_json(Metrics{});
-  for (const char* k : {"rms_e", "rms_u", "rms_u_sat", "rms_e_table3", "rms_u_table3", "rms_u_sat_table3", "e_max",
-                        "e_final", "u_peak", "saturated_fraction", "t_final"}) {
-    EXPECT_NE(j.find(std::string("\"") + k + "\":"), std::string::npos) << k;
-  }
-  std::size_t colons = 0;
-  for (char ch : j) colons += ch == ':' ? 1 : 0;
-  EXPECT_EQ(colons, 11u);
+  for (const char* k : table3) EXPECT_NE(j.find(std::string("\"") + k + "\":"), std::string::npos) << k;
+  for (const char* k : bad_gains) EXPECT_NE(j.find(std::string("\"") + k + "\":"), std::string::npos) << k;
+  EXPECT_EQ(colons(j), 20u);
+  EXPECT_EQ(j.find("odometry_drift"), std::string::npos);  // only on odometry
+  Metrics odo;
+  odo.has_odometry = true;
+  const std::string jo = format_metrics_json(odo);
+  EXPECT_NE(jo.find("\"odometry_drift_max_m\":"), std::string::npos);
+  EXPECT_NE(jo.find("\"odometry_drift_final_m\":"), std::string::npos);
+  EXPECT_EQ(colons(jo), 22u);
 }
 
 TEST(ClosedLoop, EmptyRunMetricsAreZero) {  // no rows: sums and maxima over nothing are 0, T_f = 0

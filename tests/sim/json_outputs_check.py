@@ -41,7 +41,7 @@ def check_json(path, what, expect=None):
 
 def run(cmd, what, expect_rc=0):
     p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    ok = p.returncode == 0 if expect_rc == 0 else p.returncode != 0
+    ok = p.returncode == expect_rc
     if not ok:
         fail(f"{what}: exit {p.returncode} ({' '.join(cmd)})\n{p.stdout}{p.stderr}")
     return p
@@ -137,7 +137,9 @@ def main():
             for h in ("exec_time", "period_jitter", "wake_latency"):
                 if not isinstance(doc.get(h), dict) or doc[h].get("count") is None:
                     fail(f"{what}: {h} missing")
-        run(NETNS + [fw, "--bus", BUS, "--cycles", str(cycles), "--stats", stats, "--quiet"], f"wmr-firmware {cycles} cycles")
+        # Nothing answers: the run never drove, exit 4 (hal/util/exit_status.hpp kExitNeverDrove).
+        run(NETNS + [fw, "--bus", BUS, "--cycles", str(cycles), "--stats", stats, "--quiet"], f"wmr-firmware {cycles} cycles",
+            expect_rc=4)
         check_json(stats, f"wmr-firmware --stats, {cycles} cycles", stats_ok)
     bad_path = os.path.join(a.work, "no-such-dir", "stats.json")
     run(NETNS + [fw, "--bus", BUS, "--cycles", "1", "--stats", bad_path, "--quiet"], "wmr-firmware unwritable --stats",

@@ -96,8 +96,12 @@ def compare(label, got, want):
     if sorted(got.keys()) != sorted(all_keys):
         bad.append(f"{label}: keys {sorted(got.keys())} != {sorted(all_keys)}")
         return bad
+    # The SOFBC raises none of them in the paper's scenarios; the OFBC does not diverge either, but in
+    # Scenario 2 it chatters at the 24 V limit and its estimates run away (the paper's point against it).
     for key in BAD_GAIN_FLAGS:
-        if got[key] is not False:
+        if not isinstance(got[key], bool):
+            bad.append(f"{label}: {key} = {got[key]!r} is not a boolean")
+        elif got[key] and (label.endswith(":sofbc") or key == "diverged"):
             bad.append(f"{label}: {key} = {got[key]!r} (a paper scenario must not raise it)")
     for key in BAD_GAIN_NUMBERS:
         if not isinstance(got[key], (int, float)) or isinstance(got[key], bool):
