@@ -131,7 +131,10 @@ def record_realtime(b, log, stall_s=0.0):
         eout, eerr = emu.communicate(timeout=60)
         rec.send_signal(signal.SIGINT)
         sys.stdout.write(fout + ferr + eout + eerr + rec.stderr.read())
-        expect(rec.wait(timeout=30) == 0 and fw.returncode == 0, f"recorder and firmware exit 0 ({fw.returncode})")
+        # A stall longer than the drives' heartbeat consumer time leaves them in Fault: the run ends in a
+        # latched driver fault, exit 4 (hal/util/exit_status.hpp kExitNeverDrove); without a stall exit 0.
+        fw_ok = fw.returncode == 0 or (stall_s > 0 and fw.returncode == 4 and "ended in a fault" in ferr)
+        expect(rec.wait(timeout=30) == 0 and fw_ok, f"recorder exit 0, firmware exit 0 (4 after a stall) ({fw.returncode})")
         st = read_stats(log + ".stats")
         if int(st["dropped"]) == 0 and int(st.get("kernel_socket_drops", "0")) == 0:
             return fout
