@@ -123,7 +123,8 @@ if [ -n "$CONFIG" ]; then
     [ "${PROFILE:-}" != cia402 ] && EMU_POSE_ARGS=(--no-localisation)
 fi
 [ -n "$CLIMIT" ] && [ "${CONTROLLER:-sofbc}" != ofbc ] && HIL_EXTRA+=(--command-limit "$CLIMIT")
-[ "$POSE_SOURCE" = odometry ] && HIL_EXTRA+=(--odometry)
+# The drift needs the firmware's view (merged in lockstep only).
+[ "$POSE_SOURCE" = odometry ] && [ "$MODE" = lockstep ] && HIL_EXTRA+=(--odometry)
 if [ -z "$TF" ]; then
   case "$SCENARIO" in s2) TF=400 ;; *) TF=140 ;; esac
 fi
@@ -229,6 +230,6 @@ if grep -q '"diverged": true' "$OUT/metrics.json"; then
   exit 5
 fi
 if [ "$POSE_SOURCE" = odometry ]; then
-  /usr/bin/python3 -c 'import json,sys; m=json.load(open(sys.argv[1])); print("run-main: pose source odometry (no localisation node): final error against the TRUE pose e_f %.4g / %.4g m, odometry drift max %.4g m, final %.4g m" % (*m["e_final"], m["odometry_drift_max_m"], m["odometry_drift_final_m"]))' "$OUT/metrics.json"
+  /usr/bin/python3 -c 'import json,sys; m=json.load(open(sys.argv[1])); d=(", odometry drift max %.4g m, final %.4g m" % (m["odometry_drift_max_m"], m["odometry_drift_final_m"])) if "odometry_drift_max_m" in m else " (drift: lockstep only)"; print("run-main: pose source odometry (no localisation node): final error against the TRUE pose e_f %.4g / %.4g m%s" % (*m["e_final"], d))' "$OUT/metrics.json"
 fi
 echo "run-main: report in $OUT (metrics.json, log.csv, plots)"
