@@ -95,6 +95,35 @@ inline constexpr double kSincSeriesBelow_rad = 1e-4;  // |h| below: sinc(h) = 1 
   return std::fabs(h_rad) < kSincSeriesBelow_rad ? 1.0 - h_rad * h_rad / 6.0 : std::sin(h_rad) / h_rad;
 }
 
+// Start-up polarity check: a wheel's counter that moves AGAINST the voltage commanded over the interval
+// (|u| >= kPolarityCheckMin_V) in at least kPolaritySuspectSamples samples, and more than
+// kPolaritySuspectRatio times as often as with it, is suspected to have the wrong polarity. A voltage-driven
+// wheel mostly turns the way it is pushed; braking and reversal transients are the minority. A warning,
+// never a fault (docs/localisation.md).
+inline constexpr double kPolarityCheckMin_V = 2.0;
+inline constexpr std::uint32_t kPolaritySuspectSamples = 25;
+inline constexpr std::uint32_t kPolaritySuspectRatio = 4;
+
+struct PolarityCheck {
+  std::array<std::uint32_t, 2> with_command{0, 0};
+  std::array<std::uint32_t, 2> against_command{0, 0};
+  // One interval: the command that was applied over it (u_V) and the wheel increments it produced.
+  void add(const std::array<double, 2>& u_V, const std::array<double, 2>& dtheta_rad) {
+    for (std::size_t i = 0; i < 2; ++i) {
+      if (std::fabs(u_V[i]) < kPolarityCheckMin_V || dtheta_rad[i] == 0.0) continue;
+      if ((u_V[i] > 0.0) == (dtheta_rad[i] > 0.0)) {
+        if (with_command[i] < UINT32_MAX) ++with_command[i];
+      } else if (against_command[i] < UINT32_MAX) {
+        ++against_command[i];
+      }
+    }
+  }
+  [[nodiscard]] bool suspect(std::size_t wheel) const {
+    return against_command[wheel] >= kPolaritySuspectSamples &&
+           against_command[wheel] > kPolaritySuspectRatio * with_command[wheel];
+  }
+};
+
 class WheelOdometry {
  public:
   explicit WheelOdometry(const OdometryParams& p = OdometryParams{}) : params_(p) { restart(); }
@@ -104,6 +133,7 @@ class WheelOdometry {
     have_reference_ = false;
     pose_ = OdometryPose{params_.initial_x0_m, params_.initial_y0_m, params_.initial_phi_rad};
     samples_ = 0;
+    last_dtheta_rad_ = {0.0, 0.0};
   }
 
   // One sample of both wheels' raw counters (right, left).
@@ -122,6 +152,7 @@ class WheelOdometry {
                       params_.counts_per_wheel_rev;
     }
     last_ = now;
+    last_dtheta_rad_ = dtheta_rad;
     // Eq. 48 rows (X1): v = r (w_R + w_L) / 2, omega = r (w_R - w_L) / (2 b), integrated over the interval.
     const double ds_m = params_.wheel_radius_m * (dtheta_rad[0] + dtheta_rad[1]) / 2.0;
     const double dphi_rad = params_.wheel_radius_m * (dtheta_rad[0] - dtheta_rad[1]) / (2.0 * params_.half_track_m);
@@ -138,11 +169,14 @@ class WheelOdometry {
   [[nodiscard]] const OdometryPose& pose() const { return pose_; }
   [[nodiscard]] std::uint64_t samples() const { return samples_; }
   [[nodiscard]] const OdometryParams& params() const { return params_; }
+  // The wheel angle increments (rad, polarity applied) of the last update (0 for the first sample).
+  [[nodiscard]] const std::array<double, 2>& last_increment_rad() const { return last_dtheta_rad_; }
 
  private:
   OdometryParams params_;
   bool have_reference_ = false;
   std::array<std::int32_t, 2> last_{0, 0};
+  std::array<double, 2> last_dtheta_rad_{0.0, 0.0};
   OdometryPose pose_{};
   std::uint64_t samples_ = 0;
 };

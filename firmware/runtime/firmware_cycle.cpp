@@ -112,7 +112,10 @@ void FirmwareCycle::take_odometry(std::uint64_t k) {
     sample_k = i == 0 || wheel_k < sample_k ? wheel_k : sample_k;
   }
   if (pose_seen_ && sample_k <= pose_k_) return;  // nothing newer than the pose held
+  const bool had_reference = odometry_.valid();
   odometry_.update(counts[0], counts[1]);
+  // Start-up polarity check (wheel_odometry.hpp): the previous cycle's command against this interval's motion.
+  if (had_reference && sample_k == pose_k_ + 1) counters_.odometry_polarity.add(last_u_cmd_V_, odometry_.last_increment_rad());
   const localisation::OdometryPose& o = odometry_.pose();
   const WirePose p{o.x0_m, o.y0_m, o.phi_rad};
   pose_wire_ = p;
@@ -299,6 +302,7 @@ std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFram
     record_.u_cmd_V = control::Vec2::Zero();
     record_.mode = proto::MotorMode::kOff;
   }
+  last_u_cmd_V_ = {record_.u_cmd_V(0), record_.u_cmd_V(1)};
 
   // Outgoing frames.
   std::size_t n = 0;

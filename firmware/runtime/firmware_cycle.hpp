@@ -116,6 +116,7 @@ struct CycleCounters {
   std::uint64_t plant_lost_cycles = 0;      // cycles run without the plant's answer (lockstep timeouts)
   std::uint64_t odometry_samples = 0;       // odometry: cycles with new position data of both wheels
   std::uint64_t pose_frames_ignored = 0;    // odometry: PoseXY/PoseHeading frames received and not used
+  localisation::PolarityCheck odometry_polarity{};  // odometry: wheel motion with / against the command
   std::uint64_t controller_steps = 0;
   std::uint64_t controller_errors = 0;
   std::uint64_t controller_resets = 0;
@@ -214,6 +215,7 @@ class FirmwareCycle {
   bool pose_no_fix_ = false;
   control::Measurement pose_meas_{};
   localisation::WheelOdometry odometry_;
+  std::array<double, 2> last_u_cmd_V_{0.0, 0.0};  // what went on the wire in the previous cycle
 
   // E2E receivers, one per protected stream, and the command history for the applied-voltage check.
   hal::protocol::e2e::Receiver rx_pose_xy_{};

@@ -673,6 +673,17 @@ int main(int argc, char** argv) {
                 "python-can: is_extended_id=False)\n",
                 static_cast<unsigned long long>(bus_storage.bus()->counters().rx_wrong_id_format));
   }
+  if (cc.pose_source == localisation::PoseSource::kOdometry) {
+    const localisation::PolarityCheck& pc = cycle.counters().odometry_polarity;
+    for (std::size_t w = 0; w < 2; ++w) {
+      if (!pc.suspect(w)) continue;
+      std::fprintf(stderr,
+                   "%s: WARNING: odometry: the %s wheel's counter moved against its command in %u intervals, with it "
+                   "in %u: wrong [localisation] %s_polarity? (docs/localisation.md)\n",
+                   kProg, w == 0 ? "right" : "left", pc.against_command[w], pc.with_command[w],
+                   w == 0 ? "right" : "left");
+    }
+  }
   // A run that went all the way but never drove, or ended in a latched fault (one that does not clear by
   // itself: a driver fault, a driver that is not operational, an applied-voltage mismatch) or an unreset
   // EStop, exits kExitNeverDrove (hal/util/exit_status.hpp): it did not do what was asked. A fault that

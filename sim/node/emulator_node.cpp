@@ -110,6 +110,11 @@ Vec2 Emulator::applied(double t) const {
   return u;
 }
 
+double Emulator::counter_angle_rad(int wheel) const {
+  const double a = plant_.state().wheel_rad[static_cast<std::size_t>(wheel)];
+  return options_.counter_inverted[static_cast<std::size_t>(wheel)] ? -a : a;
+}
+
 void Emulator::integrate(double dt, const Vec2& u) {
   if (cia402_) {
     // The drives' supply is the paper's driver limit (24 V): their current loop realises the torque exactly
@@ -121,8 +126,7 @@ void Emulator::integrate(double dt, const Vec2& u) {
   // Encoders: the plant's wheel angles (X1 v of Eq. 48 over every sub-step), sim/wheel_encoders.hpp.
   if (vesc_) {
     for (int i = 0; i < 2; ++i) {
-      vesc_->set_tachometer(i, encoder_counts(plant_.state().wheel_rad[static_cast<std::size_t>(i)],
-                                              options_.vesc_counts_per_wheel_rev));
+      vesc_->set_tachometer(i, encoder_counts(counter_angle_rad(i), options_.vesc_counts_per_wheel_rev));
     }
   }
 }
@@ -141,7 +145,7 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
 
   if (cia402_ && options_.mode == EmulatorMode::kLockstep) {
     // The drives at SYNC(k): heartbeats, EMCY, injected faults first (TPDO1 after the pose, below).
-    cia402_->set_wheel_angles(plant_.state().wheel_rad[0], plant_.state().wheel_rad[1]);
+    cia402_->set_wheel_angles(counter_angle_rad(0), counter_angle_rad(1));
     cia402_->tick(t, out);
   }
   if (k % kHeartbeatEvery == 0) {
@@ -199,10 +203,10 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
     return;
   }
   out.push_back(encode_or_empty(
-      proto::MotorStatus{proto::Motor::kRight, encoder_counts(plant_.state().wheel_rad[0], options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(0)), row.status_bits_r, status_counter(0)},
+      proto::MotorStatus{proto::Motor::kRight, encoder_counts(counter_angle_rad(0), options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(0)), row.status_bits_r, status_counter(0)},
       counters_));
   out.push_back(encode_or_empty(
-      proto::MotorStatus{proto::Motor::kLeft, encoder_counts(plant_.state().wheel_rad[1], options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(1)), row.status_bits_l, status_counter(1)},
+      proto::MotorStatus{proto::Motor::kLeft, encoder_counts(counter_angle_rad(1), options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(1)), row.status_bits_l, status_counter(1)},
       counters_));
   row.estop = estop_latched_;
 }
@@ -564,7 +568,7 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
         if (sim::drivers::Cia402Node::is_sync(f)) {
           ++counters_.syncs;
           drive_out.clear();
-          cia402_->set_wheel_angles(plant_.state().wheel_rad[0], plant_.state().wheel_rad[1]);
+          cia402_->set_wheel_angles(counter_angle_rad(0), counter_angle_rad(1));
           cia402_->on_sync(t, drive_out);
           send_all(bus, drive_out);
         } else {

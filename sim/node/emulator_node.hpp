@@ -22,6 +22,7 @@
 // Host-only (sim/): the standard library is allowed here.
 #pragma once
 
+#include <array>
 #include <csignal>
 #include <cstdint>
 #include <cstdio>
@@ -68,6 +69,9 @@ struct EmulatorOptions {
   // The localisation node (PoseXY, PoseHeading, its heartbeat 0x703). Off: a robot without external
   // localisation (the firmware on wheel odometry, or an external sender such as tools/localisation).
   bool localisation = true;
+  // A driver whose position counter counts DOWN when its wheel turns forwards (right, left): a mirrored
+  // motor the driver does not invert ([localisation] right_polarity / left_polarity = inverted matches it).
+  std::array<bool, 2> counter_inverted{false, false};
   // Called with every published measurement (t, P_0 and heading as the localisation node would send them),
   // whether the node is on or not: wmr-emulator --pose-out feeds an external sender (tools/localisation).
   std::function<void(double t_s, double x0_m, double y0_m, double phi_rad)> pose_out;
@@ -180,6 +184,8 @@ class Emulator {
   [[nodiscard]] std::uint8_t status_bits(int driver_index, double t) const;
   [[nodiscard]] Vec2 applied(double t) const;
   void integrate(double dt, const Vec2& u);
+  // The wheel angle a driver's counter reports (counter_inverted: negated).
+  [[nodiscard]] double counter_angle_rad(int wheel) const;
   [[nodiscard]] std::array<double, 2> wheel_rates() const;
   // VESC: a frame from the bus; returns the wheel mask (1 right, 2 left, 3 both) of a command, 0 otherwise.
   unsigned take_vesc(const hal::CanFrame& f);

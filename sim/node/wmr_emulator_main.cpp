@@ -80,6 +80,8 @@ void usage() {
                kMaxPoseXY_m, kMaxPoseXY_m, kMaxPosePhi_rad, kMaxPosePhi_rad, kLockstepSpinMaxUs, kLockstepSpinDefaultUs);
   std::fputs("  --no-localisation            no localisation node: no PoseXY/PoseHeading, no heartbeat 0x703 (a robot on\n"
              "                               wheel odometry, or poses from an external sender, docs/localisation.md)\n"
+             "  --counter-inverted R|L|RL    that driver's position counter counts down going forwards (a mirrored\n"
+             "                               motor; [localisation] *_polarity = inverted matches it)\n"
              "  --pose-out udp:PORT          each published measurement as a line 't x0 y0 phi' (s, m, m, rad: P_0 and\n"
              "                               heading) in a UDP datagram to 127.0.0.1:PORT (tools/localisation sender)\n"
              "  --driver-profile native|vesc|cia402  the motor drivers impersonated (default native)\n"
@@ -317,6 +319,13 @@ int main(int argc, char** argv) {
       if (!util::take_int("wmr-emulator", "--applied-offset-driver", val().c_str(), 1, 3, eo.applied_offset_driver)) return 2;
     } else if (a == "--no-localisation") {
       eo.localisation = false;
+    } else if (a == "--counter-inverted") {
+      const std::string v = val();
+      if (v != "R" && v != "L" && v != "RL") {
+        std::fprintf(stderr, "wmr-emulator: --counter-inverted: R, L or RL (got '%s')\n", v.c_str());
+        return 2;
+      }
+      eo.counter_inverted = {v.find('R') != std::string::npos, v.find('L') != std::string::npos};
     } else if (a == "--pose-out") {
       const std::string v = val();
       long long port = 0;

@@ -9,6 +9,8 @@ Runs inside a private network namespace (unshare -n; refuses to run anywhere els
   sender                       tools/localisation/wmr_pose_sender.py as the only localisation: the emulator's
                                node off (--no-localisation), its measurements fed to the sender over UDP
                                (--pose-out), the sender's frames to the firmware, real time: converges
+  wrong-polarity               an emulated left counter that counts down going forwards: with left_polarity
+                               = normal the firmware warns (and the run drifts), with = inverted it converges
   cia402-never-boot            a cia402 run whose left drive never boots exits 4 (never drove)
   diverging-gains              a diverging gain set: wmr-sim exits 5, run-main.sh exits 5, metrics.json diverged
 usage: odometry_hil_check.py CASE --root SRC --bin-dir BUILD --work DIR
@@ -149,6 +151,26 @@ def case_sender(a):
     expect(max(tail) < 0.4 * e0, "the loop converges on the external sender's poses")
 
 
+def case_wrong_polarity(a):
+    cfg = os.path.join(a.root, "configs", "examples", "small_indoor.ini")
+    inverted = ["--no-compare", "--emulator-args", "--counter-inverted L"]
+    out = os.path.join(a.work, "wrong")
+    p = run_main(a, out, "--config", cfg, "--pose-source", "odometry", *inverted)
+    fw = open(os.path.join(out, "firmware.txt")).read()
+    expect("WARNING: odometry: the left wheel's counter moved against its command" in fw and
+           "wrong [localisation] left_polarity?" in fw, "the firmware warns about the left polarity")
+    expect("right wheel's counter" not in fw, "and not about the right one")
+    m = odometry_result(out)
+    expect(m["odometry_drift_max_m"] > 0.5, "the wrong polarity drifts (> 0.5 m)")
+    out = os.path.join(a.work, "right")
+    p = run_main(a, out, "--config", cfg, "--pose-source", "odometry", "--set", "left_polarity=inverted", *inverted)
+    expect(p.returncode == 0, f"run-main exit 0 (got {p.returncode})")
+    fw = open(os.path.join(out, "firmware.txt")).read()
+    expect("WARNING: odometry" not in fw, "left_polarity = inverted: no warning")
+    m = odometry_result(out)
+    expect(max(m["e_final"]) < 0.05, "and the run converges (e_f < 0.05 m)")
+
+
 def case_cia402_never_boot(a):
     out = os.path.join(a.work, "run")
     p = run_main(a, out, "--driver-profile", "cia402", "--tf", "4", "--no-compare",
@@ -187,6 +209,7 @@ CASES = {
     "small-indoor-vesc": lambda a: small_indoor(a, "vesc"),
     "small-indoor-cia402": lambda a: small_indoor(a, "cia402"),
     "sender": case_sender,
+    "wrong-polarity": case_wrong_polarity,
     "cia402-never-boot": case_cia402_never_boot,
     "diverging-gains": case_diverging_gains,
 }

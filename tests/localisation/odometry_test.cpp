@@ -185,6 +185,25 @@ TEST(WheelOdometry, PolarityInvertedCounterMatchesNormal) {
   EXPECT_NEAR(wrong.pose().phi_rad, 0.1 * 20.0 / 0.6, 1e-4);
 }
 
+// The polarity check: a counter moving against the commanded voltage most of the time is suspected; braking
+// transients (a minority of intervals against the command) are not; small commands are not judged.
+TEST(WheelOdometry, PolarityCheckFlagsACounterAgainstItsCommand) {
+  PolarityCheck pc;
+  for (int k = 0; k < 30; ++k) pc.add({6.0, 6.0}, {0.01, -0.01});  // left moves against +6 V every time
+  EXPECT_FALSE(pc.suspect(0));
+  EXPECT_TRUE(pc.suspect(1));
+  PolarityCheck braking;
+  for (int k = 0; k < 100; ++k) braking.add({6.0, 6.0}, {0.01, k % 5 == 0 ? -0.01 : 0.01});  // 20 % against
+  EXPECT_FALSE(braking.suspect(0));
+  EXPECT_FALSE(braking.suspect(1));
+  PolarityCheck small;
+  for (int k = 0; k < 100; ++k) small.add({1.0, -1.0}, {-0.01, 0.01});  // below kPolarityCheckMin_V: not judged
+  EXPECT_EQ(small.against_command[0] + small.against_command[1], 0U);
+  PolarityCheck still;
+  for (int k = 0; k < 100; ++k) still.add({12.0, 12.0}, {0.0, 0.0});  // a wheel that does not move: no verdict
+  EXPECT_FALSE(still.suspect(0));
+}
+
 // ---- The firmware cycle on odometry --------------------------------------------------------------------
 
 CanFrame enc(const auto& msg) {
