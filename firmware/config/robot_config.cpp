@@ -14,6 +14,7 @@
 #include <cstddef>
 #include <cstdlib>
 #include <cstring>
+#include <numbers>
 #include <type_traits>
 #include <utility>
 
@@ -201,6 +202,17 @@ constexpr KeyDef kKeys[] = {
     // [security]: not hashed (the loop is the same with and without the MAC; a key path is per machine)
     WMR_WORD("security", "auth", "off|cmac", false, auth, "native: off | cmac (CommandMac 0x203, hal/protocol/secoc.hpp)"),
     WMR_TEXT("security", "key_file", kPathChars, false, key_file, "absolute path: 32 hex digits, mode 0600 (auth = cmac)"),
+    // [localisation] the pose source and wheel odometry (firmware/localisation/wheel_odometry.hpp)
+    WMR_WORD("localisation", "source", "external|odometry", true, pose_source, "PoseXY/PoseHeading frames or wheel odometry"),
+    WMR_REAL("localisation", "initial_x_m", "m", 1, -kPosMax_m, kPosMax_m, true, odometry_initial_x_m, "odometry: x of P_0 at the start"),
+    WMR_REAL("localisation", "initial_y_m", "m", 1, -kPosMax_m, kPosMax_m, true, odometry_initial_y_m, "odometry: y of P_0 at the start"),
+    WMR_REAL("localisation", "initial_phi_rad", "rad", 1, -100.0, 100.0, true, odometry_initial_phi_rad, "odometry: heading at the start"),
+    WMR_INT("localisation", "encoder_counts_per_rev", "counts", 1, 1073741824, true, encoder_counts_per_rev, "native: EncoderTicks per motor revolution"),
+    WMR_REAL("localisation", "gear_ratio", "", 1, 1e-3, 1e4, true, odometry_gear_ratio, "native, vesc: motor revolutions per wheel revolution"),
+    WMR_INT("localisation", "vesc_pole_pairs", "", 1, 100, true, vesc_pole_pairs, "vesc: motor pole pairs (6 tachometer steps each)"),
+    WMR_INT("localisation", "cia402_increments_per_rev", "increments", 1, 1073741824, true, cia402_increments_per_rev, "cia402: 0x6064 per motor revolution"),
+    WMR_WORD("localisation", "right_polarity", "normal|inverted", true, right_polarity, "right counter counts down going forwards: inverted"),
+    WMR_WORD("localisation", "left_polarity", "normal|inverted", true, left_polarity, "left counter counts down going forwards: inverted"),
 };
 #undef WMR_REAL
 #undef WMR_INT
@@ -512,7 +524,7 @@ char* reader(char* str, int num, void* stream) {
       if (nl < sizeof name) std::memcpy(name, p + 1, nl);
       if (nl >= sizeof name || (!known_section(name) && !str_eq(name, kIgnoredSection) && !ext_owns(s, name))) {
         set_msg(*s.result, ConfigError::kUnknownSection, s.line,
-                "unknown section [%s] (sections: robot controller loop supervisor bus drivers trajectory plant security)", name);
+                "unknown section [%s] (sections: robot controller loop supervisor bus drivers trajectory localisation plant security)", name);
         return nullptr;
       }
     }
@@ -706,6 +718,24 @@ RobotConfig RobotConfig::paper(PaperScenario s) {
   constexpr double kTfShort_s = 140.0;  // sim/scenario.cpp default_tf_s
   constexpr double kTfS2_s = 400.0;
   c.duration_s = s == PaperScenario::kS2 ? kTfS2_s : kTfShort_s;
+  // [localisation]: odometry starts where the paper's robot starts (Section 4: the [plant] initial pose).
+  switch (s) {
+    case PaperScenario::kFig3:
+      c.odometry_initial_x_m = 15.0;
+      c.odometry_initial_y_m = 12.0;
+      c.odometry_initial_phi_rad = -std::numbers::pi / 6.0;
+      break;
+    case PaperScenario::kS1:
+      c.odometry_initial_x_m = 50.0;
+      c.odometry_initial_y_m = 20.0;
+      c.odometry_initial_phi_rad = -std::numbers::pi;
+      break;
+    case PaperScenario::kS2:
+      c.odometry_initial_x_m = 500.0;
+      c.odometry_initial_y_m = 100.0;
+      c.odometry_initial_phi_rad = -std::numbers::pi;
+      break;
+  }
   return c;
 }
 

@@ -39,10 +39,6 @@ hal::CanFrame encode_or_empty(const auto& msg, EmulatorCounters& c) {
   return f;
 }
 
-std::int32_t wrap_i32(std::int64_t v) {
-  return static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::uint64_t>(v) & 0xFFFFFFFFULL));
-}
-
 }  // namespace
 
 Emulator::Emulator(Plant& plant, const control::Trajectory& trajectory, const EmulatorOptions& options)
@@ -155,8 +151,12 @@ Vec2 Emulator::applied(double t) const {
   return u;
 }
 
+double Emulator::counter_angle_rad(int wheel) const {
+  const double a = plant_.state().wheel_rad[static_cast<std::size_t>(wheel)];
+  return options_.counter_inverted[static_cast<std::size_t>(wheel)] ? -a : a;
+}
+
 void Emulator::integrate(double dt, const Vec2& u) {
-  const Vec2 v0 = plant_.state().v;
   if (cia402_) {
     // The drives' supply is the paper's driver limit (24 V): their current loop realises the torque exactly
     // while the back-EMF leaves headroom (no back-EMF term), and cannot beyond (a real drive's speed limit).
@@ -164,16 +164,11 @@ void Emulator::integrate(double dt, const Vec2& u) {
   } else {
     plant_.advance(dt, u);
   }
-  const Vec2 v1 = plant_.state().v;
-  // Encoders: wheel rates X1 v (Eq. 48), trapezoidal over the step.
-  const PlantParams& p = plant_.params();
-  for (int i = 0; i < 2; ++i) {
-    const double sign = i == 0 ? 1.0 : -1.0;
-    const double w0 = (v0(0) + sign * p.half_track_m * v0(1)) / p.wheel_radius_m;
-    const double w1 = (v1(0) + sign * p.half_track_m * v1(1)) / p.wheel_radius_m;
-    drivers_[i].angle_rad += 0.5 * (w0 + w1) * dt;
-    drivers_[i].ticks = std::llround(drivers_[i].angle_rad / (2.0 * std::numbers::pi) *
-                                     static_cast<double>(options_.ticks_per_rev));
+  // Encoders: the plant's wheel angles (X1 v of Eq. 48 over every sub-step), sim/wheel_encoders.hpp.
+  if (vesc_) {
+    for (int i = 0; i < 2; ++i) {
+      vesc_->set_tachometer(i, encoder_counts(counter_angle_rad(i), options_.vesc_counts_per_wheel_rev));
+    }
   }
 }
 
@@ -191,7 +186,7 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
 
   if (cia402_ && options_.mode == EmulatorMode::kLockstep) {
     // The drives at SYNC(k): heartbeats, EMCY, injected faults first (TPDO1 after the pose, below).
-    cia402_->set_wheel_angles(drivers_[0].angle_rad, drivers_[1].angle_rad);
+    cia402_->set_wheel_angles(counter_angle_rad(0), counter_angle_rad(1));
     cia402_->tick(t, out);
   }
   if (k % kHeartbeatEvery == 0) {
@@ -199,7 +194,9 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
       out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverRight, proto::NodeState::kOperational}, counters_));
       out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverLeft, proto::NodeState::kOperational}, counters_));
     }
-    out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kLocalisation, proto::NodeState::kOperational}, counters_));
+    if (options_.localisation) {
+      out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kLocalisation, proto::NodeState::kOperational}, counters_));
+    }
   }
   if (options_.estop_at_s >= 0.0 && !estop_sent_ && t >= options_.estop_at_s - kTimeEps_s) {
     out.push_back(encode_or_empty(proto::EStop{proto::EStopReason::kTest, estop_counter_++}, counters_));
@@ -216,7 +213,11 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
   const bool silent = options_.pose_stop_s >= 0.0 && t >= options_.pose_stop_s - kTimeEps_s &&
                       !(options_.pose_resume_s >= 0.0 && t >= options_.pose_resume_s - kTimeEps_s);
   const std::uint8_t c = options_.mode == EmulatorMode::kLockstep ? static_cast<std::uint8_t>(k & 0xFFU) : pose_counter_++;
-  if (!silent) {
+  if (!silent && options_.pose_out) {
+    const runtime::WirePose p = runtime::pose_from_measurement(plant_.params().geometry(), meas);
+    options_.pose_out(t, p.x0_m, p.y0_m, p.phi_rad);
+  }
+  if (!silent && options_.localisation) {
     const runtime::WirePose pose = runtime::pose_from_measurement(plant_.params().geometry(), meas);
     out.push_back(encode_or_empty(proto::PoseXY{pose.x0_m, pose.y0_m, c}, counters_));
     out.push_back(encode_or_empty(proto::PoseHeading{pose.phi_rad, c, 100}, counters_));
@@ -245,10 +246,10 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
     return;
   }
   out.push_back(encode_or_empty(
-      proto::MotorStatus{proto::Motor::kRight, wrap_i32(drivers_[0].ticks), proto::saturate(proto::spec::kMotorStatus[1], u_now(0)), row.status_bits_r, status_counter(0)},
+      proto::MotorStatus{proto::Motor::kRight, encoder_counts(counter_angle_rad(0), options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(0)), row.status_bits_r, status_counter(0)},
       counters_));
   out.push_back(encode_or_empty(
-      proto::MotorStatus{proto::Motor::kLeft, wrap_i32(drivers_[1].ticks), proto::saturate(proto::spec::kMotorStatus[1], u_now(1)), row.status_bits_l, status_counter(1)},
+      proto::MotorStatus{proto::Motor::kLeft, encoder_counts(counter_angle_rad(1), options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(1)), row.status_bits_l, status_counter(1)},
       counters_));
   row.estop = estop_latched_;
 }
@@ -679,7 +680,7 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
         if (sim::drivers::Cia402Node::is_sync(f)) {
           ++counters_.syncs;
           drive_out.clear();
-          cia402_->set_wheel_angles(drivers_[0].angle_rad, drivers_[1].angle_rad);
+          cia402_->set_wheel_angles(counter_angle_rad(0), counter_angle_rad(1));
           cia402_->on_sync(t, drive_out);
           send_all(bus, drive_out);
         } else {

@@ -22,6 +22,7 @@
 // Host-only (sim/): the standard library is allowed here.
 #pragma once
 
+#include <array>
 #include <csignal>
 #include <cstdint>
 #include <cstdio>
@@ -41,6 +42,7 @@
 #include "sim/drivers/vesc_node.hpp"
 #include "sim/node/fingerprint_watch.hpp"
 #include "sim/plant.hpp"
+#include "sim/wheel_encoders.hpp"
 
 namespace wmr::sim::node {
 
@@ -61,7 +63,20 @@ struct EmulatorOptions {
   // Lockstep: poll the bus up to this long before each blocking wait (hal/can/spin_wait.hpp: the firmware's
   // commands are taken without a wake-up when they come within it). 0 = block at once. Same results with any.
   std::int64_t lockstep_spin_ns = 0;
-  std::int32_t ticks_per_rev = 4096;
+  // The drivers' position counters (sim/wheel_encoders.hpp): counts per wheel revolution of the native
+  // MotorStatus EncoderTicks and of the VESC STATUS_5 tachometer (the robot configuration's [localisation]
+  // keys: localisation::counts_per_wheel_rev); the CiA 402 drives use their own scaling (cia402 options).
+  double native_counts_per_wheel_rev = 4096.0 * 48.0;
+  double vesc_counts_per_wheel_rev = 6.0 * 7.0 * 48.0;
+  // The localisation node (PoseXY, PoseHeading, its heartbeat 0x703). Off: a robot without external
+  // localisation (the firmware on wheel odometry, or an external sender such as tools/localisation).
+  bool localisation = true;
+  // A driver whose position counter counts DOWN when its wheel turns forwards (right, left): a mirrored
+  // motor the driver does not invert ([localisation] right_polarity / left_polarity = inverted matches it).
+  std::array<bool, 2> counter_inverted{false, false};
+  // Called with every published measurement (t, P_0 and heading as the localisation node would send them),
+  // whether the node is on or not: wmr-emulator --pose-out feeds an external sender (tools/localisation).
+  std::function<void(double t_s, double x0_m, double y0_m, double phi_rad)> pose_out;
   // Fault injection (times on the emulator's clock: t_k in lockstep, seconds since start in realtime).
   double pose_stop_s = -1.0;      // no pose frames for t in [pose_stop_s, pose_resume_s)
   double pose_resume_s = -1.0;    // < 0: never resume
@@ -176,8 +191,6 @@ class Emulator {
     bool pending_valid = false;
     hal::CanFrame pending{};
     hal::protocol::MotorCommand pending_cmd{};
-    std::int64_t ticks = 0;
-    double angle_rad = 0.0;
   };
 
   int run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile std::sig_atomic_t* stop);
@@ -195,6 +208,8 @@ class Emulator {
   [[nodiscard]] std::uint8_t status_bits(int driver_index, double t) const;
   [[nodiscard]] Vec2 applied(double t) const;
   void integrate(double dt, const Vec2& u);
+  // The wheel angle a driver's counter reports (counter_inverted: negated).
+  [[nodiscard]] double counter_angle_rad(int wheel) const;
   [[nodiscard]] std::array<double, 2> wheel_rates() const;
   // ConfigFingerprint (0x382) at the firmware's cycle c; settle_fingerprint(): the open slot at the end.
   void take_fingerprint(const hal::CanFrame& f, std::uint64_t c);

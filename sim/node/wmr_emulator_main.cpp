@@ -14,7 +14,14 @@
 // period is 1 / [loop] rate_hz (one period of plant integration per Sync), the run length [loop] duration_s
 // (--tf overrides), the mode --mode, else [loop] mode when the file sets it, else lockstep. A firmware
 // ConfigFingerprint (0x382) that differs from this configuration's is warned about (stderr, once) and counted.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <csignal>
+#include <cstring>
 #include <cstdio>
 #include <cstdlib>
 #include <array>
@@ -26,6 +33,7 @@
 #include "hal/clock/clock.hpp"
 #include "hal/util/exit_status.hpp"
 #include "hal/util/same_file.hpp"
+#include "firmware/config/localisation_config.hpp"
 #include "hal/util/strict_number.hpp"
 #include "sim/config.hpp"
 #include "firmware/drivers/driver_options.hpp"
@@ -72,7 +80,13 @@ void usage() {
                "  transition: a kill never cuts a row). Exit 2: usage error.\n",
                wmr::hal::kBusSpecHelp, kMinTfS, kMaxTfS, kMaxEventTimeS, kMinWatchdogMs, kMaxWatchdogMs, kMinIdleTimeoutS, kMaxIdleTimeoutS,
                kMaxPoseXY_m, kMaxPoseXY_m, kMaxPosePhi_rad, kMaxPosePhi_rad, kLockstepSpinMaxUs, kLockstepSpinDefaultUs);
-  std::fputs("  --driver-profile native|vesc|cia402  the motor drivers impersonated (default native)\n"
+  std::fputs("  --no-localisation            no localisation node: no PoseXY/PoseHeading, no heartbeat 0x703 (a robot on\n"
+             "                               wheel odometry, or poses from an external sender, docs/localisation.md)\n"
+             "  --counter-inverted R|L|RL    that driver's position counter counts down going forwards (a mirrored\n"
+             "                               motor; [localisation] *_polarity = inverted matches it)\n"
+             "  --pose-out udp:PORT          each published measurement as a line 't x0 y0 phi' (s, m, m, rad: P_0 and\n"
+             "                               heading) in a UDP datagram to 127.0.0.1:PORT (tools/localisation sender)\n"
+             "  --driver-profile native|vesc|cia402  the motor drivers impersonated (default native)\n"
              "  --cia402-nodes R,L           CANopen node ids of the two CiA 402 drives, in [1, 127] (default 1,2)\n"
              "  --cia402-gear-ratio N        wheel torque / motor torque of the drives, in [1, 1000] (default 48)\n"
              "  --inject-drive-fault W@T:CODE  drive W (R|L) faults at T s with EMCY error code CODE (0x0001..0xFFFF)\n"
@@ -111,6 +125,7 @@ int main(int argc, char** argv) {
   bool cli_vesc_ids = false;
   bool cli_cia402_nodes = false;  // --cia402-nodes given (else [bus] right_node_id / left_node_id)
   bool cli_cia402_gear = false;   // --cia402-gear-ratio given (else [drivers] cia402_gear_ratio)
+  int pose_out_port = 0;          // --pose-out udp:PORT (0: none)
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto val = [&]() -> std::string {
@@ -305,6 +320,23 @@ int main(int argc, char** argv) {
       if (!util::take_double("wmr-emulator", "--applied-offset-at", val().c_str(), 0.0, 1e6, eo.applied_offset_at_s)) return 2;
     } else if (a == "--applied-offset-driver") {
       if (!util::take_int("wmr-emulator", "--applied-offset-driver", val().c_str(), 1, 3, eo.applied_offset_driver)) return 2;
+    } else if (a == "--no-localisation") {
+      eo.localisation = false;
+    } else if (a == "--counter-inverted") {
+      const std::string v = val();
+      if (v != "R" && v != "L" && v != "RL") {
+        std::fprintf(stderr, "wmr-emulator: --counter-inverted: R, L or RL (got '%s')\n", v.c_str());
+        return 2;
+      }
+      eo.counter_inverted = {v.find('R') != std::string::npos, v.find('L') != std::string::npos};
+    } else if (a == "--pose-out") {
+      const std::string v = val();
+      long long port = 0;
+      if (v.rfind("udp:", 0) != 0 || !util::take_int("wmr-emulator", "--pose-out", v.c_str() + 4, 1, 65535, port)) {
+        std::fprintf(stderr, "wmr-emulator: --pose-out: udp:PORT with PORT in [1, 65535]\n");
+        return 2;
+      }
+      pose_out_port = static_cast<int>(port);
     } else if (a == "--stats") stats_path = val();
     else if (a == "--lockstep-spin-us") {
       long long us = 0;
@@ -391,6 +423,14 @@ int main(int argc, char** argv) {
     hc.robot.cia402_gear_ratio = eo.cia402.drive[0].gear_ratio;
     (void)config::mark_flag(hc.robot, "drivers.cia402_gear_ratio");
   }
+  // The drivers' position counters at the configuration's resolution ([localisation], configs/README.md).
+  {
+    const localisation::CounterScaling scaling = config::counter_scaling(hc.robot);
+    eo.native_counts_per_wheel_rev = localisation::counts_per_wheel_rev(drivers::ProfileKind::kNative, scaling);
+    eo.vesc_counts_per_wheel_rev = localisation::counts_per_wheel_rev(drivers::ProfileKind::kVesc, scaling);
+    eo.cia402.drive[0].increments_per_motor_rev = static_cast<std::int32_t>(hc.robot.cia402_increments_per_rev);
+    eo.cia402.drive[1].increments_per_motor_rev = static_cast<std::int32_t>(hc.robot.cia402_increments_per_rev);
+  }
   control::ControllerConfig controller_config;
   {
     const config::ConfigResult r = config::controller_config(hc.robot, controller_config);
@@ -449,6 +489,24 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
 
+  // --pose-out: one datagram per published measurement to 127.0.0.1:PORT (an external localisation's feed).
+  int pose_fd = -1;
+  if (pose_out_port > 0) {
+    pose_fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    if (pose_fd < 0) {
+      std::fprintf(stderr, "wmr-emulator: --pose-out: socket: %s\n", std::strerror(errno));
+      return 1;
+    }
+    sockaddr_in to{};
+    to.sin_family = AF_INET;
+    to.sin_port = htons(static_cast<std::uint16_t>(pose_out_port));
+    to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    eo.pose_out = [pose_fd, to](double t_s, double x0_m, double y0_m, double phi_rad) {
+      char line[128];
+      const int n = std::snprintf(line, sizeof line, "%.17g %.17g %.17g %.17g\n", t_s, x0_m, y0_m, phi_rad);
+      if (n > 0) (void)::sendto(pose_fd, line, static_cast<std::size_t>(n), 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
+    };
+  }
   sim::Plant plant(hc.plant_params(), cfg.options, hc.initial_pose);
   // The reference only serves the log's y_d / e columns (the controller's own reference is in the firmware).
   const control::Trajectory trajectory = controller_config.trajectory;
@@ -502,5 +560,6 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "wmr-emulator: cannot write %s\n", stats_path.c_str());
     return 1;
   }
-  return rc;
+  // hal/util/exit_status.hpp: 0 done, 1 an idle timeout (no Sync) or a bus error.
+  return rc == 0 ? util::kExitOk : util::kExitRuntimeError;
 }
