@@ -573,6 +573,16 @@ void prefix_location(ConfigResult& r, const char* name) {
   std::snprintf(r.message, sizeof r.message, "%s:%d: %s", name, r.line, tmp);
 }
 
+// drivers.profile = cia402: node ids the file does not set default to kCia402RightNode / kCia402LeftNode
+// (nodes 1-4 would collide with the project's own frames, firmware/drivers/cia402_profile.hpp check_id_plan).
+void cia402_node_defaults(RobotConfig& cfg) {
+  if (cfg.driver_profile != DriverProfileKind::kCia402) return;
+  const int right = find_key("right_node_id");
+  const int left = find_key("left_node_id");
+  if (cfg.source[right].kind == SourceKind::kDefault) cfg.right_node_id = kCia402RightNode;
+  if (cfg.source[left].kind == SourceKind::kDefault) cfg.left_node_id = kCia402LeftNode;
+}
+
 // Checks across keys, after the file: the line of the key that decides.
 void check_consistency(const RobotConfig& cfg, ConfigResult& r) {
   if (cfg.driver_profile == DriverProfileKind::kNative && (cfg.right_node_id != 1 || cfg.left_node_id != 2)) {
@@ -587,12 +597,13 @@ void check_consistency(const RobotConfig& cfg, ConfigResult& r) {
     return;
   }
   if (cfg.driver_profile == DriverProfileKind::kCia402 &&
-      (cfg.right_node_id == cfg.left_node_id || cfg.right_node_id == 3 || cfg.right_node_id == 4 ||
-       cfg.left_node_id == 3 || cfg.left_node_id == 4)) {
-    const int i = find_key(cfg.right_node_id == 3 || cfg.right_node_id == 4 ? "right_node_id" : "left_node_id");
+      (cfg.right_node_id == cfg.left_node_id || cfg.right_node_id <= kCia402LastCollidingNode ||
+       cfg.left_node_id <= kCia402LastCollidingNode)) {
+    const int i = find_key(cfg.right_node_id <= kCia402LastCollidingNode ? "right_node_id" : "left_node_id");
     set_msg(r, ConfigError::kInconsistent, cfg.source[i].line,
-            "drivers.profile = cia402: right_node_id and left_node_id must differ and not be 3 or 4 "
-            "(the localisation's and the firmware's heartbeats 0x703/0x704)");
+            "drivers.profile = cia402: right_node_id and left_node_id must differ and be in [5, 127]: the "
+            "predefined connection set (CiA 301) of nodes 1-4 holds the project's frames (PoseHeading 0x301 = "
+            "RPDO2 of node 1, 0x381/0x382 = TPDO3 of nodes 1/2, heartbeats 0x703/0x704 = nodes 3/4)");
     return;
   }
   if (cfg.trajectory.kind == TrajectoryKind::kWaypoints && cfg.trajectory.waypoint_file[0] == '\0') {
@@ -788,6 +799,7 @@ ConfigResult parse(ParseState& s, const char* name, RobotConfig& out, ConfigExte
     std::snprintf(out.config_path, sizeof out.config_path, "%s", name);
     resolve_paths(out, name, r);
   }
+  if (r.ok()) cia402_node_defaults(out);
   if (r.ok()) check_consistency(out, r);
   if (!r.ok()) prefix_location(r, name);
   return r;

@@ -64,6 +64,11 @@ struct TrajectorySpec {
 };
 
 // Where an effective value came from (--print-config).
+// cia402 node-id defaults (nodes 1..kCia402LastCollidingNode collide with the project's frames).
+inline constexpr long long kCia402RightNode = 5;
+inline constexpr long long kCia402LeftNode = 6;
+inline constexpr long long kCia402LastCollidingNode = 4;
+
 enum class SourceKind : std::uint8_t { kDefault = 0, kFile = 1, kFlag = 2 };
 struct KeySource {
   SourceKind kind = SourceKind::kDefault;
@@ -104,7 +109,8 @@ struct RobotConfig {
   double vesc_max_duty = 0.95;      // |duty| clamp
   std::uint32_t vesc_status_timeout_cycles = 3;  // status older: driver lost
   double vesc_min_input_V = 0.0;    // undervoltage fault below (0: off)
-  // cia402 (firmware/drivers/cia402_profile.hpp): node ids are [bus] right_node_id / left_node_id.
+  // cia402 (firmware/drivers/cia402_profile.hpp): node ids are [bus] right_node_id / left_node_id; with
+  // profile = cia402 those the file does not set are kCia402RightNode / kCia402LeftNode.
   double cia402_torque_per_volt_Nm_per_V = 1.92;  // wheel torque per volt of u_a (Table II: ka1)
   double cia402_gear_ratio = 48.0;                // wheel torque / motor torque (Table II: n)
   long long cia402_max_torque_permille = 2000;    // 0x6072, written at start-up

@@ -1,6 +1,9 @@
 #include "firmware/drivers/cia402_profile.hpp"
 
 #include <cmath>
+#include <cstdio>
+
+#include "firmware/drivers/cia402_walk.hpp"
 
 namespace wmr::drivers {
 
@@ -20,6 +23,29 @@ constexpr std::uint8_t kPoseHeadingDlc = 7;
 constexpr unsigned kPoseCounterByte = 4;
 constexpr unsigned kPoseBit = 1U << 2U;          // answer bit of the localisation's PoseHeading(k)
 constexpr std::uint8_t kEmcyDlc = 8;
+constexpr double kConsumerMargin = 1.5;          // 0x1016 = 1.5 firmware heartbeat periods (one may be late)
+constexpr double kMasterTimeoutPeriods = 3.5;    // the firmware's consumer: 3.5 drive heartbeat periods
+constexpr double kMsPerS = 1000.0;
+constexpr std::uint16_t kMaxCanopenMs = 0xFFFF;  // 0x1016/0x1017 are 16-bit ms
+// The project's own frames on a cia402 bus (hal/protocol/wmr.dbc), checked against the drives' predefined
+// connection set.
+struct OwnFrame {
+  std::uint32_t id;
+  const char* name;
+};
+constexpr OwnFrame kOwnFrames[] = {
+    {0x001, "EStop"},           {0x002, "EStopReset"},        {0x300, "PoseXY"},
+    {0x301, "PoseHeading"},     {0x380, "ControllerStatus"},  {0x381, "ControllerErrors"},
+    {0x382, "ConfigFingerprint"}, {0x703, "HeartbeatLocalisation"}, {0x704, "HeartbeatFirmware"},
+};
+constexpr std::size_t kIdPlanMessage = 160;
+char g_id_plan_message[kIdPlanMessage];  // check_id_plan's message (start-up only, one thread)
+
+std::uint16_t ms_of(double s) {
+  const double ms = std::ceil(s * kMsPerS - 1e-9);
+  if (!(ms >= 1.0)) return 1;
+  return ms > kMaxCanopenMs ? kMaxCanopenMs : static_cast<std::uint16_t>(ms);
+}
 
 // Supervisor fault bits (hal/protocol/wmr_protocol.hpp kFault*): the EMCY error-code class (CiA 301 Table 21).
 constexpr std::uint8_t kBitOvercurrent = 1U << 0U;
@@ -40,6 +66,32 @@ std::uint8_t fault_bits_of_emcy(std::uint16_t code) {
   }
 }
 
+Cia402HeartbeatTimes heartbeat_times(const Cia402Params& p) {
+  Cia402HeartbeatTimes t;
+  t.consumer_ms = ms_of(p.master_heartbeat_period_s * kConsumerMargin);
+  t.producer_ms = ms_of(p.master_heartbeat_period_s);
+  t.master_timeout_s = static_cast<double>(t.producer_ms) / kMsPerS * kMasterTimeoutPeriods;
+  return t;
+}
+
+const char* check_id_plan(const Cia402Params& p, std::uint32_t& id, std::uint8_t& node) {
+  for (const std::uint8_t n : p.node_id) {
+    for (const std::uint32_t cob : co::predefined_ids(n)) {
+      for (const OwnFrame& own : kOwnFrames) {
+        if (own.id != cob) continue;
+        id = cob;
+        node = n;
+        std::snprintf(g_id_plan_message, sizeof g_id_plan_message,
+                      "cia402 node %u collides with the project's frames: %s 0x%03X is in node %u's predefined "
+                      "connection set (CiA 301); use node ids 5..127",
+                      static_cast<unsigned>(n), own.name, static_cast<unsigned>(own.id), static_cast<unsigned>(n));
+        return g_id_plan_message;
+      }
+    }
+  }
+  return nullptr;
+}
+
 const char* Cia402Profile::check(const Cia402Params& p) {
   for (const std::uint8_t n : p.node_id) {
     if (n < co::kMinNodeId || n > co::kMaxNodeId) return "cia402 node ids must be in [1, 127]";
@@ -52,43 +104,60 @@ const char* Cia402Profile::check(const Cia402Params& p) {
     return "cia402 period, torque per volt and gear ratio must be positive";
   }
   if (p.max_torque_permille == 0 || p.max_torque_permille > 0x7FFF) return "cia402 max torque must be in [1, 32767] per mille";
-  return nullptr;
+  if (p.sync_counter_overflow < co::kSyncCounterOverflowMin || p.sync_counter_overflow > co::kSyncCounterOverflow) {
+    return "cia402 SYNC counter overflow (0x1019) must be in [2, 240]";
+  }
+  if (!(p.master_heartbeat_period_s > 0.0)) return "cia402 firmware heartbeat period must be positive";
+  if (p.status_latency_cycles > kMaxStatusLatencyCycles) return "cia402 status latency must be at most 6 cycles";
+  std::uint32_t id = 0;
+  std::uint8_t node = 0;
+  return check_id_plan(p, id, node);
 }
 
-Cia402Profile::Cia402Profile(const Cia402Params& params) : params_(params) {
+Cia402Profile::Cia402Profile(const Cia402Params& params) : params_(params), hb_(heartbeat_times(params)) {
   for (std::size_t i = 0; i < kWheels; ++i) build_steps(drives_[i], params_.node_id[i]);
 }
 
 void Cia402Profile::build_steps(Drive& d, std::uint8_t n) const {
   const std::uint32_t rpdo_id = co::kCobRpdo1Base + n;
   const std::uint32_t tpdo_id = co::kCobTpdo1Base + n;
-  const std::uint32_t consumer =
-      (static_cast<std::uint32_t>(params_.master_node_id) << 16U) | params_.consumer_heartbeat_ms;
+  const std::uint32_t consumer = (static_cast<std::uint32_t>(params_.master_node_id) << 16U) | hb_.consumer_ms;
+  auto off = [](std::uint32_t cob) { return co::kPdoCobIdInvalid | cob; };
   d.steps = {{
-      {true, co::kObjDeviceType, 0, 0, 4},
-      {true, co::kObjRatedTorque, 0, 0, 4},
-      {false, co::kObjModesOfOperation, 0, static_cast<std::uint8_t>(co::kModeCyclicSyncTorque), 1},
+      // SYNC with a counter: the drive must expect one (a stock drive's 0x1019 is 0), read back.
+      {false, false, co::kObjSyncCounterOverflow, 0, params_.sync_counter_overflow, 1},
+      {true, true, co::kObjSyncCounterOverflow, 0, params_.sync_counter_overflow, 1},
+      {true, false, co::kObjDeviceType, 0, 0, 4},
+      {true, false, co::kObjRatedTorque, 0, 0, 4},
+      // Every PDO not used disabled (COB-id bit 31): a stock drive ships RPDO2-4 / TPDO2-4 enabled.
+      {false, false, static_cast<std::uint16_t>(co::kObjRpdo1Comm + 1), 1, off(co::rpdo_cob(1, n)), 4},
+      {false, false, static_cast<std::uint16_t>(co::kObjRpdo1Comm + 2), 1, off(co::rpdo_cob(2, n)), 4},
+      {false, false, static_cast<std::uint16_t>(co::kObjRpdo1Comm + 3), 1, off(co::rpdo_cob(3, n)), 4},
+      {false, false, static_cast<std::uint16_t>(co::kObjTpdo1Comm + 1), 1, off(co::tpdo_cob(1, n)), 4},
+      {false, false, static_cast<std::uint16_t>(co::kObjTpdo1Comm + 2), 1, off(co::tpdo_cob(2, n)), 4},
+      {false, false, static_cast<std::uint16_t>(co::kObjTpdo1Comm + 3), 1, off(co::tpdo_cob(3, n)), 4},
+      {false, false, co::kObjModesOfOperation, 0, static_cast<std::uint8_t>(co::kModeCyclicSyncTorque), 1},
       // RPDO1: disable, clear, map controlword + target torque, count, synchronous, enable (CiA 301 7.5.2.36).
-      {false, co::kObjRpdo1Comm, 1, co::kPdoCobIdInvalid | rpdo_id, 4},
-      {false, co::kObjRpdo1Map, 0, 0, 1},
-      {false, co::kObjRpdo1Map, 1, co::map_entry(co::kObjControlword, 0, 16), 4},
-      {false, co::kObjRpdo1Map, 2, co::map_entry(co::kObjTargetTorque, 0, 16), 4},
-      {false, co::kObjRpdo1Map, 0, 2, 1},
-      {false, co::kObjRpdo1Comm, 2, co::kTransmissionSync1, 1},
-      {false, co::kObjRpdo1Comm, 1, rpdo_id, 4},
+      {false, false, co::kObjRpdo1Comm, 1, co::kPdoCobIdInvalid | rpdo_id, 4},
+      {false, false, co::kObjRpdo1Map, 0, 0, 1},
+      {false, false, co::kObjRpdo1Map, 1, co::map_entry(co::kObjControlword, 0, 16), 4},
+      {false, false, co::kObjRpdo1Map, 2, co::map_entry(co::kObjTargetTorque, 0, 16), 4},
+      {false, false, co::kObjRpdo1Map, 0, 2, 1},
+      {false, false, co::kObjRpdo1Comm, 2, co::kTransmissionSync1, 1},
+      {false, false, co::kObjRpdo1Comm, 1, rpdo_id, 4},
       // TPDO1: statusword + torque actual + position actual.
-      {false, co::kObjTpdo1Comm, 1, co::kPdoCobIdInvalid | tpdo_id, 4},
-      {false, co::kObjTpdo1Map, 0, 0, 1},
-      {false, co::kObjTpdo1Map, 1, co::map_entry(co::kObjStatusword, 0, 16), 4},
-      {false, co::kObjTpdo1Map, 2, co::map_entry(co::kObjTorqueActual, 0, 16), 4},
-      {false, co::kObjTpdo1Map, 3, co::map_entry(co::kObjPositionActual, 0, 32), 4},
-      {false, co::kObjTpdo1Map, 0, 3, 1},
-      {false, co::kObjTpdo1Comm, 2, co::kTransmissionSync1, 1},
-      {false, co::kObjTpdo1Comm, 1, tpdo_id, 4},
-      {false, co::kObjMaxTorque, 0, params_.max_torque_permille, 2},
-      {false, co::kObjProducerHeartbeat, 0, params_.producer_heartbeat_ms, 2},
-      {false, co::kObjConsumerHeartbeat, 1, consumer, 4},
-      {false, co::kObjAbortConnection, 0, static_cast<std::uint16_t>(params_.abort_connection_option), 2},
+      {false, false, co::kObjTpdo1Comm, 1, co::kPdoCobIdInvalid | tpdo_id, 4},
+      {false, false, co::kObjTpdo1Map, 0, 0, 1},
+      {false, false, co::kObjTpdo1Map, 1, co::map_entry(co::kObjStatusword, 0, 16), 4},
+      {false, false, co::kObjTpdo1Map, 2, co::map_entry(co::kObjTorqueActual, 0, 16), 4},
+      {false, false, co::kObjTpdo1Map, 3, co::map_entry(co::kObjPositionActual, 0, 32), 4},
+      {false, false, co::kObjTpdo1Map, 0, 3, 1},
+      {false, false, co::kObjTpdo1Comm, 2, co::kTransmissionSync1, 1},
+      {false, false, co::kObjTpdo1Comm, 1, tpdo_id, 4},
+      {false, false, co::kObjMaxTorque, 0, params_.max_torque_permille, 2},
+      {false, false, co::kObjProducerHeartbeat, 0, hb_.producer_ms, 2},
+      {false, false, co::kObjConsumerHeartbeat, 1, consumer, 4},
+      {false, false, co::kObjAbortConnection, 0, static_cast<std::uint16_t>(params_.abort_connection_option), 2},
   }};
 }
 
@@ -107,6 +176,20 @@ int Cia402Profile::wheel_of(std::uint32_t id, std::uint32_t base) const {
 hal::CanFrame Cia402Profile::sync_frame(std::uint64_t k) {
   hal::CanFrame f = co::std_frame(co::kCobSync, 1);
   f.data[0] = co::sync_counter(k);
+  return f;
+}
+
+hal::CanFrame Cia402Profile::producer_sync(std::uint64_t k) const {
+  if (!sync_sent_) {
+    sync_counter_ = co::sync_counter(k);  // the first SYNC: as in lockstep (k = 0 gives 1)
+    sync_sent_ = true;
+  } else if (k != sync_k_) {
+    sync_counter_ = sync_counter_ >= params_.sync_counter_overflow ? std::uint8_t{1}
+                                                                   : static_cast<std::uint8_t>(sync_counter_ + 1U);
+  }
+  sync_k_ = k;
+  hal::CanFrame f = co::std_frame(co::kCobSync, 1);
+  f.data[0] = sync_counter_;
   return f;
 }
 
@@ -159,7 +242,14 @@ void Cia402Profile::take_sdo(Drive& d, const hal::CanFrame& f) {
       ++counters_.frames_rejected;
       return;
     }
-    const std::uint32_t v = co::le32(f, 4);
+    const unsigned unused = (cs >> 2U) & 0x03U;  // n: bytes 4 + (4 - n) .. 7 carry no data
+    const std::uint32_t mask = unused == 0 ? 0xFFFFFFFFU : (1U << (8U * (4U - unused))) - 1U;
+    const std::uint32_t v = co::le32(f, 4) & mask;
+    if (s.check && v != s.value) {
+      d.pending_fault = true;
+      d.pending = Cia402Fault{Cia402FaultKind::kSyncConfig, s.index, s.sub, v, 0};
+      return;
+    }
     if (s.index == co::kObjDeviceType && (v & 0xFFFFU) != co::kDeviceProfile402) {
       d.pending_fault = true;
       d.pending = Cia402Fault{Cia402FaultKind::kWrongDevice, s.index, s.sub, v, 0};
@@ -192,6 +282,10 @@ bool Cia402Profile::take(const hal::CanFrame& f, const RxContext& ctx, hal::prot
     d.position = static_cast<std::int32_t>(co::le32(f, 4));
     d.tpdo_seen = true;
     d.tpdo_new = true;
+    // Every TPDO1 of the cycle is judged, not only the last: a spoofed "Operation enabled" after the drive's
+    // own "Quick stop active" does not hide it.
+    if (d.cycle_sw_count < kMaxTpdoPerCycle) d.cycle_sw[d.cycle_sw_count++] = d.statusword;
+    if (d.phase == Cia402Phase::kReady) ++d.tpdos_since_ready;
     d.tpdo_k = ctx.data_k(f, false, 0);
     return true;
   }
@@ -224,10 +318,15 @@ bool Cia402Profile::take(const hal::CanFrame& f, const RxContext& ctx, hal::prot
       ++counters_.frames_rejected;
       return true;
     }
-    d.nmt_state = f.data[0];
     d.heartbeat_seen = true;
     d.heartbeat_k = ctx.data_k(f, false, 0);
     if (d.phase == Cia402Phase::kWaitBoot) d.booted = true;
+    // The NMT state a heartbeat reports is judged only once the drive answered the NMT start with a TPDO:
+    // a heartbeat sent before the start (pre-operational, up to one producer period old) is no fault.
+    if (d.phase == Cia402Phase::kWalk || d.phase == Cia402Phase::kReady) {
+      d.nmt_state = f.data[0];
+      d.hb_state_valid = true;
+    }
     if (d.phase == Cia402Phase::kWalk || d.phase == Cia402Phase::kReady || d.phase == Cia402Phase::kWaitPdo) {
       if (f.data[0] == static_cast<std::uint8_t>(co::NmtState::kBootUp)) d.bootup_after_start = true;
     }
@@ -243,6 +342,16 @@ hal::CanFrame Cia402Profile::rpdo(std::size_t i, std::uint16_t cw, std::int16_t 
   return f;
 }
 
+bool Cia402Profile::window_all(const Drive& d, std::uint16_t cw) const {
+  // The controlwords a TPDO of this cycle may answer: those sent in the last status_latency_cycles + 1 cycles.
+  const std::uint32_t n = params_.status_latency_cycles + 1U;
+  if (d.cw_count < n) return false;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    if (d.cw_hist[i] != cw) return false;
+  }
+  return true;
+}
+
 Cia402Fault Cia402Profile::supervise(const Drive& d, std::uint64_t k, bool tpdo_new) const {
   // Supervision of a running drive (kReady). Pure: health() shows the fault in the very cycle its cause
   // arrived, emit() latches it.
@@ -254,95 +363,191 @@ Cia402Fault Cia402Profile::supervise(const Drive& d, std::uint64_t k, bool tpdo_
     return f;
   }
   if (d.phase != Cia402Phase::kReady) return Cia402Fault{};
-  const DriveState st = co::decode_statusword(d.statusword);
-  const std::uint64_t hb_limit = cycles(params_.heartbeat_timeout_s);
+  const std::uint64_t hb_limit = cycles(hb_.master_timeout_s);
   const std::uint32_t hb_age = age_cycles(d.heartbeat_seen, d.heartbeat_k, k);
   const bool hb_lost = d.heartbeat_seen ? hb_age > hb_limit : k - d.ready_k > hb_limit;
   if (d.bootup_after_start ||
-      (d.heartbeat_seen && d.nmt_state != static_cast<std::uint8_t>(co::NmtState::kOperational))) {
+      (d.hb_state_valid && d.nmt_state != static_cast<std::uint8_t>(co::NmtState::kOperational))) {
     f.kind = Cia402FaultKind::kNmtNotOperational;
     f.code = d.nmt_state;
-  } else if (hb_lost) {
+    return f;
+  }
+  if (hb_lost) {
     f.kind = Cia402FaultKind::kHeartbeatLost;
     f.code = hb_age;
-  } else if (tpdo_new && st == DriveState::kQuickStopActive) {
-    f.kind = Cia402FaultKind::kQuickStop;
-    f.code = d.statusword;
-  } else if (tpdo_new && (st == DriveState::kFault || st == DriveState::kFaultReactionActive)) {
-    f.kind = Cia402FaultKind::kEmcy;  // fault without (or before) its EMCY
-    f.code = d.last_emcy;
-  } else if (tpdo_new && d.oe_confirmed && d.last_cw == co::kCwEnableOperation && st != DriveState::kOperationEnabled) {
-    f.kind = Cia402FaultKind::kLeftOperation;
-    f.code = d.statusword;
+    return f;
+  }
+  if (d.tpdos_since_ready > d.syncs_since_ready + params_.status_latency_cycles + 1U) {
+    f.kind = Cia402FaultKind::kExtraTpdo;
+    f.code = static_cast<std::uint32_t>(d.tpdos_since_ready - d.syncs_since_ready);
+    return f;
+  }
+  if (!tpdo_new) return f;
+  const bool enabling = window_all(d, co::kCwEnableOperation);
+  const bool disabling = d.disable_run > params_.status_latency_cycles + cycles(params_.transition_time_s);
+  for (std::uint32_t i = 0; i < d.cycle_sw_count; ++i) {
+    const std::uint16_t sw = d.cycle_sw[i];
+    const DriveState st = co::decode_statusword(sw);
+    if (st == DriveState::kQuickStopActive) {
+      f.kind = Cia402FaultKind::kQuickStop;
+      f.code = sw;
+      return f;
+    }
+    if (st == DriveState::kFault || st == DriveState::kFaultReactionActive) {
+      f.kind = Cia402FaultKind::kEmcy;  // fault without (or before) its EMCY
+      f.code = d.last_emcy;
+      return f;
+    }
+    // 0x0F for the whole latency window, Operation enabled already confirmed in this run: anything else is
+    // the drive leaving it (CiA 402 transitions 9, 11, 13 are the drive's own).
+    if (enabling && d.oe_confirmed && !cia402_explains(co::kCwEnableOperation, sw)) {
+      f.kind = Cia402FaultKind::kLeftOperation;
+      f.code = sw;
+      return f;
+    }
+    // 0x07 (disable operation, transition 5) for longer than the latency and the transition time, and the
+    // statusword still says Operation enabled: it does not follow the controlword.
+    if (disabling && !cia402_explains(co::kCwSwitchOn, sw)) {
+      f.kind = Cia402FaultKind::kStatusMismatch;
+      f.code = sw;
+      return f;
+    }
   }
   return f;
+}
+
+void Cia402Profile::sent_controlword(Drive& d, std::uint16_t cw) {
+  for (std::size_t i = kCwHistory - 1; i > 0; --i) d.cw_hist[i] = d.cw_hist[i - 1];
+  d.cw_hist[0] = cw;
+  if (d.cw_count < kCwHistory) ++d.cw_count;
+  d.last_cw = cw;
+  d.disable_run = cw == co::kCwSwitchOn ? d.disable_run + 1U : 0U;
+}
+
+void Cia402Profile::put(Drive& d, const hal::CanFrame& f, std::span<hal::CanFrame> out, std::size_t& n) {
+  if (n >= out.size()) {
+    ++counters_.frames_truncated;
+    return;
+  }
+  out[n++] = f;
+  ++counters_.frames_emitted;
+  if (d.phase != Cia402Phase::kReady) ++counters_.startup_steps;
+}
+
+void Cia402Profile::enter_sdo(Drive& d) {
+  d.phase = Cia402Phase::kSdo;
+  d.step = 0;
+  d.sdo_outstanding = false;
+  d.sdo_answered = false;
+}
+
+// SDO client: one expedited request outstanding at a time; the next one in the cycle its answer arrived.
+void Cia402Profile::step_sdo(Drive& d, std::uint8_t node, std::uint64_t k, std::span<hal::CanFrame> out,
+                             std::size_t& n) {
+  if (d.sdo_outstanding && d.sdo_answered) {
+    d.sdo_outstanding = false;
+    d.sdo_answered = false;
+    ++d.step;
+  } else if (d.sdo_outstanding && k >= d.deadline_k) {
+    fail(d, Cia402FaultKind::kSdoTimeout, k, co::kAbortTimeout, d.steps[d.step].index, d.steps[d.step].sub);
+    return;
+  }
+  if (d.step >= kCia402SdoSteps) {
+    // NMT start; only heartbeats after the drive answered it count for its NMT state.
+    put(d, co::nmt(co::NmtCommand::kStart, node), out, n);
+    d.phase = Cia402Phase::kWaitPdo;
+    d.deadline_k = k + cycles(params_.pdo_timeout_s);
+    d.tpdo_seen = false;
+    d.hb_state_valid = false;
+    return;
+  }
+  if (!d.sdo_outstanding) {
+    const SdoStep& s = d.steps[d.step];
+    put(d, s.upload ? co::sdo_upload(node, s.index, s.sub) : co::sdo_download(node, s.index, s.sub, s.value, s.size),
+        out, n);
+    d.sdo_outstanding = true;
+    d.deadline_k = k + cycles(params_.sdo_timeout_s);
+  }
+}
+
+// The controlword walk (cia402_walk.hpp) until Operation enabled with 0x0F sent: then ready.
+bool Cia402Profile::step_walk(std::size_t i, std::uint64_t k, std::span<hal::CanFrame> out, std::size_t& n) {
+  Drive& d = drives_[i];
+  if (d.bootup_after_start) {
+    fail(d, Cia402FaultKind::kNmtNotOperational, k, 0);
+    return false;
+  }
+  const Cia402WalkStep w = cia402_walk(d.statusword, d.last_cw);
+  if (w.enabled) {
+    d.phase = Cia402Phase::kReady;
+    d.ready_k = k;
+    return true;
+  }
+  if (k >= d.deadline_k) {
+    fail(d, Cia402FaultKind::kWalkTimeout, k, d.statusword);
+    return false;
+  }
+  if (w.fault_reset) {
+    if (d.fault_resets >= kMaxFaultResets) {
+      fail(d, Cia402FaultKind::kFaultResetFailed, k, d.last_emcy);
+      return false;
+    }
+    ++d.fault_resets;
+  }
+  sent_controlword(d, w.controlword);
+  put(d, rpdo(i, w.controlword, 0), out, n);
+  return false;
+}
+
+// Cyclic: supervision, then RPDO1 (0x0F + torque when driving, 0x07 + 0 otherwise).
+void Cia402Profile::step_ready(std::size_t i, std::uint64_t k, const DriverCommand& cmd, bool tpdo_new,
+                               std::span<hal::CanFrame> out, std::size_t& n) {
+  Drive& d = drives_[i];
+  ++d.syncs_since_ready;
+  if (d.fault.kind == Cia402FaultKind::kNone) {
+    const Cia402Fault f = supervise(d, k, tpdo_new);
+    if (f.kind != Cia402FaultKind::kNone) fail(d, f.kind, k, f.code);
+  }
+  if (tpdo_new && window_all(d, co::kCwEnableOperation)) {
+    bool all_enabled = true;
+    for (std::uint32_t j = 0; j < d.cycle_sw_count; ++j) {
+      all_enabled = all_enabled && co::decode_statusword(d.cycle_sw[j]) == DriveState::kOperationEnabled;
+    }
+    if (all_enabled) d.oe_confirmed = true;
+  }
+  const bool drive = cmd.enable && d.fault.kind == Cia402FaultKind::kNone;
+  const std::uint16_t cw = drive ? co::kCwEnableOperation : co::kCwSwitchOn;
+  if (cw != co::kCwEnableOperation) d.oe_confirmed = false;
+  sent_controlword(d, cw);
+  put(d, rpdo(i, cw, drive ? torque_permille(cmd.u_V[i], d.rated_torque_mNm) : std::int16_t{0}), out, n);
 }
 
 std::size_t Cia402Profile::emit_drive(std::size_t i, std::uint64_t k, const DriverCommand& cmd,
                                       std::span<hal::CanFrame> out, std::size_t n) {
   Drive& d = drives_[i];
   const std::uint8_t node = params_.node_id[i];
-  auto put = [&](const hal::CanFrame& f) {
-    if (n >= out.size()) {
-      ++counters_.frames_truncated;
-      return;
-    }
-    out[n++] = f;
-    ++counters_.frames_emitted;
-    if (d.phase != Cia402Phase::kReady) ++counters_.startup_steps;
-  };
   if (d.pending_fault) {
     d.pending_fault = false;
     fail(d, d.pending.kind, k, d.pending.code, d.pending.index, d.pending.sub);
   }
   const bool tpdo_new = d.tpdo_new;
   d.tpdo_new = false;
-  const DriveState st = co::decode_statusword(d.statusword);
 
   switch (d.phase) {
-    case Cia402Phase::kReset:
-      put(co::nmt(co::NmtCommand::kResetCommunication, node));
+    case Cia402Phase::kReset:  // NMT master: reset communication, the drive answers with its boot-up
+      put(d, co::nmt(co::NmtCommand::kResetCommunication, node), out, n);
       d.phase = Cia402Phase::kWaitBoot;
       d.deadline_k = k + cycles(params_.boot_timeout_s);
       break;
     case Cia402Phase::kWaitBoot:
       if (d.booted) {
-        d.phase = Cia402Phase::kSdo;
-        d.step = 0;
-        d.sdo_outstanding = false;
-        d.sdo_answered = false;
+        enter_sdo(d);
+        step_sdo(d, node, k, out, n);
       } else if (k >= d.deadline_k) {
         fail(d, Cia402FaultKind::kNeverBooted, k);
-        break;
-      } else {
-        break;
-      }
-      [[fallthrough]];
-    case Cia402Phase::kSdo:
-      if (d.sdo_outstanding && d.sdo_answered) {
-        d.sdo_outstanding = false;
-        d.sdo_answered = false;
-        ++d.step;
-      } else if (d.sdo_outstanding && k >= d.deadline_k) {
-        fail(d, Cia402FaultKind::kSdoTimeout, k, co::kAbortTimeout, d.steps[d.step].index, d.steps[d.step].sub);
-        break;
-      }
-      if (d.step >= kCia402SdoSteps) {
-        put(co::nmt(co::NmtCommand::kStart, node));
-        d.phase = Cia402Phase::kWaitPdo;
-        d.deadline_k = k + cycles(params_.pdo_timeout_s);
-        d.tpdo_seen = false;
-        break;
-      }
-      if (!d.sdo_outstanding) {
-        const SdoStep& s = d.steps[d.step];
-        put(s.upload ? co::sdo_upload(node, s.index, s.sub) : co::sdo_download(node, s.index, s.sub, s.value, s.size));
-        d.sdo_outstanding = true;
-        d.deadline_k = k + cycles(params_.sdo_timeout_s);
       }
       break;
-    case Cia402Phase::kNmtStart:
-      break;
+    case Cia402Phase::kSdo: step_sdo(d, node, k, out, n); break;
     case Cia402Phase::kWaitPdo:
       if (!d.tpdo_seen) {
         if (k >= d.deadline_k) fail(d, Cia402FaultKind::kNoPdo, k);
@@ -350,65 +555,15 @@ std::size_t Cia402Profile::emit_drive(std::size_t i, std::uint64_t k, const Driv
       }
       d.phase = Cia402Phase::kWalk;
       d.deadline_k = k + cycles(params_.walk_timeout_s);
-      [[fallthrough]];
-    case Cia402Phase::kWalk: {
-      if (d.bootup_after_start) {
-        fail(d, Cia402FaultKind::kNmtNotOperational, k, 0);
-        break;
-      }
-      if (st == DriveState::kOperationEnabled && d.last_cw == co::kCwEnableOperation) {
-        d.phase = Cia402Phase::kReady;
-        d.ready_k = k;
-        d.oe_confirmed = true;
-        // fall through to the cyclic command below in this very cycle
-      } else if (k >= d.deadline_k) {
-        fail(d, Cia402FaultKind::kWalkTimeout, k, d.statusword);
-        break;
-      } else {
-        std::uint16_t cw = co::kCwShutdown;
-        switch (st) {
-          case DriveState::kFault:
-          case DriveState::kFaultReactionActive:
-            if ((d.last_cw & co::kCwFaultReset) != 0) {
-              cw = co::kCwDisableVoltage;  // bit 7 low again, so the next reset is a rising edge
-            } else if (d.fault_resets >= kMaxFaultResets) {
-              fail(d, Cia402FaultKind::kFaultResetFailed, k, d.last_emcy);
-              return n;
-            } else {
-              cw = co::kCwFaultReset;
-              ++d.fault_resets;
-            }
-            break;
-          case DriveState::kSwitchOnDisabled: cw = co::kCwShutdown; break;
-          case DriveState::kReadyToSwitchOn: cw = co::kCwSwitchOn; break;
-          case DriveState::kSwitchedOn: cw = co::kCwEnableOperation; break;
-          case DriveState::kOperationEnabled: cw = co::kCwEnableOperation; break;
-          case DriveState::kQuickStopActive: cw = co::kCwDisableVoltage; break;
-          default: cw = co::kCwShutdown; break;
-        }
-        (void)tpdo_new;
-        d.last_cw = cw;
-        put(rpdo(i, cw, 0));
-        break;
-      }
-      [[fallthrough]];
-    }
-    case Cia402Phase::kReady: {
-      if (d.fault.kind == Cia402FaultKind::kNone) {
-        const Cia402Fault f = supervise(d, k, tpdo_new);
-        if (f.kind != Cia402FaultKind::kNone) fail(d, f.kind, k, f.code);
-      }
-      if (tpdo_new && st == DriveState::kOperationEnabled && d.last_cw == co::kCwEnableOperation) d.oe_confirmed = true;
-      const bool drive = cmd.enable && d.fault.kind == Cia402FaultKind::kNone;
-      const std::uint16_t cw = drive ? co::kCwEnableOperation : co::kCwSwitchOn;
-      if (cw != co::kCwEnableOperation) d.oe_confirmed = false;
-      d.last_cw = cw;
-      put(rpdo(i, cw, drive ? torque_permille(cmd.u_V[i], d.rated_torque_mNm) : std::int16_t{0}));
+      if (step_walk(i, k, out, n)) step_ready(i, k, cmd, tpdo_new, out, n);
       break;
-    }
-    case Cia402Phase::kFailed:
+    case Cia402Phase::kWalk:
+      if (step_walk(i, k, out, n)) step_ready(i, k, cmd, tpdo_new, out, n);
       break;
+    case Cia402Phase::kReady: step_ready(i, k, cmd, tpdo_new, out, n); break;
+    case Cia402Phase::kFailed: break;
   }
+  d.cycle_sw_count = 0;
   return n;
 }
 

@@ -51,21 +51,46 @@
 namespace wmr::drivers {
 
 struct Cia402Params {
-  std::array<std::uint8_t, kWheels> node_id{1, 2};  // right, left (1..127, different, not 3/4: localisation, firmware)
+  // Right, left (1..127, different). Node ids 1-4 are refused: their predefined connection set (CiA 301
+  // 7.3.5) holds the project's own frames (PoseHeading 0x301 = RPDO2 of node 1, telemetry 0x381/0x382 = TPDO3
+  // of nodes 1/2, heartbeats 0x703/0x704 = nodes 3/4), see check_id_plan().
+  std::array<std::uint8_t, kWheels> node_id{5, 6};
   std::uint8_t master_node_id = 4;                  // the firmware's own heartbeat 0x704 (the drives consume it)
   double period_s = 0.02;                           // loop period: timeouts in cycles derive from it
-  double torque_per_volt_Nm_per_V = 1.92;           // wheel torque per volt of u_a (Table II: ka1)
-  double gear_ratio = 48.0;                         // wheel torque / motor torque (Table II: n)
+  // The firmware's heartbeat period (the loop sends it every runtime::kHeartbeatEveryCycles cycles): the
+  // drives' consumer time 0x1016 and producer time 0x1017 (ms) derive from it, see heartbeat_times().
+  double master_heartbeat_period_s = 0.1;
+  double torque_per_volt_Nm_per_V = 1.92;           // wheel torque per volt of u_a (Table II: ka1; the paper robot)
+  double gear_ratio = 48.0;                         // wheel torque / motor torque (Table II: n; the paper robot)
   std::uint16_t max_torque_permille = 2000;         // 0x6072 written at start-up
-  std::uint16_t producer_heartbeat_ms = 100;        // 0x1017 written at start-up
-  std::uint16_t consumer_heartbeat_ms = 300;        // 0x1016:1 (the drives watch the firmware's 100 ms heartbeat)
+  std::uint8_t sync_counter_overflow = hal::canopen::kSyncCounterOverflow;  // 0x1019 written (and read back)
   std::int16_t abort_connection_option = 1;         // 0x6007: 1 = fault on heartbeat loss
-  double heartbeat_timeout_s = 0.35;                // the master's heartbeat consumer (3.5 producer periods)
+  // A synchronous TPDO may answer a controlword up to this many SYNCs late (a loaded drive, host or bus):
+  // the statusword is judged against every controlword of that window (CiA 402 gives a state transition
+  // time, not a fixed cycle).
+  std::uint32_t status_latency_cycles = 2;
+  // Disable operation (0x07) -> Switched on: the time a drive may take (0x605C "disable operation option"
+  // may ramp down first) before a statusword still saying Operation enabled is a mismatch.
+  double transition_time_s = 0.1;
   double boot_timeout_s = 2.0;
   double sdo_timeout_s = 0.5;
   double pdo_timeout_s = 0.5;                       // NMT start -> first TPDO1
   double walk_timeout_s = 1.0;                      // first TPDO1 -> Operation enabled
 };
+
+// The CANopen times (ms, CiA 301 0x1016/0x1017) written to the drives, derived from the loop rate.
+struct Cia402HeartbeatTimes {
+  std::uint16_t consumer_ms = 0;        // 0x1016:1 of the drives: the firmware's heartbeat period * 1.5, rounded up
+  std::uint16_t producer_ms = 0;        // 0x1017 of the drives: the firmware's heartbeat period
+  double master_timeout_s = 0.0;        // the firmware's consumer of the drives' heartbeats: 3.5 producer periods
+};
+[[nodiscard]] Cia402HeartbeatTimes heartbeat_times(const Cia402Params& p);
+
+// The id plan: the frames this project puts on a cia402 bus besides the drives' own (hal/protocol/wmr.dbc:
+// EStop 0x001, EStopReset 0x002, PoseXY 0x300, PoseHeading 0x301, telemetry 0x380-0x382, heartbeats of the
+// localisation 0x703 and of the firmware 0x704). nullptr, or a message naming the first collision of one with
+// a drive's predefined connection set; `id` gets the colliding COB-id.
+[[nodiscard]] const char* check_id_plan(const Cia402Params& p, std::uint32_t& id, std::uint8_t& node);
 
 enum class Cia402FaultKind : std::uint8_t {
   kNone = 0,
@@ -81,6 +106,9 @@ enum class Cia402FaultKind : std::uint8_t {
   kNmtNotOperational,  // heartbeat / boot-up says the drive left NMT operational
   kLeftOperation,      // statusword left Operation enabled while enabled (code: statusword)
   kQuickStop,          // statusword: Quick stop active (code: statusword)
+  kSyncConfig,         // 0x1019 read back differs from what was written (code: the value read)
+  kExtraTpdo,          // more TPDO1 frames than SYNCs: a second sender on the drive's TPDO1 id (code: count)
+  kStatusMismatch,     // statusword not reachable from any controlword of the latency window (code: statusword)
 };
 
 [[nodiscard]] constexpr const char* to_string(Cia402FaultKind k) {
@@ -98,6 +126,9 @@ enum class Cia402FaultKind : std::uint8_t {
     case Cia402FaultKind::kNmtNotOperational: return "drive left NMT operational";
     case Cia402FaultKind::kLeftOperation: return "statusword left Operation enabled";
     case Cia402FaultKind::kQuickStop: return "quick stop active";
+    case Cia402FaultKind::kSyncConfig: return "0x1019 (SYNC counter overflow) not taken by the drive";
+    case Cia402FaultKind::kExtraTpdo: return "more TPDO1 than SYNCs (a second sender on the TPDO1 id)";
+    case Cia402FaultKind::kStatusMismatch: return "statusword does not follow the controlword";
   }
   return "unknown";
 }
@@ -110,14 +141,13 @@ struct Cia402Fault {
   std::uint64_t k = 0;       // cycle it was detected in
 };
 
-enum class Cia402Phase : std::uint8_t { kReset, kWaitBoot, kSdo, kNmtStart, kWaitPdo, kWalk, kReady, kFailed };
+enum class Cia402Phase : std::uint8_t { kReset, kWaitBoot, kSdo, kWaitPdo, kWalk, kReady, kFailed };
 
 [[nodiscard]] constexpr const char* to_string(Cia402Phase p) {
   switch (p) {
     case Cia402Phase::kReset: return "reset";
     case Cia402Phase::kWaitBoot: return "wait_boot";
     case Cia402Phase::kSdo: return "sdo";
-    case Cia402Phase::kNmtStart: return "nmt_start";
     case Cia402Phase::kWaitPdo: return "wait_pdo";
     case Cia402Phase::kWalk: return "walk";
     case Cia402Phase::kReady: return "ready";
@@ -126,8 +156,11 @@ enum class Cia402Phase : std::uint8_t { kReset, kWaitBoot, kSdo, kNmtStart, kWai
   return "unknown";
 }
 
-inline constexpr std::size_t kCia402SdoSteps = 22;
+inline constexpr std::size_t kCia402SdoSteps = 30;
 inline constexpr std::uint32_t kMaxFaultResets = 3;
+inline constexpr std::uint32_t kMaxStatusLatencyCycles = 6;  // Cia402Params::status_latency_cycles at most
+inline constexpr std::size_t kCwHistory = kMaxStatusLatencyCycles + 1;
+inline constexpr std::uint32_t kMaxTpdoPerCycle = 4;         // TPDO1 statuswords judged per cycle
 // Supervisor fault bits the profile reports (hal/protocol MotorStatus fault bit meanings).
 inline constexpr std::uint8_t kCia402FaultBitStartup = 1U << 4U;  // "internal": start-up failed
 [[nodiscard]] std::uint8_t fault_bits_of_emcy(std::uint16_t code);
@@ -148,7 +181,12 @@ class Cia402Profile {
   [[nodiscard]] const Cia402Params& params() const { return params_; }
 
   // CiA 402 specifics (logs, tests, wmr-firmware's summary).
+  // The lockstep SYNC of cycle k: counter 1 + (k mod 240) (one SYNC per cycle).
   [[nodiscard]] static hal::CanFrame sync_frame(std::uint64_t k);
+  // The SYNC the producer sends for cycle k: the counter steps by one per SYNC (CiA 301 7.2.5.2.1), also
+  // when real-time cycles were skipped; the same k again (a repeated SYNC of one cycle) gives the same frame.
+  // In lockstep (k = 0, 1, 2, ...) it equals sync_frame(k).
+  [[nodiscard]] hal::CanFrame producer_sync(std::uint64_t k) const;
   [[nodiscard]] Cia402Phase phase(std::size_t wheel) const { return drives_[wheel].phase; }
   [[nodiscard]] const Cia402Fault& fault(std::size_t wheel) const { return drives_[wheel].fault; }
   [[nodiscard]] hal::canopen::DriveState drive_state(std::size_t wheel) const;
@@ -162,6 +200,7 @@ class Cia402Profile {
  private:
   struct SdoStep {
     bool upload = false;
+    bool check = false;   // upload: the value read must equal `value` (else kSyncConfig)
     std::uint16_t index = 0;
     std::uint8_t sub = 0;
     std::uint32_t value = 0;
@@ -190,7 +229,15 @@ class Cia402Profile {
     bool bootup_after_start = false;
     std::uint16_t last_emcy = 0;
     std::uint16_t last_cw = 0;
-    bool oe_confirmed = false;     // a TPDO showed Operation enabled since 0x0F was last commanded
+    bool oe_confirmed = false;     // a TPDO answering 0x0F only showed Operation enabled in this 0x0F run
+    std::array<std::uint16_t, kCwHistory> cw_hist{};  // controlwords sent, newest first
+    std::uint32_t cw_count = 0;
+    std::uint64_t disable_run = 0;  // consecutive cycles 0x07 was sent
+    std::array<std::uint16_t, kMaxTpdoPerCycle> cycle_sw{};  // statuswords of this cycle's TPDO1 frames
+    std::uint32_t cycle_sw_count = 0;
+    bool hb_state_valid = false;   // a heartbeat arrived after the drive was started (its state is judged)
+    std::uint64_t tpdos_since_ready = 0;  // TPDO1 frames since ready (against the SYNCs sent)
+    std::uint64_t syncs_since_ready = 0;
     std::uint32_t fault_resets = 0;
     std::uint64_t ready_k = 0;
     std::array<SdoStep, kCia402SdoSteps> steps{};
@@ -203,12 +250,25 @@ class Cia402Profile {
   void take_sdo(Drive& d, const hal::CanFrame& f);
   std::size_t emit_drive(std::size_t i, std::uint64_t k, const DriverCommand& cmd, std::span<hal::CanFrame> out,
                          std::size_t n);
+  void put(Drive& d, const hal::CanFrame& f, std::span<hal::CanFrame> out, std::size_t& n);
+  static void enter_sdo(Drive& d);
+  void step_sdo(Drive& d, std::uint8_t node, std::uint64_t k, std::span<hal::CanFrame> out, std::size_t& n);
+  bool step_walk(std::size_t i, std::uint64_t k, std::span<hal::CanFrame> out, std::size_t& n);
+  void step_ready(std::size_t i, std::uint64_t k, const DriverCommand& cmd, bool tpdo_new,
+                  std::span<hal::CanFrame> out, std::size_t& n);
+  static void sent_controlword(Drive& d, std::uint16_t cw);
+  [[nodiscard]] bool window_all(const Drive& d, std::uint16_t cw) const;
   [[nodiscard]] hal::CanFrame rpdo(std::size_t i, std::uint16_t cw, std::int16_t torque) const;
   [[nodiscard]] std::uint64_t cycles(double s) const;
   [[nodiscard]] int wheel_of(std::uint32_t id, std::uint32_t base) const;
 
   Cia402Params params_;
+  Cia402HeartbeatTimes hb_{};
   std::array<Drive, kWheels> drives_{};
+  // SYNC producer state (producer_sync): the counter of the last SYNC and its cycle.
+  mutable std::uint8_t sync_counter_ = 0;
+  mutable std::uint64_t sync_k_ = 0;
+  mutable bool sync_sent_ = false;
   DriverCounters counters_{};
 };
 

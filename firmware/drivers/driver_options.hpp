@@ -6,7 +6,7 @@
 //   --vesc-max-duty D                    duty clamp, in [0.01, 1] (0.95)
 //   --vesc-status-timeout N              status older than N cycles: driver lost, in [1, 1000] (3)
 //   --vesc-min-V V                       undervoltage fault below V_in = V, in [0, 100] V (0 = off)
-//   --cia402-nodes R,L                   CANopen node ids of the right / left drive, in [1, 127], distinct, not 3/4 (1,2)
+//   --cia402-nodes R,L                   CANopen node ids of the right / left drive, in [1, 127], distinct, not 1-4 (5,6)
 //   --cia402-torque-per-volt X           wheel torque per volt of u_a, in [0.01, 100] N m/V (1.92, Table II ka1)
 //   --cia402-gear-ratio N                wheel torque / motor torque, in [1, 1000] (48)
 //   --cia402-max-torque N                0x6072 max torque, in [1, 32767] per mille of rated (2000)
@@ -29,7 +29,7 @@ inline constexpr const char* kDriverOptionsUsage =
     "  --vesc-max-duty D          duty clamp, in [0.01, 1] (default 0.95)\n"
     "  --vesc-status-timeout N    VESC status older than N cycles = driver lost, in [1, 1000] (default 3)\n"
     "  --vesc-min-V V             VESC undervoltage fault below V, in [0, 100] V (0 = off, default)\n"
-    "  --cia402-nodes R,L         CANopen node ids of the right / left drive, in [1, 127], distinct, not 3 or 4 (default 1,2)\n"
+    "  --cia402-nodes R,L         CANopen node ids of the right / left drive, in [1, 127], distinct, not 1-4 (default 5,6)\n"
     "  --cia402-torque-per-volt X wheel torque per volt of u_a, in [0.01, 100] N m/V (default 1.92 = Table II ka1)\n"
     "  --cia402-gear-ratio N      wheel torque / motor torque, in [1, 1000] (default 48)\n"
     "  --cia402-max-torque N      0x6072 max torque written at start-up, in [1, 32767] per mille (default 2000)\n";

@@ -111,9 +111,9 @@ class DriverSet {
   [[nodiscard]] const Cia402Profile& cia402() const { return cia402_; }
 
   // The loop's SYNC of cycle k: the native Sync (wmr.dbc, counter k mod 256) or, for cia402, the CiA 301
-  // SYNC with counter 1 + (k mod 240). Same id 0x080, DLC 1.
+  // SYNC whose counter steps by one per SYNC (1 + (k mod 240) in lockstep). Same id 0x080, DLC 1.
   [[nodiscard]] hal::CanFrame sync_frame(std::uint64_t k) const {
-    if (kind_ == ProfileKind::kCia402) return Cia402Profile::sync_frame(k);
+    if (kind_ == ProfileKind::kCia402) return cia402_.producer_sync(k);
     hal::CanFrame f;
     (void)hal::protocol::encode(hal::protocol::Sync{static_cast<std::uint8_t>(k & 0xFFU)}, f);
     return f;

@@ -493,6 +493,8 @@ int main(int argc, char** argv) {
   }
   cc.drivers = driver_cfg;
   cc.drivers.cia402.period_s = cc.period_s;  // the master's timeouts are counted in cycles of this period
+  // The drives' heartbeat consumer (0x1016) and producer (0x1017) times derive from the firmware's heartbeat.
+  cc.drivers.cia402.master_heartbeat_period_s = cc.period_s * static_cast<double>(runtime::kHeartbeatEveryCycles);
   if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
     if (const char* why = drivers::Cia402Profile::check(cc.drivers.cia402)) {
       std::fprintf(stderr, "%s: %s\n", kProg, why);

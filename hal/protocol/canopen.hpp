@@ -7,6 +7,8 @@
 // CiA 402-2 (controlword/statusword, modes of operation); cross-checked against /work/shared/drivers.md.
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 
 #include "hal/can/can_frame.hpp"
@@ -25,6 +27,23 @@ inline constexpr std::uint32_t kCobHeartbeatBase = 0x700;  // + n (boot-up and h
 inline constexpr std::uint8_t kMinNodeId = 1;
 inline constexpr std::uint8_t kMaxNodeId = 127;
 inline constexpr std::uint32_t kPdoCobIdInvalid = 0x80000000U;  // bit 31 of a PDO's COB-id: PDO disabled
+inline constexpr std::uint32_t kCobTpdoStep = 0x100;    // TPDOn = 0x180 + (n - 1) * 0x100 + node (n = 1..4)
+inline constexpr std::uint32_t kCobRpdoStep = 0x100;    // RPDOn = 0x200 + (n - 1) * 0x100 + node
+inline constexpr std::size_t kPdosPerDirection = 4;     // PDO1..4 of the predefined connection set
+// Every COB-id the predefined connection set (CiA 301 7.3.5 Table 43) gives node n: what the node receives
+// first (RPDO1-4, SDO rx), then what it sends (EMCY, TPDO1-4, SDO tx, heartbeat). The broadcast objects NMT
+// (0x000) and SYNC (0x080) are not per node.
+inline constexpr std::size_t kPredefinedIdsPerNode = 12;
+[[nodiscard]] constexpr std::array<std::uint32_t, kPredefinedIdsPerNode> predefined_ids(std::uint8_t n) {
+  return {0x200U + n, 0x300U + n, 0x400U + n, 0x500U + n, 0x600U + n, 0x080U + n,
+          0x180U + n, 0x280U + n, 0x380U + n, 0x480U + n, 0x580U + n, 0x700U + n};
+}
+[[nodiscard]] constexpr std::uint32_t tpdo_cob(std::size_t pdo, std::uint8_t n) {  // pdo 0..3
+  return kCobTpdo1Base + static_cast<std::uint32_t>(pdo) * kCobTpdoStep + n;
+}
+[[nodiscard]] constexpr std::uint32_t rpdo_cob(std::size_t pdo, std::uint8_t n) {
+  return kCobRpdo1Base + static_cast<std::uint32_t>(pdo) * kCobRpdoStep + n;
+}
 
 // ---- NMT ----
 enum class NmtCommand : std::uint8_t {
@@ -115,13 +134,19 @@ inline constexpr std::uint16_t kEmcyNoError = 0x0000;           // error reset /
 inline constexpr std::uint16_t kEmcyHeartbeat = 0x8130;         // life guard / heartbeat error
 inline constexpr std::uint16_t kEmcyOvercurrent = 0x2310;       // continuous over-current (CiA 402)
 inline constexpr std::uint16_t kEmcyGeneric = 0x1000;
+inline constexpr std::uint16_t kEmcyPdoLength = 0x8210;         // PDO not processed due to length error
+inline constexpr std::uint16_t kEmcyPdoLengthExceeded = 0x8220; // PDO length exceeded
+inline constexpr std::uint16_t kEmcySyncLength = 0x8240;        // unexpected SYNC data length
 
 // ---- CiA 402 objects ----
 inline constexpr std::uint16_t kObjDeviceType = 0x1000;
 inline constexpr std::uint16_t kObjErrorRegister = 0x1001;
+inline constexpr std::uint16_t kObjCobIdSync = 0x1005;
+inline constexpr std::uint16_t kObjCobIdEmcy = 0x1014;
 inline constexpr std::uint16_t kObjConsumerHeartbeat = 0x1016;
 inline constexpr std::uint16_t kObjProducerHeartbeat = 0x1017;
 inline constexpr std::uint16_t kObjIdentity = 0x1018;
+inline constexpr std::uint16_t kObjSyncCounterOverflow = 0x1019;  // 0: SYNC without counter; 2..240 (CiA 301 7.5.2.22)
 inline constexpr std::uint16_t kObjRpdo1Comm = 0x1400;
 inline constexpr std::uint16_t kObjRpdo1Map = 0x1600;
 inline constexpr std::uint16_t kObjTpdo1Comm = 0x1800;
@@ -133,6 +158,9 @@ inline constexpr std::uint16_t kObjQuickStopOption = 0x605A;
 inline constexpr std::uint16_t kObjModesOfOperation = 0x6060;
 inline constexpr std::uint16_t kObjModesDisplay = 0x6061;
 inline constexpr std::uint16_t kObjPositionActual = 0x6064;
+inline constexpr std::uint16_t kObjVelocityActual = 0x606C;
+inline constexpr std::uint16_t kObjTargetPosition = 0x607A;
+inline constexpr std::uint16_t kObjTargetVelocity = 0x60FF;
 inline constexpr std::uint16_t kObjTargetTorque = 0x6071;
 inline constexpr std::uint16_t kObjMaxTorque = 0x6072;
 inline constexpr std::uint16_t kObjRatedTorque = 0x6076;
@@ -201,11 +229,16 @@ enum class DriveState : std::uint8_t {
   return "unknown";
 }
 
-// CiA 301 SYNC counter (7.2.5.2.1, object 0x1019 = kSyncCounterOverflow): 1..240, here 1 + (k mod 240), so a
-// lockstep emulator that knows its step unwraps the cycle index exactly.
+// CiA 301 SYNC counter (7.2.5.2.1, object 0x1019 = kSyncCounterOverflow): 1..240, stepping by one per SYNC and
+// wrapping from the overflow value to 1. In lockstep one SYNC per cycle k gives 1 + (k mod 240), so an emulator
+// that knows its step unwraps the cycle index exactly.
 inline constexpr std::uint8_t kSyncCounterOverflow = 240;
+inline constexpr std::uint8_t kSyncCounterOverflowMin = 2;  // 1 is reserved (CiA 301 7.5.2.22)
 [[nodiscard]] constexpr std::uint8_t sync_counter(std::uint64_t k) {
   return static_cast<std::uint8_t>(1U + (k % kSyncCounterOverflow));
+}
+[[nodiscard]] constexpr std::uint8_t next_sync_counter(std::uint8_t c) {
+  return c >= kSyncCounterOverflow ? std::uint8_t{1} : static_cast<std::uint8_t>(c + 1U);
 }
 
 }  // namespace wmr::hal::canopen

@@ -24,11 +24,34 @@ constexpr double kPermille = 1000.0;
 constexpr double kMilli = 1000.0;
 constexpr double kQuickStopRamp_s = 0.1;  // quick stop -> Switch on disabled (605A = 2)
 
-bool is_comm(std::uint16_t index) { return index == co::kObjRpdo1Comm || index == co::kObjTpdo1Comm; }
-bool is_map(std::uint16_t index) { return index == co::kObjRpdo1Map || index == co::kObjTpdo1Map; }
-std::uint16_t comm_of_map(std::uint16_t map_index) {
-  return map_index == co::kObjRpdo1Map ? co::kObjRpdo1Comm : co::kObjTpdo1Comm;
-}
+constexpr std::size_t kPdos = co::kPdosPerDirection;
+constexpr std::uint16_t kTransmissionEvent = 0xFF;  // event driven (manufacturer specific): the default
+constexpr std::uint16_t kMapToComm = 0x200;         // 0x16xx -> 0x14xx, 0x1Axx -> 0x18xx
+
+bool in(std::uint16_t index, std::uint16_t first) { return index >= first && index < first + kPdos; }
+bool is_comm(std::uint16_t index) { return in(index, co::kObjRpdo1Comm) || in(index, co::kObjTpdo1Comm); }
+bool is_map(std::uint16_t index) { return in(index, co::kObjRpdo1Map) || in(index, co::kObjTpdo1Map); }
+std::uint16_t comm_of_map(std::uint16_t map_index) { return static_cast<std::uint16_t>(map_index - kMapToComm); }
+std::uint16_t idx(std::uint16_t first, std::size_t pdo) { return static_cast<std::uint16_t>(first + pdo); }
+
+// CiA 402 predefined PDO mappings (the "factory default" a stock drive ships with, CiA 402-3 predefined
+// connection set as drive vendors document it): every PDO carries the control/statusword first.
+struct DefaultMap {
+  std::uint32_t entries[2];
+  std::uint8_t count;
+};
+constexpr DefaultMap kRpdoDefault[kPdos] = {
+    {{co::map_entry(co::kObjControlword, 0, 16), 0}, 1},
+    {{co::map_entry(co::kObjControlword, 0, 16), co::map_entry(co::kObjModesOfOperation, 0, 8)}, 2},
+    {{co::map_entry(co::kObjControlword, 0, 16), co::map_entry(co::kObjTargetPosition, 0, 32)}, 2},
+    {{co::map_entry(co::kObjControlword, 0, 16), co::map_entry(co::kObjTargetVelocity, 0, 32)}, 2},
+};
+constexpr DefaultMap kTpdoDefault[kPdos] = {
+    {{co::map_entry(co::kObjStatusword, 0, 16), 0}, 1},
+    {{co::map_entry(co::kObjStatusword, 0, 16), co::map_entry(co::kObjModesDisplay, 0, 8)}, 2},
+    {{co::map_entry(co::kObjStatusword, 0, 16), co::map_entry(co::kObjPositionActual, 0, 32)}, 2},
+    {{co::map_entry(co::kObjStatusword, 0, 16), co::map_entry(co::kObjVelocityActual, 0, 32)}, 2},
+};
 
 }  // namespace
 
@@ -58,24 +81,35 @@ void Cia402Drive::build_dictionary() {
   add(co::kObjIdentity, 2, "Product code", T::kU32, A::kRo, kProductCode, false, "Identity object");
   add(co::kObjIdentity, 3, "Revision number", T::kU32, A::kRo, kRevision, false, "Identity object");
   add(co::kObjIdentity, 4, "Serial number", T::kU32, A::kRo, n, false, "Identity object");
-  add(co::kObjRpdo1Comm, 0, "Highest sub-index supported", T::kU8, A::kConst, 2, false, "RPDO1 communication parameter");
-  add(co::kObjRpdo1Comm, 1, "COB-ID used by RPDO", T::kU32, A::kRw, co::kCobRpdo1Base + n, false,
-      "RPDO1 communication parameter");
-  add(co::kObjRpdo1Comm, 2, "Transmission type", T::kU8, A::kRw, 0xFF, false, "RPDO1 communication parameter");
-  add(co::kObjRpdo1Map, 0, "Number of mapped objects", T::kU8, A::kRw, 1, false, "RPDO1 mapping parameter");
-  add(co::kObjTpdo1Comm, 0, "Highest sub-index supported", T::kU8, A::kConst, 2, false, "TPDO1 communication parameter");
-  add(co::kObjTpdo1Comm, 1, "COB-ID used by TPDO", T::kU32, A::kRw, co::kCobTpdo1Base + n, false,
-      "TPDO1 communication parameter");
-  add(co::kObjTpdo1Comm, 2, "Transmission type", T::kU8, A::kRw, 0xFF, false, "TPDO1 communication parameter");
-  add(co::kObjTpdo1Map, 0, "Number of mapped objects", T::kU8, A::kRw, 1, false, "TPDO1 mapping parameter");
+  add(co::kObjCobIdSync, 0, "COB-ID SYNC", T::kU32, A::kRw, co::kCobSync);
+  add(co::kObjCobIdEmcy, 0, "COB-ID EMCY", T::kU32, A::kRw, co::kCobEmcyBase + n);
+  add(co::kObjSyncCounterOverflow, 0, "Synchronous counter overflow value", T::kU8, A::kRw, 0);
   static const char* const kMapNames[kMaxMapEntries] = {
       "Mapping entry 1", "Mapping entry 2", "Mapping entry 3", "Mapping entry 4",
       "Mapping entry 5", "Mapping entry 6", "Mapping entry 7", "Mapping entry 8"};
-  for (std::uint8_t s = 1; s <= kMaxMapEntries; ++s) {
-    add(co::kObjRpdo1Map, s, kMapNames[s - 1], T::kU32, A::kRw,
-        s == 1 ? co::map_entry(co::kObjControlword, 0, 16) : 0, false, "RPDO1 mapping parameter");
-    add(co::kObjTpdo1Map, s, kMapNames[s - 1], T::kU32, A::kRw,
-        s == 1 ? co::map_entry(co::kObjStatusword, 0, 16) : 0, false, "TPDO1 mapping parameter");
+  static const char* const kRpdoComm[kPdos] = {"RPDO1 communication parameter", "RPDO2 communication parameter",
+                                               "RPDO3 communication parameter", "RPDO4 communication parameter"};
+  static const char* const kRpdoMap[kPdos] = {"RPDO1 mapping parameter", "RPDO2 mapping parameter",
+                                              "RPDO3 mapping parameter", "RPDO4 mapping parameter"};
+  static const char* const kTpdoComm[kPdos] = {"TPDO1 communication parameter", "TPDO2 communication parameter",
+                                               "TPDO3 communication parameter", "TPDO4 communication parameter"};
+  static const char* const kTpdoMap[kPdos] = {"TPDO1 mapping parameter", "TPDO2 mapping parameter",
+                                              "TPDO3 mapping parameter", "TPDO4 mapping parameter"};
+  for (std::size_t p = 0; p < kPdos; ++p) {
+    add(idx(co::kObjRpdo1Comm, p), 0, "Highest sub-index supported", T::kU8, A::kConst, 2, false, kRpdoComm[p]);
+    add(idx(co::kObjRpdo1Comm, p), 1, "COB-ID used by RPDO", T::kU32, A::kRw, co::rpdo_cob(p, n), false, kRpdoComm[p]);
+    add(idx(co::kObjRpdo1Comm, p), 2, "Transmission type", T::kU8, A::kRw, kTransmissionEvent, false, kRpdoComm[p]);
+    add(idx(co::kObjRpdo1Map, p), 0, "Number of mapped objects", T::kU8, A::kRw, kRpdoDefault[p].count, false, kRpdoMap[p]);
+    add(idx(co::kObjTpdo1Comm, p), 0, "Highest sub-index supported", T::kU8, A::kConst, 2, false, kTpdoComm[p]);
+    add(idx(co::kObjTpdo1Comm, p), 1, "COB-ID used by TPDO", T::kU32, A::kRw, co::tpdo_cob(p, n), false, kTpdoComm[p]);
+    add(idx(co::kObjTpdo1Comm, p), 2, "Transmission type", T::kU8, A::kRw, kTransmissionEvent, false, kTpdoComm[p]);
+    add(idx(co::kObjTpdo1Map, p), 0, "Number of mapped objects", T::kU8, A::kRw, kTpdoDefault[p].count, false, kTpdoMap[p]);
+    for (std::uint8_t s = 1; s <= kMaxMapEntries; ++s) {
+      const std::int64_t r = s <= 2 ? kRpdoDefault[p].entries[s - 1] : 0;
+      const std::int64_t t = s <= 2 ? kTpdoDefault[p].entries[s - 1] : 0;
+      add(idx(co::kObjRpdo1Map, p), s, kMapNames[s - 1], T::kU32, A::kRw, r, false, kRpdoMap[p]);
+      add(idx(co::kObjTpdo1Map, p), s, kMapNames[s - 1], T::kU32, A::kRw, t, false, kTpdoMap[p]);
+    }
   }
   add(co::kObjAbortConnection, 0, "Abort connection option code", T::kI16, A::kRw, 1);
   add(0x603F, 0, "Error code", T::kU16, A::kRo, 0, true);
@@ -85,10 +119,13 @@ void Cia402Drive::build_dictionary() {
   add(co::kObjModesOfOperation, 0, "Modes of operation", T::kI8, A::kRw, 0, true);
   add(co::kObjModesDisplay, 0, "Modes of operation display", T::kI8, A::kRo, 0, true);
   add(co::kObjPositionActual, 0, "Position actual value", T::kI32, A::kRo, 0, true);
+  add(co::kObjVelocityActual, 0, "Velocity actual value", T::kI32, A::kRo, 0, true);
   add(co::kObjTargetTorque, 0, "Target torque", T::kI16, A::kRw, 0, true);
   add(co::kObjMaxTorque, 0, "Max torque", T::kU16, A::kRw, options_.max_torque_permille, true);
   add(co::kObjRatedTorque, 0, "Motor rated torque", T::kU32, A::kRw, options_.rated_torque_mNm);
   add(co::kObjTorqueActual, 0, "Torque actual value", T::kI16, A::kRo, 0, true);
+  add(co::kObjTargetPosition, 0, "Target position", T::kI32, A::kRw, 0, true);
+  add(co::kObjTargetVelocity, 0, "Target velocity", T::kI32, A::kRw, 0, true);
 }
 
 bool Cia402Drive::pdo_valid(std::uint16_t comm_index) const {
@@ -103,6 +140,11 @@ std::uint32_t Cia402Drive::check_write(std::uint16_t index, std::uint8_t sub, st
   if (index == co::kObjAbortConnection) return value >= 0 && value <= 3 ? 0 : co::kAbortValueRange;
   if (index == co::kObjQuickStopOption) return value >= 0 && value <= 8 ? 0 : co::kAbortValueRange;
   if (index == co::kObjRatedTorque) return value > 0 ? 0 : co::kAbortValueRange;
+  if (index == co::kObjSyncCounterOverflow) {
+    // CiA 301 7.5.2.22: 0 (SYNC without counter) or 2..240.
+    if (value == 1 || value > co::kSyncCounterOverflow) return co::kAbortValueRange;
+    return 0;
+  }
   if (is_comm(index) && sub == 1) {
     const auto v = static_cast<std::uint32_t>(value);
     const auto old = static_cast<std::uint32_t>(od_.get(index, 1));
@@ -119,7 +161,7 @@ std::uint32_t Cia402Drive::check_write(std::uint16_t index, std::uint8_t sub, st
   if (is_map(index)) {
     // CiA 301 7.5.2.36: mapping changes only with the PDO disabled and (entries) with sub 0 = 0.
     if (pdo_valid(comm_of_map(index))) return co::kAbortDeviceState;
-    const bool rpdo = index == co::kObjRpdo1Map;
+    const bool rpdo = in(index, co::kObjRpdo1Map);
     auto check_entry = [&](std::uint32_t e) -> std::uint32_t {
       const auto obj = static_cast<std::uint16_t>(e >> 16U);
       const auto osub = static_cast<std::uint8_t>((e >> 8U) & 0xFFU);
@@ -253,31 +295,44 @@ void Cia402Drive::reset_communication(double t_s, std::vector<hal::CanFrame>& ou
     if ((code & 0xF000U) == 0x2000U) reg |= kErrRegCurrent;
     od_.set(co::kObjErrorRegister, 0, reg);
   }
-  pending_rpdo_ = false;
+  pending_rpdo_ = {};
+  have_previous_ = {};
   nmt_.boot(t_s, out);
 }
 
-void Cia402Drive::apply_rpdo(const hal::CanFrame& f) {
-  const auto n = static_cast<std::uint8_t>(od_.get(co::kObjRpdo1Map, 0));
+unsigned Cia402Drive::mapped_bits(std::uint16_t map_index) const {
+  unsigned bits = 0;
+  const auto n = static_cast<std::uint8_t>(od_.get(map_index, 0));
+  for (std::uint8_t s = 1; s <= n; ++s) bits += static_cast<std::uint32_t>(od_.get(map_index, s)) & 0xFFU;
+  return bits;
+}
+
+void Cia402Drive::apply_rpdo(std::size_t pdo, const hal::CanFrame& f) {
+  const std::uint16_t map = idx(co::kObjRpdo1Map, pdo);
+  const auto n = static_cast<std::uint8_t>(od_.get(map, 0));
   unsigned bit = 0;
   for (std::uint8_t s = 1; s <= n; ++s) {
-    const auto e = static_cast<std::uint32_t>(od_.get(co::kObjRpdo1Map, s));
+    const auto e = static_cast<std::uint32_t>(od_.get(map, s));
     const unsigned bits = e & 0xFFU;
     std::uint32_t raw = 0;
     for (unsigned b = 0; b < bits / 8U; ++b) raw |= static_cast<std::uint32_t>(f.data[bit / 8U + b]) << (8U * b);
     bit += bits;
-    (void)od_.write(static_cast<std::uint16_t>(e >> 16U), static_cast<std::uint8_t>((e >> 8U) & 0xFFU), raw, 0, false);
+    // A value the object refuses (e.g. modes of operation other than 10) is dropped, as an SDO write would be.
+    if (od_.write(static_cast<std::uint16_t>(e >> 16U), static_cast<std::uint8_t>((e >> 8U) & 0xFFU), raw, 0, false) != 0) {
+      ++counters_.rpdo_values_refused;
+    }
   }
   const auto target = static_cast<std::int16_t>(od_.get(co::kObjTargetTorque, 0));
   if (target != 0 && state_ != DriveState::kOperationEnabled) ++counters_.torque_refused;
 }
 
-hal::CanFrame Cia402Drive::build_tpdo() const {
-  const auto n = static_cast<std::uint8_t>(od_.get(co::kObjTpdo1Map, 0));
-  hal::CanFrame f = co::std_frame(static_cast<std::uint32_t>(od_.get(co::kObjTpdo1Comm, 1)) & 0x7FFU, 0);
+hal::CanFrame Cia402Drive::build_tpdo(std::size_t pdo) const {
+  const std::uint16_t map = idx(co::kObjTpdo1Map, pdo);
+  const auto n = static_cast<std::uint8_t>(od_.get(map, 0));
+  hal::CanFrame f = co::std_frame(static_cast<std::uint32_t>(od_.get(idx(co::kObjTpdo1Comm, pdo), 1)) & 0x7FFU, 0);
   unsigned bit = 0;
   for (std::uint8_t s = 1; s <= n; ++s) {
-    const auto e = static_cast<std::uint32_t>(od_.get(co::kObjTpdo1Map, s));
+    const auto e = static_cast<std::uint32_t>(od_.get(map, s));
     const unsigned bits = e & 0xFFU;
     const auto raw = static_cast<std::uint32_t>(
         static_cast<std::uint64_t>(od_.get(static_cast<std::uint16_t>(e >> 16U), static_cast<std::uint8_t>((e >> 8U) & 0xFFU))) &
@@ -334,21 +389,32 @@ void Cia402Drive::on_frame(const hal::CanFrame& f, double t_s, std::vector<hal::
   }
   const auto watch = static_cast<std::uint32_t>(od_.get(co::kObjConsumerHeartbeat, 1));
   nmt_.on_heartbeat(f, t_s, static_cast<std::uint8_t>((watch >> 16U) & 0x7FU));
-  if (nmt_.state() == co::NmtState::kOperational && pdo_valid(co::kObjRpdo1Comm) &&
-      f.id == (static_cast<std::uint32_t>(od_.get(co::kObjRpdo1Comm, 1)) & 0x7FFU)) {
-    unsigned bits = 0;
-    for (std::uint8_t s = 1; s <= od_.get(co::kObjRpdo1Map, 0); ++s) bits += static_cast<std::uint32_t>(od_.get(co::kObjRpdo1Map, s)) & 0xFFU;
+  if (nmt_.state() != co::NmtState::kOperational) {
+    if (f.id == co::kCobRpdo1Base + options_.node_id) ++counters_.rpdos_ignored;
+    return;
+  }
+  for (std::size_t p = 0; p < kPdos; ++p) {
+    const std::uint16_t comm = idx(co::kObjRpdo1Comm, p);
+    if (!pdo_valid(comm) || f.id != (static_cast<std::uint32_t>(od_.get(comm, 1)) & 0x7FFU)) continue;
+    const unsigned bits = mapped_bits(idx(co::kObjRpdo1Map, p));
     if (f.dlc * 8U < bits) {
-      ++counters_.rpdos_ignored;  // CiA 301: too short a PDO is not processed
+      ++counters_.rpdos_ignored;  // CiA 301: too short a PDO is not processed (EMCY 0x8210)
+      emcy(co::kEmcyPdoLength, out);
       return;
     }
-    ++counters_.rpdos;
-    const std::int64_t type = od_.get(co::kObjRpdo1Comm, 2);
-    if (options_.actuate_on_sync && type >= 1 && type <= 240) {
-      pending_ = f;
-      pending_rpdo_ = true;
+    // Too long: processed, and reported (EMCY 0x8220), as CANopenNode's CO_PDO_receive does.
+    if (f.dlc * 8U > bits) emcy(co::kEmcyPdoLengthExceeded, out);
+    if (p == 0) {
+      ++counters_.rpdos;
     } else {
-      apply_rpdo(f);
+      ++counters_.rpdos_other;
+    }
+    const std::int64_t type = od_.get(comm, 2);
+    if (options_.actuate_on_sync && type >= 1 && type <= 240) {
+      pending_[p] = f;
+      pending_rpdo_[p] = true;
+    } else {
+      apply_rpdo(p, f);
     }
     for (const hal::CanFrame& e : scratch_) out.push_back(e);
     return;
@@ -392,22 +458,54 @@ void Cia402Drive::timers(double t_s, std::vector<hal::CanFrame>& out) {
 
 void Cia402Drive::tick(double t_s, std::vector<hal::CanFrame>& out) { timers(t_s, out); }
 
-void Cia402Drive::on_sync(double t_s, std::vector<hal::CanFrame>& out) {
+bool Cia402Drive::sync_length_ok(const hal::CanFrame& sync) const {
+  // CiA 301 7.2.5: 0x1019 = 0 -> SYNC without data; 2..240 -> one byte, the counter.
+  const std::int64_t overflow = od_.get(co::kObjSyncCounterOverflow, 0);
+  return overflow == 0 ? sync.dlc == 0 : sync.dlc == 1;
+}
+
+void Cia402Drive::on_sync(const hal::CanFrame& sync, double t_s, std::vector<hal::CanFrame>& out) {
   if (!booted_) return;
   ++counters_.syncs;
   scratch_.clear();
-  if (pending_rpdo_) {
-    pending_rpdo_ = false;
-    apply_rpdo(pending_);
+  // A stock consumer (CANopenNode CO_SYNC_receive, lely) takes no SYNC of the wrong length: EMCY 0x8240, no
+  // synchronous PDO acts or is sent (the timers run on).
+  const bool length_ok = sync_length_ok(sync);
+  if (length_ok) {
+    for (std::size_t p = 0; p < kPdos; ++p) {
+      if (!pending_rpdo_[p]) continue;
+      pending_rpdo_[p] = false;
+      apply_rpdo(p, pending_[p]);
+    }
   }
   for (const hal::CanFrame& e : scratch_) out.push_back(e);
   timers(t_s, out);
+  if (!length_ok) {
+    ++counters_.sync_length_errors;
+    emcy(co::kEmcySyncLength, out);
+    return;
+  }
   od_.set(co::kObjTorqueActual, 0,
           static_cast<std::int16_t>(std::lround(motor_torque_Nm() * kMilli * kPermille /
                                                 static_cast<double>(od_.get(co::kObjRatedTorque, 0)))));
-  if (nmt_.state() == co::NmtState::kOperational && pdo_valid(co::kObjTpdo1Comm)) {
-    out.push_back(build_tpdo());
-    ++counters_.tpdos;
+  if (nmt_.state() != co::NmtState::kOperational) return;
+  // The late-answer option: on the chosen SYNCs every TPDO carries what was sampled at the previous SYNC
+  // (the drive answers one SYNC late, as a loaded drive or bus does).
+  const bool late = options_.late_every_syncs > 0 &&
+                    counters_.syncs % options_.late_every_syncs == options_.late_phase_syncs % options_.late_every_syncs;
+  for (std::size_t p = 0; p < kPdos; ++p) {
+    const hal::CanFrame now = build_tpdo(p);
+    const hal::CanFrame sent = late && have_previous_[p] ? previous_[p] : now;
+    previous_[p] = now;
+    have_previous_[p] = true;
+    if (!pdo_valid(idx(co::kObjTpdo1Comm, p))) continue;
+    out.push_back(sent);
+    if (p == 0) {
+      ++counters_.tpdos;
+    } else {
+      ++counters_.tpdos_other;
+    }
+    if (late) ++counters_.late_answers;
   }
 }
 

@@ -7,16 +7,24 @@
 //   Cia402Drive d(options);
 //   d.power_on(t, out);                 // boot-up (unless never_boot)
 //   d.on_frame(f, t, out);              // NMT, SDO requests (answered at once), RPDO1, heartbeats
-//   d.on_sync(t, out);                  // SYNC: RPDO data latched since the last SYNC take effect (real-time
-//                                       // mode), heartbeat/EMCY/fault timers, TPDO1 sampled and sent
+//   d.on_sync(sync, t, out);            // SYNC: heartbeat/EMCY/fault timers; a SYNC whose length does not
+//                                       // match 0x1019 -> EMCY 0x8240 and nothing else; else RPDO data
+//                                       // latched since the last SYNC take effect (real-time mode), TPDOs sent
 //   double tau = d.wheel_torque_Nm();   // what the actuator applies now (0 unless Operation enabled)
 //
-// PDO semantics: RPDO1/TPDO1 support transmission types 1..240 (synchronous) and 0xFE/0xFF (RPDO:
-// immediate; TPDO: sent on every SYNC as well, for simplicity). With `actuate_on_sync` (real time, CiA 301)
+// Defaults of a stock CiA 402 drive: 0x1019 = 0 (SYNC without counter), RPDO1-4 and TPDO1-4 enabled on the
+// predefined connection set's ids with the profile's predefined mappings (RPDO1 6040; RPDO2 6040 + 6060;
+// RPDO3 6040 + 607A; RPDO4 6040 + 60FF; TPDO1 6041; TPDO2 6041 + 6061; TPDO3 6041 + 6064; TPDO4 6041 +
+// 606C), transmission type 0xFF, until the master disables them (COB-id bit 31); an RPDO longer than its
+// mapping is processed and reported (EMCY 0x8220), a shorter one dropped (EMCY 0x8210); heartbeat consumer
+// 0x1016 in ms. PDO semantics: transmission types 1..240 (synchronous) and 0xFE/0xFF (RPDO: immediate; TPDO:
+// sent on every SYNC as well, for simplicity). With `actuate_on_sync` (real time, CiA 301)
 // a synchronous RPDO takes effect at the next SYNC; without (lockstep) at once, so the command of cycle k
 // acts over [t_k, t_k+1) as the native drivers' do.
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -46,12 +54,21 @@ struct Cia402DriveOptions {
                                        // stop active); < 0: never
   double heartbeat_stop_s = -1.0;      // heartbeat producer goes silent from this time (PDOs go on)
   SdoAbortInjection sdo_abort{};       // the first request to (index, sub) is aborted with code
+  // Late answers: on every late_every_syncs-th SYNC (counted from 1, the one with number mod late_every_syncs ==
+  // late_phase_syncs) the TPDOs carry the values sampled at the previous SYNC. 0 = never.
+  std::uint32_t late_every_syncs = 0;
+  std::uint32_t late_phase_syncs = 0;
 };
 
 struct Cia402DriveCounters {
-  std::uint64_t rpdos = 0;
+  std::uint64_t rpdos = 0;             // RPDO1
+  std::uint64_t rpdos_other = 0;       // RPDO2-4 (enabled by default: frames of others on their ids)
   std::uint64_t rpdos_ignored = 0;     // not operational, PDO disabled, or too short
-  std::uint64_t tpdos = 0;
+  std::uint64_t rpdo_values_refused = 0;  // a mapped object refused the value (e.g. modes of operation)
+  std::uint64_t tpdos = 0;             // TPDO1
+  std::uint64_t tpdos_other = 0;       // TPDO2-4
+  std::uint64_t late_answers = 0;      // TPDOs sent with the previous SYNC's values (late option)
+  std::uint64_t sync_length_errors = 0;  // SYNC whose length does not match 0x1019 (EMCY 0x8240)
   std::uint64_t emcys = 0;
   std::uint64_t syncs = 0;
   std::uint64_t torque_refused = 0;    // non-zero target torque while not in Operation enabled
@@ -64,7 +81,7 @@ class Cia402Drive {
 
   void power_on(double t_s, std::vector<hal::CanFrame>& out);
   void on_frame(const hal::CanFrame& f, double t_s, std::vector<hal::CanFrame>& out);
-  void on_sync(double t_s, std::vector<hal::CanFrame>& out);
+  void on_sync(const hal::CanFrame& sync, double t_s, std::vector<hal::CanFrame>& out);
   // Timers only (heartbeat producer/consumer, injected faults), without a SYNC: real time between SYNCs.
   void tick(double t_s, std::vector<hal::CanFrame>& out);
 
@@ -91,8 +108,10 @@ class Cia402Drive {
   void enter_fault(std::uint16_t code, double t_s, std::vector<hal::CanFrame>& out);
   void emcy(std::uint16_t code, std::vector<hal::CanFrame>& out);
   void abort_connection(double t_s, std::vector<hal::CanFrame>& out);
-  void apply_rpdo(const hal::CanFrame& f);
-  [[nodiscard]] hal::CanFrame build_tpdo() const;
+  void apply_rpdo(std::size_t pdo, const hal::CanFrame& f);
+  [[nodiscard]] hal::CanFrame build_tpdo(std::size_t pdo) const;
+  [[nodiscard]] unsigned mapped_bits(std::uint16_t map_index) const;
+  [[nodiscard]] bool sync_length_ok(const hal::CanFrame& sync) const;
   [[nodiscard]] bool pdo_valid(std::uint16_t comm_index) const;
   void timers(double t_s, std::vector<hal::CanFrame>& out);
   void reset_communication(double t_s, std::vector<hal::CanFrame>& out);
@@ -107,8 +126,10 @@ class Cia402Drive {
   bool quick_stop_done_ = false;
   double qs_since_s_ = -1.0;
   std::uint16_t last_cw_ = 0;
-  bool pending_rpdo_ = false;          // actuate_on_sync: data received, acts at the next SYNC
-  hal::CanFrame pending_{};
+  std::array<bool, hal::canopen::kPdosPerDirection> pending_rpdo_{};  // actuate_on_sync: acts at the next SYNC
+  std::array<hal::CanFrame, hal::canopen::kPdosPerDirection> pending_{};
+  std::array<bool, hal::canopen::kPdosPerDirection> have_previous_{};  // late option: last SYNC's TPDOs
+  std::array<hal::CanFrame, hal::canopen::kPdosPerDirection> previous_{};
   bool start_fault_emcy_due_ = false;
   std::vector<hal::CanFrame> scratch_;
   Cia402DriveCounters counters_{};

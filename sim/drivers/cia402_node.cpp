@@ -33,8 +33,8 @@ void Cia402Node::tick(double t_s, std::vector<hal::CanFrame>& out) {
   for (Cia402Drive& d : drives_) d.tick(t_s, out);
 }
 
-void Cia402Node::on_sync(double t_s, std::vector<hal::CanFrame>& out) {
-  for (Cia402Drive& d : drives_) d.on_sync(t_s, out);
+void Cia402Node::on_sync(const hal::CanFrame& sync, double t_s, std::vector<hal::CanFrame>& out) {
+  for (Cia402Drive& d : drives_) d.on_sync(sync, t_s, out);
 }
 
 void Cia402Node::set_wheel_angles(double right_rad, double left_rad) {

@@ -18,10 +18,10 @@
 namespace wmr::sim::drivers {
 
 struct Cia402NodeOptions {
-  std::array<Cia402DriveOptions, 2> drive{};  // right, left (node ids 1, 2 by default)
+  std::array<Cia402DriveOptions, 2> drive{};  // right, left (node ids 5, 6 by default: the firmware's defaults)
   Cia402NodeOptions() {
-    drive[0].node_id = 1;
-    drive[1].node_id = 2;
+    drive[0].node_id = 5;
+    drive[1].node_id = 6;
   }
 };
 
@@ -33,7 +33,7 @@ class Cia402Node {
   // A frame from the bus (not a SYNC). Returns the wheel mask (1 right, 2 left) of the RPDO1s it carried.
   unsigned take(const hal::CanFrame& f, double t_s, std::vector<hal::CanFrame>& out);
   void tick(double t_s, std::vector<hal::CanFrame>& out);
-  void on_sync(double t_s, std::vector<hal::CanFrame>& out);
+  void on_sync(const hal::CanFrame& sync, double t_s, std::vector<hal::CanFrame>& out);
   void set_wheel_angles(double right_rad, double left_rad);
   [[nodiscard]] double wheel_torque_Nm(int wheel) const { return drives_[static_cast<std::size_t>(wheel)].wheel_torque_Nm(); }
   // The target torque as commanded (0x6071, wheel side, N m), whatever the drive's state: for logs.

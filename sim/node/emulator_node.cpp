@@ -190,7 +190,7 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
   };
   if (cia402_) {
     // Lockstep: TPDO1 of both drives last (the firmware's answer_mask). Real time: on the SYNC itself.
-    if (options_.mode == EmulatorMode::kLockstep) cia402_->on_sync(t, out);
+    if (options_.mode == EmulatorMode::kLockstep) cia402_->on_sync(cia402_sync_, t, out);
     row.estop = estop_latched_;
     return;
   }
@@ -430,6 +430,7 @@ int Emulator::run_lockstep(hal::CanBus& bus, hal::Clock& clock, const volatile s
         continue;
       }
       const std::uint8_t sc = f.data[0];
+      cia402_sync_ = f;  // the drives judge the SYNC itself (its length against their 0x1019)
       if (waiting_cmd && sc == hal::canopen::sync_counter(k + 1)) {
         finish_step(false);
         if (options_.steps > 0 && k >= options_.steps) return 0;
@@ -568,7 +569,7 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
           ++counters_.syncs;
           drive_out.clear();
           cia402_->set_wheel_angles(drivers_[0].angle_rad, drivers_[1].angle_rad);
-          cia402_->on_sync(t, drive_out);
+          cia402_->on_sync(f, t, drive_out);
           send_all(bus, drive_out);
         } else {
           unsigned w = 0;

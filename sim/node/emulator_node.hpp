@@ -189,6 +189,7 @@ class Emulator {
   std::function<void()> idle_hook_;
   std::optional<sim::drivers::VescNode> vesc_;
   std::optional<sim::drivers::Cia402Node> cia402_;
+  hal::CanFrame cia402_sync_{};  // lockstep: the SYNC of the current step (the drives check its length)
   // cia402: frames a drive sent in reply to a frame (SDO responses, boot-up): sent at once.
   void take_cia402(hal::CanBus& bus, const hal::CanFrame& f, double t_s, unsigned& rpdo_mask);
   std::uint8_t estop_counter_ = 0;  // E2E alive counters of the EStop / EStopReset frames we send

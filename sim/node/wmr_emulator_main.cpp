@@ -70,7 +70,7 @@ void usage() {
                wmr::hal::kBusSpecHelp, kMinTfS, kMaxTfS, kMaxEventTimeS, kMinWatchdogMs, kMaxWatchdogMs, kMinIdleTimeoutS, kMaxIdleTimeoutS,
                kMaxPoseXY_m, kMaxPoseXY_m, kMaxPosePhi_rad, kMaxPosePhi_rad, kLockstepSpinMaxUs, kLockstepSpinDefaultUs);
   std::fputs("  --driver-profile native|vesc|cia402  the motor drivers impersonated (default native)\n"
-             "  --cia402-nodes R,L           CANopen node ids of the two CiA 402 drives, in [1, 127] (default 1,2)\n"
+             "  --cia402-nodes R,L           CANopen node ids of the two CiA 402 drives, in [1, 127] (default 5,6)\n"
              "  --cia402-gear-ratio N        wheel torque / motor torque of the drives, in [1, 1000] (default 48)\n"
              "  --inject-drive-fault W@T:CODE  drive W (R|L) faults at T s with EMCY error code CODE (0x0001..0xFFFF)\n"
              "  --drive-fault-at-start W[:CODE]  drive W is in Fault from power-on (default code 0x5530)\n"
@@ -79,7 +79,7 @@ void usage() {
              "  --drive-heartbeat-stop W@T   drive W's heartbeat producer goes silent at T s (PDOs go on)\n"
              "  --drive-quick-stop W@T       drive W's quick-stop input at T s (Operation enabled -> Quick stop)\n"
              "  --dump-od                    print the CiA 402 drive's object dictionary (right drive's node id), exit 0\n"
-             "  --vesc-ids R,L               VESC ids, each in [0, 254], distinct (default 1,2)\n"
+             "  --vesc-ids R,L               VESC ids, each in [0, 254], distinct (default 5,6)\n"
              "  --vesc-max-duty D            the VESCs' own duty limit, in [0.01, 1] (default 0.95)\n"
              "  --vesc-timeout-ms N          VESC command timeout (released after it), in [1, 60000] ms (default 500)\n"
              "  --vesc-status-rate-hz F      real time: VESC status rate, in [1, 1000] Hz (default 50; lockstep:\n"
@@ -339,7 +339,9 @@ int main(int argc, char** argv) {
   if (!cli_vesc_ids) {
     eo.vesc.ids = {static_cast<std::uint8_t>(hc.robot.vesc_right_id), static_cast<std::uint8_t>(hc.robot.vesc_left_id)};
   }
-  if (eo.driver_profile == drivers::ProfileKind::kCia402 && !cli_cia402_nodes) {
+  // The configuration's node ids when it is a cia402 configuration (its defaults are 5/6 then); else 5, 6.
+  if (eo.driver_profile == drivers::ProfileKind::kCia402 && !cli_cia402_nodes &&
+      hc.robot.driver_profile == config::DriverProfileKind::kCia402) {
     eo.cia402.drive[0].node_id = static_cast<std::uint8_t>(hc.robot.right_node_id);
     eo.cia402.drive[1].node_id = static_cast<std::uint8_t>(hc.robot.left_node_id);
   }

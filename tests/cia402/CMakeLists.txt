@@ -16,9 +16,23 @@ if(TARGET wmr_sim_drivers)
               ${node} $<TARGET_FILE:cia402_od_dump> ${node})
     set_tests_properties(cia402_eds_matches_dictionary_node${node} PROPERTIES LABELS "unit;drivers")
   endforeach()
+  # The EDS in a strict CiA 306 reader ($NODEID only with an offset, 0x1005/0x1014/0x1019 present), and the
+  # reader refuses corrupted copies (it can fail).
+  if(NOT CMAKE_CROSSCOMPILING)
+    add_test(NAME cia402_eds_strict_cia306
+      COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/eds_strict.py ${PROJECT_SOURCE_DIR}/hal/protocol/cia402_drive.eds)
+    add_test(NAME cia402_eds_strict_refuses_corruptions
+      COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/eds_strict.py ${PROJECT_SOURCE_DIR}/hal/protocol/cia402_drive.eds
+              --self-test)
+    set_tests_properties(cia402_eds_strict_cia306 cia402_eds_strict_refuses_corruptions
+                         PROPERTIES LABELS "unit;drivers;interop")
+  endif()
 endif()
 if(TARGET wmr_sim_drivers AND TARGET wmr_drivers)
   wmr_add_gtest(cia402_profile_test LABELS "unit;drivers;fault" SOURCES cia402_profile_test.cpp
+                LIBS wmr_drivers wmr_sim_drivers)
+  # Stock drives at their defaults, late answers, every rate, the id plan (issue 20 items 1-6).
+  wmr_add_gtest(cia402_interop_test LABELS "unit;drivers;interop" SOURCES cia402_interop_test.cpp
                 LIBS wmr_drivers wmr_sim_drivers)
 endif()
 # Two processes over the UDP bus in a private network namespace (tests/replay/in_netns.sh): Scenario 1

@@ -35,13 +35,22 @@ struct Bench {
     EXPECT_EQ(co::sdo_subindex(r), sub);
     return 0;
   }
+  [[nodiscard]] const hal::CanFrame* find(std::uint32_t id) const {
+    for (const hal::CanFrame& f : out) {
+      if (f.id == id) return &f;
+    }
+    return nullptr;
+  }
   void frame(const hal::CanFrame& f) {
     out.clear();
     drive.on_frame(f, t, out);
   }
-  void sync() {
+  // A stock drive's default 0x1019 = 0: SYNC without data (sync_counter = true: with a counter byte).
+  void sync(bool with_counter = false) {
     out.clear();
-    drive.on_sync(t, out);
+    hal::CanFrame f = co::std_frame(co::kCobSync, with_counter ? 1 : 0);
+    f.data[0] = 1;
+    drive.on_sync(f, t, out);
   }
   void rpdo(std::uint16_t cw, std::int16_t torque) {
     hal::CanFrame f = co::std_frame(co::kCobRpdo1Base + drive.options().node_id, 4);
@@ -138,9 +147,9 @@ TEST(Cia402Drive, RefusesTorqueUntilOperationEnabled) {
   EXPECT_DOUBLE_EQ(b.drive.motor_torque_Nm(), 1.0);
   b.drive.set_wheel_angle(2.0 * 3.141592653589793);    // one wheel turn = 48 motor turns
   b.sync();
-  ASSERT_FALSE(b.out.empty());
-  const hal::CanFrame& tpdo = b.out.back();
-  EXPECT_EQ(tpdo.id, 0x181U);
+  const hal::CanFrame* t1 = b.find(0x181U);
+  ASSERT_NE(t1, nullptr);
+  const hal::CanFrame& tpdo = *t1;
   ASSERT_EQ(tpdo.dlc, 8);
   EXPECT_EQ(co::decode_statusword(co::le16(tpdo, 0)), co::DriveState::kOperationEnabled);
   EXPECT_EQ(static_cast<std::int16_t>(co::le16(tpdo, 2)), 2000);
@@ -270,7 +279,7 @@ TEST(Cia402Drive, FaultOptions) {
   Frames out;
   d.power_on(0.0, out);
   d.on_frame(co::sdo_upload(1, co::kObjDeviceType, 0), 0.0, out);
-  d.on_sync(0.0, out);
+  d.on_sync(co::std_frame(co::kCobSync, 0), 0.0, out);
   EXPECT_TRUE(out.empty());
 
   Cia402DriveOptions f;

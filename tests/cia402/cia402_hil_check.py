@@ -3,7 +3,7 @@
 inside a private network namespace only (run through tests/replay/in_netns.sh). Each case asserts an outcome:
 
   s1           Scenario 1, 140 s: converges (e_f < 0.1 m on both outputs); prints the Table III indices;
-               the start-up (reset, boot-up, 22 SDOs, NMT start, controlword walk) takes < 40 cycles
+               the start-up (reset, boot-up, 30 SDOs, NMT start, controlword walk) takes < 40 cycles
   emcy         the left drive faults at 30 s (EMCY 0x2310): supervisor driver_fault and mode off within 3
                cycles, the plant gets 0 N m on that wheel from then on, one clear stderr line with the code
   sdo-abort    the right drive aborts the SDO to 0x1A00:3 with 0x06040042: never driven, stderr names
@@ -132,7 +132,7 @@ def case_emcy(b, work):
     expect(r["reason"] == "4" and r["sup_state"] == "2", f"supervisor FAULT driver_fault at {first} ({r['reason']})")
     expect(int(r["fault_l"]) & 1, "left fault bit 0 (over-current class of 0x2310)")
     expect(all(float(p["u_as2_V"]) == 0.0 for p in pr if int(p["k"]) >= k0), "left wheel torque 0 from the fault on")
-    expect("cia402 drive left (node 2): EMCY, error code 0x2310" in err, "stderr names the drive and the error code")
+    expect("cia402 drive left (node 6): EMCY, error code 0x2310" in err, "stderr names the drive and the error code")
 
 
 def case_sdo_abort(b, work):
@@ -146,7 +146,7 @@ def case_sdo_abort(b, work):
 def case_never_boot(b, work):
     fr, _, err, rc = run_pair(b, work, 4, ["--drive-never-boot", "L"])
     expect(all(r["mode"] == "0" for r in fr), "never driven")
-    expect("cia402 drive left (node 2): drive never booted" in err, "stderr: drive never booted")
+    expect("cia402 drive left (node 6): drive never booted" in err, "stderr: drive never booted")
     k_f = next((int(r["k"]) for r in fr if r["fault_l"] != "0"), None)
     expect(k_f is not None and 95 <= k_f <= 105, f"left fault bits from cycle {k_f} (boot timeout 2 s = 100 cycles)")
 
@@ -166,7 +166,7 @@ def case_heartbeat(b, work):
     first, stays = off_from(fr, k0 - 5)
     expect(first is not None and stays, f"mode off from cycle {first} and stays off")
     expect(k0 + 10 <= first <= k0 + 18 + 3, f"off within heartbeat timeout (18 cycles) + 3 of the last heartbeat ({first})")
-    expect("cia402 drive right (node 1): heartbeat lost" in err, "stderr: heartbeat lost")
+    expect("cia402 drive right (node 5): heartbeat lost" in err, "stderr: heartbeat lost")
 
 
 def case_quick_stop(b, work):
@@ -174,7 +174,7 @@ def case_quick_stop(b, work):
     k0 = int(round(20 / PERIOD_S))
     first, stays = off_from(fr, k0)
     expect(first is not None and first - k0 <= 3 and stays, f"mode off from cycle {first} (quick stop at {k0})")
-    expect("cia402 drive left (node 2): quick stop active, statusword 0x0217" in err, "stderr: quick stop active")
+    expect("cia402 drive left (node 6): quick stop active, statusword 0x0217" in err, "stderr: quick stop active")
 
 
 def tshark_rows(pcap, fields):
@@ -217,7 +217,7 @@ def case_tshark(b, work):
 
     nmt = [(int(r["canopen.nmt_ctrl.cd"], 0), int(r["canopen.nmt_ctrl.node_id"], 0)) for r in rows
            if r["canopen.nmt_ctrl.cd"]]
-    for node in (1, 2):
+    for node in (5, 6):
         expect((0x82, node) in nmt, f"NMT reset communication to node {node}")
         expect((0x01, node) in nmt, f"NMT start to node {node}")
         expect(nmt[-2:].count((0x02, node)) == 1, f"NMT stop to node {node} at the end")
@@ -232,10 +232,11 @@ def case_tshark(b, work):
     expect(all(b == a % 240 + 1 for a, b in zip(seq, seq[1:])), f"SYNC counters count 1, 2, 3 ... ({seq[:5]})")
     expect(any(i.startswith("SYNC") for i in info), "Info names SYNC")
     # Every configuration write, request and response, with its index/subindex (both nodes).
-    config = [(0x6060, 0), (0x1400, 1), (0x1600, 0), (0x1600, 1), (0x1600, 2), (0x1400, 2), (0x1800, 1),
+    config = [(0x1019, 0), (0x1401, 1), (0x1402, 1), (0x1403, 1), (0x1801, 1), (0x1802, 1), (0x1803, 1),
+              (0x6060, 0), (0x1400, 1), (0x1600, 0), (0x1600, 1), (0x1600, 2), (0x1400, 2), (0x1800, 1),
               (0x1A00, 0), (0x1A00, 1), (0x1A00, 2), (0x1A00, 3), (0x1800, 2), (0x6072, 0), (0x1017, 0),
               (0x1016, 1), (0x6007, 0)]
-    for node in (1, 2):
+    for node in (5, 6):
         req = {(ids(r["canopen.sdo.main_idx"]), ids(r["canopen.sdo.sub_idx"])) for r in rows
                if ids(r["can.id"]) == 0x600 + node and r["canopen.sdo.ccs"] and int(r["canopen.sdo.ccs"], 0) == 1}
         rsp = {(ids(r["canopen.sdo.main_idx"]), ids(r["canopen.sdo.sub_idx"])) for r in rows
@@ -244,20 +245,20 @@ def case_tshark(b, work):
         expect(not missing, f"node {node}: SDO download request + response for all {len(config)} objects {missing}")
         up = {(ids(r["canopen.sdo.main_idx"]), ids(r["canopen.sdo.sub_idx"])) for r in rows
               if ids(r["can.id"]) == 0x600 + node and r["canopen.sdo.ccs"] and int(r["canopen.sdo.ccs"], 0) == 2}
-        expect({(0x1000, 0), (0x6076, 0)} <= up, f"node {node}: SDO uploads of 0x1000 and 0x6076")
+        expect({(0x1019, 0), (0x1000, 0), (0x6076, 0)} <= up, f"node {node}: SDO uploads of 0x1019, 0x1000 and 0x6076")
     expect(any("download request" in i.lower() for i in info), "Info names 'Initiate download request'")
     expect(any("download response" in i.lower() for i in info), "Info names 'Initiate download response'")
-    rx = [r for r in rows if ids(r["can.id"]) in (0x201, 0x202) and r["canopen.pdo.data.bytes"]]
-    tx = [r for r in rows if ids(r["can.id"]) in (0x181, 0x182) and r["canopen.pdo.data.bytes"]]
+    rx = [r for r in rows if ids(r["can.id"]) in (0x205, 0x206) and r["canopen.pdo.data.bytes"]]
+    tx = [r for r in rows if ids(r["can.id"]) in (0x185, 0x186) and r["canopen.pdo.data.bytes"]]
     expect(len(rx) > 200 and len(tx) > 200, f"PDOs decoded: {len(rx)} RPDO1, {len(tx)} TPDO1")
     expect(any("PDO1 (rx)" in i for i in info) and any("PDO1 (tx)" in i for i in info), "Info names PDO1 (rx)/(tx)")
     hb = [(ids(r["can.id"]), int(r["canopen.nmt_guard.state"], 0)) for r in rows if r["canopen.nmt_guard.state"]]
-    for node in (1, 2):
+    for node in (5, 6):
         expect((0x700 + node, 0x00) in hb, f"boot-up of node {node}")
         expect((0x700 + node, 0x05) in hb, f"heartbeat 'operational' of node {node}")
     expect((0x704, 0x05) in hb, "the firmware's heartbeat (node 4)")
     em = [(ids(r["can.id"]), int(r["canopen.em.err_code"], 0)) for r in rows if r["canopen.em.err_code"]]
-    expect((0x082, 0x2310) in em, f"EMCY 0x2310 from node 2 ({em})")
+    expect((0x086, 0x2310) in em, f"EMCY 0x2310 from node 6 ({em})")
     expect(any("EMCY" in i for i in info), "Info names EMCY")
 
 

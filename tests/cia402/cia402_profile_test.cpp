@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "sim/drivers/cia402_drive.hpp"
+#include "tests/cia402/cia402_loop.hpp"
 
 namespace wmr::drivers {
 namespace {
@@ -18,92 +19,20 @@ namespace co = hal::canopen;
 using sim::drivers::Cia402Drive;
 using sim::drivers::Cia402DriveOptions;
 using Frames = std::vector<hal::CanFrame>;
+using test::drive_opts;
+using test::kLeft;
+using test::kRight;
+using Loop = test::Cia402Loop;
 
-constexpr double kPeriod_s = 0.02;
-
-Cia402DriveOptions drive_opts(std::uint8_t node) {
-  Cia402DriveOptions o;
-  o.node_id = node;
-  return o;
-}
-
-// Lockstep over an ideal bus: SYNC(k) -> drives (timers, TPDO) + the localisation's PoseHeading(k) ->
-// master take() -> emit(k) -> drives; the firmware's heartbeat every 5th cycle.
-struct Loop {
-  explicit Loop(Cia402DriveOptions r = drive_opts(1), Cia402DriveOptions l = drive_opts(2), Cia402Params p = {})
-      : master(p), drives{Cia402Drive(r), Cia402Drive(l)} {
-    for (Cia402Drive& d : drives) d.power_on(0.0, bus);  // boot-ups before the master listens: lost
-    bus.clear();
-  }
-  Cia402Profile master;
-  std::array<Cia402Drive, 2> drives;
-  Frames bus;        // frames from the drives for the master's next cycle
-  Frames sent;       // what the master sent in the last cycle
-  std::uint64_t k = 0;
-  bool drop_sdo_responses = false;
-  DriverCommand cmd{{6.0, -3.0}, true};
-  hal::protocol::DecodeCounters decode{};
-  unsigned answer = 0;
-
-  void to_drives(const hal::CanFrame& f) {
-    for (Cia402Drive& d : drives) {
-      Frames out;
-      d.on_frame(f, static_cast<double>(k) * kPeriod_s, out);
-      for (const hal::CanFrame& o : out) {
-        if (drop_sdo_responses && o.id >= co::kCobSdoTxBase && o.id < co::kCobSdoTxBase + 0x80) continue;
-        bus.push_back(o);
-      }
-    }
-  }
-  void cycle() {
-    const double t = static_cast<double>(k) * kPeriod_s;
-    to_drives(Cia402Profile::sync_frame(k));
-    for (Cia402Drive& d : drives) d.on_sync(t, bus);
-    hal::CanFrame pose = co::std_frame(0x301, 7);
-    pose.data[4] = static_cast<std::uint8_t>(k & 0xFFU);
-    bus.push_back(pose);
-    RxContext ctx;
-    ctx.k = k;
-    ctx.counters_track_k = true;
-    answer = 0;
-    for (const hal::CanFrame& f : bus) {
-      answer |= master.answer_bits(f, k);
-      (void)master.take(f, ctx, decode);
-    }
-    bus.clear();
-    std::array<hal::CanFrame, kMaxDriverFramesOut> out{};
-    const std::size_t n = master.emit(k, cmd, out);
-    sent.assign(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(n));
-    for (const hal::CanFrame& f : sent) to_drives(f);
-    if (k % 5 == 0) {
-      hal::CanFrame hb = co::std_frame(0x704, 1);
-      hb.data[0] = 0x05;
-      to_drives(hb);
-    }
-    ++k;
-  }
-  // Runs until both drives are ready (or n cycles); returns the cycles taken.
-  std::uint64_t until_ready(std::uint64_t n = 200) {
-    const std::uint64_t k0 = k;
-    while (!master.ready() && k - k0 < n) cycle();
-    return k - k0;
-  }
-  [[nodiscard]] const hal::CanFrame* sent_to(std::uint32_t id) const {
-    for (const hal::CanFrame& f : sent) {
-      if (f.id == id) return &f;
-    }
-    return nullptr;
-  }
-};
-
-// Normal start-up: reset communication, boot-up, 22 SDOs, NMT start, 0x06/0x07/0x0F: ready in about 30
+// Normal start-up: reset communication, boot-up, 30 SDOs, NMT start, 0x06/0x07/0x0F: ready in about 38
 // cycles; then each cycle one RPDO1 per drive with controlword 0x0F and the torque of u_a; the drives apply it.
 TEST(Cia402Profile, NormalStartupThenTorque) {
   Loop L;
   const std::uint64_t cycles = L.until_ready();
-  ASSERT_TRUE(L.master.ready());
-  EXPECT_LE(cycles, 32U);
-  EXPECT_GE(cycles, 26U);
+  ASSERT_TRUE(L.master.ready()) << to_string(L.master.phase(0)) << " " << to_string(L.master.fault(0).kind) << " 0x"
+                                << std::hex << L.master.fault(0).code << " " << L.master.fault(0).index;
+  EXPECT_LE(cycles, 40U);
+  EXPECT_GE(cycles, 34U);
   for (const Cia402Drive& d : L.drives) {
     EXPECT_EQ(d.state(), co::DriveState::kOperationEnabled);
     EXPECT_EQ(d.nmt_state(), co::NmtState::kOperational);
@@ -117,7 +46,7 @@ TEST(Cia402Profile, NormalStartupThenTorque) {
   EXPECT_EQ(L.master.rated_torque_mNm(0), 500U);
   L.cycle();
   ASSERT_EQ(L.sent.size(), 2U);
-  const hal::CanFrame* r = L.sent_to(0x201);
+  const hal::CanFrame* r = L.sent_to(0x205);
   ASSERT_NE(r, nullptr);
   EXPECT_EQ(co::le16(*r, 0), co::kCwEnableOperation);
   // 6 V * 1.92 N m/V / 48 = 0.24 N m at the motor = 480 per mille of 500 mN m.
@@ -153,7 +82,7 @@ TEST(Cia402Profile, NotEnabledDisablesOperation) {
   L.until_ready();
   L.cmd.enable = false;
   L.cycle();
-  const hal::CanFrame* r = L.sent_to(0x202);
+  const hal::CanFrame* r = L.sent_to(0x206);
   ASSERT_NE(r, nullptr);
   EXPECT_EQ(co::le16(*r, 0), co::kCwSwitchOn);
   EXPECT_EQ(co::le16(*r, 2), 0);
@@ -172,9 +101,9 @@ TEST(Cia402Profile, NotEnabledDisablesOperation) {
 
 // An SDO abort: fault with index, subindex and abort code; never ready; the other drive is unaffected.
 TEST(Cia402Profile, SdoAbortIsAClearFault) {
-  Cia402DriveOptions l = drive_opts(2);
+  Cia402DriveOptions l = drive_opts(kLeft);
   l.sdo_abort = sim::drivers::SdoAbortInjection{true, co::kObjTpdo1Map, 3, co::kAbortPdoLength};
-  Loop L(drive_opts(1), l);
+  Loop L(drive_opts(kRight), l);
   L.until_ready(100);
   EXPECT_FALSE(L.master.ready());
   EXPECT_EQ(L.master.phase(0), Cia402Phase::kReady);
@@ -200,7 +129,7 @@ TEST(Cia402Profile, SdoTimeout) {
   for (std::size_t i = 0; i < 2; ++i) {
     EXPECT_EQ(L.master.fault(i).kind, Cia402FaultKind::kSdoTimeout);
     EXPECT_EQ(L.master.fault(i).code, co::kAbortTimeout);
-    EXPECT_EQ(L.master.fault(i).index, co::kObjDeviceType);  // the first request
+    EXPECT_EQ(L.master.fault(i).index, co::kObjSyncCounterOverflow);  // the first request
     EXPECT_GE(L.master.fault(i).k, 25U);
     EXPECT_LE(L.master.fault(i).k, 28U);
   }
@@ -208,7 +137,7 @@ TEST(Cia402Profile, SdoTimeout) {
 
 // A drive that never boots: fault "drive never booted" after boot_timeout_s (100 cycles), not before.
 TEST(Cia402Profile, NeverBoots) {
-  Cia402DriveOptions r = drive_opts(1);
+  Cia402DriveOptions r = drive_opts(kRight);
   r.never_boot = true;
   Loop L(r);
   for (int i = 0; i < 90; ++i) L.cycle();
@@ -224,13 +153,13 @@ TEST(Cia402Profile, NeverBoots) {
 
 // A drive in Fault at start-up: 0x80 (rising edge) resets it, then the walk; ready with one reset.
 TEST(Cia402Profile, FaultAtStartupIsReset) {
-  Cia402DriveOptions r = drive_opts(1);
+  Cia402DriveOptions r = drive_opts(kRight);
   r.fault_at_start = true;
   Loop L(r);
   bool reset_sent = false;
   while (!L.master.ready() && L.k < 100) {
     L.cycle();
-    const hal::CanFrame* f = L.sent_to(0x201);
+    const hal::CanFrame* f = L.sent_to(0x205);
     if (f != nullptr && co::le16(*f, 0) == co::kCwFaultReset) reset_sent = true;
   }
   EXPECT_TRUE(reset_sent);
@@ -241,10 +170,10 @@ TEST(Cia402Profile, FaultAtStartupIsReset) {
 
 // EMCY mid-run: fault in the cycle it arrives, with the error code; the next RPDO disables (0x07, 0 N m).
 TEST(Cia402Profile, EmcyMidRun) {
-  Cia402DriveOptions l = drive_opts(2);
+  Cia402DriveOptions l = drive_opts(kLeft);
   l.fault_at_s = 1.0;  // k = 50
   l.fault_code = 0x4210;  // excess temperature device
-  Loop L(drive_opts(1), l);
+  Loop L(drive_opts(kRight), l);
   L.until_ready();
   while (L.k <= 50) L.cycle();  // cycle 50 ran: SYNC(50) -> EMCY
   EXPECT_EQ(L.master.fault(1).kind, Cia402FaultKind::kEmcy);
@@ -253,7 +182,7 @@ TEST(Cia402Profile, EmcyMidRun) {
   const WheelHealth h = L.master.health(1, 50);
   EXPECT_EQ(h.fault_code, 0x4210U);
   EXPECT_EQ(h.fault_bits, 1U << 1U);  // over-temperature
-  const hal::CanFrame* f = L.sent_to(0x202);
+  const hal::CanFrame* f = L.sent_to(0x206);
   ASSERT_NE(f, nullptr);
   EXPECT_EQ(co::le16(*f, 0), co::kCwSwitchOn);
   EXPECT_EQ(co::le16(*f, 2), 0);
@@ -263,7 +192,7 @@ TEST(Cia402Profile, EmcyMidRun) {
 
 // Heartbeat loss (the producer goes silent, PDOs go on): fault after heartbeat_timeout_s (0.35 s).
 TEST(Cia402Profile, HeartbeatLoss) {
-  Cia402DriveOptions r = drive_opts(1);
+  Cia402DriveOptions r = drive_opts(kRight);
   r.heartbeat_stop_s = 2.0;  // k = 100
   Loop L(r);
   L.until_ready();
@@ -279,7 +208,7 @@ TEST(Cia402Profile, HeartbeatLoss) {
 
 // The drive's own quick stop: Quick stop active in the statusword -> fault kQuickStop.
 TEST(Cia402Profile, QuickStop) {
-  Cia402DriveOptions r = drive_opts(1);
+  Cia402DriveOptions r = drive_opts(kRight);
   r.quick_stop_at_s = 1.5;
   Loop L(r);
   L.until_ready();
@@ -293,8 +222,8 @@ TEST(Cia402Profile, QuickStop) {
 TEST(Cia402Profile, StatuswordLeavingOperationEnabled) {
   Loop L;
   L.until_ready();
-  L.cycle();
-  hal::CanFrame rogue = co::std_frame(0x202, 4);  // disable voltage, as if sent by someone else
+  for (int i = 0; i < 4; ++i) L.cycle();  // 0x0F over the latency window, Operation enabled confirmed
+  hal::CanFrame rogue = co::std_frame(0x206, 4);  // disable voltage, as if sent by someone else
   L.to_drives(rogue);
   EXPECT_EQ(L.drives[1].state(), co::DriveState::kSwitchOnDisabled);
   const std::uint64_t k = L.k;
@@ -312,12 +241,12 @@ TEST(Cia402Profile, Shutdown) {
   std::array<hal::CanFrame, kMaxShutdownFrames> out{};
   const std::size_t n = L.master.shutdown(L.k, out);
   ASSERT_EQ(n, 5U);
-  EXPECT_EQ(out[0].id, 0x201U);
-  EXPECT_EQ(out[1].id, 0x202U);
+  EXPECT_EQ(out[0].id, 0x205U);
+  EXPECT_EQ(out[1].id, 0x206U);
   EXPECT_EQ(out[2].id, 0x080U);
   EXPECT_EQ(out[3].id, 0x000U);
   EXPECT_EQ(out[3].data[0], 0x02);
-  EXPECT_EQ(out[4].data[1], 2);
+  EXPECT_EQ(out[4].data[1], kLeft);
   for (std::size_t i = 0; i < n; ++i) L.to_drives(out[i]);
   for (const Cia402Drive& d : L.drives) {
     EXPECT_EQ(d.state(), co::DriveState::kSwitchedOn);  // disabled before the stop: no abort-connection fault
@@ -331,20 +260,20 @@ TEST(Cia402Profile, ForeignAndMalformedFrames) {
   Cia402Profile m(Cia402Params{});
   RxContext ctx;
   hal::protocol::DecodeCounters dc;
-  hal::CanFrame emcy5 = co::std_frame(0x085, 8);
-  EXPECT_FALSE(m.take(emcy5, ctx, dc));
-  hal::CanFrame shortpdo = co::std_frame(0x181, 2);
+  hal::CanFrame emcy7 = co::std_frame(0x087, 8);
+  EXPECT_FALSE(m.take(emcy7, ctx, dc));
+  hal::CanFrame shortpdo = co::std_frame(0x185, 2);
   EXPECT_TRUE(m.take(shortpdo, ctx, dc));
   EXPECT_EQ(m.counters().frames_rejected, 1U);
   EXPECT_EQ(m.health(0, 0).status_age_cycles, kNeverSeen);
-  hal::CanFrame ext = co::std_frame(0x181, 8);
+  hal::CanFrame ext = co::std_frame(0x185, 8);
   ext.extended = true;
   EXPECT_FALSE(m.take(ext, ctx, dc));
   EXPECT_EQ(Cia402Profile::check(Cia402Params{}), nullptr);
   Cia402Params bad;
   bad.node_id = {3, 2};
   EXPECT_NE(Cia402Profile::check(bad), nullptr);
-  bad.node_id = {5, 5};
+  bad.node_id = {7, 7};
   EXPECT_NE(Cia402Profile::check(bad), nullptr);
 }
 

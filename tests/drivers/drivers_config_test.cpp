@@ -46,4 +46,22 @@ TEST(DriversConfig, OutOfRangeNamesTheKey) {
   EXPECT_FALSE(r2.ok());
 }
 
+// cia402: node ids the file does not set are 5 / 6 (nodes 1-4 collide with the project's frames in the
+// predefined connection set); nodes 1 or 2 set in the file are refused with the line and the reason.
+TEST(DriversConfig, Cia402NodeDefaultsAndIdPlan) {
+  RobotConfig c;
+  ASSERT_TRUE(load("[drivers]\nprofile = cia402\n", c).ok());
+  EXPECT_EQ(c.right_node_id, 5);
+  EXPECT_EQ(c.left_node_id, 6);
+  ASSERT_TRUE(load("[bus]\nright_node_id = 10\n[drivers]\nprofile = cia402\n", c).ok());
+  EXPECT_EQ(c.right_node_id, 10);
+  EXPECT_EQ(c.left_node_id, 6);
+  const ConfigResult r = load("[bus]\nright_node_id = 1\nleft_node_id = 2\n[drivers]\nprofile = cia402\n", c);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(std::strstr(r.message, "t.ini:2:"), nullptr) << r.message;
+  EXPECT_NE(std::strstr(r.message, "PoseHeading 0x301"), nullptr) << r.message;
+  ASSERT_TRUE(load("[drivers]\nprofile = native\n", c).ok());  // native keeps its DBC ids 1 / 2
+  EXPECT_EQ(c.right_node_id, 1);
+}
+
 }  // namespace

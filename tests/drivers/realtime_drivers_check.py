@@ -48,7 +48,7 @@ VESC_TIMEOUT_MS = 10000
 ATTEMPTS = 2
 STARTUP_STALL_CYCLES = 25  # the cia402 master's SDO / PDO timeouts (0.5 s) in cycles
 EMU_AFTER_S = 1.5  # the emulator (and the recorder) run on this long after the firmware ended
-CIA402_NODES = (1, 2)
+CIA402_NODES = (5, 6)  # the cia402 defaults
 VESC_BATTERY_V = 18.0
 VESC_MAX_DUTY = 0.95
 VESC_NOMINAL_V = 24.0  # the firmware's --vesc-nominal-V default
@@ -291,8 +291,8 @@ def check_cia402(frames, st, ran):
         sw = [int.from_bytes(data[0:2], "little") for ident, data in std if ident == 0x180 + n and len(data) == 8]
         expect(any((s & 0x6F) == 0x27 for s in sw), f"node {n}: TPDO1 statusword reached Operation enabled")
         sdo_rsp = [data for ident, data in std if ident == 0x580 + n]
-        expect(len(sdo_rsp) >= 22 and not any(x[0] == 0x80 for x in sdo_rsp),
-               f"node {n}: {len(sdo_rsp)} SDO responses to the start-up (22 SDOs), no abort")
+        expect(len(sdo_rsp) >= 30 and not any(x[0] == 0x80 for x in sdo_rsp),
+               f"node {n}: {len(sdo_rsp)} SDO responses to the start-up (30 SDOs), no abort")
         # Everything the master sent to the drive: NMT (data[1] = n), SDO requests, RPDO1.
         to = [(ident, data) for ident, data in std
               if (ident == 0 and len(data) == 2 and data[1] == n) or ident in (0x600 + n, 0x200 + n)]

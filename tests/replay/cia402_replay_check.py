@@ -5,7 +5,7 @@ Inside a private network namespace only (run it through tests/replay/in_netns.sh
 Scenario 1 run (140 s, 7000 cycles) of wmr-firmware and wmr-emulator with the cia402 driver profile over the UDP
 bus; then, on that candump -L log:
 
-  identical    the unchanged firmware reproduces every cycle: the start-up (NMT reset communication, the 22
+  identical    the unchanged firmware reproduces every cycle: the start-up (NMT reset communication, the 30
                expedited SDOs per drive, NMT start, the controlword walk), every RPDO1 (controlword + target
                torque) bit for bit, the telemetry, and the shut-down (RPDO1 disable operation x2, SYNC, NMT stop
                x2); the replay's own count of RPDO1s equals the number in the log
@@ -14,7 +14,7 @@ bus; then, on that candump -L log:
   sdo          the recorded SDO response of the right drive's rated torque (0x6076) altered: the replayed master
                scales its torque differently, so the first driving RPDO1 of the right drive diverges (the
                drives' feedback is fed in the cycle it arrived)
-  nodes        --cia402-nodes 5,6 (another configuration than the recorded run's): diverges in cycle 0
+  nodes        --cia402-nodes 7,8 (another configuration than the recorded run's): diverges in cycle 0
   shutdown     the last NMT stop altered (stop -> enter pre-operational): a divergence in the shut-down
   fault paths  short recorded runs with the emulator's injections (EMCY mid-run, a drive in Fault at power-on,
                an SDO abort, a drive that never boots, heartbeat loss, quick stop): each identical, shut-down
@@ -96,12 +96,12 @@ def record_complete(b, log, tf=TF_S, emu_extra=()):
 # the master's state machine must walk the same way from the recorded feedback alone.
 # (name, tf, emulator options, a frame the recording must hold (or, with "!", must not))
 FAULT_RUNS = [
-    ("emcy", 3, ["--inject-drive-fault", "L@2:0x2310"], " 082#1023"),           # EMCY 0x2310 mid-run
-    ("fault-start", 3, ["--drive-fault-at-start", "R"], " 201#8000"),           # the fault reset (cw 0x80)
-    ("sdo-abort", 2, ["--drive-sdo-abort", "R@0x1A00:3:0x06040042"], " 581#80"),  # the abort response
-    ("never-boot", 3, ["--drive-never-boot", "L"], "! 702#"),                   # node 2 silent
-    ("heartbeat", 3, ["--drive-heartbeat-stop", "R@1.5"], " 701#05"),          # heartbeats, then none
-    ("quick-stop", 3, ["--drive-quick-stop", "L@1.5"], " 182#1702"),           # statusword Quick stop active
+    ("emcy", 3, ["--inject-drive-fault", "L@2:0x2310"], " 086#1023"),           # EMCY 0x2310 mid-run
+    ("fault-start", 3, ["--drive-fault-at-start", "R"], " 205#8000"),           # the fault reset (cw 0x80)
+    ("sdo-abort", 2, ["--drive-sdo-abort", "R@0x1A00:3:0x06040042"], " 585#80"),  # the abort response
+    ("never-boot", 3, ["--drive-never-boot", "L"], "! 706#"),                   # node 6 silent
+    ("heartbeat", 3, ["--drive-heartbeat-stop", "R@1.5"], " 705#05"),          # heartbeats, then none
+    ("quick-stop", 3, ["--drive-quick-stop", "L@1.5"], " 186#1702"),           # statusword Quick stop active
 ]
 
 
@@ -190,8 +190,8 @@ def main():
     with open(log, encoding="ascii") as fh:
         lines = fh.read().splitlines()
     frame = [l.split()[2] for l in lines]
-    rpdo = [i for i, f in enumerate(frame) if f.startswith(("201#", "202#"))]
-    sdo_rsp = [i for i, f in enumerate(frame) if f.startswith(("581#", "582#"))]
+    rpdo = [i for i, f in enumerate(frame) if f.startswith(("205#", "206#"))]
+    sdo_rsp = [i for i, f in enumerate(frame) if f.startswith(("585#", "586#"))]
     print(f"recorded {len(lines)} frames: {len(rpdo)} RPDO1, {len(sdo_rsp)} SDO responses")
 
     def through(path, *extra):
@@ -220,7 +220,7 @@ def main():
     nmt, sdo, n_rpdo = (int(x) for x in m.groups())
     # The shut-down's two RPDO1s are compared separately (the "shut-down" note).
     expect(n_rpdo == len(rpdo) - 2, f"every recorded RPDO1 compared bit for bit ({n_rpdo} + 2 in the shut-down = {len(rpdo)})")
-    expect(nmt == 4 and sdo == 44, f"start-up compared: 4 NMT (reset, start per drive), 44 SDO requests ({nmt}, {sdo})")
+    expect(nmt == 4 and sdo == 60, f"start-up compared: 4 NMT (reset, start per drive), 60 SDO requests ({nmt}, {sdo})")
     expect("shut-down: 5 frames identical" in p.stdout, "shut-down (disable operation x2, SYNC, NMT stop x2) identical")
 
     # gain: the first driving cycle's RPDO1 diverges
@@ -233,7 +233,7 @@ def main():
 
     # rpdo: one torque LSB of the right drive's RPDO1 at cycle 5000
     target_k = 5000
-    r_rpdo = [i for i in rpdo if frame[i].startswith("201#")]
+    r_rpdo = [i for i in rpdo if frame[i].startswith("205#")]
     # Cycle 5000's SYNC: counter 1 + 5000 mod 240 = 201, its 21st occurrence (5000 // 240 = 20 before it);
     # then the right drive's RPDO1 after it.
     syncs = [i for i, f in enumerate(frame) if f.startswith("080#")]
@@ -258,7 +258,7 @@ def main():
            f"one target-torque LSB changed at k={target_k} is the first divergence")
 
     # sdo: the right drive's 0x6076 upload response (rated torque) altered
-    rated = next(i for i in sdo_rsp if frame[i].startswith("581#43766000"))
+    rated = next(i for i in sdo_rsp if frame[i].startswith("585#43766000"))
 
     def double_rated(bb):
         v = int.from_bytes(bb[4:8], "little") * 2
@@ -266,14 +266,14 @@ def main():
         return bb
 
     p = through(tampered("sdo.log", [(rated, double_rated)]))
-    expect(p.returncode == 1 and f"DIVERGENCE at cycle k={k_drive} " in p.stdout and "node 1]" in p.stdout,
+    expect(p.returncode == 1 and f"DIVERGENCE at cycle k={k_drive} " in p.stdout and "node 5]" in p.stdout,
            f"an altered SDO response (0x6076 rated torque x2) diverges at the first driving RPDO1 of the right drive "
            f"(k={k_drive})")
 
     # nodes: a configuration other than the recorded one
-    p = through(log, "--cia402-nodes", "5,6")
-    expect(p.returncode == 1 and "DIVERGENCE at cycle k=0 " in p.stdout and "to node 5" in p.stdout,
-           "--cia402-nodes 5,6 diverges at cycle 0 (NMT reset to node 5)")
+    p = through(log, "--cia402-nodes", "7,8")
+    expect(p.returncode == 1 and "DIVERGENCE at cycle k=0 " in p.stdout and "to node 7" in p.stdout,
+           "--cia402-nodes 7,8 diverges at cycle 0 (NMT reset to node 7)")
 
     # shutdown: the last NMT stop becomes 'enter pre-operational'
     last_nmt = max(i for i, f in enumerate(frame) if f.startswith("000#02"))

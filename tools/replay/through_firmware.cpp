@@ -456,6 +456,25 @@ std::uint64_t next_sync_cycle(const drivers::DriverSet& probe, std::uint8_t c, s
 // SYNC(k): "pre" of cycle k; after SYNC(k) and before cycle k's first output: "late" (an unknown prefix was
 // drained by cycle k, see the search). Receive timestamps are the recorded times. The shut-down frames at
 // the end are not a cycle.
+// cia402's SYNC counter steps by one per SYNC (CiA 301), also over skipped cycles: the cycle index of the
+// i-th recorded SYNC is k0 + i + the cycles the firmware reports missed since the first (its ControllerStatus
+// telemetry, MissedCycles, sent in that very cycle); without telemetry, one cycle per SYNC.
+void cia402_cycles_from_telemetry(std::vector<Cycle>& cycles) {
+  if (cycles.empty()) return;
+  const std::uint64_t k0 = cycles[0].k;
+  const std::uint16_t m0 = cycles[0].has_telemetry ? static_cast<std::uint16_t>(cycles[0].telemetry.missed_cycles) : 0;
+  std::uint64_t prev = k0;
+  for (std::size_t i = 1; i < cycles.size(); ++i) {
+    std::uint64_t k = prev + 1;
+    if (cycles[i].has_telemetry) {
+      const auto missed = static_cast<std::uint16_t>(static_cast<std::uint16_t>(cycles[i].telemetry.missed_cycles) - m0);
+      k = std::max(k, k0 + i + missed);
+    }
+    cycles[i].k = k;
+    prev = k;
+  }
+}
+
 std::vector<Cycle> cut_realtime_at_syncs(const std::vector<canlog::LogRecord>& recs, const drivers::DriverSet& probe,
                                          long long first_cycle) {
   const std::size_t exit_from = shutdown_start(recs, probe);
@@ -468,8 +487,15 @@ std::vector<Cycle> cut_realtime_at_syncs(const std::vector<canlog::LogRecord>& r
     const CanFrame& f = r.frame;
     if (is_sync(f)) {
       const std::uint8_t c = f.data[0];
-      const std::uint64_t k =
-          cycles.empty() ? first_sync_cycle(probe, c, first_cycle) : next_sync_cycle(probe, c, cycles.back().k);
+      // cia402: one cycle per SYNC here, the skipped ones from the telemetry below.
+      std::uint64_t k = 0;
+      if (cycles.empty()) {
+        k = first_sync_cycle(probe, c, first_cycle);
+      } else if (probe.kind() == drivers::ProfileKind::kCia402) {
+        k = cycles.back().k + 1;
+      } else {
+        k = next_sync_cycle(probe, c, cycles.back().k);
+      }
       Cycle cy;
       cy.k = k;
       cy.line = r.line;
@@ -498,6 +524,7 @@ std::vector<Cycle> cut_realtime_at_syncs(const std::vector<canlog::LogRecord>& r
   }
   // A cycle without any output (the recording ended between its SYNC and its frames) cannot be compared.
   while (!cycles.empty() && cycles.back().outputs.empty()) cycles.pop_back();
+  if (probe.kind() == drivers::ProfileKind::kCia402) cia402_cycles_from_telemetry(cycles);
   return cycles;
 }
 
@@ -813,6 +840,7 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   s.drivers.cia402.gear_ratio = rc.cia402_gear_ratio;
   s.drivers.cia402.max_torque_permille = static_cast<std::uint16_t>(rc.cia402_max_torque_permille);
   s.drivers.cia402.period_s = cc.period_s;
+  s.drivers.cia402.master_heartbeat_period_s = cc.period_s * static_cast<double>(runtime::kHeartbeatEveryCycles);
   if (s.drivers.kind == drivers::ProfileKind::kCia402) {
     if (const char* why = drivers::Cia402Profile::check(s.drivers.cia402)) {
       std::fprintf(stderr, "wmr-replay: %s\n", why);
