@@ -168,8 +168,16 @@ HIL_ARGS=(--plant "$OUT/plant.csv" --out "$OUT" "${HIL_EXTRA[@]}")
 [ "$PLOTS" = 1 ] && HIL_ARGS+=(--plots)
 "$HIL" "${HIL_ARGS[@]}"
 
-# 5. Lockstep: the same run in process, with the wire's quantisation, must give the same log.
-if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ -z "$EMU_ARGS" ] && [ "${PROFILE:-native}" = native ]; then
+# 5. Lockstep: the same run in process, with the wire's quantisation, must give the same log. wmr-sim models
+# the native wire only: the profile in effect (--driver-profile, else the --config file's [drivers] profile)
+# decides, so a vesc or cia402 run is never compared with a native one, however the profile was given.
+EFFECTIVE_PROFILE="$PROFILE"
+if [ -z "$EFFECTIVE_PROFILE" ] && [ -n "$CONFIG" ]; then EFFECTIVE_PROFILE="$(ini_value drivers profile)"; fi
+EFFECTIVE_PROFILE="${EFFECTIVE_PROFILE:-native}"
+if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ "$EFFECTIVE_PROFILE" != native ]; then
+  echo "run-main: profile $EFFECTIVE_PROFILE: not compared with wmr-sim (wmr-sim models the native wire only)"
+fi
+if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ -z "$EMU_ARGS" ] && [ "$EFFECTIVE_PROFILE" = native ]; then
   "$SIM" "${SCEN_ARGS[@]}" "${CTRL_ARGS[@]}" --tf "$TF" --seed "$SEED" \
     --wire-quantisation --out "$OUT/sim" --quiet
   if cmp -s "$OUT/log.csv" "$OUT/sim/log.csv"; then

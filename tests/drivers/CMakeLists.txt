@@ -39,3 +39,14 @@ if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND 
     endforeach()
   endforeach()
 endif()
+# Every profile at 20, 50, 100, 200 and 500 Hz in lockstep through scripts/run-main.sh --config with the profile
+# and the rate set in the file (issue 20 items 4 and 12): RUN, never FAULT, the wmr-sim comparison for the
+# profile in effect. About 5 runs of 3 s of Scenario 1 per profile.
+if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET wmr-sim)
+  foreach(profile native vesc cia402)
+    add_test(NAME drivers_rates_${profile}
+      COMMAND sh ${PROJECT_SOURCE_DIR}/tests/replay/in_netns.sh /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/rates_check.py
+              ${profile} --root ${PROJECT_SOURCE_DIR} --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/rates/${profile})
+    set_tests_properties(drivers_rates_${profile} PROPERTIES LABELS "drivers;interop;hil" SKIP_RETURN_CODE 77 TIMEOUT 300)
+  endforeach()
+endif()

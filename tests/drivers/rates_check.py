@@ -1,0 +1,63 @@
+#!/usr/bin/env python3
+"""A driver profile at every loop rate, in lockstep over UDP, through scripts/run-main.sh --config FILE with the
+profile and the rate set in the file (not on the command line).
+
+usage: rates_check.py PROFILE --root DIR --bin-dir DIR --work DIR [--rates 20,50,100,200,500]
+
+For each rate: a configuration file ([loop] rate_hz, duration_s 3, [drivers] profile = PROFILE); run-main
+(lockstep, Scenario 1 defaults) must exit 0; the firmware reaches supervisor RUN and never FAULT (cia402:
+the 30-SDO start-up, the controlword walk, the drives' heartbeat times derived from the rate; vesc: the
+statuses at the rate); the firmware ran rate * 3 cycles; and run-main's comparison with wmr-sim follows
+the profile in the file: native runs are identical to wmr-sim, vesc / cia402 runs are said not to be
+compared (wmr-sim models the native wire only) instead of a false "DIFFERS". Run in a private network
+namespace (tests/replay/in_netns.sh). Exit 0 ok, 1 a failed expectation.
+"""
+import argparse
+import csv
+import os
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+from netns_check import expect, private_netns  # noqa: E402
+
+DURATION_S = 3
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("profile", choices=["native", "vesc", "cia402"])
+    ap.add_argument("--root", required=True)
+    ap.add_argument("--bin-dir", required=True)
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--rates", default="20,50,100,200,500")
+    a = ap.parse_args()
+    private_netns()
+    os.makedirs(a.work, exist_ok=True)
+    for rate in [int(r) for r in a.rates.split(",")]:
+        cfg = os.path.join(a.work, f"{a.profile}_{rate}hz.ini")
+        with open(cfg, "w", encoding="ascii") as fh:
+            fh.write(f"[loop]\nrate_hz = {rate}\nduration_s = {DURATION_S}\n[drivers]\nprofile = {a.profile}\n")
+        out = os.path.join(a.work, f"{a.profile}_{rate}hz")
+        p = subprocess.run([os.path.join(a.root, "scripts/run-main.sh"), "--no-build", "--build-dir", a.bin_dir,
+                            "--config", cfg, "--out", out, "--no-plots"], capture_output=True, text=True,
+                           timeout=300)
+        text = p.stdout + p.stderr
+        expect(p.returncode == 0, f"{a.profile} at {rate} Hz: run-main exit 0 (got {p.returncode})\n{text[-1500:]}")
+        with open(os.path.join(out, "firmware.csv"), encoding="ascii") as fh:
+            rows = list(csv.DictReader(fh))
+        expect(len(rows) == rate * DURATION_S, f"{a.profile} at {rate} Hz: {len(rows)} cycles (= {rate * DURATION_S})")
+        run = [int(r["k"]) for r in rows if r["sup_state"] == "1"]
+        fault = [int(r["k"]) for r in rows if r["sup_state"] == "2"]
+        expect(run and not fault, f"{a.profile} at {rate} Hz: supervisor RUN from cycle {run[0] if run else None}, "
+                                  f"never FAULT ({fault[:3]})")
+        if a.profile == "native":
+            expect("log.csv identical to wmr-sim" in text, f"native at {rate} Hz: identical to wmr-sim")
+        else:
+            expect(f"profile {a.profile}: not compared with wmr-sim" in text and "DIFFERS" not in text,
+                   f"{a.profile} at {rate} Hz: the profile from the file is the one compared for (not compared)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
