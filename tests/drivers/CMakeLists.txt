@@ -50,3 +50,8 @@ if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND 
     set_tests_properties(drivers_rates_${profile} PROPERTIES LABELS "drivers;interop;hil" SKIP_RETURN_CODE 77 TIMEOUT 300)
   endforeach()
 endif()
+# vesc.dbc pinned to the VESC firmware's constants (vedderb/bldc comm/comm_can.c, datatypes.h; cited in the
+# script): ids, byte order, sizes, signedness, scales, decoded by canmatrix.
+add_test(NAME drivers.vesc_dbc_pinned_to_vesc_firmware
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/vesc_scales_check.py ${PROJECT_SOURCE_DIR}/hal/protocol/vesc.dbc)
+set_tests_properties(drivers.vesc_dbc_pinned_to_vesc_firmware PROPERTIES LABELS "drivers;interop")
