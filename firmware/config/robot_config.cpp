@@ -114,6 +114,7 @@ constexpr KeyDef kKeys[] = {
     WMR_REAL("robot", "lookahead_m", "m", 1, kGeomMin_m, kGeomMax_m, true, geometry.lookahead_m, "L of Eq. 49 (non-zero)"),
     WMR_REAL("robot", "wheel_speed_limit_mps", "m/s", 1, 0.0, 100.0, false, wheel_speed_limit_mps, "steady-state wheel rim speed at the command limit: waypoint feasibility, 0 = unchecked"),
     WMR_REAL("robot", "accel_limit_mps2", "m/s^2", 1, 0.0, 1000.0, false, accel_limit_mps2, "output-point acceleration limit: waypoint feasibility, 0 = unchecked"),
+    WMR_INT("robot", "plausibility_warnings", "", 0, 1, false, plausibility_warnings, "1: warn on implausible robot values (configs/README.md), 0: silent"),
     // [controller]: SOFBC Eqs. 12-20, OFBC Eqs. 54-56, adaptive bound Eqs. 16-18
     WMR_WORD("controller", "kind", "sofbc|ofbc", true, kind, "which controller runs"),
     WMR_REAL("controller", "sofbc_K1", "V", 2, 0.0, kGainMax, true, sofbc.k1, "K1 diagonal (Eq. 17)"),
@@ -572,6 +573,49 @@ void prefix_location(ConfigResult& r, const char* name) {
   std::snprintf(tmp, sizeof tmp, "%s", r.message);
   std::snprintf(r.message, sizeof r.message, "%s:%d: %s", name, r.line, tmp);
 }
+
+// What a wheeled robot plausibly has (warnings only; the key table's ranges are the hard limits). Sources:
+// the paper robot (Table II: r 0.15 m, b 0.75 m, n 48, ka1 1.92 N m/V) and common mobile robots (wheels of
+// 2-50 cm radius, tracks of 0.1-3 m, gearboxes up to 1:200, 6-60 V batteries).
+struct Plausible {
+  const char* key;
+  double min;
+  double max;
+  const char* what;
+};
+constexpr Plausible kPlausible[] = {
+    {"wheel_radius_m", 0.02, 0.5, "wheel radius of a wheeled robot"},
+    {"half_track_m", 0.05, 1.5, "half the track width"},
+    {"axle_offset_m", 0.0, 1.0, "P_C from P_0"},
+    {"lookahead_m", 0.01, 2.0, "look-ahead of the output point"},
+    {"cia402_gear_ratio", 1.0, 200.0, "gearbox ratio"},
+    {"cia402_torque_per_volt_Nm_per_V", 0.05, 20.0, "wheel torque per volt (ka1)"},
+    {"vesc_nominal_V", 6.0, 60.0, "battery voltage"},
+};
+
+}  // namespace
+
+std::size_t plausibility_warnings(const RobotConfig& cfg, PlausibilityWarning* out, std::size_t cap) {
+  if (cfg.plausibility_warnings == 0) return 0;
+  std::size_t n = 0;
+  for (const Plausible& p : kPlausible) {
+    const int i = find_key(p.key);
+    if (i < 0) continue;
+    const KeyDef& k = kKeys[static_cast<std::size_t>(i)];
+    const double v = k.field == FieldKind::kDouble ? get_real(cfg, k, 0) : 0.0;
+    if (v >= p.min && v <= p.max) continue;
+    if (n < cap) {
+      static char names[kMaxPlausibilityWarnings][kKeySectionChars + kKeyNameChars + 1];
+      char* name = names[n % kMaxPlausibilityWarnings];
+      std::snprintf(name, sizeof names[0], "%s.%s", k.info.section, k.info.name);
+      out[n] = PlausibilityWarning{name, v, p.min, p.max, p.what};
+    }
+    ++n;
+  }
+  return n < cap ? n : cap;
+}
+
+namespace {
 
 // drivers.profile = cia402: node ids the file does not set default to kCia402RightNode / kCia402LeftNode
 // (nodes 1-4 would collide with the project's own frames, firmware/drivers/cia402_profile.hpp check_id_plan).

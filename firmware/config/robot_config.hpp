@@ -85,6 +85,7 @@ struct RobotConfig {
   // the steady-state wheel rim speed at the command limit (steady_state_speed_mps()) and an acceleration.
   double wheel_speed_limit_mps = 0.0;
   double accel_limit_mps2 = 0.0;
+  long long plausibility_warnings = 1;  // 1: warn on values outside what a wheeled robot plausibly has
   // [controller]
   control::ControllerKind kind = control::ControllerKind::kSofbc;
   control::SofbcGains sofbc = control::SofbcGains::paper_comparison();
@@ -175,6 +176,19 @@ struct ConfigExtension {
 [[nodiscard]] ConfigResult set_from_flag(RobotConfig& cfg, const char* key, const char* value);
 // A flag wrote the field of `key` directly: mark its source "flag". False for an unknown key.
 bool mark_flag(RobotConfig& cfg, const char* key);
+
+// Plausibility (warnings, not errors): a value inside its key's range but outside what a wheeled robot
+// plausibly has (a wheel radius of 8.25 m is a centimetre slip). [robot] plausibility_warnings = 0 silences.
+struct PlausibilityWarning {
+  const char* key = "";   // section.key
+  double value = 0.0;
+  double plausible_min = 0.0;
+  double plausible_max = 0.0;
+  const char* what = "";  // why this range
+};
+inline constexpr std::size_t kMaxPlausibilityWarnings = 16;
+// The warnings for cfg (at most cap); the count written.
+[[nodiscard]] std::size_t plausibility_warnings(const RobotConfig& cfg, PlausibilityWarning* out, std::size_t cap);
 
 // The configuration as the controller, the supervisor and the loop take it. controller_config() fails for a
 // trajectory it cannot build (waypoints: the hook for issue 11 item 3) with a message in `res`.

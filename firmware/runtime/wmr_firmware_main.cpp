@@ -17,6 +17,7 @@
 #include <sys/resource.h>
 #include <time.h>
 
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <csignal>
@@ -455,6 +456,14 @@ int main(int argc, char** argv) {
   driver_cfg.cia402.torque_per_volt_Nm_per_V = rc.cia402_torque_per_volt_Nm_per_V;
   driver_cfg.cia402.gear_ratio = rc.cia402_gear_ratio;
   driver_cfg.cia402.max_torque_permille = static_cast<std::uint16_t>(rc.cia402_max_torque_permille);
+  {
+    std::array<config::PlausibilityWarning, config::kMaxPlausibilityWarnings> warn{};
+    const std::size_t n = config::plausibility_warnings(rc, warn.data(), warn.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      std::fprintf(stderr, "%s: warning: %s = %g is outside the plausible %g..%g (%s); [robot] plausibility_warnings = 0 silences this\n",
+                   kProg, warn[i].key, warn[i].value, warn[i].plausible_min, warn[i].plausible_max, warn[i].what);
+    }
+  }
   fingerprint = config::fingerprint(rc);
   if (print_config) {
     const bool ok = config::print_config(rc, stdout) && std::fflush(stdout) == 0;

@@ -2,6 +2,7 @@
 // into RobotConfig, equal VESC ids are refused with the line, a bad value names the key. Label drivers.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstring>
 #include <string>
 
@@ -62,6 +63,23 @@ TEST(DriversConfig, Cia402NodeDefaultsAndIdPlan) {
   EXPECT_NE(std::strstr(r.message, "PoseHeading 0x301"), nullptr) << r.message;
   ASSERT_TRUE(load("[drivers]\nprofile = native\n", c).ok());  // native keeps its DBC ids 1 / 2
   EXPECT_EQ(c.right_node_id, 1);
+}
+
+// Implausible robot values warn with the key and the plausible range (a centimetre slip: 8.25 m); the key
+// [robot] plausibility_warnings = 0 silences them; the paper robot warns of nothing.
+TEST(DriversConfig, PlausibilityWarnings) {
+  RobotConfig c;
+  std::array<PlausibilityWarning, kMaxPlausibilityWarnings> w{};
+  ASSERT_TRUE(load("", c).ok());
+  EXPECT_EQ(plausibility_warnings(c, w.data(), w.size()), 0U);
+  ASSERT_TRUE(load("[robot]\nwheel_radius_m = 8.25\n[drivers]\ncia402_gear_ratio = 480\n", c).ok());
+  ASSERT_EQ(plausibility_warnings(c, w.data(), w.size()), 2U);
+  EXPECT_STREQ(w[0].key, "robot.wheel_radius_m");
+  EXPECT_DOUBLE_EQ(w[0].value, 8.25);
+  EXPECT_DOUBLE_EQ(w[0].plausible_max, 0.5);
+  EXPECT_STREQ(w[1].key, "drivers.cia402_gear_ratio");
+  ASSERT_TRUE(load("[robot]\nwheel_radius_m = 8.25\nplausibility_warnings = 0\n", c).ok());
+  EXPECT_EQ(plausibility_warnings(c, w.data(), w.size()), 0U);
 }
 
 }  // namespace
