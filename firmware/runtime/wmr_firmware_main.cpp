@@ -664,13 +664,22 @@ int main(int argc, char** argv) {
                 static_cast<double>(g_stats.exec_ns.max_ns()) * 1e-3, g_stats.period_jitter_ns.mean_ns() * 1e-3,
                 static_cast<double>(g_stats.period_jitter_ns.percentile_ns(0.99)) * 1e-3,
                 static_cast<double>(g_stats.period_jitter_ns.max_ns()) * 1e-3);
-    std::printf("  final mode-off 0 V to both drivers: %s (%u frames); rx: %llu oldest frames dropped in %llu cycles\n",
+    // The summary speaks of the protocol in use.
+    const bool vesc = driver_cfg.kind == drivers::ProfileKind::kVesc;
+    const bool cia402 = driver_cfg.kind == drivers::ProfileKind::kCia402;
+    const char* off_words = vesc     ? "SET_CURRENT 0 (bridge released) to both VESCs"
+                            : cia402 ? "RPDO1 disable operation + torque 0, SYNC, NMT stop to both drives"
+                                     : "mode-off 0 V to both drivers";
+    std::printf("  final %s: %s (%u frames); rx: %llu oldest frames dropped in %llu cycles\n", off_words,
                 g_stats.final_off_failed == 0 && g_stats.final_off_sent > 0 ? "sent" : "FAILED", g_stats.final_off_sent,
                 static_cast<unsigned long long>(g_stats.rx_dropped_oldest),
                 static_cast<unsigned long long>(g_stats.rx_buffer_full));
-    std::printf("  rx: %llu frames with our ids in the extended id format ignored (the protocol is 11-bit; "
-                "python-can: is_extended_id=False)\n",
-                static_cast<unsigned long long>(bus_storage.bus()->counters().rx_wrong_id_format));
+    const char* id_words = vesc ? "the project's own frames are 11-bit, the VESCs' 29-bit; python-can: is_extended_id=False "
+                                  "for ours"
+                           : cia402 ? "the project's frames and CANopen (CiA 301) are 11-bit; python-can: is_extended_id=False"
+                                    : "the native protocol is 11-bit; python-can: is_extended_id=False";
+    std::printf("  rx: %llu frames with our ids in the extended id format ignored (%s)\n",
+                static_cast<unsigned long long>(bus_storage.bus()->counters().rx_wrong_id_format), id_words);
   }
   std::fflush(stdout);
   bus_storage.reset();

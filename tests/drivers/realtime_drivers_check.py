@@ -183,7 +183,10 @@ def run(profile, case, b, work, attempt):
         # the run is taken again. Without such a stall a failed start-up fails the test.
         print(f"start-up not completed with {missed} missed cycles (a stall >= {STARTUP_STALL_CYCLES} cycles): again")
         return False
-    expect("final mode-off 0 V to both drivers: sent" in fout, "the firmware's summary: final mode-off sent")
+    # The summary speaks of the profile's own disable frames.
+    off = ("final SET_CURRENT 0 (bridge released) to both VESCs: sent" if profile == "vesc" else
+           "final RPDO1 disable operation + torque 0, SYNC, NMT stop to both drives: sent")
+    expect(off in fout, f"the firmware's summary: '{off}'")
     if profile == "vesc":
         check_vesc(frames, st, fw_rows, ran, complete)
     else:
