@@ -26,6 +26,7 @@ add_executable(wmr_cycle_fuzz cycle_fuzz.cpp
   ${WMR_ROOT}/firmware/drivers/native_profile.cpp
   ${WMR_ROOT}/firmware/drivers/vesc_profile.cpp
   ${WMR_ROOT}/firmware/drivers/cia402_profile.cpp
+  ${WMR_ROOT}/firmware/drivers/cia402_sdo_client.cpp
   ${WMR_ROOT}/hal/protocol/wmr_protocol.cpp
   ${WMR_ROOT}/firmware/control/trajectory.cpp
   ${WMR_ROOT}/firmware/control/waypoint_spline.cpp

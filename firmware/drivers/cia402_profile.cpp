@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "firmware/drivers/cia402_sdo_client.hpp"
 #include "firmware/drivers/cia402_walk.hpp"
 
 namespace wmr::drivers {
@@ -115,50 +116,18 @@ const char* Cia402Profile::check(const Cia402Params& p) {
 }
 
 Cia402Profile::Cia402Profile(const Cia402Params& params) : params_(params), hb_(heartbeat_times(params)) {
-  for (std::size_t i = 0; i < kWheels; ++i) build_steps(drives_[i], params_.node_id[i]);
+  for (std::size_t i = 0; i < kWheels; ++i) drives_[i].steps = cia402_configuration(config_values(), params_.node_id[i]);
 }
 
-void Cia402Profile::build_steps(Drive& d, std::uint8_t n) const {
-  const std::uint32_t rpdo_id = co::kCobRpdo1Base + n;
-  const std::uint32_t tpdo_id = co::kCobTpdo1Base + n;
-  const std::uint32_t consumer = (static_cast<std::uint32_t>(params_.master_node_id) << 16U) | hb_.consumer_ms;
-  auto off = [](std::uint32_t cob) { return co::kPdoCobIdInvalid | cob; };
-  d.steps = {{
-      // SYNC with a counter: the drive must expect one (a stock drive's 0x1019 is 0), read back.
-      {false, false, co::kObjSyncCounterOverflow, 0, params_.sync_counter_overflow, 1},
-      {true, true, co::kObjSyncCounterOverflow, 0, params_.sync_counter_overflow, 1},
-      {true, false, co::kObjDeviceType, 0, 0, 4},
-      {true, false, co::kObjRatedTorque, 0, 0, 4},
-      // Every PDO not used disabled (COB-id bit 31): a stock drive ships RPDO2-4 / TPDO2-4 enabled.
-      {false, false, static_cast<std::uint16_t>(co::kObjRpdo1Comm + 1), 1, off(co::rpdo_cob(1, n)), 4},
-      {false, false, static_cast<std::uint16_t>(co::kObjRpdo1Comm + 2), 1, off(co::rpdo_cob(2, n)), 4},
-      {false, false, static_cast<std::uint16_t>(co::kObjRpdo1Comm + 3), 1, off(co::rpdo_cob(3, n)), 4},
-      {false, false, static_cast<std::uint16_t>(co::kObjTpdo1Comm + 1), 1, off(co::tpdo_cob(1, n)), 4},
-      {false, false, static_cast<std::uint16_t>(co::kObjTpdo1Comm + 2), 1, off(co::tpdo_cob(2, n)), 4},
-      {false, false, static_cast<std::uint16_t>(co::kObjTpdo1Comm + 3), 1, off(co::tpdo_cob(3, n)), 4},
-      {false, false, co::kObjModesOfOperation, 0, static_cast<std::uint8_t>(co::kModeCyclicSyncTorque), 1},
-      // RPDO1: disable, clear, map controlword + target torque, count, synchronous, enable (CiA 301 7.5.2.36).
-      {false, false, co::kObjRpdo1Comm, 1, co::kPdoCobIdInvalid | rpdo_id, 4},
-      {false, false, co::kObjRpdo1Map, 0, 0, 1},
-      {false, false, co::kObjRpdo1Map, 1, co::map_entry(co::kObjControlword, 0, 16), 4},
-      {false, false, co::kObjRpdo1Map, 2, co::map_entry(co::kObjTargetTorque, 0, 16), 4},
-      {false, false, co::kObjRpdo1Map, 0, 2, 1},
-      {false, false, co::kObjRpdo1Comm, 2, co::kTransmissionSync1, 1},
-      {false, false, co::kObjRpdo1Comm, 1, rpdo_id, 4},
-      // TPDO1: statusword + torque actual + position actual.
-      {false, false, co::kObjTpdo1Comm, 1, co::kPdoCobIdInvalid | tpdo_id, 4},
-      {false, false, co::kObjTpdo1Map, 0, 0, 1},
-      {false, false, co::kObjTpdo1Map, 1, co::map_entry(co::kObjStatusword, 0, 16), 4},
-      {false, false, co::kObjTpdo1Map, 2, co::map_entry(co::kObjTorqueActual, 0, 16), 4},
-      {false, false, co::kObjTpdo1Map, 3, co::map_entry(co::kObjPositionActual, 0, 32), 4},
-      {false, false, co::kObjTpdo1Map, 0, 3, 1},
-      {false, false, co::kObjTpdo1Comm, 2, co::kTransmissionSync1, 1},
-      {false, false, co::kObjTpdo1Comm, 1, tpdo_id, 4},
-      {false, false, co::kObjMaxTorque, 0, params_.max_torque_permille, 2},
-      {false, false, co::kObjProducerHeartbeat, 0, hb_.producer_ms, 2},
-      {false, false, co::kObjConsumerHeartbeat, 1, consumer, 4},
-      {false, false, co::kObjAbortConnection, 0, static_cast<std::uint16_t>(params_.abort_connection_option), 2},
-  }};
+Cia402ConfigValues Cia402Profile::config_values() const {
+  Cia402ConfigValues v;
+  v.sync_counter_overflow = params_.sync_counter_overflow;
+  v.master_node_id = params_.master_node_id;
+  v.consumer_heartbeat_ms = hb_.consumer_ms;
+  v.producer_heartbeat_ms = hb_.producer_ms;
+  v.max_torque_permille = params_.max_torque_permille;
+  v.abort_connection_option = params_.abort_connection_option;
+  return v;
 }
 
 std::uint64_t Cia402Profile::cycles(double s) const {
@@ -217,52 +186,33 @@ void Cia402Profile::fail(Drive& d, Cia402FaultKind kind, std::uint64_t k, std::u
 }
 
 void Cia402Profile::take_sdo(Drive& d, const hal::CanFrame& f) {
-  if (d.phase != Cia402Phase::kSdo || !d.sdo_outstanding || f.dlc != 8) {
-    ++counters_.frames_rejected;  // unexpected or malformed SDO response
+  if (d.phase != Cia402Phase::kSdo || !d.sdo_outstanding) {
+    ++counters_.frames_rejected;  // unexpected SDO response
     return;
   }
-  const SdoStep& s = d.steps[d.step];
-  if (co::sdo_index(f) != s.index || co::sdo_subindex(f) != s.sub) {
-    ++counters_.frames_rejected;  // an answer to something else
-    return;
-  }
-  const std::uint8_t cs = f.data[0];
-  if (cs == co::kSdoAbort) {
+  const Cia402SdoStep& s = d.steps[d.step];
+  const Cia402SdoResponse r = cia402_sdo_response(s, f);
+  auto pending = [&](Cia402FaultKind kind, std::uint32_t code) {
     d.pending_fault = true;
-    d.pending = Cia402Fault{Cia402FaultKind::kSdoAbort, s.index, s.sub, co::le32(f, 4), 0};
+    d.pending = Cia402Fault{kind, s.index, s.sub, code, 0};
+  };
+  switch (r.outcome) {
+    case Cia402SdoOutcome::kRejected: ++counters_.frames_rejected; return;
+    case Cia402SdoOutcome::kAborted: pending(Cia402FaultKind::kSdoAbort, r.value); return;
+    case Cia402SdoOutcome::kMismatch: pending(Cia402FaultKind::kSyncConfig, r.value); return;
+    case Cia402SdoOutcome::kDone: break;
+  }
+  // What the uploaded values mean to the profile.
+  if (s.upload && s.index == co::kObjDeviceType && (r.value & 0xFFFFU) != co::kDeviceProfile402) {
+    pending(Cia402FaultKind::kWrongDevice, r.value);
     return;
   }
-  if (!s.upload) {
-    if (cs != co::kSdoDownloadResponse) {
-      ++counters_.frames_rejected;
+  if (s.upload && s.index == co::kObjRatedTorque) {
+    if (r.value == 0) {
+      pending(Cia402FaultKind::kWrongDevice, r.value);
       return;
     }
-  } else {
-    if ((cs & 0xF3U) != 0x43U) {  // expedited upload response with size indicated
-      ++counters_.frames_rejected;
-      return;
-    }
-    const unsigned unused = (cs >> 2U) & 0x03U;  // n: bytes 4 + (4 - n) .. 7 carry no data
-    const std::uint32_t mask = unused == 0 ? 0xFFFFFFFFU : (1U << (8U * (4U - unused))) - 1U;
-    const std::uint32_t v = co::le32(f, 4) & mask;
-    if (s.check && v != s.value) {
-      d.pending_fault = true;
-      d.pending = Cia402Fault{Cia402FaultKind::kSyncConfig, s.index, s.sub, v, 0};
-      return;
-    }
-    if (s.index == co::kObjDeviceType && (v & 0xFFFFU) != co::kDeviceProfile402) {
-      d.pending_fault = true;
-      d.pending = Cia402Fault{Cia402FaultKind::kWrongDevice, s.index, s.sub, v, 0};
-      return;
-    }
-    if (s.index == co::kObjRatedTorque) {
-      if (v == 0) {
-        d.pending_fault = true;
-        d.pending = Cia402Fault{Cia402FaultKind::kWrongDevice, s.index, s.sub, v, 0};
-        return;
-      }
-      d.rated_torque_mNm = v;
-    }
+    d.rated_torque_mNm = r.value;
   }
   d.sdo_answered = true;
 }
@@ -462,7 +412,7 @@ void Cia402Profile::step_sdo(Drive& d, std::uint8_t node, std::uint64_t k, std::
     return;
   }
   if (!d.sdo_outstanding) {
-    const SdoStep& s = d.steps[d.step];
+    const Cia402SdoStep& s = d.steps[d.step];
     put(d, s.upload ? co::sdo_upload(node, s.index, s.sub) : co::sdo_download(node, s.index, s.sub, s.value, s.size),
         out, n);
     d.sdo_outstanding = true;

@@ -45,6 +45,7 @@
 #include <cstdint>
 #include <span>
 
+#include "firmware/drivers/cia402_sdo_client.hpp"
 #include "firmware/drivers/driver_profile.hpp"
 #include "hal/protocol/canopen.hpp"
 
@@ -156,7 +157,6 @@ enum class Cia402Phase : std::uint8_t { kReset, kWaitBoot, kSdo, kWaitPdo, kWalk
   return "unknown";
 }
 
-inline constexpr std::size_t kCia402SdoSteps = 30;
 inline constexpr std::uint32_t kMaxFaultResets = 3;
 inline constexpr std::uint32_t kMaxStatusLatencyCycles = 6;  // Cia402Params::status_latency_cycles at most
 inline constexpr std::size_t kCwHistory = kMaxStatusLatencyCycles + 1;
@@ -198,14 +198,6 @@ class Cia402Profile {
   [[nodiscard]] static const char* check(const Cia402Params& p);
 
  private:
-  struct SdoStep {
-    bool upload = false;
-    bool check = false;   // upload: the value read must equal `value` (else kSyncConfig)
-    std::uint16_t index = 0;
-    std::uint8_t sub = 0;
-    std::uint32_t value = 0;
-    std::uint8_t size = 0;
-  };
   struct Drive {
     Cia402Phase phase = Cia402Phase::kReset;
     std::uint64_t deadline_k = 0;
@@ -240,10 +232,10 @@ class Cia402Profile {
     std::uint64_t syncs_since_ready = 0;
     std::uint32_t fault_resets = 0;
     std::uint64_t ready_k = 0;
-    std::array<SdoStep, kCia402SdoSteps> steps{};
+    Cia402Configuration steps{};
   };
 
-  void build_steps(Drive& d, std::uint8_t node) const;
+  [[nodiscard]] Cia402ConfigValues config_values() const;
   [[nodiscard]] Cia402Fault supervise(const Drive& d, std::uint64_t k, bool tpdo_new) const;
   void fail(Drive& d, Cia402FaultKind kind, std::uint64_t k, std::uint32_t code = 0, std::uint16_t index = 0,
             std::uint8_t sub = 0);

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "firmware/drivers/cia402_profile.hpp"
+#include "firmware/drivers/cia402_sdo_client.hpp"
 #include "firmware/drivers/cia402_walk.hpp"
 #include "sim/drivers/cia402_drive.hpp"
 #include "tests/cia402/cia402_loop.hpp"
@@ -326,6 +327,42 @@ TEST(Cia402Interop, HeartbeatTimesFromTheRate) {
   EXPECT_EQ(heartbeat_times(params_at(20)).consumer_ms, 375);
   EXPECT_EQ(heartbeat_times(params_at(80)).producer_ms, 63);  // 62.5 ms rounded up
   EXPECT_DOUBLE_EQ(heartbeat_times(params_at(50)).master_timeout_s, 0.35);
+}
+
+// The SDO client alone: a response is matched to its request (object, command specifier, length); an upload
+// is masked to the size it indicates and checked when asked; an abort carries its code.
+TEST(Cia402SdoClient, ResponsesAgainstTheirRequest) {
+  const Cia402Configuration cfg = cia402_configuration(Cia402ConfigValues{240, 4, 150, 100, 2000, 1}, kRight);
+  const Cia402SdoStep& write_1019 = cfg[0];
+  const Cia402SdoStep& read_1019 = cfg[1];
+  EXPECT_EQ(write_1019.index, co::kObjSyncCounterOverflow);
+  EXPECT_TRUE(read_1019.upload && read_1019.check);
+  EXPECT_EQ(cfg[4].index, 0x1401);
+  EXPECT_EQ(cfg[4].value, co::kPdoCobIdInvalid | 0x305U);
+  EXPECT_EQ(cfg.back().index, co::kObjAbortConnection);
+  auto rsp = [](std::uint8_t cs, std::uint16_t index, std::uint8_t sub, std::uint32_t v) {
+    hal::CanFrame f = co::std_frame(co::kCobSdoTxBase + kRight, 8);
+    f.data[0] = cs;
+    f.data[1] = static_cast<std::uint8_t>(index & 0xFFU);
+    f.data[2] = static_cast<std::uint8_t>(index >> 8U);
+    f.data[3] = sub;
+    co::put_le32(f, 4, v);
+    return f;
+  };
+  EXPECT_EQ(cia402_sdo_response(write_1019, rsp(0x60, 0x1019, 0, 0)).outcome, Cia402SdoOutcome::kDone);
+  EXPECT_EQ(cia402_sdo_response(write_1019, rsp(0x60, 0x1017, 0, 0)).outcome, Cia402SdoOutcome::kRejected);
+  EXPECT_EQ(cia402_sdo_response(write_1019, rsp(0x4F, 0x1019, 0, 0)).outcome, Cia402SdoOutcome::kRejected);
+  const Cia402SdoResponse ab = cia402_sdo_response(write_1019, rsp(0x80, 0x1019, 0, co::kAbortDeviceState));
+  EXPECT_EQ(ab.outcome, Cia402SdoOutcome::kAborted);
+  EXPECT_EQ(ab.value, co::kAbortDeviceState);
+  // A one-byte upload (0x4F) with garbage in the unused bytes: masked, then checked.
+  EXPECT_EQ(cia402_sdo_response(read_1019, rsp(0x4F, 0x1019, 0, 0xABCDEFF0U)).outcome, Cia402SdoOutcome::kDone);
+  const Cia402SdoResponse mm = cia402_sdo_response(read_1019, rsp(0x4F, 0x1019, 0, 0xABCDEF00U));
+  EXPECT_EQ(mm.outcome, Cia402SdoOutcome::kMismatch);
+  EXPECT_EQ(mm.value, 0U);
+  hal::CanFrame shortf = rsp(0x60, 0x1019, 0, 0);
+  shortf.dlc = 4;
+  EXPECT_EQ(cia402_sdo_response(write_1019, shortf).outcome, Cia402SdoOutcome::kRejected);
 }
 
 }  // namespace
