@@ -296,7 +296,7 @@ void Cia402Drive::reset_communication(double t_s, std::vector<hal::CanFrame>& ou
     od_.set(co::kObjErrorRegister, 0, reg);
   }
   pending_rpdo_ = {};
-  have_previous_ = {};
+  previous_count_ = 0;
   nmt_.boot(t_s, out);
 }
 
@@ -489,15 +489,16 @@ void Cia402Drive::on_sync(const hal::CanFrame& sync, double t_s, std::vector<hal
           static_cast<std::int16_t>(std::lround(motor_torque_Nm() * kMilli * kPermille /
                                                 static_cast<double>(od_.get(co::kObjRatedTorque, 0)))));
   if (nmt_.state() != co::NmtState::kOperational) return;
-  // The late-answer option: on the chosen SYNCs every TPDO carries what was sampled at the previous SYNC
-  // (the drive answers one SYNC late, as a loaded drive or bus does).
-  const bool late = options_.late_every_syncs > 0 &&
+  // The late-answer option: on the chosen SYNCs every TPDO carries what was sampled late_by_syncs SYNCs
+  // earlier (the drive answers late, as a loaded drive or bus does).
+  const std::uint32_t by = std::clamp<std::uint32_t>(options_.late_by_syncs, 1U, kMaxLateSyncs);
+  const bool late = options_.late_every_syncs > 0 && previous_count_ >= by &&
                     counters_.syncs % options_.late_every_syncs == options_.late_phase_syncs % options_.late_every_syncs;
   for (std::size_t p = 0; p < kPdos; ++p) {
     const hal::CanFrame now = build_tpdo(p);
-    const hal::CanFrame sent = late && have_previous_[p] ? previous_[p] : now;
-    previous_[p] = now;
-    have_previous_[p] = true;
+    const hal::CanFrame sent = late ? previous_[p][by - 1] : now;
+    for (std::size_t i = kMaxLateSyncs - 1; i > 0; --i) previous_[p][i] = previous_[p][i - 1];
+    previous_[p][0] = now;
     if (!pdo_valid(idx(co::kObjTpdo1Comm, p))) continue;
     out.push_back(sent);
     if (p == 0) {
@@ -505,8 +506,9 @@ void Cia402Drive::on_sync(const hal::CanFrame& sync, double t_s, std::vector<hal
     } else {
       ++counters_.tpdos_other;
     }
-    if (late) ++counters_.late_answers;
+    if (late && p == 0) ++counters_.late_answers;
   }
+  if (previous_count_ < kMaxLateSyncs) ++previous_count_;
 }
 
 }  // namespace wmr::sim::drivers

@@ -55,10 +55,13 @@ struct Cia402DriveOptions {
   double heartbeat_stop_s = -1.0;      // heartbeat producer goes silent from this time (PDOs go on)
   SdoAbortInjection sdo_abort{};       // the first request to (index, sub) is aborted with code
   // Late answers: on every late_every_syncs-th SYNC (counted from 1, the one with number mod late_every_syncs ==
-  // late_phase_syncs) the TPDOs carry the values sampled at the previous SYNC. 0 = never.
+  // late_phase_syncs) the TPDOs carry the values sampled late_by_syncs SYNCs earlier (1..kMaxLateSyncs). 0 = never.
   std::uint32_t late_every_syncs = 0;
   std::uint32_t late_phase_syncs = 0;
+  std::uint32_t late_by_syncs = 1;
 };
+
+inline constexpr std::uint32_t kMaxLateSyncs = 4;
 
 struct Cia402DriveCounters {
   std::uint64_t rpdos = 0;             // RPDO1
@@ -128,8 +131,9 @@ class Cia402Drive {
   std::uint16_t last_cw_ = 0;
   std::array<bool, hal::canopen::kPdosPerDirection> pending_rpdo_{};  // actuate_on_sync: acts at the next SYNC
   std::array<hal::CanFrame, hal::canopen::kPdosPerDirection> pending_{};
-  std::array<bool, hal::canopen::kPdosPerDirection> have_previous_{};  // late option: last SYNC's TPDOs
-  std::array<hal::CanFrame, hal::canopen::kPdosPerDirection> previous_{};
+  // Late option: the TPDOs sampled at the last kMaxLateSyncs SYNCs, newest first.
+  std::array<std::array<hal::CanFrame, kMaxLateSyncs>, hal::canopen::kPdosPerDirection> previous_{};
+  std::uint32_t previous_count_ = 0;
   bool start_fault_emcy_due_ = false;
   std::vector<hal::CanFrame> scratch_;
   Cia402DriveCounters counters_{};

@@ -78,6 +78,8 @@ void usage() {
              "  --drive-sdo-abort W@0xIIII:SS:0xCODE  drive W aborts the first SDO to object IIII sub SS with CODE\n"
              "  --drive-heartbeat-stop W@T   drive W's heartbeat producer goes silent at T s (PDOs go on)\n"
              "  --drive-quick-stop W@T       drive W's quick-stop input at T s (Operation enabled -> Quick stop)\n"
+             "  --drive-late W@N[:B]         every N-th SYNC drive W answers B SYNCs late (its TPDOs carry the values of\n"
+             "                               B SYNCs earlier; B in [1, 4], default 1)\n"
              "  --dump-od                    print the CiA 402 drive's object dictionary (right drive's node id), exit 0\n"
              "  --vesc-ids R,L               VESC ids, each in [0, 254], distinct (default 5,6)\n"
              "  --vesc-max-duty D            the VESCs' own duty limit, in [0.01, 1] (default 0.95)\n"
@@ -225,6 +227,21 @@ int main(int argc, char** argv) {
       std::string rest;
       const int w = at_time(val(), rest);
       eo.cia402.drive[w].quick_stop_at_s = seconds(rest);
+    } else if (a == "--drive-late") {
+      // W@EVERY[:BY]: every EVERY-th SYNC drive W's TPDOs carry the values of BY SYNCs earlier (default 1).
+      std::string rest;
+      const int w = at_time(val(), rest);
+      const auto colon = rest.find(':');
+      long long every = 0;
+      long long by = 1;
+      if (!util::take_int("wmr-emulator", "--drive-late EVERY", rest.substr(0, colon).c_str(), 1, 1000000, every) ||
+          (colon != std::string::npos &&
+           !util::take_int("wmr-emulator", "--drive-late BY", rest.substr(colon + 1).c_str(), 1,
+                           sim::drivers::kMaxLateSyncs, by))) {
+        return 2;
+      }
+      eo.cia402.drive[w].late_every_syncs = static_cast<std::uint32_t>(every);
+      eo.cia402.drive[w].late_by_syncs = static_cast<std::uint32_t>(by);
     } else if (a == "--dump-od") {
       // The dictionary the EDS (hal/protocol/cia402_drive.eds) must list (tests/cia402/eds_check.py).
       const sim::drivers::Cia402Drive d(eo.cia402.drive[0]);

@@ -38,11 +38,13 @@ endif()
 # Two processes over the UDP bus in a private network namespace (tests/replay/in_netns.sh): Scenario 1
 # converges, every fault path end to end, tshark's CANopen dissector on a recorded run.
 if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET wmr-record)
-  foreach(case s1 emcy sdo-abort never-boot fault-start heartbeat quick-stop tshark)
+  foreach(case s1 emcy sdo-abort never-boot fault-start heartbeat quick-stop tshark late)
     add_test(NAME cia402_hil_${case}
       COMMAND sh ${PROJECT_SOURCE_DIR}/tests/replay/in_netns.sh /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cia402_hil_check.py
               ${case} --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hil/${case})
-    if(case STREQUAL "s1" OR case STREQUAL "tshark" OR case STREQUAL "fault-start")
+    if(case STREQUAL "late")
+      set_tests_properties(cia402_hil_${case} PROPERTIES LABELS "drivers;hil;interop" SKIP_RETURN_CODE 77 TIMEOUT 300)
+    elseif(case STREQUAL "s1" OR case STREQUAL "tshark" OR case STREQUAL "fault-start")
       set_tests_properties(cia402_hil_${case} PROPERTIES LABELS "drivers;hil" SKIP_RETURN_CODE 77 TIMEOUT 300)
     else()
       set_tests_properties(cia402_hil_${case} PROPERTIES LABELS "drivers;hil;fault" SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -106,6 +106,20 @@ def case_s1(b, work):
     expect(abs(ef[0]) < 0.1 and abs(ef[1]) < 0.1, f"e_f below 0.1 m on both outputs ({ef[0]:.4f}, {ef[1]:.4f})")
 
 
+def case_late(b, work):
+    """Both drives answer late over UDP (right: every 3rd SYNC one SYNC late; left: every 5th two SYNCs late):
+    Scenario 1 converges, RUN from the start-up on, never FAULT (no false latched fault)."""
+    fr, _, err, rc = run_pair(b, work, 140, ["--drive-late", "R@3", "--drive-late", "L@5:2"])
+    expect(rc == 0, "wmr-firmware exit 0")
+    k_run = first_run_k(fr)
+    expect(k_run is not None and k_run < 40, f"RUN from cycle {k_run} (< 40)")
+    faults = [int(r["k"]) for r in fr if r["sup_state"] == "2"]
+    expect(not faults and "cia402 drive" not in err, f"never FAULT, no drive fault ({faults[:3]})")
+    last = fr[-1]
+    expect(abs(float(last["e1_m"])) < 0.1 and abs(float(last["e2_m"])) < 0.1,
+           f"converged: e = {float(last['e1_m']):.4f}, {float(last['e2_m']):.4f} m")
+
+
 def off_from(rows, k0):
     """First cycle >= k0 with mode off (0), and whether it stays off."""
     first = None
@@ -264,7 +278,7 @@ def case_tshark(b, work):
 
 CASES = {"s1": case_s1, "emcy": case_emcy, "sdo-abort": case_sdo_abort, "never-boot": case_never_boot,
          "fault-start": case_fault_start, "heartbeat": case_heartbeat, "quick-stop": case_quick_stop,
-         "tshark": case_tshark}
+         "tshark": case_tshark, "late": case_late}
 
 
 def main():

@@ -170,7 +170,8 @@ TEST(Cia402Interop, IdPlanRefusesCollidingNodes) {
   }
 }
 
-// A drive that answers some SYNCs one SYNC late (its TPDO carries the previous SYNC's values) and a firmware
+// Drives that answer some SYNCs late (right: every 3rd SYNC one SYNC late; left: every 5th two SYNCs late: the
+// TPDO carries the values of that many SYNCs earlier) and a firmware
 // with one not-driving cycle every 37 cycles (0x07 between two runs of 0x0F): 10,000 cycles, no false fault,
 // the drives stay enabled, the robot is driven.
 TEST(Cia402Interop, LateAnswersWithOneCycleGapsNeverLatchAFault) {
@@ -179,6 +180,7 @@ TEST(Cia402Interop, LateAnswersWithOneCycleGapsNeverLatchAFault) {
   r.late_every_syncs = 3;
   l.late_every_syncs = 5;
   l.late_phase_syncs = 1;
+  l.late_by_syncs = 2;  // two SYNCs late
   Loop L(r, l);
   ASSERT_LT(L.until_ready(), 100U);
   std::uint64_t gaps = 0;
