@@ -116,6 +116,7 @@ constexpr KeyDef kKeys[] = {
     WMR_REAL("robot", "lookahead_m", "m", 1, kGeomMin_m, kGeomMax_m, true, geometry.lookahead_m, "L of Eq. 49 (non-zero)"),
     WMR_REAL("robot", "wheel_speed_limit_mps", "m/s", 1, 0.0, 100.0, false, wheel_speed_limit_mps, "steady-state wheel rim speed at the command limit: waypoint feasibility, 0 = unchecked"),
     WMR_REAL("robot", "accel_limit_mps2", "m/s^2", 1, 0.0, 1000.0, false, accel_limit_mps2, "output-point acceleration limit: waypoint feasibility, 0 = unchecked"),
+    WMR_INT("robot", "plausibility_warnings", "", 0, 1, false, plausibility_warnings, "1: warn on implausible robot values (configs/README.md), 0: silent"),
     // [controller]: SOFBC Eqs. 12-20, OFBC Eqs. 54-56, adaptive bound Eqs. 16-18
     WMR_WORD("controller", "kind", "sofbc|ofbc", true, kind, "which controller runs"),
     WMR_REAL("controller", "sofbc_K1", "V", 2, 0.0, kGainMax, true, sofbc.k1, "K1 diagonal (Eq. 17)"),
@@ -592,6 +593,59 @@ void prefix_location(ConfigResult& r, const char* name) {
   std::snprintf(r.message, sizeof r.message, "%s:%d: %s", name, r.line, tmp);
 }
 
+// What a wheeled robot plausibly has (warnings only; the key table's ranges are the hard limits). Sources:
+// the paper robot (Table II: r 0.15 m, b 0.75 m, n 48, ka1 1.92 N m/V) and common mobile robots (wheels of
+// 2-50 cm radius, tracks of 0.1-3 m, gearboxes up to 1:200, 6-60 V batteries).
+struct Plausible {
+  const char* key;
+  double min;
+  double max;
+  const char* what;
+};
+constexpr Plausible kPlausible[] = {
+    {"wheel_radius_m", 0.02, 0.5, "wheel radius of a wheeled robot"},
+    {"half_track_m", 0.05, 1.5, "half the track width"},
+    {"axle_offset_m", 0.0, 1.0, "P_C from P_0"},
+    {"lookahead_m", 0.01, 2.0, "look-ahead of the output point"},
+    {"cia402_gear_ratio", 1.0, 200.0, "gearbox ratio"},
+    {"cia402_torque_per_volt_Nm_per_V", 0.05, 20.0, "wheel torque per volt (ka1)"},
+    {"vesc_nominal_V", 6.0, 60.0, "battery voltage"},
+};
+
+}  // namespace
+
+std::size_t plausibility_warnings(const RobotConfig& cfg, PlausibilityWarning* out, std::size_t cap) {
+  if (cfg.plausibility_warnings == 0) return 0;
+  std::size_t n = 0;
+  for (const Plausible& p : kPlausible) {
+    const int i = find_key(p.key);
+    if (i < 0) continue;
+    const KeyDef& k = kKeys[static_cast<std::size_t>(i)];
+    const double v = k.field == FieldKind::kDouble ? get_real(cfg, k, 0) : 0.0;
+    if (v >= p.min && v <= p.max) continue;
+    if (n < cap) {
+      static char names[kMaxPlausibilityWarnings][kKeySectionChars + kKeyNameChars + 1];
+      char* name = names[n % kMaxPlausibilityWarnings];
+      std::snprintf(name, sizeof names[0], "%s.%s", k.info.section, k.info.name);
+      out[n] = PlausibilityWarning{name, v, p.min, p.max, p.what};
+    }
+    ++n;
+  }
+  return n < cap ? n : cap;
+}
+
+namespace {
+
+// drivers.profile = cia402: node ids the file does not set default to kCia402RightNode / kCia402LeftNode
+// (nodes 1-4 would collide with the project's own frames, firmware/drivers/cia402_profile.hpp check_id_plan).
+void cia402_node_defaults(RobotConfig& cfg) {
+  if (cfg.driver_profile != DriverProfileKind::kCia402) return;
+  const int right = find_key("right_node_id");
+  const int left = find_key("left_node_id");
+  if (cfg.source[right].kind == SourceKind::kDefault) cfg.right_node_id = kCia402RightNode;
+  if (cfg.source[left].kind == SourceKind::kDefault) cfg.left_node_id = kCia402LeftNode;
+}
+
 // Checks across keys, after the file: the line of the key that decides.
 void check_consistency(const RobotConfig& cfg, ConfigResult& r) {
   if (cfg.driver_profile == DriverProfileKind::kNative && (cfg.right_node_id != 1 || cfg.left_node_id != 2)) {
@@ -606,12 +660,13 @@ void check_consistency(const RobotConfig& cfg, ConfigResult& r) {
     return;
   }
   if (cfg.driver_profile == DriverProfileKind::kCia402 &&
-      (cfg.right_node_id == cfg.left_node_id || cfg.right_node_id == 3 || cfg.right_node_id == 4 ||
-       cfg.left_node_id == 3 || cfg.left_node_id == 4)) {
-    const int i = find_key(cfg.right_node_id == 3 || cfg.right_node_id == 4 ? "right_node_id" : "left_node_id");
+      (cfg.right_node_id == cfg.left_node_id || cfg.right_node_id <= kCia402LastCollidingNode ||
+       cfg.left_node_id <= kCia402LastCollidingNode)) {
+    const int i = find_key(cfg.right_node_id <= kCia402LastCollidingNode ? "right_node_id" : "left_node_id");
     set_msg(r, ConfigError::kInconsistent, cfg.source[i].line,
-            "drivers.profile = cia402: right_node_id and left_node_id must differ and not be 3 or 4 "
-            "(the localisation's and the firmware's heartbeats 0x703/0x704)");
+            "drivers.profile = cia402: right_node_id and left_node_id must differ and be in [5, 127]: the "
+            "predefined connection set (CiA 301) of nodes 1-4 holds the project's frames (PoseHeading 0x301 = "
+            "RPDO2 of node 1, 0x381/0x382 = TPDO3 of nodes 1/2, heartbeats 0x703/0x704 = nodes 3/4)");
     return;
   }
   if (cfg.trajectory.kind == TrajectoryKind::kWaypoints && cfg.trajectory.waypoint_file[0] == '\0') {
@@ -825,6 +880,7 @@ ConfigResult parse(ParseState& s, const char* name, RobotConfig& out, ConfigExte
     std::snprintf(out.config_path, sizeof out.config_path, "%s", name);
     resolve_paths(out, name, r);
   }
+  if (r.ok()) cia402_node_defaults(out);
   if (r.ok()) check_consistency(out, r);
   if (!r.ok()) prefix_location(r, name);
   return r;

@@ -68,6 +68,11 @@ struct TrajectorySpec {
 };
 
 // Where an effective value came from (--print-config).
+// cia402 node-id defaults (nodes 1..kCia402LastCollidingNode collide with the project's frames).
+inline constexpr long long kCia402RightNode = 5;
+inline constexpr long long kCia402LeftNode = 6;
+inline constexpr long long kCia402LastCollidingNode = 4;
+
 enum class SourceKind : std::uint8_t { kDefault = 0, kFile = 1, kFlag = 2 };
 struct KeySource {
   SourceKind kind = SourceKind::kDefault;
@@ -84,6 +89,7 @@ struct RobotConfig {
   // the steady-state wheel rim speed at the command limit (steady_state_speed_mps()) and an acceleration.
   double wheel_speed_limit_mps = 0.0;
   double accel_limit_mps2 = 0.0;
+  long long plausibility_warnings = 1;  // 1: warn on values outside what a wheeled robot plausibly has
   // [controller]
   control::ControllerKind kind = control::ControllerKind::kSofbc;
   control::SofbcGains sofbc = control::SofbcGains::paper_comparison();
@@ -114,7 +120,8 @@ struct RobotConfig {
   // [security] (hal/protocol/secoc.hpp): authenticated native commands, the per-robot key file.
   AuthMode auth = AuthMode::kOff;
   char key_file[kPathChars] = {};
-  // cia402 (firmware/drivers/cia402_profile.hpp): node ids are [bus] right_node_id / left_node_id.
+  // cia402 (firmware/drivers/cia402_profile.hpp): node ids are [bus] right_node_id / left_node_id; with
+  // profile = cia402 those the file does not set are kCia402RightNode / kCia402LeftNode.
   double cia402_torque_per_volt_Nm_per_V = 1.92;  // wheel torque per volt of u_a (Table II: ka1)
   double cia402_gear_ratio = 48.0;                // wheel torque / motor torque (Table II: n)
   long long cia402_max_torque_permille = 2000;    // 0x6072, written at start-up
@@ -190,6 +197,19 @@ struct ConfigExtension {
 [[nodiscard]] ConfigResult set_from_flag(RobotConfig& cfg, const char* key, const char* value);
 // A flag wrote the field of `key` directly: mark its source "flag". False for an unknown key.
 bool mark_flag(RobotConfig& cfg, const char* key);
+
+// Plausibility (warnings, not errors): a value inside its key's range but outside what a wheeled robot
+// plausibly has (a wheel radius of 8.25 m is a centimetre slip). [robot] plausibility_warnings = 0 silences.
+struct PlausibilityWarning {
+  const char* key = "";   // section.key
+  double value = 0.0;
+  double plausible_min = 0.0;
+  double plausible_max = 0.0;
+  const char* what = "";  // why this range
+};
+inline constexpr std::size_t kMaxPlausibilityWarnings = 16;
+// The warnings for cfg (at most cap); the count written.
+[[nodiscard]] std::size_t plausibility_warnings(const RobotConfig& cfg, PlausibilityWarning* out, std::size_t cap);
 
 // The configuration as the controller, the supervisor and the loop take it. controller_config() fails for a
 // trajectory it cannot build (waypoints: the hook for issue 11 item 3) with a message in `res`.

@@ -20,6 +20,7 @@
 #include <sys/resource.h>
 #include <time.h>
 
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <csignal>
@@ -512,6 +513,14 @@ int main(int argc, char** argv) {
   driver_cfg.cia402.torque_per_volt_Nm_per_V = rc.cia402_torque_per_volt_Nm_per_V;
   driver_cfg.cia402.gear_ratio = rc.cia402_gear_ratio;
   driver_cfg.cia402.max_torque_permille = static_cast<std::uint16_t>(rc.cia402_max_torque_permille);
+  {
+    std::array<config::PlausibilityWarning, config::kMaxPlausibilityWarnings> warn{};
+    const std::size_t n = config::plausibility_warnings(rc, warn.data(), warn.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      std::fprintf(stderr, "%s: warning: %s = %g is outside the plausible %g..%g (%s); [robot] plausibility_warnings = 0 silences this\n",
+                   kProg, warn[i].key, warn[i].value, warn[i].plausible_min, warn[i].plausible_max, warn[i].what);
+    }
+  }
   fingerprint = config::fingerprint(rc);
   if (print_config) {
     const bool ok = config::print_config(rc, stdout) && std::fflush(stdout) == 0;
@@ -553,6 +562,8 @@ int main(int argc, char** argv) {
   cc.pose_source = config::pose_source(rc);
   cc.odometry = config::odometry_params(rc);
   cc.drivers.cia402.period_s = cc.period_s;  // the master's timeouts are counted in cycles of this period
+  // The drives' heartbeat consumer (0x1016) and producer (0x1017) times derive from the firmware's heartbeat.
+  cc.drivers.cia402.master_heartbeat_period_s = cc.period_s * static_cast<double>(runtime::kHeartbeatEveryCycles);
   if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
     if (const char* why = drivers::Cia402Profile::check(cc.drivers.cia402)) {
       std::fprintf(stderr, "%s: %s\n", kProg, why);
@@ -736,13 +747,22 @@ int main(int argc, char** argv) {
                 static_cast<double>(g_stats.exec_ns.max_ns()) * 1e-3, g_stats.period_jitter_ns.mean_ns() * 1e-3,
                 static_cast<double>(g_stats.period_jitter_ns.percentile_ns(0.99)) * 1e-3,
                 static_cast<double>(g_stats.period_jitter_ns.max_ns()) * 1e-3);
-    std::printf("  final mode-off 0 V to both drivers: %s (%u frames); rx: %llu oldest frames dropped in %llu cycles\n",
+    // The summary speaks of the protocol in use.
+    const bool vesc = driver_cfg.kind == drivers::ProfileKind::kVesc;
+    const bool cia402 = driver_cfg.kind == drivers::ProfileKind::kCia402;
+    const char* off_words = vesc     ? "SET_CURRENT 0 (bridge released) to both VESCs"
+                            : cia402 ? "RPDO1 disable operation + torque 0, SYNC, NMT stop to both drives"
+                                     : "mode-off 0 V to both drivers";
+    std::printf("  final %s: %s (%u frames); rx: %llu oldest frames dropped in %llu cycles\n", off_words,
                 g_stats.final_off_failed == 0 && g_stats.final_off_sent > 0 ? "sent" : "FAILED", g_stats.final_off_sent,
                 static_cast<unsigned long long>(g_stats.rx_dropped_oldest),
                 static_cast<unsigned long long>(g_stats.rx_buffer_full));
-    std::printf("  rx: %llu frames with our ids in the extended id format ignored (the protocol is 11-bit; "
-                "python-can: is_extended_id=False)\n",
-                static_cast<unsigned long long>(bus_storage.bus()->counters().rx_wrong_id_format));
+    const char* id_words = vesc ? "the project's own frames are 11-bit, the VESCs' 29-bit; python-can: is_extended_id=False "
+                                  "for ours"
+                           : cia402 ? "the project's frames and CANopen (CiA 301) are 11-bit; python-can: is_extended_id=False"
+                                    : "the native protocol is 11-bit; python-can: is_extended_id=False";
+    std::printf("  rx: %llu frames with our ids in the extended id format ignored (%s)\n",
+                static_cast<unsigned long long>(bus_storage.bus()->counters().rx_wrong_id_format), id_words);
   }
   if (cc.pose_source == localisation::PoseSource::kOdometry) {
     const localisation::PolarityCheck& pc = cycle.counters().odometry_polarity;

@@ -87,7 +87,7 @@ void usage() {
              "  --pose-out udp:PORT          each published measurement as a line 't x0 y0 phi' (s, m, m, rad: P_0 and\n"
              "                               heading) in a UDP datagram to 127.0.0.1:PORT (tools/localisation sender)\n"
              "  --driver-profile native|vesc|cia402  the motor drivers impersonated (default native)\n"
-             "  --cia402-nodes R,L           CANopen node ids of the two CiA 402 drives, in [1, 127] (default 1,2)\n"
+             "  --cia402-nodes R,L           CANopen node ids of the two CiA 402 drives, in [1, 127] (default 5,6)\n"
              "  --cia402-gear-ratio N        wheel torque / motor torque of the drives, in [1, 1000] (default 48)\n"
              "  --inject-drive-fault W@T:CODE  drive W (R|L) faults at T s with EMCY error code CODE (0x0001..0xFFFF)\n"
              "  --drive-fault-at-start W[:CODE]  drive W is in Fault from power-on (default code 0x5530)\n"
@@ -95,8 +95,10 @@ void usage() {
              "  --drive-sdo-abort W@0xIIII:SS:0xCODE  drive W aborts the first SDO to object IIII sub SS with CODE\n"
              "  --drive-heartbeat-stop W@T   drive W's heartbeat producer goes silent at T s (PDOs go on)\n"
              "  --drive-quick-stop W@T       drive W's quick-stop input at T s (Operation enabled -> Quick stop)\n"
+             "  --drive-late W@N[:B]         every N-th SYNC drive W answers B SYNCs late (its TPDOs carry the values of\n"
+             "                               B SYNCs earlier; B in [1, 4], default 1)\n"
              "  --dump-od                    print the CiA 402 drive's object dictionary (right drive's node id), exit 0\n"
-             "  --vesc-ids R,L               VESC ids, each in [0, 254], distinct (default 1,2)\n"
+             "  --vesc-ids R,L               VESC ids, each in [0, 254], distinct (default 5,6)\n"
              "  --vesc-max-duty D            the VESCs' own duty limit, in [0.01, 1] (default 0.95)\n"
              "  --vesc-timeout-ms N          VESC command timeout (released after it), in [1, 60000] ms (default 500)\n"
              "  --vesc-status-rate-hz F      real time: VESC status rate, in [1, 1000] Hz (default 50; lockstep:\n"
@@ -244,6 +246,21 @@ int main(int argc, char** argv) {
       std::string rest;
       const int w = at_time(val(), rest);
       eo.cia402.drive[w].quick_stop_at_s = seconds(rest);
+    } else if (a == "--drive-late") {
+      // W@EVERY[:BY]: every EVERY-th SYNC drive W's TPDOs carry the values of BY SYNCs earlier (default 1).
+      std::string rest;
+      const int w = at_time(val(), rest);
+      const auto colon = rest.find(':');
+      long long every = 0;
+      long long by = 1;
+      if (!util::take_int("wmr-emulator", "--drive-late EVERY", rest.substr(0, colon).c_str(), 1, 1000000, every) ||
+          (colon != std::string::npos &&
+           !util::take_int("wmr-emulator", "--drive-late BY", rest.substr(colon + 1).c_str(), 1,
+                           sim::drivers::kMaxLateSyncs, by))) {
+        return 2;
+      }
+      eo.cia402.drive[w].late_every_syncs = static_cast<std::uint32_t>(every);
+      eo.cia402.drive[w].late_by_syncs = static_cast<std::uint32_t>(by);
     } else if (a == "--dump-od") {
       // The dictionary the EDS (hal/protocol/cia402_drive.eds) must list (tests/cia402/eds_check.py).
       const sim::drivers::Cia402Drive d(eo.cia402.drive[0]);
@@ -393,7 +410,9 @@ int main(int argc, char** argv) {
     }
     eo.auth.set_key(key);
   }
-  if (eo.driver_profile == drivers::ProfileKind::kCia402 && !cli_cia402_nodes) {
+  // The configuration's node ids when it is a cia402 configuration (its defaults are 5/6 then); else 5, 6.
+  if (eo.driver_profile == drivers::ProfileKind::kCia402 && !cli_cia402_nodes &&
+      hc.robot.driver_profile == config::DriverProfileKind::kCia402) {
     eo.cia402.drive[0].node_id = static_cast<std::uint8_t>(hc.robot.right_node_id);
     eo.cia402.drive[1].node_id = static_cast<std::uint8_t>(hc.robot.left_node_id);
   }
