@@ -102,7 +102,7 @@ std::size_t run_closed_loop_streaming(Plant& plant, control::TrackingController&
       }
       meas = held;
       step_now = have_pose && age < pert.pose_stale_cycles;
-      if (step_now && !drove_last) controller.reset();
+      if (step_now && !drove_last) controller.reset(pert.controller_reset);
       drove_last = step_now;
     }
     row.y_meas_m = meas.y_m;

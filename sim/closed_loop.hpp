@@ -44,7 +44,7 @@ namespace wire {
 //   the firmware's policy (firmware/runtime/firmware_cycle.hpp, supervisor pose_stale): a received sample is
 //   held; while its age (periods since it arrived) is < pose_stale_cycles the controller steps on the held
 //   sample; from then on 0 V (FAULT pose_stale) and, when a sample arrives again, the controller is reset
-//   (fresh observer) before it steps. Before the first sample: 0 V (kInit). A period that does not step
+//   as controller_reset says (full / observer: a fresh observer; none: no reset) before it steps. Before the first sample: 0 V (kInit). A period that does not step
 //   logs u_a = 0 and status 0.
 //   u_a is rounded to multiples of command_step_V (0: off) before the wire quantisation and the drivers
 //   (the log keeps u_a as computed).
@@ -55,6 +55,8 @@ struct LoopPerturbation {
   unsigned pose_stale_cycles = 3;       // supervisor default (SupervisorConfig::pose_stale_cycles)
   double command_step_V = 0.0;
   std::uint64_t loss_seed = 0;
+  // What resuming after a gap resets (the firmware's [supervisor] controller_reset; its default).
+  control::ControllerReset controller_reset = control::ControllerReset::kObserver;
   [[nodiscard]] bool active() const { return delay_cycles != 0 || pose_loss_rate > 0.0 || command_step_V > 0.0; }
 };
 

@@ -56,6 +56,7 @@ std::string apply_config_value(const std::string& key, const std::string& value,
       {"coulomb_friction", &p.coulomb_friction},
       {"disturbance_amp", &p.disturbance_amp},
       {"disturbance_omega_radps", &p.disturbance_omega_radps},
+      {"disturbance_phase_rad", &p.disturbance_phase_rad},
       {"noise_sigma_m", &p.noise_sigma_m},
       {"heading_noise_sigma_rad", &p.heading_noise_sigma_rad},
       {"step_s", &cfg.options.step_s},
@@ -150,6 +151,7 @@ const ConfigRange* find_config_range(const std::string& key) {
       {"coulomb_friction", 0.0, 1e6}, {"disturbance_amp", 0.0, 1e6}, {"disturbance_omega_radps", 0.0, 1e6},
       {"noise_sigma_m", 0.0, 1e3},  {"heading_noise_sigma_rad", 0.0, 10.0}, {"step_s", 1e-6, 0.02},
       {"mismatch_pct", -99.0, 1000.0},
+      {"disturbance_phase_rad", -100.0, 100.0},
   };
   for (const ConfigRange& r : kRanges) {
     if (key == r.key) return &r;

@@ -5,6 +5,7 @@
 //   ka1 ka2 u_max_V                                     Table II, driver limit
 //   viscous_friction coulomb_friction                   Eq. 52 D1, D2
 //   disturbance_amp disturbance_omega_radps             Eq. 52 d(t)
+//   disturbance_phase_rad                               d(t) = amp sin(w t + phase) (the paper: 0)
 //   friction disturbance                                on|off (true|false|1|0)
 //   noise_sigma_m heading_noise_sigma_rad seed          localisation
 //   integrator (rk4|euler) step_s                       plant integration
@@ -14,6 +15,7 @@
 //   r_m b_m L_m [0.001, 10]  d_m [0, 10]  mc_kg [0.001, 1e4]  mw_kg Im_kgm2 ka2 [0, 1000]  Ic_kgm2 [1e-6, 1e4]
 //   ka1 [1e-6, 1000]  u_max_V [0.001, 1e4]  friction/disturbance coefficients [0, 1e6]
 //   noise_sigma_m [0, 1000]  heading_noise_sigma_rad [0, 10]  step_s [1e-6, 0.02]  mismatch_pct [-99, 1000]
+//   disturbance_phase_rad [-100, 100]
 //   seed [0, 2^64 - 1]. A file that cannot be read (a directory, no permission) is an error.
 #pragma once
 

@@ -29,11 +29,12 @@ struct PlantParams {
   double u_max_V = 24.0;
 
   // Eq. 52: tau_d1 = D1 v + D2 sgn(v) + d(t), D1 = viscous I, D2 = coulomb I,
-  // d(t) = amp [sin(w t), sin(w t)]^T.
+  // d(t) = amp [sin(w t + phase), sin(w t + phase)]^T (the paper: phase 0).
   double viscous_friction = 0.8;      // D1 diagonal (N s/m on v1, N m s/rad on v2, as in the paper)
   double coulomb_friction = 0.5;      // D2 diagonal
   double disturbance_amp = 10.0;      // amplitude of d(t)
   double disturbance_omega_radps = 0.05;
+  double disturbance_phase_rad = 0.0;  // sin(w t + 0) is sin(w t) bit for bit
 
   // Localisation: y = h(q) + N(0, sigma^2) per axis; heading phi + N(0, sigma_phi^2).
   double noise_sigma_m = 1e-3;

@@ -33,7 +33,7 @@ Vec2 uncertainty_torque(const PlantParams& p, const ModelOptions& o, double t_s,
     tau += p.viscous_friction * v + p.coulomb_friction * Vec2{sgn(v(0)), sgn(v(1))};
   }
   if (o.disturbance) {
-    const double d = p.disturbance_amp * std::sin(p.disturbance_omega_radps * t_s);
+    const double d = p.disturbance_amp * std::sin(p.disturbance_omega_radps * t_s + p.disturbance_phase_rad);
     tau += Vec2{d, d};
   }
   return tau;
@@ -137,7 +137,7 @@ Vec2 tau_d2(const PlantParams& p, const ModelOptions& o, double t_s, double phi_
   Vec2 t = Vec2::Zero();
   if (o.friction) t += p.coulomb_friction * Vec2{sgn(v(0)), sgn(v(1))};
   if (o.disturbance) {
-    const double d = p.disturbance_amp * std::sin(p.disturbance_omega_radps * t_s);
+    const double d = p.disturbance_amp * std::sin(p.disturbance_omega_radps * t_s + p.disturbance_phase_rad);
     t += Vec2{d, d};
   }
   return (j_inv.transpose() * t) / p.ka1_Nm_per_V;

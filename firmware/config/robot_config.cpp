@@ -153,6 +153,7 @@ constexpr KeyDef kKeys[] = {
     WMR_REAL("supervisor", "pose_jump_tolerance_m", "m", 1, 0.0, 10.0, true, supervisor.pose_jump_tolerance_m, "plausibility tolerance"),
     WMR_REAL("supervisor", "pose_jump_tolerance_rad", "rad", 1, 0.0, 4.0, true, supervisor.pose_jump_tolerance_rad, "plausibility tolerance"),
     WMR_INT("supervisor", "pose_implausible_run_limit", "poses", 1, 1000, true, supervisor.pose_implausible_run_limit, "rejected in a row: FAULT"),
+    WMR_WORD("supervisor", "controller_reset", "full|observer|none", true, controller_reset, "after a control gap: reset all, the observer only (theta_hat kept), or nothing"),
     // [bus]
     WMR_TEXT("bus", "interface", kTextChars, false, bus_interface, "socketcan:IFACE | udp:GROUP[:PORT] | loopback"),
     WMR_INT("bus", "right_node_id", "", 1, 127, true, right_node_id, "right driver node (native: 1)"),

@@ -92,6 +92,8 @@ struct RobotConfig {
   long long max_lockstep_timeouts = 3;
   // [supervisor] stale limits in cycles (they scale with the rate in seconds; see configs/README.md)
   supervisor::SupervisorConfig supervisor{};
+  // [supervisor] controller_reset: what a control gap resets (control::ControllerReset; default observer)
+  control::ControllerReset controller_reset = control::ControllerReset::kObserver;
   // [bus]
   char bus_interface[kTextChars] = {};  // bus string (hal/can): socketcan:IFACE | udp:GROUP[:PORT] | loopback
   long long right_node_id = 1;

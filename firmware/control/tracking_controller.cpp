@@ -14,7 +14,9 @@ StepStatus TrackingController::step(double t_s, double dt_s, const Measurement& 
 
   const bool sofbc = config_.kind == ControllerKind::kSofbc;
   if (!initialised_) {
+    const Vec4 theta_kept = state_.theta_hat;
     state_ = sofbc ? sofbc_initial_state(config_.sofbc, meas) : ofbc_initial_state(config_.ofbc, meas);
+    if (keep_theta_) state_.theta_hat = theta_kept;
   }
   // The output reports the state at t (before the update); the step leaves state_ unchanged on error.
   const Vec2 yhat_m = state_.yhat_m;

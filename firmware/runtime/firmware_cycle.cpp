@@ -233,9 +233,10 @@ std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFram
   in.reset_seen = reset;
   record_.pose_age_cycles = in.pose_age_cycles;
 
-  // Controller: restart from a fresh observer after any cycle that did not drive (Section 3.1).
-  if (!prev_enabled_ && controller_.initialised()) {
-    controller_.reset();
+  // Controller: after any cycle that did not drive, the configured reset (full / observer: a fresh observer,
+  // Section 3.1 initial conditions; none: continue).
+  if (!prev_enabled_ && controller_.initialised() && config_.controller_reset != control::ControllerReset::kNone) {
+    controller_.reset(config_.controller_reset);
     ++counters_.controller_resets;
   }
   const bool usable = pose_seen_ && in.pose_age_cycles < config_.supervisor.pose_stale_cycles && !pose_no_fix_;

@@ -40,8 +40,10 @@
 //
 // Controller policy: the controller is stepped only with a usable pose (age below the stale limit: a
 // pose one or two cycles old is held, zero-order); whenever the supervisor did not allow driving in the
-// previous cycle, the controller is reset first, so tracking resumes from a fresh observer
-// (Section 3.1 initial conditions) when a fault clears. The first cycle is such a cycle (kInit).
+// previous cycle, the controller is reset first as CycleConfig::controller_reset says ([supervisor]
+// controller_reset: full | observer | none, control::ControllerReset), so with `observer` (the default)
+// tracking resumes from a fresh observer (Section 3.1 initial conditions) and the learnt theta_hat when a
+// fault clears. The first cycle is such a cycle (kInit).
 #pragma once
 
 #include <array>
@@ -72,6 +74,7 @@ using drivers::kCommandHistory;
 struct CycleConfig {
   control::ControllerConfig controller{};
   supervisor::SupervisorConfig supervisor{};
+  control::ControllerReset controller_reset = control::ControllerReset::kObserver;  // after a control gap
   double period_s = 0.02;   // 50 Hz
   bool telemetry = true;    // emit ControllerStatus + ControllerErrors each cycle
   // Lockstep: the emulator's PoseXY/PoseHeading and MotorStatus counters are k mod 256, so (k - counter)

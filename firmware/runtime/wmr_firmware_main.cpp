@@ -484,6 +484,7 @@ int main(int argc, char** argv) {
   lo.config_fingerprint = fingerprint;
   lo.config_rate_hz = static_cast<std::uint16_t>(rc.rate_hz);
   cc.supervisor = rc.supervisor;
+  cc.controller_reset = rc.controller_reset;
   cc.period_s = rc.period_s();  // dt = 1 / rate_hz: the controller's step and the trajectory time t_k = k dt
   cc.telemetry = telemetry;
   if (!drivers::profile_available(driver_cfg.kind)) {

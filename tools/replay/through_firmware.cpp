@@ -777,6 +777,7 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
     }
   }
   cc.supervisor = rc.supervisor;
+  cc.controller_reset = rc.controller_reset;
   cc.period_s = rc.period_s();  // t_k = k dt with dt = 1 / rate_hz, as in wmr-firmware
   // [drivers]: as wmr-firmware, the command line's driver options replace the section (written back for the
   // fingerprint); the profile the cycle runs comes from the configuration.
