@@ -218,9 +218,12 @@ x0_offset_m = 0
     check(read(os.path.join(d2, "sofbc", "metrics.json")) != read(os.path.join(d, "sofbc", "metrics.json")),
           "a spread in mc_kg changes the metrics")
     for key, dist in (("delay_cycles", "2"), ("pose_loss_rate", "0.3"), ("command_step_V", "0.5"),
-                      ("noise_sigma_m", "0.01"), ("x0_offset_m", "1")):
+                      ("noise_sigma_m", "0.01"), ("x0_offset_m", "1"), ("disturbance_phase_rad", "1"),
+                      ("disturbance_omega_radps", "0.1"), ("d_m", "0.08"), ("L_m", "0.2"), ("b_m", "0.32")):
         import re
         t = re.sub(rf"^{key} = .*$", f"{key} = {dist}", text, flags=re.M)
+        if f"{key} = {dist}" not in t:
+            t += f"{key} = {dist}\n"
         spec = write_spec(a.work, text=t)
         d3 = fresh(a.work, "zero3")
         run([a.campaign, spec, "--out", d3, "--run", "3", "--controller", "sofbc"])
@@ -249,6 +252,11 @@ BAD = [
     ("[campaign]\nruns = 2\n[controller]\nsofbc_nuu = 1\n", 4, "sofbc_nu"),
     ("[campaign]\nruns = 2\n[controller]\n  # comment\nkind = lqr\n", 5, "lqr"),
     ("[campaign]\nruns = 2\ncontrollers = sofbc\n[gains.x]\nkind = sofbc\n", 5, "not in [campaign] controllers"),
+    ("[campaign]\nruns = 2\ntf_s = 4\ntf_curve_s = 3, 2\n", 4, "increase"),
+    ("[campaign]\nruns = 2\ntol_curve_m = 0.1, x\n", 3, "tol_curve_m"),
+    ("[campaign]\nruns = 2\nwindow_s = 0\n", 3, "window_s"),
+    ("[campaign]\nruns = 2\ncommand_limit_V = -1\n", 3, "command_limit_V"),
+    ("[campaign]\nruns = 2\ntf_s = 4\ntf_curve_s = 5\n", 0, "beyond tf_s"),
 ]
 
 
@@ -326,8 +334,14 @@ def check_strict_outputs(a):
         up = sorted(float(r["u_peak_V"]) for r in mine)
         check(abs(c["u_peak_V"]["p50"] - pct(up, 50)) <= 1e-12 * up[-1], f"{name}: u_peak p50")
         for r in mine:
-            succ = (r["diverged"] == "0" and max(float(r["e_final1_m"]), float(r["e_final2_m"])) <= 45)
-            check(int(r["success"]) == int(succ), f"{name} run {r['run']}: success flag")
+            # The windowed verdict: not diverged, max |e| over the final window <= tol_m and max |u_a| there
+            # <= the command limit (24 V: the plant's u_max_V); e_f is a figure, not the verdict.
+            tracks = r["diverged"] == "0" and r["e_window_m"] != "" and float(r["e_window_m"]) <= 45
+            limit = r["u_window_peak_V"] != "" and float(r["u_window_peak_V"]) <= 24
+            check(int(r["tracks"]) == int(tracks) and int(r["limit_ok"]) == int(limit),
+                  f"{name} run {r['run']}: tracks / limit_ok flags")
+            check(int(r["success"]) == int(tracks and limit), f"{name} run {r['run']}: success flag")
+        check(c["tracks"] == sum(int(r["tracks"]) for r in mine), f"{name}: tracks count")
     rates = {c["success_rate"] for c in s["controllers"].values()}
     print("success rates", rates)
     # --print-config writes a spec that reads back to the same campaign (same runs.csv bytes).
@@ -338,6 +352,62 @@ def check_strict_outputs(a):
     d2 = fresh(a.work, "printed")
     run([a.campaign, printed, "--out", d2])
     check(read(os.path.join(d2, "runs.csv")) == read(os.path.join(d, "runs.csv")), "--print-config reads back")
+
+
+def norm(x):
+    # |e| as the engine computes it: sqrt(e1^2 + e2^2) (not hypot: bit-exact comparisons)
+    e1, e2 = float(x["e1_m"]), float(x["e2_m"])
+    return math.sqrt(e1 * e1 + e2 * e2)
+
+
+def check_window_verdict(a):
+    # The verdict's figures read back from the run's own log (an independent reader): max |e| (Euclidean)
+    # and max |u_a| over the rows with T - window <= t < T, the settling time (from when |e| <= tol_m holds
+    # to the end), and the curves' counts in summary.json recomputed from runs.csv.
+    text = SPEC.format(runs=6, tf=6).replace("tol_m = 100", "tol_m = 46\nwindow_s = 2\ntf_curve_s = 3, 4.5\n"
+                                                              "tol_curve_m = 40, 45, 46, 60\ncommand_limit_V = 30")
+    spec = write_spec(a.work, text=text)
+    d = fresh(a.work, "window")
+    run([a.campaign, spec, "--out", d])
+    rows = rows_of(os.path.join(d, "runs.csv"))
+    s = json_strict.load(os.path.join(d, "summary.json"))
+    check(s["verdict"]["window_s"] == 2 and s["verdict"]["command_limit_V"] == 30, "summary.json names the rule")
+    for name, c in s["controllers"].items():
+        mine = [r for r in rows if r["controller"] == name]
+        sound = [r for r in mine if r["diverged"] == "0"]
+        tols = [p["tol_m"] for p in c["success_vs_tol"]]
+        check(tols == [40, 45, 46, 60], f"{name}: tolerance curve points {tols}")
+        for p in c["success_vs_tol"]:
+            k = sum(1 for r in sound if float(r["e_window_m"]) <= p["tol_m"] and r["limit_ok"] == "1")
+            check(p["successes"] == k, f"{name}: success at tol {p['tol_m']}: {p['successes']} vs {k}")
+        tfs = [p["tf_s"] for p in c["success_vs_tf"]]
+        check(tfs == [3, 4.5, 6], f"{name}: T_f curve points {tfs}")
+        for p in c["success_vs_tf"][:-1]:
+            col = f"e_window_at_{p['tf_s']:g}s_m"
+            ucol = f"u_window_at_{p['tf_s']:g}s_V"
+            k = sum(1 for r in sound if float(r[col]) <= 46 and float(r[ucol]) <= 30)
+            check(p["successes"] == k, f"{name}: success at T_f {p['tf_s']}")
+        check(c["success_vs_tf"][-1]["successes"] == c["successes"], f"{name}: the last T_f point is the verdict")
+    d1 = fresh(a.work, "window_run")
+    run([a.campaign, spec, "--out", d1, "--run", "2"])
+    for r in rows_of(os.path.join(d1, "runs.csv")):
+        with open(os.path.join(d1, r["controller"], "log.csv"), newline="") as f:
+            log = list(csv.DictReader(f))
+        for tf, ecol, ucol in ((6, "e_window_m", "u_window_peak_V"), (3, "e_window_at_3s_m", "u_window_at_3s_V"),
+                               (4.5, "e_window_at_4.5s_m", "u_window_at_4.5s_V")):
+            win = [x for x in log if tf - 2 - 1e-9 <= float(x["t_s"]) < tf - 1e-9]
+            e = max(norm(x) for x in win)
+            u = max(max(abs(float(x["u_a1_V"])), abs(float(x["u_a2_V"]))) for x in win)
+            check(float(r[ecol]) == e, f"{r['controller']}: {ecol} {r[ecol]} == max |e| from log.csv {e}")
+            check(float(r[ucol]) == u, f"{r['controller']}: {ucol} {r[ucol]} == max |u_a| from log.csv {u}")
+        norms = [norm(x) for x in log]
+        if norms[-1] <= 46:
+            i = len(norms) - 1
+            while i > 0 and norms[i - 1] <= 46:
+                i -= 1
+            check(float(r["settle_time_s"]) == float(log[i]["t_s"]), f"{r['controller']}: settle time")
+        else:
+            check(r["settle_time_s"] == "", f"{r['controller']}: never settled: empty settle_time_s")
 
 
 def check_merge_rejects(a):

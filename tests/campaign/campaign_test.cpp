@@ -7,8 +7,11 @@
 #include <cstdio>
 #include <fstream>
 
+#include "firmware/control/tracking_controller.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/online_metrics.hpp"
+#include "sim/rng.hpp"
+#include "tools/campaign/quantile_sketch.hpp"
 
 namespace wmr::campaign {
 namespace {
@@ -145,6 +148,130 @@ TEST(CampaignRunsCsv, EmptyFieldIsANonFiniteMetricAndNanTextIsAnError) {
     err.clear();
     (void)summary_json(m, head + "0,sofbc," + bad + ",0.25,1,2,3,0,4,0,0,0,1\n", err);
     EXPECT_EQ(err, "runs.csv:2: bad number") << bad;
+  }
+}
+
+// Percentiles: exact (numpy's rule) up to kExactValues values, then a log-bucketed sketch within the
+// relative accuracy of the exact percentile, in memory that does not grow with the count; merging two
+// sketches equals one sketch fed both streams.
+TEST(QuantileSketch, ExactWhileSmallThenBoundedAndAccurate) {
+  QuantileSketch q;
+  std::vector<double> v = {5.0, 1.0, 4.0, 2.0, 3.0};
+  for (const double x : v) q.add(x);
+  q.add(std::nan(""));
+  std::sort(v.begin(), v.end());
+  EXPECT_TRUE(q.exact());
+  for (const double p : {5.0, 50.0, 95.0}) EXPECT_EQ(q.percentile(p), percentile(v, p)) << p;
+  EXPECT_EQ(q.non_finite(), 1U);
+  EXPECT_EQ(q.max(), 5.0);
+
+  sim::Rng rng(7);
+  QuantileSketch big, a, b;
+  std::vector<double> all;
+  std::size_t mem_at_1e4 = 0;
+  for (int i = 0; i < 200000; ++i) {
+    const double x = std::exp(rng.normal(2.0)) * 1e-3;  // log-normal over decades, as e_f or u_peak
+    all.push_back(x);
+    big.add(x);
+    (i % 2 == 0 ? a : b).add(x);
+    if (i == 10000) mem_at_1e4 = big.memory_bytes();
+  }
+  EXPECT_FALSE(big.exact());
+  std::sort(all.begin(), all.end());
+  for (const double p : {5.0, 50.0, 95.0}) {
+    const double exact = all[static_cast<std::size_t>(std::floor(p / 100.0 * static_cast<double>(all.size() - 1)))];
+    EXPECT_NEAR(big.percentile(p), exact, 1.01 * QuantileSketch::kRelativeAccuracy * exact) << p;
+  }
+  EXPECT_EQ(big.max(), all.back());
+  EXPECT_LT(big.memory_bytes(), 256U * 1024U);           // buckets, not values
+  EXPECT_LT(big.memory_bytes(), 2 * mem_at_1e4 + 4096);  // 20x the values, not 20x the memory
+  a.merge(b);
+  for (const double p : {5.0, 50.0, 95.0}) EXPECT_EQ(a.percentile(p), big.percentile(p)) << p;
+  EXPECT_EQ(a.count(), big.count());
+}
+
+// summary.json's memory does not grow with the rows: 10^5 synthetic rows through SummaryBuilder, its
+// sketches' heap bytes measured directly at 2 10^4 and at 10^5 rows.
+TEST(CampaignSummary, MemoryIsBoundedInTheRowCount) {
+  Manifest m;
+  m.controllers = {"sofbc", "ofbc"};
+  m.runs = 50000;
+  m.selection = "all";
+  m.tol_m = 0.2;
+  m.tol_curve_m = {0.1, 0.2, 0.3};
+  SummaryBuilder b(m);
+  ASSERT_EQ(b.header("run,controller,e_final1_m,e_final2_m,rms_e1_table3_m,rms_e2_table3_m,u_peak_V,"
+                     "saturated_fraction,convergence_time_s,nan,diverged,never_converged,success,e_window_m,"
+                     "u_window_peak_V,settle_time_s,tracks,limit_ok"),
+            "");
+  sim::Rng rng(3);
+  std::size_t at_2e4 = 0;
+  char line[512];
+  for (int i = 0; i < 100000; ++i) {
+    const double e = std::exp(rng.normal(1.0)) * 0.1, u = std::exp(rng.normal(1.0)) * 10.0;
+    std::snprintf(line, sizeof line, "%d,%s,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,0,0,0,%d,%.17g,%.17g,%.17g,%d,1",
+                  i / 2, i % 2 == 0 ? "sofbc" : "ofbc", e, e / 2, e, e, u, rng.uniform(), 100 * rng.uniform(),
+                  e <= 0.2 ? 1 : 0, e, u, 100 * rng.uniform(), e <= 0.2 ? 1 : 0);
+    ASSERT_EQ(b.add(line), "") << i;
+    if (i == 20000) at_2e4 = b.memory_bytes();
+  }
+  std::string err;
+  const std::string js = b.json(err);
+  EXPECT_EQ(err, "");
+  EXPECT_NE(js.find("\"rows\": 100000"), std::string::npos);
+  EXPECT_LT(b.memory_bytes(), 4U * 1024U * 1024U);
+  EXPECT_LT(b.memory_bytes(), at_2e4 + at_2e4 / 2);
+  std::printf("summary sketches: %zu bytes at 2e4 rows, %zu bytes at 1e5 rows\n", at_2e4, b.memory_bytes());
+}
+
+// The reset after a control gap: full forgets theta_hat, observer keeps it and restarts the observer from
+// the next measurement (Section 3.1: y_hat = y), none changes nothing.
+TEST(ControllerReset, FullObserverNone) {
+  control::ControllerConfig cc;
+  cc.kind = control::ControllerKind::kOfbc;
+  const control::Vec4 theta0 = cc.ofbc.adaptive.theta_hat_init;
+  auto run = [&](control::TrackingController& c, double t0) {
+    control::ControlOutput out;
+    control::Measurement meas;
+    for (int k = 0; k < 50; ++k) {
+      meas.y_m = control::Vec2(10.0 + 0.01 * k, 5.0);
+      meas.phi_rad = 0.1;
+      EXPECT_EQ(c.step(t0 + 0.02 * k, 0.02, meas, out), control::StepStatus::kOk);
+    }
+    return out;
+  };
+  control::TrackingController ref(cc);
+  const control::ControlOutput learnt = run(ref, 0.0);
+  ASSERT_NE(learnt.theta_hat, theta0);  // Eq. 18 has moved it
+  control::Measurement jump;
+  jump.y_m = control::Vec2(12.0, 6.0);
+  jump.phi_rad = 0.1;
+  for (const auto policy : {control::ControllerReset::kFull, control::ControllerReset::kObserver,
+                            control::ControllerReset::kNone}) {
+    control::TrackingController c(cc);
+    (void)run(c, 0.0);
+    control::ControlOutput before;
+    control::TrackingController probe = c;
+    ASSERT_EQ(probe.step(1.0, 0.02, jump, before), control::StepStatus::kOk);
+    c.reset(policy);
+    c.reset(policy);  // twice in a row (a gap of several cycles) is the same reset
+    control::ControlOutput out;
+    ASSERT_EQ(c.step(1.0, 0.02, jump, out), control::StepStatus::kOk);
+    switch (policy) {
+      case control::ControllerReset::kFull:
+        EXPECT_EQ(out.theta_hat, theta0);
+        EXPECT_EQ(out.yhat_m, jump.y_m);
+        break;
+      case control::ControllerReset::kObserver:
+        EXPECT_EQ(out.theta_hat, before.theta_hat);
+        EXPECT_EQ(out.yhat_m, jump.y_m);
+        break;
+      case control::ControllerReset::kNone:
+        EXPECT_EQ(out.theta_hat, before.theta_hat);
+        EXPECT_EQ(out.yhat_m, before.yhat_m);
+        EXPECT_NE(out.yhat_m, jump.y_m);
+        break;
+    }
   }
 }
 

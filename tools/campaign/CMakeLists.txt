@@ -1,6 +1,6 @@
 # wmr-campaign (issue 13): perturbed closed-loop runs on all cores, shards and their merge.
 # The spec is the robot configuration (firmware/config, wmr_config: inih) plus [campaign] [perturb] ...
-add_library(wmr_campaign STATIC campaign_spec.cpp campaign.cpp)
+add_library(wmr_campaign STATIC campaign_spec.cpp campaign.cpp quantile_sketch.cpp)
 target_include_directories(wmr_campaign PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(wmr_campaign PUBLIC wmr_sim wmr_config wmr_inih)
 wmr_host_target(wmr_campaign)

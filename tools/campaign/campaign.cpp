@@ -15,6 +15,7 @@
 #include "sim/closed_loop.hpp"
 #include "sim/online_metrics.hpp"
 #include "sim/rng.hpp"
+#include "tools/campaign/quantile_sketch.hpp"
 
 namespace wmr::campaign {
 
@@ -49,6 +50,67 @@ double sample(const Distribution& d, sim::Rng& rng, bool whole) {
   return d.a;
 }
 
+// The verdict's figures, streamed from the rows (sim::RowSink; forwards every row to `next`, the log, when
+// given). |e| is the Euclidean norm of e = h(q) - y_d: the distance of the look-ahead point from the
+// reference. Rows are at t_k = k dt; checkpoint T (one per tf_curve_s value, and T_f) takes the rows with
+// T - window <= t_k < T (T < window: from t = 0). Maxima propagate NaN (a NaN row fails the verdict).
+class VerdictSink final : public sim::RowSink {
+ public:
+  VerdictSink(const CampaignSpec& spec, sim::RowSink* next) : next_(next), window_s_(spec.window_s), tol_m_(spec.tol_m) {
+    for (const double t : spec.tf_curve_s) points_.push_back(Point{t});
+    points_.push_back(Point{spec.tf_s});
+  }
+  void row(const sim::LogRow& r) override {
+    const double e = r.e_m.norm();
+    const double u = r.u_a_V.cwiseAbs().maxCoeff();
+    const bool finite = std::isfinite(e) && r.u_a_V.allFinite();
+    for (Point& p : points_) {
+      if (r.t_s < p.tf_s - 1e-9 && r.t_s >= p.tf_s - window_s_ - 1e-9) {
+        p.e_max_m = max_nan(p.e_max_m, finite ? e : kNaN);
+        p.u_max_V = max_nan(p.u_max_V, finite ? u : kNaN);
+      }
+    }
+    // Settling: the start of the current stretch of rows inside the band.
+    const bool in_band = finite && e <= tol_m_;
+    if (in_band && !in_band_) settle_start_s_ = r.t_s;
+    in_band_ = in_band;
+    if (next_ != nullptr) next_->row(r);
+  }
+  struct Point {
+    double tf_s = 0.0;
+    double e_max_m = 0.0;
+    double u_max_V = 0.0;
+  };
+  [[nodiscard]] const std::vector<Point>& points() const { return points_; }
+  // Time from which |e| <= tol_m holds to the end; NaN when the last row is outside the band.
+  [[nodiscard]] double settle_time_s() const { return in_band_ ? settle_start_s_ : kNaN; }
+
+ private:
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  static double max_nan(double a, double b) { return (std::isnan(a) || std::isnan(b)) ? kNaN : std::max(a, b); }
+  sim::RowSink* next_;
+  double window_s_;
+  double tol_m_;
+  std::vector<Point> points_;
+  bool in_band_ = false;
+  double settle_start_s_ = 0.0;
+};
+
+// A curve column's name: e_window_at_140s_m (the value as %g: 140, 262.5).
+std::string curve_name(const char* what, double tf_s, const char* unit) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%s_at_%gs_%s", what, tf_s, unit);
+  return buf;
+}
+
+std::string format_row(const CampaignSpec& spec, std::uint64_t run, std::size_t controller, const RunDraws& d,
+                       const sim::MetricsAccumulator& acc, const sim::Plant& plant, std::size_t failed,
+                       const VerdictSink& verdict, const std::string& log_dir, std::string& err);
+
+const char* reset_name(control::ControllerReset r) {
+  return r == control::ControllerReset::kFull ? "full" : r == control::ControllerReset::kObserver ? "observer" : "none";
+}
+
 }  // namespace
 
 RunDraws draw_run(const CampaignSpec& spec, std::uint64_t run) {
@@ -72,7 +134,12 @@ std::string runs_csv_header(const CampaignSpec& spec) {
   h +=
       ",noise_seed,rms_e1_table3_m,rms_e2_table3_m,rms_u1_table3_V,rms_u2_table3_V,rms_u_sat1_table3_V,"
       "rms_u_sat2_table3_V,e_max1_m,e_max2_m,e_final1_m,e_final2_m,u_peak_V,saturated_fraction,"
-      "convergence_time_s,failed_steps,nan,diverged,never_converged,success\n";
+      "convergence_time_s,failed_steps,nan,diverged,never_converged,success,e_window_m,u_window_peak_V,"
+      "settle_time_s,tracks,limit_ok";
+  for (const double t : spec.tf_curve_s) {
+    h += ',' + curve_name("e_window", t, "m") + ',' + curve_name("u_window", t, "V");
+  }
+  h += '\n';
   return h;
 }
 
@@ -85,6 +152,7 @@ std::string run_one(const CampaignSpec& spec, std::uint64_t run, std::size_t con
   lo.tf_s = spec.tf_s;
   lo.control_dt_s = spec.control_dt_s;
   lo.perturbation.pose_stale_cycles = spec.robot.supervisor.pose_stale_cycles;
+  lo.perturbation.controller_reset = spec.robot.controller_reset;
   lo.wire_quantisation = spec.wire_quantisation;
   lo.perturbation.loss_seed = d.loss_seed;
   for (std::size_t k = 0; k < spec.perturbations.size(); ++k) {
@@ -113,17 +181,29 @@ std::string run_one(const CampaignSpec& spec, std::uint64_t run, std::size_t con
   sim::MetricsAccumulator acc(lo.control_dt_s, plant.params().u_max_V, 5.0, spec.tol_m);
   std::size_t failed = 0;
   if (log_dir.empty()) {
-    failed = sim::run_closed_loop_streaming(plant, ctrl, lo, acc, nullptr);
-  } else {
+    VerdictSink verdict(spec, nullptr);
+    failed = sim::run_closed_loop_streaming(plant, ctrl, lo, acc, &verdict);
+    return format_row(spec, run, controller, d, acc, plant, failed, verdict, log_dir, err);
+  }
+  {
     std::error_code ec;
     std::filesystem::create_directories(log_dir, ec);
     sim::CsvLogWriter log;
     if (ec || !log.open(log_dir + "/log.csv")) {
       err = "cannot write " + log_dir + "/log.csv";
     }
-    failed = sim::run_closed_loop_streaming(plant, ctrl, lo, acc, &log);
+    VerdictSink verdict(spec, &log);
+    failed = sim::run_closed_loop_streaming(plant, ctrl, lo, acc, &verdict);
     if (err.empty() && !log.close()) err = "cannot write " + log_dir + "/log.csv";
+    return format_row(spec, run, controller, d, acc, plant, failed, verdict, log_dir, err);
   }
+}
+
+namespace {
+
+std::string format_row(const CampaignSpec& spec, std::uint64_t run, std::size_t controller, const RunDraws& d,
+                       const sim::MetricsAccumulator& acc, const sim::Plant& plant, std::size_t failed,
+                       const VerdictSink& verdict, const std::string& log_dir, std::string& err) {
   const sim::Metrics m = acc.finish();
   if (!log_dir.empty() && err.empty() &&
       !sim::write_text_file(log_dir + "/metrics.json", sim::format_metrics_json(m))) {
@@ -134,8 +214,10 @@ std::string run_one(const CampaignSpec& spec, std::uint64_t run, std::size_t con
   const bool nan = x.non_finite || state_nan;
   const bool diverged = nan || !(x.max_error_norm_m <= spec.divergence_m);
   const bool never = !x.converged;
-  const double ef = std::max(m.e_final(0), m.e_final(1));
-  const bool success = !nan && !diverged && ef <= spec.tol_m;
+  const VerdictSink::Point& at_tf = verdict.points().back();
+  const bool tracks = !nan && !diverged && at_tf.e_max_m <= spec.tol_m;
+  const bool limit_ok = at_tf.u_max_V <= spec.command_limit_V;
+  const bool success = tracks && limit_ok;
   const double u_peak = (std::isnan(m.u_peak(0)) || std::isnan(m.u_peak(1))) ? std::numeric_limits<double>::quiet_NaN()
                                                                               : std::max(m.u_peak(0), m.u_peak(1));
 
@@ -155,9 +237,22 @@ std::string run_one(const CampaignSpec& spec, std::uint64_t run, std::size_t con
   row += ',';
   row += std::to_string(failed);
   for (const bool flag : {nan, diverged, never, success}) row += flag ? ",1" : ",0";
+  for (const double v : {at_tf.e_max_m, at_tf.u_max_V, verdict.settle_time_s()}) {
+    row += ',';
+    row += metric(v);
+  }
+  for (const bool flag : {tracks, limit_ok}) row += flag ? ",1" : ",0";
+  for (std::size_t i = 0; i + 1 < verdict.points().size(); ++i) {
+    row += ',';
+    row += metric(verdict.points()[i].e_max_m);
+    row += ',';
+    row += metric(verdict.points()[i].u_max_V);
+  }
   row += '\n';
   return row;
 }
+
+}  // namespace
 
 Manifest manifest_of(const CampaignSpec& spec, const std::string& selection) {
   Manifest m;
@@ -169,6 +264,11 @@ Manifest manifest_of(const CampaignSpec& spec, const std::string& selection) {
   m.tf_s = spec.tf_s;
   for (const auto& c : spec.controllers) m.controllers.push_back(c.name);
   m.selection = selection;
+  m.tol_m = spec.tol_m;
+  m.window_s = spec.window_s;
+  m.command_limit_V = spec.command_limit_V;
+  m.tol_curve_m = spec.tol_curve_m;
+  m.controller_reset = reset_name(spec.robot.controller_reset);
   return m;
 }
 
@@ -186,6 +286,12 @@ std::string format_manifest(const Manifest& m) {
   s += "controllers =";
   for (const auto& c : m.controllers) s += " " + c;
   s += "\nselection = " + m.selection + "\n";
+  s += "tol_m = " + g17(m.tol_m) + "\n";
+  s += "window_s = " + g17(m.window_s) + "\n";
+  s += "command_limit_V = " + g17(m.command_limit_V) + "\n";
+  s += "tol_curve_m =";
+  for (const double t : m.tol_curve_m) s += " " + g17(t);
+  s += "\ncontroller_reset = " + m.controller_reset + "\n";
   return s;
 }
 
@@ -225,18 +331,24 @@ int manifest_handler(void* user, const char* section, const char* name, const ch
     while (in >> c) p->m->controllers.push_back(c);
   } else if (k == "selection") {
     p->m->selection = v;
+  } else if (k == "tol_m" || k == "window_s" || k == "command_limit_V") {
+    double& t = k == "tol_m" ? p->m->tol_m : k == "window_s" ? p->m->window_s : p->m->command_limit_V;
+    if (util::parse_double(v.c_str(), 0.0, 1e9, t) != util::NumberError::kOk) p->err = "bad " + k;
+  } else if (k == "tol_curve_m") {
+    std::istringstream in(v);
+    std::string c;
+    while (in >> c) {
+      double t = 0.0;
+      if (util::parse_double(c.c_str(), 0.0, 1e9, t) != util::NumberError::kOk) p->err = "bad " + k;
+      p->m->tol_curve_m.push_back(t);
+    }
+  } else if (k == "controller_reset") {
+    p->m->controller_reset = v;
   } else {
     p->err = "unknown key " + k;
   }
   return p->err.empty() ? 1 : 0;
 }
-
-// runs.csv parsed back: the columns summary_json needs.
-struct Row {
-  std::string controller;
-  double e_final = 0.0, rms_e = 0.0, u_peak = 0.0, sat = 0.0, conv = 0.0;
-  bool nan = false, diverged = false, never = false, success = false;
-};
 
 std::vector<std::string> split_csv(const std::string& line) {
   std::vector<std::string> f;
@@ -263,28 +375,30 @@ double num(const std::string& s, bool& ok) {
   return v;
 }
 
-struct Stat {
-  std::vector<double> v;
-  std::uint64_t non_finite = 0;
-  void add(double x) {
-    if (std::isfinite(x)) {
-      v.push_back(x);
-    } else {
-      ++non_finite;
-    }
-  }
-};
-
-void write_stat(util::JsonWriter<std::string>& w, const char* key, Stat s) {
-  std::sort(s.v.begin(), s.v.end());
+void write_stat(util::JsonWriter<std::string>& w, const char* key, const QuantileSketch& s) {
   w.begin_object(key);
-  w.unsigned_integer("n", s.v.size());
-  w.unsigned_integer("non_finite", s.non_finite);
-  w.number("p5", percentile(s.v, 5.0));
-  w.number("p50", percentile(s.v, 50.0));
-  w.number("p95", percentile(s.v, 95.0));
-  w.number("max", s.v.empty() ? 0.0 : s.v.back());
+  w.unsigned_integer("n", s.count());
+  w.unsigned_integer("non_finite", s.non_finite());
+  w.number("p5", s.percentile(5.0));
+  w.number("p50", s.percentile(50.0));
+  w.number("p95", s.percentile(95.0));
+  w.number("max", s.max());
   w.end_object();
+}
+
+double max_or_nan(double a, double b) {
+  return (std::isnan(a) || std::isnan(b)) ? std::numeric_limits<double>::quiet_NaN() : std::max(a, b);
+}
+
+void write_rate(util::JsonWriter<std::string>& w, std::uint64_t k, std::uint64_t n) {
+  double lo = 0.0, hi = 1.0;
+  wilson_interval(k, n, lo, hi);
+  w.unsigned_integer("successes", k);
+  w.number("success_rate", n == 0 ? 0.0 : static_cast<double>(k) / static_cast<double>(n));
+  w.begin_array("success_rate_ci95");
+  w.number(nullptr, lo);
+  w.number(nullptr, hi);
+  w.end_array();
 }
 
 }  // namespace
@@ -295,7 +409,7 @@ std::string read_manifest(const std::string& path, Manifest& out) {
   const int rc = ini_parse(path.c_str(), manifest_handler, &p);
   if (rc < 0) return "cannot read " + path;
   if (rc > 0) return path + ":" + std::to_string(rc) + ": " + (p.err.empty() ? "syntax error" : p.err);
-  if (p.fields != 8) return path + ": incomplete manifest";
+  if (p.fields != 13) return path + ": incomplete manifest";
   return {};
 }
 
@@ -324,109 +438,197 @@ double percentile(const std::vector<double>& s, double p) {
   return s[i] + (s[i + 1] - s[i]) * f;
 }
 
-std::string summary_json(const Manifest& m, const std::string& runs_csv, std::string& err) {
-  std::istringstream in(runs_csv);
-  std::string line;
-  std::getline(in, line);
-  const std::vector<std::string> head = split_csv(line);
-  auto col = [&](const char* name) -> long {
-    const auto it = std::find(head.begin(), head.end(), name);
-    return it == head.end() ? -1 : static_cast<long>(it - head.begin());
-  };
-  const long c_ctrl = col("controller"), c_ef1 = col("e_final1_m"), c_ef2 = col("e_final2_m"),
-             c_r1 = col("rms_e1_table3_m"), c_r2 = col("rms_e2_table3_m"), c_up = col("u_peak_V"),
-             c_sat = col("saturated_fraction"), c_conv = col("convergence_time_s"), c_nan = col("nan"),
-             c_div = col("diverged"), c_nev = col("never_converged"), c_suc = col("success");
-  if (std::min({c_ctrl, c_ef1, c_ef2, c_r1, c_r2, c_up, c_sat, c_conv, c_nan, c_div, c_nev, c_suc}) < 0) {
-    err = "runs.csv: missing columns";
-    return {};
-  }
-  std::vector<Row> rows;
-  std::size_t n = 1;
-  while (std::getline(in, line)) {
-    ++n;
-    const auto f = split_csv(line);
-    if (f.size() != head.size()) {
-      err = "runs.csv:" + std::to_string(n) + ": " + std::to_string(f.size()) + " fields, header has " +
-            std::to_string(head.size());
-      return {};
-    }
-    bool ok = true;
-    Row r;
-    r.controller = f[static_cast<std::size_t>(c_ctrl)];
-    auto at = [&](long c) { return num(f[static_cast<std::size_t>(c)], ok); };
-    const double e1 = at(c_ef1), e2 = at(c_ef2), r1 = at(c_r1), r2 = at(c_r2);
-    r.e_final = (std::isnan(e1) || std::isnan(e2)) ? std::numeric_limits<double>::quiet_NaN() : std::max(e1, e2);
-    r.rms_e = (std::isnan(r1) || std::isnan(r2)) ? std::numeric_limits<double>::quiet_NaN() : std::max(r1, r2);
-    r.u_peak = at(c_up);
-    r.sat = at(c_sat);
-    r.conv = at(c_conv);
-    r.nan = at(c_nan) != 0.0;
-    r.diverged = at(c_div) != 0.0;
-    r.never = at(c_nev) != 0.0;
-    r.success = at(c_suc) != 0.0;
-    if (!ok) {
-      err = "runs.csv:" + std::to_string(n) + ": bad number";
-      return {};
-    }
-    rows.push_back(r);
-  }
+struct SummaryBuilder::PerController {
+  std::uint64_t total = 0, ok = 0, nan = 0, div = 0, never = 0, tracks = 0, limit_ok = 0, has_window = 0;
+  QuantileSketch ef, rms, up, sat, conv, ewin, uwin, settle;
+  std::vector<std::uint64_t> tf_ok;   // per tf_curve point
+  std::vector<std::uint64_t> tol_ok;  // per tol_curve point
+};
 
+SummaryBuilder::SummaryBuilder(const Manifest& m) : m_(m) {
+  per_.resize(m.controllers.size());
+  for (auto& p : per_) p.tol_ok.assign(m.tol_curve_m.size(), 0);
+}
+SummaryBuilder::~SummaryBuilder() = default;
+
+std::string SummaryBuilder::header(const std::string& line) {
+  head_ = split_csv(line);
+  auto col = [&](const std::string& name) -> long {
+    const auto it = std::find(head_.begin(), head_.end(), name);
+    return it == head_.end() ? -1 : static_cast<long>(it - head_.begin());
+  };
+  const char* names[] = {"controller", "e_final1_m", "e_final2_m", "rms_e1_table3_m", "rms_e2_table3_m", "u_peak_V",
+                         "saturated_fraction", "convergence_time_s", "nan", "diverged", "never_converged", "success"};
+  cols_.clear();
+  for (const char* n : names) {
+    cols_.push_back(col(n));
+    if (cols_.back() < 0) return "runs.csv: missing columns";
+  }
+  // The windowed verdict's columns (absent in a runs.csv without them: those figures stay empty).
+  for (const char* n : {"e_window_m", "u_window_peak_V", "settle_time_s", "tracks", "limit_ok"}) cols_.push_back(col(n));
+  curve_cols_.clear();
+  tf_points_.clear();
+  for (std::size_t i = 0; i < head_.size(); ++i) {
+    double t = 0.0;
+    char unit[8] = {};
+    if (std::sscanf(head_[i].c_str(), "e_window_at_%lfs_%1s", &t, unit) == 2 && i + 1 < head_.size()) {
+      curve_cols_.push_back(static_cast<long>(i));
+      tf_points_.push_back(t);
+    }
+  }
+  for (auto& p : per_) p.tf_ok.assign(tf_points_.size(), 0);
+  have_header_ = true;
+  return {};
+}
+
+std::string SummaryBuilder::add(const std::string& line) {
+  ++line_no_;
+  if (!have_header_) return "runs.csv: no header";
+  const auto f = split_csv(line);
+  if (f.size() != head_.size()) {
+    return "runs.csv:" + std::to_string(line_no_ + 1) + ": " + std::to_string(f.size()) + " fields, header has " +
+           std::to_string(head_.size());
+  }
+  bool ok = true;
+  auto at = [&](long c) { return c < 0 ? std::numeric_limits<double>::quiet_NaN() : num(f[static_cast<std::size_t>(c)], ok); };
+  const std::string& name = f[static_cast<std::size_t>(cols_[0])];
+  const double e1 = at(cols_[1]), e2 = at(cols_[2]), r1 = at(cols_[3]), r2 = at(cols_[4]);
+  const double up = at(cols_[5]), sat = at(cols_[6]), conv = at(cols_[7]);
+  const bool nan = at(cols_[8]) != 0.0, div = at(cols_[9]) != 0.0, never = at(cols_[10]) != 0.0,
+             success = at(cols_[11]) != 0.0;
+  const double ewin = at(cols_[12]), uwin = at(cols_[13]), settle = at(cols_[14]);
+  const bool tracks = cols_[15] >= 0 && at(cols_[15]) != 0.0, limit_ok = cols_[16] >= 0 && at(cols_[16]) != 0.0;
+  std::vector<double> curve;
+  for (const long c : curve_cols_) {
+    curve.push_back(at(c));
+    curve.push_back(at(c + 1));
+  }
+  if (!ok) return "runs.csv:" + std::to_string(line_no_ + 1) + ": bad number";
+  ++rows_;
+  const auto it = std::find(m_.controllers.begin(), m_.controllers.end(), name);
+  if (it == m_.controllers.end()) return {};  // a row of another controller: not summarised
+  PerController& p = per_[static_cast<std::size_t>(it - m_.controllers.begin())];
+  ++p.total;
+  p.ok += success ? 1 : 0;
+  p.nan += nan ? 1 : 0;
+  p.div += div ? 1 : 0;
+  p.never += never ? 1 : 0;
+  p.tracks += tracks ? 1 : 0;
+  p.limit_ok += limit_ok ? 1 : 0;
+  p.ef.add(max_or_nan(e1, e2));
+  p.rms.add(max_or_nan(r1, r2));
+  p.up.add(up);
+  p.sat.add(sat);
+  if (!never) p.conv.add(conv);
+  if (cols_[12] >= 0) {
+    ++p.has_window;
+    p.ewin.add(ewin);
+    p.uwin.add(uwin);
+    if (std::isfinite(settle)) p.settle.add(settle);
+  }
+  // The curves: the same rule at another T_f (not diverged, window within tol_m and the limit), and at
+  // another tolerance (at T_f).
+  const bool sound = !nan && !div;
+  for (std::size_t i = 0; i < tf_points_.size(); ++i) {
+    p.tf_ok[i] += (sound && curve[2 * i] <= m_.tol_m && curve[2 * i + 1] <= m_.command_limit_V) ? 1 : 0;
+  }
+  for (std::size_t i = 0; i < m_.tol_curve_m.size(); ++i) {
+    p.tol_ok[i] += (sound && ewin <= m_.tol_curve_m[i] && limit_ok) ? 1 : 0;
+  }
+  return {};
+}
+
+std::string SummaryBuilder::json(std::string& err) const {
   std::string s;
   util::JsonWriter<std::string> w(s, "summary.json");
   char crc[16];
-  std::snprintf(crc, sizeof crc, "%08x", m.spec_crc32);
+  std::snprintf(crc, sizeof crc, "%08x", m_.spec_crc32);
   w.begin_object();
   w.string("spec_crc32", crc);
-  std::snprintf(crc, sizeof crc, "%08x", m.robot_fingerprint);
+  std::snprintf(crc, sizeof crc, "%08x", m_.robot_fingerprint);
   w.string("robot_fingerprint", crc);
-  w.unsigned_integer("seed", m.seed);
-  w.unsigned_integer("runs", m.runs);
-  w.string("scenario", m.scenario);
-  w.number("tf_s", m.tf_s);
-  w.string("selection", m.selection);
-  w.unsigned_integer("rows", rows.size());
+  w.unsigned_integer("seed", m_.seed);
+  w.unsigned_integer("runs", m_.runs);
+  w.string("scenario", m_.scenario);
+  w.number("tf_s", m_.tf_s);
+  w.string("selection", m_.selection);
+  w.unsigned_integer("rows", rows_);
+  w.begin_object("verdict");
+  w.string("rule", "not diverged, max |e| over [T_f - window_s, T_f] <= tol_m and max |u_a| there <= command_limit_V");
+  w.number("tol_m", m_.tol_m);
+  w.number("window_s", m_.window_s);
+  w.number("command_limit_V", m_.command_limit_V);
+  w.string("controller_reset", m_.controller_reset.c_str());
+  w.end_object();
   w.begin_object("controllers");
-  for (const std::string& c : m.controllers) {
-    std::uint64_t total = 0, ok = 0, nan = 0, div = 0, never = 0;
-    Stat ef, rms, up, sat, conv;
-    for (const Row& r : rows) {
-      if (r.controller != c) continue;
-      ++total;
-      ok += r.success ? 1 : 0;
-      nan += r.nan ? 1 : 0;
-      div += r.diverged ? 1 : 0;
-      never += r.never ? 1 : 0;
-      ef.add(r.e_final);
-      rms.add(r.rms_e);
-      up.add(r.u_peak);
-      sat.add(r.sat);
-      if (!r.never) conv.add(r.conv);
+  for (std::size_t ci = 0; ci < m_.controllers.size(); ++ci) {
+    const PerController& p = per_[ci];
+    w.begin_object(m_.controllers[ci].c_str());
+    w.unsigned_integer("runs", p.total);
+    write_rate(w, p.ok, p.total);
+    w.unsigned_integer("nan", p.nan);
+    w.unsigned_integer("diverged", p.div);
+    w.unsigned_integer("never_converged", p.never);
+    w.unsigned_integer("tracks", p.tracks);
+    w.unsigned_integer("limit_ok", p.limit_ok);
+    write_stat(w, "e_final_m", p.ef);
+    write_stat(w, "rms_e_table3_m", p.rms);
+    write_stat(w, "u_peak_V", p.up);
+    write_stat(w, "saturated_fraction", p.sat);
+    write_stat(w, "convergence_time_s", p.conv);
+    write_stat(w, "e_window_m", p.ewin);
+    write_stat(w, "u_window_peak_V", p.uwin);
+    write_stat(w, "settle_time_s", p.settle);
+    w.begin_array("success_vs_tf");
+    for (std::size_t i = 0; i < tf_points_.size(); ++i) {
+      w.begin_object(nullptr);
+      w.number("tf_s", tf_points_[i]);
+      write_rate(w, p.tf_ok[i], p.total);
+      w.end_object();
     }
-    double lo = 0.0, hi = 1.0;
-    wilson_interval(ok, total, lo, hi);
-    w.begin_object(c.c_str());
-    w.unsigned_integer("runs", total);
-    w.unsigned_integer("successes", ok);
-    w.number("success_rate", total == 0 ? 0.0 : static_cast<double>(ok) / static_cast<double>(total));
-    w.begin_array("success_rate_ci95");
-    w.number(nullptr, lo);
-    w.number(nullptr, hi);
+    w.begin_object(nullptr);
+    w.number("tf_s", m_.tf_s);
+    write_rate(w, p.ok, p.total);
+    w.end_object();
     w.end_array();
-    w.unsigned_integer("nan", nan);
-    w.unsigned_integer("diverged", div);
-    w.unsigned_integer("never_converged", never);
-    write_stat(w, "e_final_m", ef);
-    write_stat(w, "rms_e_table3_m", rms);
-    write_stat(w, "u_peak_V", up);
-    write_stat(w, "saturated_fraction", sat);
-    write_stat(w, "convergence_time_s", conv);
+    w.begin_array("success_vs_tol");
+    for (std::size_t i = 0; i < m_.tol_curve_m.size(); ++i) {
+      w.begin_object(nullptr);
+      w.number("tol_m", m_.tol_curve_m[i]);
+      write_rate(w, p.tol_ok[i], p.total);
+      w.end_object();
+    }
+    w.end_array();
     w.end_object();
   }
   w.end_object();
   w.finish();
   if (w.misused()) err = "summary.json: writer misuse (nesting too deep)";
   return s;
+}
+
+std::size_t SummaryBuilder::memory_bytes() const {
+  std::size_t b = 0;
+  for (const PerController& p : per_) {
+    for (const QuantileSketch* q : {&p.ef, &p.rms, &p.up, &p.sat, &p.conv, &p.ewin, &p.uwin, &p.settle}) {
+      b += q->memory_bytes();
+    }
+  }
+  return b;
+}
+
+std::string summary_json(const Manifest& m, const std::string& runs_csv, std::string& err) {
+  std::istringstream in(runs_csv);
+  std::string line;
+  std::getline(in, line);
+  SummaryBuilder b(m);
+  err = b.header(line);
+  if (!err.empty()) return {};
+  while (std::getline(in, line)) {
+    err = b.add(line);
+    if (!err.empty()) return {};
+  }
+  return b.json(err);
 }
 
 }  // namespace wmr::campaign

@@ -36,13 +36,46 @@ struct Manifest {
   double tf_s = 0.0;
   std::vector<std::string> controllers;
   std::string selection;         // "all", "shard I/N", "run I"
+  // The verdict (CampaignSpec): what summary.json's success counts and curves use.
+  double tol_m = 0.05;
+  double window_s = 126.0;
+  double command_limit_V = 24.0;
+  std::vector<double> tol_curve_m;
+  std::string controller_reset = "observer";  // [supervisor] controller_reset of the robot configuration
 };
 [[nodiscard]] Manifest manifest_of(const CampaignSpec& spec, const std::string& selection);
 [[nodiscard]] std::string format_manifest(const Manifest& m);
 [[nodiscard]] std::string read_manifest(const std::string& path, Manifest& out);  // "" or an error
 
-// summary.json from runs.csv text (header + rows), so a merged set gives the same bytes as a single run.
-// err receives a parse error (a malformed runs.csv).
+// summary.json, streamed: header(first line of runs.csv), then add(line) for every row in file order, then
+// json(). Memory O(1) in the number of rows (counts and QuantileSketch per figure), so a 10^7-run campaign
+// summarises in the same memory as a 10-run one; fed the same rows in the same order it gives the same
+// bytes (a merged set as a single run). Errors (a malformed runs.csv) as "runs.csv:LINE: ...".
+class SummaryBuilder {
+ public:
+  explicit SummaryBuilder(const Manifest& m);
+  ~SummaryBuilder();
+  SummaryBuilder(const SummaryBuilder&) = delete;
+  SummaryBuilder& operator=(const SummaryBuilder&) = delete;
+  [[nodiscard]] std::string header(const std::string& line);  // without '\n'
+  [[nodiscard]] std::string add(const std::string& line);     // without '\n'
+  [[nodiscard]] std::string json(std::string& err) const;
+  [[nodiscard]] std::size_t memory_bytes() const;  // the sketches' heap bytes
+
+ private:
+  struct PerController;
+  Manifest m_;
+  std::vector<PerController> per_;
+  std::vector<std::string> head_;
+  std::vector<long> cols_;
+  std::vector<long> curve_cols_;
+  std::vector<double> tf_points_;
+  std::uint64_t rows_ = 0;
+  std::size_t line_no_ = 0;
+  bool have_header_ = false;
+};
+
+// summary.json from runs.csv text (header + rows), through SummaryBuilder.
 [[nodiscard]] std::string summary_json(const Manifest& m, const std::string& runs_csv, std::string& err);
 
 // Wilson score interval (95 %, z = 1.959963984540054) for k successes in n trials; n = 0: [0, 1].

@@ -97,7 +97,7 @@ const std::vector<std::string>& plant_keys() {
   static const std::vector<std::string> k = {
       "r_m", "b_m", "d_m", "L_m", "mc_kg", "mw_kg", "Ic_kgm2", "Im_kgm2", "ka1", "ka2", "u_max_V",
       "viscous_friction", "coulomb_friction", "disturbance_amp", "disturbance_omega_radps", "noise_sigma_m",
-      "heading_noise_sigma_rad", "mismatch_pct"};
+      "heading_noise_sigma_rad", "mismatch_pct", "disturbance_phase_rad"};
   return k;
 }
 
@@ -119,7 +119,8 @@ constexpr double kMaxFactor = 1000.0;
 
 const std::vector<std::string>& campaign_keys() {
   static const std::vector<std::string> k = {"runs",  "seed", "scenario", "tf_s", "controllers", "wire_quantisation",
-                                             "tol_m", "divergence_m"};
+                                             "tol_m", "divergence_m", "window_s", "command_limit_V",
+                                             "tf_curve_s", "tol_curve_m"};
   return k;
 }
 const std::vector<std::string>& gains_keys() {
@@ -165,7 +166,7 @@ struct ParseState {
   std::string error;
   int error_line = 0;
   std::set<std::string> seen;  // section + '\0' + key
-  bool have_runs = false, have_controllers = false, have_scenario = false, have_tf = false;
+  bool have_runs = false, have_controllers = false, have_scenario = false, have_tf = false, have_limit = false;
   int controllers_line = 0;
   bool pose_set[3] = {false, false, false};
   // [plant] by the rules every host program uses (sim/robot_config_host): its keys, the pose ranges, the
@@ -230,6 +231,28 @@ std::string handle(ParseState& st, const std::string& section, const std::string
       return number(key, value, 1e-9, 1e4, s.tol_m);
     } else if (key == "divergence_m") {
       return number(key, value, 1e-3, 1e9, s.divergence_m);
+    } else if (key == "window_s") {
+      return number(key, value, 0.02, 1e5, s.window_s);
+    } else if (key == "command_limit_V") {
+      st.have_limit = true;
+      return number(key, value, 1e-3, 1e4, s.command_limit_V);
+    } else if (key == "tf_curve_s" || key == "tol_curve_m") {
+      std::vector<double>& list = key == "tf_curve_s" ? s.tf_curve_s : s.tol_curve_m;
+      std::string item;
+      for (std::size_t i = 0; i <= value.size(); ++i) {
+        if (i == value.size() || value[i] == ',') {
+          double v = 0.0;
+          const std::string e = key == "tf_curve_s" ? number(key, trim(item), 0.02, 1e5, v)
+                                                    : number(key, trim(item), 1e-9, 1e4, v);
+          if (!e.empty()) return e;
+          if (!list.empty() && !(v > list.back())) return key + ": values must increase";
+          if (list.size() >= kMaxCurvePoints) return key + ": more than " + std::to_string(kMaxCurvePoints) + " values";
+          list.push_back(v);
+          item.clear();
+        } else {
+          item += value[i];
+        }
+      }
     } else if (key == "wire_quantisation") {
       if (!sim::parse_bool(value, s.wire_quantisation)) return "bad boolean for wire_quantisation: '" + value + "'";
     } else if (key == "controllers") {
@@ -465,11 +488,13 @@ std::string load_campaign_spec(const std::string& path, CampaignSpec& out) {
   if (!st.have_controllers) st.controller_names.push_back(base.kind == control::ControllerKind::kSofbc ? "sofbc" : "ofbc");
   if (!st.have_tf) out.tf_s = out.robot.duration_s > 0.0 ? out.robot.duration_s : out.scenario.default_tf_s;
   if (out.tf_s < out.control_dt_s) return at(0, "tf_s is shorter than one control period");
+  if (!out.tf_curve_s.empty() && out.tf_curve_s.back() > out.tf_s) return at(0, "tf_curve_s goes beyond tf_s");
   // The plant's geometry defaults to the controller's ([robot]), euler's step to the control period; the
   // initial pose to the scenario's.
   st.host.robot = out.robot;
   st.host.finalize();
   out.plant = st.host.plant;
+  if (!st.have_limit) out.command_limit_V = out.plant.params.u_max_V;
   out.initial_pose = out.scenario.initial_pose;
   for (int i = 0; i < 3; ++i) {
     if (st.pose_set[i]) out.initial_pose(i) = st.host.initial_pose(i);
@@ -556,6 +581,7 @@ double plant_value(const sim::SimConfig& c, const std::string& key) {
   if (key == "coulomb_friction") return p.coulomb_friction;
   if (key == "disturbance_amp") return p.disturbance_amp;
   if (key == "disturbance_omega_radps") return p.disturbance_omega_radps;
+  if (key == "disturbance_phase_rad") return p.disturbance_phase_rad;
   if (key == "noise_sigma_m") return p.noise_sigma_m;
   if (key == "heading_noise_sigma_rad") return p.heading_noise_sigma_rad;
   if (key == "mismatch_pct") return c.mismatch_pct;

@@ -10,7 +10,9 @@
 //               tf_s = S (default: [loop] duration_s), controllers = NAME[, NAME...] (sofbc, ofbc: the
 //               [controller] gains with that kind; or a [gains.NAME] section; default: [controller] kind),
 //               wire_quantisation = on|off, tol_m (0.05: convergence / success tolerance),
-//               divergence_m (200: |e| above it is "diverged")
+//               divergence_m (200: |e| above it is "diverged"), window_s (126: the final window of the
+//               verdict), command_limit_V (default [plant] u_max_V), tf_curve_s = T, T, ... (<= tf_s) and
+//               tol_curve_m = E, E, ... (increasing): the verdict's curves in summary.json
 //   [plant]     the keys of sim/config.hpp (sim/paper_defaults.cfg): the plant's nominal values
 //   [gains.NAME] kind = sofbc|ofbc (required), nu, command_limit_V, k1, k2, lambda, kd, eps_t
 //   [perturb]   one perturbation per line: KEY = DIST, DIST one of
@@ -37,6 +39,8 @@
 #include "sim/scenario.hpp"
 
 namespace wmr::campaign {
+
+inline constexpr std::size_t kMaxCurvePoints = 32;
 
 enum class DistKind : std::uint8_t { kConstant, kUniform, kNormal };
 
@@ -86,6 +90,12 @@ struct CampaignSpec {
   bool wire_quantisation = false;
   double tol_m = 0.05;
   double divergence_m = 200.0;
+  // The verdict (tools/campaign/README.md "Success"): max |e| over the final window [T_f - window_s, T_f]
+  // <= tol_m and max |u_a| over that window <= command_limit_V (default: the nominal plant's u_max_V).
+  double window_s = 126.0;  // one period of the paper's disturbance, 2 pi / 0.05 rad/s = 125.7 s
+  double command_limit_V = 0.0;
+  std::vector<double> tf_curve_s;   // the verdict also at these T_f (<= tf_s), for success-vs-T_f
+  std::vector<double> tol_curve_m;  // and at these tolerances (at tf_s), for success-vs-tolerance
   sim::SimConfig plant{};  // nominal plant ([plant] over the paper's defaults)
   sim::Vec3 initial_pose = sim::Vec3::Zero();  // scenario's, or [plant] x0_m y0_m phi0_rad
   config::RobotConfig robot{};  // the robot sections over RobotConfig::paper(scenario)

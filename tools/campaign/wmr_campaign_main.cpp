@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <mutex>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -43,15 +45,6 @@ void usage(std::FILE* f) {
 
 bool write_file(const std::string& path, const std::string& text) { return sim::write_text_file(path, text); }
 
-bool read_file(const std::string& path, std::string& out) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return false;
-  std::stringstream ss;
-  ss << f.rdbuf();
-  out = ss.str();
-  return !f.bad();
-}
-
 // Shortest of %.15g..%.17g that reads back exactly.
 std::string g(double x) {
   char buf[40];
@@ -70,20 +63,65 @@ std::string fmt_eta(double s) {
   return buf;
 }
 
-int write_outputs(const std::string& out, const campaign::Manifest& m, const std::string& csv) {
-  std::string err;
-  const std::string summary = campaign::summary_json(m, csv, err);
-  if (!err.empty()) {
-    std::fprintf(stderr, "wmr-campaign: %s\n", err.c_str());
-    return 1;
+// runs.csv written as the rows come (in output order) into OUT/runs.csv.tmp, summary.json accumulated from
+// the same lines (campaign::SummaryBuilder): nothing grows with the run count. finish() writes summary.json
+// and shard.ini and renames runs.csv into place; a failure leaves no runs.csv.
+class RowStream {
+ public:
+  RowStream(const std::string& out, const campaign::Manifest& m) : out_(out), m_(m), summary_(m) {}
+  ~RowStream() {
+    if (f_ != nullptr) {
+      std::fclose(f_);
+      std::remove((out_ + "/runs.csv.tmp").c_str());
+    }
   }
-  if (!write_file(out + "/runs.csv", csv) || !write_file(out + "/summary.json", summary) ||
-      !write_file(out + "/shard.ini", campaign::format_manifest(m))) {
-    std::fprintf(stderr, "wmr-campaign: cannot write into %s\n", out.c_str());
-    return 1;
+  bool open(const std::string& header_line) {  // without '\n'
+    f_ = std::fopen((out_ + "/runs.csv.tmp").c_str(), "wb");
+    if (f_ == nullptr) return fail("cannot write into " + out_);
+    std::setvbuf(f_, nullptr, _IOFBF, std::size_t{1} << 20);
+    const std::string e = summary_.header(header_line);
+    if (!e.empty()) return fail(e);
+    return put(header_line);
   }
-  return 0;
-}
+  bool add(const std::string& line) {  // without '\n'
+    const std::string e = summary_.add(line);
+    if (!e.empty()) return fail(e);
+    return put(line);
+  }
+  bool finish() {
+    if (!err_.empty()) return false;
+    std::string e;
+    const std::string summary = summary_.json(e);
+    if (!e.empty()) return fail(e);
+    const bool closed = std::fclose(f_) == 0;
+    f_ = nullptr;
+    if (!closed || std::rename((out_ + "/runs.csv.tmp").c_str(), (out_ + "/runs.csv").c_str()) != 0 ||
+        !write_file(out_ + "/summary.json", summary) || !write_file(out_ + "/shard.ini", campaign::format_manifest(m_))) {
+      std::remove((out_ + "/runs.csv.tmp").c_str());
+      return fail("cannot write into " + out_);
+    }
+    return true;
+  }
+  [[nodiscard]] const std::string& error() const { return err_; }
+  [[nodiscard]] std::size_t summary_bytes() const { return summary_.memory_bytes(); }
+
+ private:
+  bool put(const std::string& line) {
+    if (std::fwrite(line.data(), 1, line.size(), f_) != line.size() || std::fputc('\n', f_) == EOF) {
+      return fail("cannot write into " + out_);
+    }
+    return true;
+  }
+  bool fail(const std::string& e) {
+    if (err_.empty()) err_ = e;
+    return false;
+  }
+  std::string out_;
+  campaign::Manifest m_;
+  campaign::SummaryBuilder summary_;
+  std::FILE* f_ = nullptr;
+  std::string err_;
+};
 
 bool make_dir(const std::string& out) {
   std::error_code ec;
@@ -119,12 +157,7 @@ int merge(int argc, char** argv) {
   std::string header;
   unsigned long long n_shards = 0;
   std::vector<bool> shard_seen;
-  struct Key {
-    unsigned long long run;
-    std::size_t ctrl;
-    bool operator<(const Key& o) const { return run != o.run ? run < o.run : ctrl < o.ctrl; }
-  };
-  std::map<Key, std::string> rows;
+  std::vector<std::string> shard_dir;  // by shard index
   for (std::size_t d = 0; d < dirs.size(); ++d) {
     campaign::Manifest m;
     std::string err = campaign::read_manifest(dirs[d] + "/shard.ini", m);
@@ -145,6 +178,7 @@ int merge(int argc, char** argv) {
       first = m;
       n_shards = sn;
       shard_seen.assign(sn, false);
+      shard_dir.assign(sn, std::string());
     } else if (m.spec_crc32 != first.spec_crc32 || m.robot_fingerprint != first.robot_fingerprint || m.seed != first.seed || m.runs != first.runs ||
                m.controllers != first.controllers || m.scenario != first.scenario || m.tf_s != first.tf_s ||
                sn != n_shards) {
@@ -158,41 +192,7 @@ int merge(int argc, char** argv) {
       return 1;
     }
     shard_seen[si] = true;
-    std::string csv;
-    if (!read_file(dirs[d] + "/runs.csv", csv)) {
-      std::fprintf(stderr, "wmr-campaign merge: cannot read %s/runs.csv\n", dirs[d].c_str());
-      return 1;
-    }
-    std::istringstream in(csv);
-    std::string line;
-    std::getline(in, line);
-    if (d == 0) {
-      header = line;
-    } else if (line != header) {
-      std::fprintf(stderr, "wmr-campaign merge: %s/runs.csv has another header\n", dirs[d].c_str());
-      return 1;
-    }
-    std::size_t ln = 1;
-    while (std::getline(in, line)) {
-      ++ln;
-      const auto c1 = line.find(',');
-      const auto c2 = c1 == std::string::npos ? c1 : line.find(',', c1 + 1);
-      unsigned long long run = 0;
-      const std::string run_text = c1 == std::string::npos ? std::string() : line.substr(0, c1);
-      const std::string ctrl = c2 == std::string::npos ? std::string() : line.substr(c1 + 1, c2 - c1 - 1);
-      const auto ci = std::find(first.controllers.begin(), first.controllers.end(), ctrl);
-      if (util::parse_uint(run_text.c_str(), 0, first.runs - 1, run) != util::NumberError::kOk ||
-          ci == first.controllers.end() || run % n_shards != si) {
-        std::fprintf(stderr, "wmr-campaign merge: %s/runs.csv:%zu: not a row of this shard\n", dirs[d].c_str(), ln);
-        return 1;
-      }
-      const Key k{run, static_cast<std::size_t>(ci - first.controllers.begin())};
-      if (!rows.emplace(k, line).second) {
-        std::fprintf(stderr, "wmr-campaign merge: %s/runs.csv:%zu: run %llu %s twice\n", dirs[d].c_str(), ln, run,
-                     ctrl.c_str());
-        return 1;
-      }
-    }
+    shard_dir[si] = dirs[d];
   }
   for (unsigned long long i = 0; i < n_shards; ++i) {
     if (!shard_seen[i]) {
@@ -200,16 +200,69 @@ int merge(int argc, char** argv) {
       return 1;
     }
   }
-  if (rows.size() != first.runs * first.controllers.size()) {
-    std::fprintf(stderr, "wmr-campaign merge: %zu rows, the campaign has %llu (runs x controllers)\n", rows.size(),
-                 static_cast<unsigned long long>(first.runs * first.controllers.size()));
-    return 1;
+  // Every shard's rows are in run order, then controller (spec order); run r lives in shard r % N. So the
+  // merged file is read off the shards in turn, one line at a time (memory O(shards), not O(rows)).
+  std::vector<std::ifstream> in(n_shards);
+  std::vector<std::size_t> line_no(n_shards, 1);
+  for (unsigned long long i = 0; i < n_shards; ++i) {
+    in[i].open(shard_dir[i] + "/runs.csv", std::ios::binary);
+    std::string line;
+    if (!in[i] || !std::getline(in[i], line)) {
+      std::fprintf(stderr, "wmr-campaign merge: cannot read %s/runs.csv\n", shard_dir[i].c_str());
+      return 1;
+    }
+    if (i == 0) {
+      header = line;
+    } else if (line != header) {
+      std::fprintf(stderr, "wmr-campaign merge: %s/runs.csv has another header\n", shard_dir[i].c_str());
+      return 1;
+    }
   }
-  std::string csv = header + "\n";
-  for (const auto& [k, line] : rows) csv += line + "\n";
   first.selection = "all";
   if (!make_dir(out)) return 1;
-  return write_outputs(out, first, csv);
+  RowStream rs(out, first);
+  if (!rs.open(header)) {
+    std::fprintf(stderr, "wmr-campaign merge: %s\n", rs.error().c_str());
+    return 1;
+  }
+  std::string line;
+  for (unsigned long long r = 0; r < first.runs; ++r) {
+    const unsigned long long si = r % n_shards;
+    for (std::size_t c = 0; c < first.controllers.size(); ++c) {
+      const std::string where = shard_dir[si] + "/runs.csv:" + std::to_string(line_no[si] + 1);
+      if (!std::getline(in[si], line)) {
+        std::fprintf(stderr, "wmr-campaign merge: %s: run %llu %s is missing\n", where.c_str(), r,
+                     first.controllers[c].c_str());
+        return 1;
+      }
+      ++line_no[si];
+      const auto c1 = line.find(',');
+      const auto c2 = c1 == std::string::npos ? c1 : line.find(',', c1 + 1);
+      const std::string run_text = c1 == std::string::npos ? std::string() : line.substr(0, c1);
+      const std::string ctrl = c2 == std::string::npos ? std::string() : line.substr(c1 + 1, c2 - c1 - 1);
+      if (run_text != std::to_string(r) || ctrl != first.controllers[c]) {
+        std::fprintf(stderr, "wmr-campaign merge: %s: expected run %llu %s (a missing, repeated or foreign row)\n",
+                     where.c_str(), r, first.controllers[c].c_str());
+        return 1;
+      }
+      if (!rs.add(line)) {
+        std::fprintf(stderr, "wmr-campaign merge: %s\n", rs.error().c_str());
+        return 1;
+      }
+    }
+  }
+  for (unsigned long long i = 0; i < n_shards; ++i) {
+    if (std::getline(in[i], line)) {
+      std::fprintf(stderr, "wmr-campaign merge: %s/runs.csv:%zu: a row beyond the campaign's\n", shard_dir[i].c_str(),
+                   line_no[i] + 1);
+      return 1;
+    }
+  }
+  if (!rs.finish()) {
+    std::fprintf(stderr, "wmr-campaign merge: %s\n", rs.error().c_str());
+    return 1;
+  }
+  return 0;
 }
 
 }  // namespace
@@ -298,8 +351,15 @@ int main(int argc, char** argv) {
                 spec_path.c_str(), spec.crc32, spec.fingerprint, static_cast<unsigned long long>(spec.runs),
                 static_cast<unsigned long long>(spec.seed), spec.scenario.name.c_str(), g(spec.tf_s).c_str());
     for (const auto& c : spec.controllers) std::printf(" %s", c.name.c_str());
-    std::printf("\nwire_quantisation = %s\ntol_m = %s\ndivergence_m = %s\n",
-                spec.wire_quantisation ? "on" : "off", g(spec.tol_m).c_str(), g(spec.divergence_m).c_str());
+    std::printf("\nwire_quantisation = %s\ntol_m = %s\ndivergence_m = %s\nwindow_s = %s\ncommand_limit_V = %s\n",
+                spec.wire_quantisation ? "on" : "off", g(spec.tol_m).c_str(), g(spec.divergence_m).c_str(),
+                g(spec.window_s).c_str(), g(spec.command_limit_V).c_str());
+    for (const auto* list : {&spec.tf_curve_s, &spec.tol_curve_m}) {
+      if (list->empty()) continue;
+      std::printf("%s = ", list == &spec.tf_curve_s ? "tf_curve_s" : "tol_curve_m");
+      for (std::size_t i = 0; i < list->size(); ++i) std::printf("%s%s", i == 0 ? "" : ", ", g((*list)[i]).c_str());
+      std::printf("\n");
+    }
     for (const auto& c : spec.controllers) {
       if (c.name == "sofbc" || c.name == "ofbc") continue;  // [controller]'s gains with that kind
       const control::ControllerConfig& cc = c.config;
@@ -316,7 +376,7 @@ int main(int argc, char** argv) {
     std::printf("\n[plant]   # the nominal plant truth\n");
     for (const char* k : {"r_m", "b_m", "d_m", "L_m", "mc_kg", "mw_kg", "Ic_kgm2", "Im_kgm2", "ka1", "ka2", "u_max_V",
                           "viscous_friction", "coulomb_friction", "disturbance_amp", "disturbance_omega_radps",
-                          "noise_sigma_m", "heading_noise_sigma_rad", "mismatch_pct"}) {
+                          "noise_sigma_m", "heading_noise_sigma_rad", "mismatch_pct", "disturbance_phase_rad"}) {
       std::printf("%s = %s\n", k, g(campaign::plant_value(spec.plant, k)).c_str());
     }
     const sim::PlantOptions& po = spec.plant.options;
@@ -371,26 +431,61 @@ int main(int argc, char** argv) {
   }
   if (!make_dir(out)) return 1;
 
-  // Tasks (run, controller) in output order: run index, then controller.
-  std::vector<unsigned long long> runs;
-  if (have_run) {
-    runs.push_back(run_i);
-  } else {
-    for (unsigned long long r = shard_i; r < spec.runs; r += shard_n) runs.push_back(r);
+  // Tasks (run, controller) in output order: run index, then controller. Task t is run
+  // first_run + (t / controllers) * stride; rows are written in task order as they finish (a finished
+  // row waits in `pending` until the ones before it are written; a worker more than kMaxAhead tasks ahead
+  // of the writer waits), so memory does not grow with the run count.
+  const unsigned long long first_run = have_run ? run_i : shard_i;
+  const unsigned long long stride = have_run ? 1 : shard_n;
+  const unsigned long long n_runs = have_run ? 1 : (spec.runs > shard_i ? (spec.runs - shard_i + shard_n - 1) / shard_n : 0);
+  const std::size_t n_tasks = static_cast<std::size_t>(n_runs) * ctrls.size();
+  const std::string selection = have_run ? "run " + std::to_string(run_i)
+                                : have_shard ? "shard " + std::to_string(shard_i) + "/" + std::to_string(shard_n)
+                                             : std::string("all");
+  campaign::Manifest m = campaign::manifest_of(spec, selection);
+  if (!only_controller.empty()) m.controllers = {only_controller};
+  RowStream rs(out, m);
+  std::string header = campaign::runs_csv_header(spec);
+  header.pop_back();
+  if (!rs.open(header)) {
+    std::fprintf(stderr, "wmr-campaign: %s\n", rs.error().c_str());
+    return 1;
   }
-  const std::size_t n_tasks = runs.size() * ctrls.size();
-  std::vector<std::string> rows(n_tasks);
-  std::vector<std::string> errors(n_tasks);
+  constexpr std::size_t kMaxAhead = 4096;
+  std::mutex mu;
+  std::condition_variable cv;
+  std::map<std::size_t, std::string> pending;
+  std::size_t written = 0;
+  std::string first_error;
   std::atomic<std::size_t> next{0};
   std::atomic<std::size_t> done{0};
   auto worker = [&]() {
     for (;;) {
       const std::size_t t = next.fetch_add(1);
       if (t >= n_tasks) return;
-      const unsigned long long r = runs[t / ctrls.size()];
+      {
+        std::unique_lock<std::mutex> lk(mu);
+        cv.wait(lk, [&] { return t < written + kMaxAhead || !first_error.empty(); });
+        if (!first_error.empty()) return;
+      }
+      const unsigned long long r = first_run + (t / ctrls.size()) * stride;
       const std::size_t c = ctrls[t % ctrls.size()];
       const std::string log_dir = have_run ? out + "/" + spec.controllers[c].name : std::string();
-      rows[t] = campaign::run_one(spec, r, c, log_dir, errors[t]);
+      std::string run_err;
+      std::string row = campaign::run_one(spec, r, c, log_dir, run_err);
+      {
+        std::lock_guard<std::mutex> lk(mu);
+        if (!run_err.empty() && first_error.empty()) first_error = run_err;
+        pending.emplace(t, std::move(row));
+        while (first_error.empty() && !pending.empty() && pending.begin()->first == written) {
+          std::string& line = pending.begin()->second;
+          line.pop_back();  // the '\n'
+          if (!rs.add(line)) first_error = rs.error();
+          pending.erase(pending.begin());
+          ++written;
+        }
+      }
+      cv.notify_all();
       done.fetch_add(1);
     }
   };
@@ -400,6 +495,10 @@ int main(int argc, char** argv) {
   for (unsigned k = 0; k < n_threads; ++k) pool.emplace_back(worker);
   if (progress) {
     while (done.load() < n_tasks) {
+      {
+        std::lock_guard<std::mutex> lk(mu);
+        if (!first_error.empty()) break;
+      }
       std::this_thread::sleep_for(std::chrono::milliseconds(500));
       const std::size_t d = done.load();
       const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -411,23 +510,16 @@ int main(int argc, char** argv) {
   for (auto& th : pool) th.join();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (progress) std::fprintf(stderr, "\n");
-  for (const std::string& e : errors) {
-    if (!e.empty()) {
-      std::fprintf(stderr, "wmr-campaign: %s\n", e.c_str());
-      return 1;
-    }
+  if (!first_error.empty()) {
+    std::fprintf(stderr, "wmr-campaign: %s\n", first_error.c_str());
+    return 1;
   }
-  std::string csv = campaign::runs_csv_header(spec);
-  for (const std::string& r : rows) csv += r;
-  const std::string selection = have_run ? "run " + std::to_string(run_i)
-                                : have_shard ? "shard " + std::to_string(shard_i) + "/" + std::to_string(shard_n)
-                                             : std::string("all");
-  campaign::Manifest m = campaign::manifest_of(spec, selection);
-  if (!only_controller.empty()) m.controllers = {only_controller};
-  const int rc = write_outputs(out, m, csv);
-  if (rc != 0) return rc;
-  std::fprintf(stderr, "wmr-campaign: %zu runs (%zu x %zu controllers) in %.2f s on %u threads: %.2f runs/s -> %s\n",
-               n_tasks, runs.size(), ctrls.size(), wall, n_threads, wall > 0 ? static_cast<double>(n_tasks) / wall : 0.0,
+  if (!rs.finish()) {
+    std::fprintf(stderr, "wmr-campaign: %s\n", rs.error().c_str());
+    return 1;
+  }
+  std::fprintf(stderr, "wmr-campaign: %zu runs (%llu x %zu controllers) in %.2f s on %u threads: %.2f runs/s -> %s\n",
+               n_tasks, n_runs, ctrls.size(), wall, n_threads, wall > 0 ? static_cast<double>(n_tasks) / wall : 0.0,
                out.c_str());
   if (plots && have_run) {
     for (const std::size_t c : ctrls) {
