@@ -38,3 +38,13 @@ if(WMR_BUILD_TESTS AND TARGET wmr-campaign AND TARGET wmr-sim)
             --campaign $<TARGET_FILE:wmr-campaign>)
   set_tests_properties(bench_campaign_throughput PROPERTIES LABELS bench TIMEOUT 900)
 endif()
+# The engine against a reference build tree (cmake -DWMR_REFERENCE_BUILD=/path/to/old/build/release):
+# wmr-sim's logs byte-identical for s1, s2 and ofbc (fails otherwise) and the speed ratios printed
+# (bench/engine_ratio.py; timing never fails it). Not added without a reference build.
+set(WMR_REFERENCE_BUILD "" CACHE PATH "a build tree of an earlier commit, for bench_engine_ratio")
+if(WMR_BUILD_TESTS AND WMR_REFERENCE_BUILD AND TARGET wmr-sim)
+  add_test(NAME bench_engine_ratio
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/engine_ratio.py --old ${WMR_REFERENCE_BUILD} --new ${CMAKE_BINARY_DIR}
+            --work ${CMAKE_CURRENT_BINARY_DIR}/engine_ratio --repeat 3)
+  set_tests_properties(bench_engine_ratio PROPERTIES LABELS bench SKIP_RETURN_CODE 77 TIMEOUT 900)
+endif()

@@ -3,6 +3,7 @@
 #include "firmware/runtime/pose_wire.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -159,10 +160,14 @@ Metrics compute_metrics(const std::vector<LogRow>& rows, double dt_s, double u_m
 
 namespace {
 
-void append(std::string& s, double x) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", x);  // round-trips every double: logs compare bit for bit
-  s += buf;
+// One number as printf's %.17g writes it (std::to_chars with a precision is specified as printf with the
+// matching conversion, "C" locale: the same bytes, nan/inf included), without printf's format parsing and
+// locale machinery. 17 significant digits round-trip every double: logs compare bit for bit.
+constexpr int kLogDigits = 17;
+constexpr std::size_t kMaxNumberChars = 32;  // -d.dddddddddddddddde-308
+
+char* put_number(char* p, double x) {
+  return std::to_chars(p, p + kMaxNumberChars, x, std::chars_format::general, kLogDigits).ptr;
 }
 
 }  // namespace
@@ -180,12 +185,16 @@ void append_log_csv_row(std::string& s, const LogRow& r) {
                          r.u_as_V(0),    r.u_as_V(1),   r.theta_hat(0),  r.theta_hat(1),  r.theta_hat(2),
                          r.theta_hat(3), r.rho_hat,     r.yhat_m(0),     r.yhat_m(1),     r.yhat_dot_mps(0),
                          r.yhat_dot_mps(1)};
-  for (double v : vals) {
-    append(s, v);
-    s += ',';
+  constexpr std::size_t kValues = sizeof vals / sizeof vals[0];
+  char line[kValues * (kMaxNumberChars + 1) + 8];
+  char* p = line;
+  for (const double v : vals) {
+    p = put_number(p, v);
+    *p++ = ',';
   }
-  s += std::to_string(static_cast<int>(r.status));
-  s += '\n';
+  p = std::to_chars(p, line + sizeof line, static_cast<int>(r.status)).ptr;
+  *p++ = '\n';
+  s.append(line, static_cast<std::size_t>(p - line));
 }
 
 std::string format_log_csv(const std::vector<LogRow>& rows) {

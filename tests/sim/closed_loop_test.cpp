@@ -5,6 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <random>
 #include <numbers>
 
 #include "sim/scenario.hpp"
@@ -30,6 +34,53 @@ TEST(ClosedLoop, SameSeedIdenticalLogBytes) {  // determinism: a run is a functi
   const std::string b = format_log_csv(run("s1", 7, 20.0).rows);
   EXPECT_EQ(a, b);
   EXPECT_NE(a, format_log_csv(run("s1", 8, 20.0).rows));  // and the seed matters
+}
+
+// log.csv's numbers are formatted without printf (std::to_chars) but must be printf's %.17g byte for
+// byte: every value class (random bit patterns: normals, subnormals, huge, tiny), signed zeros, NaN, inf.
+TEST(ClosedLoop, LogNumbersArePrintfG17) {
+  std::mt19937_64 gen(12345);
+  const double specials[] = {0.0, -0.0, 1.0, -1.0, 0.1, 1e-320, -4.9e-324, 1.7976931348623157e308, 1e16, 123456789012345678.0,
+                             std::numeric_limits<double>::quiet_NaN(), -std::numeric_limits<double>::quiet_NaN(),
+                             std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+  for (int i = 0; i < 20000; ++i) {
+    LogRow r;
+    double v[26];
+    for (int j = 0; j < 26; ++j) {
+      if (i < 14) {
+        v[j] = specials[(i + j) % 14];
+      } else if (j % 2 == 0) {
+        const std::uint64_t bits = gen();
+        std::memcpy(&v[j], &bits, sizeof bits);  // any bit pattern
+      } else {
+        v[j] = std::ldexp(static_cast<double>(gen() >> 11) / 9007199254740992.0 - 0.5, static_cast<int>(gen() % 80) - 40);
+      }
+    }
+    r.t_s = v[0];
+    r.q = Vec3(v[1], v[2], v[3]);
+    r.v = Vec2(v[4], v[5]);
+    r.y_meas_m = Vec2(v[6], v[7]);
+    r.phi_meas_rad = v[8];
+    r.yd_m = Vec2(v[9], v[10]);
+    r.e_m = Vec2(v[11], v[12]);
+    r.u_a_V = Vec2(v[13], v[14]);
+    r.u_as_V = Vec2(v[15], v[16]);
+    r.theta_hat = Vec4(v[17], v[18], v[19], v[20]);
+    r.rho_hat = v[21];
+    r.yhat_m = Vec2(v[22], v[23]);
+    r.yhat_dot_mps = Vec2(v[24], v[25]);
+    r.status = static_cast<std::uint8_t>(i % 256);
+    std::string expect;
+    char buf[40];
+    for (const double x : v) {
+      std::snprintf(buf, sizeof buf, "%.17g,", x);
+      expect += buf;
+    }
+    expect += std::to_string(i % 256) + "\n";
+    std::string got;
+    append_log_csv_row(got, r);
+    ASSERT_EQ(got, expect) << i;
+  }
 }
 
 TEST(ClosedLoop, RowsAndTimes) {  // one row per 20 ms from t = 0, T_f = rows * dt
