@@ -12,6 +12,7 @@ packages=(
   g++-aarch64-linux-gnu qemu-user
   clang libclang-rt-14-dev
   libinih-dev
+  libnlopt-cxx-dev  # tools/tune (wmr-tune): NLopt BOBYQA (its C API, libnlopt)
   slurm-wlm munge  # tests/campaign/slurm_cluster.sh: a private one-node cluster (CTest campaign_slurm)
 )
 # The robot configuration's parser for the aarch64 cross build (firmware/config: libinih.a of the target
