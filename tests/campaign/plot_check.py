@@ -13,7 +13,7 @@ import subprocess
 import sys
 import zlib
 
-PLOTS = ("cdf_e_f.png", "success_vs.png", "peak_voltage.png")
+PLOTS = ("cdf_e_f.png", "success_vs.png", "peak_voltage.png", "success_vs_tf.png", "success_vs_tol.png")
 MIN_BYTES = 8 * 1024
 
 
@@ -44,9 +44,13 @@ def main():
     shutil.rmtree(work, ignore_errors=True)
     os.makedirs(work)
     out = os.path.join(work, "campaign")
-    res = subprocess.run([campaign, spec, "--out", out, "-j", "2"], capture_output=True, text=True)
+    # --plots: wmr-campaign draws them itself (matplotlib is there: CTest adds this test only then).
+    res = subprocess.run([campaign, spec, "--out", out, "-j", "2", "--plots"], capture_output=True, text=True)
     if res.returncode != 0:
         sys.exit(f"FAIL: wmr-campaign exited {res.returncode}: {res.stderr[-2000:]}")
+    missing = [n for n in PLOTS if not os.path.exists(os.path.join(out, n))]
+    if missing:
+        sys.exit(f"FAIL: wmr-campaign --plots did not draw {missing} in {out}: {res.stderr[-2000:]}")
     plots = os.path.join(work, "plots")
     res = subprocess.run(["/usr/bin/python3", plot, out, "--out", plots], capture_output=True, text=True)
     if res.returncode != 0:

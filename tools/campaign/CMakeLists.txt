@@ -8,5 +8,6 @@ wmr_host_target(wmr_campaign)
 find_package(Threads REQUIRED)
 add_executable(wmr-campaign wmr_campaign_main.cpp)
 target_link_libraries(wmr-campaign PRIVATE wmr_campaign Threads::Threads)
-target_compile_definitions(wmr-campaign PRIVATE WMR_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot/plot_run.py")
+target_compile_definitions(wmr-campaign PRIVATE WMR_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/plot/plot_run.py"
+                           WMR_CAMPAIGN_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/campaign/plot_campaign.py")
 wmr_host_target(wmr-campaign)

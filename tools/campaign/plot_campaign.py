@@ -282,6 +282,15 @@ def main():
         path = os.path.join(out, name)
         fn(path)
         print(f"plot_campaign.py: wrote {path}")
+    # The verdict's curves (success vs T_f, vs tolerance) from summary.json, when it has them.
+    summary = os.path.join(args.dir, "summary.json")
+    if os.path.exists(summary):
+        sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+        import plot_curves  # noqa: E402
+        item = plot_curves.load(summary)
+        plot_curves.draw([item], "success_vs_tf", "tf_s", "T_f (s)", "success vs T_f", os.path.join(out, "success_vs_tf.png"))
+        plot_curves.draw([item], "success_vs_tol", "tol_m", "tolerance (m)", "success vs tolerance",
+                         os.path.join(out, "success_vs_tol.png"), logx=True)
 
 
 if __name__ == "__main__":

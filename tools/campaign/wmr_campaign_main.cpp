@@ -25,6 +25,9 @@
 #include "sim/closed_loop.hpp"
 #include "tools/campaign/campaign.hpp"
 
+#ifndef WMR_CAMPAIGN_PLOT_SCRIPT
+#define WMR_CAMPAIGN_PLOT_SCRIPT "tools/campaign/plot_campaign.py"
+#endif
 #ifndef WMR_PLOT_SCRIPT
 #define WMR_PLOT_SCRIPT "tools/plot/plot_run.py"
 #endif
@@ -35,7 +38,7 @@ using namespace wmr;
 
 void usage(std::FILE* f) {
   std::fprintf(f,
-               "usage: wmr-campaign SPEC --out DIR [-j N] [--shard I/N] [--run I] [--controller NAME] [--plots]\n"
+               "usage: wmr-campaign SPEC --out DIR [-j N] [--shard I/N] [--run I] [--controller NAME] [--plots|--no-plots]\n"
                "                    [--progress] [--check-config] [--print-config]   (--config SPEC = SPEC)\n"
                "       wmr-campaign merge --out DIR SHARD_DIR...\n"
                "  -j N in [1, 1024] (default: all cores)   --shard I/N: the runs with index %% N == I, 0 <= I < N <= 1000000\n"
@@ -274,6 +277,8 @@ int main(int argc, char** argv) {
   unsigned long long shard_i = 0, shard_n = 1, run_i = 0;
   bool have_run = false, have_shard = false, plots = false, check = false, print = false;
   bool progress = isatty(2) != 0;
+  const bool plots_default = isatty(2) != 0;
+  bool no_plots = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto need = [&](const char* what) -> const char* {
@@ -305,6 +310,8 @@ int main(int argc, char** argv) {
       only_controller = need("a name");
     } else if (a == "--plots") {
       plots = true;
+    } else if (a == "--no-plots") {
+      no_plots = true;
     } else if (a == "--progress") {
       progress = true;
     } else if (a == "--no-progress") {
@@ -521,6 +528,22 @@ int main(int argc, char** argv) {
   std::fprintf(stderr, "wmr-campaign: %zu runs (%llu x %zu controllers) in %.2f s on %u threads: %.2f runs/s -> %s\n",
                n_tasks, n_runs, ctrls.size(), wall, n_threads, wall > 0 ? static_cast<double>(n_tasks) / wall : 0.0,
                out.c_str());
+  // A whole campaign (or a shard): its plots when asked (--plots) or when run from a terminal, if
+  // /usr/bin/python3 has matplotlib; otherwise one line saying how (--no-plots: never).
+  if (!have_run && (plots || (plots_default && !no_plots))) {
+    if (std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") == 0) {
+      const std::string cmd = std::string("/usr/bin/python3 '") + WMR_CAMPAIGN_PLOT_SCRIPT + "' '" + out + "' >/dev/null";
+      if (std::system(cmd.c_str()) != 0) {
+        std::fprintf(stderr, "wmr-campaign: plotting %s failed\n", out.c_str());
+        return 1;
+      }
+      std::fprintf(stderr, "wmr-campaign: plots in %s (cdf_e_f, success_vs, peak_voltage, success_vs_tf, success_vs_tol)\n",
+                   out.c_str());
+    } else {
+      std::fprintf(stderr, "wmr-campaign: no plots: /usr/bin/python3 lacks matplotlib (apt-get install python3-matplotlib, "
+                   "then %s %s)\n", WMR_CAMPAIGN_PLOT_SCRIPT, out.c_str());
+    }
+  }
   if (plots && have_run) {
     for (const std::size_t c : ctrls) {
       const std::string dir = out + "/" + spec.controllers[c].name;
