@@ -410,6 +410,35 @@ def check_window_verdict(a):
             check(r["settle_time_s"] == "", f"{r['controller']}: never settled: empty settle_time_s")
 
 
+def check_memory(a):
+    # Memory O(1) in the run count (runs.csv and summary.json streamed, percentiles from a sketch): a trivial
+    # run kind (one control period) at 500 and at 50,000 runs; peak RSS of each (getrusage of the child, in
+    # its own process: ru_maxrss of RUSAGE_CHILDREN is the largest waited-for child) must be < 50 MB and the
+    # 100x longer campaign may not grow it by more than 10 MB. (Measured by hand at 10^6 runs: 5.4 MB.)
+    import resource
+    rss = {}
+    for n in (500, 50000):
+        text = ("[campaign]\nruns = %d\nseed = 3\nscenario = s1\ntf_s = 0.02\ncontrollers = sofbc\n"
+                "[perturb]\nmc_kg_factor = uniform(0.7, 1.3)\n" % n)
+        spec = write_spec(a.work, text=text)
+        d = fresh(a.work, f"mem{n}")
+        probe = ("import resource, subprocess, sys\n"
+                 "subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)\n"
+                 "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n")
+        p = subprocess.run([sys.executable, "-c", probe, a.campaign, spec, "--out", d, "-j", "2"],
+                           capture_output=True, text=True, timeout=300)
+        check(p.returncode == 0, f"{n} runs: exit {p.returncode} {p.stderr[-300:]}")
+        rss[n] = int(p.stdout.split()[-1]) / 1024.0
+        with open(os.path.join(d, "runs.csv")) as f:
+            lines = sum(1 for _ in f)
+        check(lines == n + 1, f"{n} runs: runs.csv has {lines - 1} rows")
+        s = json_strict.load(os.path.join(d, "summary.json"))
+        check(s["controllers"]["sofbc"]["runs"] == n, f"{n} runs summarised")
+        print(f"{n} runs: peak RSS {rss[n]:.1f} MB")
+    check(rss[50000] < 50, f"peak RSS at 50,000 runs {rss[50000]:.1f} MB < 50 MB")
+    check(rss[50000] < rss[500] + 10, f"peak RSS grows by {rss[50000] - rss[500]:.1f} MB from 500 to 50,000 runs (< 10)")
+
+
 def check_merge_rejects(a):
     spec = write_spec(a.work, runs=5)
     s = []
