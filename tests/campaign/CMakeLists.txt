@@ -35,3 +35,12 @@ if(TARGET wmr-campaign AND NOT CMAKE_CROSSCOMPILING AND EXISTS /usr/bin/python3)
     set_tests_properties(campaign_plots PROPERTIES LABELS "unit;campaign" TIMEOUT 300)
   endif()
 endif()
+# campaign_report_fresh: campaigns/paper-robustness/REPORT.md's tables equal its summary.json files
+# (tools/campaign/make_report.py --check) and every such summary's spec CRC-32 and robot fingerprint equal
+# what the current wmr-campaign computes for its spec: a stale committed result fails (a few seconds).
+if(TARGET wmr-campaign AND NOT CMAKE_CROSSCOMPILING AND EXISTS /usr/bin/python3)
+  add_test(NAME campaign_report_fresh
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_check.py --campaign $<TARGET_FILE:wmr-campaign>
+            ${PROJECT_SOURCE_DIR}/campaigns/paper-robustness/REPORT.md)
+  set_tests_properties(campaign_report_fresh PROPERTIES LABELS "unit;campaign" TIMEOUT 120)
+endif()
