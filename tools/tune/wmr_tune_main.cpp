@@ -255,6 +255,8 @@ double objective_cb(unsigned n, const double* x, double* grad, void* data) {
   return ev.objective;
 }
 
+bool so_tuned(const control::ControllerConfig& c) { return c.kind == control::ControllerKind::kSofbc; }
+
 std::string runs_csv(const Eval& ev) {
   std::string s = "run,e_window_m,u_window_peak_V,saturated_fraction,e_final_m,settle_time_s,success,diverged\n";
   for (std::size_t i = 0; i < ev.runs.size(); ++i) {
@@ -422,6 +424,13 @@ int main(int argc, char** argv) {
     tuned.sofbc = c.sofbc;
     tuned.ofbc = c.ofbc;
     // [gains.NAME] overrides other than the tuned four (nu, command_limit_V, eps_t) go into the file too.
+    // The tuned keys are marked as set by a program ("flag" in the file's comments), not "default"/"file".
+    const char* keys[] = {"controller.kind", "K1", "K2", "Lambda_per_s", "kd_per_s"};
+    for (const char* k : keys) {
+      const std::string name = k[0] == 'c' ? std::string(k) : std::string(so_tuned(c) ? "sofbc_" : "ofbc_") + k;
+      const int i = config::find_key(name.c_str());
+      if (i >= 0) tuned.source[i].kind = config::SourceKind::kFlag;
+    }
   }
   std::FILE* f = std::fopen((out + "/tuned.ini").c_str(), "w");
   if (f == nullptr || !config::print_config(tuned, f) || std::fclose(f) != 0) {
