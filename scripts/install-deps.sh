@@ -13,6 +13,7 @@ packages=(
   clang libclang-rt-14-dev
   libinih-dev
   nettle-dev  # hal/protocol/secoc: CMAC-AES128 of the authenticated command mode (libnettle.a)
+  libnlopt-cxx-dev  # tools/tune (wmr-tune): NLopt BOBYQA (its C API, libnlopt)
   slurm-wlm munge  # tests/campaign/slurm_cluster.sh: a private one-node cluster (CTest campaign_slurm)
   qemu-system-arm systemd  # tools/board: qemu-system-aarch64 (the emulated board); systemd-analyze verify
 )

@@ -5,7 +5,7 @@ if(TARGET wmr_campaign)
 endif()
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_FOUND AND TARGET wmr-campaign AND TARGET wmr-sim AND NOT CMAKE_CROSSCOMPILING)
-  foreach(check run_alone jobs shards zero_spread bad_specs strict_outputs merge_rejects)
+  foreach(check run_alone jobs shards zero_spread bad_specs strict_outputs merge_rejects window_verdict memory)
     add_test(NAME campaign_${check}
       COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/campaign_check.py
               --campaign $<TARGET_FILE:wmr-campaign> --sim $<TARGET_FILE:wmr-sim>
@@ -34,4 +34,13 @@ if(TARGET wmr-campaign AND NOT CMAKE_CROSSCOMPILING AND EXISTS /usr/bin/python3)
               ${CMAKE_CURRENT_BINARY_DIR}/plots)
     set_tests_properties(campaign_plots PROPERTIES LABELS "unit;campaign" TIMEOUT 300)
   endif()
+endif()
+# campaign_report_fresh: campaigns/paper-robustness/REPORT.md's tables equal its summary.json files
+# (tools/campaign/make_report.py --check) and every such summary's spec CRC-32 and robot fingerprint equal
+# what the current wmr-campaign computes for its spec: a stale committed result fails (a few seconds).
+if(TARGET wmr-campaign AND NOT CMAKE_CROSSCOMPILING AND EXISTS /usr/bin/python3)
+  add_test(NAME campaign_report_fresh
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_check.py --campaign $<TARGET_FILE:wmr-campaign>
+            ${PROJECT_SOURCE_DIR}/campaigns/paper-robustness/REPORT.md)
+  set_tests_properties(campaign_report_fresh PROPERTIES LABELS "unit;campaign" TIMEOUT 120)
 endif()
