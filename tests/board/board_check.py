@@ -262,16 +262,23 @@ def group_burst(args, work):
     cg = open(os.path.join(d, "cangen.out")).read().strip()
     if int(open(os.path.join(d, "rc.cangen")).read()) != 0:
         fail("cangen failed: " + cg)
-    # The burst reached the firmware's controller: can0 received (or lost) at least half of it, beyond the
-    # frames the emulator sent on can1.
+    # The burst reached the firmware's controller: every frame that left can2 (its TX count; cangen skips
+    # those its queue refuses) arrived on can0 or is counted there as lost (beyond the emulator's frames
+    # from can1), and the burst was a burst (at least 1000 frames, ~1 s of a full 500 kbit/s bus).
+    i2 = ip_delta(d, "can2")
+    sent = i2["tx_packets"]
     seen0 = i0["rx_packets"] + i0["rx_dropped"] + i0["rx_overrun"] + i0["rx_missed"] - i1["tx_packets"]
     foreign = st["drivers"]["frames_foreign_id"] + st["frames_unknown"]
     print("burst: %d foreign frames sent on can2 (cangen: %s); can0 received %d frames in all, lost %d (overrun %d, dropped %d); "
           "the firmware counted %d unknown/foreign frames, %d missed cycles, %d poses stale on arrival, rx buffer full %d" % (
               args.burst_frames, cg or "no output", i0["rx_packets"], i0["rx_overrun"] + i0["rx_dropped"] + i0["rx_missed"], i0["rx_overrun"],
               i0["rx_dropped"], foreign, st["missed_cycles"], st["pose_stale_on_arrival"], st["rx_buffer_full"]))
-    if seen0 < args.burst_frames // 2:
-        fail("the burst did not reach can0: %d frames seen" % seen0)
+    print("burst: can2 sent %d of the %d frames; %d reached can0 (or were counted lost there)" % (
+        sent, args.burst_frames, seen0))
+    if sent < 1000:
+        fail("the burst was no burst: can2 sent %d frames" % sent)
+    if seen0 < sent:
+        fail("can0 neither received nor counted %d of the %d foreign frames" % (sent - seen0, sent))
     print("OK")
 
 

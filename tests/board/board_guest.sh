@@ -38,7 +38,9 @@ run_case() {
   burst_pid=
   if [ "$burst" -gt 0 ]; then
     # Foreign frames (id 0x555: no profile uses it) as fast as can2 takes them, from 2 s into the run;
-    # -i: go on after ENOBUFS (the burst fills can2's own queue).
+    # -i: go on after ENOBUFS (a frame that can2's own queue refuses is skipped and counted by cangen);
+    # the foreign node's queue is long so that most of the burst goes out.
+    /bin/ip link set can2 txqueuelen 1000
     ( sleep 2; cangen can2 -g 0 -I 555 -L 8 -D r -n "$burst" -i > "$d/cangen.out" 2>&1; echo $? > "$d/rc.cangen" ) &
     burst_pid=$!
   fi
