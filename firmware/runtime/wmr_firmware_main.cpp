@@ -57,6 +57,16 @@ void on_signal(int sig) {
 // returns EPIPE. SIGINT/SIGTERM are an asked-for stop (exit 0); the others exit 128+N after the motors are off.
 constexpr int kStopSignals[] = {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1, SIGUSR2, SIGALRM, SIGXCPU, SIGPIPE};
 
+// --log and --stats on one file (a path, a symbolic or hard link to it) are refused before either is
+// written. Its own frame (not inlined): main()'s is within the 4 KiB stack budget.
+[[gnu::noinline]] bool outputs_distinct(const char* log_path, const char* stats_path) {
+  const util::OutputPath outs[] = {{"--log", log_path}, {"--stats", stats_path}};
+  char msg[512];  // long paths are cut in the message only
+  if (util::distinct_outputs(outs, 2, msg, sizeof msg)) return true;
+  std::fprintf(stderr, "wmr-firmware: %s\n", msg);
+  return false;
+}
+
 // Large objects in static storage (not on the stack, not on the heap).
 runtime::LoopStats g_stats;
 runtime::CycleCsvLog g_log;
@@ -559,15 +569,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: --mlockall: %s\n", kProg, std::strerror(errno));
   }
 
-  // --log and --stats on one file (a path, a symbolic or hard link to it): refused before either is written.
-  {
-    const util::OutputPath outs[] = {{"--log", log_path}, {"--stats", stats_path}};
-    char msg[2 * PATH_MAX + 128];
-    if (!util::distinct_outputs(outs, 2, msg, sizeof msg)) {
-      std::fprintf(stderr, "%s: %s\n", kProg, msg);
-      return util::kExitUsage;
-    }
-  }
+  if (!outputs_distinct(log_path, stats_path)) return util::kExitUsage;
   // The log first: a failure before the bus is open leaves nothing commanded.
   g_log.set_config_fingerprint(fingerprint);
   if (log_path != nullptr && !g_log.open(log_path)) {

@@ -1,12 +1,10 @@
 // Two outputs of one program must not be one file: `--pcap` naming the `--candump` file (or a symbolic or
 // hard link to it) would have the second writer destroy the first one's output. Existing files are
-// compared by device and inode (stat(2) follows links); a file still to be created by the real path of
-// its folder and its name; "-" (stdout) is one file. No heap (fixed buffers), no exceptions: usable in the
-// firmware's start-up.
+// compared by device and inode (stat(2) follows links); a file still to be created by its name and its
+// folder's device and inode; "-" (stdout) is one file. No heap, small stack buffers, no exceptions: usable
+// in the firmware's start-up.
 #pragma once
 
-#include <limits.h>
-#include <stdlib.h>
 #include <sys/stat.h>
 
 #include <cerrno>
@@ -23,29 +21,28 @@ struct OutputPath {
 
 namespace detail {
 
-// The real path of `path`'s folder joined with its last component; false if the folder does not resolve.
-[[nodiscard]] inline bool resolved_name(const char* path, char (&out)[PATH_MAX]) {
+inline constexpr std::size_t kDirBytes = 256;  // a longer folder name: compared as text (no PATH_MAX buffers)
+
+// The folder part of `path` ("." without a '/') into out; false if it does not fit.
+[[nodiscard]] inline bool dir_of(const char* path, char (&out)[kDirBytes]) {
   const char* slash = std::strrchr(path, '/');
-  char dir[PATH_MAX];
-  const char* base = path;
-  if (slash == nullptr) {
-    std::snprintf(dir, sizeof dir, ".");
-  } else {
-    const std::size_t n = static_cast<std::size_t>(slash - path);
-    if (n + 1 > sizeof dir) return false;
-    std::memcpy(dir, path, n);
-    dir[n] = '\0';
-    if (n == 0) std::snprintf(dir, sizeof dir, "/");
-    base = slash + 1;
-  }
-  char real[PATH_MAX];
-  if (::realpath(dir, real) == nullptr) return false;
-  return std::snprintf(out, sizeof out, "%s/%s", real, base) < static_cast<int>(sizeof out);
+  if (slash == nullptr) return std::snprintf(out, sizeof out, ".") > 0;
+  const std::size_t n = slash == path ? 1 : static_cast<std::size_t>(slash - path);
+  if (n + 1 > sizeof out) return false;
+  std::memcpy(out, path, n);
+  out[n] = '\0';
+  return true;
+}
+
+[[nodiscard]] inline const char* base_of(const char* path) {
+  const char* slash = std::strrchr(path, '/');
+  return slash == nullptr ? path : slash + 1;
 }
 
 }  // namespace detail
 
-// Whether a and b name the same file (see above).
+// Whether a and b name the same file: existing files by device and inode; two files still to be created by
+// their name and their folder's device and inode; "-" (stdout) only equals "-".
 [[nodiscard]] inline bool same_file(const char* a, const char* b) {
   const bool a_out = std::strcmp(a, "-") == 0, b_out = std::strcmp(b, "-") == 0;
   if (a_out || b_out) return a_out && b_out;
@@ -53,9 +50,12 @@ namespace detail {
   const bool a_exists = ::stat(a, &sa) == 0, b_exists = ::stat(b, &sb) == 0;
   if (a_exists && b_exists) return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
   if (a_exists != b_exists) return false;
-  char ra[PATH_MAX], rb[PATH_MAX];
-  if (!detail::resolved_name(a, ra) || !detail::resolved_name(b, rb)) return std::strcmp(a, b) == 0;
-  return std::strcmp(ra, rb) == 0;
+  if (std::strcmp(detail::base_of(a), detail::base_of(b)) != 0) return false;
+  char da[detail::kDirBytes], db[detail::kDirBytes];
+  if (!detail::dir_of(a, da) || !detail::dir_of(b, db)) return std::strcmp(a, b) == 0;
+  struct stat pa {}, pb {};
+  if (::stat(da, &pa) != 0 || ::stat(db, &pb) != 0) return std::strcmp(a, b) == 0;
+  return pa.st_dev == pb.st_dev && pa.st_ino == pb.st_ino;
 }
 
 // The first two given outputs that are one file: false and a one-line message in msg

@@ -411,7 +411,7 @@ int main(int argc, char** argv) {
 
   {  // --log and --stats on one file (a path, a symbolic or hard link to it): refused before either is written
     const util::OutputPath outs[] = {{"--log", log_path.c_str()}, {"--stats", stats_path.c_str()}};
-    char msg[2 * PATH_MAX + 128];
+    char msg[1024];
     if (!util::distinct_outputs(outs, 2, msg, sizeof msg)) {
       std::fprintf(stderr, "wmr-emulator: %s\n", msg);
       return util::kExitUsage;

@@ -364,7 +364,7 @@ int main(int argc, char** argv) {
     const wmr::util::OutputPath outs[] = {{"--candump", opt.candump_path.c_str()},
                                           {"--pcap", opt.pcap_path.c_str()},
                                           {"--stats", opt.stats_path.c_str()}};
-    char msg[2 * PATH_MAX + 128];
+    char msg[1024];
     if (!wmr::util::distinct_outputs(outs, sizeof outs / sizeof outs[0], msg, sizeof msg)) {
       std::fprintf(stderr, "wmr-record: %s\n", msg);
       return wmr::util::kExitUsage;
