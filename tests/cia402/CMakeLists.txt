@@ -31,7 +31,7 @@ endif()
 if(TARGET wmr_sim_drivers AND TARGET wmr_drivers)
   wmr_add_gtest(cia402_profile_test LABELS "unit;drivers;fault" SOURCES cia402_profile_test.cpp
                 LIBS wmr_drivers wmr_sim_drivers)
-  # Stock drives at their defaults, late answers, every rate, the id plan (issue 20 items 1-6).
+  # Stock drives at their defaults, late answers, every rate, the id plan, the SDO client, the walk.
   wmr_add_gtest(cia402_interop_test LABELS "unit;drivers;interop" SOURCES cia402_interop_test.cpp
                 LIBS wmr_drivers wmr_sim_drivers)
 endif()

@@ -40,7 +40,7 @@ if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND 
   endforeach()
 endif()
 # Every profile at 20, 50, 100, 200 and 500 Hz in lockstep through scripts/run-main.sh --config with the profile
-# and the rate set in the file (issue 20 items 4 and 12): RUN, never FAULT, the wmr-sim comparison for the
+# and the rate set in the file: RUN, never FAULT, the wmr-sim comparison for the
 # profile in effect. About 5 runs of 3 s of Scenario 1 per profile.
 if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET wmr-sim)
   foreach(profile native vesc cia402)
