@@ -1,38 +1,38 @@
 // The cia402 driver profile: the firmware as CANopen master (NMT master, SYNC producer, SDO client) of two
-// CiA 402 drives in cyclic synchronous torque mode (issue 12). The contract is driver_profile.hpp's.
+// CiA 402 drives in cyclic synchronous torque mode. The contract is driver_profile.hpp's. Services: the SDO
+// client and the configuration table (cia402_sdo_client.hpp), the CiA 402 walk (cia402_walk.hpp), NMT,
+// heartbeat consumer, EMCY and the supervision here.
 //
 // Start-up, per drive (both in parallel, one frame per drive and cycle, every step with a timeout in cycles
 // derived from the loop period):
 //   1. NMT reset communication (0x82) to the node: the drive's communication objects go back to their
 //      defaults and it sends its boot-up (0x700+n, 0x00), so the start order of master and drives is free.
 //   2. wait for the boot-up or any heartbeat (boot_timeout_s: fault kNeverBooted);
-//   3. expedited SDOs, one outstanding at a time (sdo_timeout_s: kSdoTimeout; an abort: kSdoAbort with index,
-//      subindex and abort code): upload 0x1000 (device type must be profile 402, else kWrongDevice), upload
-//      0x6076 motor rated torque (mN m, > 0), 0x6060 = 10 (cyclic synchronous torque), RPDO1 remapped
-//      (0x1400:1 bit 31 set, 0x1600:0 = 0, 0x1600:1 = 0x6040 controlword, 0x1600:2 = 0x6071 target torque,
-//      0x1600:0 = 2, 0x1400:2 = 1 synchronous, 0x1400:1 = 0x200+n valid), TPDO1 remapped the same way
-//      (0x6041 statusword, 0x6077 torque actual, 0x6064 position actual, 8 bytes, synchronous type 1),
-//      0x6072 max torque, 0x1017 producer heartbeat, 0x1016:1 consumer heartbeat of the master's heartbeat
-//      (node master_node_id: the firmware's 0x704), 0x6007 abort connection option;
+//   3. the kCia402SdoSteps expedited SDOs of cia402_configuration(), one outstanding at a time (sdo_timeout_s:
+//      kSdoTimeout; an abort: kSdoAbort with index, subindex and abort code): 0x1019 written and read back
+//      (kSyncConfig), 0x1000 (profile 402, else kWrongDevice), 0x6076 rated torque (> 0), RPDO2-4 / TPDO2-4
+//      disabled, 0x6060 = 10, RPDO1 (0x6040 + 0x6071) and TPDO1 (0x6041 + 0x6077 + 0x6064) remapped, 0x6072,
+//      0x1017 / 0x1016:1 (heartbeat_times(): ms from the firmware's heartbeat period), 0x6007;
 //   4. NMT start (0x01); the first TPDO1 shows the CiA 402 state (pdo_timeout: kNoPdo);
-//   5. controlword walk by RPDO1: Fault -> 0x00, 0x80 (rising edge of bit 7: fault reset, at most
-//      kMaxFaultResets times: kFaultResetFailed) -> Switch on disabled -> 0x06 -> Ready to switch on ->
-//      0x07 -> Switched on -> 0x0F -> Operation enabled: ready (walk_timeout_s: kWalkTimeout).
+//   5. the controlword walk by RPDO1 (cia402_walk) until Operation enabled with 0x0F sent (at most
+//      kMaxFaultResets fault resets: kFaultResetFailed; walk_timeout_s: kWalkTimeout).
 // Cycle (ready): RPDO1 = controlword 0x0F (enable) or 0x07 (disable operation: not driving) + target torque
 //   tau_motor = torque_per_volt_Nm_per_V * u_a / gear_ratio  (the wheel torque the paper's actuator gives
 //   per volt at stall, Table II ka1, seen at the motor through the gearbox), in per mille of the drive's
 //   rated torque 0x6076, rounded, clamped to +-max_torque_permille (0x6072) and int16. 0 when not enabled.
 //   TPDO1 in: statusword, torque actual (-> applied_V, the voltage equivalent), position actual.
 // Faults (latched: the drive stays off until the firmware restarts), reported as WheelHealth::fault_bits
-//   (supervisor: driver_fault, motors off in the same cycle) with fault_code:
-//   EMCY with a non-zero error code after the start-up (code = the EMCY error code), heartbeat lost
-//   (heartbeat_timeout_s), a boot-up or a non-operational heartbeat after the start-up, the statusword
-//   leaving Operation enabled while 0x0F is commanded (code = statusword), Quick stop active (code =
-//   statusword), and every start-up failure above (code = SDO abort code, or 0x05040000 for a timeout).
+//   (supervisor: driver_fault, motors off in the same cycle) with fault_code: EMCY with a non-zero error code
+//   after the start-up; heartbeat lost (3.5 drive heartbeat periods); a boot-up, or a non-operational
+//   heartbeat received after the drive answered the NMT start; Quick stop active or Fault in any TPDO1 of the
+//   cycle; the statusword leaving Operation enabled while 0x0F was sent for the whole latency window
+//   (status_latency_cycles) and Operation enabled was confirmed; Operation enabled still reported after 0x07
+//   for longer than the window + transition_time_s (kStatusMismatch); more TPDO1 frames than SYNCs
+//   (kExtraTpdo); every start-up failure above.
 // Shut-down (every way out): RPDO1 0x07 + torque 0 to both drives, a SYNC (so synchronous drives act on it),
 //   NMT stop (0x02) to both.
-// SYNC: sync_frame(k) is the CiA 301 SYNC with the counter 1 + (k mod 240) (0x1019 = 240): a lockstep
-//   emulator that knows its step unwraps k exactly; tshark shows it as SYNC with a counter.
+// SYNC: producer_sync(k), the CiA 301 SYNC whose counter (1..sync_counter_overflow) steps by one per SYNC;
+//   in lockstep 1 + (k mod 240), which a lockstep emulator that knows its step unwraps exactly.
 // Lockstep answer (answer_bits/answer_mask): TPDO1 of every drive the master has started (NMT start sent in
 //   an earlier cycle); while a drive is not started, the localisation's PoseHeading with counter k mod 256
 //   (the emulator sends it after every SDO answer and before the TPDOs of step k).
