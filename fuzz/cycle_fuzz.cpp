@@ -64,7 +64,7 @@ enum Op : std::uint8_t {
   kMotorStatus,      // operands: motor, applied voltage (i16, 1 mV), fault bits, counter
   kHeartbeat,        // operands: node, state
   kEStop,            // operand: reason
-  kEStopReset,       // the valid reset (its key)
+  kEStopReset,       // the valid reset (its key and the challenge's nonce)
   kRawFrame,         // operands: id (u16), flags, dlc, 8 payload bytes
   kCorrupt,          // operands: byte index, xor mask: applied to the last frame added
   kHealthyCycle,     // heartbeats + pose pair + both statuses, then kEndCycle: reaches kRun quickly
@@ -232,9 +232,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       case kEStop:
         add_encoded(*h, proto::EStop{static_cast<proto::EStopReason>(1U + b.u8() % 4U)});
         break;
-      case kEStopReset:
-        add_encoded(*h, proto::EStopReset{});
+      case kEStopReset: {
+        // The valid reset answers the firmware's current challenge (none published: nonce 0, rejected).
+        proto::ResetChallenge rc;
+        add_encoded(*h, proto::EStopReset{0, h->cycle.reset_challenge(rc) ? rc.nonce : 0U});
         break;
+      }
       case kRawFrame: {
         CanFrame f;
         const std::uint16_t id = b.u16();
