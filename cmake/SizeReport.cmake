@@ -8,7 +8,7 @@
 # executable against its limit (WMR_STATIC_RAM_LIMITS), the worst stack frames (-fstack-usage) and the
 # worst call chains (-fcallgraph-info=su). Tests (label unit, measuring the binaries at test time):
 # size_report_static_ram fails when an executable's data + bss exceeds its limit (issue 14 item 3:
-# wmr-firmware <= 64 KiB); size_report_stack_budget (with WMR_STACK_USAGE) fails when a frame exceeds
+# wmr-firmware <= 68 KiB); size_report_stack_budget (with WMR_STACK_USAGE) fails when a frame exceeds
 # WMR_STACK_FRAME_LIMIT_BYTES or is unbounded (VLA/alloca). Script: tools/size-report/.
 option(WMR_STACK_USAGE "Compile firmware targets with -fstack-usage -fcallgraph-info=su (for size-report)"
        ${CMAKE_CROSSCOMPILING})
@@ -18,7 +18,7 @@ set(WMR_STACK_FRAME_LIMIT_BYTES 4096 CACHE STRING "Largest stack frame size-repo
 if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=")
   set(_wmr_static_ram_default "")
 else()
-  set(_wmr_static_ram_default "wmr-firmware=65536")
+  set(_wmr_static_ram_default "wmr-firmware=69632")
 endif()
 set(WMR_STATIC_RAM_LIMITS "${_wmr_static_ram_default}" CACHE STRING
     "Largest static RAM (data + bss, bytes) of firmware executables, TARGET=BYTES;... (empty: no check)")

@@ -624,12 +624,7 @@ std::size_t plausibility_warnings(const RobotConfig& cfg, PlausibilityWarning* o
     const KeyDef& k = kKeys[static_cast<std::size_t>(i)];
     const double v = k.field == FieldKind::kDouble ? get_real(cfg, k, 0) : 0.0;
     if (v >= p.min && v <= p.max) continue;
-    if (n < cap) {
-      static char names[kMaxPlausibilityWarnings][kKeySectionChars + kKeyNameChars + 1];
-      char* name = names[n % kMaxPlausibilityWarnings];
-      std::snprintf(name, sizeof names[0], "%s.%s", k.info.section, k.info.name);
-      out[n] = PlausibilityWarning{name, v, p.min, p.max, p.what};
-    }
+    if (n < cap) out[n] = PlausibilityWarning{k.info.section, k.info.name, v, p.min, p.max, p.what};
     ++n;
   }
   return n < cap ? n : cap;

@@ -203,7 +203,8 @@ bool mark_flag(RobotConfig& cfg, const char* key);
 // Plausibility (warnings, not errors): a value inside its key's range but outside what a wheeled robot
 // plausibly has (a wheel radius of 8.25 m is a centimetre slip). [robot] plausibility_warnings = 0 silences.
 struct PlausibilityWarning {
-  const char* key = "";   // section.key
+  const char* section = "";  // the key's section and name (the key table's texts)
+  const char* key = "";
   double value = 0.0;
   double plausible_min = 0.0;
   double plausible_max = 0.0;

@@ -527,8 +527,8 @@ int main(int argc, char** argv) {
     std::array<config::PlausibilityWarning, config::kMaxPlausibilityWarnings> warn{};
     const std::size_t n = config::plausibility_warnings(rc, warn.data(), warn.size());
     for (std::size_t i = 0; i < n; ++i) {
-      std::fprintf(stderr, "%s: warning: %s = %g is outside the plausible %g..%g (%s); [robot] plausibility_warnings = 0 silences this\n",
-                   kProg, warn[i].key, warn[i].value, warn[i].plausible_min, warn[i].plausible_max, warn[i].what);
+      std::fprintf(stderr, "%s: warning: %s.%s = %g is outside the plausible %g..%g (%s); [robot] plausibility_warnings = 0 silences this\n",
+                   kProg, warn[i].section, warn[i].key, warn[i].value, warn[i].plausible_min, warn[i].plausible_max, warn[i].what);
     }
   }
   fingerprint = config::fingerprint(rc);

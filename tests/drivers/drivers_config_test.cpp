@@ -74,10 +74,12 @@ TEST(DriversConfig, PlausibilityWarnings) {
   EXPECT_EQ(plausibility_warnings(c, w.data(), w.size()), 0U);
   ASSERT_TRUE(load("[robot]\nwheel_radius_m = 8.25\n[drivers]\ncia402_gear_ratio = 480\n", c).ok());
   ASSERT_EQ(plausibility_warnings(c, w.data(), w.size()), 2U);
-  EXPECT_STREQ(w[0].key, "robot.wheel_radius_m");
+  EXPECT_STREQ(w[0].section, "robot");
+  EXPECT_STREQ(w[0].key, "wheel_radius_m");
   EXPECT_DOUBLE_EQ(w[0].value, 8.25);
   EXPECT_DOUBLE_EQ(w[0].plausible_max, 0.5);
-  EXPECT_STREQ(w[1].key, "drivers.cia402_gear_ratio");
+  EXPECT_STREQ(w[1].section, "drivers");
+  EXPECT_STREQ(w[1].key, "cia402_gear_ratio");
   ASSERT_TRUE(load("[robot]\nwheel_radius_m = 8.25\nplausibility_warnings = 0\n", c).ok());
   EXPECT_EQ(plausibility_warnings(c, w.data(), w.size()), 0U);
 }

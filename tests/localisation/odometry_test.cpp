@@ -321,8 +321,10 @@ TEST(OdometryCycle, Cia402PositionActualIsTheCounter) {
   };
   std::int32_t c = 0;
   EXPECT_FALSE(set.position_counts(0, 0, c));  // nothing received yet
-  EXPECT_TRUE(set.take(tpdo(1, std::numeric_limits<std::int32_t>::min() + 7), ctx, decode));
-  EXPECT_TRUE(set.take(tpdo(2, -123456), ctx, decode));
+  const std::uint32_t right = dc.cia402.node_id[0];
+  const std::uint32_t left = dc.cia402.node_id[1];
+  EXPECT_TRUE(set.take(tpdo(right, std::numeric_limits<std::int32_t>::min() + 7), ctx, decode));
+  EXPECT_TRUE(set.take(tpdo(left, -123456), ctx, decode));
   ASSERT_TRUE(set.position_counts(0, 0, c));
   EXPECT_EQ(c, std::numeric_limits<std::int32_t>::min() + 7);
   ASSERT_TRUE(set.position_counts(1, 0, c));
