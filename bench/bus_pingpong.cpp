@@ -1,4 +1,4 @@
-// wmr-bus-pingpong: the bus's own share of a lockstep HIL cycle (issue 14, item 2).
+// wmr-bus-pingpong: the bus's own share of a lockstep HIL cycle.
 //
 //   wmr-bus-pingpong --role plant      [--bus SPEC] [--cycles N] [--spin-us N] [--timeout-ms N]
 //                                      [--startup-timeout-ms N] &

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Throughput of wmr-campaign against plain wmr-sim runs, Scenario 1 (issue 13). A benchmark, not a test.
+"""Throughput of wmr-campaign against plain wmr-sim runs, Scenario 1. A benchmark, not a test.
 
   campaign_throughput.py --sim WMR_SIM --campaign WMR_CAMPAIGN [--repeats R] [--runs N] [--runs-2core M]
                          [--full] [--rss-tf S] [--json FILE] [--work DIR]

@@ -168,7 +168,7 @@ int main(int argc, char** argv) {
     if (!r.ok()) return sim::config_error("wmr-sim", r.message);
   }
   if (print_config) return hc.print(stdout) && std::fflush(stdout) == 0 ? 0 : 1;
-  (void)config::report_trajectory_feasibility(hc.robot, stderr, "wmr-sim");  // waypoint routes (issue 11 item 3)
+  (void)config::report_trajectory_feasibility(hc.robot, stderr, "wmr-sim");  // waypoint routes
   if (check_config) {
     std::printf("wmr-sim: configuration ok (%s), fingerprint 0x%08x\n",
                 config_file.empty() ? scenario_name.c_str() : config_file.c_str(), config::fingerprint(hc.robot));

@@ -1,4 +1,4 @@
-# The robot configuration (issue 11): RobotConfig, its key table and the INI loader (firmware rules).
+# The robot configuration: RobotConfig, its key table and the INI loader (firmware rules).
 # Parser: inih from Debian's libinih-dev, linked statically (libinih.a) for the target architecture:
 # /usr/lib/x86_64-linux-gnu/libinih.a on the host, /usr/lib/aarch64-linux-gnu/libinih.a (libinih-dev:arm64,
 # Debian multiarch) in the aarch64 cross build. Searched outside the cross sysroot on purpose (multiarch

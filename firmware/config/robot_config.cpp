@@ -971,7 +971,7 @@ ConfigResult controller_config(const RobotConfig& cfg, control::ControllerConfig
     case TrajectoryKind::kLine: c.trajectory = control::Trajectory::line(t.line); break;
     case TrajectoryKind::kFigureEight: c.trajectory = control::Trajectory::figure_eight(t.figure_eight); break;
     case TrajectoryKind::kWaypoints: {
-      // Issue 11 item 3: the waypoint file into the program's one static spline (waypoint_file.hpp).
+      // The waypoint file into the program's one static spline (waypoint_file.hpp).
       control::WaypointSpline& spline = program_waypoint_spline();
       const WaypointFileResult w = load_waypoint_file(
           t.waypoint_path, t.timing, CruiseTiming{t.cruise_speed_mps, t.max_accel_mps2, 0.0}, spline);

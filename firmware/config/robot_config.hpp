@@ -1,4 +1,4 @@
-// The robot configuration (issue 11): one INI file describing the robot and the mission, read by
+// The robot configuration: one INI file describing the robot and the mission, read by
 // wmr-firmware, wmr-emulator, wmr-sim and wmr-replay --through-firmware alike. configs/README.md
 // documents every key; the key table (robot_config.cpp, kKeys) is the single source of the keys, their
 // units, ranges and defaults: adding a key is one line there (and the field it writes).
@@ -52,8 +52,8 @@ enum class WaypointTiming : std::uint8_t { kTimed = 0, kCruise = 1 };
 enum class PoseSourceSetting : std::uint8_t { kExternal = 0, kOdometry = 1 };
 enum class WheelPolaritySetting : std::uint8_t { kNormal = 0, kInverted = 1 };
 
-// [trajectory]. For kind = waypoints the waypoint file is loaded by firmware/config/waypoint_file.* (issue 11
-// item 3, h2) from `waypoint_path` (waypoint_file resolved against the configuration file's folder).
+// [trajectory]. For kind = waypoints the waypoint file is loaded by firmware/config/waypoint_file.*
+// from `waypoint_path` (waypoint_file resolved against the configuration file's folder).
 struct TrajectorySpec {
   TrajectoryKind kind = TrajectoryKind::kPaper;
   control::PaperTrajectoryParams paper{};
@@ -215,7 +215,7 @@ inline constexpr std::size_t kMaxPlausibilityWarnings = 16;
 [[nodiscard]] std::size_t plausibility_warnings(const RobotConfig& cfg, PlausibilityWarning* out, std::size_t cap);
 
 // The configuration as the controller, the supervisor and the loop take it. controller_config() fails for a
-// trajectory it cannot build (waypoints: the hook for issue 11 item 3) with a message in `res`.
+// trajectory it cannot build (waypoints: a file that does not load) with a message in `res`.
 [[nodiscard]] ConfigResult controller_config(const RobotConfig& cfg, control::ControllerConfig& out);
 
 // Fingerprint: CRC-32 (IEEE 802.3, reflected 0xEDB88320, init and final xor 0xFFFFFFFF; = zlib.crc32) of the

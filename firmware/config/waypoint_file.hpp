@@ -1,4 +1,4 @@
-// Waypoint files (issue 11 item 3): a CSV route read into the program's one WaypointSpline, and the
+// Waypoint files: a CSV route read into the program's one WaypointSpline, and the
 // feasibility check of that route against the robot's limits. Robot code: no heap, no stdio FILE reads
 // (open/read through a small chunk on the loader's stack, streamed line by line into the spline: no
 // copy of the file in RAM), every number parsed strictly (hal/util/strict_number.hpp).
@@ -88,7 +88,7 @@ void print_waypoint_error(std::FILE* f, const char* path, const WaypointFileResu
 // configuration loader fills for [trajectory] kind = waypoints, and what Trajectory::waypoints() refers to.
 [[nodiscard]] control::WaypointSpline& program_waypoint_spline();
 
-// ---- Feasibility of a route against the robot (issue 11 item 3) ----
+// ---- Feasibility of a route against the robot ----
 // The limits of the robot in steady state (see configs/examples/small_indoor.ini for how they follow from
 // the command limit and the motor model). A limit <= 0 is not checked.
 struct RobotLimits {

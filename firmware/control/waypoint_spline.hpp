@@ -1,4 +1,4 @@
-// A fixed-capacity C2 trajectory through timed waypoints (issue 11 item 3), one per program.
+// A fixed-capacity C2 trajectory through timed waypoints, one per program.
 //
 // Scheme (chosen for the SOFBC, which needs y_d' and y_d'' continuous, Assumption 2):
 //  - per axis, a CUBIC SPLINE in time through the waypoints, clamped with zero velocity at the first and

@@ -1,4 +1,4 @@
-# Driver profiles (issue 12): the seam between FirmwareCycle and the motor drivers' protocols.
+# Driver profiles: the seam between FirmwareCycle and the motor drivers' protocols.
 # Built under the firmware rules (no heap, no exceptions). One file per profile.
 add_library(wmr_drivers STATIC native_profile.cpp vesc_profile.cpp cia402_profile.cpp cia402_sdo_client.cpp)
 target_include_directories(wmr_drivers PUBLIC ${PROJECT_SOURCE_DIR})

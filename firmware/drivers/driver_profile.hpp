@@ -1,4 +1,4 @@
-// The driver-profile seam (issue 12): how the firmware talks to its two motor drivers.
+// The driver-profile seam: how the firmware talks to its two motor drivers.
 //
 // The controller and the supervisor are protocol-free: the controller produces u_a (V) for the right and
 // the left wheel, the supervisor decides "drive or not". A PROFILE turns that into CAN frames for one
@@ -10,7 +10,7 @@
 //   native   (native_profile.*)  the project's own protocol, hal/protocol/wmr.dbc: MotorCommand 0x201/0x202,
 //                                MotorStatus 0x181/0x182, driver heartbeats 0x701/0x702.
 //   vesc     (vesc_profile.*)    VESC CAN: 29-bit ids, SET_DUTY, STATUS/STATUS_4/STATUS_5 (hal/protocol/vesc.dbc).
-//   cia402   (cia402_profile.*)  CANopen CiA 301/402 (by h6).
+//   cia402   (cia402_profile.*)  CANopen CiA 301/402.
 //
 // CONTRACT: every profile class P has exactly these members (no virtual functions: DriverSet in
 // driver_set.hpp holds one object per profile and dispatches with a switch on the configured kind):

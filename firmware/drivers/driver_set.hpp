@@ -3,7 +3,7 @@
 // which one every call goes to, by a switch (no virtual calls, the calls inline). FirmwareCycle and the
 // loop talk to the drivers only through this class.
 //
-// Adding a profile (cia402 by h6): #include its header, add its Params to DriverConfig, its object to the
+// Adding a profile: #include its header, add its Params to DriverConfig, its object to the
 // members, and one `case ProfileKind::kX: return x_.f(...)` line to each member function below.
 #pragma once
 

@@ -1,4 +1,4 @@
-// The VESC driver profile (issue 12): two VESC motor controllers (one per wheel) on the CAN bus.
+// The VESC driver profile: two VESC motor controllers (one per wheel) on the CAN bus.
 // Frame formats checked against the VESC firmware (vedderb/bldc, comm/comm_can.c: comm_can_set_duty,
 // comm_can_set_current, comm_can_send_status1/4/5, decode_msg) and hal/protocol/vesc.dbc:
 //   every frame has a 29-bit id = (command_id << 8) | vesc_id; a VESC takes commands for its own id or 255;

@@ -536,7 +536,7 @@ int main(int argc, char** argv) {
     const bool ok = config::print_config(rc, stdout) && std::fflush(stdout) == 0;
     return ok ? 0 : 1;
   }
-  // Issue 11 item 3: a waypoint route against the robot's limits (warnings with time and segment), before the run.
+  // A waypoint route against the robot's limits (warnings with time and segment), before the run.
   (void)config::report_trajectory_feasibility(rc, stderr, kProg);
   if (check_config) {
     std::printf("%s: configuration ok (%s), fingerprint 0x%08x\n", kProg,

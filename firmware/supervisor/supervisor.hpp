@@ -1,8 +1,8 @@
-// Safety supervisor (issue 4, part 3): independent of the controller, it decides once per cycle
+// Safety supervisor: independent of the controller, it decides once per cycle
 // whether the motors may be driven. Pure logic, no clock, no bus: the runtime hands it the ages of
 // the inputs in cycles, the driver fault bits and what the cycle saw (EStop, reset, non-finite values).
 //
-// Rules (design.md, "Data flow"):
+// Rules:
 //  - pose older than pose_stale_cycles (judged by the DATA's age: receive timestamp or counter, not by
 //    the cycle it was read in), a driver status or heartbeat older than its limit, a driver that is not
 //    operational, a driver fault bit, a non-finite value anywhere, a run of physically impossible poses,

@@ -1,4 +1,4 @@
-// Lockstep waits with a bounded busy-poll (issue 14, item 2): receive_spin_then_wait() polls the bus
+// Lockstep waits with a bounded busy-poll: receive_spin_then_wait() polls the bus
 // (receive(out, 0): the UDP bus's non-blocking recvmmsg) for up to spin_ns before it falls back to the
 // blocking receive() with the rest of the timeout.
 //

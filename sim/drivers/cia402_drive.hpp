@@ -1,4 +1,4 @@
-// An emulated CiA 402 servo drive in cyclic synchronous torque mode (issue 12): object dictionary + SDO
+// An emulated CiA 402 servo drive in cyclic synchronous torque mode: object dictionary + SDO
 // server (canopen_od.hpp), NMT + heartbeat (canopen_nmt.hpp), PDO1 mapping applied from the SDO writes, the
 // CiA 402 state machine (torque only in Operation enabled), EMCY on faults, and a torque-source actuator:
 // the plant gets the wheel torque gear_ratio * motor torque directly (sim::Plant::advance_torque), there is

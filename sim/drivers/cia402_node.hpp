@@ -1,4 +1,4 @@
-// The emulator's impersonation of two CiA 402 drives (issue 12), right and left wheel: two Cia402Drive
+// The emulator's impersonation of two CiA 402 drives, right and left wheel: two Cia402Drive
 // (cia402_drive.hpp) on one bus endpoint, and what the emulator loop needs of them. Host-only.
 //   lockstep: power_on at start; every frame -> take() (SDO answers, boot-ups are sent at once); on SYNC(k)
 //     tick() (heartbeats, EMCY, timers) goes out before the localisation's pose, on_sync() (TPDO1) after it;

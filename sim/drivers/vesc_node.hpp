@@ -1,4 +1,4 @@
-// The emulator's impersonation of two VESC motor controllers (issue 12), one per wheel. Host-only (sim/).
+// The emulator's impersonation of two VESC motor controllers, one per wheel. Host-only (sim/).
 // Frame formats: firmware/drivers/vesc_profile.hpp (checked against vedderb/bldc comm_can.c) and
 // hal/protocol/vesc.dbc.
 //  - Commands: SET_DUTY (duty -1..1, clamped to +-max_duty as a VESC clamps to l_max_duty) and SET_CURRENT

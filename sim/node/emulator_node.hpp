@@ -1,4 +1,4 @@
-// The plant emulator as CAN nodes (issue 4, part 4): the sim::Plant behind the wire protocol of
+// The plant emulator as CAN nodes: the sim::Plant behind the wire protocol of
 // hal/protocol/wmr.dbc. Three nodes share one bus endpoint:
 //  - two motor drivers (1 right, 2 left): apply MotorCommand voltages (mode off -> 0 V), own command
 //    watchdog (no fresh command for watchdog_s -> 0 V, status bit 7), MotorStatus each period, Heartbeat
@@ -91,7 +91,7 @@ struct EmulatorOptions {
   double applied_offset_at_s = -1.0;  // < 0: never
   double applied_offset_V = 0.0;
   int applied_offset_driver = 1;      // 1 right, 2 left, 3 both
-  // Which motor drivers the emulator impersonates (issue 12): native (wmr.dbc, default) or vesc
+  // Which motor drivers the emulator impersonates: native (wmr.dbc, default) or vesc
   // (sim/drivers/vesc_node.hpp: no native driver heartbeats / MotorStatus; VESC statuses instead, SET_DUTY
   // applied as duty * V_in; the native fault injections above act on native drivers only).
   wmr::drivers::ProfileKind driver_profile = wmr::drivers::ProfileKind::kNative;

@@ -1,4 +1,4 @@
-# wmr-campaign (issue 13): perturbed closed-loop runs on all cores, shards and their merge.
+# wmr-campaign: perturbed closed-loop runs on all cores, shards and their merge.
 # The spec is the robot configuration (firmware/config, wmr_config: inih) plus [campaign] [perturb] ...
 add_library(wmr_campaign STATIC campaign_spec.cpp campaign.cpp quantile_sketch.cpp)
 target_include_directories(wmr_campaign PUBLIC ${PROJECT_SOURCE_DIR})

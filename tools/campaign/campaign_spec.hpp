@@ -1,4 +1,4 @@
-// Campaign specification for wmr-campaign (issue 13): the robot configuration INI (firmware/config,
+// Campaign specification for wmr-campaign: the robot configuration INI (firmware/config,
 // configs/README.md: [robot] [controller] [loop] [supervisor] [trajectory] ..., read by
 // config::load_robot_config over RobotConfig::paper(scenario)) plus the sections below, which this file
 // reads through the loader's ConfigExtension. Everything strict; errors are "SPEC:LINE: message" (exit 2).

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Plots of a wmr-campaign campaign (issue 13).
+"""Plots of a wmr-campaign campaign.
 
 usage: plot_campaign.py DIR [--out OUT_DIR] [--limit-V V] [--bins N]
 
