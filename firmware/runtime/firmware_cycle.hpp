@@ -231,8 +231,17 @@ class FirmwareCycle {
   std::array<double, 2> last_u_cmd_V_{0.0, 0.0};  // what went on the wire in the previous cycle
 
   // E2E receivers, one per protected stream, and the command history for the applied-voltage check.
-  hal::protocol::e2e::Receiver rx_pose_xy_{};
-  hal::protocol::e2e::Receiver rx_pose_heading_{};
+  // The pose streams follow a localisation node that stalled and resumed with another counter after
+  // kPoseResyncQuietCycles cycles without a used pose (e2e::Config::resync_after_quiet_periods); the EStop
+  // streams are never re-synchronised by a frame.
+  static constexpr std::uint32_t kPoseResyncQuietCycles = 5;
+  static constexpr hal::protocol::e2e::Config pose_e2e_config() {
+    hal::protocol::e2e::Config c;
+    c.resync_after_quiet_periods = kPoseResyncQuietCycles;
+    return c;
+  }
+  hal::protocol::e2e::Receiver rx_pose_xy_{pose_e2e_config()};
+  hal::protocol::e2e::Receiver rx_pose_heading_{pose_e2e_config()};
   hal::protocol::e2e::Receiver rx_estop_{};
   hal::protocol::e2e::Receiver rx_reset_{};
   bool reset_seen_ = false;

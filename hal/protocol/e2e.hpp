@@ -31,7 +31,8 @@
 // steps. The reference only ever moves by progress that the receiver's own time allows: no frame, however
 // it is crafted, re-synchronises a stream (an unauthenticated frame must not move the reference). A sender
 // that restarted with another counter is followed again once the silence since the last used frame covers
-// the jump (at most 256 periods).
+// the jump (at most 256 periods), or - for a stream configured with resync_after_quiet_periods (the
+// firmware's pose streams) - after two frames in sequence once that many periods passed without a used frame.
 // failing(now_period): the stream entered the failing state - failure_run_limit unusable frames in a row (a
 // flood of spoofed frames, a corrupting transceiver) - and has not recovered yet. It recovers after
 // recover_good_frames usable frames in a row, or (with time) after recover_quiet_periods periods without an
@@ -116,6 +117,12 @@ struct Config {
   // ... or after this many periods without an unusable frame (50 periods = 1 s at 50 Hz: a burst of noise
   // stops the robot for a second, not until a restart).
   std::uint32_t recover_quiet_periods = 50;
+  // With time: 0 = a frame never re-synchronises the stream. N > 0 = a sender whose counter jumped is
+  // followed again after two frames in sequence with each other, once no frame of the stream was used for
+  // more than N periods (its own source went quiet: a sender that stalled and resumed with a backlog the
+  // receive path thinned out). A replayed stream beside a live one never takes over (the live stream keeps
+  // the reference in use); a forger who silences the real sender can (the stream is unauthenticated).
+  std::uint32_t resync_after_quiet_periods = 0;
 };
 
 // Counters only grow.
@@ -176,10 +183,11 @@ class Receiver {
         ref_ = counter;
         ref_period_ = now_period;
         have_candidate_ = false;
-      } else if (now_period == kNoTime && have_candidate_ && static_cast<std::uint8_t>(counter - candidate_) >= 1U &&
+      } else if (resync_allowed(now_period) && have_candidate_ &&
+                 static_cast<std::uint8_t>(counter - candidate_) >= 1U &&
                  static_cast<std::uint8_t>(counter - candidate_) <= config_.max_delta) {
-        // Without time only: a sender that restarted is followed after two frames in sequence. With time
-        // the window alone decides (a frame never re-synchronises a stream).
+        // A sender that restarted is followed after two frames in sequence: without time always, with
+        // time only after resync_after_quiet_periods without a used frame (Config).
         s = Status::kResync;
         ref_ = counter;
         ref_period_ = now_period;
@@ -212,6 +220,11 @@ class Receiver {
   [[nodiscard]] std::uint8_t reference() const { return ref_; }
 
  private:
+  [[nodiscard]] bool resync_allowed(std::uint64_t now_period) const {
+    if (now_period == kNoTime) return true;
+    return config_.resync_after_quiet_periods > 0U && ref_period_ != kNoTime && now_period >= ref_period_ &&
+           now_period - ref_period_ > config_.resync_after_quiet_periods;
+  }
   Status note(Status s, std::uint64_t now_period) {
     switch (s) {
       case Status::kInitial: ++counters_.initial; break;

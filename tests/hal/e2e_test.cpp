@@ -200,6 +200,38 @@ TEST(E2EReceiver, AReplayedStreamNeverTakesOver) {
   EXPECT_EQ(rx.on_frame(next, first_used + 1U), e2e::Status::kOk);
 }
 
+// resync_after_quiet_periods (the firmware's pose streams): a sender that stalled and resumed with a
+// counter jump larger than its silence (a backlog thinned by the receive path) is followed again after two
+// frames in sequence once the stream had no used frame for more than N periods; a replayed stream beside a
+// live one still never takes over.
+TEST(E2EReceiver, AStalledSenderIsFollowedAfterTheQuietPeriod) {
+  e2e::Config cfg;
+  cfg.resync_after_quiet_periods = 5;
+  e2e::Receiver rx(cfg);
+  for (std::uint64_t k = 0; k < 100; ++k) {
+    ASSERT_TRUE(e2e::usable(rx.on_frame(static_cast<std::uint8_t>(k), k))) << k;
+    if (k >= 10) EXPECT_FALSE(e2e::usable(rx.on_frame(static_cast<std::uint8_t>(k - 10U), k))) << k;
+  }
+  EXPECT_EQ(rx.counters().resync, 0U);
+  // Stalled from period 100 to 150; at 150 one backlog frame (counter 100) is used, from 151 on the sender
+  // is 40 counters ahead of the time since then (its backlog was thinned out).
+  ASSERT_TRUE(e2e::usable(rx.on_frame(100, 150)));
+  std::uint64_t first_used = 0;
+  for (std::uint64_t p = 151; p < 200 && first_used == 0; ++p) {
+    const auto c = static_cast<std::uint8_t>(140U + (p - 151U));
+    if (e2e::usable(rx.on_frame(c, p))) first_used = p;
+  }
+  EXPECT_EQ(rx.counters().resync, 1U);
+  EXPECT_EQ(first_used, 157U);  // resync at 156 (quiet for 6 > 5 periods), used from the next frame on
+  // Without the option the same stream is not followed until the silence covers the jump.
+  e2e::Receiver strict;
+  for (std::uint64_t k = 0; k < 100; ++k) (void)strict.on_frame(static_cast<std::uint8_t>(k), k);
+  ASSERT_TRUE(e2e::usable(strict.on_frame(100, 150)));
+  for (std::uint64_t p = 151; p < 200; ++p) {
+    EXPECT_FALSE(e2e::usable(strict.on_frame(static_cast<std::uint8_t>(140U + (p - 151U)), p))) << p;
+  }
+}
+
 // With time, no pair of frames re-synchronises a live stream: a forger that sends two frames in sequence
 // with each other (the old candidate rule) is rejected as long as the live stream goes on.
 TEST(E2EReceiver, NoFrameResynchronisesAStreamWithTime) {
