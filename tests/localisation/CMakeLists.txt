@@ -15,4 +15,6 @@ if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND 
               --root ${PROJECT_SOURCE_DIR} --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hil/${case})
     set_tests_properties(odometry_hil_${case} PROPERTIES LABELS "odometry;hil" TIMEOUT 300)
   endforeach()
+  # Real time through a python relay: alone, so that the other tests' load does not age its poses.
+  set_tests_properties(odometry_hil_sender PROPERTIES RUN_SERIAL ON)
 endif()
