@@ -7,7 +7,8 @@ tests/board/board_guest.sh GROUP there, then checks what it left in WORK.
            TransmitQueueLength, read here independently of deploy/can-up.sh), ERROR-ACTIVE, an SJA1000;
            a frame sent on can0 arrives on can1.
   loop     the closed loop per case PROFILE:MODE:RATE:SECONDS (aarch64-static wmr-firmware on can0,
-           wmr-emulator on can1, fig3 gains from |e(0)| = 0.87 m): both exit 0; lockstep runs every cycle
+           wmr-emulator on can1, fig3 gains from |e(0)| = 0.87 m): both exit 0 (real time: the firmware may
+           end with 4, a latched driver fault: its reaction to missed cycles); lockstep runs every cycle
            with no timeout and converges; real time covers the run (ran + missed); the firmware never
            drives on stale pose data; the final 0 V command is sent. Missed cycles, ENOBUFS, receive
            overruns, bus state changes, exec-time percentiles and real-time convergence are printed
@@ -150,7 +151,15 @@ def check_case(d, burst=False):
     n = int(round(tf * rate))
     rc_fw = int(open(os.path.join(d, "rc.firmware")).read())
     rc_emu = int(open(os.path.join(d, "rc.emulator")).read())
-    if rc_fw != 0 or rc_emu != 0:
+    # Real time on the emulated board: a run that ends in a latched driver fault (exit 4, hal/util/exit_status.hpp)
+    # is the firmware's safety reaction to the host's timing (a CiA 402 drive's heartbeat consumer, 0x1016 =
+    # 1.5 firmware heartbeat periods, trips when TCG delays the firmware by a few cycles): reported, and the
+    # safety checks below still decide. Lockstep must end with 0.
+    fw_ok = rc_fw == 0 or (mode == "realtime" and rc_fw == 4)
+    if rc_fw == 4 and fw_ok:
+        print("%s: the run ended in a latched fault (exit 4), the firmware's reaction to missed cycles:" % name)
+        print("".join(l for l in open(os.path.join(d, "fw.out")) if "motors off" in l or "ended in" in l))
+    if not fw_ok or rc_emu != 0:
         print(open(os.path.join(d, "fw.out")).read())
         print(open(os.path.join(d, "emu.out")).read())
         fail("%s: firmware exit %d, emulator exit %d" % (name, rc_fw, rc_emu))
