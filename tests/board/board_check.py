@@ -254,7 +254,14 @@ def group_loop(args, work):
         if not os.path.exists(os.path.join(d, "case")):
             fail("case %s did not finish in the guest (exit %d)" % (c, rc))
         check_case(d)
-    if rc != 0:
+    # The guest's status is the first failing program's (board_guest.sh): each case's own statuses were
+    # judged above, so only a status that none of them explains fails the run here.
+    judged = set()
+    for c in args.cases:
+        p, m, r, _ = c.split(":")
+        d = os.path.join(work, "%s-%s-%s" % (p, m, r))
+        judged |= {int(open(os.path.join(d, f)).read()) for f in ("rc.firmware", "rc.emulator")}
+    if rc != 0 and rc not in judged:
         fail("the guest run failed (exit %d)" % rc)
     print("OK: %d cases" % len(args.cases))
 
