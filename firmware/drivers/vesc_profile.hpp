@@ -44,57 +44,12 @@
 #pragma once
 
 #include "firmware/drivers/driver_profile.hpp"
+#include "hal/protocol/vesc_codec.hpp"
 
 namespace wmr::drivers {
 
-namespace vesc {
-inline constexpr std::uint32_t kCmdSetDuty = 0;
-inline constexpr std::uint32_t kCmdSetCurrent = 1;
-inline constexpr std::uint32_t kCmdStatus = 9;
-inline constexpr std::uint32_t kCmdStatus4 = 16;
-inline constexpr std::uint32_t kCmdStatus5 = 27;
-inline constexpr double kDutyScale = 100000.0;       // SET_DUTY: int32 duty * 1e5
-inline constexpr double kCurrentScale = 1000.0;      // SET_CURRENT: int32 A * 1e3
-inline constexpr double kStatusCurrentScale = 10.0;  // STATUS: A * 10
-inline constexpr double kStatusDutyScale = 1000.0;   // STATUS: duty * 1e3
-inline constexpr double kTempScale = 10.0;           // STATUS_4: degC * 10
-inline constexpr double kInCurrentScale = 10.0;      // STATUS_4: A * 10
-inline constexpr double kPidPosScale = 50.0;         // STATUS_4: deg * 50
-inline constexpr double kVinScale = 10.0;            // STATUS_5: V * 10
-inline constexpr std::uint8_t kBroadcastId = 255;
-
-[[nodiscard]] constexpr std::uint32_t frame_id(std::uint32_t command, std::uint8_t vesc_id) {
-  return (command << 8U) | vesc_id;
-}
-inline void put_be32(std::uint8_t* p, std::int32_t v) {
-  const auto u = static_cast<std::uint32_t>(v);
-  p[0] = static_cast<std::uint8_t>(u >> 24U);
-  p[1] = static_cast<std::uint8_t>(u >> 16U);
-  p[2] = static_cast<std::uint8_t>(u >> 8U);
-  p[3] = static_cast<std::uint8_t>(u);
-}
-inline void put_be16(std::uint8_t* p, std::int16_t v) {
-  const auto u = static_cast<std::uint16_t>(v);
-  p[0] = static_cast<std::uint8_t>(u >> 8U);
-  p[1] = static_cast<std::uint8_t>(u);
-}
-[[nodiscard]] inline std::int32_t get_be32(const std::uint8_t* p) {
-  return static_cast<std::int32_t>((static_cast<std::uint32_t>(p[0]) << 24U) | (static_cast<std::uint32_t>(p[1]) << 16U) |
-                                   (static_cast<std::uint32_t>(p[2]) << 8U) | static_cast<std::uint32_t>(p[3]));
-}
-[[nodiscard]] inline std::int16_t get_be16(const std::uint8_t* p) {
-  return static_cast<std::int16_t>(static_cast<std::uint16_t>((static_cast<std::uint32_t>(p[0]) << 8U) | p[1]));
-}
-// A 4-byte command frame (SET_DUTY / SET_CURRENT) with the raw int32 value.
-[[nodiscard]] inline hal::CanFrame command_frame(std::uint32_t command, std::uint8_t vesc_id, std::int32_t raw) {
-  hal::CanFrame f;
-  f.id = frame_id(command, vesc_id);
-  f.extended = true;
-  f.dlc = 4;
-  put_be32(f.data.data(), raw);
-  return f;
-}
-}  // namespace vesc
+// The VESC frame codec (ids, scales, big-endian fields) is hal/protocol/vesc_codec.hpp, beside vesc.dbc.
+namespace vesc = hal::protocol::vesc;
 
 // Commanded vs reported duty (see the file comment): the STATUS duty LSB is 1e-3 and our command's 1e-5, so
 // 2e-3 covers both roundings; 2 statuses in a row, as the native check; 4 commands kept (80 ms at 50 Hz:

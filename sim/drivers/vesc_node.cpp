@@ -6,7 +6,7 @@
 
 namespace wmr::sim::drivers {
 
-namespace v = wmr::drivers::vesc;
+namespace v = wmr::hal::protocol::vesc;
 
 namespace {
 constexpr double kTimeEps_s = 1e-9;

@@ -1,5 +1,5 @@
 // The emulator's impersonation of two VESC motor controllers, one per wheel. Host-only (sim/).
-// Frame formats: firmware/drivers/vesc_profile.hpp (checked against vedderb/bldc comm_can.c) and
+// Frame formats: hal/protocol/vesc_codec.hpp (checked against vedderb/bldc comm_can.c) and
 // hal/protocol/vesc.dbc.
 //  - Commands: SET_DUTY (duty -1..1, clamped to +-max_duty as a VESC clamps to l_max_duty) and SET_CURRENT
 //    (0 A: the motor is released, its bridge off: the wheel coasts; a non-zero current is not modelled
@@ -19,7 +19,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "firmware/drivers/vesc_profile.hpp"
+#include "hal/protocol/vesc_codec.hpp"
 #include "hal/can/can_frame.hpp"
 #include "sim/plant_params.hpp"
 
