@@ -167,6 +167,7 @@ inline constexpr std::uint8_t kCia402FaultBitStartup = 1U << 4U;  // "internal":
 
 class Cia402Profile {
  public:
+  using Params = Cia402Params;
   explicit Cia402Profile(const Cia402Params& params);
 
   bool take(const hal::CanFrame& f, const RxContext& ctx, hal::protocol::DecodeCounters& decode);
@@ -196,6 +197,15 @@ class Cia402Profile {
   [[nodiscard]] std::int16_t torque_permille(double u_V, std::uint32_t rated_mNm) const;
   // Params checks (node ids 1..127, different, not 3 or 4; positive scalings): nullptr or what is wrong.
   [[nodiscard]] static const char* check(const Cia402Params& p);
+  // 11-bit frames by the CiA 301 predefined connection set (node n = 1..127): NMT 0x000, SDO request
+  // 0x600 + n and LSS 0x7E5 are reconfigurations; RPDO1-4 0x200/0x300/0x400/0x500 + n and SYNC 0x080 (it
+  // makes synchronous RPDOs act) are commands; TPDO1-4, SDO response 0x580 + n, EMCY 0x080 + n are feedback.
+  // Heartbeat 0x700 + n: with the configured ids a drive's is feedback, the master's (master_node_id, which
+  // the drives consume: a forged one keeps a dead master's drive enabled) a reconfiguration; any other
+  // node's is unrelated. classify_any: every heartbeat is a reconfiguration (any node may be a master).
+  // RTR frames are classified as the id says (an RTR may request a PDO).
+  [[nodiscard]] FrameClass classify(const hal::CanFrame& f) const;
+  [[nodiscard]] static FrameClass classify_any(const hal::CanFrame& f);
 
  private:
   struct Drive {

@@ -12,10 +12,12 @@
 //   vesc     (vesc_profile.*)    VESC CAN: 29-bit ids, SET_DUTY, STATUS/STATUS_4/STATUS_5 (hal/protocol/vesc.dbc).
 //   cia402   (cia402_profile.*)  CANopen CiA 301/402.
 //
-// CONTRACT: every profile class P has exactly these members (no virtual functions: DriverSet in
-// driver_set.hpp holds one object per profile and dispatches with a switch on the configured kind):
+// CONTRACT: the concept DriverProfile below states what every profile class P provides; driver_set.hpp
+// checks it with one static_assert per profile. No virtual functions: DriverSet holds the configured profile
+// alone in a std::variant and dispatches with a switch on its kind (no default: -Wswitch names a missing
+// profile). What each member does:
 //
-//   explicit P(const PParams& params);
+//   using Params = PParams;  explicit P(const Params& params);
 //   // Every received frame that FirmwareCycle did not take itself (poses, EStop, reset, localisation /
 //   // firmware heartbeats), in arrival order. Returns true when the frame belongs to the profile (decoded
 //   // or rejected by its decoder: counted in DriverCounters / the shared DecodeCounters); false when it is
@@ -42,6 +44,13 @@
 //   // A stale limit of the profile's own (cycles), or `fallback` (the supervisor's status_stale_cycles).
 //   std::uint32_t status_stale_cycles(std::uint32_t fallback) const;
 //   const DriverCounters& counters() const;
+//   // What frame f is to this profile with its configured ids (FrameClass): a command to a drive, a
+//   // reconfiguration, feedback, or unrelated; which configured drive; whether the profile itself sends it
+//   // (emit / shutdown) or decodes it (take returns true). Pure, also for frames no profile would send.
+//   FrameClass classify(const hal::CanFrame& f) const;
+//   // The same for a drive of this profile with ANY ids (no configuration: the replay guard's question,
+//   // "can this frame move or reconfigure some drive of the profile"); wheel is -1, ours false.
+//   static FrameClass classify_any(const hal::CanFrame& f);
 //
 // Robot code rules: no heap, no exceptions, no virtual calls in the cycle; bad input counted and rejected.
 // Time is an input: ages come from RxContext (counters in lockstep, receive timestamps in real time), so
@@ -53,6 +62,7 @@
 #pragma once
 
 #include <array>
+#include <concepts>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -153,5 +163,56 @@ struct DriverCounters {
   std::uint64_t startup_steps = 0;       // cia402: start-up frames sent
   std::uint64_t faults = 0;              // transitions into a driver fault (EMCY, fault bits...)
 };
+
+// What a frame is to a profile (DriverProfile::classify / classify_any).
+enum class FrameRole : std::uint8_t {
+  kUnrelated = 0,  // not a frame of the profile's protocol
+  kCommand,        // to a drive: moves it or makes it act (voltage / duty / torque command, CiA 301 SYNC)
+  kReconfigure,    // to a drive: re-arms it, changes its state, configuration or what keeps it enabled
+  kFeedback,       // from a drive: status, answers, emergency, liveness
+};
+
+[[nodiscard]] constexpr const char* to_string(FrameRole r) {
+  switch (r) {
+    case FrameRole::kUnrelated: return "unrelated";
+    case FrameRole::kCommand: return "command";
+    case FrameRole::kReconfigure: return "reconfiguration";
+    case FrameRole::kFeedback: return "feedback";
+  }
+  return "unknown";
+}
+
+struct FrameClass {
+  FrameRole role = FrameRole::kUnrelated;
+  int wheel = -1;              // the configured drive the frame is to / from (0 right, 1 left), else -1
+  bool ours = false;           // the configured profile sends it (emit, shutdown) or decodes it (take: true)
+  const char* name = nullptr;  // the frame's name (nullptr when unrelated)
+};
+
+// Whether a frame of this role can move, re-arm or reconfigure a drive (the replay guard withholds it).
+[[nodiscard]] constexpr bool can_actuate(FrameRole r) {
+  return r == FrameRole::kCommand || r == FrameRole::kReconfigure;
+}
+
+// The contract (see the comment at the top of this file).
+template <typename P>
+concept DriverProfile =
+    std::constructible_from<P, const typename P::Params&> &&
+    requires(P p, const P& cp, const hal::CanFrame& f, const RxContext& ctx, hal::protocol::DecodeCounters& decode,
+             std::uint64_t k, const DriverCommand& cmd, std::span<hal::CanFrame> out, std::size_t wheel,
+             std::uint32_t fallback) {
+      { p.take(f, ctx, decode) } -> std::same_as<bool>;
+      { p.emit(k, cmd, out) } -> std::same_as<std::size_t>;
+      { cp.health(wheel, k) } -> std::same_as<WheelHealth>;
+      { cp.ready() } -> std::same_as<bool>;
+      { cp.answer_bits(f, k) } -> std::same_as<unsigned>;
+      { cp.answer_mask() } -> std::same_as<unsigned>;
+      { cp.shutdown(k, out) } -> std::same_as<std::size_t>;
+      { cp.status_stale_cycles(fallback) } -> std::same_as<std::uint32_t>;
+      { cp.counters() } -> std::same_as<const DriverCounters&>;
+      { cp.params() } -> std::same_as<const typename P::Params&>;
+      { cp.classify(f) } -> std::same_as<FrameClass>;
+      { P::classify_any(f) } -> std::same_as<FrameClass>;
+    };
 
 }  // namespace wmr::drivers

@@ -35,6 +35,7 @@ struct NativeParams {
 
 class NativeProfile {
  public:
+  using Params = NativeParams;
   explicit NativeProfile(const NativeParams& params = NativeParams{}) : params_(params) {}
 
   bool take(const hal::CanFrame& f, const RxContext& ctx, hal::protocol::DecodeCounters& decode);
@@ -49,6 +50,12 @@ class NativeProfile {
   [[nodiscard]] const NativeParams& params() const { return params_; }
   // The last MotorStatus EncoderTicks of wheel i (raw, wrapping; valid once health().position_valid).
   [[nodiscard]] std::int32_t encoder_ticks(std::size_t wheel) const { return views_[wheel].ticks; }
+  // wmr.dbc's ids are fixed: classify() and classify_any() differ only in wheel / ours. MotorCommandR/L:
+  // command; EStopReset: reconfiguration (it re-arms the drivers); MotorStatusR/L and the drivers'
+  // heartbeats 0x701/0x702: feedback (a remote frame on a command id: unrelated). CommandMac (0x203) is not
+  // classified: it moves nothing by itself.
+  [[nodiscard]] FrameClass classify(const hal::CanFrame& f) const;
+  [[nodiscard]] static FrameClass classify_any(const hal::CanFrame& f);
 
  private:
   struct View {

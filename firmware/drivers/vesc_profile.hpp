@@ -76,6 +76,7 @@ struct VescParams {
 
 class VescProfile {
  public:
+  using Params = VescParams;
   explicit VescProfile(const VescParams& params = VescParams{}) : params_(params) {}
 
   bool take(const hal::CanFrame& f, const RxContext& ctx, hal::protocol::DecodeCounters& decode);
@@ -96,6 +97,13 @@ class VescProfile {
   [[nodiscard]] double input_voltage_V(std::size_t wheel) const;
   [[nodiscard]] std::int32_t erpm(std::size_t wheel) const { return views_[wheel].erpm; }
   [[nodiscard]] std::int32_t tachometer(std::size_t wheel) const { return views_[wheel].tacho; }
+  // 29-bit frames by packet id (id >> 8, vedderb/bldc datatypes.h CAN_PACKET_ID): what a VESC sends (STATUS
+  // 9, STATUS_2..5 14/15/16/27, STATUS_6 58, PONG 18) is feedback; SET_DUTY, SET_CURRENT(_BRAKE / _REL /
+  // _HANDBRAKE), SET_RPM, SET_POS are commands; every other packet (buffers, configuration writes,
+  // SHUTDOWN, ...) is a reconfiguration. wheel: the frame's controller id (id & 0xFF) is a configured one
+  // (a command to 255 reaches both: wheel -1).
+  [[nodiscard]] FrameClass classify(const hal::CanFrame& f) const;
+  [[nodiscard]] static FrameClass classify_any(const hal::CanFrame& f);
 
  private:
   struct View {

@@ -717,9 +717,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: final mode-off: only %u shut-down frames accepted by the bus (%u refused)\n", kProg,
                  g_stats.final_off_sent, g_stats.final_off_failed);
   }
-  if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
+  if (const drivers::Cia402Profile* cia402 = cycle.drivers().cia402()) {
     // The CANopen master's faults, one clear line per drive (start-up: SDO index/subindex/abort code).
-    const drivers::Cia402Profile& co = cycle.drivers().cia402();
+    const drivers::Cia402Profile& co = *cia402;
     for (std::size_t w = 0; w < drivers::kWheels; ++w) {
       const drivers::Cia402Fault& f = co.fault(w);
       if (f.kind == drivers::Cia402FaultKind::kNone) continue;

@@ -55,3 +55,9 @@ endif()
 add_test(NAME drivers.vesc_dbc_pinned_to_vesc_firmware
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/vesc_scales_check.py ${PROJECT_SOURCE_DIR}/hal/protocol/vesc.dbc)
 set_tests_properties(drivers.vesc_dbc_pinned_to_vesc_firmware PROPERTIES LABELS "drivers;interop")
+# The driver seam: the concept DriverProfile per profile (static_asserts), classify() per profile and against
+# take() / emit() / shutdown(), DriverSet holding only the configured profile.
+if(TARGET wmr_drivers AND TARGET wmr_sim_drivers)
+  wmr_add_gtest(driver_profile_test LABELS "unit;drivers" SOURCES driver_profile_test.cpp
+                LIBS wmr_drivers wmr_sim_drivers)
+endif()
