@@ -2,7 +2,7 @@
 # through firmware/runtime's FirmwareCycle.
 add_library(wmr_replay_core STATIC replay_core.cpp)
 wmr_host_target(wmr_replay_core)
-target_link_libraries(wmr_replay_core PUBLIC wmr_canlog wmr_hal_protocol)
+target_link_libraries(wmr_replay_core PUBLIC wmr_canlog wmr_hal_protocol wmr_drivers)
 
 add_library(wmr_through_firmware STATIC through_firmware.cpp)
 wmr_host_target(wmr_through_firmware)

@@ -7,20 +7,17 @@
 #include <cerrno>
 #include <cstdlib>
 
+#include "firmware/drivers/cia402_profile.hpp"
+#include "firmware/drivers/native_profile.hpp"
+#include "firmware/drivers/vesc_profile.hpp"
 #include "hal/protocol/wmr_protocol.hpp"
 
 namespace wmr::tools::replay {
 namespace {
 
-namespace proto = hal::protocol;
 constexpr std::int64_t kNsPerS = 1'000'000'000;
 constexpr std::int64_t kRetrySleepNs = 100'000;  // back-off after kWouldBlock
 constexpr int kMaxSendRetries = 200;             // then the frame is given up (~20 ms)
-
-constexpr std::uint32_t kIdMotorCommandR =
-    proto::kIdMotorCommandBase + static_cast<std::uint32_t>(proto::NodeId::kDriverRight);
-constexpr std::uint32_t kIdMotorCommandL =
-    proto::kIdMotorCommandBase + static_cast<std::uint32_t>(proto::NodeId::kDriverLeft);
 
 timespec to_timespec(std::int64_t ns) {
   timespec ts{};
@@ -58,74 +55,25 @@ bool parse_guard_profile(const std::string& text, GuardProfile& out) {
 
 namespace {
 
-const char* native_kind(const hal::CanFrame& f) {
-  if (f.extended) return nullptr;
-  if (f.id == kIdMotorCommandR) return "MotorCommandR";
-  if (f.id == kIdMotorCommandL) return "MotorCommandL";
-  if (f.id == proto::kIdEStopReset) return "EStopReset";
-  return nullptr;
-}
-
-// VESC packet ids (vedderb/bldc datatypes.h, CAN_PACKET_ID).
-constexpr std::uint32_t kVescStatus = 9, kVescStatus2 = 14, kVescStatus3 = 15, kVescStatus4 = 16,
-                        kVescPong = 18, kVescStatus5 = 27, kVescStatus6 = 58;
-
-const char* vesc_kind(const hal::CanFrame& f) {
-  if (!f.extended) return nullptr;
-  const std::uint32_t packet = (f.id >> 8U) & 0xFFU;
-  switch (packet) {
-    case kVescStatus:
-    case kVescStatus2:
-    case kVescStatus3:
-    case kVescStatus4:
-    case kVescPong:
-    case kVescStatus5:
-    case kVescStatus6: return nullptr;  // sent by a VESC, not to it
-    case 0: return "VESC SET_DUTY";
-    case 1: return "VESC SET_CURRENT";
-    case 2: return "VESC SET_CURRENT_BRAKE";
-    case 3: return "VESC SET_RPM";
-    case 4: return "VESC SET_POS";
-    case 10: return "VESC SET_CURRENT_REL";
-    case 11: return "VESC SET_CURRENT_BRAKE_REL";
-    case 12: return "VESC SET_CURRENT_HANDBRAKE";
-    case 13: return "VESC SET_CURRENT_HANDBRAKE_REL";
-    default: return "VESC command";  // buffers, configuration writes, shut-down, ...: all to the VESC
-  }
-}
-
-const char* cia402_kind(const hal::CanFrame& f) {
-  if (f.extended) return nullptr;
-  const std::uint32_t fn = f.id & 0x780U;  // CiA 301 function code (bits 10-7)
-  const std::uint32_t node = f.id & 0x7FU;
-  if (f.id == 0x000U) return "CANopen NMT";
-  if (f.id == 0x080U) return "CANopen SYNC";
-  if (f.id == 0x7E5U) return "CANopen LSS request";
-  if (node == 0U) return nullptr;
-  switch (fn) {
-    case 0x200U: return "CANopen RPDO1";
-    case 0x300U: return "CANopen RPDO2";
-    case 0x400U: return "CANopen RPDO3";
-    case 0x500U: return "CANopen RPDO4";
-    case 0x600U: return "CANopen SDO request";
-    case 0x700U: return "CANopen heartbeat";
-    default: return nullptr;
-  }
+// The profile's name of f when f can move, re-arm or reconfigure one of its drives (any ids), else nullptr.
+template <typename Profile>
+const char* actuating_name(const hal::CanFrame& f) {
+  const drivers::FrameClass c = Profile::classify_any(f);
+  return drivers::can_actuate(c.role) ? c.name : nullptr;
 }
 
 }  // namespace
 
 const char* actuation_kind(const hal::CanFrame& f, GuardProfile p) {
-  if (f.error) return nullptr;
   switch (p) {
-    case GuardProfile::kNative: return f.rtr ? nullptr : native_kind(f);
-    case GuardProfile::kVesc: return f.rtr ? nullptr : vesc_kind(f);
-    case GuardProfile::kCia402: return cia402_kind(f);  // an RTR may request a PDO: still withheld
+    case GuardProfile::kNative: return actuating_name<drivers::NativeProfile>(f);
+    case GuardProfile::kVesc: return actuating_name<drivers::VescProfile>(f);
+    case GuardProfile::kCia402: return actuating_name<drivers::Cia402Profile>(f);
     case GuardProfile::kAny: break;
   }
-  if (const char* k = f.rtr ? nullptr : native_kind(f)) return k;
-  if (const char* k = f.rtr ? nullptr : vesc_kind(f)) return k;
-  return cia402_kind(f);
+  if (const char* k = actuating_name<drivers::NativeProfile>(f)) return k;
+  if (const char* k = actuating_name<drivers::VescProfile>(f)) return k;
+  return actuating_name<drivers::Cia402Profile>(f);
 }
 
 bool is_actuation_frame(const hal::CanFrame& f) { return actuation_kind(f, GuardProfile::kAny) != nullptr; }

@@ -28,7 +28,9 @@ enum class GuardProfile : std::uint8_t { kAny, kNative, kVesc, kCia402 };
 [[nodiscard]] bool parse_guard_profile(const std::string& text, GuardProfile& out);
 
 // What a frame can do to a drive of the profile (move it, re-arm it or reconfigure it), as a name for the
-// withheld list; nullptr if nothing (telemetry, statuses, poses, EStop). Per profile:
+// withheld list; nullptr if nothing (telemetry, statuses, poses, EStop). The profile decides: a frame whose
+// classify_any() role (firmware/drivers/driver_profile.hpp FrameClass) is a command or a reconfiguration
+// for a drive of that profile with any ids. Per profile (the profile headers have the full rules):
 //   native (hal/protocol/wmr.dbc): MotorCommandR/L 0x201/0x202, EStopReset 0x002.
 //   vesc (29-bit id = packet << 8 | controller id; packet ids of the VESC firmware, vedderb/bldc
 //     datatypes.h CAN_PACKET_ID): every packet except what a VESC sends (STATUS 9, STATUS_2..5 14/15/16/27,

@@ -53,37 +53,14 @@ struct Cycle {
 
 bool is_std(const CanFrame& f) { return !f.extended && !f.error && !f.rtr; }
 
-// The driver profile the firmware ran with (--driver-profile, --vesc-ids, --cia402-nodes, or [drivers] / [bus] of
-// the configuration): which recorded frames are the firmware's commands and which its drivers' feedback. Set
-// once by run_through_firmware from the same DriverConfig the cycle runs with.
-drivers::DriverConfig g_profile{};
-bool vesc() { return g_profile.kind == drivers::ProfileKind::kVesc; }
-bool cia402() { return g_profile.kind == drivers::ProfileKind::kCia402; }
-bool is_vesc_frame(const CanFrame& f) { return f.extended && !f.error && !f.rtr; }
-bool is_vesc_command(const CanFrame& f, std::size_t wheel) {
-  namespace v = drivers::vesc;
-  const std::uint8_t id = g_profile.vesc.ids[wheel];
-  return is_vesc_frame(f) && (f.id == v::frame_id(v::kCmdSetDuty, id) || f.id == v::frame_id(v::kCmdSetCurrent, id));
-}
-
-// cia402: the wheel (0 right, 1 left) whose configured node id n gives f's COB-id base + n, else -1. The
-// predefined connection set overlaps the native ids (RPDO1 0x200 + n = MotorCommand 0x201/0x202 for nodes
-// 1, 2; TPDO1 0x180 + n = MotorStatus; EMCY 0x080 + n next to SYNC 0x080): a frame is classified by the
-// configured profile, never by its id alone.
-int cia402_wheel(const CanFrame& f, std::uint32_t base) {
-  if (!is_std(f)) return -1;
-  for (std::size_t w = 0; w < drivers::kWheels; ++w) {
-    if (f.id == base + g_profile.cia402.node_id[w]) return static_cast<int>(w);
-  }
-  return -1;
-}
-bool is_cia402_nmt(const CanFrame& f) {
-  if (!is_std(f) || f.id != co::kCobNmt || f.dlc != 2) return false;
-  return f.data[1] == g_profile.cia402.node_id[0] || f.data[1] == g_profile.cia402.node_id[1];
-}
-// What the CANopen master sends to its drives: NMT, SDO requests, RPDO1 (SYNC is the loop's, see is_sync).
-bool is_cia402_command(const CanFrame& f) {
-  return is_cia402_nmt(f) || cia402_wheel(f, co::kCobSdoRxBase) >= 0 || cia402_wheel(f, co::kCobRpdo1Base) >= 0;
+// The recorded frames by the driver profile the firmware ran with: `d` is a DriverSet of the same
+// DriverConfig the cycle runs with, and its classify() says which frames are the firmware's commands to its
+// drives and which its drives' feedback (the profile's own ids; the predefined CANopen connection set
+// overlaps the native ids, so a frame is judged by the configured profile, never by its id alone).
+// The profile's command / reconfiguration frames to the configured drives (emit, shutdown).
+bool is_driver_output(const drivers::DriverSet& d, const CanFrame& f) {
+  const drivers::FrameClass c = d.classify(f);
+  return c.ours && drivers::can_actuate(c.role);
 }
 const char* nmt_name(std::uint8_t cs) {
   switch (static_cast<co::NmtCommand>(cs)) {
@@ -95,19 +72,18 @@ const char* nmt_name(std::uint8_t cs) {
   }
   return "unknown";
 }
-// What the drives send to the master: TPDO1, SDO responses, EMCY, boot-up / heartbeat.
-bool is_cia402_feedback(const CanFrame& f) {
-  return cia402_wheel(f, co::kCobTpdo1Base) >= 0 || cia402_wheel(f, co::kCobSdoTxBase) >= 0 ||
-         cia402_wheel(f, co::kCobEmcyBase) >= 0 || cia402_wheel(f, co::kCobHeartbeatBase) >= 0;
-}
 bool is_sync(const CanFrame& f) { return is_std(f) && f.id == proto::kIdSync && f.dlc >= 1; }
 
-// The cycle's first driver output (native MotorCommandR) and the second (MotorCommandL).
-bool is_cmd_r(const CanFrame& f) { return vesc() ? is_vesc_command(f, 0) : is_std(f) && f.id == kIdCmdR; }
-bool is_cmd_l(const CanFrame& f) { return vesc() ? is_vesc_command(f, 1) : is_std(f) && f.id == kIdCmdL; }
+// native, vesc: the cycle's first driver output (the right wheel's command) and the second (the left's).
+bool is_cmd(const drivers::DriverSet& d, const CanFrame& f, int wheel) {
+  const drivers::FrameClass c = d.classify(f);
+  return c.ours && c.role == drivers::FrameRole::kCommand && c.wheel == wheel;
+}
+bool is_cmd_r(const drivers::DriverSet& d, const CanFrame& f) { return is_cmd(d, f, 0); }
+bool is_cmd_l(const drivers::DriverSet& d, const CanFrame& f) { return is_cmd(d, f, 1); }
 // The loop's exit frame: native mode off 0 V; vesc SET_CURRENT 0.
-bool is_exit_off(const CanFrame& f) {
-  if (vesc()) {
+bool is_exit_off(const drivers::DriverSet& d, const CanFrame& f) {
+  if (d.vesc() != nullptr) {
     return (f.id >> 8U) == drivers::vesc::kCmdSetCurrent && f.dlc == 4 && drivers::vesc::get_be32(f.data.data()) == 0;
   }
   proto::MotorCommand m{};
@@ -120,9 +96,8 @@ bool is_telemetry(const CanFrame& f) {
 }
 
 // FirmwareCycle::process()'s outputs: the profile's driver frames and the telemetry.
-bool is_firmware_output(const CanFrame& f) {
-  if (cia402()) return is_cia402_command(f) || is_telemetry(f);
-  return is_cmd_r(f) || is_cmd_l(f) || is_telemetry(f);
+bool is_firmware_output(const drivers::DriverSet& d, const CanFrame& f) {
+  return is_driver_output(d, f) || is_telemetry(f);
 }
 
 // What else the firmware's loop sends (after process(): heartbeat, ConfigFingerprint; the SYNC of the next
@@ -132,30 +107,21 @@ bool is_firmware_loop_frame(const CanFrame& f) {
                                       f.id == proto::kIdConfigFingerprint));
 }
 
-bool is_firmware_input(const CanFrame& f) {
-  if (vesc() && is_vesc_frame(f)) {
-    const std::uint32_t c = f.id >> 8U;
-    return c == drivers::vesc::kCmdStatus || c == drivers::vesc::kCmdStatus4 || c == drivers::vesc::kCmdStatus5;
-  }
-  if (cia402() && is_cia402_feedback(f)) return true;
+// The firmware-bound frames: the configured drives' feedback that the profile decodes, and the native ids
+// the firmware receives (poses, EStop, heartbeats, ...).
+bool is_firmware_input(const drivers::DriverSet& d, const CanFrame& f) {
+  if (f.rtr || f.error) return false;
+  const drivers::FrameClass c = d.classify(f);
+  if (c.ours && c.role == drivers::FrameRole::kFeedback) return true;
   if (!is_std(f)) return false;
   return std::find(proto::kFirmwareRxIds.begin(), proto::kFirmwareRxIds.end(), f.id) != proto::kFirmwareRxIds.end();
 }
 
-const char* output_name(const CanFrame& f) {
-  const std::uint32_t id = f.id;
-  if (cia402()) {
-    if (is_cia402_nmt(f)) return "NMT";
-    if (cia402_wheel(f, co::kCobSdoRxBase) >= 0) return "SDO request";
-    if (cia402_wheel(f, co::kCobRpdo1Base) >= 0) return "RPDO1";
-    if (is_sync(f)) return "SYNC";
-  }
-  if (vesc() && id > CanFrame::kStdIdMask) {
-    return (id >> 8U) == drivers::vesc::kCmdSetDuty ? "VescSetDuty" : "VescSetCurrent";
-  }
-  switch (id) {
-    case kIdCmdR: return "MotorCommandR";
-    case kIdCmdL: return "MotorCommandL";
+// The profile's name of its own frames and of the SYNC (cia402), else the telemetry's.
+const char* output_name(const drivers::DriverSet& d, const CanFrame& f) {
+  const drivers::FrameClass c = d.classify(f);
+  if (c.ours || (c.role == drivers::FrameRole::kCommand && is_sync(f))) return c.name;
+  switch (f.id) {
     case proto::kIdControllerStatus: return "ControllerStatus";
     case proto::kIdControllerErrors: return "ControllerErrors";
     default: return "frame";
@@ -169,25 +135,26 @@ std::string line_of(const CanFrame& f, std::int64_t t_ns, std::string_view iface
 }
 
 // A readable decoding of a firmware output frame for the divergence report.
-std::string describe(const CanFrame& f) {
+std::string describe(const drivers::DriverSet& d, const CanFrame& f) {
   proto::DecodeCounters dc{};
   char buf[160];
-  if (cia402()) {
-    const int w = cia402_wheel(f, co::kCobRpdo1Base);
-    if (w >= 0 && f.dlc == 4) {
+  if (const drivers::Cia402Profile* cia402 = d.cia402()) {
+    const drivers::FrameClass c = d.classify(f);
+    const bool nmt = c.ours && f.id == co::kCobNmt;
+    if (c.ours && c.role == drivers::FrameRole::kCommand && f.dlc == 4) {  // RPDO1
       std::snprintf(buf, sizeof buf, "controlword 0x%04X, target torque %d per mille, node %u",
                     static_cast<unsigned>(co::le16(f, 0)), static_cast<int>(static_cast<std::int16_t>(co::le16(f, 2))),
-                    static_cast<unsigned>(g_profile.cia402.node_id[static_cast<std::size_t>(w)]));
+                    static_cast<unsigned>(cia402->params().node_id[static_cast<std::size_t>(c.wheel)]));
       return buf;
     }
-    if (cia402_wheel(f, co::kCobSdoRxBase) >= 0 && f.dlc == 8) {
+    if (c.ours && c.role == drivers::FrameRole::kReconfigure && !nmt && f.dlc == 8) {  // SDO request
       std::snprintf(buf, sizeof buf, "SDO %s 0x%04X sub %u, data 0x%08X, node %u",
                     f.data[0] == co::kSdoUploadRequest ? "upload" : "download", static_cast<unsigned>(co::sdo_index(f)),
                     static_cast<unsigned>(co::sdo_subindex(f)), static_cast<unsigned>(co::le32(f, 4)),
                     static_cast<unsigned>(f.id - co::kCobSdoRxBase));
       return buf;
     }
-    if (is_cia402_nmt(f)) {
+    if (nmt) {
       std::snprintf(buf, sizeof buf, "command 0x%02X (%s) to node %u", static_cast<unsigned>(f.data[0]), nmt_name(f.data[0]),
                     static_cast<unsigned>(f.data[1]));
       return buf;
@@ -197,7 +164,7 @@ std::string describe(const CanFrame& f) {
       return buf;
     }
   }
-  if (vesc() && f.extended && f.dlc == 4) {
+  if (d.vesc() != nullptr && f.extended && f.dlc == 4) {
     const double scale = (f.id >> 8U) == drivers::vesc::kCmdSetDuty ? drivers::vesc::kDutyScale : drivers::vesc::kCurrentScale;
     std::snprintf(buf, sizeof buf, "%s %.5f, vesc id %u", (f.id >> 8U) == 0 ? "duty" : "current A",
                   static_cast<double>(drivers::vesc::get_be32(f.data.data())) / scale, static_cast<unsigned>(f.id & 0xFFU));
@@ -251,7 +218,7 @@ bool explain_unreproducible(const Cycle& first, std::size_t identical_before, do
 }
 
 // The first divergence of cycle cy: its frame, the recorded one and the firmware's, decoded.
-void print_divergence(const Cycle& cy, const Trial& t, double period_s) {
+void print_divergence(const drivers::DriverSet& d, const Cycle& cy, const Trial& t, double period_s) {
   const std::size_t j = t.matched;
   std::printf("DIVERGENCE at cycle k=%llu (t = %.2f s, cycle starts at log line %zu), frame %zu of the cycle: %s\n",
               static_cast<unsigned long long>(cy.k), static_cast<double>(cy.k) * period_s, cy.line, j,
@@ -260,15 +227,15 @@ void print_divergence(const Cycle& cy, const Trial& t, double period_s) {
                                                : "the log has a frame the firmware did not produce");
   if (j < cy.outputs.size()) {
     std::printf("  expected (log line %zu): %s   [%s %s]\n", cy.output_lines[j],
-                line_of(cy.outputs[j], cy.output_times[j], cy.iface).c_str(), output_name(cy.outputs[j]),
-                describe(cy.outputs[j]).c_str());
+                line_of(cy.outputs[j], cy.output_times[j], cy.iface).c_str(), output_name(d, cy.outputs[j]),
+                describe(d, cy.outputs[j]).c_str());
   } else {
     std::printf("  expected: nothing more in this cycle\n");
   }
   if (j < t.n) {
     const std::int64_t when = cy.output_times.empty() ? 0 : cy.output_times[std::min(j, cy.output_times.size() - 1)];
     std::printf("  actual (firmware)     : %s   [%s %s]\n", line_of(t.out[j], when, cy.iface).c_str(),
-                output_name(t.out[j]), describe(t.out[j]).c_str());
+                output_name(d, t.out[j]), describe(d, t.out[j]).c_str());
   } else {
     std::printf("  actual (firmware)     : nothing more in this cycle\n");
   }
@@ -438,7 +405,7 @@ std::size_t shutdown_start(const std::vector<canlog::LogRecord>& recs, const dri
   const std::size_t n_off = probe.shutdown(0, off);
   std::vector<std::size_t> own;  // record indices of the firmware's outputs and SYNCs
   for (std::size_t i = 0; i < recs.size(); ++i) {
-    if (is_sync(recs[i].frame) || is_firmware_output(recs[i].frame)) own.push_back(i);
+    if (is_sync(recs[i].frame) || is_firmware_output(probe, recs[i].frame)) own.push_back(i);
   }
   if (n_off == 0 || own.size() < n_off) return recs.size();
   for (std::size_t j = 0; j < n_off; ++j) {
@@ -523,13 +490,13 @@ std::vector<Cycle> cut_realtime_at_syncs(const std::vector<canlog::LogRecord>& r
     }
     if (!have_sync) continue;  // before the firmware's first SYNC
     Cycle& cy = cycles.back();
-    if (is_firmware_input(f)) {
+    if (is_firmware_input(probe, f)) {
       CanFrame g = f;
       g.timestamp_ns = r.time_ns;  // the recorded time stands in for the receive timestamp
       (outputs_seen ? pending : cy.late).push_back(g);
       continue;
     }
-    if (!is_firmware_output(f)) continue;
+    if (!is_firmware_output(probe, f)) continue;
     outputs_seen = true;
     cy.outputs.push_back(f);
     cy.output_lines.push_back(r.line);
@@ -604,18 +571,18 @@ int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtim
       continue;
     }
     if (cycles.empty()) {
-      if (is_firmware_input(f)) ++before_first_sync;
+      if (is_firmware_input(probe, f)) ++before_first_sync;
       continue;
     }
     Cycle& cy = cycles.back();
-    if (is_firmware_input(f)) {
+    if (is_firmware_input(probe, f)) {
       CanFrame g = f;
       g.timestamp_ns = 0;  // lockstep: ages from the counters, as wmr-firmware (rx_now 0)
       inputs.push_back({g, i});
       continue;
     }
-    if (cy.bound == 0 && (is_firmware_output(f) || is_firmware_loop_frame(f))) cy.bound = i;
-    if (!is_firmware_output(f)) continue;
+    if (cy.bound == 0 && (is_firmware_output(probe, f) || is_firmware_loop_frame(f))) cy.bound = i;
+    if (!is_firmware_output(probe, f)) continue;
     cy.outputs.push_back(f);
     cy.output_lines.push_back(r.line);
     cy.output_times.push_back(r.time_ns);
@@ -697,7 +664,7 @@ int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtim
     inputs_fed += p - from;
     if (!t.identical) {
       if (explain_unreproducible(cycles.front(), static_cast<std::size_t>(&cy - cycles.data()), cc.period_s)) return 1;
-      print_divergence(cy, t, cc.period_s);
+      print_divergence(probe, cy, t, cc.period_s);
       std::printf("%zu cycles identical before it (inputs of this cycle: %zu, answer %s).\n",
                   static_cast<std::size_t>(&cy - cycles.data()), in.size(), timed_out ? "incomplete" : "complete");
       return 1;
@@ -710,8 +677,9 @@ int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtim
         continue;
       }
       ++driver_frames;
-      if (cia402()) {
-        ++per_kind[is_cia402_nmt(f) ? 0 : cia402_wheel(f, co::kCobSdoRxBase) >= 0 ? 1 : 2];
+      if (probe.cia402() != nullptr) {
+        const drivers::FrameClass c = probe.classify(f);
+        ++per_kind[f.id == co::kCobNmt ? 0 : c.role == drivers::FrameRole::kReconfigure ? 1 : 2];
       }
     }
   }
@@ -727,14 +695,14 @@ int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtim
     std::size_t j = 0;
     for (std::size_t i = exit_from; i < recs.size() && j < n_expect; ++i) {
       const CanFrame& f = recs[i].frame;
-      if (!is_sync(f) && !is_firmware_output(f)) continue;
+      if (!is_sync(f) && !is_firmware_output(probe, f)) continue;
       if (!same_content(f, expect_off[j])) {
         std::printf("DIVERGENCE in the shut-down after cycle k=%llu, frame %zu of %zu (log line %zu):\n",
                     static_cast<unsigned long long>(cycles.back().k), j, n_expect, recs[i].line);
         std::printf("  expected (log line %zu): %s   [%s %s]\n", recs[i].line, line_of(f, recs[i].time_ns, recs[i].iface).c_str(),
-                    output_name(f), describe(f).c_str());
+                    output_name(probe, f), describe(probe, f).c_str());
         std::printf("  actual (firmware)     : %s   [%s %s]\n", line_of(expect_off[j], recs[i].time_ns, recs[i].iface).c_str(),
-                    output_name(expect_off[j]), describe(expect_off[j]).c_str());
+                    output_name(probe, expect_off[j]), describe(probe, expect_off[j]).c_str());
         std::printf("%zu cycles identical before it.\n", cycles.size());
         return 1;
       }
@@ -752,7 +720,7 @@ int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtim
   std::printf("\n  lockstep stream (%s): cycles %llu..%llu, %llu driver frames", drivers::to_string(cc.drivers.kind),
               static_cast<unsigned long long>(cycles.front().k), static_cast<unsigned long long>(cycles.back().k),
               static_cast<unsigned long long>(driver_frames));
-  if (cia402()) {
+  if (probe.cia402() != nullptr) {
     std::printf(" (NMT %llu, SDO requests %llu, RPDO1 %llu)", static_cast<unsigned long long>(per_kind[0]),
                 static_cast<unsigned long long>(per_kind[1]), static_cast<unsigned long long>(per_kind[2]));
   }
@@ -914,19 +882,18 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   const bool log_has_telemetry = std::any_of(recs.begin(), recs.end(), [](const canlog::LogRecord& r) {
     return is_std(r.frame) && (r.frame.id == proto::kIdControllerStatus || r.frame.id == proto::kIdControllerErrors);
   });
-  g_profile = s.drivers;
   cc.telemetry = s.telemetry < 0 ? log_has_telemetry : s.telemetry == 1;
   cc.counters_track_k = !s.realtime;  // as wmr-firmware: lockstep counters are k mod 256
   cc.drivers = s.drivers;
-  g_profile = s.drivers;
   // Lockstep: the loop's own receive rule (run_lockstep_stream) for every profile, whenever the log has the
   // firmware's SYNCs; the cycle cutting below remains for real time and for logs without any SYNC (their
   // cycles start at MotorCommandR, native and vesc only).
   const bool has_sync = std::any_of(recs.begin(), recs.end(), [](const canlog::LogRecord& r) { return is_sync(r.frame); });
-  if (!s.realtime && (cia402() || has_sync)) {
+  const bool cia402 = s.drivers.kind == drivers::ProfileKind::kCia402;
+  if (!s.realtime && (cia402 || has_sync)) {
     return run_lockstep_stream(recs, cc, s.first_cycle, log_path, Fingerprints{ours, fingerprints, fingerprint_mismatches});
   }
-  const drivers::DriverSet answer_probe(s.drivers);  // which frames complete a lockstep answer
+  const drivers::DriverSet answer_probe(s.drivers);  // the profile: which frames are whose, which complete an answer
 
   // 1. Cut the log into cycles. A cycle starts with its MotorCommandR (the firmware's first output);
   //    k comes from the latest Sync (the loop sends Sync(k & 0xFF) at the start of cycle k; skipped
@@ -938,7 +905,7 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   //    after those two and before the cycle's MotorCommandR (e.g. a third node's EStop) were consumed by
   //    cycle k+1.
   std::vector<Cycle> cycles;
-  if (cia402()) {
+  if (cia402) {
     cycles = cut_realtime_at_syncs(recs, answer_probe, s.first_cycle);
   } else {
     std::vector<CanFrame> pre;
@@ -969,7 +936,7 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
         synced = true;
         continue;
       }
-      if (is_firmware_input(f)) {
+      if (is_firmware_input(answer_probe, f)) {
         // Real time: the firmware judges inputs by their age (receive timestamp vs. its drain time), so
         // the recorded time stands in for the receive timestamp (same host clock, CLOCK_REALTIME).
         CanFrame g = f;
@@ -984,16 +951,16 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
         }
         continue;
       }
-      if (!is_firmware_output(f)) continue;  // heartbeats, other nodes' traffic
+      if (!is_firmware_output(answer_probe, f)) continue;  // heartbeats, other nodes' traffic
       // The loop's exit frames (mode off, 0 V, to both drivers, on every way out of wmr-firmware) follow
       // the last cycle without a Sync of their own: not a cycle.
-      if (have_sync && !synced && (is_cmd_r(f) || (is_cmd_l(f) && exit_pair))) {
-        if (is_exit_off(f) && (is_cmd_l(f) || k_used)) {
-          exit_pair = is_cmd_r(f);
+      if (have_sync && !synced && (is_cmd_r(answer_probe, f) || (is_cmd_l(answer_probe, f) && exit_pair))) {
+        if (is_exit_off(answer_probe, f) && (is_cmd_l(answer_probe, f) || k_used)) {
+          exit_pair = is_cmd_r(answer_probe, f);
           continue;
         }
       }
-      if (is_cmd_r(f)) {
+      if (is_cmd_r(answer_probe, f)) {
         if (have_sync) {
           if (k_used) k = last_k + 1;  // no Sync since the previous cycle
         } else {
@@ -1138,7 +1105,7 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
     const Cycle& cy = cycles[deepest];
     const Trial& t = deepest_trial;
     if (explain_unreproducible(cycles.front(), deepest, cc.period_s)) return 1;
-    print_divergence(cy, t, cc.period_s);
+    print_divergence(answer_probe, cy, t, cc.period_s);
     std::printf("%zu cycles identical before it", deepest);
     if (s.realtime) {
       std::printf(" (real time: inputs %zu before Sync, %zu after it of which %zu tried first; %llu backtracks%s)",
