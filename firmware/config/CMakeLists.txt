@@ -22,7 +22,7 @@ set_target_properties(wmr_inih PROPERTIES IMPORTED_LOCATION ${WMR_INIH_LIBRARY}
 message(STATUS "inih: ${WMR_INIH_LIBRARY}")
 
 # waypoint_file.cpp: [trajectory] kind = waypoints, the waypoint CSV -> the program's one spline, feasibility.
-add_library(wmr_config STATIC robot_config.cpp waypoint_file.cpp)
+add_library(wmr_config STATIC robot_config.cpp waypoint_file.cpp options.cpp)
 target_include_directories(wmr_config PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(wmr_config PUBLIC wmr_firmware wmr_supervisor wmr_hal_util PRIVATE wmr_inih)
 wmr_firmware_target(wmr_config)

@@ -274,6 +274,87 @@ const char* text_field(const RobotConfig& cfg, const KeyDef& k) { return field_b
 constexpr std::size_t kKeyCount = sizeof kKeys / sizeof kKeys[0];
 static_assert(kKeyCount <= kMaxKeys, "raise kMaxKeys");
 
+// ---------------------------------------------------------------------------------------------------------
+// The command-line flags: each one is an alias of exactly one key (firmware/config/options.hpp parses them,
+// with the key's type, range and unit from kKeys). A flag's spelling is the key's name with '-' for '_'
+// ("--vesc-min-input-V" for vesc_min_input_V); the short names (kShort) are the exceptions, kept because
+// every script and README uses them. Checked at compile time: the key exists, a derived flag is spelled
+// as its key, no flag or key appears twice.
+struct FlagDef {
+  char flag[kKeyNameChars + 2];
+  char key[kKeySectionChars + kKeyNameChars];  // section.name
+  bool short_name;
+};
+constexpr bool kShort = true;
+constexpr bool kDerived = false;
+constexpr FlagDef kFlags[] = {
+    {"--controller", "controller.kind", kShort},
+    {"--nu", "controller.sofbc_nu", kShort},
+    {"--command-limit", "controller.command_limit_V", kShort},
+    {"--mode", "loop.mode", kShort},
+    {"--lockstep-timeout-ms", "loop.lockstep_timeout_ms", kDerived},
+    {"--max-lockstep-timeouts", "loop.max_lockstep_timeouts", kDerived},
+    {"--pose-stale", "supervisor.pose_stale_cycles", kShort},
+    {"--max-speed", "supervisor.max_speed_mps", kShort},
+    {"--bus", "bus.interface", kShort},
+    {"--right-node-id", "bus.right_node_id", kDerived},
+    {"--left-node-id", "bus.left_node_id", kDerived},
+    {"--driver-profile", "drivers.profile", kShort},
+    {"--vesc-right-id", "drivers.vesc_right_id", kDerived},
+    {"--vesc-left-id", "drivers.vesc_left_id", kDerived},
+    {"--vesc-nominal-V", "drivers.vesc_nominal_V", kDerived},
+    {"--vesc-max-duty", "drivers.vesc_max_duty", kDerived},
+    {"--vesc-status-timeout-cycles", "drivers.vesc_status_timeout_cycles", kDerived},
+    {"--vesc-min-input-V", "drivers.vesc_min_input_V", kDerived},
+    {"--cia402-torque-per-volt-Nm-per-V", "drivers.cia402_torque_per_volt_Nm_per_V", kDerived},
+    {"--cia402-gear-ratio", "drivers.cia402_gear_ratio", kDerived},
+    {"--cia402-max-torque-permille", "drivers.cia402_max_torque_permille", kDerived},
+    {"--pose-source", "localisation.source", kShort},
+};
+constexpr std::size_t kFlagCount = sizeof kFlags / sizeof kFlags[0];
+
+constexpr bool ce_eq(const char* a, const char* b) {
+  while (*a != '\0' && *a == *b) {
+    ++a;
+    ++b;
+  }
+  return *a == *b;
+}
+// The index of "section.name" in kKeys, or -1.
+constexpr int ce_find_key(const char* dotted) {
+  for (std::size_t i = 0; i < kKeyCount; ++i) {
+    const char* p = dotted;
+    const char* s = kKeys[i].info.section;
+    while (*s != '\0' && *s == *p) {
+      ++s;
+      ++p;
+    }
+    if (*s == '\0' && *p == '.' && ce_eq(kKeys[i].info.name, p + 1)) return static_cast<int>(i);
+  }
+  return -1;
+}
+// "--" + the key's name with '-' for '_'.
+constexpr bool ce_derived(const char* flag, const char* name) {
+  if (flag[0] != '-' || flag[1] != '-') return false;
+  const char* f = flag + 2;
+  for (; *name != '\0'; ++name, ++f) {
+    if (*f != (*name == '_' ? '-' : *name)) return false;
+  }
+  return *f == '\0';
+}
+consteval bool flags_valid() {
+  for (std::size_t i = 0; i < kFlagCount; ++i) {
+    const int k = ce_find_key(kFlags[i].key);
+    if (k < 0) return false;
+    if (!kFlags[i].short_name && !ce_derived(kFlags[i].flag, kKeys[static_cast<std::size_t>(k)].info.name)) return false;
+    for (std::size_t j = i + 1; j < kFlagCount; ++j) {
+      if (ce_eq(kFlags[i].flag, kFlags[j].flag) || ce_eq(kFlags[i].key, kFlags[j].key)) return false;
+    }
+  }
+  return true;
+}
+static_assert(flags_valid(), "kFlags: a flag names no key, is not spelled as its key, or is defined twice");
+
 // Sections the firmware accepts and ignores without an extension.
 constexpr const char* kIgnoredSection = "plant";
 
@@ -354,6 +435,24 @@ bool split_values(const char* value, unsigned count, char (&store)[kMessageChars
   return found == count;
 }
 
+// A whole number: decimal (util::parse_int) or 0x/0X and 1..8 hex digits, nothing else around it.
+util::NumberError parse_int_or_hex(const char* text, long long min, long long max, long long& out) {
+  if (text == nullptr || text[0] != '0' || (text[1] != 'x' && text[1] != 'X')) return util::parse_int(text, min, max, out);
+  constexpr int kMaxHexDigits = 8;
+  long long v = 0;
+  int digits = 0;
+  for (const char* p = text + 2; *p != '\0'; ++p, ++digits) {
+    const char c = *p;
+    const int d = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : c >= 'A' && c <= 'F' ? c - 'A' + 10 : -1;
+    if (d < 0 || digits == kMaxHexDigits) return util::NumberError::kSyntax;
+    v = v * 16 + d;
+  }
+  if (digits == 0) return util::NumberError::kSyntax;
+  if (v < min || v > max) return util::NumberError::kOutOfRange;
+  out = v;
+  return util::NumberError::kOk;
+}
+
 // Parse `value` into key i of cfg. `where` names the key in messages. line: for the result.
 bool apply_value(RobotConfig& cfg, std::size_t i, const char* value, int line, ConfigResult& r) {
   const KeyDef& k = kKeys[i];
@@ -392,7 +491,8 @@ bool apply_value(RobotConfig& cfg, std::size_t i, const char* value, int line, C
     }
     case KeyType::kInt: {
       long long v = 0;
-      const util::NumberError e = util::parse_int(value, static_cast<long long>(ki.min), static_cast<long long>(ki.max), v);
+      // Decimal, or hexadecimal with 0x/0X (node and controller ids as can-utils users write them: 0x0A).
+      const util::NumberError e = parse_int_or_hex(value, static_cast<long long>(ki.min), static_cast<long long>(ki.max), v);
       if (e != util::NumberError::kOk) {
         set_msg(r, e == util::NumberError::kOutOfRange ? ConfigError::kOutOfRange : ConfigError::kBadValue, line,
                 "%s: '%s' %s (expected a whole number in [%.0f, %.0f] %s)", ki.name, value, util::to_string(e), ki.min,
@@ -635,11 +735,13 @@ namespace {
 // drivers.profile = cia402: node ids the file does not set default to kCia402RightNode / kCia402LeftNode
 // (nodes 1-4 would collide with the project's own frames, firmware/drivers/cia402_profile.hpp check_id_plan).
 void cia402_node_defaults(RobotConfig& cfg) {
-  if (cfg.driver_profile != DriverProfileKind::kCia402) return;
   const int right = find_key("right_node_id");
   const int left = find_key("left_node_id");
-  if (cfg.source[right].kind == SourceKind::kDefault) cfg.right_node_id = kCia402RightNode;
-  if (cfg.source[left].kind == SourceKind::kDefault) cfg.left_node_id = kCia402LeftNode;
+  // Node ids nobody set follow the profile: cia402's defaults, else the native DBC's 1 and 2 (a flag may
+  // change the profile after the file).
+  const bool cia402 = cfg.driver_profile == DriverProfileKind::kCia402;
+  if (cfg.source[right].kind == SourceKind::kDefault) cfg.right_node_id = cia402 ? kCia402RightNode : 1;
+  if (cfg.source[left].kind == SourceKind::kDefault) cfg.left_node_id = cia402 ? kCia402LeftNode : 2;
 }
 
 // Checks across keys, after the file: the line of the key that decides.
@@ -945,9 +1047,16 @@ ConfigResult set_from_flag(RobotConfig& cfg, const char* key, const char* value)
     set_msg(r, ConfigError::kUnknownKey, 0, "unknown key '%s' (keys: configs/README.md, --print-config)", key);
   } else if (apply_value(cfg, static_cast<std::size_t>(i), value, 0, r)) {
     cfg.source[i] = KeySource{SourceKind::kFlag, 0};
+    cia402_node_defaults(cfg);
     return r;
   }
   return r;  // the message names the key
+}
+
+ConfigResult check_keys(const RobotConfig& cfg) {
+  ConfigResult r;
+  check_consistency(cfg, r);
+  return r;
 }
 
 bool mark_flag(RobotConfig& cfg, const char* key) {
@@ -1093,6 +1202,34 @@ bool print_config(const RobotConfig& cfg, std::FILE* out) {
                       static_cast<int>(n), value, range, src) > 0 && ok;
   }
   return ok;
+}
+
+std::size_t flag_count() { return kFlagCount; }
+const char* flag_name(std::size_t i) { return kFlags[i < kFlagCount ? i : 0].flag; }
+int flag_key(std::size_t i) { return ce_find_key(kFlags[i < kFlagCount ? i : 0].key); }
+bool flag_is_short(std::size_t i) { return kFlags[i < kFlagCount ? i : 0].short_name; }
+int find_flag(const char* flag) {
+  if (flag == nullptr) return -1;
+  for (std::size_t i = 0; i < kFlagCount; ++i) {
+    if (str_eq(kFlags[i].flag, flag)) return static_cast<int>(i);
+  }
+  return -1;
+}
+std::size_t name_distance(const char* typed, const char* valid) { return key_distance(typed, valid); }
+int nearest_key(const char* typed) {
+  if (typed == nullptr) return -1;
+  const char* dot = std::strchr(typed, '.');
+  const char* name = dot != nullptr ? dot + 1 : typed;
+  int best = -1;
+  std::size_t best_d = 0;
+  for (std::size_t i = 0; i < kKeyCount; ++i) {
+    const std::size_t d = key_distance(name, kKeys[i].info.name);
+    if (best < 0 || d < best_d) {
+      best = static_cast<int>(i);
+      best_d = d;
+    }
+  }
+  return best;
 }
 
 }  // namespace wmr::config

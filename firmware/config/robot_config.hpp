@@ -197,6 +197,8 @@ struct ConfigExtension {
 // One key from a command line (e.g. --set sofbc_nu=0.1): the same parsing and ranges as in a file, source flag.
 // The message is "flag KEY: what".
 [[nodiscard]] ConfigResult set_from_flag(RobotConfig& cfg, const char* key, const char* value);
+// The checks across keys (e.g. native driver ids) that a file gets, for a configuration after its flags.
+[[nodiscard]] ConfigResult check_keys(const RobotConfig& cfg);
 // A flag wrote the field of `key` directly: mark its source "flag". False for an unknown key.
 bool mark_flag(RobotConfig& cfg, const char* key);
 
@@ -259,5 +261,18 @@ struct KeyInfo {
 [[nodiscard]] int find_key(const char* name);  // index or -1
 // The value of key i as --print-config writes it; returns the length (0 if cap is too small).
 std::size_t format_value(const RobotConfig& cfg, std::size_t i, char* buf, std::size_t cap);
+
+// The command-line flags of the robot configuration: each is an alias of exactly one key (key_info(flag_key(i))
+// gives its type, unit, range and help). Spelled as the key with '-' for '_', except the short names
+// (flag_is_short: --nu, --command-limit, --driver-profile ...). firmware/config/options.hpp parses them.
+[[nodiscard]] std::size_t flag_count();
+[[nodiscard]] const char* flag_name(std::size_t i);  // "--vesc-min-input-V"
+[[nodiscard]] int flag_key(std::size_t i);           // its key's index
+[[nodiscard]] bool flag_is_short(std::size_t i);
+[[nodiscard]] int find_flag(const char* flag);       // index or -1
+// How far a typed name is from a valid one (1: a prefix, else the edit distance): nearest-name messages.
+[[nodiscard]] std::size_t name_distance(const char* typed, const char* valid);
+// The key nearest to a typed one ("section.key" or "key"), or -1 (an empty table).
+[[nodiscard]] int nearest_key(const char* typed);
 
 }  // namespace wmr::config

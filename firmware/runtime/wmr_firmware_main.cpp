@@ -28,7 +28,8 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "firmware/drivers/driver_options.hpp"
+#include "firmware/config/driver_config.hpp"
+#include "firmware/config/options.hpp"
 #include "firmware/config/robot_config.hpp"
 #include "firmware/config/waypoint_file.hpp"
 #include "firmware/runtime/cycle_log.hpp"
@@ -76,53 +77,65 @@ constexpr int kStopSignals[] = {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1, SIGUS
 runtime::LoopStats g_stats;
 runtime::CycleCsvLog g_log;
 
-// Option ranges (documented in usage()).
+// Program options (not robot keys: those are the key flags of firmware/config/options.hpp, with the key
+// table's ranges). Ranges documented by --help.
 constexpr const char* kProg = "wmr-firmware";
-constexpr double kNuMin = 1e-6;
-constexpr double kNuMax = 1e6;
-constexpr double kCommandLimitMax_V = 24.0;             // the drivers saturate at 24 V anyway
 constexpr double kTfMin_s = 0.02;                       // at least one cycle (--tf 0.001 would be 0 cycles)
 constexpr double kTfMax_s = 1e7;                        // ~115 days
 constexpr long long kCyclesMax = 500'000'000;           // 1e7 s at 50 Hz
-constexpr long long kPoseStaleMax = 1000;               // cycles (20 s)
-constexpr long long kLockstepTimeoutMaxMs = 3'600'000;  // 1 h (x 1e6 ns: no overflow)
-constexpr long long kMaxLockstepTimeoutsMax = 1'000'000;
 constexpr long long kLockstepSpinMaxUs = hal::kMaxLockstepSpin_ns / 1000;  // 10 ms
 constexpr long long kLockstepSpinDefaultUs = wmr::hal::kLockstepSpinDefault_us;
-constexpr double kMaxSpeedMin_mps = 0.1;
-constexpr double kMaxSpeedMax_mps = 100.0;
+constexpr int kFifoPrioMax = 99;
+
+// The command line: program options here, the robot keys in `keys` (applied over the file by configure()).
+struct Args {
+  const char* scenario = "s1";
+  const char* config_path = nullptr;
+  const char* log_path = nullptr;
+  const char* stats_path = nullptr;
+  bool print_config = false;
+  bool check_config = false;
+  double tf_s = -1.0;
+  long long cycles = -1;
+  long long lockstep_spin_us = kLockstepSpinDefaultUs;
+  long long fifo_prio = -1;
+  long long cpu = -1;
+  bool lock_memory = false;
+  bool no_telemetry = false;
+  bool quiet = false;
+  cli::KeyArgs keys;
+};
+
+constexpr const char* kSynopsis =
+    "wmr-firmware --bus SPEC [--config FILE | --scenario fig3|s1|s2] [options] [KEY FLAGS] [--set KEY=VALUE]...\n"
+    "  SPEC: a bus string (below), or [bus] interface of the config. Flags override the file, each only its key.\n"
+    "  exit status: 0 done/stopped, 1 runtime error, 2 usage, 3 plant lost (lockstep), 4 never drove / latched fault";
+
+// The option table (pointers into `a`); one definition for parsing and --help.
+#define WMR_FIRMWARE_OPTIONS(a)                                                                                        \
+  {                                                                                                                    \
+    cli::Option::text("--config", "FILE", &(a).config_path, "robot configuration (configs/README.md); [plant] is ignored"), \
+    cli::Option::text("--scenario", "NAME", &(a).scenario, "fig3 | s1 | s2: the built-in defaults (= configs/paper/NAME.ini)"), \
+    cli::Option::flag("--print-config", &(a).print_config, "print the effective configuration (a valid config file) and exit"), \
+    cli::Option::flag("--check-config", &(a).check_config, "validate the configuration, print its fingerprint and exit"), \
+    cli::Option::real("--tf", "SECONDS", kTfMin_s, kTfMax_s, &(a).tf_s, "run length in s (round(tf / dt) >= 1 cycles)"), \
+    cli::Option::integer("--cycles", "N", 1, kCyclesMax, &(a).cycles, "run length in cycles (excludes --tf)"),        \
+    cli::Option::text("--log", "FILE", &(a).log_path, "the firmware's view per cycle (CSV)"),                          \
+    cli::Option::text("--stats", "FILE", &(a).stats_path, "JSON summary: timing statistics, counters"),               \
+    cli::Option::integer("--lockstep-spin-us", "N", 0, kLockstepSpinMaxUs, &(a).lockstep_spin_us,                     \
+                         "lockstep: poll up to N us before blocking (0: block at once; default 100; 0 under --sched-fifo)"), \
+    cli::Option::flag("--no-telemetry", &(a).no_telemetry, "no ControllerStatus / ControllerErrors frames"),           \
+    cli::Option::integer("--sched-fifo", "PRIO", 1, kFifoPrioMax, &(a).fifo_prio, "SCHED_FIFO priority"),            \
+    cli::Option::flag("--mlockall", &(a).lock_memory, "lock all pages in memory"),                                     \
+    cli::Option::integer("--cpu", "N", 0, CPU_SETSIZE - 1, &(a).cpu, "pin to CPU N"),                                 \
+    cli::Option::flag("--quiet", &(a).quiet, "no start-up line and summary"),                                          \
+  }
 
 void usage() {
-  std::fprintf(stderr,
-               "usage: wmr-firmware --bus SPEC [--config FILE] [--print-config] [--check-config] [--set KEY=VALUE]...\n"
-               "                    [--mode realtime|lockstep] [--scenario fig3|s1|s2]\n"
-               "                    [--controller sofbc|ofbc] [--nu X] [--command-limit V] [--tf SECONDS | --cycles N]\n"
-               "                    [--log FILE] [--stats FILE] [--pose-stale N] [--lockstep-timeout-ms N]\n"
-               "                    [--max-lockstep-timeouts N] [--lockstep-spin-us N] [--max-speed MPS] [--no-telemetry]\n"
-               "                    [--sched-fifo PRIO] [--mlockall] [--cpu N] [--quiet]\n"
-               "  SPEC: %s (or [bus] interface of the config)\n"
-               "  --config FILE              robot configuration (configs/README.md); --scenario NAME = configs/paper/NAME.ini\n"
-               "                             (the built-in defaults); flags override the file\n"
-               "  --print-config             print the effective configuration (a valid config file) and exit\n"
-               "  --check-config             validate the configuration, print its fingerprint and exit\n"
-               "  --set KEY=VALUE            one configuration key (e.g. --set rate_hz=100), same ranges as the file\n"
-               "  --nu X                     SOFBC nu, in [1e-06, 1e+06] (default 1)\n"
-               "  --command-limit V          command limit, in [0, 24] V (0 = the paper's law; default 0)\n"
-               "  --tf SECONDS               run length, in [0.02, 1e+07] s (round(tf / 0.02) >= 1 cycles)\n"
-               "  --cycles N                 run length, in [1, 500000000] cycles\n"
-               "  --pose-stale N             pose stale limit (age of the data), in [1, 1000] cycles (default 3)\n"
-               "  --lockstep-timeout-ms N    lockstep wait for the plant, in [1, 3600000] ms (default 1000)\n"
-               "  --max-lockstep-timeouts N  lockstep timeouts in a row before exit 3, in [0, 1000000]\n"
-               "                             (0 = never give up; default 3)\n"
-               "  --lockstep-spin-us N       lockstep: poll for the plant's answer up to N us before blocking,\n"
-               "                             in [0, 10000] (0 = block at once; default 100; 0 under --sched-fifo;\n"
-               "                             real time never polls)\n"
-               "  --max-speed MPS            pose plausibility: max speed of P_0, in [0.1, 100] m/s (default 5)\n"
-               "  --sched-fifo PRIO          SCHED_FIFO priority, in [1, 99]\n"
-               "  --cpu N                    pin to CPU N, in [0, %d]\n"
-               "  exit status: 0 done/stopped, 1 runtime error, 2 usage, 3 plant lost (lockstep)\n",
-               hal::kBusSpecHelp, CPU_SETSIZE - 1);
-  std::fputs(drivers::kDriverOptionsUsage, stderr);
+  Args a;
+  const cli::Option opts[] = WMR_FIRMWARE_OPTIONS(a);
+  cli::print_usage(stdout, kSynopsis, opts);
+  std::printf("  SPEC: %s\n", hal::kBusSpecHelp);
 }
 
 // CLOCK_REALTIME: the clock of the kernel receive timestamps (SO_TIMESTAMPNS) of SocketCAN and UDP frames.
@@ -244,285 +257,80 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
   return !sink.failed() && !w.misused();
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-firmware");
-  const char* bus_spec = nullptr;
-  const char* mode_name = nullptr;  // nullptr: the configuration's [loop] mode
-  const char* scenario = "s1";
-  const char* controller_name = nullptr;
-  const char* config_path = nullptr;
-  bool print_config = false;
-  bool check_config = false;
-  constexpr int kMaxSets = 64;
-  const char* sets[kMaxSets] = {};
-  int n_sets = 0;
-  // Flags given on the command line (they override the configuration file).
-  bool have_nu = false, have_limit = false, have_pose_stale = false, have_timeout = false, have_max_timeouts = false,
-       have_max_speed = false;
-  const char* log_path = nullptr;
-  const char* stats_path = nullptr;
-  double nu = 1.0;
-  double command_limit_V = 0.0;
-  double tf_s = -1.0;
-  long long cycles = -1;
-  long long pose_stale = 3;
-  long long lockstep_timeout_ms = 1000;
-  long long max_lockstep_timeouts = 3;
-  long long lockstep_spin_us = kLockstepSpinDefaultUs;
-  double max_speed_mps = supervisor::SupervisorConfig{}.max_speed_mps;
-  long long fifo_prio = -1;
-  long long cpu = -1;
-  bool lock_memory = false;
-  bool telemetry = true;
-  bool quiet = false;
-  static drivers::DriverConfig driver_cfg;  // static storage (main()'s frame: 4 KiB stack budget)
-  bool cli_driver = false;  // a --driver-profile / --vesc-* option: they replace the [drivers] section
-
-  for (int i = 1; i < argc; ++i) {
-    const char* a = argv[i];
-    auto is = [&](const char* name) { return std::strcmp(a, name) == 0; };
-    // The option's value (nullptr when missing: the strict parsers report it as "is missing").
-    auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
-    auto text = [&](const char*& out) {
-      out = value();
-      if (out == nullptr) std::fprintf(stderr, "%s: %s: value is missing\n", kProg, a);
-      return out != nullptr;
-    };
-    bool ok = true;
-    bool driver_option = false;
-    if (!drivers::take_driver_option(kProg, a, value, driver_cfg, driver_option)) return 2;
-    cli_driver = cli_driver || driver_option;
-    if (driver_option) continue;
-    if (is("--bus")) {
-      ok = text(bus_spec);
-    } else if (is("--mode")) {
-      ok = text(mode_name);
-    } else if (is("--scenario")) {
-      ok = text(scenario);
-    } else if (is("--controller")) {
-      ok = text(controller_name);
-    } else if (is("--log")) {
-      ok = text(log_path);
-    } else if (is("--stats")) {
-      ok = text(stats_path);
-    } else if (is("--config")) {
-      ok = text(config_path);
-    } else if (is("--print-config")) {
-      print_config = true;
-    } else if (is("--check-config")) {
-      check_config = true;
-    } else if (is("--set")) {
-      const char* kv = nullptr;
-      ok = text(kv);
-      if (ok && n_sets == kMaxSets) {
-        std::fprintf(stderr, "%s: --set: at most %d\n", kProg, kMaxSets);
-        ok = false;
-      } else if (ok) {
-        sets[n_sets++] = kv;
-      }
-    } else if (is("--nu")) {
-      ok = have_nu = util::take_double(kProg, a, value(), kNuMin, kNuMax, nu);
-    } else if (is("--command-limit")) {
-      ok = have_limit = util::take_double(kProg, a, value(), 0.0, kCommandLimitMax_V, command_limit_V);
-    } else if (is("--tf")) {
-      ok = util::take_double(kProg, a, value(), kTfMin_s, kTfMax_s, tf_s);
-    } else if (is("--cycles")) {
-      ok = util::take_int(kProg, a, value(), 1, kCyclesMax, cycles);
-    } else if (is("--pose-stale")) {
-      ok = have_pose_stale = util::take_int(kProg, a, value(), 1, kPoseStaleMax, pose_stale);
-    } else if (is("--lockstep-timeout-ms")) {
-      ok = have_timeout = util::take_int(kProg, a, value(), 1, kLockstepTimeoutMaxMs, lockstep_timeout_ms);
-    } else if (is("--max-lockstep-timeouts")) {
-      ok = have_max_timeouts = util::take_int(kProg, a, value(), 0, kMaxLockstepTimeoutsMax, max_lockstep_timeouts);
-    } else if (is("--lockstep-spin-us")) {
-      ok = util::take_int(kProg, a, value(), 0, kLockstepSpinMaxUs, lockstep_spin_us);
-    } else if (is("--max-speed")) {
-      ok = have_max_speed = util::take_double(kProg, a, value(), kMaxSpeedMin_mps, kMaxSpeedMax_mps, max_speed_mps);
-    } else if (is("--sched-fifo")) {
-      ok = util::take_int(kProg, a, value(), 1, 99, fifo_prio);
-    } else if (is("--cpu")) {
-      ok = util::take_int(kProg, a, value(), 0, CPU_SETSIZE - 1, cpu);
-    } else if (is("--mlockall")) {
-      lock_memory = true;
-    } else if (is("--no-telemetry")) {
-      telemetry = false;
-    } else if (is("--quiet")) {
-      quiet = true;
-    } else if (is("-h") || is("--help")) {
-      usage();
-      return 0;
-    } else {
-      std::fprintf(stderr, "%s: unknown argument %s (see --help)\n", kProg, a);
-      ok = false;
-    }
-    if (!ok) return 2;  // the one line naming the option (and its range) is printed
-  }
-  // Start-up configuration in a frame of its own (the lambda below; its code stays in place, not re-indented,
-  // so that it reads in order): the robot configuration (RobotConfig, 2 KiB) lives only while it is read and
-  // applied, on that frame, instead of in static storage for the whole run (wmr-firmware's static RAM budget
-  // is 64 KiB, tools/size-report). main() keeps what the run needs: cc, lo, driver_cfg, the fingerprint, the
-  // bus string, the rate. The lambda returns an exit status, or -1 to go on.
-  static runtime::CycleConfig cc;  // static storage: keeps main()'s frame within the 4 KiB stack budget
+// What the run needs from the configuration (main() keeps it; the RobotConfig itself lives only on
+// configure()'s frame).
+struct Configured {
+  runtime::CycleConfig cc;
   runtime::LoopOptions lo;
+  drivers::DriverConfig drivers;
   std::uint32_t fingerprint = 0;
-  char bus_text[config::kTextChars] = {};  // [bus] interface (or --bus)
+  char bus[config::kTextChars] = {};  // [bus] interface (or --bus)
+  const char* mode_name = "realtime";
+  long long lockstep_timeout_ms = 0;
   int rate_hz = 0;
   bool ofbc = false;
-  const int configured = [&]() -> int {
-  // The configuration: the scenario's built-in values (= configs/paper/NAME.ini), the file over them, the
-  // flags over both (source "flag" in --print-config).
-  config::PaperScenario paper_scenario{};
-  if (!config::parse_scenario(scenario, paper_scenario)) {
-    std::fprintf(stderr, "%s: --scenario: unknown scenario %s (fig3, s1, s2)\n", kProg, scenario);
-    return 2;
+};
+
+// [security] auth = cmac: the per-robot key (hal/protocol/secoc.hpp), refused unless only we can read it.
+// Returns an exit status, or -1 to go on.
+int configure_auth(const config::RobotConfig& rc, drivers::DriverConfig& dc) {
+  if (rc.auth != config::AuthMode::kCmac) return -1;
+  static hal::protocol::secoc::CommandAuthenticator auth;  // outlives the cycle (NativeParams::auth)
+  if (rc.driver_profile != config::DriverProfileKind::kNative) {
+    std::fprintf(stderr, "%s: [security] auth = cmac needs [drivers] profile = native\n", kProg);
+    return util::kExitUsage;
   }
-  config::RobotConfig rc = config::RobotConfig::paper(paper_scenario);  // on the lambda's frame (start-up only)
-  if (config_path != nullptr) {
-    const config::ConfigResult r = config::load_robot_config(config_path, rc);  // [plant] is ignored
+  if (rc.key_file[0] != '/') {
+    std::fprintf(stderr, "%s: [security] key_file: an absolute path is needed (got '%s')\n", kProg, rc.key_file);
+    return util::kExitUsage;
+  }
+  hal::protocol::secoc::Key key{};
+  unsigned mode = 0;
+  const hal::protocol::secoc::KeyFileError ke = hal::protocol::secoc::read_key_file(rc.key_file, key, mode);
+  if (ke != hal::protocol::secoc::KeyFileError::kOk) {
+    std::fprintf(stderr, "%s: [security] key_file %s: %s (mode %04o)\n", kProg, rc.key_file,
+                 hal::protocol::secoc::to_string(ke), mode);
+    return util::kExitUsage;
+  }
+  auth.set_key(key);
+  dc.native.auth = &auth;
+  return -1;
+}
+
+// The configuration: the scenario's built-in values (= configs/paper/NAME.ini), the file over them, the
+// key flags and --set over both (source "flag" in --print-config). Its own frame (not inlined): the
+// RobotConfig (2 KiB) lives only while it is read, and main()'s frame stays within the 4 KiB stack budget.
+// Returns an exit status, or -1 to go on.
+[[gnu::noinline]] int configure(const Args& a, Configured& out) {
+  config::PaperScenario paper_scenario{};
+  if (!config::parse_scenario(a.scenario, paper_scenario)) {
+    std::fprintf(stderr, "%s: --scenario: unknown scenario %s (fig3, s1, s2)\n", kProg, a.scenario);
+    return util::kExitUsage;
+  }
+  config::RobotConfig rc = config::RobotConfig::paper(paper_scenario);
+  if (a.config_path != nullptr) {
+    const config::ConfigResult r = config::load_robot_config(a.config_path, rc);  // [plant] is ignored
     if (!r.ok()) {
       std::fprintf(stderr, "%s: --config: %s\n", kProg, r.message);
-      return 2;
+      return util::kExitUsage;
     }
   }
-  if (controller_name != nullptr) {
-    const config::ConfigResult r = config::set_from_flag(rc, "controller.kind", controller_name);
-    if (!r.ok()) {
-      std::fprintf(stderr, "%s: --controller: unknown controller %s (sofbc, ofbc)\n", kProg, controller_name);
-      return 2;
-    }
-  }
-  if (mode_name != nullptr) {
-    const config::ConfigResult r = config::set_from_flag(rc, "loop.mode", mode_name);
-    if (!r.ok()) {
-      std::fprintf(stderr, "%s: --mode: unknown mode %s (realtime, lockstep)\n", kProg, mode_name);
-      return 2;
-    }
-  }
-  if (bus_spec != nullptr) {
-    const config::ConfigResult r = config::set_from_flag(rc, "bus.interface", bus_spec);
-    if (!r.ok()) {
-      std::fprintf(stderr, "%s: --bus: %s\n", kProg, r.message);
-      return 2;
-    }
-  }
-  if (have_nu) {
-    rc.sofbc.nu = nu;
-    config::mark_flag(rc, "sofbc_nu");
-  }
-  if (have_limit) {
-    rc.sofbc.command_limit_V = command_limit_V;  // 0: the paper's law (see SofbcGains)
-    config::mark_flag(rc, "command_limit_V");
-  }
-  if (have_pose_stale) {
-    rc.supervisor.pose_stale_cycles = static_cast<std::uint32_t>(pose_stale);
-    config::mark_flag(rc, "pose_stale_cycles");
-  }
-  if (have_max_speed) {
-    rc.supervisor.max_speed_mps = max_speed_mps;
-    config::mark_flag(rc, "max_speed_mps");
-  }
-  if (have_timeout) {
-    rc.lockstep_timeout_ms = lockstep_timeout_ms;
-    config::mark_flag(rc, "lockstep_timeout_ms");
-  }
-  if (have_max_timeouts) {
-    rc.max_lockstep_timeouts = max_lockstep_timeouts;
-    config::mark_flag(rc, "max_lockstep_timeouts");
-  }
-  for (int s = 0; s < n_sets; ++s) {
-    char key[config::kTextChars] = {};
-    const char* eq = std::strchr(sets[s], '=');
-    const std::size_t kl = eq != nullptr ? static_cast<std::size_t>(eq - sets[s]) : 0;
-    if (eq == nullptr || kl == 0 || kl >= sizeof key) {
-      std::fprintf(stderr, "%s: --set: '%s' is not KEY=VALUE\n", kProg, sets[s]);
-      return 2;
-    }
-    std::memcpy(key, sets[s], kl);
-    const config::ConfigResult r = config::set_from_flag(rc, key, eq + 1);
-    if (!r.ok()) {
-      std::fprintf(stderr, "%s: --set: %s\n", kProg, r.message);
-      return 2;
-    }
-  }
+  if (!cli::apply(kProg, a.keys, rc)) return util::kExitUsage;
+  runtime::CycleConfig& cc = out.cc;
   {
     const config::ConfigResult r = config::controller_config(rc, cc.controller);
     if (!r.ok()) {
       std::fprintf(stderr, "%s: --config: %s\n", kProg, r.message);
-      return 2;
+      return util::kExitUsage;
     }
   }
-  // [drivers] (firmware/config) <-> drivers::DriverConfig; command-line driver options replace the section
-  // (and are written back, so the fingerprint and --print-config show what runs).
-  if (cli_driver) {
-    if (!drivers::profile_available(driver_cfg.kind) ||
-        !config::set_from_flag(rc, "drivers.profile", drivers::to_string(driver_cfg.kind)).ok()) {
-      std::fprintf(stderr, "%s: --driver-profile: %s is not built into this firmware\n", kProg,
-                   drivers::to_string(driver_cfg.kind));
-      return 2;
-    }
-    rc.vesc_right_id = driver_cfg.vesc.ids[0];
-    rc.vesc_left_id = driver_cfg.vesc.ids[1];
-    rc.vesc_nominal_V = driver_cfg.vesc.nominal_V;
-    rc.vesc_max_duty = driver_cfg.vesc.max_duty;
-    rc.vesc_status_timeout_cycles = driver_cfg.vesc.status_timeout_cycles;
-    rc.vesc_min_input_V = driver_cfg.vesc.min_input_V;
-    for (const char* k : {"vesc_right_id", "vesc_left_id", "vesc_nominal_V", "vesc_max_duty",
-                          "vesc_status_timeout_cycles", "vesc_min_input_V"}) {
-      (void)config::mark_flag(rc, k);
-    }
-    if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
-      rc.right_node_id = driver_cfg.cia402.node_id[0];
-      rc.left_node_id = driver_cfg.cia402.node_id[1];
-      rc.cia402_torque_per_volt_Nm_per_V = driver_cfg.cia402.torque_per_volt_Nm_per_V;
-      rc.cia402_gear_ratio = driver_cfg.cia402.gear_ratio;
-      rc.cia402_max_torque_permille = driver_cfg.cia402.max_torque_permille;
-      for (const char* k : {"right_node_id", "left_node_id", "cia402_torque_per_volt_Nm_per_V", "cia402_gear_ratio",
-                            "cia402_max_torque_permille"}) {
-        (void)config::mark_flag(rc, k);
-      }
-    }
+  config::driver_config(rc, out.drivers);
+  if (!drivers::profile_available(out.drivers.kind)) {
+    std::fprintf(stderr, "%s: [drivers] profile: %s is not built into this firmware\n", kProg,
+                 drivers::to_string(out.drivers.kind));
+    return util::kExitUsage;
   }
-  static_assert(static_cast<int>(config::DriverProfileKind::kCia402) == static_cast<int>(drivers::ProfileKind::kCia402));
-  static_assert(static_cast<int>(config::DriverProfileKind::kVesc) == static_cast<int>(drivers::ProfileKind::kVesc));
-  driver_cfg.kind = static_cast<drivers::ProfileKind>(static_cast<std::uint8_t>(rc.driver_profile));
-  driver_cfg.vesc.ids = {static_cast<std::uint8_t>(rc.vesc_right_id), static_cast<std::uint8_t>(rc.vesc_left_id)};
-  driver_cfg.vesc.nominal_V = rc.vesc_nominal_V;
-  driver_cfg.vesc.max_duty = rc.vesc_max_duty;
-  driver_cfg.vesc.status_timeout_cycles = rc.vesc_status_timeout_cycles;
-  driver_cfg.vesc.min_input_V = rc.vesc_min_input_V;
-  // [security] auth = cmac: the per-robot key (hal/protocol/secoc.hpp), refused unless only we can read it.
-  if (rc.auth == config::AuthMode::kCmac) {
-    static hal::protocol::secoc::CommandAuthenticator auth;  // outlives the cycle (NativeParams::auth)
-    if (rc.driver_profile != config::DriverProfileKind::kNative) {
-      std::fprintf(stderr, "%s: [security] auth = cmac needs [drivers] profile = native\n", kProg);
-      return 2;
-    }
-    if (rc.key_file[0] != '/') {
-      std::fprintf(stderr, "%s: [security] key_file: an absolute path is needed (got '%s')\n", kProg, rc.key_file);
-      return 2;
-    }
-    hal::protocol::secoc::Key key{};
-    unsigned mode = 0;
-    const hal::protocol::secoc::KeyFileError ke = hal::protocol::secoc::read_key_file(rc.key_file, key, mode);
-    if (ke != hal::protocol::secoc::KeyFileError::kOk) {
-      std::fprintf(stderr, "%s: [security] key_file %s: %s (mode %04o)\n", kProg, rc.key_file,
-                   hal::protocol::secoc::to_string(ke), mode);
-      return 2;
-    }
-    auth.set_key(key);
-    driver_cfg.native.auth = &auth;
-  }
-  driver_cfg.vesc.max_input_V = rc.vesc_max_input_V;
-  driver_cfg.vesc.vin_step_max_V = rc.vesc_vin_step_max_V;
-  driver_cfg.vesc.vin_agree_V = rc.vesc_vin_agree_V;
-  if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
-    driver_cfg.cia402.node_id = {static_cast<std::uint8_t>(rc.right_node_id), static_cast<std::uint8_t>(rc.left_node_id)};
-  }
-  driver_cfg.cia402.torque_per_volt_Nm_per_V = rc.cia402_torque_per_volt_Nm_per_V;
-  driver_cfg.cia402.gear_ratio = rc.cia402_gear_ratio;
-  driver_cfg.cia402.max_torque_permille = static_cast<std::uint16_t>(rc.cia402_max_torque_permille);
+  if (const int st = configure_auth(rc, out.drivers); st >= 0) return st;
   {
     std::array<config::PlausibilityWarning, config::kMaxPlausibilityWarnings> warn{};
     const std::size_t n = config::plausibility_warnings(rc, warn.data(), warn.size());
@@ -531,84 +339,107 @@ int main(int argc, char** argv) {
                    kProg, warn[i].section, warn[i].key, warn[i].value, warn[i].plausible_min, warn[i].plausible_max, warn[i].what);
     }
   }
-  fingerprint = config::fingerprint(rc);
-  if (print_config) {
+  out.fingerprint = config::fingerprint(rc);
+  if (a.print_config) {
     const bool ok = config::print_config(rc, stdout) && std::fflush(stdout) == 0;
-    return ok ? 0 : 1;
+    return ok ? util::kExitOk : util::kExitRuntimeError;
   }
   // A waypoint route against the robot's limits (warnings with time and segment), before the run.
   (void)config::report_trajectory_feasibility(rc, stderr, kProg);
-  if (check_config) {
+  if (a.check_config) {
     std::printf("%s: configuration ok (%s), fingerprint 0x%08x\n", kProg,
-                config_path != nullptr ? config_path : scenario, fingerprint);
-    return 0;
+                a.config_path != nullptr ? a.config_path : a.scenario, out.fingerprint);
+    return util::kExitOk;
   }
   if (rc.bus_interface[0] == '\0') {
     std::fprintf(stderr, "%s: --bus is required (or [bus] interface in --config; see --help)\n", kProg);
-    return 2;
+    return util::kExitUsage;
   }
-  std::snprintf(bus_text, sizeof bus_text, "%s", rc.bus_interface);  // both kTextChars: never cut
-  bus_spec = bus_text;
-  if (tf_s > 0.0 && cycles > 0) {
+  std::snprintf(out.bus, sizeof out.bus, "%s", rc.bus_interface);  // both kTextChars: never cut
+  if (a.tf_s > 0.0 && a.cycles > 0) {
     std::fprintf(stderr, "%s: --tf and --cycles exclude each other\n", kProg);
-    return 2;
+    return util::kExitUsage;
   }
-  mode_name = rc.mode == config::LoopModeSetting::kLockstep ? "lockstep" : "realtime";
-
-  lo.mode = rc.mode == config::LoopModeSetting::kLockstep ? runtime::LoopMode::kLockstep : runtime::LoopMode::kRealtime;
+  const bool lockstep = rc.mode == config::LoopModeSetting::kLockstep;
+  out.mode_name = lockstep ? "lockstep" : "realtime";
+  runtime::LoopOptions& lo = out.lo;
+  lo.mode = lockstep ? runtime::LoopMode::kLockstep : runtime::LoopMode::kRealtime;
   lo.period_ns = rc.period_ns();
-  lo.config_fingerprint = fingerprint;
+  lo.config_fingerprint = out.fingerprint;
   lo.config_rate_hz = static_cast<std::uint16_t>(rc.rate_hz);
   cc.supervisor = rc.supervisor;
   cc.controller_reset = rc.controller_reset;
   cc.period_s = rc.period_s();  // dt = 1 / rate_hz: the controller's step and the trajectory time t_k = k dt
-  cc.telemetry = telemetry;
-  if (!drivers::profile_available(driver_cfg.kind)) {
-    std::fprintf(stderr, "%s: --driver-profile: %s is not built into this firmware\n", kProg,
-                 drivers::to_string(driver_cfg.kind));
-    return 2;
-  }
-  cc.drivers = driver_cfg;
+  cc.telemetry = !a.no_telemetry;
+  cc.drivers = out.drivers;
   // [localisation]: PoseXY/PoseHeading frames or wheel odometry from the drivers' position feedback.
   cc.pose_source = config::pose_source(rc);
   cc.odometry = config::odometry_params(rc);
-  cc.drivers.cia402.period_s = cc.period_s;  // the master's timeouts are counted in cycles of this period
-  // The drives' heartbeat consumer (0x1016) and producer (0x1017) times derive from the firmware's heartbeat.
-  cc.drivers.cia402.master_heartbeat_period_s = cc.period_s * static_cast<double>(runtime::kHeartbeatEveryCycles);
-  if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
+  if (cc.drivers.kind == drivers::ProfileKind::kCia402) {
     if (const char* why = drivers::Cia402Profile::check(cc.drivers.cia402)) {
       std::fprintf(stderr, "%s: %s\n", kProg, why);
-      return 2;
+      return util::kExitUsage;
     }
   }
   // Lockstep: the emulator's pose and status counters are k mod 256 (the data's age, deterministically).
-  cc.counters_track_k = lo.mode == runtime::LoopMode::kLockstep;
+  cc.counters_track_k = lockstep;
   // The EStop challenge nonces of this run (firmware_cycle.hpp): from the kernel's random pool, so a reset
   // recorded in another run never answers this run's challenge. Without it the firmware does not start.
   if (getrandom(&cc.reset_nonce_seed, sizeof cc.reset_nonce_seed, 0) != static_cast<ssize_t>(sizeof cc.reset_nonce_seed)) {
     std::fprintf(stderr, "%s: getrandom: %s\n", kProg, std::strerror(errno));
-    return 1;
+    return util::kExitRuntimeError;
   }
-  lockstep_timeout_ms = rc.lockstep_timeout_ms;
-  lo.lockstep_timeout_ns = lockstep_timeout_ms * 1'000'000LL;  // <= 3.6e12 ns: no overflow
+  out.lockstep_timeout_ms = rc.lockstep_timeout_ms;
+  lo.lockstep_timeout_ns = rc.lockstep_timeout_ms * 1'000'000LL;  // <= 3.6e12 ns: no overflow
   lo.max_lockstep_timeouts = static_cast<std::uint64_t>(rc.max_lockstep_timeouts);
   // Polling for the answer never blocks: under --sched-fifo it would starve the emulator on a shared core
   // and run into RLIMIT_RTTIME (set below), so a SCHED_FIFO firmware always blocks at once.
-  lo.lockstep_spin_ns = fifo_prio > 0 ? 0 : lockstep_spin_us * 1000;
-  rate_hz = rc.rate_hz;
-  ofbc = rc.kind == control::ControllerKind::kOfbc;
-  return -1;
-  }();
-  if (configured >= 0) return configured;
-  // rc.config_path is the --config path (or ""): the same text as config_path.
-  const char* const config_file = config_path != nullptr ? config_path : "";
-  if (cycles > 0) {
-    lo.cycles = static_cast<std::uint64_t>(cycles);
-  } else if (tf_s > 0.0) {
+  lo.lockstep_spin_ns = a.fifo_prio > 0 ? 0 : a.lockstep_spin_us * 1000;
+  if (a.cycles > 0) {
+    lo.cycles = static_cast<std::uint64_t>(a.cycles);
+  } else if (a.tf_s > 0.0) {
     // rows k = 0 .. tf/dt - 1; >= 1 (at 50 Hz, tf >= 0.02 s gives one cycle; at a lower rate at least one)
-    const long long n = std::llround(tf_s / cc.period_s);
+    const long long n = std::llround(a.tf_s / cc.period_s);
     lo.cycles = static_cast<std::uint64_t>(n > 0 ? n : 1);
   }
+  out.rate_hz = rc.rate_hz;
+  out.ofbc = rc.kind == control::ControllerKind::kOfbc;
+  return -1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-firmware");
+  // parse -> configure -> run. Static storage: main()'s frame stays within the 4 KiB stack budget.
+  static Args args;
+  {
+    const cli::Option opts[] = WMR_FIRMWARE_OPTIONS(args);
+    switch (cli::parse(kProg, argc, argv, opts, args.keys)) {
+      case cli::Status::kOk: break;
+      case cli::Status::kHelp: usage(); return util::kExitOk;
+      case cli::Status::kUsage: return util::kExitUsage;
+    }
+  }
+  static Configured conf;
+  if (const int st = configure(args, conf); st >= 0) return st;
+  runtime::CycleConfig& cc = conf.cc;
+  runtime::LoopOptions& lo = conf.lo;
+  const drivers::DriverConfig& driver_cfg = conf.drivers;
+  const std::uint32_t fingerprint = conf.fingerprint;
+  const char* const bus_spec = conf.bus;
+  const char* const mode_name = conf.mode_name;
+  const char* const scenario = args.scenario;
+  const char* const log_path = args.log_path;
+  const char* const stats_path = args.stats_path;
+  const long long lockstep_timeout_ms = conf.lockstep_timeout_ms;
+  const long long cpu = args.cpu;
+  const long long fifo_prio = args.fifo_prio;
+  const bool lock_memory = args.lock_memory;
+  const bool quiet = args.quiet;
+  const int rate_hz = conf.rate_hz;
+  const bool ofbc = conf.ofbc;
+  const char* const config_file = args.config_path != nullptr ? args.config_path : "";
   static WallClock wall_clock;  // real time: frames are judged by their kernel receive timestamps
   if (lo.mode == runtime::LoopMode::kRealtime) lo.rx_clock = &wall_clock;
 

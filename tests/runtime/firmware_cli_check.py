@@ -39,21 +39,22 @@ BAD = [
     ("--nu", "0", "[1e-06, 1000000]"),
     ("--nu", "-1", "[1e-06, 1000000]"),
     ("--nu", "NaN", "[1e-06, 1000000]"),
-    ("--command-limit", "-0.5", "[0, 24]"),
-    ("--command-limit", "25", "[0, 24]"),
+    # Key flags: the key table's ranges (firmware/config/robot_config.cpp), the same as in a file and --set.
+    ("--command-limit", "-0.5", "[0, 10000]"),
+    ("--command-limit", "1e5", "[0, 10000]"),
     ("--max-speed", "0", "[0.1, 100]"),
     ("--max-speed", "1e3", "[0.1, 100]"),
-    # Driver profiles (issue 12, firmware/drivers/driver_options.hpp).
-    ("--driver-profile", "can", "(native, vesc, cia402)"),
-    ("--vesc-ids", "1", "[0, 254]"),
-    ("--vesc-ids", "1,1", "[0, 254]"),
-    ("--vesc-ids", "1,255", "[0, 254]"),
-    ("--vesc-ids", "a,2", "[0, 254]"),
+    ("--driver-profile", "can", "native|vesc|cia402"),
+    ("--vesc-right-id", "255", "[0, 254]"),
+    ("--vesc-right-id", "a", "[0, 254]"),
+    ("--vesc-left-id", "0x100", "[0, 254]"),
+    ("--vesc-left-id", "0x", "[0, 254]"),
     ("--vesc-nominal-V", "0", "[1, 100]"),
     ("--vesc-max-duty", "1.5", "[0.01, 1]"),
     ("--vesc-max-duty", "nan", "[0.01, 1]"),
-    ("--vesc-status-timeout", "0", "[1, 1000]"),
-    ("--vesc-min-V", "-1", "[0, 100]"),
+    ("--vesc-status-timeout-cycles", "0", "[1, 1000]"),
+    ("--vesc-min-input-V", "-1", "[0, 100]"),
+    ("--set", "drivers.vesc_min_input_V=-1", "[0, 100]"),
     ("--sched-fifo", "0", "[1, 99]"),
     ("--sched-fifo", "100", "[1, 99]"),
     ("--cpu", "-1", "[0, "),
@@ -102,9 +103,9 @@ def main():
     if h.returncode != 0:
         failures += 1
         print("FAIL --help exit %d" % h.returncode)
-    for text in ("[0.02, 1e+07]", "[1, 500000000]", "[1, 3600000]", "[0, 1000000]", "[1, 1000]", "[1e-06, 1e+06]",
-                 "[0, 24]", "[0.1, 100]", "[1, 99]"):
-        if text not in h.stderr:
+    for text in ("[0.02, 10000000]", "[1, 500000000]", "[1, 3600000]", "[0, 1000000]", "[1, 1000]",
+                 "[1e-06, 1000000]", "[0, 10000]", "[0.1, 100]", "[1, 99]"):
+        if text not in h.stdout + h.stderr:
             failures += 1
             print("FAIL --help does not document the range %s" % text)
     # A good value still runs: 1 cycle on the UDP bus in a private netns, final mode-off reported; nothing
