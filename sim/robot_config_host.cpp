@@ -237,9 +237,10 @@ int HostConfig::from_sources(const char* prog, const std::string& scenario, cons
   }
   for (const ConfigOverride& o : overrides) {
     std::string err;
-    if (config::find_key(o.key.c_str()) >= 0) {  // a robot key
-      const config::ConfigResult r = config::set_from_flag(out.robot, o.key.c_str(), o.value.c_str());
-      if (!r.ok()) err = r.message;
+    if (config::find_key(o.key.c_str()) >= 0) {  // a robot key: the one message of every program
+      if (!cli::apply_one(prog, cli::KeyArg{o.option.c_str(), o.key.c_str(), o.key.size(), o.value.c_str()}, out.robot)) {
+        return 2;
+      }
     } else {
       err = out.set_plant(o.key, o.value);
       if (err.empty()) out.plant_source[o.key] = "flag";
@@ -249,7 +250,27 @@ int HostConfig::from_sources(const char* prog, const std::string& scenario, cons
       return 2;
     }
   }
+  if (!overrides.empty()) {  // the checks across keys a file gets, after the flags
+    const config::ConfigResult r = config::check_keys(out.robot);
+    if (!r.ok()) {
+      std::fprintf(stderr, "%s: the flags: %s\n", prog, r.message);
+      return 2;
+    }
+  }
   return 0;
+}
+
+bool key_overrides(const char* prog, const cli::KeyArgs& keys, std::vector<ConfigOverride>& out) {
+  for (std::size_t i = 0; i < keys.count; ++i) {
+    char key[config::kKeySectionChars + config::kKeyNameChars + 8];
+    if (!cli::key_text(keys.arg[i], key, sizeof key)) {
+      std::fprintf(stderr, "%s: %s: unknown key '%.*s'\n", prog, keys.arg[i].option, static_cast<int>(keys.arg[i].key_len),
+                   keys.arg[i].key);
+      return false;
+    }
+    out.push_back({keys.arg[i].option, key, keys.arg[i].value});
+  }
+  return true;
 }
 
 int config_error(const char* prog, const std::string& message) {

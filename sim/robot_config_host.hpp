@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "firmware/config/options.hpp"
 #include "firmware/config/robot_config.hpp"
 #include "sim/config.hpp"
 #include "sim/wmr_model.hpp"
@@ -66,6 +67,10 @@ struct HostConfig {
   // --print-config: the robot sections (print_config) and [plant] with every key, value and source.
   bool print(std::FILE* out) const;
 };
+
+// The key flags, --set and the [plant] flags of a command line (firmware/config/options.hpp), in order, as
+// overrides for from_sources(). False after one line on stderr.
+[[nodiscard]] bool key_overrides(const char* prog, const cli::KeyArgs& keys, std::vector<ConfigOverride>& out);
 
 // Print `message` for a bad configuration as one line and return 2 (usage error): "PROG: --config: message".
 int config_error(const char* prog, const std::string& message);

@@ -22,6 +22,7 @@
 #include "sim/robot_config_host.hpp"
 #include "sim/scenario.hpp"
 #include "hal/util/version.hpp"
+#include "firmware/config/options.hpp"
 
 #ifndef WMR_PLOT_SCRIPT
 #define WMR_PLOT_SCRIPT "tools/plot/plot_run.py"
@@ -33,23 +34,55 @@ namespace {
 // (about 25 MB of log.csv per 1000 s simulated).
 constexpr double kMinTfS = 0.02;
 constexpr double kMaxTfS = 1e6;
-constexpr double kMinNu = 1e-6;
-constexpr double kMaxNu = 1e6;
-constexpr double kMaxCommandLimitV = 1e4;
 
-void usage(std::FILE* f) {
-  std::fprintf(f,
-               "usage: wmr-sim --scenario fig3|s1|s2 --controller sofbc|ofbc --out DIR [--tf SECONDS] [--nu X] [--command-limit V]\n"
-               "               [--noise SIGMA_M] [--seed N] [--integrator rk4|euler] [--step SECONDS]\n"
-               "               [--config FILE] [--plant-config FILE] [--set key=value]... [--mismatch PCT]\n"
-               "               [--wire-quantisation] [--plots] [--quiet] [--print-config] [--check-config]\n"
-               "  --tf S in [%g, %g] (default: the scenario's)   --nu X in [%g, %g]   --command-limit V in [0, %g] (0: off)\n"
-               "  --noise SIGMA_M in [0, 1000]   --seed N in [0, 2^64-1]   --step S in [1e-06, 0.02]   --mismatch PCT in [-99, 1000]\n"
-               "  --config FILE: robot configuration (configs/README.md), [plant] included; --scenario NAME = configs/paper/NAME.ini\n"
-               "  --plant-config FILE: plant keys only (sim/paper_defaults.cfg format); --set KEY=VALUE: any key of either\n"
-               "  --print-config: the effective configuration (with sources) and exit; --check-config: validate and exit\n"
-               "  Precedence: scenario < --config < --plant-config < flags. Exit 2: usage error.\n",
-               kMinTfS, kMaxTfS, kMinNu, kMaxNu, kMaxCommandLimitV);
+namespace cli = wmr::cli;
+constexpr const char* kProg = "wmr-sim";
+
+// The command line: program options here, the robot keys and the [plant] flags in `keys` (applied over
+// the files in command-line order, sim/robot_config_host.hpp).
+struct Args {
+  const char* scenario = "s1";
+  const char* out_dir = "";
+  const char* config_file = "";
+  const char* plant_config_file = "";
+  double tf = -1.0;
+  bool print_config = false;
+  bool check_config = false;
+  bool wire_quantisation = false;
+  bool plots = false;
+  bool quiet = false;
+  wmr::cli::KeyArgs keys;
+};
+
+constexpr const char* kSynopsis =
+    "wmr-sim --out DIR [--config FILE | --scenario fig3|s1|s2] [options] [KEY FLAGS] [--set KEY=VALUE]...\n"
+    "  Writes DIR/log.csv, DIR/metrics.json (and PNGs with --plots).\n"
+    "  Precedence: scenario < --config < --plant-config < flags (each flag only its key). Exit 2: usage error.";
+
+// The option table (pointers into `a`); one definition for parsing and --help.
+#define WMR_SIM_OPTIONS(a)                                                                                             \
+  {                                                                                                                    \
+    cli::Option::text("--out", "DIR", &(a).out_dir, "output directory"),                                               \
+    cli::Option::text("--config", "FILE", &(a).config_file, "robot configuration (configs/README.md), [plant] included"), \
+    cli::Option::text("--scenario", "NAME", &(a).scenario, "fig3 | s1 | s2: the built-in defaults (= configs/paper/NAME.ini)"), \
+    cli::Option::text("--plant-config", "FILE", &(a).plant_config_file, "plant keys only (sim/paper_defaults.cfg format)"), \
+    cli::Option::flag("--print-config", &(a).print_config, "the effective configuration (with sources) and exit"),    \
+    cli::Option::flag("--check-config", &(a).check_config, "validate, print the fingerprint and exit"),                \
+    cli::Option::real("--tf", "SECONDS", kMinTfS, kMaxTfS, &(a).tf, "run length ([loop] duration_s; default: the scenario's)"), \
+    cli::Option::key_alias("--seed", "N", "seed", "= --set seed: noise seed, in [0, 2^64-1]"),                         \
+    cli::Option::key_alias("--noise", "SIGMA_M", "noise_sigma_m", "= --set noise_sigma_m: pose noise, in [0, 1000] m"), \
+    cli::Option::key_alias("--integrator", "rk4|euler", "integrator", "= --set integrator"),                          \
+    cli::Option::key_alias("--step", "S", "step_s", "= --set step_s: integration step, in [1e-06, 0.02] s"),           \
+    cli::Option::key_alias("--mismatch", "PCT", "mismatch_pct", "= --set mismatch_pct: dynamics mismatch, in [-99, 1000]"), \
+    cli::Option::flag("--wire-quantisation", &(a).wire_quantisation, "model the native wire's quantisation"),        \
+    cli::Option::flag("--plots", &(a).plots, "PNGs by tools/plot/plot_run.py"),                                        \
+    cli::Option::flag("--quiet", &(a).quiet, "no summary"),                                                            \
+  }
+
+void usage() {
+  static Args a;
+  const wmr::cli::Option opts[] = WMR_SIM_OPTIONS(a);
+  wmr::cli::print_usage(stdout, kSynopsis, opts);
 }
 
 }  // namespace
@@ -57,105 +90,29 @@ void usage(std::FILE* f) {
 int main(int argc, char** argv) {
   if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-sim");
   using namespace wmr;
-  std::string scenario_name = "s1";
-  std::string controller_name;  // empty: the configuration's [controller] kind
-  std::string out_dir;
-  double tf = -1.0;
-  double nu = 1.0;
-  double command_limit_V = 0.0;  // 0: the paper's SOFBC; > 0: provable |u_a| limit (SofbcGains)
-  bool plots = false;
-  bool quiet = false;
-  sim::ClosedLoopOptions loop;
-  // Command-line settings are applied after the config file, in order.
-  std::string config_file, plant_config_file;
-  bool print_config = false, check_config = false, have_nu = false, have_limit = false;
-  std::vector<sim::ConfigOverride> overrides;
-
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto need = [&](const char* what) -> const char* {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "wmr-sim: %s needs %s\n", a.c_str(), what);
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--scenario") {
-      scenario_name = need("a name");
-    } else if (a == "--controller") {
-      controller_name = need("sofbc|ofbc");
-    } else if (a == "--out") {
-      out_dir = need("a directory");
-    } else if (a == "--tf") {
-      if (!util::take_double("wmr-sim", "--tf", need("seconds"), kMinTfS, kMaxTfS, tf)) return 2;
-    } else if (a == "--nu") {
-      if (!util::take_double("wmr-sim", "--nu", need("a number"), kMinNu, kMaxNu, nu)) return 2;
-      have_nu = true;
-    } else if (a == "--command-limit") {
-      if (!util::take_double("wmr-sim", "--command-limit", need("volts"), 0.0, kMaxCommandLimitV, command_limit_V)) {
-        return 2;
-      }
-      have_limit = true;
-    } else if (a == "--noise") {
-      overrides.push_back({a, "noise_sigma_m", need("sigma")});
-    } else if (a == "--seed") {
-      overrides.push_back({a, "seed", need("N")});
-    } else if (a == "--integrator") {
-      overrides.push_back({a, "integrator", need("rk4|euler")});
-    } else if (a == "--step") {
-      overrides.push_back({a, "step_s", need("seconds")});
-    } else if (a == "--mismatch") {
-      overrides.push_back({a, "mismatch_pct", need("percent")});
-    } else if (a == "--config") {
-      config_file = need("a file");
-    } else if (a == "--plant-config") {
-      plant_config_file = need("a file");
-    } else if (a == "--print-config") {
-      print_config = true;
-    } else if (a == "--check-config") {
-      check_config = true;
-    } else if (a == "--set") {
-      const std::string kv = need("key=value");
-      const auto eq = kv.find('=');
-      if (eq == std::string::npos) {
-        std::fprintf(stderr, "wmr-sim: --set needs key=value\n");
-        return 2;
-      }
-      overrides.push_back({a, kv.substr(0, eq), kv.substr(eq + 1)});
-    } else if (a == "--wire-quantisation") {
-      loop.wire_quantisation = true;
-    } else if (a == "--plots") {
-      plots = true;
-    } else if (a == "--quiet") {
-      quiet = true;
-    } else if (a == "-h" || a == "--help") {
-      usage(stdout);
-      return 0;
-    } else {
-      std::fprintf(stderr, "wmr-sim: unknown argument %s (see --help)\n", a.c_str());
-      return 2;
+  // parse -> configure -> run.
+  static Args args;
+  {
+    const cli::Option opts[] = WMR_SIM_OPTIONS(args);
+    switch (cli::parse(kProg, argc, argv, opts, args.keys)) {
+      case cli::Status::kOk: break;
+      case cli::Status::kHelp: usage(); return util::kExitOk;
+      case cli::Status::kUsage: return util::kExitUsage;
     }
   }
+  const std::string scenario_name = args.scenario, config_file = args.config_file, out_dir = args.out_dir;
+  const bool print_config = args.print_config, check_config = args.check_config, plots = args.plots,
+             quiet = args.quiet;
+  const double tf = args.tf;
+  sim::ClosedLoopOptions loop;
+  loop.wire_quantisation = args.wire_quantisation;
+  std::vector<sim::ConfigOverride> overrides;
+  if (!sim::key_overrides(kProg, args.keys, overrides)) return util::kExitUsage;
   // The configuration: scenario < --config < --plant-config < flags (sim/robot_config_host.hpp).
   sim::HostConfig hc;
-  if (const int rc = sim::HostConfig::from_sources("wmr-sim", scenario_name, config_file, plant_config_file, overrides, hc);
+  if (const int rc = sim::HostConfig::from_sources(kProg, scenario_name, config_file, args.plant_config_file, overrides, hc);
       rc != 0) {
     return rc;
-  }
-  if (!controller_name.empty()) {
-    const config::ConfigResult r = config::set_from_flag(hc.robot, "controller.kind", controller_name.c_str());
-    if (!r.ok()) {
-      std::fprintf(stderr, "wmr-sim: unknown controller %s (sofbc, ofbc)\n", controller_name.c_str());
-      return 2;
-    }
-  }
-  if (have_nu) {
-    hc.robot.sofbc.nu = nu;
-    config::mark_flag(hc.robot, "sofbc_nu");
-  }
-  if (have_limit) {
-    hc.robot.sofbc.command_limit_V = command_limit_V;
-    config::mark_flag(hc.robot, "command_limit_V");
   }
   if (tf > 0.0) {
     hc.robot.duration_s = tf;
@@ -185,8 +142,8 @@ int main(int argc, char** argv) {
   }
   loop.tf_s = hc.robot.duration_s;
   loop.control_dt_s = hc.robot.period_s();  // [loop] rate_hz: the controller's dt
-  controller_name = hc.robot.kind == control::ControllerKind::kOfbc ? "ofbc" : "sofbc";
-  nu = hc.robot.sofbc.nu;
+  const std::string controller_name = hc.robot.kind == control::ControllerKind::kOfbc ? "ofbc" : "sofbc";
+  const double nu = hc.robot.sofbc.nu;
   const sim::SimConfig& cfg = hc.plant;
 
   std::error_code ec;

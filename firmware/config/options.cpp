@@ -54,6 +54,7 @@ bool take_program_option(const char* prog, const Option& o, const char* value) {
       return true;
     }
     case Kind::kCall: return o.call != nullptr && o.call(o.ctx, prog, o.name, value);
+    case Kind::kKeyAlias: return false;  // parse() keeps it in KeyArgs
   }
   return false;
 }
@@ -94,13 +95,16 @@ Status parse(const char* prog, int argc, char** argv, const Option* opts, std::s
       }
       value = argv[++i];
     }
-    if (o != nullptr) {
-      if (!take_program_option(prog, *o, value)) return Status::kUsage;
-      continue;
-    }
     KeyArg k;
     k.option = a;
-    if (flag >= 0) {
+    if (o != nullptr && o->kind == Kind::kKeyAlias) {
+      k.key = o->key;
+      k.key_len = std::strlen(o->key);
+      k.value = value;
+    } else if (o != nullptr) {
+      if (!take_program_option(prog, *o, value)) return Status::kUsage;
+      continue;
+    } else if (flag >= 0) {
       k.key = config::flag_name(static_cast<std::size_t>(flag));
       k.key_len = 0;  // 0: a key flag (key_text() finds its key through the flag)
       k.value = value;
@@ -147,9 +151,31 @@ bool apply_one(const char* prog, const KeyArg& a, config::RobotConfig& cfg) {
     }
     return false;
   }
+  const config::KeyInfo& ki = config::key_info(static_cast<std::size_t>(config::find_key(key)));
+  if (a.value == nullptr || *a.value == '\0') {
+    if (ki.type == config::KeyType::kReal || ki.type == config::KeyType::kInt) {
+      std::fprintf(stderr, "%s: %s (%s.%s): the value is empty (expected a number in [%.10g, %.10g]%s%s)\n", prog,
+                   a.option, ki.section, ki.name, ki.min, ki.max, *ki.unit != '\0' ? " " : "", ki.unit);
+    } else {
+      std::fprintf(stderr, "%s: %s (%s.%s): the value is empty (expected %s)\n", prog, a.option, ki.section, ki.name,
+                   ki.type == config::KeyType::kWord ? ki.words : "a text");
+    }
+    return false;
+  }
+  // Strict on the command line: no white space around the value (a file's line is trimmed, a flag is not).
+  const std::size_t len = std::strlen(a.value);
+  const auto space = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; };
+  if (space(a.value[0]) || space(a.value[len - 1])) {
+    std::fprintf(stderr, "%s: %s (%s.%s): '%s' has white space around it (expected %s", prog, a.option, ki.section,
+                 ki.name, a.value, ki.type == config::KeyType::kWord ? ki.words : "");
+    if (ki.type == config::KeyType::kReal || ki.type == config::KeyType::kInt) {
+      std::fprintf(stderr, "a number in [%.10g, %.10g]%s%s", ki.min, ki.max, *ki.unit != '\0' ? " " : "", ki.unit);
+    }
+    std::fprintf(stderr, ")\n");
+    return false;
+  }
   const config::ConfigResult r = config::set_from_flag(cfg, key, a.value);
   if (r.ok()) return true;
-  const config::KeyInfo& ki = config::key_info(static_cast<std::size_t>(config::find_key(key)));
   // r.message: "NAME: 'VALUE' what (expected ...)" (robot_config.cpp apply_value)
   std::fprintf(stderr, "%s: %s (%s.%s): %s\n", prog, a.option, ki.section, ki.name, r.message);
   return false;

@@ -33,9 +33,10 @@
 namespace wmr::cli {
 
 enum class Status : unsigned char { kOk = 0, kHelp, kUsage };
-enum class Kind : unsigned char { kFlag, kText, kReal, kInt, kCall };
+enum class Kind : unsigned char { kFlag, kText, kReal, kInt, kCall, kKeyAlias };
 
-// A program option (not a robot key). kCall: call(ctx, prog, name, value) takes the value (nullptr for an
+// A program option (not a robot key). kKeyAlias: an alias of a key outside the robot key table (a host
+// program's [plant] key: --seed = --set seed=N), kept in KeyArgs in command-line order like --set. kCall: call(ctx, prog, name, value) takes the value (nullptr for an
 // option without a metavar); it prints its one line and returns false on a bad value.
 using CallFn = bool (*)(void* ctx, const char* prog, const char* option, const char* value);
 struct Option {
@@ -51,6 +52,7 @@ struct Option {
   long long* int_out = nullptr;
   CallFn call = nullptr;
   void* ctx = nullptr;
+  const char* key = nullptr;  // kKeyAlias
 
   static constexpr Option flag(const char* name, bool* out, const char* help) {
     Option o;
@@ -91,6 +93,15 @@ struct Option {
     o.min = static_cast<double>(lo);
     o.max = static_cast<double>(hi);
     o.int_out = out;
+    return o;
+  }
+  static constexpr Option key_alias(const char* name, const char* metavar, const char* key, const char* help) {
+    Option o;
+    o.name = name;
+    o.kind = Kind::kKeyAlias;
+    o.metavar = metavar;
+    o.help = help;
+    o.key = key;
     return o;
   }
   static constexpr Option custom(const char* name, const char* metavar, CallFn fn, void* ctx, const char* help) {

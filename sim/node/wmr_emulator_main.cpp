@@ -36,13 +36,15 @@
 #include "firmware/config/localisation_config.hpp"
 #include "hal/util/strict_number.hpp"
 #include "sim/config.hpp"
-#include "firmware/drivers/driver_options.hpp"
+#include "firmware/config/options.hpp"
 #include "sim/robot_config_host.hpp"
 #include "sim/node/emulator_node.hpp"
 #include "sim/scenario.hpp"
 #include "hal/util/version.hpp"
 
 namespace {
+using namespace wmr;
+using sim::Vec3;
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
@@ -59,323 +61,305 @@ constexpr double kMaxPosePhi_rad = 1e3;
 constexpr long long kLockstepSpinMaxUs = wmr::hal::kMaxLockstepSpin_ns / 1000;  // 10 ms
 constexpr long long kLockstepSpinDefaultUs = wmr::hal::kLockstepSpinDefault_us;
 
+// The command line: program options here (the plant's and the emulated nodes'), the robot keys and the
+// [plant] flags in `keys` (applied over the files in command-line order, sim/robot_config_host.hpp).
+struct Args {
+  const char* scenario = "s1";
+  const char* config_file = "";
+  const char* plant_config_file = "";
+  const char* log_path = "";
+  const char* stats_path = "";
+  bool print_config = false;
+  bool check_config = false;
+  double tf = -1.0;
+  bool quiet = false;
+  bool no_localisation = false;
+  bool dump_od = false;
+  Vec3 initial_pose = Vec3::Zero();
+  bool have_initial_pose = false;
+  long long lockstep_spin_us = kLockstepSpinDefaultUs;
+  double watchdog_ms = -1.0;
+  double vesc_timeout_ms = -1.0;
+  int pose_out_port = 0;  // --pose-out udp:PORT (0: none)
+  long long fault_bits = wmr::hal::protocol::kFaultOvercurrent;
+  long long fault_driver = 2;
+  long long applied_offset_driver = 1;
+  sim::node::EmulatorOptions eo;
+  wmr::cli::KeyArgs keys;
+};
+
+// "0x..." in [lo, hi] (strict: whole token, 1..8 hex digits).
+bool parse_hex(const char* prog, const char* opt, const std::string& h, unsigned long long lo, unsigned long long hi,
+               unsigned long long& v) {
+  v = 0;
+  bool ok = h.size() > 2 && h.size() <= 10 && h[0] == '0' && (h[1] == 'x' || h[1] == 'X');
+  for (std::size_t j = 2; ok && j < h.size(); ++j) {
+    const char ch = h[j];
+    const int d = ch >= '0' && ch <= '9' ? ch - '0' : ch >= 'a' && ch <= 'f' ? ch - 'a' + 10 : ch >= 'A' && ch <= 'F' ? ch - 'A' + 10 : -1;
+    ok = d >= 0;
+    v = v * 16U + static_cast<unsigned>(d < 0 ? 0 : d);
+  }
+  if (!ok || v < lo || v > hi) {
+    std::fprintf(stderr, "%s: %s: '%s' is not a hex number 0x... in [0x%llX, 0x%llX]\n", prog, opt, h.c_str(), lo, hi);
+    return false;
+  }
+  return true;
+}
+bool parse_wheel(const char* prog, const char* opt, const std::string& w, int& wheel) {
+  if (sim::drivers::parse_wheel(w, wheel)) return true;
+  std::fprintf(stderr, "%s: %s: '%s' is not a drive (R or L)\n", prog, opt, w.c_str());
+  return false;
+}
+// "W@REST": the wheel and REST.
+bool parse_at(const char* prog, const char* opt, const std::string& v, int& wheel, std::string& rest) {
+  const auto at = v.find('@');
+  if (at == std::string::npos) {
+    std::fprintf(stderr, "%s: %s: '%s' is not W@T (W = R|L)\n", prog, opt, v.c_str());
+    return false;
+  }
+  rest = v.substr(at + 1);
+  return parse_wheel(prog, opt, v.substr(0, at), wheel);
+}
+bool seconds(const char* prog, const char* opt, const std::string& t, double& out) {
+  return wmr::util::take_double(prog, opt, t.c_str(), 0.0, kMaxEventTimeS, out);
+}
+
+// The options whose value is more than one number: the cia402 drives' injections (W = R|L; W@T; W@T:0xCODE;
+// W@0xIIII:SS:0xCODE), the initial pose, the counters' polarity, --pose-out.
+bool take_option(void* ctx, const char* prog, const char* opt, const char* value) {
+  using namespace wmr;
+  Args& a = *static_cast<Args*>(ctx);
+  sim::node::EmulatorOptions& eo = a.eo;
+  const std::string o = opt;
+  const std::string v = value != nullptr ? value : "";
+  std::string rest;
+  int w = 0;
+  if (o == "--inject-drive-fault") {
+    if (!parse_at(prog, opt, v, w, rest)) return false;
+    const auto colon = rest.find(':');
+    if (colon == std::string::npos) {
+      std::fprintf(stderr, "%s: %s: '%s' is not W@T:CODE\n", prog, opt, rest.c_str());
+      return false;
+    }
+    unsigned long long code = 0;
+    if (!seconds(prog, opt, rest.substr(0, colon), eo.cia402.drive[w].fault_at_s) ||
+        !parse_hex(prog, opt, rest.substr(colon + 1), 1, 0xFFFF, code)) {
+      return false;
+    }
+    eo.cia402.drive[w].fault_code = static_cast<std::uint16_t>(code);
+    return true;
+  }
+  if (o == "--drive-fault-at-start") {
+    const auto colon = v.find(':');
+    if (!parse_wheel(prog, opt, v.substr(0, colon), w)) return false;
+    eo.cia402.drive[w].fault_at_start = true;
+    if (colon != std::string::npos) {
+      unsigned long long code = 0;
+      if (!parse_hex(prog, opt, v.substr(colon + 1), 1, 0xFFFF, code)) return false;
+      eo.cia402.drive[w].start_fault_code = static_cast<std::uint16_t>(code);
+    }
+    return true;
+  }
+  if (o == "--drive-never-boot") {
+    if (!parse_wheel(prog, opt, v, w)) return false;
+    eo.cia402.drive[w].never_boot = true;
+    return true;
+  }
+  if (o == "--drive-sdo-abort") {
+    if (!parse_at(prog, opt, v, w, rest)) return false;
+    const auto c1 = rest.find(':');
+    const auto c2 = c1 == std::string::npos ? std::string::npos : rest.find(':', c1 + 1);
+    if (c2 == std::string::npos) {
+      std::fprintf(stderr, "%s: %s: '%s' is not W@0xIIII:SS:0xCODE\n", prog, opt, rest.c_str());
+      return false;
+    }
+    long long sub = 0;
+    unsigned long long index = 0;
+    unsigned long long code = 0;
+    if (!util::take_int(prog, "--drive-sdo-abort SS", rest.substr(c1 + 1, c2 - c1 - 1).c_str(), 0, 255, sub) ||
+        !parse_hex(prog, opt, rest.substr(0, c1), 0, 0xFFFF, index) ||
+        !parse_hex(prog, opt, rest.substr(c2 + 1), 1, 0xFFFFFFFFULL, code)) {
+      return false;
+    }
+    eo.cia402.drive[w].sdo_abort = sim::drivers::SdoAbortInjection{true, static_cast<std::uint16_t>(index),
+                                                                   static_cast<std::uint8_t>(sub),
+                                                                   static_cast<std::uint32_t>(code)};
+    return true;
+  }
+  if (o == "--drive-heartbeat-stop" || o == "--drive-quick-stop") {
+    if (!parse_at(prog, opt, v, w, rest)) return false;
+    return seconds(prog, opt, rest, o == "--drive-quick-stop" ? eo.cia402.drive[w].quick_stop_at_s
+                                                              : eo.cia402.drive[w].heartbeat_stop_s);
+  }
+  if (o == "--drive-late") {
+    // W@EVERY[:BY]: every EVERY-th SYNC drive W's TPDOs carry the values of BY SYNCs earlier (default 1).
+    if (!parse_at(prog, opt, v, w, rest)) return false;
+    const auto colon = rest.find(':');
+    long long every = 0;
+    long long by = 1;
+    if (!util::take_int(prog, "--drive-late EVERY", rest.substr(0, colon).c_str(), 1, 1000000, every) ||
+        (colon != std::string::npos &&
+         !util::take_int(prog, "--drive-late BY", rest.substr(colon + 1).c_str(), 1, sim::drivers::kMaxLateSyncs, by))) {
+      return false;
+    }
+    eo.cia402.drive[w].late_every_syncs = static_cast<std::uint32_t>(every);
+    eo.cia402.drive[w].late_by_syncs = static_cast<std::uint32_t>(by);
+    return true;
+  }
+  if (o == "--initial-pose") {
+    const auto c1 = v.find(',');
+    const auto c2 = c1 == std::string::npos ? std::string::npos : v.find(',', c1 + 1);
+    if (c2 == std::string::npos || v.find(',', c2 + 1) != std::string::npos) {
+      std::fprintf(stderr, "%s: --initial-pose: '%s' is not X,Y,PHI\n", prog, v.c_str());
+      return false;
+    }
+    const std::string xs = v.substr(0, c1), ys = v.substr(c1 + 1, c2 - c1 - 1), ps = v.substr(c2 + 1);
+    double x = 0, y = 0, phi = 0;
+    if (!util::take_double(prog, "--initial-pose X", xs.c_str(), -kMaxPoseXY_m, kMaxPoseXY_m, x) ||
+        !util::take_double(prog, "--initial-pose Y", ys.c_str(), -kMaxPoseXY_m, kMaxPoseXY_m, y) ||
+        !util::take_double(prog, "--initial-pose PHI", ps.c_str(), -kMaxPosePhi_rad, kMaxPosePhi_rad, phi)) {
+      return false;
+    }
+    a.initial_pose = Vec3{x, y, phi};
+    a.have_initial_pose = true;
+    return true;
+  }
+  if (o == "--counter-inverted") {
+    if (v != "R" && v != "L" && v != "RL") {
+      std::fprintf(stderr, "%s: --counter-inverted: R, L or RL (got '%s')\n", prog, v.c_str());
+      return false;
+    }
+    eo.counter_inverted = {v.find('R') != std::string::npos, v.find('L') != std::string::npos};
+    return true;
+  }
+  if (o == "--pose-out") {
+    long long port = 0;
+    if (v.rfind("udp:", 0) != 0 || util::parse_int(v.c_str() + 4, 1, 65535, port) != util::NumberError::kOk) {
+      std::fprintf(stderr, "%s: --pose-out: '%s' is not udp:PORT with PORT in [1, 65535]\n", prog, v.c_str());
+      return false;
+    }
+    a.pose_out_port = static_cast<int>(port);
+    return true;
+  }
+  return false;
+}
+
+constexpr const char* kSynopsis =
+    "wmr-emulator --bus SPEC [--config FILE | --scenario fig3|s1|s2] [options] [KEY FLAGS] [--set KEY=VALUE]...\n"
+    "  Lockstep: answers each Sync for round(tf/dt) steps, then exits; realtime: runs tf s of its own clock.\n"
+    "  Precedence: scenario < --config < --plant-config < flags (each flag only its key). Exit 2: usage error.\n"
+    "  --log FILE is written while running (flushed every second of plant time and at every fault transition).";
+
+// The option table (pointers into `a`); one definition for parsing and --help.
+#define WMR_EMULATOR_OPTIONS(a)                                                                                        \
+  {                                                                                                                    \
+    cli::Option::text("--config", "FILE", &(a).config_file, "robot configuration (configs/README.md), [plant] included"), \
+    cli::Option::text("--scenario", "NAME", &(a).scenario, "fig3 | s1 | s2: the built-in defaults (= configs/paper/NAME.ini)"), \
+    cli::Option::text("--plant-config", "FILE", &(a).plant_config_file, "plant keys only (sim/paper_defaults.cfg format)"), \
+    cli::Option::flag("--print-config", &(a).print_config, "the effective configuration (with sources) and exit"),    \
+    cli::Option::flag("--check-config", &(a).check_config, "validate, print the fingerprint and exit"),                \
+    cli::Option::real("--tf", "S", kMinTfS, kMaxTfS, &(a).tf, "run length ([loop] duration_s)"),                        \
+    cli::Option::key_alias("--seed", "N", "seed", "= --set seed: noise seed, in [0, 2^64-1]"),             \
+    cli::Option::key_alias("--noise", "SIGMA_M", "noise_sigma_m", "= --set noise_sigma_m: pose noise, in [0, 1000] m"), \
+    cli::Option::key_alias("--integrator", "rk4|euler", "integrator", "= --set integrator"),                          \
+    cli::Option::key_alias("--step", "S", "step_s", "= --set step_s: integration step, in [1e-06, 0.02] s"),       \
+    cli::Option::key_alias("--mismatch", "PCT", "mismatch_pct", "= --set mismatch_pct: dynamics mismatch, in [-99, 1000]"), \
+    cli::Option::text("--log", "FILE", &(a).log_path, "the plant's truth per period (CSV)"),                            \
+    cli::Option::text("--stats", "FILE", &(a).stats_path, "the emulator's counters (JSON)"),                            \
+    cli::Option::custom("--initial-pose", "X,Y,PHI", take_option, &(a), "X, Y in [-1e6, 1e6] m, PHI in [-1e3, 1e3] rad"), \
+    cli::Option::real("--pose-stop", "T", 0.0, kMaxEventTimeS, &(a).eo.pose_stop_s, "the localisation node stops at T s"), \
+    cli::Option::real("--pose-resume", "T", 0.0, kMaxEventTimeS, &(a).eo.pose_resume_s, "and resumes at T s"),          \
+    cli::Option::real("--estop-at", "T", 0.0, kMaxEventTimeS, &(a).eo.estop_at_s, "EStop at T s"),                      \
+    cli::Option::real("--reset-at", "T", 0.0, kMaxEventTimeS, &(a).eo.reset_at_s, "reset (challenge answered) at T s"), \
+    cli::Option::real("--fault-at", "T", 0.0, kMaxEventTimeS, &(a).eo.fault_at_s, "driver fault bits from T s"),        \
+    cli::Option::real("--fault-clear", "T", 0.0, kMaxEventTimeS, &(a).eo.fault_clear_s, "until T s"),                   \
+    cli::Option::integer("--fault-bits", "N", 0, 255, &(a).fault_bits, "the fault bits"),                               \
+    cli::Option::integer("--fault-driver", "1|2|3", 1, 3, &(a).fault_driver, "1 right, 2 left, 3 both"),           \
+    cli::Option::real("--watchdog-ms", "N", kMinWatchdogMs, kMaxWatchdogMs, &(a).watchdog_ms, "the drivers' command watchdog"), \
+    cli::Option::real("--idle-timeout", "S", kMinIdleTimeoutS, kMaxIdleTimeoutS, &(a).eo.idle_timeout_s, "exit 1 after S s without a Sync"), \
+    cli::Option::flag("--quiet", &(a).quiet, "no summary"),                                                             \
+    cli::Option::real("--applied-offset", "V", -48.0, 48.0, &(a).eo.applied_offset_V, "a broken output stage: applied = commanded + V"), \
+    cli::Option::real("--applied-offset-at", "T", 0.0, 1e6, &(a).eo.applied_offset_at_s, "from T s"),                   \
+    cli::Option::integer("--applied-offset-driver", "1|2|3", 1, 3, &(a).applied_offset_driver, "1 right, 2 left, 3 both"), \
+    cli::Option::integer("--lockstep-spin-us", "N", 0, kLockstepSpinMaxUs, &(a).lockstep_spin_us,                      \
+                         "lockstep: poll up to N us before blocking (0: block at once; default 100)"),                  \
+    cli::Option::flag("--no-localisation", &(a).no_localisation,                                                        \
+                      "no localisation node: no PoseXY/PoseHeading, no heartbeat 0x703 (docs/localisation.md)"),       \
+    cli::Option::custom("--counter-inverted", "R|L|RL", take_option, &(a),                                              \
+                        "that driver's position counter counts down going forwards ([localisation] *_polarity)"),     \
+    cli::Option::custom("--pose-out", "udp:PORT", take_option, &(a),                                                    \
+                        "each measurement as 't x0 y0 phi' in a UDP datagram to 127.0.0.1:PORT"),                      \
+    cli::Option::custom("--inject-drive-fault", "W@T:CODE", take_option, &(a),                                          \
+                        "cia402 drive W (R|L) faults at T s with EMCY error code CODE (0x0001..0xFFFF)"),              \
+    cli::Option::custom("--drive-fault-at-start", "W[:CODE]", take_option, &(a),                                        \
+                        "drive W is in Fault from power-on (default code 0x5530)"),                                    \
+    cli::Option::custom("--drive-never-boot", "W", take_option, &(a), "drive W stays silent (no boot-up, heartbeat, SDO)"), \
+    cli::Option::custom("--drive-sdo-abort", "W@0xIIII:SS:0xCODE", take_option, &(a),                                   \
+                        "drive W aborts the first SDO to object IIII sub SS with CODE"),                               \
+    cli::Option::custom("--drive-heartbeat-stop", "W@T", take_option, &(a), "drive W's heartbeat goes silent at T s"),  \
+    cli::Option::custom("--drive-quick-stop", "W@T", take_option, &(a), "drive W's quick-stop input at T s"),           \
+    cli::Option::custom("--drive-late", "W@N[:B]", take_option, &(a),                                                   \
+                        "every N-th SYNC drive W answers B SYNCs late (B in [1, 4], default 1)"),                       \
+    cli::Option::flag("--dump-od", &(a).dump_od, "print the CiA 402 drive's object dictionary (right drive), exit 0"), \
+    cli::Option::real("--vesc-own-max-duty", "D", 0.01, 1.0, &(a).eo.vesc.max_duty,                                     \
+                      "the emulated VESCs' own duty limit (default 0.95; the firmware's clamp: --vesc-max-duty)"),     \
+    cli::Option::real("--vesc-timeout-ms", "N", 1.0, 60000.0, &(a).vesc_timeout_ms, "VESC command timeout (default 500)"), \
+    cli::Option::real("--vesc-status-rate-hz", "F", 1.0, 1000.0, &(a).eo.vesc.status_rate_hz,                           \
+                      "real time: VESC status rate (default 50; lockstep: every Sync)"),                              \
+    cli::Option::real("--battery-V", "V", 1.0, 100.0, &(a).eo.vesc.battery_V, "battery voltage V0 (default 24)"),      \
+    cli::Option::real("--battery-drain-V-per-s", "X", 0.0, 10.0, &(a).eo.vesc.drain_V_per_s, "battery sag over time (default 0)"), \
+    cli::Option::real("--battery-R-ohm", "R", 0.0, 10.0, &(a).eo.vesc.internal_resistance_ohm,                          \
+                      "battery internal resistance (default 0)"),                                                      \
+  }
+
 void usage() {
-  std::fprintf(stdout,
-               "usage: wmr-emulator --bus SPEC [--mode lockstep|realtime] [--scenario fig3|s1|s2] [--tf S]\n"
-               "                    [--seed N] [--noise SIGMA] [--integrator rk4|euler] [--step S] [--config FILE]\n"
-               "                    [--plant-config FILE] [--print-config] [--check-config]\n"
-               "                    [--set key=value]... [--mismatch PCT] [--log FILE] [--initial-pose X,Y,PHI]\n"
-               "                    [--pose-stop T] [--pose-resume T] [--estop-at T] [--reset-at T]\n"
-               "                    [--fault-at T] [--fault-clear T] [--fault-bits N] [--fault-driver 1|2|3]\n"
-               "                    [--watchdog-ms N] [--idle-timeout S] [--quiet]\n"
-               "                    [--applied-offset V] [--applied-offset-at T] [--applied-offset-driver 1|2|3]\n"
-               "                    [--stats FILE] [--lockstep-spin-us N]\n"
-               "  SPEC: %s\n"
-               "  --tf S in [%g, %g]; event times (--pose-stop ... --fault-clear) T in [0, %g] s;\n"
-               "  --fault-bits N in [0, 255]; --watchdog-ms N in [%g, %g]; --idle-timeout S in [%g, %g];\n"
-               "  --initial-pose X,Y in [-%g, %g] m, PHI in [-%g, %g] rad; plant options: see wmr-sim --help.\n"
-               "  --lockstep-spin-us N in [0, %lld]: lockstep, poll for the firmware's frames up to N us before\n"
-               "  blocking (0 = block at once; default %lld; real time never polls).\n"
-               "  --log FILE is written while running (flushed every second of plant time and at every fault\n"
-               "  transition: a kill never cuts a row). Exit 2: usage error.\n",
-               wmr::hal::kBusSpecHelp, kMinTfS, kMaxTfS, kMaxEventTimeS, kMinWatchdogMs, kMaxWatchdogMs, kMinIdleTimeoutS, kMaxIdleTimeoutS,
-               kMaxPoseXY_m, kMaxPoseXY_m, kMaxPosePhi_rad, kMaxPosePhi_rad, kLockstepSpinMaxUs, kLockstepSpinDefaultUs);
-  std::fputs("  --no-localisation            no localisation node: no PoseXY/PoseHeading, no heartbeat 0x703 (a robot on\n"
-             "                               wheel odometry, or poses from an external sender, docs/localisation.md)\n"
-             "  --counter-inverted R|L|RL    that driver's position counter counts down going forwards (a mirrored\n"
-             "                               motor; [localisation] *_polarity = inverted matches it)\n"
-             "  --pose-out udp:PORT          each published measurement as a line 't x0 y0 phi' (s, m, m, rad: P_0 and\n"
-             "                               heading) in a UDP datagram to 127.0.0.1:PORT (tools/localisation sender)\n"
-             "  --driver-profile native|vesc|cia402  the motor drivers impersonated (default native)\n"
-             "  --cia402-nodes R,L           CANopen node ids of the two CiA 402 drives, in [1, 127] (default 5,6)\n"
-             "  --cia402-gear-ratio N        wheel torque / motor torque of the drives, in [1, 1000] (default 48)\n"
-             "  --inject-drive-fault W@T:CODE  drive W (R|L) faults at T s with EMCY error code CODE (0x0001..0xFFFF)\n"
-             "  --drive-fault-at-start W[:CODE]  drive W is in Fault from power-on (default code 0x5530)\n"
-             "  --drive-never-boot W         drive W stays silent (no boot-up, heartbeat, SDO answer)\n"
-             "  --drive-sdo-abort W@0xIIII:SS:0xCODE  drive W aborts the first SDO to object IIII sub SS with CODE\n"
-             "  --drive-heartbeat-stop W@T   drive W's heartbeat producer goes silent at T s (PDOs go on)\n"
-             "  --drive-quick-stop W@T       drive W's quick-stop input at T s (Operation enabled -> Quick stop)\n"
-             "  --drive-late W@N[:B]         every N-th SYNC drive W answers B SYNCs late (its TPDOs carry the values of\n"
-             "                               B SYNCs earlier; B in [1, 4], default 1)\n"
-             "  --dump-od                    print the CiA 402 drive's object dictionary (right drive's node id), exit 0\n"
-             "  --vesc-ids R,L               VESC ids, each in [0, 254], distinct (default 5,6)\n"
-             "  --vesc-max-duty D            the VESCs' own duty limit, in [0.01, 1] (default 0.95)\n"
-             "  --vesc-timeout-ms N          VESC command timeout (released after it), in [1, 60000] ms (default 500)\n"
-             "  --vesc-status-rate-hz F      real time: VESC status rate, in [1, 1000] Hz (default 50; lockstep:\n"
-             "                               every Sync)\n"
-             "  --battery-V V                battery voltage V0, in [1, 100] V (default 24)\n"
-             "  --battery-drain-V-per-s X    battery sag over time, in [0, 10] V/s (default 0)\n"
-             "  --battery-R-ohm R            battery internal resistance (sag with load), in [0, 10] ohm (default 0)\n",
-             stdout);
+  using namespace wmr;
+  static Args a;
+  const cli::Option opts[] = WMR_EMULATOR_OPTIONS(a);
+  cli::print_usage(stdout, kSynopsis, opts);
+  std::printf("  SPEC: %s\n", wmr::hal::kBusSpecHelp);
 }
 }  // namespace
 
 int main(int argc, char** argv) {
   if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-emulator");
   using namespace wmr;
-  using sim::Vec3;
-  std::string bus_spec, mode, scenario_name = "s1", log_path, config_file, plant_config_file, stats_path;
-  bool print_config = false, check_config = false;
-  double tf = -1.0;
-  bool quiet = false;
-  Vec3 initial_pose = Vec3::Zero();
-  bool have_initial_pose = false;
-  sim::node::EmulatorOptions eo;
-  eo.lockstep_spin_ns = kLockstepSpinDefaultUs * 1000;
-  std::vector<sim::ConfigOverride> overrides;
-  bool cli_profile = false;   // --driver-profile given (else [drivers] profile of the configuration)
-  bool cli_vesc_ids = false;
-  bool cli_cia402_nodes = false;  // --cia402-nodes given (else [bus] right_node_id / left_node_id)
-  bool cli_cia402_gear = false;   // --cia402-gear-ratio given (else [drivers] cia402_gear_ratio)
-  int pose_out_port = 0;          // --pose-out udp:PORT (0: none)
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto val = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "wmr-emulator: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    auto num = [&](double lo, double hi) -> double {
-      const std::string v = val();
-      double d = 0.0;
-      if (!util::take_double("wmr-emulator", a.c_str(), v.c_str(), lo, hi, d)) std::exit(2);
-      return d;
-    };
-    auto event_time = [&]() { return num(0.0, kMaxEventTimeS); };
-    // cia402 option values: W = R|L; W@T; W@T:0xCODE; W@0xIIII:SS:0xCODE (strict: whole tokens, ranges).
-    auto wheel_of = [&](const std::string& w) {
-      int wheel = 0;
-      if (!sim::drivers::parse_wheel(w, wheel)) {
-        std::fprintf(stderr, "wmr-emulator: %s: '%s' is not a drive (R or L)\n", a.c_str(), w.c_str());
-        std::exit(2);
-      }
-      return wheel;
-    };
-    auto hex = [&](const std::string& h, unsigned long long lo, unsigned long long hi) {
-      unsigned long long v = 0;
-      bool ok = h.size() > 2 && h.size() <= 10 && h[0] == '0' && (h[1] == 'x' || h[1] == 'X');
-      for (std::size_t j = 2; ok && j < h.size(); ++j) {
-        const char ch = h[j];
-        const int d = ch >= '0' && ch <= '9' ? ch - '0' : ch >= 'a' && ch <= 'f' ? ch - 'a' + 10 : ch >= 'A' && ch <= 'F' ? ch - 'A' + 10 : -1;
-        ok = d >= 0;
-        v = v * 16U + static_cast<unsigned>(d < 0 ? 0 : d);
-      }
-      if (!ok || v < lo || v > hi) {
-        std::fprintf(stderr, "wmr-emulator: %s: '%s' is not a hex number 0x... in [0x%llX, 0x%llX]\n", a.c_str(), h.c_str(), lo, hi);
-        std::exit(2);
-      }
-      return v;
-    };
-    auto at_time = [&](const std::string& v, std::string& rest) {
-      // "W@T" or "W@T:REST": returns the wheel, T into the drive's option by the caller.
-      const auto at = v.find('@');
-      if (at == std::string::npos) {
-        std::fprintf(stderr, "wmr-emulator: %s: '%s' is not W@T (W = R|L)\n", a.c_str(), v.c_str());
-        std::exit(2);
-      }
-      rest = v.substr(at + 1);
-      return wheel_of(v.substr(0, at));
-    };
-    auto seconds = [&](const std::string& t) {
-      double d = 0.0;
-      if (!util::take_double("wmr-emulator", a.c_str(), t.c_str(), 0.0, kMaxEventTimeS, d)) std::exit(2);
-      return d;
-    };
-    if (a == "--driver-profile") {
-      cli_profile = true;
-      const std::string v = val();
-      if (!drivers::parse_profile_kind(v.c_str(), eo.driver_profile)) {
-        std::fprintf(stderr, "wmr-emulator: --driver-profile: '%s' is not an emulated driver profile (native, vesc, cia402)\n",
-                     v.c_str());
-        return 2;
-      }
-    } else if (a == "--cia402-nodes") {
-      std::array<std::uint8_t, 2> ids{};
-      if (!drivers::parse_cia402_nodes("wmr-emulator", "--cia402-nodes", val().c_str(), ids)) return 2;
-      eo.cia402.drive[0].node_id = ids[0];
-      eo.cia402.drive[1].node_id = ids[1];
-      cli_cia402_nodes = true;
-    } else if (a == "--cia402-gear-ratio") {
-      const double g = num(1.0, 1000.0);
-      eo.cia402.drive[0].gear_ratio = g;
-      eo.cia402.drive[1].gear_ratio = g;
-      cli_cia402_gear = true;
-    } else if (a == "--inject-drive-fault") {
-      std::string rest;
-      const int w = at_time(val(), rest);
-      const auto colon = rest.find(':');
-      if (colon == std::string::npos) {
-        std::fprintf(stderr, "wmr-emulator: %s: '%s' is not W@T:CODE\n", a.c_str(), rest.c_str());
-        return 2;
-      }
-      eo.cia402.drive[w].fault_at_s = seconds(rest.substr(0, colon));
-      eo.cia402.drive[w].fault_code = static_cast<std::uint16_t>(hex(rest.substr(colon + 1), 1, 0xFFFF));
-    } else if (a == "--drive-fault-at-start") {
-      const std::string v = val();
-      const auto colon = v.find(':');
-      const int w = wheel_of(v.substr(0, colon));
-      eo.cia402.drive[w].fault_at_start = true;
-      if (colon != std::string::npos) {
-        eo.cia402.drive[w].start_fault_code = static_cast<std::uint16_t>(hex(v.substr(colon + 1), 1, 0xFFFF));
-      }
-    } else if (a == "--drive-never-boot") {
-      eo.cia402.drive[wheel_of(val())].never_boot = true;
-    } else if (a == "--drive-sdo-abort") {
-      std::string rest;
-      const int w = at_time(val(), rest);
-      const auto c1 = rest.find(':');
-      const auto c2 = c1 == std::string::npos ? std::string::npos : rest.find(':', c1 + 1);
-      if (c2 == std::string::npos) {
-        std::fprintf(stderr, "wmr-emulator: %s: '%s' is not W@0xIIII:SS:0xCODE\n", a.c_str(), rest.c_str());
-        return 2;
-      }
-      long long sub = 0;
-      if (!util::take_int("wmr-emulator", "--drive-sdo-abort SS", rest.substr(c1 + 1, c2 - c1 - 1).c_str(), 0, 255, sub)) {
-        return 2;
-      }
-      eo.cia402.drive[w].sdo_abort = sim::drivers::SdoAbortInjection{
-          true, static_cast<std::uint16_t>(hex(rest.substr(0, c1), 0, 0xFFFF)), static_cast<std::uint8_t>(sub),
-          static_cast<std::uint32_t>(hex(rest.substr(c2 + 1), 1, 0xFFFFFFFFULL))};
-    } else if (a == "--drive-heartbeat-stop") {
-      std::string rest;
-      const int w = at_time(val(), rest);
-      eo.cia402.drive[w].heartbeat_stop_s = seconds(rest);
-    } else if (a == "--drive-quick-stop") {
-      std::string rest;
-      const int w = at_time(val(), rest);
-      eo.cia402.drive[w].quick_stop_at_s = seconds(rest);
-    } else if (a == "--drive-late") {
-      // W@EVERY[:BY]: every EVERY-th SYNC drive W's TPDOs carry the values of BY SYNCs earlier (default 1).
-      std::string rest;
-      const int w = at_time(val(), rest);
-      const auto colon = rest.find(':');
-      long long every = 0;
-      long long by = 1;
-      if (!util::take_int("wmr-emulator", "--drive-late EVERY", rest.substr(0, colon).c_str(), 1, 1000000, every) ||
-          (colon != std::string::npos &&
-           !util::take_int("wmr-emulator", "--drive-late BY", rest.substr(colon + 1).c_str(), 1,
-                           sim::drivers::kMaxLateSyncs, by))) {
-        return 2;
-      }
-      eo.cia402.drive[w].late_every_syncs = static_cast<std::uint32_t>(every);
-      eo.cia402.drive[w].late_by_syncs = static_cast<std::uint32_t>(by);
-    } else if (a == "--dump-od") {
-      // The dictionary the EDS (hal/protocol/cia402_drive.eds) must list (tests/cia402/eds_check.py).
-      const sim::drivers::Cia402Drive d(eo.cia402.drive[0]);
-      std::fputs(d.od().dump().c_str(), stdout);
-      return 0;
-    } else if (a == "--vesc-ids") {
-      cli_vesc_ids = true;
-      const std::string v = val();
-      if (!drivers::parse_vesc_ids("wmr-emulator", "--vesc-ids", v.c_str(), eo.vesc.ids)) return 2;
-    } else if (a == "--vesc-max-duty") eo.vesc.max_duty = num(0.01, 1.0);
-    else if (a == "--vesc-timeout-ms") eo.vesc.timeout_s = num(1.0, 60000.0) * 1e-3;
-    else if (a == "--vesc-status-rate-hz") eo.vesc.status_rate_hz = num(1.0, 1000.0);
-    else if (a == "--battery-V") eo.vesc.battery_V = num(1.0, 100.0);
-    else if (a == "--battery-drain-V-per-s") eo.vesc.drain_V_per_s = num(0.0, 10.0);
-    else if (a == "--battery-R-ohm") eo.vesc.internal_resistance_ohm = num(0.0, 10.0);
-    else if (a == "--bus") bus_spec = val();
-    else if (a == "--mode") mode = val();
-    else if (a == "--scenario") scenario_name = val();
-    else if (a == "--tf") tf = num(kMinTfS, kMaxTfS);
-    else if (a == "--seed") overrides.push_back({a, "seed", val()});
-    else if (a == "--noise") overrides.push_back({a, "noise_sigma_m", val()});
-    else if (a == "--integrator") overrides.push_back({a, "integrator", val()});
-    else if (a == "--step") overrides.push_back({a, "step_s", val()});
-    else if (a == "--mismatch") overrides.push_back({a, "mismatch_pct", val()});
-    else if (a == "--config") config_file = val();
-    else if (a == "--plant-config") plant_config_file = val();
-    else if (a == "--print-config") print_config = true;
-    else if (a == "--check-config") check_config = true;
-    else if (a == "--set") {
-      const std::string kv = val();
-      const auto eq = kv.find('=');
-      if (eq == std::string::npos) {
-        std::fprintf(stderr, "wmr-emulator: --set needs key=value\n");
-        return 2;
-      }
-      overrides.push_back({a, kv.substr(0, eq), kv.substr(eq + 1)});
-    } else if (a == "--log") log_path = val();
-    else if (a == "--initial-pose") {
-      const std::string v = val();
-      const auto c1 = v.find(',');
-      const auto c2 = c1 == std::string::npos ? std::string::npos : v.find(',', c1 + 1);
-      if (c2 == std::string::npos || v.find(',', c2 + 1) != std::string::npos) {
-        std::fprintf(stderr, "wmr-emulator: --initial-pose: '%s' is not X,Y,PHI\n", v.c_str());
-        return 2;
-      }
-      const std::string xs = v.substr(0, c1), ys = v.substr(c1 + 1, c2 - c1 - 1), ps = v.substr(c2 + 1);
-      double x = 0, y = 0, phi = 0;
-      if (!util::take_double("wmr-emulator", "--initial-pose X", xs.c_str(), -kMaxPoseXY_m, kMaxPoseXY_m, x) ||
-          !util::take_double("wmr-emulator", "--initial-pose Y", ys.c_str(), -kMaxPoseXY_m, kMaxPoseXY_m, y) ||
-          !util::take_double("wmr-emulator", "--initial-pose PHI", ps.c_str(), -kMaxPosePhi_rad, kMaxPosePhi_rad,
-                             phi)) {
-        return 2;
-      }
-      initial_pose = Vec3{x, y, phi};
-      have_initial_pose = true;
-    }
-    else if (a == "--pose-stop") eo.pose_stop_s = event_time();
-    else if (a == "--pose-resume") eo.pose_resume_s = event_time();
-    else if (a == "--estop-at") eo.estop_at_s = event_time();
-    else if (a == "--reset-at") eo.reset_at_s = event_time();
-    else if (a == "--fault-at") eo.fault_at_s = event_time();
-    else if (a == "--fault-clear") eo.fault_clear_s = event_time();
-    else if (a == "--fault-bits") {
-      if (!util::take_uint("wmr-emulator", "--fault-bits", val().c_str(), 0, 255, eo.fault_bits)) return 2;
-    } else if (a == "--fault-driver") {
-      if (!util::take_int("wmr-emulator", "--fault-driver", val().c_str(), 1, 3, eo.fault_driver)) return 2;
-    } else if (a == "--watchdog-ms") eo.watchdog_s = num(kMinWatchdogMs, kMaxWatchdogMs) * 1e-3;
-    else if (a == "--idle-timeout") eo.idle_timeout_s = num(kMinIdleTimeoutS, kMaxIdleTimeoutS);
-    else if (a == "--quiet") quiet = true;
-    // Injection of a broken output stage (FaultReason 13 on the firmware side) and the counters as JSON.
-    else if (a == "--applied-offset") {
-      if (!util::take_double("wmr-emulator", "--applied-offset", val().c_str(), -48.0, 48.0, eo.applied_offset_V)) return 2;
-    } else if (a == "--applied-offset-at") {
-      if (!util::take_double("wmr-emulator", "--applied-offset-at", val().c_str(), 0.0, 1e6, eo.applied_offset_at_s)) return 2;
-    } else if (a == "--applied-offset-driver") {
-      if (!util::take_int("wmr-emulator", "--applied-offset-driver", val().c_str(), 1, 3, eo.applied_offset_driver)) return 2;
-    } else if (a == "--no-localisation") {
-      eo.localisation = false;
-    } else if (a == "--counter-inverted") {
-      const std::string v = val();
-      if (v != "R" && v != "L" && v != "RL") {
-        std::fprintf(stderr, "wmr-emulator: --counter-inverted: R, L or RL (got '%s')\n", v.c_str());
-        return 2;
-      }
-      eo.counter_inverted = {v.find('R') != std::string::npos, v.find('L') != std::string::npos};
-    } else if (a == "--pose-out") {
-      const std::string v = val();
-      long long port = 0;
-      if (v.rfind("udp:", 0) != 0 || !util::take_int("wmr-emulator", "--pose-out", v.c_str() + 4, 1, 65535, port)) {
-        std::fprintf(stderr, "wmr-emulator: --pose-out: udp:PORT with PORT in [1, 65535]\n");
-        return 2;
-      }
-      pose_out_port = static_cast<int>(port);
-    } else if (a == "--stats") stats_path = val();
-    else if (a == "--lockstep-spin-us") {
-      long long us = 0;
-      if (!util::take_int("wmr-emulator", "--lockstep-spin-us", val().c_str(), 0, kLockstepSpinMaxUs, us)) return 2;
-      eo.lockstep_spin_ns = us * 1000;
-    }
-    else if (a == "-h" || a == "--help") {
-      usage();
-      return 0;
-    } else {
-      std::fprintf(stderr, "wmr-emulator: unknown argument %s (see --help)\n", a.c_str());
-      return 2;
+  constexpr const char* kProg = "wmr-emulator";
+  // parse -> configure -> run.
+  static Args args;
+  args.eo.lockstep_spin_ns = kLockstepSpinDefaultUs * 1000;
+  {
+    const cli::Option opts[] = WMR_EMULATOR_OPTIONS(args);
+    switch (cli::parse(kProg, argc, argv, opts, args.keys)) {
+      case cli::Status::kOk: break;
+      case cli::Status::kHelp: usage(); return util::kExitOk;
+      case cli::Status::kUsage: return util::kExitUsage;
     }
   }
+  sim::node::EmulatorOptions& eo = args.eo;
+  eo.lockstep_spin_ns = args.lockstep_spin_us * 1000;
+  eo.fault_bits = static_cast<std::uint8_t>(args.fault_bits);
+  eo.fault_driver = static_cast<int>(args.fault_driver);
+  eo.applied_offset_driver = static_cast<int>(args.applied_offset_driver);
+  if (args.watchdog_ms > 0.0) eo.watchdog_s = args.watchdog_ms * 1e-3;
+  if (args.vesc_timeout_ms > 0.0) eo.vesc.timeout_s = args.vesc_timeout_ms * 1e-3;
+  if (args.no_localisation) eo.localisation = false;
+  std::string mode, log_path = args.log_path, stats_path = args.stats_path, bus_spec;
+  const std::string scenario_name = args.scenario, config_file = args.config_file;
+  const bool print_config = args.print_config, check_config = args.check_config, quiet = args.quiet;
+  const double tf = args.tf;
+  const int pose_out_port = args.pose_out_port;
+  // The key flags, --set and the [plant] flags, in command-line order (robot keys and [plant] keys alike).
+  std::vector<sim::ConfigOverride> overrides;
+  if (!sim::key_overrides(kProg, args.keys, overrides)) return util::kExitUsage;
   // The configuration: scenario < --config < --plant-config < flags (sim/robot_config_host.hpp).
   sim::HostConfig hc;
-  if (const int rc = sim::HostConfig::from_sources("wmr-emulator", scenario_name, config_file, plant_config_file, overrides, hc);
+  if (const int rc = sim::HostConfig::from_sources(kProg, scenario_name, config_file, args.plant_config_file, overrides, hc);
       rc != 0) {
     return rc;
   }
-  if (have_initial_pose) {
-    hc.initial_pose = initial_pose;
+  if (args.have_initial_pose) {
+    hc.initial_pose = args.initial_pose;
     for (const char* k : {"x0_m", "y0_m", "phi0_rad"}) hc.plant_source[k] = "flag";
   }
   if (tf > 0.0) {
@@ -387,11 +371,9 @@ int main(int argc, char** argv) {
     mode = file_sets_mode && hc.robot.mode == config::LoopModeSetting::kRealtime ? "realtime" : "lockstep";
   }
   hc.finalize();
-  // The drivers impersonated: [drivers] of the configuration unless --driver-profile / --vesc-ids say otherwise.
-  if (!cli_profile) eo.driver_profile = static_cast<drivers::ProfileKind>(static_cast<std::uint8_t>(hc.robot.driver_profile));
-  if (!cli_vesc_ids) {
-    eo.vesc.ids = {static_cast<std::uint8_t>(hc.robot.vesc_right_id), static_cast<std::uint8_t>(hc.robot.vesc_left_id)};
-  }
+  // The drivers impersonated: the configuration's [drivers] (the key flags wrote their keys only).
+  eo.driver_profile = config::profile_kind(hc.robot);
+  eo.vesc.ids = {static_cast<std::uint8_t>(hc.robot.vesc_right_id), static_cast<std::uint8_t>(hc.robot.vesc_left_id)};
   // [security] auth = cmac: the drivers verify every command pair's CommandMac with the robot's key.
   if (hc.robot.auth == config::AuthMode::kCmac) {
     if (eo.driver_profile != drivers::ProfileKind::kNative) {
@@ -410,37 +392,18 @@ int main(int argc, char** argv) {
     }
     eo.auth.set_key(key);
   }
-  // The configuration's node ids when it is a cia402 configuration (its defaults are 5/6 then); else 5, 6.
-  if (eo.driver_profile == drivers::ProfileKind::kCia402 && !cli_cia402_nodes &&
-      hc.robot.driver_profile == config::DriverProfileKind::kCia402) {
+  // cia402: the node ids are [bus] right_node_id / left_node_id (5, 6 unless set), the gear [drivers].
+  if (eo.driver_profile == drivers::ProfileKind::kCia402) {
     eo.cia402.drive[0].node_id = static_cast<std::uint8_t>(hc.robot.right_node_id);
     eo.cia402.drive[1].node_id = static_cast<std::uint8_t>(hc.robot.left_node_id);
   }
-  if (!cli_cia402_gear) {
-    eo.cia402.drive[0].gear_ratio = hc.robot.cia402_gear_ratio;
-    eo.cia402.drive[1].gear_ratio = hc.robot.cia402_gear_ratio;
-  }
-  // The flags that chose the drivers are part of the configuration this emulator runs: written back, so
-  // that its fingerprint (and --print-config) is the firmware's for the same flags.
-  if (cli_profile) {
-    const config::ConfigResult r = config::set_from_flag(hc.robot, "drivers.profile", drivers::to_string(eo.driver_profile));
-    if (!r.ok()) return sim::config_error("wmr-emulator", r.message);
-  }
-  if (cli_vesc_ids) {
-    hc.robot.vesc_right_id = eo.vesc.ids[0];
-    hc.robot.vesc_left_id = eo.vesc.ids[1];
-    (void)config::mark_flag(hc.robot, "drivers.vesc_right_id");
-    (void)config::mark_flag(hc.robot, "drivers.vesc_left_id");
-  }
-  if (cli_cia402_nodes) {
-    hc.robot.right_node_id = eo.cia402.drive[0].node_id;
-    hc.robot.left_node_id = eo.cia402.drive[1].node_id;
-    (void)config::mark_flag(hc.robot, "bus.right_node_id");
-    (void)config::mark_flag(hc.robot, "bus.left_node_id");
-  }
-  if (cli_cia402_gear) {
-    hc.robot.cia402_gear_ratio = eo.cia402.drive[0].gear_ratio;
-    (void)config::mark_flag(hc.robot, "drivers.cia402_gear_ratio");
+  eo.cia402.drive[0].gear_ratio = hc.robot.cia402_gear_ratio;
+  eo.cia402.drive[1].gear_ratio = hc.robot.cia402_gear_ratio;
+  if (args.dump_od) {
+    // The dictionary the EDS (hal/protocol/cia402_drive.eds) must list (tests/cia402/eds_check.py).
+    const sim::drivers::Cia402Drive d(eo.cia402.drive[0]);
+    std::fputs(d.od().dump().c_str(), stdout);
+    return 0;
   }
   // The drivers' position counters at the configuration's resolution ([localisation], configs/README.md).
   {

@@ -53,6 +53,6 @@ if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND 
   # The EDS against wmr-emulator --dump-od itself (the program a user would ask).
   add_test(NAME cia402_eds_matches_wmr_emulator
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/eds_check.py ${PROJECT_SOURCE_DIR}/hal/protocol/cia402_drive.eds
-            5 $<TARGET_FILE:wmr-emulator> --cia402-nodes 5,6 --dump-od)
+            5 $<TARGET_FILE:wmr-emulator> --driver-profile cia402 --right-node-id 5 --left-node-id 6 --dump-od)
   set_tests_properties(cia402_eds_matches_wmr_emulator PROPERTIES LABELS "unit;drivers")
 endif()
