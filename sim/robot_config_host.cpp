@@ -237,7 +237,8 @@ int HostConfig::from_sources(const char* prog, const std::string& scenario, cons
   }
   for (const ConfigOverride& o : overrides) {
     std::string err;
-    if (config::find_key(o.key.c_str()) >= 0) {  // a robot key: the one message of every program
+    const bool robot_section = o.key.find('.') != std::string::npos && o.key.rfind("plant.", 0) != 0;
+    if (config::find_key(o.key.c_str()) >= 0 || robot_section) {  // a robot key: the one message of every program
       if (!cli::apply_one(prog, cli::KeyArg{o.option.c_str(), o.key.c_str(), o.key.size(), o.value.c_str()}, out.robot)) {
         return 2;
       }

@@ -12,7 +12,8 @@ namespace {
 bool eq(const char* a, const char* b) { return std::strcmp(a, b) == 0; }
 bool is_help(const char* a) { return eq(a, "-h") || eq(a, "--help"); }
 
-// The option name nearest to a mistyped one, over the program's options, the key flags and --set.
+}  // namespace
+
 const char* nearest_option(const char* typed, const Option* opts, std::size_t n_opts, Keys which) {
   const char* best = "--help";
   std::size_t best_d = config::name_distance(typed, best);
@@ -30,6 +31,8 @@ const char* nearest_option(const char* typed, const Option* opts, std::size_t n_
   }
   return best;
 }
+
+namespace {
 
 bool take_program_option(const char* prog, const Option& o, const char* value) {
   switch (o.kind) {
@@ -191,7 +194,8 @@ bool apply(const char* prog, const KeyArgs& keys, config::RobotConfig& cfg) {
   return r.ok();
 }
 
-void print_usage(std::FILE* f, const char* synopsis, const Option* opts, std::size_t n_opts, Keys which) {
+void print_usage(std::FILE* f, const char* synopsis, const Option* opts, std::size_t n_opts, Keys which,
+                 const char* skip_flag) {
   std::fprintf(f, "usage: %s\n", synopsis);
   constexpr int kNameColumn = 34;
   for (std::size_t i = 0; i < n_opts; ++i) {
@@ -210,6 +214,7 @@ void print_usage(std::FILE* f, const char* synopsis, const Option* opts, std::si
   std::fprintf(f, "  %-*s any key, e.g. --set controller.sofbc_nu=0.5 (the file's parsing and range;\n"
                   "  %-*s integers also in hex: 0x0A)\n", kNameColumn, "--set SECTION.KEY=VALUE", kNameColumn, "");
   for (std::size_t i = 0; i < config::flag_count(); ++i) {
+    if (skip_flag != nullptr && eq(skip_flag, config::flag_name(i))) continue;
     const config::KeyInfo& ki = config::key_info(static_cast<std::size_t>(config::flag_key(i)));
     char head[96];
     std::snprintf(head, sizeof head, "%s %s", config::flag_name(i),

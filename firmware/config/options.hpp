@@ -119,12 +119,12 @@ struct Option {
 // One key flag or --set on the command line: `key` is the key's "section.name" (a key flag) or the text
 // before '=' (--set; key_len characters, not NUL-terminated), value the text after it.
 struct KeyArg {
-  const char* option = "";  // "--nu", "--set"
-  const char* key = "";
+  const char* option = nullptr;  // "--nu", "--set"
+  const char* key = nullptr;
   std::size_t key_len = 0;
-  const char* value = "";
+  const char* value = nullptr;
 };
-inline constexpr std::size_t kMaxKeyArgs = 64;
+inline constexpr std::size_t kMaxKeyArgs = 32;  // zero-initialised (static storage in .bss: 1 KiB)
 struct KeyArgs {
   KeyArg arg[kMaxKeyArgs] = {};
   std::size_t count = 0;
@@ -144,6 +144,10 @@ template <std::size_t N>
   return parse(prog, argc, argv, opts, N, keys, which);
 }
 
+// The option name nearest to a mistyped one over opts, the key flags and --set (Keys::kAll): the name for
+// "unknown option '--nuu' (nearest: --nu; see --help)" of programs that loop over argv themselves.
+[[nodiscard]] const char* nearest_option(const char* typed, const Option* opts, std::size_t n_opts, Keys which);
+
 // The key name of a KeyArg as a NUL-terminated string in buf (false: longer than cap - 1).
 bool key_text(const KeyArg& a, char* buf, std::size_t cap);
 
@@ -155,7 +159,9 @@ bool key_text(const KeyArg& a, char* buf, std::size_t cap);
 
 // The usage text: "usage: SYNOPSIS", each option with its metavar, help and range, then (Keys::kAll) every
 // key flag with its key, unit and range from the key table and --set.
-void print_usage(std::FILE* f, const char* synopsis, const Option* opts, std::size_t n_opts, Keys which = Keys::kAll);
+// skip_flag: a key flag the program does not take (its own option of that name means something else).
+void print_usage(std::FILE* f, const char* synopsis, const Option* opts, std::size_t n_opts, Keys which = Keys::kAll,
+                 const char* skip_flag = nullptr);
 template <std::size_t N>
 void print_usage(std::FILE* f, const char* synopsis, const Option (&opts)[N], Keys which = Keys::kAll) {
   print_usage(f, synopsis, opts, N, which);

@@ -103,8 +103,8 @@ struct Args {
   bool lock_memory = false;
   bool no_telemetry = false;
   bool quiet = false;
-  cli::KeyArgs keys;
 };
+cli::KeyArgs g_keys;  // the key flags and --set (zero-initialised: .bss)
 
 constexpr const char* kSynopsis =
     "wmr-firmware --bus SPEC [--config FILE | --scenario fig3|s1|s2] [options] [KEY FLAGS] [--set KEY=VALUE]...\n"
@@ -257,6 +257,18 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
   return !sink.failed() && !w.misused();
 }
 
+// The command line into `a` and g_keys. Its own frame (not inlined): the option table lives only here.
+// Returns an exit status, or -1 to go on.
+[[gnu::noinline]] int parse_args(int argc, char** argv, Args& a) {
+  const cli::Option opts[] = WMR_FIRMWARE_OPTIONS(a);
+  switch (cli::parse(kProg, argc, argv, opts, g_keys)) {
+    case cli::Status::kOk: return -1;
+    case cli::Status::kHelp: usage(); return util::kExitOk;
+    case cli::Status::kUsage: return util::kExitUsage;
+  }
+  return util::kExitUsage;
+}
+
 // What the run needs from the configuration (main() keeps it; the RobotConfig itself lives only on
 // configure()'s frame).
 struct Configured {
@@ -301,7 +313,7 @@ int configure_auth(const config::RobotConfig& rc, drivers::DriverConfig& dc) {
 // key flags and --set over both (source "flag" in --print-config). Its own frame (not inlined): the
 // RobotConfig (2 KiB) lives only while it is read, and main()'s frame stays within the 4 KiB stack budget.
 // Returns an exit status, or -1 to go on.
-[[gnu::noinline]] int configure(const Args& a, Configured& out) {
+[[gnu::noinline]] int configure(const Args& a, const cli::KeyArgs& keys, Configured& out) {
   config::PaperScenario paper_scenario{};
   if (!config::parse_scenario(a.scenario, paper_scenario)) {
     std::fprintf(stderr, "%s: --scenario: unknown scenario %s (fig3, s1, s2)\n", kProg, a.scenario);
@@ -315,7 +327,7 @@ int configure_auth(const config::RobotConfig& rc, drivers::DriverConfig& dc) {
       return util::kExitUsage;
     }
   }
-  if (!cli::apply(kProg, a.keys, rc)) return util::kExitUsage;
+  if (!cli::apply(kProg, keys, rc)) return util::kExitUsage;
   runtime::CycleConfig& cc = out.cc;
   {
     const config::ConfigResult r = config::controller_config(rc, cc.controller);
@@ -413,16 +425,9 @@ int main(int argc, char** argv) {
   if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-firmware");
   // parse -> configure -> run. Static storage: main()'s frame stays within the 4 KiB stack budget.
   static Args args;
-  {
-    const cli::Option opts[] = WMR_FIRMWARE_OPTIONS(args);
-    switch (cli::parse(kProg, argc, argv, opts, args.keys)) {
-      case cli::Status::kOk: break;
-      case cli::Status::kHelp: usage(); return util::kExitOk;
-      case cli::Status::kUsage: return util::kExitUsage;
-    }
-  }
+  if (const int st = parse_args(argc, argv, args); st >= 0) return st;
   static Configured conf;
-  if (const int st = configure(args, conf); st >= 0) return st;
+  if (const int st = configure(args, g_keys, conf); st >= 0) return st;
   runtime::CycleConfig& cc = conf.cc;
   runtime::LoopOptions& lo = conf.lo;
   const drivers::DriverConfig& driver_cfg = conf.drivers;

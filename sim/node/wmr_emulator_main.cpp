@@ -248,7 +248,7 @@ constexpr const char* kSynopsis =
     "wmr-emulator --bus SPEC [--config FILE | --scenario fig3|s1|s2] [options] [KEY FLAGS] [--set KEY=VALUE]...\n"
     "  Lockstep: answers each Sync for round(tf/dt) steps, then exits; realtime: runs tf s of its own clock.\n"
     "  Precedence: scenario < --config < --plant-config < flags (each flag only its key). Exit 2: usage error.\n"
-    "  --log FILE is written while running (flushed every second of plant time and at every fault transition).";
+    "  The log (--log) is written while running (flushed every second of plant time and at every fault transition).";
 
 // The option table (pointers into `a`); one definition for parsing and --help.
 #define WMR_EMULATOR_OPTIONS(a)                                                                                        \

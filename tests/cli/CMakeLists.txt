@@ -38,3 +38,19 @@ foreach(prog wmr-firmware wmr-emulator wmr-sim wmr-hil-log wmr-campaign wmr-reco
       PASS_REGULAR_EXPRESSION "^${prog} [0-9]+\\.[0-9]+\\.[0-9]+ \\(git [^,]+, ${CMAKE_BUILD_TYPE}, ${CMAKE_SYSTEM_PROCESSOR}-${CMAKE_SYSTEM_NAME}[^,]*, ${CMAKE_CXX_COMPILER_ID} [0-9.]+\\)\n$")
   endif()
 endforeach()
+
+# The key flags of every program that reads a robot configuration against the key table: names, ranges,
+# one definition, a flag overrides only its key (--driver-profile vesc keeps the file's VESC ids), hex
+# ids, one message per error kind (firmware/config/options.hpp).
+set(_wmr_key_flag_programs "")
+foreach(prog wmr-firmware wmr-emulator wmr-sim wmr-replay)
+  if(TARGET ${prog})
+    list(APPEND _wmr_key_flag_programs "${prog}=$<TARGET_FILE:${prog}>")
+  endif()
+endforeach()
+if(TARGET wmr-firmware)
+  add_test(NAME cli_key_flags
+    COMMAND ${WMR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/key_flags_check.py --work ${CMAKE_CURRENT_BINARY_DIR}/key_flags
+            ${_wmr_key_flag_programs})
+  set_tests_properties(cli_key_flags PROPERTIES LABELS "cli;unit" TIMEOUT 60)
+endif()

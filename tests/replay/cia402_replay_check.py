@@ -9,12 +9,12 @@ bus; then, on that candump -L log:
                expedited SDOs per drive, NMT start, the controlword walk), every RPDO1 (controlword + target
                torque) bit for bit, the telemetry, and the shut-down (RPDO1 disable operation x2, SYNC, NMT stop
                x2); the replay's own count of RPDO1s equals the number in the log
-  gain         --set sofbc.k1=50.5: the first divergence is an RPDO1 in the first driving cycle
+  gain         --set controller.sofbc_K1=50.5,50.5: the first divergence is an RPDO1 in the first driving cycle
   rpdo         one target torque LSB changed in the log at cycle 5000: the divergence is exactly there
   sdo          the recorded SDO response of the right drive's rated torque (0x6076) altered: the replayed master
                scales its torque differently, so the first driving RPDO1 of the right drive diverges (the
                drives' feedback is fed in the cycle it arrived)
-  nodes        --cia402-nodes 7,8 (another configuration than the recorded run's): diverges in cycle 0
+  nodes        --right-node-id 7 --left-node-id 8 (another configuration than the recorded run's): diverges in cycle 0
   shutdown     the last NMT stop altered (stop -> enter pre-operational): a divergence in the shut-down
   fault paths  short recorded runs with the emulator's injections (EMCY mid-run, a drive in Fault at power-on,
                an SDO abort, a drive that never boots, heartbeat loss, quick stop): each identical, shut-down
@@ -159,7 +159,7 @@ def check_realtime(b, work):
     p = through(log)
     m = re.search(r"identical: (\d+) cycles", p.stdout)
     expect(p.returncode == 0 and m is not None and int(m.group(1)) >= 20, "the real-time cia402 recording is reproduced")
-    p = through(log, "--set", "sofbc.k1=50.5")
+    p = through(log, "--set", "controller.sofbc_K1=50.5,50.5")
     expect(p.returncode == 1 and "DIVERGENCE at cycle" in p.stdout, "a changed gain diverges (real time)")
 
     stalled = os.path.join(work, "realtime_cia402_stall.log")
@@ -227,7 +227,7 @@ def main():
     expect("shut-down: 5 frames identical" in p.stdout, "shut-down (disable operation x2, SYNC, NMT stop x2) identical")
 
     # gain: the first driving cycle's RPDO1 diverges
-    p = through(log, "--set", "sofbc.k1=50.5")
+    p = through(log, "--set", "controller.sofbc_K1=50.5,50.5")
     m = re.search(r"DIVERGENCE at cycle k=(\d+) ", p.stdout)
     expect(p.returncode == 1 and m is not None and "RPDO1 controlword 0x000F" in p.stdout,
            "a changed gain diverges at an RPDO1 (enable operation + torque)")
@@ -274,9 +274,9 @@ def main():
            f"(k={k_drive})")
 
     # nodes: a configuration other than the recorded one
-    p = through(log, "--cia402-nodes", "7,8")
+    p = through(log, "--right-node-id", "7", "--left-node-id", "8")
     expect(p.returncode == 1 and "DIVERGENCE at cycle k=0 " in p.stdout and "to node 7" in p.stdout,
-           "--cia402-nodes 7,8 diverges at cycle 0 (NMT reset to node 7)")
+           "--right-node-id 7 --left-node-id 8 diverges at cycle 0 (NMT reset to node 7)")
 
     # shutdown: the last NMT stop becomes 'enter pre-operational'
     last_nmt = max(i for i, f in enumerate(frame) if f.startswith("000#02"))

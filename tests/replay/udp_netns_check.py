@@ -312,7 +312,7 @@ def check_firmware(args):
     if p.returncode != 0 or "identical: 7000 cycles" not in p.stdout:
         raise SystemExit("the unchanged firmware must reproduce the recording exactly")
     late0 = late_answers(p.stdout)  # the recording itself may hold some (the race below)
-    p = through(log, "--set", "sofbc.k1=50.5")
+    p = through(log, "--set", "controller.sofbc_K1=50.5,50.5")
     if p.returncode != 1 or "DIVERGENCE at cycle" not in p.stdout:
         raise SystemExit("a changed gain must be reported as a divergence")
     # Alter one recorded MotorCommandL late in the log: the divergence must be found exactly there.
@@ -374,7 +374,7 @@ def check_firmware(args):
     p = through(rt, "--mode", "realtime")
     if p.returncode != 0 or "identical:" not in p.stdout:
         raise SystemExit("the unchanged firmware must reproduce the real-time recording")
-    p = through(rt, "--mode", "realtime", "--set", "sofbc.nu=1.01")
+    p = through(rt, "--mode", "realtime", "--set", "controller.sofbc_nu=1.01")
     if p.returncode != 1 or "DIVERGENCE at cycle" not in p.stdout:
         raise SystemExit("a changed gain must be reported as a divergence (real time)")
 

@@ -1,7 +1,8 @@
 // See through_firmware.hpp.
 #include "tools/replay/through_firmware.hpp"
 
-#include "firmware/drivers/driver_options.hpp"
+#include "firmware/config/driver_config.hpp"
+#include "firmware/config/options.hpp"
 
 #include <algorithm>
 #include <array>
@@ -53,7 +54,7 @@ struct Cycle {
 
 bool is_std(const CanFrame& f) { return !f.extended && !f.error && !f.rtr; }
 
-// The driver profile the firmware ran with (--driver-profile, --vesc-ids, --cia402-nodes, or [drivers] / [bus] of
+// The driver profile the firmware ran with ([drivers] / [bus] of the configuration and the key flags, as
 // the configuration): which recorded frames are the firmware's commands and which its drivers' feedback. Set
 // once by run_through_firmware from the same DriverConfig the cycle runs with.
 drivers::DriverConfig g_profile{};
@@ -274,147 +275,34 @@ void print_divergence(const Cycle& cy, const Trial& t, double period_s) {
   }
 }
 
-bool apply_gain(control::ControllerConfig& c, const std::string& key, double v);
-
+// The settings as run_through_firmware() takes them; realtime: the firmware drained the bus right after
+// Sync(k) (real-time loop), from the --mode flag (loop.mode, given on the command line).
 struct Settings {
-  std::string scenario = "s1";
-  std::string controller;  // empty: the configuration's
-  double nu = 1.0;
-  bool have_nu = false;
-  long pose_stale = 3;
-  bool have_pose_stale = false;
-  std::string config;      // --config FILE (firmware/config; [plant] ignored as by wmr-firmware)
-  bool print_config = false;
-  bool check_config = false;
-  std::vector<std::pair<std::string, std::string>> keys;  // --set KEY=VALUE of the robot configuration
-  int telemetry = -1;  // -1: from the log (ControllerStatus/Errors present)
-  long long first_cycle = -1;  // -1: from the first Sync counter
-  bool realtime = false;       // the firmware drained the bus right after Sync(k) (real-time loop)
-  drivers::DriverConfig drivers{};  // driver_profile=native|vesc, vesc_ids=R,L (as wmr-firmware ran)
-  bool drivers_set = false;         // given on the command line: replaces [drivers] of the configuration
-  std::vector<std::pair<std::string, double>> gains;
+  const FirmwareArgs& args;
+  bool realtime = false;
 };
 
-bool parse_settings(const std::vector<std::string>& args, Settings& s) {
+// The robot keys of the command line over cfg, in order (the messages of wmr-firmware).
+bool apply_keys(const FirmwareArgs& a, config::RobotConfig& cfg) {
   constexpr const char* kProg = "wmr-replay";
-  for (const std::string& a : args) {
-    const std::size_t eq = a.find('=');
-    if (eq == std::string::npos) {
-      std::fprintf(stderr, "wmr-replay: --set: '%s' is not GAIN=VALUE\n", a.c_str());
-      return false;
-    }
-    const std::string key = a.substr(0, eq);
-    const std::string val = a.substr(eq + 1);
-    if (key == "scenario") {
-      s.scenario = val;
-    } else if (key == "controller") {
-      s.controller = val;
-    } else if (key == "nu") {
-      if (!util::take_double(kProg, "--nu", val.c_str(), kMinNu, kMaxNu, s.nu)) return false;
-      s.have_nu = true;
-    } else if (key == "pose_stale") {
-      if (!util::take_int(kProg, "--pose-stale", val.c_str(), 1, kMaxPoseStale, s.pose_stale)) return false;
-      s.have_pose_stale = true;
-    } else if (key == "config") {
-      s.config = val;
-    } else if (key == "print_config") {
-      s.print_config = true;
-    } else if (key == "check_config") {
-      s.check_config = true;
-    } else if (key == "telemetry") {
-      s.telemetry = val == "0" ? 0 : 1;
-    } else if (key == "first_cycle") {
-      if (!util::take_int(kProg, "--first-cycle", val.c_str(), 0, kMaxFirstCycle, s.first_cycle)) return false;
-    } else if (key == "mode") {
-      if (val != "lockstep" && val != "realtime") {
-        std::fprintf(stderr, "wmr-replay: --mode: '%s' is not lockstep or realtime\n", val.c_str());
-        return false;
-      }
-      s.realtime = val == "realtime";
-    } else if (key == "driver_profile") {
-      s.drivers_set = true;
-      if (!drivers::parse_profile_kind(val.c_str(), s.drivers.kind) || !drivers::profile_available(s.drivers.kind)) {
-        std::fprintf(stderr, "wmr-replay: --driver-profile: '%s' is not a driver profile of this firmware\n", val.c_str());
-        return false;
-      }
-    } else if (key == "vesc_ids") {
-      s.drivers_set = true;
-      if (!drivers::parse_vesc_ids(kProg, "--vesc-ids", val.c_str(), s.drivers.vesc.ids)) return false;
-    } else if (key == "cia402_nodes") {
-      s.drivers_set = true;
-      if (!drivers::parse_cia402_nodes(kProg, "--cia402-nodes", val.c_str(), s.drivers.cia402.node_id)) return false;
-    } else if (key == "cia402_torque_per_volt") {
-      // The ranges of firmware/drivers/driver_options.hpp (as wmr-firmware takes them).
-      s.drivers_set = true;
-      if (!util::take_double(kProg, "--cia402-torque-per-volt", val.c_str(), 0.01, 100.0,
-                             s.drivers.cia402.torque_per_volt_Nm_per_V)) {
-        return false;
-      }
-    } else if (key == "cia402_gear_ratio") {
-      s.drivers_set = true;
-      if (!util::take_double(kProg, "--cia402-gear-ratio", val.c_str(), 1.0, 1000.0, s.drivers.cia402.gear_ratio)) {
-        return false;
-      }
-    } else if (key == "cia402_max_torque") {
-      s.drivers_set = true;
-      long long n = 0;
-      if (!util::take_int(kProg, "--cia402-max-torque", val.c_str(), 1, 32767, n)) return false;
-      s.drivers.cia402.max_torque_permille = static_cast<std::uint16_t>(n);
-    } else if (key.rfind("sofbc.", 0) == 0 || key.rfind("ofbc.", 0) == 0) {
-      control::ControllerConfig probe{};
-      if (!apply_gain(probe, key, 0.0)) {
-        std::fprintf(stderr, "wmr-replay: --set: unknown gain '%s'\n", key.c_str());
-        return false;
-      }
-      double x = 0.0;
-      const std::string opt = "--set " + key;
-      if (!util::take_double(kProg, opt.c_str(), val.c_str(), kMinGain, kMaxGain, x)) return false;
-      s.gains.emplace_back(key, x);
-    } else if (config::find_key(key.c_str()) >= 0) {
-      config::RobotConfig probe;
-      const config::ConfigResult r = config::set_from_flag(probe, key.c_str(), val.c_str());
-      if (!r.ok()) {
-        std::fprintf(stderr, "wmr-replay: --set %s: %s\n", key.c_str(), r.message);
-        return false;
-      }
-      s.keys.emplace_back(key, val);
-    } else {
-      std::fprintf(stderr, "wmr-replay: --set: unknown --through-firmware setting '%s'\n", a.c_str());
+  for (const FirmwareArgs::Key& k : a.keys) {
+    if (!cli::apply_one(kProg, cli::KeyArg{k.option.c_str(), k.key.c_str(), k.key.size(), k.value.c_str()}, cfg)) {
       return false;
     }
   }
-  return true;
+  if (a.keys.empty()) return true;
+  const config::ConfigResult r = config::check_keys(cfg);
+  if (!r.ok()) std::fprintf(stderr, "%s: the flags: %s\n", kProg, r.message);
+  return r.ok();
 }
 
 }  // namespace
 
-bool check_settings(const std::vector<std::string>& settings) {
-  Settings s;
-  return parse_settings(settings, s);
+bool check_settings(const FirmwareArgs& args) {
+  static config::RobotConfig probe;
+  probe = config::RobotConfig::paper(config::PaperScenario::kS1);
+  return apply_keys(args, probe);
 }
-
-namespace {
-
-bool apply_gain(control::ControllerConfig& c, const std::string& key, double v) {
-  auto& sg = c.sofbc;
-  auto& og = c.ofbc;
-  if (key == "sofbc.k1") sg.k1 = control::Vec2::Constant(v);
-  else if (key == "sofbc.k2") sg.k2 = control::Vec2::Constant(v);
-  else if (key == "sofbc.lambda") sg.lambda = v;
-  else if (key == "sofbc.kd") sg.kd = v;
-  else if (key == "sofbc.eps_t") sg.eps_t = v;
-  else if (key == "sofbc.nu") sg.nu = v;
-  else if (key == "sofbc.command_limit_V") sg.command_limit_V = v;
-  else if (key == "ofbc.k1") og.k1 = control::Vec2::Constant(v);
-  else if (key == "ofbc.k2") og.k2 = control::Vec2::Constant(v);
-  else if (key == "ofbc.lambda") og.lambda = v;
-  else if (key == "ofbc.kd") og.kd = v;
-  else if (key == "ofbc.eps_t") og.eps_t = v;
-  else return false;
-  return true;
-}
-
-}  // namespace
 
 namespace {
 
@@ -767,43 +655,27 @@ int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtim
 
 }  // namespace
 
-int run_through_firmware(const std::string& log_path, const std::vector<std::string>& settings, bool lenient) {
-  Settings s;
-  if (!parse_settings(settings, s)) return 2;
+int run_through_firmware(const std::string& log_path, const FirmwareArgs& args, bool lenient) {
+  Settings s{args};
   // The firmware's configuration, as wmr-firmware forms it: scenario < --config < flags.
   config::PaperScenario paper{};
-  if (!config::parse_scenario(s.scenario.c_str(), paper)) {
-    std::fprintf(stderr, "wmr-replay: unknown scenario '%s'\n", s.scenario.c_str());
+  if (!config::parse_scenario(args.scenario.c_str(), paper)) {
+    std::fprintf(stderr, "wmr-replay: unknown scenario '%s'\n", args.scenario.c_str());
     return 2;
   }
   static config::RobotConfig rc;
   rc = config::RobotConfig::paper(paper);
-  if (!s.config.empty()) {
-    const config::ConfigResult r = config::load_robot_config(s.config.c_str(), rc);
+  if (!args.config.empty()) {
+    const config::ConfigResult r = config::load_robot_config(args.config.c_str(), rc);
     if (!r.ok()) {
       std::fprintf(stderr, "wmr-replay: --config: %s\n", r.message);
       return 2;
     }
   }
-  if (!s.controller.empty() && !config::set_from_flag(rc, "controller.kind", s.controller.c_str()).ok()) {
-    std::fprintf(stderr, "wmr-replay: unknown controller '%s'\n", s.controller.c_str());
-    return 2;
-  }
-  if (s.have_nu) {
-    rc.sofbc.nu = s.nu;
-    config::mark_flag(rc, "sofbc_nu");
-  }
-  if (s.have_pose_stale) {
-    rc.supervisor.pose_stale_cycles = static_cast<std::uint32_t>(s.pose_stale);
-    config::mark_flag(rc, "pose_stale_cycles");
-  }
-  for (const auto& [key, val] : s.keys) {
-    const config::ConfigResult r = config::set_from_flag(rc, key.c_str(), val.c_str());
-    if (!r.ok()) {
-      std::fprintf(stderr, "wmr-replay: --set %s: %s\n", key.c_str(), r.message);
-      return 2;
-    }
-  }
+  if (!apply_keys(args, rc)) return 2;
+  // Real time only when --mode realtime is given (a recorded run's mode is not in its configuration file).
+  s.realtime = rc.source[config::find_key("loop.mode")].kind == config::SourceKind::kFlag &&
+               rc.mode == config::LoopModeSetting::kRealtime;
   runtime::CycleConfig cc;
   {
     const config::ConfigResult r = config::controller_config(rc, cc.controller);
@@ -812,61 +684,28 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
       return 2;
     }
   }
-  for (const auto& [key, v] : s.gains) {
-    if (!apply_gain(cc.controller, key, v)) {
-      std::fprintf(stderr, "wmr-replay: unknown gain '%s'\n", key.c_str());
-      return 2;
-    }
-  }
   cc.supervisor = rc.supervisor;
   cc.controller_reset = rc.controller_reset;
   cc.period_s = rc.period_s();  // t_k = k dt with dt = 1 / rate_hz, as in wmr-firmware
-  // [drivers]: as wmr-firmware, the command line's driver options replace the section (written back for the
-  // fingerprint); the profile the cycle runs comes from the configuration.
-  if (s.drivers_set) {
-    (void)config::set_from_flag(rc, "drivers.profile", drivers::to_string(s.drivers.kind));
-    rc.vesc_right_id = s.drivers.vesc.ids[0];
-    rc.vesc_left_id = s.drivers.vesc.ids[1];
-    (void)config::mark_flag(rc, "vesc_right_id");
-    (void)config::mark_flag(rc, "vesc_left_id");
-    if (s.drivers.kind == drivers::ProfileKind::kCia402) {  // as wmr-firmware: the command line replaces [drivers]
-      rc.right_node_id = s.drivers.cia402.node_id[0];
-      rc.left_node_id = s.drivers.cia402.node_id[1];
-      rc.cia402_torque_per_volt_Nm_per_V = s.drivers.cia402.torque_per_volt_Nm_per_V;
-      rc.cia402_gear_ratio = s.drivers.cia402.gear_ratio;
-      rc.cia402_max_torque_permille = s.drivers.cia402.max_torque_permille;
-      for (const char* k : {"right_node_id", "left_node_id", "cia402_torque_per_volt_Nm_per_V", "cia402_gear_ratio",
-                            "cia402_max_torque_permille"}) {
-        (void)config::mark_flag(rc, k);
-      }
-    }
+  // [drivers]: the one mapping of wmr-firmware (firmware/config/driver_config.hpp).
+  drivers::DriverConfig driver_cfg;
+  config::driver_config(rc, driver_cfg);
+  if (!drivers::profile_available(driver_cfg.kind)) {
+    std::fprintf(stderr, "wmr-replay: [drivers] profile: %s is not a driver profile of this firmware\n",
+                 drivers::to_string(driver_cfg.kind));
+    return 2;
   }
-  s.drivers.kind = static_cast<drivers::ProfileKind>(static_cast<std::uint8_t>(rc.driver_profile));
-  s.drivers.vesc.ids = {static_cast<std::uint8_t>(rc.vesc_right_id), static_cast<std::uint8_t>(rc.vesc_left_id)};
-  s.drivers.vesc.nominal_V = rc.vesc_nominal_V;
-  s.drivers.vesc.max_duty = rc.vesc_max_duty;
-  s.drivers.vesc.status_timeout_cycles = rc.vesc_status_timeout_cycles;
-  s.drivers.vesc.min_input_V = rc.vesc_min_input_V;
-  // cia402, as wmr-firmware forms it: node ids from [bus] (cia402 only), scalings from [drivers], the master's
-  // timeouts in cycles of the loop period.
-  if (s.drivers.kind == drivers::ProfileKind::kCia402) {
-    s.drivers.cia402.node_id = {static_cast<std::uint8_t>(rc.right_node_id), static_cast<std::uint8_t>(rc.left_node_id)};
-  }
-  s.drivers.cia402.torque_per_volt_Nm_per_V = rc.cia402_torque_per_volt_Nm_per_V;
-  s.drivers.cia402.gear_ratio = rc.cia402_gear_ratio;
-  s.drivers.cia402.max_torque_permille = static_cast<std::uint16_t>(rc.cia402_max_torque_permille);
-  s.drivers.cia402.period_s = cc.period_s;
-  s.drivers.cia402.master_heartbeat_period_s = cc.period_s * static_cast<double>(runtime::kHeartbeatEveryCycles);
-  if (s.drivers.kind == drivers::ProfileKind::kCia402) {
-    if (const char* why = drivers::Cia402Profile::check(s.drivers.cia402)) {
+  if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
+    if (const char* why = drivers::Cia402Profile::check(driver_cfg.cia402)) {
       std::fprintf(stderr, "wmr-replay: %s\n", why);
       return 2;
     }
   }
   const std::uint32_t ours = config::fingerprint(rc);
-  if (s.print_config) return config::print_config(rc, stdout) && std::fflush(stdout) == 0 ? 0 : 1;
-  if (s.check_config) {
-    std::printf("wmr-replay: configuration ok (%s), fingerprint 0x%08x\n", s.config.empty() ? s.scenario.c_str() : s.config.c_str(), ours);
+  if (args.print_config) return config::print_config(rc, stdout) && std::fflush(stdout) == 0 ? 0 : 1;
+  if (args.check_config) {
+    std::printf("wmr-replay: configuration ok (%s), fingerprint 0x%08x\n",
+                args.config.empty() ? args.scenario.c_str() : args.config.c_str(), ours);
     return 0;
   }
 
@@ -914,19 +753,19 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   const bool log_has_telemetry = std::any_of(recs.begin(), recs.end(), [](const canlog::LogRecord& r) {
     return is_std(r.frame) && (r.frame.id == proto::kIdControllerStatus || r.frame.id == proto::kIdControllerErrors);
   });
-  g_profile = s.drivers;
-  cc.telemetry = s.telemetry < 0 ? log_has_telemetry : s.telemetry == 1;
+  g_profile = driver_cfg;
+  cc.telemetry = args.telemetry < 0 ? log_has_telemetry : args.telemetry == 1;
   cc.counters_track_k = !s.realtime;  // as wmr-firmware: lockstep counters are k mod 256
-  cc.drivers = s.drivers;
-  g_profile = s.drivers;
+  cc.drivers = driver_cfg;
+  g_profile = driver_cfg;
   // Lockstep: the loop's own receive rule (run_lockstep_stream) for every profile, whenever the log has the
   // firmware's SYNCs; the cycle cutting below remains for real time and for logs without any SYNC (their
   // cycles start at MotorCommandR, native and vesc only).
   const bool has_sync = std::any_of(recs.begin(), recs.end(), [](const canlog::LogRecord& r) { return is_sync(r.frame); });
   if (!s.realtime && (cia402() || has_sync)) {
-    return run_lockstep_stream(recs, cc, s.first_cycle, log_path, Fingerprints{ours, fingerprints, fingerprint_mismatches});
+    return run_lockstep_stream(recs, cc, args.first_cycle, log_path, Fingerprints{ours, fingerprints, fingerprint_mismatches});
   }
-  const drivers::DriverSet answer_probe(s.drivers);  // which frames complete a lockstep answer
+  const drivers::DriverSet answer_probe(driver_cfg);  // which frames complete a lockstep answer
 
   // 1. Cut the log into cycles. A cycle starts with its MotorCommandR (the firmware's first output);
   //    k comes from the latest Sync (the loop sends Sync(k & 0xFF) at the start of cycle k; skipped
@@ -939,7 +778,7 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   //    cycle k+1.
   std::vector<Cycle> cycles;
   if (cia402()) {
-    cycles = cut_realtime_at_syncs(recs, answer_probe, s.first_cycle);
+    cycles = cut_realtime_at_syncs(recs, answer_probe, args.first_cycle);
   } else {
     std::vector<CanFrame> pre;
     std::vector<CanFrame> late;
@@ -957,7 +796,7 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
       if (is_std(f) && f.id == proto::kIdSync && f.dlc >= 1) {
         const std::uint32_t c = f.data[0];
         if (!have_sync) {
-          k = s.first_cycle >= 0 ? static_cast<std::uint64_t>(s.first_cycle) : c;
+          k = args.first_cycle >= 0 ? static_cast<std::uint64_t>(args.first_cycle) : c;
           have_sync = true;
           k_used = false;
         } else if (k_used) {
@@ -997,7 +836,7 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
         if (have_sync) {
           if (k_used) k = last_k + 1;  // no Sync since the previous cycle
         } else {
-          k = cycles.empty() ? (s.first_cycle >= 0 ? static_cast<std::uint64_t>(s.first_cycle) : 0) : last_k + 1;
+          k = cycles.empty() ? (args.first_cycle >= 0 ? static_cast<std::uint64_t>(args.first_cycle) : 0) : last_k + 1;
         }
         Cycle cy;
         cy.k = k;

@@ -35,6 +35,7 @@
 #include "tools/canlog/canlog.hpp"
 #include "tools/canlog/realtime.hpp"
 #include "tools/replay/replay_core.hpp"
+#include "firmware/config/options.hpp"
 #include "tools/replay/through_firmware.hpp"
 #include "hal/util/version.hpp"
 
@@ -82,7 +83,7 @@ struct Options {
   bool through_firmware = false;
   bool dry_run = false;  // open no bus: report what would be sent and withheld
   bool realtime = true;  // SCHED_FIFO + mlockall when permitted (best effort)
-  std::vector<std::string> firmware_args;  // --set KEY=VALUE etc. for --through-firmware
+  replay::FirmwareArgs firmware;            // the firmware's options and robot keys for --through-firmware
   std::string driver_profile;              // --driver-profile as given
 };
 
@@ -92,13 +93,12 @@ struct Options {
                "                  [--loop N] [--skip-gaps S] [--filter ID[:MASK]]... [--exclude ID[:MASK]]...\n"
                "                  [--allow-actuation] [--driver-profile P] [--dry-run] [--no-rt] [--lenient] [--verbose]\n"
                "                  [--quiet]\n"
-               "       wmr-replay --through-firmware LOG [--scenario fig3|s1|s2] [--controller sofbc|ofbc] [--nu X]\n"
-               "                  [--mode lockstep|realtime] [--pose-stale N] [--no-telemetry] [--first-cycle K]\n"
-               "                  [--driver-profile native|vesc|cia402] [--vesc-ids R,L] [--cia402-nodes R,L]\n"
-               "                  [--cia402-torque-per-volt X] [--cia402-gear-ratio N] [--cia402-max-torque N]\n"
-               "                  [--set GAIN=VALUE | KEY=VALUE]... [--config FILE] [--print-config] [--check-config]\n"
-               "                  [--lenient]\n"
-               "    GAIN: sofbc.{k1,k2,lambda,kd,eps_t,nu,command_limit_V} | ofbc.{k1,k2,lambda,kd,eps_t}\n"
+               "       wmr-replay --through-firmware LOG [--scenario fig3|s1|s2] [--config FILE] [--no-telemetry]\n"
+               "                  [--first-cycle K] [KEY FLAGS] [--set SECTION.KEY=VALUE]... [--print-config]\n"
+               "                  [--check-config] [--lenient]\n"
+               "    KEY FLAGS: the robot configuration's flags of wmr-firmware (listed below), each an alias of one\n"
+               "    key with the key table's range; --set any key (e.g. --set controller.sofbc_K1=50.5,50.5).\n"
+               "    --mode realtime: the recorded firmware ran the real-time loop.\n"
                "    Feeds the recorded pose/driver frames into the firmware's cycle (k from the Sync counters) and\n"
                "    compares its MotorCommand/telemetry frames with the recorded ones; exit 0 identical, 1 diverged.\n"
                "  SPEC: %s.\n"
@@ -111,15 +111,14 @@ struct Options {
                "  out at once; --skip-gaps S shortens it to S instead), -v (= --verbose).\n"
                "  IDs and masks are hex. --loop N plays N passes, N in [0, %llu] (0 = forever; a pass lasts at least\n"
                "  1 ms). --speed F in [%g, %g]. --skip-gaps S shortens gaps > S s to S s, S in [0, %g].\n"
-               "  --through-firmware: --nu X in [%g, %g], --pose-stale N in [1, %ld], --first-cycle K in [0, %lld],\n"
-               "  --set GAIN=V with V in [%g, %g].\n"
+               "  --through-firmware: --first-cycle K in [0, %lld].\n"
                "  Frames that move or reconfigure a drive are withheld from socketcan: buses unless --allow-actuation\n"
                "  (--driver-profile native|vesc|cia402|any, default any: native MotorCommand/EStopReset; VESC\n"
                "  commands (every packet but its statuses); CANopen NMT, SYNC, RPDOs, SDO requests, heartbeats,\n"
                "  LSS) and listed.\n"
                "  --no-rt: no SCHED_FIFO (else best effort, under RLIMIT_RTTIME). Exit 0 ok, 1 error, 2 usage.\n",
-               canlog::bus_spec_help(), kMaxGapMs, kMaxLoops, kMinSpeed, kMaxSpeed, kMaxSkipGapsS, replay::kMinNu, replay::kMaxNu,
-               replay::kMaxPoseStale, replay::kMaxFirstCycle, replay::kMinGain, replay::kMaxGain);
+               canlog::bus_spec_help(), kMaxGapMs, kMaxLoops, kMinSpeed, kMaxSpeed, kMaxSkipGapsS, replay::kMaxFirstCycle);
+  if (rc == 0) wmr::cli::print_usage(stdout, "(the robot configuration of --through-firmware)", nullptr, 0, wmr::cli::Keys::kAll, "--bus");
   std::exit(rc);
 }
 
@@ -129,7 +128,7 @@ Options parse_args(int argc, char** argv) {
     const std::string a = argv[i];
     auto val = [&]() -> std::string {
       if (i + 1 >= argc) {
-        std::fprintf(stderr, "wmr-replay: %s needs a value (see --help)\n", a.c_str());
+        std::fprintf(stderr, "wmr-replay: %s: value is missing\n", a.c_str());
         std::exit(2);
       }
       return argv[++i];
@@ -192,28 +191,42 @@ Options parse_args(int argc, char** argv) {
     else if (a == "--through-firmware") o.through_firmware = true;
     else if (a == "--dry-run" || a == "-n") o.dry_run = true;
     else if (a == "--no-rt") o.realtime = false;
-    else if (a == "--set") o.firmware_args.push_back(val());
-    else if (a == "--scenario") o.firmware_args.push_back("scenario=" + val());
-    else if (a == "--config") o.firmware_args.push_back("config=" + val());
-    else if (a == "--print-config") o.firmware_args.push_back("print_config=1");
-    else if (a == "--check-config") o.firmware_args.push_back("check_config=1");
-    else if (a == "--controller") o.firmware_args.push_back("controller=" + val());
-    else if (a == "--nu") o.firmware_args.push_back("nu=" + val());
-    else if (a == "--pose-stale") o.firmware_args.push_back("pose_stale=" + val());
-    else if (a == "--first-cycle") o.firmware_args.push_back("first_cycle=" + val());
-    else if (a == "--no-telemetry") o.firmware_args.push_back("telemetry=0");
-    else if (a == "--mode") o.firmware_args.push_back("mode=" + val());
+    else if (a == "--set") {
+      const std::string kv = val();
+      const std::size_t eq = kv.find('=');
+      if (eq == std::string::npos || eq == 0) {
+        std::fprintf(stderr, "wmr-replay: --set: '%s' is not KEY=VALUE (e.g. --set controller.sofbc_nu=0.5)\n", kv.c_str());
+        std::exit(2);
+      }
+      o.firmware.keys.push_back({a, kv.substr(0, eq), kv.substr(eq + 1)});
+    } else if (a == "--scenario") o.firmware.scenario = val();
+    else if (a == "--config") o.firmware.config = val();
+    else if (a == "--print-config") o.firmware.print_config = true;
+    else if (a == "--check-config") o.firmware.check_config = true;
+    else if (a == "--first-cycle") {
+      const std::string v = val();
+      if (!wmr::util::take_int("wmr-replay", "--first-cycle", v.c_str(), 0, replay::kMaxFirstCycle, o.firmware.first_cycle)) {
+        std::exit(2);
+      }
+    } else if (a == "--no-telemetry") o.firmware.telemetry = 0;
     else if (a == "--driver-profile") o.driver_profile = val();
-    else if (a == "--vesc-ids") o.firmware_args.push_back("vesc_ids=" + val());
-    else if (a == "--cia402-nodes") o.firmware_args.push_back("cia402_nodes=" + val());
-    else if (a == "--cia402-torque-per-volt") o.firmware_args.push_back("cia402_torque_per_volt=" + val());
-    else if (a == "--cia402-gear-ratio") o.firmware_args.push_back("cia402_gear_ratio=" + val());
-    else if (a == "--cia402-max-torque") o.firmware_args.push_back("cia402_max_torque=" + val());
-    // (--through-firmware settings are checked, with their ranges, by replay::check_settings below)
+    else if (const int flag = wmr::config::find_flag(a.c_str()); flag >= 0) {
+      // A key flag of the robot configuration (firmware/config/options.hpp): its key, for --through-firmware.
+      const wmr::config::KeyInfo& ki = wmr::config::key_info(static_cast<std::size_t>(wmr::config::flag_key(static_cast<std::size_t>(flag))));
+      o.firmware.keys.push_back({a, std::string(ki.section) + "." + ki.name, val()});
+    }
     else if (a == "-h" || a == "--help") usage(0);
     else if (!a.empty() && a[0] == '-') {
-      std::fprintf(stderr, "wmr-replay: unknown option '%s'\n", a.c_str());
-      usage(2);
+      static constexpr const char* kOwn[] = {"--bus", "--ignore-timestamps", "--speed", "--loop", "--skip-gaps",
+                                             "--filter", "--exclude", "--allow-actuation", "--dry-run", "--no-rt",
+                                             "--lenient", "--verbose", "--quiet", "--through-firmware", "--scenario",
+                                             "--config", "--print-config", "--check-config", "--first-cycle",
+                                             "--no-telemetry"};
+      wmr::cli::Option own[sizeof kOwn / sizeof kOwn[0]];
+      for (std::size_t j = 0; j < sizeof kOwn / sizeof kOwn[0]; ++j) own[j].name = kOwn[j];
+      std::fprintf(stderr, "wmr-replay: unknown option '%s' (nearest: %s; see --help)\n", a.c_str(),
+                   wmr::cli::nearest_option(a.c_str(), own, sizeof kOwn / sizeof kOwn[0], wmr::cli::Keys::kAll));
+      std::exit(2);
     } else if (o.log_path.empty()) {
       o.log_path = a;
     } else {
@@ -227,7 +240,7 @@ Options parse_args(int argc, char** argv) {
   }
   if (!o.driver_profile.empty()) {
     if (o.through_firmware) {
-      o.firmware_args.push_back("driver_profile=" + o.driver_profile);  // the profile run (checked below)
+      o.firmware.keys.push_back({"--driver-profile", "drivers.profile", o.driver_profile});  // the profile run
     } else if (!replay::parse_guard_profile(o.driver_profile, o.replay.guard)) {
       // Replay onto a bus: whose actuation frames the guard withholds.
       std::fprintf(stderr, "wmr-replay: --driver-profile: '%s' is not native, vesc, cia402 or any\n",
@@ -235,7 +248,7 @@ Options parse_args(int argc, char** argv) {
       std::exit(2);
     }
   }
-  if (!o.firmware_args.empty() && !replay::check_settings(o.firmware_args)) std::exit(2);
+  if (!o.firmware.keys.empty() && !replay::check_settings(o.firmware)) std::exit(2);
   if (o.log_path.empty()) usage(2);
   if (!o.through_firmware && o.bus_spec.empty() && o.maps.empty()) {
     std::fprintf(stderr, "wmr-replay: give --bus SPEC or OUT=IN mappings\n");
@@ -281,7 +294,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (opt.through_firmware) {
-    return replay::run_through_firmware(opt.log_path, opt.firmware_args, opt.lenient);
+    return replay::run_through_firmware(opt.log_path, opt.firmware, opt.lenient);
   }
 
   canlog::LogReader reader;
