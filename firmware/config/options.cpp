@@ -190,7 +190,7 @@ bool apply(const char* prog, const KeyArgs& keys, config::RobotConfig& cfg) {
   }
   if (keys.count == 0) return true;
   const config::ConfigResult r = config::check_keys(cfg);
-  if (!r.ok()) std::fprintf(stderr, "%s: the flags: %s\n", prog, r.message);
+  if (!r.ok()) std::fprintf(stderr, "%s: the flags: %s (a flag sets its key only: set the others too)\n", prog, r.message);
   return r.ok();
 }
 

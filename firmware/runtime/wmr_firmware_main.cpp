@@ -419,6 +419,95 @@ int configure_auth(const config::RobotConfig& rc, drivers::DriverConfig& dc) {
   return -1;
 }
 
+// Real-time setup (each is optional; a failure is reported and the run continues without it).
+void setup_realtime(const Args& a) {
+  if (a.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(static_cast<int>(a.cpu), &set);
+    if (sched_setaffinity(0, sizeof set, &set) != 0) std::fprintf(stderr, "%s: --cpu: %s\n", kProg, std::strerror(errno));
+  }
+  if (a.fifo_prio > 0) {
+    sched_param sp{};
+    sp.sched_priority = static_cast<int>(a.fifo_prio);
+    const rlimit rt_limit{500'000, 2'000'000};  // RLIMIT_RTTIME, us without blocking: a spinning loop is stopped
+    (void)setrlimit(RLIMIT_RTTIME, &rt_limit);    // by the kernel (SIGXCPU, then SIGKILL); drivers' watchdog: 0 V
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+      std::fprintf(stderr, "%s: --sched-fifo: %s\n", kProg, std::strerror(errno));
+    }
+  }
+  if (a.lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+    std::fprintf(stderr, "%s: --mlockall: %s\n", kProg, std::strerror(errno));
+  }
+}
+
+// The CANopen master's faults, one clear line per drive (start-up: SDO index/subindex/abort code).
+void report_cia402_faults(const runtime::FirmwareCycle& cycle) {
+  const drivers::Cia402Profile& co = cycle.drivers().cia402();
+  for (std::size_t w = 0; w < drivers::kWheels; ++w) {
+    const drivers::Cia402Fault& f = co.fault(w);
+    if (f.kind == drivers::Cia402FaultKind::kNone) continue;
+    std::fprintf(stderr, "%s: cia402 drive %s (node %u): %s", kProg, w == 0 ? "right" : "left",
+                 static_cast<unsigned>(co.params().node_id[w]), drivers::to_string(f.kind));
+    if (f.kind == drivers::Cia402FaultKind::kSdoAbort || f.kind == drivers::Cia402FaultKind::kSdoTimeout ||
+        f.kind == drivers::Cia402FaultKind::kWrongDevice) {
+      std::fprintf(stderr, " at object 0x%04X sub %u, code 0x%08X", static_cast<unsigned>(f.index),
+                   static_cast<unsigned>(f.sub), static_cast<unsigned>(f.code));
+    } else if (f.kind == drivers::Cia402FaultKind::kEmcy || f.kind == drivers::Cia402FaultKind::kFaultResetFailed) {
+      std::fprintf(stderr, ", error code 0x%04X", static_cast<unsigned>(f.code));
+    } else if (f.kind == drivers::Cia402FaultKind::kLeftOperation || f.kind == drivers::Cia402FaultKind::kQuickStop) {
+      std::fprintf(stderr, ", statusword 0x%04X", static_cast<unsigned>(f.code));
+    }
+    std::fprintf(stderr, " (cycle %llu, phase %s); motors off\n", static_cast<unsigned long long>(f.k),
+                 drivers::to_string(co.phase(w)));
+  }
+}
+
+// The end-of-run summary on stdout (the protocol in use named).
+void print_summary(runtime::LoopResult result, const runtime::FirmwareCycle& cycle, const hal::CanBus& bus,
+                   drivers::ProfileKind kind) {
+  std::printf("wmr-firmware: %s, %llu cycles in %.3f s, missed %llu, lockstep timeouts %llu, final state %u (%s)\n",
+              runtime::to_string(result), static_cast<unsigned long long>(g_stats.cycles_run),
+              static_cast<double>(g_stats.wall_ns) * 1e-9, static_cast<unsigned long long>(g_stats.missed_cycles),
+              static_cast<unsigned long long>(g_stats.lockstep_timeouts),
+              static_cast<unsigned>(cycle.last().decision.state), supervisor::to_string(cycle.last().decision.reason));
+  std::printf("  exec us: min %.1f mean %.1f p99 %.1f max %.1f; period jitter us: mean %.1f p99 %.1f max %.1f\n",
+              static_cast<double>(g_stats.exec_ns.min_ns()) * 1e-3, g_stats.exec_ns.mean_ns() * 1e-3,
+              static_cast<double>(g_stats.exec_ns.percentile_ns(0.99)) * 1e-3,
+              static_cast<double>(g_stats.exec_ns.max_ns()) * 1e-3, g_stats.period_jitter_ns.mean_ns() * 1e-3,
+              static_cast<double>(g_stats.period_jitter_ns.percentile_ns(0.99)) * 1e-3,
+              static_cast<double>(g_stats.period_jitter_ns.max_ns()) * 1e-3);
+  // The summary speaks of the protocol in use.
+  const bool vesc = kind == drivers::ProfileKind::kVesc;
+  const bool cia402 = kind == drivers::ProfileKind::kCia402;
+  const char* off_words = vesc     ? "SET_CURRENT 0 (bridge released) to both VESCs"
+                          : cia402 ? "RPDO1 disable operation + torque 0, SYNC, NMT stop to both drives"
+                                   : "mode-off 0 V to both drivers";
+  std::printf("  final %s: %s (%u frames); rx: %llu oldest frames dropped in %llu cycles\n", off_words,
+              g_stats.final_off_failed == 0 && g_stats.final_off_sent > 0 ? "sent" : "FAILED", g_stats.final_off_sent,
+              static_cast<unsigned long long>(g_stats.rx_dropped_oldest),
+              static_cast<unsigned long long>(g_stats.rx_buffer_full));
+  const char* id_words = vesc ? "the project's own frames are 11-bit, the VESCs' 29-bit; python-can: is_extended_id=False "
+                                "for ours"
+                         : cia402 ? "the project's frames and CANopen (CiA 301) are 11-bit; python-can: is_extended_id=False"
+                                  : "the native protocol is 11-bit; python-can: is_extended_id=False";
+  std::printf("  rx: %llu frames with our ids in the extended id format ignored (%s)\n",
+              static_cast<unsigned long long>(bus.counters().rx_wrong_id_format), id_words);
+}
+
+// Wheel odometry: a counter that moved against its command (wrong [localisation] *_polarity?).
+void warn_polarity(const runtime::FirmwareCycle& cycle) {
+  const localisation::PolarityCheck& pc = cycle.counters().odometry_polarity;
+  for (std::size_t w = 0; w < 2; ++w) {
+    if (!pc.suspect(w)) continue;
+    std::fprintf(stderr,
+                 "%s: WARNING: odometry: the %s wheel's counter moved against its command in %u intervals, with it "
+                 "in %u: wrong [localisation] %s_polarity? (docs/localisation.md)\n",
+                 kProg, w == 0 ? "right" : "left", pc.against_command[w], pc.with_command[w],
+                 w == 0 ? "right" : "left");
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -438,9 +527,6 @@ int main(int argc, char** argv) {
   const char* const log_path = args.log_path;
   const char* const stats_path = args.stats_path;
   const long long lockstep_timeout_ms = conf.lockstep_timeout_ms;
-  const long long cpu = args.cpu;
-  const long long fifo_prio = args.fifo_prio;
-  const bool lock_memory = args.lock_memory;
   const bool quiet = args.quiet;
   const int rate_hz = conf.rate_hz;
   const bool ofbc = conf.ofbc;
@@ -448,25 +534,7 @@ int main(int argc, char** argv) {
   static WallClock wall_clock;  // real time: frames are judged by their kernel receive timestamps
   if (lo.mode == runtime::LoopMode::kRealtime) lo.rx_clock = &wall_clock;
 
-  // Real-time setup (each is optional; a failure is reported and the run continues without it).
-  if (cpu >= 0) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    CPU_SET(static_cast<int>(cpu), &set);
-    if (sched_setaffinity(0, sizeof set, &set) != 0) std::fprintf(stderr, "%s: --cpu: %s\n", kProg, std::strerror(errno));
-  }
-  if (fifo_prio > 0) {
-    sched_param sp{};
-    sp.sched_priority = static_cast<int>(fifo_prio);
-    const rlimit rt_limit{500'000, 2'000'000};  // RLIMIT_RTTIME, us without blocking: a spinning loop is stopped
-    (void)setrlimit(RLIMIT_RTTIME, &rt_limit);    // by the kernel (SIGXCPU, then SIGKILL); drivers' watchdog: 0 V
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-      std::fprintf(stderr, "%s: --sched-fifo: %s\n", kProg, std::strerror(errno));
-    }
-  }
-  if (lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-    std::fprintf(stderr, "%s: --mlockall: %s\n", kProg, std::strerror(errno));
-  }
+  setup_realtime(args);
 
   if (!outputs_distinct(log_path, stats_path)) return util::kExitUsage;
   // The log first: a failure before the bus is open leaves nothing commanded.
@@ -553,67 +621,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: final mode-off: only %u shut-down frames accepted by the bus (%u refused)\n", kProg,
                  g_stats.final_off_sent, g_stats.final_off_failed);
   }
-  if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
-    // The CANopen master's faults, one clear line per drive (start-up: SDO index/subindex/abort code).
-    const drivers::Cia402Profile& co = cycle.drivers().cia402();
-    for (std::size_t w = 0; w < drivers::kWheels; ++w) {
-      const drivers::Cia402Fault& f = co.fault(w);
-      if (f.kind == drivers::Cia402FaultKind::kNone) continue;
-      std::fprintf(stderr, "%s: cia402 drive %s (node %u): %s", kProg, w == 0 ? "right" : "left",
-                   static_cast<unsigned>(co.params().node_id[w]), drivers::to_string(f.kind));
-      if (f.kind == drivers::Cia402FaultKind::kSdoAbort || f.kind == drivers::Cia402FaultKind::kSdoTimeout ||
-          f.kind == drivers::Cia402FaultKind::kWrongDevice) {
-        std::fprintf(stderr, " at object 0x%04X sub %u, code 0x%08X", static_cast<unsigned>(f.index),
-                     static_cast<unsigned>(f.sub), static_cast<unsigned>(f.code));
-      } else if (f.kind == drivers::Cia402FaultKind::kEmcy || f.kind == drivers::Cia402FaultKind::kFaultResetFailed) {
-        std::fprintf(stderr, ", error code 0x%04X", static_cast<unsigned>(f.code));
-      } else if (f.kind == drivers::Cia402FaultKind::kLeftOperation || f.kind == drivers::Cia402FaultKind::kQuickStop) {
-        std::fprintf(stderr, ", statusword 0x%04X", static_cast<unsigned>(f.code));
-      }
-      std::fprintf(stderr, " (cycle %llu, phase %s); motors off\n", static_cast<unsigned long long>(f.k),
-                   drivers::to_string(co.phase(w)));
-    }
-  }
-  if (!quiet) {
-    std::printf("wmr-firmware: %s, %llu cycles in %.3f s, missed %llu, lockstep timeouts %llu, final state %u (%s)\n",
-                runtime::to_string(result), static_cast<unsigned long long>(g_stats.cycles_run),
-                static_cast<double>(g_stats.wall_ns) * 1e-9, static_cast<unsigned long long>(g_stats.missed_cycles),
-                static_cast<unsigned long long>(g_stats.lockstep_timeouts),
-                static_cast<unsigned>(cycle.last().decision.state), supervisor::to_string(cycle.last().decision.reason));
-    std::printf("  exec us: min %.1f mean %.1f p99 %.1f max %.1f; period jitter us: mean %.1f p99 %.1f max %.1f\n",
-                static_cast<double>(g_stats.exec_ns.min_ns()) * 1e-3, g_stats.exec_ns.mean_ns() * 1e-3,
-                static_cast<double>(g_stats.exec_ns.percentile_ns(0.99)) * 1e-3,
-                static_cast<double>(g_stats.exec_ns.max_ns()) * 1e-3, g_stats.period_jitter_ns.mean_ns() * 1e-3,
-                static_cast<double>(g_stats.period_jitter_ns.percentile_ns(0.99)) * 1e-3,
-                static_cast<double>(g_stats.period_jitter_ns.max_ns()) * 1e-3);
-    // The summary speaks of the protocol in use.
-    const bool vesc = driver_cfg.kind == drivers::ProfileKind::kVesc;
-    const bool cia402 = driver_cfg.kind == drivers::ProfileKind::kCia402;
-    const char* off_words = vesc     ? "SET_CURRENT 0 (bridge released) to both VESCs"
-                            : cia402 ? "RPDO1 disable operation + torque 0, SYNC, NMT stop to both drives"
-                                     : "mode-off 0 V to both drivers";
-    std::printf("  final %s: %s (%u frames); rx: %llu oldest frames dropped in %llu cycles\n", off_words,
-                g_stats.final_off_failed == 0 && g_stats.final_off_sent > 0 ? "sent" : "FAILED", g_stats.final_off_sent,
-                static_cast<unsigned long long>(g_stats.rx_dropped_oldest),
-                static_cast<unsigned long long>(g_stats.rx_buffer_full));
-    const char* id_words = vesc ? "the project's own frames are 11-bit, the VESCs' 29-bit; python-can: is_extended_id=False "
-                                  "for ours"
-                           : cia402 ? "the project's frames and CANopen (CiA 301) are 11-bit; python-can: is_extended_id=False"
-                                    : "the native protocol is 11-bit; python-can: is_extended_id=False";
-    std::printf("  rx: %llu frames with our ids in the extended id format ignored (%s)\n",
-                static_cast<unsigned long long>(bus_storage.bus()->counters().rx_wrong_id_format), id_words);
-  }
-  if (cc.pose_source == localisation::PoseSource::kOdometry) {
-    const localisation::PolarityCheck& pc = cycle.counters().odometry_polarity;
-    for (std::size_t w = 0; w < 2; ++w) {
-      if (!pc.suspect(w)) continue;
-      std::fprintf(stderr,
-                   "%s: WARNING: odometry: the %s wheel's counter moved against its command in %u intervals, with it "
-                   "in %u: wrong [localisation] %s_polarity? (docs/localisation.md)\n",
-                   kProg, w == 0 ? "right" : "left", pc.against_command[w], pc.with_command[w],
-                   w == 0 ? "right" : "left");
-    }
-  }
+  if (driver_cfg.kind == drivers::ProfileKind::kCia402) report_cia402_faults(cycle);
+  if (!quiet) print_summary(result, cycle, *bus_storage.bus(), driver_cfg.kind);
+  if (cc.pose_source == localisation::PoseSource::kOdometry) warn_polarity(cycle);
   // A run that went all the way but never drove, or ended in a latched fault (one that does not clear by
   // itself: a driver fault, a driver that is not operational, an applied-voltage mismatch) or an unreset
   // EStop, exits kExitNeverDrove (hal/util/exit_status.hpp): it did not do what was asked. A fault that
