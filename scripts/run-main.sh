@@ -5,7 +5,7 @@
 #   scripts/run-main.sh [--scenario fig3|s1|s2 | --config FILE] [--controller sofbc|ofbc] [--mode lockstep|realtime]
 #                       [--bus udp:GROUP[:PORT] | socketcan:IFACE] [--out DIR] [--tf SECONDS] [--nu X]
 #                       [--seed N] [--command-limit V] [--no-plots] [--no-compare] [--no-build] [--build-dir DIR]
-#                       [--firmware-args "..."] [--emulator-args "..."] [--driver-profile native|vesc]
+#                       [--firmware-args "..."] [--emulator-args "..."] [--driver-profile native|vesc|cia402]
 #                       [--pose-source external|odometry] [--set KEY=VALUE]...
 #
 # --set KEY=VALUE: a configuration key (configs/README.md) for the firmware, the emulator and wmr-sim alike.
@@ -21,8 +21,9 @@
 # voltage limit to its [plant] u_max_V, the log period to its [loop] rate_hz.
 # --driver-profile (issue 12): the motor drivers' protocol, given to both programs (native: wmr.dbc, the
 # default; vesc: the firmware speaks VESC CAN, the emulator impersonates two VESCs; cia402: CANopen CiA 402 drives).
-# Given only when set, so a --config file's [drivers] profile applies otherwise. The byte comparison
-# with wmr-sim is for native only (wmr-sim models the native wire; vesc quantises duty and V_in).
+# Given only when set (to wmr-sim too), so a --config file's [drivers] profile applies otherwise. Every
+# profile is compared with wmr-sim byte for byte (native: its closed loop with the wire's quantisation;
+# vesc, cia402: the same firmware cycle and emulated drivers in one process, sim/node/inprocess_pair.hpp).
 # Defaults: s1, sofbc, lockstep, udp:239.74.163.2 (python-can's udp_multicast default group), out/main.
 # The UDP bus only ever runs inside a private network namespace this script creates (unshare -n, lo up,
 # 224.0.0.0/4 routed to lo): no multicast reaches the host network. A socketcan: bus runs in the current
@@ -199,18 +200,13 @@ HIL_ARGS=(--plant "$OUT/plant.csv" --out "$OUT" "${HIL_EXTRA[@]}")
 [ "$PLOTS" = 1 ] && HIL_ARGS+=(--plots)
 "$HIL" "${HIL_ARGS[@]}"
 
-# 5. Lockstep: the same run in process, with the wire's quantisation, must give the same log. wmr-sim models
-# the native wire only: the profile in effect (--driver-profile, else the --config file's [drivers] profile)
-# decides, so a vesc or cia402 run is never compared with a native one, however the profile was given.
-EFFECTIVE_PROFILE="$PROFILE"
-if [ -z "$EFFECTIVE_PROFILE" ] && [ -n "$CONFIG" ]; then EFFECTIVE_PROFILE="$(ini_value drivers profile)"; fi
-EFFECTIVE_PROFILE="${EFFECTIVE_PROFILE:-native}"
-if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ "$EFFECTIVE_PROFILE" != native ]; then
-  echo "run-main: profile $EFFECTIVE_PROFILE: not compared with wmr-sim (wmr-sim models the native wire only)"
-fi
-if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ -z "$EMU_ARGS" ] && [ "$EFFECTIVE_PROFILE" = native ]; then
+# 5. Lockstep: the same run in process, with the wire's quantisation, must give the same log. The profile in
+# effect (--driver-profile, else the --config file's [drivers] profile) is wmr-sim's too: native runs its
+# closed loop with the native wire's quantisation, vesc and cia402 the firmware cycle and the emulated
+# drivers in one process (sim/node/inprocess_pair.hpp).
+if [ "$MODE" = lockstep ] && [ "$COMPARE" = 1 ] && [ -z "$EMU_ARGS" ]; then
   SIM_RC=0
-  "$SIM" "${SCEN_ARGS[@]}" "${CTRL_ARGS[@]}" "${POSE_ARGS[@]}" --tf "$TF" --seed "$SEED" \
+  "$SIM" "${SCEN_ARGS[@]}" "${CTRL_ARGS[@]}" "${PROFILE_ARGS[@]}" "${POSE_ARGS[@]}" --tf "$TF" --seed "$SEED" \
     --wire-quantisation --out "$OUT/sim" --quiet || SIM_RC=$?
   case "$SIM_RC" in 0|5) ;; *) echo "run-main: wmr-sim failed ($SIM_RC)" >&2; exit 1 ;; esac
   if cmp -s "$OUT/log.csv" "$OUT/sim/log.csv"; then

@@ -17,6 +17,7 @@
 #include "hal/util/exit_status.hpp"
 #include "hal/util/strict_number.hpp"
 #include "sim/closed_loop.hpp"
+#include "sim/node/inprocess_pair.hpp"
 #include "sim/config.hpp"
 #include "sim/online_metrics.hpp"
 #include "sim/robot_config_host.hpp"
@@ -122,6 +123,8 @@ int main(int argc, char** argv) {
         return 2;
       }
       overrides.push_back({a, kv.substr(0, eq), kv.substr(eq + 1)});
+    } else if (a == "--driver-profile") {
+      overrides.push_back({a, "drivers.profile", need("native|vesc|cia402")});
     } else if (a == "--wire-quantisation") {
       loop.wire_quantisation = true;
     } else if (a == "--plots") {
@@ -215,7 +218,23 @@ int main(int argc, char** argv) {
   acc.set_odometry(loop.odometry.enabled);
   const auto t0 = std::chrono::steady_clock::now();
   sim::ClosedLoopResult res;
-  res.failed_steps = sim::run_closed_loop_streaming(plant, controller, loop, acc, &log);
+  // [drivers] profile = vesc | cia402: the drivers' wire is the lockstep pair's own code, in process
+  // (sim/node/inprocess_pair.hpp); native: the closed loop with the native wire's quantisation.
+  const bool pair = hc.robot.driver_profile != config::DriverProfileKind::kNative;
+  sim::node::PairResult pair_result;
+  if (pair) {
+    if (hc.robot.duration_s > sim::node::kMaxPairDuration_s) {
+      std::fprintf(stderr, "wmr-sim: profile %s: [loop] duration_s = %g is more than %g s (the in-process lockstep "
+                           "pair keeps its rows; --tf)\n",
+                   drivers::to_string(config::profile_kind(hc.robot)), hc.robot.duration_s, sim::node::kMaxPairDuration_s);
+      return 2;
+    }
+    loop.wire_quantisation = true;
+    pair_result = sim::node::run_inprocess_pair(hc, controller_config, acc, &log);
+    if (pair_result.firmware_status == util::kExitUsage) return sim::config_error("wmr-sim", pair_result.message);
+  } else {
+    res.failed_steps = sim::run_closed_loop_streaming(plant, controller, loop, acc, &log);
+  }
   res.metrics = acc.finish();
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
@@ -234,6 +253,12 @@ int main(int argc, char** argv) {
                 controller_name.c_str(), nu, loop.tf_s,
                 cfg.options.integrator == sim::Integrator::kRk4 ? "rk4" : "euler", cfg.options.step_s,
                 loop.wire_quantisation ? " wire-quantised" : "");
+    if (pair) {
+      std::printf("drivers          %s: the lockstep pair in process (firmware cycle + emulated drivers), first "
+                  "driving cycle %llu\n",
+                  drivers::to_string(config::profile_kind(hc.robot)),
+                  static_cast<unsigned long long>(pair_result.first_driving_k));
+    }
     std::printf("rms_e_table3     %10.4g %10.4g m\n", m.rms_e_table3(0), m.rms_e_table3(1));
     std::printf("rms_u_table3     %10.4g %10.4g V\n", m.rms_u_table3(0), m.rms_u_table3(1));
     std::printf("rms_u_sat_table3 %10.4g %10.4g V\n", m.rms_u_sat_table3(0), m.rms_u_sat_table3(1));
@@ -264,6 +289,11 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "wmr-sim: plotting failed (%d)\n", rc);
       return 1;
     }
+  }
+  if (pair && pair_result.firmware_status != 0) {
+    std::fprintf(stderr, "wmr-sim: profile %s: %s; exit status %d\n", drivers::to_string(config::profile_kind(hc.robot)),
+                 pair_result.message.c_str(), pair_result.firmware_status);
+    return pair_result.firmware_status;
   }
   if (res.metrics.diverged) {
     std::fprintf(stderr, "wmr-sim: the closed loop diverged (max |e| %.4g m after the settling time, bound %.4g m); "

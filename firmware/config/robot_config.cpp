@@ -945,6 +945,7 @@ ConfigResult set_from_flag(RobotConfig& cfg, const char* key, const char* value)
     set_msg(r, ConfigError::kUnknownKey, 0, "unknown key '%s' (keys: configs/README.md, --print-config)", key);
   } else if (apply_value(cfg, static_cast<std::size_t>(i), value, 0, r)) {
     cfg.source[i] = KeySource{SourceKind::kFlag, 0};
+    cia402_node_defaults(cfg);  // drivers.profile = cia402 from a flag: the node ids a file would get
     return r;
   }
   return r;  // the message names the key

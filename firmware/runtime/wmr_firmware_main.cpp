@@ -34,6 +34,7 @@
 #include "firmware/runtime/cycle_log.hpp"
 #include "firmware/runtime/firmware_cycle.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
+#include "firmware/runtime/run_verdict.hpp"
 #include "hal/can/bus_factory.hpp"
 #include "hal/protocol/secoc.hpp"
 #include "hal/can/spin_wait.hpp"
@@ -783,13 +784,9 @@ int main(int argc, char** argv) {
   // EStop, exits kExitNeverDrove (hal/util/exit_status.hpp): it did not do what was asked. A fault that
   // clears with fresh data (stale pose or status: a plant lost in real time) is not latched.
   const supervisor::SupervisorState final_state = cycle.last().decision.state;
-  const supervisor::FaultReason final_reason = cycle.last().decision.reason;
-  const bool never_drove = cycle.counters().commands_enabled == 0;
-  const bool latched_reason = final_reason == supervisor::FaultReason::kDriverFault ||
-                              final_reason == supervisor::FaultReason::kDriverNotOperational ||
-                              final_reason == supervisor::FaultReason::kAppliedVoltageMismatch;
-  const bool ended_faulted = final_state == supervisor::SupervisorState::kEStop ||
-                             (final_state == supervisor::SupervisorState::kFault && latched_reason);
+  const runtime::RunVerdict verdict = runtime::run_verdict(cycle);  // firmware/runtime/run_verdict.hpp
+  const bool never_drove = verdict.never_drove;
+  const bool ended_faulted = verdict.ended_faulted;
   if (result == runtime::LoopResult::kDone && (never_drove || ended_faulted)) {
     std::fprintf(stderr, "%s: the run %s (final state %u, %s); exit status %d\n", kProg,
                  never_drove ? "never drove" : "ended in a fault", static_cast<unsigned>(final_state),

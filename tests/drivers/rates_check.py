@@ -8,9 +8,10 @@ For each rate: a configuration file ([loop] rate_hz, duration_s 3, [drivers] pro
 (lockstep, Scenario 1 defaults) must exit 0; the firmware reaches supervisor RUN and never FAULT (cia402:
 the 30-SDO start-up, the controlword walk, the drives' heartbeat times derived from the rate; vesc: the
 statuses at the rate); the firmware ran rate * 3 cycles; and run-main's comparison with wmr-sim follows
-the profile in the file: native runs are identical to wmr-sim, vesc / cia402 runs are said not to be
-compared (wmr-sim models the native wire only) instead of a false "DIFFERS". Run in a private network
-namespace (tests/replay/in_netns.sh). Exit 0 ok, 1 a failed expectation.
+the profile in the file: log.csv and metrics.json are identical byte for byte to wmr-sim's for the same
+profile (native: wmr-sim's closed loop with the native wire's quantisation; vesc, cia402: wmr-sim's
+in-process pair, sim/node/inprocess_pair.hpp), every row from cycle 0 on, the start-up cycles included. Run
+in a private network namespace (tests/replay/in_netns.sh). Exit 0 ok, 1 a failed expectation.
 """
 import argparse
 import csv
@@ -51,11 +52,13 @@ def main():
         fault = [int(r["k"]) for r in rows if r["sup_state"] == "2"]
         expect(run and not fault, f"{a.profile} at {rate} Hz: supervisor RUN from cycle {run[0] if run else None}, "
                                   f"never FAULT ({fault[:3]})")
-        if a.profile == "native":
-            expect("log.csv identical to wmr-sim" in text, f"native at {rate} Hz: identical to wmr-sim")
-        else:
-            expect(f"profile {a.profile}: not compared with wmr-sim" in text and "DIFFERS" not in text,
-                   f"{a.profile} at {rate} Hz: the profile from the file is the one compared for (not compared)")
+        expect("log.csv identical to wmr-sim" in text and "metrics.json identical to wmr-sim" in text
+               and "DIFFERS" not in text, f"{a.profile} at {rate} Hz: log.csv and metrics.json identical to wmr-sim")
+        with open(os.path.join(out, "log.csv"), "rb") as fa, open(os.path.join(out, "sim", "log.csv"), "rb") as fb:
+            la, lb = fa.read(), fb.read()
+        rows_log = la.count(b"\n") - 1
+        expect(la == lb and rows_log == rate * DURATION_S,
+               f"{a.profile} at {rate} Hz: {rows_log} rows, byte-identical to wmr-sim's")
     return 0
 
 
