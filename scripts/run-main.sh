@@ -93,7 +93,6 @@ POSE_ARGS=("${SET_ARGS[@]}")  # to all three programs (the same configuration, t
 EMU_POSE_ARGS=()
 if [ -n "$POSE_SOURCE" ]; then
   POSE_ARGS+=(--set "localisation.source=$POSE_SOURCE")
-  [ "$POSE_SOURCE" = odometry ] && [ "${PROFILE:-}" != cia402 ] && EMU_POSE_ARGS=(--no-localisation)
 fi
 case "$BUS" in udp:*|socketcan:*) ;; *) echo "run-main: --bus udp:GROUP[:PORT] or socketcan:IFACE" >&2; exit 2 ;; esac
 # ini_value SECTION KEY: the value of KEY in [SECTION] of $CONFIG (comments stripped), empty if unset.
@@ -120,9 +119,15 @@ if [ -n "$CONFIG" ]; then
   if [ -z "$CLIMIT" ] && [ "$(ini_value controller kind)" != ofbc ]; then
     CL="$(ini_value controller command_limit_V)"; [ -n "$CL" ] && HIL_EXTRA+=(--command-limit "$CL")
   fi
-  [ -z "$POSE_SOURCE" ] && [ "$(ini_value localisation source)" = odometry ] && POSE_SOURCE=odometry && \
-    [ "${PROFILE:-}" != cia402 ] && EMU_POSE_ARGS=(--no-localisation)
+  [ -z "$POSE_SOURCE" ] && [ "$(ini_value localisation source)" = odometry ] && POSE_SOURCE=odometry
 fi
+# The profile in effect: --driver-profile, else the --config file's [drivers] profile, else native.
+EFFECTIVE_PROFILE="$PROFILE"
+if [ -z "$EFFECTIVE_PROFILE" ] && [ -n "$CONFIG" ]; then EFFECTIVE_PROFILE="$(ini_value drivers profile)"; fi
+EFFECTIVE_PROFILE="${EFFECTIVE_PROFILE:-native}"
+# On odometry the emulator runs without its localisation node, but for cia402 (the CiA 402 master's lockstep
+# start-up is paced by the pose answer until both drives send TPDO1; the firmware ignores the poses).
+[ "$POSE_SOURCE" = odometry ] && [ "$EFFECTIVE_PROFILE" != cia402 ] && EMU_POSE_ARGS=(--no-localisation)
 [ -n "$CLIMIT" ] && [ "${CONTROLLER:-sofbc}" != ofbc ] && HIL_EXTRA+=(--command-limit "$CLIMIT")
 # The drift needs the firmware's view (merged in lockstep only).
 [ "$POSE_SOURCE" = odometry ] && [ "$MODE" = lockstep ] && HIL_EXTRA+=(--odometry)

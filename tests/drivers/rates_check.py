@@ -3,6 +3,7 @@
 profile and the rate set in the file (not on the command line).
 
 usage: rates_check.py PROFILE --root DIR --bin-dir DIR --work DIR [--rates 20,50,100,200,500]
+                      [--pose-source external|odometry]
 
 For each rate: a configuration file ([loop] rate_hz, duration_s 3, [drivers] profile = PROFILE); run-main
 (lockstep, Scenario 1 defaults) must exit 0; the firmware reaches supervisor RUN and never FAULT (cia402:
@@ -11,7 +12,9 @@ statuses at the rate); the firmware ran rate * 3 cycles; and run-main's comparis
 the profile in the file: log.csv and metrics.json are identical byte for byte to wmr-sim's for the same
 profile (native: wmr-sim's closed loop with the native wire's quantisation; vesc, cia402: wmr-sim's
 in-process pair, sim/node/inprocess_pair.hpp), every row from cycle 0 on, the start-up cycles included. Run
-in a private network namespace (tests/replay/in_netns.sh). Exit 0 ok, 1 a failed expectation.
+in a private network namespace (tests/replay/in_netns.sh). --pose-source odometry: the same on wheel odometry
+([localisation] source = odometry, its start pose the plant's, no localisation node but for cia402, as
+run-main runs it). Exit 0 ok, 1 a failed expectation.
 """
 import argparse
 import csv
@@ -23,6 +26,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 from netns_check import expect, private_netns  # noqa: E402
 
 DURATION_S = 3
+# Scenario 1's start pose (configs/paper/s1.ini [plant]): the odometry's initial pose.
+S1_START = "initial_x_m = 50\ninitial_y_m = 20\ninitial_phi_rad = -3.141592653589793\n"
 
 
 def main():
@@ -32,6 +37,7 @@ def main():
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--work", required=True)
     ap.add_argument("--rates", default="20,50,100,200,500")
+    ap.add_argument("--pose-source", choices=["external", "odometry"], default="external")
     a = ap.parse_args()
     private_netns()
     os.makedirs(a.work, exist_ok=True)
@@ -39,6 +45,8 @@ def main():
         cfg = os.path.join(a.work, f"{a.profile}_{rate}hz.ini")
         with open(cfg, "w", encoding="ascii") as fh:
             fh.write(f"[loop]\nrate_hz = {rate}\nduration_s = {DURATION_S}\n[drivers]\nprofile = {a.profile}\n")
+            if a.pose_source == "odometry":
+                fh.write("[localisation]\nsource = odometry\n" + S1_START)
         out = os.path.join(a.work, f"{a.profile}_{rate}hz")
         p = subprocess.run([os.path.join(a.root, "scripts/run-main.sh"), "--no-build", "--build-dir", a.bin_dir,
                             "--config", cfg, "--out", out, "--no-plots"], capture_output=True, text=True,
@@ -56,6 +64,10 @@ def main():
                and "DIFFERS" not in text, f"{a.profile} at {rate} Hz: log.csv and metrics.json identical to wmr-sim")
         with open(os.path.join(out, "log.csv"), "rb") as fa, open(os.path.join(out, "sim", "log.csv"), "rb") as fb:
             la, lb = fa.read(), fb.read()
+        if a.pose_source == "odometry":
+            expect("pose source odometry" in text, f"{a.profile} at {rate} Hz: the firmware ran on odometry")
+            with open(os.path.join(out, "metrics.json"), encoding="ascii") as fh:
+                expect('"odometry_drift_max_m"' in fh.read(), f"{a.profile} at {rate} Hz: metrics.json has the drift")
         rows_log = la.count(b"\n") - 1
         expect(la == lb and rows_log == rate * DURATION_S,
                f"{a.profile} at {rate} Hz: {rows_log} rows, byte-identical to wmr-sim's")

@@ -18,3 +18,15 @@ if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND 
   # Real time through a python relay: alone, so that the other tests' load does not age its poses.
   set_tests_properties(odometry_hil_sender PROPERTIES RUN_SERIAL ON)
 endif()
+# Every profile on wheel odometry at 20, 50, 100, 200 and 500 Hz in lockstep through scripts/run-main.sh --config
+# (tests/drivers/rates_check.py --pose-source odometry): RUN, never FAULT, log.csv and metrics.json identical
+# to wmr-sim's for the profile. 5 runs of 3 s of Scenario 1 per profile (~9 s).
+if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET wmr-sim)
+  foreach(profile native vesc cia402)
+    add_test(NAME odometry_rates_${profile}
+      COMMAND sh ${PROJECT_SOURCE_DIR}/tests/replay/in_netns.sh /usr/bin/python3
+              ${PROJECT_SOURCE_DIR}/tests/drivers/rates_check.py ${profile} --pose-source odometry
+              --root ${PROJECT_SOURCE_DIR} --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/rates/${profile})
+    set_tests_properties(odometry_rates_${profile} PROPERTIES LABELS "odometry;drivers;hil" SKIP_RETURN_CODE 77 TIMEOUT 300)
+  endforeach()
+endif()

@@ -5,7 +5,8 @@ Runs inside a private network namespace (unshare -n; refuses to run anywhere els
   lockstep-s1-native           S1 on wheel odometry, no localisation node: scripts/run-main.sh over the UDP
                                bus in lockstep, log.csv and metrics.json identical to wmr-sim on odometry
   small-indoor-{native,vesc,cia402}  configs/examples/small_indoor.ini on odometry per driver profile:
-                               converges (e_f against the TRUE pose), odometry drift small
+                               converges (e_f against the TRUE pose), odometry drift small, log.csv and
+                               metrics.json identical to wmr-sim's for the profile
   sender                       tools/localisation/wmr_pose_sender.py as the only localisation: the emulator's
                                node off (--no-localisation), its measurements fed to the sender over UDP
                                (--pose-out), the sender's frames to the firmware, real time: converges
@@ -90,8 +91,9 @@ def small_indoor(a, profile):
     p = run_main(a, out, "--config", os.path.join(a.root, "configs", "examples", "small_indoor.ini"),
                  "--pose-source", "odometry", "--driver-profile", profile)
     expect(p.returncode == 0, f"run-main exit 0 (got {p.returncode})")
-    if profile == "native":
-        expect("log.csv identical to wmr-sim --wire-quantisation (3000 rows)" in p.stdout, "lockstep log.csv = wmr-sim's")
+    # Every profile: wmr-sim's model of the profile's wire (vesc, cia402: the in-process pair) gives this log.
+    expect("log.csv identical to wmr-sim --wire-quantisation (3000 rows)" in p.stdout, "lockstep log.csv = wmr-sim's")
+    expect("metrics.json identical to wmr-sim --wire-quantisation" in p.stdout, "metrics.json = wmr-sim's")
     m = odometry_result(out)
     expect(max(m["e_final"]) < 0.05, f"{profile}: converges (e_f < 0.05 m against the true pose)")
     expect(m["odometry_drift_final_m"] < 0.02, f"{profile}: odometry drift at the end below 2 cm")
