@@ -95,31 +95,37 @@ inline constexpr double kSincSeriesBelow_rad = 1e-4;  // |h| below: sinc(h) = 1 
   return std::fabs(h_rad) < kSincSeriesBelow_rad ? 1.0 - h_rad * h_rad / 6.0 : std::sin(h_rad) / h_rad;
 }
 
-// Start-up polarity check: a wheel's counter that moves AGAINST the voltage commanded over the interval
+// Start-up polarity check: a wheel's counter that moves AGAINST the command over the interval
 // (|u| >= kPolarityCheckMin_V) in at least kPolaritySuspectSamples samples, and more than
-// kPolaritySuspectRatio times as often as with it, is suspected to have the wrong polarity. A voltage-driven
-// wheel mostly turns the way it is pushed; braking and reversal transients are the minority. A warning,
-// never a fault (docs/localisation.md).
+// kPolaritySuspectRatio times as often as with it, has the wrong polarity ([localisation] *_polarity, or
+// the wiring): a driven wheel mostly turns the way it is pushed; braking and reversal transients are the
+// minority. The check decides within the first kPolarityCheckWindowSamples informative samples of each
+// wheel (|u| above the threshold, the counter moved): a wheel that passed them is never suspected later
+// (a wheel held back by an obstacle in the middle of a run is not a polarity error). FirmwareCycle latches
+// a suspect wheel as the supervisor fault odometry_polarity (motors off until restart; wmr-firmware exits 4).
 inline constexpr double kPolarityCheckMin_V = 2.0;
 inline constexpr std::uint32_t kPolaritySuspectSamples = 25;
 inline constexpr std::uint32_t kPolaritySuspectRatio = 4;
+inline constexpr std::uint32_t kPolarityCheckWindowSamples = 250;
 
 struct PolarityCheck {
   std::array<std::uint32_t, 2> with_command{0, 0};
   std::array<std::uint32_t, 2> against_command{0, 0};
   // One interval: the command that was applied over it (u_V) and the wheel increments it produced.
+  std::array<bool, 2> passed{false, false};  // the window is over without a suspicion: never suspected again
   void add(const std::array<double, 2>& u_V, const std::array<double, 2>& dtheta_rad) {
     for (std::size_t i = 0; i < 2; ++i) {
-      if (std::fabs(u_V[i]) < kPolarityCheckMin_V || dtheta_rad[i] == 0.0) continue;
+      if (passed[i] || std::fabs(u_V[i]) < kPolarityCheckMin_V || dtheta_rad[i] == 0.0) continue;
       if ((u_V[i] > 0.0) == (dtheta_rad[i] > 0.0)) {
-        if (with_command[i] < UINT32_MAX) ++with_command[i];
-      } else if (against_command[i] < UINT32_MAX) {
+        ++with_command[i];
+      } else {
         ++against_command[i];
       }
+      if (!suspect(i) && with_command[i] + against_command[i] >= kPolarityCheckWindowSamples) passed[i] = true;
     }
   }
   [[nodiscard]] bool suspect(std::size_t wheel) const {
-    return against_command[wheel] >= kPolaritySuspectSamples &&
+    return !passed[wheel] && against_command[wheel] >= kPolaritySuspectSamples &&
            against_command[wheel] > kPolaritySuspectRatio * with_command[wheel];
   }
 };

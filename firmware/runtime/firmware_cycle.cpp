@@ -27,6 +27,7 @@ static_assert(same_value<supervisor::FaultReason::kPoseImplausible, proto::Fault
 static_assert(same_value<supervisor::FaultReason::kPlantLost, proto::FaultReasonWire::kPlantLost>);
 static_assert(same_value<supervisor::FaultReason::kAppliedVoltageMismatch, proto::FaultReasonWire::kAppliedVoltageMismatch>);
 static_assert(same_value<supervisor::FaultReason::kE2EFailure, proto::FaultReasonWire::kE2EFailure>);
+static_assert(same_value<supervisor::FaultReason::kOdometryPolarity, proto::FaultReasonWire::kOdometryPolarity>);
 
 namespace {
 
@@ -132,7 +133,16 @@ void FirmwareCycle::take_odometry(std::uint64_t k) {
   const bool had_reference = odometry_.valid();
   odometry_.update(counts[0], counts[1]);
   // Start-up polarity check (wheel_odometry.hpp): the previous cycle's command against this interval's motion.
-  if (had_reference && sample_k == pose_k_ + 1) counters_.odometry_polarity.add(last_u_cmd_V_, odometry_.last_increment_rad());
+  if (had_reference && sample_k == pose_k_ + 1) {
+    counters_.odometry_polarity.add(last_u_cmd_V_, odometry_.last_increment_rad());
+    for (std::size_t i = 0; i < drivers::kWheels; ++i) {
+      if (counters_.odometry_polarity_fault[i] || !counters_.odometry_polarity.suspect(i)) continue;
+      if (!counters_.odometry_polarity_fault[0] && !counters_.odometry_polarity_fault[1]) {
+        counters_.odometry_polarity_fault_k = k;
+      }
+      counters_.odometry_polarity_fault[i] = true;  // latched: the pose of this wheel cannot be trusted
+    }
+  }
   const localisation::OdometryPose& o = odometry_.pose();
   const WirePose p{o.x0_m, o.y0_m, o.phi_rad};
   pose_wire_ = p;
@@ -286,6 +296,7 @@ std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFram
   const bool e2e_failing[4] = {rx_pose_xy_.failing(k), rx_pose_heading_.failing(k), rx_estop_.failing(k),
                                rx_reset_.failing(k)};
   in.e2e_failure = e2e_failing[0] || e2e_failing[1] || e2e_failing[2] || e2e_failing[3];
+  in.odometry_polarity = counters_.odometry_polarity_fault[0] || counters_.odometry_polarity_fault[1];
   counters_.e2e_pose_xy = rx_pose_xy_.counters();
   counters_.e2e_pose_heading = rx_pose_heading_.counters();
   counters_.e2e_estop = rx_estop_.counters();

@@ -45,6 +45,9 @@
 // cycle in which BOTH wheels' position data is newer than the last sample used; its data cycle index is
 // the older of the two wheels' (so a missing or stale wheel frame makes the pose stale by the same rule,
 // pose_stale_cycles), and it passes to the controller as y = h(q) (Eq. 49) exactly as an external pose does.
+// Each interval also feeds the start-up polarity check (wheel_odometry.hpp PolarityCheck: the previous
+// cycle's command against the wheel increments it produced); a wheel it suspects is latched as the
+// supervisor fault odometry_polarity: motors off until restart.
 //
 // Controller policy: the controller is stepped only with a usable pose (age below the stale limit: a
 // pose one or two cycles old is held, zero-order); whenever the supervisor did not allow driving in the
@@ -126,6 +129,10 @@ struct CycleCounters {
   std::uint64_t odometry_samples = 0;       // odometry: cycles with new position data of both wheels
   std::uint64_t pose_frames_ignored = 0;    // odometry: PoseXY/PoseHeading frames received and not used
   localisation::PolarityCheck odometry_polarity{};  // odometry: wheel motion with / against the command
+  // odometry: the wheels whose polarity check failed (latched: supervisor fault odometry_polarity) and the
+  // cycle it failed in (the first wheel's).
+  std::array<bool, 2> odometry_polarity_fault{false, false};
+  std::uint64_t odometry_polarity_fault_k = 0;
   std::uint64_t controller_steps = 0;
   std::uint64_t controller_errors = 0;
   std::uint64_t controller_resets = 0;

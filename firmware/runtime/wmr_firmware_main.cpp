@@ -769,14 +769,17 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(bus_storage.bus()->counters().rx_wrong_id_format), id_words);
   }
   if (cc.pose_source == localisation::PoseSource::kOdometry) {
+    // The start-up polarity check (wheel_odometry.hpp): a latched supervisor fault, the run exits 4.
     const localisation::PolarityCheck& pc = cycle.counters().odometry_polarity;
     for (std::size_t w = 0; w < 2; ++w) {
-      if (!pc.suspect(w)) continue;
+      if (!cycle.counters().odometry_polarity_fault[w]) continue;
       std::fprintf(stderr,
-                   "%s: WARNING: odometry: the %s wheel's counter moved against its command in %u intervals, with it "
-                   "in %u: wrong [localisation] %s_polarity? (docs/localisation.md)\n",
-                   kProg, w == 0 ? "right" : "left", pc.against_command[w], pc.with_command[w],
-                   w == 0 ? "right" : "left");
+                   "%s: odometry polarity check FAILED: the %s wheel's counter moved against its command in %u of the "
+                   "first %u intervals: [localisation] %s_polarity is wrong (or the motor / encoder wiring); motors "
+                   "off from cycle %llu (fault odometry_polarity) until restart (docs/localisation.md)\n",
+                   kProg, w == 0 ? "right" : "left", pc.against_command[w], pc.against_command[w] + pc.with_command[w],
+                   w == 0 ? "right" : "left",
+                   static_cast<unsigned long long>(cycle.counters().odometry_polarity_fault_k));
     }
   }
   // A run that went all the way but never drove, or ended in a latched fault (one that does not clear by

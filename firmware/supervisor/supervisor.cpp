@@ -18,6 +18,7 @@ constexpr FaultReason kReasonPriority[] = {
     FaultReason::kDriverNotOperational,
     FaultReason::kDriverStatusStale, FaultReason::kDriverHeartbeatStale, FaultReason::kPoseImplausible,
     FaultReason::kPoseQuality, FaultReason::kPoseStale,
+    FaultReason::kOdometryPolarity,
 };
 
 // Highest-priority active reason.
@@ -70,6 +71,7 @@ SupervisorDecision Supervisor::update(const SupervisorInputs& in) {
   if (in.bus_off) active |= reason_bit(FaultReason::kBusOff);
   if (in.applied_voltage_mismatch) active |= reason_bit(FaultReason::kAppliedVoltageMismatch);
   if (in.e2e_failure) active |= reason_bit(FaultReason::kE2EFailure);
+  if (in.odometry_polarity) active |= reason_bit(FaultReason::kOdometryPolarity);
 
   SupervisorDecision d;
   d.active = active;

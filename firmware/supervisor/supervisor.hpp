@@ -27,7 +27,9 @@ enum class SupervisorState : std::uint8_t { kInit = 0, kRun = 1, kFault = 2, kES
 // Values as in hal/protocol/wmr.dbc (ControllerStatus.FaultReason, hal::protocol::FaultReasonWire).
 // The reported reason is the highest-priority active cause; see kReasonPriority in supervisor.cpp:
 // EStop, NonFinite, ControllerError, PlantLost, BusOff, E2EFailure, DriverFault, AppliedVoltageMismatch,
-// DriverNotOperational, DriverStatusStale, HeartbeatStale, PoseImplausible, PoseQuality, PoseStale.
+// DriverNotOperational, DriverStatusStale, HeartbeatStale, PoseImplausible, PoseQuality, PoseStale,
+// OdometryPolarity (after the pose causes: a wheel whose odometry cannot be trusted is reported when nothing
+// else is wrong).
 enum class FaultReason : std::uint8_t {
   kNone = 0,
   kPoseStale = 1,              // no fresh pose (XY + heading pair) for pose_stale_cycles
@@ -44,6 +46,7 @@ enum class FaultReason : std::uint8_t {
   kPlantLost = 12,             // lockstep: the plant did not answer Sync(k) within the lockstep timeout
   kAppliedVoltageMismatch = 13,  // MotorStatus.AppliedVoltage differs from the command (N cycles in a row)
   kE2EFailure = 14,            // a run of E2E-protected frames (pose, EStop, reset) failed their check
+  kOdometryPolarity = 15,      // wheel odometry: a wheel's counter moves against its command (latched)
 };
 
 // Driver fault bits that stop the motors (bit 7, "watchdog tripped", is informational only).
@@ -71,6 +74,7 @@ inline constexpr std::uint8_t kDriverFaultMask = 0x7FU;
     case FaultReason::kPlantLost: return "plant_lost";
     case FaultReason::kAppliedVoltageMismatch: return "applied_voltage_mismatch";
     case FaultReason::kE2EFailure: return "e2e_failure";
+    case FaultReason::kOdometryPolarity: return "odometry_polarity";
   }
   return "unknown";
 }
@@ -126,6 +130,7 @@ struct SupervisorInputs {
   bool reset_seen = false;        // an explicit EStop-reset frame arrived this cycle
   bool applied_voltage_mismatch = false;  // a driver applies what was not commanded (firmware_cycle decides)
   bool e2e_failure = false;       // a protected stream is failing its E2E check (hal/protocol/e2e.hpp)
+  bool odometry_polarity = false; // wheel odometry: the start-up polarity check failed (latched by the cycle)
 };
 
 struct SupervisorDecision {

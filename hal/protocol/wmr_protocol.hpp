@@ -81,6 +81,7 @@ enum class FaultReasonWire : std::uint8_t {
   kPlantLost = 12,
   kAppliedVoltageMismatch = 13,  // MotorStatus.AppliedVoltage differs from the command (N cycles in a row)
   kE2EFailure = 14,              // a run of protected frames failed their E2E check (CRC / sequence)
+  kOdometryPolarity = 15,        // wheel odometry: a wheel's counter moves against its command (latched)
 };
 
 // MotorStatus fault bits.

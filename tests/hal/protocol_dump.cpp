@@ -103,6 +103,7 @@ void print_value_tables() {
   val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kPlantLost), "PlantLost");
   val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kAppliedVoltageMismatch), "AppliedVoltageMismatch");
   val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kE2EFailure), "E2EFailure");
+  val("ControllerStatus", "FaultReason", v(p::FaultReasonWire::kOdometryPolarity), "OdometryPolarity");
   for (const char* m : {"HeartbeatDriverR", "HeartbeatDriverL", "HeartbeatLocalisation", "HeartbeatFirmware"}) {
     val(m, "NodeState", v(p::NodeState::kBootUp), "BootUp");
     val(m, "NodeState", v(p::NodeState::kStopped), "Stopped");

@@ -8,7 +8,8 @@ wmr_add_gtest(wmr_test_odometry LABELS "unit;odometry" SOURCES odometry_test.cpp
 find_program(WMR_UNSHARE unshare)
 if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET wmr-sim
    AND WMR_UNSHARE)
-  foreach(case lockstep-s1-native small-indoor-native small-indoor-vesc small-indoor-cia402 sender wrong-polarity cia402-never-boot
+  foreach(case lockstep-s1-native small-indoor-native small-indoor-vesc small-indoor-cia402 sender wrong-polarity-native wrong-polarity-vesc
+          wrong-polarity-cia402 cia402-never-boot
           diverging-gains)
     add_test(NAME odometry_hil_${case}
       COMMAND ${WMR_UNSHARE} -n /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/odometry_hil_check.py ${case}

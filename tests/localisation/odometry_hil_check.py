@@ -10,8 +10,9 @@ Runs inside a private network namespace (unshare -n; refuses to run anywhere els
   sender                       tools/localisation/wmr_pose_sender.py as the only localisation: the emulator's
                                node off (--no-localisation), its measurements fed to the sender over UDP
                                (--pose-out), the sender's frames to the firmware, real time: converges
-  wrong-polarity               an emulated left counter that counts down going forwards: with left_polarity
-                               = normal the firmware warns (and the run drifts), with = inverted it converges
+  wrong-polarity-{native,vesc,cia402}  an emulated left counter that counts down going forwards: with
+                               left_polarity = normal the start-up polarity check stops the motors within
+                               3 s of driving and the run exits 4; with = inverted it converges
   cia402-never-boot            a cia402 run whose left drive never boots exits 4 (never drove)
   diverging-gains              a diverging gain set: wmr-sim exits 5, run-main.sh exits 5, metrics.json diverged
 usage: odometry_hil_check.py CASE --root SRC --bin-dir BUILD --work DIR
@@ -153,24 +154,37 @@ def case_sender(a):
     expect(max(tail) < 0.4 * e0, "the loop converges on the external sender's poses")
 
 
-def case_wrong_polarity(a):
+def wrong_polarity(a, profile):
+    """The emulator's left counter counts down going forwards (--counter-inverted L). left_polarity = normal:
+    the firmware's start-up polarity check stops the motors within the first seconds of driving and the run
+    exits 4 with a message naming the wheel and the key; left_polarity = inverted: no fault, it converges."""
     cfg = os.path.join(a.root, "configs", "examples", "small_indoor.ini")
-    inverted = ["--no-compare", "--emulator-args", "--counter-inverted L"]
+    inverted = ["--no-compare", "--driver-profile", profile, "--emulator-args", "--counter-inverted L"]
     out = os.path.join(a.work, "wrong")
     p = run_main(a, out, "--config", cfg, "--pose-source", "odometry", *inverted)
+    expect(p.returncode == 4, f"{profile}: run-main exit 4 on the wrong polarity (got {p.returncode})")
     fw = open(os.path.join(out, "firmware.txt")).read()
-    expect("WARNING: odometry: the left wheel's counter moved against its command" in fw and
-           "wrong [localisation] left_polarity?" in fw, "the firmware warns about the left polarity")
-    expect("right wheel's counter" not in fw, "and not about the right one")
-    m = odometry_result(out)
-    expect(m["odometry_drift_max_m"] > 0.5, "the wrong polarity drifts (> 0.5 m)")
+    expect("odometry polarity check FAILED: the left wheel's counter moved against its command" in fw and
+           "[localisation] left_polarity is wrong" in fw and "exit status 4" in fw,
+           f"{profile}: the firmware names the left wheel, its key, and exits 4")
+    expect("the right wheel's counter" not in fw, f"{profile}: and not the right wheel")
+    rows = list(csv.DictReader(open(os.path.join(out, "firmware.csv"), newline="")))
+    rate = 1.0 / (float(rows[1]["t_s"]) - float(rows[0]["t_s"]))
+    faulted = [int(r["k"]) for r in rows if r["reason"] == "15"]
+    drove = [int(r["k"]) for r in rows if r["mode"] == "1"]
+    expect(faulted and drove, f"{profile}: it drove, then fault odometry_polarity (15)")
+    first_drive_s = drove[0] / rate
+    fault_s = faulted[0] / rate
+    print(f"{profile}: first driving cycle at {first_drive_s:.3f} s, polarity fault at {fault_s:.3f} s")
+    expect(fault_s - first_drive_s < 3.0, f"{profile}: stopped within 3 s of driving ({fault_s - first_drive_s:.2f} s)")
+    expect(not any(k >= faulted[0] for k in drove), f"{profile}: no driving cycle after the fault (latched)")
     out = os.path.join(a.work, "right")
     p = run_main(a, out, "--config", cfg, "--pose-source", "odometry", "--set", "left_polarity=inverted", *inverted)
-    expect(p.returncode == 0, f"run-main exit 0 (got {p.returncode})")
+    expect(p.returncode == 0, f"{profile}: left_polarity = inverted: run-main exit 0 (got {p.returncode})")
     fw = open(os.path.join(out, "firmware.txt")).read()
-    expect("WARNING: odometry" not in fw, "left_polarity = inverted: no warning")
+    expect("polarity check FAILED" not in fw, f"{profile}: left_polarity = inverted: no polarity fault")
     m = odometry_result(out)
-    expect(max(m["e_final"]) < 0.05, "and the run converges (e_f < 0.05 m)")
+    expect(max(m["e_final"]) < 0.05, f"{profile}: and the run converges (e_f < 0.05 m)")
 
 
 def case_cia402_never_boot(a):
@@ -211,7 +225,9 @@ CASES = {
     "small-indoor-vesc": lambda a: small_indoor(a, "vesc"),
     "small-indoor-cia402": lambda a: small_indoor(a, "cia402"),
     "sender": case_sender,
-    "wrong-polarity": case_wrong_polarity,
+    "wrong-polarity-native": lambda a: wrong_polarity(a, "native"),
+    "wrong-polarity-vesc": lambda a: wrong_polarity(a, "vesc"),
+    "wrong-polarity-cia402": lambda a: wrong_polarity(a, "cia402"),
     "cia402-never-boot": case_cia402_never_boot,
     "diverging-gains": case_diverging_gains,
 }

@@ -204,6 +204,18 @@ TEST(WheelOdometry, PolarityCheckFlagsACounterAgainstItsCommand) {
   EXPECT_FALSE(still.suspect(0));
 }
 
+// The check is a start-up check: a wheel that passed its first kPolarityCheckWindowSamples informative
+// intervals is never suspected later (an obstacle holding it back mid-run is no polarity error).
+TEST(WheelOdometry, PolarityCheckDecidesWithinItsWindow) {
+  PolarityCheck pc;
+  for (std::uint32_t k = 0; k < kPolarityCheckWindowSamples; ++k) pc.add({6.0, 6.0}, {0.01, 0.01});
+  EXPECT_TRUE(pc.passed[0] && pc.passed[1]);
+  for (int k = 0; k < 5000; ++k) pc.add({6.0, 6.0}, {-0.01, -0.01});  // later: always against, not judged
+  EXPECT_FALSE(pc.suspect(0));
+  EXPECT_FALSE(pc.suspect(1));
+  EXPECT_EQ(pc.against_command[0], 0U);
+}
+
 // ---- The firmware cycle on odometry --------------------------------------------------------------------
 
 CanFrame enc(const auto& msg) {
@@ -276,6 +288,56 @@ TEST(OdometryCycle, NativeWrapLostFrameAndStale) {
   EXPECT_GE(cycle.last().pose_age_cycles, cc.supervisor.pose_stale_cycles);
   EXPECT_FALSE(cycle.last().decision.drive_enabled);
   EXPECT_EQ(cycle.last().mode, proto::MotorMode::kOff);
+}
+
+// The start-up polarity check in the cycle: a left counter that moves against every command (an inverted
+// counter with left_polarity = normal) latches the fault odometry_polarity: the motors go off and stay off
+// when the counters agree again (until restart). The same run with both counters following their commands
+// never latches it.
+TEST(OdometryCycle, WrongPolarityLatchesAFaultWithinTheFirstSecond) {
+  for (const bool inverted_left : {true, false}) {
+    const runtime::CycleConfig cc = odometry_cycle(ProfileKind::kNative);
+    runtime::FirmwareCycle cycle(cc);
+    std::array<CanFrame, runtime::kMaxFramesOut> out{};
+    std::int64_t right = 0;
+    std::int64_t left = 0;
+    std::uint64_t latched_at = 0;
+    constexpr std::uint64_t kCycles = 400;
+    control::Vec2 applied = control::Vec2::Zero();  // the drivers apply the previous cycle's command
+    for (std::uint64_t k = 0; k < kCycles; ++k) {
+      const auto c = static_cast<std::uint8_t>(k & 0xFFU);
+      const std::vector<CanFrame> frames{
+          enc(proto::Heartbeat{proto::NodeId::kDriverRight, proto::NodeState::kOperational}),
+          enc(proto::Heartbeat{proto::NodeId::kDriverLeft, proto::NodeState::kOperational}),
+          enc(proto::MotorStatus{proto::Motor::kRight, sim::wrap_counter32(right), applied(0), 0, c}),
+          enc(proto::MotorStatus{proto::Motor::kLeft, sim::wrap_counter32(left), applied(1), 0, c})};
+      (void)cycle.process(k, frames, out);
+      // The wheels turn the way they are pushed; the left counter reports it mirrored when inverted (only
+      // for the first 100 cycles: then it agrees again, and the fault must stay).
+      const control::Vec2 u = cycle.last().u_cmd_V;
+      applied = u;
+      const auto step = [](double u_V) { return u_V > 0.0 ? 200 : (u_V < 0.0 ? -200 : 0); };
+      right += step(u(0));
+      left += (inverted_left && k < 100 ? -1 : 1) * step(u(1));
+      if (latched_at == 0 && cycle.counters().odometry_polarity_fault[1]) latched_at = k;
+    }
+    const runtime::CycleRecord& r = cycle.last();
+    if (inverted_left) {
+      EXPECT_GT(latched_at, 0U);
+      EXPECT_LT(latched_at, 100U) << "the check decides within the first 2 s at 50 Hz";
+      EXPECT_EQ(cycle.counters().odometry_polarity_fault_k, latched_at);
+      EXPECT_FALSE(cycle.counters().odometry_polarity_fault[0]);
+      EXPECT_EQ(r.decision.reason, supervisor::FaultReason::kOdometryPolarity);
+      EXPECT_FALSE(r.decision.drive_enabled);
+      EXPECT_EQ(r.mode, proto::MotorMode::kOff);
+      EXPECT_LT(cycle.counters().commands_enabled, latched_at + 1);
+    } else {
+      EXPECT_EQ(latched_at, 0U);
+      EXPECT_FALSE(cycle.counters().odometry_polarity_fault[0] || cycle.counters().odometry_polarity_fault[1]);
+      EXPECT_TRUE(r.decision.drive_enabled);
+      EXPECT_EQ(cycle.counters().commands_enabled, kCycles);
+    }
+  }
 }
 
 // VESC on odometry: the STATUS_5 tachometer (6 steps per electrical revolution) across the 32-bit wrap.
