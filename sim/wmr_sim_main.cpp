@@ -1,7 +1,7 @@
 // wmr-sim: in-process closed loop of the control core and the plant emulator (paper Section 4).
 //   wmr-sim --scenario fig3|s1|s2 --controller sofbc|ofbc [--tf S] [--nu X] [--command-limit V] [--noise SIGMA] [--seed N]
 //           [--integrator rk4|euler] [--step S] [--config FILE] [--plant-config FILE] [--set key=value]...
-//           [--mismatch PCT] [--wire-quantisation] [--plots] [--print-config] [--check-config] --out DIR
+//           [--mismatch PCT] [--wire-quantisation] [--driver-profile P] [--plots] [--print-config] [--check-config] --out DIR
 // --config FILE: the robot configuration (configs/README.md; the same file as wmr-firmware's, with [plant]);
 // --scenario NAME is the shortcut for configs/paper/NAME.ini (built-in, equal to the file).
 // Writes DIR/log.csv (one row per control period), DIR/metrics.json and, with --plots, PNGs made by
@@ -43,12 +43,15 @@ void usage(std::FILE* f) {
                "usage: wmr-sim --scenario fig3|s1|s2 --controller sofbc|ofbc --out DIR [--tf SECONDS] [--nu X] [--command-limit V]\n"
                "               [--noise SIGMA_M] [--seed N] [--integrator rk4|euler] [--step SECONDS]\n"
                "               [--config FILE] [--plant-config FILE] [--set key=value]... [--mismatch PCT]\n"
-               "               [--wire-quantisation] [--plots] [--quiet] [--print-config] [--check-config]\n"
+               "               [--wire-quantisation] [--driver-profile native|vesc|cia402] [--plots] [--quiet]\n"
+               "               [--print-config] [--check-config]\n"
                "  --tf S in [%g, %g] (default: the scenario's)   --nu X in [%g, %g]   --command-limit V in [0, %g] (0: off)\n"
                "  --noise SIGMA_M in [0, 1000]   --seed N in [0, 2^64-1]   --step S in [1e-06, 0.02]   --mismatch PCT in [-99, 1000]\n"
                "  --config FILE: robot configuration (configs/README.md), [plant] included; --scenario NAME = configs/paper/NAME.ini\n"
                "  --plant-config FILE: plant keys only (sim/paper_defaults.cfg format); --set KEY=VALUE: any key of either\n"
                "  --print-config: the effective configuration (with sources) and exit; --check-config: validate and exit\n"
+               "  --driver-profile P (= --set drivers.profile=P): vesc, cia402 run the firmware cycle and the emulated\n"
+               "  drivers in process (the lockstep pair's code, wire included; exit 4/3 as wmr-firmware's)\n"
                "  Precedence: scenario < --config < --plant-config < flags. Exit 2: usage error.\n",
                kMinTfS, kMaxTfS, kMinNu, kMaxNu, kMaxCommandLimitV);
 }

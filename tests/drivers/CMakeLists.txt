@@ -55,3 +55,11 @@ endif()
 add_test(NAME drivers.vesc_dbc_pinned_to_vesc_firmware
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/vesc_scales_check.py ${PROJECT_SOURCE_DIR}/hal/protocol/vesc.dbc)
 set_tests_properties(drivers.vesc_dbc_pinned_to_vesc_firmware PROPERTIES LABELS "drivers;interop")
+# wmr-sim's in-process pair (sim/node/inprocess_pair.hpp) exits as wmr-firmware does: a VESC run whose
+# battery is below the undervoltage limit (24 V < 25 V) ends in a latched driver fault, exit status 4.
+if(TARGET wmr-sim)
+  add_test(NAME drivers.sim_pair_latched_fault_exit_4
+    COMMAND sh -c "\"$0\" --driver-profile vesc --set vesc_min_input_V=25 --tf 1 --out \"$1\" --quiet; test $? -eq 4"
+            $<TARGET_FILE:wmr-sim> ${CMAKE_CURRENT_BINARY_DIR}/sim_pair_exit_4)
+  set_tests_properties(drivers.sim_pair_latched_fault_exit_4 PROPERTIES LABELS drivers TIMEOUT 60)
+endif()
