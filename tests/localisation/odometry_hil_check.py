@@ -15,12 +15,16 @@ Runs inside a private network namespace (unshare -n; refuses to run anywhere els
                                3 s of driving and the run exits 4; with = inverted it converges
   cia402-never-boot            a cia402 run whose left drive never boots exits 4 (never drove)
   diverging-gains              a diverging gain set: wmr-sim exits 5, run-main.sh exits 5, metrics.json diverged
-usage: odometry_hil_check.py CASE --root SRC --bin-dir BUILD --work DIR
+  realtime-{native,vesc,cia402}  real time on odometry, no localisation node (Fig. 3, 10 s) on --bus (CTest
+                               vcan.odometry_realtime_*: SocketCAN vcan0 in the vcan guest, --no-netns):
+                               converges against the TRUE pose
+usage: odometry_hil_check.py CASE --root SRC --bin-dir BUILD --work DIR [--bus SPEC --no-netns]
 """
 import argparse
 import csv
 import math
 import os
+import re
 import subprocess
 import sys
 import time
@@ -219,6 +223,41 @@ def case_diverging_gains(a):
     expect(p.returncode == 5, f"run-main exit 5 on the diverging gains (got {p.returncode})")
 
 
+def realtime_odometry(a, profile):
+    """Real time on wheel odometry, no localisation node: Scenario Fig. 3 (10 s, the robot 0.87 m off the path)
+    through scripts/run-main.sh --mode realtime --pose-source odometry, on a.bus (the vcan guest: SocketCAN
+    vcan0). Converges: max |e| against the TRUE pose over [tf - 3 s, tf - 0.5 s] below 0.4 |e(0)|; the
+    firmware drove in most cycles and no polarity fault. No timing criterion (missed cycles are reported)."""
+    tf = 10
+    out = os.path.join(a.work, "run")
+    p = run_main(a, out, "--mode", "realtime", "--bus", a.bus, "--scenario", "fig3", "--tf", str(tf),
+                 "--driver-profile", profile, "--pose-source", "odometry",
+                 "--set", "initial_x_m=3.5", "--set", "initial_y_m=7.5", "--set", "initial_phi_rad=0.46",
+                 "--emulator-args", "--initial-pose 3.5,7.5,0.46")
+    expect(p.returncode == 0, f"{profile}: run-main exit 0 (got {p.returncode})")
+    fw = open(os.path.join(out, "firmware.txt")).read()
+    expect("pose source odometry" in fw and "polarity check FAILED" not in fw,
+           f"{profile}: the firmware ran on odometry, no polarity fault")
+    missed = re.search(r"missed (\d+)", fw)
+    fwrows = list(csv.DictReader(open(os.path.join(out, "firmware.csv"), newline="")))
+    driving = sum(1 for r in fwrows if r["mode"] == "1")
+    rows = list(csv.DictReader(open(os.path.join(out, "log.csv"), newline="")))
+    err = [math.hypot(float(r["e1_m"]), float(r["e2_m"])) for r in rows]
+    tail = [e for r, e in zip(rows, err) if tf - 3.0 <= float(r["t_s"]) <= tf - 0.5]
+    at_end = [e for r, e in zip(rows, err) if float(r["t_s"]) <= tf - 0.5][-1]
+    print("%s on %s: |e(0)| = %.3f m, max |e| over [%d, %.1f] s = %.4f m, |e| at %.1f s = %.4f m against the TRUE "
+          "pose; %d of %d cycles drove, %s missed" % (profile, a.bus, err[0], tf - 3, tf - 0.5, max(tail), tf - 0.5,
+                                                       at_end, driving, len(fwrows), missed.group(1) if missed else "?"))
+    n_missed = int(missed.group(1)) if missed else 0
+    if n_missed * 4 > n_missed + len(fwrows):
+        # A host so loaded that the loop missed more than a quarter of its deadlines: its convergence says
+        # nothing about the firmware (deadlines are not pass/fail); reported, and the test is skipped.
+        print(f"NOT JUDGED: the loop missed {n_missed} of {n_missed + len(fwrows)} cycles (a loaded host)")
+        sys.exit(77)
+    expect(driving > len(fwrows) // 2, f"{profile}: the firmware drove in most cycles")
+    expect(max(tail) < 0.4 * err[0], f"{profile}: converges in real time on odometry")
+
+
 CASES = {
     "lockstep-s1-native": case_lockstep_s1_native,
     "small-indoor-native": lambda a: small_indoor(a, "native"),
@@ -230,6 +269,9 @@ CASES = {
     "wrong-polarity-cia402": lambda a: wrong_polarity(a, "cia402"),
     "cia402-never-boot": case_cia402_never_boot,
     "diverging-gains": case_diverging_gains,
+    "realtime-native": lambda a: realtime_odometry(a, "native"),
+    "realtime-vesc": lambda a: realtime_odometry(a, "vesc"),
+    "realtime-cia402": lambda a: realtime_odometry(a, "cia402"),
 }
 
 
@@ -239,8 +281,11 @@ def main():
     ap.add_argument("--root", required=True)
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--work", required=True)
+    ap.add_argument("--bus", default=BUS, help="the realtime-* cases' bus (e.g. socketcan:vcan0 in the vcan guest)")
+    ap.add_argument("--no-netns", action="store_true", help="run where the bus is (the vcan guest), no namespace")
     a = ap.parse_args()
-    setup_netns()
+    if not a.no_netns:
+        setup_netns()
     os.makedirs(a.work, exist_ok=True)
     t0 = time.monotonic()
     CASES[a.case](a)

@@ -72,6 +72,21 @@ if(TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-hil-log AND TARGET
   wmr_add_vcan_test(NAME lockstep_s1_cia402 TIMEOUT 300 VCAN 1 LABELS drivers
     COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/cia402/cia402_hil_check.py s1 --bus socketcan:vcan0 --no-netns
             --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hil/lockstep_s1_cia402)
+  # Real time on wheel odometry without a localisation node, over SocketCAN vcan0: the firmware's pose is
+  # odometry of the drivers' own counters (native MotorStatus EncoderTicks, VESC STATUS_5 tachometer);
+  # Fig. 3 for 10 s through scripts/run-main.sh --mode realtime (tests/localisation/odometry_hil_check.py
+  # realtime-*): converges against the TRUE pose. ~30-40 s each (guest boot included). cia402 is not run here:
+  # in the guest its drives' heartbeat consumer (0x1016) latches EMCY 0x8130 after the loop's missed cycles
+  # (exit 4, motors off), as on the emulated board.
+  foreach(profile native vesc)
+    wmr_add_vcan_test(NAME odometry_realtime_${profile} TIMEOUT 120 VCAN 1 LABELS odometry
+      COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/localisation/odometry_hil_check.py realtime-${profile}
+              --bus socketcan:vcan0 --no-netns --root ${PROJECT_SOURCE_DIR} --bin-dir ${CMAKE_BINARY_DIR}
+              --work ${CMAKE_CURRENT_BINARY_DIR}/odometry/${profile})
+    # Alone (other tests' load would make it miss deadlines); a loop that still missed more than a quarter
+    # of its cycles is not judged (exit 77: skipped, with the count).
+    set_tests_properties(vcan.odometry_realtime_${profile} PROPERTIES RUN_SERIAL ON SKIP_RETURN_CODE 77)
+  endforeach()
 else()
   message(STATUS "vcan: no wmr-firmware/wmr-emulator/wmr-hil-log/wmr-sim or python3: no vcan hil tests")
 endif()
