@@ -1,7 +1,7 @@
 // wmr-sim: in-process closed loop of the control core and the plant emulator (paper Section 4).
 //   wmr-sim --scenario fig3|s1|s2 --controller sofbc|ofbc [--tf S] [--nu X] [--command-limit V] [--noise SIGMA] [--seed N]
 //           [--integrator rk4|euler] [--step S] [--config FILE] [--plant-config FILE] [--set key=value]...
-//           [--mismatch PCT] [--wire-quantisation] [--plots] [--print-config] [--check-config] --out DIR
+//           [--mismatch PCT] [--wire-quantisation] [--driver-profile P] [--plots] [--print-config] [--check-config] --out DIR
 // --config FILE: the robot configuration (configs/README.md; the same file as wmr-firmware's, with [plant]);
 // --scenario NAME is the shortcut for configs/paper/NAME.ini (built-in, equal to the file).
 // Writes DIR/log.csv (one row per control period), DIR/metrics.json and, with --plots, PNGs made by
@@ -17,6 +17,7 @@
 #include "hal/util/exit_status.hpp"
 #include "hal/util/strict_number.hpp"
 #include "sim/closed_loop.hpp"
+#include "sim/node/inprocess_pair.hpp"
 #include "sim/config.hpp"
 #include "sim/online_metrics.hpp"
 #include "sim/robot_config_host.hpp"
@@ -172,7 +173,23 @@ int main(int argc, char** argv) {
   acc.set_odometry(loop.odometry.enabled);
   const auto t0 = std::chrono::steady_clock::now();
   sim::ClosedLoopResult res;
-  res.failed_steps = sim::run_closed_loop_streaming(plant, controller, loop, acc, &log);
+  // [drivers] profile = vesc | cia402: the drivers' wire is the lockstep pair's own code, in process
+  // (sim/node/inprocess_pair.hpp); native: the closed loop with the native wire's quantisation.
+  const bool pair = hc.robot.driver_profile != config::DriverProfileKind::kNative;
+  sim::node::PairResult pair_result;
+  if (pair) {
+    if (hc.robot.duration_s > sim::node::kMaxPairDuration_s) {
+      std::fprintf(stderr, "wmr-sim: profile %s: [loop] duration_s = %g is more than %g s (the in-process lockstep "
+                           "pair keeps its rows; --tf)\n",
+                   drivers::to_string(config::profile_kind(hc.robot)), hc.robot.duration_s, sim::node::kMaxPairDuration_s);
+      return 2;
+    }
+    loop.wire_quantisation = true;
+    pair_result = sim::node::run_inprocess_pair(hc, controller_config, acc, &log);
+    if (pair_result.firmware_status == util::kExitUsage) return sim::config_error("wmr-sim", pair_result.message);
+  } else {
+    res.failed_steps = sim::run_closed_loop_streaming(plant, controller, loop, acc, &log);
+  }
   res.metrics = acc.finish();
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
@@ -191,6 +208,12 @@ int main(int argc, char** argv) {
                 controller_name.c_str(), nu, loop.tf_s,
                 cfg.options.integrator == sim::Integrator::kRk4 ? "rk4" : "euler", cfg.options.step_s,
                 loop.wire_quantisation ? " wire-quantised" : "");
+    if (pair) {
+      std::printf("drivers          %s: the lockstep pair in process (firmware cycle + emulated drivers), first "
+                  "driving cycle %llu\n",
+                  drivers::to_string(config::profile_kind(hc.robot)),
+                  static_cast<unsigned long long>(pair_result.first_driving_k));
+    }
     std::printf("rms_e_table3     %10.4g %10.4g m\n", m.rms_e_table3(0), m.rms_e_table3(1));
     std::printf("rms_u_table3     %10.4g %10.4g V\n", m.rms_u_table3(0), m.rms_u_table3(1));
     std::printf("rms_u_sat_table3 %10.4g %10.4g V\n", m.rms_u_sat_table3(0), m.rms_u_sat_table3(1));
@@ -221,6 +244,11 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "wmr-sim: plotting failed (%d)\n", rc);
       return 1;
     }
+  }
+  if (pair && pair_result.firmware_status != 0) {
+    std::fprintf(stderr, "wmr-sim: profile %s: %s; exit status %d\n", drivers::to_string(config::profile_kind(hc.robot)),
+                 pair_result.message.c_str(), pair_result.firmware_status);
+    return pair_result.firmware_status;
   }
   if (res.metrics.diverged) {
     std::fprintf(stderr, "wmr-sim: the closed loop diverged (max |e| %.4g m after the settling time, bound %.4g m); "

@@ -35,6 +35,7 @@
 #include "firmware/runtime/cycle_log.hpp"
 #include "firmware/runtime/firmware_cycle.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
+#include "firmware/runtime/run_verdict.hpp"
 #include "hal/can/bus_factory.hpp"
 #include "hal/protocol/secoc.hpp"
 #include "hal/can/spin_wait.hpp"
@@ -497,16 +498,17 @@ void print_summary(runtime::LoopResult result, const runtime::FirmwareCycle& cyc
               static_cast<unsigned long long>(bus.counters().rx_wrong_id_format), id_words);
 }
 
-// Wheel odometry: a counter that moved against its command (wrong [localisation] *_polarity?).
-void warn_polarity(const runtime::FirmwareCycle& cycle) {
+// The start-up polarity check (wheel_odometry.hpp): a latched supervisor fault, the run exits 4.
+void report_polarity_fault(const runtime::FirmwareCycle& cycle) {
   const localisation::PolarityCheck& pc = cycle.counters().odometry_polarity;
   for (std::size_t w = 0; w < 2; ++w) {
-    if (!pc.suspect(w)) continue;
+    if (!cycle.counters().odometry_polarity_fault[w]) continue;
     std::fprintf(stderr,
-                 "%s: WARNING: odometry: the %s wheel's counter moved against its command in %u intervals, with it "
-                 "in %u: wrong [localisation] %s_polarity? (docs/localisation.md)\n",
-                 kProg, w == 0 ? "right" : "left", pc.against_command[w], pc.with_command[w],
-                 w == 0 ? "right" : "left");
+                 "%s: odometry polarity check FAILED: the %s wheel's counter moved against its command in %u of the "
+                 "first %u intervals: [localisation] %s_polarity is wrong (or the motor / encoder wiring); motors "
+                 "off from cycle %llu (fault odometry_polarity) until restart (docs/localisation.md)\n",
+                 kProg, w == 0 ? "right" : "left", pc.against_command[w], pc.against_command[w] + pc.with_command[w],
+                 w == 0 ? "right" : "left", static_cast<unsigned long long>(cycle.counters().odometry_polarity_fault_k));
   }
 }
 
@@ -625,19 +627,15 @@ int main(int argc, char** argv) {
   }
   if (driver_cfg.kind == drivers::ProfileKind::kCia402) report_cia402_faults(cycle);
   if (!quiet) print_summary(result, cycle, *bus_storage.bus(), driver_cfg.kind);
-  if (cc.pose_source == localisation::PoseSource::kOdometry) warn_polarity(cycle);
+  if (cc.pose_source == localisation::PoseSource::kOdometry) report_polarity_fault(cycle);
   // A run that went all the way but never drove, or ended in a latched fault (one that does not clear by
   // itself: a driver fault, a driver that is not operational, an applied-voltage mismatch) or an unreset
   // EStop, exits kExitNeverDrove (hal/util/exit_status.hpp): it did not do what was asked. A fault that
   // clears with fresh data (stale pose or status: a plant lost in real time) is not latched.
   const supervisor::SupervisorState final_state = cycle.last().decision.state;
-  const supervisor::FaultReason final_reason = cycle.last().decision.reason;
-  const bool never_drove = cycle.counters().commands_enabled == 0;
-  const bool latched_reason = final_reason == supervisor::FaultReason::kDriverFault ||
-                              final_reason == supervisor::FaultReason::kDriverNotOperational ||
-                              final_reason == supervisor::FaultReason::kAppliedVoltageMismatch;
-  const bool ended_faulted = final_state == supervisor::SupervisorState::kEStop ||
-                             (final_state == supervisor::SupervisorState::kFault && latched_reason);
+  const runtime::RunVerdict verdict = runtime::run_verdict(cycle);  // firmware/runtime/run_verdict.hpp
+  const bool never_drove = verdict.never_drove;
+  const bool ended_faulted = verdict.ended_faulted;
   if (result == runtime::LoopResult::kDone && (never_drove || ended_faulted)) {
     std::fprintf(stderr, "%s: the run %s (final state %u, %s); exit status %d\n", kProg,
                  never_drove ? "never drove" : "ended in a fault", static_cast<unsigned>(final_state),

@@ -61,3 +61,11 @@ if(TARGET wmr_drivers AND TARGET wmr_sim_drivers)
   wmr_add_gtest(driver_profile_test LABELS "unit;drivers" SOURCES driver_profile_test.cpp
                 LIBS wmr_drivers wmr_sim_drivers)
 endif()
+# wmr-sim's in-process pair (sim/node/inprocess_pair.hpp) exits as wmr-firmware does: a VESC run whose
+# battery is below the undervoltage limit (24 V < 25 V) ends in a latched driver fault, exit status 4.
+if(TARGET wmr-sim)
+  add_test(NAME drivers.sim_pair_latched_fault_exit_4
+    COMMAND sh -c "\"$0\" --driver-profile vesc --set vesc_min_input_V=25 --tf 1 --out \"$1\" --quiet; test $? -eq 4"
+            $<TARGET_FILE:wmr-sim> ${CMAKE_CURRENT_BINARY_DIR}/sim_pair_exit_4)
+  set_tests_properties(drivers.sim_pair_latched_fault_exit_4 PROPERTIES LABELS drivers TIMEOUT 60)
+endif()

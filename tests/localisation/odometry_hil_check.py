@@ -5,20 +5,26 @@ Runs inside a private network namespace (unshare -n; refuses to run anywhere els
   lockstep-s1-native           S1 on wheel odometry, no localisation node: scripts/run-main.sh over the UDP
                                bus in lockstep, log.csv and metrics.json identical to wmr-sim on odometry
   small-indoor-{native,vesc,cia402}  configs/examples/small_indoor.ini on odometry per driver profile:
-                               converges (e_f against the TRUE pose), odometry drift small
+                               converges (e_f against the TRUE pose), odometry drift small, log.csv and
+                               metrics.json identical to wmr-sim's for the profile
   sender                       tools/localisation/wmr_pose_sender.py as the only localisation: the emulator's
                                node off (--no-localisation), its measurements fed to the sender over UDP
                                (--pose-out), the sender's frames to the firmware, real time: converges
-  wrong-polarity               an emulated left counter that counts down going forwards: with left_polarity
-                               = normal the firmware warns (and the run drifts), with = inverted it converges
+  wrong-polarity-{native,vesc,cia402}  an emulated left counter that counts down going forwards: with
+                               left_polarity = normal the start-up polarity check stops the motors within
+                               3 s of driving and the run exits 4; with = inverted it converges
   cia402-never-boot            a cia402 run whose left drive never boots exits 4 (never drove)
   diverging-gains              a diverging gain set: wmr-sim exits 5, run-main.sh exits 5, metrics.json diverged
-usage: odometry_hil_check.py CASE --root SRC --bin-dir BUILD --work DIR
+  realtime-{native,vesc,cia402}  real time on odometry, no localisation node (Fig. 3, 10 s) on --bus (CTest
+                               vcan.odometry_realtime_*: SocketCAN vcan0 in the vcan guest, --no-netns):
+                               converges against the TRUE pose
+usage: odometry_hil_check.py CASE --root SRC --bin-dir BUILD --work DIR [--bus SPEC --no-netns]
 """
 import argparse
 import csv
 import math
 import os
+import re
 import subprocess
 import sys
 import time
@@ -90,8 +96,9 @@ def small_indoor(a, profile):
     p = run_main(a, out, "--config", os.path.join(a.root, "configs", "examples", "small_indoor.ini"),
                  "--pose-source", "odometry", "--driver-profile", profile)
     expect(p.returncode == 0, f"run-main exit 0 (got {p.returncode})")
-    if profile == "native":
-        expect("log.csv identical to wmr-sim --wire-quantisation (3000 rows)" in p.stdout, "lockstep log.csv = wmr-sim's")
+    # Every profile: wmr-sim's model of the profile's wire (vesc, cia402: the in-process pair) gives this log.
+    expect("log.csv identical to wmr-sim --wire-quantisation (3000 rows)" in p.stdout, "lockstep log.csv = wmr-sim's")
+    expect("metrics.json identical to wmr-sim --wire-quantisation" in p.stdout, "metrics.json = wmr-sim's")
     m = odometry_result(out)
     expect(max(m["e_final"]) < 0.05, f"{profile}: converges (e_f < 0.05 m against the true pose)")
     expect(m["odometry_drift_final_m"] < 0.02, f"{profile}: odometry drift at the end below 2 cm")
@@ -151,24 +158,37 @@ def case_sender(a):
     expect(max(tail) < 0.4 * e0, "the loop converges on the external sender's poses")
 
 
-def case_wrong_polarity(a):
+def wrong_polarity(a, profile):
+    """The emulator's left counter counts down going forwards (--counter-inverted L). left_polarity = normal:
+    the firmware's start-up polarity check stops the motors within the first seconds of driving and the run
+    exits 4 with a message naming the wheel and the key; left_polarity = inverted: no fault, it converges."""
     cfg = os.path.join(a.root, "configs", "examples", "small_indoor.ini")
-    inverted = ["--no-compare", "--emulator-args", "--counter-inverted L"]
+    inverted = ["--no-compare", "--driver-profile", profile, "--emulator-args", "--counter-inverted L"]
     out = os.path.join(a.work, "wrong")
     p = run_main(a, out, "--config", cfg, "--pose-source", "odometry", *inverted)
+    expect(p.returncode == 4, f"{profile}: run-main exit 4 on the wrong polarity (got {p.returncode})")
     fw = open(os.path.join(out, "firmware.txt")).read()
-    expect("WARNING: odometry: the left wheel's counter moved against its command" in fw and
-           "wrong [localisation] left_polarity?" in fw, "the firmware warns about the left polarity")
-    expect("right wheel's counter" not in fw, "and not about the right one")
-    m = odometry_result(out)
-    expect(m["odometry_drift_max_m"] > 0.5, "the wrong polarity drifts (> 0.5 m)")
+    expect("odometry polarity check FAILED: the left wheel's counter moved against its command" in fw and
+           "[localisation] left_polarity is wrong" in fw and "exit status 4" in fw,
+           f"{profile}: the firmware names the left wheel, its key, and exits 4")
+    expect("the right wheel's counter" not in fw, f"{profile}: and not the right wheel")
+    rows = list(csv.DictReader(open(os.path.join(out, "firmware.csv"), newline="")))
+    rate = 1.0 / (float(rows[1]["t_s"]) - float(rows[0]["t_s"]))
+    faulted = [int(r["k"]) for r in rows if r["reason"] == "15"]
+    drove = [int(r["k"]) for r in rows if r["mode"] == "1"]
+    expect(faulted and drove, f"{profile}: it drove, then fault odometry_polarity (15)")
+    first_drive_s = drove[0] / rate
+    fault_s = faulted[0] / rate
+    print(f"{profile}: first driving cycle at {first_drive_s:.3f} s, polarity fault at {fault_s:.3f} s")
+    expect(fault_s - first_drive_s < 3.0, f"{profile}: stopped within 3 s of driving ({fault_s - first_drive_s:.2f} s)")
+    expect(not any(k >= faulted[0] for k in drove), f"{profile}: no driving cycle after the fault (latched)")
     out = os.path.join(a.work, "right")
     p = run_main(a, out, "--config", cfg, "--pose-source", "odometry", "--set", "left_polarity=inverted", *inverted)
-    expect(p.returncode == 0, f"run-main exit 0 (got {p.returncode})")
+    expect(p.returncode == 0, f"{profile}: left_polarity = inverted: run-main exit 0 (got {p.returncode})")
     fw = open(os.path.join(out, "firmware.txt")).read()
-    expect("WARNING: odometry" not in fw, "left_polarity = inverted: no warning")
+    expect("polarity check FAILED" not in fw, f"{profile}: left_polarity = inverted: no polarity fault")
     m = odometry_result(out)
-    expect(max(m["e_final"]) < 0.05, "and the run converges (e_f < 0.05 m)")
+    expect(max(m["e_final"]) < 0.05, f"{profile}: and the run converges (e_f < 0.05 m)")
 
 
 def case_cia402_never_boot(a):
@@ -203,15 +223,55 @@ def case_diverging_gains(a):
     expect(p.returncode == 5, f"run-main exit 5 on the diverging gains (got {p.returncode})")
 
 
+def realtime_odometry(a, profile):
+    """Real time on wheel odometry, no localisation node: Scenario Fig. 3 (10 s, the robot 0.87 m off the path)
+    through scripts/run-main.sh --mode realtime --pose-source odometry, on a.bus (the vcan guest: SocketCAN
+    vcan0). Converges: max |e| against the TRUE pose over [tf - 3 s, tf - 0.5 s] below 0.4 |e(0)|; the
+    firmware drove in most cycles and no polarity fault. No timing criterion (missed cycles are reported)."""
+    tf = 10
+    out = os.path.join(a.work, "run")
+    p = run_main(a, out, "--mode", "realtime", "--bus", a.bus, "--scenario", "fig3", "--tf", str(tf),
+                 "--driver-profile", profile, "--pose-source", "odometry",
+                 "--set", "initial_x_m=3.5", "--set", "initial_y_m=7.5", "--set", "initial_phi_rad=0.46",
+                 "--emulator-args", "--initial-pose 3.5,7.5,0.46")
+    expect(p.returncode == 0, f"{profile}: run-main exit 0 (got {p.returncode})")
+    fw = open(os.path.join(out, "firmware.txt")).read()
+    expect("pose source odometry" in fw and "polarity check FAILED" not in fw,
+           f"{profile}: the firmware ran on odometry, no polarity fault")
+    missed = re.search(r"missed (\d+)", fw)
+    fwrows = list(csv.DictReader(open(os.path.join(out, "firmware.csv"), newline="")))
+    driving = sum(1 for r in fwrows if r["mode"] == "1")
+    rows = list(csv.DictReader(open(os.path.join(out, "log.csv"), newline="")))
+    err = [math.hypot(float(r["e1_m"]), float(r["e2_m"])) for r in rows]
+    tail = [e for r, e in zip(rows, err) if tf - 3.0 <= float(r["t_s"]) <= tf - 0.5]
+    at_end = [e for r, e in zip(rows, err) if float(r["t_s"]) <= tf - 0.5][-1]
+    print("%s on %s: |e(0)| = %.3f m, max |e| over [%d, %.1f] s = %.4f m, |e| at %.1f s = %.4f m against the TRUE "
+          "pose; %d of %d cycles drove, %s missed" % (profile, a.bus, err[0], tf - 3, tf - 0.5, max(tail), tf - 0.5,
+                                                       at_end, driving, len(fwrows), missed.group(1) if missed else "?"))
+    n_missed = int(missed.group(1)) if missed else 0
+    if n_missed * 4 > n_missed + len(fwrows):
+        # A host so loaded that the loop missed more than a quarter of its deadlines: its convergence says
+        # nothing about the firmware (deadlines are not pass/fail); reported, and the test is skipped.
+        print(f"NOT JUDGED: the loop missed {n_missed} of {n_missed + len(fwrows)} cycles (a loaded host)")
+        sys.exit(77)
+    expect(driving > len(fwrows) // 2, f"{profile}: the firmware drove in most cycles")
+    expect(max(tail) < 0.4 * err[0], f"{profile}: converges in real time on odometry")
+
+
 CASES = {
     "lockstep-s1-native": case_lockstep_s1_native,
     "small-indoor-native": lambda a: small_indoor(a, "native"),
     "small-indoor-vesc": lambda a: small_indoor(a, "vesc"),
     "small-indoor-cia402": lambda a: small_indoor(a, "cia402"),
     "sender": case_sender,
-    "wrong-polarity": case_wrong_polarity,
+    "wrong-polarity-native": lambda a: wrong_polarity(a, "native"),
+    "wrong-polarity-vesc": lambda a: wrong_polarity(a, "vesc"),
+    "wrong-polarity-cia402": lambda a: wrong_polarity(a, "cia402"),
     "cia402-never-boot": case_cia402_never_boot,
     "diverging-gains": case_diverging_gains,
+    "realtime-native": lambda a: realtime_odometry(a, "native"),
+    "realtime-vesc": lambda a: realtime_odometry(a, "vesc"),
+    "realtime-cia402": lambda a: realtime_odometry(a, "cia402"),
 }
 
 
@@ -221,8 +281,11 @@ def main():
     ap.add_argument("--root", required=True)
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--work", required=True)
+    ap.add_argument("--bus", default=BUS, help="the realtime-* cases' bus (e.g. socketcan:vcan0 in the vcan guest)")
+    ap.add_argument("--no-netns", action="store_true", help="run where the bus is (the vcan guest), no namespace")
     a = ap.parse_args()
-    setup_netns()
+    if not a.no_netns:
+        setup_netns()
     os.makedirs(a.work, exist_ok=True)
     t0 = time.monotonic()
     CASES[a.case](a)
