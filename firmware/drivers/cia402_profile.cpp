@@ -24,7 +24,6 @@ constexpr std::uint8_t kPoseHeadingDlc = 7;
 constexpr unsigned kPoseCounterByte = 4;
 constexpr unsigned kPoseBit = 1U << 2U;          // answer bit of the localisation's PoseHeading(k)
 constexpr std::uint8_t kEmcyDlc = 8;
-constexpr double kConsumerMargin = 1.5;          // 0x1016 = 1.5 firmware heartbeat periods (one may be late)
 constexpr double kMasterTimeoutPeriods = 3.5;    // the firmware's consumer: 3.5 drive heartbeat periods
 constexpr double kMsPerS = 1000.0;
 constexpr std::uint16_t kMaxCanopenMs = 0xFFFF;  // 0x1016/0x1017 are 16-bit ms
@@ -69,8 +68,8 @@ std::uint8_t fault_bits_of_emcy(std::uint16_t code) {
 
 Cia402HeartbeatTimes heartbeat_times(const Cia402Params& p) {
   Cia402HeartbeatTimes t;
-  t.consumer_ms = ms_of(p.master_heartbeat_period_s * kConsumerMargin);
-  t.producer_ms = ms_of(p.master_heartbeat_period_s);
+  t.consumer_ms = ms_of(p.period_s * kCia402ConsumerPeriods);
+  t.producer_ms = ms_of(p.period_s * kCia402DriveHeartbeatPeriods);
   t.master_timeout_s = static_cast<double>(t.producer_ms) / kMsPerS * kMasterTimeoutPeriods;
   return t;
 }
@@ -109,6 +108,9 @@ const char* Cia402Profile::check(const Cia402Params& p) {
     return "cia402 SYNC counter overflow (0x1019) must be in [2, 240]";
   }
   if (!(p.master_heartbeat_period_s > 0.0)) return "cia402 firmware heartbeat period must be positive";
+  if (p.master_heartbeat_period_s * kCia402ConsumerPeriods > static_cast<double>(heartbeat_times(p).consumer_ms) / kMsPerS + 1e-9) {
+    return "cia402 firmware heartbeat period must be at most a third of the drives' consumer time (0x1016)";
+  }
   if (p.status_latency_cycles > kMaxStatusLatencyCycles) return "cia402 status latency must be at most 6 cycles";
   std::uint32_t id = 0;
   std::uint8_t node = 0;
@@ -235,7 +237,10 @@ bool Cia402Profile::take(const hal::CanFrame& f, const RxContext& ctx, hal::prot
     // Every TPDO1 of the cycle is judged, not only the last: a spoofed "Operation enabled" after the drive's
     // own "Quick stop active" does not hide it.
     if (d.cycle_sw_count < kMaxTpdoPerCycle) d.cycle_sw[d.cycle_sw_count++] = d.statusword;
-    if (d.phase == Cia402Phase::kReady) ++d.tpdos_since_ready;
+    if (d.phase == Cia402Phase::kReady) {
+      ++d.tpdos_since_ready;
+      check_torque(d, d.statusword, d.torque_actual);
+    }
     d.tpdo_k = ctx.data_k(f, false, 0);
     return true;
   }
@@ -366,9 +371,13 @@ Cia402Fault Cia402Profile::supervise(const Drive& d, std::uint64_t k, bool tpdo_
   return f;
 }
 
-void Cia402Profile::sent_controlword(Drive& d, std::uint16_t cw) {
-  for (std::size_t i = kCwHistory - 1; i > 0; --i) d.cw_hist[i] = d.cw_hist[i - 1];
+void Cia402Profile::sent_controlword(Drive& d, std::uint16_t cw, std::int16_t torque) {
+  for (std::size_t i = kCwHistory - 1; i > 0; --i) {
+    d.cw_hist[i] = d.cw_hist[i - 1];
+    d.tq_hist[i] = d.tq_hist[i - 1];
+  }
   d.cw_hist[0] = cw;
+  d.tq_hist[0] = torque;
   if (d.cw_count < kCwHistory) ++d.cw_count;
   d.last_cw = cw;
   d.disable_run = cw == co::kCwSwitchOn ? d.disable_run + 1U : 0U;
@@ -449,6 +458,36 @@ bool Cia402Profile::step_walk(std::size_t i, std::uint64_t k, std::span<hal::Can
   return false;
 }
 
+// Torque actual of a TPDO1 against the targets of the window (see kTorqueTolerancePermille).
+void Cia402Profile::check_torque(Drive& d, std::uint16_t statusword, std::int16_t torque_actual) {
+  const std::uint32_t n_window = params_.status_latency_cycles + 2U;
+  const std::uint32_t n = d.cw_count < n_window ? d.cw_count : n_window;
+  if (n == 0) return;
+  const auto max = static_cast<double>(params_.max_torque_permille);
+  double lo = max;
+  double hi = -max;
+  double largest = 0.0;
+  for (std::uint32_t j = 0; j < n; ++j) {
+    double t = static_cast<double>(d.tq_hist[j]);
+    t = t > max ? max : (t < -max ? -max : t);
+    lo = t < lo ? t : lo;
+    hi = t > hi ? t : hi;
+    largest = std::fabs(t) > largest ? std::fabs(t) : largest;
+  }
+  const double tol = kTorqueTolerancePermille + kTorqueToleranceRelative * largest;
+  const auto actual = static_cast<double>(torque_actual);
+  const bool off = co::decode_statusword(statusword) != DriveState::kOperationEnabled &&
+                   std::fabs(actual) <= kTorqueTolerancePermille;
+  const bool match = off || (actual >= lo - tol && actual <= hi + tol);
+  ++counters_.applied_checks;
+  if (match) {
+    d.torque_mismatch_run = 0;
+  } else {
+    ++counters_.applied_mismatches;
+    if (d.torque_mismatch_run < kTorqueMismatchTpdos) ++d.torque_mismatch_run;
+  }
+}
+
 // Cyclic: supervision, then RPDO1 (0x0F + torque when driving, 0x07 + 0 otherwise).
 void Cia402Profile::step_ready(std::size_t i, std::uint64_t k, const DriverCommand& cmd, bool tpdo_new,
                                std::span<hal::CanFrame> out, std::size_t& n) {
@@ -468,8 +507,9 @@ void Cia402Profile::step_ready(std::size_t i, std::uint64_t k, const DriverComma
   const bool drive = cmd.enable && d.fault.kind == Cia402FaultKind::kNone;
   const std::uint16_t cw = drive ? co::kCwEnableOperation : co::kCwSwitchOn;
   if (cw != co::kCwEnableOperation) d.oe_confirmed = false;
-  sent_controlword(d, cw);
-  put(d, rpdo(i, cw, drive ? torque_permille(cmd.u_V[i], d.rated_torque_mNm) : std::int16_t{0}), out, n);
+  const std::int16_t torque = drive ? torque_permille(cmd.u_V[i], d.rated_torque_mNm) : std::int16_t{0};
+  sent_controlword(d, cw, torque);
+  put(d, rpdo(i, cw, torque), out, n);
 }
 
 std::size_t Cia402Profile::emit_drive(std::size_t i, std::uint64_t k, const DriverCommand& cmd,
@@ -547,6 +587,7 @@ WheelHealth Cia402Profile::health(std::size_t wheel, std::uint64_t k) const {
     h.fault_code = f.code;
     h.operational = false;
   }
+  h.applied_mismatch = d.phase == Cia402Phase::kReady && d.torque_mismatch_run >= kTorqueMismatchTpdos;
   if (d.rated_torque_mNm > 0 && d.tpdo_seen) {
     // Torque actual (per mille of rated, motor side) as the voltage equivalent of u_a.
     const double motor_Nm = static_cast<double>(d.torque_actual) / kPermille * static_cast<double>(d.rated_torque_mNm) / kMilli;

@@ -12,7 +12,8 @@
 //      kSdoTimeout; an abort: kSdoAbort with index, subindex and abort code): 0x1019 written and read back
 //      (kSyncConfig), 0x1000 (profile 402, else kWrongDevice), 0x6076 rated torque (> 0), RPDO2-4 / TPDO2-4
 //      disabled, 0x6060 = 10, RPDO1 (0x6040 + 0x6071) and TPDO1 (0x6041 + 0x6077 + 0x6064) remapped, 0x6072,
-//      0x1017 / 0x1016:1 (heartbeat_times(): ms from the firmware's heartbeat period), 0x6007;
+//      0x1017 / 0x1016:1 (heartbeat_times(): 5 and 3 loop periods in ms; the firmware's heartbeat goes out
+//      every cycle), 0x6007;
 //   4. NMT start (0x01); the first TPDO1 shows the CiA 402 state (pdo_timeout: kNoPdo);
 //   5. the controlword walk by RPDO1 (cia402_walk) until Operation enabled with 0x0F sent (at most
 //      kMaxFaultResets fault resets: kFaultResetFailed; walk_timeout_s: kWalkTimeout).
@@ -28,7 +29,8 @@
 //   cycle; the statusword leaving Operation enabled while 0x0F was sent for the whole latency window
 //   (status_latency_cycles) and Operation enabled was confirmed; Operation enabled still reported after 0x07
 //   for longer than the window + transition_time_s (kStatusMismatch); more TPDO1 frames than SYNCs
-//   (kExtraTpdo); every start-up failure above.
+//   (kExtraTpdo); every start-up failure above. Not latched: torque actual 0x6077 matching none of the
+//   target torques sent (kTorqueMismatchTpdos TPDO1 in a row: WheelHealth::applied_mismatch, FaultReason 13).
 // Shut-down (every way out): RPDO1 0x07 + torque 0 to both drives, a SYNC (so synchronous drives act on it),
 //   NMT stop (0x02) to both.
 // SYNC: producer_sync(k), the CiA 301 SYNC whose counter (1..sync_counter_overflow) steps by one per SYNC;
@@ -58,9 +60,10 @@ struct Cia402Params {
   std::array<std::uint8_t, kWheels> node_id{5, 6};
   std::uint8_t master_node_id = 4;                  // the firmware's own heartbeat 0x704 (the drives consume it)
   double period_s = 0.02;                           // loop period: timeouts in cycles derive from it
-  // The firmware's heartbeat period (the loop sends it every runtime::kHeartbeatEveryCycles cycles): the
-  // drives' consumer time 0x1016 and producer time 0x1017 (ms) derive from it, see heartbeat_times().
-  double master_heartbeat_period_s = 0.1;
+  // The firmware's heartbeat period: with the cia402 profile the loop sends it every
+  // kCia402MasterHeartbeatEveryCycles cycles. It must be at most 1 / kCia402ConsumerPeriods of the drives'
+  // consumer time 0x1016 (check()), which heartbeat_times() derives from period_s.
+  double master_heartbeat_period_s = 0.02;
   double torque_per_volt_Nm_per_V = 1.92;           // wheel torque per volt of u_a (Table II: ka1; the paper robot)
   double gear_ratio = 48.0;                         // wheel torque / motor torque (Table II: n; the paper robot)
   std::uint16_t max_torque_permille = 2000;         // 0x6072 written at start-up
@@ -79,10 +82,16 @@ struct Cia402Params {
   double walk_timeout_s = 1.0;                      // first TPDO1 -> Operation enabled
 };
 
+// The firmware's heartbeat (0x704) with the cia402 profile: every cycle, so that the drives' consumer can
+// trip kCia402ConsumerPeriods control periods after the firmware died.
+inline constexpr std::uint64_t kCia402MasterHeartbeatEveryCycles = 1;
+inline constexpr double kCia402ConsumerPeriods = 3.0;          // 0x1016:1 = 3 control periods
+inline constexpr double kCia402DriveHeartbeatPeriods = 5.0;    // 0x1017 = 5 control periods
+
 // The CANopen times (ms, CiA 301 0x1016/0x1017) written to the drives, derived from the loop rate.
 struct Cia402HeartbeatTimes {
-  std::uint16_t consumer_ms = 0;        // 0x1016:1 of the drives: the firmware's heartbeat period * 1.5, rounded up
-  std::uint16_t producer_ms = 0;        // 0x1017 of the drives: the firmware's heartbeat period
+  std::uint16_t consumer_ms = 0;        // 0x1016:1 of the drives: kCia402ConsumerPeriods periods, rounded up
+  std::uint16_t producer_ms = 0;        // 0x1017 of the drives: kCia402DriveHeartbeatPeriods periods, rounded up
   double master_timeout_s = 0.0;        // the firmware's consumer of the drives' heartbeats: 3.5 producer periods
 };
 [[nodiscard]] Cia402HeartbeatTimes heartbeat_times(const Cia402Params& p);
@@ -159,7 +168,18 @@ enum class Cia402Phase : std::uint8_t { kReset, kWaitBoot, kSdo, kWaitPdo, kWalk
 
 inline constexpr std::uint32_t kMaxFaultResets = 3;
 inline constexpr std::uint32_t kMaxStatusLatencyCycles = 6;  // Cia402Params::status_latency_cycles at most
-inline constexpr std::size_t kCwHistory = kMaxStatusLatencyCycles + 1;
+inline constexpr std::size_t kCwHistory = kMaxStatusLatencyCycles + 2;
+// Torque actual 0x6077 (TPDO1) against the target torques sent (a third node's RPDO1, a drive that does not
+// take our commands): a TPDO1 is accepted when its torque actual lies within [min, max] of the targets sent
+// in the last status_latency_cycles + 2 cycles (a late TPDO answers an older target, and a drive's torque
+// loop lags: a value between an old and a new target), each clamped to +-max_torque_permille (the drive
+// saturates at 0x6072), widened by kTorqueTolerancePermille + kTorqueToleranceRelative * the largest |target|
+// (the drive measures its torque from its current); a TPDO1 whose statusword is not Operation enabled with a
+// torque within kTorqueTolerancePermille of 0 is accepted too (no torque is the safe side). Any other in
+// kTorqueMismatchTpdos consecutive TPDO1 of a drive -> applied_mismatch (FaultReason 13).
+inline constexpr double kTorqueTolerancePermille = 50.0;   // 5 % of the rated torque 0x6076
+inline constexpr double kTorqueToleranceRelative = 0.1;
+inline constexpr std::uint32_t kTorqueMismatchTpdos = 3;
 inline constexpr std::uint32_t kMaxTpdoPerCycle = 4;         // TPDO1 statuswords judged per cycle
 // Supervisor fault bits the profile reports (hal/protocol MotorStatus fault bit meanings).
 inline constexpr std::uint8_t kCia402FaultBitStartup = 1U << 4U;  // "internal": start-up failed
@@ -226,6 +246,8 @@ class Cia402Profile {
     std::uint32_t cw_count = 0;
     std::uint64_t disable_run = 0;  // consecutive cycles 0x07 was sent
     std::array<std::uint16_t, kMaxTpdoPerCycle> cycle_sw{};  // statuswords of this cycle's TPDO1 frames
+    std::array<std::int16_t, kCwHistory> tq_hist{};          // target torques sent with cw_hist, newest first
+    std::uint32_t torque_mismatch_run = 0;                   // consecutive TPDO1 whose torque matched no target
     std::uint32_t cycle_sw_count = 0;
     bool hb_state_valid = false;   // a heartbeat arrived after the drive was started (its state is judged)
     std::uint64_t tpdos_since_ready = 0;  // TPDO1 frames since ready (against the SYNCs sent)
@@ -248,7 +270,8 @@ class Cia402Profile {
   bool step_walk(std::size_t i, std::uint64_t k, std::span<hal::CanFrame> out, std::size_t& n);
   void step_ready(std::size_t i, std::uint64_t k, const DriverCommand& cmd, bool tpdo_new,
                   std::span<hal::CanFrame> out, std::size_t& n);
-  static void sent_controlword(Drive& d, std::uint16_t cw);
+  static void sent_controlword(Drive& d, std::uint16_t cw, std::int16_t torque = 0);
+  void check_torque(Drive& d, std::uint16_t statusword, std::int16_t torque_actual);
   [[nodiscard]] bool window_all(const Drive& d, std::uint16_t cw) const;
   [[nodiscard]] hal::CanFrame rpdo(std::size_t i, std::uint16_t cw, std::int16_t torque) const;
   [[nodiscard]] std::uint64_t cycles(double s) const;

@@ -136,7 +136,7 @@ void finish_cycle(FirmwareCycle& cycle, Io& io, std::size_t n_rx, std::uint64_t 
   cycle.set_loop_telemetry(tel);
   const std::size_t n_tx =
       cycle.process(k, std::span<const hal::CanFrame>(g_buffers.rx.data(), n_rx), g_buffers.tx, rx_now_ns);
-  const bool heartbeat = options.send_heartbeat && k % kHeartbeatEveryCycles == 0;
+  const bool heartbeat = options.send_heartbeat && k % (options.heartbeat_every_cycles > 0 ? options.heartbeat_every_cycles : 1U) == 0;
   const bool fingerprint = options.config_rate_hz != 0 && k % kConfigFingerprintEveryCycles == 0;
   if (next_sync == nullptr) {
     io.send_all(std::span<const hal::CanFrame>(g_buffers.tx.data(), n_tx));

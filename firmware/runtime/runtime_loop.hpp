@@ -59,6 +59,9 @@ struct LoopOptions {
   std::int64_t startup_timeout_ns = 30'000'000'000;
   bool send_sync = true;
   bool send_heartbeat = true;
+  // The firmware's Heartbeat goes out in every cycle k with k % heartbeat_every_cycles == 0 (>= 1; the cia402
+  // profile: every cycle, the drives' heartbeat consumer trips 3 periods after the firmware died).
+  std::uint64_t heartbeat_every_cycles = kHeartbeatEveryCycles;
   // Real time: the clock of the frames' receive timestamps (nullptr: none, ages by the cycle of arrival).
   const hal::Clock* rx_clock = nullptr;
   // ConfigFingerprint telemetry (0x382) after cycle 0 and every kConfigFingerprintEveryCycles cycles, when

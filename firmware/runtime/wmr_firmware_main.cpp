@@ -573,8 +573,9 @@ int main(int argc, char** argv) {
   cc.pose_source = config::pose_source(rc);
   cc.odometry = config::odometry_params(rc);
   cc.drivers.cia402.period_s = cc.period_s;  // the master's timeouts are counted in cycles of this period
-  // The drives' heartbeat consumer (0x1016) and producer (0x1017) times derive from the firmware's heartbeat.
-  cc.drivers.cia402.master_heartbeat_period_s = cc.period_s * static_cast<double>(runtime::kHeartbeatEveryCycles);
+  // cia402: the firmware's heartbeat every cycle (the drives' consumer 0x1016 is 3 periods).
+  if (driver_cfg.kind == drivers::ProfileKind::kCia402) lo.heartbeat_every_cycles = drivers::kCia402MasterHeartbeatEveryCycles;
+  cc.drivers.cia402.master_heartbeat_period_s = cc.period_s * static_cast<double>(lo.heartbeat_every_cycles);
   if (driver_cfg.kind == drivers::ProfileKind::kCia402) {
     if (const char* why = drivers::Cia402Profile::check(cc.drivers.cia402)) {
       std::fprintf(stderr, "%s: %s\n", kProg, why);

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <string>
 
@@ -194,6 +195,8 @@ TEST(Cia402Interop, LateAnswersWithOneCycleGapsNeverLatchAFault) {
                                 << L.master.fault(0).code << " 0x" << L.master.fault(1).code;
   }
   EXPECT_GT(gaps, 250U);
+  EXPECT_GT(L.master.counters().applied_checks, 19000U);  // torque actual against the targets sent
+  EXPECT_EQ(L.master.counters().applied_mismatches, 0U);
   EXPECT_GT(L.drives[0].counters().late_answers, 3000U);
   EXPECT_GT(L.drives[1].counters().late_answers, 1900U);
   EXPECT_EQ(L.drives[0].state(), co::DriveState::kOperationEnabled);
@@ -215,7 +218,7 @@ TEST(Cia402Interop, LateDriveStillDetectsLeavingOperation) {
 }
 
 // Every loop rate: ready, 2 s of driving without a fault, and the CANopen times written in ms from the rate:
-// 0x1017 = the firmware's heartbeat period, 0x1016 = 1.5 of it.
+// 0x1017 = 5 periods, 0x1016 = 3 periods (the firmware's heartbeat goes out every cycle).
 class Cia402Rate : public ::testing::TestWithParam<int> {};
 TEST_P(Cia402Rate, DrivenAtEveryRate) {
   const double rate = GetParam();
@@ -225,26 +228,33 @@ TEST_P(Cia402Rate, DrivenAtEveryRate) {
   L.until_ready(startup_cycles);
   ASSERT_TRUE(L.master.ready()) << to_string(L.master.fault(0).kind) << " phase " << to_string(L.master.phase(0));
   const auto run = static_cast<int>(2.0 * rate);
-  for (int i = 0; i < run; ++i) L.cycle();
+  for (int i = 0; i < run; ++i) {
+    L.cmd.enable = i % 23 != 0;  // one-cycle gaps: the torque window then holds 0 and the target
+    L.cycle();
+    ASSERT_FALSE(L.any_applied_mismatch()) << "cycle " << L.k;
+  }
   EXPECT_FALSE(L.any_fault()) << to_string(L.master.fault(0).kind) << " at k " << L.master.fault(0).k;
+  EXPECT_GE(L.master.counters().applied_checks, static_cast<std::uint64_t>(2 * run));
+  EXPECT_EQ(L.master.counters().applied_mismatches, 0U);
   const auto hb_ms = static_cast<std::int64_t>(std::ceil(5000.0 / rate - 1e-9));
   for (const Cia402Drive& d : L.drives) {
     EXPECT_EQ(d.state(), co::DriveState::kOperationEnabled);
     EXPECT_EQ(d.od().get(co::kObjProducerHeartbeat, 0), hb_ms);
-    EXPECT_EQ(d.od().get(co::kObjConsumerHeartbeat, 1) & 0xFFFF, std::ceil(1.5 * 5000.0 / rate - 1e-9));
+    EXPECT_EQ(d.od().get(co::kObjConsumerHeartbeat, 1) & 0xFFFF, std::ceil(3000.0 / rate - 1e-9));
     EXPECT_EQ(d.od().get(co::kObjConsumerHeartbeat, 1) >> 16, 4);
   }
 }
 INSTANTIATE_TEST_SUITE_P(Rates, Cia402Rate, ::testing::Values(20, 50, 80, 100, 200, 500));
 
 // A dead firmware (its heartbeat stops; here also its RPDOs and SYNCs: the process is gone) stops the drives
-// within 1.5 of its heartbeat periods (0x1016): 150 ms at 50 Hz, 15 ms at 500 Hz.
+// within 3 control periods (0x1016; ms rounded up, + 1 ms of the drive's timer): 60 ms at 50 Hz, 6 ms at
+// 500 Hz.
 TEST_P(Cia402Rate, DeadFirmwareStopsTheDrives) {
   const double rate = GetParam();
   Loop L(drive_opts(kRight), drive_opts(kLeft), params_at(rate));
   L.until_ready(static_cast<std::uint64_t>(3.0 * rate));
   ASSERT_TRUE(L.master.ready());
-  while (L.k % test::kFirmwareHeartbeatEvery != 1) L.cycle();  // the last heartbeat went out in cycle k - 1
+  while ((L.k - 1) % test::kFirmwareHeartbeatEvery != 0) L.cycle();  // the last heartbeat went out in cycle k - 1
   const double t_last_hb = static_cast<double>(L.k - 1) * L.period_s;
   // Only the drives' timers run now (no SYNC, no frame).
   double t_stop = -1.0;
@@ -258,8 +268,11 @@ TEST_P(Cia402Rate, DeadFirmwareStopsTheDrives) {
     }
   }
   ASSERT_GT(t_stop, 0.0);
-  const double limit_s = 1.5 * 5.0 / rate + 0.002;
+  const double limit_s = 3.0 / rate + 0.002;
+  std::printf("rate %.0f Hz: drives stopped %.1f ms after the firmware's last heartbeat (limit %.1f ms)\n", rate,
+              (t_stop - t_last_hb) * 1e3, limit_s * 1e3);
   EXPECT_LE(t_stop - t_last_hb, limit_s) << "rate " << rate;
+  EXPECT_GT(t_stop - t_last_hb, 2.0 / rate) << "rate " << rate;  // two periods without a heartbeat are no fault
   EXPECT_EQ(L.drives[0].state(), co::DriveState::kFault);  // 0x6007 = 1: fault (EMCY 0x8130)
 }
 
@@ -278,6 +291,48 @@ TEST(Cia402Interop, SpoofedOperationEnabledDoesNotHideAQuickStop) {
   }
   EXPECT_EQ(L.master.fault(0).kind, Cia402FaultKind::kQuickStop);
   EXPECT_LE(L.master.fault(0).k, 77U);
+}
+
+// A third node's RPDO1 (0x0F + its own target torque) after the firmware's in every cycle: the drive applies
+// the last one, its torque actual 0x6077 matches none of the targets the firmware sent: applied_mismatch
+// (FaultReason 13) within kTorqueMismatchTpdos TPDOs. A spoof that repeats the firmware's own target is no
+// mismatch (it changes nothing).
+TEST(Cia402Interop, SpoofedTargetTorqueIsDetected) {
+  Loop L;
+  ASSERT_LT(L.until_ready(), 100U);
+  for (int i = 0; i < 20; ++i) {
+    L.cycle();
+    ASSERT_FALSE(L.any_applied_mismatch());
+  }
+  const std::uint64_t k0 = L.k;
+  std::uint64_t detected_k = 0;
+  while (L.k < k0 + 20 && detected_k == 0) {
+    hal::CanFrame spoof = co::std_frame(co::kCobRpdo1Base + kRight, 4);
+    co::put_le16(spoof, 0, co::kCwEnableOperation);
+    co::put_le16(spoof, 2, static_cast<std::uint16_t>(std::int16_t{1500}));
+    L.inject_drives.push_back(spoof);
+    L.cycle();
+    if (L.master.health(0, L.k).applied_mismatch) detected_k = L.k;
+  }
+  ASSERT_NE(detected_k, 0U) << "not detected";
+  std::printf("spoofed RPDO1 target torque detected %llu cycles after the first spoof\n",
+              static_cast<unsigned long long>(detected_k - k0));
+  EXPECT_LE(detected_k - k0, kTorqueMismatchTpdos + 1U);
+  EXPECT_FALSE(L.master.health(1, L.k).applied_mismatch);  // the left drive was not touched
+  EXPECT_EQ(L.drives[0].od().get(co::kObjTorqueActual, 0), 1500);
+  // A small offset inside the tolerance (measurement noise of a real drive) is no mismatch.
+  Loop M;
+  ASSERT_LT(M.until_ready(), 100U);
+  for (int i = 0; i < 10; ++i) M.cycle();
+  for (int i = 0; i < 30; ++i) {
+    const hal::CanFrame* own = M.sent_to(co::kCobRpdo1Base + kRight);
+    ASSERT_NE(own, nullptr);
+    hal::CanFrame nudged = *own;
+    co::put_le16(nudged, 2, static_cast<std::uint16_t>(static_cast<std::int16_t>(co::le16(*own, 2)) + 40));
+    M.inject_drives.push_back(nudged);
+    M.cycle();
+    ASSERT_FALSE(M.any_applied_mismatch()) << i;
+  }
 }
 
 TEST(Cia402Interop, ExtraTpdoStreamIsDetected) {
@@ -323,11 +378,17 @@ TEST(Cia402Walk, StatuswordToControlword) {
 // The heartbeat times from the rate (ms, rounded up) and the master's own consumer of the drives.
 TEST(Cia402Interop, HeartbeatTimesFromTheRate) {
   EXPECT_EQ(heartbeat_times(params_at(50)).producer_ms, 100);
-  EXPECT_EQ(heartbeat_times(params_at(50)).consumer_ms, 150);
+  EXPECT_EQ(heartbeat_times(params_at(50)).consumer_ms, 60);
   EXPECT_EQ(heartbeat_times(params_at(500)).producer_ms, 10);
-  EXPECT_EQ(heartbeat_times(params_at(500)).consumer_ms, 15);
-  EXPECT_EQ(heartbeat_times(params_at(20)).consumer_ms, 375);
+  EXPECT_EQ(heartbeat_times(params_at(500)).consumer_ms, 6);
+  EXPECT_EQ(heartbeat_times(params_at(20)).consumer_ms, 150);
   EXPECT_EQ(heartbeat_times(params_at(80)).producer_ms, 63);  // 62.5 ms rounded up
+  EXPECT_EQ(heartbeat_times(params_at(80)).consumer_ms, 38);  // 37.5 ms rounded up
+  // A firmware heartbeat slower than a third of the consumer time is refused.
+  Cia402Params slow = params_at(50);
+  slow.master_heartbeat_period_s = 0.1;
+  EXPECT_NE(Cia402Profile::check(slow), nullptr);
+  EXPECT_EQ(Cia402Profile::check(params_at(50)), nullptr);
   EXPECT_DOUBLE_EQ(heartbeat_times(params_at(50)).master_timeout_s, 0.35);
 }
 

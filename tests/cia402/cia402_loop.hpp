@@ -20,7 +20,7 @@ using Frames = std::vector<hal::CanFrame>;
 inline constexpr double kPeriod_s = 0.02;
 inline constexpr std::uint8_t kRight = 5;  // the profile's default node ids
 inline constexpr std::uint8_t kLeft = 6;
-inline constexpr std::uint64_t kFirmwareHeartbeatEvery = 5;  // as runtime::kHeartbeatEveryCycles
+inline constexpr std::uint64_t kFirmwareHeartbeatEvery = kCia402MasterHeartbeatEveryCycles;  // as wmr-firmware
 inline constexpr std::uint32_t kFirmwareHeartbeatId = 0x704;
 inline constexpr std::uint32_t kPoseHeadingId = 0x301;
 
@@ -39,7 +39,8 @@ inline Cia402Params params_at(double rate_hz) {
 }
 
 // Lockstep over an ideal bus: SYNC(k) -> drives (timers, TPDOs) + the localisation's PoseHeading(k) (+ any
-// injected frames) -> master take() -> emit(k) -> drives; the firmware's heartbeat every 5th cycle.
+// injected frames) -> master take() -> emit(k) -> drives; the firmware's heartbeat every kFirmwareHeartbeatEvery
+// cycles.
 struct Cia402Loop {
   explicit Cia402Loop(Cia402DriveOptions r = drive_opts(kRight), Cia402DriveOptions l = drive_opts(kLeft),
                       Cia402Params p = {})
@@ -53,6 +54,7 @@ struct Cia402Loop {
   Frames bus;        // frames from the drives for the master's next cycle
   Frames sent;       // what the master sent in the last cycle
   Frames inject;     // frames of a third node, read by the master in the next cycle after the drives' frames
+  Frames inject_drives;  // frames of a third node, read by the drives after the master's frames of the cycle
   std::uint64_t k = 0;
   bool drop_sdo_responses = false;
   bool firmware_heartbeat = true;
@@ -105,6 +107,8 @@ struct Cia402Loop {
     const std::size_t n = master.emit(k, cmd, out);
     sent.assign(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(n));
     for (const hal::CanFrame& f : sent) to_drives(f);
+    for (const hal::CanFrame& f : inject_drives) to_drives(f);
+    inject_drives.clear();
     if (firmware_heartbeat && k % kFirmwareHeartbeatEvery == 0) {
       hal::CanFrame hb = co::std_frame(kFirmwareHeartbeatId, 1);
       hb.data[0] = static_cast<std::uint8_t>(co::NmtState::kOperational);
@@ -123,6 +127,9 @@ struct Cia402Loop {
       if (f.id == id) return &f;
     }
     return nullptr;
+  }
+  [[nodiscard]] bool any_applied_mismatch() const {
+    return master.health(0, k).applied_mismatch || master.health(1, k).applied_mismatch;
   }
   [[nodiscard]] bool any_fault() const {
     return master.fault(0).kind != Cia402FaultKind::kNone || master.fault(1).kind != Cia402FaultKind::kNone;

@@ -856,7 +856,7 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
   s.drivers.cia402.gear_ratio = rc.cia402_gear_ratio;
   s.drivers.cia402.max_torque_permille = static_cast<std::uint16_t>(rc.cia402_max_torque_permille);
   s.drivers.cia402.period_s = cc.period_s;
-  s.drivers.cia402.master_heartbeat_period_s = cc.period_s * static_cast<double>(runtime::kHeartbeatEveryCycles);
+  s.drivers.cia402.master_heartbeat_period_s = cc.period_s * static_cast<double>(drivers::kCia402MasterHeartbeatEveryCycles);
   if (s.drivers.kind == drivers::ProfileKind::kCia402) {
     if (const char* why = drivers::Cia402Profile::check(s.drivers.cia402)) {
       std::fprintf(stderr, "wmr-replay: %s\n", why);
