@@ -30,17 +30,21 @@ double VescProfile::input_voltage_V(std::size_t wheel) const {
   return vin_V < lo_V ? lo_V : (vin_V > hi_V ? hi_V : vin_V);
 }
 
-void VescProfile::check_duty(std::size_t wheel, double duty_now) {
+void VescProfile::check_duty(std::size_t wheel, double duty_now, std::uint64_t k) {
   View& v = views_[wheel];
   bool match = std::fabs(duty_now) <= kDutyTolerance;  // released / timed out: 0, always the safe side
   const std::size_t n = sent_count_ < kDutyHistory ? sent_count_ : kDutyHistory;
   for (std::size_t j = 0; j < n && !match; ++j) match = std::fabs(duty_now - sent_duty_[j][wheel]) <= kDutyTolerance;
   ++counters_.applied_checks;
   if (match) {
-    v.duty_mismatch_run = 0;
+    // A matching STATUS in the cycle of a mismatching one does not clear it: a third node's STATUS with
+    // our duty beside the VESC's own does not hide what the VESC applies.
+    if (!(v.mismatch_seen && v.mismatch_k == k)) v.duty_mismatch_run = 0;
   } else {
     ++counters_.applied_mismatches;
-    if (v.duty_mismatch_run < kDutyMismatchStatuses) ++v.duty_mismatch_run;
+    if (v.duty_mismatch_run < kDutyMismatchStatuses && !(v.mismatch_seen && v.mismatch_k == k)) ++v.duty_mismatch_run;
+    v.mismatch_seen = true;
+    v.mismatch_k = k;
   }
 }
 
@@ -71,7 +75,7 @@ bool VescProfile::take(const hal::CanFrame& f, const RxContext& ctx, hal::protoc
     v.erpm = vesc::get_be32(d);
     v.current_A = static_cast<double>(vesc::get_be16(d + 4)) / vesc::kStatusCurrentScale;
     v.duty_now = static_cast<double>(vesc::get_be16(d + 6)) / vesc::kStatusDutyScale;
-    check_duty(static_cast<std::size_t>(w), v.duty_now);
+    check_duty(static_cast<std::size_t>(w), v.duty_now, ctx.k);
   } else if (command == vesc::kCmdStatus4) {
     v.temp_fet_degC = static_cast<double>(vesc::get_be16(d)) / vesc::kTempScale;
     v.temp_motor_degC = static_cast<double>(vesc::get_be16(d + 2)) / vesc::kTempScale;

@@ -34,7 +34,9 @@
 // Commanded vs reported (a SET_DUTY from a third node, or a VESC that ignores us): STATUS's duty now is
 // compared with the duties of the last kDutyHistory commands (0 for a release, always accepted: the VESC's
 // timeout and a release both report 0); more than kDutyTolerance from all of them in kDutyMismatchStatuses
-// statuses in a row -> applied_mismatch (FaultReason 13, as the native applied-voltage check).
+// cycles in a row -> applied_mismatch (FaultReason 13, as the native applied-voltage check). A cycle with a
+// mismatching STATUS counts as a mismatch whatever other STATUS frames of the wheel said in it (a third
+// node's STATUS with our duty, sent beside the VESC's own, does not clear it).
 // Frames with another vesc id, and 11-bit frames that FirmwareCycle did not take, are ignored and counted
 // (frames_foreign_id, frames_std_ignored).
 // Lockstep: the emulator answers Sync(k) with STATUS, STATUS_4, STATUS_5 per wheel; the answer is complete
@@ -157,9 +159,11 @@ class VescProfile {
     double vin_V = 0.0;              // the last plausible V_in
     double vin_reported_V = 0.0;     // the last reported V_in (plausible or not)
     std::uint32_t vin_implausible_run = 0;
-    std::uint32_t duty_mismatch_run = 0;
+    std::uint32_t duty_mismatch_run = 0;  // cycles in a row with a mismatching STATUS
+    bool mismatch_seen = false;
+    std::uint64_t mismatch_k = 0;         // the cycle of the last mismatching STATUS
   };
-  void check_duty(std::size_t wheel, double duty_now);
+  void check_duty(std::size_t wheel, double duty_now, std::uint64_t k);
   [[nodiscard]] int wheel_of(std::uint8_t vesc_id) const;
 
   VescParams params_;

@@ -162,5 +162,31 @@ TEST(SecurityVesc, AThirdNodesSetDutyIsDetected) {
   EXPECT_LT(k_stop - k0, 3U);
 }
 
+// The same SET_DUTY, hidden by a third node's STATUS with the firmware's own duty after the VESC's genuine
+// one in every cycle: the cycle's mismatching STATUS is not cleared by the spoof - FaultReason 13 within 3
+// cycles, as without the spoof.
+TEST(SecurityVesc, ASpoofedStatusDoesNotHideAThirdNodesSetDuty) {
+  VescRig rig;
+  runtime::FirmwareCycle cycle(rig.cfg);
+  std::uint64_t k = 0;
+  for (; k < 10; ++k) rig.run(cycle, k, rig.frames(k, 24.0));
+  ASSERT_TRUE(rig.driving());
+  const std::uint64_t k0 = k;
+  std::uint64_t k_stop = 0;
+  for (; k < k0 + 10; ++k) {
+    const double ours = duty_of(rig.out[0]);  // what the firmware commanded last
+    rig.applied_duty[0] = 0.5;                // the third node's command, applied and reported
+    std::vector<CanFrame> in = rig.frames(k, 24.0);
+    in.push_back(status1(1, ours));  // the spoof: "the VESC applies what you sent"
+    rig.run(cycle, k, in);
+    if (!rig.driving() && k_stop == 0) {
+      k_stop = k;
+      EXPECT_EQ(cycle.last().decision.reason, supervisor::FaultReason::kAppliedVoltageMismatch);
+    }
+  }
+  ASSERT_NE(k_stop, 0U);
+  EXPECT_LT(k_stop - k0, 3U);
+}
+
 }  // namespace
 }  // namespace wmr
