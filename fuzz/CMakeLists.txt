@@ -27,6 +27,9 @@ add_executable(wmr_cycle_fuzz cycle_fuzz.cpp
   ${WMR_ROOT}/firmware/drivers/vesc_profile.cpp
   ${WMR_ROOT}/firmware/drivers/cia402_profile.cpp
   ${WMR_ROOT}/firmware/drivers/cia402_sdo_client.cpp
+  ${WMR_ROOT}/firmware/drivers/cia402_nmt_master.cpp
+  ${WMR_ROOT}/firmware/drivers/cia402_heartbeat.cpp
+  ${WMR_ROOT}/firmware/drivers/cia402_emcy.cpp
   ${WMR_ROOT}/hal/protocol/wmr_protocol.cpp
   ${WMR_ROOT}/hal/protocol/secoc.cpp
   ${WMR_ROOT}/firmware/control/trajectory.cpp

@@ -23,10 +23,6 @@ constexpr std::uint32_t kIdPoseHeading = 0x301;  // hal/protocol/wmr.dbc: PoseCo
 constexpr std::uint8_t kPoseHeadingDlc = 7;
 constexpr unsigned kPoseCounterByte = 4;
 constexpr unsigned kPoseBit = 1U << 2U;          // answer bit of the localisation's PoseHeading(k)
-constexpr std::uint8_t kEmcyDlc = 8;
-constexpr double kMasterTimeoutPeriods = 3.5;    // the firmware's consumer: 3.5 drive heartbeat periods
-constexpr double kMsPerS = 1000.0;
-constexpr std::uint16_t kMaxCanopenMs = 0xFFFF;  // 0x1016/0x1017 are 16-bit ms
 // The project's own frames on a cia402 bus (hal/protocol/wmr.dbc), checked against the drives' predefined
 // connection set.
 struct OwnFrame {
@@ -41,38 +37,9 @@ constexpr OwnFrame kOwnFrames[] = {
 constexpr std::size_t kIdPlanMessage = 160;
 char g_id_plan_message[kIdPlanMessage];  // check_id_plan's message (start-up only, one thread)
 
-std::uint16_t ms_of(double s) {
-  const double ms = std::ceil(s * kMsPerS - 1e-9);
-  if (!(ms >= 1.0)) return 1;
-  return ms > kMaxCanopenMs ? kMaxCanopenMs : static_cast<std::uint16_t>(ms);
-}
-
-// Supervisor fault bits (hal/protocol/wmr_protocol.hpp kFault*): the EMCY error-code class (CiA 301 Table 21).
-constexpr std::uint8_t kBitOvercurrent = 1U << 0U;
-constexpr std::uint8_t kBitOvertemperature = 1U << 1U;
-constexpr std::uint8_t kBitUndervoltage = 1U << 2U;
-constexpr std::uint8_t kBitEncoder = 1U << 3U;
-constexpr std::uint8_t kBitInternal = 1U << 4U;
-
 }  // namespace
 
-std::uint8_t fault_bits_of_emcy(std::uint16_t code) {
-  switch (code & 0xF000U) {
-    case 0x2000U: return kBitOvercurrent;      // current
-    case 0x3000U: return kBitUndervoltage;     // voltage
-    case 0x4000U: return kBitOvertemperature;  // temperature
-    case 0x7000U: return kBitEncoder;          // additional modules (0x73xx sensors)
-    default: return kBitInternal;
-  }
-}
-
-Cia402HeartbeatTimes heartbeat_times(const Cia402Params& p) {
-  Cia402HeartbeatTimes t;
-  t.consumer_ms = ms_of(p.period_s * kCia402ConsumerPeriods);
-  t.producer_ms = ms_of(p.period_s * kCia402DriveHeartbeatPeriods);
-  t.master_timeout_s = static_cast<double>(t.producer_ms) / kMsPerS * kMasterTimeoutPeriods;
-  return t;
-}
+Cia402HeartbeatTimes heartbeat_times(const Cia402Params& p) { return cia402_heartbeat_times(p.period_s); }
 
 const char* check_id_plan(const Cia402Params& p, std::uint32_t& id, std::uint8_t& node) {
   for (const std::uint8_t n : p.node_id) {
@@ -108,7 +75,7 @@ const char* Cia402Profile::check(const Cia402Params& p) {
     return "cia402 SYNC counter overflow (0x1019) must be in [2, 240]";
   }
   if (!(p.master_heartbeat_period_s > 0.0)) return "cia402 firmware heartbeat period must be positive";
-  if (p.master_heartbeat_period_s * kCia402ConsumerPeriods > static_cast<double>(heartbeat_times(p).consumer_ms) / kMsPerS + 1e-9) {
+  if (!cia402_master_heartbeat_fits(p.master_heartbeat_period_s, heartbeat_times(p))) {
     return "cia402 firmware heartbeat period must be at most a third of the drives' consumer time (0x1016)";
   }
   if (p.status_latency_cycles > kMaxStatusLatencyCycles) return "cia402 status latency must be at most 6 cycles";
@@ -254,12 +221,13 @@ bool Cia402Profile::take(const hal::CanFrame& f, const RxContext& ctx, hal::prot
   if (w >= 0) {
     ++counters_.frames_taken;
     Drive& d = drives_[static_cast<std::size_t>(w)];
-    if (f.dlc != kEmcyDlc) {
+    const Cia402Emcy e = cia402_emcy_decode(f);
+    if (!e.valid) {
       ++counters_.frames_rejected;
       return true;
     }
-    d.last_emcy = co::le16(f, 0);
-    if (d.phase == Cia402Phase::kReady && d.last_emcy != co::kEmcyNoError) {
+    d.last_emcy = e.code;
+    if (d.phase == Cia402Phase::kReady && e.is_error()) {
       d.pending_fault = true;
       d.pending = Cia402Fault{Cia402FaultKind::kEmcy, 0, 0, d.last_emcy, 0};
     }
@@ -269,22 +237,15 @@ bool Cia402Profile::take(const hal::CanFrame& f, const RxContext& ctx, hal::prot
   if (w >= 0) {
     ++counters_.frames_taken;
     Drive& d = drives_[static_cast<std::size_t>(w)];
-    if (f.dlc != 1) {
+    std::uint8_t state = 0;
+    if (!cia402_heartbeat_decode(f, state)) {
       ++counters_.frames_rejected;
       return true;
     }
-    d.heartbeat_seen = true;
-    d.heartbeat_k = ctx.data_k(f, false, 0);
+    d.heartbeat.on_heartbeat(ctx.data_k(f, false, 0));
     if (d.phase == Cia402Phase::kWaitBoot) d.booted = true;
-    // The NMT state a heartbeat reports is judged only once the drive answered the NMT start with a TPDO:
-    // a heartbeat sent before the start (pre-operational, up to one producer period old) is no fault.
-    if (d.phase == Cia402Phase::kWalk || d.phase == Cia402Phase::kReady) {
-      d.nmt_state = f.data[0];
-      d.hb_state_valid = true;
-    }
-    if (d.phase == Cia402Phase::kWalk || d.phase == Cia402Phase::kReady || d.phase == Cia402Phase::kWaitPdo) {
-      if (f.data[0] == static_cast<std::uint8_t>(co::NmtState::kBootUp)) d.bootup_after_start = true;
-    }
+    // The NMT state a heartbeat reports is judged only once the drive answered the NMT start with a TPDO.
+    d.nmt.on_heartbeat(state, d.phase == Cia402Phase::kWalk || d.phase == Cia402Phase::kReady);
     return true;
   }
   return false;
@@ -319,15 +280,13 @@ Cia402Fault Cia402Profile::supervise(const Drive& d, std::uint64_t k, bool tpdo_
   }
   if (d.phase != Cia402Phase::kReady) return Cia402Fault{};
   const std::uint64_t hb_limit = cycles(hb_.master_timeout_s);
-  const std::uint32_t hb_age = age_cycles(d.heartbeat_seen, d.heartbeat_k, k);
-  const bool hb_lost = d.heartbeat_seen ? hb_age > hb_limit : k - d.ready_k > hb_limit;
-  if (d.bootup_after_start ||
-      (d.hb_state_valid && d.nmt_state != static_cast<std::uint8_t>(co::NmtState::kOperational))) {
+  const std::uint32_t hb_age = age_cycles(d.heartbeat.seen(), d.heartbeat.k(), k);
+  if (d.nmt.left_operational()) {
     f.kind = Cia402FaultKind::kNmtNotOperational;
-    f.code = d.nmt_state;
+    f.code = d.nmt.state();
     return f;
   }
-  if (hb_lost) {
+  if (d.heartbeat.lost(k, d.ready_k, hb_limit)) {
     f.kind = Cia402FaultKind::kHeartbeatLost;
     f.code = hb_age;
     return f;
@@ -413,11 +372,11 @@ void Cia402Profile::step_sdo(Drive& d, std::uint8_t node, std::uint64_t k, std::
   }
   if (d.step >= kCia402SdoSteps) {
     // NMT start; only heartbeats after the drive answered it count for its NMT state.
-    put(d, co::nmt(co::NmtCommand::kStart, node), out, n);
+    put(d, cia402_nmt_frame(Cia402NmtCommand::kStart, node), out, n);
     d.phase = Cia402Phase::kWaitPdo;
     d.deadline_k = k + cycles(params_.pdo_timeout_s);
     d.tpdo_seen = false;
-    d.hb_state_valid = false;
+    d.nmt.start_sent();
     return;
   }
   if (!d.sdo_outstanding) {
@@ -432,7 +391,7 @@ void Cia402Profile::step_sdo(Drive& d, std::uint8_t node, std::uint64_t k, std::
 // The controlword walk (cia402_walk.hpp) until Operation enabled with 0x0F sent: then ready.
 bool Cia402Profile::step_walk(std::size_t i, std::uint64_t k, std::span<hal::CanFrame> out, std::size_t& n) {
   Drive& d = drives_[i];
-  if (d.bootup_after_start) {
+  if (d.nmt.booted_after_start()) {
     fail(d, Cia402FaultKind::kNmtNotOperational, k, 0);
     return false;
   }
@@ -525,7 +484,7 @@ std::size_t Cia402Profile::emit_drive(std::size_t i, std::uint64_t k, const Driv
 
   switch (d.phase) {
     case Cia402Phase::kReset:  // NMT master: reset communication, the drive answers with its boot-up
-      put(d, co::nmt(co::NmtCommand::kResetCommunication, node), out, n);
+      put(d, cia402_nmt_frame(Cia402NmtCommand::kResetCommunication, node), out, n);
       d.phase = Cia402Phase::kWaitBoot;
       d.deadline_k = k + cycles(params_.boot_timeout_s);
       break;
@@ -574,7 +533,7 @@ WheelHealth Cia402Profile::health(std::size_t wheel, std::uint64_t k) const {
   WheelHealth h;
   const Drive& d = drives_[wheel];
   h.status_age_cycles = age_cycles(d.tpdo_seen, d.tpdo_k, k);
-  h.heartbeat_age_cycles = d.phase == Cia402Phase::kReady ? age_cycles(d.heartbeat_seen, d.heartbeat_k, k)
+  h.heartbeat_age_cycles = d.phase == Cia402Phase::kReady ? age_cycles(d.heartbeat.seen(), d.heartbeat.k(), k)
                                                           : h.status_age_cycles;
   const DriveState st = co::decode_statusword(d.statusword);
   h.enabled = d.tpdo_seen && st == DriveState::kOperationEnabled;
@@ -636,7 +595,7 @@ std::size_t Cia402Profile::shutdown(std::uint64_t k, std::span<hal::CanFrame> ou
   // Disable operation, torque 0; a SYNC so that synchronous RPDOs take effect; then NMT stop.
   for (std::size_t i = 0; i < kWheels; ++i) put(rpdo(i, co::kCwSwitchOn, 0));
   put(sync_frame(k));
-  for (std::size_t i = 0; i < kWheels; ++i) put(co::nmt(co::NmtCommand::kStop, params_.node_id[i]));
+  for (std::size_t i = 0; i < kWheels; ++i) put(cia402_nmt_frame(Cia402NmtCommand::kStop, params_.node_id[i]));
   return n;
 }
 

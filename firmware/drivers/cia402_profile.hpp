@@ -1,7 +1,8 @@
 // The cia402 driver profile: the firmware as CANopen master (NMT master, SYNC producer, SDO client) of two
 // CiA 402 drives in cyclic synchronous torque mode. The contract is driver_profile.hpp's. Services: the SDO
-// client and the configuration table (cia402_sdo_client.hpp), the CiA 402 walk (cia402_walk.hpp), NMT,
-// heartbeat consumer, EMCY and the supervision here.
+// client and the configuration table (cia402_sdo_client.hpp), the CiA 402 walk (cia402_walk.hpp), the NMT
+// master (cia402_nmt_master.hpp), heartbeat producer times and consumer (cia402_heartbeat.hpp), the EMCY
+// consumer (cia402_emcy.hpp); the start-up sequence and the supervision here.
 //
 // Start-up, per drive (both in parallel, one frame per drive and cycle, every step with a timeout in cycles
 // derived from the loop period):
@@ -47,6 +48,9 @@
 #include <cstdint>
 #include <span>
 
+#include "firmware/drivers/cia402_emcy.hpp"
+#include "firmware/drivers/cia402_heartbeat.hpp"
+#include "firmware/drivers/cia402_nmt_master.hpp"
 #include "firmware/drivers/cia402_sdo_client.hpp"
 #include "firmware/drivers/driver_profile.hpp"
 #include "hal/protocol/canopen.hpp"
@@ -82,18 +86,7 @@ struct Cia402Params {
   double walk_timeout_s = 1.0;                      // first TPDO1 -> Operation enabled
 };
 
-// The firmware's heartbeat (0x704) with the cia402 profile: every cycle, so that the drives' consumer can
-// trip kCia402ConsumerPeriods control periods after the firmware died.
-inline constexpr std::uint64_t kCia402MasterHeartbeatEveryCycles = 1;
-inline constexpr double kCia402ConsumerPeriods = 3.0;          // 0x1016:1 = 3 control periods
-inline constexpr double kCia402DriveHeartbeatPeriods = 5.0;    // 0x1017 = 5 control periods
-
-// The CANopen times (ms, CiA 301 0x1016/0x1017) written to the drives, derived from the loop rate.
-struct Cia402HeartbeatTimes {
-  std::uint16_t consumer_ms = 0;        // 0x1016:1 of the drives: kCia402ConsumerPeriods periods, rounded up
-  std::uint16_t producer_ms = 0;        // 0x1017 of the drives: kCia402DriveHeartbeatPeriods periods, rounded up
-  double master_timeout_s = 0.0;        // the firmware's consumer of the drives' heartbeats: 3.5 producer periods
-};
+// The CANopen times written to the drives at this rate (cia402_heartbeat_times(p.period_s)).
 [[nodiscard]] Cia402HeartbeatTimes heartbeat_times(const Cia402Params& p);
 
 // The id plan: the frames this project puts on a cia402 bus besides the drives' own (hal/protocol/wmr.dbc:
@@ -181,9 +174,9 @@ inline constexpr double kTorqueTolerancePermille = 50.0;   // 5 % of the rated t
 inline constexpr double kTorqueToleranceRelative = 0.1;
 inline constexpr std::uint32_t kTorqueMismatchTpdos = 3;
 inline constexpr std::uint32_t kMaxTpdoPerCycle = 4;         // TPDO1 statuswords judged per cycle
-// Supervisor fault bits the profile reports (hal/protocol MotorStatus fault bit meanings).
+// Supervisor fault bits the profile reports (hal/protocol MotorStatus fault bit meanings; EMCY codes:
+// fault_bits_of_emcy, cia402_emcy.hpp).
 inline constexpr std::uint8_t kCia402FaultBitStartup = 1U << 4U;  // "internal": start-up failed
-[[nodiscard]] std::uint8_t fault_bits_of_emcy(std::uint16_t code);
 
 class Cia402Profile {
  public:
@@ -235,10 +228,8 @@ class Cia402Profile {
     std::uint16_t statusword = 0;
     std::int16_t torque_actual = 0;
     std::int32_t position = 0;
-    bool heartbeat_seen = false;
-    std::int64_t heartbeat_k = 0;
-    std::uint8_t nmt_state = 0;
-    bool bootup_after_start = false;
+    Cia402HeartbeatConsumer heartbeat{};
+    Cia402NmtSlaveView nmt{};
     std::uint16_t last_emcy = 0;
     std::uint16_t last_cw = 0;
     bool oe_confirmed = false;     // a TPDO answering 0x0F only showed Operation enabled in this 0x0F run
@@ -249,7 +240,6 @@ class Cia402Profile {
     std::array<std::int16_t, kCwHistory> tq_hist{};          // target torques sent with cw_hist, newest first
     std::uint32_t torque_mismatch_run = 0;                   // consecutive TPDO1 whose torque matched no target
     std::uint32_t cycle_sw_count = 0;
-    bool hb_state_valid = false;   // a heartbeat arrived after the drive was started (its state is judged)
     std::uint64_t tpdos_since_ready = 0;  // TPDO1 frames since ready (against the SYNCs sent)
     std::uint64_t syncs_since_ready = 0;
     std::uint32_t fault_resets = 0;

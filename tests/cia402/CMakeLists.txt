@@ -34,6 +34,9 @@ if(TARGET wmr_sim_drivers AND TARGET wmr_drivers)
   # Stock drives at their defaults, late answers, every rate, the id plan, the SDO client, the walk.
   wmr_add_gtest(cia402_interop_test LABELS "unit;drivers;interop" SOURCES cia402_interop_test.cpp
                 LIBS wmr_drivers wmr_sim_drivers)
+  # The CiA 301 services (NMT master, heartbeat, EMCY consumer) as their own units.
+  wmr_add_gtest(cia402_services_test LABELS "unit;drivers;cia402" SOURCES cia402_services_test.cpp
+                LIBS wmr_drivers)
 endif()
 # Two processes over the UDP bus in a private network namespace (tests/replay/in_netns.sh): Scenario 1
 # converges, every fault path end to end, tshark's CANopen dissector on a recorded run.
