@@ -16,3 +16,12 @@ if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND 
             --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/auth_lockstep)
   set_tests_properties(security_auth_lockstep PROPERTIES LABELS "hil;security" TIMEOUT 300)
 endif()
+
+# wmr-replay --through-firmware of a run recorded with auth = cmac: the CommandMac frames reproduced with
+# the key file, or NOT REPRODUCIBLE / the divergence that names the key (~10 s, private network namespace).
+if(NOT CMAKE_CROSSCOMPILING AND TARGET wmr-firmware AND TARGET wmr-emulator AND TARGET wmr-record AND TARGET wmr-replay)
+  add_test(NAME security_auth_replay
+    COMMAND sh ${PROJECT_SOURCE_DIR}/tests/replay/in_netns.sh /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/auth_replay_check.py
+            --bin-dir ${CMAKE_BINARY_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/auth_replay)
+  set_tests_properties(security_auth_replay PROPERTIES LABELS "replay;security" SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL ON)
+endif()

@@ -19,6 +19,7 @@
 #include "firmware/runtime/runtime_loop.hpp"
 #include "firmware/config/robot_config.hpp"
 #include "hal/protocol/canopen.hpp"
+#include "hal/protocol/secoc.hpp"
 #include "hal/protocol/wmr_protocol.hpp"
 #include "hal/util/strict_number.hpp"
 #include "tools/canlog/canlog.hpp"
@@ -122,6 +123,7 @@ bool is_telemetry(const CanFrame& f) {
 // FirmwareCycle::process()'s outputs: the profile's driver frames and the telemetry.
 bool is_firmware_output(const CanFrame& f) {
   if (cia402()) return is_cia402_command(f) || is_telemetry(f);
+  if (!vesc() && is_std(f) && f.id == proto::kIdCommandMac) return true;  // [security] auth = cmac
   return is_cmd_r(f) || is_cmd_l(f) || is_telemetry(f);
 }
 
@@ -156,6 +158,7 @@ const char* output_name(const CanFrame& f) {
   switch (id) {
     case kIdCmdR: return "MotorCommandR";
     case kIdCmdL: return "MotorCommandL";
+    case proto::kIdCommandMac: return "CommandMac";
     case proto::kIdControllerStatus: return "ControllerStatus";
     case proto::kIdControllerErrors: return "ControllerErrors";
     default: return "frame";
@@ -217,6 +220,12 @@ std::string describe(const CanFrame& f) {
                     m.error_y_m, m.error_phi_rad, static_cast<unsigned>(m.saturation_flags));
       return buf;
     }
+  } else if (f.id == proto::kIdCommandMac) {
+    proto::CommandMac m{};
+    if (proto::decode(f, m, dc) == proto::CodecStatus::kOk) {
+      std::snprintf(buf, sizeof buf, "MAC 0x%08X, counter %u", static_cast<unsigned>(m.mac), static_cast<unsigned>(m.counter));
+      return buf;
+    }
   } else if (f.id == proto::kIdControllerStatus) {
     proto::ControllerStatus m{};
     if (proto::decode(f, m, dc) == proto::CodecStatus::kOk) {
@@ -271,6 +280,11 @@ void print_divergence(const Cycle& cy, const Trial& t, double period_s) {
                 output_name(t.out[j]), describe(t.out[j]).c_str());
   } else {
     std::printf("  actual (firmware)     : nothing more in this cycle\n");
+  }
+  if (j < t.n && j < cy.outputs.size() && cy.outputs[j].id == proto::kIdCommandMac && t.out[j].id == proto::kIdCommandMac &&
+      j >= 2) {  // the frames before j (the cycle's two commands) matched
+    std::printf("  the commands are identical, their CommandMac is not: [security] key_file is not the key the "
+                "recording was made with\n");
   }
 }
 
@@ -863,6 +877,26 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
       return 2;
     }
   }
+  // [security] auth = cmac: the replayed firmware makes the CommandMac frames (0x203) with the same key file,
+  // checked as wmr-firmware checks it, so that they are compared like every other output.
+  static hal::protocol::secoc::CommandAuthenticator auth;  // outlives the cycle (NativeParams::auth)
+  const bool mac_on = rc.auth == config::AuthMode::kCmac;
+  if (mac_on) {
+    if (s.drivers.kind != drivers::ProfileKind::kNative) {
+      std::fprintf(stderr, "wmr-replay: [security] auth = cmac needs [drivers] profile = native\n");
+      return 2;
+    }
+    hal::protocol::secoc::Key key{};
+    unsigned mode = 0;
+    const hal::protocol::secoc::KeyFileError ke = hal::protocol::secoc::read_key_file(rc.key_file, key, mode);
+    if (ke != hal::protocol::secoc::KeyFileError::kOk) {
+      std::fprintf(stderr, "wmr-replay: [security] key_file %s: %s (mode %04o)\n", rc.key_file,
+                   hal::protocol::secoc::to_string(ke), mode);
+      return 2;
+    }
+    auth.set_key(key);
+    s.drivers.native.auth = &auth;
+  }
   const std::uint32_t ours = config::fingerprint(rc);
   if (s.print_config) return config::print_config(rc, stdout) && std::fflush(stdout) == 0 ? 0 : 1;
   if (s.check_config) {
@@ -910,6 +944,24 @@ int run_through_firmware(const std::string& log_path, const std::vector<std::str
                  "ConfigFingerprint frames differ): not the same robot configuration\n",
                  theirs, ours, static_cast<unsigned long long>(fingerprint_mismatches),
                  static_cast<unsigned long long>(fingerprints));
+  }
+  // CommandMac in the log and the authenticated mode of this replay must agree: without the key no replay
+  // can make the recorded MACs; with it, a log recorded without the mode has none to compare.
+  const auto macs = static_cast<unsigned long long>(std::count_if(recs.begin(), recs.end(), [](const canlog::LogRecord& r) {
+    return is_std(r.frame) && r.frame.id == proto::kIdCommandMac;
+  }));
+  if (s.drivers.kind == drivers::ProfileKind::kNative && macs > 0 && !mac_on) {
+    std::printf("NOT REPRODUCIBLE: the recording carries %llu CommandMac frames (0x203: [security] auth = cmac), a "
+                "CMAC-AES128 over the commands with the robot's key; this replay runs without the authenticated "
+                "mode, so it cannot make them. Give the recording's configuration: --config with [security] "
+                "auth = cmac and key_file = the robot's key file.\n",
+                macs);
+    return 1;
+  }
+  if (mac_on && macs == 0) {
+    std::printf("NOT REPRODUCIBLE: [security] auth = cmac, but the recording has no CommandMac frame (0x203): it was "
+                "recorded without the authenticated mode. Replay it without auth = cmac.\n");
+    return 1;
   }
   const bool log_has_telemetry = std::any_of(recs.begin(), recs.end(), [](const canlog::LogRecord& r) {
     return is_std(r.frame) && (r.frame.id == proto::kIdControllerStatus || r.frame.id == proto::kIdControllerErrors);
