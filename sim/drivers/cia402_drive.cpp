@@ -485,9 +485,17 @@ void Cia402Drive::on_sync(const hal::CanFrame& sync, double t_s, std::vector<hal
     emcy(co::kEmcySyncLength, out);
     return;
   }
-  od_.set(co::kObjTorqueActual, 0,
-          static_cast<std::int16_t>(std::lround(motor_torque_Nm() * kMilli * kPermille /
-                                                static_cast<double>(od_.get(co::kObjRatedTorque, 0)))));
+  const double target_permille = motor_torque_Nm() * kMilli * kPermille / static_cast<double>(od_.get(co::kObjRatedTorque, 0));
+  if (options_.torque_time_constant_s > 0.0 && torque_sampled_) {
+    const double dt_s = t_s - torque_sample_t_s_;
+    const double alpha = dt_s > 0.0 ? 1.0 - std::exp(-dt_s / options_.torque_time_constant_s) : 0.0;
+    torque_actual_permille_ += alpha * (target_permille - torque_actual_permille_);
+  } else {
+    torque_actual_permille_ = options_.torque_time_constant_s > 0.0 ? 0.0 : target_permille;
+  }
+  torque_sampled_ = true;
+  torque_sample_t_s_ = t_s;
+  od_.set(co::kObjTorqueActual, 0, static_cast<std::int16_t>(std::lround(torque_actual_permille_)));
   if (nmt_.state() != co::NmtState::kOperational) return;
   // The late-answer option: on the chosen SYNCs every TPDO carries what was sampled late_by_syncs SYNCs
   // earlier (the drive answers late, as a loaded drive or bus does).

@@ -59,6 +59,10 @@ struct Cia402DriveOptions {
   std::uint32_t late_every_syncs = 0;
   std::uint32_t late_phase_syncs = 0;
   std::uint32_t late_by_syncs = 1;
+  // The torque actual 0x6077 it reports follows the (clamped) target with a first-order lag of this time
+  // constant, sampled at each SYNC (a drive's torque loop and its current measurement); 0 = the target at once.
+  // Only the report: the torque the plant gets is the target's.
+  double torque_time_constant_s = 0.0;
 };
 
 inline constexpr std::uint32_t kMaxLateSyncs = 4;
@@ -134,6 +138,9 @@ class Cia402Drive {
   // Late option: the TPDOs sampled at the last kMaxLateSyncs SYNCs, newest first.
   std::array<std::array<hal::CanFrame, kMaxLateSyncs>, hal::canopen::kPdosPerDirection> previous_{};
   std::uint32_t previous_count_ = 0;
+  double torque_actual_permille_ = 0.0;  // the lagged torque actual (torque_time_constant_s > 0)
+  double torque_sample_t_s_ = 0.0;
+  bool torque_sampled_ = false;
   bool start_fault_emcy_due_ = false;
   std::vector<hal::CanFrame> scratch_;
   Cia402DriveCounters counters_{};

@@ -153,7 +153,7 @@ def check_case(d, burst=False):
     rc_emu = int(open(os.path.join(d, "rc.emulator")).read())
     # Real time on the emulated board: a run that ends in a latched driver fault (exit 4, hal/util/exit_status.hpp)
     # is the firmware's safety reaction to the host's timing (a CiA 402 drive's heartbeat consumer, 0x1016 =
-    # 1.5 firmware heartbeat periods, trips when TCG delays the firmware by a few cycles): reported, and the
+    # 3 loop periods, trips when TCG delays the firmware by a few cycles): reported, and the
     # safety checks below still decide. Lockstep must end with 0.
     fw_ok = rc_fw == 0 or (mode == "realtime" and rc_fw == 4)
     if rc_fw == 4 and fw_ok:

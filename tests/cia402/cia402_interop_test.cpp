@@ -335,6 +335,45 @@ TEST(Cia402Interop, SpoofedTargetTorqueIsDetected) {
   }
 }
 
+// What a real drive does is no mismatch: a torque loop that lags (first-order, time constant 2 periods), one
+// TPDO in three a SYNC late, a command that swings through the 0x6072 saturation, one-cycle gaps (0 and back);
+// 3000 cycles at 50 Hz without a mismatching TPDO. The same lagging drive under a third node's RPDO1 is still
+// caught.
+TEST(Cia402Interop, TorqueLagLateAnswersAndSaturationAreNoMismatch) {
+  Cia402DriveOptions r = drive_opts(kRight);
+  Cia402DriveOptions l = drive_opts(kLeft);
+  r.torque_time_constant_s = 2.0 * test::kPeriod_s;
+  l.torque_time_constant_s = 2.0 * test::kPeriod_s;
+  l.late_every_syncs = 3;
+  Loop L(r, l);
+  ASSERT_LT(L.until_ready(), 100U);
+  std::uint64_t saturated = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const double u_V = 30.0 * std::sin(0.01 * i);  // |u| > 25 V: the target torque clamps at 2000 per mille
+    L.cmd.u_V = {u_V, -0.5 * u_V};
+    L.cmd.enable = i % 37 != 0;
+    if (std::fabs(L.master.torque_permille(u_V, L.master.rated_torque_mNm(0))) >= 2000) ++saturated;
+    L.cycle();
+    ASSERT_FALSE(L.any_applied_mismatch()) << "cycle " << L.k;
+  }
+  EXPECT_FALSE(L.any_fault());
+  EXPECT_GT(saturated, 100U);
+  EXPECT_EQ(L.master.counters().applied_mismatches, 0U);
+  L.cmd.u_V = {6.0, -3.0};
+  L.cmd.enable = true;
+  for (int i = 0; i < 20; ++i) L.cycle();
+  const std::uint64_t k0 = L.k;
+  while (L.k < k0 + 20 && !L.master.health(0, L.k).applied_mismatch) {
+    hal::CanFrame spoof = co::std_frame(co::kCobRpdo1Base + kRight, 4);
+    co::put_le16(spoof, 0, co::kCwEnableOperation);
+    co::put_le16(spoof, 2, static_cast<std::uint16_t>(std::int16_t{1500}));
+    L.inject_drives.push_back(spoof);
+    L.cycle();
+  }
+  EXPECT_TRUE(L.master.health(0, L.k).applied_mismatch);
+  EXPECT_LE(L.k - k0, 8U);  // the lag delays it by the cycles the torque takes to leave the tolerance
+}
+
 TEST(Cia402Interop, ExtraTpdoStreamIsDetected) {
   Loop L;
   L.until_ready();
