@@ -131,9 +131,18 @@ def record_realtime(b, log, stall_s=0.0):
         eout, eerr = emu.communicate(timeout=60)
         rec.send_signal(signal.SIGINT)
         sys.stdout.write(fout + ferr + eout + eerr + rec.stderr.read())
-        # A stall longer than the drives' heartbeat consumer time leaves them in Fault: the run ends in a
-        # latched driver fault, exit 4 (hal/util/exit_status.hpp kExitNeverDrove); without a stall exit 0.
-        fw_ok = fw.returncode == 0 or (stall_s > 0 and fw.returncode == 4 and "ended in a fault" in ferr)
+        # A stall longer than the drives' heartbeat consumer time (0x1016 = 3 loop periods) leaves them in
+        # Fault: the run ends in a latched driver fault, exit 4 (hal/util/exit_status.hpp kExitNeverDrove).
+        # Without the induced stall a loaded host can stall the firmware that long too (it then reports the
+        # missed cycles): tried again, and on the last attempt accepted when the firmware missed >= 3 cycles.
+        m = re.search(r"cycles in [0-9.]+ s, missed (\d+)", fout)
+        host_stall = m is not None and int(m.group(1)) >= 3
+        faulted = fw.returncode == 4 and "ended in a fault" in ferr
+        if stall_s == 0 and faulted and attempt < 2:
+            rec.wait(timeout=30)
+            print("the firmware ended in a latched fault after a host stall: recorded again")
+            continue
+        fw_ok = fw.returncode == 0 or (faulted and (stall_s > 0 or host_stall))
         expect(rec.wait(timeout=30) == 0 and fw_ok, f"recorder exit 0, firmware exit 0 (4 after a stall) ({fw.returncode})")
         st = read_stats(log + ".stats")
         if int(st["dropped"]) == 0 and int(st.get("kernel_socket_drops", "0")) == 0:
