@@ -7,6 +7,7 @@
 #include <cstdint>
 
 #include "firmware/config/robot_config.hpp"
+#include "firmware/drivers/cia402_heartbeat.hpp"
 #include "firmware/drivers/driver_set.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
 
@@ -15,6 +16,14 @@ namespace wmr::config {
 static_assert(static_cast<int>(DriverProfileKind::kNative) == static_cast<int>(drivers::ProfileKind::kNative));
 static_assert(static_cast<int>(DriverProfileKind::kVesc) == static_cast<int>(drivers::ProfileKind::kVesc));
 static_assert(static_cast<int>(DriverProfileKind::kCia402) == static_cast<int>(drivers::ProfileKind::kCia402));
+
+// How often the firmware sends its heartbeat (0x704), in cycles: cia402 every cycle (the drives' heartbeat
+// consumer 0x1016 is a few periods, firmware/drivers/cia402_heartbeat.hpp), the other profiles every
+// runtime::kHeartbeatEveryCycles.
+inline std::uint64_t heartbeat_every_cycles(drivers::ProfileKind kind) {
+  return kind == drivers::ProfileKind::kCia402 ? drivers::kCia402MasterHeartbeatEveryCycles
+                                               : runtime::kHeartbeatEveryCycles;
+}
 
 // Writes every field of `out` the configuration decides; out.native.auth is left as it is.
 inline void driver_config(const RobotConfig& cfg, drivers::DriverConfig& out) {
@@ -39,7 +48,7 @@ inline void driver_config(const RobotConfig& cfg, drivers::DriverConfig& out) {
   // The master's timeouts are counted in cycles of the loop period; the drives' heartbeat consumer (0x1016)
   // and producer (0x1017) times derive from the firmware's heartbeat period.
   c.period_s = cfg.period_s();
-  c.master_heartbeat_period_s = cfg.period_s() * static_cast<double>(runtime::kHeartbeatEveryCycles);
+  c.master_heartbeat_period_s = cfg.period_s() * static_cast<double>(heartbeat_every_cycles(out.kind));
 }
 
 }  // namespace wmr::config

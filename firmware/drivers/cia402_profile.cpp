@@ -23,11 +23,6 @@ constexpr std::uint32_t kIdPoseHeading = 0x301;  // hal/protocol/wmr.dbc: PoseCo
 constexpr std::uint8_t kPoseHeadingDlc = 7;
 constexpr unsigned kPoseCounterByte = 4;
 constexpr unsigned kPoseBit = 1U << 2U;          // answer bit of the localisation's PoseHeading(k)
-constexpr std::uint8_t kEmcyDlc = 8;
-constexpr double kConsumerMargin = 1.5;          // 0x1016 = 1.5 firmware heartbeat periods (one may be late)
-constexpr double kMasterTimeoutPeriods = 3.5;    // the firmware's consumer: 3.5 drive heartbeat periods
-constexpr double kMsPerS = 1000.0;
-constexpr std::uint16_t kMaxCanopenMs = 0xFFFF;  // 0x1016/0x1017 are 16-bit ms
 // The project's own frames on a cia402 bus (hal/protocol/wmr.dbc), checked against the drives' predefined
 // connection set.
 struct OwnFrame {
@@ -42,38 +37,9 @@ constexpr OwnFrame kOwnFrames[] = {
 constexpr std::size_t kIdPlanMessage = 160;
 char g_id_plan_message[kIdPlanMessage];  // check_id_plan's message (start-up only, one thread)
 
-std::uint16_t ms_of(double s) {
-  const double ms = std::ceil(s * kMsPerS - 1e-9);
-  if (!(ms >= 1.0)) return 1;
-  return ms > kMaxCanopenMs ? kMaxCanopenMs : static_cast<std::uint16_t>(ms);
-}
-
-// Supervisor fault bits (hal/protocol/wmr_protocol.hpp kFault*): the EMCY error-code class (CiA 301 Table 21).
-constexpr std::uint8_t kBitOvercurrent = 1U << 0U;
-constexpr std::uint8_t kBitOvertemperature = 1U << 1U;
-constexpr std::uint8_t kBitUndervoltage = 1U << 2U;
-constexpr std::uint8_t kBitEncoder = 1U << 3U;
-constexpr std::uint8_t kBitInternal = 1U << 4U;
-
 }  // namespace
 
-std::uint8_t fault_bits_of_emcy(std::uint16_t code) {
-  switch (code & 0xF000U) {
-    case 0x2000U: return kBitOvercurrent;      // current
-    case 0x3000U: return kBitUndervoltage;     // voltage
-    case 0x4000U: return kBitOvertemperature;  // temperature
-    case 0x7000U: return kBitEncoder;          // additional modules (0x73xx sensors)
-    default: return kBitInternal;
-  }
-}
-
-Cia402HeartbeatTimes heartbeat_times(const Cia402Params& p) {
-  Cia402HeartbeatTimes t;
-  t.consumer_ms = ms_of(p.master_heartbeat_period_s * kConsumerMargin);
-  t.producer_ms = ms_of(p.master_heartbeat_period_s);
-  t.master_timeout_s = static_cast<double>(t.producer_ms) / kMsPerS * kMasterTimeoutPeriods;
-  return t;
-}
+Cia402HeartbeatTimes heartbeat_times(const Cia402Params& p) { return cia402_heartbeat_times(p.period_s); }
 
 const char* check_id_plan(const Cia402Params& p, std::uint32_t& id, std::uint8_t& node) {
   for (const std::uint8_t n : p.node_id) {
@@ -109,6 +75,9 @@ const char* Cia402Profile::check(const Cia402Params& p) {
     return "cia402 SYNC counter overflow (0x1019) must be in [2, 240]";
   }
   if (!(p.master_heartbeat_period_s > 0.0)) return "cia402 firmware heartbeat period must be positive";
+  if (!cia402_master_heartbeat_fits(p.master_heartbeat_period_s, heartbeat_times(p))) {
+    return "cia402 firmware heartbeat period must be at most a third of the drives' consumer time (0x1016)";
+  }
   if (p.status_latency_cycles > kMaxStatusLatencyCycles) return "cia402 status latency must be at most 6 cycles";
   std::uint32_t id = 0;
   std::uint8_t node = 0;
@@ -235,7 +204,10 @@ bool Cia402Profile::take(const hal::CanFrame& f, const RxContext& ctx, hal::prot
     // Every TPDO1 of the cycle is judged, not only the last: a spoofed "Operation enabled" after the drive's
     // own "Quick stop active" does not hide it.
     if (d.cycle_sw_count < kMaxTpdoPerCycle) d.cycle_sw[d.cycle_sw_count++] = d.statusword;
-    if (d.phase == Cia402Phase::kReady) ++d.tpdos_since_ready;
+    if (d.phase == Cia402Phase::kReady) {
+      ++d.tpdos_since_ready;
+      check_torque(d, d.statusword, d.torque_actual);
+    }
     d.tpdo_k = ctx.data_k(f, false, 0);
     return true;
   }
@@ -249,12 +221,13 @@ bool Cia402Profile::take(const hal::CanFrame& f, const RxContext& ctx, hal::prot
   if (w >= 0) {
     ++counters_.frames_taken;
     Drive& d = drives_[static_cast<std::size_t>(w)];
-    if (f.dlc != kEmcyDlc) {
+    const Cia402Emcy e = cia402_emcy_decode(f);
+    if (!e.valid) {
       ++counters_.frames_rejected;
       return true;
     }
-    d.last_emcy = co::le16(f, 0);
-    if (d.phase == Cia402Phase::kReady && d.last_emcy != co::kEmcyNoError) {
+    d.last_emcy = e.code;
+    if (d.phase == Cia402Phase::kReady && e.is_error()) {
       d.pending_fault = true;
       d.pending = Cia402Fault{Cia402FaultKind::kEmcy, 0, 0, d.last_emcy, 0};
     }
@@ -264,22 +237,15 @@ bool Cia402Profile::take(const hal::CanFrame& f, const RxContext& ctx, hal::prot
   if (w >= 0) {
     ++counters_.frames_taken;
     Drive& d = drives_[static_cast<std::size_t>(w)];
-    if (f.dlc != 1) {
+    std::uint8_t state = 0;
+    if (!cia402_heartbeat_decode(f, state)) {
       ++counters_.frames_rejected;
       return true;
     }
-    d.heartbeat_seen = true;
-    d.heartbeat_k = ctx.data_k(f, false, 0);
+    d.heartbeat.on_heartbeat(ctx.data_k(f, false, 0));
     if (d.phase == Cia402Phase::kWaitBoot) d.booted = true;
-    // The NMT state a heartbeat reports is judged only once the drive answered the NMT start with a TPDO:
-    // a heartbeat sent before the start (pre-operational, up to one producer period old) is no fault.
-    if (d.phase == Cia402Phase::kWalk || d.phase == Cia402Phase::kReady) {
-      d.nmt_state = f.data[0];
-      d.hb_state_valid = true;
-    }
-    if (d.phase == Cia402Phase::kWalk || d.phase == Cia402Phase::kReady || d.phase == Cia402Phase::kWaitPdo) {
-      if (f.data[0] == static_cast<std::uint8_t>(co::NmtState::kBootUp)) d.bootup_after_start = true;
-    }
+    // The NMT state a heartbeat reports is judged only once the drive answered the NMT start with a TPDO.
+    d.nmt.on_heartbeat(state, d.phase == Cia402Phase::kWalk || d.phase == Cia402Phase::kReady);
     return true;
   }
   return false;
@@ -314,15 +280,13 @@ Cia402Fault Cia402Profile::supervise(const Drive& d, std::uint64_t k, bool tpdo_
   }
   if (d.phase != Cia402Phase::kReady) return Cia402Fault{};
   const std::uint64_t hb_limit = cycles(hb_.master_timeout_s);
-  const std::uint32_t hb_age = age_cycles(d.heartbeat_seen, d.heartbeat_k, k);
-  const bool hb_lost = d.heartbeat_seen ? hb_age > hb_limit : k - d.ready_k > hb_limit;
-  if (d.bootup_after_start ||
-      (d.hb_state_valid && d.nmt_state != static_cast<std::uint8_t>(co::NmtState::kOperational))) {
+  const std::uint32_t hb_age = age_cycles(d.heartbeat.seen(), d.heartbeat.k(), k);
+  if (d.nmt.left_operational()) {
     f.kind = Cia402FaultKind::kNmtNotOperational;
-    f.code = d.nmt_state;
+    f.code = d.nmt.state();
     return f;
   }
-  if (hb_lost) {
+  if (d.heartbeat.lost(k, d.ready_k, hb_limit)) {
     f.kind = Cia402FaultKind::kHeartbeatLost;
     f.code = hb_age;
     return f;
@@ -366,9 +330,13 @@ Cia402Fault Cia402Profile::supervise(const Drive& d, std::uint64_t k, bool tpdo_
   return f;
 }
 
-void Cia402Profile::sent_controlword(Drive& d, std::uint16_t cw) {
-  for (std::size_t i = kCwHistory - 1; i > 0; --i) d.cw_hist[i] = d.cw_hist[i - 1];
+void Cia402Profile::sent_controlword(Drive& d, std::uint16_t cw, std::int16_t torque) {
+  for (std::size_t i = kCwHistory - 1; i > 0; --i) {
+    d.cw_hist[i] = d.cw_hist[i - 1];
+    d.tq_hist[i] = d.tq_hist[i - 1];
+  }
   d.cw_hist[0] = cw;
+  d.tq_hist[0] = torque;
   if (d.cw_count < kCwHistory) ++d.cw_count;
   d.last_cw = cw;
   d.disable_run = cw == co::kCwSwitchOn ? d.disable_run + 1U : 0U;
@@ -404,11 +372,11 @@ void Cia402Profile::step_sdo(Drive& d, std::uint8_t node, std::uint64_t k, std::
   }
   if (d.step >= kCia402SdoSteps) {
     // NMT start; only heartbeats after the drive answered it count for its NMT state.
-    put(d, co::nmt(co::NmtCommand::kStart, node), out, n);
+    put(d, cia402_nmt_frame(Cia402NmtCommand::kStart, node), out, n);
     d.phase = Cia402Phase::kWaitPdo;
     d.deadline_k = k + cycles(params_.pdo_timeout_s);
     d.tpdo_seen = false;
-    d.hb_state_valid = false;
+    d.nmt.start_sent();
     return;
   }
   if (!d.sdo_outstanding) {
@@ -423,7 +391,7 @@ void Cia402Profile::step_sdo(Drive& d, std::uint8_t node, std::uint64_t k, std::
 // The controlword walk (cia402_walk.hpp) until Operation enabled with 0x0F sent: then ready.
 bool Cia402Profile::step_walk(std::size_t i, std::uint64_t k, std::span<hal::CanFrame> out, std::size_t& n) {
   Drive& d = drives_[i];
-  if (d.bootup_after_start) {
+  if (d.nmt.booted_after_start()) {
     fail(d, Cia402FaultKind::kNmtNotOperational, k, 0);
     return false;
   }
@@ -449,6 +417,36 @@ bool Cia402Profile::step_walk(std::size_t i, std::uint64_t k, std::span<hal::Can
   return false;
 }
 
+// Torque actual of a TPDO1 against the targets of the window (see kTorqueTolerancePermille).
+void Cia402Profile::check_torque(Drive& d, std::uint16_t statusword, std::int16_t torque_actual) {
+  const std::uint32_t n_window = params_.status_latency_cycles + 2U;
+  const std::uint32_t n = d.cw_count < n_window ? d.cw_count : n_window;
+  if (n == 0) return;
+  const auto max = static_cast<double>(params_.max_torque_permille);
+  double lo = max;
+  double hi = -max;
+  double largest = 0.0;
+  for (std::uint32_t j = 0; j < n; ++j) {
+    double t = static_cast<double>(d.tq_hist[j]);
+    t = t > max ? max : (t < -max ? -max : t);
+    lo = t < lo ? t : lo;
+    hi = t > hi ? t : hi;
+    largest = std::fabs(t) > largest ? std::fabs(t) : largest;
+  }
+  const double tol = kTorqueTolerancePermille + kTorqueToleranceRelative * largest;
+  const auto actual = static_cast<double>(torque_actual);
+  const bool off = co::decode_statusword(statusword) != DriveState::kOperationEnabled &&
+                   std::fabs(actual) <= kTorqueTolerancePermille;
+  const bool match = off || (actual >= lo - tol && actual <= hi + tol);
+  ++counters_.applied_checks;
+  if (match) {
+    d.torque_mismatch_run = 0;
+  } else {
+    ++counters_.applied_mismatches;
+    if (d.torque_mismatch_run < kTorqueMismatchTpdos) ++d.torque_mismatch_run;
+  }
+}
+
 // Cyclic: supervision, then RPDO1 (0x0F + torque when driving, 0x07 + 0 otherwise).
 void Cia402Profile::step_ready(std::size_t i, std::uint64_t k, const DriverCommand& cmd, bool tpdo_new,
                                std::span<hal::CanFrame> out, std::size_t& n) {
@@ -468,8 +466,9 @@ void Cia402Profile::step_ready(std::size_t i, std::uint64_t k, const DriverComma
   const bool drive = cmd.enable && d.fault.kind == Cia402FaultKind::kNone;
   const std::uint16_t cw = drive ? co::kCwEnableOperation : co::kCwSwitchOn;
   if (cw != co::kCwEnableOperation) d.oe_confirmed = false;
-  sent_controlword(d, cw);
-  put(d, rpdo(i, cw, drive ? torque_permille(cmd.u_V[i], d.rated_torque_mNm) : std::int16_t{0}), out, n);
+  const std::int16_t torque = drive ? torque_permille(cmd.u_V[i], d.rated_torque_mNm) : std::int16_t{0};
+  sent_controlword(d, cw, torque);
+  put(d, rpdo(i, cw, torque), out, n);
 }
 
 std::size_t Cia402Profile::emit_drive(std::size_t i, std::uint64_t k, const DriverCommand& cmd,
@@ -485,7 +484,7 @@ std::size_t Cia402Profile::emit_drive(std::size_t i, std::uint64_t k, const Driv
 
   switch (d.phase) {
     case Cia402Phase::kReset:  // NMT master: reset communication, the drive answers with its boot-up
-      put(d, co::nmt(co::NmtCommand::kResetCommunication, node), out, n);
+      put(d, cia402_nmt_frame(Cia402NmtCommand::kResetCommunication, node), out, n);
       d.phase = Cia402Phase::kWaitBoot;
       d.deadline_k = k + cycles(params_.boot_timeout_s);
       break;
@@ -534,7 +533,7 @@ WheelHealth Cia402Profile::health(std::size_t wheel, std::uint64_t k) const {
   WheelHealth h;
   const Drive& d = drives_[wheel];
   h.status_age_cycles = age_cycles(d.tpdo_seen, d.tpdo_k, k);
-  h.heartbeat_age_cycles = d.phase == Cia402Phase::kReady ? age_cycles(d.heartbeat_seen, d.heartbeat_k, k)
+  h.heartbeat_age_cycles = d.phase == Cia402Phase::kReady ? age_cycles(d.heartbeat.seen(), d.heartbeat.k(), k)
                                                           : h.status_age_cycles;
   const DriveState st = co::decode_statusword(d.statusword);
   h.enabled = d.tpdo_seen && st == DriveState::kOperationEnabled;
@@ -547,6 +546,7 @@ WheelHealth Cia402Profile::health(std::size_t wheel, std::uint64_t k) const {
     h.fault_code = f.code;
     h.operational = false;
   }
+  h.applied_mismatch = d.phase == Cia402Phase::kReady && d.torque_mismatch_run >= kTorqueMismatchTpdos;
   if (d.rated_torque_mNm > 0 && d.tpdo_seen) {
     // Torque actual (per mille of rated, motor side) as the voltage equivalent of u_a.
     const double motor_Nm = static_cast<double>(d.torque_actual) / kPermille * static_cast<double>(d.rated_torque_mNm) / kMilli;
@@ -595,7 +595,7 @@ std::size_t Cia402Profile::shutdown(std::uint64_t k, std::span<hal::CanFrame> ou
   // Disable operation, torque 0; a SYNC so that synchronous RPDOs take effect; then NMT stop.
   for (std::size_t i = 0; i < kWheels; ++i) put(rpdo(i, co::kCwSwitchOn, 0));
   put(sync_frame(k));
-  for (std::size_t i = 0; i < kWheels; ++i) put(co::nmt(co::NmtCommand::kStop, params_.node_id[i]));
+  for (std::size_t i = 0; i < kWheels; ++i) put(cia402_nmt_frame(Cia402NmtCommand::kStop, params_.node_id[i]));
   return n;
 }
 

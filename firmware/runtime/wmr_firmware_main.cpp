@@ -388,6 +388,7 @@ int configure_auth(const config::RobotConfig& rc, drivers::DriverConfig& dc) {
   // [localisation]: PoseXY/PoseHeading frames or wheel odometry from the drivers' position feedback.
   cc.pose_source = config::pose_source(rc);
   cc.odometry = config::odometry_params(rc);
+  lo.heartbeat_every_cycles = config::heartbeat_every_cycles(cc.drivers.kind);  // as driver_config() assumes
   if (cc.drivers.kind == drivers::ProfileKind::kCia402) {
     if (const char* why = drivers::Cia402Profile::check(cc.drivers.cia402)) {
       std::fprintf(stderr, "%s: %s\n", kProg, why);

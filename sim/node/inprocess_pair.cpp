@@ -7,6 +7,7 @@
 #include <thread>
 #include <vector>
 
+#include "firmware/config/driver_config.hpp"
 #include "firmware/config/localisation_config.hpp"
 #include "firmware/runtime/run_verdict.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
@@ -22,21 +23,7 @@ std::string firmware_cycle_config(const config::RobotConfig& rc, const control::
   cc = runtime::CycleConfig{};
   cc.controller = controller;
   wmr::drivers::DriverConfig d;
-  d.kind = static_cast<wmr::drivers::ProfileKind>(static_cast<std::uint8_t>(rc.driver_profile));
-  d.vesc.ids = {static_cast<std::uint8_t>(rc.vesc_right_id), static_cast<std::uint8_t>(rc.vesc_left_id)};
-  d.vesc.nominal_V = rc.vesc_nominal_V;
-  d.vesc.max_duty = rc.vesc_max_duty;
-  d.vesc.status_timeout_cycles = rc.vesc_status_timeout_cycles;
-  d.vesc.min_input_V = rc.vesc_min_input_V;
-  d.vesc.max_input_V = rc.vesc_max_input_V;
-  d.vesc.vin_step_max_V = rc.vesc_vin_step_max_V;
-  d.vesc.vin_agree_V = rc.vesc_vin_agree_V;
-  if (d.kind == wmr::drivers::ProfileKind::kCia402) {
-    d.cia402.node_id = {static_cast<std::uint8_t>(rc.right_node_id), static_cast<std::uint8_t>(rc.left_node_id)};
-  }
-  d.cia402.torque_per_volt_Nm_per_V = rc.cia402_torque_per_volt_Nm_per_V;
-  d.cia402.gear_ratio = rc.cia402_gear_ratio;
-  d.cia402.max_torque_permille = static_cast<std::uint16_t>(rc.cia402_max_torque_permille);
+  config::driver_config(rc, d);  // the one mapping (firmware/config/driver_config.hpp), as wmr-firmware's
   if (rc.auth == config::AuthMode::kCmac && d.kind != wmr::drivers::ProfileKind::kNative) {
     return "[security] auth = cmac needs [drivers] profile = native";
   }
@@ -47,8 +34,6 @@ std::string firmware_cycle_config(const config::RobotConfig& rc, const control::
   cc.drivers = d;
   cc.pose_source = config::pose_source(rc);
   cc.odometry = config::odometry_params(rc);
-  cc.drivers.cia402.period_s = cc.period_s;
-  cc.drivers.cia402.master_heartbeat_period_s = cc.period_s * static_cast<double>(runtime::kHeartbeatEveryCycles);
   if (d.kind == wmr::drivers::ProfileKind::kCia402) {
     if (const char* why = wmr::drivers::Cia402Profile::check(cc.drivers.cia402)) return why;
   }
@@ -134,6 +119,7 @@ PairResult run_inprocess_pair(const HostConfig& hc, const control::ControllerCon
   lo.lockstep_timeout_ns = rc.lockstep_timeout_ms * 1'000'000LL;
   lo.max_lockstep_timeouts = static_cast<std::uint64_t>(rc.max_lockstep_timeouts);
   lo.lockstep_spin_ns = 0;
+  lo.heartbeat_every_cycles = config::heartbeat_every_cycles(cc->drivers.kind);  // as wmr-firmware
   const long long n = std::llround(rc.duration_s / cc->period_s);
   lo.cycles = static_cast<std::uint64_t>(n > 0 ? n : 1);
 
