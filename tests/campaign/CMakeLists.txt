@@ -5,7 +5,7 @@ if(TARGET wmr_campaign)
 endif()
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_FOUND AND TARGET wmr-campaign AND TARGET wmr-sim AND NOT CMAKE_CROSSCOMPILING)
-  foreach(check run_alone jobs shards zero_spread bad_specs strict_outputs merge_rejects window_verdict memory)
+  foreach(check run_alone jobs shards zero_spread bad_specs strict_outputs merge_rejects window_verdict memory bad_gains)
     add_test(NAME campaign_${check}
       COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/campaign_check.py
               --campaign $<TARGET_FILE:wmr-campaign> --sim $<TARGET_FILE:wmr-sim>

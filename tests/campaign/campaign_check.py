@@ -17,6 +17,11 @@ bad_specs      unknown distribution / key / section, min > max, NaN, bad numbers
 strict_outputs summary.json loads with tests/support/json_strict.py and agrees with runs.csv (read with
                python's csv): counts, success rate, Wilson interval, percentiles recomputed here
 merge_rejects  merge refuses a missing shard, a shard given twice and shards of another campaign (exit 1)
+bad_gains      the bad-gain flags of metrics.json (diverged, chatter_at_limit, estimate_runaway) per row of
+               runs.csv (sim_diverged, chatter_at_limit, estimate_runaway) equal each run's own metrics.json
+               (--run I), summary.json's bad_gains counts are their sums, and each flag is raised where it
+               must be: the paper's OFBC chatters at the limit and its estimate runs away in Scenario 2, a
+               small indoor robot with Lambda = 200 diverges, the SOFBC with the paper's gains raises none
 Runs are short (T_f of a few seconds) so every check takes a second or two.
 """
 import argparse
@@ -455,6 +460,69 @@ def check_merge_rejects(a):
     run([a.campaign, "merge", "--out", out, s[0], d], expect=1)
     check(not os.path.exists(os.path.join(out, "runs.csv")), "a refused merge writes nothing")
     run([a.campaign, "merge", "--out", out, s[1], s[0]])
+
+
+BAD_GAIN_COLUMNS = {"sim_diverged": "diverged", "chatter_at_limit": "chatter_at_limit",
+                    "estimate_runaway": "estimate_runaway"}
+
+
+def check_bad_gains(a):
+    here = os.path.dirname(os.path.abspath(__file__))
+    examples = os.path.join(here, "..", "..", "configs", "examples")
+    shutil.copy(os.path.join(examples, "small_indoor_path.csv"), a.work)
+    with open(os.path.join(examples, "small_indoor.ini")) as f:
+        indoor = f.read()
+    specs = {
+        "paper_s2": ("[campaign]\nruns = 2\nseed = 7\nscenario = s2\ntf_s = 60\ncontrollers = sofbc, ofbc\n"
+                     "tol_m = 0.2\n\n[perturb]\nmc_kg_factor = uniform(0.9, 1.1)\n"),
+        "indoor": (indoor + "\n[campaign]\nruns = 2\nseed = 7\ncontrollers = sofbc, steep\ntol_m = 0.1\n"
+                   "window_s = 10\n\n[gains.steep]\nkind = sofbc\nlambda = 200\n\n"
+                   "[perturb]\nmc_kg_factor = uniform(0.9, 1.1)\n"),
+    }
+    counts = {}
+    for label, text in specs.items():
+        spec = os.path.join(a.work, label + ".ini")
+        with open(spec, "w") as f:
+            f.write(text)
+        d = fresh(a.work, label)
+        run([a.campaign, spec, "--out", d, "--no-plots"])
+        rows = rows_of(os.path.join(d, "runs.csv"))
+        s = json_strict.load(os.path.join(d, "summary.json"))
+        for i in (0, 1):
+            alone = fresh(a.work, f"{label}_run{i}")
+            run([a.campaign, spec, "--out", alone, "--run", str(i)])
+            for r in [r for r in rows if r["run"] == str(i)]:
+                m = json_strict.load(os.path.join(alone, r["controller"], "metrics.json"))
+                for col, key in BAD_GAIN_COLUMNS.items():
+                    check(r[col] in ("0", "1") and (r[col] == "1") == m[key],
+                          f"{label} run {i} {r['controller']}: runs.csv {col} = {r[col]}, metrics.json {key} = {m[key]}")
+        for name, c in s["controllers"].items():
+            mine = [r for r in rows if r["controller"] == name]
+            want = {key: sum(int(r[col]) for r in mine) for col, key in BAD_GAIN_COLUMNS.items()}
+            want["any"] = sum(1 for r in mine if any(r[col] == "1" for col in BAD_GAIN_COLUMNS))
+            check(c["bad_gains"] == want, f"{label} {name}: summary bad_gains {c['bad_gains']} == rows {want}")
+            counts[f"{label}:{name}"] = c["bad_gains"]
+    print("bad_gains", counts)
+    for key in ("paper_s2:sofbc", "indoor:sofbc"):
+        check(counts[key]["any"] == 0, f"{key}: the paper's / tuned SOFBC raises no bad-gain flag")
+    check(counts["paper_s2:ofbc"]["chatter_at_limit"] == 2 and counts["paper_s2:ofbc"]["estimate_runaway"] == 2,
+          "Scenario 2: the OFBC chatters at the limit and its estimate runs away in both runs")
+    check(counts["indoor:steep"]["diverged"] == 2, "Lambda = 200 on the small indoor robot diverges in both runs")
+    # tools/campaign/make_report.py's bad_gains block shows the same counts.
+    report = os.path.join(a.work, "REPORT.md")
+    with open(report, "w") as f:
+        f.write("<!-- generated: bad_gains s2=paper_s2/summary.json indoor=indoor/summary.json -->\n"
+                "<!-- end generated -->\n")
+    make_report = os.path.join(here, "..", "..", "tools", "campaign", "make_report.py")
+    run(["/usr/bin/python3", make_report, report])
+    with open(report) as f:
+        table = [ln.strip("|").split(" | ") for ln in f.read().splitlines()[3:-1]]
+    shown = {f"{cells[0].strip()}:{cells[1].lower()}": [int(x) for x in cells[3:7]] for cells in table}
+    for key, c in counts.items():
+        label, name = key.split(":")
+        want = [c["diverged"], c["chatter_at_limit"], c["estimate_runaway"], c["any"]]
+        got = shown.get(("s2" if label == "paper_s2" else label) + ":" + name)
+        check(got == want, f"make_report.py bad_gains row {key}: {got} == {want}")
 
 
 def main():

@@ -139,6 +139,7 @@ std::string runs_csv_header(const CampaignSpec& spec) {
   for (const double t : spec.tf_curve_s) {
     h += ',' + curve_name("e_window", t, "m") + ',' + curve_name("u_window", t, "V");
   }
+  h += ",sim_diverged,chatter_at_limit,estimate_runaway";
   h += '\n';
   return h;
 }
@@ -248,6 +249,8 @@ std::string format_row(const CampaignSpec& spec, std::uint64_t run, std::size_t 
     row += ',';
     row += metric(verdict.points()[i].u_max_V);
   }
+  // Bad gains, metrics.json's rules (sim::BadGainRules; wmr-sim exits 5 on m.diverged).
+  for (const bool flag : {m.diverged, m.chatter_at_limit, m.estimate_runaway}) row += flag ? ",1" : ",0";
   row += '\n';
   return row;
 }
@@ -440,6 +443,7 @@ double percentile(const std::vector<double>& s, double p) {
 
 struct SummaryBuilder::PerController {
   std::uint64_t total = 0, ok = 0, nan = 0, div = 0, never = 0, tracks = 0, limit_ok = 0, has_window = 0;
+  std::uint64_t sim_div = 0, chatter = 0, runaway = 0, bad_gains = 0;
   QuantileSketch ef, rms, up, sat, conv, ewin, uwin, settle;
   std::vector<std::uint64_t> tf_ok;   // per tf_curve point
   std::vector<std::uint64_t> tol_ok;  // per tol_curve point
@@ -466,6 +470,8 @@ std::string SummaryBuilder::header(const std::string& line) {
   }
   // The windowed verdict's columns (absent in a runs.csv without them: those figures stay empty).
   for (const char* n : {"e_window_m", "u_window_peak_V", "settle_time_s", "tracks", "limit_ok"}) cols_.push_back(col(n));
+  // The bad-gain flags (absent in a runs.csv without them: then not counted and not in summary.json).
+  for (const char* n : {"sim_diverged", "chatter_at_limit", "estimate_runaway"}) cols_.push_back(col(n));
   curve_cols_.clear();
   tf_points_.clear();
   for (std::size_t i = 0; i < head_.size(); ++i) {
@@ -498,6 +504,8 @@ std::string SummaryBuilder::add(const std::string& line) {
              success = at(cols_[11]) != 0.0;
   const double ewin = at(cols_[12]), uwin = at(cols_[13]), settle = at(cols_[14]);
   const bool tracks = cols_[15] >= 0 && at(cols_[15]) != 0.0, limit_ok = cols_[16] >= 0 && at(cols_[16]) != 0.0;
+  const bool sim_div = cols_[17] >= 0 && at(cols_[17]) != 0.0, chatter = cols_[18] >= 0 && at(cols_[18]) != 0.0,
+             runaway = cols_[19] >= 0 && at(cols_[19]) != 0.0;
   std::vector<double> curve;
   for (const long c : curve_cols_) {
     curve.push_back(at(c));
@@ -515,6 +523,10 @@ std::string SummaryBuilder::add(const std::string& line) {
   p.never += never ? 1 : 0;
   p.tracks += tracks ? 1 : 0;
   p.limit_ok += limit_ok ? 1 : 0;
+  p.sim_div += sim_div ? 1 : 0;
+  p.chatter += chatter ? 1 : 0;
+  p.runaway += runaway ? 1 : 0;
+  p.bad_gains += (sim_div || chatter || runaway) ? 1 : 0;
   p.ef.add(max_or_nan(e1, e2));
   p.rms.add(max_or_nan(r1, r2));
   p.up.add(up);
@@ -571,6 +583,14 @@ std::string SummaryBuilder::json(std::string& err) const {
     w.unsigned_integer("never_converged", p.never);
     w.unsigned_integer("tracks", p.tracks);
     w.unsigned_integer("limit_ok", p.limit_ok);
+    if (cols_[17] >= 0 && cols_[18] >= 0 && cols_[19] >= 0) {
+      w.begin_object("bad_gains");  // runs flagged by metrics.json's rules (sim/online_metrics.hpp)
+      w.unsigned_integer("diverged", p.sim_div);
+      w.unsigned_integer("chatter_at_limit", p.chatter);
+      w.unsigned_integer("estimate_runaway", p.runaway);
+      w.unsigned_integer("any", p.bad_gains);
+      w.end_object();
+    }
     write_stat(w, "e_final_m", p.ef);
     write_stat(w, "rms_e_table3_m", p.rms);
     write_stat(w, "u_peak_V", p.up);

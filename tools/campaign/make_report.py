@@ -15,6 +15,9 @@ SUMMARY paths are relative to REPORT.md's folder. KIND:
   curve_tf   success rate against T_f (summary success_vs_tf), a column per (LABEL, controller)
   curve_tol  success rate against the tolerance (success_vs_tol)
   provenance spec CRC-32, robot fingerprint, runs, T_f, window, tolerance, controller_reset per summary
+  bad_gains  one row per (LABEL, controller): the runs metrics.json's rules flag (summary bad_gains:
+             diverged, chatter at the limit, estimate runaway, any of them); "-" for a summary written
+             before the counts existed
 Every number in the tables comes from the summaries: the prose around them is written by hand.
 --check: exit 1 (and say which block) when REPORT.md is not what this script writes. Exit 2: bad input.
 """
@@ -121,6 +124,18 @@ def provenance(items):
     return out
 
 
+def bad_gains(items):
+    out = ["| campaign | controller | runs | diverged (\\|e\\| grew after settling) | chatter at the limit | "
+           "estimate runaway | any of them |",
+           "|---|---|---|---|---|---|---|"]
+    for label, s in items:
+        for name, c in s["controllers"].items():
+            b = c.get("bad_gains")
+            cells = [str(b[k]) if b else "-" for k in ("diverged", "chatter_at_limit", "estimate_runaway", "any")]
+            out.append(f"| {label} | {name.upper()} | {c['runs']} | " + " | ".join(cells) + " |")
+    return out
+
+
 def render(base, directive):
     words = directive.split()
     kind, specs = words[0], words[1:]
@@ -135,6 +150,8 @@ def render(base, directive):
         lines = curve(items, "success_vs_tol", "tolerance (m)", lambda v: f"{v:g}")
     elif kind == "provenance":
         lines = provenance(items)
+    elif kind == "bad_gains":
+        lines = bad_gains(items)
     else:
         raise ValueError(f"unknown block kind {kind!r}")
     return "\n".join(lines) + "\n"
