@@ -24,6 +24,7 @@
 #include "sim/closed_loop.hpp"
 #include "tools/campaign/campaign.hpp"
 #include "tools/campaign/quantile_sketch.hpp"
+#include "tools/tune/slurm_eval.hpp"
 
 namespace {
 
@@ -45,6 +46,10 @@ void usage(std::FILE* f) {
                "    for every candidate (common random numbers); --holdout-runs N in [1, 100000] (default: --runs)\n"
                "    runs on fresh seeds for the reported figures\n"
                "  --controller NAME: the spec's controller to tune (default: the first)\n"
+               "  --slurm SHARDS: each evaluation as a Slurm array job of SHARDS tasks and a merge job\n"
+               "    (tools/campaign/slurm/submit.sh --wait; DIR, SPEC and this binary on a shared file system);\n"
+               "    --slurm-arg ARG (repeatable): an option for submit.sh, e.g. --slurm-arg --partition=P;\n"
+               "    --slurm-submit PATH: another submit.sh\n"
                "  Exit 0 ok, 1 run-time error, 2 usage or spec error.\n");
 }
 
@@ -97,8 +102,9 @@ double field(const std::vector<std::string>& f, long c) {
 
 class Tuner {
  public:
-  Tuner(const campaign::CampaignSpec& spec, std::size_t controller, unsigned jobs)
-      : spec_(spec), ctrl_(controller), jobs_(jobs) {
+  Tuner(const campaign::CampaignSpec& spec, std::size_t controller, unsigned jobs,
+        const tune::SlurmOptions* slurm = nullptr)
+      : spec_(spec), ctrl_(controller), jobs_(jobs), slurm_(slurm) {
     const auto head = split(campaign::runs_csv_header(spec));
     auto col = [&](const char* n) {
       const auto it = std::find(head.begin(), head.end(), n);
@@ -125,27 +131,17 @@ class Tuner {
   }
   // A coordinate equal to the start's keeps the start's gain bit for bit (exp(ln 50) is 49.999999999999993):
   // the starting candidate is exactly the spec's controller.
-  void set_log_gains(control::ControllerConfig& c, const double* x) const {
+  tune::GainOverrides overrides(const double* x) const {
     double x0[kParams];
     get_log_gains(x0);
-    auto set = [&](int i, double& target) {
-      if (x[i] != x0[i]) target = std::exp(x[i]);
-    };
-    auto set2 = [&](int i, control::Vec2& target) {
-      if (x[i] != x0[i]) target = control::Vec2::Constant(std::exp(x[i]));
-    };
-    if (c.kind == control::ControllerKind::kSofbc) {
-      set2(0, c.sofbc.k1);
-      set2(1, c.sofbc.k2);
-      set(2, c.sofbc.lambda);
-      set(3, c.sofbc.kd);
-    } else {
-      set2(0, c.ofbc.k1);
-      set2(1, c.ofbc.k2);
-      set(2, c.ofbc.lambda);
-      set(3, c.ofbc.kd);
+    tune::GainOverrides g;
+    for (int i = 0; i < kParams; ++i) {
+      g.set[i] = x[i] != x0[i];
+      g.value[i] = g.set[i] ? std::exp(x[i]) : 0.0;
     }
+    return g;
   }
+  void set_log_gains(control::ControllerConfig& c, const double* x) const { tune::apply_gains(c, overrides(x)); }
 
   // The campaign engine's runs 0 .. n-1 of `seed` with the gains x: the same draws for every x.
   Eval evaluate(const double* x, std::uint64_t seed, std::size_t n, std::string& err) const {
@@ -155,13 +151,21 @@ class Tuner {
     Eval ev;
     ev.runs.resize(n);
     std::vector<std::string> errors(std::max<std::size_t>(1, jobs_));
+    std::vector<std::string> slurm_rows;
+    if (slurm_ != nullptr && slurm_->shards > 0) {
+      const std::string e = tune::slurm_rows(*slurm_, ++slurm_evals_, ctrl_, seed, n, overrides(x), slurm_rows);
+      if (!e.empty()) {
+        err = e;
+        slurm_rows.assign(n, std::string());
+      }
+    }
     std::atomic<std::size_t> next{0};
     auto work = [&](unsigned w) {
       for (;;) {
         const std::size_t i = next.fetch_add(1);
         if (i >= n) return;
         std::string e;
-        const auto f = split(campaign::run_one(s, i, ctrl_, std::string(), e));
+        const auto f = split(slurm_rows.empty() ? campaign::run_one(s, i, ctrl_, std::string(), e) : slurm_rows[i]);
         if (!e.empty()) errors[w] = e;
         RunFig& r = ev.runs[i];
         r.diverged = field(f, cols_.diverged) != 0.0;
@@ -206,6 +210,8 @@ class Tuner {
   const campaign::CampaignSpec& spec_;
   std::size_t ctrl_;
   unsigned jobs_;
+  const tune::SlurmOptions* slurm_;
+  mutable int slurm_evals_ = 0;  // numbers the Slurm evaluations' folders
   Columns cols_;
 };
 
@@ -220,6 +226,7 @@ struct OptState {
   std::string err;
   bool progress = false;
   std::chrono::steady_clock::time_point t0;
+  nlopt_opt opt = nullptr;  // stopped at the first evaluation that fails (a write, a Slurm job)
 };
 
 std::string g17(double x) {
@@ -234,7 +241,8 @@ double objective_cb(unsigned n, const double* x, double* grad, void* data) {
   auto* st = static_cast<OptState*>(data);
   std::string err;
   const Eval ev = st->tuner->evaluate(x, st->seed, st->runs, err);
-  if (!err.empty()) st->err = err;
+  if (!err.empty() && st->err.empty()) st->err = err;
+  if (!st->err.empty() && st->opt != nullptr) nlopt_force_stop(st->opt);
   ++st->evals;
   st->best = std::min(st->best, ev.objective);
   st->progress_csv += std::to_string(st->evals) + "," + g17(ev.objective) + "," + g17(ev.p95_e_window_m) + "," +
@@ -279,6 +287,10 @@ std::string row_md(const char* what, const Eval& ev) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A Slurm shard or merge of one evaluation (wmr-tune --slurm: tools/tune/slurm_eval.hpp).
+  if (argc > 1 && std::string(argv[1]) == "--slurm-worker") return tune::slurm_worker_main(argc - 1, argv + 1);
+  tune::SlurmOptions slurm;
+  slurm.submit = WMR_SLURM_SUBMIT;
   std::string spec_path, out, controller;
   unsigned long long budget = 40, runs = 0, holdout = 0;
   unsigned jobs = std::max(1U, std::thread::hardware_concurrency());
@@ -304,6 +316,12 @@ int main(int argc, char** argv) {
       if (!util::take_uint("wmr-tune", "-j", need("N"), 1, 1024, jobs)) return 2;
     } else if (a == "--controller") {
       controller = need("a name");
+    } else if (a == "--slurm") {  // evaluations as Slurm array jobs (tools/tune/slurm_eval.hpp)
+      if (!util::take_uint("wmr-tune", "--slurm", need("SHARDS"), 1, 10000, slurm.shards)) return 2;
+    } else if (a == "--slurm-submit") {
+      slurm.submit = need("the path of submit.sh");
+    } else if (a == "--slurm-arg") {
+      slurm.submit_args.push_back(need("an option of submit.sh"));
     } else if (a == "--progress") {
       progress = true;
     } else if (a == "--no-progress") {
@@ -358,7 +376,11 @@ int main(int argc, char** argv) {
     return 1;
   }
 
-  const Tuner tuner(spec, ci, jobs);
+  if (slurm.shards > 0) {
+    slurm.spec_path = std::filesystem::absolute(spec_path).string();
+    slurm.dir = std::filesystem::absolute(out + "/slurm").string();
+  }
+  const Tuner tuner(spec, ci, jobs, &slurm);
   double x0[kParams], lo[kParams], hi[kParams];
   tuner.get_log_gains(x0);
   for (int i = 0; i < kParams; ++i) {
@@ -382,6 +404,7 @@ int main(int argc, char** argv) {
   nlopt_opt opt = nlopt_create(NLOPT_LN_BOBYQA, kParams);
   nlopt_set_lower_bounds(opt, lo);
   nlopt_set_upper_bounds(opt, hi);
+  st.opt = opt;
   nlopt_set_min_objective(opt, objective_cb, &st);
   nlopt_set_maxeval(opt, static_cast<int>(budget));
   nlopt_set_xtol_rel(opt, 1e-4);
