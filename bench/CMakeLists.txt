@@ -22,7 +22,8 @@ wmr_host_target(wmr-step-driver)
 target_link_libraries(wmr-step-driver PRIVATE wmr_sim wmr_hal_util)
 # Instructions per control step under callgrind (deterministic, but they depend on glibc's libm and the
 # CPU's ifunc variants, so this is a `bench` test with a generous margin over this tree's reference
-# machine: SOFBC 1,295 and OFBC 644 per step, from 1,572 and 753 before the inline tanh and the double-angle
+# machine: SOFBC 1,254 and OFBC 555 per step with the x86-64-v3 copy of the step (WMR_STEP_CLONES), from
+# 1,335 and 615 with the baseline copy, 1,572 and 753 before the inline tanh and the double-angle
 # trajectory, 1,760 and 961 before that). Skipped without valgrind.
 if(WMR_BUILD_TESTS)
   add_test(NAME bench_step_instructions

@@ -1,6 +1,7 @@
 #include "firmware/control/ofbc.hpp"
 
 #include "firmware/control/ofbc_step_impl.hpp"
+#include "firmware/control/step_clones.hpp"
 
 #include <cmath>
 
@@ -13,12 +14,12 @@ OfbcState ofbc_initial_state(const OfbcGains& gains, const Measurement& first) {
   return s;
 }
 
-StepStatus ofbc_step(const OfbcConfig& config, OfbcState& state, const Measurement& meas,
-                     const ReferenceSample& ref, double dt_s, OfbcOutput& out) {
-  return ofbc_step(OfbcPrepared(config), state, meas, ref, dt_s, out);
+WMR_STEP_CLONES StepStatus ofbc_step(const OfbcConfig& config, OfbcState& state, const Measurement& meas,
+                                     const ReferenceSample& ref, double dt_s, OfbcOutput& out) {
+  return detail::ofbc_step_inline(BasicOfbcPrepared<const OfbcGains&>(config), state, meas, ref, dt_s, out);
 }
 
-StepStatus ofbc_step(const OfbcPrepared& config, OfbcState& state, const Measurement& meas,
+WMR_STEP_CLONES StepStatus ofbc_step(const OfbcPrepared& config, OfbcState& state, const Measurement& meas,
                      const ReferenceSample& ref, double dt_s, OfbcOutput& out) {
   return detail::ofbc_step_inline(config, state, meas, ref, dt_s, out);
 }

@@ -29,15 +29,19 @@ struct OfbcConfig {
 };
 
 // An OfbcConfig with the per-configuration constants computed once (see SofbcPrepared); bit-identical.
-struct OfbcPrepared {
-  explicit OfbcPrepared(const OfbcConfig& c)
+// G = OfbcGains: a copy of the gains (what TrackingController holds); G = const OfbcGains&: the caller's
+// gains, not copied (ofbc_step(OfbcConfig), which prepares per call). The same constants either way.
+template <typename G>
+struct BasicOfbcPrepared {
+  explicit BasicOfbcPrepared(const OfbcConfig& c)
       : gains(c.gains), b2_inverse(c.geometry), lambda_plus_kd(c.gains.lambda + c.gains.kd),
         kd_lambda(c.gains.kd * c.gains.lambda) {}
-  OfbcGains gains;
+  G gains;
   InputMatrixCoeffs b2_inverse;
   double lambda_plus_kd;  // Lambda + k_d (Eq. 55), 1/s
   double kd_lambda;       // k_d Lambda (Eq. 56), 1/s^2
 };
+using OfbcPrepared = BasicOfbcPrepared<OfbcGains>;
 
 using OfbcState = ObserverState;
 using OfbcOutput = StepSignals;

@@ -8,7 +8,8 @@
 
 namespace wmr::control::detail {
 
-[[gnu::always_inline]] inline StepStatus ofbc_step_inline(const OfbcPrepared& config, OfbcState& state,
+template <typename Prepared>  // BasicOfbcPrepared<G>
+[[gnu::always_inline]] inline StepStatus ofbc_step_inline(const Prepared& config, OfbcState& state,
                                                             const Measurement& meas, const ReferenceSample& ref,
                                                             double dt_s, OfbcOutput& out) {
   if (!(dt_s > 0.0) || !std::isfinite(dt_s)) return StepStatus::kBadDt;

@@ -3,7 +3,9 @@
 // Lemma 1's properties (i)-(x) hold for it; tests/control/saturation_test.cpp checks them numerically.
 #pragma once
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 
 #include "firmware/control/types.hpp"
 
@@ -14,12 +16,13 @@ namespace wmr::control {
 // The same operations on the same expm1 give glibc's tanh bit for bit (saturation_test.cpp checks a sweep
 // against std::tanh), without the call into libm's tanh wrapper: the control step evaluates eight tanh.
 // glibc returns x itself for |x| < 2^-55 (+-0 and subnormals included); the formula gives the same there
-// (expm1(-2a) = -2a exactly, 2 - 2a rounds to 2, 2a / 2 = a), so only |x| >= 22, inf and NaN (never in a
-// normal step) go to std::tanh. With another libm the result is still a faithful tanh.
+// (expm1(-2a) = -2a exactly, 2 - 2a rounds to 2, 2a / 2 = a). For |x| >= 22 (inf included) glibc returns
+// +-(1 - tiny) = +-1 (and +-1 for +-inf), as here without the call (the robust term of Eq. 17 is often that
+// large); only NaN goes to std::tanh. With another libm the result is still a faithful tanh.
 [[nodiscard]] [[gnu::always_inline]] inline double tanh_inline(double x) {
-  constexpr double kTanhLarge = 22.0;  // from here on tanh(x) = +-1 in double, and inf, NaN: libm's
+  constexpr double kTanhLarge = 22.0;  // from here on tanh(x) = +-1 in double
   const double ax = std::fabs(x);
-  if (!(ax < kTanhLarge)) return std::tanh(x);
+  if (!(ax < kTanhLarge)) return ax >= kTanhLarge ? std::copysign(1.0, x) : std::tanh(x);
   double z = 0.0;  // tanh(|x|) >= 0
   if (ax >= 1.0) {
     const double t = std::expm1(2.0 * ax);
@@ -103,11 +106,16 @@ class PreparedSaturation {
   // M = 1 and k = 1 (Section 4.2's s = tanh): then UnitSaturation gives the same values bit for bit.
   [[nodiscard]] bool unit() const { return bound_ == 1.0 && slope_ == 1.0; }
 
-  // True for M = 2^e whose reciprocal 2^-e is a normal double (so 1/M is exact).
+  // True for M = 2^e whose reciprocal 2^-e is a normal double (so 1/M is exact). From the bits, without a
+  // libm call (sofbc_step(SofbcConfig) prepares per call): a normal power of two has no mantissa bits, a
+  // subnormal one exactly one.
   [[nodiscard]] static bool is_power_of_two(double m) {
     if (!(m > 0.0) || !std::isfinite(m)) return false;
-    int e = 0;
-    return std::frexp(m, &e) == 0.5 && std::isnormal(1.0 / m);
+    constexpr std::uint64_t kMantissa = (std::uint64_t{1} << 52) - 1;
+    const std::uint64_t bits = std::bit_cast<std::uint64_t>(m);
+    const std::uint64_t mantissa = bits & kMantissa;
+    const bool power = (bits & ~kMantissa) != 0 ? mantissa == 0 : std::has_single_bit(mantissa);
+    return power && std::isnormal(1.0 / m);
   }
 
  private:

@@ -1,6 +1,7 @@
 #include "firmware/control/sofbc.hpp"
 
 #include "firmware/control/sofbc_step_impl.hpp"
+#include "firmware/control/step_clones.hpp"
 
 #include <cmath>
 
@@ -14,12 +15,12 @@ SofbcState sofbc_initial_state(const SofbcGains& gains, const Measurement& first
   return s;
 }
 
-StepStatus sofbc_step(const SofbcConfig& config, SofbcState& state, const Measurement& meas,
-                      const ReferenceSample& ref, double dt_s, SofbcOutput& out) {
-  return sofbc_step(SofbcPrepared(config), state, meas, ref, dt_s, out);
+WMR_STEP_CLONES StepStatus sofbc_step(const SofbcConfig& config, SofbcState& state, const Measurement& meas,
+                                      const ReferenceSample& ref, double dt_s, SofbcOutput& out) {
+  return detail::sofbc_step_inline(BasicSofbcPrepared<const SofbcGains&>(config), state, meas, ref, dt_s, out);
 }
 
-StepStatus sofbc_step(const SofbcPrepared& config, SofbcState& state, const Measurement& meas,
+WMR_STEP_CLONES StepStatus sofbc_step(const SofbcPrepared& config, SofbcState& state, const Measurement& meas,
                       const ReferenceSample& ref, double dt_s, SofbcOutput& out) {
   return detail::sofbc_step_inline(config, state, meas, ref, dt_s, out);
 }

@@ -49,17 +49,21 @@ struct SofbcConfig {
 
 // A SofbcConfig with what is constant per configuration computed once: s(.) with its 1/M (when exact),
 // r/2 and r L / (2b) of B2^{-1}, Lambda + k_d and k_d Lambda. TrackingController holds one; the
-// SofbcConfig overload of sofbc_step() builds one per call. Both give the same results, bit for bit.
-struct SofbcPrepared {
-  explicit SofbcPrepared(const SofbcConfig& c)
+// SofbcConfig overload of sofbc_step() forms the constants per call. Both give the same results, bit for bit.
+// G = SofbcGains: a copy of the gains (what TrackingController holds); G = const SofbcGains&: the caller's
+// gains, not copied (sofbc_step(SofbcConfig), which prepares per call). The same constants either way.
+template <typename G>
+struct BasicSofbcPrepared {
+  explicit BasicSofbcPrepared(const SofbcConfig& c)
       : gains(c.gains), sat(c.gains.sat), b2_inverse(c.geometry),
         lambda_plus_kd(c.gains.lambda + c.gains.kd), kd_lambda(c.gains.kd * c.gains.lambda) {}
-  SofbcGains gains;
+  G gains;
   PreparedSaturation sat;
   InputMatrixCoeffs b2_inverse;
   double lambda_plus_kd;  // Lambda + k_d (Eq. 19), 1/s
   double kd_lambda;       // k_d Lambda (Eq. 20), 1/s^2
 };
+using SofbcPrepared = BasicSofbcPrepared<SofbcGains>;
 
 using SofbcState = ObserverState;
 using SofbcOutput = StepSignals;

@@ -10,8 +10,8 @@
 namespace wmr::control::detail {
 
 // The step for one realisation of s(.): PreparedSaturation (any M, k) or UnitSaturation (M = k = 1).
-template <typename Sat>
-[[gnu::always_inline]] inline StepStatus sofbc_step_with(const SofbcPrepared& config, const Sat& sat, SofbcState& state, const Measurement& meas,
+template <typename Prepared, typename Sat>  // BasicSofbcPrepared<G>
+[[gnu::always_inline]] inline StepStatus sofbc_step_with(const Prepared& config, const Sat& sat, SofbcState& state, const Measurement& meas,
                            const ReferenceSample& ref, double dt_s, SofbcOutput& out) {
   const SofbcGains& g = config.gains;
 
@@ -53,7 +53,8 @@ template <typename Sat>
   return commit_step(state, rates, dt_s, StepSignals{u, e, z, yhat_dot, yr_dot, r_sum, rho_hat}, out);
 }
 
-[[gnu::always_inline]] inline StepStatus sofbc_step_inline(const SofbcPrepared& config, SofbcState& state,
+template <typename Prepared>  // BasicSofbcPrepared<G>
+[[gnu::always_inline]] inline StepStatus sofbc_step_inline(const Prepared& config, SofbcState& state,
                                                              const Measurement& meas, const ReferenceSample& ref,
                                                              double dt_s, SofbcOutput& out) {
   if (!(dt_s > 0.0) || !std::isfinite(dt_s)) return StepStatus::kBadDt;

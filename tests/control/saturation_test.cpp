@@ -173,5 +173,31 @@ TEST(TanhInline, MatchesLibmTanh) {
   EXPECT_GT(count, 4000000);
 }
 
+// PreparedSaturation::is_power_of_two() (from the bits) against its definition: frexp(m) = 0.5 and 1/m
+// normal, for every power of two (subnormal ones included), their neighbours, and the special values.
+TEST(PreparedSaturation, PowerOfTwoFromTheBits) {
+  auto reference = [](double m) {
+    if (!(m > 0.0) || !std::isfinite(m)) return false;
+    int e = 0;
+    return std::frexp(m, &e) == 0.5 && std::isnormal(1.0 / m);
+  };
+  int powers = 0;
+  for (int e = -1074; e <= 1023; ++e) {
+    const double p = std::ldexp(1.0, e);
+    for (const double m : {p, std::nextafter(p, 0.0), std::nextafter(p, 2 * p), 3 * p, -p}) {
+      EXPECT_EQ(PreparedSaturation::is_power_of_two(m), reference(m)) << std::hexfloat << m;
+    }
+    powers += PreparedSaturation::is_power_of_two(p) ? 1 : 0;
+  }
+  for (const double m : {0.0, -0.0, 1.5, 10.0, std::numeric_limits<double>::infinity(),
+                         std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::max()}) {
+    EXPECT_EQ(PreparedSaturation::is_power_of_two(m), reference(m)) << m;
+  }
+  EXPECT_TRUE(PreparedSaturation::is_power_of_two(1.0));
+  EXPECT_TRUE(PreparedSaturation::is_power_of_two(0x1p-1023));  // subnormal, 1/m = 2^1023 normal
+  EXPECT_FALSE(PreparedSaturation::is_power_of_two(0x1p-1024));  // 1/m = inf
+  EXPECT_EQ(powers, 2046);  // 2^-1023 .. 2^1022 (2^1023's reciprocal 2^-1023 is subnormal)
+}
+
 }  // namespace
 }  // namespace wmr::control
