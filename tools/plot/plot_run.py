@@ -4,17 +4,22 @@
 usage: plot_run.py RUN_DIR [RUN_DIR ...] [--labels A B ...] [--out DIR] [--u-max VOLTS]
 
 Reads RUN_DIR/log.csv (written by wmr-sim). With one run it writes, into --out (default: the run dir):
-  xy.png        X-Y path of the output point y with the reference y_d (Fig. 3a)
+  xy.png        X-Y path of the output point y as measured (y1_m, y2_m: what the controller was given) with
+                the reference y_d (Fig. 3a), and the plant's true path of P0 (x0_m, y0_m)
   errors.png    output tracking errors e1, e2 (Fig. 3b)
+  track_errors.png  the same error as along-track / cross-track components (along / across the reference's
+                direction of travel, from y_d's finite differences) and |e|
+  velocities.png    the plant's true body velocities v (m/s) and omega (rad/s)
   controls.png  control signals u_a (dashed) and applied u_as, with the +-u_max limit (Fig. 3c; --u-max, default
                 the paper's 24 V)
   theta_hat.png estimated bound parameters theta_hat (Fig. 3d)
-  overview.png  the four panels together
+  overview.png  the six panels together
 With several runs (e.g. SOFBC and OFBC of one scenario) the same panels overlay them (Fig. 4).
 Uses Debian's python3-matplotlib with the Agg backend (no display needed).
 """
 import argparse
 import csv
+import math
 import os
 import sys
 
@@ -40,8 +45,9 @@ def panel_xy(ax, runs):
     first = runs[0][1]
     ax.plot(first["yd1_m"], first["yd2_m"], "k--", lw=1.0, label="desired $y_d$")
     for label, c in runs:
-        ax.plot(c["y1_m"], c["y2_m"], lw=1.2, label=label)
-        ax.plot(c["y1_m"][0], c["y2_m"][0], "o", ms=4)
+        line, = ax.plot(c["y1_m"], c["y2_m"], lw=1.2, label=f"{label} measured $y$")
+        ax.plot(c["y1_m"][0], c["y2_m"][0], "o", ms=4, color=line.get_color())
+        ax.plot(c["x0_m"], c["y0_m"], ":", lw=0.9, color=line.get_color(), label=f"{label} true $P_0$")
     ax.set_xlabel("X (m)")
     ax.set_ylabel("Y (m)")
     ax.set_title("X-Y path of the look-ahead point")
@@ -57,6 +63,50 @@ def panel_errors(ax, runs):
     ax.set_xlabel("t (s)")
     ax.set_ylabel("e (m)")
     ax.set_title("Output tracking errors")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+def track_components(c):
+    """Along-track and cross-track error: e projected on the reference's unit tangent (y_d's central
+    differences) and on its left normal; |e| = sqrt(e1^2 + e2^2)."""
+    n = len(c["t_s"])
+    along, cross, norm = [], [], []
+    for k in range(n):
+        a, b = max(k - 1, 0), min(k + 1, n - 1)
+        tx, ty = c["yd1_m"][b] - c["yd1_m"][a], c["yd2_m"][b] - c["yd2_m"][a]
+        length = math.hypot(tx, ty)
+        e1, e2 = c["e1_m"][k], c["e2_m"][k]
+        norm.append(math.sqrt(e1 * e1 + e2 * e2))
+        if length > 0.0:
+            along.append((e1 * tx + e2 * ty) / length)
+            cross.append((-e1 * ty + e2 * tx) / length)
+        else:  # the reference stands still: no direction of travel
+            along.append(float("nan"))
+            cross.append(float("nan"))
+    return along, cross, norm
+
+
+def panel_track_errors(ax, runs):
+    for label, c in runs:
+        along, cross, norm = track_components(c)
+        ax.plot(c["t_s"], along, lw=1.0, label=f"{label} along-track")
+        ax.plot(c["t_s"], cross, lw=1.0, label=f"{label} cross-track")
+        ax.plot(c["t_s"], norm, "k-" if len(runs) == 1 else "-", lw=0.8, alpha=0.7, label=f"{label} $|e|$")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("e (m)")
+    ax.set_title("Along-track / cross-track error (measured y vs $y_d$) and $|e|$")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+def panel_velocities(ax, runs):
+    for label, c in runs:
+        ax.plot(c["t_s"], c["v1_mps"], lw=1.0, label=f"{label} true $v$ (m/s)")
+        ax.plot(c["t_s"], c["v2_radps"], lw=1.0, label=f"{label} true $\\omega$ (rad/s)")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("v (m/s), $\\omega$ (rad/s)")
+    ax.set_title("Plant's true body velocities")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
 
@@ -105,14 +155,15 @@ def main(argv):
     if not (args.u_max > 0 and args.u_max < 1e6):
         ap.error("--u-max: a voltage in (0, 1e6)")
     panels = [("xy", panel_xy), ("errors", panel_errors),
-              ("controls", lambda ax, r: panel_controls(ax, r, args.u_max)), ("theta_hat", panel_theta)]
+              ("controls", lambda ax, r: panel_controls(ax, r, args.u_max)), ("theta_hat", panel_theta),
+              ("track_errors", panel_track_errors), ("velocities", panel_velocities)]
     for name, fn in panels:
         fig, ax = plt.subplots(figsize=(7, 5))
         fn(ax, runs)
         fig.tight_layout()
         fig.savefig(os.path.join(out, f"{name}.png"), dpi=110)
         plt.close(fig)
-    fig, axes = plt.subplots(2, 2, figsize=(13, 9))
+    fig, axes = plt.subplots(2, 3, figsize=(19, 9))
     for ax, (_, fn) in zip(axes.flat, panels):
         fn(ax, runs)
     fig.tight_layout()
