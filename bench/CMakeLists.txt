@@ -42,10 +42,18 @@ endif()
 # The engine against a reference build tree (cmake -DWMR_REFERENCE_BUILD=/path/to/old/build/release):
 # wmr-sim's logs byte-identical for s1, s2 and ofbc (fails otherwise) and the speed ratios printed
 # (bench/engine_ratio.py; timing never fails it). Not added without a reference build.
+# Or -DWMR_REFERENCE_COMMIT=REV (e.g. 2484fe4): the test builds REV beside (engine_ratio.py --old-commit,
+# in its work folder; the first run builds three targets, later runs reuse them).
 set(WMR_REFERENCE_BUILD "" CACHE PATH "a build tree of an earlier commit, for bench_engine_ratio")
-if(WMR_BUILD_TESTS AND WMR_REFERENCE_BUILD AND TARGET wmr-sim)
+set(WMR_REFERENCE_COMMIT "" CACHE STRING "a commit to build beside, for bench_engine_ratio")
+if(WMR_BUILD_TESTS AND TARGET wmr-sim AND (WMR_REFERENCE_BUILD OR WMR_REFERENCE_COMMIT))
+  if(WMR_REFERENCE_BUILD)
+    set(wmr_reference --old ${WMR_REFERENCE_BUILD})
+  else()
+    set(wmr_reference --old-commit ${WMR_REFERENCE_COMMIT})
+  endif()
   add_test(NAME bench_engine_ratio
-    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/engine_ratio.py --old ${WMR_REFERENCE_BUILD} --new ${CMAKE_BINARY_DIR}
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/engine_ratio.py ${wmr_reference} --new ${CMAKE_BINARY_DIR}
             --work ${CMAKE_CURRENT_BINARY_DIR}/engine_ratio --repeat 3)
-  set_tests_properties(bench_engine_ratio PROPERTIES LABELS bench SKIP_RETURN_CODE 77 TIMEOUT 900)
+  set_tests_properties(bench_engine_ratio PROPERTIES LABELS bench SKIP_RETURN_CODE 77 TIMEOUT 1800)
 endif()
