@@ -16,6 +16,7 @@ packages=(
   libnlopt-cxx-dev  # tools/tune (wmr-tune): NLopt BOBYQA (its C API, libnlopt)
   slurm-wlm munge  # tests/campaign/slurm_cluster.sh: a private one-node cluster (CTest campaign_slurm)
   qemu-system-arm systemd  # tools/board: qemu-system-aarch64 (the emulated board); systemd-analyze verify
+  clang-tidy cppcheck clang-format  # scripts/lint.sh: the robot code's static checks, scripts/format.sh
 )
 # The robot configuration's parser for the aarch64 cross build (firmware/config: libinih.a of the target
 # architecture) comes from Debian multiarch: libinih-dev:arm64 (/usr/lib/aarch64-linux-gnu/libinih.a).

@@ -7,6 +7,8 @@
 #  3. asan preset (AddressSanitizer + UndefinedBehaviorSanitizer, Eigen matrices initialised with NaN),
 #     the unit tests; the scenario regressions run there on a cheap plant integration and the metrics
 #     check on 20 s runs (tests/sim/CMakeLists.txt), so the stage fits a loaded 2-core machine;
+#  0. (first) scripts/lint.sh: the robot code (firmware/, hal/) built with clang++ -Werror, clang-tidy,
+#     cppcheck, scripts/format.sh --check, commit subjects <= 72 characters;
 #  4. (after 2.) the aarch64-static wmr-firmware and wmr-emulator on the emulated board (tools/board:
 #     qemu-system-aarch64, Debian's arm64 kernel, SJA1000 CAN), label board, one guest boot per test.
 # Each stage prints its duration; a summary of all of them comes at the end (also after a failure).
@@ -37,6 +39,8 @@ stage() {
 }
 
 stage install-deps scripts/install-deps.sh
+# clang build, clang-tidy and cppcheck of the robot code, clang-format --check, commit subjects (scripts/lint.sh).
+stage lint scripts/lint.sh
 
 stage release-configure cmake --preset release
 stage release-build cmake --build --preset release

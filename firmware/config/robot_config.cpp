@@ -26,7 +26,9 @@ extern "C" {
 }
 
 // Messages go into fixed buffers (ConfigResult::message) and are cut at their size on purpose.
+#if defined(__GNUC__) && !defined(__clang__)  // clang has no -Wformat-truncation
 #pragma GCC diagnostic ignored "-Wformat-truncation"
+#endif
 
 namespace wmr::config {
 
@@ -52,7 +54,7 @@ static_assert(std::is_standard_layout_v<control::Vec2> && sizeof(control::Vec2) 
               "a fixed-size Eigen vector is its coefficients (kReal vectors are `count` contiguous doubles)");
 
 template <typename T>
-inline constexpr bool kAlwaysFalse = false;
+[[maybe_unused]] inline constexpr bool kAlwaysFalse = false;  // clang: used only in discarded branches
 
 // The kind of an integer/word field, from its type.
 template <typename T>
@@ -106,8 +108,8 @@ constexpr double kPosMax_m = 1e6;    // trajectory coordinates
   KeyDef{{sec, name, "", KeyType::kText, 1, 0, 0, "", hashed, help}, FieldKind::kChars,                     \
          text_offset<WMR_FIELD_TYPE(field), cap>(offsetof(RobotConfig, field)), cap}
 
-using control::ControllerKind;
-
+// The key table stays one line per key (read and reviewed row by row).
+// clang-format off
 constexpr KeyDef kKeys[] = {
     // [robot]: the controller's view of the robot (Table I, Eq. 49)
     WMR_REAL("robot", "wheel_radius_m", "m", 1, kGeomMin_m, kGeomMax_m, true, geometry.wheel_radius_m, "r"),
@@ -221,6 +223,7 @@ constexpr KeyDef kKeys[] = {
 #undef WMR_WORD
 #undef WMR_TEXT
 #undef WMR_FIELD_TYPE
+// clang-format on
 
 // The field of key k in cfg (offsetof-based; memcpy for the numbers: no aliasing assumptions).
 char* field_bytes(RobotConfig& cfg, const KeyDef& k) { return reinterpret_cast<char*>(&cfg) + k.offset; }

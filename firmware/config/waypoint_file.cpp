@@ -5,6 +5,8 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdarg>
+#include <cstdio>
 #include <cstring>
 
 #include "hal/util/regular_file.hpp"
@@ -97,11 +99,15 @@ class Parser {
   }
 
  private:
-  template <typename... A>
-  void fail(WaypointFileStatus s, int line, const char* fmt, A... args) {
+  // A printf format, checked by the compiler against its arguments (argument 1 is `this`).
+  // NOLINTNEXTLINE(cert-dcl50-cpp): a C variadic so that the compiler checks the format (attribute)
+  __attribute__((format(printf, 4, 5))) void fail(WaypointFileStatus s, int line, const char* fmt, ...) {
     result_.status = s;
     result_.line = line;
-    std::snprintf(result_.message, sizeof result_.message, fmt, args...);
+    std::va_list args;
+    va_start(args, fmt);
+    std::vsnprintf(result_.message, sizeof result_.message, fmt, args);
+    va_end(args);
     failed_ = true;
     out_.clear();
   }
@@ -123,7 +129,7 @@ class Parser {
     return record(b);
   }
 
-  bool header(char* text) {
+  bool header(const char* text) {
     // Compare without spaces: "t_s, x_m, y_m" is the same header.
     char squeezed[kMaxLineBytes + 1];
     std::size_t n = 0;

@@ -101,7 +101,7 @@ struct RobotLimits {
 // tau_a = ka1 u - ka2 X1 v (Eq. 3) with viscous and Coulomb friction (Eq. 52 without d(t)):
 //   (2 / r) (ka1 u - ka2 v / r) = D1 v + D2   =>   v = (2 ka1 u / r - D2) / (2 ka2 / r^2 + D1).
 [[nodiscard]] double steady_state_speed_mps(double u_V, double ka1_Nm_per_V, double ka2_Nms_per_rad,
-                                            double wheel_radius_m, double viscous, double coulomb);
+                                            double r_m, double viscous, double coulomb);
 
 struct FeasibilityResult {
   std::size_t violating_segments = 0;  // segments with at least one limit exceeded

@@ -39,6 +39,7 @@ inline void sin_cos(double x_rad, double& sin_x, double& cos_x) {
 // x - x is 0 for a finite x and NaN for +-inf or NaN, and a sum of those is NaN as soon as one is.
 template <typename... Vs>
 [[nodiscard]] [[gnu::always_inline]] inline bool all_finite_2(const Vs&... v) {
+  // NOLINTNEXTLINE(misc-redundant-expression): v - v is the probe (0 or NaN), see above
   const Vec2 probe = ((v - v) + ...);
   return probe(0) + probe(1) == 0.0;
 }

@@ -257,7 +257,6 @@ LoopResult run_lockstep(FirmwareCycle& cycle, Io& io, hal::Clock& clock, const L
     if (stop != nullptr && *stop != 0) return LoopResult::kStopped;
     const std::int64_t start = clock.now_ns();
     if (!sync_sent) send_sync(io, cycle, k);  // else it went out with the previous cycle's commands
-    sync_sent = false;
     std::int64_t last_sync = start;
     const std::int64_t give_up = start + (k == 0 ? options.startup_timeout_ns : options.lockstep_timeout_ns);
     unsigned seen = 0;

@@ -294,6 +294,7 @@ bool UdpMulticastBus::attach_echo_filter(bool id_filter) {
   }
   jump(kLDrop);
   // 2. The id of a standard data frame.
+  // NOLINTBEGIN(misc-redundant-expression): BPF_W and BPF_IMM are both 0, named as the BPF docs write them
   if (id_filter) {
     at[kLIdPart] = n;
     stmt(BPF_LD | BPF_W | BPF_LEN, 0);
@@ -337,6 +338,7 @@ bool UdpMulticastBus::attach_echo_filter(bool id_filter) {
     for (std::size_t i = 0; i < filter_count_; ++i) jeq(filter_[i], kLAccept);
     jump(kLDrop);
   }
+  // NOLINTEND(misc-redundant-expression)
   at[kLDrop] = n;
   stmt(BPF_RET | BPF_K, kDrop);
   at[kLAccept] = n;

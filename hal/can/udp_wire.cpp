@@ -323,6 +323,7 @@ WireStatus decode(const std::uint8_t* buf, std::size_t len, CanFrame& out) {
       }
     } else if (key_is(k, "timestamp")) {
       ok = v.kind == Kind::kFloat || v.kind == Kind::kInt;  // replaced by the receive time
+    // NOLINTNEXTLINE(bugprone-branch-clone): the same skip as an unknown key, named for the reader
     } else if (key_is(k, "channel")) {
       ok = r.skip_children(v, 1);  // None, a str or an int: informational
     } else {
