@@ -26,6 +26,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "support"))
 from json_strict import load  # noqa: E402
+from netns_check import lo_only_netns as setup_netns  # noqa: E402
 
 BUS = "udp:239.74.163.2"
 S1_START = ["--set", "initial_x_m=50", "--set", "initial_y_m=20", "--set", "initial_phi_rad=-3.141592653589793"]
@@ -40,15 +41,6 @@ def expect(cond, msg):
     print(("ok   " if cond else "FAIL ") + msg)
     if not cond:
         sys.exit(1)
-
-
-def setup_netns():
-    links = subprocess.run(["ip", "-o", "link", "show"], capture_output=True, text=True, check=True).stdout
-    names = [line.split(":")[1].strip().split("@")[0] for line in links.splitlines() if line.strip()]
-    if names != ["lo"]:
-        fail("not in a private network namespace (interfaces: %s); run under `unshare -n`" % names)
-    subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
-    subprocess.run(["ip", "route", "replace", "224.0.0.0/4", "dev", "lo", "src", "127.0.0.1"], check=True)
 
 
 def run_main(a, out, *args):

@@ -50,6 +50,7 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
 import json_strict  # noqa: E402
+from netns_check import lo_only_netns as setup_netns  # noqa: E402
 
 BUS = "udp:239.74.163.2"  # replaced by --bus
 PROFILE = "native"  # replaced by --driver-profile (and by the vesc cases)
@@ -66,15 +67,6 @@ LOCKSTEP_TIMEOUT_MS = 10000
 def fail(msg):
     print("FAIL: " + msg)
     sys.exit(1)
-
-
-def setup_netns():
-    links = subprocess.run(["ip", "-o", "link", "show"], capture_output=True, text=True, check=True).stdout
-    names = [line.split(":")[1].strip().split("@")[0] for line in links.splitlines() if line.strip()]
-    if names != ["lo"]:
-        fail("not in a private network namespace (interfaces: %s); run under `unshare -n`" % names)
-    subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
-    subprocess.run(["ip", "route", "replace", "224.0.0.0/4", "dev", "lo", "src", "127.0.0.1"], check=True)
 
 
 def read_csv(path):

@@ -17,6 +17,9 @@ import os
 import subprocess
 import sys
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+from netns_check import lo_only_netns as setup_netns  # noqa: E402
+
 BUS = "udp:239.74.163.21"
 TF = 10
 CYCLES = 500
@@ -25,15 +28,6 @@ CYCLES = 500
 def fail(msg):
     print("FAIL: " + msg)
     sys.exit(1)
-
-
-def setup_netns():
-    links = subprocess.run(["ip", "-o", "link", "show"], capture_output=True, text=True, check=True).stdout
-    names = [line.split(":")[1].strip().split("@")[0] for line in links.splitlines() if line.strip()]
-    if names != ["lo"]:
-        fail("not in a private network namespace (interfaces: %s); run under `unshare -n`" % names)
-    subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
-    subprocess.run(["ip", "route", "replace", "224.0.0.0/4", "dev", "lo", "src", "127.0.0.1"], check=True)
 
 
 def run_pair(bins, work, config):
