@@ -13,6 +13,7 @@
 #include "hal/clock/clock.hpp"
 #include "sim/node/emulator_node.hpp"
 #include "tests/runtime/firmware_cycle_test_support.hpp"
+#include "tests/security/scripted_bus.hpp"
 
 namespace wmr {
 namespace {
@@ -22,40 +23,9 @@ using hal::CanFrame;
 
 constexpr std::int64_t kMs = 1'000'000;
 
-CanFrame encode_frame(const auto& msg) {
-  CanFrame f;
-  EXPECT_EQ(proto::encode(msg, f), proto::CodecStatus::kOk);
-  return f;
-}
-
-// A bus whose frames "arrive" at scripted times of a ManualClock (sends are dropped).
-class ScriptedBus final : public hal::CanBus {
- public:
-  struct Item {
-    std::int64_t t_ns;
-    CanFrame frame;
-  };
-  ScriptedBus(const hal::ManualClock& clock, std::vector<Item> items) : clock_(clock), items_(std::move(items)) {
-    std::stable_sort(items_.begin(), items_.end(), [](const Item& a, const Item& b) { return a.t_ns < b.t_ns; });
-  }
-  hal::SendResult send(const CanFrame&) override { return hal::SendResult::kOk; }
-  hal::ReceiveResult receive(CanFrame& out, std::int64_t) override {
-    if (next_ >= items_.size() || items_[next_].t_ns > clock_.now_ns()) return hal::ReceiveResult::kTimeout;
-    out = items_[next_++].frame;
-    return hal::ReceiveResult::kOk;
-  }
-  [[nodiscard]] hal::BusState state() const override { return hal::BusState::kActive; }
-  [[nodiscard]] const hal::BusCounters& counters() const override { return counters_; }
-  void note_dropped() override {}
-
- private:
-  const hal::ManualClock& clock_;
-  std::vector<Item> items_;
-  std::size_t next_ = 0;
-  hal::BusCounters counters_{};
-};
-
-double firmware_V(std::uint64_t k) { return 1.0 + 0.01 * static_cast<double>(k); }
+using security_test::encode_frame;  // tests/security/scripted_bus.hpp
+using security_test::firmware_V;
+using security_test::ScriptedBus;
 constexpr double kReplayed_V = 20.0;  // what the recorded (replayed) commands carry
 
 // The emulator's drivers in real time for kCycles periods under the scripted frames.

@@ -14,6 +14,7 @@
 
 #include "hal/clock/clock.hpp"
 #include "sim/node/emulator_node.hpp"
+#include "tests/security/scripted_bus.hpp"
 
 namespace wmr {
 namespace {
@@ -85,39 +86,9 @@ TEST(Secoc, KeyFileRules) {
   EXPECT_EQ(key, kRfcKey);  // untouched by the failures
 }
 
-CanFrame encode_frame(const auto& msg) {
-  CanFrame f;
-  EXPECT_EQ(proto::encode(msg, f), proto::CodecStatus::kOk);
-  return f;
-}
-
-class ScriptedBus final : public hal::CanBus {
- public:
-  struct Item {
-    std::int64_t t_ns;
-    CanFrame frame;
-  };
-  ScriptedBus(const hal::ManualClock& clock, std::vector<Item> items) : clock_(clock), items_(std::move(items)) {
-    std::stable_sort(items_.begin(), items_.end(), [](const Item& a, const Item& b) { return a.t_ns < b.t_ns; });
-  }
-  hal::SendResult send(const CanFrame&) override { return hal::SendResult::kOk; }
-  hal::ReceiveResult receive(CanFrame& out, std::int64_t) override {
-    if (next_ >= items_.size() || items_[next_].t_ns > clock_.now_ns()) return hal::ReceiveResult::kTimeout;
-    out = items_[next_++].frame;
-    return hal::ReceiveResult::kOk;
-  }
-  [[nodiscard]] hal::BusState state() const override { return hal::BusState::kActive; }
-  [[nodiscard]] const hal::BusCounters& counters() const override { return counters_; }
-  void note_dropped() override {}
-
- private:
-  const hal::ManualClock& clock_;
-  std::vector<Item> items_;
-  std::size_t next_ = 0;
-  hal::BusCounters counters_{};
-};
-
-double firmware_V(std::uint64_t k) { return 1.0 + 0.01 * static_cast<double>(k); }
+using security_test::encode_frame;  // tests/security/scripted_bus.hpp
+using security_test::firmware_V;
+using security_test::ScriptedBus;
 constexpr double kAttack_V = 20.0;
 
 // One command pair of cycle k at t_ns (+ its CommandMac when auth is keyed; mac_fv: the FV it is made with).
