@@ -24,14 +24,10 @@ export PATH
 # The busybox applet links are made on the host (run-in-board.sh). Debian's busybox sh runs its own applets
 # before PATH: call iproute2 as /bin/ip (deploy/can-up.sh does).
 
-halt_guest() {
-  sync
-  for m in $(awk '$3 == "9p" { print $2 }' /proc/mounts | sort -r); do umount "$m" 2>/dev/null; done
-  poweroff -f
-  sleep 5
-}
-
-uptime_s() { cut -d' ' -f1 /proc/uptime; }
+# halt_guest, uptime_s, setup_fail, run_job: tools/guest/guest-init-lib.sh.
+GUEST_NAME=board-guest
+GUEST_FS=9p
+. /guest-init-lib.sh
 
 # virtio-pci and 9p first (the run directory), then SocketCAN and the SJA1000 driver: the order of
 # /wmr-modules/order (dependencies first, resolved on the host from each module's depends=).
@@ -52,14 +48,6 @@ if ! mount -t 9p -o trans=virtio,version=9p2000.L,msize=262144 wmrrun "$wmr_run"
 fi
 R=$wmr_run
 uptime_s > "$R/started"
-
-setup_fail() {
-  echo "$1" > "$R/setup"
-  echo "board-guest: setup failed: $1" >> "$R/output.log"
-  dmesg | tail -n 30 >> "$R/output.log"
-  echo "setup-failed" > "$R/done"
-  halt_guest
-}
 
 [ -r "$R/job.sh" ] || setup_fail "no job.sh in $R"
 # shellcheck disable=SC1091
@@ -91,20 +79,4 @@ echo ok > "$R/setup"
 export WMR_BOARD_GUEST=1
 echo "board-guest: kernel $(uname -r) ($(uname -m), $(grep -c ^processor /proc/cpuinfo) cpus), /init at $(cat "$R/started") s of guest uptime, ready at $(uptime_s) s, interfaces: $(ls /sys/class/net | tr '\n' ' ')" >> "$R/output.log"
 
-n=1
-while [ "$n" -le "$WMR_NCMDS" ]; do
-  desc=""
-  eval "desc=\$WMR_DESC_$n"
-  echo "=== [$n/$WMR_NCMDS] $desc" >> "$R/output.log"
-  t0=$(uptime_s)
-  ( cd "$WMR_CWD" || exit 126; "wmr_cmd_$n" ) >> "$R/output.log" 2>&1 < /dev/null
-  rc=$?
-  t1=$(uptime_s)
-  secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.2f", b - a }')
-  echo "--- [$n/$WMR_NCMDS] exit $rc, $secs s in the guest" >> "$R/output.log"
-  echo "$n $rc $secs" >> "$R/results"
-  n=$((n + 1))
-done
-
-echo "finished $(uptime_s)" > "$R/done"
-halt_guest
+run_job

@@ -32,6 +32,7 @@ set -uo pipefail
 
 script_dir=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 source_dir=$(cd "$script_dir/../.." && pwd)
+guest_lib_dir=$source_dir/tools/guest  # what this runner shares with tools/vcan-vm/run-in-vcan-guest.sh
 
 build_dir=${WMR_BOARD_BUILD_DIR:-$PWD}
 cache_dir=${WMR_BOARD_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/wmr-board}
@@ -47,35 +48,22 @@ envs=()
 cmds=()
 descs=()
 
-die() { echo "run-in-board: $*" >&2; exit "${2:-2}"; }
-quote() { local s=$1; printf "'%s'" "${s//\'/\'\\\'\'}"; }
-now() { date +%s.%N; }
-elapsed() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.2f", b - a }'; }
+guest_runner=run-in-board
+guest_tag=board
+# die, quote, now, elapsed, guest_wait, guest_report: what this runner shares with tools/vcan-vm/run-in-vcan-guest.sh.
+# shellcheck source=../guest/guest-host-lib.sh
+. "$guest_lib_dir/guest-host-lib.sh"
 
 while (($#)); do
   case $1 in
-    --build-dir) build_dir=$2; shift 2 ;;
     --kernel) kernel=$2; shift 2 ;;
-    --mount) extra_mounts+=("$2"); shift 2 ;;
-    --timeout) timeout_s=$2; shift 2 ;;
     --can) can_count=$2; shift 2 ;;
     --no-can-up) can_up=0; shift ;;
     --smp) smp=$2; shift 2 ;;
-    --mem) mem_mb=$2; shift 2 ;;
-    --env) envs+=("$2"); shift 2 ;;
-    --prepare) prepare_only=1; shift ;;
-    -c) cmds+=("$2"); descs+=("$2"); shift 2 ;;
-    -h|--help) sed -n '2,/^set -uo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
-    --) shift; break ;;
-    -*) die "unknown option $1 (see --help)" ;;
-    *) break ;;
+    *) guest_option "$@" || { shift "$guest_shift"; break; }; shift "$guest_shift" ;;
   esac
 done
-if (($#)); then
-  line=""
-  for a in "$@"; do line+="$(quote "$a") "; done
-  cmds+=("$line"); descs+=("$*")
-fi
+guest_command_args "$@"
 ((${#cmds[@]} || prepare_only)) || die "no command given (see --help)"
 for v in timeout_s can_count smp mem_mb; do
   [[ ${!v} =~ ^[0-9]+$ ]] || die "--${v%_*} takes an integer, not '${!v}'"
@@ -178,7 +166,7 @@ add_module() {
 for m in "${wanted_modules[@]}"; do add_module "$m"; done
 
 # ---------------------------------------------------------------- the initramfs (cached)
-key=$( { echo "$kpkg ${mod_order[*]}"; basename -a "${udebs[@]}"; sha256sum "$script_dir/guest-init.sh"; } | sha256sum | cut -c1-16)
+key=$( { echo "$kpkg ${mod_order[*]}"; basename -a "${udebs[@]}"; sha256sum "$script_dir/guest-init.sh" "$guest_lib_dir/guest-init-lib.sh"; } | sha256sum | cut -c1-16)
 initrd=$vm_dir/initramfs-$kernel-$key.cpio.gz
 if [[ ! -s $initrd ]]; then
   prep_state=built
@@ -198,6 +186,7 @@ if [[ ! -s $initrd ]]; then
     for m in "${mod_order[@]}"; do cp "${mod_file[$m]}" "wmr-modules/$m.ko"; echo "$m"; done > wmr-modules/order
     cp "$script_dir/guest-init.sh" init
     chmod 755 init
+    cp "$guest_lib_dir/guest-init-lib.sh" guest-init-lib.sh
     echo "root:x:0:0:root:/:/bin/sh" > etc/passwd
     echo "root:x:0:" > etc/group
     # Every library that ip, cangen and candump need is in the image.
@@ -279,42 +268,8 @@ echo "$qemu ${qargs[*]}" > "$run/qemu-cmdline"
 t_start=$(now)
 setsid "$qemu" "${qargs[@]}" </dev/null >"$run/qemu.log" 2>&1 &
 pgid=$!
-# Watchdog that outlives this script: if the script itself is killed (ctest's own timeout), the guest is
-# still stopped. It checks that the group is still this guest (its run directory) before killing.
-( sleep $((timeout_s + 15))
-  grep -qs "wmr_run=$run" "/proc/$pgid/cmdline" && kill -KILL -- "-$pgid" ) </dev/null >/dev/null 2>&1 &
-watchdog=$!
-
-stop_guest() {
-  kill -KILL -- "-$pgid" 2>/dev/null
-  wait "$pgid" 2>/dev/null
-  local sleeper
-  sleeper=$(ps -o pid= --ppid "$watchdog" 2>/dev/null)
-  # shellcheck disable=SC2086 # none or one pid
-  kill "$watchdog" $sleeper 2>/dev/null
-}
-trap 'stop_guest; exit 4' INT TERM
-
-guest_alive() {
-  local st
-  st=$(sed 's/.*) //' "/proc/$pgid/stat" 2>/dev/null | cut -d' ' -f1) || return 1
-  [[ -n $st && $st != Z ]]
-}
-
-t_init=""
-timed_out=0
-deadline=$(awk -v a="$t_start" -v t="$timeout_s" 'BEGIN { printf "%.3f", a + t }')
-while guest_alive; do
-  [[ -z $t_init && -e $run/started ]] && t_init=$(now)
-  [[ -e $run/done ]] && break
-  if awk -v n="$(now)" -v d="$deadline" 'BEGIN { exit !(n > d) }'; then timed_out=1; break; fi
-  sleep 0.05
-done
-[[ -z $t_init && -e $run/started ]] && t_init=$(now)
 # 9p (cache=none) writes through at each write(): once "done" exists every result is on the host.
-stop_guest
-t_end=$(now)
-trap - INT TERM
+guest_wait "wmr_run=$run" 0.05
 
 # ---------------------------------------------------------------- report
 [[ -r $run/output.log ]] && cat "$run/output.log"
@@ -322,32 +277,5 @@ boot_s=${t_init:+$(elapsed "$t_start" "$t_init")}
 guest_up=$(cat "$run/started" 2>/dev/null)
 echo "board: qemu-system-aarch64 -M virt, kernel $kver ($kernel), boot to /init ${boot_s:-n/a} s (guest uptime ${guest_up:-n/a} s), total wall $(elapsed "$t_start" "$t_end") s"
 
-fail() {
-  echo "run-in-board: $1" >&2
-  echo "---- guest console (last 40 lines) ----" >&2
-  tail -n 40 "$console" >&2
-  [[ -s $run/qemu.log ]] && { echo "---- qemu ----" >&2; tail -n 20 "$run/qemu.log" >&2; }
-  echo "---- run files kept in $run ----" >&2
-  exit "$2"
-}
-((timed_out)) && fail "TIMEOUT: the guest did not finish within $timeout_s s (killed)" 4
-[[ -e $run/started ]] || fail "the guest never reached /init (no 9p run directory?)" 4
-setup=$(cat "$run/setup" 2>/dev/null)
-[[ $setup == ok ]] || fail "guest setup failed: ${setup:-no setup status}" 3
-[[ -e $run/done ]] || fail "the guest stopped before the end of the job (crash or poweroff)" 4
-nres=$(wc -l < "$run/results" 2>/dev/null || echo 0)
-((nres == ${#cmds[@]})) || fail "the guest reported $nres of ${#cmds[@]} command results" 4
-
-status=0
-while read -r idx rc _; do
-  if [[ $rc != 0 ]]; then
-    echo "board: command $idx FAILED with exit $rc (${descs[idx - 1]})" >&2
-    if ((status == 0)); then status=$rc; ((status % 256)) || status=1; fi
-  fi
-done < "$run/results"
-if ((status == 0)); then
-  echo "board: all ${#cmds[@]} command(s) passed in the guest"
-  rm -rf "$run"
-  ls -1dt "$vm_dir"/runs/*/ 2>/dev/null | tail -n +11 | xargs -r rm -rf
-fi
-exit "$status"
+guest_fail_extra() { [[ -s $run/qemu.log ]] && { echo "---- qemu ----" >&2; tail -n 20 "$run/qemu.log" >&2; }; }
+guest_report "no 9p run directory?"

@@ -18,15 +18,10 @@ mount -t sysfs sysfs /sys
 mount -t devtmpfs devtmpfs /dev 2>/dev/null
 mount -t tmpfs -o mode=1777 tmpfs /tmp
 
-halt_guest() {
-  sync
-  # Unmount the hostfs paths (deepest first) so every write has reached the host before UML exits.
-  for m in $(awk '$3 == "hostfs" { print $2 }' /proc/mounts | sort -r); do umount "$m" 2>/dev/null; done
-  poweroff -f
-  sleep 5
-}
-
-uptime_s() { cut -d' ' -f1 /proc/uptime; }
+# halt_guest, uptime_s, setup_fail, run_job: tools/guest/guest-init-lib.sh.
+GUEST_NAME=vcan-guest
+GUEST_FS=hostfs
+. /guest-init-lib.sh
 
 if [ -z "$wmr_run" ]; then
   echo "vcan-guest: no wmr_run=DIR on the kernel command line" >&2
@@ -40,14 +35,6 @@ if ! mount -t hostfs -o "$wmr_run" none "$wmr_run"; then
 fi
 R=$wmr_run
 uptime_s > "$R/started"
-
-setup_fail() {
-  echo "$1" > "$R/setup"
-  echo "vcan-guest: setup failed: $1" >> "$R/output.log"
-  dmesg | tail -n 20 >> "$R/output.log"
-  echo "setup-failed" > "$R/done"
-  halt_guest
-}
 
 [ -r "$R/job.sh" ] || setup_fail "no job.sh in $R"
 # shellcheck disable=SC1091
@@ -77,20 +64,4 @@ echo ok > "$R/setup"
 export WMR_VCAN_GUEST=1
 echo "vcan-guest: kernel $(uname -r), /init at $(cat "$R/started") s of guest uptime, vcan ready at $(uptime_s) s, interfaces: $(ls /sys/class/net | tr '\n' ' ')" >> "$R/output.log"
 
-n=1
-while [ "$n" -le "$WMR_NCMDS" ]; do
-  desc=""
-  eval "desc=\$WMR_DESC_$n"
-  echo "=== [$n/$WMR_NCMDS] $desc" >> "$R/output.log"
-  t0=$(uptime_s)
-  ( cd "$WMR_CWD" || exit 126; "wmr_cmd_$n" ) >> "$R/output.log" 2>&1 < /dev/null
-  rc=$?
-  t1=$(uptime_s)
-  secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.2f", b - a }')
-  echo "--- [$n/$WMR_NCMDS] exit $rc, $secs s in the guest" >> "$R/output.log"
-  echo "$n $rc $secs" >> "$R/results"
-  n=$((n + 1))
-done
-
-echo "finished $(uptime_s)" > "$R/done"
-halt_guest
+run_job

@@ -27,6 +27,7 @@ set -uo pipefail
 
 script_dir=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 source_dir=$(cd "$script_dir/../.." && pwd)
+guest_lib_dir=$source_dir/tools/guest  # what this runner shares with tools/board/run-in-board.sh
 
 build_dir=${WMR_VCAN_BUILD_DIR:-$PWD}
 timeout_s=120
@@ -39,33 +40,20 @@ envs=()
 cmds=()     # shell lines, already quoted
 descs=()
 
-die() { echo "run-in-vcan-guest: $*" >&2; exit "${2:-2}"; }
-quote() { local s=$1; printf "'%s'" "${s//\'/\'\\\'\'}"; }
-now() { date +%s.%N; }
-elapsed() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.2f", b - a }'; }
+guest_runner=run-in-vcan-guest
+guest_tag=vcan-guest
+# die, quote, now, elapsed, guest_wait, guest_report: what this runner shares with tools/board/run-in-board.sh.
+# shellcheck source=../guest/guest-host-lib.sh
+. "$guest_lib_dir/guest-host-lib.sh"
 
 while (($#)); do
   case $1 in
-    --build-dir) build_dir=$2; shift 2 ;;
-    --mount) extra_mounts+=("$2"); shift 2 ;;
-    --timeout) timeout_s=$2; shift 2 ;;
     --vcan) vcan_count=$2; shift 2 ;;
-    --mem) mem_mb=$2; shift 2 ;;
-    --env) envs+=("$2"); shift 2 ;;
     --mode) mode=$2; shift 2 ;;
-    --prepare) prepare_only=1; shift ;;
-    -c) cmds+=("$2"); descs+=("$2"); shift 2 ;;
-    -h|--help) sed -n '2,/^set -uo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
-    --) shift; break ;;
-    -*) die "unknown option $1 (see --help)" ;;
-    *) break ;;
+    *) guest_option "$@" || { shift "$guest_shift"; break; }; shift "$guest_shift" ;;
   esac
 done
-if (($#)); then
-  line=""
-  for a in "$@"; do line+="$(quote "$a") "; done
-  cmds+=("$line"); descs+=("$*")
-fi
+guest_command_args "$@"
 ((${#cmds[@]} || prepare_only)) || die "no command given (see --help)"
 [[ $timeout_s =~ ^[0-9]+$ && $vcan_count =~ ^[0-9]+$ && $mem_mb =~ ^[0-9]+$ ]] || die "--timeout, --vcan, --mem take integers"
 ((vcan_count >= 1)) || die "--vcan must be at least 1"
@@ -160,7 +148,7 @@ fi
 [[ -s $shim ]] && preload=(env "LD_PRELOAD=$shim")
 
 # ---------------------------------------------------------------- the initramfs (cached)
-key=$( { echo "$kver"; sha256sum "$busybox" "$script_dir/guest-init.sh" "${modpath[@]}"; } | sha256sum | cut -c1-16)
+key=$( { echo "$kver"; sha256sum "$busybox" "$script_dir/guest-init.sh" "$guest_lib_dir/guest-init-lib.sh" "${modpath[@]}"; } | sha256sum | cut -c1-16)
 initrd=$vm_dir/initramfs-$key.cpio.gz
 if [[ ! -s $initrd ]]; then
   prep_state=built
@@ -177,6 +165,7 @@ if [[ ! -s $initrd ]]; then
     for m in can-dev vcan can can-raw; do cp "${modpath[$m]}" "wmr-modules/$m.ko"; done
     cp "$script_dir/guest-init.sh" init
     chmod 755 init
+    cp "$guest_lib_dir/guest-init-lib.sh" guest-init-lib.sh
     echo "root:x:0:0:root:/:/bin/sh" > etc/passwd
     echo "root:x:0:" > etc/group
     find . -mindepth 1 | sed 's|^\./||' | bin/busybox cpio -o -H newc 2>/dev/null | gzip -1 > "$initrd.part"
@@ -247,46 +236,11 @@ TMPDIR=$ram_dir TMP=$ram_dir TEMP=$ram_dir setsid "${preload[@]}" "$uml" \
   umid="$umid" uml_dir="$vm_dir/uml" quiet pty.legacy_count=0 panic=-1 "${skip_initcalls[@]}" \
   wmr_run="$run" </dev/null >"$console" 2>&1 &
 pgid=$!
-# Watchdog that outlives this script: if the script itself is killed (ctest's own timeout), the guest
-# is still stopped. It checks that the group is still this guest (its umid) before killing.
-( sleep $((timeout_s + 15))
-  grep -qs "umid=$umid" "/proc/$pgid/cmdline" && kill -KILL -- "-$pgid" ) </dev/null >/dev/null 2>&1 &
-watchdog=$!
-
-stop_guest() {
-  kill -KILL -- "-$pgid" 2>/dev/null
-  wait "$pgid" 2>/dev/null
-  local sleeper
-  sleeper=$(ps -o pid= --ppid "$watchdog" 2>/dev/null)
-  # shellcheck disable=SC2086 # none or one pid
-  kill "$watchdog" $sleeper 2>/dev/null
-}
-trap 'stop_guest; rm -rf "$vm_dir/uml/$umid"; exit 4' INT TERM
-
-# Running and not yet a zombie (a zombie still answers kill -0 until it is reaped).
-uml_alive() {
-  local st
-  st=$(sed 's/.*) //' "/proc/$pgid/stat" 2>/dev/null | cut -d' ' -f1) || return 1
-  [[ -n $st && $st != Z ]]
-}
-
-t_init=""
-timed_out=0
-deadline=$(awk -v a="$t_start" -v t="$timeout_s" 'BEGIN { printf "%.3f", a + t }')
-while uml_alive; do
-  [[ -z $t_init && -e $run/started ]] && t_init=$(now)
-  [[ -e $run/done ]] && break
-  if awk -v n="$(now)" -v d="$deadline" 'BEGIN { exit !(n > d) }'; then timed_out=1; break; fi
-  sleep 0.02
-done
-[[ -z $t_init && -e $run/started ]] && t_init=$(now)
 # hostfs writes through to the host file at each write(), so once "done" exists every result is on
-# the host: stop the guest now rather than wait for its poweroff (0.3-1.7 s of teardown under load).
-# The group kill also takes UML's helper processes, which survive UML itself.
-stop_guest
-t_end=$(now)
-rm -rf "$vm_dir/uml/$umid"
-trap - INT TERM
+# the host: the guest is stopped then rather than waited for (0.3-1.7 s of poweroff under load). The group
+# kill also takes UML's helper processes, which survive UML itself.
+guest_on_stop() { rm -rf "$vm_dir/uml/$umid"; }
+guest_wait "umid=$umid" 0.02
 
 # ---------------------------------------------------------------- report
 [[ -r $run/output.log ]] && cat "$run/output.log"
@@ -294,32 +248,4 @@ boot_s=${t_init:+$(elapsed "$t_start" "$t_init")}
 guest_up=$(cat "$run/started" 2>/dev/null)
 echo "vcan-guest: user-mode Linux $kver, boot to /init ${boot_s:-n/a} s (guest uptime ${guest_up:-n/a} s), total wall $(elapsed "$t_start" "$t_end") s"
 
-fail() {
-  echo "run-in-vcan-guest: $1" >&2
-  echo "---- guest console (last 40 lines) ----" >&2
-  tail -n 40 "$console" >&2
-  echo "---- run files kept in $run ----" >&2
-  exit "$2"
-}
-((timed_out)) && fail "TIMEOUT: the guest did not finish within $timeout_s s (killed)" 4
-[[ -e $run/started ]] || fail "the guest never reached /init (UML could not boot?)" 4
-setup=$(cat "$run/setup" 2>/dev/null)
-[[ $setup == ok ]] || fail "guest setup failed: ${setup:-no setup status}" 3
-[[ -e $run/done ]] || fail "the guest stopped before the end of the job (crash or poweroff)" 4
-nres=$(wc -l < "$run/results" 2>/dev/null || echo 0)
-((nres == ${#cmds[@]})) || fail "the guest reported $nres of ${#cmds[@]} command results" 4
-
-status=0
-while read -r idx rc _; do
-  if [[ $rc != 0 ]]; then
-    echo "vcan-guest: command $idx FAILED with exit $rc (${descs[idx - 1]})" >&2
-    if ((status == 0)); then status=$rc; ((status % 256)) || status=1; fi
-  fi
-done < "$run/results"
-if ((status == 0)); then
-  echo "vcan-guest: all ${#cmds[@]} command(s) passed in the guest"
-  rm -rf "$run"
-  # Keep only the last few failed runs for post-mortems.
-  ls -1dt "$vm_dir"/runs/*/ 2>/dev/null | tail -n +11 | xargs -r rm -rf
-fi
-exit "$status"
+guest_report "UML could not boot?"
