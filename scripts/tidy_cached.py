@@ -7,7 +7,8 @@ Runs clang-tidy (the tree's .clang-tidy, every warning an error) on each entry o
 BUILD_DIR/compile_commands.json under SOURCE_ROOT/firmware or SOURCE_ROOT/hal, with the header filter
 SOURCE_ROOT/(firmware|hal)/. A translation unit that came out clean is remembered by a hash of
 everything its result depends on: clang-tidy's version, .clang-tidy, the header filter, the compile
-command and the preprocessed source (so an edit to any header it includes runs it again). The cache
+command and the preprocessed source without the build tree's generated headers (so an edit to any
+header of the tree it includes runs it again). The cache
 is $WMR_LINT_CACHE (default ~/.cache/wmr-lint/tidy); WMR_LINT_CACHE=off runs every unit.
 Exit 0 when every unit is clean, 1 otherwise (the findings are printed), 2 on a usage error.
 """
@@ -38,6 +39,23 @@ def preprocess_args(args):
             continue
         out.append(a)
     return out + ["-E", "-o", "-"]
+
+
+def source_text(preprocessed, build):
+    """The preprocessed output without the lines of headers generated or copied into the build tree (the
+    build identity hal/util/version_info.hpp changes with every commit; nettle's and inih's headers are
+    outside the checks): a new commit does not run the units that include them again."""
+    marker = re.compile(rb'^# \d+ "([^"]*)"')
+    prefix = str(build).encode() + b"/"
+    keep = []
+    generated = False
+    for line in preprocessed.splitlines():
+        m = marker.match(line)
+        if m:
+            generated = m.group(1).startswith(prefix)
+        if not generated:
+            keep.append(line)
+    return b"\n".join(keep)
 
 
 def main():
@@ -82,7 +100,7 @@ def main():
         if cacheable:
             pre = subprocess.run(preprocess_args(args), cwd=entry["directory"], capture_output=True)
             cacheable = pre.returncode == 0  # else clang-tidy runs and reports the error
-            h.update(pre.stdout)
+            h.update(source_text(pre.stdout, build))
         key = h.hexdigest()
         if cacheable and (cache / key).exists():
             return entry["file"], True, "", True
