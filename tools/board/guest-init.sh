@@ -27,6 +27,7 @@ export PATH
 # halt_guest, uptime_s, setup_fail, run_job: tools/guest/guest-init-lib.sh.
 GUEST_NAME=board-guest
 GUEST_FS=9p
+# shellcheck source=../guest/guest-init-lib.sh
 . /guest-init-lib.sh
 
 # virtio-pci and 9p first (the run directory), then SocketCAN and the SJA1000 driver: the order of

@@ -48,7 +48,7 @@ envs=()
 cmds=()
 descs=()
 
-guest_runner=run-in-board
+guest_runner="run-in-board"
 guest_tag=board
 # die, quote, now, elapsed, guest_wait, guest_report: what this runner shares with tools/vcan-vm/run-in-vcan-guest.sh.
 # shellcheck source=../guest/guest-host-lib.sh

@@ -1,4 +1,5 @@
 # shellcheck shell=bash
+# shellcheck disable=SC2034,SC2154 # the variables belong to the runner that sources this file
 # What the two guest runners share on the host side (tools/vcan-vm/run-in-vcan-guest.sh: user-mode
 # Linux; tools/board/run-in-board.sh: qemu-system-aarch64): quoting, timing, the watchdog and the wait
 # for the guest, and the hand-back of its results (tools/guest/guest-init-lib.sh writes them).

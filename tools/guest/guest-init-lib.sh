@@ -1,4 +1,5 @@
 # shellcheck shell=dash
+# shellcheck disable=SC2154 # R, GUEST_NAME, GUEST_FS and job.sh's variables come from the sourcing /init
 # What the /init of both guests shares (tools/vcan-vm/guest-init.sh: user-mode Linux, hostfs;
 # tools/board/guest-init.sh: qemu-system-aarch64, 9p). Copied into each initramfs as /guest-init-lib.sh
 # and sourced by its /init, which sets before sourcing:

@@ -21,6 +21,7 @@ mount -t tmpfs -o mode=1777 tmpfs /tmp
 # halt_guest, uptime_s, setup_fail, run_job: tools/guest/guest-init-lib.sh.
 GUEST_NAME=vcan-guest
 GUEST_FS=hostfs
+# shellcheck source=../guest/guest-init-lib.sh
 . /guest-init-lib.sh
 
 if [ -z "$wmr_run" ]; then

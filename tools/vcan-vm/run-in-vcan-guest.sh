@@ -40,7 +40,7 @@ envs=()
 cmds=()     # shell lines, already quoted
 descs=()
 
-guest_runner=run-in-vcan-guest
+guest_runner="run-in-vcan-guest"
 guest_tag=vcan-guest
 # die, quote, now, elapsed, guest_wait, guest_report: what this runner shares with tools/board/run-in-board.sh.
 # shellcheck source=../guest/guest-host-lib.sh
