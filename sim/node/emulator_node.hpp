@@ -175,12 +175,25 @@ class Emulator {
   void set_idle_hook(std::function<void()> hook) { idle_hook_ = std::move(hook); }
 
  private:
+  // The drivers' MotorCommand streams and the Sync stream that dates them (real time) follow a firmware
+  // whose counter stepped further than their window allows (a cycle that went out late, then skipped
+  // cycles: the step stays ahead of the periods since the last used frame for the rest of the run) after
+  // two frames in sequence, once no frame of the stream was used for more than kResyncQuietPeriods periods
+  // (e2e::Config::resync_after_quiet_periods; the command watchdog's 100 ms at 50 Hz). A stream that is
+  // used every period (the firmware's, beside a replay) is never taken over; with [security] auth = cmac a
+  // re-synchronised command still drives only when its CommandMac verifies.
+  static constexpr std::uint32_t kResyncQuietPeriods = 5;
+  static constexpr hal::protocol::e2e::Config resync_e2e_config() {
+    hal::protocol::e2e::Config c;
+    c.resync_after_quiet_periods = kResyncQuietPeriods;
+    return c;
+  }
   struct Driver {
     double cmd_V = 0.0;         // decoded command (mode off -> 0)
     bool cmd_seen = false;
     double last_cmd_t = -1e300; // emulator time the last accepted command belongs to (its Sync), not its arrival
     std::uint8_t cmd_counter = 0;        // CommandCounter of the last accepted command
-    hal::protocol::e2e::Receiver rx{};   // E2E check of this driver's MotorCommand stream
+    hal::protocol::e2e::Receiver rx{resync_e2e_config()};  // E2E check of this driver's MotorCommand stream
     hal::CanFrame last_used{};           // the last command frame the E2E check accepted (bytes)
     // A command conflict: a second valid command for an accepted counter with other bytes, or a valid
     // command just behind the reference (the live sender overtaken by a faster one). Two senders on one
@@ -250,7 +263,7 @@ class Emulator {
   hal::protocol::e2e::Receiver reset_rx_{};
   // Real time: when Sync(c) was last received (emulator time), per counter value c.
   double sync_time_s_[256]{};
-  hal::protocol::e2e::Receiver sync_rx_{};  // real time: the Sync stream's sequence (only usable Syncs date)
+  hal::protocol::e2e::Receiver sync_rx_{resync_e2e_config()};  // real time: the Sync stream's sequence (only usable Syncs date)
   bool sync_seen_[256]{};
 };
 

@@ -277,5 +277,49 @@ TEST(SecurityNative, NoiseOnTheEStopIdsDoesNotLatchE2EFailure) {
   }
 }
 
+// A firmware that ran one cycle late and then skipped cycles (real time on a loaded computer): cycle 20
+// goes out 7 periods late (Sync and commands at 540 ms instead of 400 ms) and the loop then skips to
+// k = 28 (its counter steps by 8 one period after the late frames). The drivers' window (periods since
+// the last used frame + 1 = 2, at least max_delta = 5) never covers the step again: without a resync
+// every later command and Sync is out of sequence for the rest of the run. The drivers follow the
+// firmware again once no command was used for more than the quiet periods (two frames in sequence).
+TEST(FaultNative, DriversFollowTheFirmwareAgainAfterALateCycleAndSkippedCycles) {
+  constexpr std::uint64_t kCycles = 60;
+  constexpr std::uint64_t kLate = 20;        // the cycle that went out late
+  constexpr std::uint64_t kLatePeriods = 7;  // ... by this many periods
+  constexpr std::uint64_t kResumed = kLate + kLatePeriods + 1U;  // the first cycle after the skip
+  std::vector<ScriptedBus::Item> items;
+  for (std::uint64_t k = 0; k < kCycles; ++k) {
+    if (k > kLate && k < kResumed) continue;  // skipped cycles: nothing sent
+    const std::uint64_t slot = k == kLate ? kLate + kLatePeriods : k;
+    const std::int64_t t0 = static_cast<std::int64_t>(slot) * 20 * kMs;
+    const auto c = static_cast<std::uint8_t>(k & 0xFFU);
+    items.push_back({t0, encode_frame(proto::Sync{c})});
+    items.push_back({t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kRight, firmware_V(k), c, proto::MotorMode::kVoltage})});
+    items.push_back({t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kLeft, -firmware_V(k), c, proto::MotorMode::kVoltage})});
+  }
+  const DriverRun r = run_drivers(std::move(items), kCycles);
+  ASSERT_EQ(r.rows.size(), kCycles);
+  std::uint64_t k_drive = 0;  // the first row after the skip that applies the firmware's command
+  for (const sim::node::EmulatorRow& row : r.rows) {
+    const auto k = static_cast<std::uint64_t>(std::floor(row.t_s / 0.02 + 1e-9));
+    if (k < kLate) {
+      EXPECT_EQ(row.u_as_V(0), proto::quantize(proto::spec::kMotorCommand[0], firmware_V(k))) << "k " << k;
+    }
+    if (k_drive == 0 && k >= kResumed && row.u_as_V(0) == proto::quantize(proto::spec::kMotorCommand[0], firmware_V(k))) {
+      k_drive = k;
+    }
+    if (k_drive != 0) {
+      EXPECT_EQ(row.u_as_V(0), proto::quantize(proto::spec::kMotorCommand[0], firmware_V(k))) << "k " << k;
+      EXPECT_EQ(row.u_as_V(1), proto::quantize(proto::spec::kMotorCommand[0], -firmware_V(k))) << "k " << k;
+    }
+  }
+  ASSERT_NE(k_drive, 0U) << "the drivers rejected every command after the skip";
+  // Quiet for more than max_delta periods, then a candidate, a kResync and the first used command.
+  EXPECT_LE(k_drive, kResumed + proto::e2e::Config{}.max_delta + 3U);
+  EXPECT_EQ(r.counters.e2e[0].resync, 1U);
+  EXPECT_EQ(r.counters.e2e[1].resync, 1U);
+}
+
 }  // namespace
 }  // namespace wmr
