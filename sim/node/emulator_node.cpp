@@ -656,6 +656,7 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
     send_all(bus, drive_out);
   }
   std::int64_t next = clock.now_ns();
+  const std::int64_t start_ns = next;  // emulator time 0
   std::uint64_t sub = 0;
   while (stop == nullptr || *stop == 0) {
     const double t = static_cast<double>(sub) * options_.realtime_step_s;
@@ -669,6 +670,11 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
         continue;
       }
       if (r != hal::ReceiveResult::kOk) break;
+      // When the frame was taken off the bus, on the emulator's time base: the clock at reception, never
+      // before this tick. After a stall the tick's time t lags the clock and the ticks catch up in a burst;
+      // a stock drive judges a frame by when it arrived, so the CiA 402 drives get t_rx_s (a heartbeat that
+      // was on time is not seen as old by the catch-up ticks).
+      const double t_rx_s = std::max(t, static_cast<double>(clock.now_ns() - start_ns) * 1e-9);
       proto::MotorCommand m;
       int motor = 0;
       if (cia402_ && !f.extended && f.id == proto::kIdConfigFingerprint) {
@@ -682,11 +688,11 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
           ++counters_.syncs;
           drive_out.clear();
           cia402_->set_wheel_angles(counter_angle_rad(0), counter_angle_rad(1));
-          cia402_->on_sync(f, t, drive_out);
+          cia402_->on_sync(f, t_rx_s, drive_out);
           send_all(bus, drive_out);
         } else {
           unsigned w = 0;
-          take_cia402(bus, f, t, w);
+          take_cia402(bus, f, t_rx_s, w);
         }
         continue;
       }

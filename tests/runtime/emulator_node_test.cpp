@@ -12,6 +12,7 @@
 
 #include "firmware/runtime/pose_wire.hpp"
 #include "hal/can/loopback_bus.hpp"
+#include "hal/protocol/canopen.hpp"
 #include "sim/scenario.hpp"
 
 namespace wmr::sim::node {
@@ -357,6 +358,74 @@ TEST(EmulatorNodeFault, AppliedOffsetIsAppliedAndReported) {
   ASSERT_EQ(emu.rows().size(), 2U);
   EXPECT_EQ(emu.rows()[0].u_as_V, (Vec2{2.0, 2.0}));  // before the injection time
   EXPECT_EQ(emu.rows()[1].u_as_V, (Vec2{2.0, 3.5}));
+}
+
+// A ScriptedBus whose emulator stalls once: the first receive() at or after stall_at_ns finds the clock
+// stall_ns later (the process was not scheduled), so everything that arrived meanwhile is drained in one
+// tick and the ticks then catch up in a burst.
+class StallingBus final : public hal::CanBus {
+ public:
+  StallingBus(hal::ManualClock& clock, std::vector<ScriptedBus::Item> items, std::int64_t stall_at_ns, std::int64_t stall_ns)
+      : clock_(clock), inner_(clock, std::move(items)), stall_at_ns_(stall_at_ns), stall_ns_(stall_ns) {}
+  hal::SendResult send(const hal::CanFrame& f) override { return inner_.send(f); }
+  hal::ReceiveResult receive(hal::CanFrame& out, std::int64_t timeout_ns) override {
+    if (!stalled_ && clock_.now_ns() >= stall_at_ns_) {
+      stalled_ = true;
+      clock_.set_ns(stall_at_ns_ + stall_ns_);
+    }
+    return inner_.receive(out, timeout_ns);
+  }
+  [[nodiscard]] hal::BusState state() const override { return inner_.state(); }
+  [[nodiscard]] const hal::BusCounters& counters() const override { return inner_.counters(); }
+  void note_dropped() override {}
+
+ private:
+  hal::ManualClock& clock_;
+  ScriptedBus inner_;
+  std::int64_t stall_at_ns_;
+  std::int64_t stall_ns_;
+  bool stalled_ = false;
+};
+
+// The CiA 402 drives' heartbeat consumer (0x1016:1 = node 4, 60 ms: 3 periods at 50 Hz) in real time. The
+// firmware's heartbeat (0x704) goes out every 20 ms until last_hb_ms; the emulator stalls for 150 ms at
+// 200 ms. Returns the drives' heartbeat events (consumer timeouts, EMCY 0x8130) after duration_s.
+std::uint64_t cia402_heartbeat_events(std::int64_t last_hb_ms, double duration_s) {
+  namespace co = hal::canopen;
+  constexpr std::uint8_t kMaster = 4;
+  constexpr std::uint32_t kConsumerMs = 60;
+  std::vector<ScriptedBus::Item> items;
+  for (const std::uint8_t node : {std::uint8_t{5}, std::uint8_t{6}}) {
+    items.push_back({kMs, false, co::sdo_download(node, co::kObjConsumerHeartbeat, 1, (std::uint32_t{kMaster} << 16U) | kConsumerMs, 4)});
+  }
+  for (std::int64_t ms = 10; ms <= last_hb_ms; ms += 20) {
+    hal::CanFrame hb = co::std_frame(co::kCobHeartbeatBase + kMaster, 1);
+    hb.data[0] = 0x05;  // operational
+    items.push_back({ms * kMs, false, hb});
+  }
+  hal::ManualClock clock(0);
+  StallingBus bus(clock, std::move(items), 200 * kMs, 150 * kMs);
+  Plant plant(PlantParams{}, PlantOptions{}, Vec3{0.0, 0.0, 0.0});
+  EmulatorOptions o;
+  o.mode = EmulatorMode::kRealtime;
+  o.realtime_wait_sync = false;
+  o.driver_profile = wmr::drivers::ProfileKind::kCia402;
+  o.duration_s = duration_s;
+  Emulator emu(plant, control::Trajectory::paper(), o);
+  EXPECT_EQ(emu.run(bus, clock, nullptr), 0);
+  EXPECT_NE(emu.cia402(), nullptr);
+  if (emu.cia402() == nullptr) return 0;
+  EXPECT_EQ(emu.cia402()->drive(0).counters().heartbeat_events, emu.cia402()->drive(1).counters().heartbeat_events);
+  return emu.cia402()->drive(0).counters().heartbeat_events;
+}
+
+// On-time heartbeats drained in a burst after a stall of the emulator are judged by when they arrived (the
+// clock at reception), not by the emulator's schedule: no heartbeat event. A firmware that really stops
+// (its last heartbeat at 490 ms) still trips the consumer within 3 periods (+ 1 ms tick).
+TEST(EmulatorNodeFault, RealtimeCia402HeartbeatsAreJudgedByArrival) {
+  EXPECT_EQ(cia402_heartbeat_events(590, 0.6), 0U) << "false heartbeat timeout after the emulator's stall";
+  EXPECT_EQ(cia402_heartbeat_events(490, 0.545), 0U);  // 55 ms after the last heartbeat: no event yet
+  EXPECT_EQ(cia402_heartbeat_events(490, 0.552), 1U);  // 61 ms after it: the consumer tripped
 }
 
 }  // namespace
