@@ -4,7 +4,8 @@
 //     tick() (heartbeats, EMCY, timers) goes out before the localisation's pose, on_sync() (TPDO1) after it;
 //     RPDO1 acts at once and closes the step when both drives sent theirs.
 //   real time: SYNC -> on_sync() at once (synchronous RPDO data act at this SYNC, CiA 301); tick() every ms.
-//     The t_s of take() / on_sync() is when the frame was received (the emulator's clock at reception).
+//     The t_s of take() is when the frame was received (the emulator's clock at reception); on_sync() and
+//     tick() get the tick's time.
 // The plant gets wheel_torque_Nm() through sim::Plant::advance_torque (no back-EMF: a torque source).
 #pragma once
 

@@ -672,8 +672,11 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
       if (r != hal::ReceiveResult::kOk) break;
       // When the frame was taken off the bus, on the emulator's time base: the clock at reception, never
       // before this tick. After a stall the tick's time t lags the clock and the ticks catch up in a burst;
-      // a stock drive judges a frame by when it arrived, so the CiA 402 drives get t_rx_s (a heartbeat that
-      // was on time is not seen as old by the catch-up ticks).
+      // a stock drive judges a frame by when it arrived, so the CiA 402 drives take every frame but the
+      // SYNC with t_rx_s (a heartbeat that was on time is not seen as old by the catch-up ticks). Their
+      // timers (heartbeat consumer) run at the tick's time t, in the SYNC too: t never runs ahead of a
+      // frame still queued behind the SYNC (with t_rx_s a SYNC drained after a stall would judge the
+      // heartbeats queued behind it as missing).
       const double t_rx_s = std::max(t, static_cast<double>(clock.now_ns() - start_ns) * 1e-9);
       proto::MotorCommand m;
       int motor = 0;
@@ -688,7 +691,7 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
           ++counters_.syncs;
           drive_out.clear();
           cia402_->set_wheel_angles(counter_angle_rad(0), counter_angle_rad(1));
-          cia402_->on_sync(f, t_rx_s, drive_out);
+          cia402_->on_sync(f, t, drive_out);
           send_all(bus, drive_out);
         } else {
           unsigned w = 0;

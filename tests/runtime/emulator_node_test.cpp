@@ -388,8 +388,8 @@ class StallingBus final : public hal::CanBus {
 };
 
 // The CiA 402 drives' heartbeat consumer (0x1016:1 = node 4, 60 ms: 3 periods at 50 Hz) in real time. The
-// firmware's heartbeat (0x704) goes out every 20 ms until last_hb_ms; the emulator stalls for 150 ms at
-// 200 ms. Returns the drives' heartbeat events (consumer timeouts, EMCY 0x8130) after duration_s.
+// firmware's SYNC goes out every 20 ms, its heartbeat (0x704) 10 ms later until last_hb_ms; the emulator
+// stalls for 150 ms at 200 ms (the SYNCs and heartbeats of the stall are drained in one tick, in order). Returns the drives' heartbeat events (consumer timeouts, EMCY 0x8130) after duration_s.
 std::uint64_t cia402_heartbeat_events(std::int64_t last_hb_ms, double duration_s) {
   namespace co = hal::canopen;
   constexpr std::uint8_t kMaster = 4;
@@ -397,6 +397,9 @@ std::uint64_t cia402_heartbeat_events(std::int64_t last_hb_ms, double duration_s
   std::vector<ScriptedBus::Item> items;
   for (const std::uint8_t node : {std::uint8_t{5}, std::uint8_t{6}}) {
     items.push_back({kMs, false, co::sdo_download(node, co::kObjConsumerHeartbeat, 1, (std::uint32_t{kMaster} << 16U) | kConsumerMs, 4)});
+  }
+  for (std::int64_t ms = 0; ms < static_cast<std::int64_t>(duration_s * 1e3); ms += 20) {
+    items.push_back({ms * kMs, false, co::std_frame(co::kCobSync, 0)});  // SYNC at the cycle start
   }
   for (std::int64_t ms = 10; ms <= last_hb_ms; ms += 20) {
     hal::CanFrame hb = co::std_frame(co::kCobHeartbeatBase + kMaster, 1);
