@@ -187,5 +187,46 @@ TEST(SecurityAuth, ReplayAndForgerNeverDriveWithTheMacOn) {
   EXPECT_GE(off.attack_rows, 15U) << "without the MAC the forger was expected to drive (the control case)";
 }
 
+// With the mode on, a firmware whose counter stepped past the drivers' window (cycle 20 sent 7 periods late,
+// then the loop skipped to k = 28) is followed again once no command was used for more than the quiet
+// periods; a replay of its recorded frames (the MACs of an older FV, 20 V) sent in that quiet time, ahead of
+// the firmware's, never drives a wheel: a re-synchronised counter still needs a verified MAC.
+TEST(SecurityAuth, AfterSkippedCyclesOnlyTheFirmwareDrivesAgain) {
+  secoc::CommandAuthenticator auth;
+  auth.set_key(kRfcKey);
+  constexpr std::uint64_t kCycles = 60;
+  constexpr std::uint64_t kLate = 20;
+  constexpr std::uint64_t kResumed = kLate + 7U + 1U;
+  std::vector<ScriptedBus::Item> items;
+  for (std::uint64_t k = 0; k < kCycles; ++k) {
+    if (k > kLate && k < kResumed) continue;
+    const std::uint64_t slot = k == kLate ? kLate + 7U : k;
+    const std::int64_t t0 = static_cast<std::int64_t>(slot) * 20 * kMs;
+    items.push_back({t0, encode_frame(proto::Sync{static_cast<std::uint8_t>(k & 0xFFU)})});
+    push_pair(items, t0 + kMs, k, firmware_V(k), auth, k);
+    if (k >= kResumed && k < kResumed + 8U) push_pair(items, t0 + kMs / 2, k, kAttack_V, auth, k + 256U * 3U);
+  }
+  hal::ManualClock clock(0);
+  ScriptedBus bus(clock, std::move(items));
+  sim::Plant plant(sim::PlantParams{}, sim::PlantOptions{}, sim::Vec3{0.0, 0.0, 0.0});
+  sim::node::EmulatorOptions o;
+  o.mode = sim::node::EmulatorMode::kRealtime;
+  o.duration_s = static_cast<double>(kCycles) * 0.02;
+  o.auth = auth;
+  sim::node::Emulator emu(plant, control::Trajectory::paper(), o);
+  ASSERT_EQ(emu.run(bus, clock, nullptr), 0);
+  std::uint64_t attack_rows = 0;
+  std::uint64_t firmware_rows_after = 0;
+  for (const sim::node::EmulatorRow& row : emu.rows()) {
+    const auto k = static_cast<std::uint64_t>(std::floor(row.t_s / 0.02 + 1e-9));
+    if (std::fabs(row.u_as_V(0)) >= kAttack_V - 1e-9 || std::fabs(row.u_as_V(1)) >= kAttack_V - 1e-9) ++attack_rows;
+    if (k >= kResumed && row.u_as_V(0) == proto::quantize(proto::spec::kMotorCommand[0], firmware_V(k))) {
+      ++firmware_rows_after;
+    }
+  }
+  EXPECT_EQ(attack_rows, 0U);
+  EXPECT_GE(firmware_rows_after, 15U) << "the drivers never followed the firmware again";
+}
+
 }  // namespace
 }  // namespace wmr
