@@ -656,6 +656,7 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
     send_all(bus, drive_out);
   }
   std::int64_t next = clock.now_ns();
+  const std::int64_t start_ns = next;  // emulator time 0
   std::uint64_t sub = 0;
   while (stop == nullptr || *stop == 0) {
     const double t = static_cast<double>(sub) * options_.realtime_step_s;
@@ -669,6 +670,14 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
         continue;
       }
       if (r != hal::ReceiveResult::kOk) break;
+      // When the frame was taken off the bus, on the emulator's time base: the clock at reception, never
+      // before this tick. After a stall the tick's time t lags the clock and the ticks catch up in a burst;
+      // a stock drive judges a frame by when it arrived, so the CiA 402 drives take every frame but the
+      // SYNC with t_rx_s (a heartbeat that was on time is not seen as old by the catch-up ticks). Their
+      // timers (heartbeat consumer) run at the tick's time t, in the SYNC too: t never runs ahead of a
+      // frame still queued behind the SYNC (with t_rx_s a SYNC drained after a stall would judge the
+      // heartbeats queued behind it as missing).
+      const double t_rx_s = std::max(t, static_cast<double>(clock.now_ns() - start_ns) * 1e-9);
       proto::MotorCommand m;
       int motor = 0;
       if (cia402_ && !f.extended && f.id == proto::kIdConfigFingerprint) {
@@ -686,7 +695,7 @@ int Emulator::run_realtime(hal::CanBus& bus, hal::Clock& clock, const volatile s
           send_all(bus, drive_out);
         } else {
           unsigned w = 0;
-          take_cia402(bus, f, t, w);
+          take_cia402(bus, f, t_rx_s, w);
         }
         continue;
       }
