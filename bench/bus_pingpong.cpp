@@ -32,9 +32,9 @@
 // with status 1 after its --timeout-ms. Timing only: nothing here is a pass/fail test.
 #include <array>
 #include <cinttypes>
-#include <span>
 #include <cstdio>
 #include <cstring>
+#include <span>
 
 #include "firmware/runtime/runtime_loop.hpp"
 #include "hal/can/bus_factory.hpp"
@@ -51,7 +51,7 @@ namespace proto = wmr::hal::protocol;
 constexpr const char* kProg = "wmr-bus-pingpong";
 constexpr std::uint64_t kHeartbeatEvery = wmr::runtime::kHeartbeatEveryCycles;  // as both programs (100 ms)
 constexpr long long kMaxCycles = 10'000'000;
-constexpr long long kDefaultCycles = 20'000;            // Scenario 2 (400 s at 50 Hz)
+constexpr long long kDefaultCycles = 20'000;  // Scenario 2 (400 s at 50 Hz)
 constexpr long long kMaxTimeoutMs = 600'000;
 constexpr long long kDefaultTimeoutMs = 2'000;          // one wait for an answer or a step
 constexpr long long kDefaultStartupTimeoutMs = 20'000;  // the first Sync / the first answer
@@ -61,7 +61,8 @@ constexpr std::int64_t kNsPerMs = 1'000'000;
 constexpr std::int64_t kNsPerUs = 1'000;
 constexpr std::size_t kMaxBatch = 8;
 constexpr int kMaxSendRetries = 100;
-constexpr std::size_t kMaxLateFrames = 4096;  // frames read without waiting once a wait's deadline has passed  // back-pressure retries of one batch in a row, as the emulator
+constexpr std::size_t kMaxLateFrames =
+    4096;  // frames read without waiting once a wait's deadline has passed  // back-pressure retries of one batch in a row, as the emulator
 // Representative payloads (the values do not change the frames' lengths or the cost of a send).
 constexpr double kCommand_V = 3.5;
 constexpr double kPose_m = 1.25;
@@ -88,8 +89,9 @@ void usage(std::FILE* out) {
                "  --timeout-ms N   longest wait for one answer or step, 1..%lld ms (default %lld)\n"
                "  --startup-timeout-ms N  longest wait for the partner at start, 1..%lld ms (default %lld)\n"
                "  --no-telemetry   controller: no ControllerStatus / ControllerErrors (wmr-firmware --no-telemetry)\n",
-               kProg, hal::kBusSpecHelp, kMaxCycles, kDefaultCycles, static_cast<long long>(hal::kMaxLockstepSpin_ns / kNsPerUs),
-               hal::kLockstepSpinDefault_us, kMaxTimeoutMs, kDefaultTimeoutMs, kMaxTimeoutMs, kDefaultStartupTimeoutMs);
+               kProg, hal::kBusSpecHelp, kMaxCycles, kDefaultCycles,
+               static_cast<long long>(hal::kMaxLockstepSpin_ns / kNsPerUs), hal::kLockstepSpinDefault_us, kMaxTimeoutMs,
+               kDefaultTimeoutMs, kMaxTimeoutMs, kDefaultStartupTimeoutMs);
 }
 
 // One batch of frames, encoded in order; an encoding failure is a bug of this tool (exit 1).
@@ -111,7 +113,8 @@ class Batch {
       done += sent;
       if (sent > 0) retries = 0;
       if (r == hal::SendResult::kError || (r == hal::SendResult::kWouldBlock && ++retries > kMaxSendRetries)) {
-        std::fprintf(stderr, "%s: send failed (%s)\n", kProg, r == hal::SendResult::kError ? "error" : "no buffer space");
+        std::fprintf(stderr, "%s: send failed (%s)\n", kProg,
+                     r == hal::SendResult::kError ? "error" : "no buffer space");
         return false;
       }
     }
@@ -135,7 +138,8 @@ bool controller_batch(std::uint64_t k, bool telemetry, Batch& b) {
   proto::ControllerErrors er;
   er.counter = c;
   if (telemetry) ok = ok && b.add(st) && b.add(er);
-  if (k % kHeartbeatEvery == 0) ok = ok && b.add(proto::Heartbeat{proto::NodeId::kFirmware, proto::NodeState::kOperational});
+  if (k % kHeartbeatEvery == 0)
+    ok = ok && b.add(proto::Heartbeat{proto::NodeId::kFirmware, proto::NodeState::kOperational});
   return ok && b.add(proto::Sync{counter8(k + 1)});
 }
 
@@ -148,7 +152,8 @@ bool plant_batch(std::uint64_t k, Batch& b) {
          b.add(proto::Heartbeat{proto::NodeId::kDriverLeft, proto::NodeState::kOperational}) &&
          b.add(proto::Heartbeat{proto::NodeId::kLocalisation, proto::NodeState::kOperational});
   }
-  return ok && b.add(proto::PoseXY{kPose_m, -kPose_m, c}) && b.add(proto::PoseHeading{kHeading_rad, c, kPoseQuality_pct}) &&
+  return ok && b.add(proto::PoseXY{kPose_m, -kPose_m, c}) &&
+         b.add(proto::PoseHeading{kHeading_rad, c, kPoseQuality_pct}) &&
          b.add(proto::MotorStatus{proto::Motor::kRight, static_cast<std::int32_t>(k), kCommand_V, 0, c}) &&
          b.add(proto::MotorStatus{proto::Motor::kLeft, -static_cast<std::int32_t>(k), -kCommand_V, 0, c});
 }
@@ -266,8 +271,10 @@ int run_controller(hal::CanBus& bus, const Options& o) {
   // Sent before the result is written, so that a failed write (or SIGPIPE) never leaves the plant waiting.
   Batch last;
   const bool sent_last = controller_batch(k, o.telemetry, last) && last.send(bus);
-  std::printf("{\"role\":\"controller\",\"cycles\":%" PRIu64 ",\"wall_s\":%.6f,\"us_per_cycle\":%.3f,"
-              "\"frames_in\":%" PRIu64 ",\"rejected\":%" PRIu64 ",\"lockstep_timeouts\":%" PRIu64 ",\"spin_us\":%lld,"
+  std::printf("{\"role\":\"controller\",\"cycles\":%" PRIu64
+              ",\"wall_s\":%.6f,\"us_per_cycle\":%.3f,"
+              "\"frames_in\":%" PRIu64 ",\"rejected\":%" PRIu64 ",\"lockstep_timeouts\":%" PRIu64
+              ",\"spin_us\":%lld,"
               "\"telemetry\":%s}\n",
               done + 1, static_cast<double>(wall_ns) * 1e-9,
               done > 0 ? static_cast<double>(wall_ns) / static_cast<double>(kNsPerUs) / static_cast<double>(done) : 0.0,
@@ -314,7 +321,8 @@ int run_plant(hal::CanBus& bus, const Options& o) {
     }
     if (repeat) continue;
     const std::uint8_t next = counter8(k + 1);
-    if (!wait_for(bus, clock, timeout_ns, spin_ns, 1U, counts, [&](const hal::CanFrame& f) { return sync_bit(f, next); })) {
+    if (!wait_for(bus, clock, timeout_ns, spin_ns, 1U, counts,
+                  [&](const hal::CanFrame& f) { return sync_bit(f, next); })) {
       std::fprintf(stderr, "%s: plant: no Sync of cycle %" PRIu64 " in time\n", kProg, k + 1);
       return 1;
     }
@@ -365,7 +373,8 @@ int main(int argc, char** argv) {
   const bool controller = std::strcmp(o.role, "controller") == 0;
   static hal::BusStorage storage;
   hal::BusOptions bo;
-  bo.rx_ids = controller ? std::span<const std::uint32_t>(proto::kFirmwareRxIds) : std::span<const std::uint32_t>(proto::kEmulatorRxIds);
+  bo.rx_ids = controller ? std::span<const std::uint32_t>(proto::kFirmwareRxIds)
+                         : std::span<const std::uint32_t>(proto::kEmulatorRxIds);
   const hal::OpenStatus os = hal::open_bus(o.bus, storage, bo);
   if (os != hal::OpenStatus::kOk || storage.bus() == nullptr) {
     std::fprintf(stderr, "%s: cannot open bus %s: %s\n", kProg, o.bus, hal::to_string(os));

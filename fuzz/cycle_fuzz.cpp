@@ -33,7 +33,7 @@ namespace proto = wmr::hal::protocol;
 using wmr::hal::CanFrame;
 using wmr::runtime::FirmwareCycle;
 
-constexpr double kLimit_V = 24.0;           // driver saturation, the DBC's range (hal/protocol/wmr.dbc)
+constexpr double kLimit_V = 24.0;               // driver saturation, the DBC's range (hal/protocol/wmr.dbc)
 constexpr std::size_t kMaxFramesPerCycle = 32;  // what one cycle gets at most (the loop's batch)
 constexpr std::size_t kMaxCycles = 600;         // bounds the work per input (12 s of robot time)
 
@@ -57,17 +57,17 @@ class Bytes {
 };
 
 enum Op : std::uint8_t {
-  kEndCycle = 0,     // run process() on the frames so far; operand: extra cycles skipped (k gaps)
-  kPosePair,         // PoseXY + PoseHeading with the same counter (the next one), quality 100
-  kPoseXY,           // operands: x, y (i16, 1 cm), counter
-  kPoseHeading,      // operands: phi (i16, 1 mrad), counter, quality
-  kMotorStatus,      // operands: motor, applied voltage (i16, 1 mV), fault bits, counter
-  kHeartbeat,        // operands: node, state
-  kEStop,            // operand: reason
-  kEStopReset,       // the valid reset (its key and the challenge's nonce)
-  kRawFrame,         // operands: id (u16), flags, dlc, 8 payload bytes
-  kCorrupt,          // operands: byte index, xor mask: applied to the last frame added
-  kHealthyCycle,     // heartbeats + pose pair + both statuses, then kEndCycle: reaches kRun quickly
+  kEndCycle = 0,  // run process() on the frames so far; operand: extra cycles skipped (k gaps)
+  kPosePair,      // PoseXY + PoseHeading with the same counter (the next one), quality 100
+  kPoseXY,        // operands: x, y (i16, 1 cm), counter
+  kPoseHeading,   // operands: phi (i16, 1 mrad), counter, quality
+  kMotorStatus,   // operands: motor, applied voltage (i16, 1 mV), fault bits, counter
+  kHeartbeat,     // operands: node, state
+  kEStop,         // operand: reason
+  kEStopReset,    // the valid reset (its key and the challenge's nonce)
+  kRawFrame,      // operands: id (u16), flags, dlc, 8 payload bytes
+  kCorrupt,       // operands: byte index, xor mask: applied to the last frame added
+  kHealthyCycle,  // heartbeats + pose pair + both statuses, then kEndCycle: reaches kRun quickly
   kOpCount,
 };
 
@@ -278,11 +278,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static const bool verbose = std::getenv("WMR_FUZZ_VERBOSE") != nullptr;
   if (verbose) {
     const wmr::runtime::CycleCounters& c = h->cycle.counters();
-    std::fprintf(stderr, "cycle_fuzz: cycles %zu pose_pairs %llu driving %llu estops %llu resets %llu faults %u rejected %llu\n",
-                 h->cycles, static_cast<unsigned long long>(c.pose_pairs),
-                 static_cast<unsigned long long>(c.commands_enabled), static_cast<unsigned long long>(c.estops),
-                 static_cast<unsigned long long>(c.resets), h->cycle.supervisor().fault_entries(),
-                 static_cast<unsigned long long>(c.decode.rejected()));
+    std::fprintf(
+        stderr, "cycle_fuzz: cycles %zu pose_pairs %llu driving %llu estops %llu resets %llu faults %u rejected %llu\n",
+        h->cycles, static_cast<unsigned long long>(c.pose_pairs), static_cast<unsigned long long>(c.commands_enabled),
+        static_cast<unsigned long long>(c.estops), static_cast<unsigned long long>(c.resets),
+        h->cycle.supervisor().fault_entries(), static_cast<unsigned long long>(c.decode.rejected()));
   }
   return 0;
 }

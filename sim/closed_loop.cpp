@@ -191,11 +191,31 @@ const char* log_csv_header() {
 }
 
 void append_log_csv_row(std::string& s, const LogRow& r) {
-  const double vals[] = {r.t_s,          r.q(0),        r.q(1),          r.q(2),          r.v(0),
-                         r.v(1),         r.y_meas_m(0), r.y_meas_m(1),   r.phi_meas_rad,  r.yd_m(0),
-                         r.yd_m(1),      r.e_m(0),      r.e_m(1),        r.u_a_V(0),      r.u_a_V(1),
-                         r.u_as_V(0),    r.u_as_V(1),   r.theta_hat(0),  r.theta_hat(1),  r.theta_hat(2),
-                         r.theta_hat(3), r.rho_hat,     r.yhat_m(0),     r.yhat_m(1),     r.yhat_dot_mps(0),
+  const double vals[] = {r.t_s,
+                         r.q(0),
+                         r.q(1),
+                         r.q(2),
+                         r.v(0),
+                         r.v(1),
+                         r.y_meas_m(0),
+                         r.y_meas_m(1),
+                         r.phi_meas_rad,
+                         r.yd_m(0),
+                         r.yd_m(1),
+                         r.e_m(0),
+                         r.e_m(1),
+                         r.u_a_V(0),
+                         r.u_a_V(1),
+                         r.u_as_V(0),
+                         r.u_as_V(1),
+                         r.theta_hat(0),
+                         r.theta_hat(1),
+                         r.theta_hat(2),
+                         r.theta_hat(3),
+                         r.rho_hat,
+                         r.yhat_m(0),
+                         r.yhat_m(1),
+                         r.yhat_dot_mps(0),
                          r.yhat_dot_mps(1)};
   constexpr std::size_t kValues = sizeof vals / sizeof vals[0];
   char line[kValues * (kMaxNumberChars + 1) + 8];

@@ -73,8 +73,8 @@ struct OdometryLoop {
 };
 
 struct ClosedLoopOptions {
-  double tf_s = 140.0;          // run length T_f; rows at t_k = k dt for k = 0 .. round(tf/dt) - 1
-  double control_dt_s = 0.02;   // controller period (50 Hz)
+  double tf_s = 140.0;         // run length T_f; rows at t_k = k dt for k = 0 .. round(tf/dt) - 1
+  double control_dt_s = 0.02;  // controller period (50 Hz)
   bool wire_quantisation = false;
   LoopPerturbation perturbation{};
   OdometryLoop odometry{};
@@ -82,9 +82,9 @@ struct ClosedLoopOptions {
 
 struct LogRow {
   double t_s = 0.0;
-  Vec3 q = Vec3::Zero();          // true pose at t_k
-  Vec2 v = Vec2::Zero();          // true pseudo-velocities at t_k
-  Vec2 y_meas_m = Vec2::Zero();   // what the controller got (noisy, maybe quantised)
+  Vec3 q = Vec3::Zero();         // true pose at t_k
+  Vec2 v = Vec2::Zero();         // true pseudo-velocities at t_k
+  Vec2 y_meas_m = Vec2::Zero();  // what the controller got (noisy, maybe quantised)
   double phi_meas_rad = 0.0;
   Vec2 y_true_m = Vec2::Zero();   // h(q) at t_k
   Vec2 yd_m = Vec2::Zero();       // y_d(t_k)
@@ -93,9 +93,9 @@ struct LogRow {
   Vec2 u_as_V = Vec2::Zero();     // applied by the drivers
   Vec4 theta_hat = Vec4::Zero();  // at t_k
   double rho_hat = 0.0;
-  Vec2 yhat_m = Vec2::Zero();     // observer estimate at t_k
+  Vec2 yhat_m = Vec2::Zero();  // observer estimate at t_k
   Vec2 yhat_dot_mps = Vec2::Zero();
-  std::uint8_t status = 0;        // control::StepStatus of the step (0 = ok; otherwise 0 V was sent)
+  std::uint8_t status = 0;  // control::StepStatus of the step (0 = ok; otherwise 0 V was sent)
 };
 
 // Table III indices; each Vec2 is [output/wheel 1, output/wheel 2]. Every field starts at 0: an empty
@@ -103,31 +103,31 @@ struct LogRow {
 // sample (a NaN error or command in the log) makes the metrics that use it NaN, never silently skipped;
 // metrics.json then holds null for them (and a warning goes to stderr).
 struct Metrics {
-  Vec2 rms_e = Vec2::Zero();             // literal Eq. 57: sqrt(1/T_f sum e_k^2 dt)
-  Vec2 rms_u = Vec2::Zero();             // literal Eq. 58 on u_a
-  Vec2 rms_u_sat = Vec2::Zero();         // literal Eq. 58 on u_as
-  Vec2 rms_e_table3 = Vec2::Zero();      // Table III convention: sqrt(sum e_k^2 / T_f)  (= sqrt(1/dt) * literal)
+  Vec2 rms_e = Vec2::Zero();         // literal Eq. 57: sqrt(1/T_f sum e_k^2 dt)
+  Vec2 rms_u = Vec2::Zero();         // literal Eq. 58 on u_a
+  Vec2 rms_u_sat = Vec2::Zero();     // literal Eq. 58 on u_as
+  Vec2 rms_e_table3 = Vec2::Zero();  // Table III convention: sqrt(sum e_k^2 / T_f)  (= sqrt(1/dt) * literal)
   Vec2 rms_u_table3 = Vec2::Zero();
   Vec2 rms_u_sat_table3 = Vec2::Zero();
-  Vec2 e_max = Vec2::Zero();             // e_M = max |e|
-  Vec2 e_final = Vec2::Zero();           // e_f = max |e| over the last final_window_s
-  Vec2 u_peak = Vec2::Zero();            // max |u_a| (unsaturated)
+  Vec2 e_max = Vec2::Zero();        // e_M = max |e|
+  Vec2 e_final = Vec2::Zero();      // e_f = max |e| over the last final_window_s
+  Vec2 u_peak = Vec2::Zero();       // max |u_a| (unsaturated)
   double saturated_fraction = 0.0;  // share of samples with any |u_a| > u_max or clipped at the command limit
-  double t_final = 0.0;     // T_f = rows * dt
+  double t_final = 0.0;             // T_f = rows * dt
   // Bad gains (sim/online_metrics.hpp describes the rules and their parameters).
-  bool diverged = false;                  // |e| grew past the bound after the settling time (or went non-finite)
-  double error_at_settle_m = 0.0;         // max_j |e_j| at the first sample at or after the settling time
-  double error_max_after_settle_m = 0.0;  // max over the samples after it
-  double divergence_bound_m = 0.0;        // the bound the latter was compared with
-  bool chatter_at_limit = false;          // sign changes of u_a near the limit faster than the threshold
+  bool diverged = false;                    // |e| grew past the bound after the settling time (or went non-finite)
+  double error_at_settle_m = 0.0;           // max_j |e_j| at the first sample at or after the settling time
+  double error_max_after_settle_m = 0.0;    // max over the samples after it
+  double divergence_bound_m = 0.0;          // the bound the latter was compared with
+  bool chatter_at_limit = false;            // sign changes of u_a near the limit faster than the threshold
   double chatter_sign_changes_per_s = 0.0;  // the larger of the two wheels'
-  bool estimate_runaway = false;          // the adaptive estimates (theta_hat, rho_hat) ran away
-  double estimate_at_settle = 0.0;        // max(|theta_hat|_inf, |rho_hat|) at the settling time
-  double estimate_final = 0.0;            // ... at the last sample
+  bool estimate_runaway = false;            // the adaptive estimates (theta_hat, rho_hat) ran away
+  double estimate_at_settle = 0.0;          // max(|theta_hat|_inf, |rho_hat|) at the settling time
+  double estimate_final = 0.0;              // ... at the last sample
   // Odometry drift (pose source odometry): |y_meas - y_true| (m), the controller's pose against the truth.
   bool has_odometry = false;
   double odometry_drift_max_m = 0.0;
-  double odometry_drift_final_m = 0.0;    // at the last sample
+  double odometry_drift_final_m = 0.0;  // at the last sample
 };
 
 struct ClosedLoopResult {
@@ -161,7 +161,7 @@ std::size_t run_closed_loop_streaming(Plant& plant, control::TrackingController&
 
 // CSV with a header line; one line per row. Byte-identical for identical rows.
 [[nodiscard]] std::string format_log_csv(const std::vector<LogRow>& rows);
-[[nodiscard]] const char* log_csv_header();       // the header line, with its '\n'
+[[nodiscard]] const char* log_csv_header();                // the header line, with its '\n'
 void append_log_csv_row(std::string& s, const LogRow& r);  // one line, with its '\n'
 
 // log.csv written while the run goes: rows formatted as format_log_csv() (the same bytes) into a 1 MiB

@@ -97,7 +97,8 @@ std::string apply_config_value(const std::string& key, const std::string& value,
     unsigned long long s = 0;
     const util::NumberError e = util::parse_uint(value.c_str(), 0, UINT64_MAX, s);
     if (e != util::NumberError::kOk) {
-      return "bad seed: '" + value + "' " + util::to_string(e) + " (expected a whole number in [0, 18446744073709551615])";
+      return "bad seed: '" + value + "' " + util::to_string(e) +
+             " (expected a whole number in [0, 18446744073709551615])";
     }
     cfg.options.seed = s;
     return {};
@@ -155,12 +156,24 @@ std::string apply_config_file(const std::string& path, SimConfig& cfg) {
 const ConfigRange* find_config_range(const std::string& key) {
   // Documented ranges (paper_defaults.cfg lists the defaults; all lie inside).
   static const ConfigRange kRanges[] = {
-      {"r_m", 1e-3, 10.0},          {"b_m", 1e-3, 10.0},           {"d_m", 0.0, 10.0},
-      {"L_m", 1e-3, 10.0},          {"mc_kg", 1e-3, 1e4},          {"mw_kg", 0.0, 1e3},
-      {"Ic_kgm2", 1e-6, 1e4},       {"Im_kgm2", 0.0, 1e3},         {"ka1", 1e-6, 1e3},
-      {"ka2", 0.0, 1e3},            {"u_max_V", 1e-3, 1e4},        {"viscous_friction", 0.0, 1e6},
-      {"coulomb_friction", 0.0, 1e6}, {"disturbance_amp", 0.0, 1e6}, {"disturbance_omega_radps", 0.0, 1e6},
-      {"noise_sigma_m", 0.0, 1e3},  {"heading_noise_sigma_rad", 0.0, 10.0}, {"step_s", 1e-6, 0.02},
+      {"r_m", 1e-3, 10.0},
+      {"b_m", 1e-3, 10.0},
+      {"d_m", 0.0, 10.0},
+      {"L_m", 1e-3, 10.0},
+      {"mc_kg", 1e-3, 1e4},
+      {"mw_kg", 0.0, 1e3},
+      {"Ic_kgm2", 1e-6, 1e4},
+      {"Im_kgm2", 0.0, 1e3},
+      {"ka1", 1e-6, 1e3},
+      {"ka2", 0.0, 1e3},
+      {"u_max_V", 1e-3, 1e4},
+      {"viscous_friction", 0.0, 1e6},
+      {"coulomb_friction", 0.0, 1e6},
+      {"disturbance_amp", 0.0, 1e6},
+      {"disturbance_omega_radps", 0.0, 1e6},
+      {"noise_sigma_m", 0.0, 1e3},
+      {"heading_noise_sigma_rad", 0.0, 10.0},
+      {"step_s", 1e-6, 0.02},
       {"mismatch_pct", -99.0, 1000.0},
       {"disturbance_phase_rad", -100.0, 100.0},
   };

@@ -27,10 +27,10 @@
 namespace wmr::sim {
 
 struct SimConfig {
-  PlantParams params{};       // nominal (paper) values, before the mismatch
+  PlantParams params{};  // nominal (paper) values, before the mismatch
   PlantOptions options{};
   double mismatch_pct = 0.0;
-  bool step_set = false;      // step_s was given explicitly (else: 1 ms for rk4, the control period for euler)
+  bool step_set = false;  // step_s was given explicitly (else: 1 ms for rk4, the control period for euler)
 
   // The parameters the plant really has: params with the mismatch applied.
   [[nodiscard]] PlantParams plant_params() const { return with_mismatch(params, mismatch_pct); }

@@ -57,10 +57,11 @@ void MetricsAccumulator::add(const LogRow& r) {
     est_at_settle_ = est;
   } else if (settled_) {
     err_after_settle_ = std::isnan(en_nan) || std::isnan(err_after_settle_) ? std::numeric_limits<double>::quiet_NaN()
-                                                                           : std::max(err_after_settle_, en_nan);
+                                                                            : std::max(err_after_settle_, en_nan);
   }
   est_last_ = est;
-  est_max_ = std::isnan(est) || std::isnan(est_max_) ? std::numeric_limits<double>::quiet_NaN() : std::max(est_max_, est);
+  est_max_ =
+      std::isnan(est) || std::isnan(est_max_) ? std::numeric_limits<double>::quiet_NaN() : std::max(est_max_, est);
   const double limit_V = command_limit_V_ > 0.0 ? command_limit_V_ : u_max_V_;
   for (int j = 0; j < 2; ++j) {
     const double a = u_prev_(j);
@@ -74,7 +75,8 @@ void MetricsAccumulator::add(const LogRow& r) {
   // CiA 402 start-up) the logged measurement is a placeholder.
   if (odometry_ && !(r.yhat_m(0) == 0.0 && r.yhat_m(1) == 0.0)) {
     const double d = (r.y_meas_m - r.y_true_m).norm();
-    drift_max_ = std::isnan(d) || std::isnan(drift_max_) ? std::numeric_limits<double>::quiet_NaN() : std::max(drift_max_, d);
+    drift_max_ =
+        std::isnan(d) || std::isnan(drift_max_) ? std::numeric_limits<double>::quiet_NaN() : std::max(drift_max_, d);
     drift_last_ = d;
   }
   const bool within = finite && abs_e(0) <= tol_m_ && abs_e(1) <= tol_m_;

@@ -21,10 +21,10 @@
 namespace wmr::sim {
 
 struct RunExtras {
-  bool converged = false;            // the last sample is within the tolerance
-  double convergence_time_s = 0.0;   // first t after which |e| <= tol holds to the end (valid when converged)
-  bool non_finite = false;           // a NaN/Inf error or command was seen
-  double max_error_norm_m = 0.0;     // max_k max_j |e_j,k| (NaN-propagating)
+  bool converged = false;           // the last sample is within the tolerance
+  double convergence_time_s = 0.0;  // first t after which |e| <= tol holds to the end (valid when converged)
+  bool non_finite = false;          // a NaN/Inf error or command was seen
+  double max_error_norm_m = 0.0;    // max_k max_j |e_j,k| (NaN-propagating)
 };
 
 // Bad gains, from the same rows (metrics.json fields; wmr-sim exits kExitDiverged when diverged):
@@ -40,7 +40,7 @@ struct BadGainRules {
   double settle_s = 20.0;
   double growth = 2.0;
   double margin_m = 1.0;
-  double near_limit = 0.9;        // share of the limit
+  double near_limit = 0.9;  // share of the limit
   double chatter_per_s = 2.0;
   double runaway_factor = 10.0;
   double runaway_abs = 1e6;

@@ -22,8 +22,7 @@ Vec5 rk_step(Integrator method, double t_s, const Vec5& x, double h_s, const Rat
 
 Vec5 integrate_step(const PlantParams& p, const ModelOptions& o, Integrator method, double t_s, const Vec5& x,
                     const Vec2& u_as_V, double h_s) {
-  return rk_step(method, t_s, x, h_s,
-                 [&](double t, const Vec5& xs) { return full_model_rate(p, o, t, xs, u_as_V); });
+  return rk_step(method, t_s, x, h_s, [&](double t, const Vec5& xs) { return full_model_rate(p, o, t, xs, u_as_V); });
 }
 
 Vec5 integrate_step_torque(const PlantParams& p, const ModelOptions& o, Integrator method, double t_s, const Vec5& x,
@@ -86,7 +85,9 @@ void Plant::advance_torque(double dt_s, const Vec2& tau_a_Nm, double bus_limit_V
   });
 }
 
-Vec2 Plant::output() const { return control::lookahead_point(params_.geometry(), state_.q(0), state_.q(1), state_.q(2)); }
+Vec2 Plant::output() const {
+  return control::lookahead_point(params_.geometry(), state_.q(0), state_.q(1), state_.q(2));
+}
 
 control::Measurement Plant::measure() {
   control::Measurement m;

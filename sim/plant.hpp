@@ -18,20 +18,20 @@
 namespace wmr::sim {
 
 enum class Integrator : std::uint8_t {
-  kRk4 = 0,   // classic 4th-order Runge-Kutta with step `step_s` (default 1 ms)
-  kEuler = 1, // forward Euler with step `step_s` (the paper's method uses 20 ms)
+  kRk4 = 0,    // classic 4th-order Runge-Kutta with step `step_s` (default 1 ms)
+  kEuler = 1,  // forward Euler with step `step_s` (the paper's method uses 20 ms)
 };
 
 struct PlantOptions {
   Integrator integrator = Integrator::kRk4;
-  double step_s = 1e-3;      // integration step; advance(dt) takes ceil(dt/step) equal sub-steps
-  ModelOptions model{};      // which Eq. 52 terms are on
-  std::uint64_t seed = 1;    // localisation noise seed
+  double step_s = 1e-3;    // integration step; advance(dt) takes ceil(dt/step) equal sub-steps
+  ModelOptions model{};    // which Eq. 52 terms are on
+  std::uint64_t seed = 1;  // localisation noise seed
 };
 
 struct PlantState {
-  Vec3 q = Vec3::Zero();   // [x0_m, y0_m, phi_rad]
-  Vec2 v = Vec2::Zero();   // [v1 m/s, v2 rad/s]
+  Vec3 q = Vec3::Zero();  // [x0_m, y0_m, phi_rad]
+  Vec2 v = Vec2::Zero();  // [v1 m/s, v2 rad/s]
   double t_s = 0.0;
   // Wheel angles [right, left] (rad, forwards > 0) since the start: the wheel rates of Eq. 48 (X1 v, this
   // plant's r and b) integrated by the trapezoid rule over every integration sub-step (the drivers'

@@ -1,7 +1,7 @@
 #include "sim/robot_config_host.hpp"
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <vector>
 
@@ -12,7 +12,7 @@ namespace wmr::sim {
 
 namespace {
 
-constexpr double kMaxPoseXY_m = 1e6;   // initial pose ranges (as wmr-emulator --initial-pose)
+constexpr double kMaxPoseXY_m = 1e6;  // initial pose ranges (as wmr-emulator --initial-pose)
 constexpr double kMaxPosePhi_rad = 1e3;
 
 struct PoseKey {
@@ -38,7 +38,10 @@ struct PlantKey {
   const char* name;
   std::string (*get)(const HostConfig&);
 };
-#define WMR_PD(key, expr) PlantKey{key, [](const HostConfig& h) { return fmt(h.expr); }}
+#define WMR_PD(key, expr)                                \
+  PlantKey {                                             \
+    key, [](const HostConfig& h) { return fmt(h.expr); } \
+  }
 const PlantKey kPlantKeys[] = {
     WMR_PD("r_m", plant.params.wheel_radius_m),
     WMR_PD("b_m", plant.params.half_track_m),
@@ -51,7 +54,8 @@ const PlantKey kPlantKeys[] = {
     WMR_PD("ka1", plant.params.ka1_Nm_per_V),
     WMR_PD("ka2", plant.params.ka2_Nms_per_rad),
     WMR_PD("u_max_V", plant.params.u_max_V),
-    PlantKey{"friction", [](const HostConfig& h) { return std::string(h.plant.options.model.friction ? "on" : "off"); }},
+    PlantKey{"friction",
+             [](const HostConfig& h) { return std::string(h.plant.options.model.friction ? "on" : "off"); }},
     WMR_PD("viscous_friction", plant.params.viscous_friction),
     WMR_PD("coulomb_friction", plant.params.coulomb_friction),
     PlantKey{"disturbance",
@@ -86,7 +90,8 @@ const char* apply(void* ctx, const char* /*section*/, const char* key, const cha
   auto& c = *static_cast<ExtCtx*>(ctx);
   const auto it = c.seen.find(key);
   if (it != c.seen.end()) {
-    c.message = "duplicate key '" + std::string(key) + "' in [plant] (first on line " + std::to_string(it->second) + ")";
+    c.message =
+        "duplicate key '" + std::string(key) + "' in [plant] (first on line " + std::to_string(it->second) + ")";
     return c.message.c_str();
   }
   if (*value == '\0') {
@@ -200,7 +205,8 @@ void HostConfig::finalize() {
 
 bool HostConfig::print(std::FILE* out) const {
   bool ok = config::print_config(robot, out);
-  ok = std::fprintf(out, "\n[plant]   # the plant truth (wmr-emulator, wmr-sim); the firmware ignores this section\n") > 0 &&
+  ok = std::fprintf(out, "\n[plant]   # the plant truth (wmr-emulator, wmr-sim); the firmware ignores this section\n") >
+           0 &&
        ok;
   for (const PlantKey& k : kPlantKeys) {
     const auto it = plant_source.find(k.name);
@@ -239,7 +245,8 @@ int HostConfig::from_sources(const char* prog, const std::string& scenario, cons
     std::string err;
     const bool robot_section = o.key.find('.') != std::string::npos && o.key.rfind("plant.", 0) != 0;
     if (config::find_key(o.key.c_str()) >= 0 || robot_section) {  // a robot key: the one message of every program
-      if (!cli::apply_one(prog, cli::KeyArg{o.option.c_str(), o.key.c_str(), o.key.size(), o.value.c_str()}, out.robot)) {
+      if (!cli::apply_one(prog, cli::KeyArg{o.option.c_str(), o.key.c_str(), o.key.size(), o.value.c_str()},
+                          out.robot)) {
         return 2;
       }
     } else {
@@ -265,8 +272,8 @@ bool key_overrides(const char* prog, const cli::KeyArgs& keys, std::vector<Confi
   for (std::size_t i = 0; i < keys.count; ++i) {
     char key[config::kKeySectionChars + config::kKeyNameChars + 8];
     if (!cli::key_text(keys.arg[i], key, sizeof key)) {
-      std::fprintf(stderr, "%s: %s: unknown key '%.*s'\n", prog, keys.arg[i].option, static_cast<int>(keys.arg[i].key_len),
-                   keys.arg[i].key);
+      std::fprintf(stderr, "%s: %s: unknown key '%.*s'\n", prog, keys.arg[i].option,
+                   static_cast<int>(keys.arg[i].key_len), keys.arg[i].key);
       return false;
     }
     out.push_back({keys.arg[i].option, key, keys.arg[i].value});

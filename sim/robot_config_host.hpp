@@ -34,8 +34,8 @@ struct ConfigOverride {
 
 struct HostConfig {
   config::RobotConfig robot = config::RobotConfig::paper(config::PaperScenario::kS1);
-  SimConfig plant{};                   // [plant]: the keys of sim/paper_defaults.cfg
-  Vec3 initial_pose = Vec3::Zero();    // [plant] x0_m, y0_m, phi0_rad
+  SimConfig plant{};                 // [plant]: the keys of sim/paper_defaults.cfg
+  Vec3 initial_pose = Vec3::Zero();  // [plant] x0_m, y0_m, phi0_rad
   // Where each [plant] key came from: "file:LINE", "flag" (absent: default). The geometry keys r_m b_m d_m
   // L_m without an entry follow [robot] (finalize()).
   std::map<std::string, std::string> plant_source;

@@ -15,7 +15,7 @@ namespace wmr::sim {
 
 struct Scenario {
   std::string name;
-  Vec3 initial_pose = Vec3::Zero();   // [x0_m, y0_m, phi_rad]
+  Vec3 initial_pose = Vec3::Zero();  // [x0_m, y0_m, phi_rad]
   double default_tf_s = 140.0;
 };
 
@@ -24,7 +24,6 @@ struct Scenario {
 
 // Controller configuration for a scenario: kind, gains (fig3 or comparison) and nu (SOFBC, Eq. 17).
 // The geometry is the controller's nominal one (Table I), independent of any plant mismatch.
-[[nodiscard]] control::ControllerConfig scenario_controller(const Scenario& s, control::ControllerKind kind,
-                                                            double nu);
+[[nodiscard]] control::ControllerConfig scenario_controller(const Scenario& s, control::ControllerKind kind, double nu);
 
 }  // namespace wmr::sim

@@ -20,8 +20,8 @@ Mat2 c1_matrix(const PlantParams& p, double phi_dot_radps) {
 
 Mat2 x1_matrix(const PlantParams& p) {
   const double inv_r = 1.0 / p.wheel_radius_m;
-  return (Mat2() << inv_r, p.half_track_m * inv_r,   // right wheel
-                    inv_r, -p.half_track_m * inv_r)  // left wheel
+  return (Mat2() << inv_r, p.half_track_m * inv_r,  // right wheel
+          inv_r, -p.half_track_m * inv_r)           // left wheel
       .finished();
 }
 
@@ -68,10 +68,7 @@ Vec5 torque_model_rate(const PlantParams& p, const ModelOptions& o, double t_s, 
   // Eq. 2 solved for v' (M1 is diagonal): v' = M1^-1 (B1 tau_a - C1 v - tau_d1).
   const Vec2 rhs = b1_matrix(p) * tau - c1_matrix(p, v(1)) * v - uncertainty_torque(p, o, t_s, v);
   return (Vec5() << std::cos(phi) * v(0),  // Eq. 1, S(q) of Eq. 48
-          std::sin(phi) * v(0),
-          v(1),
-          rhs(0) / p.total_mass_kg(),
-          rhs(1) / p.total_inertia_kgm2())
+          std::sin(phi) * v(0), v(1), rhs(0) / p.total_mass_kg(), rhs(1) / p.total_inertia_kgm2())
       .finished();
 }
 
@@ -114,16 +111,15 @@ Mat2 c2_eq51(const PlantParams& p, double phi_rad, double phi_dot_radps) {
   const double w = phi_dot_radps;
   const double mcd_l = p.platform_mass_kg * p.com_offset_m / p.lookahead_m;
   const double diag = 0.5 * w * std::sin(2.0 * phi_rad) * (m - il2);
-  return (Mat2() << -diag, m * w * c * c + il2 * w * s * s + mcd_l * w,
-                    -m * w * s * s - il2 * w * c * c - mcd_l * w, diag)
+  return (Mat2() << -diag, m * w * c * c + il2 * w * s * s + mcd_l * w, -m * w * s * s - il2 * w * c * c - mcd_l * w,
+          diag)
              .finished() /
          p.ka1_Nm_per_V;
 }
 
 Mat2 x2_matrix(const PlantParams& p, double phi_rad) {
   const Mat2 j_inv = jacobian(p, phi_rad).inverse();
-  const Mat2 inner =
-      p.ka2_Nms_per_rad * b1_matrix(p) * x1_matrix(p) + p.viscous_friction * Mat2::Identity();  // Dm = 0
+  const Mat2 inner = p.ka2_Nms_per_rad * b1_matrix(p) * x1_matrix(p) + p.viscous_friction * Mat2::Identity();  // Dm = 0
   return (j_inv.transpose() * inner * j_inv) / p.ka1_Nm_per_V;
 }
 

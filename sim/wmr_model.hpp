@@ -27,10 +27,10 @@ struct ModelOptions {
 };
 
 // Matrices of Eq. 48.
-[[nodiscard]] Mat2 m1_matrix(const PlantParams& p);                    // diag(m, I)
+[[nodiscard]] Mat2 m1_matrix(const PlantParams& p);                        // diag(m, I)
 [[nodiscard]] Mat2 c1_matrix(const PlantParams& p, double phi_dot_radps);  // [[0, mc d phi'], [-mc d phi', 0]]
-[[nodiscard]] Mat2 x1_matrix(const PlantParams& p);                    // [[1/r, b/r], [1/r, -b/r]]
-[[nodiscard]] Mat2 b1_matrix(const PlantParams& p);                    // X1^T
+[[nodiscard]] Mat2 x1_matrix(const PlantParams& p);                        // [[1/r, b/r], [1/r, -b/r]]
+[[nodiscard]] Mat2 b1_matrix(const PlantParams& p);                        // X1^T
 
 // tau_d1(t, v) of Eq. 52.
 [[nodiscard]] Vec2 uncertainty_torque(const PlantParams& p, const ModelOptions& o, double t_s, const Vec2& v);

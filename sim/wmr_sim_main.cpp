@@ -12,18 +12,18 @@
 #include <filesystem>
 #include <string>
 
-#include "firmware/config/waypoint_file.hpp"
 #include "firmware/config/localisation_config.hpp"
+#include "firmware/config/options.hpp"
+#include "firmware/config/waypoint_file.hpp"
 #include "hal/util/exit_status.hpp"
 #include "hal/util/strict_number.hpp"
+#include "hal/util/version.hpp"
 #include "sim/closed_loop.hpp"
-#include "sim/node/inprocess_pair.hpp"
 #include "sim/config.hpp"
+#include "sim/node/inprocess_pair.hpp"
 #include "sim/online_metrics.hpp"
 #include "sim/robot_config_host.hpp"
 #include "sim/scenario.hpp"
-#include "hal/util/version.hpp"
-#include "firmware/config/options.hpp"
 
 #ifndef WMR_PLOT_SCRIPT
 #define WMR_PLOT_SCRIPT "tools/plot/plot_run.py"
@@ -64,20 +64,26 @@ constexpr const char* kSynopsis =
 #define WMR_SIM_OPTIONS(a)                                                                                             \
   {                                                                                                                    \
     cli::Option::text("--out", "DIR", &(a).out_dir, "output directory"),                                               \
-    cli::Option::text("--config", "FILE", &(a).config_file, "robot configuration (configs/README.md), [plant] included"), \
-    cli::Option::text("--scenario", "NAME", &(a).scenario, "fig3 | s1 | s2: the built-in defaults (= configs/paper/NAME.ini)"), \
-    cli::Option::text("--plant-config", "FILE", &(a).plant_config_file, "plant keys only (sim/paper_defaults.cfg format)"), \
-    cli::Option::flag("--print-config", &(a).print_config, "the effective configuration (with sources) and exit"),    \
-    cli::Option::flag("--check-config", &(a).check_config, "validate, print the fingerprint and exit"),                \
-    cli::Option::real("--tf", "SECONDS", kMinTfS, kMaxTfS, &(a).tf, "run length ([loop] duration_s; default: the scenario's)"), \
-    cli::Option::key_alias("--seed", "N", "seed", "= --set seed: noise seed, in [0, 2^64-1]"),                         \
-    cli::Option::key_alias("--noise", "SIGMA_M", "noise_sigma_m", "= --set noise_sigma_m: pose noise, in [0, 1000] m"), \
-    cli::Option::key_alias("--integrator", "rk4|euler", "integrator", "= --set integrator"),                          \
-    cli::Option::key_alias("--step", "S", "step_s", "= --set step_s: integration step, in [1e-06, 0.02] s"),           \
-    cli::Option::key_alias("--mismatch", "PCT", "mismatch_pct", "= --set mismatch_pct: dynamics mismatch, in [-99, 1000]"), \
-    cli::Option::flag("--wire-quantisation", &(a).wire_quantisation, "model the native wire's quantisation"),        \
-    cli::Option::flag("--plots", &(a).plots, "PNGs by tools/plot/plot_run.py"),                                        \
-    cli::Option::flag("--quiet", &(a).quiet, "no summary"),                                                            \
+        cli::Option::text("--config", "FILE", &(a).config_file,                                                        \
+                          "robot configuration (configs/README.md), [plant] included"),                                \
+        cli::Option::text("--scenario", "NAME", &(a).scenario,                                                         \
+                          "fig3 | s1 | s2: the built-in defaults (= configs/paper/NAME.ini)"),                         \
+        cli::Option::text("--plant-config", "FILE", &(a).plant_config_file,                                            \
+                          "plant keys only (sim/paper_defaults.cfg format)"),                                          \
+        cli::Option::flag("--print-config", &(a).print_config, "the effective configuration (with sources) and exit"), \
+        cli::Option::flag("--check-config", &(a).check_config, "validate, print the fingerprint and exit"),            \
+        cli::Option::real("--tf", "SECONDS", kMinTfS, kMaxTfS, &(a).tf,                                                \
+                          "run length ([loop] duration_s; default: the scenario's)"),                                  \
+        cli::Option::key_alias("--seed", "N", "seed", "= --set seed: noise seed, in [0, 2^64-1]"),                     \
+        cli::Option::key_alias("--noise", "SIGMA_M", "noise_sigma_m",                                                  \
+                               "= --set noise_sigma_m: pose noise, in [0, 1000] m"),                                   \
+        cli::Option::key_alias("--integrator", "rk4|euler", "integrator", "= --set integrator"),                       \
+        cli::Option::key_alias("--step", "S", "step_s", "= --set step_s: integration step, in [1e-06, 0.02] s"),       \
+        cli::Option::key_alias("--mismatch", "PCT", "mismatch_pct",                                                    \
+                               "= --set mismatch_pct: dynamics mismatch, in [-99, 1000]"),                             \
+        cli::Option::flag("--wire-quantisation", &(a).wire_quantisation, "model the native wire's quantisation"),      \
+        cli::Option::flag("--plots", &(a).plots, "PNGs by tools/plot/plot_run.py"),                                    \
+        cli::Option::flag("--quiet", &(a).quiet, "no summary"),                                                        \
   }
 
 void usage() {
@@ -96,14 +102,17 @@ int main(int argc, char** argv) {
   {
     const cli::Option opts[] = WMR_SIM_OPTIONS(args);
     switch (cli::parse(kProg, argc, argv, opts, args.keys)) {
-      case cli::Status::kOk: break;
-      case cli::Status::kHelp: usage(); return util::kExitOk;
-      case cli::Status::kUsage: return util::kExitUsage;
+      case cli::Status::kOk:
+        break;
+      case cli::Status::kHelp:
+        usage();
+        return util::kExitOk;
+      case cli::Status::kUsage:
+        return util::kExitUsage;
     }
   }
   const std::string scenario_name = args.scenario, config_file = args.config_file, out_dir = args.out_dir;
-  const bool print_config = args.print_config, check_config = args.check_config, plots = args.plots,
-             quiet = args.quiet;
+  const bool print_config = args.print_config, check_config = args.check_config, plots = args.plots, quiet = args.quiet;
   const double tf = args.tf;
   sim::ClosedLoopOptions loop;
   loop.wire_quantisation = args.wire_quantisation;
@@ -111,7 +120,8 @@ int main(int argc, char** argv) {
   if (!sim::key_overrides(kProg, args.keys, overrides)) return util::kExitUsage;
   // The configuration: scenario < --config < --plant-config < flags (sim/robot_config_host.hpp).
   sim::HostConfig hc;
-  if (const int rc = sim::HostConfig::from_sources(kProg, scenario_name, config_file, args.plant_config_file, overrides, hc);
+  if (const int rc =
+          sim::HostConfig::from_sources(kProg, scenario_name, config_file, args.plant_config_file, overrides, hc);
       rc != 0) {
     return rc;
   }
@@ -179,9 +189,11 @@ int main(int argc, char** argv) {
   sim::node::PairResult pair_result;
   if (pair) {
     if (hc.robot.duration_s > sim::node::kMaxPairDuration_s) {
-      std::fprintf(stderr, "wmr-sim: profile %s: [loop] duration_s = %g is more than %g s (the in-process lockstep "
-                           "pair keeps its rows; --tf)\n",
-                   drivers::to_string(config::profile_kind(hc.robot)), hc.robot.duration_s, sim::node::kMaxPairDuration_s);
+      std::fprintf(stderr,
+                   "wmr-sim: profile %s: [loop] duration_s = %g is more than %g s (the in-process lockstep "
+                   "pair keeps its rows; --tf)\n",
+                   drivers::to_string(config::profile_kind(hc.robot)), hc.robot.duration_s,
+                   sim::node::kMaxPairDuration_s);
       return 2;
     }
     loop.wire_quantisation = true;
@@ -201,18 +213,19 @@ int main(int argc, char** argv) {
   const double sub = steps * std::ceil(loop.control_dt_s / cfg.options.step_s - 1e-9);
   if (!quiet) {
     const sim::Metrics& m = res.metrics;
-    std::printf("config %s fingerprint 0x%08x rate %d Hz\n", config_file.empty() ? scenario_name.c_str() : config_file.c_str(),
-                config::fingerprint(hc.robot), hc.robot.rate_hz);
+    std::printf("config %s fingerprint 0x%08x rate %d Hz\n",
+                config_file.empty() ? scenario_name.c_str() : config_file.c_str(), config::fingerprint(hc.robot),
+                hc.robot.rate_hz);
     std::printf("scenario %s controller %s nu %g tf %g s integrator %s step %g s%s\n",
-                config_file.empty() ? scenario_name.c_str() : config_file.c_str(),
-                controller_name.c_str(), nu, loop.tf_s,
-                cfg.options.integrator == sim::Integrator::kRk4 ? "rk4" : "euler", cfg.options.step_s,
+                config_file.empty() ? scenario_name.c_str() : config_file.c_str(), controller_name.c_str(), nu,
+                loop.tf_s, cfg.options.integrator == sim::Integrator::kRk4 ? "rk4" : "euler", cfg.options.step_s,
                 loop.wire_quantisation ? " wire-quantised" : "");
     if (pair) {
-      std::printf("drivers          %s: the lockstep pair in process (firmware cycle + emulated drivers), first "
-                  "driving cycle %llu\n",
-                  drivers::to_string(config::profile_kind(hc.robot)),
-                  static_cast<unsigned long long>(pair_result.first_driving_k));
+      std::printf(
+          "drivers          %s: the lockstep pair in process (firmware cycle + emulated drivers), first "
+          "driving cycle %llu\n",
+          drivers::to_string(config::profile_kind(hc.robot)),
+          static_cast<unsigned long long>(pair_result.first_driving_k));
     }
     std::printf("rms_e_table3     %10.4g %10.4g m\n", m.rms_e_table3(0), m.rms_e_table3(1));
     std::printf("rms_u_table3     %10.4g %10.4g V\n", m.rms_u_table3(0), m.rms_u_table3(1));
@@ -231,8 +244,8 @@ int main(int argc, char** argv) {
                 m.diverged ? "YES" : "no", m.error_max_after_settle_m, m.error_at_settle_m, m.divergence_bound_m);
     std::printf("chatter_at_limit %s (%.3g sign changes/s near the limit)\n", m.chatter_at_limit ? "YES" : "no",
                 m.chatter_sign_changes_per_s);
-    std::printf("estimate_runaway %s (estimates %.4g at settle, %.4g at the end)\n",
-                m.estimate_runaway ? "YES" : "no", m.estimate_at_settle, m.estimate_final);
+    std::printf("estimate_runaway %s (estimates %.4g at settle, %.4g at the end)\n", m.estimate_runaway ? "YES" : "no",
+                m.estimate_at_settle, m.estimate_final);
     std::printf("%zu control steps, %.0f plant steps in %.3f s: %.0f control steps/s, %.0f plant steps/s\n",
                 acc.count(), sub, wall_s, steps / wall_s, sub / wall_s);
   }
@@ -246,13 +259,15 @@ int main(int argc, char** argv) {
     }
   }
   if (pair && pair_result.firmware_status != 0) {
-    std::fprintf(stderr, "wmr-sim: profile %s: %s; exit status %d\n", drivers::to_string(config::profile_kind(hc.robot)),
-                 pair_result.message.c_str(), pair_result.firmware_status);
+    std::fprintf(stderr, "wmr-sim: profile %s: %s; exit status %d\n",
+                 drivers::to_string(config::profile_kind(hc.robot)), pair_result.message.c_str(),
+                 pair_result.firmware_status);
     return pair_result.firmware_status;
   }
   if (res.metrics.diverged) {
-    std::fprintf(stderr, "wmr-sim: the closed loop diverged (max |e| %.4g m after the settling time, bound %.4g m); "
-                         "exit status %d\n",
+    std::fprintf(stderr,
+                 "wmr-sim: the closed loop diverged (max |e| %.4g m after the settling time, bound %.4g m); "
+                 "exit status %d\n",
                  res.metrics.error_max_after_settle_m, res.metrics.divergence_bound_m, util::kExitDiverged);
     return util::kExitDiverged;
   }

@@ -56,8 +56,10 @@ bool take_program_option(const char* prog, const Option& o, const char* value) {
       if (o.int_out != nullptr) *o.int_out = v;
       return true;
     }
-    case Kind::kCall: return o.call != nullptr && o.call(o.ctx, prog, o.name, value);
-    case Kind::kKeyAlias: return false;  // parse() keeps it in KeyArgs
+    case Kind::kCall:
+      return o.call != nullptr && o.call(o.ctx, prog, o.name, value);
+    case Kind::kKeyAlias:
+      return false;  // parse() keeps it in KeyArgs
   }
   return false;
 }
@@ -131,7 +133,8 @@ bool key_text(const KeyArg& a, char* buf, std::size_t cap) {
   if (a.key_len == 0) {  // a key flag: its key's "section.name"
     const int f = config::find_flag(a.key);
     if (f < 0) return false;
-    const config::KeyInfo& ki = config::key_info(static_cast<std::size_t>(config::flag_key(static_cast<std::size_t>(f))));
+    const config::KeyInfo& ki =
+        config::key_info(static_cast<std::size_t>(config::flag_key(static_cast<std::size_t>(f))));
     const int n = std::snprintf(buf, cap, "%s.%s", ki.section, ki.name);
     return n > 0 && static_cast<std::size_t>(n) < cap;
   }
@@ -190,7 +193,8 @@ bool apply(const char* prog, const KeyArgs& keys, config::RobotConfig& cfg) {
   }
   if (keys.count == 0) return true;
   const config::ConfigResult r = config::check_keys(cfg);
-  if (!r.ok()) std::fprintf(stderr, "%s: the flags: %s (a flag sets its key only: set the others too)\n", prog, r.message);
+  if (!r.ok())
+    std::fprintf(stderr, "%s: the flags: %s (a flag sets its key only: set the others too)\n", prog, r.message);
   return r.ok();
 }
 
@@ -211,14 +215,18 @@ void print_usage(std::FILE* f, const char* synopsis, const Option* opts, std::si
   }
   if (which != Keys::kAll) return;
   std::fprintf(f, "  robot configuration (configs/README.md; over the --config file, in command-line order):\n");
-  std::fprintf(f, "  %-*s any key, e.g. --set controller.sofbc_nu=0.5 (the file's parsing and range;\n"
-                  "  %-*s integers also in hex: 0x0A)\n", kNameColumn, "--set SECTION.KEY=VALUE", kNameColumn, "");
+  std::fprintf(f,
+               "  %-*s any key, e.g. --set controller.sofbc_nu=0.5 (the file's parsing and range;\n"
+               "  %-*s integers also in hex: 0x0A)\n",
+               kNameColumn, "--set SECTION.KEY=VALUE", kNameColumn, "");
   for (std::size_t i = 0; i < config::flag_count(); ++i) {
     if (skip_flag != nullptr && eq(skip_flag, config::flag_name(i))) continue;
     const config::KeyInfo& ki = config::key_info(static_cast<std::size_t>(config::flag_key(i)));
     char head[96];
     std::snprintf(head, sizeof head, "%s %s", config::flag_name(i),
-                  ki.type == config::KeyType::kWord ? "WORD" : ki.type == config::KeyType::kText ? "TEXT" : "N");
+                  ki.type == config::KeyType::kWord   ? "WORD"
+                  : ki.type == config::KeyType::kText ? "TEXT"
+                                                      : "N");
     char range[96];
     if (ki.type == config::KeyType::kWord) {
       std::snprintf(range, sizeof range, "%s", ki.words);

@@ -45,8 +45,8 @@ enum class FieldKind : std::uint8_t { kDouble, kInt32, kInt64, kUint32, kEnum8, 
 struct KeyDef {
   KeyInfo info;
   FieldKind field;
-  std::uint32_t offset;     // of the field in RobotConfig (kReal: `count` contiguous doubles)
-  std::uint32_t text_cap;   // kText: the char array's size
+  std::uint32_t offset;    // of the field in RobotConfig (kReal: `count` contiguous doubles)
+  std::uint32_t text_cap;  // kText: the char array's size
 };
 static_assert(std::is_standard_layout_v<RobotConfig>, "offsetof needs a standard-layout RobotConfig");
 static_assert(std::is_standard_layout_v<control::Vec2> && sizeof(control::Vec2) == 2 * sizeof(double) &&
@@ -91,22 +91,30 @@ consteval std::uint32_t text_offset(std::size_t offset) {
 constexpr double kGainMax = 1e6;
 constexpr double kGeomMin_m = 1e-3;  // r, b, L > 0 (L non-zero: det J = L, Eq. 49)
 constexpr double kGeomMax_m = 10.0;
-constexpr double kPosMax_m = 1e6;    // trajectory coordinates
+constexpr double kPosMax_m = 1e6;  // trajectory coordinates
 
 // The field's type (a member path of RobotConfig, e.g. sofbc.k1).
 #define WMR_FIELD_TYPE(field) std::remove_cvref_t<decltype(std::declval<RobotConfig&>().field)>
-#define WMR_REAL(sec, name, unit, n, lo, hi, hashed, field, help)                                          \
-  KeyDef{{sec, name, unit, KeyType::kReal, n, lo, hi, "", hashed, help}, FieldKind::kDouble,                \
-         real_offset<WMR_FIELD_TYPE(field), n>(offsetof(RobotConfig, field)), 0}
-#define WMR_INT(sec, name, unit, lo, hi, hashed, field, help)                                              \
-  KeyDef{{sec, name, unit, KeyType::kInt, 1, lo, hi, "", hashed, help}, int_kind<WMR_FIELD_TYPE(field)>(),   \
-         static_cast<std::uint32_t>(offsetof(RobotConfig, field)), 0}
-#define WMR_WORD(sec, name, words, hashed, field, help)                                                    \
-  KeyDef{{sec, name, "", KeyType::kWord, 1, 0, 0, words, hashed, help}, int_kind<WMR_FIELD_TYPE(field)>(),   \
-         static_cast<std::uint32_t>(offsetof(RobotConfig, field)), 0}
-#define WMR_TEXT(sec, name, cap, hashed, field, help)                                                      \
-  KeyDef{{sec, name, "", KeyType::kText, 1, 0, 0, "", hashed, help}, FieldKind::kChars,                     \
-         text_offset<WMR_FIELD_TYPE(field), cap>(offsetof(RobotConfig, field)), cap}
+#define WMR_REAL(sec, name, unit, n, lo, hi, hashed, field, help)                       \
+  KeyDef {                                                                              \
+    {sec, name, unit, KeyType::kReal, n, lo, hi, "", hashed, help}, FieldKind::kDouble, \
+        real_offset<WMR_FIELD_TYPE(field), n>(offsetof(RobotConfig, field)), 0          \
+  }
+#define WMR_INT(sec, name, unit, lo, hi, hashed, field, help)                                         \
+  KeyDef {                                                                                            \
+    {sec, name, unit, KeyType::kInt, 1, lo, hi, "", hashed, help}, int_kind<WMR_FIELD_TYPE(field)>(), \
+        static_cast<std::uint32_t>(offsetof(RobotConfig, field)), 0                                   \
+  }
+#define WMR_WORD(sec, name, words, hashed, field, help)                                               \
+  KeyDef {                                                                                            \
+    {sec, name, "", KeyType::kWord, 1, 0, 0, words, hashed, help}, int_kind<WMR_FIELD_TYPE(field)>(), \
+        static_cast<std::uint32_t>(offsetof(RobotConfig, field)), 0                                   \
+  }
+#define WMR_TEXT(sec, name, cap, hashed, field, help)                              \
+  KeyDef {                                                                         \
+    {sec, name, "", KeyType::kText, 1, 0, 0, "", hashed, help}, FieldKind::kChars, \
+        text_offset<WMR_FIELD_TYPE(field), cap>(offsetof(RobotConfig, field)), cap \
+  }
 
 // The key table stays one line per key (read and reviewed row by row).
 // clang-format off
@@ -251,24 +259,38 @@ void store_as(char* p, T v) {
 long long get_int(const RobotConfig& cfg, const KeyDef& k) {
   const char* p = field_bytes(cfg, k);
   switch (k.field) {
-    case FieldKind::kInt32: return load_as<int>(p);
-    case FieldKind::kInt64: return load_as<long long>(p);
-    case FieldKind::kUint32: return load_as<std::uint32_t>(p);
-    case FieldKind::kEnum8: return load_as<std::uint8_t>(p);
+    case FieldKind::kInt32:
+      return load_as<int>(p);
+    case FieldKind::kInt64:
+      return load_as<long long>(p);
+    case FieldKind::kUint32:
+      return load_as<std::uint32_t>(p);
+    case FieldKind::kEnum8:
+      return load_as<std::uint8_t>(p);
     case FieldKind::kDouble:
-    case FieldKind::kChars: break;
+    case FieldKind::kChars:
+      break;
   }
   return 0;
 }
 void set_int(RobotConfig& cfg, const KeyDef& k, long long v) {  // v is within the key's range
   char* p = field_bytes(cfg, k);
   switch (k.field) {
-    case FieldKind::kInt32: store_as(p, static_cast<int>(v)); break;
-    case FieldKind::kInt64: store_as(p, v); break;
-    case FieldKind::kUint32: store_as(p, static_cast<std::uint32_t>(v)); break;
-    case FieldKind::kEnum8: store_as(p, static_cast<std::uint8_t>(v)); break;
+    case FieldKind::kInt32:
+      store_as(p, static_cast<int>(v));
+      break;
+    case FieldKind::kInt64:
+      store_as(p, v);
+      break;
+    case FieldKind::kUint32:
+      store_as(p, static_cast<std::uint32_t>(v));
+      break;
+    case FieldKind::kEnum8:
+      store_as(p, static_cast<std::uint8_t>(v));
+      break;
     case FieldKind::kDouble:
-    case FieldKind::kChars: break;
+    case FieldKind::kChars:
+      break;
   }
 }
 char* text_field(RobotConfig& cfg, const KeyDef& k) { return field_bytes(cfg, k); }
@@ -349,7 +371,8 @@ consteval bool flags_valid() {
   for (std::size_t i = 0; i < kFlagCount; ++i) {
     const int k = ce_find_key(kFlags[i].key);
     if (k < 0) return false;
-    if (!kFlags[i].short_name && !ce_derived(kFlags[i].flag, kKeys[static_cast<std::size_t>(k)].info.name)) return false;
+    if (!kFlags[i].short_name && !ce_derived(kFlags[i].flag, kKeys[static_cast<std::size_t>(k)].info.name))
+      return false;
     for (std::size_t j = i + 1; j < kFlagCount; ++j) {
       if (ce_eq(kFlags[i].flag, kFlags[j].flag) || ce_eq(kFlags[i].key, kFlags[j].key)) return false;
     }
@@ -440,13 +463,17 @@ bool split_values(const char* value, unsigned count, char (&store)[kMessageChars
 
 // A whole number: decimal (util::parse_int) or 0x/0X and 1..8 hex digits, nothing else around it.
 util::NumberError parse_int_or_hex(const char* text, long long min, long long max, long long& out) {
-  if (text == nullptr || text[0] != '0' || (text[1] != 'x' && text[1] != 'X')) return util::parse_int(text, min, max, out);
+  if (text == nullptr || text[0] != '0' || (text[1] != 'x' && text[1] != 'X'))
+    return util::parse_int(text, min, max, out);
   constexpr int kMaxHexDigits = 8;
   long long v = 0;
   int digits = 0;
   for (const char* p = text + 2; *p != '\0'; ++p, ++digits) {
     const char c = *p;
-    const int d = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : c >= 'A' && c <= 'F' ? c - 'A' + 10 : -1;
+    const int d = c >= '0' && c <= '9'   ? c - '0'
+                  : c >= 'a' && c <= 'f' ? c - 'a' + 10
+                  : c >= 'A' && c <= 'F' ? c - 'A' + 10
+                                         : -1;
     if (d < 0 || digits == kMaxHexDigits) return util::NumberError::kSyntax;
     v = v * 16 + d;
   }
@@ -495,7 +522,8 @@ bool apply_value(RobotConfig& cfg, std::size_t i, const char* value, int line, C
     case KeyType::kInt: {
       long long v = 0;
       // Decimal, or hexadecimal with 0x/0X (node and controller ids as can-utils users write them: 0x0A).
-      const util::NumberError e = parse_int_or_hex(value, static_cast<long long>(ki.min), static_cast<long long>(ki.max), v);
+      const util::NumberError e =
+          parse_int_or_hex(value, static_cast<long long>(ki.min), static_cast<long long>(ki.max), v);
       if (e != util::NumberError::kOk) {
         set_msg(r, e == util::NumberError::kOutOfRange ? ConfigError::kOutOfRange : ConfigError::kBadValue, line,
                 "%s: '%s' %s (expected a whole number in [%.0f, %.0f] %s)", ki.name, value, util::to_string(e), ki.min,
@@ -546,11 +574,11 @@ struct ParseState {
   const char* text = nullptr;  // memory source (nullptr: the file descriptor)
   std::size_t len = 0;
   std::size_t pos = 0;
-  int fd = -1;                 // file source
+  int fd = -1;  // file source
   std::size_t chunk_len = 0;
   std::size_t chunk_pos = 0;
   std::size_t file_bytes = 0;  // read so far (the kMaxConfigBytes limit)
-  int line = 0;       // the line the reader handed out last (= the one inih is parsing)
+  int line = 0;                // the line the reader handed out last (= the one inih is parsing)
   bool seen[kMaxKeys] = {};
   int seen_line[kMaxKeys] = {};
   ConfigResult* result = nullptr;
@@ -628,8 +656,10 @@ char* reader(char* str, int num, void* stream) {
       const std::size_t nl = static_cast<std::size_t>(close - p - 1);
       if (nl < sizeof name) std::memcpy(name, p + 1, nl);
       if (nl >= sizeof name || (!known_section(name) && !str_eq(name, kIgnoredSection) && !ext_owns(s, name))) {
-        set_msg(*s.result, ConfigError::kUnknownSection, s.line,
-                "unknown section [%s] (sections: robot controller loop supervisor bus drivers trajectory localisation plant security)", name);
+        set_msg(
+            *s.result, ConfigError::kUnknownSection, s.line,
+            "unknown section [%s] (sections: robot controller loop supervisor bus drivers trajectory localisation plant security)",
+            name);
         return nullptr;
       }
     }
@@ -870,7 +900,7 @@ RobotConfig RobotConfig::paper(PaperScenario s) {
   c.sofbc = s == PaperScenario::kFig3 ? control::SofbcGains::paper_fig3() : control::SofbcGains::paper_comparison();
   c.ofbc = control::OfbcGains::paper_scenario1();
   c.geometry = control::RobotGeometry{};
-  c.trajectory = TrajectorySpec{};  // Eq. 53 with its default parameters
+  c.trajectory = TrajectorySpec{};      // Eq. 53 with its default parameters
   constexpr double kTfShort_s = 140.0;  // sim/scenario.cpp default_tf_s
   constexpr double kTfS2_s = 400.0;
   c.duration_s = s == PaperScenario::kS2 ? kTfS2_s : kTfShort_s;
@@ -916,25 +946,38 @@ bool parse_scenario(const char* name, PaperScenario& out) {
 
 const char* to_string(PaperScenario s) {
   switch (s) {
-    case PaperScenario::kFig3: return "fig3";
-    case PaperScenario::kS1: return "s1";
-    case PaperScenario::kS2: return "s2";
+    case PaperScenario::kFig3:
+      return "fig3";
+    case PaperScenario::kS1:
+      return "s1";
+    case PaperScenario::kS2:
+      return "s2";
   }
   return "?";
 }
 
 const char* to_string(ConfigError e) {
   switch (e) {
-    case ConfigError::kOk: return "ok";
-    case ConfigError::kUnreadable: return "unreadable";
-    case ConfigError::kSyntax: return "syntax";
-    case ConfigError::kUnknownSection: return "unknown_section";
-    case ConfigError::kUnknownKey: return "unknown_key";
-    case ConfigError::kDuplicateKey: return "duplicate_key";
-    case ConfigError::kMissingValue: return "missing_value";
-    case ConfigError::kBadValue: return "bad_value";
-    case ConfigError::kOutOfRange: return "out_of_range";
-    case ConfigError::kInconsistent: return "inconsistent";
+    case ConfigError::kOk:
+      return "ok";
+    case ConfigError::kUnreadable:
+      return "unreadable";
+    case ConfigError::kSyntax:
+      return "syntax";
+    case ConfigError::kUnknownSection:
+      return "unknown_section";
+    case ConfigError::kUnknownKey:
+      return "unknown_key";
+    case ConfigError::kDuplicateKey:
+      return "duplicate_key";
+    case ConfigError::kMissingValue:
+      return "missing_value";
+    case ConfigError::kBadValue:
+      return "bad_value";
+    case ConfigError::kOutOfRange:
+      return "out_of_range";
+    case ConfigError::kInconsistent:
+      return "inconsistent";
   }
   return "?";
 }
@@ -974,8 +1017,8 @@ ConfigResult parse(ParseState& s, const char* name, RobotConfig& out, ConfigExte
   s.result = nullptr;
   if (r.ok() && rc != 0) {
     // inih's own error (the handler would have set one): a line that is not "key = value" or "[section]".
-    set_msg(r, ConfigError::kSyntax, rc > 0 ? rc : 0, rc > 0 ? "expected 'key = value' or '[section]'"
-                                                                : "inih could not parse (internal error)");
+    set_msg(r, ConfigError::kSyntax, rc > 0 ? rc : 0,
+            rc > 0 ? "expected 'key = value' or '[section]'" : "inih could not parse (internal error)");
   }
   if (r.ok()) {
     std::snprintf(out.config_path, sizeof out.config_path, "%s", name);
@@ -1024,9 +1067,9 @@ ConfigResult load_robot_config(const char* path, RobotConfig& out, ConfigExtensi
   const int fd = in.fd;
   // Before parsing: a directory or a regular file over the limit is refused as a whole (line 0), as
   // before anything of it is applied. (Other files: the reader counts the bytes.)
-  struct stat st{};
+  struct stat st {};
   if (::fstat(fd, &st) == 0 && (S_ISDIR(st.st_mode) || (S_ISREG(st.st_mode) && st.st_size >= 0 &&
-                                                         static_cast<std::size_t>(st.st_size) > kMaxConfigBytes))) {
+                                                        static_cast<std::size_t>(st.st_size) > kMaxConfigBytes))) {
     if (S_ISDIR(st.st_mode)) {
       set_msg(r, ConfigError::kUnreadable, 0, "cannot read: %s", std::strerror(EISDIR));
     } else {
@@ -1078,15 +1121,23 @@ ConfigResult controller_config(const RobotConfig& cfg, control::ControllerConfig
   c.geometry = cfg.geometry;
   const TrajectorySpec& t = cfg.trajectory;
   switch (t.kind) {
-    case TrajectoryKind::kPaper: c.trajectory = control::Trajectory::paper(t.paper); break;
-    case TrajectoryKind::kCircle: c.trajectory = control::Trajectory::circle(t.circle); break;
-    case TrajectoryKind::kLine: c.trajectory = control::Trajectory::line(t.line); break;
-    case TrajectoryKind::kFigureEight: c.trajectory = control::Trajectory::figure_eight(t.figure_eight); break;
+    case TrajectoryKind::kPaper:
+      c.trajectory = control::Trajectory::paper(t.paper);
+      break;
+    case TrajectoryKind::kCircle:
+      c.trajectory = control::Trajectory::circle(t.circle);
+      break;
+    case TrajectoryKind::kLine:
+      c.trajectory = control::Trajectory::line(t.line);
+      break;
+    case TrajectoryKind::kFigureEight:
+      c.trajectory = control::Trajectory::figure_eight(t.figure_eight);
+      break;
     case TrajectoryKind::kWaypoints: {
       // The waypoint file into the program's one static spline (waypoint_file.hpp).
       control::WaypointSpline& spline = program_waypoint_spline();
-      const WaypointFileResult w = load_waypoint_file(
-          t.waypoint_path, t.timing, CruiseTiming{t.cruise_speed_mps, t.max_accel_mps2, 0.0}, spline);
+      const WaypointFileResult w = load_waypoint_file(t.waypoint_path, t.timing,
+                                                      CruiseTiming{t.cruise_speed_mps, t.max_accel_mps2, 0.0}, spline);
       if (!w.ok()) {
         if (w.line > 0) {
           set_msg(r, ConfigError::kBadValue, w.line, "%s:%d: %s", t.waypoint_path, w.line, w.message);
@@ -1171,8 +1222,9 @@ std::uint32_t fingerprint(const RobotConfig& cfg) {
 }
 
 bool print_config(const RobotConfig& cfg, std::FILE* out) {
-  bool ok = std::fprintf(out, "# effective robot configuration (--print-config): a valid configuration file\n"
-                              "# fingerprint 0x%08x (CRC-32 of the hashed keys, firmware/config/robot_config.hpp)\n",
+  bool ok = std::fprintf(out,
+                         "# effective robot configuration (--print-config): a valid configuration file\n"
+                         "# fingerprint 0x%08x (CRC-32 of the hashed keys, firmware/config/robot_config.hpp)\n",
                          fingerprint(cfg)) > 0;
   const char* section = "";
   for (std::size_t i = 0; i < kKeyCount; ++i) {
@@ -1202,7 +1254,8 @@ bool print_config(const RobotConfig& cfg, std::FILE* out) {
     }
     // An empty text has no valid "key = value" line: written as a comment (reads back as the default "").
     ok = std::fprintf(out, "%s%s = %.*s   # %s, %s\n", n == 0 && ki.type == KeyType::kText ? "# " : "", ki.name,
-                      static_cast<int>(n), value, range, src) > 0 && ok;
+                      static_cast<int>(n), value, range, src) > 0 &&
+         ok;
   }
   return ok;
 }

@@ -31,14 +31,15 @@
 
 namespace wmr::config {
 
-inline constexpr std::size_t kMaxConfigBytes = 16 * 1024;  // largest configuration file (a limit, not a buffer; the paper files are 3.7 KB)
+inline constexpr std::size_t kMaxConfigBytes =
+    16 * 1024;  // largest configuration file (a limit, not a buffer; the paper files are 3.7 KB)
 inline constexpr std::size_t kConfigReadChunkBytes = 512;  // read(2) chunk of the streaming loader (on its stack)
 inline constexpr std::size_t kMaxKeys = 128;               // capacity of the key table (static_assert'ed; 90 used)
 inline constexpr std::size_t kPathChars = 256;             // paths in the file (waypoint_file), NUL included
 inline constexpr std::size_t kTextChars = 64;              // other text values (bus interface), NUL included
 inline constexpr std::size_t kMessageChars = 320;          // one error line
 
-inline constexpr int kRateMin_hz = 20;   // supported loop rates [loop] rate_hz (both inclusive)
+inline constexpr int kRateMin_hz = 20;  // supported loop rates [loop] rate_hz (both inclusive)
 inline constexpr int kRateMax_hz = 500;
 
 enum class PaperScenario : std::uint8_t { kFig3 = 0, kS1 = 1, kS2 = 2 };
@@ -60,8 +61,8 @@ struct TrajectorySpec {
   control::CircleParams circle{};
   control::LineParams line{};
   control::FigureEightParams figure_eight{};
-  char waypoint_file[kPathChars] = {};  // as written in the file (relative to the config file's folder)
-  char waypoint_path[kPathChars] = {};  // resolved by load_robot_config (= waypoint_file when absolute)
+  char waypoint_file[kPathChars] = {};             // as written in the file (relative to the config file's folder)
+  char waypoint_path[kPathChars] = {};             // resolved by load_robot_config (= waypoint_file when absolute)
   WaypointTiming timing = WaypointTiming::kTimed;  // timed: t_s,x_m,y_m; cruise: x_m,y_m + the two below
   double cruise_speed_mps = 0.2;
   double max_accel_mps2 = 0.5;
@@ -110,15 +111,15 @@ struct RobotConfig {
   long long left_node_id = 2;
   // [drivers]
   DriverProfileKind driver_profile = DriverProfileKind::kNative;
-  long long vesc_right_id = 1;      // VESC controller ids (0..254; 255 is the VESC broadcast)
+  long long vesc_right_id = 1;  // VESC controller ids (0..254; 255 is the VESC broadcast)
   long long vesc_left_id = 2;
-  double vesc_nominal_V = 24.0;     // V_in until the first STATUS_5
-  double vesc_max_duty = 0.95;      // |duty| clamp
+  double vesc_nominal_V = 24.0;                  // V_in until the first STATUS_5
+  double vesc_max_duty = 0.95;                   // |duty| clamp
   std::uint32_t vesc_status_timeout_cycles = 3;  // status older: driver lost
-  double vesc_min_input_V = 18.0;   // undervoltage fault below (0: off)
-  double vesc_max_input_V = 30.0;   // V_in above: implausible
-  double vesc_vin_step_max_V = 2.0; // V_in step per STATUS_5 above: implausible
-  double vesc_vin_agree_V = 2.0;    // |V_in right - left| above: fault
+  double vesc_min_input_V = 18.0;                // undervoltage fault below (0: off)
+  double vesc_max_input_V = 30.0;                // V_in above: implausible
+  double vesc_vin_step_max_V = 2.0;              // V_in step per STATUS_5 above: implausible
+  double vesc_vin_agree_V = 2.0;                 // |V_in right - left| above: fault
   // [security] (hal/protocol/secoc.hpp): authenticated native commands, the per-robot key file.
   AuthMode auth = AuthMode::kOff;
   char key_file[kPathChars] = {};
@@ -131,13 +132,13 @@ struct RobotConfig {
   TrajectorySpec trajectory{};
   // [localisation] where the pose comes from (docs/localisation.md); the rest configures wheel odometry.
   PoseSourceSetting pose_source = PoseSourceSetting::kExternal;
-  double odometry_initial_x_m = 0.0;     // P_0 and heading at the first wheel sample
+  double odometry_initial_x_m = 0.0;  // P_0 and heading at the first wheel sample
   double odometry_initial_y_m = 0.0;
   double odometry_initial_phi_rad = 0.0;
-  long long encoder_counts_per_rev = 4096;      // native: EncoderTicks per motor revolution
-  double odometry_gear_ratio = 48.0;            // native, vesc: motor revolutions per wheel revolution
-  long long vesc_pole_pairs = 7;                // vesc: tachometer = 6 steps per electrical revolution
-  long long cia402_increments_per_rev = 4096;   // cia402: 0x6064 increments per motor revolution
+  long long encoder_counts_per_rev = 4096;     // native: EncoderTicks per motor revolution
+  double odometry_gear_ratio = 48.0;           // native, vesc: motor revolutions per wheel revolution
+  long long vesc_pole_pairs = 7;               // vesc: tachometer = 6 steps per electrical revolution
+  long long cia402_increments_per_rev = 4096;  // cia402: 0x6064 increments per motor revolution
   WheelPolaritySetting right_polarity = WheelPolaritySetting::kNormal;
   WheelPolaritySetting left_polarity = WheelPolaritySetting::kNormal;
 
@@ -157,15 +158,15 @@ struct RobotConfig {
 
 enum class ConfigError : std::uint8_t {
   kOk = 0,
-  kUnreadable,      // cannot open/read, too large, a directory, NUL bytes
-  kSyntax,          // no '=', unterminated section, a line longer than inih's line buffer
+  kUnreadable,  // cannot open/read, too large, a directory, NUL bytes
+  kSyntax,      // no '=', unterminated section, a line longer than inih's line buffer
   kUnknownSection,
   kUnknownKey,
   kDuplicateKey,
   kMissingValue,
-  kBadValue,        // not a number / not finite / not one of the words
+  kBadValue,  // not a number / not finite / not one of the words
   kOutOfRange,
-  kInconsistent,    // a combination of keys (e.g. native driver ids)
+  kInconsistent,  // a combination of keys (e.g. native driver ids)
 };
 [[nodiscard]] const char* to_string(ConfigError e);
 
@@ -191,8 +192,8 @@ struct ConfigExtension {
 // On error `out` may be partly written: do not start.
 [[nodiscard]] ConfigResult load_robot_config(const char* path, RobotConfig& out, ConfigExtension* ext = nullptr);
 // The same from text in memory (tests; `name` stands for the file in messages). len <= kMaxConfigBytes.
-[[nodiscard]] ConfigResult load_robot_config_text(const char* text, std::size_t len, const char* name,
-                                                  RobotConfig& out, ConfigExtension* ext = nullptr);
+[[nodiscard]] ConfigResult load_robot_config_text(const char* text, std::size_t len, const char* name, RobotConfig& out,
+                                                  ConfigExtension* ext = nullptr);
 
 // One key from a command line (e.g. --set sofbc_nu=0.1): the same parsing and ranges as in a file, source flag.
 // The message is "flag KEY: what".
@@ -250,8 +251,8 @@ struct KeyInfo {
   char name[kKeyNameChars];
   char unit[kKeyUnitChars];
   KeyType type;
-  unsigned count;  // values (vectors: 2 or 4, space- or comma-separated)
-  double min, max;  // range of every value (kReal, kInt)
+  unsigned count;              // values (vectors: 2 or 4, space- or comma-separated)
+  double min, max;             // range of every value (kReal, kInt)
   char words[kKeyWordsChars];  // kWord: the accepted words, '|'-separated ("" otherwise)
   bool hashed;
   char help[kKeyHelpChars];
@@ -269,7 +270,7 @@ std::size_t format_value(const RobotConfig& cfg, std::size_t i, char* buf, std::
 [[nodiscard]] const char* flag_name(std::size_t i);  // "--vesc-min-input-V"
 [[nodiscard]] int flag_key(std::size_t i);           // its key's index
 [[nodiscard]] bool flag_is_short(std::size_t i);
-[[nodiscard]] int find_flag(const char* flag);       // index or -1
+[[nodiscard]] int find_flag(const char* flag);  // index or -1
 // How far a typed name is from a valid one (1: a prefix, else the edit distance): nearest-name messages.
 [[nodiscard]] std::size_t name_distance(const char* typed, const char* valid);
 // The key nearest to a typed one ("section.key" or "key"), or -1 (an empty table).

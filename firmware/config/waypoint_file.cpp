@@ -20,7 +20,7 @@ constexpr double kMaxTime_s = 1e7;
 // The shortest step between two timed waypoints: 1 ms, half the period at the highest rate (500 Hz). The
 // spline's terms go as 1/h^2 and 1/h^3 in the step h: a step of 1e-100 s makes them inf and the reference NaN.
 constexpr double kMinStep_s = 1e-3;
-constexpr double kMinSegment_m = 1e-3;  // the shortest segment of an untimed (cruise) file: 1 mm
+constexpr double kMinSegment_m = 1e-3;                 // the shortest segment of an untimed (cruise) file: 1 mm
 constexpr unsigned char kBom[3] = {0xEF, 0xBB, 0xBF};  // UTF-8 byte order mark
 constexpr double kMaxCoord_m = 1e6;
 constexpr const char* kTimedHeader = "t_s,x_m,y_m";
@@ -53,7 +53,8 @@ class Parser {
         bom_match_ = bom_match_ && static_cast<unsigned char>(c) == kBom[bytes_];
         ++bytes_;
         if (bom_match_ && bytes_ == sizeof kBom) {
-          fail(WaypointFileStatus::kBadField, 1, "starts with a UTF-8 byte order mark (bytes EF BB BF): save it "
+          fail(WaypointFileStatus::kBadField, 1,
+               "starts with a UTF-8 byte order mark (bytes EF BB BF): save it "
                "without BOM");
           return false;
         }
@@ -210,7 +211,8 @@ class Parser {
       if (out_.size() > 0) {
         const double seg_m = (p - out_.point_m(out_.size() - 1)).norm();
         if (!(seg_m > 0.0)) {
-          fail(WaypointFileStatus::kRepeatedPoint, line_, "the same point as the previous waypoint (zero-length segment)");
+          fail(WaypointFileStatus::kRepeatedPoint, line_,
+               "the same point as the previous waypoint (zero-length segment)");
           return false;
         }
         if (!(seg_m >= kMinSegment_m)) {  // its cruise time step would be as short (the spline's 1/h^3)
@@ -250,8 +252,8 @@ class Parser {
   control::WaypointSpline& out_;
   char line_buf_[kMaxLineBytes + 1] = {};
   std::size_t len_ = 0;
-  std::size_t bytes_ = 0;   // bytes seen, counted up to the BOM's length
-  bool bom_match_ = true;   // the bytes seen so far are a BOM's
+  std::size_t bytes_ = 0;  // bytes seen, counted up to the BOM's length
+  bool bom_match_ = true;  // the bytes seen so far are a BOM's
   int line_ = 0;
   bool header_seen_ = false;
   bool failed_ = false;
@@ -396,8 +398,9 @@ FeasibilityResult check_feasibility(const control::WaypointSpline& spline, const
                            limits.max_wheel_speed_mps);
     }
     if (bad_accel) {
-      std::snprintf(what + len, sizeof what - static_cast<std::size_t>(len), "%sneeds %.2f m/s^2, limit %.2f m/s^2 (acceleration)",
-                    len > 0 ? "; " : "", accel, limits.max_accel_mps2);
+      std::snprintf(what + len, sizeof what - static_cast<std::size_t>(len),
+                    "%sneeds %.2f m/s^2, limit %.2f m/s^2 (acceleration)", len > 0 ? "; " : "", accel,
+                    limits.max_accel_mps2);
     }
     std::fprintf(f, "%s: warning: t=%.1f-%.1f s, segment %zu: %s\n", prog, t0, t1, i, what);
   }

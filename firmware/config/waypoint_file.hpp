@@ -57,11 +57,12 @@ enum class WaypointFileStatus : std::uint8_t {
 };
 
 inline constexpr std::size_t kMaxLineBytes = 255;
-inline constexpr std::size_t kReadChunkBytes = 512;  // read(2) chunk, on load_waypoint_file()'s stack (plus one line buffer)
+inline constexpr std::size_t kReadChunkBytes =
+    512;  // read(2) chunk, on load_waypoint_file()'s stack (plus one line buffer)
 
 struct WaypointFileResult {
   WaypointFileStatus status = WaypointFileStatus::kOk;
-  int line = 0;           // 1-based line of the error; 0: the file as a whole
+  int line = 0;            // 1-based line of the error; 0: the file as a whole
   char message[160] = {};  // without the `FILE:LINE: ` prefix
   std::size_t points = 0;  // waypoints loaded (on success)
   [[nodiscard]] bool ok() const { return status == WaypointFileStatus::kOk; }
@@ -69,8 +70,8 @@ struct WaypointFileResult {
 
 // Read path into out (cleared first) and build the spline. On error out is left cleared (size 0).
 // Call at start-up (out is the program's spline, read-only once the loop runs).
-[[nodiscard]] WaypointFileResult load_waypoint_file(const char* path, WaypointTiming timing,
-                                                    const CruiseTiming& cruise, control::WaypointSpline& out);
+[[nodiscard]] WaypointFileResult load_waypoint_file(const char* path, WaypointTiming timing, const CruiseTiming& cruise,
+                                                    control::WaypointSpline& out);
 
 // The same parser on text already in memory (tests, fuzzing); text need not be NUL-terminated.
 [[nodiscard]] WaypointFileResult parse_waypoint_text(const char* text, std::size_t size, WaypointTiming timing,
@@ -100,8 +101,8 @@ struct RobotLimits {
 // Steady-state top speed of a straight run at u_V on both wheels for the paper's actuator model
 // tau_a = ka1 u - ka2 X1 v (Eq. 3) with viscous and Coulomb friction (Eq. 52 without d(t)):
 //   (2 / r) (ka1 u - ka2 v / r) = D1 v + D2   =>   v = (2 ka1 u / r - D2) / (2 ka2 / r^2 + D1).
-[[nodiscard]] double steady_state_speed_mps(double u_V, double ka1_Nm_per_V, double ka2_Nms_per_rad,
-                                            double r_m, double viscous, double coulomb);
+[[nodiscard]] double steady_state_speed_mps(double u_V, double ka1_Nm_per_V, double ka2_Nms_per_rad, double r_m,
+                                            double viscous, double coulomb);
 
 struct FeasibilityResult {
   std::size_t violating_segments = 0;  // segments with at least one limit exceeded

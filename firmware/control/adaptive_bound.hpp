@@ -9,9 +9,9 @@
 namespace wmr::control {
 
 struct AdaptiveBoundGains {
-  Vec4 gamma = Vec4{1.0, 1.0, 0.25, 1.0};   // Gamma (diagonal), Section 4.2
-  Vec4 sigma = Vec4::Constant(0.005);       // sigma (diagonal), Section 4.2
-  Vec4 theta0 = Vec4::Zero();               // a-priori estimate theta0
+  Vec4 gamma = Vec4{1.0, 1.0, 0.25, 1.0};          // Gamma (diagonal), Section 4.2
+  Vec4 sigma = Vec4::Constant(0.005);              // sigma (diagonal), Section 4.2
+  Vec4 theta0 = Vec4::Zero();                      // a-priori estimate theta0
   Vec4 theta_hat_init = Vec4{1.0, 0.0, 0.0, 0.0};  // theta_hat(0), Section 4.2
 
   // Section 4.3.1: "for both controllers" in the comparison scenarios.

@@ -11,9 +11,9 @@ namespace wmr::control {
 
 // Table I geometry. Wheel order everywhere: index 0 = right wheel, index 1 = left wheel (rows of X1).
 struct RobotGeometry {
-  double wheel_radius_m = 0.1;      // r
-  double half_track_m = 0.3;        // b (Table I gives 2b = 0.6 m)
-  double lookahead_m = 0.15;        // L
+  double wheel_radius_m = 0.1;  // r
+  double half_track_m = 0.3;    // b (Table I gives 2b = 0.6 m)
+  double lookahead_m = 0.15;    // L
 };
 
 // y = h(q) = [x0 + L cos(phi), y0 + L sin(phi)]^T (Eq. 49).
@@ -46,8 +46,8 @@ struct InputMatrixCoeffs {
 [[nodiscard]] inline Mat2 input_matrix_inverse(const InputMatrixCoeffs& coeffs, double s, double c) {
   const double a = coeffs.a;
   const double k = coeffs.k;
-  return (Mat2() << a * c - k * s, a * s + k * c,   // right wheel
-                    a * c + k * s, a * s - k * c)   // left wheel
+  return (Mat2() << a * c - k * s, a * s + k * c,  // right wheel
+          a * c + k * s, a * s - k * c)            // left wheel
       .finished();
 }
 

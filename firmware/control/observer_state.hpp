@@ -36,8 +36,9 @@ struct ObserverRates {
 
 // Advance the state by one forward-Euler period and publish the signals, but only if everything is
 // finite; otherwise return kNonFiniteOutput and touch nothing.
-[[nodiscard]] [[gnu::always_inline]] inline StepStatus commit_step(ObserverState& state, const ObserverRates& rates, double dt_s,
-                                            const StepSignals& signals, StepSignals& out) {
+[[nodiscard]] [[gnu::always_inline]] inline StepStatus commit_step(ObserverState& state, const ObserverRates& rates,
+                                                                   double dt_s, const StepSignals& signals,
+                                                                   StepSignals& out) {
   ObserverState next;
   next.yhat_m = state.yhat_m + dt_s * rates.yhat_dot_mps;
   next.yo_hat_dot_mps = state.yo_hat_dot_mps + dt_s * rates.yo_hat_ddot_mps2;

@@ -20,7 +20,7 @@ WMR_STEP_CLONES StepStatus ofbc_step(const OfbcConfig& config, OfbcState& state,
 }
 
 WMR_STEP_CLONES StepStatus ofbc_step(const OfbcPrepared& config, OfbcState& state, const Measurement& meas,
-                     const ReferenceSample& ref, double dt_s, OfbcOutput& out) {
+                                     const ReferenceSample& ref, double dt_s, OfbcOutput& out) {
   return detail::ofbc_step_inline(config, state, meas, ref, dt_s, out);
 }
 

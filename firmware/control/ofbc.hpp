@@ -34,7 +34,9 @@ struct OfbcConfig {
 template <typename G>
 struct BasicOfbcPrepared {
   explicit BasicOfbcPrepared(const OfbcConfig& c)
-      : gains(c.gains), b2_inverse(c.geometry), lambda_plus_kd(c.gains.lambda + c.gains.kd),
+      : gains(c.gains),
+        b2_inverse(c.geometry),
+        lambda_plus_kd(c.gains.lambda + c.gains.kd),
         kd_lambda(c.gains.kd * c.gains.lambda) {}
   G gains;
   InputMatrixCoeffs b2_inverse;

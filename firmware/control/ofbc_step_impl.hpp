@@ -10,8 +10,8 @@ namespace wmr::control::detail {
 
 template <typename Prepared>  // BasicOfbcPrepared<G>
 [[gnu::always_inline]] inline StepStatus ofbc_step_inline(const Prepared& config, OfbcState& state,
-                                                            const Measurement& meas, const ReferenceSample& ref,
-                                                            double dt_s, OfbcOutput& out) {
+                                                          const Measurement& meas, const ReferenceSample& ref,
+                                                          double dt_s, OfbcOutput& out) {
   if (!(dt_s > 0.0) || !std::isfinite(dt_s)) return StepStatus::kBadDt;
   if (!all_finite_2(meas.y_m, ref.position_m, ref.velocity_mps, ref.acceleration_mps2) ||
       !std::isfinite(meas.phi_rad)) {
@@ -23,10 +23,10 @@ template <typename Prepared>  // BasicOfbcPrepared<G>
   const Vec2 e = meas.y_m - ref.position_m;          // e := y - y_d
   const Vec2 e_obs = state.yhat_m - ref.position_m;  // y_hat - y_d
 
-  const Vec2 yhat_dot = state.yo_hat_dot_mps + config.lambda_plus_kd * z;            // Eq. 55
-  const Vec2 yr_dot = ref.velocity_mps - g.lambda * e_obs;                        // Eq. 12 unsaturated
+  const Vec2 yhat_dot = state.yo_hat_dot_mps + config.lambda_plus_kd * z;  // Eq. 55
+  const Vec2 yr_dot = ref.velocity_mps - g.lambda * e_obs;                 // Eq. 12 unsaturated
   const Vec2 yr_ddot = ref.acceleration_mps2 - g.lambda * (yhat_dot - ref.velocity_mps);
-  const Vec2 yo_dot = yhat_dot - g.lambda * z;                                    // Eq. 14 unsaturated
+  const Vec2 yo_dot = yhat_dot - g.lambda * z;                                       // Eq. 14 unsaturated
   const Vec2 r_sum = yhat_dot - ref.velocity_mps + g.lambda * e_obs + g.lambda * z;  // Remark 3
 
   const Vec4 regressor = bound_regressor(yr_dot, yr_ddot);
@@ -40,7 +40,7 @@ template <typename Prepared>  // BasicOfbcPrepared<G>
 
   ObserverRates rates;
   rates.yhat_dot_mps = yhat_dot;
-  rates.yo_hat_ddot_mps2 = yr_ddot + config.kd_lambda * z;                                // Eq. 56
+  rates.yo_hat_ddot_mps2 = yr_ddot + config.kd_lambda * z;                                             // Eq. 56
   rates.theta_hat_dot = theta_hat_rate_from_norm(g.adaptive, state.theta_hat, regressor, r_sum_norm);  // Eq. 18
   return commit_step(state, rates, dt_s, StepSignals{u, e, z, yhat_dot, yr_dot, r_sum, rho_hat}, out);
 }

@@ -65,9 +65,7 @@ struct Saturation {
   }
 
   // Diagonal of s'(eta) = diag[s'(eta_1), s'(eta_2)] (notation of Section 2.1), as a vector.
-  [[nodiscard]] Vec2 derivative(const Vec2& eta) const {
-    return Vec2{derivative(eta(0)), derivative(eta(1))};
-  }
+  [[nodiscard]] Vec2 derivative(const Vec2& eta) const { return Vec2{derivative(eta(0)), derivative(eta(1))}; }
 };
 
 // s(x) = tanh(x): Saturation{1, 1} without the multiplications and divisions by 1 (each of them is exact,

@@ -9,8 +9,8 @@ namespace wmr::control {
 
 SofbcState sofbc_initial_state(const SofbcGains& gains, const Measurement& first) {
   SofbcState s;
-  s.yhat_m = first.y_m;                 // y_hat(0) = y(0)  =>  z(0) = 0
-  s.yo_hat_dot_mps = Vec2::Zero();      // -(Lambda s(z(0)) + k_d s(z(0))) = 0, so y_hat'(0) = 0
+  s.yhat_m = first.y_m;             // y_hat(0) = y(0)  =>  z(0) = 0
+  s.yo_hat_dot_mps = Vec2::Zero();  // -(Lambda s(z(0)) + k_d s(z(0))) = 0, so y_hat'(0) = 0
   s.theta_hat = gains.adaptive.theta_hat_init;
   return s;
 }
@@ -21,7 +21,7 @@ WMR_STEP_CLONES StepStatus sofbc_step(const SofbcConfig& config, SofbcState& sta
 }
 
 WMR_STEP_CLONES StepStatus sofbc_step(const SofbcPrepared& config, SofbcState& state, const Measurement& meas,
-                      const ReferenceSample& ref, double dt_s, SofbcOutput& out) {
+                                      const ReferenceSample& ref, double dt_s, SofbcOutput& out) {
   return detail::sofbc_step_inline(config, state, meas, ref, dt_s, out);
 }
 

@@ -28,7 +28,7 @@ struct SofbcGains {
   // the paper's analysis (it multiplies the bracket by a state-dependent factor in (0, 1]); measured with
   // wmr-sim: same tracking as the paper's law in Scenario 2 while never asking for more than 24 V.
   double command_limit_V = 0.0;
-  Saturation sat{};                 // s(.) = tanh(.) (Section 4.2)
+  Saturation sat{};  // s(.) = tanh(.) (Section 4.2)
   AdaptiveBoundGains adaptive{};
 
   // Section 4.2 (Fig. 3) defaults.
@@ -55,8 +55,11 @@ struct SofbcConfig {
 template <typename G>
 struct BasicSofbcPrepared {
   explicit BasicSofbcPrepared(const SofbcConfig& c)
-      : gains(c.gains), sat(c.gains.sat), b2_inverse(c.geometry),
-        lambda_plus_kd(c.gains.lambda + c.gains.kd), kd_lambda(c.gains.kd * c.gains.lambda) {}
+      : gains(c.gains),
+        sat(c.gains.sat),
+        b2_inverse(c.geometry),
+        lambda_plus_kd(c.gains.lambda + c.gains.kd),
+        kd_lambda(c.gains.kd * c.gains.lambda) {}
   G gains;
   PreparedSaturation sat;
   InputMatrixCoeffs b2_inverse;

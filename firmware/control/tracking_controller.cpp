@@ -8,7 +8,8 @@
 
 namespace wmr::control {
 
-WMR_STEP_CLONES StepStatus TrackingController::step(double t_s, double dt_s, const Measurement& meas, ControlOutput& out) {
+WMR_STEP_CLONES StepStatus TrackingController::step(double t_s, double dt_s, const Measurement& meas,
+                                                    ControlOutput& out) {
   // t, y and phi finite (isfinite(t_s) && meas.finite()), in one packed test.
   if (!all_finite_2(meas.y_m, Vec2{t_s, meas.phi_rad})) return StepStatus::kNonFiniteInput;
   const ReferenceSample ref = config_.trajectory.sample(t_s);

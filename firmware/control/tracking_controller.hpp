@@ -32,20 +32,21 @@ struct ControllerConfig {
 
 // Everything one step produced (superset of both controllers' outputs), for logs and telemetry.
 struct ControlOutput {
-  Vec2 u_V = Vec2::Zero();          // commanded wheel voltages [right, left], unsaturated
-  Vec2 yd_m = Vec2::Zero();         // y_d(t)
-  Vec2 e_m = Vec2::Zero();          // y - y_d
-  Vec2 yhat_m = Vec2::Zero();       // observer estimate at t (before the update)
+  Vec2 u_V = Vec2::Zero();     // commanded wheel voltages [right, left], unsaturated
+  Vec2 yd_m = Vec2::Zero();    // y_d(t)
+  Vec2 e_m = Vec2::Zero();     // y - y_d
+  Vec2 yhat_m = Vec2::Zero();  // observer estimate at t (before the update)
   Vec2 yhat_dot_mps = Vec2::Zero();
   Vec2 r_sum_mps = Vec2::Zero();
-  Vec4 theta_hat = Vec4::Zero();    // at t (before the update)
+  Vec4 theta_hat = Vec4::Zero();  // at t (before the update)
   double rho_hat = 0.0;
 };
 
 class TrackingController {
  public:
   explicit TrackingController(const ControllerConfig& config)
-      : config_(config), sofbc_(SofbcConfig{config.sofbc, config.geometry}),
+      : config_(config),
+        sofbc_(SofbcConfig{config.sofbc, config.geometry}),
         ofbc_(OfbcConfig{config.ofbc, config.geometry}) {}
 
   // Forget the state; the next step re-initialises the observer from its measurement.

@@ -71,11 +71,16 @@ ReferenceSample sample_eight(const FigureEightParams& p, double t) {
 
 ReferenceSample Trajectory::sample_other(double t_s) const {
   switch (kind_) {
-    case Kind::kPaper: return sample_paper(t_s);
-    case Kind::kCircle: return sample_circle(circle_, t_s);
-    case Kind::kLine: return sample_line(line_, t_s);
-    case Kind::kFigureEight: return sample_eight(eight_, t_s);
-    case Kind::kWaypoints: return spline_ != nullptr ? spline_->sample(t_s) : ReferenceSample{};
+    case Kind::kPaper:
+      return sample_paper(t_s);
+    case Kind::kCircle:
+      return sample_circle(circle_, t_s);
+    case Kind::kLine:
+      return sample_line(line_, t_s);
+    case Kind::kFigureEight:
+      return sample_eight(eight_, t_s);
+    case Kind::kWaypoints:
+      return spline_ != nullptr ? spline_->sample(t_s) : ReferenceSample{};
   }
   return ReferenceSample{};
 }

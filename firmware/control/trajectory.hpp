@@ -11,10 +11,10 @@ namespace wmr::control {
 
 // Eq. 53: y_d1 = x_g + R sin(c1 w t) + R cos(c2 w t), y_d2 = y_g + R sin(c2 w t) + R cos(c1 w t).
 struct PaperTrajectoryParams {
-  double center_x_m = 2.5;     // x_g
-  double center_y_m = 5.5;     // y_g
-  double radius_m = 2.0;       // R
-  double omega_radps = 0.05;   // omega_r
+  double center_x_m = 2.5;    // x_g
+  double center_y_m = 5.5;    // y_g
+  double radius_m = 2.0;      // R
+  double omega_radps = 0.05;  // omega_r
   double c1 = 2.0;
   double c2 = 1.0;
 };
@@ -56,9 +56,15 @@ struct FigureEightParams {
 // of ulp of the 4..8 m coordinates) over the 400 s scenarios (trajectory_test.cpp).
 struct PaperTrajectoryCoeffs {
   explicit PaperTrajectoryCoeffs(const PaperTrajectoryParams& p)
-      : center_x_m(p.center_x_m), center_y_m(p.center_y_m), radius_m(p.radius_m), w1_radps(p.c1 * p.omega_radps),
-        w2_radps(p.c2 * p.omega_radps), rw1_mps(radius_m * w1_radps), rw2_mps(radius_m * w2_radps),
-        rw1w1_mps2(radius_m * w1_radps * w1_radps), rw2w2_mps2(radius_m * w2_radps * w2_radps),
+      : center_x_m(p.center_x_m),
+        center_y_m(p.center_y_m),
+        radius_m(p.radius_m),
+        w1_radps(p.c1 * p.omega_radps),
+        w2_radps(p.c2 * p.omega_radps),
+        rw1_mps(radius_m * w1_radps),
+        rw2_mps(radius_m * w2_radps),
+        rw1w1_mps2(radius_m * w1_radps * w1_radps),
+        rw2w2_mps2(radius_m * w2_radps * w2_radps),
         double_angle(p.c1 == 2.0 * p.c2) {}
   double center_x_m, center_y_m, radius_m;  // x_g, y_g, R
   double w1_radps, w2_radps;                // c1 omega_r, c2 omega_r
@@ -104,8 +110,7 @@ class Trajectory {
     out.position_m = Vec2{p.center_x_m + r * s1 + r * co2, p.center_y_m + r * s2 + r * co1};
     out.velocity_mps = Vec2{p.rw1_mps * co1 - p.rw2_mps * s2, p.rw2_mps * co2 - p.rw1_mps * s1};
     // -R w^2 s = (-R w w) s exactly: negation commutes with the rounding of the products.
-    out.acceleration_mps2 =
-        Vec2{-p.rw1w1_mps2 * s1 - p.rw2w2_mps2 * co2, -p.rw2w2_mps2 * s2 - p.rw1w1_mps2 * co1};
+    out.acceleration_mps2 = Vec2{-p.rw1w1_mps2 * s1 - p.rw2w2_mps2 * co2, -p.rw2w2_mps2 * s2 - p.rw1w1_mps2 * co1};
     return out;
   }
   [[nodiscard]] ReferenceSample sample_other(double t_s) const;  // circle, line, figure-eight, waypoints

@@ -25,11 +25,16 @@ Cia402Emcy cia402_emcy_decode(const hal::CanFrame& f) {
 
 std::uint8_t fault_bits_of_emcy(std::uint16_t code) {
   switch (code & 0xF000U) {
-    case 0x2000U: return kBitOvercurrent;      // current
-    case 0x3000U: return kBitUndervoltage;     // voltage
-    case 0x4000U: return kBitOvertemperature;  // temperature
-    case 0x7000U: return kBitEncoder;          // additional modules (0x73xx sensors)
-    default: return kBitInternal;
+    case 0x2000U:
+      return kBitOvercurrent;  // current
+    case 0x3000U:
+      return kBitUndervoltage;  // voltage
+    case 0x4000U:
+      return kBitOvertemperature;  // temperature
+    case 0x7000U:
+      return kBitEncoder;  // additional modules (0x73xx sensors)
+    default:
+      return kBitInternal;
   }
 }
 

@@ -12,8 +12,8 @@ namespace wmr::drivers {
 inline constexpr std::uint8_t kCia402EmcyDlc = 8;
 
 struct Cia402Emcy {
-  bool valid = false;              // 8 data bytes (else the frame is rejected and counted by the caller)
-  std::uint16_t code = 0;          // error code; 0x0000: error reset / no error
+  bool valid = false;               // 8 data bytes (else the frame is rejected and counted by the caller)
+  std::uint16_t code = 0;           // error code; 0x0000: error reset / no error
   std::uint8_t error_register = 0;  // 0x1001
   [[nodiscard]] bool is_error() const { return valid && code != 0; }
 };

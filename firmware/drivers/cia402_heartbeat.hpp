@@ -13,15 +13,15 @@
 namespace wmr::drivers {
 
 inline constexpr std::uint64_t kCia402MasterHeartbeatEveryCycles = 1;
-inline constexpr double kCia402ConsumerPeriods = 3.0;          // 0x1016:1 = 3 control periods
-inline constexpr double kCia402DriveHeartbeatPeriods = 5.0;    // 0x1017 = 5 control periods
-inline constexpr double kCia402MasterTimeoutPeriods = 3.5;     // the firmware's consumer: 3.5 drive periods
+inline constexpr double kCia402ConsumerPeriods = 3.0;        // 0x1016:1 = 3 control periods
+inline constexpr double kCia402DriveHeartbeatPeriods = 5.0;  // 0x1017 = 5 control periods
+inline constexpr double kCia402MasterTimeoutPeriods = 3.5;   // the firmware's consumer: 3.5 drive periods
 
 // The CANopen times (ms, CiA 301 0x1016/0x1017) written to the drives, derived from the loop rate.
 struct Cia402HeartbeatTimes {
-  std::uint16_t consumer_ms = 0;        // 0x1016:1 of the drives: kCia402ConsumerPeriods periods, rounded up
-  std::uint16_t producer_ms = 0;        // 0x1017 of the drives: kCia402DriveHeartbeatPeriods periods, rounded up
-  double master_timeout_s = 0.0;        // the firmware's consumer of the drives' heartbeats: 3.5 producer periods
+  std::uint16_t consumer_ms = 0;  // 0x1016:1 of the drives: kCia402ConsumerPeriods periods, rounded up
+  std::uint16_t producer_ms = 0;  // 0x1017 of the drives: kCia402DriveHeartbeatPeriods periods, rounded up
+  double master_timeout_s = 0.0;  // the firmware's consumer of the drives' heartbeats: 3.5 producer periods
 };
 [[nodiscard]] Cia402HeartbeatTimes cia402_heartbeat_times(double period_s);
 // The firmware's heartbeat period fits the drives' consumer: at least kCia402ConsumerPeriods heartbeats

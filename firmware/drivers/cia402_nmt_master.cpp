@@ -8,9 +8,12 @@ namespace co = hal::canopen;
 
 hal::CanFrame cia402_nmt_frame(Cia402NmtCommand c, std::uint8_t node) {
   switch (c) {
-    case Cia402NmtCommand::kResetCommunication: return co::nmt(co::NmtCommand::kResetCommunication, node);
-    case Cia402NmtCommand::kStart: return co::nmt(co::NmtCommand::kStart, node);
-    case Cia402NmtCommand::kStop: return co::nmt(co::NmtCommand::kStop, node);
+    case Cia402NmtCommand::kResetCommunication:
+      return co::nmt(co::NmtCommand::kResetCommunication, node);
+    case Cia402NmtCommand::kStart:
+      return co::nmt(co::NmtCommand::kStart, node);
+    case Cia402NmtCommand::kStop:
+      return co::nmt(co::NmtCommand::kStop, node);
   }
   return co::nmt(co::NmtCommand::kStop, node);
 }

@@ -13,16 +13,16 @@ using co::DriveState;
 
 namespace {
 
-constexpr std::uint8_t kTpdoBytes = 8;           // statusword u16 + torque actual i16 + position actual i32
-constexpr std::uint8_t kRpdoBytes = 4;           // controlword u16 + target torque i16
+constexpr std::uint8_t kTpdoBytes = 8;  // statusword u16 + torque actual i16 + position actual i32
+constexpr std::uint8_t kRpdoBytes = 4;  // controlword u16 + target torque i16
 constexpr double kPermille = 1000.0;
 constexpr double kMilli = 1000.0;
-constexpr std::uint8_t kLocalisationNode = 3;    // native ids that stay native (common-config.md)
+constexpr std::uint8_t kLocalisationNode = 3;  // native ids that stay native (common-config.md)
 constexpr std::uint8_t kFirmwareNode = 4;
 constexpr std::uint32_t kIdPoseHeading = 0x301;  // hal/protocol/wmr.dbc: PoseCounter in byte 4, DLC 7
 constexpr std::uint8_t kPoseHeadingDlc = 7;
 constexpr unsigned kPoseCounterByte = 4;
-constexpr unsigned kPoseBit = 1U << 2U;          // answer bit of the localisation's PoseHeading(k)
+constexpr unsigned kPoseBit = 1U << 2U;  // answer bit of the localisation's PoseHeading(k)
 // The project's own frames on a cia402 bus (hal/protocol/wmr.dbc), checked against the drives' predefined
 // connection set.
 struct OwnFrame {
@@ -30,9 +30,15 @@ struct OwnFrame {
   const char* name;
 };
 constexpr OwnFrame kOwnFrames[] = {
-    {0x001, "EStop"},           {0x002, "EStopReset"},        {0x300, "PoseXY"},
-    {0x301, "PoseHeading"},     {0x380, "ControllerStatus"},  {0x381, "ControllerErrors"},
-    {0x382, "ConfigFingerprint"}, {0x703, "HeartbeatLocalisation"}, {0x704, "HeartbeatFirmware"},
+    {0x001, "EStop"},
+    {0x002, "EStopReset"},
+    {0x300, "PoseXY"},
+    {0x301, "PoseHeading"},
+    {0x380, "ControllerStatus"},
+    {0x381, "ControllerErrors"},
+    {0x382, "ConfigFingerprint"},
+    {0x703, "HeartbeatLocalisation"},
+    {0x704, "HeartbeatFirmware"},
 };
 constexpr std::size_t kIdPlanMessage = 160;
 char g_id_plan_message[kIdPlanMessage];  // check_id_plan's message (start-up only, one thread)
@@ -70,7 +76,8 @@ const char* Cia402Profile::check(const Cia402Params& p) {
   if (!(p.period_s > 0.0) || !(p.torque_per_volt_Nm_per_V > 0.0) || !(p.gear_ratio > 0.0)) {
     return "cia402 period, torque per volt and gear ratio must be positive";
   }
-  if (p.max_torque_permille == 0 || p.max_torque_permille > 0x7FFF) return "cia402 max torque must be in [1, 32767] per mille";
+  if (p.max_torque_permille == 0 || p.max_torque_permille > 0x7FFF)
+    return "cia402 max torque must be in [1, 32767] per mille";
   if (p.sync_counter_overflow < co::kSyncCounterOverflowMin || p.sync_counter_overflow > co::kSyncCounterOverflow) {
     return "cia402 SYNC counter overflow (0x1019) must be in [2, 240]";
   }
@@ -85,7 +92,8 @@ const char* Cia402Profile::check(const Cia402Params& p) {
 }
 
 Cia402Profile::Cia402Profile(const Cia402Params& params) : params_(params), hb_(heartbeat_times(params)) {
-  for (std::size_t i = 0; i < kWheels; ++i) drives_[i].steps = cia402_configuration(config_values(), params_.node_id[i]);
+  for (std::size_t i = 0; i < kWheels; ++i)
+    drives_[i].steps = cia402_configuration(config_values(), params_.node_id[i]);
 }
 
 Cia402ConfigValues Cia402Profile::config_values() const {
@@ -166,10 +174,17 @@ void Cia402Profile::take_sdo(Drive& d, const hal::CanFrame& f) {
     d.pending = Cia402Fault{kind, s.index, s.sub, code, 0};
   };
   switch (r.outcome) {
-    case Cia402SdoOutcome::kRejected: ++counters_.frames_rejected; return;
-    case Cia402SdoOutcome::kAborted: pending(Cia402FaultKind::kSdoAbort, r.value); return;
-    case Cia402SdoOutcome::kMismatch: pending(Cia402FaultKind::kSyncConfig, r.value); return;
-    case Cia402SdoOutcome::kDone: break;
+    case Cia402SdoOutcome::kRejected:
+      ++counters_.frames_rejected;
+      return;
+    case Cia402SdoOutcome::kAborted:
+      pending(Cia402FaultKind::kSdoAbort, r.value);
+      return;
+    case Cia402SdoOutcome::kMismatch:
+      pending(Cia402FaultKind::kSyncConfig, r.value);
+      return;
+    case Cia402SdoOutcome::kDone:
+      break;
   }
   // What the uploaded values mean to the profile.
   if (s.upload && s.index == co::kObjDeviceType && (r.value & 0xFFFFU) != co::kDeviceProfile402) {
@@ -496,7 +511,9 @@ std::size_t Cia402Profile::emit_drive(std::size_t i, std::uint64_t k, const Driv
         fail(d, Cia402FaultKind::kNeverBooted, k);
       }
       break;
-    case Cia402Phase::kSdo: step_sdo(d, node, k, out, n); break;
+    case Cia402Phase::kSdo:
+      step_sdo(d, node, k, out, n);
+      break;
     case Cia402Phase::kWaitPdo:
       if (!d.tpdo_seen) {
         if (k >= d.deadline_k) fail(d, Cia402FaultKind::kNoPdo, k);
@@ -509,8 +526,11 @@ std::size_t Cia402Profile::emit_drive(std::size_t i, std::uint64_t k, const Driv
     case Cia402Phase::kWalk:
       if (step_walk(i, k, out, n)) step_ready(i, k, cmd, tpdo_new, out, n);
       break;
-    case Cia402Phase::kReady: step_ready(i, k, cmd, tpdo_new, out, n); break;
-    case Cia402Phase::kFailed: break;
+    case Cia402Phase::kReady:
+      step_ready(i, k, cmd, tpdo_new, out, n);
+      break;
+    case Cia402Phase::kFailed:
+      break;
   }
   d.cycle_sw_count = 0;
   return n;
@@ -533,8 +553,8 @@ WheelHealth Cia402Profile::health(std::size_t wheel, std::uint64_t k) const {
   WheelHealth h;
   const Drive& d = drives_[wheel];
   h.status_age_cycles = age_cycles(d.tpdo_seen, d.tpdo_k, k);
-  h.heartbeat_age_cycles = d.phase == Cia402Phase::kReady ? age_cycles(d.heartbeat.seen(), d.heartbeat.k(), k)
-                                                          : h.status_age_cycles;
+  h.heartbeat_age_cycles =
+      d.phase == Cia402Phase::kReady ? age_cycles(d.heartbeat.seen(), d.heartbeat.k(), k) : h.status_age_cycles;
   const DriveState st = co::decode_statusword(d.statusword);
   h.enabled = d.tpdo_seen && st == DriveState::kOperationEnabled;
   h.operational = d.phase == Cia402Phase::kReady && d.fault.kind == Cia402FaultKind::kNone &&
@@ -542,14 +562,15 @@ WheelHealth Cia402Profile::health(std::size_t wheel, std::uint64_t k) const {
   const Cia402Fault f = d.fault.kind != Cia402FaultKind::kNone ? d.fault : supervise(d, k, d.tpdo_new);
   if (f.kind != Cia402FaultKind::kNone) {
     h.fault_bits = f.kind == Cia402FaultKind::kEmcy ? fault_bits_of_emcy(static_cast<std::uint16_t>(f.code))
-                                                     : kCia402FaultBitStartup;
+                                                    : kCia402FaultBitStartup;
     h.fault_code = f.code;
     h.operational = false;
   }
   h.applied_mismatch = d.phase == Cia402Phase::kReady && d.torque_mismatch_run >= kTorqueMismatchTpdos;
   if (d.rated_torque_mNm > 0 && d.tpdo_seen) {
     // Torque actual (per mille of rated, motor side) as the voltage equivalent of u_a.
-    const double motor_Nm = static_cast<double>(d.torque_actual) / kPermille * static_cast<double>(d.rated_torque_mNm) / kMilli;
+    const double motor_Nm =
+        static_cast<double>(d.torque_actual) / kPermille * static_cast<double>(d.rated_torque_mNm) / kMilli;
     h.applied_V = motor_Nm * params_.gear_ratio / params_.torque_per_volt_Nm_per_V;
   }
   if (d.tpdo_seen) {

@@ -62,17 +62,17 @@ struct Cia402Params {
   // 7.3.5) holds the project's own frames (PoseHeading 0x301 = RPDO2 of node 1, telemetry 0x381/0x382 = TPDO3
   // of nodes 1/2, heartbeats 0x703/0x704 = nodes 3/4), see check_id_plan().
   std::array<std::uint8_t, kWheels> node_id{5, 6};
-  std::uint8_t master_node_id = 4;                  // the firmware's own heartbeat 0x704 (the drives consume it)
-  double period_s = 0.02;                           // loop period: timeouts in cycles derive from it
+  std::uint8_t master_node_id = 4;  // the firmware's own heartbeat 0x704 (the drives consume it)
+  double period_s = 0.02;           // loop period: timeouts in cycles derive from it
   // The firmware's heartbeat period: with the cia402 profile the loop sends it every
   // kCia402MasterHeartbeatEveryCycles cycles. It must be at most 1 / kCia402ConsumerPeriods of the drives'
   // consumer time 0x1016 (check()), which heartbeat_times() derives from period_s.
   double master_heartbeat_period_s = 0.02;
-  double torque_per_volt_Nm_per_V = 1.92;           // wheel torque per volt of u_a (Table II: ka1; the paper robot)
-  double gear_ratio = 48.0;                         // wheel torque / motor torque (Table II: n; the paper robot)
-  std::uint16_t max_torque_permille = 2000;         // 0x6072 written at start-up
+  double torque_per_volt_Nm_per_V = 1.92;    // wheel torque per volt of u_a (Table II: ka1; the paper robot)
+  double gear_ratio = 48.0;                  // wheel torque / motor torque (Table II: n; the paper robot)
+  std::uint16_t max_torque_permille = 2000;  // 0x6072 written at start-up
   std::uint8_t sync_counter_overflow = hal::canopen::kSyncCounterOverflow;  // 0x1019 written (and read back)
-  std::int16_t abort_connection_option = 1;         // 0x6007: 1 = fault on heartbeat loss
+  std::int16_t abort_connection_option = 1;                                 // 0x6007: 1 = fault on heartbeat loss
   // A synchronous TPDO may answer a controlword up to this many SYNCs late (a loaded drive, host or bus):
   // the statusword is judged against every controlword of that window (CiA 402 gives a state transition
   // time, not a fixed cycle).
@@ -82,8 +82,8 @@ struct Cia402Params {
   double transition_time_s = 0.1;
   double boot_timeout_s = 2.0;
   double sdo_timeout_s = 0.5;
-  double pdo_timeout_s = 0.5;                       // NMT start -> first TPDO1
-  double walk_timeout_s = 1.0;                      // first TPDO1 -> Operation enabled
+  double pdo_timeout_s = 0.5;   // NMT start -> first TPDO1
+  double walk_timeout_s = 1.0;  // first TPDO1 -> Operation enabled
 };
 
 // The CANopen times written to the drives at this rate (cia402_heartbeat_times(p.period_s)).
@@ -116,45 +116,68 @@ enum class Cia402FaultKind : std::uint8_t {
 
 [[nodiscard]] constexpr const char* to_string(Cia402FaultKind k) {
   switch (k) {
-    case Cia402FaultKind::kNone: return "none";
-    case Cia402FaultKind::kNeverBooted: return "drive never booted";
-    case Cia402FaultKind::kSdoAbort: return "SDO aborted by the drive";
-    case Cia402FaultKind::kSdoTimeout: return "SDO timeout";
-    case Cia402FaultKind::kWrongDevice: return "not a CiA 402 drive (0x1000) or rated torque 0x6076 = 0";
-    case Cia402FaultKind::kNoPdo: return "no TPDO1 after NMT start";
-    case Cia402FaultKind::kWalkTimeout: return "Operation enabled not reached";
-    case Cia402FaultKind::kFaultResetFailed: return "drive stays in Fault after fault reset";
-    case Cia402FaultKind::kEmcy: return "EMCY";
-    case Cia402FaultKind::kHeartbeatLost: return "heartbeat lost";
-    case Cia402FaultKind::kNmtNotOperational: return "drive left NMT operational";
-    case Cia402FaultKind::kLeftOperation: return "statusword left Operation enabled";
-    case Cia402FaultKind::kQuickStop: return "quick stop active";
-    case Cia402FaultKind::kSyncConfig: return "0x1019 (SYNC counter overflow) not taken by the drive";
-    case Cia402FaultKind::kExtraTpdo: return "more TPDO1 than SYNCs (a second sender on the TPDO1 id)";
-    case Cia402FaultKind::kStatusMismatch: return "statusword does not follow the controlword";
+    case Cia402FaultKind::kNone:
+      return "none";
+    case Cia402FaultKind::kNeverBooted:
+      return "drive never booted";
+    case Cia402FaultKind::kSdoAbort:
+      return "SDO aborted by the drive";
+    case Cia402FaultKind::kSdoTimeout:
+      return "SDO timeout";
+    case Cia402FaultKind::kWrongDevice:
+      return "not a CiA 402 drive (0x1000) or rated torque 0x6076 = 0";
+    case Cia402FaultKind::kNoPdo:
+      return "no TPDO1 after NMT start";
+    case Cia402FaultKind::kWalkTimeout:
+      return "Operation enabled not reached";
+    case Cia402FaultKind::kFaultResetFailed:
+      return "drive stays in Fault after fault reset";
+    case Cia402FaultKind::kEmcy:
+      return "EMCY";
+    case Cia402FaultKind::kHeartbeatLost:
+      return "heartbeat lost";
+    case Cia402FaultKind::kNmtNotOperational:
+      return "drive left NMT operational";
+    case Cia402FaultKind::kLeftOperation:
+      return "statusword left Operation enabled";
+    case Cia402FaultKind::kQuickStop:
+      return "quick stop active";
+    case Cia402FaultKind::kSyncConfig:
+      return "0x1019 (SYNC counter overflow) not taken by the drive";
+    case Cia402FaultKind::kExtraTpdo:
+      return "more TPDO1 than SYNCs (a second sender on the TPDO1 id)";
+    case Cia402FaultKind::kStatusMismatch:
+      return "statusword does not follow the controlword";
   }
   return "unknown";
 }
 
 struct Cia402Fault {
   Cia402FaultKind kind = Cia402FaultKind::kNone;
-  std::uint16_t index = 0;   // SDO faults: the object
+  std::uint16_t index = 0;  // SDO faults: the object
   std::uint8_t sub = 0;
-  std::uint32_t code = 0;    // SDO abort code, EMCY error code or statusword (see Cia402FaultKind)
-  std::uint64_t k = 0;       // cycle it was detected in
+  std::uint32_t code = 0;  // SDO abort code, EMCY error code or statusword (see Cia402FaultKind)
+  std::uint64_t k = 0;     // cycle it was detected in
 };
 
 enum class Cia402Phase : std::uint8_t { kReset, kWaitBoot, kSdo, kWaitPdo, kWalk, kReady, kFailed };
 
 [[nodiscard]] constexpr const char* to_string(Cia402Phase p) {
   switch (p) {
-    case Cia402Phase::kReset: return "reset";
-    case Cia402Phase::kWaitBoot: return "wait_boot";
-    case Cia402Phase::kSdo: return "sdo";
-    case Cia402Phase::kWaitPdo: return "wait_pdo";
-    case Cia402Phase::kWalk: return "walk";
-    case Cia402Phase::kReady: return "ready";
-    case Cia402Phase::kFailed: return "failed";
+    case Cia402Phase::kReset:
+      return "reset";
+    case Cia402Phase::kWaitBoot:
+      return "wait_boot";
+    case Cia402Phase::kSdo:
+      return "sdo";
+    case Cia402Phase::kWaitPdo:
+      return "wait_pdo";
+    case Cia402Phase::kWalk:
+      return "walk";
+    case Cia402Phase::kReady:
+      return "ready";
+    case Cia402Phase::kFailed:
+      return "failed";
   }
   return "unknown";
 }
@@ -170,10 +193,10 @@ inline constexpr std::size_t kCwHistory = kMaxStatusLatencyCycles + 2;
 // (the drive measures its torque from its current); a TPDO1 whose statusword is not Operation enabled with a
 // torque within kTorqueTolerancePermille of 0 is accepted too (no torque is the safe side). Any other in
 // kTorqueMismatchTpdos consecutive TPDO1 of a drive -> applied_mismatch (FaultReason 13).
-inline constexpr double kTorqueTolerancePermille = 50.0;   // 5 % of the rated torque 0x6076
+inline constexpr double kTorqueTolerancePermille = 50.0;  // 5 % of the rated torque 0x6076
 inline constexpr double kTorqueToleranceRelative = 0.1;
 inline constexpr std::uint32_t kTorqueMismatchTpdos = 3;
-inline constexpr std::uint32_t kMaxTpdoPerCycle = 4;         // TPDO1 statuswords judged per cycle
+inline constexpr std::uint32_t kMaxTpdoPerCycle = 4;  // TPDO1 statuswords judged per cycle
 // Supervisor fault bits the profile reports (hal/protocol MotorStatus fault bit meanings; EMCY codes:
 // fault_bits_of_emcy, cia402_emcy.hpp).
 inline constexpr std::uint8_t kCia402FaultBitStartup = 1U << 4U;  // "internal": start-up failed
@@ -226,14 +249,14 @@ class Cia402Profile {
     std::uint64_t deadline_k = 0;
     std::size_t step = 0;
     bool sdo_outstanding = false;
-    bool sdo_answered = false;     // this cycle: the outstanding request was answered (take)
-    bool booted = false;           // boot-up / heartbeat seen while waiting
+    bool sdo_answered = false;  // this cycle: the outstanding request was answered (take)
+    bool booted = false;        // boot-up / heartbeat seen while waiting
     Cia402Fault fault{};
-    bool pending_fault = false;    // take() found a fault; emit(k) latches it with k
+    bool pending_fault = false;  // take() found a fault; emit(k) latches it with k
     Cia402Fault pending{};
     std::uint32_t rated_torque_mNm = 0;
     bool tpdo_seen = false;
-    bool tpdo_new = false;         // a TPDO1 arrived this cycle
+    bool tpdo_new = false;  // a TPDO1 arrived this cycle
     std::int64_t tpdo_k = 0;
     std::uint16_t statusword = 0;
     std::int16_t torque_actual = 0;
@@ -242,10 +265,10 @@ class Cia402Profile {
     Cia402NmtSlaveView nmt{};
     std::uint16_t last_emcy = 0;
     std::uint16_t last_cw = 0;
-    bool oe_confirmed = false;     // a TPDO answering 0x0F only showed Operation enabled in this 0x0F run
+    bool oe_confirmed = false;  // a TPDO answering 0x0F only showed Operation enabled in this 0x0F run
     std::array<std::uint16_t, kCwHistory> cw_hist{};  // controlwords sent, newest first
     std::uint32_t cw_count = 0;
-    std::uint64_t disable_run = 0;  // consecutive cycles 0x07 was sent
+    std::uint64_t disable_run = 0;                           // consecutive cycles 0x07 was sent
     std::array<std::uint16_t, kMaxTpdoPerCycle> cycle_sw{};  // statuswords of this cycle's TPDO1 frames
     std::array<std::int16_t, kCwHistory> tq_hist{};          // target torques sent with cw_hist, newest first
     std::uint32_t torque_mismatch_run = 0;                   // consecutive TPDO1 whose torque matched no target
@@ -268,8 +291,8 @@ class Cia402Profile {
   static void enter_sdo(Drive& d);
   void step_sdo(Drive& d, std::uint8_t node, std::uint64_t k, std::span<hal::CanFrame> out, std::size_t& n);
   bool step_walk(std::size_t i, std::uint64_t k, std::span<hal::CanFrame> out, std::size_t& n);
-  void step_ready(std::size_t i, std::uint64_t k, const DriverCommand& cmd, bool tpdo_new,
-                  std::span<hal::CanFrame> out, std::size_t& n);
+  void step_ready(std::size_t i, std::uint64_t k, const DriverCommand& cmd, bool tpdo_new, std::span<hal::CanFrame> out,
+                  std::size_t& n);
   static void sent_controlword(Drive& d, std::uint16_t cw, std::int16_t torque = 0);
   void check_torque(Drive& d, std::uint16_t statusword, std::int16_t torque_actual);
   [[nodiscard]] bool window_all(const Drive& d, std::uint16_t cw) const;

@@ -7,9 +7,9 @@ namespace wmr::drivers {
 namespace co = hal::canopen;
 
 namespace {
-constexpr std::uint8_t kSdoBytes = 8;                 // every SDO frame (CiA 301 7.2.4.3)
-constexpr std::uint8_t kUploadResponseMask = 0xF3U;   // scs, e, s (n masked out)
-constexpr std::uint8_t kUploadExpeditedSized = 0x43U; // scs 2, e = 1, s = 1
+constexpr std::uint8_t kSdoBytes = 8;                  // every SDO frame (CiA 301 7.2.4.3)
+constexpr std::uint8_t kUploadResponseMask = 0xF3U;    // scs, e, s (n masked out)
+constexpr std::uint8_t kUploadExpeditedSized = 0x43U;  // scs 2, e = 1, s = 1
 }  // namespace
 
 Cia402Configuration cia402_configuration(const Cia402ConfigValues& v, std::uint8_t n) {

@@ -13,7 +13,7 @@ namespace wmr::drivers {
 
 struct Cia402SdoStep {
   bool upload = false;
-  bool check = false;   // upload: the value read must equal `value`
+  bool check = false;  // upload: the value read must equal `value`
   std::uint16_t index = 0;
   std::uint8_t sub = 0;
   std::uint32_t value = 0;
@@ -25,11 +25,11 @@ using Cia402Configuration = std::array<Cia402SdoStep, kCia402SdoSteps>;
 
 // What the configuration writes (from Cia402Params and the heartbeat times derived from the rate).
 struct Cia402ConfigValues {
-  std::uint8_t sync_counter_overflow = 0;  // 0x1019
-  std::uint8_t master_node_id = 0;         // 0x1016:1 node
-  std::uint16_t consumer_heartbeat_ms = 0; // 0x1016:1 time
-  std::uint16_t producer_heartbeat_ms = 0; // 0x1017
-  std::uint16_t max_torque_permille = 0;   // 0x6072
+  std::uint8_t sync_counter_overflow = 0;    // 0x1019
+  std::uint8_t master_node_id = 0;           // 0x1016:1 node
+  std::uint16_t consumer_heartbeat_ms = 0;   // 0x1016:1 time
+  std::uint16_t producer_heartbeat_ms = 0;   // 0x1017
+  std::uint16_t max_torque_permille = 0;     // 0x6072
   std::int16_t abort_connection_option = 0;  // 0x6007
 };
 

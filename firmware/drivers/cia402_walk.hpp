@@ -34,15 +34,25 @@ struct Cia402WalkStep {
         s.fault_reset = true;
       }
       break;
-    case DriveState::kSwitchOnDisabled: s.controlword = co::kCwShutdown; break;
-    case DriveState::kReadyToSwitchOn: s.controlword = co::kCwSwitchOn; break;
-    case DriveState::kSwitchedOn: s.controlword = co::kCwEnableOperation; break;
+    case DriveState::kSwitchOnDisabled:
+      s.controlword = co::kCwShutdown;
+      break;
+    case DriveState::kReadyToSwitchOn:
+      s.controlword = co::kCwSwitchOn;
+      break;
+    case DriveState::kSwitchedOn:
+      s.controlword = co::kCwEnableOperation;
+      break;
     case DriveState::kOperationEnabled:
       s.controlword = co::kCwEnableOperation;
       s.enabled = last_controlword == co::kCwEnableOperation;
       break;
-    case DriveState::kQuickStopActive: s.controlword = co::kCwDisableVoltage; break;
-    default: s.controlword = co::kCwShutdown; break;
+    case DriveState::kQuickStopActive:
+      s.controlword = co::kCwDisableVoltage;
+      break;
+    default:
+      s.controlword = co::kCwShutdown;
+      break;
   }
   return s;
 }
@@ -56,9 +66,12 @@ struct Cia402WalkStep {
   using co::DriveState;
   const DriveState st = co::decode_statusword(statusword);
   switch (controlword) {
-    case co::kCwEnableOperation: return st == DriveState::kOperationEnabled;
-    case co::kCwSwitchOn: return st == DriveState::kSwitchedOn;
-    default: return true;
+    case co::kCwEnableOperation:
+      return st == DriveState::kOperationEnabled;
+    case co::kCwSwitchOn:
+      return st == DriveState::kSwitchedOn;
+    default:
+      return true;
   }
 }
 

@@ -37,22 +37,29 @@ FrameClass native_class(const hal::CanFrame& f) {
     return FrameClass{};
   }
   switch (f.id) {
-    case proto::kIdMotorCommandBase + kNativeRight: return make(FrameRole::kCommand, "MotorCommandR", 0, true);
-    case proto::kIdMotorCommandBase + kNativeLeft: return make(FrameRole::kCommand, "MotorCommandL", 1, true);
-    case proto::kIdEStopReset: return make(FrameRole::kReconfigure, "EStopReset");
-    case proto::kIdMotorStatusBase + kNativeRight: return make(FrameRole::kFeedback, "MotorStatusR", 0, true);
-    case proto::kIdMotorStatusBase + kNativeLeft: return make(FrameRole::kFeedback, "MotorStatusL", 1, true);
-    case proto::kIdHeartbeatBase + kNativeRight: return make(FrameRole::kFeedback, "HeartbeatDriverR", 0, true);
-    case proto::kIdHeartbeatBase + kNativeLeft: return make(FrameRole::kFeedback, "HeartbeatDriverL", 1, true);
-    default: return FrameClass{};
+    case proto::kIdMotorCommandBase + kNativeRight:
+      return make(FrameRole::kCommand, "MotorCommandR", 0, true);
+    case proto::kIdMotorCommandBase + kNativeLeft:
+      return make(FrameRole::kCommand, "MotorCommandL", 1, true);
+    case proto::kIdEStopReset:
+      return make(FrameRole::kReconfigure, "EStopReset");
+    case proto::kIdMotorStatusBase + kNativeRight:
+      return make(FrameRole::kFeedback, "MotorStatusR", 0, true);
+    case proto::kIdMotorStatusBase + kNativeLeft:
+      return make(FrameRole::kFeedback, "MotorStatusL", 1, true);
+    case proto::kIdHeartbeatBase + kNativeRight:
+      return make(FrameRole::kFeedback, "HeartbeatDriverR", 0, true);
+    case proto::kIdHeartbeatBase + kNativeLeft:
+      return make(FrameRole::kFeedback, "HeartbeatDriverL", 1, true);
+    default:
+      return FrameClass{};
   }
 }
 
 // VESC packet ids (vedderb/bldc datatypes.h, CAN_PACKET_ID) beyond the ones the profile uses.
 constexpr std::uint32_t kVescSetCurrentBrake = 2, kVescSetRpm = 3, kVescSetPos = 4, kVescSetCurrentRel = 10,
-                        kVescSetCurrentBrakeRel = 11, kVescSetCurrentHandbrake = 12,
-                        kVescSetCurrentHandbrakeRel = 13, kVescStatus2 = 14, kVescStatus3 = 15, kVescPong = 18,
-                        kVescStatus6 = 58;
+                        kVescSetCurrentBrakeRel = 11, kVescSetCurrentHandbrake = 12, kVescSetCurrentHandbrakeRel = 13,
+                        kVescStatus2 = 14, kVescStatus3 = 15, kVescPong = 18, kVescStatus6 = 58;
 constexpr std::uint32_t kVescPacketMask = 0xFFU;
 constexpr std::uint32_t kVescIdMask = 0xFFU;
 
@@ -70,23 +77,40 @@ FrameClass vesc_class(const hal::CanFrame& f, const VescParams* p) {
   }
   const bool mine = wheel >= 0;
   switch (packet) {
-    case vesc::kCmdStatus: return make(FrameRole::kFeedback, "VESC STATUS", wheel, mine);
-    case vesc::kCmdStatus4: return make(FrameRole::kFeedback, "VESC STATUS_4", wheel, mine);
-    case vesc::kCmdStatus5: return make(FrameRole::kFeedback, "VESC STATUS_5", wheel, mine);
-    case kVescStatus2: return make(FrameRole::kFeedback, "VESC STATUS_2", wheel);
-    case kVescStatus3: return make(FrameRole::kFeedback, "VESC STATUS_3", wheel);
-    case kVescPong: return make(FrameRole::kFeedback, "VESC PONG", wheel);
-    case kVescStatus6: return make(FrameRole::kFeedback, "VESC STATUS_6", wheel);
-    case vesc::kCmdSetDuty: return make(FrameRole::kCommand, "VESC SET_DUTY", wheel, mine);
-    case vesc::kCmdSetCurrent: return make(FrameRole::kCommand, "VESC SET_CURRENT", wheel, mine);
-    case kVescSetCurrentBrake: return make(FrameRole::kCommand, "VESC SET_CURRENT_BRAKE", wheel);
-    case kVescSetRpm: return make(FrameRole::kCommand, "VESC SET_RPM", wheel);
-    case kVescSetPos: return make(FrameRole::kCommand, "VESC SET_POS", wheel);
-    case kVescSetCurrentRel: return make(FrameRole::kCommand, "VESC SET_CURRENT_REL", wheel);
-    case kVescSetCurrentBrakeRel: return make(FrameRole::kCommand, "VESC SET_CURRENT_BRAKE_REL", wheel);
-    case kVescSetCurrentHandbrake: return make(FrameRole::kCommand, "VESC SET_CURRENT_HANDBRAKE", wheel);
-    case kVescSetCurrentHandbrakeRel: return make(FrameRole::kCommand, "VESC SET_CURRENT_HANDBRAKE_REL", wheel);
-    default: return make(FrameRole::kReconfigure, "VESC command", wheel);  // buffers, configuration, SHUTDOWN
+    case vesc::kCmdStatus:
+      return make(FrameRole::kFeedback, "VESC STATUS", wheel, mine);
+    case vesc::kCmdStatus4:
+      return make(FrameRole::kFeedback, "VESC STATUS_4", wheel, mine);
+    case vesc::kCmdStatus5:
+      return make(FrameRole::kFeedback, "VESC STATUS_5", wheel, mine);
+    case kVescStatus2:
+      return make(FrameRole::kFeedback, "VESC STATUS_2", wheel);
+    case kVescStatus3:
+      return make(FrameRole::kFeedback, "VESC STATUS_3", wheel);
+    case kVescPong:
+      return make(FrameRole::kFeedback, "VESC PONG", wheel);
+    case kVescStatus6:
+      return make(FrameRole::kFeedback, "VESC STATUS_6", wheel);
+    case vesc::kCmdSetDuty:
+      return make(FrameRole::kCommand, "VESC SET_DUTY", wheel, mine);
+    case vesc::kCmdSetCurrent:
+      return make(FrameRole::kCommand, "VESC SET_CURRENT", wheel, mine);
+    case kVescSetCurrentBrake:
+      return make(FrameRole::kCommand, "VESC SET_CURRENT_BRAKE", wheel);
+    case kVescSetRpm:
+      return make(FrameRole::kCommand, "VESC SET_RPM", wheel);
+    case kVescSetPos:
+      return make(FrameRole::kCommand, "VESC SET_POS", wheel);
+    case kVescSetCurrentRel:
+      return make(FrameRole::kCommand, "VESC SET_CURRENT_REL", wheel);
+    case kVescSetCurrentBrakeRel:
+      return make(FrameRole::kCommand, "VESC SET_CURRENT_BRAKE_REL", wheel);
+    case kVescSetCurrentHandbrake:
+      return make(FrameRole::kCommand, "VESC SET_CURRENT_HANDBRAKE", wheel);
+    case kVescSetCurrentHandbrakeRel:
+      return make(FrameRole::kCommand, "VESC SET_CURRENT_HANDBRAKE_REL", wheel);
+    default:
+      return make(FrameRole::kReconfigure, "VESC command", wheel);  // buffers, configuration, SHUTDOWN
   }
 }
 
@@ -121,23 +145,35 @@ FrameClass cia402_class(const hal::CanFrame& f, const Cia402Params* p) {
   if (f.id == kCobLssMaster) return make(FrameRole::kReconfigure, "CANopen LSS request");
   if (node == 0U) return FrameClass{};
   switch (fn) {
-    case co::kCobRpdo1Base: return make(FrameRole::kCommand, "CANopen RPDO1", wheel, mine);
-    case kCobRpdo2: return make(FrameRole::kCommand, "CANopen RPDO2", wheel);
-    case kCobRpdo3: return make(FrameRole::kCommand, "CANopen RPDO3", wheel);
-    case kCobRpdo4: return make(FrameRole::kCommand, "CANopen RPDO4", wheel);
-    case co::kCobSdoRxBase: return make(FrameRole::kReconfigure, "CANopen SDO request", wheel, mine);
-    case co::kCobTpdo1Base: return make(FrameRole::kFeedback, "CANopen TPDO1", wheel, mine);
-    case kCobTpdo2: return make(FrameRole::kFeedback, "CANopen TPDO2", wheel);
-    case kCobTpdo3: return make(FrameRole::kFeedback, "CANopen TPDO3", wheel);
-    case kCobTpdo4: return make(FrameRole::kFeedback, "CANopen TPDO4", wheel);
-    case co::kCobSdoTxBase: return make(FrameRole::kFeedback, "CANopen SDO response", wheel, mine);
-    case co::kCobEmcyBase: return make(FrameRole::kFeedback, "CANopen EMCY", wheel, mine);
+    case co::kCobRpdo1Base:
+      return make(FrameRole::kCommand, "CANopen RPDO1", wheel, mine);
+    case kCobRpdo2:
+      return make(FrameRole::kCommand, "CANopen RPDO2", wheel);
+    case kCobRpdo3:
+      return make(FrameRole::kCommand, "CANopen RPDO3", wheel);
+    case kCobRpdo4:
+      return make(FrameRole::kCommand, "CANopen RPDO4", wheel);
+    case co::kCobSdoRxBase:
+      return make(FrameRole::kReconfigure, "CANopen SDO request", wheel, mine);
+    case co::kCobTpdo1Base:
+      return make(FrameRole::kFeedback, "CANopen TPDO1", wheel, mine);
+    case kCobTpdo2:
+      return make(FrameRole::kFeedback, "CANopen TPDO2", wheel);
+    case kCobTpdo3:
+      return make(FrameRole::kFeedback, "CANopen TPDO3", wheel);
+    case kCobTpdo4:
+      return make(FrameRole::kFeedback, "CANopen TPDO4", wheel);
+    case co::kCobSdoTxBase:
+      return make(FrameRole::kFeedback, "CANopen SDO response", wheel, mine);
+    case co::kCobEmcyBase:
+      return make(FrameRole::kFeedback, "CANopen EMCY", wheel, mine);
     case co::kCobHeartbeatBase:
       if (p == nullptr) return make(FrameRole::kReconfigure, "CANopen heartbeat");
       if (wheel >= 0) return make(FrameRole::kFeedback, "CANopen heartbeat", wheel, mine);
       if (node == p->master_node_id) return make(FrameRole::kReconfigure, "CANopen heartbeat");
       return FrameClass{};
-    default: return FrameClass{};
+    default:
+      return FrameClass{};
   }
 }
 

@@ -76,9 +76,12 @@ enum class ProfileKind : std::uint8_t { kNative = 0, kVesc = 1, kCia402 = 2 };
 
 [[nodiscard]] constexpr const char* to_string(ProfileKind k) {
   switch (k) {
-    case ProfileKind::kNative: return "native";
-    case ProfileKind::kVesc: return "vesc";
-    case ProfileKind::kCia402: return "cia402";
+    case ProfileKind::kNative:
+      return "native";
+    case ProfileKind::kVesc:
+      return "vesc";
+    case ProfileKind::kCia402:
+      return "cia402";
   }
   return "unknown";
 }
@@ -101,26 +104,26 @@ struct WheelHealth {
   std::uint32_t status_age_cycles = kNeverSeen;     // age of the feedback DATA (driver_status_stale)
   std::uint32_t heartbeat_age_cycles = kNeverSeen;  // age of the liveness signal (driver_heartbeat_stale);
                                                     // a profile without heartbeats reports its status age
-  bool operational = false;          // the driver is in its operating state (else driver_not_operational)
-  bool enabled = false;              // the driver applies commands now (informational)
-  std::uint8_t fault_bits = 0;       // supervisor fault bits (supervisor::kDriverFaultMask; bit 7 informational)
-  std::uint32_t fault_code = 0;      // the driver's own code (native: fault bits; cia402: EMCY error code)
-  bool applied_mismatch = false;     // the driver applies what was not commanded (FaultReason 13)
+  bool operational = false;       // the driver is in its operating state (else driver_not_operational)
+  bool enabled = false;           // the driver applies commands now (informational)
+  std::uint8_t fault_bits = 0;    // supervisor fault bits (supervisor::kDriverFaultMask; bit 7 informational)
+  std::uint32_t fault_code = 0;   // the driver's own code (native: fault bits; cia402: EMCY error code)
+  bool applied_mismatch = false;  // the driver applies what was not commanded (FaultReason 13)
   bool bus_voltage_valid = false;
-  double bus_voltage_V = 0.0;        // V_in reported by the driver
-  double applied_V = 0.0;            // what the driver reports as applied (native: AppliedVoltage)
+  double bus_voltage_V = 0.0;  // V_in reported by the driver
+  double applied_V = 0.0;      // what the driver reports as applied (native: AppliedVoltage)
   bool position_valid = false;
-  double position_rad = 0.0;         // wheel (motor) position if reported
+  double position_rad = 0.0;  // wheel (motor) position if reported
   bool velocity_valid = false;
-  double velocity_radps = 0.0;       // wheel (motor) velocity if reported
+  double velocity_radps = 0.0;  // wheel (motor) velocity if reported
 };
 
 // How a received frame is dated (FirmwareCycle fills it once per cycle; see firmware_cycle.hpp).
 struct RxContext {
-  std::uint64_t k = 0;               // this cycle's index
-  std::int64_t rx_now_ns = 0;        // drain time on the receive-timestamp clock (0: none)
+  std::uint64_t k = 0;         // this cycle's index
+  std::int64_t rx_now_ns = 0;  // drain time on the receive-timestamp clock (0: none)
   std::int64_t period_ns = 20'000'000;
-  bool counters_track_k = false;     // lockstep: counters are k mod 256
+  bool counters_track_k = false;  // lockstep: counters are k mod 256
 
   // The data cycle index of f (may be negative: older than cycle 0):
   //   receive timestamp and rx_now_ns: k - floor((rx_now - timestamp) / period);
@@ -154,14 +157,14 @@ struct DriverCounters {
   std::uint64_t frames_std_ignored = 0;  // vesc: 11-bit frames that are no native frame FirmwareCycle took
   std::uint64_t frames_rejected = 0;     // its id but a bad payload (DLC, range)
   std::uint64_t frames_emitted = 0;
-  std::uint64_t frames_truncated = 0;    // did not fit into the output span
-  std::uint64_t applied_checks = 0;      // native: MotorStatus compared with the command of its cycle
+  std::uint64_t frames_truncated = 0;  // did not fit into the output span
+  std::uint64_t applied_checks = 0;    // native: MotorStatus compared with the command of its cycle
   std::uint64_t applied_mismatches = 0;
-  std::uint64_t applied_unmatched = 0;   // native: statuses whose counter answers no kept command (compared with all)
-  std::uint64_t duty_clamped = 0;        // vesc: commands whose duty hit the configured maximum
-  std::uint64_t vin_implausible = 0;     // vesc: STATUS_5 V_in outside the range or stepped too far (unused)
-  std::uint64_t startup_steps = 0;       // cia402: start-up frames sent
-  std::uint64_t faults = 0;              // transitions into a driver fault (EMCY, fault bits...)
+  std::uint64_t applied_unmatched = 0;  // native: statuses whose counter answers no kept command (compared with all)
+  std::uint64_t duty_clamped = 0;       // vesc: commands whose duty hit the configured maximum
+  std::uint64_t vin_implausible = 0;    // vesc: STATUS_5 V_in outside the range or stepped too far (unused)
+  std::uint64_t startup_steps = 0;      // cia402: start-up frames sent
+  std::uint64_t faults = 0;             // transitions into a driver fault (EMCY, fault bits...)
 };
 
 // What a frame is to a profile (DriverProfile::classify / classify_any).
@@ -174,10 +177,14 @@ enum class FrameRole : std::uint8_t {
 
 [[nodiscard]] constexpr const char* to_string(FrameRole r) {
   switch (r) {
-    case FrameRole::kUnrelated: return "unrelated";
-    case FrameRole::kCommand: return "command";
-    case FrameRole::kReconfigure: return "reconfiguration";
-    case FrameRole::kFeedback: return "feedback";
+    case FrameRole::kUnrelated:
+      return "unrelated";
+    case FrameRole::kCommand:
+      return "command";
+    case FrameRole::kReconfigure:
+      return "reconfiguration";
+    case FrameRole::kFeedback:
+      return "feedback";
   }
   return "unknown";
 }
@@ -196,23 +203,22 @@ struct FrameClass {
 
 // The contract (see the comment at the top of this file).
 template <typename P>
-concept DriverProfile =
-    std::constructible_from<P, const typename P::Params&> &&
+concept DriverProfile = std::constructible_from<P, const typename P::Params&> &&
     requires(P p, const P& cp, const hal::CanFrame& f, const RxContext& ctx, hal::protocol::DecodeCounters& decode,
              std::uint64_t k, const DriverCommand& cmd, std::span<hal::CanFrame> out, std::size_t wheel,
              std::uint32_t fallback) {
-      { p.take(f, ctx, decode) } -> std::same_as<bool>;
-      { p.emit(k, cmd, out) } -> std::same_as<std::size_t>;
-      { cp.health(wheel, k) } -> std::same_as<WheelHealth>;
-      { cp.ready() } -> std::same_as<bool>;
-      { cp.answer_bits(f, k) } -> std::same_as<unsigned>;
-      { cp.answer_mask() } -> std::same_as<unsigned>;
-      { cp.shutdown(k, out) } -> std::same_as<std::size_t>;
-      { cp.status_stale_cycles(fallback) } -> std::same_as<std::uint32_t>;
-      { cp.counters() } -> std::same_as<const DriverCounters&>;
-      { cp.params() } -> std::same_as<const typename P::Params&>;
-      { cp.classify(f) } -> std::same_as<FrameClass>;
-      { P::classify_any(f) } -> std::same_as<FrameClass>;
-    };
+  { p.take(f, ctx, decode) } -> std::same_as<bool>;
+  { p.emit(k, cmd, out) } -> std::same_as<std::size_t>;
+  { cp.health(wheel, k) } -> std::same_as<WheelHealth>;
+  { cp.ready() } -> std::same_as<bool>;
+  { cp.answer_bits(f, k) } -> std::same_as<unsigned>;
+  { cp.answer_mask() } -> std::same_as<unsigned>;
+  { cp.shutdown(k, out) } -> std::same_as<std::size_t>;
+  { cp.status_stale_cycles(fallback) } -> std::same_as<std::uint32_t>;
+  { cp.counters() } -> std::same_as<const DriverCounters&>;
+  { cp.params() } -> std::same_as<const typename P::Params&>;
+  { cp.classify(f) } -> std::same_as<FrameClass>;
+  { P::classify_any(f) } -> std::same_as<FrameClass>;
+};
 
 }  // namespace wmr::drivers

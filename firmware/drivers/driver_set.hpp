@@ -42,8 +42,8 @@ class DriverSet {
   using Profiles = std::variant<NativeProfile, VescProfile, Cia402Profile>;
   static_assert(std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(ProfileKind::kNative), Profiles>,
                                NativeProfile>);
-  static_assert(std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(ProfileKind::kVesc), Profiles>,
-                               VescProfile>);
+  static_assert(
+      std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(ProfileKind::kVesc), Profiles>, VescProfile>);
   static_assert(std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(ProfileKind::kCia402), Profiles>,
                                Cia402Profile>);
 
@@ -51,9 +51,12 @@ class DriverSet {
 
   [[nodiscard]] static Profiles make(const DriverConfig& c) {
     switch (c.kind) {
-      case ProfileKind::kNative: return Profiles(std::in_place_type<NativeProfile>, c.native);
-      case ProfileKind::kVesc: return Profiles(std::in_place_type<VescProfile>, c.vesc);
-      case ProfileKind::kCia402: return Profiles(std::in_place_type<Cia402Profile>, c.cia402);
+      case ProfileKind::kNative:
+        return Profiles(std::in_place_type<NativeProfile>, c.native);
+      case ProfileKind::kVesc:
+        return Profiles(std::in_place_type<VescProfile>, c.vesc);
+      case ProfileKind::kCia402:
+        return Profiles(std::in_place_type<Cia402Profile>, c.cia402);
     }
     return Profiles(std::in_place_type<NativeProfile>, c.native);  // not a ProfileKind value: native
   }
@@ -63,9 +66,12 @@ class DriverSet {
   template <typename Self, typename F>
   static decltype(auto) dispatch(Self& v, F&& f) {
     switch (kind_of(v)) {
-      case ProfileKind::kNative: return f(*std::get_if<NativeProfile>(&v));
-      case ProfileKind::kVesc: return f(*std::get_if<VescProfile>(&v));
-      case ProfileKind::kCia402: return f(*std::get_if<Cia402Profile>(&v));
+      case ProfileKind::kNative:
+        return f(*std::get_if<NativeProfile>(&v));
+      case ProfileKind::kVesc:
+        return f(*std::get_if<VescProfile>(&v));
+      case ProfileKind::kCia402:
+        return f(*std::get_if<Cia402Profile>(&v));
     }
     __builtin_unreachable();
   }

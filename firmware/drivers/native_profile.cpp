@@ -99,8 +99,8 @@ std::size_t NativeProfile::emit(std::uint64_t k, const DriverCommand& cmd, std::
     ++n;
   }
   if (params_.auth != nullptr && params_.auth->keyed() && n == kWheels) {
-    if (n < out.size() && proto::encode(proto::CommandMac{c, params_.auth->mac(k, out[0], out[1])}, out[n]) ==
-                              proto::CodecStatus::kOk) {
+    if (n < out.size() &&
+        proto::encode(proto::CommandMac{c, params_.auth->mac(k, out[0], out[1])}, out[n]) == proto::CodecStatus::kOk) {
       ++n;
     } else {
       ++counters_.frames_truncated;

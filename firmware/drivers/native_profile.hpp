@@ -60,7 +60,7 @@ class NativeProfile {
  private:
   struct View {
     bool status_seen = false;
-    std::int64_t status_k = 0;     // data cycle index (may be negative: older than cycle 0)
+    std::int64_t status_k = 0;  // data cycle index (may be negative: older than cycle 0)
     std::uint8_t fault_bits = 0;
     double applied_V = 0.0;
     std::int32_t ticks = 0;
@@ -71,7 +71,7 @@ class NativeProfile {
   };
   struct CommandSent {
     bool valid = false;
-    std::uint8_t counter = 0;                // CommandCounter (k mod 256)
+    std::uint8_t counter = 0;                   // CommandCounter (k mod 256)
     std::array<double, kWheels> u_V{0.0, 0.0};  // as on the wire (0 V for mode off)
   };
 

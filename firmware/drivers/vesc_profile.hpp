@@ -67,13 +67,13 @@ inline constexpr double kVinFloor_V = 1.0;
 // Defaults: the key table (firmware/config/robot_config.cpp) is the definition; these equal it.
 struct VescParams {
   std::array<std::uint8_t, kWheels> ids{1, 2};  // VESC controller ids of the right and left wheel (0..254)
-  double nominal_V = 24.0;          // V_in assumed until the wheel's first STATUS_5
-  double max_duty = 0.95;           // |duty| clamp (0, 1]
-  std::uint32_t status_timeout_cycles = 3;  // status older than this: driver lost (driver_status_stale)
-  double min_input_V = 18.0;        // V_in below this (when > 0): fault bit undervoltage
-  double max_input_V = 30.0;        // V_in above this: implausible
-  double vin_step_max_V = 2.0;      // |V_in - last plausible V_in| per STATUS_5 above this: implausible
-  double vin_agree_V = 2.0;         // |V_in right - V_in left| above this: fault (one battery)
+  double nominal_V = 24.0;                      // V_in assumed until the wheel's first STATUS_5
+  double max_duty = 0.95;                       // |duty| clamp (0, 1]
+  std::uint32_t status_timeout_cycles = 3;      // status older than this: driver lost (driver_status_stale)
+  double min_input_V = 18.0;                    // V_in below this (when > 0): fault bit undervoltage
+  double max_input_V = 30.0;                    // V_in above this: implausible
+  double vin_step_max_V = 2.0;                  // |V_in - last plausible V_in| per STATUS_5 above this: implausible
+  double vin_agree_V = 2.0;                     // |V_in right - V_in left| above this: fault (one battery)
 };
 
 class VescProfile {
@@ -119,12 +119,12 @@ class VescProfile {
     double current_in_A = 0.0;
     std::int32_t tacho = 0;
     bool vin_seen = false;
-    double vin_V = 0.0;              // the last plausible V_in
-    double vin_reported_V = 0.0;     // the last reported V_in (plausible or not)
+    double vin_V = 0.0;           // the last plausible V_in
+    double vin_reported_V = 0.0;  // the last reported V_in (plausible or not)
     std::uint32_t vin_implausible_run = 0;
     std::uint32_t duty_mismatch_run = 0;  // cycles in a row with a mismatching STATUS
     bool mismatch_seen = false;
-    std::uint64_t mismatch_k = 0;         // the cycle of the last mismatching STATUS
+    std::uint64_t mismatch_k = 0;  // the cycle of the last mismatching STATUS
   };
   void check_duty(std::size_t wheel, double duty_now, std::uint64_t k);
   [[nodiscard]] int wheel_of(std::uint8_t vesc_id) const;

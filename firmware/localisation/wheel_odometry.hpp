@@ -60,19 +60,22 @@ struct CounterScaling {
 // Counts of the profile's position counter per wheel revolution.
 [[nodiscard]] constexpr double counts_per_wheel_rev(drivers::ProfileKind kind, const CounterScaling& s) {
   switch (kind) {
-    case drivers::ProfileKind::kNative: return s.encoder_counts_per_rev * s.gear_ratio;
-    case drivers::ProfileKind::kVesc: return kVescStepsPerElectricalRev * s.vesc_pole_pairs * s.gear_ratio;
-    case drivers::ProfileKind::kCia402: return s.cia402_increments_per_rev * s.cia402_gear_ratio;
+    case drivers::ProfileKind::kNative:
+      return s.encoder_counts_per_rev * s.gear_ratio;
+    case drivers::ProfileKind::kVesc:
+      return kVescStepsPerElectricalRev * s.vesc_pole_pairs * s.gear_ratio;
+    case drivers::ProfileKind::kCia402:
+      return s.cia402_increments_per_rev * s.cia402_gear_ratio;
   }
   return s.encoder_counts_per_rev * s.gear_ratio;
 }
 
 struct OdometryParams {
-  double wheel_radius_m = 0.1;    // r (the controller's view, [robot])
-  double half_track_m = 0.3;      // b
+  double wheel_radius_m = 0.1;  // r (the controller's view, [robot])
+  double half_track_m = 0.3;    // b
   double counts_per_wheel_rev = 4096.0 * 48.0;
   std::array<WheelPolarity, drivers::kWheels> polarity{WheelPolarity::kNormal, WheelPolarity::kNormal};
-  double initial_x0_m = 0.0;      // P_0 and heading at the first sample ([localisation] initial_*)
+  double initial_x0_m = 0.0;  // P_0 and heading at the first sample ([localisation] initial_*)
   double initial_y0_m = 0.0;
   double initial_phi_rad = 0.0;
 };

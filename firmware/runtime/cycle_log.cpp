@@ -30,18 +30,18 @@ bool CycleCsvLog::open(const char* path) {
 void CycleCsvLog::write(const CycleRecord& r, const CycleTiming& timing) {
   if (file_ == nullptr) return;
   const control::ControlOutput& c = r.ctrl;
-  const int rc = std::fprintf(file_,
-               "%llu,%.17g,%d,%u,%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%u,"
-               "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%u,%u,%u,%u,%u,%u,%.3f,%.3f,%lu\n",
-               static_cast<unsigned long long>(r.k), r.t_s, r.pose_fresh ? 1 : 0, r.pose_age_cycles,
-               r.stepped ? 1 : 0, r.meas.y_m(0), r.meas.y_m(1), r.meas.phi_rad, c.yd_m(0), c.yd_m(1), c.e_m(0),
-               c.e_m(1), c.u_V(0), c.u_V(1), r.u_cmd_V(0), r.u_cmd_V(1), static_cast<unsigned>(r.mode),
-               c.theta_hat(0), c.theta_hat(1), c.theta_hat(2), c.theta_hat(3), c.rho_hat, c.yhat_m(0),
-               c.yhat_m(1), c.yhat_dot_mps(0), c.yhat_dot_mps(1), static_cast<unsigned>(r.step),
-               static_cast<unsigned>(r.decision.state), static_cast<unsigned>(r.decision.reason),
-               static_cast<unsigned>(r.decision.active), static_cast<unsigned>(r.driver_fault_bits[0]),
-               static_cast<unsigned>(r.driver_fault_bits[1]), static_cast<double>(timing.exec_ns) * 1e-3,
-               static_cast<double>(timing.wake_latency_ns) * 1e-3, static_cast<unsigned long>(config_crc_));
+  const int rc = std::fprintf(
+      file_,
+      "%llu,%.17g,%d,%u,%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%u,"
+      "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%u,%u,%u,%u,%u,%u,%.3f,%.3f,%lu\n",
+      static_cast<unsigned long long>(r.k), r.t_s, r.pose_fresh ? 1 : 0, r.pose_age_cycles, r.stepped ? 1 : 0,
+      r.meas.y_m(0), r.meas.y_m(1), r.meas.phi_rad, c.yd_m(0), c.yd_m(1), c.e_m(0), c.e_m(1), c.u_V(0), c.u_V(1),
+      r.u_cmd_V(0), r.u_cmd_V(1), static_cast<unsigned>(r.mode), c.theta_hat(0), c.theta_hat(1), c.theta_hat(2),
+      c.theta_hat(3), c.rho_hat, c.yhat_m(0), c.yhat_m(1), c.yhat_dot_mps(0), c.yhat_dot_mps(1),
+      static_cast<unsigned>(r.step), static_cast<unsigned>(r.decision.state), static_cast<unsigned>(r.decision.reason),
+      static_cast<unsigned>(r.decision.active), static_cast<unsigned>(r.driver_fault_bits[0]),
+      static_cast<unsigned>(r.driver_fault_bits[1]), static_cast<double>(timing.exec_ns) * 1e-3,
+      static_cast<double>(timing.wake_latency_ns) * 1e-3, static_cast<unsigned long>(config_crc_));
   if (rc < 0) {
     ++write_errors_;
   } else {
@@ -68,8 +68,7 @@ bool CycleCsvLog::close() {
   return write_errors_ == 0;
 }
 
-void CycleCsvLog::observe(void* ctx, const CycleRecord& r, const FirmwareCycle& /*cycle*/,
-                          const CycleTiming& timing) {
+void CycleCsvLog::observe(void* ctx, const CycleRecord& r, const FirmwareCycle& /*cycle*/, const CycleTiming& timing) {
   static_cast<CycleCsvLog*>(ctx)->write(r, timing);
 }
 

@@ -62,7 +62,7 @@ class CycleCsvLog {
   std::uint64_t write_errors_ = 0;
   std::uint32_t config_crc_ = 0;
   std::size_t pending_bytes_ = 0;  // written into the buffer since the last flush
-  char buffer_[kBufferBytes]{};  // stdio buffer given with setvbuf: no lazy malloc at the first write
+  char buffer_[kBufferBytes]{};    // stdio buffer given with setvbuf: no lazy malloc at the first write
 };
 
 }  // namespace wmr::runtime

@@ -22,16 +22,18 @@ static_assert(same_value<supervisor::FaultReason::kEStop, proto::FaultReasonWire
 static_assert(same_value<supervisor::FaultReason::kBusOff, proto::FaultReasonWire::kBusOff>);
 static_assert(same_value<supervisor::FaultReason::kPoseQuality, proto::FaultReasonWire::kPoseQuality>);
 static_assert(same_value<supervisor::FaultReason::kControllerError, proto::FaultReasonWire::kControllerError>);
-static_assert(same_value<supervisor::FaultReason::kDriverNotOperational, proto::FaultReasonWire::kDriverNotOperational>);
+static_assert(
+    same_value<supervisor::FaultReason::kDriverNotOperational, proto::FaultReasonWire::kDriverNotOperational>);
 static_assert(same_value<supervisor::FaultReason::kPoseImplausible, proto::FaultReasonWire::kPoseImplausible>);
 static_assert(same_value<supervisor::FaultReason::kPlantLost, proto::FaultReasonWire::kPlantLost>);
-static_assert(same_value<supervisor::FaultReason::kAppliedVoltageMismatch, proto::FaultReasonWire::kAppliedVoltageMismatch>);
+static_assert(
+    same_value<supervisor::FaultReason::kAppliedVoltageMismatch, proto::FaultReasonWire::kAppliedVoltageMismatch>);
 static_assert(same_value<supervisor::FaultReason::kE2EFailure, proto::FaultReasonWire::kE2EFailure>);
 static_assert(same_value<supervisor::FaultReason::kOdometryPolarity, proto::FaultReasonWire::kOdometryPolarity>);
 
 namespace {
 
-constexpr double kDriverLimit_V = 24.0;         // driver saturation |u_as| <= 24 V (Section 4.2)
+constexpr double kDriverLimit_V = 24.0;          // driver saturation |u_as| <= 24 V (Section 4.2)
 constexpr std::uint64_t kMissedWireMax = 65535;  // ControllerStatus.MissedCycles is u16, saturating
 constexpr double kNsPerS = 1e9;
 
@@ -338,8 +340,7 @@ std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFram
     nonce_ = challenge_nonce(config_.reset_nonce_seed, nonce_epoch_);
   }
   was_latched_ = latched;
-  const bool drive =
-      record_.decision.drive_enabled && record_.stepped && record_.step == control::StepStatus::kOk;
+  const bool drive = record_.decision.drive_enabled && record_.stepped && record_.step == control::StepStatus::kOk;
   prev_enabled_ = drive;
   if (drive) {
     record_.u_cmd_V = wire_command(record_.ctrl.u_V);
@@ -382,9 +383,10 @@ std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFram
     st.state = to_wire(record_.decision.state);
     st.reason = static_cast<proto::FaultReasonWire>(static_cast<std::uint8_t>(record_.decision.reason));
     st.counter = c;
-    st.missed_cycles = static_cast<std::uint16_t>(loop_.missed_cycles > kMissedWireMax ? kMissedWireMax
-                                                                                       : loop_.missed_cycles);
-    st.exec_time_max_s = proto::saturate(proto::spec::kControllerStatus[4], static_cast<double>(loop_.exec_time_max_ns) * 1e-9);
+    st.missed_cycles =
+        static_cast<std::uint16_t>(loop_.missed_cycles > kMissedWireMax ? kMissedWireMax : loop_.missed_cycles);
+    st.exec_time_max_s =
+        proto::saturate(proto::spec::kControllerStatus[4], static_cast<double>(loop_.exec_time_max_ns) * 1e-9);
     st.period_jitter_max_s =
         proto::saturate(proto::spec::kControllerStatus[5], static_cast<double>(loop_.period_jitter_max_ns) * 1e-9);
     emit(st);
@@ -396,9 +398,9 @@ std::size_t FirmwareCycle::process(std::uint64_t k, std::span<const hal::CanFram
       const control::ReferenceSample ref = config_.controller.trajectory.sample(record_.t_s);
       er.error_x_m = proto::saturate(proto::spec::kControllerErrors[0], record_.ctrl.e_m(0));
       er.error_y_m = proto::saturate(proto::spec::kControllerErrors[1], record_.ctrl.e_m(1));
-      er.error_phi_rad = proto::saturate(
-          proto::spec::kControllerErrors[2],
-          wrap_pi(pose_meas_.phi_rad - std::atan2(ref.velocity_mps(1), ref.velocity_mps(0))));
+      er.error_phi_rad =
+          proto::saturate(proto::spec::kControllerErrors[2],
+                          wrap_pi(pose_meas_.phi_rad - std::atan2(ref.velocity_mps(1), ref.velocity_mps(0))));
       std::uint8_t flags = 0;
       if (std::fabs(record_.ctrl.u_V(0)) > kDriverLimit_V) flags |= proto::kSaturatedRight;
       if (std::fabs(record_.ctrl.u_V(1)) > kDriverLimit_V) flags |= proto::kSaturatedLeft;

@@ -87,8 +87,8 @@ struct CycleConfig {
   control::ControllerConfig controller{};
   supervisor::SupervisorConfig supervisor{};
   control::ControllerReset controller_reset = control::ControllerReset::kObserver;  // after a control gap
-  double period_s = 0.02;   // 50 Hz
-  bool telemetry = true;    // emit ControllerStatus + ControllerErrors each cycle
+  double period_s = 0.02;                                                           // 50 Hz
+  bool telemetry = true;  // emit ControllerStatus + ControllerErrors each cycle
   // Lockstep: the emulator's PoseXY/PoseHeading and MotorStatus counters are k mod 256, so (k - counter)
   // mod 256 is the data's age in cycles (used when frames carry no receive timestamp or rx_now_ns is 0).
   bool counters_track_k = false;
@@ -118,16 +118,16 @@ struct LoopTelemetry {
 struct CycleCounters {
   std::uint64_t cycles = 0;
   std::uint64_t frames_in = 0;
-  std::uint64_t frames_dropped = 0;    // more frames than the caller could hand over (set by the loop)
-  std::uint64_t frames_unknown = 0;    // ids that are not part of the protocol or not for the firmware
-  std::uint64_t pose_pairs = 0;        // complete fresh (PoseXY, PoseHeading) pairs
-  std::uint64_t pose_counter_gaps = 0; // pose counters that skipped values (lost samples)
-  std::uint64_t pose_stale_on_arrival = 0;  // pose pairs whose data was already >= the stale limit old
-  std::uint64_t pose_out_of_order = 0;      // pose pairs older than the pose already held (ignored)
-  std::uint64_t pose_implausible = 0;       // pose pairs rejected: impossible speed / yaw rate
-  std::uint64_t plant_lost_cycles = 0;      // cycles run without the plant's answer (lockstep timeouts)
-  std::uint64_t odometry_samples = 0;       // odometry: cycles with new position data of both wheels
-  std::uint64_t pose_frames_ignored = 0;    // odometry: PoseXY/PoseHeading frames received and not used
+  std::uint64_t frames_dropped = 0;                 // more frames than the caller could hand over (set by the loop)
+  std::uint64_t frames_unknown = 0;                 // ids that are not part of the protocol or not for the firmware
+  std::uint64_t pose_pairs = 0;                     // complete fresh (PoseXY, PoseHeading) pairs
+  std::uint64_t pose_counter_gaps = 0;              // pose counters that skipped values (lost samples)
+  std::uint64_t pose_stale_on_arrival = 0;          // pose pairs whose data was already >= the stale limit old
+  std::uint64_t pose_out_of_order = 0;              // pose pairs older than the pose already held (ignored)
+  std::uint64_t pose_implausible = 0;               // pose pairs rejected: impossible speed / yaw rate
+  std::uint64_t plant_lost_cycles = 0;              // cycles run without the plant's answer (lockstep timeouts)
+  std::uint64_t odometry_samples = 0;               // odometry: cycles with new position data of both wheels
+  std::uint64_t pose_frames_ignored = 0;            // odometry: PoseXY/PoseHeading frames received and not used
   localisation::PolarityCheck odometry_polarity{};  // odometry: wheel motion with / against the command
   // odometry: the wheels whose polarity check failed (latched: supervisor fault odometry_polarity) and the
   // cycle it failed in (the first wheel's).
@@ -159,10 +159,10 @@ struct CycleRecord {
   double t_s = 0.0;
   bool pose_fresh = false;
   bool stepped = false;
-  std::uint32_t pose_age_cycles = 0;     // age of the pose's DATA (see the file comment)
+  std::uint32_t pose_age_cycles = 0;  // age of the pose's DATA (see the file comment)
   std::uint32_t pose_implausible_run = 0;
-  control::Measurement meas{};          // y rebuilt from the pose (Eq. 49), phi
-  control::ControlOutput ctrl{};        // valid when stepped and step == kOk
+  control::Measurement meas{};    // y rebuilt from the pose (Eq. 49), phi
+  control::ControlOutput ctrl{};  // valid when stepped and step == kOk
   control::StepStatus step = control::StepStatus::kOk;
   supervisor::SupervisorDecision decision{};
   control::Vec2 u_cmd_V = control::Vec2::Zero();  // what went on the wire (after saturation and 1 mV rounding)
@@ -227,8 +227,8 @@ class FirmwareCycle {
   hal::protocol::PoseHeading heading_{};
   std::int64_t heading_k_ = 0;
   bool pose_seen_ = false;
-  std::int64_t pose_k_ = 0;               // data cycle index of the accepted pose
-  WirePose pose_wire_{};                 // the accepted pose as decoded (for the plausibility check)
+  std::int64_t pose_k_ = 0;  // data cycle index of the accepted pose
+  WirePose pose_wire_{};     // the accepted pose as decoded (for the plausibility check)
   std::uint32_t implausible_run_ = 0;
   bool pose_counter_valid_ = false;
   std::uint8_t pose_counter_ = 0;

@@ -16,7 +16,7 @@
 namespace wmr::runtime {
 
 struct WirePose {
-  double x0_m = 0.0;   // P_0, the robot's reference point (Eq. 1 frame)
+  double x0_m = 0.0;  // P_0, the robot's reference point (Eq. 1 frame)
   double y0_m = 0.0;
   double phi_rad = 0.0;
 };

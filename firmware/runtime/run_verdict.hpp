@@ -19,11 +19,11 @@ struct RunVerdict {
 [[nodiscard]] inline RunVerdict run_verdict(const FirmwareCycle& cycle) {
   const supervisor::SupervisorState final_state = cycle.last().decision.state;
   const supervisor::FaultReason final_reason = cycle.last().decision.reason;
-  const bool latched_reason = final_reason == supervisor::FaultReason::kDriverFault ||
-                              final_reason == supervisor::FaultReason::kDriverNotOperational ||
-                              final_reason == supervisor::FaultReason::kAppliedVoltageMismatch ||
-                              (cycle.last().decision.active &
-                               supervisor::reason_bit(supervisor::FaultReason::kOdometryPolarity)) != 0U;
+  const bool latched_reason =
+      final_reason == supervisor::FaultReason::kDriverFault ||
+      final_reason == supervisor::FaultReason::kDriverNotOperational ||
+      final_reason == supervisor::FaultReason::kAppliedVoltageMismatch ||
+      (cycle.last().decision.active & supervisor::reason_bit(supervisor::FaultReason::kOdometryPolarity)) != 0U;
   RunVerdict v;
   v.never_drove = cycle.counters().commands_enabled == 0;
   v.ended_faulted = final_state == supervisor::SupervisorState::kEStop ||

@@ -136,7 +136,8 @@ void finish_cycle(FirmwareCycle& cycle, Io& io, std::size_t n_rx, std::uint64_t 
   cycle.set_loop_telemetry(tel);
   const std::size_t n_tx =
       cycle.process(k, std::span<const hal::CanFrame>(g_buffers.rx.data(), n_rx), g_buffers.tx, rx_now_ns);
-  const bool heartbeat = options.send_heartbeat && k % (options.heartbeat_every_cycles > 0 ? options.heartbeat_every_cycles : 1U) == 0;
+  const bool heartbeat =
+      options.send_heartbeat && k % (options.heartbeat_every_cycles > 0 ? options.heartbeat_every_cycles : 1U) == 0;
   const bool fingerprint = options.config_rate_hz != 0 && k % kConfigFingerprintEveryCycles == 0;
   if (next_sync == nullptr) {
     io.send_all(std::span<const hal::CanFrame>(g_buffers.tx.data(), n_tx));
@@ -326,9 +327,8 @@ LoopResult run_loop(FirmwareCycle& cycle, hal::CanBus& bus, hal::Clock& clock, c
   Io io{bus, stats};
   const std::int64_t t0 = clock.now_ns();
   std::uint64_t k = 0;
-  const LoopResult r = options.mode == LoopMode::kLockstep
-                           ? run_lockstep(cycle, io, clock, options, stop, observer, k)
-                           : run_realtime(cycle, io, clock, options, stop, observer, k);
+  const LoopResult r = options.mode == LoopMode::kLockstep ? run_lockstep(cycle, io, clock, options, stop, observer, k)
+                                                           : run_realtime(cycle, io, clock, options, stop, observer, k);
   stats.last_k = k;
   // Every way out: the drivers are commanded off (mode off, 0 V), whatever the reason; a refused send is
   // counted (a bus in error may still take it, so it is always tried).

@@ -43,13 +43,13 @@ inline constexpr std::uint64_t kConfigFingerprintEveryCycles = 250;  // ConfigFi
 
 struct LoopOptions {
   LoopMode mode = LoopMode::kRealtime;
-  std::uint64_t cycles = 0;                    // 0 = until stop is set
-  std::int64_t period_ns = 20'000'000;         // 50 Hz
+  std::uint64_t cycles = 0;             // 0 = until stop is set
+  std::int64_t period_ns = 20'000'000;  // 50 Hz
   // Lockstep: the plant's time stands still while the firmware waits (the emulator integrates a step only
   // when both commands arrived), so a long timeout moves nothing; a timed-out cycle is a plant_lost
   // fault (mode-off commands go out at once) and max_lockstep_timeouts in a row end the run.
   std::int64_t lockstep_timeout_ns = 1'000'000'000;
-  std::uint64_t max_lockstep_timeouts = 3;     // consecutive; 0 = never give up
+  std::uint64_t max_lockstep_timeouts = 3;  // consecutive; 0 = never give up
   // Lockstep: poll the bus for up to this long before each blocking wait for the plant's answer
   // (hal/can/spin_wait.hpp: no wake-up when the answer comes within it; bounded, yields the core).
   // 0 = block at once. Never used in real time. It changes when frames are read, never which: results
@@ -71,14 +71,14 @@ struct LoopOptions {
 };
 
 struct LoopStats {
-  std::uint64_t cycles_run = 0;        // cycles executed
-  std::uint64_t missed_cycles = 0;     // deadlines skipped (real time)
-  std::uint64_t lockstep_timeouts = 0; // lockstep cycles that ran without a complete answer
+  std::uint64_t cycles_run = 0;                 // cycles executed
+  std::uint64_t missed_cycles = 0;              // deadlines skipped (real time)
+  std::uint64_t lockstep_timeouts = 0;          // lockstep cycles that ran without a complete answer
   std::uint64_t lockstep_timeouts_max_run = 0;  // longest run of consecutive lockstep timeouts
-  std::uint64_t rx_buffer_full = 0;    // cycles that received more than kRxBufferFrames frames (oldest dropped)
-  std::uint64_t rx_dropped_oldest = 0; // frames dropped that way (oldest first)
-  std::uint64_t rx_drain_limit = 0;    // real-time cycles that stopped draining at kMaxDrainFrames
-  std::uint64_t tx_would_block = 0;    // frames given up after back-pressure
+  std::uint64_t rx_buffer_full = 0;     // cycles that received more than kRxBufferFrames frames (oldest dropped)
+  std::uint64_t rx_dropped_oldest = 0;  // frames dropped that way (oldest first)
+  std::uint64_t rx_drain_limit = 0;     // real-time cycles that stopped draining at kMaxDrainFrames
+  std::uint64_t tx_would_block = 0;     // frames given up after back-pressure
   std::uint64_t tx_errors = 0;
   std::uint64_t rx_errors = 0;
   LoopHistogram exec_ns{};             // wake (or start of cycle) -> frames sent
@@ -107,11 +107,16 @@ enum class LoopResult : std::uint8_t { kDone = 0, kStopped, kStartupTimeout, kBu
 
 [[nodiscard]] constexpr const char* to_string(LoopResult r) {
   switch (r) {
-    case LoopResult::kDone: return "done";
-    case LoopResult::kStopped: return "stopped";
-    case LoopResult::kStartupTimeout: return "startup_timeout";
-    case LoopResult::kBusError: return "bus_error";
-    case LoopResult::kPlantLost: return "plant_lost";
+    case LoopResult::kDone:
+      return "done";
+    case LoopResult::kStopped:
+      return "stopped";
+    case LoopResult::kStartupTimeout:
+      return "startup_timeout";
+    case LoopResult::kBusError:
+      return "bus_error";
+    case LoopResult::kPlantLost:
+      return "plant_lost";
   }
   return "unknown";
 }

@@ -23,7 +23,7 @@ template <int kSubBits, int kMaxBits>
 class LogHistogram {
  public:
   static_assert(kSubBits >= 1 && kMaxBits > kSubBits + 1 && kMaxBits <= 62);
-  static constexpr std::uint64_t kSubBuckets = std::uint64_t{1} << kSubBits;                       // S
+  static constexpr std::uint64_t kSubBuckets = std::uint64_t{1} << kSubBits;  // S
   static constexpr std::size_t kBuckets = static_cast<std::size_t>(kMaxBits - kSubBits + 1) * kSubBuckets;
   static constexpr std::int64_t kRange_ns = std::int64_t{1} << kMaxBits;  // first value of the overflow bucket
   static constexpr double kMaxRelativeError = 1.0 / static_cast<double>(kSubBuckets);

@@ -29,21 +29,21 @@
 #include <cstring>
 
 #include "firmware/config/driver_config.hpp"
+#include "firmware/config/localisation_config.hpp"
 #include "firmware/config/options.hpp"
 #include "firmware/config/robot_config.hpp"
 #include "firmware/config/waypoint_file.hpp"
 #include "firmware/runtime/cycle_log.hpp"
 #include "firmware/runtime/firmware_cycle.hpp"
-#include "firmware/runtime/runtime_loop.hpp"
 #include "firmware/runtime/run_verdict.hpp"
+#include "firmware/runtime/runtime_loop.hpp"
 #include "hal/can/bus_factory.hpp"
-#include "hal/protocol/secoc.hpp"
 #include "hal/can/spin_wait.hpp"
 #include "hal/clock/clock.hpp"
+#include "hal/protocol/secoc.hpp"
 #include "hal/util/exit_status.hpp"
 #include "hal/util/json_writer.hpp"
 #include "hal/util/same_file.hpp"
-#include "firmware/config/localisation_config.hpp"
 #include "hal/util/strict_number.hpp"
 #include "hal/util/version.hpp"
 
@@ -81,9 +81,9 @@ runtime::CycleCsvLog g_log;
 // Program options (not robot keys: those are the key flags of firmware/config/options.hpp, with the key
 // table's ranges). Ranges documented by --help.
 constexpr const char* kProg = "wmr-firmware";
-constexpr double kTfMin_s = 0.02;                       // at least one cycle (--tf 0.001 would be 0 cycles)
-constexpr double kTfMax_s = 1e7;                        // ~115 days
-constexpr long long kCyclesMax = 500'000'000;           // 1e7 s at 50 Hz
+constexpr double kTfMin_s = 0.02;              // at least one cycle (--tf 0.001 would be 0 cycles)
+constexpr double kTfMax_s = 1e7;               // ~115 days
+constexpr long long kCyclesMax = 500'000'000;  // 1e7 s at 50 Hz
 constexpr long long kLockstepSpinMaxUs = hal::kMaxLockstepSpin_ns / 1000;  // 10 ms
 constexpr long long kLockstepSpinDefaultUs = wmr::hal::kLockstepSpinDefault_us;
 constexpr int kFifoPrioMax = 99;
@@ -113,23 +113,29 @@ constexpr const char* kSynopsis =
     "  exit status: 0 done/stopped, 1 runtime error, 2 usage, 3 plant lost (lockstep), 4 never drove / latched fault";
 
 // The option table (pointers into `a`); one definition for parsing and --help.
-#define WMR_FIRMWARE_OPTIONS(a)                                                                                        \
-  {                                                                                                                    \
-    cli::Option::text("--config", "FILE", &(a).config_path, "robot configuration (configs/README.md); [plant] is ignored"), \
-    cli::Option::text("--scenario", "NAME", &(a).scenario, "fig3 | s1 | s2: the built-in defaults (= configs/paper/NAME.ini)"), \
-    cli::Option::flag("--print-config", &(a).print_config, "print the effective configuration (a valid config file) and exit"), \
-    cli::Option::flag("--check-config", &(a).check_config, "validate the configuration, print its fingerprint and exit"), \
-    cli::Option::real("--tf", "SECONDS", kTfMin_s, kTfMax_s, &(a).tf_s, "run length in s (round(tf / dt) >= 1 cycles)"), \
-    cli::Option::integer("--cycles", "N", 1, kCyclesMax, &(a).cycles, "run length in cycles (excludes --tf)"),        \
-    cli::Option::text("--log", "FILE", &(a).log_path, "the firmware's view per cycle (CSV)"),                          \
-    cli::Option::text("--stats", "FILE", &(a).stats_path, "JSON summary: timing statistics, counters"),               \
-    cli::Option::integer("--lockstep-spin-us", "N", 0, kLockstepSpinMaxUs, &(a).lockstep_spin_us,                     \
-                         "lockstep: poll up to N us before blocking (0: block at once; default 100; 0 under --sched-fifo)"), \
-    cli::Option::flag("--no-telemetry", &(a).no_telemetry, "no ControllerStatus / ControllerErrors frames"),           \
-    cli::Option::integer("--sched-fifo", "PRIO", 1, kFifoPrioMax, &(a).fifo_prio, "SCHED_FIFO priority"),            \
-    cli::Option::flag("--mlockall", &(a).lock_memory, "lock all pages in memory"),                                     \
-    cli::Option::integer("--cpu", "N", 0, CPU_SETSIZE - 1, &(a).cpu, "pin to CPU N"),                                 \
-    cli::Option::flag("--quiet", &(a).quiet, "no start-up line and summary"),                                          \
+#define WMR_FIRMWARE_OPTIONS(a)                                                                                    \
+  {                                                                                                                \
+    cli::Option::text("--config", "FILE", &(a).config_path,                                                        \
+                      "robot configuration (configs/README.md); [plant] is ignored"),                              \
+        cli::Option::text("--scenario", "NAME", &(a).scenario,                                                     \
+                          "fig3 | s1 | s2: the built-in defaults (= configs/paper/NAME.ini)"),                     \
+        cli::Option::flag("--print-config", &(a).print_config,                                                     \
+                          "print the effective configuration (a valid config file) and exit"),                     \
+        cli::Option::flag("--check-config", &(a).check_config,                                                     \
+                          "validate the configuration, print its fingerprint and exit"),                           \
+        cli::Option::real("--tf", "SECONDS", kTfMin_s, kTfMax_s, &(a).tf_s,                                        \
+                          "run length in s (round(tf / dt) >= 1 cycles)"),                                         \
+        cli::Option::integer("--cycles", "N", 1, kCyclesMax, &(a).cycles, "run length in cycles (excludes --tf)"), \
+        cli::Option::text("--log", "FILE", &(a).log_path, "the firmware's view per cycle (CSV)"),                  \
+        cli::Option::text("--stats", "FILE", &(a).stats_path, "JSON summary: timing statistics, counters"),        \
+        cli::Option::integer(                                                                                      \
+            "--lockstep-spin-us", "N", 0, kLockstepSpinMaxUs, &(a).lockstep_spin_us,                               \
+            "lockstep: poll up to N us before blocking (0: block at once; default 100; 0 under --sched-fifo)"),    \
+        cli::Option::flag("--no-telemetry", &(a).no_telemetry, "no ControllerStatus / ControllerErrors frames"),   \
+        cli::Option::integer("--sched-fifo", "PRIO", 1, kFifoPrioMax, &(a).fifo_prio, "SCHED_FIFO priority"),      \
+        cli::Option::flag("--mlockall", &(a).lock_memory, "lock all pages in memory"),                             \
+        cli::Option::integer("--cpu", "N", 0, CPU_SETSIZE - 1, &(a).cpu, "pin to CPU N"),                          \
+        cli::Option::flag("--quiet", &(a).quiet, "no start-up line and summary"),                                  \
   }
 
 void usage() {
@@ -203,8 +209,8 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
   w.unsigned_integer("resets", c.resets);
   // E2E and applied-voltage checks (hal/protocol/e2e.hpp, FaultReason 13/14).
   w.unsigned_integer("bad_crc", c.decode.bad_crc);
-  w.unsigned_integer("e2e_rejected", c.e2e_pose_xy.rejected() + c.e2e_pose_heading.rejected() +
-                                         c.e2e_estop.rejected() + c.e2e_reset.rejected());
+  w.unsigned_integer("e2e_rejected", c.e2e_pose_xy.rejected() + c.e2e_pose_heading.rejected() + c.e2e_estop.rejected() +
+                                         c.e2e_reset.rejected());
   w.unsigned_integer("applied_checks", c.applied_checks);
   w.unsigned_integer("applied_mismatches", c.applied_mismatches);
   // A third node: recorded resets (wrong nonce), E2E streams that failed and recovered (e2e.hpp).
@@ -263,9 +269,13 @@ bool write_stats(std::FILE* f, const char* mode, runtime::LoopResult result, con
 [[gnu::noinline]] int parse_args(int argc, char** argv, Args& a) {
   const cli::Option opts[] = WMR_FIRMWARE_OPTIONS(a);
   switch (cli::parse(kProg, argc, argv, opts, g_keys)) {
-    case cli::Status::kOk: return -1;
-    case cli::Status::kHelp: usage(); return util::kExitOk;
-    case cli::Status::kUsage: return util::kExitUsage;
+    case cli::Status::kOk:
+      return -1;
+    case cli::Status::kHelp:
+      usage();
+      return util::kExitOk;
+    case cli::Status::kUsage:
+      return util::kExitUsage;
   }
   return util::kExitUsage;
 }
@@ -348,8 +358,11 @@ int configure_auth(const config::RobotConfig& rc, drivers::DriverConfig& dc) {
     std::array<config::PlausibilityWarning, config::kMaxPlausibilityWarnings> warn{};
     const std::size_t n = config::plausibility_warnings(rc, warn.data(), warn.size());
     for (std::size_t i = 0; i < n; ++i) {
-      std::fprintf(stderr, "%s: warning: %s.%s = %g is outside the plausible %g..%g (%s); [robot] plausibility_warnings = 0 silences this\n",
-                   kProg, warn[i].section, warn[i].key, warn[i].value, warn[i].plausible_min, warn[i].plausible_max, warn[i].what);
+      std::fprintf(
+          stderr,
+          "%s: warning: %s.%s = %g is outside the plausible %g..%g (%s); [robot] plausibility_warnings = 0 silences this\n",
+          kProg, warn[i].section, warn[i].key, warn[i].value, warn[i].plausible_min, warn[i].plausible_max,
+          warn[i].what);
     }
   }
   out.fingerprint = config::fingerprint(rc);
@@ -399,7 +412,8 @@ int configure_auth(const config::RobotConfig& rc, drivers::DriverConfig& dc) {
   cc.counters_track_k = lockstep;
   // The EStop challenge nonces of this run (firmware_cycle.hpp): from the kernel's random pool, so a reset
   // recorded in another run never answers this run's challenge. Without it the firmware does not start.
-  if (getrandom(&cc.reset_nonce_seed, sizeof cc.reset_nonce_seed, 0) != static_cast<ssize_t>(sizeof cc.reset_nonce_seed)) {
+  if (getrandom(&cc.reset_nonce_seed, sizeof cc.reset_nonce_seed, 0) !=
+      static_cast<ssize_t>(sizeof cc.reset_nonce_seed)) {
     std::fprintf(stderr, "%s: getrandom: %s\n", kProg, std::strerror(errno));
     return util::kExitRuntimeError;
   }
@@ -427,13 +441,14 @@ void setup_realtime(const Args& a) {
     cpu_set_t set;
     CPU_ZERO(&set);
     CPU_SET(static_cast<int>(a.cpu), &set);
-    if (sched_setaffinity(0, sizeof set, &set) != 0) std::fprintf(stderr, "%s: --cpu: %s\n", kProg, std::strerror(errno));
+    if (sched_setaffinity(0, sizeof set, &set) != 0)
+      std::fprintf(stderr, "%s: --cpu: %s\n", kProg, std::strerror(errno));
   }
   if (a.fifo_prio > 0) {
     sched_param sp{};
     sp.sched_priority = static_cast<int>(a.fifo_prio);
     const rlimit rt_limit{500'000, 2'000'000};  // RLIMIT_RTTIME, us without blocking: a spinning loop is stopped
-    (void)setrlimit(RLIMIT_RTTIME, &rt_limit);    // by the kernel (SIGXCPU, then SIGKILL); drivers' watchdog: 0 V
+    (void)setrlimit(RLIMIT_RTTIME, &rt_limit);  // by the kernel (SIGXCPU, then SIGKILL); drivers' watchdog: 0 V
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
       std::fprintf(stderr, "%s: --sched-fifo: %s\n", kProg, std::strerror(errno));
     }
@@ -491,10 +506,11 @@ void print_summary(runtime::LoopResult result, const runtime::FirmwareCycle& cyc
               g_stats.final_off_failed == 0 && g_stats.final_off_sent > 0 ? "sent" : "FAILED", g_stats.final_off_sent,
               static_cast<unsigned long long>(g_stats.rx_dropped_oldest),
               static_cast<unsigned long long>(g_stats.rx_buffer_full));
-  const char* id_words = vesc ? "the project's own frames are 11-bit, the VESCs' 29-bit; python-can: is_extended_id=False "
-                                "for ours"
-                         : cia402 ? "the project's frames and CANopen (CiA 301) are 11-bit; python-can: is_extended_id=False"
-                                  : "the native protocol is 11-bit; python-can: is_extended_id=False";
+  const char* id_words =
+      vesc     ? "the project's own frames are 11-bit, the VESCs' 29-bit; python-can: is_extended_id=False "
+                 "for ours"
+      : cia402 ? "the project's frames and CANopen (CiA 301) are 11-bit; python-can: is_extended_id=False"
+               : "the native protocol is 11-bit; python-can: is_extended_id=False";
   std::printf("  rx: %llu frames with our ids in the extended id format ignored (%s)\n",
               static_cast<unsigned long long>(bus.counters().rx_wrong_id_format), id_words);
 }
@@ -509,7 +525,8 @@ void report_polarity_fault(const runtime::FirmwareCycle& cycle) {
                  "first %u intervals: [localisation] %s_polarity is wrong (or the motor / encoder wiring); motors "
                  "off from cycle %llu (fault odometry_polarity) until restart (docs/localisation.md)\n",
                  kProg, w == 0 ? "right" : "left", pc.against_command[w], pc.against_command[w] + pc.with_command[w],
-                 w == 0 ? "right" : "left", static_cast<unsigned long long>(cycle.counters().odometry_polarity_fault_k));
+                 w == 0 ? "right" : "left",
+                 static_cast<unsigned long long>(cycle.counters().odometry_polarity_fault_k));
   }
 }
 
@@ -559,7 +576,7 @@ int main(int argc, char** argv) {
   }
   hal::CanBus* bus = bus_storage.bus();
 
-  struct sigaction sa{};
+  struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
   for (const int sig : kStopSignals) sigaddset(&sa.sa_mask, sig);  // one handler at a time
@@ -574,11 +591,12 @@ int main(int argc, char** argv) {
                 config_file[0] != '\0' ? config_file : scenario, fingerprint, mode_name, rate_hz, cc.period_s,
                 ofbc ? "ofbc" : "sofbc", version);
     if (cc.pose_source == localisation::PoseSource::kOdometry) {
-      std::printf("wmr-firmware: pose source odometry (%s position counters, %.17g counts per wheel revolution, "
-                  "polarity right %s left %s); PoseXY/PoseHeading frames are ignored\n",
-                  drivers::to_string(cc.drivers.kind), cc.odometry.counts_per_wheel_rev,
-                  cc.odometry.polarity[0] == localisation::WheelPolarity::kInverted ? "inverted" : "normal",
-                  cc.odometry.polarity[1] == localisation::WheelPolarity::kInverted ? "inverted" : "normal");
+      std::printf(
+          "wmr-firmware: pose source odometry (%s position counters, %.17g counts per wheel revolution, "
+          "polarity right %s left %s); PoseXY/PoseHeading frames are ignored\n",
+          drivers::to_string(cc.drivers.kind), cc.odometry.counts_per_wheel_rev,
+          cc.odometry.polarity[0] == localisation::WheelPolarity::kInverted ? "inverted" : "normal",
+          cc.odometry.polarity[1] == localisation::WheelPolarity::kInverted ? "inverted" : "normal");
     }
     std::fflush(stdout);
   }
@@ -646,8 +664,8 @@ int main(int argc, char** argv) {
   bus_storage.reset();
   const int sig = g_signal;
   if (result == runtime::LoopResult::kStopped && sig != 0) {
-    std::fprintf(stderr, "%s: ended by signal %d (%s) after %llu cycles; motors commanded off; exit status %d\n",
-                 kProg, sig, sigabbrev_np(sig) != nullptr ? sigabbrev_np(sig) : "?",
+    std::fprintf(stderr, "%s: ended by signal %d (%s) after %llu cycles; motors commanded off; exit status %d\n", kProg,
+                 sig, sigabbrev_np(sig) != nullptr ? sigabbrev_np(sig) : "?",
                  static_cast<unsigned long long>(g_stats.cycles_run),
                  sig == SIGINT || sig == SIGTERM ? (write_failed ? util::kExitRuntimeError : util::kExitOk)
                                                  : util::signal_exit_status(sig));
@@ -658,10 +676,13 @@ int main(int argc, char** argv) {
     case runtime::LoopResult::kDone:
       if (write_failed) return util::kExitRuntimeError;
       return never_drove || ended_faulted ? util::kExitNeverDrove : util::kExitOk;
-    case runtime::LoopResult::kStopped: return write_failed ? util::kExitRuntimeError : util::kExitOk;
-    case runtime::LoopResult::kPlantLost: return util::kExitPlantLost;
+    case runtime::LoopResult::kStopped:
+      return write_failed ? util::kExitRuntimeError : util::kExitOk;
+    case runtime::LoopResult::kPlantLost:
+      return util::kExitPlantLost;
     case runtime::LoopResult::kStartupTimeout:
-    case runtime::LoopResult::kBusError: return util::kExitRuntimeError;
+    case runtime::LoopResult::kBusError:
+      return util::kExitRuntimeError;
   }
   return util::kExitRuntimeError;
 }

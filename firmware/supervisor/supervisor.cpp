@@ -4,20 +4,23 @@ namespace wmr::supervisor {
 
 namespace {
 
-[[nodiscard]] bool stale(std::uint32_t age_cycles, std::uint32_t limit_cycles) {
-  return age_cycles >= limit_cycles;
-}
+[[nodiscard]] bool stale(std::uint32_t age_cycles, std::uint32_t limit_cycles) { return age_cycles >= limit_cycles; }
 
 constexpr FaultReason kReasonPriority[] = {
-    FaultReason::kEStop,          FaultReason::kNonFinite,         FaultReason::kControllerError,
+    FaultReason::kEStop,
+    FaultReason::kNonFinite,
+    FaultReason::kControllerError,
     FaultReason::kPlantLost,
     FaultReason::kBusOff,
     FaultReason::kE2EFailure,
     FaultReason::kDriverFault,
     FaultReason::kAppliedVoltageMismatch,
     FaultReason::kDriverNotOperational,
-    FaultReason::kDriverStatusStale, FaultReason::kDriverHeartbeatStale, FaultReason::kPoseImplausible,
-    FaultReason::kPoseQuality, FaultReason::kPoseStale,
+    FaultReason::kDriverStatusStale,
+    FaultReason::kDriverHeartbeatStale,
+    FaultReason::kPoseImplausible,
+    FaultReason::kPoseQuality,
+    FaultReason::kPoseStale,
     FaultReason::kOdometryPolarity,
 };
 

@@ -32,21 +32,21 @@ enum class SupervisorState : std::uint8_t { kInit = 0, kRun = 1, kFault = 2, kES
 // else is wrong).
 enum class FaultReason : std::uint8_t {
   kNone = 0,
-  kPoseStale = 1,              // no fresh pose (XY + heading pair) for pose_stale_cycles
-  kDriverStatusStale = 2,      // no fresh MotorStatus from a driver for status_stale_cycles
-  kDriverHeartbeatStale = 3,   // no heartbeat from a driver for heartbeat_stale_cycles
-  kDriverFault = 4,            // a driver reported a fault bit (bits 0-6; bit 7 = watchdog, informational)
-  kNonFinite = 5,              // NaN/Inf in a measurement, the controller output or the controller state
-  kEStop = 6,                  // EStop frame seen, latched until an EStopReset frame
-  kBusOff = 7,                 // the bus reports bus-off
-  kPoseQuality = 8,            // the localisation reports "no fix" (quality 0)
-  kControllerError = 9,        // the controller step returned an error status
-  kDriverNotOperational = 10,  // a driver's heartbeat state is not "operational"
-  kPoseImplausible = 11,       // pose_implausible_run_limit poses in a row implied an impossible speed
-  kPlantLost = 12,             // lockstep: the plant did not answer Sync(k) within the lockstep timeout
+  kPoseStale = 1,                // no fresh pose (XY + heading pair) for pose_stale_cycles
+  kDriverStatusStale = 2,        // no fresh MotorStatus from a driver for status_stale_cycles
+  kDriverHeartbeatStale = 3,     // no heartbeat from a driver for heartbeat_stale_cycles
+  kDriverFault = 4,              // a driver reported a fault bit (bits 0-6; bit 7 = watchdog, informational)
+  kNonFinite = 5,                // NaN/Inf in a measurement, the controller output or the controller state
+  kEStop = 6,                    // EStop frame seen, latched until an EStopReset frame
+  kBusOff = 7,                   // the bus reports bus-off
+  kPoseQuality = 8,              // the localisation reports "no fix" (quality 0)
+  kControllerError = 9,          // the controller step returned an error status
+  kDriverNotOperational = 10,    // a driver's heartbeat state is not "operational"
+  kPoseImplausible = 11,         // pose_implausible_run_limit poses in a row implied an impossible speed
+  kPlantLost = 12,               // lockstep: the plant did not answer Sync(k) within the lockstep timeout
   kAppliedVoltageMismatch = 13,  // MotorStatus.AppliedVoltage differs from the command (N cycles in a row)
-  kE2EFailure = 14,            // a run of E2E-protected frames (pose, EStop, reset) failed their check
-  kOdometryPolarity = 15,      // wheel odometry: a wheel's counter moves against its command (latched)
+  kE2EFailure = 14,              // a run of E2E-protected frames (pose, EStop, reset) failed their check
+  kOdometryPolarity = 15,        // wheel odometry: a wheel's counter moves against its command (latched)
 };
 
 // Driver fault bits that stop the motors (bit 7, "watchdog tripped", is informational only).
@@ -59,22 +59,38 @@ inline constexpr std::uint8_t kDriverFaultMask = 0x7FU;
 
 [[nodiscard]] constexpr const char* to_string(FaultReason r) {
   switch (r) {
-    case FaultReason::kNone: return "none";
-    case FaultReason::kEStop: return "estop";
-    case FaultReason::kNonFinite: return "non_finite";
-    case FaultReason::kControllerError: return "controller_error";
-    case FaultReason::kDriverFault: return "driver_fault";
-    case FaultReason::kDriverNotOperational: return "driver_not_operational";
-    case FaultReason::kDriverStatusStale: return "driver_status_stale";
-    case FaultReason::kDriverHeartbeatStale: return "driver_heartbeat_stale";
-    case FaultReason::kPoseStale: return "pose_stale";
-    case FaultReason::kBusOff: return "bus_off";
-    case FaultReason::kPoseQuality: return "pose_quality";
-    case FaultReason::kPoseImplausible: return "pose_implausible";
-    case FaultReason::kPlantLost: return "plant_lost";
-    case FaultReason::kAppliedVoltageMismatch: return "applied_voltage_mismatch";
-    case FaultReason::kE2EFailure: return "e2e_failure";
-    case FaultReason::kOdometryPolarity: return "odometry_polarity";
+    case FaultReason::kNone:
+      return "none";
+    case FaultReason::kEStop:
+      return "estop";
+    case FaultReason::kNonFinite:
+      return "non_finite";
+    case FaultReason::kControllerError:
+      return "controller_error";
+    case FaultReason::kDriverFault:
+      return "driver_fault";
+    case FaultReason::kDriverNotOperational:
+      return "driver_not_operational";
+    case FaultReason::kDriverStatusStale:
+      return "driver_status_stale";
+    case FaultReason::kDriverHeartbeatStale:
+      return "driver_heartbeat_stale";
+    case FaultReason::kPoseStale:
+      return "pose_stale";
+    case FaultReason::kBusOff:
+      return "bus_off";
+    case FaultReason::kPoseQuality:
+      return "pose_quality";
+    case FaultReason::kPoseImplausible:
+      return "pose_implausible";
+    case FaultReason::kPlantLost:
+      return "plant_lost";
+    case FaultReason::kAppliedVoltageMismatch:
+      return "applied_voltage_mismatch";
+    case FaultReason::kE2EFailure:
+      return "e2e_failure";
+    case FaultReason::kOdometryPolarity:
+      return "odometry_polarity";
   }
   return "unknown";
 }
@@ -98,7 +114,7 @@ struct SupervisorConfig {
   // the REFERENCE (Scenario 1: ~45 m from y_d) but the robot's own pose is continuous, so they never trip.
   double max_speed_mps = 5.0;
   double max_yaw_rate_radps = 16.7;
-  double pose_jump_tolerance_m = 0.05;      // noise + 1 mm wire quantisation, per comparison
+  double pose_jump_tolerance_m = 0.05;  // noise + 1 mm wire quantisation, per comparison
   double pose_jump_tolerance_rad = 0.1;
   std::uint32_t pose_implausible_run_limit = 3;  // that many rejected poses in a row: FAULT pose_implausible
 };
@@ -120,24 +136,24 @@ struct SupervisorInputs {
   std::array<std::uint32_t, kDrivers> heartbeat_age_cycles{kNeverSeen, kNeverSeen};
   std::array<bool, kDrivers> driver_operational{false, false};  // last heartbeat state == operational
   std::array<std::uint8_t, kDrivers> driver_fault_bits{0, 0};   // from the last MotorStatus
-  bool pose_no_fix = false;       // the last pose came with quality 0 ("no fix")
+  bool pose_no_fix = false;                                     // the last pose came with quality 0 ("no fix")
   std::uint32_t pose_implausible_run = 0;  // poses rejected as implausible in a row (0: last pose plausible)
-  bool plant_lost = false;        // lockstep: this cycle ran without the plant's answer (timeout)
-  bool bus_off = false;           // the bus is bus-off
-  bool non_finite = false;        // any NaN/Inf seen this cycle
-  bool controller_error = false;  // the controller step failed this cycle
-  bool estop_seen = false;        // an EStop frame arrived this cycle
-  bool reset_seen = false;        // an explicit EStop-reset frame arrived this cycle
-  bool applied_voltage_mismatch = false;  // a driver applies what was not commanded (firmware_cycle decides)
-  bool e2e_failure = false;       // a protected stream is failing its E2E check (hal/protocol/e2e.hpp)
-  bool odometry_polarity = false; // wheel odometry: the start-up polarity check failed (latched by the cycle)
+  bool plant_lost = false;                 // lockstep: this cycle ran without the plant's answer (timeout)
+  bool bus_off = false;                    // the bus is bus-off
+  bool non_finite = false;                 // any NaN/Inf seen this cycle
+  bool controller_error = false;           // the controller step failed this cycle
+  bool estop_seen = false;                 // an EStop frame arrived this cycle
+  bool reset_seen = false;                 // an explicit EStop-reset frame arrived this cycle
+  bool applied_voltage_mismatch = false;   // a driver applies what was not commanded (firmware_cycle decides)
+  bool e2e_failure = false;                // a protected stream is failing its E2E check (hal/protocol/e2e.hpp)
+  bool odometry_polarity = false;          // wheel odometry: the start-up polarity check failed (latched by the cycle)
 };
 
 struct SupervisorDecision {
   SupervisorState state = SupervisorState::kInit;
   FaultReason reason = FaultReason::kPoseStale;
-  std::uint16_t active = 0;     // every active cause (reason_bit), not only the reported one
-  bool drive_enabled = false;   // true only in kRun: otherwise command 0 V, mode off, to both drivers
+  std::uint16_t active = 0;    // every active cause (reason_bit), not only the reported one
+  bool drive_enabled = false;  // true only in kRun: otherwise command 0 V, mode off, to both drivers
   bool estop_latched = false;
 };
 

@@ -6,10 +6,10 @@ namespace {
 
 // Scheme names: ours, and python-can's interface names as aliases.
 constexpr std::string_view kLoopback = "loopback";
-constexpr std::string_view kVirtual = "virtual";              // python-can's in-process bus
+constexpr std::string_view kVirtual = "virtual";  // python-can's in-process bus
 constexpr std::string_view kUdp = "udp";
-constexpr std::string_view kUdpMulticast = "udp_multicast";   // python-can
-constexpr std::string_view kSocketCan = "socketcan";          // ours and python-can's
+constexpr std::string_view kUdpMulticast = "udp_multicast";  // python-can
+constexpr std::string_view kSocketCan = "socketcan";         // ours and python-can's
 
 }  // namespace
 
@@ -91,7 +91,8 @@ OpenStatus open_bus(std::string_view spec, BusStorage& storage, const BusOptions
       bus = &b;
       break;
     }
-    case BusKind::kNone: return OpenStatus::kBadSpec;
+    case BusKind::kNone:
+      return OpenStatus::kBadSpec;
   }
   if (st != OpenStatus::kOk) {
     storage.reset();

@@ -21,10 +21,10 @@ enum class SendResult : std::uint8_t {
 };
 
 enum class ReceiveResult : std::uint8_t {
-  kOk = 0,     // a frame was written to the out parameter
-  kTimeout,    // nothing arrived within the timeout
-  kRejected,   // a datagram/frame arrived but was malformed; counted in rx_rejected, nothing written
-  kError,      // the bus is down
+  kOk = 0,    // a frame was written to the out parameter
+  kTimeout,   // nothing arrived within the timeout
+  kRejected,  // a datagram/frame arrived but was malformed; counted in rx_rejected, nothing written
+  kError,     // the bus is down
 };
 
 enum class BusState : std::uint8_t { kActive = 0, kWarning, kPassive, kBusOff };
@@ -33,11 +33,11 @@ enum class BusState : std::uint8_t { kActive = 0, kWarning, kPassive, kBusOff };
 struct BusCounters {
   std::uint64_t tx_ok = 0;
   std::uint64_t tx_would_block = 0;
-  std::uint64_t tx_dropped = 0;     // frames the caller gave up on (see note_dropped())
+  std::uint64_t tx_dropped = 0;  // frames the caller gave up on (see note_dropped())
   std::uint64_t tx_error = 0;
   std::uint64_t rx_ok = 0;
-  std::uint64_t rx_rejected = 0;    // malformed input from the wire
-  std::uint64_t error_frames = 0;   // CAN error frames seen
+  std::uint64_t rx_rejected = 0;   // malformed input from the wire
+  std::uint64_t error_frames = 0;  // CAN error frames seen
   std::uint64_t bus_off_events = 0;
   // Frames carrying one of this node's receive ids in the other id format (an extended 0x001 where the
   // protocol has the standard EStop 0x001: python-can's Message() defaults to is_extended_id=True). Not

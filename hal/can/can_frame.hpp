@@ -8,22 +8,20 @@
 namespace wmr::hal {
 
 struct CanFrame {
-  static constexpr std::uint8_t kMaxDlc = 8;              // classic CAN payload limit, bytes
-  static constexpr std::uint32_t kStdIdMask = 0x7FFU;     // 11-bit identifier
+  static constexpr std::uint8_t kMaxDlc = 8;                // classic CAN payload limit, bytes
+  static constexpr std::uint32_t kStdIdMask = 0x7FFU;       // 11-bit identifier
   static constexpr std::uint32_t kExtIdMask = 0x1FFFFFFFU;  // 29-bit identifier
 
-  std::uint32_t id = 0;       // 11-bit (extended == false) or 29-bit identifier, no flag bits
-  bool extended = false;      // 29-bit identifier
-  bool rtr = false;           // remote transmission request (dlc says how many bytes are asked for)
-  bool error = false;         // error frame (id carries the error class bits, as in SocketCAN)
-  std::uint8_t dlc = 0;       // 0..8
+  std::uint32_t id = 0;                      // 11-bit (extended == false) or 29-bit identifier, no flag bits
+  bool extended = false;                     // 29-bit identifier
+  bool rtr = false;                          // remote transmission request (dlc says how many bytes are asked for)
+  bool error = false;                        // error frame (id carries the error class bits, as in SocketCAN)
+  std::uint8_t dlc = 0;                      // 0..8
   std::array<std::uint8_t, kMaxDlc> data{};  // bytes beyond dlc are zero
-  std::int64_t timestamp_ns = 0;  // receive (or record) time, monotonic or wall clock per backend; 0 = none
+  std::int64_t timestamp_ns = 0;             // receive (or record) time, monotonic or wall clock per backend; 0 = none
 
   // A frame whose fields are within range (id fits its format, dlc <= 8).
-  [[nodiscard]] constexpr bool valid() const {
-    return dlc <= kMaxDlc && id <= (extended ? kExtIdMask : kStdIdMask);
-  }
+  [[nodiscard]] constexpr bool valid() const { return dlc <= kMaxDlc && id <= (extended ? kExtIdMask : kStdIdMask); }
 
   // Content equality: id, format, flags and payload; the timestamp is not part of a frame's content.
   [[nodiscard]] friend constexpr bool same_content(const CanFrame& a, const CanFrame& b) {

@@ -32,7 +32,7 @@ class HubMutex {
   HubMutex(const HubMutex&) = delete;
   HubMutex& operator=(const HubMutex&) = delete;
   ~HubMutex() { (void)pthread_mutex_destroy(&m_); }
-  void lock() { (void)pthread_mutex_lock(&m_); }      // BasicLockable: std::lock_guard<HubMutex>
+  void lock() { (void)pthread_mutex_lock(&m_); }  // BasicLockable: std::lock_guard<HubMutex>
   void unlock() { (void)pthread_mutex_unlock(&m_); }
   pthread_mutex_t m_ = PTHREAD_MUTEX_INITIALIZER;
 };
@@ -79,7 +79,7 @@ class LoopbackHub {
   friend class LoopbackBus;
   struct Ring {
     std::array<CanFrame, kLoopbackQueueCapacity> frames{};
-    std::size_t head = 0;   // oldest frame
+    std::size_t head = 0;  // oldest frame
     std::size_t count = 0;
     bool attached = false;
   };

@@ -16,8 +16,7 @@ std::int64_t timestamp_ns_from_cmsg(const msghdr& msg) {
   // CMSG_FIRSTHDR/CMSG_NXTHDR take a non-const msghdr*; they do not modify it.
   msghdr& m = const_cast<msghdr&>(msg);
   for (cmsghdr* c = CMSG_FIRSTHDR(&m); c != nullptr; c = CMSG_NXTHDR(&m, c)) {
-    if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS &&
-        c->cmsg_len >= CMSG_LEN(sizeof(timespec))) {
+    if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS && c->cmsg_len >= CMSG_LEN(sizeof(timespec))) {
       timespec ts{};
       std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
       if (ts.tv_nsec < 0 || ts.tv_nsec >= kNsPerS) return 0;

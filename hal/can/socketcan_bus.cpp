@@ -51,9 +51,8 @@ OpenStatus SocketCanBus::open(const SocketCanConfig& config) {
   std::memcpy(ifr.ifr_name, config.iface.data(), config.iface.size());
   if (ioctl(fd_, SIOCGIFINDEX, &ifr) != 0) return fail(OpenStatus::kNoSuchInterface);
 
-  if (n_filters > 0 &&
-      setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, filters.data(),
-                 static_cast<socklen_t>(n_filters * sizeof(can_filter))) != 0) {
+  if (n_filters > 0 && setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, filters.data(),
+                                  static_cast<socklen_t>(n_filters * sizeof(can_filter))) != 0) {
     return fail(OpenStatus::kConfigError);
   }
   const can_err_mask_t mask = config.error_mask;
@@ -105,8 +104,7 @@ SendResult SocketCanBus::send(const CanFrame& frame) {
   return r;
 }
 
-bool SocketCanBus::handle_kernel_frame(const can_frame& in, std::int64_t timestamp_ns, CanFrame& out,
-                                       bool& rejected) {
+bool SocketCanBus::handle_kernel_frame(const can_frame& in, std::int64_t timestamp_ns, CanFrame& out, bool& rejected) {
   rejected = false;
   CanFrame f;
   if (!socketcan::from_kernel(in, f)) {

@@ -29,12 +29,12 @@
 namespace wmr::hal {
 
 struct SocketCanConfig {
-  std::string_view iface;                      // e.g. "vcan0", "can0" (< IFNAMSIZ characters)
-  std::span<const std::uint32_t> rx_ids{};     // standard ids to accept (kernel filter); empty = all
+  std::string_view iface;                   // e.g. "vcan0", "can0" (< IFNAMSIZ characters)
+  std::span<const std::uint32_t> rx_ids{};  // standard ids to accept (kernel filter); empty = all
   can_err_mask_t error_mask = socketcan::kDefaultErrorMask;
   bool deliver_error_frames = false;
-  int sndbuf_bytes = 0;                        // SO_SNDBUF if > 0
-  int rcvbuf_bytes = 0;                        // SO_RCVBUF if > 0 (the kernel caps it at rmem_max)
+  int sndbuf_bytes = 0;  // SO_SNDBUF if > 0
+  int rcvbuf_bytes = 0;  // SO_RCVBUF if > 0 (the kernel caps it at rmem_max)
 };
 
 class SocketCanBus final : public CanBus {
@@ -55,8 +55,7 @@ class SocketCanBus final : public CanBus {
   // Feeds one received kernel frame through the state/counter logic (what receive() does after
   // recvmsg). Returns true if the frame is to be handed to the caller (written to out). Public so the
   // kernel-free logic is testable without a socket.
-  [[nodiscard]] bool handle_kernel_frame(const can_frame& in, std::int64_t timestamp_ns, CanFrame& out,
-                                         bool& rejected);
+  [[nodiscard]] bool handle_kernel_frame(const can_frame& in, std::int64_t timestamp_ns, CanFrame& out, bool& rejected);
 
   [[nodiscard]] int fd() const { return fd_; }
   // Frames the kernel dropped because our receive queue was full (SO_RXQ_OVFL; as of the last receive).

@@ -27,7 +27,7 @@
 
 namespace wmr::hal {
 
-inline constexpr std::int64_t kSpinPollMin_ns = 250;           // one poll (system call + yield) takes longer
+inline constexpr std::int64_t kSpinPollMin_ns = 250;             // one poll (system call + yield) takes longer
 inline constexpr std::int64_t kMaxLockstepSpin_ns = 10'000'000;  // 10 ms: the largest spin a program accepts
 // The programs' default spin (wmr-firmware, wmr-emulator, wmr-bus-pingpong --lockstep-spin-us / --spin-us):
 // covers the partner's half of a cycle here (bench/hil_ratio.py).

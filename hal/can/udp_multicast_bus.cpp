@@ -17,7 +17,7 @@ namespace {
 constexpr std::size_t kMaxGroupText = 45;  // INET6_ADDRSTRLEN - 1
 constexpr std::uint32_t kMulticastMask = 0xF0000000U;
 constexpr std::uint32_t kMulticastNet = 0xE0000000U;  // 224.0.0.0/4
-constexpr std::uint8_t kMulticastV6Prefix = 0xFF;      // ff00::/8
+constexpr std::uint8_t kMulticastV6Prefix = 0xFF;     // ff00::/8
 constexpr std::uint32_t kMaxPort = 65535;
 constexpr std::size_t kMaxPortDigits = 5;
 constexpr std::int64_t kNsPerS = 1'000'000'000;
@@ -234,17 +234,17 @@ bool UdpMulticastBus::attach_echo_filter(bool id_filter) {
   constexpr std::int32_t kV6Source = 8;
   constexpr std::size_t kV6Words = 4;
   // The msgpack layout, as offsets from the UDP header (8 bytes) (udp_wire.cpp encode()).
-  constexpr std::uint32_t kP = 8;                    // UDP payload
-  constexpr std::uint32_t kMapOff = kP + 0;          // 0x8b: fixmap of 11
-  constexpr std::uint32_t kTsKeyOff = kP + 1;        // 0xa9 "timestamp"
-  constexpr std::uint32_t kTsValOff = kP + 11;       // 0xcb float64
-  constexpr std::uint32_t kIdKeyOff = kP + 20;       // 0xae "arbitration_id"
-  constexpr std::uint32_t kIdValOff = kP + 35;       // fixint | 0xcc u8 | 0xcd u16 (X = its length)
-  constexpr std::uint32_t kExtKeyOff = kIdValOff;    // + X: 0xae "is_extended_id"
-  constexpr std::uint32_t kExtValOff = kExtKeyOff + 15;     // + X: 0xc2 false
-  constexpr std::uint32_t kRtrKeyOff = kExtKeyOff + 16;     // + X: 0xaf "is_remote_frame"
-  constexpr std::uint32_t kErrKeyOff = kExtKeyOff + 33;     // + X: 0xae "is_error_frame"
-  constexpr std::uint32_t kErrValOff = kExtKeyOff + 48;     // + X: 0xc2 false
+  constexpr std::uint32_t kP = 8;                                  // UDP payload
+  constexpr std::uint32_t kMapOff = kP + 0;                        // 0x8b: fixmap of 11
+  constexpr std::uint32_t kTsKeyOff = kP + 1;                      // 0xa9 "timestamp"
+  constexpr std::uint32_t kTsValOff = kP + 11;                     // 0xcb float64
+  constexpr std::uint32_t kIdKeyOff = kP + 20;                     // 0xae "arbitration_id"
+  constexpr std::uint32_t kIdValOff = kP + 35;                     // fixint | 0xcc u8 | 0xcd u16 (X = its length)
+  constexpr std::uint32_t kExtKeyOff = kIdValOff;                  // + X: 0xae "is_extended_id"
+  constexpr std::uint32_t kExtValOff = kExtKeyOff + 15;            // + X: 0xc2 false
+  constexpr std::uint32_t kRtrKeyOff = kExtKeyOff + 16;            // + X: 0xaf "is_remote_frame"
+  constexpr std::uint32_t kErrKeyOff = kExtKeyOff + 33;            // + X: 0xae "is_error_frame"
+  constexpr std::uint32_t kErrValOff = kExtKeyOff + 48;            // + X: 0xc2 false
   constexpr std::uint32_t kIdFilterMinBytes = kErrValOff + 3 + 1;  // X <= 3
   constexpr std::size_t kMaxInsns = 2 + 2 * kV6Words + 2 + 48 + kUdpMaxFilterIds;
   std::array<sock_filter, kMaxInsns> code{};

@@ -48,10 +48,10 @@ inline constexpr std::uint16_t kUdpDefaultPort = 43113;
 inline constexpr std::uint8_t kUdpDefaultTtl = 1;
 inline constexpr std::size_t kUdpMaxFilterIds = 32;
 
-inline constexpr std::size_t kRxBatch = 8;        // datagrams per recvmmsg()
-inline constexpr std::size_t kRxSlotBytes = 512;  // per received datagram (larger ones: kRejected)
-inline constexpr std::size_t kTxBatch = 8;        // frames per sendmmsg()
-inline constexpr std::size_t kTxSlotBytes = 192;  // per sent datagram (udp_wire::encode needs 164 at most)
+inline constexpr std::size_t kRxBatch = 8;                   // datagrams per recvmmsg()
+inline constexpr std::size_t kRxSlotBytes = 512;             // per received datagram (larger ones: kRejected)
+inline constexpr std::size_t kTxBatch = 8;                   // frames per sendmmsg()
+inline constexpr std::size_t kTxSlotBytes = 192;             // per sent datagram (udp_wire::encode needs 164 at most)
 inline constexpr std::int64_t kRxWaitSlice_ns = 50'000'000;  // longest single kernel wait of receive()
 
 struct UdpMulticastConfig {
@@ -59,7 +59,7 @@ struct UdpMulticastConfig {
   in_addr group{};               // network byte order, must be in 224.0.0.0/4
   in6_addr group6{};             // must be in ff00::/8
   std::uint16_t port = kUdpDefaultPort;
-  std::uint8_t ttl = kUdpDefaultTtl;         // IPv4 TTL / IPv6 hop limit
+  std::uint8_t ttl = kUdpDefaultTtl;        // IPv4 TTL / IPv6 hop limit
   std::span<const std::uint32_t> rx_ids{};  // standard ids to accept; empty = all
   int rcvbuf_bytes = 1 << 20;               // requested SO_RCVBUF (the kernel may cap it)
   bool kernel_echo_filter = true;           // drop our own echoes with a socket filter (false: in user space)

@@ -71,7 +71,7 @@ enum class Kind : std::uint8_t { kNil, kBool, kInt, kFloat, kStr, kBin, kArray, 
 struct Value {
   Kind kind = Kind::kNil;
   bool b = false;
-  bool negative = false;     // kInt: value is i (negative), else u
+  bool negative = false;  // kInt: value is i (negative), else u
   std::uint64_t u = 0;
   std::int64_t i = 0;
   double f = 0.0;
@@ -98,15 +98,29 @@ class Reader {
     if ((t & 0xE0U) == 0xA0U) return payload(v, Kind::kStr, t & 0x1FU);
     std::uint64_t n = 0;
     switch (t) {
-      case 0xC0: v.kind = Kind::kNil; return true;
-      case 0xC2: v.kind = Kind::kBool; v.b = false; return true;
-      case 0xC3: v.kind = Kind::kBool; v.b = true; return true;
-      case 0xC4: return be(n, 1) && payload(v, Kind::kBin, n);
-      case 0xC5: return be(n, 2) && payload(v, Kind::kBin, n);
-      case 0xC6: return be(n, 4) && payload(v, Kind::kBin, n);
-      case 0xC7: return be(n, 1) && payload(v, Kind::kExt, n + 1);
-      case 0xC8: return be(n, 2) && payload(v, Kind::kExt, n + 1);
-      case 0xC9: return be(n, 4) && payload(v, Kind::kExt, n + 1);
+      case 0xC0:
+        v.kind = Kind::kNil;
+        return true;
+      case 0xC2:
+        v.kind = Kind::kBool;
+        v.b = false;
+        return true;
+      case 0xC3:
+        v.kind = Kind::kBool;
+        v.b = true;
+        return true;
+      case 0xC4:
+        return be(n, 1) && payload(v, Kind::kBin, n);
+      case 0xC5:
+        return be(n, 2) && payload(v, Kind::kBin, n);
+      case 0xC6:
+        return be(n, 4) && payload(v, Kind::kBin, n);
+      case 0xC7:
+        return be(n, 1) && payload(v, Kind::kExt, n + 1);
+      case 0xC8:
+        return be(n, 2) && payload(v, Kind::kExt, n + 1);
+      case 0xC9:
+        return be(n, 4) && payload(v, Kind::kExt, n + 1);
       case 0xCA: {
         if (!be(n, 4)) return false;
         v.kind = Kind::kFloat;
@@ -119,27 +133,48 @@ class Reader {
         v.f = std::bit_cast<double>(n);
         return true;
       }
-      case 0xCC: return be(n, 1) && set_uint(v, n);
-      case 0xCD: return be(n, 2) && set_uint(v, n);
-      case 0xCE: return be(n, 4) && set_uint(v, n);
-      case 0xCF: return be(n, 8) && set_uint(v, n);
-      case 0xD0: return be(n, 1) && set_int(v, static_cast<std::int8_t>(n));
-      case 0xD1: return be(n, 2) && set_int(v, static_cast<std::int16_t>(n));
-      case 0xD2: return be(n, 4) && set_int(v, static_cast<std::int32_t>(n));
-      case 0xD3: return be(n, 8) && set_int(v, static_cast<std::int64_t>(n));
-      case 0xD4: return payload(v, Kind::kExt, 2);
-      case 0xD5: return payload(v, Kind::kExt, 3);
-      case 0xD6: return payload(v, Kind::kExt, 5);
-      case 0xD7: return payload(v, Kind::kExt, 9);
-      case 0xD8: return payload(v, Kind::kExt, 17);
-      case 0xD9: return be(n, 1) && payload(v, Kind::kStr, n);
-      case 0xDA: return be(n, 2) && payload(v, Kind::kStr, n);
-      case 0xDB: return be(n, 4) && payload(v, Kind::kStr, n);
-      case 0xDC: return be(n, 2) && set_count(v, Kind::kArray, n);
-      case 0xDD: return be(n, 4) && set_count(v, Kind::kArray, n);
-      case 0xDE: return be(n, 2) && set_count(v, Kind::kMap, n);
-      case 0xDF: return be(n, 4) && set_count(v, Kind::kMap, n);
-      default: return false;  // 0xC1 is never used
+      case 0xCC:
+        return be(n, 1) && set_uint(v, n);
+      case 0xCD:
+        return be(n, 2) && set_uint(v, n);
+      case 0xCE:
+        return be(n, 4) && set_uint(v, n);
+      case 0xCF:
+        return be(n, 8) && set_uint(v, n);
+      case 0xD0:
+        return be(n, 1) && set_int(v, static_cast<std::int8_t>(n));
+      case 0xD1:
+        return be(n, 2) && set_int(v, static_cast<std::int16_t>(n));
+      case 0xD2:
+        return be(n, 4) && set_int(v, static_cast<std::int32_t>(n));
+      case 0xD3:
+        return be(n, 8) && set_int(v, static_cast<std::int64_t>(n));
+      case 0xD4:
+        return payload(v, Kind::kExt, 2);
+      case 0xD5:
+        return payload(v, Kind::kExt, 3);
+      case 0xD6:
+        return payload(v, Kind::kExt, 5);
+      case 0xD7:
+        return payload(v, Kind::kExt, 9);
+      case 0xD8:
+        return payload(v, Kind::kExt, 17);
+      case 0xD9:
+        return be(n, 1) && payload(v, Kind::kStr, n);
+      case 0xDA:
+        return be(n, 2) && payload(v, Kind::kStr, n);
+      case 0xDB:
+        return be(n, 4) && payload(v, Kind::kStr, n);
+      case 0xDC:
+        return be(n, 2) && set_count(v, Kind::kArray, n);
+      case 0xDD:
+        return be(n, 4) && set_count(v, Kind::kArray, n);
+      case 0xDE:
+        return be(n, 2) && set_count(v, Kind::kMap, n);
+      case 0xDF:
+        return be(n, 4) && set_count(v, Kind::kMap, n);
+      default:
+        return false;  // 0xC1 is never used
     }
   }
 
@@ -323,7 +358,7 @@ WireStatus decode(const std::uint8_t* buf, std::size_t len, CanFrame& out) {
       }
     } else if (key_is(k, "timestamp")) {
       ok = v.kind == Kind::kFloat || v.kind == Kind::kInt;  // replaced by the receive time
-    // NOLINTNEXTLINE(bugprone-branch-clone): the same skip as an unknown key, named for the reader
+      // NOLINTNEXTLINE(bugprone-branch-clone): the same skip as an unknown key, named for the reader
     } else if (key_is(k, "channel")) {
       ok = r.skip_children(v, 1);  // None, a str or an int: informational
     } else {

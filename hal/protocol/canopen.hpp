@@ -18,18 +18,18 @@ namespace wmr::hal::canopen {
 // ---- Predefined connection set (CiA 301 7.3.5), node id n in 1..127 ----
 inline constexpr std::uint32_t kCobNmt = 0x000;
 inline constexpr std::uint32_t kCobSync = 0x080;
-inline constexpr std::uint32_t kCobEmcyBase = 0x080;    // + n
-inline constexpr std::uint32_t kCobTpdo1Base = 0x180;   // + n (drive -> master)
-inline constexpr std::uint32_t kCobRpdo1Base = 0x200;   // + n (master -> drive)
-inline constexpr std::uint32_t kCobSdoTxBase = 0x580;   // + n (server -> client: responses)
-inline constexpr std::uint32_t kCobSdoRxBase = 0x600;   // + n (client -> server: requests)
+inline constexpr std::uint32_t kCobEmcyBase = 0x080;       // + n
+inline constexpr std::uint32_t kCobTpdo1Base = 0x180;      // + n (drive -> master)
+inline constexpr std::uint32_t kCobRpdo1Base = 0x200;      // + n (master -> drive)
+inline constexpr std::uint32_t kCobSdoTxBase = 0x580;      // + n (server -> client: responses)
+inline constexpr std::uint32_t kCobSdoRxBase = 0x600;      // + n (client -> server: requests)
 inline constexpr std::uint32_t kCobHeartbeatBase = 0x700;  // + n (boot-up and heartbeat)
 inline constexpr std::uint8_t kMinNodeId = 1;
 inline constexpr std::uint8_t kMaxNodeId = 127;
 inline constexpr std::uint32_t kPdoCobIdInvalid = 0x80000000U;  // bit 31 of a PDO's COB-id: PDO disabled
-inline constexpr std::uint32_t kCobTpdoStep = 0x100;    // TPDOn = 0x180 + (n - 1) * 0x100 + node (n = 1..4)
-inline constexpr std::uint32_t kCobRpdoStep = 0x100;    // RPDOn = 0x200 + (n - 1) * 0x100 + node
-inline constexpr std::size_t kPdosPerDirection = 4;     // PDO1..4 of the predefined connection set
+inline constexpr std::uint32_t kCobTpdoStep = 0x100;            // TPDOn = 0x180 + (n - 1) * 0x100 + node (n = 1..4)
+inline constexpr std::uint32_t kCobRpdoStep = 0x100;            // RPDOn = 0x200 + (n - 1) * 0x100 + node
+inline constexpr std::size_t kPdosPerDirection = 4;             // PDO1..4 of the predefined connection set
 // Every COB-id the predefined connection set (CiA 301 7.3.5 Table 43) gives node n: what the node receives
 // first (RPDO1-4, SDO rx), then what it sends (EMCY, TPDO1-4, SDO tx, heartbeat). The broadcast objects NMT
 // (0x000) and SYNC (0x080) are not per node.
@@ -47,7 +47,11 @@ inline constexpr std::size_t kPredefinedIdsPerNode = 12;
 
 // ---- NMT ----
 enum class NmtCommand : std::uint8_t {
-  kStart = 0x01, kStop = 0x02, kEnterPreOperational = 0x80, kResetNode = 0x81, kResetCommunication = 0x82,
+  kStart = 0x01,
+  kStop = 0x02,
+  kEnterPreOperational = 0x80,
+  kResetNode = 0x81,
+  kResetCommunication = 0x82,
 };
 // Heartbeat / boot-up byte (CiA 301 7.2.8.3.2.1).
 enum class NmtState : std::uint8_t { kBootUp = 0x00, kStopped = 0x04, kOperational = 0x05, kPreOperational = 0x7F };
@@ -65,16 +69,16 @@ inline constexpr std::uint8_t kSdoAbort = 0x80;
 // SDO abort codes (CiA 301 Table 22) used here.
 inline constexpr std::uint32_t kAbortTimeout = 0x05040000U;
 inline constexpr std::uint32_t kAbortCommandSpecifier = 0x05040001U;
-inline constexpr std::uint32_t kAbortWriteOnly = 0x06010001U;     // attempt to read a write-only object
-inline constexpr std::uint32_t kAbortReadOnly = 0x06010002U;      // attempt to write a read-only object
-inline constexpr std::uint32_t kAbortNoObject = 0x06020000U;      // object does not exist
-inline constexpr std::uint32_t kAbortCannotMap = 0x06040041U;     // object cannot be mapped to the PDO
-inline constexpr std::uint32_t kAbortPdoLength = 0x06040042U;     // mapped objects exceed the PDO length
-inline constexpr std::uint32_t kAbortLength = 0x06070010U;        // data type length does not match
-inline constexpr std::uint32_t kAbortNoSubindex = 0x06090011U;    // subindex does not exist
-inline constexpr std::uint32_t kAbortValueRange = 0x06090030U;    // value range of parameter exceeded
+inline constexpr std::uint32_t kAbortWriteOnly = 0x06010001U;   // attempt to read a write-only object
+inline constexpr std::uint32_t kAbortReadOnly = 0x06010002U;    // attempt to write a read-only object
+inline constexpr std::uint32_t kAbortNoObject = 0x06020000U;    // object does not exist
+inline constexpr std::uint32_t kAbortCannotMap = 0x06040041U;   // object cannot be mapped to the PDO
+inline constexpr std::uint32_t kAbortPdoLength = 0x06040042U;   // mapped objects exceed the PDO length
+inline constexpr std::uint32_t kAbortLength = 0x06070010U;      // data type length does not match
+inline constexpr std::uint32_t kAbortNoSubindex = 0x06090011U;  // subindex does not exist
+inline constexpr std::uint32_t kAbortValueRange = 0x06090030U;  // value range of parameter exceeded
 inline constexpr std::uint32_t kAbortGeneral = 0x08000000U;
-inline constexpr std::uint32_t kAbortDeviceState = 0x08000022U;   // not possible in the present device state
+inline constexpr std::uint32_t kAbortDeviceState = 0x08000022U;  // not possible in the present device state
 
 // Bytes of an expedited SDO frame.
 [[nodiscard]] constexpr std::uint16_t sdo_index(const CanFrame& f) {
@@ -130,13 +134,13 @@ constexpr void put_le16(CanFrame& f, unsigned at, std::uint16_t v) {
 }
 
 // ---- EMCY (CiA 301 7.2.7): error code u16, error register (0x1001) u8, 5 manufacturer bytes ----
-inline constexpr std::uint16_t kEmcyNoError = 0x0000;           // error reset / no error
-inline constexpr std::uint16_t kEmcyHeartbeat = 0x8130;         // life guard / heartbeat error
-inline constexpr std::uint16_t kEmcyOvercurrent = 0x2310;       // continuous over-current (CiA 402)
+inline constexpr std::uint16_t kEmcyNoError = 0x0000;      // error reset / no error
+inline constexpr std::uint16_t kEmcyHeartbeat = 0x8130;    // life guard / heartbeat error
+inline constexpr std::uint16_t kEmcyOvercurrent = 0x2310;  // continuous over-current (CiA 402)
 inline constexpr std::uint16_t kEmcyGeneric = 0x1000;
-inline constexpr std::uint16_t kEmcyPdoLength = 0x8210;         // PDO not processed due to length error
-inline constexpr std::uint16_t kEmcyPdoLengthExceeded = 0x8220; // PDO length exceeded
-inline constexpr std::uint16_t kEmcySyncLength = 0x8240;        // unexpected SYNC data length
+inline constexpr std::uint16_t kEmcyPdoLength = 0x8210;          // PDO not processed due to length error
+inline constexpr std::uint16_t kEmcyPdoLengthExceeded = 0x8220;  // PDO length exceeded
+inline constexpr std::uint16_t kEmcySyncLength = 0x8240;         // unexpected SYNC data length
 
 // ---- CiA 402 objects ----
 inline constexpr std::uint16_t kObjDeviceType = 0x1000;
@@ -179,14 +183,21 @@ inline constexpr std::uint8_t kTransmissionSync1 = 1;  // synchronous, every SYN
 inline constexpr std::uint16_t kCwDisableVoltage = 0x0000;
 inline constexpr std::uint16_t kCwQuickStop = 0x0002;
 inline constexpr std::uint16_t kCwShutdown = 0x0006;
-inline constexpr std::uint16_t kCwSwitchOn = 0x0007;   // also "disable operation"
+inline constexpr std::uint16_t kCwSwitchOn = 0x0007;  // also "disable operation"
 inline constexpr std::uint16_t kCwEnableOperation = 0x000F;
 inline constexpr std::uint16_t kCwFaultReset = 0x0080;  // rising edge of bit 7
 
 // Statusword states (CiA 402-2 Table 30).
 enum class DriveState : std::uint8_t {
-  kNotReadyToSwitchOn, kSwitchOnDisabled, kReadyToSwitchOn, kSwitchedOn, kOperationEnabled, kQuickStopActive,
-  kFaultReactionActive, kFault, kUnknown,
+  kNotReadyToSwitchOn,
+  kSwitchOnDisabled,
+  kReadyToSwitchOn,
+  kSwitchedOn,
+  kOperationEnabled,
+  kQuickStopActive,
+  kFaultReactionActive,
+  kFault,
+  kUnknown,
 };
 [[nodiscard]] constexpr DriveState decode_statusword(std::uint16_t sw) {
   if ((sw & 0x4FU) == 0x00U) return DriveState::kNotReadyToSwitchOn;
@@ -202,29 +213,47 @@ enum class DriveState : std::uint8_t {
 // The statusword a drive reports in each state (bit 4 voltage enabled, bit 9 remote).
 [[nodiscard]] constexpr std::uint16_t statusword_of(DriveState s) {
   switch (s) {
-    case DriveState::kNotReadyToSwitchOn: return 0x0200;
-    case DriveState::kSwitchOnDisabled: return 0x0240;
-    case DriveState::kReadyToSwitchOn: return 0x0231;
-    case DriveState::kSwitchedOn: return 0x0233;
-    case DriveState::kOperationEnabled: return 0x0237;
-    case DriveState::kQuickStopActive: return 0x0217;
-    case DriveState::kFaultReactionActive: return 0x021F;
-    case DriveState::kFault: return 0x0218;
-    case DriveState::kUnknown: return 0x0000;
+    case DriveState::kNotReadyToSwitchOn:
+      return 0x0200;
+    case DriveState::kSwitchOnDisabled:
+      return 0x0240;
+    case DriveState::kReadyToSwitchOn:
+      return 0x0231;
+    case DriveState::kSwitchedOn:
+      return 0x0233;
+    case DriveState::kOperationEnabled:
+      return 0x0237;
+    case DriveState::kQuickStopActive:
+      return 0x0217;
+    case DriveState::kFaultReactionActive:
+      return 0x021F;
+    case DriveState::kFault:
+      return 0x0218;
+    case DriveState::kUnknown:
+      return 0x0000;
   }
   return 0x0000;
 }
 [[nodiscard]] constexpr const char* to_string(DriveState s) {
   switch (s) {
-    case DriveState::kNotReadyToSwitchOn: return "not_ready_to_switch_on";
-    case DriveState::kSwitchOnDisabled: return "switch_on_disabled";
-    case DriveState::kReadyToSwitchOn: return "ready_to_switch_on";
-    case DriveState::kSwitchedOn: return "switched_on";
-    case DriveState::kOperationEnabled: return "operation_enabled";
-    case DriveState::kQuickStopActive: return "quick_stop_active";
-    case DriveState::kFaultReactionActive: return "fault_reaction_active";
-    case DriveState::kFault: return "fault";
-    case DriveState::kUnknown: return "unknown";
+    case DriveState::kNotReadyToSwitchOn:
+      return "not_ready_to_switch_on";
+    case DriveState::kSwitchOnDisabled:
+      return "switch_on_disabled";
+    case DriveState::kReadyToSwitchOn:
+      return "ready_to_switch_on";
+    case DriveState::kSwitchedOn:
+      return "switched_on";
+    case DriveState::kOperationEnabled:
+      return "operation_enabled";
+    case DriveState::kQuickStopActive:
+      return "quick_stop_active";
+    case DriveState::kFaultReactionActive:
+      return "fault_reaction_active";
+    case DriveState::kFault:
+      return "fault";
+    case DriveState::kUnknown:
+      return "unknown";
   }
   return "unknown";
 }

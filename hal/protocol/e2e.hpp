@@ -95,13 +95,20 @@ enum class Status : std::uint8_t {
 
 [[nodiscard]] constexpr const char* to_string(Status s) {
   switch (s) {
-    case Status::kInitial: return "initial";
-    case Status::kOk: return "ok";
-    case Status::kOkSomeLost: return "ok_some_lost";
-    case Status::kWrongCrc: return "wrong_crc";
-    case Status::kRepeated: return "repeated";
-    case Status::kWrongSequence: return "wrong_sequence";
-    case Status::kResync: return "resync";
+    case Status::kInitial:
+      return "initial";
+    case Status::kOk:
+      return "ok";
+    case Status::kOkSomeLost:
+      return "ok_some_lost";
+    case Status::kWrongCrc:
+      return "wrong_crc";
+    case Status::kRepeated:
+      return "repeated";
+    case Status::kWrongSequence:
+      return "wrong_sequence";
+    case Status::kResync:
+      return "resync";
   }
   return "unknown";
 }
@@ -134,7 +141,7 @@ struct Counters {
   std::uint64_t repeated = 0;
   std::uint64_t wrong_sequence = 0;
   std::uint64_t resync = 0;
-  std::uint64_t lost = 0;  // frames skipped inside accepted steps (delta - 1)
+  std::uint64_t lost = 0;        // frames skipped inside accepted steps (delta - 1)
   std::uint64_t failures = 0;    // entries into the failing state
   std::uint64_t recoveries = 0;  // ... and recoveries from it (good frames or a quiet timeout)
 
@@ -227,13 +234,27 @@ class Receiver {
   }
   Status note(Status s, std::uint64_t now_period) {
     switch (s) {
-      case Status::kInitial: ++counters_.initial; break;
-      case Status::kOk: ++counters_.ok; break;
-      case Status::kOkSomeLost: ++counters_.ok_some_lost; break;
-      case Status::kWrongCrc: ++counters_.wrong_crc; break;
-      case Status::kRepeated: ++counters_.repeated; break;
-      case Status::kWrongSequence: ++counters_.wrong_sequence; break;
-      case Status::kResync: ++counters_.resync; break;
+      case Status::kInitial:
+        ++counters_.initial;
+        break;
+      case Status::kOk:
+        ++counters_.ok;
+        break;
+      case Status::kOkSomeLost:
+        ++counters_.ok_some_lost;
+        break;
+      case Status::kWrongCrc:
+        ++counters_.wrong_crc;
+        break;
+      case Status::kRepeated:
+        ++counters_.repeated;
+        break;
+      case Status::kWrongSequence:
+        ++counters_.wrong_sequence;
+        break;
+      case Status::kResync:
+        ++counters_.resync;
+        break;
     }
     if (usable(s)) {
       failure_run_ = 0;

@@ -13,7 +13,8 @@ constexpr std::size_t kHexChars = 2 * kKeyBytes;
 constexpr unsigned kGroupOtherBits = 077;
 
 void feed_frame(struct cmac_aes128_ctx* ctx, const CanFrame& f) {
-  const std::uint8_t id[kIdBytes] = {static_cast<std::uint8_t>(f.id & 0xFFU), static_cast<std::uint8_t>((f.id >> 8U) & 0xFFU)};
+  const std::uint8_t id[kIdBytes] = {static_cast<std::uint8_t>(f.id & 0xFFU),
+                                     static_cast<std::uint8_t>((f.id >> 8U) & 0xFFU)};
   cmac_aes128_update(ctx, kIdBytes, id);
   cmac_aes128_update(ctx, f.dlc, f.data.data());
 }
@@ -52,11 +53,16 @@ std::uint64_t rebuild_fv(bool have_last, std::uint64_t last_fv, std::uint8_t cou
 
 const char* to_string(KeyFileError e) {
   switch (e) {
-    case KeyFileError::kOk: return "ok";
-    case KeyFileError::kCannotOpen: return "cannot open";
-    case KeyFileError::kNotRegular: return "not a regular file";
-    case KeyFileError::kReadableByOthers: return "readable or writable by group/others (chmod 600)";
-    case KeyFileError::kBadContent: return "not 32 hex digits (a 128-bit key)";
+    case KeyFileError::kOk:
+      return "ok";
+    case KeyFileError::kCannotOpen:
+      return "cannot open";
+    case KeyFileError::kNotRegular:
+      return "not a regular file";
+    case KeyFileError::kReadableByOthers:
+      return "readable or writable by group/others (chmod 600)";
+    case KeyFileError::kBadContent:
+      return "not 32 hex digits (a 128-bit key)";
   }
   return "unknown";
 }
@@ -81,8 +87,8 @@ KeyFileError read_key_file(const char* path, Key& key, unsigned& mode_out) {
   ssize_t n = 0;
   if (err == KeyFileError::kOk) {
     n = ::read(fd, buf, sizeof buf);
-    const bool newline_ok = n == static_cast<ssize_t>(kHexChars) ||
-                            (n == static_cast<ssize_t>(kHexChars + 1) && buf[kHexChars] == '\n');
+    const bool newline_ok =
+        n == static_cast<ssize_t>(kHexChars) || (n == static_cast<ssize_t>(kHexChars + 1) && buf[kHexChars] == '\n');
     if (!newline_ok) err = KeyFileError::kBadContent;
   }
   ::close(fd);

@@ -24,8 +24,8 @@
 
 namespace wmr::hal::protocol::secoc {
 
-inline constexpr std::size_t kKeyBytes = 16;   // AES-128
-inline constexpr std::size_t kMacBytes = 4;    // truncated MAC on the wire
+inline constexpr std::size_t kKeyBytes = 16;  // AES-128
+inline constexpr std::size_t kMacBytes = 4;   // truncated MAC on the wire
 
 using Key = std::array<std::uint8_t, kKeyBytes>;
 

@@ -51,7 +51,8 @@ inline void put_be16(std::uint8_t* p, std::int16_t v) {
   p[1] = static_cast<std::uint8_t>(u);
 }
 [[nodiscard]] inline std::int32_t get_be32(const std::uint8_t* p) {
-  return static_cast<std::int32_t>((static_cast<std::uint32_t>(p[0]) << 24U) | (static_cast<std::uint32_t>(p[1]) << 16U) |
+  return static_cast<std::int32_t>((static_cast<std::uint32_t>(p[0]) << 24U) |
+                                   (static_cast<std::uint32_t>(p[1]) << 16U) |
                                    (static_cast<std::uint32_t>(p[2]) << 8U) | static_cast<std::uint32_t>(p[3]));
 }
 [[nodiscard]] inline std::int16_t get_be16(const std::uint8_t* p) {

@@ -100,13 +100,25 @@ const MessageSpec* find_message(std::uint32_t id) {
 
 void DecodeCounters::count(CodecStatus s) {
   switch (s) {
-    case CodecStatus::kOk: ++ok; break;
-    case CodecStatus::kWrongId: ++wrong_id; break;
-    case CodecStatus::kWrongFormat: ++wrong_format; break;
-    case CodecStatus::kWrongDlc: ++wrong_dlc; break;
+    case CodecStatus::kOk:
+      ++ok;
+      break;
+    case CodecStatus::kWrongId:
+      ++wrong_id;
+      break;
+    case CodecStatus::kWrongFormat:
+      ++wrong_format;
+      break;
+    case CodecStatus::kWrongDlc:
+      ++wrong_dlc;
+      break;
     case CodecStatus::kOutOfRange:
-    case CodecStatus::kNotFinite: ++out_of_range; break;
-    case CodecStatus::kBadCrc: ++bad_crc; break;
+    case CodecStatus::kNotFinite:
+      ++out_of_range;
+      break;
+    case CodecStatus::kBadCrc:
+      ++bad_crc;
+      break;
   }
 }
 
@@ -424,25 +436,39 @@ CodecStatus decode(const CanFrame& f, ControllerErrors& out, DecodeCounters& cou
 MessageKind classify(const CanFrame& f) {
   if (f.extended) return MessageKind::kUnknown;
   switch (f.id) {
-    case kIdEStop: return MessageKind::kEStop;
-    case kIdEStopReset: return MessageKind::kEStopReset;
-    case kIdSync: return MessageKind::kSync;
+    case kIdEStop:
+      return MessageKind::kEStop;
+    case kIdEStopReset:
+      return MessageKind::kEStopReset;
+    case kIdSync:
+      return MessageKind::kSync;
     case kIdMotorStatusBase + 1:
-    case kIdMotorStatusBase + 2: return MessageKind::kMotorStatus;
+    case kIdMotorStatusBase + 2:
+      return MessageKind::kMotorStatus;
     case kIdMotorCommandBase + 1:
-    case kIdMotorCommandBase + 2: return MessageKind::kMotorCommand;
-    case kIdPoseXY: return MessageKind::kPoseXY;
-    case kIdPoseHeading: return MessageKind::kPoseHeading;
-    case kIdControllerStatus: return MessageKind::kControllerStatus;
-    case kIdControllerErrors: return MessageKind::kControllerErrors;
-    case kIdConfigFingerprint: return MessageKind::kConfigFingerprint;
-    case kIdResetChallenge: return MessageKind::kResetChallenge;
-    case kIdCommandMac: return MessageKind::kCommandMac;
+    case kIdMotorCommandBase + 2:
+      return MessageKind::kMotorCommand;
+    case kIdPoseXY:
+      return MessageKind::kPoseXY;
+    case kIdPoseHeading:
+      return MessageKind::kPoseHeading;
+    case kIdControllerStatus:
+      return MessageKind::kControllerStatus;
+    case kIdControllerErrors:
+      return MessageKind::kControllerErrors;
+    case kIdConfigFingerprint:
+      return MessageKind::kConfigFingerprint;
+    case kIdResetChallenge:
+      return MessageKind::kResetChallenge;
+    case kIdCommandMac:
+      return MessageKind::kCommandMac;
     case kIdHeartbeatBase + 1:
     case kIdHeartbeatBase + 2:
     case kIdHeartbeatBase + 3:
-    case kIdHeartbeatBase + 4: return MessageKind::kHeartbeat;
-    default: return MessageKind::kUnknown;
+    case kIdHeartbeatBase + 4:
+      return MessageKind::kHeartbeat;
+    default:
+      return MessageKind::kUnknown;
   }
 }
 

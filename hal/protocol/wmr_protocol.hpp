@@ -42,12 +42,12 @@ inline constexpr std::uint32_t kIdControllerErrors = 0x381;
 inline constexpr std::uint32_t kIdConfigFingerprint = 0x382;  // telemetry, no E2E (firmware/config)
 inline constexpr std::uint32_t kIdResetChallenge = 0x383;     // the nonce an EStopReset must carry
 inline constexpr std::uint32_t kIdCommandMac = 0x203;         // [security] auth = cmac: the commands' MAC
-inline constexpr std::uint32_t kIdHeartbeatBase = 0x700;     // + node id (CANopen NMT heartbeat style)
+inline constexpr std::uint32_t kIdHeartbeatBase = 0x700;      // + node id (CANopen NMT heartbeat style)
 
 // Node ids (the n of 0x180+n, 0x200+n, 0x700+n).
 enum class NodeId : std::uint8_t {
-  kDriverRight = 1,   // u_a row 1
-  kDriverLeft = 2,    // u_a row 2
+  kDriverRight = 1,  // u_a row 1
+  kDriverLeft = 2,   // u_a row 2
   kLocalisation = 3,
   kFirmware = 4,
 };
@@ -92,7 +92,7 @@ inline constexpr std::uint8_t kFaultEncoder = 1U << 3U;
 inline constexpr std::uint8_t kFaultInternal = 1U << 4U;
 // Two different valid commands for one cycle (a second sender on the command id): the driver applies 0 V.
 inline constexpr std::uint8_t kFaultCommandConflict = 1U << 5U;
-inline constexpr std::uint8_t kFaultMask = 0x3FU;              // any of these is a driver fault
+inline constexpr std::uint8_t kFaultMask = 0x3FU;                 // any of these is a driver fault
 inline constexpr std::uint8_t kStatusWatchdogTripped = 1U << 7U;  // informational: no fresh command, 0 V
 
 // ControllerErrors saturation flags.
@@ -107,9 +107,9 @@ struct SignalSpec {
   std::uint8_t start_bit;  // Intel: bit position of the LSB in the little-endian 64-bit payload word
   std::uint8_t length;     // bits, 1..32
   bool is_signed;
-  std::int64_t scale;      // physical = raw / scale + offset, i.e. DBC factor = 1/scale
+  std::int64_t scale;  // physical = raw / scale + offset, i.e. DBC factor = 1/scale
   double offset;
-  std::int64_t raw_min;    // DBC [min|max] in raw units
+  std::int64_t raw_min;  // DBC [min|max] in raw units
   std::int64_t raw_max;
   std::string_view unit;
 
@@ -136,9 +136,9 @@ inline constexpr std::int64_t kI32Min = -2147483648LL;
 inline constexpr std::int64_t kI32Max = 2147483647LL;
 inline constexpr std::int64_t kI24Min = -(1LL << 23U);
 inline constexpr std::int64_t kI24Max = (1LL << 23U) - 1;
-inline constexpr std::int64_t kMilli = 1000;        // 1 mV, 1 mm
-inline constexpr std::int64_t kTenthMilli = 10000;  // 0.1 mm, 1e-4 rad, 0.1 ms
-inline constexpr std::int64_t kMicro = 1000000;     // 1e-6 rad, 1 us
+inline constexpr std::int64_t kMilli = 1000;           // 1 mV, 1 mm
+inline constexpr std::int64_t kTenthMilli = 10000;     // 0.1 mm, 1e-4 rad, 0.1 ms
+inline constexpr std::int64_t kMicro = 1000000;        // 1e-6 rad, 1 us
 inline constexpr std::int64_t kMaxVoltage_mV = 24000;  // driver saturation |u| <= 24 V (paper Sec. 4)
 
 inline constexpr SignalSpec kEStop[] = {
@@ -287,7 +287,7 @@ struct EStop {
   EStopReason reason = EStopReason::kOperator;
   std::uint8_t counter = 0;  // E2E alive counter: +1 per EStop frame the sender sends
 };
-struct EStopReset {  // carries kEStopResetKey
+struct EStopReset {          // carries kEStopResetKey
   std::uint8_t counter = 0;  // E2E alive counter: +1 per EStopReset frame the sender sends
   std::uint32_t nonce = 0;   // the ResetChallenge nonce the firmware publishes while an EStop is latched
 };
@@ -296,7 +296,7 @@ struct Sync {
 };
 struct MotorCommand {
   Motor motor = Motor::kRight;
-  double voltage_V = 0.0;  // |u| <= 24 V, 1 mV resolution
+  double voltage_V = 0.0;    // |u| <= 24 V, 1 mV resolution
   std::uint8_t counter = 0;  // cycle k mod 256; also the E2E alive counter
   MotorMode mode = MotorMode::kOff;
 };
@@ -317,20 +317,20 @@ struct PoseXY {
   std::uint8_t counter = 0;  // pairs PoseXY with PoseHeading; also the E2E alive counter
 };
 struct PoseHeading {
-  double phi_rad = 0.0;  // 1e-6 rad resolution, +-2147 rad, continuous (not wrapped)
-  std::uint8_t counter = 0;  // E2E alive counter
+  double phi_rad = 0.0;          // 1e-6 rad resolution, +-2147 rad, continuous (not wrapped)
+  std::uint8_t counter = 0;      // E2E alive counter
   std::uint8_t quality_pct = 0;  // 0 = no fix, 1..100
 };
 struct ControllerStatus {
   SupervisorStateWire state = SupervisorStateWire::kInit;
   FaultReasonWire reason = FaultReasonWire::kNone;  // any 0..255 decodes; unknown values are kept
   std::uint8_t counter = 0;
-  std::uint16_t missed_cycles = 0;      // saturating
-  double exec_time_max_s = 0.0;         // 1 us resolution, <= 65.535 ms
-  double period_jitter_max_s = 0.0;     // 0.1 ms resolution, <= 25.5 ms
+  std::uint16_t missed_cycles = 0;   // saturating
+  double exec_time_max_s = 0.0;      // 1 us resolution, <= 65.535 ms
+  double period_jitter_max_s = 0.0;  // 0.1 ms resolution, <= 25.5 ms
 };
 struct ControllerErrors {
-  double error_x_m = 0.0;      // 1 mm resolution, +-32.767 m
+  double error_x_m = 0.0;  // 1 mm resolution, +-32.767 m
   double error_y_m = 0.0;
   double error_phi_rad = 0.0;  // 1e-4 rad resolution, +-3.2767 rad
   std::uint8_t counter = 0;
@@ -411,10 +411,16 @@ enum class MessageKind : std::uint8_t {
 
 // Ids of the messages a node receives, for kernel filters (SocketCAN) and user-space filtering.
 inline constexpr std::array<std::uint32_t, 9> kFirmwareRxIds = {
-    kIdEStop,      kIdEStopReset,      kIdMotorStatusBase + 1, kIdMotorStatusBase + 2, kIdPoseXY,
-    kIdPoseHeading, kIdHeartbeatBase + 1, kIdHeartbeatBase + 2, kIdHeartbeatBase + 3};
-inline constexpr std::array<std::uint32_t, 9> kEmulatorRxIds = {
-    kIdEStop, kIdEStopReset, kIdSync, kIdMotorCommandBase + 1, kIdMotorCommandBase + 2, kIdHeartbeatBase + 4,
-    kIdConfigFingerprint, kIdResetChallenge, kIdCommandMac};
+    kIdEStop,       kIdEStopReset,        kIdMotorStatusBase + 1, kIdMotorStatusBase + 2, kIdPoseXY,
+    kIdPoseHeading, kIdHeartbeatBase + 1, kIdHeartbeatBase + 2,   kIdHeartbeatBase + 3};
+inline constexpr std::array<std::uint32_t, 9> kEmulatorRxIds = {kIdEStop,
+                                                                kIdEStopReset,
+                                                                kIdSync,
+                                                                kIdMotorCommandBase + 1,
+                                                                kIdMotorCommandBase + 2,
+                                                                kIdHeartbeatBase + 4,
+                                                                kIdConfigFingerprint,
+                                                                kIdResetChallenge,
+                                                                kIdCommandMac};
 
 }  // namespace wmr::hal::protocol

@@ -169,13 +169,12 @@ class JsonWriter {
     ++non_finite_;
     const char* what = std::isnan(x) ? "nan" : (x > 0 ? "inf" : "-inf");
     if (key != nullptr || depth_ == 0) {
-      std::fprintf(stderr, "warning: %s: %s is %s, written as null\n", document_, key != nullptr ? key : "value",
-                   what);
+      std::fprintf(stderr, "warning: %s: %s is %s, written as null\n", document_, key != nullptr ? key : "value", what);
     } else {
       // An array element: name it by the array's key and its index.
       const char* parent = key_[depth_ - 1] != nullptr ? key_[depth_ - 1] : "array";
-      std::fprintf(stderr, "warning: %s: %s[%u] is %s, written as null\n", document_, parent,
-                   count_[depth_ - 1] - 1, what);
+      std::fprintf(stderr, "warning: %s: %s[%u] is %s, written as null\n", document_, parent, count_[depth_ - 1] - 1,
+                   what);
     }
   }
 

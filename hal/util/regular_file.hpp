@@ -14,9 +14,9 @@
 namespace wmr::util {
 
 struct InputFile {
-  int fd = -1;             // >= 0: an open regular file (the caller closes it)
-  int error = 0;           // errno of the failed open(2)/fstat(2) (EISDIR: a directory); 0: not regular
-  const char* type = "";   // what it is when it is not a regular file ("a FIFO", "a directory", ...)
+  int fd = -1;            // >= 0: an open regular file (the caller closes it)
+  int error = 0;          // errno of the failed open(2)/fstat(2) (EISDIR: a directory); 0: not regular
+  const char* type = "";  // what it is when it is not a regular file ("a FIFO", "a directory", ...)
   [[nodiscard]] bool ok() const { return fd >= 0; }
 };
 

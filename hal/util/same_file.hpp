@@ -46,14 +46,16 @@ inline constexpr std::size_t kDirBytes = 256;  // a longer folder name: compared
 [[nodiscard]] inline bool same_file(const char* a, const char* b) {
   const bool a_out = std::strcmp(a, "-") == 0, b_out = std::strcmp(b, "-") == 0;
   if (a_out || b_out) return a_out && b_out;
-  struct stat sa {}, sb {};
+  struct stat sa {
+  }, sb{};
   const bool a_exists = ::stat(a, &sa) == 0, b_exists = ::stat(b, &sb) == 0;
   if (a_exists && b_exists) return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
   if (a_exists != b_exists) return false;
   if (std::strcmp(detail::base_of(a), detail::base_of(b)) != 0) return false;
   char da[detail::kDirBytes], db[detail::kDirBytes];
   if (!detail::dir_of(a, da) || !detail::dir_of(b, db)) return std::strcmp(a, b) == 0;
-  struct stat pa {}, pb {};
+  struct stat pa {
+  }, pb{};
   if (::stat(da, &pa) != 0 || ::stat(db, &pb) != 0) return std::strcmp(a, b) == 0;
   return pa.st_dev == pb.st_dev && pa.st_ino == pb.st_ino;
 }

@@ -33,11 +33,16 @@ enum class NumberError : std::uint8_t {
 
 [[nodiscard]] constexpr const char* to_string(NumberError e) {
   switch (e) {
-    case NumberError::kOk: return "ok";
-    case NumberError::kMissing: return "is missing";
-    case NumberError::kSyntax: return "is not a number";
-    case NumberError::kNonFinite: return "is not a finite number";
-    case NumberError::kOutOfRange: return "is out of range";
+    case NumberError::kOk:
+      return "ok";
+    case NumberError::kMissing:
+      return "is missing";
+    case NumberError::kSyntax:
+      return "is not a number";
+    case NumberError::kNonFinite:
+      return "is not a finite number";
+    case NumberError::kOutOfRange:
+      return "is out of range";
   }
   return "is invalid";
 }
@@ -147,8 +152,8 @@ inline void print_number_error(std::FILE* f, const char* prog, const char* optio
 }
 
 template <typename T>
-[[nodiscard]] inline bool take_int(const char* prog, const char* option, const char* text, long long min,
-                                   long long max, T& out) {
+[[nodiscard]] inline bool take_int(const char* prog, const char* option, const char* text, long long min, long long max,
+                                   T& out) {
   long long v = 0;
   const NumberError e = parse_int(text, min, max, v);
   if (e == NumberError::kOk) {

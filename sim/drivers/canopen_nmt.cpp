@@ -23,12 +23,21 @@ NmtEvent NmtSlave::on_nmt(const hal::CanFrame& f) {
   if (f.data[1] != 0 && f.data[1] != node_) return NmtEvent::kNone;
   const co::NmtState before = state_;
   switch (static_cast<co::NmtCommand>(f.data[0])) {
-    case co::NmtCommand::kStart: state_ = co::NmtState::kOperational; break;
-    case co::NmtCommand::kStop: state_ = co::NmtState::kStopped; break;
-    case co::NmtCommand::kEnterPreOperational: state_ = co::NmtState::kPreOperational; break;
-    case co::NmtCommand::kResetNode: return NmtEvent::kResetNode;
-    case co::NmtCommand::kResetCommunication: return NmtEvent::kResetCommunication;
-    default: return NmtEvent::kNone;
+    case co::NmtCommand::kStart:
+      state_ = co::NmtState::kOperational;
+      break;
+    case co::NmtCommand::kStop:
+      state_ = co::NmtState::kStopped;
+      break;
+    case co::NmtCommand::kEnterPreOperational:
+      state_ = co::NmtState::kPreOperational;
+      break;
+    case co::NmtCommand::kResetNode:
+      return NmtEvent::kResetNode;
+    case co::NmtCommand::kResetCommunication:
+      return NmtEvent::kResetCommunication;
+    default:
+      return NmtEvent::kNone;
   }
   return state_ != before ? NmtEvent::kStateChanged : NmtEvent::kNone;
 }

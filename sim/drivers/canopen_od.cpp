@@ -12,11 +12,14 @@ namespace co = hal::canopen;
 std::uint8_t size_of(OdType t) {
   switch (t) {
     case OdType::kU8:
-    case OdType::kI8: return 1;
+    case OdType::kI8:
+      return 1;
     case OdType::kU16:
-    case OdType::kI16: return 2;
+    case OdType::kI16:
+      return 2;
     case OdType::kU32:
-    case OdType::kI32: return 4;
+    case OdType::kI32:
+      return 4;
   }
   return 4;
 }
@@ -25,21 +28,30 @@ bool is_signed(OdType t) { return t == OdType::kI8 || t == OdType::kI16 || t == 
 
 std::uint16_t eds_data_type(OdType t) {
   switch (t) {
-    case OdType::kI8: return 0x0002;
-    case OdType::kI16: return 0x0003;
-    case OdType::kI32: return 0x0004;
-    case OdType::kU8: return 0x0005;
-    case OdType::kU16: return 0x0006;
-    case OdType::kU32: return 0x0007;
+    case OdType::kI8:
+      return 0x0002;
+    case OdType::kI16:
+      return 0x0003;
+    case OdType::kI32:
+      return 0x0004;
+    case OdType::kU8:
+      return 0x0005;
+    case OdType::kU16:
+      return 0x0006;
+    case OdType::kU32:
+      return 0x0007;
   }
   return 0x0007;
 }
 
 const char* eds_access(OdAccess a) {
   switch (a) {
-    case OdAccess::kRo: return "ro";
-    case OdAccess::kRw: return "rw";
-    case OdAccess::kConst: return "const";
+    case OdAccess::kRo:
+      return "ro";
+    case OdAccess::kRw:
+      return "rw";
+    case OdAccess::kConst:
+      return "const";
   }
   return "ro";
 }
@@ -48,12 +60,18 @@ namespace {
 // The raw little-endian bits of a value as an integer of type t (sign-extended for signed types).
 std::int64_t from_raw(OdType t, std::uint32_t raw) {
   switch (t) {
-    case OdType::kU8: return raw & 0xFFU;
-    case OdType::kI8: return static_cast<std::int8_t>(raw & 0xFFU);
-    case OdType::kU16: return raw & 0xFFFFU;
-    case OdType::kI16: return static_cast<std::int16_t>(raw & 0xFFFFU);
-    case OdType::kU32: return raw;
-    case OdType::kI32: return static_cast<std::int32_t>(raw);
+    case OdType::kU8:
+      return raw & 0xFFU;
+    case OdType::kI8:
+      return static_cast<std::int8_t>(raw & 0xFFU);
+    case OdType::kU16:
+      return raw & 0xFFFFU;
+    case OdType::kI16:
+      return static_cast<std::int16_t>(raw & 0xFFFFU);
+    case OdType::kU32:
+      return raw;
+    case OdType::kI32:
+      return static_cast<std::int32_t>(raw);
   }
   return raw;
 }
@@ -95,8 +113,8 @@ void ObjectDictionary::reset_range(std::uint16_t lo, std::uint16_t hi) {
   }
 }
 
-std::uint32_t ObjectDictionary::write(std::uint16_t index, std::uint8_t sub, std::uint32_t raw,
-                                      std::uint8_t size_bytes, bool check_size) {
+std::uint32_t ObjectDictionary::write(std::uint16_t index, std::uint8_t sub, std::uint32_t raw, std::uint8_t size_bytes,
+                                      bool check_size) {
   OdEntry* e = find(index, sub);
   if (e == nullptr) return has_index(index) ? co::kAbortNoSubindex : co::kAbortNoObject;
   if (e->access != OdAccess::kRw) return co::kAbortReadOnly;

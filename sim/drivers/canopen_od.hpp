@@ -37,10 +37,10 @@ struct OdEntry {
   std::string name;
   OdType type = OdType::kU8;
   OdAccess access = OdAccess::kRo;
-  std::int64_t value = 0;     // as an integer of the entry's type (sign-extended for signed types)
+  std::int64_t value = 0;  // as an integer of the entry's type (sign-extended for signed types)
   bool pdo_mappable = false;
   std::int64_t default_value = 0;
-  std::string object_name;    // name of the whole object (records / arrays: sub 0's owner); empty = name
+  std::string object_name;  // name of the whole object (records / arrays: sub 0's owner); empty = name
 };
 
 class ObjectDictionary {

@@ -14,7 +14,7 @@ namespace {
 constexpr double kTimeEps_s = 1e-9;
 constexpr std::uint8_t kMaxMapEntries = 8;
 constexpr unsigned kMaxPdoBits = 64;
-constexpr std::uint32_t kVendorId = 0x00000571U;     // emulator identity (not a registered CiA vendor id)
+constexpr std::uint32_t kVendorId = 0x00000571U;  // emulator identity (not a registered CiA vendor id)
 constexpr std::uint32_t kProductCode = 0x0000402AU;
 constexpr std::uint32_t kRevision = 0x00010000U;
 constexpr std::uint8_t kErrRegGeneric = 0x01;        // 0x1001 bit 0
@@ -73,7 +73,8 @@ void Cia402Drive::build_dictionary() {
   };
   add(co::kObjDeviceType, 0, "Device type", T::kU32, A::kConst, co::kDeviceType402);
   add(co::kObjErrorRegister, 0, "Error register", T::kU8, A::kRo, 0);
-  add(co::kObjConsumerHeartbeat, 0, "Highest sub-index supported", T::kU8, A::kConst, 1, false, "Consumer heartbeat time");
+  add(co::kObjConsumerHeartbeat, 0, "Highest sub-index supported", T::kU8, A::kConst, 1, false,
+      "Consumer heartbeat time");
   add(co::kObjConsumerHeartbeat, 1, "Consumer heartbeat time 1", T::kU32, A::kRw, 0, false, "Consumer heartbeat time");
   add(co::kObjProducerHeartbeat, 0, "Producer heartbeat time", T::kU16, A::kRw, 0);
   add(co::kObjIdentity, 0, "Highest sub-index supported", T::kU8, A::kConst, 4, false, "Identity object");
@@ -84,9 +85,9 @@ void Cia402Drive::build_dictionary() {
   add(co::kObjCobIdSync, 0, "COB-ID SYNC", T::kU32, A::kRw, co::kCobSync);
   add(co::kObjCobIdEmcy, 0, "COB-ID EMCY", T::kU32, A::kRw, co::kCobEmcyBase + n);
   add(co::kObjSyncCounterOverflow, 0, "Synchronous counter overflow value", T::kU8, A::kRw, 0);
-  static const char* const kMapNames[kMaxMapEntries] = {
-      "Mapping entry 1", "Mapping entry 2", "Mapping entry 3", "Mapping entry 4",
-      "Mapping entry 5", "Mapping entry 6", "Mapping entry 7", "Mapping entry 8"};
+  static const char* const kMapNames[kMaxMapEntries] = {"Mapping entry 1", "Mapping entry 2", "Mapping entry 3",
+                                                        "Mapping entry 4", "Mapping entry 5", "Mapping entry 6",
+                                                        "Mapping entry 7", "Mapping entry 8"};
   static const char* const kRpdoComm[kPdos] = {"RPDO1 communication parameter", "RPDO2 communication parameter",
                                                "RPDO3 communication parameter", "RPDO4 communication parameter"};
   static const char* const kRpdoMap[kPdos] = {"RPDO1 mapping parameter", "RPDO2 mapping parameter",
@@ -99,11 +100,13 @@ void Cia402Drive::build_dictionary() {
     add(idx(co::kObjRpdo1Comm, p), 0, "Highest sub-index supported", T::kU8, A::kConst, 2, false, kRpdoComm[p]);
     add(idx(co::kObjRpdo1Comm, p), 1, "COB-ID used by RPDO", T::kU32, A::kRw, co::rpdo_cob(p, n), false, kRpdoComm[p]);
     add(idx(co::kObjRpdo1Comm, p), 2, "Transmission type", T::kU8, A::kRw, kTransmissionEvent, false, kRpdoComm[p]);
-    add(idx(co::kObjRpdo1Map, p), 0, "Number of mapped objects", T::kU8, A::kRw, kRpdoDefault[p].count, false, kRpdoMap[p]);
+    add(idx(co::kObjRpdo1Map, p), 0, "Number of mapped objects", T::kU8, A::kRw, kRpdoDefault[p].count, false,
+        kRpdoMap[p]);
     add(idx(co::kObjTpdo1Comm, p), 0, "Highest sub-index supported", T::kU8, A::kConst, 2, false, kTpdoComm[p]);
     add(idx(co::kObjTpdo1Comm, p), 1, "COB-ID used by TPDO", T::kU32, A::kRw, co::tpdo_cob(p, n), false, kTpdoComm[p]);
     add(idx(co::kObjTpdo1Comm, p), 2, "Transmission type", T::kU8, A::kRw, kTransmissionEvent, false, kTpdoComm[p]);
-    add(idx(co::kObjTpdo1Map, p), 0, "Number of mapped objects", T::kU8, A::kRw, kTpdoDefault[p].count, false, kTpdoMap[p]);
+    add(idx(co::kObjTpdo1Map, p), 0, "Number of mapped objects", T::kU8, A::kRw, kTpdoDefault[p].count, false,
+        kTpdoMap[p]);
     for (std::uint8_t s = 1; s <= kMaxMapEntries; ++s) {
       const std::int64_t r = s <= 2 ? kRpdoDefault[p].entries[s - 1] : 0;
       const std::int64_t t = s <= 2 ? kTpdoDefault[p].entries[s - 1] : 0;
@@ -222,9 +225,9 @@ void Cia402Drive::controlword(std::uint16_t cw) {
       if (disable_voltage) {
         state_ = DriveState::kSwitchOnDisabled;  // 7, 9, 10, 12
       } else if (quick_stop) {
-        state_ = s == DriveState::kOperationEnabled ? DriveState::kQuickStopActive  // 11
+        state_ = s == DriveState::kOperationEnabled  ? DriveState::kQuickStopActive  // 11
                  : s == DriveState::kQuickStopActive ? s
-                                                      : DriveState::kSwitchOnDisabled;  // 7, 10
+                                                     : DriveState::kSwitchOnDisabled;  // 7, 10
       } else if (shutdown) {
         if (s == DriveState::kSwitchOnDisabled || s == DriveState::kSwitchedOn || s == DriveState::kOperationEnabled) {
           state_ = DriveState::kReadyToSwitchOn;  // 2, 6, 8
@@ -265,10 +268,17 @@ void Cia402Drive::enter_fault(std::uint16_t code, double /*t_s*/, std::vector<ha
 void Cia402Drive::abort_connection(double t_s, std::vector<hal::CanFrame>& out) {
   if (state_ != DriveState::kOperationEnabled) return;
   switch (od_.get(co::kObjAbortConnection, 0)) {
-    case 1: enter_fault(co::kEmcyHeartbeat, t_s, out); break;
-    case 2: state_ = DriveState::kSwitchOnDisabled; break;
-    case 3: state_ = DriveState::kQuickStopActive; break;
-    default: break;
+    case 1:
+      enter_fault(co::kEmcyHeartbeat, t_s, out);
+      break;
+    case 2:
+      state_ = DriveState::kSwitchOnDisabled;
+      break;
+    case 3:
+      state_ = DriveState::kQuickStopActive;
+      break;
+    default:
+      break;
   }
   od_.set(co::kObjStatusword, 0, statusword());
 }
@@ -318,7 +328,8 @@ void Cia402Drive::apply_rpdo(std::size_t pdo, const hal::CanFrame& f) {
     for (unsigned b = 0; b < bits / 8U; ++b) raw |= static_cast<std::uint32_t>(f.data[bit / 8U + b]) << (8U * b);
     bit += bits;
     // A value the object refuses (e.g. modes of operation other than 10) is dropped, as an SDO write would be.
-    if (od_.write(static_cast<std::uint16_t>(e >> 16U), static_cast<std::uint8_t>((e >> 8U) & 0xFFU), raw, 0, false) != 0) {
+    if (od_.write(static_cast<std::uint16_t>(e >> 16U), static_cast<std::uint8_t>((e >> 8U) & 0xFFU), raw, 0, false) !=
+        0) {
       ++counters_.rpdo_values_refused;
     }
   }
@@ -334,10 +345,12 @@ hal::CanFrame Cia402Drive::build_tpdo(std::size_t pdo) const {
   for (std::uint8_t s = 1; s <= n; ++s) {
     const auto e = static_cast<std::uint32_t>(od_.get(map, s));
     const unsigned bits = e & 0xFFU;
-    const auto raw = static_cast<std::uint32_t>(
-        static_cast<std::uint64_t>(od_.get(static_cast<std::uint16_t>(e >> 16U), static_cast<std::uint8_t>((e >> 8U) & 0xFFU))) &
-        0xFFFFFFFFULL);
-    for (unsigned b = 0; b < bits / 8U; ++b) f.data[bit / 8U + b] = static_cast<std::uint8_t>((raw >> (8U * b)) & 0xFFU);
+    const auto raw =
+        static_cast<std::uint32_t>(static_cast<std::uint64_t>(od_.get(static_cast<std::uint16_t>(e >> 16U),
+                                                                      static_cast<std::uint8_t>((e >> 8U) & 0xFFU))) &
+                                   0xFFFFFFFFULL);
+    for (unsigned b = 0; b < bits / 8U; ++b)
+      f.data[bit / 8U + b] = static_cast<std::uint8_t>((raw >> (8U * b)) & 0xFFU);
     bit += bits;
   }
   f.dlc = static_cast<std::uint8_t>(bit / 8U);
@@ -377,7 +390,8 @@ void Cia402Drive::on_frame(const hal::CanFrame& f, double t_s, std::vector<hal::
       case NmtEvent::kStateChanged:
         if (before == co::NmtState::kOperational) abort_connection(t_s, out);
         break;
-      case NmtEvent::kNone: break;
+      case NmtEvent::kNone:
+        break;
     }
     return;
   }
@@ -424,7 +438,8 @@ void Cia402Drive::on_frame(const hal::CanFrame& f, double t_s, std::vector<hal::
 
 void Cia402Drive::timers(double t_s, std::vector<hal::CanFrame>& out) {
   if (!booted_) return;
-  if (options_.heartbeat_stop_s >= 0.0 && t_s >= options_.heartbeat_stop_s - kTimeEps_s) nmt_.set_producer_stopped(true);
+  if (options_.heartbeat_stop_s >= 0.0 && t_s >= options_.heartbeat_stop_s - kTimeEps_s)
+    nmt_.set_producer_stopped(true);
   nmt_.produce(t_s, static_cast<std::uint16_t>(od_.get(co::kObjProducerHeartbeat, 0)), out);
   const auto watch = static_cast<std::uint32_t>(od_.get(co::kObjConsumerHeartbeat, 1));
   if (nmt_.consumer_expired(t_s, static_cast<std::uint16_t>(watch & 0xFFFFU))) {
@@ -485,7 +500,8 @@ void Cia402Drive::on_sync(const hal::CanFrame& sync, double t_s, std::vector<hal
     emcy(co::kEmcySyncLength, out);
     return;
   }
-  const double target_permille = motor_torque_Nm() * kMilli * kPermille / static_cast<double>(od_.get(co::kObjRatedTorque, 0));
+  const double target_permille =
+      motor_torque_Nm() * kMilli * kPermille / static_cast<double>(od_.get(co::kObjRatedTorque, 0));
   if (options_.torque_time_constant_s > 0.0 && torque_sampled_) {
     const double dt_s = t_s - torque_sample_t_s_;
     const double alpha = dt_s > 0.0 ? 1.0 - std::exp(-dt_s / options_.torque_time_constant_s) : 0.0;
@@ -500,8 +516,9 @@ void Cia402Drive::on_sync(const hal::CanFrame& sync, double t_s, std::vector<hal
   // The late-answer option: on the chosen SYNCs every TPDO carries what was sampled late_by_syncs SYNCs
   // earlier (the drive answers late, as a loaded drive or bus does).
   const std::uint32_t by = std::clamp<std::uint32_t>(options_.late_by_syncs, 1U, kMaxLateSyncs);
-  const bool late = options_.late_every_syncs > 0 && previous_count_ >= by &&
-                    counters_.syncs % options_.late_every_syncs == options_.late_phase_syncs % options_.late_every_syncs;
+  const bool late =
+      options_.late_every_syncs > 0 && previous_count_ >= by &&
+      counters_.syncs % options_.late_every_syncs == options_.late_phase_syncs % options_.late_every_syncs;
   for (std::size_t p = 0; p < kPdos; ++p) {
     const hal::CanFrame now = build_tpdo(p);
     const hal::CanFrame sent = late ? previous_[p][by - 1] : now;

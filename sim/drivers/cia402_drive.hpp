@@ -38,22 +38,22 @@ namespace wmr::sim::drivers {
 
 struct Cia402DriveOptions {
   std::uint8_t node_id = 1;
-  std::uint8_t master_node_id = 4;     // the default heartbeat consumer entry is empty; the master writes it
-  bool actuate_on_sync = false;        // true: synchronous RPDO data act at the next SYNC (real time)
-  double gear_ratio = 48.0;            // wheel torque = gear_ratio * motor torque (Table II: n = 48)
-  std::uint32_t rated_torque_mNm = 500;  // 0x6076 default (motor side)
-  std::uint16_t max_torque_permille = 2000;  // 0x6072 default
+  std::uint8_t master_node_id = 4;               // the default heartbeat consumer entry is empty; the master writes it
+  bool actuate_on_sync = false;                  // true: synchronous RPDO data act at the next SYNC (real time)
+  double gear_ratio = 48.0;                      // wheel torque = gear_ratio * motor torque (Table II: n = 48)
+  std::uint32_t rated_torque_mNm = 500;          // 0x6076 default (motor side)
+  std::uint16_t max_torque_permille = 2000;      // 0x6072 default
   std::int32_t increments_per_motor_rev = 4096;  // 0x6064 scaling
   // Faults (emulator options).
-  bool never_boot = false;             // silent: no boot-up, no heartbeat, no SDO answers
-  bool fault_at_start = false;         // in Fault from power-on (error code start_fault_code)
+  bool never_boot = false;                  // silent: no boot-up, no heartbeat, no SDO answers
+  bool fault_at_start = false;              // in Fault from power-on (error code start_fault_code)
   std::uint16_t start_fault_code = 0x5530;  // "data storage (EEPROM) error" as an example
-  double fault_at_s = -1.0;            // inject a fault at this time (EMCY with fault_code); < 0: never
+  double fault_at_s = -1.0;                 // inject a fault at this time (EMCY with fault_code); < 0: never
   std::uint16_t fault_code = hal::canopen::kEmcyOvercurrent;
-  double quick_stop_at_s = -1.0;       // the drive's quick-stop input at this time (Operation enabled -> Quick
-                                       // stop active); < 0: never
-  double heartbeat_stop_s = -1.0;      // heartbeat producer goes silent from this time (PDOs go on)
-  SdoAbortInjection sdo_abort{};       // the first request to (index, sub) is aborted with code
+  double quick_stop_at_s = -1.0;   // the drive's quick-stop input at this time (Operation enabled -> Quick
+                                   // stop active); < 0: never
+  double heartbeat_stop_s = -1.0;  // heartbeat producer goes silent from this time (PDOs go on)
+  SdoAbortInjection sdo_abort{};   // the first request to (index, sub) is aborted with code
   // Late answers: on every late_every_syncs-th SYNC (counted from 1, the one with number mod late_every_syncs ==
   // late_phase_syncs) the TPDOs carry the values sampled late_by_syncs SYNCs earlier (1..kMaxLateSyncs). 0 = never.
   std::uint32_t late_every_syncs = 0;
@@ -68,14 +68,14 @@ struct Cia402DriveOptions {
 inline constexpr std::uint32_t kMaxLateSyncs = 4;
 
 struct Cia402DriveCounters {
-  std::uint64_t rpdos = 0;             // RPDO1
-  std::uint64_t rpdos_other = 0;       // RPDO2-4 (enabled by default: frames of others on their ids)
-  std::uint64_t rpdos_ignored = 0;     // not operational, PDO disabled, or too short
+  std::uint64_t rpdos = 0;                // RPDO1
+  std::uint64_t rpdos_other = 0;          // RPDO2-4 (enabled by default: frames of others on their ids)
+  std::uint64_t rpdos_ignored = 0;        // not operational, PDO disabled, or too short
   std::uint64_t rpdo_values_refused = 0;  // a mapped object refused the value (e.g. modes of operation)
-  std::uint64_t tpdos = 0;             // TPDO1
-  std::uint64_t tpdos_other = 0;       // TPDO2-4
-  std::uint64_t late_answers = 0;      // TPDOs sent with the previous SYNC's values (late option)
-  std::uint64_t sync_length_errors = 0;  // SYNC whose length does not match 0x1019 (EMCY 0x8240)
+  std::uint64_t tpdos = 0;                // TPDO1
+  std::uint64_t tpdos_other = 0;          // TPDO2-4
+  std::uint64_t late_answers = 0;         // TPDOs sent with the previous SYNC's values (late option)
+  std::uint64_t sync_length_errors = 0;   // SYNC whose length does not match 0x1019 (EMCY 0x8240)
   std::uint64_t emcys = 0;
   std::uint64_t syncs = 0;
   std::uint64_t torque_refused = 0;    // non-zero target torque while not in Operation enabled

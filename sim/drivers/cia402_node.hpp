@@ -37,7 +37,9 @@ class Cia402Node {
   void tick(double t_s, std::vector<hal::CanFrame>& out);
   void on_sync(const hal::CanFrame& sync, double t_s, std::vector<hal::CanFrame>& out);
   void set_wheel_angles(double right_rad, double left_rad);
-  [[nodiscard]] double wheel_torque_Nm(int wheel) const { return drives_[static_cast<std::size_t>(wheel)].wheel_torque_Nm(); }
+  [[nodiscard]] double wheel_torque_Nm(int wheel) const {
+    return drives_[static_cast<std::size_t>(wheel)].wheel_torque_Nm();
+  }
   // The target torque as commanded (0x6071, wheel side, N m), whatever the drive's state: for logs.
   [[nodiscard]] double target_wheel_torque_Nm(int wheel) const;
   [[nodiscard]] const Cia402Drive& drive(int wheel) const { return drives_[static_cast<std::size_t>(wheel)]; }

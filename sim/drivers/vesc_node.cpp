@@ -94,13 +94,17 @@ double VescNode::applied_V(int wheel, double t_s, double wheel_rate_radps) const
   return wheels_[static_cast<std::size_t>(wheel)].duty * vin_V_;
 }
 
-void VescNode::step(double t_s, double dt_s, const std::array<double, 2>& u_V, const std::array<double, 2>& rate_radps) {
+void VescNode::step(double t_s, double dt_s, const std::array<double, 2>& u_V,
+                    const std::array<double, 2>& rate_radps) {
   double i_in_A = 0.0;
   for (int i = 0; i < 2; ++i) {
     Wheel& w = wheels_[static_cast<std::size_t>(i)];
-    w.tacho += rate_radps[static_cast<std::size_t>(i)] * dt_s / (2.0 * std::numbers::pi) * kErpmPerWheelRpm * kStepsPerErev;
+    w.tacho +=
+        rate_radps[static_cast<std::size_t>(i)] * dt_s / (2.0 * std::numbers::pi) * kErpmPerWheelRpm * kStepsPerErev;
     const bool rel = released(i, t_s);
-    w.i_a_A = rel ? 0.0 : (u_V[static_cast<std::size_t>(i)] - emf_V_per_radps_ * rate_radps[static_cast<std::size_t>(i)]) / r_a_ohm_;
+    w.i_a_A = rel ? 0.0
+                  : (u_V[static_cast<std::size_t>(i)] - emf_V_per_radps_ * rate_radps[static_cast<std::size_t>(i)]) /
+                        r_a_ohm_;
     if (!rel) i_in_A += w.duty * w.i_a_A;
   }
   const double v_next =

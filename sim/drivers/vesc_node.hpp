@@ -19,31 +19,31 @@
 #include <cstdint>
 #include <vector>
 
-#include "hal/protocol/vesc_codec.hpp"
 #include "hal/can/can_frame.hpp"
+#include "hal/protocol/vesc_codec.hpp"
 #include "sim/plant_params.hpp"
 
 namespace wmr::sim::drivers {
 
 struct VescNodeOptions {
   std::array<std::uint8_t, 2> ids{1, 2};  // right, left
-  double max_duty = 0.95;                  // the VESC's own duty limit
-  double timeout_s = 0.5;                  // command timeout: released after this long without a command
-  double status_rate_hz = 50.0;            // real time: status messages per second
-  double battery_V = 24.0;                 // V0
-  double drain_V_per_s = 0.0;              // battery sag over time (0: none)
-  double internal_resistance_ohm = 0.0;    // battery sag with the load current (0: none)
-  double min_V = 6.0;                      // the sag model never goes below this
+  double max_duty = 0.95;                 // the VESC's own duty limit
+  double timeout_s = 0.5;                 // command timeout: released after this long without a command
+  double status_rate_hz = 50.0;           // real time: status messages per second
+  double battery_V = 24.0;                // V0
+  double drain_V_per_s = 0.0;             // battery sag over time (0: none)
+  double internal_resistance_ohm = 0.0;   // battery sag with the load current (0: none)
+  double min_V = 6.0;                     // the sag model never goes below this
 };
 
 struct VescNodeCounters {
-  std::uint64_t commands = 0;          // SET_DUTY / SET_CURRENT for one of our ids
-  std::uint64_t foreign_id = 0;        // VESC frames for other ids (ignored)
-  std::uint64_t std_frames = 0;        // 11-bit frames handed to the node (not VESC frames)
-  std::uint64_t rejected = 0;          // our id, bad DLC
-  std::uint64_t unsupported = 0;       // SET_CURRENT != 0, other commands for our id
+  std::uint64_t commands = 0;     // SET_DUTY / SET_CURRENT for one of our ids
+  std::uint64_t foreign_id = 0;   // VESC frames for other ids (ignored)
+  std::uint64_t std_frames = 0;   // 11-bit frames handed to the node (not VESC frames)
+  std::uint64_t rejected = 0;     // our id, bad DLC
+  std::uint64_t unsupported = 0;  // SET_CURRENT != 0, other commands for our id
   std::uint64_t duty_clamped = 0;
-  std::uint64_t timeouts = 0;          // periods with a VESC released by its own timeout
+  std::uint64_t timeouts = 0;  // periods with a VESC released by its own timeout
 };
 
 class VescNode {
@@ -79,20 +79,20 @@ class VescNode {
 
  private:
   struct Wheel {
-    double duty = 0.0;          // applied duty (released: 0)
-    bool release = true;        // SET_CURRENT 0 (or never commanded)
+    double duty = 0.0;    // applied duty (released: 0)
+    bool release = true;  // SET_CURRENT 0 (or never commanded)
     double last_cmd_t = -1e300;
     bool pending = false;
     double pending_duty = 0.0;
     bool pending_release = true;
-    double tacho = 0.0;         // electrical steps (6 per electrical revolution)
-    bool tacho_external = false;     // set_tachometer() was called: report tacho_counts
+    double tacho = 0.0;           // electrical steps (6 per electrical revolution)
+    bool tacho_external = false;  // set_tachometer() was called: report tacho_counts
     std::int32_t tacho_counts = 0;
-    double i_a_A = 0.0;         // armature current of the last period
+    double i_a_A = 0.0;  // armature current of the last period
   };
   VescNodeOptions options_;
-  double emf_V_per_radps_;      // ka2 / ka1
-  double r_a_ohm_;              // ka2 / ka1^2
+  double emf_V_per_radps_;  // ka2 / ka1
+  double r_a_ohm_;          // ka2 / ka1^2
   std::array<Wheel, 2> wheels_{};
   double vin_V_;
   double last_status_t_ = -1e300;

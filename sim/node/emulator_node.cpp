@@ -1,8 +1,8 @@
 #include "sim/node/emulator_node.hpp"
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <span>
 
@@ -16,9 +16,10 @@ namespace proto = hal::protocol;
 
 namespace {
 
-constexpr double kTimeEps_s = 1e-9;  // comparisons of emulator times that are sums of periods
+constexpr double kTimeEps_s = 1e-9;           // comparisons of emulator times that are sums of periods
 constexpr std::uint64_t kHeartbeatEvery = 5;  // periods (100 ms at 50 Hz)
-constexpr std::uint64_t kMaxDrainPerTick = 100000;  // real time: frames read per 1 ms tick at most (a bound, not a queue)
+constexpr std::uint64_t kMaxDrainPerTick =
+    100000;  // real time: frames read per 1 ms tick at most (a bound, not a queue)
 // Real time: a ConfigFingerprint frame within this many periods of its slot is the firmware's (both sides
 // count periods from the first Sync; the margin covers scheduling delays of a loaded host).
 constexpr std::uint64_t kFingerprintSlotTolerancePeriods = 5;
@@ -191,11 +192,14 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
   }
   if (k % kHeartbeatEvery == 0) {
     if (!vesc_ && !cia402_) {
-      out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverRight, proto::NodeState::kOperational}, counters_));
-      out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverLeft, proto::NodeState::kOperational}, counters_));
+      out.push_back(
+          encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverRight, proto::NodeState::kOperational}, counters_));
+      out.push_back(
+          encode_or_empty(proto::Heartbeat{proto::NodeId::kDriverLeft, proto::NodeState::kOperational}, counters_));
     }
     if (options_.localisation) {
-      out.push_back(encode_or_empty(proto::Heartbeat{proto::NodeId::kLocalisation, proto::NodeState::kOperational}, counters_));
+      out.push_back(
+          encode_or_empty(proto::Heartbeat{proto::NodeId::kLocalisation, proto::NodeState::kOperational}, counters_));
     }
   }
   if (options_.estop_at_s >= 0.0 && !estop_sent_ && t >= options_.estop_at_s - kTimeEps_s) {
@@ -212,7 +216,8 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
   }
   const bool silent = options_.pose_stop_s >= 0.0 && t >= options_.pose_stop_s - kTimeEps_s &&
                       !(options_.pose_resume_s >= 0.0 && t >= options_.pose_resume_s - kTimeEps_s);
-  const std::uint8_t c = options_.mode == EmulatorMode::kLockstep ? static_cast<std::uint8_t>(k & 0xFFU) : pose_counter_++;
+  const std::uint8_t c =
+      options_.mode == EmulatorMode::kLockstep ? static_cast<std::uint8_t>(k & 0xFFU) : pose_counter_++;
   if (!silent && options_.pose_out) {
     const runtime::WirePose p = runtime::pose_from_measurement(plant_.params().geometry(), meas);
     options_.pose_out(t, p.x0_m, p.y0_m, p.phi_rad);
@@ -246,10 +251,14 @@ void Emulator::build_answer(std::uint64_t k, double t, std::vector<hal::CanFrame
     return;
   }
   out.push_back(encode_or_empty(
-      proto::MotorStatus{proto::Motor::kRight, encoder_counts(counter_angle_rad(0), options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(0)), row.status_bits_r, status_counter(0)},
+      proto::MotorStatus{proto::Motor::kRight,
+                         encoder_counts(counter_angle_rad(0), options_.native_counts_per_wheel_rev),
+                         proto::saturate(proto::spec::kMotorStatus[1], u_now(0)), row.status_bits_r, status_counter(0)},
       counters_));
   out.push_back(encode_or_empty(
-      proto::MotorStatus{proto::Motor::kLeft, encoder_counts(counter_angle_rad(1), options_.native_counts_per_wheel_rev), proto::saturate(proto::spec::kMotorStatus[1], u_now(1)), row.status_bits_l, status_counter(1)},
+      proto::MotorStatus{proto::Motor::kLeft,
+                         encoder_counts(counter_angle_rad(1), options_.native_counts_per_wheel_rev),
+                         proto::saturate(proto::spec::kMotorStatus[1], u_now(1)), row.status_bits_l, status_counter(1)},
       counters_));
   row.estop = estop_latched_;
 }
@@ -307,7 +316,8 @@ bool Emulator::take(const hal::CanFrame& f, std::uint64_t now_period, proto::Mot
           // the driver stops.
           const bool same_counter_other_bytes =
               e == proto::e2e::Status::kRepeated &&
-              (f.dlc != d.last_used.dlc || !std::equal(f.data.begin(), f.data.begin() + f.dlc, d.last_used.data.begin()));
+              (f.dlc != d.last_used.dlc ||
+               !std::equal(f.data.begin(), f.data.begin() + f.dlc, d.last_used.data.begin()));
           const bool just_behind = behind >= 1U && behind <= kConflictBehindCounters;
           if (same_counter_other_bytes || just_behind) {
             d.conflict = true;
@@ -793,8 +803,7 @@ int put_plant_csv_row(std::FILE* f, const EmulatorRow& r) {
                       static_cast<unsigned long long>(r.k), r.t_s, r.q(0), r.q(1), r.q(2), r.v(0), r.v(1),
                       r.y_true_m(0), r.y_true_m(1), r.yd_m(0), r.yd_m(1), r.e_m(0), r.e_m(1), r.u_cmd_V(0),
                       r.u_cmd_V(1), r.u_as_V(0), r.u_as_V(1), r.pose_sent ? 1 : 0,
-                      static_cast<unsigned>(r.status_bits_r), static_cast<unsigned>(r.status_bits_l),
-                      r.estop ? 1 : 0);
+                      static_cast<unsigned>(r.status_bits_r), static_cast<unsigned>(r.status_bits_l), r.estop ? 1 : 0);
 }
 }  // namespace
 
@@ -867,18 +876,19 @@ bool write_emulator_stats(const std::string& path, const EmulatorCounters& c, bo
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) return false;
   auto u = [](std::uint64_t v) { return static_cast<unsigned long long>(v); };
-  std::fprintf(f,
-               "{\"ok\": %s, \"syncs\": %llu, \"commands\": %llu, \"stale_commands\": %llu, \"command_timeouts\": %llu, "
-               "\"watchdog_trips\": %llu, \"frames_sent\": %llu, \"send_failures\": %llu, \"commands_rejected\": %llu, "
-               "\"undated_commands\": %llu, \"rx_rejected\": %llu, \"resets_rejected\": %llu, \"command_conflicts\": %llu, \"mac_verified\": %llu, \"mac_rejected\": %llu, "
-               "\"decode_rejected\": %llu, "
-               "\"bad_crc\": %llu, \"rx_wrong_id_format\": %llu, \"config_fingerprints\": %llu, \"config_fingerprint_mismatches\": %llu, "
-               "\"config_fingerprint_unexpected\": %llu, \"last_config_fingerprint\": \"0x%08x\", \"e2e\": [",
-               ok ? "true" : "false", u(c.syncs), u(c.commands), u(c.stale_commands), u(c.command_timeouts),
-               u(c.watchdog_trips), u(c.frames_sent), u(c.send_failures), u(c.commands_rejected), u(c.undated_commands),
-               u(c.rx_rejected), u(c.resets_rejected), u(c.command_conflicts), u(c.mac_verified), u(c.mac_rejected),
-               u(c.decode.rejected()), u(c.decode.bad_crc), u(rx_wrong_id_format), u(c.config_fingerprints),
-               u(c.config_fingerprint_mismatches), u(c.config_fingerprint_unexpected), c.last_config_fingerprint);
+  std::fprintf(
+      f,
+      "{\"ok\": %s, \"syncs\": %llu, \"commands\": %llu, \"stale_commands\": %llu, \"command_timeouts\": %llu, "
+      "\"watchdog_trips\": %llu, \"frames_sent\": %llu, \"send_failures\": %llu, \"commands_rejected\": %llu, "
+      "\"undated_commands\": %llu, \"rx_rejected\": %llu, \"resets_rejected\": %llu, \"command_conflicts\": %llu, \"mac_verified\": %llu, \"mac_rejected\": %llu, "
+      "\"decode_rejected\": %llu, "
+      "\"bad_crc\": %llu, \"rx_wrong_id_format\": %llu, \"config_fingerprints\": %llu, \"config_fingerprint_mismatches\": %llu, "
+      "\"config_fingerprint_unexpected\": %llu, \"last_config_fingerprint\": \"0x%08x\", \"e2e\": [",
+      ok ? "true" : "false", u(c.syncs), u(c.commands), u(c.stale_commands), u(c.command_timeouts), u(c.watchdog_trips),
+      u(c.frames_sent), u(c.send_failures), u(c.commands_rejected), u(c.undated_commands), u(c.rx_rejected),
+      u(c.resets_rejected), u(c.command_conflicts), u(c.mac_verified), u(c.mac_rejected), u(c.decode.rejected()),
+      u(c.decode.bad_crc), u(rx_wrong_id_format), u(c.config_fingerprints), u(c.config_fingerprint_mismatches),
+      u(c.config_fingerprint_unexpected), c.last_config_fingerprint);
   for (int i = 0; i < 2; ++i) {
     const hal::protocol::e2e::Counters& e = c.e2e[i];
     std::fprintf(f,

@@ -32,12 +32,12 @@
 #include <vector>
 
 #include "firmware/control/trajectory.hpp"
+#include "firmware/drivers/driver_profile.hpp"
 #include "hal/can/can_bus.hpp"
 #include "hal/clock/clock.hpp"
 #include "hal/protocol/e2e.hpp"
 #include "hal/protocol/secoc.hpp"
 #include "hal/protocol/wmr_protocol.hpp"
-#include "firmware/drivers/driver_profile.hpp"
 #include "sim/drivers/cia402_node.hpp"
 #include "sim/drivers/vesc_node.hpp"
 #include "sim/node/fingerprint_watch.hpp"
@@ -50,16 +50,16 @@ enum class EmulatorMode : std::uint8_t { kRealtime = 0, kLockstep = 1 };
 
 struct EmulatorOptions {
   EmulatorMode mode = EmulatorMode::kLockstep;
-  double period_s = 0.02;         // publication period (50 Hz)
-  double realtime_step_s = 1e-3;  // realtime: integration tick
-  double realtime_phase_s = 0.01; // realtime: publish at phase + j period (half a period away from the
-                                  // firmware's cycle starts, so each cycle sees exactly one new sample)
-  bool realtime_wait_sync = true; // realtime: t = 0 at the first Sync from the firmware
-  std::uint64_t steps = 0;        // lockstep: stop after this many steps (0 = until stopped / idle)
-  double duration_s = 0.0;        // realtime: stop after this long (0 = until stopped)
-  double watchdog_s = 0.1;        // driver command watchdog
-  double idle_timeout_s = 30.0;   // lockstep: give up when no Sync arrives for this long
-  double command_timeout_s = 1.0; // lockstep: integrate without fresh commands after this long (watchdog rules)
+  double period_s = 0.02;          // publication period (50 Hz)
+  double realtime_step_s = 1e-3;   // realtime: integration tick
+  double realtime_phase_s = 0.01;  // realtime: publish at phase + j period (half a period away from the
+                                   // firmware's cycle starts, so each cycle sees exactly one new sample)
+  bool realtime_wait_sync = true;  // realtime: t = 0 at the first Sync from the firmware
+  std::uint64_t steps = 0;         // lockstep: stop after this many steps (0 = until stopped / idle)
+  double duration_s = 0.0;         // realtime: stop after this long (0 = until stopped)
+  double watchdog_s = 0.1;         // driver command watchdog
+  double idle_timeout_s = 30.0;    // lockstep: give up when no Sync arrives for this long
+  double command_timeout_s = 1.0;  // lockstep: integrate without fresh commands after this long (watchdog rules)
   // Lockstep: poll the bus up to this long before each blocking wait (hal/can/spin_wait.hpp: the firmware's
   // commands are taken without a wake-up when they come within it). 0 = block at once. Same results with any.
   std::int64_t lockstep_spin_ns = 0;
@@ -78,19 +78,19 @@ struct EmulatorOptions {
   // whether the node is on or not: wmr-emulator --pose-out feeds an external sender (tools/localisation).
   std::function<void(double t_s, double x0_m, double y0_m, double phi_rad)> pose_out;
   // Fault injection (times on the emulator's clock: t_k in lockstep, seconds since start in realtime).
-  double pose_stop_s = -1.0;      // no pose frames for t in [pose_stop_s, pose_resume_s)
-  double pose_resume_s = -1.0;    // < 0: never resume
-  double estop_at_s = -1.0;       // send one EStop (reason Test)
-  double reset_at_s = -1.0;       // send one EStopReset
-  double fault_at_s = -1.0;       // driver fault bits on over [fault_at_s, fault_clear_s)
+  double pose_stop_s = -1.0;    // no pose frames for t in [pose_stop_s, pose_resume_s)
+  double pose_resume_s = -1.0;  // < 0: never resume
+  double estop_at_s = -1.0;     // send one EStop (reason Test)
+  double reset_at_s = -1.0;     // send one EStopReset
+  double fault_at_s = -1.0;     // driver fault bits on over [fault_at_s, fault_clear_s)
   double fault_clear_s = -1.0;
   std::uint8_t fault_bits = hal::protocol::kFaultOvercurrent;
-  int fault_driver = 2;           // 1 right, 2 left, 3 both
+  int fault_driver = 2;  // 1 right, 2 left, 3 both
   // A broken output stage: from applied_offset_at_s on, the driver(s) apply (and report in MotorStatus)
   // their output + applied_offset_V, saturated to +-24 V (the firmware's FaultReason 13 must catch it).
   double applied_offset_at_s = -1.0;  // < 0: never
   double applied_offset_V = 0.0;
-  int applied_offset_driver = 1;      // 1 right, 2 left, 3 both
+  int applied_offset_driver = 1;  // 1 right, 2 left, 3 both
   // Which motor drivers the emulator impersonates: native (wmr.dbc, default) or vesc
   // (sim/drivers/vesc_node.hpp: no native driver heartbeats / MotorStatus; VESC statuses instead, SET_DUTY
   // applied as duty * V_in; the native fault injections above act on native drivers only).
@@ -118,9 +118,9 @@ struct EmulatorRow {
   Vec2 v = Vec2::Zero();
   Vec2 y_true_m = Vec2::Zero();
   Vec2 yd_m = Vec2::Zero();
-  Vec2 e_m = Vec2::Zero();        // h(q) - y_d(t_k)
-  Vec2 u_cmd_V = Vec2::Zero();    // last commanded voltage (mode off -> 0)
-  Vec2 u_as_V = Vec2::Zero();     // applied (driver clamp, watchdog, fault, EStop)
+  Vec2 e_m = Vec2::Zero();      // h(q) - y_d(t_k)
+  Vec2 u_cmd_V = Vec2::Zero();  // last commanded voltage (mode off -> 0)
+  Vec2 u_as_V = Vec2::Zero();   // applied (driver clamp, watchdog, fault, EStop)
   bool pose_sent = false;
   std::uint8_t status_bits_r = 0;
   std::uint8_t status_bits_l = 0;
@@ -132,25 +132,25 @@ struct EmulatorCounters {
   std::uint64_t duplicate_syncs = 0;
   std::uint64_t unexpected_syncs = 0;
   std::uint64_t commands = 0;
-  std::uint64_t stale_commands = 0;   // lockstep: a command for another step
+  std::uint64_t stale_commands = 0;  // lockstep: a command for another step
   std::uint64_t command_timeouts = 0;
-  std::uint64_t watchdog_trips = 0;   // periods with a driver's watchdog tripped
+  std::uint64_t watchdog_trips = 0;  // periods with a driver's watchdog tripped
   std::uint64_t frames_sent = 0;
   std::uint64_t send_failures = 0;
-  std::uint64_t commands_rejected = 0;  // failed the E2E check (bad CRC or sequence): never applied
-  std::uint64_t undated_commands = 0;   // real time: no Sync with the command's counter within the watchdog
-  std::uint64_t rx_rejected = 0;        // datagrams / frames the bus rejected (skipped, draining goes on)
-  std::uint64_t resets_rejected = 0;    // EStopReset with a repeated counter
-  std::uint64_t resets_wrong_nonce = 0; // EStopReset without the firmware's current challenge nonce
-  std::uint64_t syncs_ignored = 0;      // real time: Syncs out of sequence (repeated, jumped): date nothing
-  std::uint64_t command_conflicts = 0;  // two senders on a command id (Driver::conflict): 0 V applied
-  std::uint64_t mac_verified = 0;       // authenticated mode: CommandMac frames that verified
-  std::uint64_t mac_rejected = 0;       // ... that did not (no held pair, other counter, wrong MAC)
+  std::uint64_t commands_rejected = 0;              // failed the E2E check (bad CRC or sequence): never applied
+  std::uint64_t undated_commands = 0;               // real time: no Sync with the command's counter within the watchdog
+  std::uint64_t rx_rejected = 0;                    // datagrams / frames the bus rejected (skipped, draining goes on)
+  std::uint64_t resets_rejected = 0;                // EStopReset with a repeated counter
+  std::uint64_t resets_wrong_nonce = 0;             // EStopReset without the firmware's current challenge nonce
+  std::uint64_t syncs_ignored = 0;                  // real time: Syncs out of sequence (repeated, jumped): date nothing
+  std::uint64_t command_conflicts = 0;              // two senders on a command id (Driver::conflict): 0 V applied
+  std::uint64_t mac_verified = 0;                   // authenticated mode: CommandMac frames that verified
+  std::uint64_t mac_rejected = 0;                   // ... that did not (no held pair, other counter, wrong MAC)
   std::uint64_t config_fingerprints = 0;            // ConfigFingerprint slots settled (one frame each)
   std::uint64_t config_fingerprint_mismatches = 0;  // ... whose fingerprint differs from ours
   std::uint64_t config_fingerprint_unexpected = 0;  // frames out of the firmware's slots or extra in one: ignored
   std::uint32_t last_config_fingerprint = 0;        // the last settled slot's fingerprint
-  hal::protocol::e2e::Counters e2e[2]{};  // MotorCommand stream of the right / left driver
+  hal::protocol::e2e::Counters e2e[2]{};            // MotorCommand stream of the right / left driver
   hal::protocol::DecodeCounters decode{};
 };
 
@@ -189,12 +189,12 @@ class Emulator {
     return c;
   }
   struct Driver {
-    double cmd_V = 0.0;         // decoded command (mode off -> 0)
+    double cmd_V = 0.0;  // decoded command (mode off -> 0)
     bool cmd_seen = false;
-    double last_cmd_t = -1e300; // emulator time the last accepted command belongs to (its Sync), not its arrival
-    std::uint8_t cmd_counter = 0;        // CommandCounter of the last accepted command
+    double last_cmd_t = -1e300;    // emulator time the last accepted command belongs to (its Sync), not its arrival
+    std::uint8_t cmd_counter = 0;  // CommandCounter of the last accepted command
     hal::protocol::e2e::Receiver rx{resync_e2e_config()};  // E2E check of this driver's MotorCommand stream
-    hal::CanFrame last_used{};           // the last command frame the E2E check accepted (bytes)
+    hal::CanFrame last_used{};                             // the last command frame the E2E check accepted (bytes)
     // A command conflict: a second valid command for an accepted counter with other bytes, or a valid
     // command just behind the reference (the live sender overtaken by a faster one). Two senders on one
     // command id: the driver applies 0 V and reports kFaultCommandConflict for kConflictHoldPeriods.
@@ -250,7 +250,7 @@ class Emulator {
   void take_cia402(hal::CanBus& bus, const hal::CanFrame& f, double t_s, unsigned& rpdo_mask);
   std::uint8_t estop_counter_ = 0;  // E2E alive counters of the EStop / EStopReset frames we send
   std::uint8_t reset_counter_ = 0;
-  bool reset_seen_ = false;          // last accepted EStopReset counter (a repeated counter never resets)
+  bool reset_seen_ = false;  // last accepted EStopReset counter (a repeated counter never resets)
   std::uint8_t last_reset_counter_ = 0;
   // Authenticated mode: the last verified freshness value, and the commands a verified MAC released.
   bool have_fv_ = false;
@@ -263,7 +263,8 @@ class Emulator {
   hal::protocol::e2e::Receiver reset_rx_{};
   // Real time: when Sync(c) was last received (emulator time), per counter value c.
   double sync_time_s_[256]{};
-  hal::protocol::e2e::Receiver sync_rx_{resync_e2e_config()};  // real time: the Sync stream's sequence (only usable Syncs date)
+  hal::protocol::e2e::Receiver sync_rx_{
+      resync_e2e_config()};  // real time: the Sync stream's sequence (only usable Syncs date)
   bool sync_seen_[256]{};
 };
 
@@ -281,7 +282,7 @@ class Emulator {
 // ~20 KB at 50 Hz instead of one per period. write()/flush()/close() return false once any write failed.
 class PlantCsvStream {
  public:
-  static constexpr double kFlushEvery_s = 1.0;        // emulator time between flushes at most
+  static constexpr double kFlushEvery_s = 1.0;  // emulator time between flushes at most
   static constexpr std::size_t kBufferBytes = 64U * 1024U;
   // Longest possible row: k (20 digits), 16 doubles of at most 24 characters (%.17g), 4 small integers,
   // 20 commas and the newline: 20 + 16 * 24 + 1 + 3 + 3 + 1 + 21 = 433 bytes.
@@ -310,7 +311,7 @@ class PlantCsvStream {
   bool last_pose_sent_ = false;
   std::size_t pending_bytes_ = 0;  // written into the buffer since the last flush
   std::uint64_t flushes_ = 0;
-  std::vector<char> buffer_;       // the stdio buffer (setvbuf), kBufferBytes
+  std::vector<char> buffer_;  // the stdio buffer (setvbuf), kBufferBytes
 };
 // The counters as one JSON object (integers only), e.g. for the fault tests.
 // rx_wrong_id_format: the bus's BusCounters::rx_wrong_id_format (our ids in the extended id format, ignored).

@@ -166,8 +166,8 @@ PairResult run_inprocess_pair(const HostConfig& hc, const control::ControllerCon
     case runtime::LoopResult::kDone:
       if (verdict.failed()) {
         res.firmware_status = util::kExitNeverDrove;
-        res.message = std::string("the firmware ") + (verdict.never_drove ? "never drove" : "ended in a fault") +
-                      " (" + supervisor::to_string(cycle->last().decision.reason) + ")";
+        res.message = std::string("the firmware ") + (verdict.never_drove ? "never drove" : "ended in a fault") + " (" +
+                      supervisor::to_string(cycle->last().decision.reason) + ")";
       }
       break;
     case runtime::LoopResult::kPlantLost:

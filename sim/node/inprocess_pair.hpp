@@ -32,8 +32,8 @@ namespace wmr::sim::node {
 // The cycle wmr-firmware runs for this robot configuration in lockstep (its [drivers], [localisation],
 // [supervisor] and [loop] keys; controller: config::controller_config(rc)). Returns "" or a one-line reason
 // (a cia402 configuration the profile refuses).
-[[nodiscard]] std::string firmware_cycle_config(const config::RobotConfig& rc, const control::ControllerConfig& controller,
-                                                runtime::CycleConfig& out);
+[[nodiscard]] std::string firmware_cycle_config(const config::RobotConfig& rc,
+                                                const control::ControllerConfig& controller, runtime::CycleConfig& out);
 
 // The options wmr-emulator takes from the configuration when no driver flag is given: the profile, the VESC
 // ids, the CiA 402 node ids and gear ratio, the position counters' resolutions, the period and the steps of
@@ -41,12 +41,12 @@ namespace wmr::sim::node {
 void emulator_options(const HostConfig& hc, EmulatorOptions& out);
 
 struct PairResult {
-  int firmware_status = 0;        // as wmr-firmware's exit status (hal/util/exit_status.hpp): 0, 1, 3, 4
-  std::size_t rows = 0;           // merged rows (a firmware that stopped early: fewer than the steps)
+  int firmware_status = 0;  // as wmr-firmware's exit status (hal/util/exit_status.hpp): 0, 1, 3, 4
+  std::size_t rows = 0;     // merged rows (a firmware that stopped early: fewer than the steps)
   runtime::LoopResult loop = runtime::LoopResult::kDone;
   std::uint64_t commands_enabled = 0;  // firmware cycles that drove
   std::uint64_t first_driving_k = 0;   // the first cycle that drove (valid when commands_enabled > 0)
-  std::string message;            // why firmware_status != 0 (one line), else ""
+  std::string message;                 // why firmware_status != 0 (one line), else ""
 };
 
 // Runs the pair for hc.robot.duration_s (rows k = 0 .. round(duration / period) - 1) and streams every

@@ -19,28 +19,28 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <array>
 #include <cerrno>
 #include <csignal>
-#include <cstring>
 #include <cstdio>
 #include <cstdlib>
-#include <array>
+#include <cstring>
 #include <string>
 #include <vector>
 
+#include "firmware/config/localisation_config.hpp"
+#include "firmware/config/options.hpp"
 #include "hal/can/bus_factory.hpp"
 #include "hal/can/spin_wait.hpp"
 #include "hal/clock/clock.hpp"
 #include "hal/util/exit_status.hpp"
 #include "hal/util/same_file.hpp"
-#include "firmware/config/localisation_config.hpp"
 #include "hal/util/strict_number.hpp"
-#include "sim/config.hpp"
-#include "firmware/config/options.hpp"
-#include "sim/robot_config_host.hpp"
-#include "sim/node/emulator_node.hpp"
-#include "sim/scenario.hpp"
 #include "hal/util/version.hpp"
+#include "sim/config.hpp"
+#include "sim/node/emulator_node.hpp"
+#include "sim/robot_config_host.hpp"
+#include "sim/scenario.hpp"
 
 namespace {
 using namespace wmr;
@@ -50,7 +50,7 @@ void on_signal(int) { g_stop = 1; }
 
 // Documented ranges (--help).
 constexpr double kMinTfS = 0.02;
-constexpr double kMaxTfS = 3600.0;        // rows are kept in memory for the end-of-run summary
+constexpr double kMaxTfS = 3600.0;          // rows are kept in memory for the end-of-run summary
 constexpr double kMaxEventTimeS = kMaxTfS;  // --pose-stop ... --fault-clear
 constexpr double kMinWatchdogMs = 1.0;
 constexpr double kMaxWatchdogMs = 10'000.0;
@@ -95,7 +95,10 @@ bool parse_hex(const char* prog, const char* opt, const std::string& h, unsigned
   bool ok = h.size() > 2 && h.size() <= 10 && h[0] == '0' && (h[1] == 'x' || h[1] == 'X');
   for (std::size_t j = 2; ok && j < h.size(); ++j) {
     const char ch = h[j];
-    const int d = ch >= '0' && ch <= '9' ? ch - '0' : ch >= 'a' && ch <= 'f' ? ch - 'a' + 10 : ch >= 'A' && ch <= 'F' ? ch - 'A' + 10 : -1;
+    const int d = ch >= '0' && ch <= '9'   ? ch - '0'
+                  : ch >= 'a' && ch <= 'f' ? ch - 'a' + 10
+                  : ch >= 'A' && ch <= 'F' ? ch - 'A' + 10
+                                           : -1;
     ok = d >= 0;
     v = v * 16U + static_cast<unsigned>(d < 0 ? 0 : d);
   }
@@ -181,15 +184,15 @@ bool take_option(void* ctx, const char* prog, const char* opt, const char* value
         !parse_hex(prog, opt, rest.substr(c2 + 1), 1, 0xFFFFFFFFULL, code)) {
       return false;
     }
-    eo.cia402.drive[w].sdo_abort = sim::drivers::SdoAbortInjection{true, static_cast<std::uint16_t>(index),
-                                                                   static_cast<std::uint8_t>(sub),
-                                                                   static_cast<std::uint32_t>(code)};
+    eo.cia402.drive[w].sdo_abort = sim::drivers::SdoAbortInjection{
+        true, static_cast<std::uint16_t>(index), static_cast<std::uint8_t>(sub), static_cast<std::uint32_t>(code)};
     return true;
   }
   if (o == "--drive-heartbeat-stop" || o == "--drive-quick-stop") {
     if (!parse_at(prog, opt, v, w, rest)) return false;
-    return seconds(prog, opt, rest, o == "--drive-quick-stop" ? eo.cia402.drive[w].quick_stop_at_s
-                                                              : eo.cia402.drive[w].heartbeat_stop_s);
+    return seconds(
+        prog, opt, rest,
+        o == "--drive-quick-stop" ? eo.cia402.drive[w].quick_stop_at_s : eo.cia402.drive[w].heartbeat_stop_s);
   }
   if (o == "--drive-late") {
     // W@EVERY[:BY]: every EVERY-th SYNC drive W's TPDOs carry the values of BY SYNCs earlier (default 1).
@@ -198,8 +201,8 @@ bool take_option(void* ctx, const char* prog, const char* opt, const char* value
     long long every = 0;
     long long by = 1;
     if (!util::take_int(prog, "--drive-late EVERY", rest.substr(0, colon).c_str(), 1, 1000000, every) ||
-        (colon != std::string::npos &&
-         !util::take_int(prog, "--drive-late BY", rest.substr(colon + 1).c_str(), 1, sim::drivers::kMaxLateSyncs, by))) {
+        (colon != std::string::npos && !util::take_int(prog, "--drive-late BY", rest.substr(colon + 1).c_str(), 1,
+                                                       sim::drivers::kMaxLateSyncs, by))) {
       return false;
     }
     eo.cia402.drive[w].late_every_syncs = static_cast<std::uint32_t>(every);
@@ -253,63 +256,80 @@ constexpr const char* kSynopsis =
 // The option table (pointers into `a`); one definition for parsing and --help.
 #define WMR_EMULATOR_OPTIONS(a)                                                                                        \
   {                                                                                                                    \
-    cli::Option::text("--config", "FILE", &(a).config_file, "robot configuration (configs/README.md), [plant] included"), \
-    cli::Option::text("--scenario", "NAME", &(a).scenario, "fig3 | s1 | s2: the built-in defaults (= configs/paper/NAME.ini)"), \
-    cli::Option::text("--plant-config", "FILE", &(a).plant_config_file, "plant keys only (sim/paper_defaults.cfg format)"), \
-    cli::Option::flag("--print-config", &(a).print_config, "the effective configuration (with sources) and exit"),    \
-    cli::Option::flag("--check-config", &(a).check_config, "validate, print the fingerprint and exit"),                \
-    cli::Option::real("--tf", "S", kMinTfS, kMaxTfS, &(a).tf, "run length ([loop] duration_s)"),                        \
-    cli::Option::key_alias("--seed", "N", "seed", "= --set seed: noise seed, in [0, 2^64-1]"),             \
-    cli::Option::key_alias("--noise", "SIGMA_M", "noise_sigma_m", "= --set noise_sigma_m: pose noise, in [0, 1000] m"), \
-    cli::Option::key_alias("--integrator", "rk4|euler", "integrator", "= --set integrator"),                          \
-    cli::Option::key_alias("--step", "S", "step_s", "= --set step_s: integration step, in [1e-06, 0.02] s"),       \
-    cli::Option::key_alias("--mismatch", "PCT", "mismatch_pct", "= --set mismatch_pct: dynamics mismatch, in [-99, 1000]"), \
-    cli::Option::text("--log", "FILE", &(a).log_path, "the plant's truth per period (CSV)"),                            \
-    cli::Option::text("--stats", "FILE", &(a).stats_path, "the emulator's counters (JSON)"),                            \
-    cli::Option::custom("--initial-pose", "X,Y,PHI", take_option, &(a), "X, Y in [-1e6, 1e6] m, PHI in [-1e3, 1e3] rad"), \
-    cli::Option::real("--pose-stop", "T", 0.0, kMaxEventTimeS, &(a).eo.pose_stop_s, "the localisation node stops at T s"), \
-    cli::Option::real("--pose-resume", "T", 0.0, kMaxEventTimeS, &(a).eo.pose_resume_s, "and resumes at T s"),          \
-    cli::Option::real("--estop-at", "T", 0.0, kMaxEventTimeS, &(a).eo.estop_at_s, "EStop at T s"),                      \
-    cli::Option::real("--reset-at", "T", 0.0, kMaxEventTimeS, &(a).eo.reset_at_s, "reset (challenge answered) at T s"), \
-    cli::Option::real("--fault-at", "T", 0.0, kMaxEventTimeS, &(a).eo.fault_at_s, "driver fault bits from T s"),        \
-    cli::Option::real("--fault-clear", "T", 0.0, kMaxEventTimeS, &(a).eo.fault_clear_s, "until T s"),                   \
-    cli::Option::integer("--fault-bits", "N", 0, 255, &(a).fault_bits, "the fault bits"),                               \
-    cli::Option::integer("--fault-driver", "1|2|3", 1, 3, &(a).fault_driver, "1 right, 2 left, 3 both"),           \
-    cli::Option::real("--watchdog-ms", "N", kMinWatchdogMs, kMaxWatchdogMs, &(a).watchdog_ms, "the drivers' command watchdog"), \
-    cli::Option::real("--idle-timeout", "S", kMinIdleTimeoutS, kMaxIdleTimeoutS, &(a).eo.idle_timeout_s, "exit 1 after S s without a Sync"), \
-    cli::Option::flag("--quiet", &(a).quiet, "no summary"),                                                             \
-    cli::Option::real("--applied-offset", "V", -48.0, 48.0, &(a).eo.applied_offset_V, "a broken output stage: applied = commanded + V"), \
-    cli::Option::real("--applied-offset-at", "T", 0.0, 1e6, &(a).eo.applied_offset_at_s, "from T s"),                   \
-    cli::Option::integer("--applied-offset-driver", "1|2|3", 1, 3, &(a).applied_offset_driver, "1 right, 2 left, 3 both"), \
-    cli::Option::integer("--lockstep-spin-us", "N", 0, kLockstepSpinMaxUs, &(a).lockstep_spin_us,                      \
-                         "lockstep: poll up to N us before blocking (0: block at once; default 100)"),                  \
-    cli::Option::flag("--no-localisation", &(a).no_localisation,                                                        \
-                      "no localisation node: no PoseXY/PoseHeading, no heartbeat 0x703 (docs/localisation.md)"),       \
-    cli::Option::custom("--counter-inverted", "R|L|RL", take_option, &(a),                                              \
-                        "that driver's position counter counts down going forwards ([localisation] *_polarity)"),     \
-    cli::Option::custom("--pose-out", "udp:PORT", take_option, &(a),                                                    \
-                        "each measurement as 't x0 y0 phi' in a UDP datagram to 127.0.0.1:PORT"),                      \
-    cli::Option::custom("--inject-drive-fault", "W@T:CODE", take_option, &(a),                                          \
-                        "cia402 drive W (R|L) faults at T s with EMCY error code CODE (0x0001..0xFFFF)"),              \
-    cli::Option::custom("--drive-fault-at-start", "W[:CODE]", take_option, &(a),                                        \
-                        "drive W is in Fault from power-on (default code 0x5530)"),                                    \
-    cli::Option::custom("--drive-never-boot", "W", take_option, &(a), "drive W stays silent (no boot-up, heartbeat, SDO)"), \
-    cli::Option::custom("--drive-sdo-abort", "W@0xIIII:SS:0xCODE", take_option, &(a),                                   \
-                        "drive W aborts the first SDO to object IIII sub SS with CODE"),                               \
-    cli::Option::custom("--drive-heartbeat-stop", "W@T", take_option, &(a), "drive W's heartbeat goes silent at T s"),  \
-    cli::Option::custom("--drive-quick-stop", "W@T", take_option, &(a), "drive W's quick-stop input at T s"),           \
-    cli::Option::custom("--drive-late", "W@N[:B]", take_option, &(a),                                                   \
-                        "every N-th SYNC drive W answers B SYNCs late (B in [1, 4], default 1)"),                       \
-    cli::Option::flag("--dump-od", &(a).dump_od, "print the CiA 402 drive's object dictionary (right drive), exit 0"), \
-    cli::Option::real("--vesc-own-max-duty", "D", 0.01, 1.0, &(a).eo.vesc.max_duty,                                     \
-                      "the emulated VESCs' own duty limit (default 0.95; the firmware's clamp: --vesc-max-duty)"),     \
-    cli::Option::real("--vesc-timeout-ms", "N", 1.0, 60000.0, &(a).vesc_timeout_ms, "VESC command timeout (default 500)"), \
-    cli::Option::real("--vesc-status-rate-hz", "F", 1.0, 1000.0, &(a).eo.vesc.status_rate_hz,                           \
-                      "real time: VESC status rate (default 50; lockstep: every Sync)"),                              \
-    cli::Option::real("--battery-V", "V", 1.0, 100.0, &(a).eo.vesc.battery_V, "battery voltage V0 (default 24)"),      \
-    cli::Option::real("--battery-drain-V-per-s", "X", 0.0, 10.0, &(a).eo.vesc.drain_V_per_s, "battery sag over time (default 0)"), \
-    cli::Option::real("--battery-R-ohm", "R", 0.0, 10.0, &(a).eo.vesc.internal_resistance_ohm,                          \
-                      "battery internal resistance (default 0)"),                                                      \
+    cli::Option::text("--config", "FILE", &(a).config_file,                                                            \
+                      "robot configuration (configs/README.md), [plant] included"),                                    \
+        cli::Option::text("--scenario", "NAME", &(a).scenario,                                                         \
+                          "fig3 | s1 | s2: the built-in defaults (= configs/paper/NAME.ini)"),                         \
+        cli::Option::text("--plant-config", "FILE", &(a).plant_config_file,                                            \
+                          "plant keys only (sim/paper_defaults.cfg format)"),                                          \
+        cli::Option::flag("--print-config", &(a).print_config, "the effective configuration (with sources) and exit"), \
+        cli::Option::flag("--check-config", &(a).check_config, "validate, print the fingerprint and exit"),            \
+        cli::Option::real("--tf", "S", kMinTfS, kMaxTfS, &(a).tf, "run length ([loop] duration_s)"),                   \
+        cli::Option::key_alias("--seed", "N", "seed", "= --set seed: noise seed, in [0, 2^64-1]"),                     \
+        cli::Option::key_alias("--noise", "SIGMA_M", "noise_sigma_m",                                                  \
+                               "= --set noise_sigma_m: pose noise, in [0, 1000] m"),                                   \
+        cli::Option::key_alias("--integrator", "rk4|euler", "integrator", "= --set integrator"),                       \
+        cli::Option::key_alias("--step", "S", "step_s", "= --set step_s: integration step, in [1e-06, 0.02] s"),       \
+        cli::Option::key_alias("--mismatch", "PCT", "mismatch_pct",                                                    \
+                               "= --set mismatch_pct: dynamics mismatch, in [-99, 1000]"),                             \
+        cli::Option::text("--log", "FILE", &(a).log_path, "the plant's truth per period (CSV)"),                       \
+        cli::Option::text("--stats", "FILE", &(a).stats_path, "the emulator's counters (JSON)"),                       \
+        cli::Option::custom("--initial-pose", "X,Y,PHI", take_option, &(a),                                            \
+                            "X, Y in [-1e6, 1e6] m, PHI in [-1e3, 1e3] rad"),                                          \
+        cli::Option::real("--pose-stop", "T", 0.0, kMaxEventTimeS, &(a).eo.pose_stop_s,                                \
+                          "the localisation node stops at T s"),                                                       \
+        cli::Option::real("--pose-resume", "T", 0.0, kMaxEventTimeS, &(a).eo.pose_resume_s, "and resumes at T s"),     \
+        cli::Option::real("--estop-at", "T", 0.0, kMaxEventTimeS, &(a).eo.estop_at_s, "EStop at T s"),                 \
+        cli::Option::real("--reset-at", "T", 0.0, kMaxEventTimeS, &(a).eo.reset_at_s,                                  \
+                          "reset (challenge answered) at T s"),                                                        \
+        cli::Option::real("--fault-at", "T", 0.0, kMaxEventTimeS, &(a).eo.fault_at_s, "driver fault bits from T s"),   \
+        cli::Option::real("--fault-clear", "T", 0.0, kMaxEventTimeS, &(a).eo.fault_clear_s, "until T s"),              \
+        cli::Option::integer("--fault-bits", "N", 0, 255, &(a).fault_bits, "the fault bits"),                          \
+        cli::Option::integer("--fault-driver", "1|2|3", 1, 3, &(a).fault_driver, "1 right, 2 left, 3 both"),           \
+        cli::Option::real("--watchdog-ms", "N", kMinWatchdogMs, kMaxWatchdogMs, &(a).watchdog_ms,                      \
+                          "the drivers' command watchdog"),                                                            \
+        cli::Option::real("--idle-timeout", "S", kMinIdleTimeoutS, kMaxIdleTimeoutS, &(a).eo.idle_timeout_s,           \
+                          "exit 1 after S s without a Sync"),                                                          \
+        cli::Option::flag("--quiet", &(a).quiet, "no summary"),                                                        \
+        cli::Option::real("--applied-offset", "V", -48.0, 48.0, &(a).eo.applied_offset_V,                              \
+                          "a broken output stage: applied = commanded + V"),                                           \
+        cli::Option::real("--applied-offset-at", "T", 0.0, 1e6, &(a).eo.applied_offset_at_s, "from T s"),              \
+        cli::Option::integer("--applied-offset-driver", "1|2|3", 1, 3, &(a).applied_offset_driver,                     \
+                             "1 right, 2 left, 3 both"),                                                               \
+        cli::Option::integer("--lockstep-spin-us", "N", 0, kLockstepSpinMaxUs, &(a).lockstep_spin_us,                  \
+                             "lockstep: poll up to N us before blocking (0: block at once; default 100)"),             \
+        cli::Option::flag("--no-localisation", &(a).no_localisation,                                                   \
+                          "no localisation node: no PoseXY/PoseHeading, no heartbeat 0x703 (docs/localisation.md)"),   \
+        cli::Option::custom("--counter-inverted", "R|L|RL", take_option, &(a),                                         \
+                            "that driver's position counter counts down going forwards ([localisation] *_polarity)"),  \
+        cli::Option::custom("--pose-out", "udp:PORT", take_option, &(a),                                               \
+                            "each measurement as 't x0 y0 phi' in a UDP datagram to 127.0.0.1:PORT"),                  \
+        cli::Option::custom("--inject-drive-fault", "W@T:CODE", take_option, &(a),                                     \
+                            "cia402 drive W (R|L) faults at T s with EMCY error code CODE (0x0001..0xFFFF)"),          \
+        cli::Option::custom("--drive-fault-at-start", "W[:CODE]", take_option, &(a),                                   \
+                            "drive W is in Fault from power-on (default code 0x5530)"),                                \
+        cli::Option::custom("--drive-never-boot", "W", take_option, &(a),                                              \
+                            "drive W stays silent (no boot-up, heartbeat, SDO)"),                                      \
+        cli::Option::custom("--drive-sdo-abort", "W@0xIIII:SS:0xCODE", take_option, &(a),                              \
+                            "drive W aborts the first SDO to object IIII sub SS with CODE"),                           \
+        cli::Option::custom("--drive-heartbeat-stop", "W@T", take_option, &(a),                                        \
+                            "drive W's heartbeat goes silent at T s"),                                                 \
+        cli::Option::custom("--drive-quick-stop", "W@T", take_option, &(a), "drive W's quick-stop input at T s"),      \
+        cli::Option::custom("--drive-late", "W@N[:B]", take_option, &(a),                                              \
+                            "every N-th SYNC drive W answers B SYNCs late (B in [1, 4], default 1)"),                  \
+        cli::Option::flag("--dump-od", &(a).dump_od,                                                                   \
+                          "print the CiA 402 drive's object dictionary (right drive), exit 0"),                        \
+        cli::Option::real("--vesc-own-max-duty", "D", 0.01, 1.0, &(a).eo.vesc.max_duty,                                \
+                          "the emulated VESCs' own duty limit (default 0.95; the firmware's clamp: --vesc-max-duty)"), \
+        cli::Option::real("--vesc-timeout-ms", "N", 1.0, 60000.0, &(a).vesc_timeout_ms,                                \
+                          "VESC command timeout (default 500)"),                                                       \
+        cli::Option::real("--vesc-status-rate-hz", "F", 1.0, 1000.0, &(a).eo.vesc.status_rate_hz,                      \
+                          "real time: VESC status rate (default 50; lockstep: every Sync)"),                           \
+        cli::Option::real("--battery-V", "V", 1.0, 100.0, &(a).eo.vesc.battery_V, "battery voltage V0 (default 24)"),  \
+        cli::Option::real("--battery-drain-V-per-s", "X", 0.0, 10.0, &(a).eo.vesc.drain_V_per_s,                       \
+                          "battery sag over time (default 0)"),                                                        \
+        cli::Option::real("--battery-R-ohm", "R", 0.0, 10.0, &(a).eo.vesc.internal_resistance_ohm,                     \
+                          "battery internal resistance (default 0)"),                                                  \
   }
 
 void usage() {
@@ -331,9 +351,13 @@ int main(int argc, char** argv) {
   {
     const cli::Option opts[] = WMR_EMULATOR_OPTIONS(args);
     switch (cli::parse(kProg, argc, argv, opts, args.keys)) {
-      case cli::Status::kOk: break;
-      case cli::Status::kHelp: usage(); return util::kExitOk;
-      case cli::Status::kUsage: return util::kExitUsage;
+      case cli::Status::kOk:
+        break;
+      case cli::Status::kHelp:
+        usage();
+        return util::kExitOk;
+      case cli::Status::kUsage:
+        return util::kExitUsage;
     }
   }
   sim::node::EmulatorOptions& eo = args.eo;
@@ -354,7 +378,8 @@ int main(int argc, char** argv) {
   if (!sim::key_overrides(kProg, args.keys, overrides)) return util::kExitUsage;
   // The configuration: scenario < --config < --plant-config < flags (sim/robot_config_host.hpp).
   sim::HostConfig hc;
-  if (const int rc = sim::HostConfig::from_sources(kProg, scenario_name, config_file, args.plant_config_file, overrides, hc);
+  if (const int rc =
+          sim::HostConfig::from_sources(kProg, scenario_name, config_file, args.plant_config_file, overrides, hc);
       rc != 0) {
     return rc;
   }
@@ -486,7 +511,9 @@ int main(int argc, char** argv) {
     eo.pose_out = [pose_fd, to](double t_s, double x0_m, double y0_m, double phi_rad) {
       char line[128];
       const int n = std::snprintf(line, sizeof line, "%.17g %.17g %.17g %.17g\n", t_s, x0_m, y0_m, phi_rad);
-      if (n > 0) (void)::sendto(pose_fd, line, static_cast<std::size_t>(n), 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
+      if (n > 0)
+        (void)::sendto(pose_fd, line, static_cast<std::size_t>(n), 0, reinterpret_cast<const sockaddr*>(&to),
+                       sizeof to);
     };
   }
   sim::Plant plant(hc.plant_params(), cfg.options, hc.initial_pose);
@@ -524,21 +551,23 @@ int main(int argc, char** argv) {
         static_cast<unsigned long long>(c.command_timeouts), static_cast<unsigned long long>(c.watchdog_trips),
         static_cast<unsigned long long>(c.frames_sent), static_cast<unsigned long long>(c.send_failures),
         static_cast<unsigned long long>(c.decode.rejected()));
-    std::printf("wmr-emulator: E2E commands rejected %llu (bad CRC %llu, repeated R/L %llu/%llu, wrong sequence R/L "
-                "%llu/%llu), undated %llu, bus rejects %llu, our ids in the extended id format ignored %llu\n",
-                static_cast<unsigned long long>(c.commands_rejected), static_cast<unsigned long long>(c.decode.bad_crc),
-                static_cast<unsigned long long>(c.e2e[0].repeated), static_cast<unsigned long long>(c.e2e[1].repeated),
-                static_cast<unsigned long long>(c.e2e[0].wrong_sequence),
-                static_cast<unsigned long long>(c.e2e[1].wrong_sequence),
-                static_cast<unsigned long long>(c.undated_commands), static_cast<unsigned long long>(c.rx_rejected),
-                static_cast<unsigned long long>(storage.bus()->counters().rx_wrong_id_format));
+    std::printf(
+        "wmr-emulator: E2E commands rejected %llu (bad CRC %llu, repeated R/L %llu/%llu, wrong sequence R/L "
+        "%llu/%llu), undated %llu, bus rejects %llu, our ids in the extended id format ignored %llu\n",
+        static_cast<unsigned long long>(c.commands_rejected), static_cast<unsigned long long>(c.decode.bad_crc),
+        static_cast<unsigned long long>(c.e2e[0].repeated), static_cast<unsigned long long>(c.e2e[1].repeated),
+        static_cast<unsigned long long>(c.e2e[0].wrong_sequence),
+        static_cast<unsigned long long>(c.e2e[1].wrong_sequence), static_cast<unsigned long long>(c.undated_commands),
+        static_cast<unsigned long long>(c.rx_rejected),
+        static_cast<unsigned long long>(storage.bus()->counters().rx_wrong_id_format));
     if (c.config_fingerprint_mismatches > 0) {
       std::printf("wmr-emulator: %llu of %llu ConfigFingerprint frames differ from ours (0x%08x)\n",
                   static_cast<unsigned long long>(c.config_fingerprint_mismatches),
                   static_cast<unsigned long long>(c.config_fingerprints), eo.config_fingerprint);
     }
   }
-  if (!stats_path.empty() && !sim::node::write_emulator_stats(stats_path, c, rc == 0, storage.bus()->counters().rx_wrong_id_format)) {
+  if (!stats_path.empty() &&
+      !sim::node::write_emulator_stats(stats_path, c, rc == 0, storage.bus()->counters().rx_wrong_id_format)) {
     std::fprintf(stderr, "wmr-emulator: cannot write %s\n", stats_path.c_str());
     return 1;
   }

@@ -9,8 +9,8 @@
 
 #include "firmware/config/robot_config.hpp"
 #include "hal/util/strict_number.hpp"
-#include "sim/node/hil_log.hpp"
 #include "hal/util/version.hpp"
+#include "sim/node/hil_log.hpp"
 #include "sim/online_metrics.hpp"
 
 #ifndef WMR_PLOT_SCRIPT
@@ -64,7 +64,8 @@ int main(int argc, char** argv) {
       if (!util::take_double("wmr-hil-log", "--u-max", val().c_str(), kMinUMaxV, kMaxUMaxV, u_max)) return 2;
     } else if (a == "--command-limit") {
       // The key's range (controller.command_limit_V, firmware/config/robot_config.cpp): one definition.
-      const config::KeyInfo& k = config::key_info(static_cast<std::size_t>(config::find_key("controller.command_limit_V")));
+      const config::KeyInfo& k =
+          config::key_info(static_cast<std::size_t>(config::find_key("controller.command_limit_V")));
       if (!util::take_double("wmr-hil-log", "--command-limit", val().c_str(), k.min, k.max, command_limit)) return 2;
     } else if (a == "--odometry") {
       odometry = true;

@@ -121,7 +121,6 @@ TEST(CampaignLoop, PoseLossRateAndBursts) {
   EXPECT_NEAR(static_cast<double>(held) / static_cast<double>(bursts), 2.0, 0.3);
 }
 
-
 // runs.csv: a non-finite metric is an empty field; the merge reads it as "no value" (counted non_finite,
 // left out of the percentiles), and the text "nan" or "inf" is a malformed file, not a guess.
 TEST(CampaignRunsCsv, EmptyFieldIsANonFiniteMetricAndNanTextIsAnError) {
@@ -133,8 +132,11 @@ TEST(CampaignRunsCsv, EmptyFieldIsANonFiniteMetricAndNanTextIsAnError) {
       "run,controller,e_final1_m,e_final2_m,rms_e1_table3_m,rms_e2_table3_m,u_peak_V,saturated_fraction,"
       "convergence_time_s,nan,diverged,never_converged,success\n";
   std::string err;
-  const std::string s = summary_json(m, head + "0,sofbc,0.5,0.25,1,2,3,0,4,0,0,0,1\n"
-                                                "1,sofbc,,,,,,,4,1,1,0,0\n", err);
+  const std::string s = summary_json(m,
+                                     head +
+                                         "0,sofbc,0.5,0.25,1,2,3,0,4,0,0,0,1\n"
+                                         "1,sofbc,,,,,,,4,1,1,0,0\n",
+                                     err);
   ASSERT_EQ(err, "");
   EXPECT_NE(s.find("\"nan\": 1"), std::string::npos) << s;  // the run flagged nan is counted
   const std::size_t ef = s.find("\"e_final_m\"");
@@ -246,8 +248,8 @@ TEST(ControllerReset, FullObserverNone) {
   control::Measurement jump;
   jump.y_m = control::Vec2(12.0, 6.0);
   jump.phi_rad = 0.1;
-  for (const auto policy : {control::ControllerReset::kFull, control::ControllerReset::kObserver,
-                            control::ControllerReset::kNone}) {
+  for (const auto policy :
+       {control::ControllerReset::kFull, control::ControllerReset::kObserver, control::ControllerReset::kNone}) {
     control::TrackingController c(cc);
     (void)run(c, 0.0);
     control::ControlOutput before;

@@ -118,8 +118,10 @@ TEST(Cia402Drive, SdoAbortsLikeARealServer) {
   EXPECT_EQ(b.write(co::kObjRpdo1Comm, 1, co::kPdoCobIdInvalid | 0x201U, 4), 0U);
   EXPECT_EQ(b.write(co::kObjRpdo1Map, 1, co::map_entry(co::kObjTargetTorque, 0, 16), 4), co::kAbortDeviceState);
   EXPECT_EQ(b.write(co::kObjRpdo1Map, 0, 0, 1), 0U);
-  EXPECT_EQ(b.write(co::kObjRpdo1Map, 1, co::map_entry(co::kObjStatusword, 0, 16), 4), co::kAbortCannotMap);  // ro into RPDO
-  EXPECT_EQ(b.write(co::kObjRpdo1Map, 1, co::map_entry(co::kObjTargetTorque, 0, 32), 4), co::kAbortCannotMap);  // wrong length
+  EXPECT_EQ(b.write(co::kObjRpdo1Map, 1, co::map_entry(co::kObjStatusword, 0, 16), 4),
+            co::kAbortCannotMap);  // ro into RPDO
+  EXPECT_EQ(b.write(co::kObjRpdo1Map, 1, co::map_entry(co::kObjTargetTorque, 0, 32), 4),
+            co::kAbortCannotMap);  // wrong length
   EXPECT_EQ(b.write(co::kObjRpdo1Map, 1, co::map_entry(0x2222, 0, 16), 4), co::kAbortNoObject);
   // Changing the COB-id of a valid PDO is refused.
   EXPECT_EQ(b.write(co::kObjTpdo1Comm, 1, 0x190U, 4), co::kAbortValueRange);
@@ -143,9 +145,9 @@ TEST(Cia402Drive, RefusesTorqueUntilOperationEnabled) {
   b.rpdo(co::kCwEnableOperation, 500);
   EXPECT_EQ(b.drive.state(), co::DriveState::kOperationEnabled);
   EXPECT_DOUBLE_EQ(b.drive.motor_torque_Nm(), 0.25);  // 500 per mille of 500 mN m
-  b.rpdo(co::kCwEnableOperation, 30000);               // clamped to 0x6072 = 2000 per mille
+  b.rpdo(co::kCwEnableOperation, 30000);              // clamped to 0x6072 = 2000 per mille
   EXPECT_DOUBLE_EQ(b.drive.motor_torque_Nm(), 1.0);
-  b.drive.set_wheel_angle(2.0 * 3.141592653589793);    // one wheel turn = 48 motor turns
+  b.drive.set_wheel_angle(2.0 * 3.141592653589793);  // one wheel turn = 48 motor turns
   b.sync();
   const hal::CanFrame* t1 = b.find(0x181U);
   ASSERT_NE(t1, nullptr);

@@ -92,10 +92,12 @@ TEST(Cia402Interop, StockDrivesAtDefaultsAreDriven) {
     EXPECT_EQ(d.state(), co::DriveState::kOperationEnabled);
     EXPECT_EQ(d.od().get(co::kObjSyncCounterOverflow, 0), co::kSyncCounterOverflow);
     for (std::size_t p = 1; p < co::kPdosPerDirection; ++p) {
-      EXPECT_EQ(d.od().get(static_cast<std::uint16_t>(co::kObjRpdo1Comm + p), 1), co::kPdoCobIdInvalid | co::rpdo_cob(p, n));
-      EXPECT_EQ(d.od().get(static_cast<std::uint16_t>(co::kObjTpdo1Comm + p), 1), co::kPdoCobIdInvalid | co::tpdo_cob(p, n));
+      EXPECT_EQ(d.od().get(static_cast<std::uint16_t>(co::kObjRpdo1Comm + p), 1),
+                co::kPdoCobIdInvalid | co::rpdo_cob(p, n));
+      EXPECT_EQ(d.od().get(static_cast<std::uint16_t>(co::kObjTpdo1Comm + p), 1),
+                co::kPdoCobIdInvalid | co::tpdo_cob(p, n));
     }
-    EXPECT_EQ(d.counters().tpdos_other, 0U);  // TPDO2-4 never sent once operational
+    EXPECT_EQ(d.counters().tpdos_other, 0U);         // TPDO2-4 never sent once operational
     EXPECT_LE(d.counters().sync_length_errors, 2U);  // only the SYNCs before 0x1019 was written
   }
   // A third node's frame on the right drive's former RPDO2 id: ignored by the configured drive.
@@ -191,8 +193,8 @@ TEST(Cia402Interop, LateAnswersWithOneCycleGapsNeverLatchAFault) {
     if (!L.cmd.enable) ++gaps;
     L.cycle();
     ASSERT_FALSE(L.any_fault()) << "cycle " << L.k << ": " << to_string(L.master.fault(0).kind) << " / "
-                                << to_string(L.master.fault(1).kind) << " 0x" << std::hex
-                                << L.master.fault(0).code << " 0x" << L.master.fault(1).code;
+                                << to_string(L.master.fault(1).kind) << " 0x" << std::hex << L.master.fault(0).code
+                                << " 0x" << L.master.fault(1).code;
   }
   EXPECT_GT(gaps, 250U);
   EXPECT_GT(L.master.counters().applied_checks, 19000U);  // torque actual against the targets sent
@@ -273,7 +275,7 @@ TEST_P(Cia402Rate, DeadFirmwareStopsTheDrives) {
               (t_stop - t_last_hb) * 1e3, limit_s * 1e3);
   EXPECT_LE(t_stop - t_last_hb, limit_s) << "rate " << rate;
   EXPECT_GT(t_stop - t_last_hb, 2.0 / rate) << "rate " << rate;  // two periods without a heartbeat are no fault
-  EXPECT_EQ(L.drives[0].state(), co::DriveState::kFault);  // 0x6007 = 1: fault (EMCY 0x8130)
+  EXPECT_EQ(L.drives[0].state(), co::DriveState::kFault);        // 0x6007 = 1: fault (EMCY 0x8130)
 }
 
 // A second sender on the drive's TPDO1 id: a spoofed "Operation enabled" after the drive's own "Quick stop

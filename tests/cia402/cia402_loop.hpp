@@ -51,9 +51,9 @@ struct Cia402Loop {
   Cia402Profile master;
   std::array<Cia402Drive, 2> drives;
   double period_s;
-  Frames bus;        // frames from the drives for the master's next cycle
-  Frames sent;       // what the master sent in the last cycle
-  Frames inject;     // frames of a third node, read by the master in the next cycle after the drives' frames
+  Frames bus;            // frames from the drives for the master's next cycle
+  Frames sent;           // what the master sent in the last cycle
+  Frames inject;         // frames of a third node, read by the master in the next cycle after the drives' frames
   Frames inject_drives;  // frames of a third node, read by the drives after the master's frames of the cycle
   std::uint64_t k = 0;
   bool drop_sdo_responses = false;
@@ -61,7 +61,7 @@ struct Cia402Loop {
   DriverCommand cmd{{6.0, -3.0}, true};
   hal::protocol::DecodeCounters decode{};
   unsigned answer = 0;
-  std::uint64_t emcys_seen = 0;       // EMCY frames of the two drives (any code)
+  std::uint64_t emcys_seen = 0;         // EMCY frames of the two drives (any code)
   std::uint64_t emcys_sync_length = 0;  // of them 0x8240
   std::uint64_t emcys_after_ready = 0;
 

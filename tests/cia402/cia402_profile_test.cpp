@@ -171,7 +171,7 @@ TEST(Cia402Profile, FaultAtStartupIsReset) {
 // EMCY mid-run: fault in the cycle it arrives, with the error code; the next RPDO disables (0x07, 0 N m).
 TEST(Cia402Profile, EmcyMidRun) {
   Cia402DriveOptions l = drive_opts(kLeft);
-  l.fault_at_s = 1.0;  // k = 50
+  l.fault_at_s = 1.0;     // k = 50
   l.fault_code = 0x4210;  // excess temperature device
   Loop L(drive_opts(kRight), l);
   L.until_ready();
@@ -214,7 +214,8 @@ TEST(Cia402Profile, QuickStop) {
   L.until_ready();
   while (L.k <= 75) L.cycle();
   EXPECT_EQ(L.master.fault(0).kind, Cia402FaultKind::kQuickStop);
-  EXPECT_EQ(co::decode_statusword(static_cast<std::uint16_t>(L.master.fault(0).code)), co::DriveState::kQuickStopActive);
+  EXPECT_EQ(co::decode_statusword(static_cast<std::uint16_t>(L.master.fault(0).code)),
+            co::DriveState::kQuickStopActive);
   EXPECT_EQ(L.master.fault(0).k, 75U);
 }
 
@@ -222,7 +223,7 @@ TEST(Cia402Profile, QuickStop) {
 TEST(Cia402Profile, StatuswordLeavingOperationEnabled) {
   Loop L;
   L.until_ready();
-  for (int i = 0; i < 4; ++i) L.cycle();  // 0x0F over the latency window, Operation enabled confirmed
+  for (int i = 0; i < 4; ++i) L.cycle();          // 0x0F over the latency window, Operation enabled confirmed
   hal::CanFrame rogue = co::std_frame(0x206, 4);  // disable voltage, as if sent by someone else
   L.to_drives(rogue);
   EXPECT_EQ(L.drives[1].state(), co::DriveState::kSwitchOnDisabled);
@@ -230,7 +231,8 @@ TEST(Cia402Profile, StatuswordLeavingOperationEnabled) {
   L.cycle();
   EXPECT_EQ(L.master.fault(1).kind, Cia402FaultKind::kLeftOperation);
   EXPECT_EQ(L.master.fault(1).k, k);
-  EXPECT_EQ(co::decode_statusword(static_cast<std::uint16_t>(L.master.fault(1).code)), co::DriveState::kSwitchOnDisabled);
+  EXPECT_EQ(co::decode_statusword(static_cast<std::uint16_t>(L.master.fault(1).code)),
+            co::DriveState::kSwitchOnDisabled);
 }
 
 // Shut-down: RPDO 0x07 + 0 N m to both, SYNC, NMT stop both; the drives end Switched on, NMT stopped, 0 N m.

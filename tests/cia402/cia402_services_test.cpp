@@ -94,10 +94,10 @@ TEST(Cia402Heartbeat, DecodeAndConsumer) {
   Cia402HeartbeatConsumer c;
   EXPECT_FALSE(c.lost(10, 10, 17));  // armed at 10, none yet
   EXPECT_FALSE(c.lost(27, 10, 17));
-  EXPECT_TRUE(c.lost(28, 10, 17));   // none for more than the limit since armed
+  EXPECT_TRUE(c.lost(28, 10, 17));  // none for more than the limit since armed
   c.on_heartbeat(30);
   EXPECT_FALSE(c.lost(47, 10, 17));
-  EXPECT_TRUE(c.lost(48, 10, 17));   // the last one older than the limit
+  EXPECT_TRUE(c.lost(48, 10, 17));  // the last one older than the limit
   c.on_heartbeat(45);
   EXPECT_FALSE(c.lost(48, 10, 17));
 }

@@ -35,7 +35,9 @@ std::vector<EmulatorRow> rows(int n) {
   return out;
 }
 
-std::size_t lines(const std::string& text) { return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')); }
+std::size_t lines(const std::string& text) {
+  return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
+}
 
 // The plant log is buffered like the firmware's: what a SIGKILL leaves (the file as another handle sees it)
 // always ends at a line boundary, lags the rows written by at most kFlushEvery_s of emulator time, holds

@@ -73,8 +73,8 @@ int lines(const std::string& s) {
 
 TEST(Options, ProgramOptionsAndKeyArgumentsInOrder) {
   Prog p;
-  const Outcome r = p.parse({"--tf", "2.5", "--nu", "0.5", "--quiet", "--set", "drivers.vesc_right_id=0x0A", "--seed", "7",
-                         "--log", "x.csv", "--driver-profile", "vesc"});
+  const Outcome r = p.parse({"--tf", "2.5", "--nu", "0.5", "--quiet", "--set", "drivers.vesc_right_id=0x0A", "--seed",
+                             "7", "--log", "x.csv", "--driver-profile", "vesc"});
   ASSERT_EQ(r.status, Status::kOk) << r.err;
   EXPECT_EQ(p.tf, 2.5);
   EXPECT_TRUE(p.quiet);
@@ -101,8 +101,8 @@ TEST(Options, AFlagOverridesOnlyItsKey) {
   const Outcome r = with_stderr([&] { return wmr::cli::apply("prog", p.keys, cfg) ? Status::kOk : Status::kUsage; });
   ASSERT_EQ(r.status, Status::kOk) << r.err;
   EXPECT_EQ(cfg.driver_profile, config::DriverProfileKind::kVesc);
-  EXPECT_EQ(cfg.vesc_right_id, 10);   // the file's
-  EXPECT_EQ(cfg.vesc_left_id, 12);    // the flag's, in hex
+  EXPECT_EQ(cfg.vesc_right_id, 10);  // the file's
+  EXPECT_EQ(cfg.vesc_left_id, 12);   // the flag's, in hex
   EXPECT_EQ(cfg.vesc_min_input_V, 18.0);
   EXPECT_EQ(cfg.source[config::find_key("drivers.vesc_right_id")].kind, config::SourceKind::kFile);
   EXPECT_EQ(cfg.source[config::find_key("drivers.vesc_left_id")].kind, config::SourceKind::kFlag);
@@ -140,14 +140,16 @@ TEST(Options, OneLinePerErrorKind) {
     EXPECT_NE(r.err.find(c.text), std::string::npos) << r.err;
   }
   const std::vector<Case> apply_errors = {
-      {{"--nu", "0"}, "prog: --nu (controller.sofbc_nu): sofbc_nu: '0' is out of range (expected a number in [1e-06, 1000000]"},
+      {{"--nu", "0"},
+       "prog: --nu (controller.sofbc_nu): sofbc_nu: '0' is out of range (expected a number in [1e-06, 1000000]"},
       {{"--vesc-min-input-V", "101"}, "[0, 100] V"},
       {{"--vesc-right-id", "0x100"}, "[0, 254]"},
       {{"--vesc-right-id", "0x"}, "is not a number"},
       {{"--nu", " 1"}, "white space"},
       {{"--nu", ""}, "the value is empty (expected a number in [1e-06, 1000000])"},
       {{"--driver-profile", "can"}, "is not one of native|vesc|cia402"},
-      {{"--set", "drivers.vesc_min_inputV=1"}, "unknown key 'drivers.vesc_min_inputV' (nearest: drivers.vesc_min_input_V"},
+      {{"--set", "drivers.vesc_min_inputV=1"},
+       "unknown key 'drivers.vesc_min_inputV' (nearest: drivers.vesc_min_input_V"},
       {{"--right-node-id", "7"}, "native uses the DBC's fixed ids"},
   };
   for (const Case& c : apply_errors) {

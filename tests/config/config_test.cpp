@@ -221,10 +221,10 @@ TEST(Config, StreamedFileEqualsTheInMemoryText) {
   ASSERT_GT(nul.find('\0'), kConfigReadChunkBytes);
   expect_same_load(nul, "nul.ini");
   // Every bad-file fixture of the command-line tests.
-  for (const char* bad : {"bad_word", "duplicate_key", "infinite", "lookahead_zero", "missing_value", "native_ids",
-                          "negative_gain", "negative_sigma", "no_equals", "non_finite", "non_numeric",
-                          "outside_section", "radius_zero", "rate_fraction", "rate_high", "rate_low", "unknown_key",
-                          "unknown_section", "vector_count", "wrong_section"}) {
+  for (const char* bad : {"bad_word",    "duplicate_key",   "infinite",        "lookahead_zero", "missing_value",
+                          "native_ids",  "negative_gain",   "negative_sigma",  "no_equals",      "non_finite",
+                          "non_numeric", "outside_section", "radius_zero",     "rate_fraction",  "rate_high",
+                          "rate_low",    "unknown_key",     "unknown_section", "vector_count",   "wrong_section"}) {
     const std::string t = read_all(src((std::string("tests/config/bad/") + bad + ".ini").c_str()));
     expect_same_load(t, std::string(bad) + ".ini");
   }
@@ -259,7 +259,9 @@ TEST(Config, ExtensionGetsItsSections) {
   } ctx;
   ConfigExtension ext;
   ext.ctx = &ctx;
-  ext.owns_section = [](void*, const char* s) { return std::strcmp(s, "plant") == 0 || std::strcmp(s, "campaign") == 0; };
+  ext.owns_section = [](void*, const char* s) {
+    return std::strcmp(s, "plant") == 0 || std::strcmp(s, "campaign") == 0;
+  };
   ext.apply = [](void* p, const char*, const char* key, const char*, int line) -> const char* {
     auto* x = static_cast<Ctx*>(p);
     ++x->calls;
@@ -285,8 +287,9 @@ TEST(Config, ExtensionGetsItsSections) {
 // --print-config's output is a valid configuration file that reads back to the same values and fingerprint.
 TEST(Config, PrintedConfigReadsBackWithTheSameFingerprint) {
   RobotConfig c = RobotConfig::paper(PaperScenario::kFig3);
-  const std::string t = "[loop]\nrate_hz = 100\n[controller]\nkind = ofbc\nsofbc_K1 = 0.1 0.30000000000000004\n"
-                        "[trajectory]\nkind = circle\ncircle_radius_m = 1.2345678901234567\n";
+  const std::string t =
+      "[loop]\nrate_hz = 100\n[controller]\nkind = ofbc\nsofbc_K1 = 0.1 0.30000000000000004\n"
+      "[trajectory]\nkind = circle\ncircle_radius_m = 1.2345678901234567\n";
   ASSERT_TRUE(load_text(t, c).ok());
   ASSERT_TRUE(set_from_flag(c, "sofbc_nu", "0.1").ok());
   EXPECT_EQ(c.source[find_key("sofbc_nu")].kind, SourceKind::kFlag);

@@ -5,9 +5,9 @@
 
 #include <array>
 #include <bit>
+#include <cmath>
 #include <cstdint>
 #include <limits>
-#include <cmath>
 
 namespace wmr::control {
 namespace {
@@ -100,7 +100,8 @@ TEST_F(SaturationTest, ItemSevenLipschitz) {
   for (const auto& s : sats_) {
     for (double x : samples()) {
       for (double y : {-1e6, -3.0, 0.0, 0.7, 1e3}) {
-        EXPECT_LE(std::abs(s.value(2.0 * x + 0.5 * y) - s.value(0.5 * y)), s.max_slope() * 2.0 * std::abs(x) * (1 + 1e-12));
+        EXPECT_LE(std::abs(s.value(2.0 * x + 0.5 * y) - s.value(0.5 * y)),
+                  s.max_slope() * 2.0 * std::abs(x) * (1 + 1e-12));
         EXPECT_LE(std::abs(s.value(x) - s.value(x - y)), s.max_slope() * std::abs(y) * (1 + 1e-12));
       }
     }
@@ -164,10 +165,21 @@ TEST(TanhInline, MatchesLibmTanh) {
       count += 2;
     }
   }
-  const double specials[] = {0.0, -0.0, 1.0, -1.0, std::nextafter(1.0, 0.0), std::nextafter(1.0, 2.0),
-                             22.0, std::nextafter(22.0, 0.0), -22.0, 0x1p-55, std::nextafter(0x1p-55, 0.0),
-                             std::numeric_limits<double>::denorm_min(), std::numeric_limits<double>::infinity(),
-                             -std::numeric_limits<double>::infinity(), std::numeric_limits<double>::quiet_NaN()};
+  const double specials[] = {0.0,
+                             -0.0,
+                             1.0,
+                             -1.0,
+                             std::nextafter(1.0, 0.0),
+                             std::nextafter(1.0, 2.0),
+                             22.0,
+                             std::nextafter(22.0, 0.0),
+                             -22.0,
+                             0x1p-55,
+                             std::nextafter(0x1p-55, 0.0),
+                             std::numeric_limits<double>::denorm_min(),
+                             std::numeric_limits<double>::infinity(),
+                             -std::numeric_limits<double>::infinity(),
+                             std::numeric_limits<double>::quiet_NaN()};
   for (double x : specials) check(x);
   EXPECT_TRUE(std::signbit(tanh_inline(-0.0)));
   EXPECT_GT(count, 4000000);
@@ -194,7 +206,7 @@ TEST(PreparedSaturation, PowerOfTwoFromTheBits) {
     EXPECT_EQ(PreparedSaturation::is_power_of_two(m), reference(m)) << m;
   }
   EXPECT_TRUE(PreparedSaturation::is_power_of_two(1.0));
-  EXPECT_TRUE(PreparedSaturation::is_power_of_two(0x1p-1023));  // subnormal, 1/m = 2^1023 normal
+  EXPECT_TRUE(PreparedSaturation::is_power_of_two(0x1p-1023));   // subnormal, 1/m = 2^1023 normal
   EXPECT_FALSE(PreparedSaturation::is_power_of_two(0x1p-1024));  // 1/m = inf
   EXPECT_EQ(powers, 2046);  // 2^-1023 .. 2^1022 (2^1023's reciprocal 2^-1023 is subnormal)
 }

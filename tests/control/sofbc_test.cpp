@@ -147,7 +147,7 @@ TEST_F(SofbcTest, CommandLimitKeepsDirectionAndOnlyActsAboveTheLimit) {
   ASSERT_GT(oa.u_V.cwiseAbs().maxCoeff(), 24.0);
   EXPECT_NEAR(ob.u_V.cwiseAbs().maxCoeff(), 24.0, 1e-12);
   EXPECT_NEAR(oa.u_V(0) * ob.u_V(1) - oa.u_V(1) * ob.u_V(0), 0.0, 1e-9);  // parallel
-  EXPECT_GT(oa.u_V.dot(ob.u_V), 0.0);                                      // same sense
+  EXPECT_GT(oa.u_V.dot(ob.u_V), 0.0);                                     // same sense
 }
 
 TEST_F(SofbcTest, ObserverConvergesOnSmoothSignal) {

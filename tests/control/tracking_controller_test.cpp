@@ -49,8 +49,9 @@ TEST_P(TrackingControllerTest, ResetReinitialisesFromNextMeasurement) {
 }
 
 INSTANTIATE_TEST_SUITE_P(BothControllers, TrackingControllerTest,
-                         ::testing::Values(ControllerKind::kSofbc, ControllerKind::kOfbc),
-                         [](const auto& param_info) { return param_info.param == ControllerKind::kSofbc ? "Sofbc" : "Ofbc"; });
+                         ::testing::Values(ControllerKind::kSofbc, ControllerKind::kOfbc), [](const auto& param_info) {
+                           return param_info.param == ControllerKind::kSofbc ? "Sofbc" : "Ofbc";
+                         });
 
 }  // namespace
 }  // namespace wmr::control

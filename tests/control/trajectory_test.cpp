@@ -14,10 +14,14 @@ class TrajectoryTest : public ::testing::TestWithParam<int> {
  protected:
   static Trajectory make(int kind) {
     switch (kind) {
-      case 0: return Trajectory::paper();
-      case 1: return Trajectory::circle({1.0, -2.0, 3.0, 0.2, 0.5});
-      case 2: return Trajectory::line({1.0, 2.0, 0.3, -0.1});
-      case 3: return Trajectory::figure_eight({0.5, 0.5, 4.0, 2.0, 0.1});
+      case 0:
+        return Trajectory::paper();
+      case 1:
+        return Trajectory::circle({1.0, -2.0, 3.0, 0.2, 0.5});
+      case 2:
+        return Trajectory::line({1.0, 2.0, 0.3, -0.1});
+      case 3:
+        return Trajectory::figure_eight({0.5, 0.5, 4.0, 2.0, 0.1});
       default: {
         static WaypointSpline sp;  // Trajectory keeps a pointer: the spline outlives it
         sp.clear();
@@ -42,8 +46,7 @@ TEST_P(TrajectoryTest, DerivativesMatchFiniteDifferences) {
     const Vec2 v_fd = (a.position_m - b.position_m) / (2 * h);
     const Vec2 a_fd = (a.velocity_mps - b.velocity_mps) / (2 * h);
     EXPECT_TRUE(v_fd.isApprox(s.velocity_mps, 1e-6) || (v_fd - s.velocity_mps).norm() < 1e-8) << "t=" << t;
-    EXPECT_TRUE(a_fd.isApprox(s.acceleration_mps2, 1e-5) || (a_fd - s.acceleration_mps2).norm() < 1e-7)
-        << "t=" << t;
+    EXPECT_TRUE(a_fd.isApprox(s.acceleration_mps2, 1e-5) || (a_fd - s.acceleration_mps2).norm() < 1e-7) << "t=" << t;
   }
 }
 

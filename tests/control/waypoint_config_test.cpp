@@ -4,9 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <string>
-#include <cstdlib>
 
 #include <unistd.h>
 

@@ -93,8 +93,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"NaN", "t_s,x_m,y_m\n0,0,0\n1,nan,0\n", kT, WaypointFileStatus::kNonFinite, 3, "x_m: 'nan'"},
         BadCase{"Inf", "t_s,x_m,y_m\n0,0,0\n1,0,-inf\n", kT, WaypointFileStatus::kNonFinite, 3, "y_m"},
         BadCase{"Overflow", "x_m,y_m\n0,0\n1e999,0\n", kC, WaypointFileStatus::kNonFinite, 3, "x_m"},
-        BadCase{"BadToken", "t_s,x_m,y_m\n0,0,0\n1,1.0m,0\n", kT, WaypointFileStatus::kBadField, 3,
-                "is not a number"},
+        BadCase{"BadToken", "t_s,x_m,y_m\n0,0,0\n1,1.0m,0\n", kT, WaypointFileStatus::kBadField, 3, "is not a number"},
         BadCase{"EmptyField", "t_s,x_m,y_m\n0,,0\n", kT, WaypointFileStatus::kBadField, 2, "x_m"},
         BadCase{"Hex", "t_s,x_m,y_m\n0x1,0,0\n", kT, WaypointFileStatus::kBadField, 2, "t_s"},
         BadCase{"TooManyFields", "t_s,x_m,y_m\n0,0,0,0\n", kT, WaypointFileStatus::kBadField, 2, "4 fields"},
@@ -105,11 +104,9 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"Empty", "", kT, WaypointFileStatus::kEmpty, 1, "empty"},
         BadCase{"CommentsOnly", "# nothing\n\n# here\n", kT, WaypointFileStatus::kEmpty, 3, "empty"},
         BadCase{"NoHeader", "0,0,0\n1,1,1\n", kT, WaypointFileStatus::kBadHeader, 1, "expected the header"},
-        BadCase{"TimedFileButCruise", "t_s,x_m,y_m\n0,0,0\n", kC, WaypointFileStatus::kBadHeader, 1,
-                "timing = cruise"},
+        BadCase{"TimedFileButCruise", "t_s,x_m,y_m\n0,0,0\n", kC, WaypointFileStatus::kBadHeader, 1, "timing = cruise"},
         BadCase{"UntimedFileButTimed", "\nx_m,y_m\n0,0\n", kT, WaypointFileStatus::kBadHeader, 2, "timing = timed"},
-        BadCase{"RepeatedPoint", "x_m,y_m\n0,0\n1,0\n1,0\n", kC, WaypointFileStatus::kRepeatedPoint, 4,
-                "zero-length"}),
+        BadCase{"RepeatedPoint", "x_m,y_m\n0,0\n1,0\n1,0\n", kC, WaypointFileStatus::kRepeatedPoint, 4, "zero-length"}),
     [](const ::testing::TestParamInfo<BadCase>& i) { return std::string(i.param.name); });
 
 TEST(WaypointFile, LineTooLongNamesTheLine) {
@@ -191,16 +188,18 @@ TEST(CruiseTiming, UntimedRouteRespectsSpeedAndAccelerationLimits) {
     (near_corner ? v_corner : v_straight) = std::fmax(near_corner ? v_corner : v_straight, v);
     if (near_corner) continue;
     a_straight = std::fmax(a_straight, a);
-    if (t > sp.start_time_s() + ramp_s + 0.5 && t < sp.end_time_s() - ramp_s - 0.5) a_cruising = std::fmax(a_cruising, a);
+    if (t > sp.start_time_s() + ramp_s + 0.5 && t < sp.end_time_s() - ramp_s - 0.5)
+      a_cruising = std::fmax(a_cruising, a);
   }
   EXPECT_LE(v_straight, c.cruise_speed_mps * 1.02);
   EXPECT_GT(v_straight, c.cruise_speed_mps * 0.98);  // it does cruise
   EXPECT_LE(a_straight, c.max_accel_mps2 * 1.5);
   EXPECT_LT(a_cruising, 0.1);  // measured 0.075: the corner's ringing, decaying ~4x per knot
   EXPECT_LE(v_corner, c.cruise_speed_mps * 1.25);
-  std::printf("cruise route: straight max speed %.4f m/s (cruise %.2f), corner %.4f m/s; max accel %.4f m/s^2 "
-              "(limit %.2f), while cruising %.4f\n",
-              v_straight, c.cruise_speed_mps, v_corner, a_straight, c.max_accel_mps2, a_cruising);
+  std::printf(
+      "cruise route: straight max speed %.4f m/s (cruise %.2f), corner %.4f m/s; max accel %.4f m/s^2 "
+      "(limit %.2f), while cruising %.4f\n",
+      v_straight, c.cruise_speed_mps, v_corner, a_straight, c.max_accel_mps2, a_cruising);
 }
 
 std::string feasibility_output(const WaypointSpline& sp, const RobotLimits& lim, FeasibilityResult& res) {

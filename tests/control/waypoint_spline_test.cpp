@@ -23,9 +23,8 @@ namespace {
 WaypointSpline& route() {
   static WaypointSpline sp;
   sp.clear();
-  const double pts[][3] = {{0.0, 0.0, 0.0},  {2.0, 0.5, 0.1},   {3.5, 1.0, 0.8},   {7.0, 1.2, 2.0},
-                           {8.0, 0.4, 2.6},  {12.5, -1.0, 2.0}, {13.0, -1.2, 1.7}, {18.0, 0.0, 0.0},
-                           {21.0, 2.0, -1.0}, {30.0, 3.0, 0.5}};
+  const double pts[][3] = {{0.0, 0.0, 0.0},   {2.0, 0.5, 0.1},   {3.5, 1.0, 0.8},  {7.0, 1.2, 2.0},   {8.0, 0.4, 2.6},
+                           {12.5, -1.0, 2.0}, {13.0, -1.2, 1.7}, {18.0, 0.0, 0.0}, {21.0, 2.0, -1.0}, {30.0, 3.0, 0.5}};
   for (const auto& p : pts) EXPECT_EQ(sp.add(p[0], Vec2{p[1], p[2]}), WaypointSpline::AddResult::kOk);
   EXPECT_EQ(sp.build(), WaypointSpline::BuildResult::kOk);
   return sp;
@@ -82,9 +81,8 @@ template <typename Spline>
 Spline& route_as() {
   static Spline sp;
   sp.clear();
-  const double pts[][3] = {{0.0, 0.0, 0.0},  {2.0, 0.5, 0.1},   {3.5, 1.0, 0.8},   {7.0, 1.2, 2.0},
-                           {8.0, 0.4, 2.6},  {12.5, -1.0, 2.0}, {13.0, -1.2, 1.7}, {18.0, 0.0, 0.0},
-                           {21.0, 2.0, -1.0}, {30.0, 3.0, 0.5}};
+  const double pts[][3] = {{0.0, 0.0, 0.0},   {2.0, 0.5, 0.1},   {3.5, 1.0, 0.8},  {7.0, 1.2, 2.0},   {8.0, 0.4, 2.6},
+                           {12.5, -1.0, 2.0}, {13.0, -1.2, 1.7}, {18.0, 0.0, 0.0}, {21.0, 2.0, -1.0}, {30.0, 3.0, 0.5}};
   for (const auto& p : pts) EXPECT_EQ(sp.add(p[0], Vec2{p[1], p[2]}), Spline::AddResult::kOk);
   EXPECT_EQ(sp.build(), Spline::BuildResult::kOk);
   return sp;
@@ -196,8 +194,8 @@ void fill_route(Spline& sp, int which) {
   std::uniform_real_distribution<double> dt(0.05, 5.0), dxy(-3.0, 3.0);
   switch (which) {
     case 0: {
-      const double pts[][3] = {{0.0, 0.0, 0.0},  {2.0, 0.5, 0.1},   {3.5, 1.0, 0.8},   {7.0, 1.2, 2.0},
-                               {8.0, 0.4, 2.6},  {12.5, -1.0, 2.0}, {13.0, -1.2, 1.7}, {18.0, 0.0, 0.0},
+      const double pts[][3] = {{0.0, 0.0, 0.0},   {2.0, 0.5, 0.1},   {3.5, 1.0, 0.8},   {7.0, 1.2, 2.0},
+                               {8.0, 0.4, 2.6},   {12.5, -1.0, 2.0}, {13.0, -1.2, 1.7}, {18.0, 0.0, 0.0},
                                {21.0, 2.0, -1.0}, {30.0, 3.0, 0.5}};
       for (const auto& p : pts) (void)sp.add(p[0], Vec2{p[1], p[2]});
       break;
@@ -290,9 +288,10 @@ TEST(WaypointSpline, FloatSecondDerivativesChangeTheCurveOnlyByTheirRounding) {
       dv = std::fmax(dv, (a.velocity_mps - b.velocity_mps).cwiseAbs().maxCoeff());
       da = std::fmax(da, (a.acceleration_mps2 - b.acceleration_mps2).cwiseAbs().maxCoeff());
     });
-    std::printf("route %d (%zu points): max |M| %.3g m/s^2, max h %.3g s; float M moves y by %.3g m, y' by %.3g m/s, "
-                "y'' by %.3g m/s^2 (relative to max|M|: %.3g)\n",
-                route_id, d.size(), max_m, h_max, dp, dv, da, max_m > 0 ? da / max_m : 0.0);
+    std::printf(
+        "route %d (%zu points): max |M| %.3g m/s^2, max h %.3g s; float M moves y by %.3g m, y' by %.3g m/s, "
+        "y'' by %.3g m/s^2 (relative to max|M|: %.3g)\n",
+        route_id, d.size(), max_m, h_max, dp, dv, da, max_m > 0 ? da / max_m : 0.0);
     const double tol = 1e-6 * max_m;
     EXPECT_LE(da, tol) << "route " << route_id;
     EXPECT_LE(dv, tol * h_max) << "route " << route_id;

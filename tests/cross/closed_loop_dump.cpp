@@ -47,8 +47,9 @@ int main(int argc, char** argv) {
   constexpr double kPeriod_s = 0.02;
   control::TrackingController ctl(cfg);
   cross::KinematicPlant plant({}, control::Vec3{4.0, 3.0, -0.6});
-  std::fprintf(f, "k,x0_m,y0_m,phi_rad,u1_V,u2_V,e1_m,e2_m,yhat1_m,yhat2_m,yhat_dot1_mps,yhat_dot2_mps,"
-                  "theta_hat1,theta_hat2,theta_hat3,theta_hat4,rho_hat,status\n");
+  std::fprintf(f,
+               "k,x0_m,y0_m,phi_rad,u1_V,u2_V,e1_m,e2_m,yhat1_m,yhat2_m,yhat_dot1_mps,yhat_dot2_mps,"
+               "theta_hat1,theta_hat2,theta_hat3,theta_hat4,rho_hat,status\n");
   int failed = 0;
   for (long k = 0; k < cycles; ++k) {
     control::ControlOutput o;
@@ -58,9 +59,9 @@ int main(int argc, char** argv) {
       o = control::ControlOutput{};
     }
     const control::Vec3& q = plant.pose();
-    std::fprintf(f, "%ld,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%d\n", k, q(0), q(1), q(2), o.u_V(0),
-                 o.u_V(1), o.e_m(0), o.e_m(1), o.yhat_m(0), o.yhat_m(1), o.yhat_dot_mps(0), o.yhat_dot_mps(1),
-                 o.theta_hat(0), o.theta_hat(1), o.theta_hat(2), o.theta_hat(3), o.rho_hat, static_cast<int>(st));
+    std::fprintf(f, "%ld,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%a,%d\n", k, q(0), q(1), q(2), o.u_V(0), o.u_V(1),
+                 o.e_m(0), o.e_m(1), o.yhat_m(0), o.yhat_m(1), o.yhat_dot_mps(0), o.yhat_dot_mps(1), o.theta_hat(0),
+                 o.theta_hat(1), o.theta_hat(2), o.theta_hat(3), o.rho_hat, static_cast<int>(st));
     plant.advance(kPeriod_s, o.u_V);
   }
   std::fclose(f);

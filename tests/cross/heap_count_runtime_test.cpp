@@ -9,8 +9,8 @@
 #include <span>
 
 #include "firmware/runtime/firmware_cycle.hpp"
-#include "tests/support/alloc_counter.hpp"
 #include "tests/cross/kinematic_loop.hpp"
+#include "tests/support/alloc_counter.hpp"
 
 namespace {
 

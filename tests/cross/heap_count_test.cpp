@@ -14,8 +14,8 @@
 #include <Eigen/Core>
 
 #include "firmware/control/tracking_controller.hpp"
-#include "tests/support/alloc_counter.hpp"
 #include "tests/cross/kinematic_loop.hpp"
+#include "tests/support/alloc_counter.hpp"
 
 namespace {
 

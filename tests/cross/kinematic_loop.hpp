@@ -13,7 +13,7 @@
 namespace wmr::cross {
 
 struct KinematicPlantParams {
-  control::RobotGeometry geometry{};  // Table I (r, b, L)
+  control::RobotGeometry geometry{};    // Table I (r, b, L)
   double wheel_gain_radps_per_V = 0.5;  // steady-state wheel speed per volt
   double wheel_tau_s = 0.1;             // wheel speed time constant
   double u_max_V = 24.0;                // driver clamp
@@ -34,13 +34,12 @@ class KinematicPlant {
 
   // Advance by dt_s under the command u_V = [right, left] (clamped, zero-order hold).
   void advance(double dt_s, const control::Vec2& u_V) {
-    const control::Vec2 u_sat{std::clamp(u_V(0), -p_.u_max_V, p_.u_max_V),
-                              std::clamp(u_V(1), -p_.u_max_V, p_.u_max_V)};
+    const control::Vec2 u_sat{std::clamp(u_V(0), -p_.u_max_V, p_.u_max_V), std::clamp(u_V(1), -p_.u_max_V, p_.u_max_V)};
     const double h = dt_s / p_.substeps;
     const double r = p_.geometry.wheel_radius_m;
     const double b = p_.geometry.half_track_m;
     for (int i = 0; i < p_.substeps; ++i) {
-      const double v_mps = 0.5 * r * (wheel_radps_(0) + wheel_radps_(1));          // Eq. 48
+      const double v_mps = 0.5 * r * (wheel_radps_(0) + wheel_radps_(1));  // Eq. 48
       const double w_radps = 0.5 * r / b * (wheel_radps_(0) - wheel_radps_(1));
       q_(0) += h * v_mps * std::cos(q_(2));
       q_(1) += h * v_mps * std::sin(q_(2));

@@ -33,7 +33,8 @@ int main(int argc, char** argv) {
   }
   const auto scenario = sim::find_scenario(scenario_name);
   if (!scenario || out_path.empty() || (controller != "sofbc" && controller != "ofbc")) {
-    std::fprintf(stderr, "usage: wmr_cross_sim_dump --scenario fig3|s1|s2 --controller sofbc|ofbc [--tf S] --out FILE\n");
+    std::fprintf(stderr,
+                 "usage: wmr_cross_sim_dump --scenario fig3|s1|s2 --controller sofbc|ofbc [--tf S] --out FILE\n");
     return 2;
   }
   const control::ControllerKind kind =
@@ -50,15 +51,37 @@ int main(int argc, char** argv) {
     std::perror(out_path.c_str());
     return 1;
   }
-  std::fprintf(f, "t_s,x0_m,y0_m,phi_rad,v1_mps,v2_radps,y1_m,y2_m,phi_meas_rad,yd1_m,yd2_m,e1_m,e2_m,u_a1_V,u_a2_V,"
-                  "u_as1_V,u_as2_V,theta_hat1,theta_hat2,theta_hat3,theta_hat4,rho_hat,yhat1_m,yhat2_m,"
-                  "yhat_dot1_mps,yhat_dot2_mps,status\n");
+  std::fprintf(f,
+               "t_s,x0_m,y0_m,phi_rad,v1_mps,v2_radps,y1_m,y2_m,phi_meas_rad,yd1_m,yd2_m,e1_m,e2_m,u_a1_V,u_a2_V,"
+               "u_as1_V,u_as2_V,theta_hat1,theta_hat2,theta_hat3,theta_hat4,rho_hat,yhat1_m,yhat2_m,"
+               "yhat_dot1_mps,yhat_dot2_mps,status\n");
   for (const sim::LogRow& r : res.rows) {
-    const double v[] = {r.t_s,         r.q(0),        r.q(1),         r.q(2),         r.v(0),         r.v(1),
-                        r.y_meas_m(0), r.y_meas_m(1), r.phi_meas_rad, r.yd_m(0),      r.yd_m(1),      r.e_m(0),
-                        r.e_m(1),      r.u_a_V(0),    r.u_a_V(1),     r.u_as_V(0),    r.u_as_V(1),    r.theta_hat(0),
-                        r.theta_hat(1), r.theta_hat(2), r.theta_hat(3), r.rho_hat,    r.yhat_m(0),    r.yhat_m(1),
-                        r.yhat_dot_mps(0), r.yhat_dot_mps(1)};
+    const double v[] = {r.t_s,
+                        r.q(0),
+                        r.q(1),
+                        r.q(2),
+                        r.v(0),
+                        r.v(1),
+                        r.y_meas_m(0),
+                        r.y_meas_m(1),
+                        r.phi_meas_rad,
+                        r.yd_m(0),
+                        r.yd_m(1),
+                        r.e_m(0),
+                        r.e_m(1),
+                        r.u_a_V(0),
+                        r.u_a_V(1),
+                        r.u_as_V(0),
+                        r.u_as_V(1),
+                        r.theta_hat(0),
+                        r.theta_hat(1),
+                        r.theta_hat(2),
+                        r.theta_hat(3),
+                        r.rho_hat,
+                        r.yhat_m(0),
+                        r.yhat_m(1),
+                        r.yhat_dot_mps(0),
+                        r.yhat_dot_mps(1)};
     for (double x : v) std::fprintf(f, "%a,", x);
     std::fprintf(f, "%d\n", static_cast<int>(r.status));
   }

@@ -75,7 +75,8 @@ TEST(DriverProfileClassify, Native) {
   expect_class(p.classify(std_frame(0x182)), FrameRole::kFeedback, 1, true, "MotorStatusL");
   expect_class(p.classify(std_frame(0x701, 1)), FrameRole::kFeedback, 0, true, "HeartbeatDriverR");
   expect_class(p.classify(std_frame(0x702, 1)), FrameRole::kFeedback, 1, true, "HeartbeatDriverL");
-  for (const std::uint32_t id : {0x001U, 0x080U, 0x300U, 0x301U, 0x380U, 0x381U, 0x382U, 0x383U, 0x203U, 0x703U, 0x704U}) {
+  for (const std::uint32_t id :
+       {0x001U, 0x080U, 0x300U, 0x301U, 0x380U, 0x381U, 0x382U, 0x383U, 0x203U, 0x703U, 0x704U}) {
     expect_class(p.classify(std_frame(id)), FrameRole::kUnrelated, -1, false, "not a driver frame");
   }
   expect_class(p.classify(ext_frame(0x201)), FrameRole::kUnrelated, -1, false, "29-bit 0x201");
@@ -115,8 +116,8 @@ TEST(DriverProfileClassify, Vesc) {
   expect_class(p.classify(ext_frame(0x10000U | v::frame_id(v::kCmdStatus5, 10))), FrameRole::kFeedback, -1, false,
                "STATUS_5 with bits above the packet byte");
   EXPECT_EQ(name(p.classify(ext_frame(v::frame_id(v::kCmdSetDuty, 10), 4))), "VESC SET_DUTY");
-  expect_class(VescProfile::classify_any(ext_frame(v::frame_id(v::kCmdSetDuty, 10), 4)), FrameRole::kCommand, -1,
-               false, "any: SET_DUTY");
+  expect_class(VescProfile::classify_any(ext_frame(v::frame_id(v::kCmdSetDuty, 10), 4)), FrameRole::kCommand, -1, false,
+               "any: SET_DUTY");
 }
 
 TEST(DriverProfileClassify, Cia402) {
@@ -196,8 +197,8 @@ TEST(DriverProfileClassify, TakeAcceptsExactlyTheFeedbackClassifiedAsOurs) {
 
 // Every frame a profile writes (emit in every phase, shutdown) is its own command or reconfiguration.
 void expect_own_output(const FrameClass& c, const CanFrame& f, const char* profile) {
-  EXPECT_TRUE(c.ours && can_actuate(c.role)) << profile << std::hex << " id 0x" << f.id << ": " << to_string(c.role)
-                                             << " " << name(c);
+  EXPECT_TRUE(c.ours && can_actuate(c.role))
+      << profile << std::hex << " id 0x" << f.id << ": " << to_string(c.role) << " " << name(c);
   EXPECT_TRUE(c.wheel == 0 || c.wheel == 1) << profile << std::hex << " id 0x" << f.id;
 }
 

@@ -20,7 +20,8 @@ TEST(DriversConfig, VescKeysParse) {
   RobotConfig c;
   const ConfigResult r = load(
       "[drivers]\nprofile = vesc\nvesc_right_id = 7\nvesc_left_id = 9\nvesc_nominal_V = 25.2\n"
-      "vesc_max_duty = 0.9\nvesc_status_timeout_cycles = 5\nvesc_min_input_V = 18\n", c);
+      "vesc_max_duty = 0.9\nvesc_status_timeout_cycles = 5\nvesc_min_input_V = 18\n",
+      c);
   ASSERT_TRUE(r.ok()) << r.message;
   EXPECT_EQ(c.driver_profile, DriverProfileKind::kVesc);
   EXPECT_EQ(c.vesc_right_id, 7);

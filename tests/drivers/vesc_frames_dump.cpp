@@ -38,7 +38,8 @@ int main() {
   sim::drivers::VescNodeOptions no;
   no.battery_V = 23.7;
   sim::drivers::VescNode node(no, sim::PlantParams{});
-  for (const hal::CanFrame& f : {v::command_frame(v::kCmdSetDuty, 1, 50000), v::command_frame(v::kCmdSetDuty, 2, -25000)}) {
+  for (const hal::CanFrame& f :
+       {v::command_frame(v::kCmdSetDuty, 1, 50000), v::command_frame(v::kCmdSetDuty, 2, -25000)}) {
     (void)node.take(f);
   }
   node.commit(0, 0.0);

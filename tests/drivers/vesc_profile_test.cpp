@@ -212,7 +212,7 @@ TEST(VescProfile, BatterySagCompensated) {
   }
   EXPECT_LT(node.input_V(), 18.1);  // the sag happened
   EXPECT_LT(worst_compensated, 0.05);
-  EXPECT_GT(worst_nominal, 3.0);     // without compensation: volts lost
+  EXPECT_GT(worst_nominal, 3.0);  // without compensation: volts lost
 }
 
 }  // namespace
@@ -233,9 +233,9 @@ TEST(VescNode, CommandTimeoutReleasesAndForeignIdsIgnored) {
   EXPECT_EQ(node.take(v::command_frame(v::kCmdSetDuty, 9, 90000)), -1);  // another VESC's command
   EXPECT_EQ(node.counters().foreign_id, 1U);
   node.commit(0, 1.0);
-  EXPECT_DOUBLE_EQ(node.applied_V(0, 1.2, 3.0), 10.0);   // 0.5 * 20 V
-  EXPECT_DOUBLE_EQ(node.applied_V(0, 1.5, 3.0), 10.0);   // at the timeout: still on
-  EXPECT_DOUBLE_EQ(node.applied_V(0, 1.52, 3.0), emf * 3.0);  // past it: released, coasting
+  EXPECT_DOUBLE_EQ(node.applied_V(0, 1.2, 3.0), 10.0);                          // 0.5 * 20 V
+  EXPECT_DOUBLE_EQ(node.applied_V(0, 1.5, 3.0), 10.0);                          // at the timeout: still on
+  EXPECT_DOUBLE_EQ(node.applied_V(0, 1.52, 3.0), emf * 3.0);                    // past it: released, coasting
   ASSERT_EQ(node.take(v::command_frame(v::kCmdSetDuty, 1, 95000 + 50000)), 0);  // 1.45 -> clamped 0.95
   node.commit(0, 2.0);
   EXPECT_DOUBLE_EQ(node.applied_V(0, 2.0, 0.0), 19.0);

@@ -82,8 +82,7 @@ TEST(BusFactory, RejectsEverythingElseWithAClearError) {
   }
   for (const char* bad : {"udp:10.0.0.1", "udp:239.74.163.2:0", "udp:239.74.163.2:65536", "udp:239.74.163.2:x",
                           "udp:239.74.163", "udp:2001:db8::1", "udp:239.74.163.2:", "udp_multicast:10.0.0.1",
-                          "socketcan", "socketcan:", "socketcan:a_very_long_interface_name",
-                          "socketcan:vcan0/x"}) {
+                          "socketcan", "socketcan:", "socketcan:a_very_long_interface_name", "socketcan:vcan0/x"}) {
     EXPECT_EQ(parse_bus_spec(bad, s), OpenStatus::kBadAddress) << bad;
   }
   BusStorage storage;

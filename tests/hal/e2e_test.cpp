@@ -24,12 +24,28 @@ CanFrame encoded(const Msg& m) {
 // Decodes f as the typed message of its id; returns the codec status.
 p::CodecStatus decode_any(const CanFrame& f, p::DecodeCounters& c) {
   switch (p::classify(f)) {
-    case p::MessageKind::kEStop: { p::EStop m; return p::decode(f, m, c); }
-    case p::MessageKind::kEStopReset: { p::EStopReset m; return p::decode(f, m, c); }
-    case p::MessageKind::kMotorCommand: { p::MotorCommand m; return p::decode(f, m, c); }
-    case p::MessageKind::kPoseXY: { p::PoseXY m; return p::decode(f, m, c); }
-    case p::MessageKind::kPoseHeading: { p::PoseHeading m; return p::decode(f, m, c); }
-    default: return p::CodecStatus::kWrongId;
+    case p::MessageKind::kEStop: {
+      p::EStop m;
+      return p::decode(f, m, c);
+    }
+    case p::MessageKind::kEStopReset: {
+      p::EStopReset m;
+      return p::decode(f, m, c);
+    }
+    case p::MessageKind::kMotorCommand: {
+      p::MotorCommand m;
+      return p::decode(f, m, c);
+    }
+    case p::MessageKind::kPoseXY: {
+      p::PoseXY m;
+      return p::decode(f, m, c);
+    }
+    case p::MessageKind::kPoseHeading: {
+      p::PoseHeading m;
+      return p::decode(f, m, c);
+    }
+    default:
+      return p::CodecStatus::kWrongId;
   }
 }
 
@@ -109,13 +125,13 @@ TEST(E2EReceiver, SequenceStatesAreDetectedAndCounted) {
   EXPECT_EQ(rx.on_frame(10), e2e::Status::kInitial);
   EXPECT_EQ(rx.on_frame(11), e2e::Status::kOk);
   EXPECT_EQ(rx.on_frame(11), e2e::Status::kRepeated);
-  EXPECT_EQ(rx.on_frame(14), e2e::Status::kOkSomeLost);  // 2 lost
-  EXPECT_EQ(rx.on_frame(19), e2e::Status::kOkSomeLost);  // max_delta 5: 4 lost
+  EXPECT_EQ(rx.on_frame(14), e2e::Status::kOkSomeLost);     // 2 lost
+  EXPECT_EQ(rx.on_frame(19), e2e::Status::kOkSomeLost);     // max_delta 5: 4 lost
   EXPECT_EQ(rx.on_frame(25), e2e::Status::kWrongSequence);  // 6 > max_delta
-  EXPECT_EQ(rx.reference(), 19);  // one wild frame does not move the reference
-  EXPECT_EQ(rx.on_frame(20), e2e::Status::kOk);            // the live stream goes on
+  EXPECT_EQ(rx.reference(), 19);                            // one wild frame does not move the reference
+  EXPECT_EQ(rx.on_frame(20), e2e::Status::kOk);             // the live stream goes on
   EXPECT_EQ(rx.on_frame(100), e2e::Status::kWrongSequence);
-  EXPECT_EQ(rx.on_frame(101), e2e::Status::kResync);       // a restarted sender: followed again
+  EXPECT_EQ(rx.on_frame(101), e2e::Status::kResync);  // a restarted sender: followed again
   EXPECT_EQ(rx.on_frame(102), e2e::Status::kOk);
   EXPECT_EQ(rx.on_frame(0), e2e::Status::kWrongSequence);
   EXPECT_EQ(rx.on_frame(103), e2e::Status::kOk);
@@ -147,7 +163,7 @@ TEST(E2EReceiver, TheWindowGrowsWithTheSilence) {
   e2e::Receiver rx;
   EXPECT_EQ(rx.on_frame(0, 1000), e2e::Status::kInitial);
   EXPECT_EQ(rx.on_frame(1, 1001), e2e::Status::kOk);
-  EXPECT_EQ(rx.on_frame(101, 1101), e2e::Status::kOkSomeLost);  // 100 periods silent, counter +100
+  EXPECT_EQ(rx.on_frame(101, 1101), e2e::Status::kOkSomeLost);     // 100 periods silent, counter +100
   EXPECT_EQ(rx.on_frame(150, 1102), e2e::Status::kWrongSequence);  // live: +49 in one period
   EXPECT_EQ(rx.on_frame(102, 1102), e2e::Status::kOk);
 }

@@ -24,8 +24,9 @@ TEST(JsonWriter, TopLevelMembersOnePerLineNestedInline) {  // the layout metrics
   w.end_object();
   w.number("t_final", 140.0);
   w.finish();
-  EXPECT_EQ(s, "{\n  \"rms_e\": [1.5, -2],\n  \"bus\": {\"tx_ok\": 18446744073709551615, \"up\": true},\n"
-               "  \"t_final\": 140\n}\n");
+  EXPECT_EQ(s,
+            "{\n  \"rms_e\": [1.5, -2],\n  \"bus\": {\"tx_ok\": 18446744073709551615, \"up\": true},\n"
+            "  \"t_final\": 140\n}\n");
   EXPECT_EQ(w.non_finite(), 0U);
   EXPECT_FALSE(w.misused());
 }

@@ -19,9 +19,12 @@ namespace {
 p::CodecStatus encode_from(const p::MessageSpec& m, const double* v, CanFrame& f) {
   const auto u8 = [](double x) { return static_cast<std::uint8_t>(x); };
   switch (p::classify(CanFrame{m.id})) {
-    case p::MessageKind::kEStop: return p::encode(p::EStop{static_cast<p::EStopReason>(u8(v[0])), u8(v[1])}, f);
-    case p::MessageKind::kEStopReset: return p::encode(p::EStopReset{u8(v[1]), static_cast<std::uint32_t>(v[2])}, f);
-    case p::MessageKind::kSync: return p::encode(p::Sync{u8(v[0])}, f);
+    case p::MessageKind::kEStop:
+      return p::encode(p::EStop{static_cast<p::EStopReason>(u8(v[0])), u8(v[1])}, f);
+    case p::MessageKind::kEStopReset:
+      return p::encode(p::EStopReset{u8(v[1]), static_cast<std::uint32_t>(v[2])}, f);
+    case p::MessageKind::kSync:
+      return p::encode(p::Sync{u8(v[0])}, f);
     case p::MessageKind::kMotorCommand:
       return p::encode(p::MotorCommand{static_cast<p::Motor>(m.id - p::kIdMotorCommandBase), v[0], u8(v[1]),
                                        static_cast<p::MotorMode>(u8(v[2]))},
@@ -31,24 +34,27 @@ p::CodecStatus encode_from(const p::MessageSpec& m, const double* v, CanFrame& f
                                       static_cast<std::int32_t>(v[0]), v[1], u8(v[2]), u8(v[3])},
                        f);
     case p::MessageKind::kHeartbeat:
-      return p::encode(p::Heartbeat{static_cast<p::NodeId>(m.id - p::kIdHeartbeatBase),
-                                    static_cast<p::NodeState>(u8(v[0]))},
-                       f);
-    case p::MessageKind::kPoseXY: return p::encode(p::PoseXY{v[0], v[1], u8(v[2])}, f);
-    case p::MessageKind::kPoseHeading: return p::encode(p::PoseHeading{v[0], u8(v[1]), u8(v[2])}, f);
+      return p::encode(
+          p::Heartbeat{static_cast<p::NodeId>(m.id - p::kIdHeartbeatBase), static_cast<p::NodeState>(u8(v[0]))}, f);
+    case p::MessageKind::kPoseXY:
+      return p::encode(p::PoseXY{v[0], v[1], u8(v[2])}, f);
+    case p::MessageKind::kPoseHeading:
+      return p::encode(p::PoseHeading{v[0], u8(v[1]), u8(v[2])}, f);
     case p::MessageKind::kControllerStatus:
-      return p::encode(p::ControllerStatus{static_cast<p::SupervisorStateWire>(u8(v[0])),
-                                           static_cast<p::FaultReasonWire>(u8(v[1])), u8(v[2]),
-                                           static_cast<std::uint16_t>(v[3]), v[4], v[5]},
-                       f);
+      return p::encode(
+          p::ControllerStatus{static_cast<p::SupervisorStateWire>(u8(v[0])), static_cast<p::FaultReasonWire>(u8(v[1])),
+                              u8(v[2]), static_cast<std::uint16_t>(v[3]), v[4], v[5]},
+          f);
     case p::MessageKind::kControllerErrors:
       return p::encode(p::ControllerErrors{v[0], v[1], v[2], u8(v[3]), u8(v[4])}, f);
     case p::MessageKind::kConfigFingerprint:
       return p::encode(p::ConfigFingerprint{static_cast<std::uint32_t>(v[0]), static_cast<std::uint16_t>(v[1])}, f);
     case p::MessageKind::kResetChallenge:
       return p::encode(p::ResetChallenge{static_cast<std::uint32_t>(v[0]), u8(v[1])}, f);
-    case p::MessageKind::kCommandMac: return p::encode(p::CommandMac{u8(v[0]), static_cast<std::uint32_t>(v[1])}, f);
-    case p::MessageKind::kUnknown: break;
+    case p::MessageKind::kCommandMac:
+      return p::encode(p::CommandMac{u8(v[0]), static_cast<std::uint32_t>(v[1])}, f);
+    case p::MessageKind::kUnknown:
+      break;
   }
   return p::CodecStatus::kWrongId;
 }

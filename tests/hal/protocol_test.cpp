@@ -66,10 +66,9 @@ TEST(ProtocolGolden, EveryMessageEncodesToTheHandComputedBytes) {
                frame(0x182, {0xFE, 0xFF, 0xFF, 0xFF, 0x40, 0xA2, 0x81, 0x09}));
   expect_frame(encoded(p::Heartbeat{p::NodeId::kFirmware, p::NodeState::kOperational}), frame(0x704, {0x05}));
   expect_frame(encoded(p::PoseXY{1.0, -0.0001, 3}), frame(0x300, {0x10, 0x27, 0x00, 0xFF, 0xFF, 0xFF, 0x03, 0x0D}));
-  expect_frame(encoded(p::PoseHeading{-3.141593, 200, 100}),
-               frame(0x301, {0x27, 0x10, 0xD0, 0xFF, 0xC8, 0x64, 0x4B}));
-  expect_frame(encoded(p::ControllerStatus{p::SupervisorStateWire::kFault, p::FaultReasonWire::kPoseStale, 17,
-                                           300, 0.001234, 0.0005}),
+  expect_frame(encoded(p::PoseHeading{-3.141593, 200, 100}), frame(0x301, {0x27, 0x10, 0xD0, 0xFF, 0xC8, 0x64, 0x4B}));
+  expect_frame(encoded(p::ControllerStatus{p::SupervisorStateWire::kFault, p::FaultReasonWire::kPoseStale, 17, 300,
+                                           0.001234, 0.0005}),
                frame(0x380, {0x02, 0x01, 0x11, 0x2C, 0x01, 0xD2, 0x04, 0x05}));
   expect_frame(encoded(p::ControllerErrors{0.123, -0.001, 0.5, 4, 3}),
                frame(0x381, {0x7B, 0x00, 0xFF, 0xFF, 0x88, 0x13, 0x04, 0x03}));
@@ -175,7 +174,8 @@ TEST(ProtocolReject, OutOfRangeValuesAreRejectedAndCounted) {
   p::EStop es;
   EXPECT_EQ(p::decode(sealed(0x001, {0x00, 0x00}), es, c), p::CodecStatus::kOutOfRange);  // reason 0 is not a reason
   p::EStopReset er;
-  EXPECT_EQ(p::decode(sealed(0x002, {0x00, 0x00, 0, 0, 0, 0}), er, c), p::CodecStatus::kOutOfRange);  // a zero byte never resets
+  EXPECT_EQ(p::decode(sealed(0x002, {0x00, 0x00, 0, 0, 0, 0}), er, c),
+            p::CodecStatus::kOutOfRange);  // a zero byte never resets
   EXPECT_EQ(p::decode(sealed(0x002, {0xA4, 0x00, 0, 0, 0, 0}), er, c), p::CodecStatus::kOutOfRange);
   p::Heartbeat hb;
   EXPECT_EQ(p::decode(frame(0x701, {200}), hb, c), p::CodecStatus::kOutOfRange);
@@ -210,8 +210,7 @@ TEST(ProtocolEncode, NonFiniteAndOutOfRangeAreRefused) {
   EXPECT_EQ(p::encode(p::Heartbeat{static_cast<p::NodeId>(9), p::NodeState::kOperational}, f),
             p::CodecStatus::kWrongId);
   // Within half an LSB of the limit rounds onto the limit.
-  ASSERT_EQ(p::encode(p::MotorCommand{p::Motor::kRight, 24.0004, 0, p::MotorMode::kVoltage}, f),
-            p::CodecStatus::kOk);
+  ASSERT_EQ(p::encode(p::MotorCommand{p::Motor::kRight, 24.0004, 0, p::MotorMode::kVoltage}, f), p::CodecStatus::kOk);
   EXPECT_EQ(f.data[0], 0xC0);
   EXPECT_EQ(f.data[1], 0x5D);
 }

@@ -100,9 +100,9 @@ TEST(SocketCanLogic, FiltersMatchExactlyOurIds) {
 TEST(SocketCanLogic, ErrorFramesDriveTheBusState) {
   EXPECT_EQ(sc::next_state(error_frame(CAN_ERR_CRTL, CAN_ERR_CRTL_TX_WARNING), BusState::kActive), BusState::kWarning);
   EXPECT_EQ(sc::next_state(error_frame(CAN_ERR_CRTL, CAN_ERR_CRTL_RX_PASSIVE), BusState::kWarning), BusState::kPassive);
-  EXPECT_EQ(sc::next_state(error_frame(CAN_ERR_CRTL, CAN_ERR_CRTL_TX_PASSIVE | CAN_ERR_CRTL_TX_WARNING),
-                           BusState::kActive),
-            BusState::kPassive);
+  EXPECT_EQ(
+      sc::next_state(error_frame(CAN_ERR_CRTL, CAN_ERR_CRTL_TX_PASSIVE | CAN_ERR_CRTL_TX_WARNING), BusState::kActive),
+      BusState::kPassive);
   EXPECT_EQ(sc::next_state(error_frame(CAN_ERR_CRTL, CAN_ERR_CRTL_ACTIVE), BusState::kPassive), BusState::kActive);
   EXPECT_EQ(sc::next_state(error_frame(CAN_ERR_BUSOFF), BusState::kPassive), BusState::kBusOff);
   EXPECT_EQ(sc::next_state(error_frame(CAN_ERR_CRTL, CAN_ERR_CRTL_ACTIVE), BusState::kBusOff), BusState::kBusOff);

@@ -30,7 +30,8 @@ TEST(StrictNumber, DoubleAcceptsDecimalForms) {
 }
 
 TEST(StrictNumber, DoubleRejectsEverythingElseAndLeavesOutAlone) {
-  const char* bad_syntax[] = {"abc", " 1", "1 ", "1x", "0x10", "0x1p3", "1e", "e5", ".", "-", "1..2", "1e+", "--1", "1,5"};
+  const char* bad_syntax[] = {"abc", " 1", "1 ", "1x",   "0x10", "0x1p3", "1e",
+                              "e5",  ".",  "-",  "1..2", "1e+",  "--1",   "1,5"};
   for (const char* s : bad_syntax) {
     double v = 7.0;
     EXPECT_EQ(parse_double(s, -1e9, 1e9, v), NumberError::kSyntax) << s;

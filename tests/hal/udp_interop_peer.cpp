@@ -130,8 +130,8 @@ int main(int argc, char** argv) {
     ++got;
   }
   const BusCounters& c = bus.counters();
-  std::printf("received %d python-can frames, %d mismatches, rx_rejected %" PRIu64 " (the FD message), error frames %" PRIu64
-              "\n",
+  std::printf("received %d python-can frames, %d mismatches, rx_rejected %" PRIu64
+              " (the FD message), error frames %" PRIu64 "\n",
               got, errors, c.rx_rejected, c.error_frames);
   if (c.rx_rejected != 1 || c.error_frames != 1) errors++;
   return errors == 0 ? 0 : 1;

@@ -224,8 +224,8 @@ TEST_F(UdpBusTest, MalformedDatagramsAreRejectedAndCounted) {
   ASSERT_EQ(rx.open(config()), OpenStatus::kOk);
   ASSERT_EQ(tx.open(config()), OpenStatus::kOk);
   send_raw({0x01, 0x02, 0x03});
-  send_raw({0x81, 0xA3, 'd', 'l', 'c'});  // truncated
-  send_raw(std::vector<std::uint8_t>(5000, 0x90));  // larger than python-can's 4096-byte buffer: truncated
+  send_raw({0x81, 0xA3, 'd', 'l', 'c'});                        // truncated
+  send_raw(std::vector<std::uint8_t>(5000, 0x90));              // larger than python-can's 4096-byte buffer: truncated
   send_raw(std::vector<std::uint8_t>(kRxSlotBytes + 1, 0x90));  // larger than our receive slot: truncated
   ASSERT_EQ(tx.send(make(0x300, 1)), SendResult::kOk);
   CanFrame got;

@@ -140,8 +140,15 @@ TEST(UdpWire, DefaultsUnknownKeysAndArrayData) {
   EXPECT_EQ(f.data[0], 0x01);
   EXPECT_EQ(f.data[1], 0xFF);
   Mp n;
-  n.map(4).str("arbitration_id").raw({0xCD, 0x07, 0xFF}).str("is_extended_id").u(0).str("channel").str("vcan0")
-      .str("x").raw({0x81, 0x91, 0x90, 0xC0});  // unknown nested {[[]]: nil}
+  n.map(4)
+      .str("arbitration_id")
+      .raw({0xCD, 0x07, 0xFF})
+      .str("is_extended_id")
+      .u(0)
+      .str("channel")
+      .str("vcan0")
+      .str("x")
+      .raw({0x81, 0x91, 0x90, 0xC0});  // unknown nested {[[]]: nil}
   ASSERT_EQ(decode(n.b, f), w::WireStatus::kOk);
   EXPECT_FALSE(f.extended);
   EXPECT_EQ(f.id, 0x7FFU);
@@ -158,17 +165,23 @@ TEST(UdpWire, RejectsInconsistentAndFdMessages) {
             w::WireStatus::kInvalid);  // 2^29
   EXPECT_EQ(decode(Mp{}.map(3).str("arbitration_id").u(1).str("dlc").u(3).str("data").raw({0xC4, 2, 1, 2}).b, f),
             w::WireStatus::kInvalid);  // dlc != len(data)
-  EXPECT_EQ(decode(Mp{}.map(3).str("arbitration_id").u(1).str("dlc").u(9).str("data")
-                       .raw({0xC4, 9, 1, 2, 3, 4, 5, 6, 7, 8, 9}).b, f),
-            w::WireStatus::kInvalid);  // > 8 bytes
-  EXPECT_EQ(decode(Mp{}.map(3).str("arbitration_id").u(1).str("is_remote_frame").t().str("data").raw({0xC4, 1, 1}).b,
+  EXPECT_EQ(decode(Mp{}.map(3)
+                       .str("arbitration_id")
+                       .u(1)
+                       .str("dlc")
+                       .u(9)
+                       .str("data")
+                       .raw({0xC4, 9, 1, 2, 3, 4, 5, 6, 7, 8, 9})
+                       .b,
                    f),
-            w::WireStatus::kInvalid);  // remote frame with data
+            w::WireStatus::kInvalid);  // > 8 bytes
+  EXPECT_EQ(
+      decode(Mp{}.map(3).str("arbitration_id").u(1).str("is_remote_frame").t().str("data").raw({0xC4, 1, 1}).b, f),
+      w::WireStatus::kInvalid);  // remote frame with data
   EXPECT_EQ(decode(Mp{}.map(3).str("arbitration_id").u(1).str("is_remote_frame").t().str("is_error_frame").t().b, f),
             w::WireStatus::kInvalid);
   EXPECT_EQ(decode(Mp{}.map(2).str("arbitration_id").u(1).str("is_fd").t().b, f), w::WireStatus::kUnsupported);
-  EXPECT_EQ(decode(Mp{}.map(2).str("arbitration_id").u(1).str("bitrate_switch").t().b, f),
-            w::WireStatus::kUnsupported);
+  EXPECT_EQ(decode(Mp{}.map(2).str("arbitration_id").u(1).str("bitrate_switch").t().b, f), w::WireStatus::kUnsupported);
   (void)base;
 }
 
@@ -177,8 +190,8 @@ TEST(UdpWire, RejectsInconsistentAndFdMessages) {
 TEST(UdpWire, RejectsMalformedStructure) {
   CanFrame f;
   EXPECT_EQ(decode({}, f), w::WireStatus::kMalformed);
-  EXPECT_EQ(decode({0x90}, f), w::WireStatus::kMalformed);                       // array, not map
-  EXPECT_EQ(decode({0x81, 0x01, 0x01}, f), w::WireStatus::kMalformed);           // int key
+  EXPECT_EQ(decode({0x90}, f), w::WireStatus::kMalformed);                         // array, not map
+  EXPECT_EQ(decode({0x81, 0x01, 0x01}, f), w::WireStatus::kMalformed);             // int key
   EXPECT_EQ(decode(Mp{}.map(1).str("dlc").u(1).b, f), w::WireStatus::kMalformed);  // no arbitration_id
   EXPECT_EQ(decode(Mp{}.map(1).str("arbitration_id").raw({0xFF}).b, f), w::WireStatus::kMalformed);  // -1
   EXPECT_EQ(decode(Mp{}.map(1).str("arbitration_id").str("1").b, f), w::WireStatus::kMalformed);

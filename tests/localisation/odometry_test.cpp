@@ -52,8 +52,10 @@ TEST(WheelOdometry, CountsPerWheelRevolutionPerProfile) {
 
 // A 32-bit counter wrapping between two samples costs nothing: the increment is taken modulo 2^32.
 TEST(WheelOdometry, CounterWrapIsAnIncrement) {
-  EXPECT_EQ(counter_delta(std::numeric_limits<std::int32_t>::min() + 5, std::numeric_limits<std::int32_t>::max() - 4), 10);
-  EXPECT_EQ(counter_delta(std::numeric_limits<std::int32_t>::max() - 4, std::numeric_limits<std::int32_t>::min() + 5), -10);
+  EXPECT_EQ(counter_delta(std::numeric_limits<std::int32_t>::min() + 5, std::numeric_limits<std::int32_t>::max() - 4),
+            10);
+  EXPECT_EQ(counter_delta(std::numeric_limits<std::int32_t>::max() - 4, std::numeric_limits<std::int32_t>::min() + 5),
+            -10);
   // Straight ahead across the wrap: the same pose as the same motion starting from 0.
   for (const double cpr : {4096.0 * 48.0, 6.0 * 7.0 * 48.0, 4096.0 * 48.0 * 10.0}) {
     WheelOdometry wrapped(params(cpr)), plain(params(cpr));
@@ -92,9 +94,9 @@ TEST(WheelOdometry, QuantisationErrorIsBounded) {
       worst_xy = std::max(worst_xy, std::hypot(odo.pose().x0_m - x, odo.pose().y0_m - y));
     }
     const double count_m = 2.0 * kPi * r / cpr;  // travel of one count
-    EXPECT_LE(worst_phi, count_m / b) << cpr;   // both wheels off by half a count, opposite: 2 * 0.5 count / (2 b)
+    EXPECT_LE(worst_phi, count_m / b) << cpr;    // both wheels off by half a count, opposite: 2 * 0.5 count / (2 b)
     EXPECT_LE(worst_xy, 40.0 * 2.0 * count_m) << cpr;  // heading quantisation integrated over the 4 m arc
-    EXPECT_GT(worst_phi, 0.0) << cpr;  // the counts really are quantised
+    EXPECT_GT(worst_phi, 0.0) << cpr;                  // the counts really are quantised
   }
 }
 
@@ -118,7 +120,8 @@ TEST(WheelOdometry, ExactArcForAnyInterval) {
   // Half a turn in 1 sample and in 50: the same point (chord of the exact arc, not a straight-line guess).
   WheelOdometry one(params(cpr)), many(params(cpr));
   one.update(0, 0);
-  one.update(static_cast<std::int32_t>(std::llround(th_r * 500.0)), static_cast<std::int32_t>(std::llround(th_l * 500.0)));
+  one.update(static_cast<std::int32_t>(std::llround(th_r * 500.0)),
+             static_cast<std::int32_t>(std::llround(th_l * 500.0)));
   for (int k = 0; k <= 50; ++k) {
     many.update(static_cast<std::int32_t>(std::llround(th_r * 500.0 * k / 50)),
                 static_cast<std::int32_t>(std::llround(th_l * 500.0 * k / 50)));
@@ -126,7 +129,7 @@ TEST(WheelOdometry, ExactArcForAnyInterval) {
   EXPECT_NEAR(one.pose().x0_m, many.pose().x0_m, 2e-4);
   EXPECT_NEAR(one.pose().y0_m, many.pose().y0_m, 2e-4);
   const double radius = (r * (th_r + th_l) / 2.0) / (2.0 * kPi);  // arc length of a full turn / 2 pi
-  EXPECT_NEAR(one.pose().y0_m, 2.0 * radius, 1e-3);  // half a circle: across the diameter
+  EXPECT_NEAR(one.pose().y0_m, 2.0 * radius, 1e-3);               // half a circle: across the diameter
 }
 
 // A wheel standing still: the robot turns about it (phi changes, P_0 moves on a circle of radius b).
@@ -181,7 +184,7 @@ TEST(WheelOdometry, PolarityInvertedCounterMatchesNormal) {
   EXPECT_EQ(a.pose().x0_m, b.pose().x0_m);
   EXPECT_EQ(a.pose().phi_rad, b.pose().phi_rad);
   EXPECT_NEAR(a.pose().x0_m, 10.0 * 0.1, 1e-5);  // 10 rad of wheel, r = 0.1 m
-  EXPECT_NEAR(wrong.pose().x0_m, 0.0, 1e-5);           // spinning in place
+  EXPECT_NEAR(wrong.pose().x0_m, 0.0, 1e-5);     // spinning in place
   EXPECT_NEAR(wrong.pose().phi_rad, 0.1 * 20.0 / 0.6, 1e-4);
 }
 
@@ -365,7 +368,8 @@ TEST(OdometryCycle, VescTachometerWrap) {
   }
   // 90 steps per wheel in opposite directions: phi = r (dR - dL) / (2 b), P_0 still.
   const double dth = 90.0 / cc.odometry.counts_per_wheel_rev * 2.0 * kPi;
-  EXPECT_NEAR(cycle.last().meas.phi_rad, cc.odometry.wheel_radius_m * 2.0 * dth / (2.0 * cc.odometry.half_track_m), 1e-12);
+  EXPECT_NEAR(cycle.last().meas.phi_rad, cc.odometry.wheel_radius_m * 2.0 * dth / (2.0 * cc.odometry.half_track_m),
+              1e-12);
 }
 
 // CiA 402 on odometry: the TPDO1 position actual value (0x6064, bytes 4..7) is the counter.

@@ -86,11 +86,11 @@ TEST(CandumpFilter, AnyFilterPassesUnlessJoined) {
 }
 
 TEST(CandumpFilter, ErrorFramesFollowTheErrorMaskOnly) {
-  const std::uint32_t bus_off = kErrFlag | 0x40U;  // CAN_ERR_BUSOFF
-  EXPECT_TRUE(set_of({"123:7FF"}).passes(bus_off));   // no #ERRMASK: recorded (wmr-record's default)
+  const std::uint32_t bus_off = kErrFlag | 0x40U;    // CAN_ERR_BUSOFF
+  EXPECT_TRUE(set_of({"123:7FF"}).passes(bus_off));  // no #ERRMASK: recorded (wmr-record's default)
   EXPECT_TRUE(set_of({"#40"}).passes(bus_off));
   EXPECT_FALSE(set_of({"#04"}).passes(bus_off));
-  EXPECT_TRUE(set_of({"#40"}).passes(kStd123));       // no id filter: every data frame
+  EXPECT_TRUE(set_of({"#40"}).passes(kStd123));  // no id filter: every data frame
 }
 
 TEST(CandumpFilter, MalformedFiltersAreRefused) {

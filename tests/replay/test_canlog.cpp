@@ -196,7 +196,8 @@ TEST(LogReader, FileRoundTripAndRewind) {
   canlog::CandumpWriter w;
   ASSERT_TRUE(w.open(path));
   w.comment("test");
-  for (std::uint32_t k = 0; k < 5000; ++k) w.write(1'000'000'000LL + k * 1000LL, "can0", data_frame(k & 0x7FF, false, {static_cast<std::uint8_t>(k)}));
+  for (std::uint32_t k = 0; k < 5000; ++k)
+    w.write(1'000'000'000LL + k * 1000LL, "can0", data_frame(k & 0x7FF, false, {static_cast<std::uint8_t>(k)}));
   ASSERT_TRUE(w.close());
   canlog::LogReader r;
   ASSERT_TRUE(r.open(path));

@@ -90,7 +90,8 @@ void answer_syncs(hal::LoopbackBus& bus, std::uint64_t cycles) {
     proto::MotorCommand cmd;
     proto::DecodeCounters dc;
     if (proto::decode(f, cmd, dc) == proto::CodecStatus::kOk) {
-      applied_V[cmd.motor == proto::Motor::kRight ? 0 : 1] = cmd.mode == proto::MotorMode::kVoltage ? cmd.voltage_V : 0.0;
+      applied_V[cmd.motor == proto::Motor::kRight ? 0 : 1] =
+          cmd.mode == proto::MotorMode::kVoltage ? cmd.voltage_V : 0.0;
       continue;
     }
     if (f.id != proto::kIdSync) continue;

@@ -109,7 +109,7 @@ TEST(EmulatorNode, LockstepAnswerAndRepeatedSync) {
   ASSERT_EQ(a0_again.size(), a0.size());
   for (std::size_t i = 0; i < a0.size(); ++i) EXPECT_TRUE(same_content(a0[i], a0_again[i])) << i;
   EXPECT_EQ(emu.counters().duplicate_syncs, 1U);
-  ASSERT_EQ(a1.size(), 4U);  // no heartbeats at k = 1
+  ASSERT_EQ(a1.size(), 4U);          // no heartbeats at k = 1
   EXPECT_EQ(a1.back().data[7], 1U);  // status counter 1
   ASSERT_EQ(emu.rows().size(), 2U);
   EXPECT_EQ(emu.rows()[0].u_as_V, (Vec2{2.5, -1.25}));
@@ -217,13 +217,17 @@ TEST(EmulatorNodeFault, RealtimeJunkFloodAndSpoofsAreNeverApplied) {
     const std::int64_t t0 = static_cast<std::int64_t>(k) * 20 * kMs;
     const auto c = static_cast<std::uint8_t>(k & 0xFFU);
     items.push_back({t0, false, enc(proto::Sync{c})});
-    items.push_back({t0 + kMs / 4, false, enc(proto::MotorCommand{proto::Motor::kRight, command_of(k), c, proto::MotorMode::kVoltage})});
-    items.push_back({t0 + kMs / 4, false, enc(proto::MotorCommand{proto::Motor::kLeft, -command_of(k), c, proto::MotorMode::kVoltage})});
-    hal::CanFrame bad_crc = enc(proto::MotorCommand{proto::Motor::kRight, 24.0, static_cast<std::uint8_t>(c + 1U), proto::MotorMode::kVoltage});
+    items.push_back({t0 + kMs / 4, false,
+                     enc(proto::MotorCommand{proto::Motor::kRight, command_of(k), c, proto::MotorMode::kVoltage})});
+    items.push_back({t0 + kMs / 4, false,
+                     enc(proto::MotorCommand{proto::Motor::kLeft, -command_of(k), c, proto::MotorMode::kVoltage})});
+    hal::CanFrame bad_crc = enc(
+        proto::MotorCommand{proto::Motor::kRight, 24.0, static_cast<std::uint8_t>(c + 1U), proto::MotorMode::kVoltage});
     bad_crc.data[4] ^= 0x5AU;
     items.push_back({t0 + 2 * kMs, false, bad_crc});
     items.push_back({t0 + 4 * kMs, false,
-                     enc(proto::MotorCommand{proto::Motor::kRight, -24.0, static_cast<std::uint8_t>(c + 50U), proto::MotorMode::kVoltage})});
+                     enc(proto::MotorCommand{proto::Motor::kRight, -24.0, static_cast<std::uint8_t>(c + 50U),
+                                             proto::MotorMode::kVoltage})});
   }
   std::uint64_t junk = 0;
   for (std::int64_t t = 0; t < static_cast<std::int64_t>(kCycles) * 20 * kMs - kMs; t += kMs / 10) {
@@ -265,8 +269,10 @@ TEST(EmulatorNodeFault, RealtimeLateCommandsDoNotRestartTheWatchdog) {
   items.push_back({kMs / 2, false, enc(proto::MotorCommand{proto::Motor::kLeft, 5.0, 0, proto::MotorMode::kVoltage})});
   // Sync(1) came at 20 ms, but its commands reach the driver only at 150 ms (130 ms late).
   items.push_back({20 * kMs, false, enc(proto::Sync{1})});
-  items.push_back({150 * kMs, false, enc(proto::MotorCommand{proto::Motor::kRight, 7.0, 1, proto::MotorMode::kVoltage})});
-  items.push_back({150 * kMs, false, enc(proto::MotorCommand{proto::Motor::kLeft, 7.0, 1, proto::MotorMode::kVoltage})});
+  items.push_back(
+      {150 * kMs, false, enc(proto::MotorCommand{proto::Motor::kRight, 7.0, 1, proto::MotorMode::kVoltage})});
+  items.push_back(
+      {150 * kMs, false, enc(proto::MotorCommand{proto::Motor::kLeft, 7.0, 1, proto::MotorMode::kVoltage})});
   hal::ManualClock clock(0);
   ScriptedBus bus(clock, std::move(items));
   Plant plant(PlantParams{}, PlantOptions{}, Vec3{0.0, 0.0, 0.0});
@@ -306,14 +312,19 @@ TEST(EmulatorNodeFault, LockstepSpoofedCommandsAreRejected) {
   hal::CanFrame spoof = enc(proto::MotorCommand{proto::Motor::kRight, 24.0, 0, proto::MotorMode::kVoltage});
   spoof.data[0] ^= 0x01U;  // wrong CRC
   ASSERT_EQ(peer.send(spoof), hal::SendResult::kOk);
-  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kRight, 2.0, 0, proto::MotorMode::kVoltage})), hal::SendResult::kOk);
-  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kLeft, 3.0, 0, proto::MotorMode::kVoltage})), hal::SendResult::kOk);
+  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kRight, 2.0, 0, proto::MotorMode::kVoltage})),
+            hal::SendResult::kOk);
+  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kLeft, 3.0, 0, proto::MotorMode::kVoltage})),
+            hal::SendResult::kOk);
   ASSERT_EQ(peer.send(enc(proto::Sync{1})), hal::SendResult::kOk);
   (void)read_answer(peer);
   // Non-advancing counter (a replay of step 0's command) ahead of the real one of step 1.
-  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kRight, -24.0, 0, proto::MotorMode::kVoltage})), hal::SendResult::kOk);
-  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kRight, 2.5, 1, proto::MotorMode::kVoltage})), hal::SendResult::kOk);
-  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kLeft, 3.5, 1, proto::MotorMode::kVoltage})), hal::SendResult::kOk);
+  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kRight, -24.0, 0, proto::MotorMode::kVoltage})),
+            hal::SendResult::kOk);
+  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kRight, 2.5, 1, proto::MotorMode::kVoltage})),
+            hal::SendResult::kOk);
+  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kLeft, 3.5, 1, proto::MotorMode::kVoltage})),
+            hal::SendResult::kOk);
   t.join();
   ASSERT_EQ(rc, 0);
   ASSERT_EQ(emu.rows().size(), 2U);
@@ -344,12 +355,16 @@ TEST(EmulatorNodeFault, AppliedOffsetIsAppliedAndReported) {
   std::thread t([&] { (void)emu.run(emu_bus, clock, nullptr); });
   ASSERT_EQ(peer.send(enc(proto::Sync{0})), hal::SendResult::kOk);
   (void)read_answer(peer);
-  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kRight, 2.0, 0, proto::MotorMode::kVoltage})), hal::SendResult::kOk);
-  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kLeft, 2.0, 0, proto::MotorMode::kVoltage})), hal::SendResult::kOk);
+  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kRight, 2.0, 0, proto::MotorMode::kVoltage})),
+            hal::SendResult::kOk);
+  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kLeft, 2.0, 0, proto::MotorMode::kVoltage})),
+            hal::SendResult::kOk);
   ASSERT_EQ(peer.send(enc(proto::Sync{1})), hal::SendResult::kOk);
   const auto a1 = read_answer(peer);
-  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kRight, 2.0, 1, proto::MotorMode::kVoltage})), hal::SendResult::kOk);
-  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kLeft, 2.0, 1, proto::MotorMode::kVoltage})), hal::SendResult::kOk);
+  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kRight, 2.0, 1, proto::MotorMode::kVoltage})),
+            hal::SendResult::kOk);
+  ASSERT_EQ(peer.send(enc(proto::MotorCommand{proto::Motor::kLeft, 2.0, 1, proto::MotorMode::kVoltage})),
+            hal::SendResult::kOk);
   t.join();
   proto::MotorStatus sl;
   proto::DecodeCounters dc;
@@ -365,7 +380,8 @@ TEST(EmulatorNodeFault, AppliedOffsetIsAppliedAndReported) {
 // tick and the ticks then catch up in a burst.
 class StallingBus final : public hal::CanBus {
  public:
-  StallingBus(hal::ManualClock& clock, std::vector<ScriptedBus::Item> items, std::int64_t stall_at_ns, std::int64_t stall_ns)
+  StallingBus(hal::ManualClock& clock, std::vector<ScriptedBus::Item> items, std::int64_t stall_at_ns,
+              std::int64_t stall_ns)
       : clock_(clock), inner_(clock, std::move(items)), stall_at_ns_(stall_at_ns), stall_ns_(stall_ns) {}
   hal::SendResult send(const hal::CanFrame& f) override { return inner_.send(f); }
   hal::ReceiveResult receive(hal::CanFrame& out, std::int64_t timeout_ns) override {
@@ -396,7 +412,9 @@ std::uint64_t cia402_heartbeat_events(std::int64_t last_hb_ms, double duration_s
   constexpr std::uint32_t kConsumerMs = 60;
   std::vector<ScriptedBus::Item> items;
   for (const std::uint8_t node : {std::uint8_t{5}, std::uint8_t{6}}) {
-    items.push_back({kMs, false, co::sdo_download(node, co::kObjConsumerHeartbeat, 1, (std::uint32_t{kMaster} << 16U) | kConsumerMs, 4)});
+    items.push_back(
+        {kMs, false,
+         co::sdo_download(node, co::kObjConsumerHeartbeat, 1, (std::uint32_t{kMaster} << 16U) | kConsumerMs, 4)});
   }
   for (std::int64_t ms = 0; ms < static_cast<std::int64_t>(duration_s * 1e3); ms += 20) {
     items.push_back({ms * kMs, false, co::std_frame(co::kCobSync, 0)});  // SYNC at the cycle start

@@ -15,9 +15,9 @@
 #include "firmware/runtime/runtime_loop.hpp"
 #include "firmware/runtime/scenario_config.hpp"
 #include "hal/can/loopback_bus.hpp"
-#include "tests/runtime/lockstep_emulator.hpp"
 #include "sim/node/emulator_node.hpp"
 #include "sim/scenario.hpp"
+#include "tests/runtime/lockstep_emulator.hpp"
 
 namespace wmr::runtime {
 namespace {
@@ -146,7 +146,7 @@ TEST(DataAge, LockstepCounterAge) {
   const Out o = run(cycle, 300, answer(300, static_cast<std::uint8_t>(300 - 20)));
   // Older than the pose held: ignored, by the E2E receiver (counter out of sequence) or by the data age.
   EXPECT_EQ(cycle.counters().pose_out_of_order + cycle.counters().e2e_pose_xy.rejected(), 1U);
-  EXPECT_EQ(cycle.last().pose_age_cycles, 1U);        // the held pose (k 299) is 1 cycle old
+  EXPECT_EQ(cycle.last().pose_age_cycles, 1U);  // the held pose (k 299) is 1 cycle old
   EXPECT_TRUE(driving(o));
   // A backlog: from k 20 on every pose is 20 cycles old (older than the held one, ignored): the held pose
   // of k 19 drives at ages 1 and 2, then stops (3-cycle limit), never driven on the old data. The reason is
@@ -241,8 +241,8 @@ TEST(PosePlausibility, DefaultsFromThePaper) {
   EXPECT_DOUBLE_EQ(v_wheel_max_mps, 2.5);
   EXPECT_DOUBLE_EQ(c.max_speed_mps, 2.0 * v_wheel_max_mps);
   EXPECT_NEAR(c.max_yaw_rate_radps, 2.0 * v_wheel_max_mps / 0.3, 0.05);
-  EXPECT_TRUE(supervisor::pose_move_plausible(c, 0.1, 0.0, 0.02));    // 5 m/s
-  EXPECT_FALSE(supervisor::pose_move_plausible(c, 0.2, 0.0, 0.02));   // 10 m/s
+  EXPECT_TRUE(supervisor::pose_move_plausible(c, 0.1, 0.0, 0.02));   // 5 m/s
+  EXPECT_FALSE(supervisor::pose_move_plausible(c, 0.2, 0.0, 0.02));  // 10 m/s
   EXPECT_FALSE(supervisor::pose_move_plausible(c, NAN, 0.0, 0.02));
 }
 
@@ -569,8 +569,8 @@ TEST(CycleLog, NeverCutsALineWhenTheBufferFills) {
     ASSERT_TRUE(text.empty() || text.back() == '\n') << "cut line after k " << k;
     last_size = text.size();
   }
-  EXPECT_GT(log.flushes(), 50U);     // 200 lines of ~850 bytes through a 2 KiB buffer
-  EXPECT_GT(last_size, 100'000U);    // and they reached the file
+  EXPECT_GT(log.flushes(), 50U);   // 200 lines of ~850 bytes through a 2 KiB buffer
+  EXPECT_GT(last_size, 100'000U);  // and they reached the file
   EXPECT_TRUE(log.close());
   std::remove(path.c_str());
 }

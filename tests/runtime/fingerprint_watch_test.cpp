@@ -56,9 +56,9 @@ TEST(FingerprintWatch, AGenuineMismatchIsReportedOncePerSlot) {
 
 TEST(FingerprintWatch, RealTimeToleranceAroundTheSlot) {
   FingerprintWatch w(kOurs, 250, 5);
-  (void)w.on_frame(kOurs, kRate, 3);                            // slot 0, 3 periods late
-  EXPECT_EQ(w.on_frame(kSpoof, kRate, 6), Settled::kNone);      // outside the tolerance
-  EXPECT_EQ(w.on_frame(kOurs, kRate, 246), Settled::kMatch);    // slot 1, 4 periods early
+  (void)w.on_frame(kOurs, kRate, 3);                          // slot 0, 3 periods late
+  EXPECT_EQ(w.on_frame(kSpoof, kRate, 6), Settled::kNone);    // outside the tolerance
+  EXPECT_EQ(w.on_frame(kOurs, kRate, 246), Settled::kMatch);  // slot 1, 4 periods early
   EXPECT_EQ(w.finish(), Settled::kMatch);
   EXPECT_EQ(w.unexpected(), 1U);
   EXPECT_EQ(w.mismatches(), 0U);

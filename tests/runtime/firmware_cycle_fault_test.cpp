@@ -57,7 +57,8 @@ TEST(FirmwareCycleFault, AppliedVoltageMismatchFaultsWithinThreeCycles) {
   EXPECT_EQ(cycle.last().decision.reason, supervisor::FaultReason::kAppliedVoltageMismatch);
   // The driver applies what it is told again: driving resumes.
   bool resumed = false;
-  for (const std::uint64_t end = k + 5; k < end; ++k) resumed = driving(run(cycle, k, frames_for(k, Inputs{}))) || resumed;
+  for (const std::uint64_t end = k + 5; k < end; ++k)
+    resumed = driving(run(cycle, k, frames_for(k, Inputs{}))) || resumed;
   EXPECT_TRUE(resumed);
   EXPECT_GT(cycle.counters().applied_checks, 30U);
 }
@@ -144,4 +145,3 @@ TEST(FirmwareCycleFault, AReplayedResetDoesNotReset) {
 
 }  // namespace
 }  // namespace wmr::runtime
-

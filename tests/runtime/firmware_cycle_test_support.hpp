@@ -82,8 +82,8 @@ bool driving(const Out& o) {
   return o.right.mode == proto::MotorMode::kVoltage && o.left.mode == proto::MotorMode::kVoltage;
 }
 bool stopped(const Out& o) {
-  return o.right.mode == proto::MotorMode::kOff && o.left.mode == proto::MotorMode::kOff &&
-         o.right.voltage_V == 0.0 && o.left.voltage_V == 0.0;
+  return o.right.mode == proto::MotorMode::kOff && o.left.mode == proto::MotorMode::kOff && o.right.voltage_V == 0.0 &&
+         o.left.voltage_V == 0.0;
 }
 
 }  // namespace

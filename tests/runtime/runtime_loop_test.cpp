@@ -11,10 +11,10 @@
 
 #include "firmware/runtime/scenario_config.hpp"
 #include "hal/can/loopback_bus.hpp"
-#include "tests/runtime/lockstep_emulator.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/node/emulator_node.hpp"
 #include "sim/scenario.hpp"
+#include "tests/runtime/lockstep_emulator.hpp"
 
 namespace wmr::runtime {
 namespace {

@@ -4,7 +4,6 @@
 
 #include <gtest/gtest.h>
 
-
 #include "sim/scenario.hpp"
 
 namespace wmr::runtime {

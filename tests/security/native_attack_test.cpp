@@ -60,11 +60,14 @@ TEST(SecurityNative, ReplayAheadOfTheFirmwareWithASpoofedSyncDrivesNoWheel) {
     if (k >= 10 && k < 30) {
       if (k == 10) items.push_back({t0 + kMs / 4, encode_frame(proto::Sync{static_cast<std::uint8_t>(c + 1U)})});
       for (const proto::Motor m : {proto::Motor::kRight, proto::Motor::kLeft}) {
-        items.push_back({t0 + kMs / 2, encode_frame(proto::MotorCommand{m, kReplayed_V, c, proto::MotorMode::kVoltage})});
+        items.push_back(
+            {t0 + kMs / 2, encode_frame(proto::MotorCommand{m, kReplayed_V, c, proto::MotorMode::kVoltage})});
       }
     }
-    items.push_back({t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kRight, firmware_V(k), c, proto::MotorMode::kVoltage})});
-    items.push_back({t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kLeft, -firmware_V(k), c, proto::MotorMode::kVoltage})});
+    items.push_back({t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kRight, firmware_V(k), c,
+                                                                proto::MotorMode::kVoltage})});
+    items.push_back({t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kLeft, -firmware_V(k), c,
+                                                                proto::MotorMode::kVoltage})});
   }
   const DriverRun r = run_drivers(std::move(items), kCycles);
   ASSERT_EQ(r.rows.size(), kCycles);
@@ -184,13 +187,15 @@ TEST(SecurityNative, TheDriversIgnoreARecordedReset) {
     const std::int64_t t0 = static_cast<std::int64_t>(k) * 20 * kMs;
     const auto c = static_cast<std::uint8_t>(k & 0xFFU);
     items.push_back({t0, encode_frame(proto::Sync{c})});
-    items.push_back({t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kRight, 3.0, c, proto::MotorMode::kVoltage})});
-    items.push_back({t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kLeft, 3.0, c, proto::MotorMode::kVoltage})});
+    items.push_back(
+        {t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kRight, 3.0, c, proto::MotorMode::kVoltage})});
+    items.push_back(
+        {t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kLeft, 3.0, c, proto::MotorMode::kVoltage})});
     if (k >= 2) items.push_back({t0 + 2 * kMs, encode_frame(proto::ResetChallenge{0xC0FFEE01U, c})});
   }
   items.push_back({2 * 20 * kMs + kMs / 2, encode_frame(proto::EStop{proto::EStopReason::kOperator, 0})});
-  items.push_back({5 * 20 * kMs + 5 * kMs, encode_frame(proto::EStopReset{3, 0x0BADF00DU})});   // recorded
-  items.push_back({8 * 20 * kMs + 5 * kMs, encode_frame(proto::EStopReset{4, 0xC0FFEE01U})});   // the answer
+  items.push_back({5 * 20 * kMs + 5 * kMs, encode_frame(proto::EStopReset{3, 0x0BADF00DU})});  // recorded
+  items.push_back({8 * 20 * kMs + 5 * kMs, encode_frame(proto::EStopReset{4, 0xC0FFEE01U})});  // the answer
   const DriverRun r = run_drivers(std::move(items), kCycles);
   ASSERT_EQ(r.rows.size(), kCycles);
   for (const sim::node::EmulatorRow& row : r.rows) {
@@ -255,8 +260,8 @@ TEST(SecurityNative, NoiseOnTheEStopIdsDoesNotLatchE2EFailure) {
 // firmware again once no command was used for more than the quiet periods (two frames in sequence).
 TEST(FaultNative, DriversFollowTheFirmwareAgainAfterALateCycleAndSkippedCycles) {
   constexpr std::uint64_t kCycles = 60;
-  constexpr std::uint64_t kLate = 20;        // the cycle that went out late
-  constexpr std::uint64_t kLatePeriods = 7;  // ... by this many periods
+  constexpr std::uint64_t kLate = 20;                            // the cycle that went out late
+  constexpr std::uint64_t kLatePeriods = 7;                      // ... by this many periods
   constexpr std::uint64_t kResumed = kLate + kLatePeriods + 1U;  // the first cycle after the skip
   std::vector<ScriptedBus::Item> items;
   for (std::uint64_t k = 0; k < kCycles; ++k) {
@@ -265,8 +270,10 @@ TEST(FaultNative, DriversFollowTheFirmwareAgainAfterALateCycleAndSkippedCycles) 
     const std::int64_t t0 = static_cast<std::int64_t>(slot) * 20 * kMs;
     const auto c = static_cast<std::uint8_t>(k & 0xFFU);
     items.push_back({t0, encode_frame(proto::Sync{c})});
-    items.push_back({t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kRight, firmware_V(k), c, proto::MotorMode::kVoltage})});
-    items.push_back({t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kLeft, -firmware_V(k), c, proto::MotorMode::kVoltage})});
+    items.push_back({t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kRight, firmware_V(k), c,
+                                                                proto::MotorMode::kVoltage})});
+    items.push_back({t0 + kMs, encode_frame(proto::MotorCommand{proto::Motor::kLeft, -firmware_V(k), c,
+                                                                proto::MotorMode::kVoltage})});
   }
   const DriverRun r = run_drivers(std::move(items), kCycles);
   ASSERT_EQ(r.rows.size(), kCycles);
@@ -276,7 +283,8 @@ TEST(FaultNative, DriversFollowTheFirmwareAgainAfterALateCycleAndSkippedCycles) 
     if (k < kLate) {
       EXPECT_EQ(row.u_as_V(0), proto::quantize(proto::spec::kMotorCommand[0], firmware_V(k))) << "k " << k;
     }
-    if (k_drive == 0 && k >= kResumed && row.u_as_V(0) == proto::quantize(proto::spec::kMotorCommand[0], firmware_V(k))) {
+    if (k_drive == 0 && k >= kResumed &&
+        row.u_as_V(0) == proto::quantize(proto::spec::kMotorCommand[0], firmware_V(k))) {
       k_drive = k;
     }
     if (k_drive != 0) {

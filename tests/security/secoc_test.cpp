@@ -24,7 +24,8 @@ namespace secoc = hal::protocol::secoc;
 using hal::CanFrame;
 
 constexpr std::int64_t kMs = 1'000'000;
-const secoc::Key kRfcKey = {0x2b, 0x7e, 0x15, 0x16, 0x28, 0xae, 0xd2, 0xa6, 0xab, 0xf7, 0x15, 0x88, 0x09, 0xcf, 0x4f, 0x3c};
+const secoc::Key kRfcKey = {0x2b, 0x7e, 0x15, 0x16, 0x28, 0xae, 0xd2, 0xa6,
+                            0xab, 0xf7, 0x15, 0x88, 0x09, 0xcf, 0x4f, 0x3c};
 
 // RFC 4493 section 4, Example 2 (K = 2b7e1516..., M = 6bc1bee2 2e409f96 e93d7e11 7393172a, T = 070a16b4
 // 6b4d4144 f79bdd9d d04a287c): the message laid out as FV | id R | payload R | id L | payload L.
@@ -124,7 +125,8 @@ Result run_attack(bool auth_on) {
     if (k >= 10 && k < 20) push_pair(items, t0 + kMs / 2, k, kAttack_V, auth, k + 256U * 3U);  // replay
     if (k >= 20) {
       push_pair(items, t0 + kMs / 2, k, kAttack_V, none, 0);  // forger: valid CRCs, no key
-      if (auth_on) items.push_back({t0 + kMs / 2, encode_frame(proto::CommandMac{static_cast<std::uint8_t>(k), 0xDEADBEEFU})});
+      if (auth_on)
+        items.push_back({t0 + kMs / 2, encode_frame(proto::CommandMac{static_cast<std::uint8_t>(k), 0xDEADBEEFU})});
     }
   }
   hal::ManualClock clock(0);

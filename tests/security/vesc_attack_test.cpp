@@ -89,7 +89,8 @@ TEST(SecurityVesc, ASpoofedLowVinNeverRaisesTheDuty) {
     if (k > 10 && rig.driving()) {
       for (std::size_t i = 0; i < 2; ++i) {
         const double d = duty_of(rig.out[i]);
-        if (std::fabs(d) > 1e-3) lowest_vin_used_V = std::min(lowest_vin_used_V, cycle.last().u_cmd_V(static_cast<int>(i)) / d);
+        if (std::fabs(d) > 1e-3)
+          lowest_vin_used_V = std::min(lowest_vin_used_V, cycle.last().u_cmd_V(static_cast<int>(i)) / d);
       }
     }
   }

@@ -8,8 +8,8 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
-#include <random>
 #include <numbers>
+#include <random>
 
 #include "sim/scenario.hpp"
 
@@ -40,9 +40,20 @@ TEST(ClosedLoop, SameSeedIdenticalLogBytes) {  // determinism: a run is a functi
 // byte: every value class (random bit patterns: normals, subnormals, huge, tiny), signed zeros, NaN, inf.
 TEST(ClosedLoop, LogNumbersArePrintfG17) {
   std::mt19937_64 gen(12345);
-  const double specials[] = {0.0, -0.0, 1.0, -1.0, 0.1, 1e-320, -4.9e-324, 1.7976931348623157e308, 1e16, 123456789012345678.0,
-                             std::numeric_limits<double>::quiet_NaN(), -std::numeric_limits<double>::quiet_NaN(),
-                             std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+  const double specials[] = {0.0,
+                             -0.0,
+                             1.0,
+                             -1.0,
+                             0.1,
+                             1e-320,
+                             -4.9e-324,
+                             1.7976931348623157e308,
+                             1e16,
+                             123456789012345678.0,
+                             std::numeric_limits<double>::quiet_NaN(),
+                             -std::numeric_limits<double>::quiet_NaN(),
+                             std::numeric_limits<double>::infinity(),
+                             -std::numeric_limits<double>::infinity()};
   for (int i = 0; i < 20000; ++i) {
     LogRow r;
     double v[26];
@@ -53,7 +64,8 @@ TEST(ClosedLoop, LogNumbersArePrintfG17) {
         const std::uint64_t bits = gen();
         std::memcpy(&v[j], &bits, sizeof bits);  // any bit pattern
       } else {
-        v[j] = std::ldexp(static_cast<double>(gen() >> 11) / 9007199254740992.0 - 0.5, static_cast<int>(gen() % 80) - 40);
+        v[j] =
+            std::ldexp(static_cast<double>(gen() >> 11) / 9007199254740992.0 - 0.5, static_cast<int>(gen() % 80) - 40);
       }
     }
     r.t_s = v[0];
@@ -153,7 +165,7 @@ TEST(ClosedLoop, WireQuantisationBarelyChangesTheRun) {  // 0.1 mm steps are far
 }
 
 TEST(ClosedLoop, MetricsConventions) {  // Eq. 57 literal vs Table III's sqrt(sum x_k^2 / T_f) = sqrt(1/dt) literal
-  std::vector<LogRow> rows(500);  // 10 s at 20 ms
+  std::vector<LogRow> rows(500);        // 10 s at 20 ms
   for (std::size_t k = 0; k < rows.size(); ++k) {
     rows[k].t_s = 0.02 * static_cast<double>(k);
     rows[k].e_m = Vec2{2.0, k < 250 ? -4.0 : 0.5};
@@ -175,11 +187,12 @@ TEST(ClosedLoop, MetricsConventions) {  // Eq. 57 literal vs Table III's sqrt(su
 }
 
 TEST(ClosedLoop, MetricsJsonHasExactlyTheIssueKeys) {  // metrics.json keys: Table III + the bad-gain flags
-  const char* const table3[] = {"rms_e", "rms_u", "rms_u_sat", "rms_e_table3", "rms_u_table3", "rms_u_sat_table3",
-                                "e_max", "e_final", "u_peak", "saturated_fraction", "t_final"};
-  const char* const bad_gains[] = {"diverged", "error_at_settle_m", "error_max_after_settle_m", "divergence_bound_m",
-                                   "chatter_at_limit", "chatter_sign_changes_per_s", "estimate_runaway",
-                                   "estimate_at_settle", "estimate_final"};
+  const char* const table3[] = {
+      "rms_e", "rms_u",   "rms_u_sat", "rms_e_table3",       "rms_u_table3", "rms_u_sat_table3",
+      "e_max", "e_final", "u_peak",    "saturated_fraction", "t_final"};
+  const char* const bad_gains[] = {"diverged",           "error_at_settle_m",  "error_max_after_settle_m",
+                                   "divergence_bound_m", "chatter_at_limit",   "chatter_sign_changes_per_s",
+                                   "estimate_runaway",   "estimate_at_settle", "estimate_final"};
   auto colons = [](const std::string& j) {
     std::size_t n = 0;
     for (char ch : j) n += ch == ':' ? 1 : 0;

@@ -92,7 +92,8 @@ TEST(Plant, SubStepsEqualManualSteps) {  // advance(dt) = ceil(dt/step) RK4 step
   plant.advance(0.02, Vec2{5.0, 3.0});
   Vec5 x;
   x << 0.0, 0.0, 0.2, 0.0, 0.0;
-  for (int i = 0; i < 20; ++i) x = integrate_step(PlantParams{}, ModelOptions{}, Integrator::kRk4, i * 1e-3, x, Vec2{5.0, 3.0}, 1e-3);
+  for (int i = 0; i < 20; ++i)
+    x = integrate_step(PlantParams{}, ModelOptions{}, Integrator::kRk4, i * 1e-3, x, Vec2{5.0, 3.0}, 1e-3);
   EXPECT_LT((x.head<3>() - plant.state().q).norm(), 1e-15);
   EXPECT_LT((x.tail<2>() - plant.state().v).norm(), 1e-15);
 }

@@ -123,7 +123,7 @@ TEST(ScenarioRegression, SofbcFig3ConvergesWithinTheLimit) {  // Section 4.2: tr
 }
 
 TEST(ScenarioRegression, SofbcEuler20msPlantCloseToRk4) {  // the paper's stated method barely changes the SOFBC
-  const double tf_s = fast_plant() ? 20.0 : 0.0;  // fast plant: the RK4 reference over the first 20 s
+  const double tf_s = fast_plant() ? 20.0 : 0.0;           // fast plant: the RK4 reference over the first 20 s
   const Metrics a = run("s1", control::ControllerKind::kSofbc, PlantOptions{}, PlantParams{}, tf_s);
   const Metrics b = run("s1", control::ControllerKind::kSofbc, euler_20ms(), PlantParams{}, tf_s);
   for (int j = 0; j < 2; ++j) {

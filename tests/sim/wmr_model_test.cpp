@@ -107,8 +107,8 @@ TEST(WmrModel, Property4FailsForAWrongC2) {  // the check above can fail: droppi
 TEST(WmrModel, Property5DoesNotHoldForEq51) {
   const PlantParams p;
   for (double phi = -3.0; phi < 3.0; phi += 0.5) {
-    const Vec2 x1{std::cos(phi), std::sin(phi)};           // y' of a straight drive: phi' = 0
-    const Vec2 x2{-std::sin(phi), std::cos(phi)};          // y' of a pure rotation about P_0: phi' = 1/L
+    const Vec2 x1{std::cos(phi), std::sin(phi)};   // y' of a straight drive: phi' = 0
+    const Vec2 x2{-std::sin(phi), std::cos(phi)};  // y' of a pure rotation about P_0: phi' = 1/L
     const Vec2 lhs = c2_matrix(p, phi, x1) * x2;
     const Vec2 rhs = c2_matrix(p, phi, x2) * x1;
     EXPECT_LT(lhs.norm(), 1e-12);

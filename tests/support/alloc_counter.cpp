@@ -12,7 +12,7 @@
 
 namespace {
 
-constexpr std::size_t kArenaBytes = std::size_t{64} << 20;  // 64 MiB of .bss, touched only when used
+constexpr std::size_t kArenaBytes = std::size_t{64} << 20;    // 64 MiB of .bss, touched only when used
 constexpr std::size_t kMinAlign = alignof(std::max_align_t);  // 16 on x86_64 and aarch64
 
 // Header stored just before every block: the requested size (for realloc and malloc_usable_size).

@@ -8,9 +8,9 @@
 //        wmr_vcan_smoke ping IFACE COUNT              send COUNT frames, each after the previous answer
 //   (the two-process form, for tests/vcan/two_process.sh: one process per end of the bus)
 // Exit status: 0 all checks passed, 1 a check failed (each failure is printed).
+#include <fcntl.h>
 #include <linux/can.h>
 #include <linux/can/raw.h>
-#include <fcntl.h>
 #include <net/if.h>
 #include <poll.h>
 #include <sys/ioctl.h>
@@ -25,9 +25,9 @@
 
 namespace {
 
-constexpr int kRecvTimeout_ms = 1000;   // generous: only a missing frame may hit it, no timing is asserted
-constexpr int kSilence_ms = 100;        // how long "nothing more arrives" is watched
-constexpr int kOrderedFrames = 200;     // below the default socket queues, so no drop is legitimate
+constexpr int kRecvTimeout_ms = 1000;  // generous: only a missing frame may hit it, no timing is asserted
+constexpr int kSilence_ms = 100;       // how long "nothing more arrives" is watched
+constexpr int kOrderedFrames = 200;    // below the default socket queues, so no drop is legitimate
 
 int g_failures = 0;
 
@@ -101,8 +101,8 @@ void frames_arrive_in_order(const char* iface) {
   int received = 0;
   for (int i = 0; i < kOrderedFrames; ++i) {
     const bool extended = (i % 3) == 0;
-    const canid_t id = extended ? (CAN_EFF_FLAG | (0x1ABC000U + static_cast<canid_t>(i)))
-                                : (0x100U + static_cast<canid_t>(i % 0x700));
+    const canid_t id =
+        extended ? (CAN_EFF_FLAG | (0x1ABC000U + static_cast<canid_t>(i))) : (0x100U + static_cast<canid_t>(i % 0x700));
     const can_frame sent = make_frame(id, static_cast<std::uint8_t>(i % 9), static_cast<std::uint8_t>(i));
     if (!send_frame(tx, sent)) break;
     can_frame got{};
@@ -111,8 +111,7 @@ void frames_arrive_in_order(const char* iface) {
       break;
     }
     if (!same_frame(sent, got)) {
-      std::printf("frame %d: sent id 0x%X len %u, got id 0x%X len %u\n", i, sent.can_id, sent.len,
-                  got.can_id, got.len);
+      std::printf("frame %d: sent id 0x%X len %u, got id 0x%X len %u\n", i, sent.can_id, sent.len, got.can_id, got.len);
       break;
     }
     ++received;
@@ -123,7 +122,8 @@ void frames_arrive_in_order(const char* iface) {
   check(!recv_frame(tx, extra, kSilence_ms), "the sender does not receive its own frames");
   // Burst: write all first, then read all: order is kept through the receive queue too.
   constexpr int kBurst = 50;
-  for (int i = 0; i < kBurst; ++i) send_frame(tx, make_frame(0x200U + static_cast<canid_t>(i), 8, static_cast<std::uint8_t>(i)));
+  for (int i = 0; i < kBurst; ++i)
+    send_frame(tx, make_frame(0x200U + static_cast<canid_t>(i), 8, static_cast<std::uint8_t>(i)));
   int in_order = 0;
   for (int i = 0; i < kBurst; ++i) {
     can_frame got{};
@@ -200,8 +200,8 @@ int run_ping(const char* iface, int count) {
     can_frame expected = sent;
     expected.can_id = sent.can_id + kAnswerOffset;
     if (!same_frame(got, expected)) {
-      std::printf("ping: frame %d: answer id 0x%X data[0..1] %u %u, expected id 0x%X\n", i, got.can_id,
-                  got.data[0], got.data[1], expected.can_id);
+      std::printf("ping: frame %d: answer id 0x%X data[0..1] %u %u, expected id 0x%X\n", i, got.can_id, got.data[0],
+                  got.data[1], expected.can_id);
       break;
     }
     ++answered;

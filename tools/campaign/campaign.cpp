@@ -56,7 +56,8 @@ double sample(const Distribution& d, sim::Rng& rng, bool whole) {
 // T - window <= t_k < T (T < window: from t = 0). Maxima propagate NaN (a NaN row fails the verdict).
 class VerdictSink final : public sim::RowSink {
  public:
-  VerdictSink(const CampaignSpec& spec, sim::RowSink* next) : next_(next), window_s_(spec.window_s), tol_m_(spec.tol_m) {
+  VerdictSink(const CampaignSpec& spec, sim::RowSink* next)
+      : next_(next), window_s_(spec.window_s), tol_m_(spec.tol_m) {
     for (const double t : spec.tf_curve_s) points_.push_back(Point{t});
     points_.push_back(Point{spec.tf_s});
   }
@@ -131,11 +132,10 @@ std::string runs_csv_header(const CampaignSpec& spec) {
     h += ',';
     h += p.name;
   }
-  h +=
-      ",noise_seed,rms_e1_table3_m,rms_e2_table3_m,rms_u1_table3_V,rms_u2_table3_V,rms_u_sat1_table3_V,"
-      "rms_u_sat2_table3_V,e_max1_m,e_max2_m,e_final1_m,e_final2_m,u_peak_V,saturated_fraction,"
-      "convergence_time_s,failed_steps,nan,diverged,never_converged,success,e_window_m,u_window_peak_V,"
-      "settle_time_s,tracks,limit_ok";
+  h += ",noise_seed,rms_e1_table3_m,rms_e2_table3_m,rms_u1_table3_V,rms_u2_table3_V,rms_u_sat1_table3_V,"
+       "rms_u_sat2_table3_V,e_max1_m,e_max2_m,e_final1_m,e_final2_m,u_peak_V,saturated_fraction,"
+       "convergence_time_s,failed_steps,nan,diverged,never_converged,success,e_window_m,u_window_peak_V,"
+       "settle_time_s,tracks,limit_ok";
   for (const double t : spec.tf_curve_s) {
     h += ',' + curve_name("e_window", t, "m") + ',' + curve_name("u_window", t, "V");
   }
@@ -167,13 +167,27 @@ std::string run_one(const CampaignSpec& spec, std::uint64_t run, std::size_t con
         if (!e.empty()) err = p.name + ": " + e;  // cannot happen: ranges are checked when the spec is read
         break;
       }
-      case Target::kX0Offset: pose(0) += v; break;
-      case Target::kY0Offset: pose(1) += v; break;
-      case Target::kPhi0Offset: pose(2) += v; break;
-      case Target::kDelayCycles: lo.perturbation.delay_cycles = static_cast<unsigned>(v); break;
-      case Target::kPoseLossRate: lo.perturbation.pose_loss_rate = v; break;
-      case Target::kPoseLossBurst: lo.perturbation.pose_loss_burst_cycles = v; break;
-      case Target::kCommandStep: lo.perturbation.command_step_V = v; break;
+      case Target::kX0Offset:
+        pose(0) += v;
+        break;
+      case Target::kY0Offset:
+        pose(1) += v;
+        break;
+      case Target::kPhi0Offset:
+        pose(2) += v;
+        break;
+      case Target::kDelayCycles:
+        lo.perturbation.delay_cycles = static_cast<unsigned>(v);
+        break;
+      case Target::kPoseLossRate:
+        lo.perturbation.pose_loss_rate = v;
+        break;
+      case Target::kPoseLossBurst:
+        lo.perturbation.pose_loss_burst_cycles = v;
+        break;
+      case Target::kCommandStep:
+        lo.perturbation.command_step_V = v;
+        break;
     }
   }
   cfg.options.seed = d.noise_seed;
@@ -220,7 +234,7 @@ std::string format_row(const CampaignSpec& spec, std::uint64_t run, std::size_t 
   const bool limit_ok = at_tf.u_max_V <= spec.command_limit_V;
   const bool success = tracks && limit_ok;
   const double u_peak = (std::isnan(m.u_peak(0)) || std::isnan(m.u_peak(1))) ? std::numeric_limits<double>::quiet_NaN()
-                                                                              : std::max(m.u_peak(0), m.u_peak(1));
+                                                                             : std::max(m.u_peak(0), m.u_peak(1));
 
   std::string row = std::to_string(run) + "," + spec.controllers[controller].name;
   for (const double v : d.values) {
@@ -461,15 +475,17 @@ std::string SummaryBuilder::header(const std::string& line) {
     const auto it = std::find(head_.begin(), head_.end(), name);
     return it == head_.end() ? -1 : static_cast<long>(it - head_.begin());
   };
-  const char* names[] = {"controller", "e_final1_m", "e_final2_m", "rms_e1_table3_m", "rms_e2_table3_m", "u_peak_V",
-                         "saturated_fraction", "convergence_time_s", "nan", "diverged", "never_converged", "success"};
+  const char* names[] = {
+      "controller",         "e_final1_m",         "e_final2_m", "rms_e1_table3_m", "rms_e2_table3_m", "u_peak_V",
+      "saturated_fraction", "convergence_time_s", "nan",        "diverged",        "never_converged", "success"};
   cols_.clear();
   for (const char* n : names) {
     cols_.push_back(col(n));
     if (cols_.back() < 0) return "runs.csv: missing columns";
   }
   // The windowed verdict's columns (absent in a runs.csv without them: those figures stay empty).
-  for (const char* n : {"e_window_m", "u_window_peak_V", "settle_time_s", "tracks", "limit_ok"}) cols_.push_back(col(n));
+  for (const char* n : {"e_window_m", "u_window_peak_V", "settle_time_s", "tracks", "limit_ok"})
+    cols_.push_back(col(n));
   // The bad-gain flags (absent in a runs.csv without them: then not counted and not in summary.json).
   for (const char* n : {"sim_diverged", "chatter_at_limit", "estimate_runaway"}) cols_.push_back(col(n));
   curve_cols_.clear();
@@ -496,7 +512,9 @@ std::string SummaryBuilder::add(const std::string& line) {
            std::to_string(head_.size());
   }
   bool ok = true;
-  auto at = [&](long c) { return c < 0 ? std::numeric_limits<double>::quiet_NaN() : num(f[static_cast<std::size_t>(c)], ok); };
+  auto at = [&](long c) {
+    return c < 0 ? std::numeric_limits<double>::quiet_NaN() : num(f[static_cast<std::size_t>(c)], ok);
+  };
   const std::string& name = f[static_cast<std::size_t>(cols_[0])];
   const double e1 = at(cols_[1]), e2 = at(cols_[2]), r1 = at(cols_[3]), r2 = at(cols_[4]);
   const double up = at(cols_[5]), sat = at(cols_[6]), conv = at(cols_[7]);

@@ -31,11 +31,11 @@ struct Manifest {
   std::uint32_t spec_crc32 = 0;
   std::uint32_t robot_fingerprint = 0;  // config::fingerprint of the robot sections
   std::uint64_t seed = 0;
-  std::uint64_t runs = 0;        // runs in the whole campaign
+  std::uint64_t runs = 0;  // runs in the whole campaign
   std::string scenario;
   double tf_s = 0.0;
   std::vector<std::string> controllers;
-  std::string selection;         // "all", "shard I/N", "run I"
+  std::string selection;  // "all", "shard I/N", "run I"
   // The verdict (CampaignSpec): what summary.json's success counts and curves use.
   double tol_m = 0.05;
   double window_s = 126.0;

@@ -3,10 +3,10 @@
 #include <ini.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
-#include <cctype>
 #include <cstring>
 #include <set>
 #include <utility>
@@ -94,10 +94,25 @@ std::string number(const std::string& key, const std::string& v, double min, dou
 }
 
 const std::vector<std::string>& plant_keys() {
-  static const std::vector<std::string> k = {
-      "r_m", "b_m", "d_m", "L_m", "mc_kg", "mw_kg", "Ic_kgm2", "Im_kgm2", "ka1", "ka2", "u_max_V",
-      "viscous_friction", "coulomb_friction", "disturbance_amp", "disturbance_omega_radps", "noise_sigma_m",
-      "heading_noise_sigma_rad", "mismatch_pct", "disturbance_phase_rad"};
+  static const std::vector<std::string> k = {"r_m",
+                                             "b_m",
+                                             "d_m",
+                                             "L_m",
+                                             "mc_kg",
+                                             "mw_kg",
+                                             "Ic_kgm2",
+                                             "Im_kgm2",
+                                             "ka1",
+                                             "ka2",
+                                             "u_max_V",
+                                             "viscous_friction",
+                                             "coulomb_friction",
+                                             "disturbance_amp",
+                                             "disturbance_omega_radps",
+                                             "noise_sigma_m",
+                                             "heading_noise_sigma_rad",
+                                             "mismatch_pct",
+                                             "disturbance_phase_rad"};
   return k;
 }
 
@@ -118,9 +133,9 @@ constexpr LoopKey kLoopKeys[] = {
 constexpr double kMaxFactor = 1000.0;
 
 const std::vector<std::string>& campaign_keys() {
-  static const std::vector<std::string> k = {"runs",  "seed", "scenario", "tf_s", "controllers", "wire_quantisation",
-                                             "tol_m", "divergence_m", "window_s", "command_limit_V",
-                                             "tf_curve_s", "tol_curve_m"};
+  static const std::vector<std::string> k = {
+      "runs",         "seed",     "scenario",        "tf_s",       "controllers", "wire_quantisation", "tol_m",
+      "divergence_m", "window_s", "command_limit_V", "tf_curve_s", "tol_curve_m"};
   return k;
 }
 const std::vector<std::string>& gains_keys() {
@@ -242,8 +257,8 @@ std::string handle(ParseState& st, const std::string& section, const std::string
       for (std::size_t i = 0; i <= value.size(); ++i) {
         if (i == value.size() || value[i] == ',') {
           double v = 0.0;
-          const std::string e = key == "tf_curve_s" ? number(key, trim(item), 0.02, 1e5, v)
-                                                    : number(key, trim(item), 1e-9, 1e4, v);
+          const std::string e =
+              key == "tf_curve_s" ? number(key, trim(item), 0.02, 1e5, v) : number(key, trim(item), 1e-9, 1e4, v);
           if (!e.empty()) return e;
           if (!list.empty() && !(v > list.back())) return key + ": values must increase";
           if (list.size() >= kMaxCurvePoints) return key + ": more than " + std::to_string(kMaxCurvePoints) + " values";
@@ -318,8 +333,8 @@ std::string handle(ParseState& st, const std::string& section, const std::string
       double min, max;
     };
     const G gs[] = {{"nu", &g.nu, 1e-6, 1e6},         {"command_limit_V", &g.command_limit_V, 0.0, 1e4},
-                    {"k1", &g.k1, 0.0, 1e6},           {"k2", &g.k2, 0.0, 1e6},
-                    {"lambda", &g.lambda, 1e-6, 1e4},  {"kd", &g.kd, 1e-6, 1e4},
+                    {"k1", &g.k1, 0.0, 1e6},          {"k2", &g.k2, 0.0, 1e6},
+                    {"lambda", &g.lambda, 1e-6, 1e4}, {"kd", &g.kd, 1e-6, 1e4},
                     {"eps_t", &g.eps_t, 1e-9, 1e6}};
     for (const G& x : gs) {
       if (key == x.k) return number(key, value, x.min, x.max, *x.t);
@@ -485,7 +500,8 @@ std::string load_campaign_spec(const std::string& path, CampaignSpec& out) {
   control::ControllerConfig base;
   const config::ConfigResult cr = config::controller_config(out.robot, base);
   if (!cr.ok()) return cr.message;
-  if (!st.have_controllers) st.controller_names.push_back(base.kind == control::ControllerKind::kSofbc ? "sofbc" : "ofbc");
+  if (!st.have_controllers)
+    st.controller_names.push_back(base.kind == control::ControllerKind::kSofbc ? "sofbc" : "ofbc");
   if (!st.have_tf) out.tf_s = out.robot.duration_s > 0.0 ? out.robot.duration_s : out.scenario.default_tf_s;
   if (out.tf_s < out.control_dt_s) return at(0, "tf_s is shorter than one control period");
   if (!out.tf_curve_s.empty() && out.tf_curve_s.back() > out.tf_s) return at(0, "tf_curve_s goes beyond tf_s");
@@ -509,14 +525,16 @@ std::string load_campaign_spec(const std::string& path, CampaignSpec& out) {
   for (const std::string& name : st.controller_names) {
     ControllerSpec c;
     c.name = name;
-    const auto g = std::find_if(st.gains.begin(), st.gains.end(), [&](const GainsSection& x) { return x.name == name; });
+    const auto g =
+        std::find_if(st.gains.begin(), st.gains.end(), [&](const GainsSection& x) { return x.name == name; });
     control::ControllerKind kind = control::ControllerKind::kSofbc;
     if (g != st.gains.end()) {
       kind = g->kind;
     } else if (name == "ofbc") {
       kind = control::ControllerKind::kOfbc;
     } else if (name != "sofbc") {
-      return at(st.controllers_line, "controller '" + name + "' is neither sofbc, ofbc nor a [gains." + name + "] section");
+      return at(st.controllers_line,
+                "controller '" + name + "' is neither sofbc, ofbc nor a [gains." + name + "] section");
     }
     c.config = base;
     c.config.kind = kind;

@@ -46,9 +46,9 @@ enum class DistKind : std::uint8_t { kConstant, kUniform, kNormal };
 
 struct Distribution {
   DistKind kind = DistKind::kConstant;
-  double a = 0.0;  // constant value | uniform min | normal mean
-  double b = 0.0;  // uniform max | normal sigma
-  double lo = 0.0; // normal clip
+  double a = 0.0;   // constant value | uniform min | normal mean
+  double b = 0.0;   // uniform max | normal sigma
+  double lo = 0.0;  // normal clip
   double hi = 0.0;
   [[nodiscard]] double min() const { return kind == DistKind::kConstant ? a : kind == DistKind::kUniform ? a : lo; }
   [[nodiscard]] double max() const { return kind == DistKind::kConstant ? a : kind == DistKind::kUniform ? b : hi; }
@@ -94,13 +94,13 @@ struct CampaignSpec {
   // <= tol_m and max |u_a| over that window <= command_limit_V (default: the nominal plant's u_max_V).
   double window_s = 126.0;  // one period of the paper's disturbance, 2 pi / 0.05 rad/s = 125.7 s
   double command_limit_V = 0.0;
-  std::vector<double> tf_curve_s;   // the verdict also at these T_f (<= tf_s), for success-vs-T_f
-  std::vector<double> tol_curve_m;  // and at these tolerances (at tf_s), for success-vs-tolerance
-  sim::SimConfig plant{};  // nominal plant ([plant] over the paper's defaults)
+  std::vector<double> tf_curve_s;              // the verdict also at these T_f (<= tf_s), for success-vs-T_f
+  std::vector<double> tol_curve_m;             // and at these tolerances (at tf_s), for success-vs-tolerance
+  sim::SimConfig plant{};                      // nominal plant ([plant] over the paper's defaults)
   sim::Vec3 initial_pose = sim::Vec3::Zero();  // scenario's, or [plant] x0_m y0_m phi0_rad
-  config::RobotConfig robot{};  // the robot sections over RobotConfig::paper(scenario)
-  std::uint32_t fingerprint = 0;  // config::fingerprint(robot)
-  double control_dt_s = 0.02;     // 1 / [loop] rate_hz
+  config::RobotConfig robot{};                 // the robot sections over RobotConfig::paper(scenario)
+  std::uint32_t fingerprint = 0;               // config::fingerprint(robot)
+  double control_dt_s = 0.02;                  // 1 / [loop] rate_hz
   std::vector<ControllerSpec> controllers;
   std::vector<Perturbation> perturbations;
 };

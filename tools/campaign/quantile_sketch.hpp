@@ -38,7 +38,7 @@ class QuantileSketch {
   void to_sketch();
   void add_bucket(double x, std::uint64_t count);
   [[nodiscard]] double bucket_value(int index) const;
-  std::vector<double> values_;  // exact mode
+  std::vector<double> values_;              // exact mode
   std::map<int, std::uint64_t> pos_, neg_;  // sketch mode: bucket index -> count
   std::uint64_t zeros_ = 0;
   std::uint64_t n_ = 0;

@@ -9,12 +9,12 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
-#include <mutex>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <mutex>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -22,9 +22,9 @@
 
 #include "firmware/config/robot_config.hpp"
 #include "hal/util/strict_number.hpp"
+#include "hal/util/version.hpp"
 #include "sim/closed_loop.hpp"
 #include "tools/campaign/campaign.hpp"
-#include "hal/util/version.hpp"
 
 #ifndef WMR_CAMPAIGN_PLOT_SCRIPT
 #define WMR_CAMPAIGN_PLOT_SCRIPT "tools/campaign/plot_campaign.py"
@@ -38,13 +38,14 @@ namespace {
 using namespace wmr;
 
 void usage(std::FILE* f) {
-  std::fprintf(f,
-               "usage: wmr-campaign SPEC --out DIR [-j N] [--shard I/N] [--run I] [--controller NAME] [--plots|--no-plots]\n"
-               "                    [--progress] [--check-config] [--print-config]   (--config SPEC = SPEC)\n"
-               "       wmr-campaign merge --out DIR SHARD_DIR...\n"
-               "  -j N in [1, 1024] (default: all cores)   --shard I/N: the runs with index %% N == I, 0 <= I < N <= 1000000\n"
-               "  --run I in [0, runs-1]: that run alone, with DIR/<controller>/log.csv and metrics.json\n"
-               "  Spec format: tools/campaign/README.md. Exit 2: usage or spec error (SPEC:LINE: message).\n");
+  std::fprintf(
+      f,
+      "usage: wmr-campaign SPEC --out DIR [-j N] [--shard I/N] [--run I] [--controller NAME] [--plots|--no-plots]\n"
+      "                    [--progress] [--check-config] [--print-config]   (--config SPEC = SPEC)\n"
+      "       wmr-campaign merge --out DIR SHARD_DIR...\n"
+      "  -j N in [1, 1024] (default: all cores)   --shard I/N: the runs with index %% N == I, 0 <= I < N <= 1000000\n"
+      "  --run I in [0, runs-1]: that run alone, with DIR/<controller>/log.csv and metrics.json\n"
+      "  Spec format: tools/campaign/README.md. Exit 2: usage or spec error (SPEC:LINE: message).\n");
 }
 
 bool write_file(const std::string& path, const std::string& text) { return sim::write_text_file(path, text); }
@@ -100,7 +101,8 @@ class RowStream {
     const bool closed = std::fclose(f_) == 0;
     f_ = nullptr;
     if (!closed || std::rename((out_ + "/runs.csv.tmp").c_str(), (out_ + "/runs.csv").c_str()) != 0 ||
-        !write_file(out_ + "/summary.json", summary) || !write_file(out_ + "/shard.ini", campaign::format_manifest(m_))) {
+        !write_file(out_ + "/summary.json", summary) ||
+        !write_file(out_ + "/shard.ini", campaign::format_manifest(m_))) {
       std::remove((out_ + "/runs.csv.tmp").c_str());
       return fail("cannot write into " + out_);
     }
@@ -183,9 +185,9 @@ int merge(int argc, char** argv) {
       n_shards = sn;
       shard_seen.assign(sn, false);
       shard_dir.assign(sn, std::string());
-    } else if (m.spec_crc32 != first.spec_crc32 || m.robot_fingerprint != first.robot_fingerprint || m.seed != first.seed || m.runs != first.runs ||
-               m.controllers != first.controllers || m.scenario != first.scenario || m.tf_s != first.tf_s ||
-               sn != n_shards) {
+    } else if (m.spec_crc32 != first.spec_crc32 || m.robot_fingerprint != first.robot_fingerprint ||
+               m.seed != first.seed || m.runs != first.runs || m.controllers != first.controllers ||
+               m.scenario != first.scenario || m.tf_s != first.tf_s || sn != n_shards) {
       std::fprintf(stderr, "wmr-campaign merge: %s belongs to another campaign or sharding than %s\n", dirs[d].c_str(),
                    dirs[0].c_str());
       return 1;
@@ -355,10 +357,11 @@ int main(int argc, char** argv) {
   if (print) {
     // The robot part as the robot configuration prints it (a valid configuration file), then the campaign's.
     if (!config::print_config(spec.robot, stdout)) return 1;
-    std::printf("\n[campaign]   # %s, spec CRC-32 %08x, robot fingerprint %08x\nruns = %llu\nseed = %llu\n"
-                "scenario = %s\ntf_s = %s\ncontrollers =",
-                spec_path.c_str(), spec.crc32, spec.fingerprint, static_cast<unsigned long long>(spec.runs),
-                static_cast<unsigned long long>(spec.seed), spec.scenario.name.c_str(), g(spec.tf_s).c_str());
+    std::printf(
+        "\n[campaign]   # %s, spec CRC-32 %08x, robot fingerprint %08x\nruns = %llu\nseed = %llu\n"
+        "scenario = %s\ntf_s = %s\ncontrollers =",
+        spec_path.c_str(), spec.crc32, spec.fingerprint, static_cast<unsigned long long>(spec.runs),
+        static_cast<unsigned long long>(spec.seed), spec.scenario.name.c_str(), g(spec.tf_s).c_str());
     for (const auto& c : spec.controllers) std::printf(" %s", c.name.c_str());
     std::printf("\nwire_quantisation = %s\ntol_m = %s\ndivergence_m = %s\nwindow_s = %s\ncommand_limit_V = %s\n",
                 spec.wire_quantisation ? "on" : "off", g(spec.tol_m).c_str(), g(spec.divergence_m).c_str(),
@@ -376,9 +379,11 @@ int main(int argc, char** argv) {
       const control::Vec2& k1 = so ? cc.sofbc.k1 : cc.ofbc.k1;
       const control::Vec2& k2 = so ? cc.sofbc.k2 : cc.ofbc.k2;
       std::printf("\n[gains.%s]\nkind = %s\n", c.name.c_str(), so ? "sofbc" : "ofbc");
-      if (so) std::printf("nu = %s\ncommand_limit_V = %s\n", g(cc.sofbc.nu).c_str(), g(cc.sofbc.command_limit_V).c_str());
-      std::printf("%sk1 = %s\n%sk2 = %s\nlambda = %s\nkd = %s\neps_t = %s\n", k1(0) == k1(1) ? "" : "# per wheel: ",
-                  g(k1(0)).c_str(), k2(0) == k2(1) ? "" : "# per wheel: ", g(k2(0)).c_str(),
+      if (so)
+        std::printf("nu = %s\ncommand_limit_V = %s\n", g(cc.sofbc.nu).c_str(), g(cc.sofbc.command_limit_V).c_str());
+      std::printf("%sk1 = %s\n%sk2 = %s\nlambda = %s\nkd = %s\neps_t = %s\n",
+                  k1(0) == k1(1) ? "" : "# per wheel: ", g(k1(0)).c_str(),
+                  k2(0) == k2(1) ? "" : "# per wheel: ", g(k2(0)).c_str(),
                   g(so ? cc.sofbc.lambda : cc.ofbc.lambda).c_str(), g(so ? cc.sofbc.kd : cc.ofbc.kd).c_str(),
                   g(so ? cc.sofbc.eps_t : cc.ofbc.eps_t).c_str());
     }
@@ -389,11 +394,12 @@ int main(int argc, char** argv) {
       std::printf("%s = %s\n", k, g(campaign::plant_value(spec.plant, k)).c_str());
     }
     const sim::PlantOptions& po = spec.plant.options;
-    std::printf("friction = %s\ndisturbance = %s\nintegrator = %s\nstep_s = %s\nx0_m = %s\ny0_m = %s\nphi0_rad = %s\n"
-                "# seed: per run (the noise_seed column)\n\n[perturb]\n",
-                po.model.friction ? "on" : "off", po.model.disturbance ? "on" : "off",
-                po.integrator == sim::Integrator::kRk4 ? "rk4" : "euler", g(po.step_s).c_str(),
-                g(spec.initial_pose(0)).c_str(), g(spec.initial_pose(1)).c_str(), g(spec.initial_pose(2)).c_str());
+    std::printf(
+        "friction = %s\ndisturbance = %s\nintegrator = %s\nstep_s = %s\nx0_m = %s\ny0_m = %s\nphi0_rad = %s\n"
+        "# seed: per run (the noise_seed column)\n\n[perturb]\n",
+        po.model.friction ? "on" : "off", po.model.disturbance ? "on" : "off",
+        po.integrator == sim::Integrator::kRk4 ? "rk4" : "euler", g(po.step_s).c_str(), g(spec.initial_pose(0)).c_str(),
+        g(spec.initial_pose(1)).c_str(), g(spec.initial_pose(2)).c_str());
     for (const auto& p : spec.perturbations) {
       const campaign::Distribution& d = p.dist;
       if (d.kind == campaign::DistKind::kUniform) {
@@ -446,9 +452,10 @@ int main(int argc, char** argv) {
   // of the writer waits), so memory does not grow with the run count.
   const unsigned long long first_run = have_run ? run_i : shard_i;
   const unsigned long long stride = have_run ? 1 : shard_n;
-  const unsigned long long n_runs = have_run ? 1 : (spec.runs > shard_i ? (spec.runs - shard_i + shard_n - 1) / shard_n : 0);
+  const unsigned long long n_runs =
+      have_run ? 1 : (spec.runs > shard_i ? (spec.runs - shard_i + shard_n - 1) / shard_n : 0);
   const std::size_t n_tasks = static_cast<std::size_t>(n_runs) * ctrls.size();
-  const std::string selection = have_run ? "run " + std::to_string(run_i)
+  const std::string selection = have_run     ? "run " + std::to_string(run_i)
                                 : have_shard ? "shard " + std::to_string(shard_i) + "/" + std::to_string(shard_n)
                                              : std::string("all");
   campaign::Manifest m = campaign::manifest_of(spec, selection);
@@ -513,7 +520,8 @@ int main(int argc, char** argv) {
       const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const double rate = el > 0.0 ? static_cast<double>(d) / el : 0.0;
       const double eta = rate > 0.0 ? static_cast<double>(n_tasks - d) / rate : -1.0;
-      std::fprintf(stderr, "\rwmr-campaign: %zu/%zu runs  %.1f runs/s  ETA %s   ", d, n_tasks, rate, fmt_eta(eta).c_str());
+      std::fprintf(stderr, "\rwmr-campaign: %zu/%zu runs  %.1f runs/s  ETA %s   ", d, n_tasks, rate,
+                   fmt_eta(eta).c_str());
     }
   }
   for (auto& th : pool) th.join();
@@ -534,16 +542,20 @@ int main(int argc, char** argv) {
   // /usr/bin/python3 has matplotlib; otherwise one line saying how (--no-plots: never).
   if (!have_run && (plots || (plots_default && !no_plots))) {
     if (std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") == 0) {
-      const std::string cmd = std::string("/usr/bin/python3 '") + WMR_CAMPAIGN_PLOT_SCRIPT + "' '" + out + "' >/dev/null";
+      const std::string cmd =
+          std::string("/usr/bin/python3 '") + WMR_CAMPAIGN_PLOT_SCRIPT + "' '" + out + "' >/dev/null";
       if (std::system(cmd.c_str()) != 0) {
         std::fprintf(stderr, "wmr-campaign: plotting %s failed\n", out.c_str());
         return 1;
       }
-      std::fprintf(stderr, "wmr-campaign: plots in %s (cdf_e_f, success_vs, peak_voltage, success_vs_tf, success_vs_tol)\n",
+      std::fprintf(stderr,
+                   "wmr-campaign: plots in %s (cdf_e_f, success_vs, peak_voltage, success_vs_tf, success_vs_tol)\n",
                    out.c_str());
     } else {
-      std::fprintf(stderr, "wmr-campaign: no plots: /usr/bin/python3 lacks matplotlib (apt-get install python3-matplotlib, "
-                   "then %s %s)\n", WMR_CAMPAIGN_PLOT_SCRIPT, out.c_str());
+      std::fprintf(stderr,
+                   "wmr-campaign: no plots: /usr/bin/python3 lacks matplotlib (apt-get install python3-matplotlib, "
+                   "then %s %s)\n",
+                   WMR_CAMPAIGN_PLOT_SCRIPT, out.c_str());
     }
   }
   if (plots && have_run) {

@@ -23,7 +23,7 @@ class HostBus : public hal::CanBus {
 // A bus string of hal::open_bus(): "socketcan:IFACE", a bare "can0", "udp:GROUP[:PORT]", python-can's
 // "udp_multicast[:GROUP]" and "virtual", or "loopback" (in-process only); bus_spec_help() lists them.
 [[nodiscard]] std::unique_ptr<HostBus> open_bus(const std::string& spec, std::string& error,
-                                                   const OpenOptions& options = {});
+                                                const OpenOptions& options = {});
 
 // The interface name written into candump logs for frames from this bus: the SocketCAN interface,
 // "udp0" for UDP multicast, "lo0" for loopback.

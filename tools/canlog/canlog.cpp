@@ -16,7 +16,7 @@ namespace {
 constexpr char kHexUpper[] = "0123456789ABCDEF";
 constexpr std::int64_t kNsPerS = 1'000'000'000;
 constexpr std::int64_t kNsPerUs = 1'000;
-constexpr int kSecondsDigits = 10;   // candump: %010lu
+constexpr int kSecondsDigits = 10;  // candump: %010lu
 // Fraction digits: python-can's reader takes the timestamp with float(), so any width is a valid log; ours
 // keeps nanoseconds (the first 9 digits, shorter ones right-padded; digits below 1 ns are dropped) and
 // bounds the width (a line is short: kMaxLineChars).
@@ -70,20 +70,34 @@ bool parse_hex_fixed(const char* p, std::size_t n, std::uint32_t& out) {
 
 const char* to_string(ParseError e) {
   switch (e) {
-    case ParseError::kOk: return "ok";
-    case ParseError::kNotAFrame: return "not a frame line";
-    case ParseError::kBadTimestamp: return "bad timestamp, expected (SECONDS.FRACTION) with 6 or 9 fraction digits";
-    case ParseError::kMissingIface: return "missing interface name";
-    case ParseError::kIfaceTooLong: return "interface name too long";
-    case ParseError::kBadId: return "bad CAN id, expected 3 (standard) or 8 (extended) hex digits";
-    case ParseError::kMissingHash: return "missing '#' after the CAN id";
-    case ParseError::kCanFdUnsupported: return "unsupported (CAN FD): ID##... frames are not classic CAN";
-    case ParseError::kBadData: return "bad data, expected hex byte pairs";
-    case ParseError::kDataTooLong: return "more than 8 data bytes";
-    case ParseError::kBadRtrDlc: return "bad remote frame length, expected R or R0..R8";
-    case ParseError::kTrailingGarbage: return "unexpected characters after the frame";
-    case ParseError::kLineTooLong: return "line too long for a candump -L frame";
-    case ParseError::kNoFrames: return "no candump -L frame line in the file";
+    case ParseError::kOk:
+      return "ok";
+    case ParseError::kNotAFrame:
+      return "not a frame line";
+    case ParseError::kBadTimestamp:
+      return "bad timestamp, expected (SECONDS.FRACTION) with 6 or 9 fraction digits";
+    case ParseError::kMissingIface:
+      return "missing interface name";
+    case ParseError::kIfaceTooLong:
+      return "interface name too long";
+    case ParseError::kBadId:
+      return "bad CAN id, expected 3 (standard) or 8 (extended) hex digits";
+    case ParseError::kMissingHash:
+      return "missing '#' after the CAN id";
+    case ParseError::kCanFdUnsupported:
+      return "unsupported (CAN FD): ID##... frames are not classic CAN";
+    case ParseError::kBadData:
+      return "bad data, expected hex byte pairs";
+    case ParseError::kDataTooLong:
+      return "more than 8 data bytes";
+    case ParseError::kBadRtrDlc:
+      return "bad remote frame length, expected R or R0..R8";
+    case ParseError::kTrailingGarbage:
+      return "unexpected characters after the frame";
+    case ParseError::kLineTooLong:
+      return "line too long for a candump -L frame";
+    case ParseError::kNoFrames:
+      return "no candump -L frame line in the file";
   }
   return "unknown error";
 }
@@ -206,8 +220,7 @@ ParseError parse_candump_line(std::string_view line, LogRecord& out) {
   return ParseError::kOk;
 }
 
-std::size_t format_candump_line(char* buf, std::int64_t time_ns, std::string_view iface,
-                                const hal::CanFrame& frame) {
+std::size_t format_candump_line(char* buf, std::int64_t time_ns, std::string_view iface, const hal::CanFrame& frame) {
   char* p = buf;
   if (time_ns < 0) time_ns = 0;
   const auto sec = static_cast<std::uint64_t>(time_ns / kNsPerS);
@@ -675,9 +688,9 @@ void PcapWriter::write(std::int64_t time_ns, const hal::CanFrame& frame) {
 // ---- PcapReader -------------------------------------------------------------------------------------
 namespace {
 constexpr std::uint32_t kPcapMagicMicro = 0xA1B2C3D4U;
-constexpr std::uint32_t kPcapngShb = 0x0A0D0D0AU;             // pcapng Section Header Block type (palindrome)
+constexpr std::uint32_t kPcapngShb = 0x0A0D0D0AU;  // pcapng Section Header Block type (palindrome)
 constexpr std::uint32_t kPcapngByteOrderMagic = 0x1A2B3C4DU;
-constexpr std::uint32_t kPcapngMaxBlock = 1U << 20;            // larger is corrupt for a CAN capture
+constexpr std::uint32_t kPcapngMaxBlock = 1U << 20;  // larger is corrupt for a CAN capture
 std::uint32_t get_u32(const unsigned char* p, bool swap) {
   std::uint32_t v = 0;
   std::memcpy(&v, p, 4);
@@ -759,7 +772,8 @@ bool PcapReader::open(const std::string& path) {
 
 bool PcapReader::decode_record(const unsigned char* r, std::uint32_t caplen, std::uint32_t len,
                                const std::string& where, hal::CanFrame& out) {
-  if (caplen != len || caplen < 8) return fail(where + "cut-off or short CAN record (" + std::to_string(caplen) + " bytes)");
+  if (caplen != len || caplen < 8)
+    return fail(where + "cut-off or short CAN record (" + std::to_string(caplen) + " bytes)");
   std::uint32_t id = (std::uint32_t{r[0]} << 24U) | (std::uint32_t{r[1]} << 16U) | (std::uint32_t{r[2]} << 8U) | r[3];
   // What SocketCAN can deliver: a 29-bit id (EFF), an 11-bit id (bits 11-28 clear) or an error frame (ERR,
   // no EFF, its class bits below bit 12). Anything else is an id the writer put in its host (little-endian)
@@ -783,7 +797,8 @@ bool PcapReader::decode_record(const unsigned char* r, std::uint32_t caplen, std
   f.error = (id & kErrFlag) != 0;
   f.extended = !f.error && (id & kEffFlag) != 0;
   f.rtr = !f.error && (id & kRtrFlag) != 0;
-  f.id = f.error ? (id & hal::CanFrame::kExtIdMask) : (id & (f.extended ? hal::CanFrame::kExtIdMask : hal::CanFrame::kStdIdMask));
+  f.id = f.error ? (id & hal::CanFrame::kExtIdMask)
+                 : (id & (f.extended ? hal::CanFrame::kExtIdMask : hal::CanFrame::kStdIdMask));
   f.dlc = dlc;
   const std::size_t have = caplen > 8 ? caplen - 8 : 0;
   if (!f.rtr || f.error) {
@@ -809,7 +824,8 @@ bool PcapReader::next_pcapng(hal::CanFrame& out, std::int64_t& time_ns) {
     if (got != sizeof bh) return fail(where + "truncated block header");
     const std::uint32_t type = get_u32(bh, swap_);
     const std::uint32_t total = get_u32(bh + 4, swap_);
-    if (total < 12 || total % 4 != 0 || total > kPcapngMaxBlock) return fail(where + "bad block length " + std::to_string(total));
+    if (total < 12 || total % 4 != 0 || total > kPcapngMaxBlock)
+      return fail(where + "bad block length " + std::to_string(total));
     if (type == kPcapngShb) return fail(where + "a second section (not supported)");
     const std::uint32_t body_len = total - 12;
     if (type != kIdb && type != kEpb) {
@@ -855,7 +871,8 @@ bool PcapReader::next_pcapng(hal::CanFrame& out, std::int64_t& time_ns) {
     const std::uint32_t len = get_u32(body.data() + 16, swap_);
     if (caplen > body_len - 20) return fail(where + "packet beyond its block");
     hal::CanFrame f{};
-    const std::string rec_where = "record " + std::to_string(records_ + 1) + " (" + where.substr(0, where.size() - 2) + "): ";
+    const std::string rec_where =
+        "record " + std::to_string(records_ + 1) + " (" + where.substr(0, where.size() - 2) + "): ";
     if (!decode_record(body.data() + 20, caplen, len, rec_where, f)) return false;
     time_ns = static_cast<std::int64_t>(ts * ifaces_[ifc].second);
     f.timestamp_ns = time_ns;

@@ -17,9 +17,9 @@
 #include <cstdint>
 #include <cstdio>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
-#include <string_view>
 
 #include "hal/can/can_frame.hpp"
 
@@ -108,9 +108,9 @@ class LogReader {
   [[nodiscard]] std::size_t skipped_can_fd() const { return skipped_fd_; }  // CAN FD frames, lenient mode
   [[nodiscard]] std::size_t first_skipped_line() const { return first_skipped_line_; }
   [[nodiscard]] ParseError first_skipped_error() const { return first_skipped_error_; }
-  [[nodiscard]] std::size_t ignored_lines() const { return ignored_; }      // comments, empty, non-frame text
+  [[nodiscard]] std::size_t ignored_lines() const { return ignored_; }  // comments, empty, non-frame text
   [[nodiscard]] std::size_t frames_read() const { return frames_; }
-  [[nodiscard]] std::size_t size_bytes() const { return size_; }           // at open / rewind
+  [[nodiscard]] std::size_t size_bytes() const { return size_; }  // at open / rewind
 
  private:
   void close();
@@ -119,16 +119,16 @@ class LogReader {
   void finish();  // end of input: the kNoFrames check
 
   int fd_ = -1;
-  char* chunk_ = nullptr;          // kChunkBytes, file mode
-  const char* data_ = nullptr;     // the bytes being scanned: chunk_ or the caller's buffer
-  std::size_t size_ = 0;           // file: size at open; buffer: its size
-  std::size_t begin_ = 0;          // first unscanned byte in data_
-  std::size_t end_ = 0;            // end of valid bytes in data_
-  std::size_t read_total_ = 0;     // file bytes read so far in this pass
+  char* chunk_ = nullptr;       // kChunkBytes, file mode
+  const char* data_ = nullptr;  // the bytes being scanned: chunk_ or the caller's buffer
+  std::size_t size_ = 0;        // file: size at open; buffer: its size
+  std::size_t begin_ = 0;       // first unscanned byte in data_
+  std::size_t end_ = 0;         // end of valid bytes in data_
+  std::size_t read_total_ = 0;  // file bytes read so far in this pass
   bool eof_ = false;
-  bool skipping_long_ = false;     // inside a line longer than kMaxLineBytes
+  bool skipping_long_ = false;  // inside a line longer than kMaxLineBytes
   bool finished_ = false;
-  std::size_t text_lines_ = 0;     // lines that are neither blank nor '#' comments
+  std::size_t text_lines_ = 0;  // lines that are neither blank nor '#' comments
   std::size_t frames_ = 0;
   std::size_t skipped_fd_ = 0;
   std::size_t line_no_ = 0;
@@ -169,14 +169,14 @@ class FileSink {
     rec_ends_[n_recs_++] = used_;
   }
   void append(const void* bytes, std::size_t n);  // not a record (headers, comments)
-  bool flush();  // writes the buffer out; false on an I/O error (see error())
-  bool close();  // flush + fsync-free close
+  bool flush();                                   // writes the buffer out; false on an I/O error (see error())
+  bool close();                                   // flush + fsync-free close
   [[nodiscard]] bool failed() const { return failed_; }
   [[nodiscard]] std::uint64_t records_written() const { return records_written_; }
   [[nodiscard]] const std::string& error() const { return error_; }
 
  private:
-  static constexpr std::size_t kMaxRecords = kBufferBytes / 16;  // more records per block: flushed early
+  static constexpr std::size_t kMaxRecords = kBufferBytes / 16;     // more records per block: flushed early
   static constexpr std::size_t kAppendMark = std::size_t{1} << 63;  // rec_ends_ entry of an append()
   int fd_ = -1;
   bool owns_fd_ = false;
@@ -186,7 +186,7 @@ class FileSink {
   std::size_t* rec_ends_ = nullptr;  // end offsets in buf_ of the records since the last flush
   std::size_t n_recs_ = 0;
   std::uint64_t records_written_ = 0;
-  std::uint64_t file_bytes_ = 0;      // bytes the file holds up to its last complete record or append
+  std::uint64_t file_bytes_ = 0;  // bytes the file holds up to its last complete record or append
   std::string path_;
   std::string error_;
 };

@@ -12,8 +12,8 @@
 #include <string>
 
 #include "hal/util/strict_number.hpp"
-#include "tools/canlog/canlog.hpp"
 #include "hal/util/version.hpp"
+#include "tools/canlog/canlog.hpp"
 
 namespace canlog = wmr::tools::canlog;
 using wmr::hal::CanFrame;
@@ -61,11 +61,12 @@ int main(int argc, char** argv) {
     } else if (a == "--file") path = val();
     else if (a == "--repeat") {
       if (!wmr::util::take_int(kProg, "--repeat", val().c_str(), 1, 100, repeat)) return 2;
-    }
-    else if (a == "--python") python = val();
+    } else if (a == "--python") python = val();
     else if (a == "--no-python") with_python = false;
     else {
-      std::fprintf(stderr, "usage: wmr-canlog-bench [--frames N in [1, 1e8]] [--file PATH] [--repeat R in [1, 100]] [--python PY] [--no-python]\n");
+      std::fprintf(
+          stderr,
+          "usage: wmr-canlog-bench [--frames N in [1, 1e8]] [--file PATH] [--repeat R in [1, 100]] [--python PY] [--no-python]\n");
       return 2;
     }
   }

@@ -14,8 +14,8 @@
 #include <string>
 
 #include "hal/util/strict_number.hpp"
-#include "tools/canlog/canlog.hpp"
 #include "hal/util/version.hpp"
+#include "tools/canlog/canlog.hpp"
 
 namespace {
 
@@ -67,8 +67,10 @@ int main(int argc, char** argv) {
     else if (a == "--count") ok = wmr::util::take_uint(kProg, "--count", val().c_str(), 0, kMaxCount, count);
     else if (a == "--seed") ok = wmr::util::take_uint(kProg, "--seed", val().c_str(), 0, UINT64_MAX, seed);
     else if (a == "--kinds") kinds = val();
-    else if (a == "--period-us") ok = wmr::util::take_int(kProg, "--period-us", val().c_str(), 0, kMaxPeriodUs, period_us);
-    else if (a == "--jitter-us") ok = wmr::util::take_int(kProg, "--jitter-us", val().c_str(), 0, kMaxPeriodUs, jitter_us);
+    else if (a == "--period-us")
+      ok = wmr::util::take_int(kProg, "--period-us", val().c_str(), 0, kMaxPeriodUs, period_us);
+    else if (a == "--jitter-us")
+      ok = wmr::util::take_int(kProg, "--jitter-us", val().c_str(), 0, kMaxPeriodUs, jitter_us);
     else if (a == "--start-s") ok = wmr::util::take_int(kProg, "--start-s", val().c_str(), 0, kMaxStartS, start_s);
     else if (a == "--iface") iface = val();
     else if (a == "--ns") ns = true;

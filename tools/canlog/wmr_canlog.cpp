@@ -15,8 +15,8 @@
 
 #include "hal/util/exit_status.hpp"
 #include "hal/util/same_file.hpp"
-#include "tools/canlog/canlog.hpp"
 #include "hal/util/version.hpp"
+#include "tools/canlog/canlog.hpp"
 
 namespace {
 
@@ -38,8 +38,8 @@ constexpr std::size_t kMaxIfaceNameChars = 15;
 
 int convert(const std::string& in, const std::string& out, const std::string& iface, bool lenient) {
   if (wmr::util::same_file(in.c_str(), out.c_str())) {  // writing OUT would truncate IN before it is read
-    std::fprintf(stderr, "wmr-canlog: OUT %s is the same file as IN %s: refusing to overwrite the input\n",
-                 out.c_str(), in.c_str());
+    std::fprintf(stderr, "wmr-canlog: OUT %s is the same file as IN %s: refusing to overwrite the input\n", out.c_str(),
+                 in.c_str());
     return wmr::util::kExitUsage;
   }
   const std::string why = canlog::FileSink::check_writable(out);
@@ -72,8 +72,7 @@ int convert(const std::string& in, const std::string& out, const std::string& if
     if (!closed || w.failed()) std::fprintf(stderr, "wmr-canlog: %s\n", w.error().c_str());
     const bool ok = !r.failed() && closed && !w.failed();
     std::fprintf(stderr, "wmr-canlog: %s%llu frames written to %s (candump -L, interface %s)\n",
-                 ok ? "" : "FAILED: ", static_cast<unsigned long long>(w.frames_written()), out.c_str(),
-                 iface.c_str());
+                 ok ? "" : "FAILED: ", static_cast<unsigned long long>(w.frames_written()), out.c_str(), iface.c_str());
     return ok ? 0 : 1;
   }
   canlog::LogReader r;
@@ -98,8 +97,8 @@ int convert(const std::string& in, const std::string& out, const std::string& if
   if (r.failed()) std::fprintf(stderr, "wmr-canlog: %s\n", r.error_message().c_str());
   if (!closed || w.failed()) std::fprintf(stderr, "wmr-canlog: %s\n", w.error().c_str());
   const bool ok = !r.failed() && closed && !w.failed();
-  std::fprintf(stderr, "wmr-canlog: %s%llu frames written to %s (pcap)", ok ? "" : "FAILED: ",
-               static_cast<unsigned long long>(w.frames_written()), out.c_str());
+  std::fprintf(stderr, "wmr-canlog: %s%llu frames written to %s (pcap)",
+               ok ? "" : "FAILED: ", static_cast<unsigned long long>(w.frames_written()), out.c_str());
   if (ifaces.size() > 1) std::fprintf(stderr, ", %zu interfaces merged (pcap has no interface names)", ifaces.size());
   if (r.skipped_lines() != 0) std::fprintf(stderr, ", %zu malformed lines skipped", r.skipped_lines());
   std::fprintf(stderr, "\n");

@@ -84,11 +84,11 @@ inline bool parse_hex32(const std::string& t, std::uint32_t& out) {
   std::uint32_t id = 0, mask = 0;
   if (!detail::parse_hex32(id_text, id) || !detail::parse_hex32(text.substr(sep + 1), mask)) return false;
   f.invert = text[sep] == '~';
-  mask &= ~kErrFlag;                          // candump
-  if (id_text.size() == 8) id |= kEffFlag;    // candump: an 8-character can_id is 29-bit
+  mask &= ~kErrFlag;                        // candump
+  if (id_text.size() == 8) id |= kEffFlag;  // candump: an 8-character can_id is 29-bit
   if ((mask & kEffFlag) != 0U && (id & kEffFlag) == 0U) mask &= (kSffMask | kEffFlag | kRtrFlag);  // kernel
   f.mask = mask;
-  f.id = id & mask;                           // kernel: the compare value
+  f.id = id & mask;  // kernel: the compare value
   set.filters.push_back(f);
   return true;
 }

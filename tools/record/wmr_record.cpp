@@ -15,22 +15,22 @@
 // Timestamps: the backend's receive timestamp (frame.timestamp_ns: kernel SO_TIMESTAMPNS, CLOCK_REALTIME,
 // for UDP and SocketCAN) when it is non-zero, else CLOCK_REALTIME when the receive thread got the frame
 // (candump's convention); --local-timestamps always uses the latter.
+#include <dirent.h>
 #include <pthread.h>
 #include <sched.h>
 #include <signal.h>
-#include <time.h>
-#include <dirent.h>
 #include <sys/socket.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
-#include <ctime>
 #include <cerrno>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <memory>
 #include <string>
 #include <thread>
@@ -39,10 +39,10 @@
 #include "hal/util/exit_status.hpp"
 #include "hal/util/same_file.hpp"
 #include "hal/util/strict_number.hpp"
+#include "hal/util/version.hpp"
 #include "tools/canlog/bus_open.hpp"
 #include "tools/canlog/canlog.hpp"
 #include "tools/canlog/realtime.hpp"
-#include "hal/util/version.hpp"
 #include "tools/record/candump_filter.hpp"
 
 namespace {
@@ -61,7 +61,7 @@ constexpr unsigned long long kMaxCount = 1'000'000'000'000ULL;  // frames
 constexpr double kMinDurationS = 1e-3;
 constexpr double kMaxDurationS = 1e7;  // ~115 days
 constexpr unsigned long long kMinRingFrames = 1024;
-constexpr unsigned long long kMaxRingFrames = 1ULL << 24;  // 16 Mi frames (~400 MiB)
+constexpr unsigned long long kMaxRingFrames = 1ULL << 24;    // 16 Mi frames (~400 MiB)
 constexpr unsigned long long kMaxIdleMs = 1'000'000'000ULL;  // -T
 // can-utils reads interface names into IFNAMSIZ (16) buffers: longer log names break canplayer.
 constexpr std::size_t kMaxIfaceNameChars = 15;
@@ -196,14 +196,14 @@ using wmr::tools::record::CandumpFilterSet;
 
 struct Options {
   std::string bus_spec;
-  CandumpFilterSet filters;  // candump's semantics (candump_filter.hpp); none given: every frame
-  std::int64_t idle_timeout_ns = 0;     // -T: stop after this long without a frame (0: never)
+  CandumpFilterSet filters;          // candump's semantics (candump_filter.hpp); none given: every frame
+  std::int64_t idle_timeout_ns = 0;  // -T: stop after this long without a frame (0: never)
   std::string candump_path;
   std::string pcap_path;
   std::string stats_path;
   std::string iface;
-  std::uint64_t count = 0;     // 0 = unlimited
-  double duration_s = 0.0;     // 0 = unlimited
+  std::uint64_t count = 0;  // 0 = unlimited
+  double duration_s = 0.0;  // 0 = unlimited
   std::size_t ring_frames = std::size_t{1} << 20;
   bool local_timestamps = false;
   bool realtime = true;  // receive thread under SCHED_FIFO when permitted (--no-rt: off)
@@ -231,7 +231,8 @@ struct Options {
                "  --no-rt        no SCHED_FIFO for the receive thread\n"
                "  FILE '-' writes the candump log to stdout. Stops on SIGINT/SIGTERM, --count or --duration.\n"
                "  Exit 0: recorded; 1: bus or write error (the message gives the frames really written); 2: usage.\n",
-               canlog::bus_spec_help(), kMaxIfaceNameChars, kMaxIdleMs, kMaxCount, kMinDurationS, kMaxDurationS, kMinRingFrames, kMaxRingFrames);
+               canlog::bus_spec_help(), kMaxIfaceNameChars, kMaxIdleMs, kMaxCount, kMinDurationS, kMaxDurationS,
+               kMinRingFrames, kMaxRingFrames);
   std::exit(rc);
 }
 
@@ -261,16 +262,17 @@ Options parse_args(int argc, char** argv) {
         std::fprintf(stderr, "wmr-record: --iface: an empty interface name\n");
         std::exit(2);
       }
-    }
-    else if (a == "--stats") o.stats_path = val();
+    } else if (a == "--stats") o.stats_path = val();
     else if (a == "--count" || a == "-n") o.count = num_u(1, kMaxCount);
     else if (a == "-T" || a == "--idle-timeout-ms") {
       o.idle_timeout_ns = static_cast<std::int64_t>(num_u(1, kMaxIdleMs)) * 1'000'000;
     } else if (a == "--filter") {
       const std::string v = val();
       if (!wmr::tools::record::add_candump_filter(v, o.filters)) {
-        std::fprintf(stderr, "wmr-record: --filter: '%s' is not ID:MASK, ID~MASK, j or #ERRMASK (hex, at most 8 "
-                     "digits each)\n", v.c_str());
+        std::fprintf(stderr,
+                     "wmr-record: --filter: '%s' is not ID:MASK, ID~MASK, j or #ERRMASK (hex, at most 8 "
+                     "digits each)\n",
+                     v.c_str());
         std::exit(2);
       }
     } else if (a == "-l") o.auto_name = true;
@@ -317,14 +319,15 @@ Options parse_args(int argc, char** argv) {
     o.candump_path = name;
   }
   if (!o.iface.empty()) {
-    const bool bad = o.iface.size() > kMaxIfaceNameChars ||
-                     std::any_of(o.iface.begin(), o.iface.end(), [](char c) {
+    const bool bad = o.iface.size() > kMaxIfaceNameChars || std::any_of(o.iface.begin(), o.iface.end(), [](char c) {
                        return static_cast<unsigned char>(c) <= 0x20 || c == '(' || c == '#' || c == '=' ||
                               static_cast<unsigned char>(c) >= 0x7F;
                      });
     if (bad) {
-      std::fprintf(stderr, "wmr-record: --iface: '%s' is not an interface name (1..%zu printable characters, no "
-                   "blanks, '(', '#' or '=')\n", o.iface.c_str(), kMaxIfaceNameChars);
+      std::fprintf(stderr,
+                   "wmr-record: --iface: '%s' is not an interface name (1..%zu printable characters, no "
+                   "blanks, '(', '#' or '=')\n",
+                   o.iface.c_str(), kMaxIfaceNameChars);
       std::exit(2);
     }
   }
@@ -431,8 +434,8 @@ int main(int argc, char** argv) {
   if (!opt.quiet) {
     // Tests wait for this line: from here on every frame on the bus is captured and signals stop cleanly.
     // After the ring is allocated (under load that took 0.7 s, and a stop then found no receiver yet).
-    std::fprintf(stderr, "wmr-record: recording from %s%s%s\n", opt.bus_spec.c_str(),
-                 opt.auto_name ? " to " : "", opt.auto_name ? opt.candump_path.c_str() : "");
+    std::fprintf(stderr, "wmr-record: recording from %s%s%s\n", opt.bus_spec.c_str(), opt.auto_name ? " to " : "",
+                 opt.auto_name ? opt.candump_path.c_str() : "");
   }
 
   std::thread rx([sh, bus_ptr, t_end_mono, &opt] {
@@ -574,9 +577,9 @@ int main(int argc, char** argv) {
   const bool bus_error = sh->bus_error.load();
   const char* stop = write_failed ? "write-error"
                      : bus_error  ? "bus-error"
-                     : (g_signal.load() != 0 ? (rx_abandoned ? "signal-receiver-abandoned" : "signal")
-                        : sh->idle_timeout.load() ? "idle-timeout"
-                                                  : "limit");
+                                  : (g_signal.load() != 0      ? (rx_abandoned ? "signal-receiver-abandoned" : "signal")
+                                     : sh->idle_timeout.load() ? "idle-timeout"
+                                                               : "limit");
   char stats[1024];
   const int len = std::snprintf(
       stats, sizeof stats,

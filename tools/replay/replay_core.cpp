@@ -66,10 +66,14 @@ const char* actuating_name(const hal::CanFrame& f) {
 
 const char* actuation_kind(const hal::CanFrame& f, GuardProfile p) {
   switch (p) {
-    case GuardProfile::kNative: return actuating_name<drivers::NativeProfile>(f);
-    case GuardProfile::kVesc: return actuating_name<drivers::VescProfile>(f);
-    case GuardProfile::kCia402: return actuating_name<drivers::Cia402Profile>(f);
-    case GuardProfile::kAny: break;
+    case GuardProfile::kNative:
+      return actuating_name<drivers::NativeProfile>(f);
+    case GuardProfile::kVesc:
+      return actuating_name<drivers::VescProfile>(f);
+    case GuardProfile::kCia402:
+      return actuating_name<drivers::Cia402Profile>(f);
+    case GuardProfile::kAny:
+      break;
   }
   if (const char* k = actuating_name<drivers::NativeProfile>(f)) return k;
   if (const char* k = actuating_name<drivers::VescProfile>(f)) return k;
@@ -114,8 +118,7 @@ ReplayStats run_replay(canlog::LogReader& reader, const ReplayOptions& opt, std:
     }
     return default_output;
   };
-  const std::int64_t gap_cap_ns =
-      opt.skip_gaps_s >= 0.0 ? static_cast<std::int64_t>(opt.skip_gaps_s * 1e9) : INT64_MAX;
+  const std::int64_t gap_cap_ns = opt.skip_gaps_s >= 0.0 ? static_cast<std::int64_t>(opt.skip_gaps_s * 1e9) : INT64_MAX;
   // canplayer -s: a gap longer than the threshold is cut to skip_gap_to_s (0: the next frame at once).
   const std::int64_t gap_cut_ns =
       opt.skip_gap_to_s >= 0.0 ? static_cast<std::int64_t>(opt.skip_gap_to_s * 1e9) : gap_cap_ns;
@@ -125,8 +128,8 @@ ReplayStats run_replay(canlog::LogReader& reader, const ReplayOptions& opt, std:
   std::int64_t pass_offset_ns = 0;
   std::int64_t last_deadline_rel = 0;
 
-  std::int64_t pass_start_rel = 0;             // deadline (relative) of the current pass's first frame
-  std::int64_t pass_wall_start = sched.now_ns();  // --ignore-timestamps: when the current pass began
+  std::int64_t pass_start_rel = 0;                 // deadline (relative) of the current pass's first frame
+  std::int64_t pass_wall_start = sched.now_ns();   // --ignore-timestamps: when the current pass began
   std::uint64_t late_rng = 0x9E3779B97F4A7C15ULL;  // reservoir sampling of late_ns (deterministic)
   for (std::uint64_t pass = 0; (opt.loops == 0 || pass < opt.loops) && !stop.load(); ++pass) {
     if (pass > 0) {

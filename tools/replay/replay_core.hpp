@@ -47,15 +47,15 @@ inline constexpr std::uint32_t kExtendedKeyBit = 0x80000000U;
 [[nodiscard]] const char* actuation_name(std::uint32_t key, GuardProfile p = GuardProfile::kAny);
 
 struct ReplayOptions {
-  bool ignore_timestamps = false;  // send back to back
-  double speed = 1.0;              // log seconds per wall second
-  std::uint64_t loops = 1;         // 0 = forever
-  double skip_gaps_s = -1.0;       // >= 0: gaps longer than this are shortened to it ...
-  double skip_gap_to_s = -1.0;     // ... or, when >= 0, to this (canplayer -s: 0, sent at once)
-  std::int64_t granularity_ns = 0; // > 0: deadlines rounded up to multiples of it (canplayer -g)
-  std::vector<IdFilter> filters;   // non-empty: only matching frames
-  std::vector<IdFilter> excludes;  // matching frames are not sent
-  bool allow_actuation = false;    // send actuation frames to actuating outputs too
+  bool ignore_timestamps = false;           // send back to back
+  double speed = 1.0;                       // log seconds per wall second
+  std::uint64_t loops = 1;                  // 0 = forever
+  double skip_gaps_s = -1.0;                // >= 0: gaps longer than this are shortened to it ...
+  double skip_gap_to_s = -1.0;              // ... or, when >= 0, to this (canplayer -s: 0, sent at once)
+  std::int64_t granularity_ns = 0;          // > 0: deadlines rounded up to multiples of it (canplayer -g)
+  std::vector<IdFilter> filters;            // non-empty: only matching frames
+  std::vector<IdFilter> excludes;           // matching frames are not sent
+  bool allow_actuation = false;             // send actuation frames to actuating outputs too
   GuardProfile guard = GuardProfile::kAny;  // whose actuation frames are withheld
   std::int64_t start_lead_ns = 20'000'000;  // first deadline this long after the start
   // --loop: a pass lasts at least this long (wall clock), so a one-frame or one-timestamp log repeated

@@ -16,9 +16,9 @@
 #include <string>
 #include <vector>
 
+#include "firmware/config/robot_config.hpp"
 #include "firmware/runtime/firmware_cycle.hpp"
 #include "firmware/runtime/runtime_loop.hpp"
-#include "firmware/config/robot_config.hpp"
 #include "hal/protocol/canopen.hpp"
 #include "hal/protocol/secoc.hpp"
 #include "hal/protocol/wmr_protocol.hpp"
@@ -35,8 +35,8 @@ using hal::CanFrame;
 constexpr std::uint32_t kIdCmdR = proto::kIdMotorCommandBase + static_cast<std::uint32_t>(proto::NodeId::kDriverRight);
 constexpr std::uint32_t kIdCmdL = proto::kIdMotorCommandBase + static_cast<std::uint32_t>(proto::NodeId::kDriverLeft);
 constexpr std::uint32_t kSyncCounterModulo = 256;
-constexpr std::size_t kMaxChoicePoints = 16;        // real time: ambiguous cycles kept for backtracking
-constexpr std::uint64_t kMaxTrials = 2'000'000;     // cycle evaluations before the search gives up
+constexpr std::size_t kMaxChoicePoints = 16;     // real time: ambiguous cycles kept for backtracking
+constexpr std::uint64_t kMaxTrials = 2'000'000;  // cycle evaluations before the search gives up
 
 // One firmware cycle as recorded.
 struct Cycle {
@@ -47,10 +47,10 @@ struct Cycle {
   std::vector<hal::CanFrame> outputs;  // what the firmware sent (MotorCommandR/L, telemetry)
   std::vector<std::size_t> output_lines;
   std::vector<std::int64_t> output_times;
-  std::string iface;                   // interface name of the recorded outputs
+  std::string iface;  // interface name of the recorded outputs
   bool has_telemetry = false;
   runtime::LoopTelemetry telemetry{};
-  std::size_t bound = 0;               // lockstep stream: the record index at which the loop stopped receiving
+  std::size_t bound = 0;  // lockstep stream: the record index at which the loop stopped receiving
 };
 
 bool is_std(const CanFrame& f) { return !f.extended && !f.error && !f.rtr; }
@@ -66,11 +66,16 @@ bool is_driver_output(const drivers::DriverSet& d, const CanFrame& f) {
 }
 const char* nmt_name(std::uint8_t cs) {
   switch (static_cast<co::NmtCommand>(cs)) {
-    case co::NmtCommand::kStart: return "start";
-    case co::NmtCommand::kStop: return "stop";
-    case co::NmtCommand::kEnterPreOperational: return "enter pre-operational";
-    case co::NmtCommand::kResetNode: return "reset node";
-    case co::NmtCommand::kResetCommunication: return "reset communication";
+    case co::NmtCommand::kStart:
+      return "start";
+    case co::NmtCommand::kStop:
+      return "stop";
+    case co::NmtCommand::kEnterPreOperational:
+      return "enter pre-operational";
+    case co::NmtCommand::kResetNode:
+      return "reset node";
+    case co::NmtCommand::kResetCommunication:
+      return "reset communication";
   }
   return "unknown";
 }
@@ -107,8 +112,9 @@ bool is_firmware_output(const drivers::DriverSet& d, const CanFrame& f) {
 // What else the firmware's loop sends (after process(): heartbeat, ConfigFingerprint; the SYNC of the next
 // cycle): the first of these after a SYNC also ends the time in which that cycle could receive.
 bool is_firmware_loop_frame(const CanFrame& f) {
-  return is_sync(f) || (is_std(f) && (f.id == proto::kIdHeartbeatBase + static_cast<std::uint32_t>(proto::NodeId::kFirmware) ||
-                                      f.id == proto::kIdConfigFingerprint));
+  return is_sync(f) ||
+         (is_std(f) && (f.id == proto::kIdHeartbeatBase + static_cast<std::uint32_t>(proto::NodeId::kFirmware) ||
+                        f.id == proto::kIdConfigFingerprint));
 }
 
 // The firmware-bound frames: the configured drives' feedback that the profile decodes, and the native ids
@@ -126,10 +132,14 @@ const char* output_name(const drivers::DriverSet& d, const CanFrame& f) {
   const drivers::FrameClass c = d.classify(f);
   if (c.ours || (c.role == drivers::FrameRole::kCommand && is_sync(f))) return c.name;
   switch (f.id) {
-    case proto::kIdCommandMac: return "CommandMac";
-    case proto::kIdControllerStatus: return "ControllerStatus";
-    case proto::kIdControllerErrors: return "ControllerErrors";
-    default: return "frame";
+    case proto::kIdCommandMac:
+      return "CommandMac";
+    case proto::kIdControllerStatus:
+      return "ControllerStatus";
+    case proto::kIdControllerErrors:
+      return "ControllerErrors";
+    default:
+      return "frame";
   }
 }
 
@@ -160,8 +170,8 @@ std::string describe(const drivers::DriverSet& d, const CanFrame& f) {
       return buf;
     }
     if (nmt) {
-      std::snprintf(buf, sizeof buf, "command 0x%02X (%s) to node %u", static_cast<unsigned>(f.data[0]), nmt_name(f.data[0]),
-                    static_cast<unsigned>(f.data[1]));
+      std::snprintf(buf, sizeof buf, "command 0x%02X (%s) to node %u", static_cast<unsigned>(f.data[0]),
+                    nmt_name(f.data[0]), static_cast<unsigned>(f.data[1]));
       return buf;
     }
     if (is_sync(f)) {
@@ -170,9 +180,11 @@ std::string describe(const drivers::DriverSet& d, const CanFrame& f) {
     }
   }
   if (d.vesc() != nullptr && f.extended && f.dlc == 4) {
-    const double scale = (f.id >> 8U) == drivers::vesc::kCmdSetDuty ? drivers::vesc::kDutyScale : drivers::vesc::kCurrentScale;
+    const double scale =
+        (f.id >> 8U) == drivers::vesc::kCmdSetDuty ? drivers::vesc::kDutyScale : drivers::vesc::kCurrentScale;
     std::snprintf(buf, sizeof buf, "%s %.5f, vesc id %u", (f.id >> 8U) == 0 ? "duty" : "current A",
-                  static_cast<double>(drivers::vesc::get_be32(f.data.data())) / scale, static_cast<unsigned>(f.id & 0xFFU));
+                  static_cast<double>(drivers::vesc::get_be32(f.data.data())) / scale,
+                  static_cast<unsigned>(f.id & 0xFFU));
     return buf;
   }
   if (f.id == kIdCmdR || f.id == kIdCmdL) {
@@ -192,14 +204,15 @@ std::string describe(const drivers::DriverSet& d, const CanFrame& f) {
   } else if (f.id == proto::kIdCommandMac) {
     proto::CommandMac m{};
     if (proto::decode(f, m, dc) == proto::CodecStatus::kOk) {
-      std::snprintf(buf, sizeof buf, "MAC 0x%08X, counter %u", static_cast<unsigned>(m.mac), static_cast<unsigned>(m.counter));
+      std::snprintf(buf, sizeof buf, "MAC 0x%08X, counter %u", static_cast<unsigned>(m.mac),
+                    static_cast<unsigned>(m.counter));
       return buf;
     }
   } else if (f.id == proto::kIdControllerStatus) {
     proto::ControllerStatus m{};
     if (proto::decode(f, m, dc) == proto::CodecStatus::kOk) {
-      std::snprintf(buf, sizeof buf, "supervisor state %u, fault reason %u, counter %u",
-                    static_cast<unsigned>(m.state), static_cast<unsigned>(m.reason), static_cast<unsigned>(m.counter));
+      std::snprintf(buf, sizeof buf, "supervisor state %u, fault reason %u, counter %u", static_cast<unsigned>(m.state),
+                    static_cast<unsigned>(m.reason), static_cast<unsigned>(m.counter));
       return buf;
     }
   }
@@ -219,12 +232,13 @@ struct Trial {
 // counters and latches) is not in the log. Said as such when the first cycle already differs.
 bool explain_unreproducible(const Cycle& first, std::size_t identical_before, double period_s) {
   if (identical_before != 0 || first.k == 0) return false;
-  std::printf("NOT REPRODUCIBLE: the recording starts at the firmware's cycle k=%llu (t = %.2f s, log line %zu), "
-              "not at its cycle 0: the state the firmware built in cycles 0-%llu (observer, adaptive bounds, "
-              "supervisor counters) is not in the log, so no replay can give the recorded frames bit for bit. "
-              "Start the recorder before the firmware and replay the whole log.\n",
-              static_cast<unsigned long long>(first.k), static_cast<double>(first.k) * period_s, first.line,
-              static_cast<unsigned long long>(first.k - 1));
+  std::printf(
+      "NOT REPRODUCIBLE: the recording starts at the firmware's cycle k=%llu (t = %.2f s, log line %zu), "
+      "not at its cycle 0: the state the firmware built in cycles 0-%llu (observer, adaptive bounds, "
+      "supervisor counters) is not in the log, so no replay can give the recorded frames bit for bit. "
+      "Start the recorder before the firmware and replay the whole log.\n",
+      static_cast<unsigned long long>(first.k), static_cast<double>(first.k) * period_s, first.line,
+      static_cast<unsigned long long>(first.k - 1));
   return true;
 }
 
@@ -250,10 +264,11 @@ void print_divergence(const drivers::DriverSet& d, const Cycle& cy, const Trial&
   } else {
     std::printf("  actual (firmware)     : nothing more in this cycle\n");
   }
-  if (j < t.n && j < cy.outputs.size() && cy.outputs[j].id == proto::kIdCommandMac && t.out[j].id == proto::kIdCommandMac &&
-      j >= 2) {  // the frames before j (the cycle's two commands) matched
-    std::printf("  the commands are identical, their CommandMac is not: [security] key_file is not the key the "
-                "recording was made with\n");
+  if (j < t.n && j < cy.outputs.size() && cy.outputs[j].id == proto::kIdCommandMac &&
+      t.out[j].id == proto::kIdCommandMac && j >= 2) {  // the frames before j (the cycle's two commands) matched
+    std::printf(
+        "  the commands are identical, their CommandMac is not: [security] key_file is not the key the "
+        "recording was made with\n");
   }
 }
 
@@ -351,7 +366,8 @@ void cia402_cycles_from_telemetry(std::vector<Cycle>& cycles) {
   for (std::size_t i = 1; i < cycles.size(); ++i) {
     std::uint64_t k = prev + 1;
     if (cycles[i].has_telemetry) {
-      const auto missed = static_cast<std::uint16_t>(static_cast<std::uint16_t>(cycles[i].telemetry.missed_cycles) - m0);
+      const auto missed =
+          static_cast<std::uint16_t>(static_cast<std::uint16_t>(cycles[i].telemetry.missed_cycles) - m0);
       k = std::max(k, k0 + i + missed);
     }
     cycles[i].k = k;
@@ -365,7 +381,7 @@ std::vector<Cycle> cut_realtime_at_syncs(const std::vector<canlog::LogRecord>& r
   std::vector<Cycle> cycles;
   std::vector<CanFrame> pending;  // inputs not yet assigned (after the previous cycle's first output)
   bool have_sync = false;
-  bool outputs_seen = false;       // the current cycle has had its first output
+  bool outputs_seen = false;  // the current cycle has had its first output
   for (std::size_t i = 0; i < exit_from; ++i) {
     const canlog::LogRecord& r = recs[i];
     const CanFrame& f = r.frame;
@@ -433,8 +449,8 @@ struct Fingerprints {
 //   - the last frames of the log are the loop's shut-down (DriverSet::shutdown(k + 1) after the last cycle
 //     k: cia402 RPDO1 disable operation x2, SYNC, NMT stop x2): compared bit for bit as well.
 // Frames recorded before the firmware's first SYNC are not fed (the firmware may not have listened yet).
-int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtime::CycleConfig& cc, long long first_cycle,
-                        const std::string& log_path, const Fingerprints& fp) {
+int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtime::CycleConfig& cc,
+                        long long first_cycle, const std::string& log_path, const Fingerprints& fp) {
   const drivers::DriverSet probe(cc.drivers);
 
   // The shut-down: the last frames the firmware sent, when they are the profile's shut-down frames.
@@ -504,8 +520,8 @@ int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtim
   std::uint64_t frames = 0, driver_frames = 0, timeouts = 0, inputs_fed = 0;
   std::uint64_t per_kind[4] = {0, 0, 0, 0};  // cia402: NMT, SDO requests, RPDO1, telemetry
   // One cycle on `state` with inputs[from, to): the loop's ring keeps the newest kRxBufferFrames.
-  auto run_cycle = [&](runtime::FirmwareCycle& state, const Cycle& cy, std::size_t from, std::size_t to,
-                       bool timed_out, Trial& t) {
+  auto run_cycle = [&](runtime::FirmwareCycle& state, const Cycle& cy, std::size_t from, std::size_t to, bool timed_out,
+                       Trial& t) {
     in.clear();
     for (std::size_t j = from; j < to; ++j) in.push_back(inputs[j].f);
     if (in.size() > runtime::kRxBufferFrames) {
@@ -602,10 +618,12 @@ int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtim
       if (!same_content(f, expect_off[j])) {
         std::printf("DIVERGENCE in the shut-down after cycle k=%llu, frame %zu of %zu (log line %zu):\n",
                     static_cast<unsigned long long>(cycles.back().k), j, n_expect, recs[i].line);
-        std::printf("  expected (log line %zu): %s   [%s %s]\n", recs[i].line, line_of(f, recs[i].time_ns, recs[i].iface).c_str(),
-                    output_name(probe, f), describe(probe, f).c_str());
-        std::printf("  actual (firmware)     : %s   [%s %s]\n", line_of(expect_off[j], recs[i].time_ns, recs[i].iface).c_str(),
-                    output_name(probe, expect_off[j]), describe(probe, expect_off[j]).c_str());
+        std::printf("  expected (log line %zu): %s   [%s %s]\n", recs[i].line,
+                    line_of(f, recs[i].time_ns, recs[i].iface).c_str(), output_name(probe, f),
+                    describe(probe, f).c_str());
+        std::printf("  actual (firmware)     : %s   [%s %s]\n",
+                    line_of(expect_off[j], recs[i].time_ns, recs[i].iface).c_str(), output_name(probe, expect_off[j]),
+                    describe(probe, expect_off[j]).c_str());
         std::printf("%zu cycles identical before it.\n", cycles.size());
         return 1;
       }
@@ -627,12 +645,13 @@ int run_lockstep_stream(const std::vector<canlog::LogRecord>& recs, const runtim
     std::printf(" (NMT %llu, SDO requests %llu, RPDO1 %llu)", static_cast<unsigned long long>(per_kind[0]),
                 static_cast<unsigned long long>(per_kind[1]), static_cast<unsigned long long>(per_kind[2]));
   }
-  std::printf(", %llu inputs fed (%zu recorded, %zu before the first SYNC not fed), %llu SYNC repeats, %llu "
-              "incomplete answers (plant_lost), %llu answers completed by frames recorded after the firmware's "
-              "reaction; %s\n",
-              static_cast<unsigned long long>(inputs_fed), inputs.size(), before_first_sync,
-              static_cast<unsigned long long>(sync_repeats), static_cast<unsigned long long>(timeouts),
-              static_cast<unsigned long long>(late_answers), exit_note.c_str());
+  std::printf(
+      ", %llu inputs fed (%zu recorded, %zu before the first SYNC not fed), %llu SYNC repeats, %llu "
+      "incomplete answers (plant_lost), %llu answers completed by frames recorded after the firmware's "
+      "reaction; %s\n",
+      static_cast<unsigned long long>(inputs_fed), inputs.size(), before_first_sync,
+      static_cast<unsigned long long>(sync_repeats), static_cast<unsigned long long>(timeouts),
+      static_cast<unsigned long long>(late_answers), exit_note.c_str());
   return 0;
 }
 
@@ -737,7 +756,8 @@ int run_through_firmware(const std::string& log_path, const FirmwareArgs& args, 
   for (const canlog::LogRecord& r : recs) {
     proto::ConfigFingerprint m;
     proto::DecodeCounters dc;
-    if (!is_std(r.frame) || r.frame.id != proto::kIdConfigFingerprint || proto::decode(r.frame, m, dc) != proto::CodecStatus::kOk) {
+    if (!is_std(r.frame) || r.frame.id != proto::kIdConfigFingerprint ||
+        proto::decode(r.frame, m, dc) != proto::CodecStatus::kOk) {
       continue;
     }
     ++fingerprints;
@@ -747,28 +767,32 @@ int run_through_firmware(const std::string& log_path, const FirmwareArgs& args, 
     }
   }
   if (fingerprint_mismatches > 0) {
-    std::fprintf(stderr,
-                 "wmr-replay: warning: the recorded firmware ran configuration 0x%08x, this replay 0x%08x (%llu of %llu "
-                 "ConfigFingerprint frames differ): not the same robot configuration\n",
-                 theirs, ours, static_cast<unsigned long long>(fingerprint_mismatches),
-                 static_cast<unsigned long long>(fingerprints));
+    std::fprintf(
+        stderr,
+        "wmr-replay: warning: the recorded firmware ran configuration 0x%08x, this replay 0x%08x (%llu of %llu "
+        "ConfigFingerprint frames differ): not the same robot configuration\n",
+        theirs, ours, static_cast<unsigned long long>(fingerprint_mismatches),
+        static_cast<unsigned long long>(fingerprints));
   }
   // CommandMac in the log and the authenticated mode of this replay must agree: without the key no replay
   // can make the recorded MACs; with it, a log recorded without the mode has none to compare.
-  const auto macs = static_cast<unsigned long long>(std::count_if(recs.begin(), recs.end(), [](const canlog::LogRecord& r) {
-    return is_std(r.frame) && r.frame.id == proto::kIdCommandMac;
-  }));
+  const auto macs =
+      static_cast<unsigned long long>(std::count_if(recs.begin(), recs.end(), [](const canlog::LogRecord& r) {
+        return is_std(r.frame) && r.frame.id == proto::kIdCommandMac;
+      }));
   if (driver_cfg.kind == drivers::ProfileKind::kNative && macs > 0 && !mac_on) {
-    std::printf("NOT REPRODUCIBLE: the recording carries %llu CommandMac frames (0x203: [security] auth = cmac), a "
-                "CMAC-AES128 over the commands with the robot's key; this replay runs without the authenticated "
-                "mode, so it cannot make them. Give the recording's configuration: --config with [security] "
-                "auth = cmac and key_file = the robot's key file.\n",
-                macs);
+    std::printf(
+        "NOT REPRODUCIBLE: the recording carries %llu CommandMac frames (0x203: [security] auth = cmac), a "
+        "CMAC-AES128 over the commands with the robot's key; this replay runs without the authenticated "
+        "mode, so it cannot make them. Give the recording's configuration: --config with [security] "
+        "auth = cmac and key_file = the robot's key file.\n",
+        macs);
     return 1;
   }
   if (mac_on && macs == 0) {
-    std::printf("NOT REPRODUCIBLE: [security] auth = cmac, but the recording has no CommandMac frame (0x203): it was "
-                "recorded without the authenticated mode. Replay it without auth = cmac.\n");
+    std::printf(
+        "NOT REPRODUCIBLE: [security] auth = cmac, but the recording has no CommandMac frame (0x203): it was "
+        "recorded without the authenticated mode. Replay it without auth = cmac.\n");
     return 1;
   }
   const bool log_has_telemetry = std::any_of(recs.begin(), recs.end(), [](const canlog::LogRecord& r) {
@@ -780,10 +804,12 @@ int run_through_firmware(const std::string& log_path, const FirmwareArgs& args, 
   // Lockstep: the loop's own receive rule (run_lockstep_stream) for every profile, whenever the log has the
   // firmware's SYNCs; the cycle cutting below remains for real time and for logs without any SYNC (their
   // cycles start at MotorCommandR, native and vesc only).
-  const bool has_sync = std::any_of(recs.begin(), recs.end(), [](const canlog::LogRecord& r) { return is_sync(r.frame); });
+  const bool has_sync =
+      std::any_of(recs.begin(), recs.end(), [](const canlog::LogRecord& r) { return is_sync(r.frame); });
   const bool cia402 = driver_cfg.kind == drivers::ProfileKind::kCia402;
   if (!s.realtime && (cia402 || has_sync)) {
-    return run_lockstep_stream(recs, cc, args.first_cycle, log_path, Fingerprints{ours, fingerprints, fingerprint_mismatches});
+    return run_lockstep_stream(recs, cc, args.first_cycle, log_path,
+                               Fingerprints{ours, fingerprints, fingerprint_mismatches});
   }
   const drivers::DriverSet answer_probe(driver_cfg);  // the profile: which frames are whose, which complete an answer
 
@@ -808,7 +834,7 @@ int run_through_firmware(const std::string& log_path, const FirmwareArgs& args, 
     std::uint64_t last_k = 0;
     bool have_sync = false;
     bool k_used = false;
-    bool synced = false;  // a Sync since the last outputs
+    bool synced = false;     // a Sync since the last outputs
     bool exit_pair = false;  // the previous frame was the loop's exit MotorCommandR
     for (std::size_t i = 0; i < recs.size(); ++i) {
       const canlog::LogRecord& r = recs[i];
@@ -821,8 +847,8 @@ int run_through_firmware(const std::string& log_path, const FirmwareArgs& args, 
           k_used = false;
         } else if (k_used) {
           const std::uint64_t base = last_k + 1;
-          k = base + ((c + kSyncCounterModulo - static_cast<std::uint32_t>(base % kSyncCounterModulo)) %
-                      kSyncCounterModulo);
+          k = base +
+              ((c + kSyncCounterModulo - static_cast<std::uint32_t>(base % kSyncCounterModulo)) % kSyncCounterModulo);
           k_used = false;
         }  // else: a repeated Sync before the cycle ran (lockstep start-up retries)
         synced = true;
@@ -931,7 +957,7 @@ int run_through_firmware(const std::string& log_path, const FirmwareArgs& args, 
   };
   std::vector<ChoicePoint> choices;  // the newest kMaxChoicePoints ambiguous cycles
   runtime::FirmwareCycle fw(cc);
-  std::vector<CanFrame> carry;       // late frames of the previous cycle that it did not consume
+  std::vector<CanFrame> carry;  // late frames of the previous cycle that it did not consume
   std::size_t i = 0;
   std::size_t first_take = 0;
   std::size_t deepest = 0;

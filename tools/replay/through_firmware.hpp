@@ -14,8 +14,8 @@ struct FirmwareArgs {
   std::string config;           // --config FILE (firmware/config; [plant] ignored as by wmr-firmware)
   bool print_config = false;
   bool check_config = false;
-  int telemetry = -1;           // -1: from the log (ControllerStatus/Errors present); 0: --no-telemetry
-  long long first_cycle = -1;   // -1: from the first Sync counter
+  int telemetry = -1;          // -1: from the log (ControllerStatus/Errors present); 0: --no-telemetry
+  long long first_cycle = -1;  // -1: from the first Sync counter
   // The robot keys of the command line in order: key flags (--nu, --driver-profile ...) and --set, as
   // wmr-firmware takes them (firmware/config/options.hpp); option names the flag in messages.
   struct Key {

@@ -15,8 +15,8 @@
 // Safety: every frame that can move, re-arm or reconfigure a drive of the --driver-profile (default: of
 // any profile; replay_core.hpp actuation_kind()) is withheld from buses that may reach real drivers
 // (socketcan:) unless --allow-actuation is given; what was withheld is printed.
-#include <signal.h>
 #include <sched.h>
+#include <signal.h>
 #include <sys/mman.h>
 #include <sys/prctl.h>
 
@@ -29,15 +29,15 @@
 #include <string>
 #include <vector>
 
+#include "firmware/config/options.hpp"
 #include "hal/can/bus_factory.hpp"
 #include "hal/util/strict_number.hpp"
+#include "hal/util/version.hpp"
 #include "tools/canlog/bus_open.hpp"
 #include "tools/canlog/canlog.hpp"
 #include "tools/canlog/realtime.hpp"
 #include "tools/replay/replay_core.hpp"
-#include "firmware/config/options.hpp"
 #include "tools/replay/through_firmware.hpp"
-#include "hal/util/version.hpp"
 
 namespace {
 
@@ -81,44 +81,47 @@ struct Options {
   bool verbose = false;
   bool quiet = false;
   bool through_firmware = false;
-  bool dry_run = false;  // open no bus: report what would be sent and withheld
-  bool realtime = true;  // SCHED_FIFO + mlockall when permitted (best effort)
-  replay::FirmwareArgs firmware;            // the firmware's options and robot keys for --through-firmware
-  std::string driver_profile;              // --driver-profile as given
+  bool dry_run = false;           // open no bus: report what would be sent and withheld
+  bool realtime = true;           // SCHED_FIFO + mlockall when permitted (best effort)
+  replay::FirmwareArgs firmware;  // the firmware's options and robot keys for --through-firmware
+  std::string driver_profile;     // --driver-profile as given
 };
 
 [[noreturn]] void usage(int rc) {
-  std::fprintf(rc == 0 ? stdout : stderr,
-               "usage: wmr-replay LOG [OUT=IN ...] [--bus SPEC] [--ignore-timestamps] [--speed F]\n"
-               "                  [--loop N] [--skip-gaps S] [--filter ID[:MASK]]... [--exclude ID[:MASK]]...\n"
-               "                  [--allow-actuation] [--driver-profile P] [--dry-run] [--no-rt] [--lenient] [--verbose]\n"
-               "                  [--quiet]\n"
-               "       wmr-replay --through-firmware LOG [--scenario fig3|s1|s2] [--config FILE] [--no-telemetry]\n"
-               "                  [--first-cycle K] [KEY FLAGS] [--set SECTION.KEY=VALUE]... [--print-config]\n"
-               "                  [--check-config] [--lenient]\n"
-               "    KEY FLAGS: the robot configuration's flags of wmr-firmware (listed below), each an alias of one\n"
-               "    key with the key table's range; --set any key (e.g. --set controller.sofbc_K1=50.5,50.5).\n"
-               "    --mode realtime: the recorded firmware ran the real-time loop.\n"
-               "    Feeds the recorded pose/driver frames into the firmware's cycle (k from the Sync counters) and\n"
-               "    compares its MotorCommand/telemetry frames with the recorded ones; exit 0 identical, 1 diverged.\n"
-               "  SPEC: %s.\n"
-               "  Mappings: canplayer's OUT=IN: `vcan2=can0` sends the frames logged on can0 to vcan2; OUT is a\n"
-               "  SPEC (`udp=can0`: the UDP bus) or a SocketCAN interface. With mappings, frames of an interface\n"
-               "  without one are skipped (counted); without any, every frame goes to --bus SPEC.\n"
-               "  canplayer options: -I LOG, -l N|i (= --loop N, 'i' endless), -t (= --ignore-timestamps),\n"
-               "  -g MS (wake-up grid, MS in [0, %llu]: a frame is sent on the first MS-multiple at or after its\n"
-               "  time; default 0 = exact deadlines), -s S (a gap longer than S s is skipped: the next frame goes\n"
-               "  out at once; --skip-gaps S shortens it to S instead), -v (= --verbose).\n"
-               "  IDs and masks are hex. --loop N plays N passes, N in [0, %llu] (0 = forever; a pass lasts at least\n"
-               "  1 ms). --speed F in [%g, %g]. --skip-gaps S shortens gaps > S s to S s, S in [0, %g].\n"
-               "  --through-firmware: --first-cycle K in [0, %lld].\n"
-               "  Frames that move or reconfigure a drive are withheld from socketcan: buses unless --allow-actuation\n"
-               "  (--driver-profile native|vesc|cia402|any, default any: native MotorCommand/EStopReset; VESC\n"
-               "  commands (every packet but its statuses); CANopen NMT, SYNC, RPDOs, SDO requests, heartbeats,\n"
-               "  LSS) and listed.\n"
-               "  --no-rt: no SCHED_FIFO (else best effort, under RLIMIT_RTTIME). Exit 0 ok, 1 error, 2 usage.\n",
-               canlog::bus_spec_help(), kMaxGapMs, kMaxLoops, kMinSpeed, kMaxSpeed, kMaxSkipGapsS, replay::kMaxFirstCycle);
-  if (rc == 0) wmr::cli::print_usage(stdout, "(the robot configuration of --through-firmware)", nullptr, 0, wmr::cli::Keys::kAll, "--bus");
+  std::fprintf(
+      rc == 0 ? stdout : stderr,
+      "usage: wmr-replay LOG [OUT=IN ...] [--bus SPEC] [--ignore-timestamps] [--speed F]\n"
+      "                  [--loop N] [--skip-gaps S] [--filter ID[:MASK]]... [--exclude ID[:MASK]]...\n"
+      "                  [--allow-actuation] [--driver-profile P] [--dry-run] [--no-rt] [--lenient] [--verbose]\n"
+      "                  [--quiet]\n"
+      "       wmr-replay --through-firmware LOG [--scenario fig3|s1|s2] [--config FILE] [--no-telemetry]\n"
+      "                  [--first-cycle K] [KEY FLAGS] [--set SECTION.KEY=VALUE]... [--print-config]\n"
+      "                  [--check-config] [--lenient]\n"
+      "    KEY FLAGS: the robot configuration's flags of wmr-firmware (listed below), each an alias of one\n"
+      "    key with the key table's range; --set any key (e.g. --set controller.sofbc_K1=50.5,50.5).\n"
+      "    --mode realtime: the recorded firmware ran the real-time loop.\n"
+      "    Feeds the recorded pose/driver frames into the firmware's cycle (k from the Sync counters) and\n"
+      "    compares its MotorCommand/telemetry frames with the recorded ones; exit 0 identical, 1 diverged.\n"
+      "  SPEC: %s.\n"
+      "  Mappings: canplayer's OUT=IN: `vcan2=can0` sends the frames logged on can0 to vcan2; OUT is a\n"
+      "  SPEC (`udp=can0`: the UDP bus) or a SocketCAN interface. With mappings, frames of an interface\n"
+      "  without one are skipped (counted); without any, every frame goes to --bus SPEC.\n"
+      "  canplayer options: -I LOG, -l N|i (= --loop N, 'i' endless), -t (= --ignore-timestamps),\n"
+      "  -g MS (wake-up grid, MS in [0, %llu]: a frame is sent on the first MS-multiple at or after its\n"
+      "  time; default 0 = exact deadlines), -s S (a gap longer than S s is skipped: the next frame goes\n"
+      "  out at once; --skip-gaps S shortens it to S instead), -v (= --verbose).\n"
+      "  IDs and masks are hex. --loop N plays N passes, N in [0, %llu] (0 = forever; a pass lasts at least\n"
+      "  1 ms). --speed F in [%g, %g]. --skip-gaps S shortens gaps > S s to S s, S in [0, %g].\n"
+      "  --through-firmware: --first-cycle K in [0, %lld].\n"
+      "  Frames that move or reconfigure a drive are withheld from socketcan: buses unless --allow-actuation\n"
+      "  (--driver-profile native|vesc|cia402|any, default any: native MotorCommand/EStopReset; VESC\n"
+      "  commands (every packet but its statuses); CANopen NMT, SYNC, RPDOs, SDO requests, heartbeats,\n"
+      "  LSS) and listed.\n"
+      "  --no-rt: no SCHED_FIFO (else best effort, under RLIMIT_RTTIME). Exit 0 ok, 1 error, 2 usage.\n",
+      canlog::bus_spec_help(), kMaxGapMs, kMaxLoops, kMinSpeed, kMaxSpeed, kMaxSkipGapsS, replay::kMaxFirstCycle);
+  if (rc == 0)
+    wmr::cli::print_usage(stdout, "(the robot configuration of --through-firmware)", nullptr, 0, wmr::cli::Keys::kAll,
+                          "--bus");
   std::exit(rc);
 }
 
@@ -169,8 +172,7 @@ Options parse_args(int argc, char** argv) {
     } else if (a == "-s") {
       o.replay.skip_gaps_s = number(0.0, kMaxSkipGapsS);
       o.replay.skip_gap_to_s = 0.0;
-    }
-    else if (a == "--ignore-timestamps" || a == "-t") o.replay.ignore_timestamps = true;
+    } else if (a == "--ignore-timestamps" || a == "-t") o.replay.ignore_timestamps = true;
     else if (a == "--speed") o.replay.speed = number(kMinSpeed, kMaxSpeed);
     else if (a == "--loop") {
       const std::string v = val();
@@ -195,7 +197,8 @@ Options parse_args(int argc, char** argv) {
       const std::string kv = val();
       const std::size_t eq = kv.find('=');
       if (eq == std::string::npos || eq == 0) {
-        std::fprintf(stderr, "wmr-replay: --set: '%s' is not KEY=VALUE (e.g. --set controller.sofbc_nu=0.5)\n", kv.c_str());
+        std::fprintf(stderr, "wmr-replay: --set: '%s' is not KEY=VALUE (e.g. --set controller.sofbc_nu=0.5)\n",
+                     kv.c_str());
         std::exit(2);
       }
       o.firmware.keys.push_back({a, kv.substr(0, eq), kv.substr(eq + 1)});
@@ -205,23 +208,24 @@ Options parse_args(int argc, char** argv) {
     else if (a == "--check-config") o.firmware.check_config = true;
     else if (a == "--first-cycle") {
       const std::string v = val();
-      if (!wmr::util::take_int("wmr-replay", "--first-cycle", v.c_str(), 0, replay::kMaxFirstCycle, o.firmware.first_cycle)) {
+      if (!wmr::util::take_int("wmr-replay", "--first-cycle", v.c_str(), 0, replay::kMaxFirstCycle,
+                               o.firmware.first_cycle)) {
         std::exit(2);
       }
     } else if (a == "--no-telemetry") o.firmware.telemetry = 0;
     else if (a == "--driver-profile") o.driver_profile = val();
     else if (const int flag = wmr::config::find_flag(a.c_str()); flag >= 0) {
       // A key flag of the robot configuration (firmware/config/options.hpp): its key, for --through-firmware.
-      const wmr::config::KeyInfo& ki = wmr::config::key_info(static_cast<std::size_t>(wmr::config::flag_key(static_cast<std::size_t>(flag))));
+      const wmr::config::KeyInfo& ki =
+          wmr::config::key_info(static_cast<std::size_t>(wmr::config::flag_key(static_cast<std::size_t>(flag))));
       o.firmware.keys.push_back({a, std::string(ki.section) + "." + ki.name, val()});
-    }
-    else if (a == "-h" || a == "--help") usage(0);
+    } else if (a == "-h" || a == "--help") usage(0);
     else if (!a.empty() && a[0] == '-') {
-      static constexpr const char* kOwn[] = {"--bus", "--ignore-timestamps", "--speed", "--loop", "--skip-gaps",
-                                             "--filter", "--exclude", "--allow-actuation", "--dry-run", "--no-rt",
-                                             "--lenient", "--verbose", "--quiet", "--through-firmware", "--scenario",
-                                             "--config", "--print-config", "--check-config", "--first-cycle",
-                                             "--no-telemetry"};
+      static constexpr const char* kOwn[] = {
+          "--bus",         "--ignore-timestamps", "--speed",    "--loop",   "--skip-gaps",    "--filter",
+          "--exclude",     "--allow-actuation",   "--dry-run",  "--no-rt",  "--lenient",      "--verbose",
+          "--quiet",       "--through-firmware",  "--scenario", "--config", "--print-config", "--check-config",
+          "--first-cycle", "--no-telemetry"};
       wmr::cli::Option own[sizeof kOwn / sizeof kOwn[0]];
       for (std::size_t j = 0; j < sizeof kOwn / sizeof kOwn[0]; ++j) own[j].name = kOwn[j];
       std::fprintf(stderr, "wmr-replay: unknown option '%s' (nearest: %s; see --help)\n", a.c_str(),
@@ -289,8 +293,10 @@ int main(int argc, char** argv) {
   if (wmr::util::version_requested(argc, argv)) return wmr::util::print_version("wmr-replay");
   Options opt = parse_args(argc, argv);
   if (canlog::PcapReader::looks_like_pcap(opt.log_path)) {  // pcap or pcapng (tshark's default): binary
-    std::fprintf(stderr, "wmr-replay: %s is a pcap/pcapng capture, not a candump -L log: convert it first "
-                 "(wmr-canlog convert %s OUT.log)\n", opt.log_path.c_str(), opt.log_path.c_str());
+    std::fprintf(stderr,
+                 "wmr-replay: %s is a pcap/pcapng capture, not a candump -L log: convert it first "
+                 "(wmr-canlog convert %s OUT.log)\n",
+                 opt.log_path.c_str(), opt.log_path.c_str());
     return 1;
   }
   if (opt.through_firmware) {
@@ -313,8 +319,7 @@ int main(int argc, char** argv) {
       if (outputs[i].spec == spec) return static_cast<int>(i);
     }
     std::string err;
-    std::unique_ptr<canlog::HostBus> bus =
-        opt.dry_run ? std::make_unique<NullBus>() : canlog::open_bus(spec, err);
+    std::unique_ptr<canlog::HostBus> bus = opt.dry_run ? std::make_unique<NullBus>() : canlog::open_bus(spec, err);
     if (!bus) {
       std::fprintf(stderr, "wmr-replay: cannot open bus '%s': %s\n", spec.c_str(), err.c_str());
       std::exit(1);
@@ -344,8 +349,8 @@ int main(int argc, char** argv) {
   }
 
   replay::MonotonicScheduler sched(g_stop);
-  replay::ReplayStats st =
-      replay::run_replay(reader, opt.replay, outputs, routes, default_out, sched, g_stop, opt.verbose ? stdout : nullptr);
+  replay::ReplayStats st = replay::run_replay(reader, opt.replay, outputs, routes, default_out, sched, g_stop,
+                                              opt.verbose ? stdout : nullptr);
 
   if (st.parse_failed) std::fprintf(stderr, "wmr-replay: %s\n", reader.error_message().c_str());
   for (const replay::WithheldFrame& w : st.withheld_first) {
@@ -354,8 +359,7 @@ int main(int argc, char** argv) {
   if (!opt.quiet) {
     std::fprintf(stderr, "wmr-replay: %s%llu frames %s, %llu dropped (bus full), %llu send errors, %llu filtered",
                  opt.dry_run ? "dry run: " : "", static_cast<unsigned long long>(st.sent),
-                 opt.dry_run ? "would be sent" : "sent",
-                 static_cast<unsigned long long>(st.dropped),
+                 opt.dry_run ? "would be sent" : "sent", static_cast<unsigned long long>(st.dropped),
                  static_cast<unsigned long long>(st.send_errors), static_cast<unsigned long long>(st.filtered));
     if (st.unrouted != 0) {
       std::fprintf(stderr, ", %llu on unmapped interfaces", static_cast<unsigned long long>(st.unrouted));

@@ -71,8 +71,9 @@ std::string gain_arg(const GainOverrides& g, int i) {
 }
 
 int worker_usage() {
-  std::fprintf(stderr, "usage: wmr-tune --slurm-worker CI SEED N G0 G1 G2 G3 (SPEC --shard I/N --out DIR [-j J] | "
-                       "merge --out OUT DIR...)\n");
+  std::fprintf(stderr,
+               "usage: wmr-tune --slurm-worker CI SEED N G0 G1 G2 G3 (SPEC --shard I/N --out DIR [-j J] | "
+               "merge --out OUT DIR...)\n");
   return 2;
 }
 
@@ -89,8 +90,8 @@ std::string slurm_rows(const SlurmOptions& o, int eval_index, std::size_t ci, st
   if (ec) return "cannot find this binary (/proc/self/exe): " + ec.message();
   std::string script = "#!/bin/sh\n# one wmr-tune evaluation's shard / merge (tools/tune/slurm_eval.hpp)\nexec ";
   script += quote(self);
-  for (const std::string& a : {std::string("--slurm-worker"), std::to_string(ci), std::to_string(seed), std::to_string(n),
-                               gain_arg(g, 0), gain_arg(g, 1), gain_arg(g, 2), gain_arg(g, 3)}) {
+  for (const std::string& a : {std::string("--slurm-worker"), std::to_string(ci), std::to_string(seed),
+                               std::to_string(n), gain_arg(g, 0), gain_arg(g, 1), gain_arg(g, 2), gain_arg(g, 3)}) {
     script += ' ';
     script += a;
   }
@@ -124,8 +125,7 @@ int slurm_worker_main(int argc, char** argv) {
   if (argc < 8) return worker_usage();
   const char* prog = "wmr-tune --slurm-worker";
   unsigned long long ci = 0, seed = 0, n = 0;
-  if (!util::take_uint(prog, "CI", argv[1], 0, 1000, ci) ||
-      !util::take_uint(prog, "SEED", argv[2], 0, ~0ULL, seed) ||
+  if (!util::take_uint(prog, "CI", argv[1], 0, 1000, ci) || !util::take_uint(prog, "SEED", argv[2], 0, ~0ULL, seed) ||
       !util::take_uint(prog, "N", argv[3], 1, 100000, n)) {
     return 2;
   }
@@ -176,7 +176,8 @@ int slurm_worker_main(int argc, char** argv) {
   unsigned long long si = 0, sn = 0, jobs = 1;
   const std::string shard = rest[2];
   const auto slash = shard.find('/');
-  if (slash == std::string::npos || !util::take_uint(prog, "--shard I", shard.substr(0, slash).c_str(), 0, 1000000, si) ||
+  if (slash == std::string::npos ||
+      !util::take_uint(prog, "--shard I", shard.substr(0, slash).c_str(), 0, 1000000, si) ||
       !util::take_uint(prog, "--shard N", shard.substr(slash + 1).c_str(), 1, 1000000, sn) || si >= sn) {
     return 2;
   }

@@ -30,9 +30,9 @@ namespace {
 
 using namespace wmr;
 
-constexpr int kParams = 4;                 // k1, k2 (both wheels), lambda, kd
-constexpr double kBoundFactor = 10.0;      // each gain within [x0 / 10, 10 x0] (log box)
-constexpr double kLimitWeight_m = 1.0;     // objective weight of the mean relative command-limit excess
+constexpr int kParams = 4;                   // k1, k2 (both wheels), lambda, kd
+constexpr double kBoundFactor = 10.0;        // each gain within [x0 / 10, 10 x0] (log box)
+constexpr double kLimitWeight_m = 1.0;       // objective weight of the mean relative command-limit excess
 constexpr double kSaturationWeight_m = 1.0;  // objective weight of the mean saturated fraction
 constexpr std::uint64_t kHoldoutSeedOffset = 0x9E3779B97F4A7C15ULL;  // holdout seed = seed + this (fresh draws)
 
@@ -347,8 +347,10 @@ int main(int argc, char** argv) {
   // move from the starting gains.
   constexpr unsigned long long kMinBudget = 2 * kParams + 2;
   if (budget < kMinBudget) {
-    std::fprintf(stderr, "wmr-tune: --budget: %llu is too small: BOBYQA needs %llu evaluations for its first model "
-                 "and a step (expected a whole number in [%llu, 100000])\n", budget, kMinBudget, kMinBudget);
+    std::fprintf(stderr,
+                 "wmr-tune: --budget: %llu is too small: BOBYQA needs %llu evaluations for its first model "
+                 "and a step (expected a whole number in [%llu, 100000])\n",
+                 budget, kMinBudget, kMinBudget);
     return 2;
   }
   campaign::CampaignSpec spec;
@@ -472,19 +474,22 @@ int main(int argc, char** argv) {
                 "Objective J = p95 over runs of max |e| over the final window [T_f - %g s, T_f] (m) + %g x mean "
                 "relative excess of max |u_a| in the window over %g V + %g x mean saturated fraction; a "
                 "diverged run counts as %g m.\n\n",
-                spec_path.c_str(), spec.crc32, spec.fingerprint, spec.controllers[ci].name.c_str(), so ? "SOFBC" : "OFBC",
-                spec.scenario.name.c_str(), spec.tf_s, kBoundFactor, budget, st.evals, static_cast<int>(res), st.runs,
-                static_cast<unsigned long long>(spec.seed), holdout, static_cast<unsigned long long>(hseed), wall, jobs,
-                spec.window_s, kLimitWeight_m, spec.command_limit_V, kSaturationWeight_m, spec.divergence_m);
+                spec_path.c_str(), spec.crc32, spec.fingerprint, spec.controllers[ci].name.c_str(),
+                so ? "SOFBC" : "OFBC", spec.scenario.name.c_str(), spec.tf_s, kBoundFactor, budget, st.evals,
+                static_cast<int>(res), st.runs, static_cast<unsigned long long>(spec.seed), holdout,
+                static_cast<unsigned long long>(hseed), wall, jobs, spec.window_s, kLimitWeight_m, spec.command_limit_V,
+                kSaturationWeight_m, spec.divergence_m);
   md += buf;
   std::snprintf(buf, sizeof buf,
                 "| gain | start | tuned |\n|---|---|---|\n| k1 | %.6g | %.6g |\n| k2 | %.6g | %.6g |\n"
                 "| lambda (1/s) | %.6g | %.6g |\n| kd (1/s) | %.6g | %.6g |\n\n",
-                so ? c0.sofbc.k1(0) : c0.ofbc.k1(0), std::exp(x[0]), so ? c0.sofbc.k2(0) : c0.ofbc.k2(0), std::exp(x[1]),
-                so ? c0.sofbc.lambda : c0.ofbc.lambda, std::exp(x[2]), so ? c0.sofbc.kd : c0.ofbc.kd, std::exp(x[3]));
+                so ? c0.sofbc.k1(0) : c0.ofbc.k1(0), std::exp(x[0]), so ? c0.sofbc.k2(0) : c0.ofbc.k2(0),
+                std::exp(x[1]), so ? c0.sofbc.lambda : c0.ofbc.lambda, std::exp(x[2]), so ? c0.sofbc.kd : c0.ofbc.kd,
+                std::exp(x[3]));
   md += buf;
-  md += "| gains, draws | J | max \\|e\\| in the window p50 (mm) | p95 (mm) | limit excess | saturated | success | "
-        "max \\|u_a\\| in the window p95 (V) |\n|---|---|---|---|---|---|---|---|\n";
+  md +=
+      "| gains, draws | J | max \\|e\\| in the window p50 (mm) | p95 (mm) | limit excess | saturated | success | "
+      "max \\|u_a\\| in the window p95 (V) |\n|---|---|---|---|---|---|---|---|\n";
   md += row_md("start, tuning draws", before);
   md += row_md("tuned, tuning draws", after);
   md += row_md("start, holdout draws", hb);
@@ -496,8 +501,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "wmr-tune: cannot write into %s\n", out.c_str());
     return 1;
   }
-  std::fprintf(stderr, "wmr-tune: J %.4f -> %.4f (tuning draws), holdout %.4f -> %.4f, success %.0f %% -> %.0f %% "
-               "(holdout), %d evaluations in %.1f s -> %s\n", before.objective, after.objective, hb.objective,
-               ha.objective, 100.0 * hb.success_rate, 100.0 * ha.success_rate, st.evals, wall, out.c_str());
+  std::fprintf(stderr,
+               "wmr-tune: J %.4f -> %.4f (tuning draws), holdout %.4f -> %.4f, success %.0f %% -> %.0f %% "
+               "(holdout), %d evaluations in %.1f s -> %s\n",
+               before.objective, after.objective, hb.objective, ha.objective, 100.0 * hb.success_rate,
+               100.0 * ha.success_rate, st.evals, wall, out.c_str());
   return 0;
 }
