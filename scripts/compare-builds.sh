@@ -23,7 +23,7 @@ ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BEFORE=$(cd "$1" && pwd) || { echo "compare-builds: no build directory $1" >&2; exit 2; }
 AFTER=$(cd "$2" && pwd) || { echo "compare-builds: no build directory $2" >&2; exit 2; }
 OUT=${3:-$(mktemp -d /tmp/compare-builds.XXXXXX)}
-mkdir -p "$OUT"
+mkdir -p "$OUT/before" "$OUT/after"
 fail=0
 
 same() { # LABEL FILE_BEFORE FILE_AFTER
