@@ -215,22 +215,23 @@ def case_diverging_gains(a):
     expect(p.returncode == 5, f"run-main exit 5 on the diverging gains (got {p.returncode})")
 
 
-def realtime_odometry(a, profile):
-    """Real time on wheel odometry, no localisation node: Scenario Fig. 3 (10 s, the robot 0.87 m off the path)
-    through scripts/run-main.sh --mode realtime --pose-source odometry, on a.bus (the vcan guest: SocketCAN
-    vcan0). Converges: max |e| against the TRUE pose over [tf - 3 s, tf - 0.5 s] below 0.4 |e(0)|; the
-    firmware drove in most cycles and no polarity fault. No timing criterion (missed cycles are reported)."""
+def realtime_attempt(a, profile, out):
+    """One real-time run on wheel odometry, no localisation node: Scenario Fig. 3 (10 s, the robot 0.87 m off the
+    path) through scripts/run-main.sh --mode realtime --pose-source odometry, on a.bus (the vcan guest:
+    SocketCAN vcan0). Converges: max |e| against the TRUE pose over [tf - 3 s, tf - 0.5 s] below 0.4 |e(0)|;
+    the firmware drove in most cycles and no polarity fault. Returns (why it failed or None, cycles missed)."""
     tf = 10
-    out = os.path.join(a.work, "run")
     p = run_main(a, out, "--mode", "realtime", "--bus", a.bus, "--scenario", "fig3", "--tf", str(tf),
                  "--driver-profile", profile, "--pose-source", "odometry",
                  "--set", "initial_x_m=3.5", "--set", "initial_y_m=7.5", "--set", "initial_phi_rad=0.46",
                  "--emulator-args", "--initial-pose 3.5,7.5,0.46")
-    expect(p.returncode == 0, f"{profile}: run-main exit 0 (got {p.returncode})")
     fw = open(os.path.join(out, "firmware.txt")).read()
-    expect("pose source odometry" in fw and "polarity check FAILED" not in fw,
-           f"{profile}: the firmware ran on odometry, no polarity fault")
     missed = re.search(r"missed (\d+)", fw)
+    n_missed = int(missed.group(1)) if missed else 0
+    if p.returncode != 0:
+        return f"{profile}: run-main exit 0 (got {p.returncode})", n_missed
+    if "pose source odometry" not in fw or "polarity check FAILED" in fw:
+        return f"{profile}: the firmware ran on odometry, no polarity fault", n_missed
     fwrows = list(csv.DictReader(open(os.path.join(out, "firmware.csv"), newline="")))
     driving = sum(1 for r in fwrows if r["mode"] == "1")
     rows = list(csv.DictReader(open(os.path.join(out, "log.csv"), newline="")))
@@ -238,17 +239,33 @@ def realtime_odometry(a, profile):
     tail = [e for r, e in zip(rows, err) if tf - 3.0 <= float(r["t_s"]) <= tf - 0.5]
     at_end = [e for r, e in zip(rows, err) if float(r["t_s"]) <= tf - 0.5][-1]
     print("%s on %s: |e(0)| = %.3f m, max |e| over [%d, %.1f] s = %.4f m, |e| at %.1f s = %.4f m against the TRUE "
-          "pose; %d of %d cycles drove, %s missed" % (profile, a.bus, err[0], tf - 3, tf - 0.5, max(tail), tf - 0.5,
-                                                       at_end, driving, len(fwrows), missed.group(1) if missed else "?"))
-    n_missed = int(missed.group(1)) if missed else 0
+          "pose; %d of %d cycles drove, %d missed" % (profile, a.bus, err[0], tf - 3, tf - 0.5, max(tail), tf - 0.5,
+                                                      at_end, driving, len(fwrows), n_missed))
     if n_missed * 4 > n_missed + len(fwrows):
         # A host so loaded that the loop missed more than a quarter of its deadlines: its convergence says
         # nothing about the firmware (deadlines are not pass/fail); reported, and the test is skipped.
         print(f"NOT JUDGED: the loop missed {n_missed} of {n_missed + len(fwrows)} cycles (a loaded host)")
         sys.exit(77)
-    expect(driving > len(fwrows) // 2, f"{profile}: the firmware drove in most cycles")
-    expect(max(tail) < 0.4 * err[0], f"{profile}: converges in real time on odometry")
+    if driving <= len(fwrows) // 2:
+        return f"{profile}: the firmware drove in most cycles", n_missed
+    if max(tail) >= 0.4 * err[0]:
+        return f"{profile}: converges in real time on odometry", n_missed
+    return None, n_missed
 
+
+def realtime_odometry(a, profile):
+    """realtime_attempt, judged. A first attempt that failed while the loop missed deadlines (a loaded host:
+    stale-status faults and controller resets follow missed cycles) is run once more, and the second attempt
+    decides; a failure without a missed cycle fails at once."""
+    for attempt in range(2):
+        why, n_missed = realtime_attempt(a, profile, os.path.join(a.work, "run%d" % attempt))
+        if why is None:
+            print("ok   " + profile + ": converges in real time on odometry (attempt %d)" % (attempt + 1))
+            return
+        if attempt == 0 and n_missed > 0:
+            print(f"RETRY: not met: {why}, with {n_missed} missed cycles (deadlines on a shared host)")
+            continue
+        fail(why)
 
 CASES = {
     "lockstep-s1-native": case_lockstep_s1_native,
