@@ -19,7 +19,7 @@
 # --config FILE: a robot configuration (configs/README.md, e.g. configs/examples/small_indoor.ini) for the
 # firmware, the emulator and wmr-sim alike; the run length defaults to its [loop] duration_s, the plots'
 # voltage limit to its [plant] u_max_V, the log period to its [loop] rate_hz.
-# --driver-profile (issue 12): the motor drivers' protocol, given to both programs (native: wmr.dbc, the
+# --driver-profile: the motor drivers' protocol, given to both programs (native: wmr.dbc, the
 # default; vesc: the firmware speaks VESC CAN, the emulator impersonates two VESCs; cia402: CANopen CiA 402 drives).
 # Given only when set (to wmr-sim too), so a --config file's [drivers] profile applies otherwise. Every
 # profile is compared with wmr-sim byte for byte (native: its closed loop with the wire's quantisation;
