@@ -99,36 +99,69 @@ inline constexpr double kSincSeriesBelow_rad = 1e-4;  // |h| below: sinc(h) = 1 
 }
 
 // Start-up polarity check: a wheel's counter that moves AGAINST the command over the interval
-// (|u| >= kPolarityCheckMin_V) in at least kPolaritySuspectSamples samples, and more than
-// kPolaritySuspectRatio times as often as with it, has the wrong polarity ([localisation] *_polarity, or
-// the wiring): a driven wheel mostly turns the way it is pushed; braking and reversal transients are the
-// minority. The check decides within the first kPolarityCheckWindowSamples informative samples of each
-// wheel (|u| above the threshold, the counter moved): a wheel that passed them is never suspected later
-// (a wheel held back by an obstacle in the middle of a run is not a polarity error). FirmwareCycle latches
-// a suspect wheel as the supervisor fault odometry_polarity (motors off until restart; wmr-firmware exits 4).
+// (|u| >= min_V) in at least suspect_samples samples, and more than kPolaritySuspectRatio times as often as
+// with it, has the wrong polarity ([localisation] *_polarity, or the wiring): a driven wheel mostly turns
+// the way it is pushed; braking and reversal transients are the minority. The check decides within the
+// first window_samples informative samples of each wheel (|u| above min_V, the counter moved): a wheel that
+// passed them is never suspected later (a wheel held back by an obstacle in the middle of a run is not a
+// polarity error). FirmwareCycle latches a suspect wheel as the supervisor fault odometry_polarity (motors
+// off until restart; wmr-firmware exits 4).
+// The thresholds are times, so that the check means the same at every loop rate (a transient against the
+// command lasts as many seconds at 500 Hz as at 50 Hz, ten times the samples): at least
+// kPolaritySuspect_s against the command within the first kPolarityWindow_s of informative motion, never
+// fewer samples than kPolaritySuspectSamples / kPolarityCheckWindowSamples (the 50 Hz values). min_V is
+// kPolarityCheckMin_V, or kPolarityMinFractionOfLimit of a lower command limit (a robot limited below 2 V is
+// still checked).
 inline constexpr double kPolarityCheckMin_V = 2.0;
+inline constexpr double kPolarityMinFractionOfLimit = 0.5;
+inline constexpr double kPolaritySuspect_s = 0.5;
+inline constexpr double kPolarityWindow_s = 5.0;
 inline constexpr std::uint32_t kPolaritySuspectSamples = 25;
 inline constexpr std::uint32_t kPolaritySuspectRatio = 4;
 inline constexpr std::uint32_t kPolarityCheckWindowSamples = 250;
 
+struct PolarityCheckParams {
+  double min_V = kPolarityCheckMin_V;
+  std::uint32_t suspect_samples = kPolaritySuspectSamples;
+  std::uint32_t window_samples = kPolarityCheckWindowSamples;
+};
+
+// The thresholds for a loop of period_s and a command limit (0: none).
+[[nodiscard]] inline PolarityCheckParams polarity_check_params(double period_s, double command_limit_V) {
+  PolarityCheckParams p;
+  if (period_s > 0.0) {
+    const auto samples = [period_s](double t_s, std::uint32_t at_least) {
+      const long n = std::lround(t_s / period_s);
+      return n > static_cast<long>(at_least) ? static_cast<std::uint32_t>(n) : at_least;
+    };
+    p.suspect_samples = samples(kPolaritySuspect_s, kPolaritySuspectSamples);
+    p.window_samples = samples(kPolarityWindow_s, kPolarityCheckWindowSamples);
+  }
+  if (command_limit_V > 0.0 && kPolarityMinFractionOfLimit * command_limit_V < p.min_V) {
+    p.min_V = kPolarityMinFractionOfLimit * command_limit_V;
+  }
+  return p;
+}
+
 struct PolarityCheck {
+  PolarityCheckParams params{};
   std::array<std::uint32_t, 2> with_command{0, 0};
   std::array<std::uint32_t, 2> against_command{0, 0};
   // One interval: the command that was applied over it (u_V) and the wheel increments it produced.
   std::array<bool, 2> passed{false, false};  // the window is over without a suspicion: never suspected again
   void add(const std::array<double, 2>& u_V, const std::array<double, 2>& dtheta_rad) {
     for (std::size_t i = 0; i < 2; ++i) {
-      if (passed[i] || std::fabs(u_V[i]) < kPolarityCheckMin_V || dtheta_rad[i] == 0.0) continue;
+      if (passed[i] || std::fabs(u_V[i]) < params.min_V || dtheta_rad[i] == 0.0) continue;
       if ((u_V[i] > 0.0) == (dtheta_rad[i] > 0.0)) {
         ++with_command[i];
       } else {
         ++against_command[i];
       }
-      if (!suspect(i) && with_command[i] + against_command[i] >= kPolarityCheckWindowSamples) passed[i] = true;
+      if (!suspect(i) && with_command[i] + against_command[i] >= params.window_samples) passed[i] = true;
     }
   }
   [[nodiscard]] bool suspect(std::size_t wheel) const {
-    return !passed[wheel] && against_command[wheel] >= kPolaritySuspectSamples &&
+    return !passed[wheel] && against_command[wheel] >= params.suspect_samples &&
            against_command[wheel] > kPolaritySuspectRatio * with_command[wheel];
   }
 };

@@ -76,6 +76,10 @@ FirmwareCycle::FirmwareCycle(const CycleConfig& config)
       odometry_(config.odometry) {
   rx_ctx_.period_ns = period_ns_;
   rx_ctx_.counters_track_k = config.counters_track_k;
+  // The polarity check's thresholds in time (wheel_odometry.hpp): the same meaning at every rate.
+  const double limit_V =
+      config.controller.kind == control::ControllerKind::kSofbc ? config.controller.sofbc.command_limit_V : 0.0;
+  counters_.odometry_polarity.params = localisation::polarity_check_params(config.period_s, limit_V);
   nonce_ = challenge_nonce(config_.reset_nonce_seed, nonce_epoch_);
 }
 

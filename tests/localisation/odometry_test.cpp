@@ -219,6 +219,41 @@ TEST(WheelOdometry, PolarityCheckDecidesWithinItsWindow) {
   EXPECT_EQ(pc.against_command[0], 0U);
 }
 
+// The thresholds are times: 0.5 s against the command within 5 s at every rate, never fewer samples than at
+// 50 Hz; a command limit below 2 V lowers the voltage threshold to half of it.
+TEST(WheelOdometry, PolarityCheckThresholdsAreTimesAtEveryRate) {
+  const PolarityCheckParams p50 = polarity_check_params(0.02, 0.0);
+  EXPECT_EQ(p50.suspect_samples, kPolaritySuspectSamples);
+  EXPECT_EQ(p50.window_samples, kPolarityCheckWindowSamples);
+  EXPECT_EQ(p50.min_V, kPolarityCheckMin_V);
+  const PolarityCheckParams p500 = polarity_check_params(0.002, 24.0);
+  EXPECT_EQ(p500.suspect_samples, 250U);
+  EXPECT_EQ(p500.window_samples, 2500U);
+  EXPECT_EQ(p500.min_V, kPolarityCheckMin_V);
+  const PolarityCheckParams p20 = polarity_check_params(0.05, 0.0);
+  EXPECT_EQ(p20.suspect_samples, kPolaritySuspectSamples);
+  EXPECT_EQ(p20.window_samples, kPolarityCheckWindowSamples);
+  EXPECT_DOUBLE_EQ(polarity_check_params(0.02, 1.9).min_V, 0.95);
+  // At 500 Hz, 50 ms against the command (a start-up transient) is no suspicion; 0.5 s is.
+  PolarityCheck pc;
+  pc.params = p500;
+  for (int k = 0; k < 25; ++k) pc.add({6.0, 6.0}, {-0.01, 0.01});
+  EXPECT_FALSE(pc.suspect(0));
+  for (int k = 25; k < 250; ++k) pc.add({6.0, 6.0}, {-0.01, 0.01});
+  EXPECT_TRUE(pc.suspect(0));
+  EXPECT_FALSE(pc.suspect(1));
+  // A command of 1 V counts under a 1.9 V limit (threshold 0.95 V), not under the default 2 V.
+  PolarityCheck low;
+  low.params = polarity_check_params(0.02, 1.9);
+  PolarityCheck dflt;
+  for (int k = 0; k < 30; ++k) {
+    low.add({1.0, 1.0}, {-0.01, -0.01});
+    dflt.add({1.0, 1.0}, {-0.01, -0.01});
+  }
+  EXPECT_TRUE(low.suspect(0));
+  EXPECT_FALSE(dflt.suspect(0));
+}
+
 // ---- The firmware cycle on odometry --------------------------------------------------------------------
 
 CanFrame enc(const auto& msg) {
